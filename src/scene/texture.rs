@@ -1,4 +1,5 @@
-//! Textures: constant colours and Mitsuba 3's `bitmap` plugin (RGB mode).
+//! Textures: constant colours and Mitsuba 3's `bitmap` and `checkerboard`
+//! plugins (RGB mode).
 //!
 //! # `<texture type="bitmap">`
 //!
@@ -8,6 +9,29 @@
 //! | `filter_type` | string | `bilinear` | `bilinear`: bilinear interpolation of the four nearest texels; `nearest`: the texel under the point |
 //! | `wrap_mode` | string | `repeat` | what happens outside `[0, 1]^2`: `repeat` tiles, `mirror` tiles with every other copy mirrored, `clamp` repeats the edge texels |
 //! | `raw` | boolean | `false` | `true` leaves 8/16-bit data as stored; `false` decodes it from the sRGB transfer curve to linear |
+//! | `to_uv` | transform | identity | affine map applied to the surface's `uv` before the lookup (see below) |
+//!
+//! # `<texture type="checkerboard">`
+//!
+//! | Parameter | Type | Default | Meaning |
+//! |---|---|---|---|
+//! | `color0` | colour or texture | 0.4 | colour of the squares where `frac(u)` and `frac(v)` are on the same side of 1/2 |
+//! | `color1` | colour or texture | 0.2 | colour of the other squares |
+//! | `to_uv` | transform | identity | affine map applied to `uv` first |
+//!
+//! With `(u', v') = to_uv(uv)`, the value is `color0` where
+//! `(frac(u') > 1/2) == (frac(v') > 1/2)` and `color1` elsewhere
+//! (Mitsuba 3's `src/textures/checkerboard.cpp`; checked against Mitsuba 3.9.1
+//! at sample points). Its mean is the mean of the two colours' means.
+//!
+//! # `to_uv`
+//!
+//! Mitsuba reads a 4 x 4 `<transform>` and keeps the 2-D affine part acting on
+//! `(u, v, 1)`: rows 0 and 1, columns 0, 1 (the linear part) and 3 (the
+//! translation). So `<translate x="0.25"/>` shifts `u` by 0.25 and
+//! `<scale x="2" y="3"/>` makes the pattern repeat 2 x 3 times over the unit
+//! square (checked against Mitsuba 3.9.1's `to_uv` parameter: an
+//! `AffineTransform3f` with exactly these entries).
 //!
 //! A bitmap may be nested in a BSDF with the parameter name as its `name`
 //! (`<texture type="bitmap" name="reflectance">`), or declared at the top level
@@ -49,15 +73,27 @@
 //! - Mitsuba up-samples an image narrower or shorter than 2 pixels to 2 x 2
 //!   with a tent filter; caustica looks up such an image as it is (a 1 x 1
 //!   image is the same constant in both).
-//! - `to_uv`, `format` and `accel` are not supported (an error).
+//! - `format` and `accel` are not supported (an error).
 
 use std::fmt;
 use std::path::Path;
 use std::sync::Arc;
 
-use glam::{Vec2, Vec3};
+use glam::{Affine2, Mat2, Mat4, Vec2, Vec3};
 
 use super::Spectrum;
+
+/// Mitsuba's `to_uv`: the 2-D affine map in a 4 x 4 transform (rows 0 and 1,
+/// columns 0, 1 and 3; see the module documentation).
+pub fn uv_transform(m: &Mat4) -> Affine2 {
+    Affine2 {
+        matrix2: Mat2::from_cols(
+            m.x_axis.truncate().truncate(),
+            m.y_axis.truncate().truncate(),
+        ),
+        translation: m.w_axis.truncate().truncate(),
+    }
+}
 
 /// Luminance of a linear RGB colour with Mitsuba 3's coefficients
 /// (`mitsuba/core/spectrum.h`, `luminance()` for RGB: the Y row of the
@@ -145,14 +181,16 @@ pub struct Bitmap {
     pub mean: f32,
     /// The file name, for messages.
     pub name: String,
+    /// Mitsuba's `to_uv`, applied to `uv` before the lookup.
+    pub to_uv: Affine2,
 }
 
 impl fmt::Debug for Bitmap {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "Bitmap {{ name: {:?}, {} x {}, filter: {:?}, wrap: {:?}, mean: {} }}",
-            self.name, self.width, self.height, self.filter, self.wrap, self.mean
+            "Bitmap {{ name: {:?}, {} x {}, filter: {:?}, wrap: {:?}, mean: {}, to_uv: {:?} }}",
+            self.name, self.width, self.height, self.filter, self.wrap, self.mean, self.to_uv
         )
     }
 }
@@ -184,6 +222,7 @@ impl Bitmap {
             wrap,
             mean,
             name: name.into(),
+            to_uv: Affine2::IDENTITY,
         })
     }
 
@@ -275,6 +314,7 @@ impl Bitmap {
 
     /// The filtered value at `uv` (see the module documentation).
     pub fn eval(&self, uv: Vec2) -> Spectrum {
+        let uv = self.to_uv.transform_point2(uv);
         let (w, h) = (self.width as f32, self.height as f32);
         match self.filter {
             FilterType::Nearest => {
@@ -306,11 +346,41 @@ impl Bitmap {
     }
 }
 
+/// Mitsuba's `checkerboard`: two colours (or textures) alternating on the
+/// unit squares of `to_uv(uv)`, two squares per unit of `u` and `v`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkerboard {
+    pub color0: Texture,
+    pub color1: Texture,
+    pub to_uv: Affine2,
+}
+
+impl Checkerboard {
+    /// Whether `uv` (before `to_uv`) lies on a `color0` square.
+    #[inline]
+    pub fn is_color0(&self, uv: Vec2) -> bool {
+        let t = self.to_uv.transform_point2(uv);
+        let f = t - t.floor();
+        (f.x > 0.5) == (f.y > 0.5)
+    }
+
+    /// The value at `uv`: the chosen colour, looked up at the same `uv`.
+    #[inline]
+    pub fn eval(&self, uv: Vec2) -> Spectrum {
+        if self.is_color0(uv) {
+            self.color0.eval(uv)
+        } else {
+            self.color1.eval(uv)
+        }
+    }
+}
+
 /// A colour that may vary over the surface.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Texture {
     Constant(Spectrum),
     Bitmap(Arc<Bitmap>),
+    Checkerboard(Arc<Checkerboard>),
 }
 
 impl Texture {
@@ -320,15 +390,18 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Bitmap(b) => b.eval(uv),
+            Texture::Checkerboard(c) => c.eval(uv),
         }
     }
 
     /// Mitsuba's `Texture::mean()`: mean of the components for a constant,
-    /// mean luminance for a bitmap.
+    /// mean luminance for a bitmap, the mean of the two colours' means for a
+    /// checkerboard.
     pub fn mean(&self) -> f32 {
         match self {
             Texture::Constant(c) => (c.x + c.y + c.z) / 3.0,
             Texture::Bitmap(b) => b.mean,
+            Texture::Checkerboard(c) => 0.5 * (c.color0.mean() + c.color1.mean()),
         }
     }
 
@@ -336,7 +409,7 @@ impl Texture {
     pub fn constant(&self) -> Option<Spectrum> {
         match self {
             Texture::Constant(c) => Some(*c),
-            Texture::Bitmap(_) => None,
+            Texture::Bitmap(_) | Texture::Checkerboard(_) => None,
         }
     }
 }
