@@ -653,6 +653,19 @@ fn cmd_info(args: &SceneArgs) -> Result<(), String> {
             Geometry::Sphere { center, radius } => {
                 format!("sphere, centre {center}, radius {radius}")
             }
+            Geometry::Cylinder(c) => {
+                format!("cylinder, radius {}, length {}", c.radius, c.length)
+            }
+            Geometry::Instance(inst) => format!(
+                "instance of a shared {} ({} primitives)",
+                match &*inst.child {
+                    Geometry::Mesh(_) => "mesh",
+                    Geometry::Sphere { .. } => "sphere",
+                    Geometry::Cylinder(_) => "cylinder",
+                    Geometry::Instance(_) => "instance",
+                },
+                inst.child.primitive_count()
+            ),
         };
         println!(
             "  [{i}] {}: {what}; bsdf {}{}{}",

@@ -122,7 +122,7 @@ pub fn generate_rays(scene: &Scene, n: usize, seed: u64) -> Vec<TestRay> {
                     [p[0], (p[0] + p[1]) * 0.5, (p[1] + p[2]) * 0.5]
                 })
                 .collect::<Vec<_>>(),
-            Geometry::Sphere { .. } => vec![],
+            Geometry::Sphere { .. } | Geometry::Cylinder(_) | Geometry::Instance(_) => vec![],
         })
         .collect();
     (0..n)
@@ -222,9 +222,63 @@ pub fn grazes_boundary(scene: &Scene, ray: &Ray, geom: u32, prim: u32) -> bool {
     let Some(shape) = scene.shapes.get(geom as usize) else {
         return false;
     };
-    let o = ray.o.as_dvec3();
-    let d = ray.d.as_dvec3();
-    match &shape.geometry {
+    grazes_geometry(&shape.geometry, ray.o.as_dvec3(), ray.d.as_dvec3(), prim)
+}
+
+/// [`grazes_boundary`] for the ray `o + t d` (in `g`'s space) and primitive
+/// `prim` of `g`.
+fn grazes_geometry(g: &Geometry, o: glam::DVec3, d: glam::DVec3, prim: u32) -> bool {
+    match g {
+        Geometry::Instance(inst) => {
+            // In the group's space, where the child's boundary is; the band
+            // is relative to the coordinates there.
+            let m = glam::DAffine3::from_mat3_translation(
+                inst.to_object.matrix3.as_dmat3(),
+                inst.to_object.translation.as_dvec3(),
+            );
+            grazes_geometry(
+                &inst.child,
+                m.transform_point3(o),
+                m.transform_vector3(d),
+                prim,
+            )
+        }
+        Geometry::Cylinder(c) => {
+            // In the unit cylinder's space: the silhouette (the line's
+            // distance from the axis, in projection, is 1) and the two rims
+            // (a root at z = 0 or 1). The band is BOUNDARY_TOLERANCE of the
+            // world magnitudes, over the smaller of radius and length.
+            let world = o.abs().max_element()
+                + c.to_world.translation.abs().max_element()
+                + (c.radius + c.length) as f64;
+            let tol = BOUNDARY_TOLERANCE * world / (c.radius.min(c.length) as f64);
+            let lo = c.to_object.transform_point3(o);
+            let ld = c.to_object.transform_vector3(d);
+            let a = ld.x * ld.x + ld.y * ld.y;
+            if a.sqrt() <= tol * ld.length() {
+                return true; // along the axis: rounding decides
+            }
+            let dist = (lo.x * ld.y - lo.y * ld.x).abs() / a.sqrt();
+            if (dist - 1.0).abs() <= tol {
+                return true;
+            }
+            let bh = ld.x * lo.x + ld.y * lo.y;
+            let disc = bh * bh - a * (lo.x * lo.x + lo.y * lo.y - 1.0);
+            if disc < 0.0 {
+                return false;
+            }
+            [(-bh - disc.sqrt()) / a, (-bh + disc.sqrt()) / a]
+                .iter()
+                .map(|t| lo.z + ld.z * t)
+                .any(|z| z.abs() <= tol || (z - 1.0).abs() <= tol)
+        }
+        _ => grazes_simple(g, o, d, prim),
+    }
+}
+
+/// [`grazes_geometry`] for triangles and spheres.
+fn grazes_simple(g: &Geometry, o: glam::DVec3, d: glam::DVec3, prim: u32) -> bool {
+    match g {
         Geometry::Mesh(m) => {
             let Some(t) = m.indices.get(prim as usize) else {
                 return false;
@@ -271,6 +325,7 @@ pub fn grazes_boundary(scene: &Scene, ray: &Ray, geom: u32, prim: u32) -> bool {
             let scale = o.abs().max_element() + c.abs().max_element() + *radius as f64;
             (perp - *radius as f64).abs() <= BOUNDARY_TOLERANCE * scale
         }
+        Geometry::Cylinder(_) | Geometry::Instance(_) => false,
     }
 }
 

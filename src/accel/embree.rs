@@ -9,6 +9,14 @@
 //! as `RTC_INVALID_GEOMETRY_ID`; packet `valid` masks are 64-byte aligned; `Ng`
 //! comes back unnormalised and is normalised (and its sign matched to the
 //! crate's convention) before it leaves this module.
+//!
+//! Cylinders are Embree user geometry whose callbacks call the same
+//! [`Cylinder::intersect`] as the Rust BVH. Instances are
+//! `RTC_GEOMETRY_TYPE_INSTANCE` geometries over one child scene per group
+//! shape (shared by every instance of it, keyed by the [`Arc`] of its
+//! geometry); Embree reports their hits in the child's space (`geomID` 0 of
+//! the child, `instID[0]` the instance), and this module maps them back to
+//! the instance's shape index and a world-space normal.
 
 #[allow(
     non_upper_case_globals,
@@ -22,14 +30,16 @@ mod sys {
     include!(concat!(env!("OUT_DIR"), "/embree_bindings.rs"));
 }
 
+use std::collections::HashMap;
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_void};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
-use glam::Vec3;
+use glam::{Mat3A, Vec3, Vec3A};
 
 use super::Accel;
 use crate::geometry::{Hit, Ray};
+use crate::scene::cylinder::Cylinder;
 use crate::scene::Geometry;
 
 /// `RTC_INVALID_GEOMETRY_ID` is a cast macro bindgen does not emit.
@@ -129,12 +139,31 @@ impl Drop for Device {
     }
 }
 
+/// What a geometry id of the top-level scene holds.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// A triangle mesh (its hits carry barycentrics and a triangle index).
+    Mesh,
+    /// An analytic sphere or cylinder (one primitive, no barycentrics).
+    Analytic,
+    /// An instance: the normal matrix (group space to world) and whether
+    /// the group shape is a mesh.
+    Instance { normal_matrix: Mat3A, mesh: bool },
+}
+
 /// A committed Embree scene over the crate's shapes: one Embree geometry per
 /// shape, attached in order, so Embree's geomID is the shape index.
 pub struct EmbreeScene {
     scene: sys::RTCScene,
-    /// Per geometry id: whether it is a triangle mesh (else a sphere).
-    is_mesh: Vec<bool>,
+    /// Per geometry id.
+    kinds: Vec<Kind>,
+    /// Child scenes of instances (one per group shape), released after the
+    /// top-level scene.
+    child_scenes: Vec<sys::RTCScene>,
+    /// The cylinders user geometries point to; they must outlive the scenes.
+    /// Boxed so that their addresses stay put while the vector grows.
+    #[allow(clippy::vec_box)]
+    cylinders: Vec<Box<Cylinder>>,
     device: Device,
 }
 
@@ -160,7 +189,9 @@ impl EmbreeScene {
         }
         let mut out = EmbreeScene {
             scene,
-            is_mesh: Vec::with_capacity(shapes.len()),
+            kinds: Vec::with_capacity(shapes.len()),
+            child_scenes: Vec::new(),
+            cylinders: Vec::new(),
             device,
         };
         // SAFETY: `scene` is a live scene of this device.
@@ -168,15 +199,32 @@ impl EmbreeScene {
             sys::rtcSetSceneFlags(scene, sys::RTC_SCENE_FLAG_ROBUST);
             sys::rtcSetSceneBuildQuality(scene, sys::RTC_BUILD_QUALITY_HIGH);
         }
+        let mut children: HashMap<*const Geometry, sys::RTCScene> = HashMap::new();
         for (id, g) in shapes.iter().enumerate() {
             let geom = match g {
-                Geometry::Mesh(m) => {
-                    out.is_mesh.push(true);
-                    out.new_triangles(&m.positions, &m.indices)?
+                Geometry::Instance(inst) => {
+                    let key = Arc::as_ptr(&inst.child);
+                    let child = match children.get(&key) {
+                        Some(c) => *c,
+                        None => {
+                            let c = out.new_child_scene(&inst.child)?;
+                            children.insert(key, c);
+                            c
+                        }
+                    };
+                    out.kinds.push(Kind::Instance {
+                        normal_matrix: inst.to_object.matrix3.transpose(),
+                        mesh: matches!(*inst.child, Geometry::Mesh(_)),
+                    });
+                    out.new_instance(child, &inst.to_world)?
                 }
-                Geometry::Sphere { center, radius } => {
-                    out.is_mesh.push(false);
-                    out.new_sphere(*center, *radius)?
+                other => {
+                    out.kinds.push(if matches!(other, Geometry::Mesh(_)) {
+                        Kind::Mesh
+                    } else {
+                        Kind::Analytic
+                    });
+                    out.new_leaf_geometry(other)?
                 }
             };
             // SAFETY: `geom` is a live, committed geometry of this device;
@@ -192,6 +240,110 @@ impl EmbreeScene {
         unsafe { sys::rtcCommitScene(scene) };
         out.device.check("rtcCommitScene")?;
         Ok(out)
+    }
+
+    /// A mesh, sphere or cylinder geometry (committed, not attached).
+    fn new_leaf_geometry(&mut self, g: &Geometry) -> Result<sys::RTCGeometry, EmbreeError> {
+        match g {
+            Geometry::Mesh(m) => self.new_triangles(&m.positions, &m.indices),
+            Geometry::Sphere { center, radius } => self.new_sphere(*center, *radius),
+            Geometry::Cylinder(c) => self.new_cylinder(c),
+            Geometry::Instance(_) => Err(EmbreeError(
+                "nested instances are not supported".to_string(),
+            )),
+        }
+    }
+
+    /// A committed scene holding `g` alone (geometry id 0), for instances.
+    fn new_child_scene(&mut self, g: &Geometry) -> Result<sys::RTCScene, EmbreeError> {
+        // SAFETY: the device is live; the scene is checked for null, kept in
+        // `child_scenes` (released in `drop`), and committed after its one
+        // geometry is attached (our geometry reference is released once the
+        // scene holds its own).
+        unsafe {
+            let scene = sys::rtcNewScene(self.device.raw);
+            if scene.is_null() {
+                self.device.check("rtcNewScene(child)")?;
+                return Err(EmbreeError("rtcNewScene returned null".into()));
+            }
+            self.child_scenes.push(scene);
+            sys::rtcSetSceneFlags(scene, sys::RTC_SCENE_FLAG_ROBUST);
+            sys::rtcSetSceneBuildQuality(scene, sys::RTC_BUILD_QUALITY_HIGH);
+            let geom = self.new_leaf_geometry(g)?;
+            sys::rtcAttachGeometryByID(scene, geom, 0);
+            sys::rtcReleaseGeometry(geom);
+            sys::rtcCommitScene(scene);
+            self.device.check("committing an instanced scene")?;
+            Ok(scene)
+        }
+    }
+
+    /// An instance of the committed `child` placed by `to_world`.
+    fn new_instance(
+        &self,
+        child: sys::RTCScene,
+        to_world: &glam::Affine3A,
+    ) -> Result<sys::RTCGeometry, EmbreeError> {
+        let m = to_world.matrix3;
+        let t = to_world.translation;
+        // Column-major 3 x 4: the three columns of the linear part, then the
+        // translation.
+        let xfm: [f32; 12] = [
+            m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z, m.z_axis.x,
+            m.z_axis.y, m.z_axis.z, t.x, t.y, t.z,
+        ];
+        // SAFETY: the device and `child` are live; Embree copies the 12
+        // floats of `xfm` during the call; the geometry is checked for null
+        // and errors before it is returned.
+        unsafe {
+            let geom = sys::rtcNewGeometry(self.device.raw, sys::RTC_GEOMETRY_TYPE_INSTANCE);
+            if geom.is_null() {
+                self.device.check("rtcNewGeometry(instance)")?;
+                return Err(EmbreeError("rtcNewGeometry returned null".into()));
+            }
+            sys::rtcSetGeometryInstancedScene(geom, child);
+            sys::rtcSetGeometryTimeStepCount(geom, 1);
+            sys::rtcSetGeometryTransform(
+                geom,
+                0,
+                sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+                xfm.as_ptr() as *const c_void,
+            );
+            sys::rtcCommitGeometry(geom);
+            if let Err(e) = self.device.check("rtcCommitGeometry(instance)") {
+                sys::rtcReleaseGeometry(geom);
+                return Err(e);
+            }
+            Ok(geom)
+        }
+    }
+
+    /// A cylinder as user geometry calling [`Cylinder::intersect`].
+    fn new_cylinder(&mut self, c: &Cylinder) -> Result<sys::RTCGeometry, EmbreeError> {
+        let boxed = Box::new(*c);
+        let ptr = &*boxed as *const Cylinder as *mut c_void;
+        self.cylinders.push(boxed);
+        // SAFETY: the device is live; `ptr` points to a boxed Cylinder kept
+        // in `self.cylinders` until after every scene is released, and is
+        // only read by the callbacks below.
+        unsafe {
+            let geom = sys::rtcNewGeometry(self.device.raw, sys::RTC_GEOMETRY_TYPE_USER);
+            if geom.is_null() {
+                self.device.check("rtcNewGeometry(user)")?;
+                return Err(EmbreeError("rtcNewGeometry returned null".into()));
+            }
+            sys::rtcSetGeometryUserPrimitiveCount(geom, 1);
+            sys::rtcSetGeometryUserData(geom, ptr);
+            sys::rtcSetGeometryBoundsFunction(geom, Some(cylinder_bounds), std::ptr::null_mut());
+            sys::rtcSetGeometryIntersectFunction(geom, Some(cylinder_intersect));
+            sys::rtcSetGeometryOccludedFunction(geom, Some(cylinder_occluded));
+            sys::rtcCommitGeometry(geom);
+            if let Err(e) = self.device.check("rtcCommitGeometry(cylinder)") {
+                sys::rtcReleaseGeometry(geom);
+                return Err(e);
+            }
+            Ok(geom)
+        }
     }
 
     fn new_triangles(
@@ -326,21 +478,44 @@ impl EmbreeScene {
         }
     }
 
-    fn to_hit(&self, t: f32, ng: Vec3, u: f32, v: f32, geom_id: u32, prim_id: u32) -> Hit {
-        let is_mesh = self.is_mesh.get(geom_id as usize).copied().unwrap_or(true);
-        let (u, v, prim_id) = if is_mesh {
-            (u, v, prim_id)
+    /// The crate's hit from Embree's: `inst_id` is `instID[0]` (the
+    /// instance's shape index, or invalid), `geom_id` the geometry within
+    /// the (child) scene.
+    #[allow(clippy::too_many_arguments)]
+    fn to_hit(
+        &self,
+        t: f32,
+        ng: Vec3,
+        u: f32,
+        v: f32,
+        geom_id: u32,
+        prim_id: u32,
+        inst_id: u32,
+    ) -> Hit {
+        let id = if inst_id != INVALID_ID {
+            inst_id
         } else {
-            (0.0, 0.0, 0)
+            geom_id
         };
+        let (mesh, ng) = match self.kinds.get(id as usize) {
+            Some(Kind::Mesh) | None => (true, ng),
+            Some(Kind::Analytic) => (false, ng),
+            // Embree reports an instanced hit's Ng in the child's space.
+            Some(Kind::Instance {
+                normal_matrix,
+                mesh,
+            }) => (*mesh, Vec3::from(*normal_matrix * Vec3A::from(ng))),
+        };
+        let (u, v, prim_id) = if mesh { (u, v, prim_id) } else { (0.0, 0.0, 0) };
         Hit {
             t,
-            geom_id,
+            geom_id: id,
             prim_id,
             u,
             v,
             // Embree's triangle Ng is (p1-p0) x (p2-p0) and its sphere Ng points
-            // outward, the crate's conventions both (tested below).
+            // outward, the crate's conventions both (tested below); the
+            // cylinder callback reports the outward normal.
             ng: ng.normalize_or_zero(),
         }
     }
@@ -348,9 +523,133 @@ impl EmbreeScene {
 
 impl Drop for EmbreeScene {
     fn drop(&mut self) {
-        // SAFETY: the scene was created by rtcNewScene and is released once,
-        // before the device (field order drops `device` after this body).
-        unsafe { sys::rtcReleaseScene(self.scene) };
+        // SAFETY: the scenes were created by rtcNewScene and are released
+        // once, the top-level one (which references the children through its
+        // instances) first, all before the device (field order drops `device`
+        // after this body) and before the cylinders the callbacks read.
+        unsafe {
+            sys::rtcReleaseScene(self.scene);
+            for &c in &self.child_scenes {
+                sys::rtcReleaseScene(c);
+            }
+        }
+    }
+}
+
+// -- Cylinder user geometry ------------------------------------------------
+//
+// Embree passes rays to user geometry as `RTCRayN` / `RTCRayHitN`: structures
+// of arrays of `N` lanes, each field one 4-byte word per lane, in the order of
+// `RTCRay` (org_x, org_y, org_z, tnear, dir_x, dir_y, dir_z, time, tfar, mask,
+// id, flags) followed for `RTCRayHitN` by those of `RTCHit` (Ng_x, Ng_y, Ng_z,
+// u, v, primID, geomID, instID[0]). The header's accessors (`RTCRayN_org_x`
+// and so on) are inline functions; these word offsets are what they compute.
+
+const W_ORG: usize = 0;
+const W_TNEAR: usize = 3;
+const W_DIR: usize = 4;
+const W_TFAR: usize = 8;
+const W_NG: usize = 12;
+const W_U: usize = 15;
+const W_V: usize = 16;
+const W_PRIM: usize = 17;
+const W_GEOM: usize = 18;
+const W_INST: usize = 19;
+
+/// Lane `i` of word `field` in an `N`-wide ray structure.
+///
+/// # Safety
+///
+/// `base` must point to a live `RTCRayN`/`RTCRayHitN` of width `n` holding
+/// `field`.
+#[inline]
+unsafe fn lane(base: *mut u32, n: usize, field: usize, i: usize) -> *mut u32 {
+    unsafe { base.add(field * n + i) }
+}
+
+/// The ray of lane `i`: `(o, d, tnear, tfar)`.
+///
+/// # Safety
+///
+/// As [`lane`].
+unsafe fn read_ray(base: *mut u32, n: usize, i: usize) -> (Vec3, Vec3, f32, f32) {
+    unsafe {
+        let f = |field: usize| f32::from_bits(*lane(base, n, field, i));
+        (
+            Vec3::new(f(W_ORG), f(W_ORG + 1), f(W_ORG + 2)),
+            Vec3::new(f(W_DIR), f(W_DIR + 1), f(W_DIR + 2)),
+            f(W_TNEAR),
+            f(W_TFAR),
+        )
+    }
+}
+
+unsafe extern "C" fn cylinder_bounds(args: *const sys::RTCBoundsFunctionArguments) {
+    // SAFETY: Embree passes valid arguments whose user pointer is the boxed
+    // Cylinder set in `new_cylinder` and whose `bounds_o` is writable.
+    unsafe {
+        let a = &*args;
+        let c = &*(a.geometryUserPtr as *const Cylinder);
+        let b = c.bounds();
+        *a.bounds_o = sys::RTCBounds {
+            lower_x: b.min.x,
+            lower_y: b.min.y,
+            lower_z: b.min.z,
+            align0: 0.0,
+            upper_x: b.max.x,
+            upper_y: b.max.y,
+            upper_z: b.max.z,
+            align1: 0.0,
+        };
+    }
+}
+
+unsafe extern "C" fn cylinder_intersect(args: *const sys::RTCIntersectFunctionNArguments) {
+    // SAFETY: Embree passes `N` lanes of a live RTCRayHitN, a valid mask of
+    // `N` entries, its context and our user pointer (see `cylinder_bounds`).
+    unsafe {
+        let a = &*args;
+        let c = &*(a.geometryUserPtr as *const Cylinder);
+        let n = a.N as usize;
+        let base = a.rayhit as *mut u32;
+        let inst = (*a.context).instID[0];
+        for i in 0..n {
+            if *a.valid.add(i) == 0 {
+                continue;
+            }
+            let (o, d, tnear, tfar) = read_ray(base, n, i);
+            if let Some(t) = c.intersect(o, d, tnear, tfar) {
+                let (_, _, ng, _) = c.surface_at(o + d * t);
+                *lane(base, n, W_TFAR, i) = t.to_bits();
+                *lane(base, n, W_NG, i) = ng.x.to_bits();
+                *lane(base, n, W_NG + 1, i) = ng.y.to_bits();
+                *lane(base, n, W_NG + 2, i) = ng.z.to_bits();
+                *lane(base, n, W_U, i) = 0f32.to_bits();
+                *lane(base, n, W_V, i) = 0f32.to_bits();
+                *lane(base, n, W_PRIM, i) = a.primID;
+                *lane(base, n, W_GEOM, i) = a.geomID;
+                *lane(base, n, W_INST, i) = inst;
+            }
+        }
+    }
+}
+
+unsafe extern "C" fn cylinder_occluded(args: *const sys::RTCOccludedFunctionNArguments) {
+    // SAFETY: as in `cylinder_intersect`, for an RTCRayN.
+    unsafe {
+        let a = &*args;
+        let c = &*(a.geometryUserPtr as *const Cylinder);
+        let n = a.N as usize;
+        let base = a.ray as *mut u32;
+        for i in 0..n {
+            if *a.valid.add(i) == 0 {
+                continue;
+            }
+            let (o, d, tnear, tfar) = read_ray(base, n, i);
+            if c.intersect(o, d, tnear, tfar).is_some() {
+                *lane(base, n, W_TFAR, i) = f32::NEG_INFINITY.to_bits();
+            }
+        }
     }
 }
 
@@ -383,6 +682,7 @@ impl Accel for EmbreeScene {
             h.v,
             h.geomID,
             h.primID,
+            h.instID[0],
         ))
     }
 
@@ -430,6 +730,7 @@ impl Accel for EmbreeScene {
                         p.hit.v[i],
                         p.hit.geomID[i],
                         p.hit.primID[i],
+                        p.hit.instID[0][i],
                     ))
                 };
             }

@@ -5,6 +5,8 @@
 pub mod bsdf;
 pub mod builtin;
 pub mod camera;
+pub mod cylinder;
+pub mod instance;
 pub mod light;
 pub mod mesh_io;
 pub mod shape;
@@ -46,6 +48,10 @@ pub enum Geometry {
         center: Vec3,
         radius: f32,
     },
+    /// Mitsuba's analytic open `cylinder`.
+    Cylinder(cylinder::Cylinder),
+    /// One shape of a `shapegroup`, placed by an `instance` (geometry shared).
+    Instance(instance::Instance),
 }
 
 impl Geometry {
@@ -62,6 +68,8 @@ impl Geometry {
                 min: *center - Vec3::splat(*radius),
                 max: *center + Vec3::splat(*radius),
             },
+            Geometry::Cylinder(c) => c.bounds(),
+            Geometry::Instance(i) => i.bounds(),
         }
     }
 
@@ -69,7 +77,8 @@ impl Geometry {
     pub fn primitive_count(&self) -> usize {
         match self {
             Geometry::Mesh(m) => m.indices.len(),
-            Geometry::Sphere { .. } => 1,
+            Geometry::Sphere { .. } | Geometry::Cylinder(_) => 1,
+            Geometry::Instance(i) => i.child.primitive_count(),
         }
     }
 }
@@ -286,7 +295,11 @@ impl Scene {
             .iter()
             .map(|s| match &s.geometry {
                 Geometry::Mesh(m) => m.indices.len(),
-                Geometry::Sphere { .. } => 0,
+                Geometry::Sphere { .. } | Geometry::Cylinder(_) => 0,
+                Geometry::Instance(i) => match &*i.child {
+                    Geometry::Mesh(m) => m.indices.len(),
+                    _ => 0,
+                },
             })
             .sum()
     }

@@ -62,7 +62,24 @@ fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
 /// bound is added the backends' own rounding ([`intersector_error`]).
 pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &Hit) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
-    let (p, p_error, mut ng, mut ns, uv) = match &shape.geometry {
+    let (p, p_error, mut ng, mut ns, uv) = local_geometry(&shape.geometry, ray, hit);
+    if shape.flip_normals {
+        ng = -ng;
+        ns = -ns;
+    }
+    Interaction {
+        point: SurfacePoint { p, p_error, n: ng },
+        shading: Frame::from_normal(ns),
+        uv,
+        wo,
+        shape: shape_index,
+    }
+}
+
+/// Position, error bound, geometric and shading normals (before
+/// `flip_normals`) and uv of `hit` on `geometry`, in the geometry's space.
+fn local_geometry(geometry: &Geometry, ray: &Ray, hit: &Hit) -> (Vec3, Vec3, Vec3, Vec3, Vec2) {
+    match geometry {
         Geometry::Mesh(m) => {
             let i = hit.prim_id as usize;
             let [p0, p1, p2] = triangle(m, i);
@@ -103,17 +120,26 @@ pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &H
             );
             (p, err, dir, dir, uv)
         }
-    };
-    if shape.flip_normals {
-        ng = -ng;
-        ns = -ns;
-    }
-    Interaction {
-        point: SurfacePoint { p, p_error, n: ng },
-        shading: Frame::from_normal(ns),
-        uv,
-        wo,
-        shape: shape_index,
+        Geometry::Cylinder(c) => {
+            let (p, err, n, uv) = c.surface_at(ray.at(hit.t));
+            (p, err, n, n, uv)
+        }
+        Geometry::Instance(inst) => {
+            // The ray in group space, exactly as the backends transform it
+            // (the same `t` applies in both spaces).
+            let local = Ray {
+                o: inst.to_object.transform_point3(ray.o),
+                d: inst.to_object.transform_vector3(ray.d),
+                ..*ray
+            };
+            let (p, err, ng, ns, uv) = local_geometry(&inst.child, &local, hit);
+            let (pw, ew) = inst.point_to_world(p, err);
+            let ngw = inst.normal_to_world(ng);
+            let nsw = inst.normal_to_world(ns);
+            let ngw = if ngw == Vec3::ZERO { Vec3::Z } else { ngw };
+            let nsw = if nsw == Vec3::ZERO { ngw } else { nsw };
+            (pw, ew, ngw, nsw, uv)
+        }
     }
 }
 
@@ -123,6 +149,9 @@ pub struct ShapeSampler {
     /// Triangle choice by area (meshes only).
     triangles: Option<Distribution1D>,
     area: f32,
+    /// For an instance: the sampler of its group-space geometry and the
+    /// instance's uniform scale (instances must be similarities to sample).
+    child: Option<(Box<ShapeSampler>, f32)>,
 }
 
 /// A point sampled on a shape, with the density of choosing it per unit area.
@@ -145,6 +174,7 @@ impl ShapeSampler {
                 Some(ShapeSampler {
                     triangles: Some(d),
                     area,
+                    child: None,
                 })
             }
             Geometry::Sphere { radius, .. } => {
@@ -152,6 +182,29 @@ impl ShapeSampler {
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
                     area,
+                    child: None,
+                })
+            }
+            Geometry::Cylinder(c) => {
+                let area = c.area();
+                (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
+                    triangles: None,
+                    area,
+                    child: None,
+                })
+            }
+            Geometry::Instance(inst) => {
+                // Uniform by area in world space only if the instance scales
+                // every direction alike (then areas scale by s^2); otherwise
+                // this shape cannot be sampled (nor carry an emitter).
+                let m = glam::Mat4::from(inst.to_world);
+                let s = super::transform::uniform_scale(&m)?;
+                let child = ShapeSampler::new(&inst.child)?;
+                let area = child.area * s * s;
+                (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
+                    triangles: None,
+                    area,
+                    child: Some((Box::new(child), s)),
                 })
             }
         }
@@ -165,7 +218,21 @@ impl ShapeSampler {
     /// A uniformly distributed point; the normal is on the front side of
     /// `shape` (after `flip_normals`).
     pub fn sample(&self, shape: &Shape, u_choice: f32, u: Vec2) -> AreaSample {
-        let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
+        let (p, err, mut n) = self.sample_geometry(&shape.geometry, u_choice, u);
+        if shape.flip_normals {
+            n = -n;
+        }
+        AreaSample {
+            point: SurfacePoint { p, p_error: err, n },
+            pdf_area: 1.0 / self.area,
+        }
+    }
+
+    /// Position, error bound and normal (before `flip_normals`) of a
+    /// uniformly distributed point on `geometry` (the one this sampler was
+    /// made for).
+    fn sample_geometry(&self, geometry: &Geometry, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
+        match (geometry, &self.triangles) {
             (Geometry::Mesh(m), Some(d)) => {
                 let (i, _, _) = d.sample(u_choice);
                 let [p0, p1, p2] = triangle(m, i);
@@ -182,14 +249,17 @@ impl ShapeSampler {
                 let err = gamma(5) * (dir * *radius).abs() + gamma(2) * (center.abs() + p.abs());
                 (p, err, dir)
             }
+            (Geometry::Cylinder(c), _) => c.sample(u),
+            (Geometry::Instance(inst), _) => {
+                let (child, _) = self
+                    .child
+                    .as_ref()
+                    .expect("instance samplers always hold the child's");
+                let cs = child.sample_geometry(&inst.child, u_choice, u);
+                let (p, err) = inst.point_to_world(cs.0, cs.1);
+                (p, err, inst.normal_to_world(cs.2))
+            }
             (Geometry::Mesh(_), None) => unreachable!("mesh samplers always hold a distribution"),
-        };
-        if shape.flip_normals {
-            n = -n;
-        }
-        AreaSample {
-            point: SurfacePoint { p, p_error: err, n },
-            pdf_area: 1.0 / self.area,
         }
     }
 }

@@ -20,6 +20,15 @@
 //!   is the watertight one of Woop, Benthin and Wald (2013) ([`primitives`]),
 //!   so rays through shared edges and vertices never leak.
 //!
+//! * **Cylinders and instances** are primitives of the tree like the others:
+//!   a cylinder record points into a table of [`Cylinder`]s (tested by
+//!   [`Cylinder::intersect`], the function Embree's user geometry calls too);
+//!   an instance record points into a table of `(world-to-group transform,
+//!   child tree)`, so the tree is two-level: the ray is transformed into the
+//!   group's space (the same `t` applies there) and the child's tree, built
+//!   once per group shape and shared through an [`Arc`] by every instance of
+//!   it, is traversed.
+//!
 //! The binary tree of the build is what the SAH optimises; the 4-wide form
 //! halves the number of dependent memory accesses per ray, which is what
 //! bounds traversal speed on scenes larger than the caches.
@@ -30,13 +39,17 @@ mod primitives;
 mod tests;
 mod traverse;
 
+use std::collections::HashMap;
 use std::fmt;
+use std::sync::Arc;
 
-use glam::{Vec3, Vec4};
+use glam::{Affine3A, Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::Accel;
 use crate::geometry::{gamma, Aabb, Hit, Ray};
+use crate::scene::cylinder::Cylinder;
+use crate::scene::instance::transform_bounds;
 use crate::scene::Geometry;
 use build::BuildPrim;
 use primitives::triangle_normal;
@@ -51,8 +64,16 @@ const MAX_DEPTH: u32 = 64;
 /// nearest back, so the stack never holds more than `3 k + 4` entries.
 const STACK_SIZE: usize = 3 * (MAX_DEPTH as usize / 2) + 1;
 
-/// Marks a sphere in [`Prim::geom`] (shape indices stay below 2^31).
+/// Marks a sphere in [`Prim::geom`] (shape indices stay below 2^29).
 const SPHERE_BIT: u32 = 1 << 31;
+/// Marks a cylinder in [`Prim::geom`]; [`Prim::prim`] indexes
+/// [`Bvh::cylinders`].
+const CYLINDER_BIT: u32 = 1 << 30;
+/// Marks an instance in [`Prim::geom`]; [`Prim::prim`] indexes
+/// [`Bvh::instances`].
+const INSTANCE_BIT: u32 = 1 << 29;
+/// All kind bits.
+const KIND_MASK: u32 = SPHERE_BIT | CYLINDER_BIT | INSTANCE_BIT;
 /// Marks an interior node in [`Node::meta`].
 const INTERIOR_BIT: u32 = 1 << 31;
 
@@ -147,7 +168,8 @@ impl Node4 {
 /// A primitive in leaf order: the data its test needs and its ids.
 ///
 /// Triangle: the three world-space vertices. Sphere (`geom & SPHERE_BIT`):
-/// `p0` = centre, `p1.x` = radius.
+/// `p0` = centre, `p1.x` = radius. Cylinder and instance: `prim` indexes
+/// their table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Prim {
     p0: Vec3,
@@ -213,6 +235,18 @@ pub struct Bvh {
     bounds: Aabb,
     prims: Vec<Prim>,
     max_depth: u32,
+    cylinders: Vec<Cylinder>,
+    instances: Vec<BvhInstance>,
+}
+
+/// An instance in the top-level tree: world to group space and the group
+/// shape's own tree (shared by all its instances).
+struct BvhInstance {
+    to_object: Affine3A,
+    /// Group space to world for normals: the transpose of `to_object`'s
+    /// linear part.
+    normal_matrix: glam::Mat3A,
+    child: Arc<Bvh>,
 }
 
 impl Bvh {
@@ -223,9 +257,12 @@ impl Bvh {
     /// geometric normal (zero area) and spheres with a non-positive or
     /// non-finite radius can never be hit and are left out.
     ///
+    /// Instances of the same group shape (the same [`Arc`]) share one child
+    /// tree.
+    ///
     /// # Panics
     ///
-    /// If there are 2^31 or more shapes or 2^32 or more primitives.
+    /// If there are 2^29 or more shapes or 2^32 or more primitives.
     pub fn build(shapes: &[&Geometry]) -> Bvh {
         Bvh::build_limited(shapes, MAX_DEPTH)
     }
@@ -233,10 +270,13 @@ impl Bvh {
     /// [`Bvh::build`] with binary leaves at depth below `limit` (tests use a
     /// small limit to exercise the median fallback that bounds the depth).
     fn build_limited(shapes: &[&Geometry], limit: u32) -> Bvh {
-        assert!(shapes.len() < SPHERE_BIT as usize, "bvh: too many shapes");
+        assert!(shapes.len() < INSTANCE_BIT as usize, "bvh: too many shapes");
         // Gather the valid primitives with their bounds and centroids.
         let mut refs: Vec<(u32, u32)> = Vec::new();
         let mut bprims: Vec<BuildPrim> = Vec::new();
+        let mut cylinders = Vec::new();
+        let mut instances = Vec::new();
+        let mut children: HashMap<*const Geometry, Arc<Bvh>> = HashMap::new();
         for (g, shape) in shapes.iter().enumerate() {
             match shape {
                 Geometry::Mesh(m) => {
@@ -256,6 +296,33 @@ impl Bvh {
                         push_prim(&mut refs, &mut bprims, g as u32 | SPHERE_BIT, 0, b);
                     }
                 }
+                Geometry::Cylinder(c) => {
+                    let b = c.bounds();
+                    if b.min.is_finite() && b.max.is_finite() {
+                        let i = cylinders.len() as u32;
+                        cylinders.push(*c);
+                        push_prim(&mut refs, &mut bprims, g as u32 | CYLINDER_BIT, i, b);
+                    }
+                }
+                Geometry::Instance(inst) => {
+                    let child = children
+                        .entry(Arc::as_ptr(&inst.child))
+                        .or_insert_with(|| Arc::new(Bvh::build_limited(&[&*inst.child], limit)))
+                        .clone();
+                    if child.prims.is_empty() {
+                        continue;
+                    }
+                    let b = transform_bounds(&inst.to_world, &child.bounds);
+                    if b.min.is_finite() && b.max.is_finite() {
+                        let i = instances.len() as u32;
+                        instances.push(BvhInstance {
+                            to_object: inst.to_object,
+                            normal_matrix: inst.to_object.matrix3.transpose(),
+                            child,
+                        });
+                        push_prim(&mut refs, &mut bprims, g as u32 | INSTANCE_BIT, i, b);
+                    }
+                }
             }
         }
 
@@ -266,8 +333,8 @@ impl Bvh {
             .par_iter()
             .map(|bp| {
                 let (geom, prim) = refs[bp.index as usize];
-                if geom & SPHERE_BIT != 0 {
-                    match shapes[(geom & !SPHERE_BIT) as usize] {
+                if geom & KIND_MASK != 0 {
+                    match shapes[(geom & !KIND_MASK) as usize] {
                         Geometry::Sphere { center, radius } => Prim {
                             p0: *center,
                             p1: Vec3::new(*radius, 0.0, 0.0),
@@ -275,7 +342,15 @@ impl Bvh {
                             geom,
                             prim: 0,
                         },
-                        Geometry::Mesh(_) => unreachable!("sphere reference to a mesh"),
+                        // The record's box centre is kept for `touch` and
+                        // the statistics only; the test uses the table.
+                        _ => Prim {
+                            p0: bp.centroid,
+                            p1: Vec3::ZERO,
+                            p2: Vec3::ZERO,
+                            geom,
+                            prim,
+                        },
                     }
                 } else {
                     let [p0, p1, p2] = mesh_triangle(shapes[geom as usize], prim)
@@ -297,6 +372,8 @@ impl Bvh {
             bounds: built.bounds,
             prims,
             max_depth: built.max_depth,
+            cylinders,
+            instances,
         }
     }
 
@@ -342,13 +419,33 @@ impl Bvh {
         s
     }
 
-    fn hit_record(&self, ray: &Ray, (i, t, u, v): Candidate) -> Hit {
+    fn hit_record(&self, ray: &Ray, (i, t, u, v, sub): Candidate) -> Hit {
         let p = &self.prims[i];
-        if p.geom & SPHERE_BIT != 0 {
+        if p.geom & INSTANCE_BIT != 0 {
+            let inst = &self.instances[p.prim as usize];
+            let local = inst.local_ray(ray);
+            let h = inst.child.hit_record(&local, (sub as usize, t, u, v, 0));
+            let n = Vec3::from(inst.normal_matrix * glam::Vec3A::from(h.ng)).normalize_or_zero();
+            Hit {
+                geom_id: p.geom & !KIND_MASK,
+                ng: if n == Vec3::ZERO { Vec3::Z } else { n },
+                ..h
+            }
+        } else if p.geom & CYLINDER_BIT != 0 {
+            let (_, _, n, _) = self.cylinders[p.prim as usize].surface_at(ray.at(t));
+            Hit {
+                t,
+                geom_id: p.geom & !KIND_MASK,
+                prim_id: 0,
+                u: 0.0,
+                v: 0.0,
+                ng: n,
+            }
+        } else if p.geom & SPHERE_BIT != 0 {
             let n = (ray.at(t) - p.p0).normalize_or_zero();
             Hit {
                 t,
-                geom_id: p.geom & !SPHERE_BIT,
+                geom_id: p.geom & !KIND_MASK,
                 prim_id: 0,
                 u: 0.0,
                 v: 0.0,
@@ -364,6 +461,19 @@ impl Bvh {
                 // Non-degenerate by construction.
                 ng: triangle_normal(p.p0, p.p1, p.p2).unwrap_or(Vec3::Z),
             }
+        }
+    }
+}
+
+impl BvhInstance {
+    /// The ray in group space (the same `t` range: the direction is not
+    /// normalised).
+    #[inline]
+    fn local_ray(&self, ray: &Ray) -> Ray {
+        Ray {
+            o: self.to_object.transform_point3(ray.o),
+            d: self.to_object.transform_vector3(ray.d),
+            ..*ray
         }
     }
 }

@@ -132,6 +132,8 @@ fn prim_hit(shapes: &[&Geometry], g: usize, i: usize, ray: &Ray, tmax: f32) -> O
                 ng: (ray.at(t) - *center).normalize(),
             })
         }
+        // Tested in tests/shapes.rs.
+        Geometry::Cylinder(_) | Geometry::Instance(_) => None,
     }
 }
 
@@ -629,6 +631,7 @@ fn t_range_is_inclusive_at_both_ends() {
         match g {
             Geometry::Mesh(_) => assert_eq!(beyond, None),
             Geometry::Sphere { .. } => assert!(beyond.unwrap() > t + 1.0),
+            Geometry::Cylinder(_) | Geometry::Instance(_) => {}
         }
         // An empty range never hits.
         assert!(bvh.intersect(&at(next_up(t), t)).is_none());
@@ -1005,6 +1008,7 @@ fn scaled(g: &Geometry, s: f32) -> Geometry {
             center: *center * s,
             radius: *radius * s,
         },
+        other => other.clone(),
     }
 }
 

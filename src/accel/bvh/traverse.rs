@@ -4,12 +4,16 @@
 use glam::{Vec3, Vec4};
 
 use super::primitives::{intersect_sphere, intersect_triangle, TriRay};
-use super::{robust_slack, Bvh, Node4, Prim, INTERIOR_BIT, SPHERE_BIT, STACK_SIZE};
+use super::{
+    robust_slack, Bvh, Node4, Prim, CYLINDER_BIT, INSTANCE_BIT, INTERIOR_BIT, KIND_MASK,
+    SPHERE_BIT, STACK_SIZE,
+};
 use crate::geometry::Ray;
 
 /// A hit before it becomes a [`crate::geometry::Hit`]: index of the
-/// primitive record, and `(t, u, v)`.
-pub(super) type Candidate = (usize, f32, f32, f32);
+/// primitive record, `(t, u, v)`, and for an instance the index of the
+/// primitive record in the child's tree (else 0).
+pub(super) type Candidate = (usize, f32, f32, f32, u32);
 
 /// Per-ray constants of the slab test, splatted across the four lanes.
 pub(super) struct BoxRay {
@@ -108,6 +112,35 @@ fn touch(nodes: &[Node4], prims: &[Prim], child: u32, meta: u32) -> u32 {
 }
 
 impl Bvh {
+    /// A cylinder or an instance record against the ray: `(t, u, v, sub)`.
+    /// Kept out of line: it is rare next to triangles, and an instance
+    /// traverses its child tree from here.
+    #[inline(never)]
+    fn other_prim<const ANY: bool>(
+        &self,
+        p: &Prim,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<(f32, f32, f32, u32)> {
+        if p.geom & CYLINDER_BIT != 0 {
+            self.cylinders[p.prim as usize]
+                .intersect(ray.o, ray.d, tmin, tmax)
+                .map(|t| (t, 0.0, 0.0, 0))
+        } else {
+            debug_assert!(p.geom & INSTANCE_BIT != 0);
+            let inst = &self.instances[p.prim as usize];
+            let local = Ray {
+                tmin,
+                tmax,
+                ..inst.local_ray(ray)
+            };
+            inst.child
+                .find::<ANY>(&local)
+                .map(|(i, t, u, v, _)| (t, u, v, i as u32))
+        }
+    }
+
     /// Closest hit, or with `ANY` the first hit found.
     #[inline]
     pub(super) fn find<const ANY: bool>(&self, ray: &Ray) -> Option<Candidate> {
@@ -156,14 +189,17 @@ impl Bvh {
                 let first = child as usize;
                 let leaf = &prims[first..first + meta as usize];
                 for (k, p) in leaf.iter().enumerate() {
-                    let hit = if p.geom & SPHERE_BIT == 0 {
+                    let hit = if p.geom & KIND_MASK == 0 {
                         intersect_triangle::<KZ>(tri, p.p0, p.p1, p.p2, tmin, tmax)
-                    } else {
+                            .map(|(t, u, v)| (t, u, v, 0))
+                    } else if p.geom & SPHERE_BIT != 0 {
                         intersect_sphere(ray.o, ray.d, p.p0, p.p1.x, tmin, tmax)
-                            .map(|t| (t, 0.0, 0.0))
+                            .map(|t| (t, 0.0, 0.0, 0))
+                    } else {
+                        self.other_prim::<ANY>(p, ray, tmin, tmax)
                     };
-                    if let Some((t, u, v)) = hit {
-                        best = Some((first + k, t, u, v));
+                    if let Some((t, u, v, sub)) = hit {
+                        best = Some((first + k, t, u, v, sub));
                         if ANY {
                             return best;
                         }
