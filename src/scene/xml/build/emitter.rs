@@ -1,0 +1,129 @@
+//! Emitters (top-level ones; `area` is read with its shape): one match arm
+//! per type in [`Builder::make_emitter`].
+
+use std::path::Path;
+
+use glam::{Mat4, Vec3};
+
+use super::super::super::{Emitter, SceneError};
+use super::super::params::Params;
+use super::Builder;
+
+impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    /// A top-level emitter. One match arm per emitter type.
+    pub(super) fn make_emitter(&mut self, o: usize) -> Result<Emitter, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let mut pr = Params::new(p, o);
+        let e = match obj.kind.as_str() {
+            "point" => {
+                let position = pr.point("position")?;
+                let to_world = pr.transform("to_world")?;
+                let intensity = pr.color("intensity", 1.0, None)?;
+                let position = match (position, to_world) {
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            obj.node,
+                            "point emitter: only one of the parameters 'position' and 'to_world' can be specified",
+                        ))
+                    }
+                    (Some(p), None) => p,
+                    (None, Some(m)) => m.transform_point3(Vec3::ZERO),
+                    (None, None) => Vec3::ZERO,
+                };
+                Emitter::Point {
+                    position,
+                    intensity,
+                }
+            }
+            "constant" => Emitter::Constant {
+                radiance: pr.color("radiance", 1.0, None)?,
+            },
+            "spot" => {
+                let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                let intensity = pr.color("intensity", 1.0, None)?;
+                let cutoff = pr.float("cutoff_angle")?.unwrap_or(20.0);
+                let beam = pr.float("beam_width")?.unwrap_or(cutoff * 0.75);
+                if !(cutoff > 0.0 && cutoff <= 90.0 && beam > 0.0 && beam <= cutoff) {
+                    return Err(self.err(
+                        obj.node,
+                        format!(
+                            "spot emitter: need 0 < beam_width <= cutoff_angle <= 90 degrees, got beam_width={beam}, cutoff_angle={cutoff}"
+                        ),
+                    ));
+                }
+                if !to_world.is_finite() || to_world.determinant().abs() < 1e-30 {
+                    return Err(self.err(obj.node, "spot emitter: to_world is singular or not finite"));
+                }
+                Emitter::Spot {
+                    to_world,
+                    intensity,
+                    cutoff_angle: (cutoff as f32).to_radians(),
+                    beam_width: (beam as f32).to_radians(),
+                }
+            }
+            "directional" => {
+                let dir = pr.point("direction")?;
+                let to_world = pr.transform("to_world")?;
+                let irradiance = pr.color("irradiance", 1.0, None)?;
+                let d = match (dir, to_world) {
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            obj.node,
+                            "directional emitter: only one of 'direction' and 'to_world' can be specified",
+                        ))
+                    }
+                    (Some(d), None) => d,
+                    (None, Some(m)) => m.transform_vector3(Vec3::Z),
+                    (None, None) => Vec3::Z,
+                };
+                let d = d.normalize_or_zero();
+                if d == Vec3::ZERO || !d.is_finite() {
+                    return Err(self.err(obj.node, "directional emitter: the direction must be a non-zero vector"));
+                }
+                Emitter::Directional {
+                    direction: d,
+                    irradiance,
+                }
+            }
+            "envmap" => {
+                let filename_node = pr.node("filename");
+                let filename = pr.string("filename")?.ok_or_else(|| {
+                    self.err(obj.node, "envmap emitter needs <string name=\"filename\" value=\"...\"/>")
+                })?;
+                let scale = pr.float("scale")?.unwrap_or(1.0);
+                if !(scale >= 0.0 && scale.is_finite()) {
+                    return Err(self.err(obj.node, format!("envmap emitter: scale must be finite and >= 0, got {scale}")));
+                }
+                let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                if !to_world.is_finite() || to_world.determinant().abs() < 1e-30 {
+                    return Err(self.err(obj.node, "envmap emitter: to_world is singular or not finite"));
+                }
+                let path = Path::new(&filename);
+                let path = if path.is_absolute() { path.to_path_buf() } else { self.base_dir.join(path) };
+                let image = crate::scene::light::load_envmap(&path)
+                    .map_err(|e| self.err(filename_node, format!("envmap emitter: {e}")))?;
+                Emitter::Envmap {
+                    image: std::sync::Arc::new(image),
+                    scale: scale as f32,
+                    to_world,
+                }
+            }
+            "area" => {
+                return Err(self.err(
+                    obj.node,
+                    "an area emitter must be nested inside the <shape> that emits",
+                ))
+            }
+            other => {
+                return Err(self.err(
+                    obj.node,
+                    format!("unsupported emitter type '{other}'; supported: point, spot, directional, constant, envmap, area (inside a shape)"),
+                ))
+            }
+        };
+        pr.finish()?;
+        self.no_children(o)?;
+        Ok(e)
+    }
+}

@@ -1,0 +1,145 @@
+//! Pass 3, build: turn the linked objects into the renderer's [`Scene`].
+//! Each plugin queries the parameters it knows; any parameter left over is an
+//! error (Mitsuba's "unreferenced property" rule), as is any plugin type
+//! outside the subset. One file per plugin kind; adding a plugin type is one
+//! match arm in the `make_*` function of its kind's file.
+
+mod bsdf;
+mod emitter;
+mod film;
+mod integrator;
+mod rfilter;
+mod sampler;
+mod sensor;
+mod shape;
+mod texture;
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use roxmltree::Node;
+
+use super::super::texture::Texture;
+use super::super::{Bsdf, Emitter, Scene, SceneError, Shape};
+use super::link::Parsed;
+use super::params::Params;
+use super::parse::{describe, ChildKind, Tag};
+
+pub(super) struct Builder<'p, 'a, 'i> {
+    pub(super) p: &'p Parsed<'a, 'i>,
+    pub(super) base_dir: PathBuf,
+    pub(super) shapes: Vec<Shape>,
+    pub(super) bsdfs: Vec<Bsdf>,
+    pub(super) emitters: Vec<Emitter>,
+    /// Object index -> index in `bsdfs`, so a referenced BSDF is built once.
+    pub(super) bsdf_cache: HashMap<usize, usize>,
+    pub(super) default_bsdf: Option<usize>,
+    /// Object index -> texture, so a referenced image is decoded once.
+    pub(super) textures: HashMap<usize, Texture>,
+}
+
+impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    pub(super) fn err(&self, node: Node, msg: impl Into<String>) -> SceneError {
+        self.p.err(node, msg)
+    }
+
+    /// Error unless the object has no nested objects or references.
+    pub(super) fn no_children(&self, o: usize) -> Result<(), SceneError> {
+        let obj = &self.p.objects[o];
+        if let Some(c) = obj.children.first() {
+            return Err(self.err(
+                c.node,
+                format!(
+                    "{} cannot contain {} in this subset",
+                    describe(obj.node),
+                    describe(c.node)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    pub(super) fn build(&mut self, root: usize) -> Result<Scene, SceneError> {
+        let p = self.p;
+        let scene = &p.objects[root];
+        Params::new(p, root).finish()?;
+        let mut sensor = None;
+        let mut integrator = None;
+        let mut have_env = false;
+        for child in &scene.children {
+            let c = match child.kind {
+                ChildKind::Nested(c) => c,
+                ChildKind::Ref(_) => {
+                    return Err(self.err(
+                        child.node,
+                        "<ref> at the top level of the scene is not supported; refer to BSDFs from inside a <shape>",
+                    ))
+                }
+            };
+            let obj = &p.objects[c];
+            match obj.tag {
+                Tag::Shape => self.build_shape(c)?,
+                // Built (and so checked) even if nothing refers to it, as in
+                // Mitsuba.
+                Tag::Bsdf => {
+                    self.bsdf_index(c)?;
+                }
+                Tag::Emitter => {
+                    let e = self.make_emitter(c)?;
+                    if matches!(e, Emitter::Constant { .. } | Emitter::Envmap { .. }) {
+                        if have_env {
+                            return Err(self.err(
+                                obj.node,
+                                "only one environment emitter can be specified per scene",
+                            ));
+                        }
+                        have_env = true;
+                    }
+                    self.emitters.push(e);
+                }
+                Tag::Sensor => {
+                    if sensor.is_some() {
+                        return Err(self.err(
+                            obj.node,
+                            "more than one <sensor>: this renderer supports a single camera",
+                        ));
+                    }
+                    sensor = Some(self.make_sensor(c)?);
+                }
+                Tag::Integrator => {
+                    if integrator.is_some() {
+                        return Err(
+                            self.err(obj.node, "only one integrator can be specified per scene")
+                        );
+                    }
+                    integrator = Some(self.make_integrator(c)?);
+                }
+                Tag::Film | Tag::Sampler | Tag::RFilter => {
+                    return Err(self.err(
+                        obj.node,
+                        format!("<{}> must be nested inside a <sensor>", obj.tag.name()),
+                    ))
+                }
+                // Built (and so checked) even if nothing refers to it.
+                Tag::Texture => {
+                    self.texture(c)?;
+                }
+                Tag::Scene => {}
+            }
+        }
+        let (camera, film, sampler) = match sensor {
+            Some(s) => s,
+            None => self.default_sensor(scene.node)?,
+        };
+        Ok(Scene {
+            shapes: std::mem::take(&mut self.shapes),
+            bsdfs: std::mem::take(&mut self.bsdfs),
+            emitters: std::mem::take(&mut self.emitters),
+            camera,
+            film,
+            sampler,
+            integrator: integrator.unwrap_or_default(),
+            source: None,
+        })
+    }
+}

@@ -1,0 +1,163 @@
+//! Sensors (with their nested film and sampler), and Mitsuba's default
+//! camera for a scene without one.
+
+use glam::{Mat4, Vec3};
+use roxmltree::Node;
+
+use super::super::super::camera::FovAxis;
+use super::super::super::{Camera, Film, SamplerSpec, SceneError};
+use super::super::params::Params;
+use super::super::parse::{describe, ChildKind, Tag};
+use super::super::DEFAULT_FILM;
+use super::Builder;
+use crate::geometry::Aabb;
+
+impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    pub(super) fn make_sensor(
+        &mut self,
+        o: usize,
+    ) -> Result<(Camera, Film, SamplerSpec), SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        if obj.kind != "perspective" {
+            return Err(self.err(
+                obj.node,
+                format!(
+                    "unsupported sensor type '{}'; supported: perspective",
+                    obj.kind
+                ),
+            ));
+        }
+        let mut film = None;
+        let mut sampler = None;
+        for child in &obj.children {
+            let t = match child.kind {
+                ChildKind::Nested(t) => t,
+                ChildKind::Ref(_) => {
+                    return Err(self.err(child.node, "<ref> inside a <sensor> is not supported"))
+                }
+            };
+            match p.objects[t].tag {
+                Tag::Film if film.is_none() => film = Some(self.make_film(t)?),
+                Tag::Sampler if sampler.is_none() => sampler = Some(self.make_sampler(t)?),
+                Tag::Film | Tag::Sampler => {
+                    return Err(self.err(
+                        child.node,
+                        format!("more than one {} in the sensor", describe(child.node)),
+                    ))
+                }
+                tag => {
+                    return Err(self.err(
+                        child.node,
+                        format!("<{}> cannot be nested inside a <sensor>", tag.name()),
+                    ))
+                }
+            }
+        }
+        let film = film.unwrap_or(DEFAULT_FILM);
+        let sampler = sampler.unwrap_or_default();
+
+        let mut pr = Params::new(p, o);
+        let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        let near = pr.float("near_clip")?.unwrap_or(1e-2);
+        let far = pr.float("far_clip")?.unwrap_or(1e4);
+        // Read by Mitsuba's projective cameras (depth of field is thinlens'),
+        // so accepted and ignored.
+        let _ = pr.float("focus_distance")?;
+        let fov = pr.float("fov")?;
+        let fov_node = pr.node("fov");
+        let (fov_deg, axis) = match fov {
+            Some(f) => {
+                if pr.has("focal_length") {
+                    return Err(self.err(
+                        obj.node,
+                        "please specify either a focal length ('focal_length') or a field of view ('fov'), not both",
+                    ));
+                }
+                let axis_s = pr.string("fov_axis")?.unwrap_or_else(|| "x".into());
+                let axis = FovAxis::parse(&axis_s.to_ascii_lowercase()).ok_or_else(|| {
+                    self.err(
+                        pr.node("fov_axis"),
+                        format!("fov_axis must be one of x, y, diagonal, smaller, larger; got '{axis_s}'"),
+                    )
+                })?;
+                (f, axis)
+            }
+            None => {
+                if pr.has("fov_axis") {
+                    return Err(self.err(
+                        pr.node("fov_axis"),
+                        "fov_axis is only meaningful together with fov (without fov, the focal_length, default 50mm, sets the diagonal field of view)",
+                    ));
+                }
+                // Mitsuba: a 35 mm-equivalent focal length (default 50mm)
+                // sets the diagonal field of view.
+                let s = pr.string("focal_length")?.unwrap_or_else(|| "50mm".into());
+                let num = s.trim().strip_suffix("mm").unwrap_or(s.trim());
+                let f: f64 = num.trim().parse().ok().filter(|f: &f64| *f > 0.0 && f.is_finite()).ok_or_else(|| {
+                    self.err(
+                        pr.node("focal_length"),
+                        format!("could not parse the focal length \"{s}\" (expected a positive number of millimetres, e.g. \"50mm\")"),
+                    )
+                })?;
+                let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
+                (
+                    2.0 * (diag / (2.0 * f)).atan().to_degrees(),
+                    FovAxis::Diagonal,
+                )
+            }
+        };
+        pr.finish()?;
+        let camera = Camera::new(
+            to_world,
+            fov_deg as f32,
+            axis,
+            film.width,
+            film.height,
+            near as f32,
+            far as f32,
+        )
+        .map_err(|e| self.err(if fov.is_some() { fov_node } else { obj.node }, e))?;
+        Ok((camera, film, sampler))
+    }
+
+    /// Mitsuba's camera for a scene without a sensor: 45 degrees about x,
+    /// placed on the -z side of the scene's bounding box so that it sees all
+    /// of it, looking along +z.
+    pub(super) fn default_sensor(
+        &self,
+        node: Node,
+    ) -> Result<(Camera, Film, SamplerSpec), SceneError> {
+        let film = DEFAULT_FILM;
+        let bounds = self
+            .shapes
+            .iter()
+            .fold(Aabb::EMPTY, |b, s| b.union(&s.geometry.bounds()));
+        let fov = 45.0f32;
+        let (to_world, near, far) = {
+            let ext = bounds.extent().max_element();
+            let distance = ext / (2.0 * (fov * 0.5).to_radians().tan());
+            if !bounds.is_empty() && distance > 0.0 && distance.is_finite() {
+                let c = bounds.center();
+                (
+                    Mat4::from_translation(Vec3::new(c.x, c.y, bounds.min.z - distance)),
+                    distance / 100.0,
+                    ext * 5.0 + distance,
+                )
+            } else {
+                (Mat4::IDENTITY, 1e-2, 1e4)
+            }
+        };
+        let camera = Camera::new(
+            to_world,
+            fov,
+            FovAxis::X,
+            film.width,
+            film.height,
+            near,
+            far,
+        )
+        .map_err(|e| self.err(node, format!("default camera: {e}")))?;
+        Ok((camera, film, SamplerSpec::default()))
+    }
+}

@@ -1,0 +1,117 @@
+//! Textures: colour parameters that may be a value or a nested/referenced
+//! `<texture>`, and the texture plugins ([`Builder::texture`]).
+
+use std::path::Path;
+
+use super::super::super::texture::{Bitmap, FilterType, Texture, WrapMode};
+use super::super::super::SceneError;
+use super::super::params::Params;
+use super::super::parse::{describe, position, Tag};
+use super::Builder;
+
+impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    /// A colour parameter of object `o`: an `<rgb>`/`<float>`/`<spectrum>`
+    /// value (range-checked as [`Params::color`] does), or a nested or
+    /// referenced `<texture>` whose `name` is the parameter's, or `default`.
+    pub(super) fn color_texture(
+        &mut self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        used: &mut [bool],
+        name: &'static str,
+        default: f32,
+        max: Option<f32>,
+    ) -> Result<Texture, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let child = obj
+            .children
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.name.as_deref() == Some(name));
+        let Some((i, child)) = child else {
+            return Ok(Texture::Constant(pr.color(name, default, max)?));
+        };
+        if pr.has(name) {
+            let (l, c) = position(p.doc, pr.node(name));
+            return Err(self.err(
+                child.node,
+                format!("parameter \"{name}\" is specified twice (first at line {l}, col {c})"),
+            ));
+        }
+        pr.known.push(name);
+        let t = p.target(child)?;
+        let tobj = &p.objects[t];
+        if tobj.tag != Tag::Texture {
+            return Err(self.err(
+                child.node,
+                format!(
+                    "parameter '{name}' of {} must be a colour or a <texture>, found {}",
+                    pr.what(),
+                    describe(tobj.node)
+                ),
+            ));
+        }
+        used[i] = true;
+        self.texture(t)
+    }
+
+    /// A `<texture>` object, decoded once however often it is referenced.
+    pub(super) fn texture(&mut self, t: usize) -> Result<Texture, SceneError> {
+        if let Some(tex) = self.textures.get(&t) {
+            return Ok(tex.clone());
+        }
+        let p = self.p;
+        let obj = &p.objects[t];
+        if obj.kind != "bitmap" {
+            return Err(self.err(
+                obj.node,
+                format!("unsupported texture type '{}'; supported: bitmap", obj.kind),
+            ));
+        }
+        let mut pr = Params::new(p, t);
+        let filename = pr.string("filename")?.ok_or_else(|| {
+            self.err(
+                obj.node,
+                "texture type 'bitmap' needs <string name=\"filename\" value=\"...\"/>",
+            )
+        })?;
+        let filename_node = pr.node("filename");
+        let filter = match pr.string("filter_type")? {
+            None => FilterType::Bilinear,
+            Some(s) => FilterType::parse(&s).map_err(|e| {
+                self.err(
+                    pr.node("filter_type"),
+                    format!("texture type 'bitmap': {e}"),
+                )
+            })?,
+        };
+        let wrap = match pr.string("wrap_mode")? {
+            None => WrapMode::Repeat,
+            Some(s) => WrapMode::parse(&s).map_err(|e| {
+                self.err(pr.node("wrap_mode"), format!("texture type 'bitmap': {e}"))
+            })?,
+        };
+        let raw = pr.boolean("raw", false)?;
+        pr.finish()?;
+        self.no_children(t)?;
+        let path = Path::new(&filename);
+        let path = if path.is_absolute() {
+            path.to_path_buf()
+        } else {
+            self.base_dir.join(path)
+        };
+        let bitmap = Bitmap::load(&path, raw, filter, wrap).map_err(|e| {
+            self.err(
+                filename_node,
+                format!(
+                    "texture type 'bitmap': cannot load image '{}': {e}",
+                    path.display()
+                ),
+            )
+        })?;
+        let tex = Texture::Bitmap(std::sync::Arc::new(bitmap));
+        self.textures.insert(t, tex.clone());
+        Ok(tex)
+    }
+}

@@ -1,0 +1,116 @@
+//! The Mitsuba 3 XML reader for the subset documented in `scenes/README.md`.
+//!
+//! Loading runs in three passes, as Mitsuba's own loader does:
+//!
+//! 1. **Parse**: walk the document in order, substituting `$name` parameters
+//!    (caller defines first, then `<default>`s as they are met), and turn every
+//!    object tag (`shape`, `bsdf`, ...) into an [`Obj`] holding its typed
+//!    parameters, nested objects and `<ref>`s. Value tags and transforms are
+//!    fully parsed and checked here, so their errors carry their own position.
+//! 2. **Link**: resolve every `<ref id>` and reject unknown ids and reference
+//!    cycles.
+//! 3. **Build**: turn the objects into the renderer's [`Scene`]. Each plugin
+//!    queries the parameters it knows; any parameter left over is an error
+//!    (Mitsuba's "unreferenced property" rule), as is any plugin type outside
+//!    the subset. Adding a plugin type is one match arm in the `make_*`
+//!    function of its kind.
+//!
+//! One module per pass (`parse`, `link`, `params` for the build pass's typed
+//! parameter access) and, under `build/`, one file per plugin kind.
+
+mod build;
+mod link;
+mod params;
+mod parse;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use roxmltree::Document;
+
+use super::{Film, Scene, SceneError};
+use build::Builder;
+use link::Parsed;
+use parse::Parser;
+
+/// Largest film accepted, in pixels (2^28: a 16384 x 16384 image).
+pub const MAX_FILM_PIXELS: u64 = 1 << 28;
+/// Mitsuba's `hdrfilm` default size.
+pub const DEFAULT_FILM: Film = Film {
+    width: 768,
+    height: 576,
+};
+/// Deepest element nesting accepted (real scenes need fewer than 10 levels).
+pub(super) const MAX_DEPTH: usize = 64;
+
+/// Read a scene file, with `-D name=value` substitutions.
+pub fn load_scene(path: &Path, defines: &[(String, String)]) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: Some(path.to_path_buf()),
+        line: None,
+        column: None,
+        message: format!("cannot read scene file: {e}"),
+    })?;
+    let base = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    load(&text, base, defines, Some(path))
+}
+
+/// Read a scene from a string; relative mesh paths resolve against `base_dir`.
+pub fn load_scene_str(
+    text: &str,
+    base_dir: &Path,
+    defines: &[(String, String)],
+) -> Result<Scene, SceneError> {
+    load(text, base_dir, defines, None)
+}
+
+fn load(
+    text: &str,
+    base_dir: &Path,
+    defines: &[(String, String)],
+    file: Option<&Path>,
+) -> Result<Scene, SceneError> {
+    let doc = Document::parse(text).map_err(|e| {
+        let pos = e.pos();
+        SceneError {
+            file: file.map(Path::to_path_buf),
+            line: Some(pos.row),
+            column: Some(pos.col),
+            message: format!("malformed XML: {e}"),
+        }
+    })?;
+    let mut parser = Parser {
+        doc: &doc,
+        file: file.map(Path::to_path_buf),
+        params: defines.to_vec(),
+        objects: Vec::new(),
+        ids: HashMap::new(),
+    };
+    let root = parser.parse_root()?;
+    let parsed = Parsed {
+        doc: &doc,
+        file: parser.file,
+        objects: parser.objects,
+        ids: parser.ids,
+    };
+    parsed.link()?;
+    let mut b = Builder {
+        p: &parsed,
+        base_dir: base_dir.to_path_buf(),
+        shapes: Vec::new(),
+        bsdfs: Vec::new(),
+        emitters: Vec::new(),
+        bsdf_cache: HashMap::new(),
+        default_bsdf: None,
+        textures: HashMap::new(),
+    };
+    let mut scene = b.build(root)?;
+    scene.source = file.map(Path::to_path_buf);
+    Ok(scene)
+}
+
+#[cfg(test)]
+mod tests;

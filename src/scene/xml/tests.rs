@@ -1,0 +1,424 @@
+//! Unit tests of the XML reader.
+
+use std::path::Path;
+
+use glam::{Mat4, Vec3};
+
+use super::*;
+use crate::scene::{
+    mesh_io, Bsdf, Emitter, Geometry, IntegratorSpec, SamplerSpec, TriangleMesh, Value,
+};
+
+fn load(xml: &str) -> Result<Scene, SceneError> {
+    load_scene_str(xml, Path::new("."), &[])
+}
+
+fn scene(body: &str) -> String {
+    format!("<scene version=\"3.0.0\">\n{body}\n</scene>")
+}
+
+fn mesh(s: &Scene, i: usize) -> &TriangleMesh {
+    match &s.shapes[i].geometry {
+        Geometry::Mesh(m) => m,
+        g => panic!("not a mesh: {g:?}"),
+    }
+}
+
+#[test]
+fn transform_children_apply_in_document_order() {
+    let s = load(&scene(
+        r#"<shape type="rectangle"><transform name="to_world">
+            <translate x="1"/>
+            <scale value="2"/>
+        </transform></shape>"#,
+    ))
+    .unwrap();
+    // translate first, then scale: (-1,-1,0) -> (0,-1,0) -> (0,-2,0).
+    assert_eq!(mesh(&s, 0).positions[0], Vec3::new(0.0, -2.0, 0.0));
+    let s = load(&scene(
+        r#"<shape type="rectangle"><transform name="to_world">
+            <scale value="2"/>
+            <translate x="1"/>
+        </transform></shape>"#,
+    ))
+    .unwrap();
+    assert_eq!(mesh(&s, 0).positions[0], Vec3::new(-1.0, -2.0, 0.0));
+}
+
+#[test]
+fn rotate_then_translate_and_matrix() {
+    let s = load(&scene(
+        r#"<shape type="rectangle"><transform name="to_world">
+            <rotate value="0, 0, 1" angle="90"/>
+            <translate value="10 0 0"/>
+            <matrix value="1 0 0 0  0 1 0 0  0 0 1 5  0 0 0 1"/>
+        </transform></shape>"#,
+    ))
+    .unwrap();
+    // (1,-1,0) rotated 90 degrees about z -> (1,1,0); +10 x; +5 z.
+    let p = mesh(&s, 0).positions[1];
+    assert!(p.abs_diff_eq(Vec3::new(11.0, 1.0, 5.0), 1e-5), "{p}");
+}
+
+#[test]
+fn sensor_lookat_matches_mitsuba() {
+    let s = load(&scene(
+        r#"<sensor type="perspective">
+            <float name="fov" value="45"/>
+            <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+            <film type="hdrfilm"><integer name="width" value="64"/><integer name="height" value="32"/></film>
+        </sensor>"#,
+    ))
+    .unwrap();
+    let m = s.camera.to_world;
+    assert!(m.x_axis.truncate().abs_diff_eq(-Vec3::X, 1e-6));
+    assert!(m.y_axis.truncate().abs_diff_eq(Vec3::Y, 1e-6));
+    assert!(m.z_axis.truncate().abs_diff_eq(-Vec3::Z, 1e-6));
+    assert_eq!(m.w_axis.truncate(), Vec3::new(0.0, 0.0, 5.0));
+    assert_eq!(
+        s.film,
+        Film {
+            width: 64,
+            height: 32
+        }
+    );
+    assert!((s.camera.tan_half_x - (22.5f32).to_radians().tan()).abs() < 1e-6);
+}
+
+#[test]
+fn default_substitution_and_define_override() {
+    let xml = scene(
+        r#"<default name="spp" value="8"/>
+           <default name="w" value="20"/>
+           <sensor type="perspective"><float name="fov" value="30"/>
+             <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
+             <film type="hdrfilm"><integer name="width" value="$w"/><integer name="height" value="1$w"/></film>
+           </sensor>"#,
+    );
+    let s = load(&xml).unwrap();
+    assert_eq!(s.sampler.sample_count, 8);
+    assert_eq!(
+        s.film,
+        Film {
+            width: 20,
+            height: 120
+        }
+    );
+    let defines = vec![("spp".to_string(), "64".to_string())];
+    let s = load_scene_str(&xml, Path::new("."), &defines).unwrap();
+    assert_eq!(s.sampler.sample_count, 64);
+    assert_eq!(s.film.width, 20);
+    // Undefined parameter.
+    let e = load(&scene(
+        r#"<integrator type="path"><integer name="max_depth" value="$depth"/></integrator>"#,
+    ))
+    .unwrap_err();
+    assert!(e.message.contains("undefined parameter"), "{e}");
+    assert_eq!(e.line, Some(2));
+}
+
+#[test]
+fn longest_parameter_name_wins() {
+    let xml = scene(
+        r#"<default name="a" value="1"/><default name="ab" value="7"/>
+           <integrator type="path"><integer name="max_depth" value="$ab"/></integrator>"#,
+    );
+    let s = load(&xml).unwrap();
+    assert_eq!(
+        s.integrator.props.get("max_depth"),
+        Some(&Value::Integer(7))
+    );
+}
+
+#[test]
+fn area_light_rectangle_faces_down_in_cornell_box() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.xml");
+    let s = load_scene(&path, &[]).unwrap();
+    let lights: Vec<_> = s
+        .emitters
+        .iter()
+        .filter_map(|e| match e {
+            Emitter::Area { shape, radiance } => Some((*shape, *radiance)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(lights.len(), 1);
+    let (li, radiance) = lights[0];
+    assert_eq!(radiance, Vec3::new(17.0, 12.0, 4.0));
+    let light = &s.shapes[li];
+    let m = mesh(&s, li);
+    let room = s.bounds();
+    for t in &m.indices {
+        let [a, b, c] = t.map(|i| m.positions[i as usize]);
+        let mut n = (b - a).cross(c - a).normalize();
+        if light.flip_normals {
+            n = -n;
+        }
+        assert!(n.abs_diff_eq(-Vec3::Y, 1e-5), "light normal {n}");
+        // Just under the ceiling, inside the room.
+        assert!(a.y < room.max.y && a.y > room.max.y - 0.1, "{a}");
+    }
+    assert_eq!(
+        s.film,
+        Film {
+            width: 256,
+            height: 256
+        }
+    );
+    assert_eq!(s.sampler.sample_count, 16);
+    assert_eq!(s.integrator.kind, "direct");
+    // The camera sees the light's front? It looks at the box from +z.
+    assert!(s.camera.position().z > room.max.z);
+}
+
+#[test]
+fn cornell_box_surfaces_face_the_room() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.xml");
+    let s = load_scene(&path, &[]).unwrap();
+    assert_eq!(s.shapes.len(), 8);
+    for (i, shape) in s.shapes.iter().enumerate() {
+        let m = mesh(&s, i);
+        let b = shape.geometry.bounds();
+        assert!(
+            b.min.cmpge(Vec3::splat(-1.0 - 1e-5)).all()
+                && b.max.cmple(Vec3::splat(1.0 + 1e-5)).all()
+        );
+        let is_box = shape.name.ends_with("_box");
+        if is_box {
+            // Standing on the floor.
+            assert!((b.min.y + 1.0).abs() < 1e-5, "{}: {b:?}", shape.name);
+        }
+        for t in &m.indices {
+            let [a, bb, c] = t.map(|i| m.positions[i as usize]);
+            let n = (bb - a).cross(c - a);
+            let centroid = (a + bb + c) / 3.0;
+            let towards = if is_box {
+                centroid - b.center()
+            } else {
+                -centroid
+            };
+            assert!(n.dot(towards) > 0.0, "{} faces the wrong way", shape.name);
+        }
+    }
+}
+
+#[test]
+fn shipped_meshes_are_wound_outward() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/meshes");
+    let torus = mesh_io::load_obj(&dir.join("torus.obj"), true).unwrap();
+    let ns = torus.normals.as_ref().unwrap();
+    for t in &torus.indices {
+        let [a, b, c] = t.map(|i| torus.positions[i as usize]);
+        assert!((b - a).cross(c - a).dot(ns[t[0] as usize]) > 0.0);
+    }
+    let blob = mesh_io::load_ply(&dir.join("blob.ply")).unwrap();
+    assert_eq!(blob.indices.len(), 5120);
+    for t in &blob.indices {
+        let [a, b, c] = t.map(|i| blob.positions[i as usize]);
+        assert!((b - a).cross(c - a).dot(a + b + c) > 0.0);
+    }
+    for f in ["torus.obj", "blob.ply"] {
+        assert!(std::fs::metadata(dir.join(f)).unwrap().len() < 500_000);
+    }
+}
+
+#[test]
+fn shipped_scenes_load() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    for f in ["cornell-box.xml", "obj-scene.xml", "ply-scene.xml"] {
+        let s = load_scene(&dir.join(f), &[]).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            s.emitters.iter().any(|e| matches!(e, Emitter::Area { .. })),
+            "{f}"
+        );
+        assert!(s.triangle_count() > 0, "{f}");
+    }
+}
+
+#[test]
+fn bsdf_refs_are_shared_and_default_bsdf() {
+    let s = load(&scene(
+        r#"<bsdf type="diffuse" id="red"><rgb name="reflectance" value="0.8, 0.1, 0.1"/></bsdf>
+           <shape type="cube"><ref id="red"/></shape>
+           <shape type="rectangle"><ref name="bsdf" id="red"/></shape>
+           <shape type="disk"><bsdf type="diffuse" id="inner"><float name="reflectance" value="0.25"/></bsdf></shape>
+           <shape type="sphere"><ref id="inner"/></shape>
+           <shape type="sphere"/>"#,
+    ))
+    .unwrap();
+    assert_eq!(s.shapes[0].bsdf, s.shapes[1].bsdf);
+    assert_eq!(
+        s.bsdfs[s.shapes[0].bsdf],
+        Bsdf::diffuse(Vec3::new(0.8, 0.1, 0.1))
+    );
+    assert_eq!(s.shapes[2].bsdf, s.shapes[3].bsdf);
+    assert_eq!(s.bsdfs[s.shapes[4].bsdf], Bsdf::diffuse(Vec3::splat(0.5)));
+    assert_eq!(s.shapes[4].name, "sphere@7");
+}
+
+#[test]
+fn sphere_from_to_world() {
+    let s = load(&scene(
+        r#"<shape type="sphere" id="ball"><float name="radius" value="0.5"/><point name="center" x="1"/>
+             <transform name="to_world"><scale value="2"/><rotate y="1" angle="30"/><translate value="0 3 0"/></transform>
+             <boolean name="flip_normals" value="true"/></shape>"#,
+    ))
+    .unwrap();
+    match s.shapes[0].geometry {
+        Geometry::Sphere { center, radius } => {
+            let expected = Mat4::from_translation(Vec3::new(0.0, 3.0, 0.0))
+                * Mat4::from_rotation_y(30f32.to_radians())
+                * Vec3::new(2.0, 0.0, 0.0).extend(1.0);
+            assert!(center.abs_diff_eq(expected.truncate(), 1e-5), "{center}");
+            assert!((radius - 1.0).abs() < 1e-6);
+        }
+        _ => panic!(),
+    }
+    assert!(s.shapes[0].flip_normals);
+    assert_eq!(s.shapes[0].name, "ball");
+    let e = load(&scene(
+        r#"<shape type="sphere"><transform name="to_world"><scale x="1" y="2" z="1"/></transform></shape>"#,
+    ))
+    .unwrap_err();
+    assert!(e.message.contains("similarity"), "{e}");
+}
+
+#[test]
+fn mirrored_rectangle_keeps_mitsuba_normal() {
+    // scale z by -1 leaves the plane in place but Mitsuba's analytic
+    // normal (inverse transpose of +z) becomes -z.
+    let s = load(&scene(
+        r#"<shape type="rectangle"><transform name="to_world"><scale z="-1"/></transform></shape>"#,
+    ))
+    .unwrap();
+    let m = mesh(&s, 0);
+    let [a, b, c] = m.indices[0].map(|i| m.positions[i as usize]);
+    assert!((b - a).cross(c - a).normalize().abs_diff_eq(-Vec3::Z, 1e-6));
+}
+
+#[test]
+fn emitters_and_integrator_props() {
+    let s = load(&scene(
+        r#"<emitter type="point"><point name="position" value="1, 2, 3"/><rgb name="intensity" value="5"/></emitter>
+           <emitter type="point"><transform name="to_world"><translate y="4"/></transform></emitter>
+           <emitter type="constant"><spectrum name="radiance" value="0.25"/></emitter>
+           <integrator type="photon_mapping"><integer name="photons" value="100000"/><float name="radius" value="0.1"/><boolean name="final_gather" value="TRUE"/><string name="mode" value="fast"/></integrator>
+           <shape type="rectangle"><emitter type="area"/></shape>"#,
+    ))
+    .unwrap();
+    assert_eq!(
+        s.emitters[0],
+        Emitter::Point {
+            position: Vec3::new(1.0, 2.0, 3.0),
+            intensity: Vec3::splat(5.0)
+        }
+    );
+    assert_eq!(
+        s.emitters[1],
+        Emitter::Point {
+            position: Vec3::new(0.0, 4.0, 0.0),
+            intensity: Vec3::ONE
+        }
+    );
+    assert_eq!(
+        s.emitters[2],
+        Emitter::Constant {
+            radiance: Vec3::splat(0.25)
+        }
+    );
+    assert_eq!(
+        s.emitters[3],
+        Emitter::Area {
+            shape: 0,
+            radiance: Vec3::ONE
+        }
+    );
+    assert_eq!(s.shapes[0].emitter, Some(3));
+    assert_eq!(s.integrator.kind, "photon_mapping");
+    let props = &s.integrator.props;
+    assert_eq!(props.integer("photons", 0), Ok(100000));
+    assert_eq!(props.float("radius", 0.0), Ok(0.1));
+    assert_eq!(props.boolean("final_gather", false), Ok(true));
+    assert_eq!(props.get("mode"), Some(&Value::String("fast".into())));
+}
+
+#[test]
+fn no_sensor_gives_mitsuba_default_camera() {
+    let s = load(&scene(r#"<shape type="cube"/>"#)).unwrap();
+    assert_eq!(s.film, DEFAULT_FILM);
+    assert_eq!(s.sampler, SamplerSpec::default());
+    assert_eq!(s.integrator, IntegratorSpec::default());
+    // 45 degrees about x, centred on the box, on its -z side.
+    assert!((s.camera.tan_half_x - (22.5f32).to_radians().tan()).abs() < 1e-6);
+    let d = 2.0 / (2.0 * (22.5f32).to_radians().tan());
+    assert!(s
+        .camera
+        .position()
+        .abs_diff_eq(Vec3::new(0.0, 0.0, -1.0 - d), 1e-5));
+    let s = load(&scene("")).unwrap();
+    assert_eq!(s.camera.to_world, Mat4::IDENTITY);
+}
+
+#[test]
+fn focal_length_default_is_50mm_diagonal() {
+    let s = load(&scene(r#"<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="36"/><integer name="height" value="24"/></film></sensor>"#)).unwrap();
+    // A 36 x 24 film with a 50 mm lens: tan(half fov x) = 18 / 50.
+    assert!(
+        (s.camera.tan_half_x - 0.36).abs() < 1e-5,
+        "{}",
+        s.camera.tan_half_x
+    );
+    let e = load(&scene(r#"<sensor type="perspective"><float name="fov" value="30"/><string name="focal_length" value="35mm"/></sensor>"#)).unwrap_err();
+    assert!(e.message.contains("either a focal length"), "{e}");
+}
+
+#[test]
+fn errors_carry_positions() {
+    let e = load("<scene version=\"3.0.0\">\n  <shape type=\"sphere\">\n    <float name=\"radius\" value=\"abc\"/>\n  </shape>\n</scene>").unwrap_err();
+    assert_eq!((e.line, e.column), (Some(3), Some(5)));
+    assert!(e.message.contains("abc"), "{e}");
+    let e = load(&scene(r#"<shape type="sphere"><float name="radius" value="1"/><float name="radius" value="2"/></shape>"#)).unwrap_err();
+    assert!(e.message.contains("twice"), "{e}");
+    let e = load(&scene(
+        r#"<shape type="sphere"><string name="radius" value="1"/></shape>"#,
+    ))
+    .unwrap_err();
+    assert!(e.message.contains("must be a <float>"), "{e}");
+    let e = load(&scene(
+        r#"<shape type="sphere"><float name="radiuss" value="1"/></shape>"#,
+    ))
+    .unwrap_err();
+    assert!(
+        e.message.contains("unknown parameter 'radiuss'") && e.message.contains("radius"),
+        "{e}"
+    );
+    let e = load(&scene(r#"<bsdf type="roughplastic"/>"#)).unwrap_err();
+    assert_eq!(
+        e.message,
+        "unsupported bsdf type 'roughplastic'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided"
+    );
+    assert_eq!(e.line, Some(2));
+    let e = load(&scene(
+        r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"/></bsdf>"#,
+    ))
+    .unwrap_err();
+    assert!(e.message.contains("needs <string name=\"filename\""), "{e}");
+    let e = load(&scene(
+        r#"<bsdf type="diffuse"><rgb name="reflectance" value="1.5"/></bsdf>"#,
+    ))
+    .unwrap_err();
+    assert!(e.message.contains("[0, 1]"), "{e}");
+    let e = load("<scene><shape type=\"cube\"/></scene>").unwrap_err();
+    assert!(e.message.contains("version"), "{e}");
+    let e = load("<scene version=\"1.0.0\"/>").unwrap_err();
+    assert!(e.message.contains("unsupported scene version"), "{e}");
+    let e = load(&scene(r#"<emitter type="area"/>"#)).unwrap_err();
+    assert!(e.message.contains("inside the <shape>"), "{e}");
+    let e = load(&scene(r#"<sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><rfilter type="gaussian"/></film></sensor>"#)).unwrap_err();
+    assert!(
+        e.message.contains("unsupported rfilter type 'gaussian'"),
+        "{e}"
+    );
+    let e = load(&scene(r#"<spectrum name="x" value="400:1, 500:2"/>"#)).unwrap_err();
+    assert!(e.message.contains("uniform"), "{e}");
+}
