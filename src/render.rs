@@ -274,6 +274,9 @@ pub fn render_with(
 ) -> RenderResult {
     let start = Instant::now();
     let deadline = s.time_limit.map(|t| start + t);
+    if let Some(r) = render_self_driven(ctx, integrator, s, cancel, start, deadline) {
+        return r;
+    }
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
     let npix = w as usize * h as usize;
     let camera = &ctx.scene.camera;
@@ -475,6 +478,53 @@ pub fn render_with(
         timed_out,
         aovs,
     }
+}
+
+/// Integrators that render whole passes themselves
+/// ([`Integrator::render_passes`], e.g. `sppm`): one pass is one sample per
+/// pixel, `spp` bounds the passes, the time budget and cancellation drop the
+/// pass in flight as above. Adaptive sampling does not apply (every pixel
+/// takes part in every photon pass).
+fn render_self_driven(
+    ctx: &Context,
+    integrator: &dyn Integrator,
+    s: &RenderSettings,
+    cancel: &AtomicBool,
+    start: Instant,
+    deadline: Option<Instant>,
+) -> Option<RenderResult> {
+    let job = crate::integrators::PassJob {
+        max_passes: s.spp,
+        sampler: &s.sampler,
+        deadline,
+        cancel,
+        hit_aovs: s.aovs.iter().any(|a| a.needs_hit()),
+    };
+    let out = integrator.render_passes(ctx, &job)?;
+    let aovs = s
+        .aovs
+        .iter()
+        .map(|&a| {
+            let img = match (&out.aovs, a) {
+                (Some(b), a) if a.needs_hit() => b.image(a, out.film.counts()),
+                _ => out.film.count_image(),
+            };
+            (a, img)
+        })
+        .collect();
+    let samples = out.film.counts().iter().map(|&c| c as u64).sum();
+    Some(RenderResult {
+        film: out.film,
+        stats: out.stats,
+        elapsed: start.elapsed(),
+        elapsed_completed: out.elapsed_completed,
+        spp_done: out.passes,
+        samples,
+        converged: 0,
+        cancelled: out.cancelled,
+        timed_out: out.timed_out,
+        aovs,
+    })
 }
 
 /// A single pixel's estimate, for tests and debugging: the same samples the

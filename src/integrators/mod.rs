@@ -5,6 +5,7 @@ pub mod direct;
 pub mod irrcache;
 pub mod path;
 pub mod photonmapper;
+pub mod sppm;
 
 use glam::Vec3;
 
@@ -75,10 +76,47 @@ pub trait Integrator: Send + Sync {
     fn report(&self) -> serde_json::Value {
         serde_json::Value::Null
     }
+
+    /// For integrators that do not fit a per-ray `li` (progressive photon
+    /// mapping updates every pixel after each photon pass): render the whole
+    /// image in passes here. `None` (the default): the common driver calls
+    /// `li` per sample.
+    fn render_passes(&self, _ctx: &Context, _job: &PassJob) -> Option<PassOutput> {
+        None
+    }
+}
+
+/// What a self-driven render ([`Integrator::render_passes`]) is asked for.
+pub struct PassJob<'a> {
+    /// Most passes to run (one sample per pixel each).
+    pub max_passes: u32,
+    /// The per-pixel sample streams: pass `k` of pixel `p` draws from
+    /// `sampler.sampler(p, k)`.
+    pub sampler: &'a crate::sampling::SamplerConfig,
+    /// No pass starts after it, and the pass running at it is dropped (the
+    /// first pass always completes).
+    pub deadline: Option<std::time::Instant>,
+    /// Polled as the deadline; set, the pass in flight is dropped.
+    pub cancel: &'a std::sync::atomic::AtomicBool,
+    /// Accumulate the first-hit AOVs.
+    pub hit_aovs: bool,
+}
+
+/// What a self-driven render produced (the whole passes only).
+pub struct PassOutput {
+    /// Each pixel's estimate times its pass count, with that count.
+    pub film: crate::film::Film,
+    pub aovs: Option<crate::film::AovBuffers>,
+    pub stats: Stats,
+    pub passes: u32,
+    /// From the call to the end of the last completed pass.
+    pub elapsed_completed: std::time::Duration,
+    pub cancelled: bool,
+    pub timed_out: bool,
 }
 
 /// The integrator names this build knows.
-pub const INTEGRATORS: &[&str] = &["direct", "path", "photonmapper", "irrcache"];
+pub const INTEGRATORS: &[&str] = &["direct", "path", "photonmapper", "irrcache", "sppm"];
 
 /// Build the integrator a scene asks for. Unknown names and parameters are
 /// errors that list what is accepted.
@@ -90,6 +128,7 @@ pub fn create(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
             &spec.props,
         )?)),
         "irrcache" => Ok(Box::new(irrcache::IrrCache::from_spec(spec)?)),
+        "sppm" => Ok(Box::new(sppm::Sppm::from_props(&spec.props)?)),
         other => Err(format!(
             "unknown integrator '{other}'; this build has: {}",
             INTEGRATORS.join(", ")

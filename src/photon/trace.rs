@@ -227,13 +227,29 @@ fn retarget(
     })
 }
 
-/// Trace one photon (index `i`) and append what it stores to `out`.
-fn trace_one(
+/// Where a traced photon's stores go: a `Vec` for the photon maps, or a
+/// callback that deposits them at once (progressive photon mapping keeps
+/// no map).
+pub trait PhotonSink {
+    fn push(&mut self, p: RawPhoton);
+}
+
+impl PhotonSink for Vec<RawPhoton> {
+    fn push(&mut self, p: RawPhoton) {
+        Vec::push(self, p)
+    }
+}
+
+/// Trace one photon (index `i`) and hand what it stores to `out`, with its
+/// power *not* divided by the number emitted. `spheres` are the caustic
+/// targets (empty for a global pass). `false` if the emission sample was
+/// dropped at the source (counted as guarded).
+pub fn trace_one<S: PhotonSink>(
     ctx: &Context,
     opts: &PassOptions,
     spheres: &[(Vec3, f32)],
     i: u64,
-    out: &mut Vec<RawPhoton>,
+    out: &mut S,
 ) -> bool {
     let scene = ctx.scene;
     let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + opts.kind as u64);
