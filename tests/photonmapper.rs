@@ -24,7 +24,9 @@ fn preprocess(scene: &Scene) -> serde_json::Value {
     let mut integ = integrators::create(&spec).unwrap();
     let mut log = Vec::new();
     integ.preprocess(&ctx, 1, &mut log).unwrap();
-    assert_eq!(log.len(), 3, "{log:?}");
+    // Three lines, and one more when precomputed irradiance was built.
+    let pre = log.iter().any(|l| l.starts_with("precomputed irradiance"));
+    assert_eq!(log.len(), 3 + pre as usize, "{log:?}");
     integ.report()
 }
 
@@ -213,4 +215,93 @@ fn components_add_up_to_the_whole() {
     assert!(caustic_energy > 0.0, "the glass sphere must cast a caustic");
     let dots = render("photons");
     assert!(dots.pixels.iter().any(|p| p[0] == 1.0) && dots.pixels.iter().any(|p| p[0] == 0.0));
+}
+
+/// Christensen's precomputed irradiance against the full k-nearest estimate
+/// at the same points, on the Cornell box (200k global photons, k = 50).
+///
+/// 1. At every radiance photon's own position and normal the lookup returns
+///    that photon, and its value is the full estimate there to RGBE's 1/256
+///    of the largest channel (plus f32 summation noise): the precomputation
+///    stores what the estimate gives.
+/// 2. At 4000 points where camera rays land (not photon positions), the
+///    nearest agreeing radiance photon's value against the full estimate at
+///    the point itself: the two estimates differ only by their position, at
+///    most a few photon spacings, so they share most of their 50 photons.
+///    The mean over the points must agree within 2% (a systematic error of
+///    the lookup, such as reading the wrong wall, shows as a bias; the
+///    random part averages out over 4000 points to ~0.2%), and the median
+///    per-point relative difference must be below 10% (the k = 50
+///    estimate's own noise is 1/sqrt(50) = 14%, and neighbouring estimates
+///    share most photons, so they differ by much less).
+#[test]
+fn precomputed_irradiance_matches_the_full_estimate() {
+    use caustica::integrators::photonmapper::PhotonMapper;
+    use caustica::photon::kdtree::Nearest;
+    use caustica::photon::precomputed::irradiance_estimate;
+    use caustica::scene::shape::surface_interaction;
+    let sc = load_scene(
+        Path::new("scenes/cornell-box.xml"),
+        &[("res".to_string(), "64".to_string())],
+    )
+    .unwrap();
+    let acc = common::build(&sc, caustica::accel::Backend::default_available());
+    let lights = Lights::new(&sc);
+    let ctx = Context {
+        scene: &sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let mut pm = PhotonMapper::from_props(&Default::default()).unwrap();
+    let mut log = Vec::new();
+    pm.preprocess(&ctx, 1, &mut log).unwrap();
+    let rm = pm.radiance_map().expect("precomputed by default");
+    let global = pm.global_map().unwrap();
+    assert!((rm.len() as f64 - global.len() as f64 / 4.0).abs() <= 1.0);
+    let params = pm.estimate_params(false);
+    let half = params.disc * params.max_dist2.sqrt();
+    let mut buf = Nearest::new(64);
+    for (i, (p, e, n)) in rm.photons().enumerate().step_by(37) {
+        let got = rm.lookup(p, n, params.max_dist2, half, &mut buf).unwrap();
+        let full = irradiance_estimate(global, p, n, &params, &mut buf);
+        let tol = full.max_element() / 256.0 * 1.01 + 1e-6 * full.max_element();
+        assert!(
+            (got - full).abs().max_element() <= tol && (got - e).abs().max_element() <= tol,
+            "radiance photon {i}: lookup {got:?}, stored {e:?}, full {full:?}"
+        );
+    }
+    let (mut sum_pre, mut sum_full) = (0.0f64, 0.0f64);
+    let mut rel = Vec::new();
+    let mut s = caustica::sampling::Sampler::new(5, 0, 0);
+    while rel.len() < 4000 {
+        let u = s.next_2d();
+        let ray = sc.camera.generate_ray(u.x, u.y);
+        let Some(hit) = ctx.accel.intersect(&ray) else {
+            continue;
+        };
+        let si = hit.geom_id as usize;
+        let it = surface_interaction(&sc.shapes[si], si, &ray, &hit);
+        let n = if it.wo.dot(it.point.n) >= 0.0 {
+            it.point.n
+        } else {
+            -it.point.n
+        };
+        let full = irradiance_estimate(global, it.point.p, n, &params, &mut buf);
+        let Some(pre) = rm.lookup(it.point.p, n, params.max_dist2, half, &mut buf) else {
+            continue;
+        };
+        let (a, b) = (pre.x as f64 + pre.y as f64, full.x as f64 + full.y as f64);
+        if b <= 0.0 {
+            continue;
+        }
+        sum_pre += a;
+        sum_full += b;
+        rel.push(((a - b) / b).abs());
+    }
+    rel.sort_by(f64::total_cmp);
+    let median = rel[rel.len() / 2];
+    let ratio = sum_pre / sum_full;
+    eprintln!("precomputed / full mean ratio {ratio:.4}, median relative difference {median:.4}");
+    assert!((ratio - 1.0).abs() < 0.02, "mean ratio {ratio}");
+    assert!(median < 0.10, "median relative difference {median}");
 }

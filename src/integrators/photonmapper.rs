@@ -23,9 +23,25 @@
 //!   50000): photons *stored* in each map;
 //! - `global_lookup` (default 50), `caustic_lookup` (default 50): k of the
 //!   radiance estimates;
-//! - `max_radius` (float, default 1/20 of the scene's bounding diagonal for
-//!   the global map; the caustic map uses half of it);
+//! - `global_radius`, `caustic_radius` (float): the largest search radius of
+//!   each map's estimate. Default: twice the median distance to the k-th
+//!   nearest photon, measured at 512 of the map's own photons after the
+//!   photon pass — a radius set by the photon density (where the density is
+//!   the median one, the estimate finds its k photons at half the cap; where
+//!   it is 4x lower, at the cap), not by the scene's size. `max_radius`, the
+//!   older single parameter, is still accepted: it sets `global_radius`, and
+//!   `caustic_radius` to half of it, unless those are given;
 //! - `gather_rays` (default 64);
+//! - `precomputed_fraction` (float in [0, 1], default 0.25): Christensen's
+//!   precomputed irradiance ([`crate::photon::precomputed`]) at this fraction
+//!   of the global photons; a gather ray that lands on a Lambertian surface
+//!   reads the one nearest radiance photon whose normal agrees instead of
+//!   running a k-nearest estimate (0: the full estimate at every gather hit);
+//! - `corner_guard` (float, default 0): a gather ray whose first hit is closer
+//!   than this many global radii continues one more bounce there (direct
+//!   light, caustic map, and one BSDF-sampled ray that reads the map),
+//!   against the leaks and blotches of map reads next to corners (LuxCore's
+//!   PhotonGI does the same); 0 turns it off;
 //! - `filter`: `none` (default), `cone` or `gaussian`;
 //! - `fast_estimate` (boolean, default false);
 //! - `max_depth` (default 16): the longest specular chain from the camera;
@@ -44,6 +60,7 @@
 //! non-specular surface can receive indirect light, no photon pass without
 //! emitters; the log and the report say which and why.
 
+use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 
 use glam::Vec3;
@@ -54,6 +71,7 @@ use crate::geometry::Ray;
 use crate::photon::estimate::{radiance_estimate, EstimateParams, Filter};
 use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::photon::photon::Photon;
+use crate::photon::precomputed::{RadianceMap, DEFAULT_FRACTION};
 use crate::photon::trace::{specular_shapes, trace_photons, MapKind, PassOptions, PhotonPass};
 use crate::sampling::Sampler;
 use crate::scene::light::area_emission;
@@ -135,6 +153,33 @@ fn is_planar(m: &crate::scene::TriangleMesh) -> bool {
     true
 }
 
+/// A search radius set by the photon density: twice the median distance
+/// to the `k`-th nearest photon, over up to 512 of the map's photons spread
+/// evenly through it; also returns the median. `None` for fewer than `k`
+/// photons.
+pub fn density_radius(map: &PhotonMap, k: usize) -> Option<(f32, f32)> {
+    let n = map.len();
+    if n < k.max(2) {
+        return None;
+    }
+    let samples = n.min(512);
+    let mut buf = Nearest::new(k);
+    let mut d: Vec<f32> = (0..samples)
+        .filter_map(|i| {
+            let p = map.photon(i * n / samples).position();
+            map.k_nearest(p, k, f32::INFINITY, &mut buf);
+            let r2 = buf.farthest_dist2();
+            (r2 > 0.0 && r2.is_finite()).then(|| r2.sqrt())
+        })
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f32::total_cmp);
+    let med = d[d.len() / 2];
+    Some((2.0 * med, med))
+}
+
 /// Which term of the rendering-equation split to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Component {
@@ -184,9 +229,13 @@ pub struct PhotonMapper {
     pub caustic_photons: usize,
     pub global_lookup: usize,
     pub caustic_lookup: usize,
-    /// `None`: derived from the scene in `preprocess`.
-    pub max_radius: Option<f32>,
+    /// `None`: derived from the photon density in `preprocess`.
+    pub global_radius: Option<f32>,
+    /// `None`: derived from the photon density in `preprocess`.
+    pub caustic_radius: Option<f32>,
     pub gather_rays: u32,
+    pub precomputed_fraction: f32,
+    pub corner_guard: f32,
     pub filter: Filter,
     pub fast_estimate: bool,
     pub max_depth: u32,
@@ -195,7 +244,15 @@ pub struct PhotonMapper {
     global: BuiltMap,
     caustic: BuiltMap,
     plans: Option<(MapPlan, MapPlan)>,
+    /// The search radii used (global, caustic) and how each was set.
     radius: f32,
+    caustic_r: f32,
+    radius_source: (String, String),
+    radiance: Option<RadianceMap>,
+    /// Gather hits for which no radiance photon agreed (full estimate used).
+    fallbacks: std::sync::atomic::AtomicU64,
+    /// Gather hits continued one bounce by the corner guard.
+    guarded_hits: std::sync::atomic::AtomicU64,
 }
 
 impl PhotonMapper {
@@ -209,7 +266,11 @@ impl PhotonMapper {
                 "global_lookup",
                 "caustic_lookup",
                 "max_radius",
+                "global_radius",
+                "caustic_radius",
                 "gather_rays",
+                "precomputed_fraction",
+                "corner_guard",
                 "filter",
                 "fast_estimate",
                 "max_depth",
@@ -226,18 +287,35 @@ impl PhotonMapper {
             }
             Ok(v)
         };
-        let max_radius = match p.get("max_radius") {
-            None => None,
-            Some(_) => {
-                let r = p.float("max_radius", 0.0)? as f32;
-                if !(r > 0.0 && r.is_finite()) {
-                    return Err(format!(
-                        "integrator 'photonmapper': max_radius must be positive and finite, got {r}"
-                    ));
+        let radius = |name: &str| -> Result<Option<f32>, String> {
+            match p.get(name) {
+                None => Ok(None),
+                Some(_) => {
+                    let r = p.float(name, 0.0)? as f32;
+                    if !(r > 0.0 && r.is_finite()) {
+                        return Err(format!(
+                            "integrator 'photonmapper': {name} must be positive and finite, got {r}"
+                        ));
+                    }
+                    Ok(Some(r))
                 }
-                Some(r)
             }
         };
+        let max_radius = radius("max_radius")?;
+        let global_radius = radius("global_radius")?.or(max_radius);
+        let caustic_radius = radius("caustic_radius")?.or(max_radius.map(|r| r * 0.5));
+        let fraction = p.float("precomputed_fraction", DEFAULT_FRACTION as f64)? as f32;
+        if !(0.0..=1.0).contains(&fraction) {
+            return Err(format!(
+                "integrator 'photonmapper': precomputed_fraction must be in [0, 1], got {fraction}"
+            ));
+        }
+        let corner_guard = p.float("corner_guard", 0.0)? as f32;
+        if !(0.0..=1e3).contains(&corner_guard) {
+            return Err(format!(
+                "integrator 'photonmapper': corner_guard must be in [0, 1000] (global radii), got {corner_guard}"
+            ));
+        }
         let filter = match p.get("filter") {
             None => Filter::Box,
             Some(crate::scene::Value::String(s)) => Filter::parse(s)?,
@@ -252,8 +330,11 @@ impl PhotonMapper {
             caustic_photons: count("caustic_photons", 50_000, 0, 1 << 28)? as usize,
             global_lookup: count("global_lookup", 50, 1, 100_000)? as usize,
             caustic_lookup: count("caustic_lookup", 50, 1, 100_000)? as usize,
-            max_radius,
+            global_radius,
+            caustic_radius,
             gather_rays: count("gather_rays", 64, 1, 1 << 16)? as u32,
+            precomputed_fraction: fraction,
+            corner_guard,
             filter,
             fast_estimate: p.boolean("fast_estimate", false)?,
             max_depth: count("max_depth", 16, 1, 1 << 16)? as u32,
@@ -271,10 +352,15 @@ impl PhotonMapper {
             caustic: BuiltMap::default(),
             plans: None,
             radius: 0.0,
+            caustic_r: 0.0,
+            radius_source: Default::default(),
+            radiance: None,
+            fallbacks: Default::default(),
+            guarded_hits: Default::default(),
         })
     }
 
-    fn build_map(ctx: &Context, opts: &PassOptions) -> BuiltMap {
+    fn build_map(ctx: &Context, opts: &PassOptions) -> (BuiltMap, PhotonPass) {
         let t = Instant::now();
         let pass: PhotonPass = trace_photons(ctx, opts);
         let photons: Vec<Photon> = pass
@@ -283,20 +369,36 @@ impl PhotonMapper {
             .map(|p| Photon::new(p.position, p.power, p.direction))
             .collect();
         let map = PhotonMap::build(photons);
-        BuiltMap {
-            map: Some(map),
-            emitted: pass.emitted,
-            capped: pass.capped,
-            millis: t.elapsed().as_secs_f64() * 1e3,
-        }
+        (
+            BuiltMap {
+                map: Some(map),
+                emitted: pass.emitted,
+                capped: pass.capped,
+                millis: t.elapsed().as_secs_f64() * 1e3,
+            },
+            pass,
+        )
+    }
+
+    /// The precomputed irradiance map (`None` when off or without a global
+    /// map).
+    pub fn radiance_map(&self) -> Option<&RadianceMap> {
+        self.radiance.as_ref()
+    }
+
+    /// The global photon map built by `preprocess`.
+    pub fn global_map(&self) -> Option<&PhotonMap> {
+        self.global.map.as_ref()
+    }
+
+    /// The estimate parameters of the global map (or, with `caustic`, the
+    /// caustic map) as `preprocess` set them.
+    pub fn estimate_params(&self, caustic: bool) -> EstimateParams {
+        self.params(caustic)
     }
 
     fn params(&self, caustic: bool) -> EstimateParams {
-        let r = if caustic {
-            self.radius * 0.5
-        } else {
-            self.radius
-        };
+        let r = if caustic { self.caustic_r } else { self.radius };
         EstimateParams {
             k: if caustic {
                 self.caustic_lookup
@@ -342,10 +444,78 @@ impl PhotonMapper {
     pub(crate) fn gather_radiance(
         &self,
         ctx: &Context,
+        ray: Ray,
+        s: &mut Sampler,
+        stats: &mut Stats,
+        buf: &mut Nearest,
+    ) -> (Vec3, f32) {
+        self.gather_radiance_guarded(ctx, ray, s, stats, buf, self.corner_guard > 0.0)
+    }
+
+    /// The radiance leaving `it` toward `it.wo` as the global map gives it:
+    /// the nearest agreeing radiance photon's `rho E / pi` on a Lambertian
+    /// surface (Christensen), else (other BSDFs, no radiance photon near)
+    /// the full k-nearest estimate.
+    fn map_radiance(
+        &self,
+        map: &PhotonMap,
+        it: &Interaction,
+        b: &crate::scene::Bsdf,
+        buf: &mut Nearest,
+    ) -> Vec3 {
+        if let Some(rm) = &self.radiance {
+            if let Some(rho) = bsdf::lambertian_reflectance(b, it) {
+                if rho.max_element() <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let n = if it.wo.dot(it.point.n) >= 0.0 {
+                    it.point.n
+                } else {
+                    -it.point.n
+                };
+                let p = self.params(false);
+                let half = p.disc * self.radius;
+                if let Some(e) = rm.lookup(it.point.p, n, p.max_dist2, half, buf) {
+                    return rho * e * std::f32::consts::FRAC_1_PI;
+                }
+                self.fallbacks.fetch_add(1, Relaxed);
+            }
+        }
+        radiance_estimate(map, it, b, &self.params(false), buf)
+    }
+
+    /// The corner guard's extra bounce at a gather hit `it`: direct light,
+    /// the caustic map, and one BSDF-sampled ray reading the global map.
+    fn one_more_bounce(
+        &self,
+        ctx: &Context,
+        it: &Interaction,
+        b: &crate::scene::Bsdf,
+        s: &mut Sampler,
+        stats: &mut Stats,
+        buf: &mut Nearest,
+    ) -> Vec3 {
+        let mut l = super::direct_light(ctx, it, b, s, stats);
+        if let Some(c) = &self.caustic.map {
+            l += radiance_estimate(c, it, b, &self.params(true), buf);
+        }
+        if let Some(bs) = bsdf::sample(b, it, s.next_1d(), s.next_2d()) {
+            if !bs.delta {
+                let r = it.point.spawn_ray(bs.wi);
+                l += bs.weight * self.gather_radiance_guarded(ctx, r, s, stats, buf, false).0;
+            }
+        }
+        l
+    }
+
+    fn gather_radiance_guarded(
+        &self,
+        ctx: &Context,
         mut ray: Ray,
         s: &mut Sampler,
         stats: &mut Stats,
         buf: &mut Nearest,
+        guard: bool,
     ) -> (Vec3, f32) {
         let mut first_t = f32::INFINITY;
         let Some(map) = &self.global.map else {
@@ -365,8 +535,14 @@ impl PhotonMapper {
             let it = surface_interaction(sh, si, &ray, &hit);
             let b = &ctx.scene.bsdfs[sh.bsdf];
             if bsdf::has_smooth(b) {
-                let l = beta * radiance_estimate(map, &it, b, &self.params(false), buf);
-                return (l, first_t);
+                let guard = guard && bounce == 0 && first_t < self.corner_guard * self.radius;
+                let l = if guard {
+                    self.guarded_hits.fetch_add(1, Relaxed);
+                    self.one_more_bounce(ctx, &it, b, s, stats, buf)
+                } else {
+                    self.map_radiance(map, &it, b, buf)
+                };
+                return (beta * l, first_t);
             }
             let Some(bs) = bsdf::sample(b, &it, s.next_1d(), s.next_2d()) else {
                 return (Vec3::ZERO, first_t);
@@ -421,13 +597,15 @@ impl Integrator for PhotonMapper {
         log: &mut Vec<String>,
     ) -> Result<(), String> {
         let diag = ctx.scene.bounds().extent().length();
-        self.radius = self
-            .max_radius
-            .unwrap_or(if diag > 0.0 { diag / 20.0 } else { 1.0 });
+        let fallback = if diag > 0.0 && diag.is_finite() {
+            diag / 20.0
+        } else {
+            1.0
+        };
         let (gp, cp) = plan_maps(ctx.scene, self.global_photons, self.caustic_photons);
-        let needs_global = gp.build;
-        if needs_global {
-            self.global = Self::build_map(
+        let mut raw_global = Vec::new();
+        if gp.build {
+            let (m, pass) = Self::build_map(
                 ctx,
                 &PassOptions {
                     kind: MapKind::Global,
@@ -437,6 +615,8 @@ impl Integrator for PhotonMapper {
                     max_depth: 64,
                 },
             );
+            self.global = m;
+            raw_global = pass.photons;
         }
         if cp.build {
             self.caustic = Self::build_map(
@@ -448,8 +628,50 @@ impl Integrator for PhotonMapper {
                     targeting: self.targeting,
                     max_depth: 64,
                 },
-            );
+            )
+            .0;
         }
+        let choose = |given: Option<f32>, map: &Option<PhotonMap>, k: usize| match (given, map) {
+            (Some(r), _) => (r, "given".to_string()),
+            (None, Some(m)) => match density_radius(m, k) {
+                Some((r, med)) => (
+                    r,
+                    format!(
+                        "2 x the median {k}-th-neighbour distance {med:.4} over the map's photons"
+                    ),
+                ),
+                None => (
+                    fallback,
+                    "too few photons: 1/20 of the scene's diagonal".into(),
+                ),
+            },
+            (None, None) => (fallback, "no map: 1/20 of the scene's diagonal".into()),
+        };
+        let (rg, sg) = choose(self.global_radius, &self.global.map, self.global_lookup);
+        let (rc, sc) = choose(self.caustic_radius, &self.caustic.map, self.caustic_lookup);
+        self.radius = rg;
+        self.caustic_r = rc;
+        self.radius_source = (sg, sc);
+        self.radiance = None;
+        if let (Some(g), true) = (&self.global.map, self.precomputed_fraction > 0.0) {
+            if !self.fast_estimate {
+                let rm = RadianceMap::build(
+                    g,
+                    &raw_global,
+                    self.precomputed_fraction,
+                    &self.params(false),
+                );
+                log.push(format!(
+                    "precomputed irradiance (Christensen 1999): {} radiance photons (1 in {} of the global map), {:.1} MiB, {:.0} ms",
+                    rm.len(),
+                    (1.0 / rm.fraction).round(),
+                    rm.bytes() as f64 / (1 << 20) as f64,
+                    rm.millis
+                ));
+                self.radiance = Some(rm);
+            }
+        }
+        drop(raw_global);
         for (name, plan, m) in [
             ("global", &gp, &self.global),
             ("caustic", &cp, &self.caustic),
@@ -472,14 +694,21 @@ impl Integrator for PhotonMapper {
             }
         }
         log.push(format!(
-            "photonmapper: global k={} r<={:.4}, caustic k={} r<={:.4}, {} gather rays, filter {:?}{}",
+            "photonmapper: global k={} r<={:.4} ({}), caustic k={} r<={:.4} ({}), {} gather rays, filter {:?}{}{}",
             self.global_lookup,
             self.radius,
+            self.radius_source.0,
             self.caustic_lookup,
-            self.radius * 0.5,
+            self.caustic_r,
+            self.radius_source.1,
             self.gather_rays,
             self.filter,
-            if self.fast_estimate { ", fast estimate" } else { "" }
+            if self.fast_estimate { ", fast estimate" } else { "" },
+            if self.corner_guard > 0.0 {
+                format!(", corner guard below {} global radii", self.corner_guard)
+            } else {
+                String::new()
+            }
         ));
         self.plans = Some((gp, cp));
         Ok(())
@@ -510,7 +739,18 @@ impl Integrator for PhotonMapper {
         json!({
             "integrator": "photonmapper",
             "maps": { "global": one(&gp, &self.global), "caustic": one(&cp, &self.caustic) },
-            "max_radius": self.radius,
+            "global_radius": self.radius,
+            "caustic_radius": self.caustic_r,
+            "radius_source": [self.radius_source.0, self.radius_source.1],
+            "precomputed": self.radiance.as_ref().map(|r| json!({
+                "photons": r.len(),
+                "bytes": r.bytes(),
+                "fraction": r.fraction,
+                "millis": r.millis,
+                "fallback_lookups": self.fallbacks.load(Relaxed),
+            })),
+            "corner_guard": self.corner_guard,
+            "corner_guarded_hits": self.guarded_hits.load(Relaxed),
             "global_lookup": self.global_lookup,
             "caustic_lookup": self.caustic_lookup,
             "gather_rays": self.gather_rays,

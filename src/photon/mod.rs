@@ -8,4 +8,5 @@ pub mod kdtree;
 // `photon::photon` holds the seed's `struct photon`; the name is the literature's.
 #[allow(clippy::module_inception)]
 pub mod photon;
+pub mod precomputed;
 pub mod trace;

@@ -49,6 +49,9 @@ pub struct RawPhoton {
     pub direction: Vec3,
     /// 1 for the first surface hit after leaving the light.
     pub bounce: u32,
+    /// Geometric surface normal at the hit, on the side the photon arrived
+    /// from (for precomputed irradiance, [`super::precomputed`]).
+    pub normal: Vec3,
 }
 
 /// What a photon pass produced.
@@ -279,11 +282,17 @@ fn trace_one(
                 MapKind::Caustic => specular_only && bounce > 1,
             };
             if store {
+                let n = if d.dot(it.point.n) <= 0.0 {
+                    it.point.n
+                } else {
+                    -it.point.n
+                };
                 out.push(RawPhoton {
                     position: it.point.p,
                     power,
                     direction: d,
                     bounce,
+                    normal: n,
                 });
             }
             if opts.kind == MapKind::Caustic {
