@@ -313,10 +313,10 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                         ..Default::default()
                     })
                 });
-                nested.props.values.insert(inner.to_string(), value);
+                nested.props.set(inner.to_string(), value);
             }
             None => {
-                scene.integrator.props.values.insert(k, value);
+                scene.integrator.props.set(k, value);
             }
         }
     }

@@ -83,6 +83,23 @@ pub const INTEGRATORS: &[&str] = &["direct", "path", "photonmapper", "irrcache"]
 /// Build the integrator a scene asks for. Unknown names and parameters are
 /// errors that list what is accepted.
 pub fn create(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
+    // An error about a parameter written in the scene file names its place.
+    create_here(spec).map_err(|e| {
+        let names = |p: &crate::scene::Properties| {
+            p.origins
+                .params
+                .keys()
+                .any(|k| e.contains(&format!("'{k}'")))
+        };
+        let at = match spec.nested.as_deref().map(|n| &n.props) {
+            Some(n) if !names(&spec.props) && names(n) => n.locate(&e),
+            _ => spec.props.locate(&e),
+        };
+        at.unwrap_or(e)
+    })
+}
+
+fn create_here(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
     match spec.kind.as_str() {
         "direct" => Ok(Box::new(direct::Direct::from_props(&spec.props)?)),
         "path" => Ok(Box::new(path::Path::from_props(&spec.props)?)),

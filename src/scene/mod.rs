@@ -181,9 +181,58 @@ pub enum Value {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Properties {
     pub values: BTreeMap<String, Value>,
+    /// Where the object and each parameter were written, for messages.
+    pub origins: Origins,
+}
+
+/// Where a plugin and its parameters were written in the scene file
+/// ("file:line:col"), so that errors found after loading (an integrator's
+/// parameters are checked when it is built) can point there. Never compared:
+/// two [`Properties`] with the same values are equal wherever they came from.
+#[derive(Clone, Debug, Default)]
+pub struct Origins {
+    /// The plugin's element.
+    pub object: Option<String>,
+    /// Each parameter's element, by parameter name.
+    pub params: BTreeMap<String, String>,
+}
+
+impl PartialEq for Origins {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// `v` for a message, at most about 100 characters.
+fn shown(v: &Value) -> String {
+    let s = format!("{v:?}");
+    match s.char_indices().nth(100) {
+        None => s,
+        Some((i, _)) => format!("{}... ({} bytes in all)", &s[..i], s.len()),
+    }
 }
 
 impl Properties {
+    /// Set a parameter from outside the file (the command line): it then has
+    /// no place in the file.
+    pub fn set(&mut self, name: String, value: Value) {
+        self.origins.params.remove(&name);
+        self.values.insert(name, value);
+    }
+
+    /// `msg` prefixed with the place in the scene file it is about: that of
+    /// the first parameter it names (as `'name'`), else the plugin's own;
+    /// `None` if neither is known.
+    pub fn locate(&self, msg: &str) -> Option<String> {
+        self.origins
+            .params
+            .iter()
+            .find(|(name, _)| msg.contains(&format!("'{name}'")))
+            .map(|(_, at)| at)
+            .or(self.origins.object.as_ref())
+            .map(|at| format!("{at}: {msg}"))
+    }
+
     pub fn get(&self, name: &str) -> Option<&Value> {
         self.values.get(name)
     }
@@ -194,7 +243,8 @@ impl Properties {
             None => Ok(default),
             Some(Value::Integer(i)) => Ok(*i),
             Some(v) => Err(format!(
-                "parameter '{name}' should be an integer, found {v:?}"
+                "parameter '{name}' should be an integer, found {}",
+                shown(v)
             )),
         }
     }
@@ -205,7 +255,10 @@ impl Properties {
             None => Ok(default),
             Some(Value::Float(f)) => Ok(*f),
             Some(Value::Integer(i)) => Ok(*i as f64),
-            Some(v) => Err(format!("parameter '{name}' should be a float, found {v:?}")),
+            Some(v) => Err(format!(
+                "parameter '{name}' should be a float, found {}",
+                shown(v)
+            )),
         }
     }
 
@@ -215,7 +268,8 @@ impl Properties {
             None => Ok(default),
             Some(Value::Boolean(b)) => Ok(*b),
             Some(v) => Err(format!(
-                "parameter '{name}' should be a boolean, found {v:?}"
+                "parameter '{name}' should be a boolean, found {}",
+                shown(v)
             )),
         }
     }

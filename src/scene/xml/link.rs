@@ -2,31 +2,88 @@
 //! reference cycles.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use roxmltree::{Document, Node};
 
 use super::super::SceneError;
-use super::parse::{error_at, position, Child, ChildKind, Obj};
+use super::parse::{error_at, position, quote, Child, ChildKind, Obj, Source};
 
 pub(super) struct Parsed<'a, 'i> {
     pub(super) doc: &'a Document<'i>,
     pub(super) file: Option<PathBuf>,
     pub(super) objects: Vec<Obj<'a, 'i>>,
     pub(super) ids: HashMap<String, usize>,
+    /// Every document read (the scene file, then included ones).
+    pub(super) sources: Vec<Source<'a, 'i>>,
+    /// `<path>` folders in document order (searched last one first).
+    pub(super) search: Vec<PathBuf>,
+    /// The scene file's folder.
+    pub(super) base_dir: PathBuf,
 }
 
 impl<'a, 'i> Parsed<'a, 'i> {
+    /// The document `node` belongs to.
+    fn source(&self, node: Node) -> Option<&Source<'a, 'i>> {
+        let d = node.document();
+        self.sources.iter().find(|s| std::ptr::eq(s.doc, d))
+    }
+
+    /// An error at `node`, naming the file (included or not) it is in.
     pub(super) fn err(&self, node: Node, msg: impl Into<String>) -> SceneError {
-        error_at(self.doc, &self.file, node, msg)
+        match self.source(node) {
+            Some(s) => {
+                let mut e = error_at(s.doc, &s.file, node, msg);
+                e.message += &s.included_from;
+                e
+            }
+            None => error_at(self.doc, &self.file, node, msg),
+        }
+    }
+
+    /// "file:line:col" (or "line l, col c" for a scene read from a string)
+    /// of object `o`, for messages.
+    pub(super) fn place(&self, o: usize) -> String {
+        let obj = &self.objects[o];
+        let (l, c) = obj.pos;
+        match self.source(obj.node).and_then(|s| s.file.as_ref()) {
+            Some(f) => format!("{}:{l}:{c}", f.display()),
+            None => format!("line {l}, col {c}"),
+        }
+    }
+
+    /// "file:line:col" (or "line l, col c") of any node, for messages.
+    pub(super) fn at(&self, node: Node) -> String {
+        let (l, c) = position(self.doc, node);
+        match self.source(node).and_then(|s| s.file.as_ref()) {
+            Some(f) => format!("{}:{l}:{c}", f.display()),
+            None => format!("line {l}, col {c}"),
+        }
+    }
+
+    /// A relative file name (mesh, texture, spectrum) as Mitsuba resolves
+    /// it: the first existing file among the `<path>` folders, last declared
+    /// first, then the scene's folder; the scene's folder joined with the
+    /// name if none exists (so the error names that).
+    pub(super) fn resolve(&self, name: &str) -> PathBuf {
+        let p = Path::new(name);
+        if p.is_absolute() {
+            return p.to_path_buf();
+        }
+        self.search
+            .iter()
+            .rev()
+            .map(|d| d.join(p))
+            .find(|c| c.exists())
+            .unwrap_or_else(|| self.base_dir.join(p))
     }
 
     pub(super) fn label(&self, o: usize) -> String {
         let obj = &self.objects[o];
         match &obj.id {
-            Some(id) => format!("{} '{id}'", obj.tag.name()),
+            Some(id) => format!("{} '{}'", obj.tag.name(), quote(id)),
             None => {
-                let (l, c) = position(self.doc, obj.node);
+                let (l, c) = obj.pos;
                 format!("{} at line {l}, col {c}", obj.tag.name())
             }
         }
@@ -40,7 +97,8 @@ impl<'a, 'i> Parsed<'a, 'i> {
                 self.err(
                     c.node,
                     format!(
-                        "reference to unknown id \"{id}\" (no object with id=\"{id}\" is defined)"
+                        "reference to unknown id \"{}\" (no object with this id is defined)",
+                        quote(id)
                     ),
                 )
             }),

@@ -27,11 +27,12 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use roxmltree::Document;
+use typed_arena::Arena;
 
 use super::{Film, Scene, SceneError};
 use build::Builder;
 use link::Parsed;
-use parse::Parser;
+use parse::{Parser, Source};
 
 /// Largest film accepted, in pixels (2^28: a 16384 x 16384 image).
 pub const MAX_FILM_PIXELS: u64 = 1 << 28;
@@ -73,6 +74,10 @@ fn load(
     defines: &[(String, String)],
     file: Option<&Path>,
 ) -> Result<Scene, SceneError> {
+    // Included files' texts and documents live here until loading ends;
+    // `docs` is declared last so that it is dropped first.
+    let texts: Arena<String> = Arena::new();
+    let docs: Arena<Document> = Arena::new();
     let doc = Document::parse(text).map_err(|e| {
         let pos = e.pos();
         SceneError {
@@ -82,24 +87,43 @@ fn load(
             message: format!("malformed XML: {e}"),
         }
     })?;
+    let doc: &Document = docs.alloc(doc);
     let mut parser = Parser {
-        doc: &doc,
+        doc,
         file: file.map(Path::to_path_buf),
         params: defines.to_vec(),
         objects: Vec::new(),
         ids: HashMap::new(),
+        texts: &texts,
+        docs: &docs,
+        sources: vec![Source {
+            doc,
+            file: file.map(Path::to_path_buf),
+            included_from: String::new(),
+        }],
+        included_from: String::new(),
+        include_stack: file
+            .map(|f| f.canonicalize().unwrap_or_else(|_| f.to_path_buf()))
+            .into_iter()
+            .collect(),
+        search: Vec::new(),
+        base_dir: base_dir.to_path_buf(),
+        dir: base_dir.to_path_buf(),
+        cursor: (0, 1, 1),
     };
     let root = parser.parse_root()?;
     let parsed = Parsed {
-        doc: &doc,
+        doc,
         file: parser.file,
         objects: parser.objects,
         ids: parser.ids,
+        sources: parser.sources,
+        search: parser.search,
+        base_dir: base_dir.to_path_buf(),
     };
     parsed.link()?;
     let mut b = Builder {
         p: &parsed,
-        base_dir: base_dir.to_path_buf(),
         shapes: Vec::new(),
         bsdfs: Vec::new(),
         emitters: Vec::new(),

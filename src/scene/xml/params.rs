@@ -225,7 +225,11 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
                 }
             };
             out.values.insert(prop.name.clone(), v);
+            out.origins
+                .params
+                .insert(prop.name.clone(), self.p.at(prop.node));
         }
+        out.origins.object = Some(self.p.at(self.obj.node));
         Ok(out)
     }
 }

@@ -5,10 +5,11 @@
 //! checked here, so their errors carry their own position.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 use roxmltree::{Document, Node, NodeType};
+use typed_arena::Arena;
 
 use super::super::{transform, SceneError};
 use super::MAX_DEPTH;
@@ -117,14 +118,49 @@ pub(super) struct Obj<'a, 'i> {
     pub(super) kind: String,
     pub(super) id: Option<String>,
     pub(super) node: Node<'a, 'i>,
+    /// Line and column of `node` in its file, found while parsing (in
+    /// document order, so finding them costs linear time overall).
+    pub(super) pos: (u32, u32),
     pub(super) props: Vec<Prop<'a, 'i>>,
     pub(super) children: Vec<Child<'a, 'i>>,
 }
 
-pub(super) fn position(doc: &Document, node: Node) -> (u32, u32) {
-    let p = doc.text_pos_at(node.range().start);
+/// Line and column of `node` in its own document (which may be an included
+/// file). Scans the text from its start: for error messages; positions
+/// wanted for every object come from [`Obj::pos`]. `_doc` is kept so the
+/// call reads the same in every pass.
+pub(super) fn position(_doc: &Document, node: Node) -> (u32, u32) {
+    let p = node.document().text_pos_at(node.range().start);
     (p.row, p.col)
 }
+
+/// Longest value echoed into a message, in characters.
+pub(super) const QUOTE_MAX: usize = 100;
+
+/// `s` for an error message: at most [`QUOTE_MAX`] characters, the rest
+/// replaced by a note of how long the value was.
+pub(super) fn quote(s: &str) -> String {
+    match s.char_indices().nth(QUOTE_MAX) {
+        None => s.to_string(),
+        Some((i, _)) => format!("{}... ({} bytes in all)", &s[..i], s.len()),
+    }
+}
+
+/// One document read by the parser: the scene file or an included one.
+pub(super) struct Source<'a, 'i> {
+    pub(super) doc: &'a Document<'i>,
+    pub(super) file: Option<PathBuf>,
+    /// " (included from a.xml:3:5)" chain, empty for the scene file.
+    pub(super) included_from: String,
+}
+
+/// Deepest `<include>` nesting accepted (Mitsuba's limit is 15 too).
+pub(super) const MAX_INCLUDE_DEPTH: usize = 15;
+/// Most documents one scene may read through `<include>` (guards against a
+/// file that includes another many times over, nested: 10 x 10 x ...).
+pub(super) const MAX_INCLUDES: usize = 1000;
+/// Largest included file, in bytes.
+pub(super) const MAX_INCLUDE_BYTES: u64 = 1 << 30;
 
 pub(super) fn error_at(
     doc: &Document,
@@ -146,7 +182,7 @@ pub(super) fn describe(node: Node) -> String {
     let mut s = format!("<{}", node.tag_name().name());
     for a in ["name", "type", "id"] {
         if let Some(v) = node.attribute(a) {
-            s += &format!(" {a}=\"{v}\"");
+            s += &format!(" {a}=\"{}\"", quote(v));
         }
     }
     s + ">"
@@ -180,17 +216,61 @@ impl Attrs<'_, '_> {
 }
 
 pub(super) struct Parser<'a, 'i> {
+    /// The document being read (the scene file or an included one).
     pub(super) doc: &'a Document<'i>,
     pub(super) file: Option<PathBuf>,
     /// `$name` parameters: caller defines, then `<default>`s in document order.
     pub(super) params: Vec<(String, String)>,
     pub(super) objects: Vec<Obj<'a, 'i>>,
     pub(super) ids: HashMap<String, usize>,
+    /// Where included files' texts and documents live until loading ends.
+    pub(super) texts: &'i Arena<String>,
+    pub(super) docs: &'a Arena<Document<'i>>,
+    /// Every document read so far (the scene file first).
+    pub(super) sources: Vec<Source<'a, 'i>>,
+    /// " (included from ...)" for the current document.
+    pub(super) included_from: String,
+    /// The files being included, outermost first (for cycles and depth).
+    pub(super) include_stack: Vec<PathBuf>,
+    /// `<path>` folders, in document order (searched last one first).
+    pub(super) search: Vec<PathBuf>,
+    /// The folder of the scene file (or the caller's base folder).
+    pub(super) base_dir: PathBuf,
+    /// The folder of the current document.
+    pub(super) dir: PathBuf,
+    /// Byte offset, line and column of the last position asked of
+    /// [`Parser::pos`] in the current document.
+    pub(super) cursor: (usize, u32, u32),
 }
 
 impl<'a, 'i> Parser<'a, 'i> {
     pub(super) fn err(&self, node: Node, msg: impl Into<String>) -> SceneError {
-        error_at(self.doc, &self.file, node, msg)
+        let mut e = error_at(self.doc, &self.file, node, msg);
+        e.message += &self.included_from;
+        e
+    }
+
+    /// Line and column of `node` in the current document. Nodes are asked
+    /// for in document order, so this advances a cursor instead of scanning
+    /// from the start each time (which made loading quadratic in the number
+    /// of objects); an earlier node falls back to a scan.
+    pub(super) fn pos(&mut self, node: Node) -> (u32, u32) {
+        let target = node.range().start;
+        let (mut off, mut row, mut col) = self.cursor;
+        if target < off {
+            (off, row, col) = (0, 1, 1);
+        }
+        let text = self.doc.input_text();
+        for c in text[off..target].chars() {
+            if c == '\n' {
+                row += 1;
+                col = 1;
+            } else {
+                col += 1;
+            }
+        }
+        self.cursor = (target, row, col);
+        (row, col)
     }
 
     /// Substitute parameters into every attribute (as Mitsuba does: longest
@@ -211,7 +291,8 @@ impl<'a, 'i> Parser<'a, 'i> {
                 return Err(self.err(
                     node,
                     format!(
-                        "unexpected attribute \"{name}\" in {}; allowed: {}",
+                        "unexpected attribute \"{}\" in {}; allowed: {}",
+                        quote(name),
                         describe(node),
                         allowed.join(", ")
                     ),
@@ -229,7 +310,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                         node,
                         format!(
                             "undefined parameter in attribute {name}=\"{}\" of {} (declare it with <default name=\"...\" value=\"...\"/> or pass -D name=value)",
-                            a.value(),
+                            quote(a.value()),
                             describe(node)
                         ),
                     ));
@@ -260,7 +341,13 @@ impl<'a, 'i> Parser<'a, 'i> {
             ));
         }
         let a = self.attrs(root, &["version"], &["version"])?;
-        let version = a.get("version").unwrap_or_default();
+        let version = a.get("version").unwrap_or_default().to_string();
+        self.check_version(root, &version)?;
+        self.parse_body(root, Tag::Scene, "scene".into(), None, 0)
+    }
+
+    /// A scene's `version` attribute: 2.x.y or 3.x.y.
+    fn check_version(&self, root: Node, version: &str) -> Result<(), SceneError> {
         let parts: Vec<&str> = version.split('.').map(str::trim).collect();
         let nums: Option<Vec<u32>> = parts.iter().map(|p| p.parse().ok()).collect();
         match nums.as_deref() {
@@ -268,17 +355,208 @@ impl<'a, 'i> Parser<'a, 'i> {
             Some([_, _, _]) => {
                 return Err(self.err(
                     root,
-                    format!("unsupported scene version \"{version}\"; this reader accepts versions 2.x.y and 3.x.y"),
+                    format!("unsupported scene version \"{}\"; this reader accepts versions 2.x.y and 3.x.y", quote(version)),
                 ))
             }
             _ => {
                 return Err(self.err(
                     root,
-                    format!("could not parse version number \"{version}\" (expected major.minor.patch, e.g. 3.0.0)"),
+                    format!("could not parse version number \"{}\" (expected major.minor.patch, e.g. 3.0.0)", quote(version)),
                 ))
             }
         }
-        self.parse_body(root, Tag::Scene, "scene".into(), None, 0)
+        Ok(())
+    }
+
+    /// The files a relative name may stand for, in search order: the
+    /// `<path>` folders, last declared first, then `first` (if given), then
+    /// the scene's folder. Mitsuba 3 searches its `<path>` folders the same
+    /// way; it also looks in the working directory before the scene's folder,
+    /// which caustica does not (a scene must not change with where it is run
+    /// from).
+    pub(super) fn candidates(&self, name: &str, first: Option<&Path>) -> Vec<PathBuf> {
+        let p = Path::new(name);
+        if p.is_absolute() {
+            return vec![p.to_path_buf()];
+        }
+        let mut out: Vec<PathBuf> = self.search.iter().rev().map(|d| d.join(p)).collect();
+        if let Some(f) = first {
+            out.push(f.join(p));
+        }
+        out.push(self.base_dir.join(p));
+        out
+    }
+
+    /// `<path value="folder"/>`: a folder searched for relative file names
+    /// (meshes, textures, spectra, includes). As in Mitsuba 3: only at the
+    /// top level of a scene; relative to the current file's folder, else
+    /// looked up like any file name; it must exist.
+    fn path(&mut self, node: Node<'a, 'i>, depth: usize) -> Result<(), SceneError> {
+        let a = self.attrs(node, &["value"], &["value"])?;
+        let value = a.get("value").unwrap_or_default().to_string();
+        if depth != 1 {
+            return Err(self.err(node, "<path> can only occur at the top level of a <scene>"));
+        }
+        let here = self.dir.join(&value);
+        let found = if here.is_dir() {
+            Some(here)
+        } else {
+            self.candidates(&value, None)
+                .into_iter()
+                .find(|c| c.is_dir())
+        };
+        let Some(dir) = found else {
+            return Err(self.err(
+                node,
+                format!(
+                    "<path>: folder \"{}\" not found (looked in {})",
+                    quote(&value),
+                    self.dir.display()
+                ),
+            ));
+        };
+        self.search.push(dir);
+        Ok(())
+    }
+
+    /// `<include filename="other.xml"/>`: the objects of another file, read
+    /// as if written here. A file whose root is a `<scene>` contributes its
+    /// children; any other root element is one nested object. The name is
+    /// searched for in the `<path>` folders, then beside the including file,
+    /// then beside the scene file. Cycles, nesting deeper than
+    /// [`MAX_INCLUDE_DEPTH`] and more than [`MAX_INCLUDES`] files are errors.
+    fn include(
+        &mut self,
+        parent: usize,
+        node: Node<'a, 'i>,
+        depth: usize,
+    ) -> Result<(), SceneError> {
+        let a = self.attrs(node, &["filename"], &["filename"])?;
+        let name = a.get("filename").unwrap_or_default().to_string();
+        let dir = self.dir.clone();
+        let Some(path) = self
+            .candidates(&name, Some(&dir))
+            .into_iter()
+            .find(|c| c.is_file())
+        else {
+            return Err(self.err(
+                node,
+                format!(
+                    "included file \"{}\" not found (looked in the <path> folders, {} and {})",
+                    quote(&name),
+                    dir.display(),
+                    self.base_dir.display()
+                ),
+            ));
+        };
+        let canon = path.canonicalize().unwrap_or_else(|_| path.clone());
+        if let Some(i) = self.include_stack.iter().position(|f| *f == canon) {
+            let mut chain: Vec<String> = self.include_stack[i..]
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect();
+            chain.push(canon.display().to_string());
+            return Err(self.err(
+                node,
+                format!("<include> cycle: {}", chain.join(" includes ")),
+            ));
+        }
+        if self.include_stack.len() >= MAX_INCLUDE_DEPTH {
+            return Err(self.err(
+                node,
+                format!("<include> nested more than {MAX_INCLUDE_DEPTH} deep"),
+            ));
+        }
+        if self.sources.len() > MAX_INCLUDES {
+            return Err(self.err(
+                node,
+                format!("more than {MAX_INCLUDES} files read through <include>"),
+            ));
+        }
+        let io_err = |e: std::io::Error| {
+            self.err(
+                node,
+                format!("cannot read included file \"{}\": {e}", path.display()),
+            )
+        };
+        let size = std::fs::metadata(&path).map_err(io_err)?.len();
+        if size > MAX_INCLUDE_BYTES {
+            return Err(self.err(
+                node,
+                format!(
+                    "included file \"{}\" is {size} bytes; at most {MAX_INCLUDE_BYTES} are read",
+                    path.display()
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(&path).map_err(io_err)?;
+        let (line, col) = position(self.doc, node);
+        let here = match &self.file {
+            Some(f) => format!("{}:{line}:{col}", f.display()),
+            None => format!("line {line}, col {col}"),
+        };
+        let included_from = format!(" (included from {here}){}", self.included_from);
+        let text: &'i String = self.texts.alloc(text);
+        let doc = Document::parse(text).map_err(|e| {
+            let p = e.pos();
+            SceneError {
+                file: Some(path.clone()),
+                line: Some(p.row),
+                column: Some(p.col),
+                message: format!("malformed XML: {e}{included_from}"),
+            }
+        })?;
+        let doc: &'a Document<'i> = self.docs.alloc(doc);
+        let new_dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        self.sources.push(Source {
+            doc,
+            file: Some(path.clone()),
+            included_from: included_from.clone(),
+        });
+        // Enter the included document, read it, and come back.
+        let saved = (
+            std::mem::replace(&mut self.doc, doc),
+            self.file.replace(path),
+            std::mem::replace(&mut self.included_from, included_from),
+            std::mem::replace(&mut self.dir, new_dir),
+            std::mem::replace(&mut self.cursor, (0, 1, 1)),
+        );
+        self.include_stack.push(canon);
+        let result = self.include_body(parent, depth);
+        self.include_stack.pop();
+        (
+            self.doc,
+            self.file,
+            self.included_from,
+            self.dir,
+            self.cursor,
+        ) = saved;
+        result
+    }
+
+    fn include_body(&mut self, parent: usize, depth: usize) -> Result<(), SceneError> {
+        let root = self.doc.root_element();
+        if root.tag_name().name() != "scene" {
+            return self.parse_child(parent, root, depth);
+        }
+        let a = self.attrs(root, &["version"], &[])?;
+        if let Some(v) = a.get("version") {
+            let v = v.to_string();
+            self.check_version(root, &v)?;
+        }
+        for child in root.children() {
+            match child.node_type() {
+                NodeType::Element => self.parse_child(parent, child, depth)?,
+                NodeType::Text if child.text().is_some_and(|t| !t.trim().is_empty()) => {
+                    return Err(self.err(child, "unexpected text inside <scene>"));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
     }
 
     pub(super) fn parse_object(
@@ -293,13 +571,24 @@ impl<'a, 'i> Parser<'a, 'i> {
         if kind.is_empty() {
             return Err(self.err(node, format!("empty \"type\" in {}", describe(node))));
         }
+        if kind.len() > QUOTE_MAX {
+            return Err(self.err(
+                node,
+                format!(
+                    "unknown {} type \"{}\" (see scenes/README.md for the plugins of each kind)",
+                    tag.name(),
+                    quote(&kind)
+                ),
+            ));
+        }
         let id = match a.get("id") {
             None => None,
             Some(id) if id.is_empty() || id.starts_with('_') => {
                 return Err(self.err(
                     node,
                     format!(
-                    "invalid id \"{id}\" in {}: ids must be non-empty and must not start with '_'",
+                    "invalid id \"{}\" in {}: ids must be non-empty and must not start with '_'",
+                    quote(id),
                     describe(node)
                 ),
                 ))
@@ -327,18 +616,21 @@ impl<'a, 'i> Parser<'a, 'i> {
                 return Err(self.err(
                     node,
                     format!(
-                        "{} has duplicate id \"{id}\" (previous was at line {l}, col {c})",
-                        describe(node)
+                        "{} has duplicate id \"{}\" (previous was at line {l}, col {c})",
+                        describe(node),
+                        quote(id)
                     ),
                 ));
             }
             self.ids.insert(id.clone(), idx);
         }
+        let pos = self.pos(node);
         self.objects.push(Obj {
             tag,
             kind,
             id,
             node,
+            pos,
             props: Vec::new(),
             children: Vec::new(),
         });
@@ -366,14 +658,21 @@ impl<'a, 'i> Parser<'a, 'i> {
         if name.is_empty() || name.starts_with('_') {
             return Err(self.err(
                 node,
-                format!("invalid parameter name \"{name}\" in {}", describe(node)),
+                format!(
+                    "invalid parameter name \"{}\" in {}",
+                    quote(&name),
+                    describe(node)
+                ),
             ));
         }
         if let Some(prev) = self.objects[parent].props.iter().find(|p| p.name == name) {
             let (l, c) = position(self.doc, prev.node);
             return Err(self.err(
                 node,
-                format!("parameter \"{name}\" is specified twice (first at line {l}, col {c})"),
+                format!(
+                    "parameter \"{}\" is specified twice (first at line {l}, col {c})",
+                    quote(&name)
+                ),
             ));
         }
         self.objects[parent].props.push(Prop { name, value, node });
@@ -424,7 +723,7 @@ impl<'a, 'i> Parser<'a, 'i> {
             }
             "translate" | "rotate" | "scale" | "matrix" | "lookat" => Err(self.err(
                 node,
-                format!("<{tag}> can only occur inside a <transform>"),
+                format!("<{}> can only occur inside a <transform>", quote(tag)),
             )),
             "scene" => Err(self.err(node, "<scene> cannot be nested")),
             "medium" | "phase" | "volume" => Err(self.err(
@@ -434,9 +733,11 @@ impl<'a, 'i> Parser<'a, 'i> {
                     describe(node)
                 ),
             )),
-            "include" | "alias" | "path" => Err(self.err(
+            "include" => self.include(parent, node, depth),
+            "path" => self.path(node, depth),
+            "alias" => Err(self.err(
                 node,
-                format!("<{tag}> is not supported by this reader (see scenes/README.md for the subset)"),
+                "<alias> is not supported by this reader; give the object the id you refer to (see scenes/README.md for the subset)",
             )),
             _ => match Tag::from_name(tag) {
                 Some(t) => {
@@ -451,7 +752,8 @@ impl<'a, 'i> Parser<'a, 'i> {
                 None => Err(self.err(
                     node,
                     format!(
-                        "unknown element <{tag}>; expected one of: shape, bsdf, texture, emitter, sensor, film, sampler, rfilter, integrator, ref, default, integer, float, boolean, string, rgb, spectrum, point, vector, transform"
+                        "unknown element <{}>; expected one of: shape, bsdf, texture, emitter, sensor, film, sampler, rfilter, integrator, ref, default, include, path, integer, float, boolean, string, rgb, spectrum, point, vector, transform",
+                        quote(tag)
                     ),
                 )),
             },
@@ -463,7 +765,8 @@ impl<'a, 'i> Parser<'a, 'i> {
             self.err(
                 node,
                 format!(
-                    "could not parse floating point value \"{s}\" in {}",
+                    "could not parse floating point value \"{}\" in {}",
+                    quote(s),
                     describe(node)
                 ),
             )
@@ -476,8 +779,9 @@ impl<'a, 'i> Parser<'a, 'i> {
             return Err(self.err(
                 node,
                 format!(
-                    "{what} in {} must have exactly 3 values, got \"{s}\"",
-                    describe(node)
+                    "{what} in {} must have exactly 3 values, got \"{}\"",
+                    describe(node),
+                    quote(s)
                 ),
             ));
         }
@@ -513,8 +817,9 @@ impl<'a, 'i> Parser<'a, 'i> {
                 _ => Err(self.err(
                     node,
                     format!(
-                        "\"value\" of {} must have exactly 1 or 3 numbers, got \"{v}\"",
-                        describe(node)
+                        "\"value\" of {} must have exactly 1 or 3 numbers, got \"{}\"",
+                        describe(node),
+                        quote(v)
                     ),
                 )),
             };
@@ -566,7 +871,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                     "integer" => PValue::Integer(s.trim().parse::<i64>().map_err(|_| {
                         self.err(
                             node,
-                            format!("could not parse integer value \"{s}\" in {}", describe(node)),
+                            format!("could not parse integer value \"{}\" in {}", quote(&s), describe(node)),
                         )
                     })?),
                     "float" => PValue::Float(self.float(node, &s)?),
@@ -576,7 +881,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                         _ => {
                             return Err(self.err(
                                 node,
-                                format!("could not parse boolean value \"{s}\" in {} -- must be \"true\" or \"false\"", describe(node)),
+                                format!("could not parse boolean value \"{}\" in {} -- must be \"true\" or \"false\"", quote(&s), describe(node)),
                             ))
                         }
                     },
@@ -593,7 +898,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                             _ => {
                                 return Err(self.err(
                                     node,
-                                    format!("<rgb> requires one or three values, got \"{s}\" in {}", describe(node)),
+                                    format!("<rgb> requires one or three values, got \"{}\" in {}", quote(&s), describe(node)),
                                 ))
                             }
                         };
@@ -697,7 +1002,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                 other => {
                     return Err(self.err(
                         op,
-                        format!("<transform> can only contain translate, rotate, scale, matrix and lookat, found <{other}>"),
+                        format!("<transform> can only contain translate, rotate, scale, matrix and lookat, found <{}>", quote(other)),
                     ))
                 }
             };

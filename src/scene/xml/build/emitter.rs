@@ -1,8 +1,6 @@
 //! Emitters (top-level ones; `area` is read with its shape): one match arm
 //! per type in [`Builder::make_emitter`].
 
-use std::path::Path;
-
 use glam::{Mat4, Vec3};
 
 use super::super::super::{Emitter, SceneError};
@@ -99,8 +97,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 if !to_world.is_finite() || to_world.determinant().abs() < 1e-30 {
                     return Err(self.err(obj.node, "envmap emitter: to_world is singular or not finite"));
                 }
-                let path = Path::new(&filename);
-                let path = if path.is_absolute() { path.to_path_buf() } else { self.base_dir.join(path) };
+                let path = p.resolve(&filename);
                 let image = crate::scene::light::load_envmap(&path)
                     .map_err(|e| self.err(filename_node, format!("envmap emitter: {e}")))?;
                 Emitter::Envmap {

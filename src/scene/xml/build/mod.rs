@@ -15,7 +15,6 @@ mod shape;
 mod texture;
 
 use std::collections::HashMap;
-use std::path::PathBuf;
 
 use roxmltree::Node;
 
@@ -27,7 +26,6 @@ use super::parse::{describe, ChildKind, Tag};
 
 pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) p: &'p Parsed<'a, 'i>,
-    pub(super) base_dir: PathBuf,
     pub(super) shapes: Vec<Shape>,
     pub(super) bsdfs: Vec<Bsdf>,
     pub(super) emitters: Vec<Emitter>,

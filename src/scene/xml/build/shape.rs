@@ -1,7 +1,7 @@
 //! Shapes with their nested BSDF and area emitter: one match arm per type in
 //! [`Builder::build_shape`].
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
 
@@ -9,14 +9,14 @@ use super::super::super::{
     builtin, mesh_io, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
 };
 use super::super::params::Params;
-use super::super::parse::{position, ChildKind, Tag};
+use super::super::parse::{ChildKind, Tag};
 use super::Builder;
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     pub(super) fn build_shape(&mut self, o: usize) -> Result<(), SceneError> {
         let p = self.p;
         let obj = &p.objects[o];
-        let (line, _) = position(p.doc, obj.node);
+        let (line, _) = obj.pos;
         let name = obj
             .id
             .clone()
@@ -59,12 +59,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 } else {
                     pr.boolean("flip_tex_coords", true)?
                 };
-                let path = Path::new(&filename);
-                let path = if path.is_absolute() {
-                    path.to_path_buf()
-                } else {
-                    self.base_dir.join(path)
-                };
+                let path = p.resolve(&filename);
                 Src::File {
                     path,
                     ply,
@@ -221,11 +216,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                         ),
                     )
                 })?;
-                let (sl, sc) = position(p.doc, obj.node);
-                let context = match &p.file {
-                    Some(f) => format!(" (mesh of shape '{name}' at {}:{sl}:{sc})", f.display()),
-                    None => format!(" (mesh of shape '{name}' at line {sl}, col {sc})"),
-                };
+                let context = format!(" (mesh of shape '{name}' at {})", p.place(o));
                 let parsed = if ply {
                     mesh_io::parse_ply(&bytes, &path)
                 } else {

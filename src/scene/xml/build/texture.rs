@@ -1,8 +1,6 @@
 //! Textures: colour parameters that may be a value or a nested/referenced
 //! `<texture>`, and the texture plugins ([`Builder::texture`]).
 
-use std::path::Path;
-
 use super::super::super::texture::{Bitmap, FilterType, Texture, WrapMode};
 use super::super::super::SceneError;
 use super::super::params::Params;
@@ -95,12 +93,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let raw = pr.boolean("raw", false)?;
         pr.finish()?;
         self.no_children(t)?;
-        let path = Path::new(&filename);
-        let path = if path.is_absolute() {
-            path.to_path_buf()
-        } else {
-            self.base_dir.join(path)
-        };
+        let path = p.resolve(&filename);
         let bitmap = Bitmap::load(&path, raw, filter, wrap).map_err(|e| {
             self.err(
                 filename_node,
