@@ -9,6 +9,7 @@ pub mod cylinder;
 pub mod instance;
 pub mod light;
 pub mod mesh_io;
+pub mod serialized;
 pub mod shape;
 pub mod texture;
 pub mod transform;

@@ -106,6 +106,7 @@ fn load(
         bsdf_cache: HashMap::new(),
         default_bsdf: None,
         textures: HashMap::new(),
+        groups: HashMap::new(),
     };
     let mut scene = b.build(root)?;
     scene.source = file.map(Path::to_path_buf);

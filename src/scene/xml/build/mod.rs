@@ -36,6 +36,8 @@ pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) default_bsdf: Option<usize>,
     /// Object index -> texture, so a referenced image is decoded once.
     pub(super) textures: HashMap<usize, Texture>,
+    /// Object index of a `shapegroup` -> its shapes, built once.
+    pub(super) groups: HashMap<usize, std::sync::Arc<Vec<shape::GroupMember>>>,
 }
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {

@@ -2,20 +2,156 @@
 //! [`Builder::build_shape`].
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use glam::{Mat4, Vec3};
+use glam::{DAffine3, Mat4, Vec3};
 
+use super::super::super::cylinder::Cylinder;
+use super::super::super::instance::Instance;
 use super::super::super::{
-    builtin, mesh_io, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
+    builtin, mesh_io, serialized, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
 };
 use super::super::params::Params;
 use super::super::parse::{position, ChildKind, Tag};
 use super::Builder;
 
+/// One shape of a `shapegroup`: its geometry (shared by every instance),
+/// BSDF, `flip_normals` and name.
+#[derive(Debug)]
+pub(in super::super) struct GroupMember {
+    geometry: Arc<Geometry>,
+    bsdf: usize,
+    flip_normals: bool,
+    name: String,
+}
+
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    /// A `shapegroup`'s shapes, built once (in the group's space).
+    fn group(&mut self, o: usize) -> Result<Arc<Vec<GroupMember>>, SceneError> {
+        if let Some(g) = self.groups.get(&o) {
+            return Ok(g.clone());
+        }
+        let p = self.p;
+        let obj = &p.objects[o];
+        let pr = Params::new(p, o);
+        pr.finish()?;
+        let mut members = Vec::new();
+        for child in &obj.children {
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            if tobj.tag != Tag::Shape {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "a shapegroup holds only <shape>s, found <{}>",
+                        tobj.tag.name()
+                    ),
+                ));
+            }
+            if matches!(tobj.kind.as_str(), "shapegroup" | "instance") {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "a shapegroup cannot contain a '{}' (nested instancing is not supported, as in Mitsuba)",
+                        tobj.kind
+                    ),
+                ));
+            }
+            let before = self.emitters.len();
+            self.build_shape(t)?;
+            let s = self.shapes.pop().expect("build_shape pushed a shape");
+            if s.emitter.is_some() || self.emitters.len() != before {
+                return Err(self.err(
+                    child.node,
+                    "a shape inside a shapegroup cannot carry an emitter (instancing of emitters is not supported, as in Mitsuba)",
+                ));
+            }
+            members.push(GroupMember {
+                geometry: Arc::new(s.geometry),
+                bsdf: s.bsdf,
+                flip_normals: s.flip_normals,
+                name: s.name,
+            });
+        }
+        let g = Arc::new(members);
+        self.groups.insert(o, g.clone());
+        Ok(g)
+    }
+
+    /// `<shape type="instance">`: one scene shape per shape of the group.
+    fn build_instance(&mut self, o: usize, name: &str) -> Result<(), SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let mut pr = Params::new(p, o);
+        let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        let to_world_node = pr.node("to_world");
+        pr.finish()?;
+        let mut group = None;
+        for child in &obj.children {
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            if tobj.tag != Tag::Shape || tobj.kind != "shapegroup" {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "instance '{name}' takes one <ref id=\"...\"/> to a shapegroup, found {}",
+                        super::super::parse::describe(tobj.node)
+                    ),
+                ));
+            }
+            if group.is_some() {
+                return Err(self.err(
+                    child.node,
+                    format!("instance '{name}' refers to more than one shapegroup"),
+                ));
+            }
+            group = Some(t);
+        }
+        let Some(g) = group else {
+            return Err(self.err(
+                obj.node,
+                format!("instance '{name}' needs a <ref id=\"...\"/> to a shapegroup"),
+            ));
+        };
+        let members = self.group(g)?;
+        let m = DAffine3::from_mat4(to_world.as_dmat4());
+        for (k, mem) in members.iter().enumerate() {
+            let inst = Instance::new(mem.geometry.clone(), m).ok_or_else(|| {
+                self.err(
+                    to_world_node,
+                    format!("instance '{name}': to_world must be invertible and finite"),
+                )
+            })?;
+            self.shapes.push(Shape {
+                geometry: Geometry::Instance(inst),
+                bsdf: mem.bsdf,
+                emitter: None,
+                flip_normals: mem.flip_normals,
+                name: format!("{name}/{}#{k}", mem.name),
+            });
+        }
+        Ok(())
+    }
+
     pub(super) fn build_shape(&mut self, o: usize) -> Result<(), SceneError> {
         let p = self.p;
         let obj = &p.objects[o];
+        if obj.kind == "shapegroup" {
+            // Renders only through its instances; built (and checked) once.
+            if obj.id.is_none() {
+                return Err(self.err(
+                    obj.node,
+                    "a shapegroup needs an id for instances to refer to",
+                ));
+            }
+            self.group(o)?;
+            return Ok(());
+        }
+        if obj.kind == "instance" {
+            let (line, _) = position(p.doc, obj.node);
+            let name = obj.id.clone().unwrap_or_else(|| format!("instance@{line}"));
+            return self.build_instance(o, &name);
+        }
         let (line, _) = position(p.doc, obj.node);
         let name = obj
             .id
@@ -31,6 +167,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 path: PathBuf,
                 ply: bool,
                 flip_tex_coords: bool,
+                /// `Some(shape_index)` for a `.serialized` file.
+                serialized: Option<i64>,
+            },
+            Cylinder {
+                p0: Vec3,
+                p1: Vec3,
+                radius: f64,
             },
             /// A built-in mesh; `flat_analytic` for Mitsuba's analytic planar
             /// shapes (rectangle, disk), whose normal is the transformed +z.
@@ -45,8 +188,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         }
         let mut face_normals = false;
         let src = match obj.kind.as_str() {
-            "obj" | "ply" => {
+            "obj" | "ply" | "serialized" => {
                 let ply = obj.kind == "ply";
+                let serialized = if obj.kind == "serialized" {
+                    Some(pr.integer("shape_index")?.unwrap_or(0))
+                } else {
+                    None
+                };
                 let filename = pr.string("filename")?.ok_or_else(|| {
                     self.err(
                         obj.node,
@@ -54,7 +202,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     )
                 })?;
                 face_normals = pr.boolean("face_normals", false)?;
-                let flip_tex_coords = if ply {
+                let flip_tex_coords = if ply || serialized.is_some() {
                     false
                 } else {
                     pr.boolean("flip_tex_coords", true)?
@@ -69,8 +217,14 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     path,
                     ply,
                     flip_tex_coords,
+                    serialized,
                 }
             }
+            "cylinder" => Src::Cylinder {
+                p0: pr.point("p0")?.unwrap_or(Vec3::ZERO),
+                p1: pr.point("p1")?.unwrap_or(Vec3::Z),
+                radius: pr.float("radius")?.unwrap_or(1.0),
+            },
             "rectangle" => Src::Builtin {
                 mesh: builtin::rectangle(),
                 flat_analytic: true,
@@ -95,7 +249,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported shape type '{other}'; supported: obj, ply, rectangle, cube, disk, sphere"),
+                    format!("unsupported shape type '{other}'; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, shapegroup, instance"),
                 ))
             }
         };
@@ -158,6 +312,22 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         };
 
         let geometry = match src {
+            Src::Cylinder { p0, p1, radius } => {
+                transform::uniform_scale(&to_world).ok_or_else(|| {
+                    self.err(
+                        to_world_node,
+                        format!("cylinder '{name}': to_world must be a similarity transform (rotation, uniform scale, translation); non-uniform scale or shear is not supported"),
+                    )
+                })?;
+                let m = DAffine3::from_mat4(to_world.as_dmat4());
+                let c = Cylinder::new(m, p0.as_dvec3(), p1.as_dvec3(), radius).ok_or_else(|| {
+                    self.err(
+                        obj.node,
+                        format!("cylinder '{name}': needs a positive finite radius (got {radius}) and p0 != p1 (got {p0} and {p1})"),
+                    )
+                })?;
+                Geometry::Cylinder(c)
+            }
             Src::Sphere { center, radius } => {
                 if !(radius > 0.0 && radius.is_finite()) {
                     return Err(self.err(
@@ -211,6 +381,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 path,
                 ply,
                 flip_tex_coords,
+                serialized: shape_index,
             } => {
                 let bytes = std::fs::read(&path).map_err(|e| {
                     self.err(
@@ -226,7 +397,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     Some(f) => format!(" (mesh of shape '{name}' at {}:{sl}:{sc})", f.display()),
                     None => format!(" (mesh of shape '{name}' at line {sl}, col {sc})"),
                 };
-                let parsed = if ply {
+                let parsed = if let Some(k) = shape_index {
+                    serialized::parse_serialized(&bytes, &path, k)
+                } else if ply {
                     mesh_io::parse_ply(&bytes, &path)
                 } else {
                     mesh_io::parse_obj(&bytes, &path, flip_tex_coords)

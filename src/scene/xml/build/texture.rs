@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
-use super::super::super::texture::{Bitmap, FilterType, Texture, WrapMode};
+use super::super::super::texture::{
+    uv_transform, Bitmap, Checkerboard, FilterType, Texture, WrapMode,
+};
 use super::super::super::SceneError;
 use super::super::params::Params;
 use super::super::parse::{describe, position, Tag};
@@ -63,10 +65,18 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         }
         let p = self.p;
         let obj = &p.objects[t];
+        if obj.kind == "checkerboard" {
+            let tex = self.checkerboard(t)?;
+            self.textures.insert(t, tex.clone());
+            return Ok(tex);
+        }
         if obj.kind != "bitmap" {
             return Err(self.err(
                 obj.node,
-                format!("unsupported texture type '{}'; supported: bitmap", obj.kind),
+                format!(
+                    "unsupported texture type '{}'; supported: bitmap, checkerboard",
+                    obj.kind
+                ),
             ));
         }
         let mut pr = Params::new(p, t);
@@ -93,6 +103,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             })?,
         };
         let raw = pr.boolean("raw", false)?;
+        let to_uv = pr.transform("to_uv")?.map(|m| uv_transform(&m));
         pr.finish()?;
         self.no_children(t)?;
         let path = Path::new(&filename);
@@ -110,8 +121,43 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 ),
             )
         })?;
+        let mut bitmap = bitmap;
+        if let Some(m) = to_uv {
+            bitmap.to_uv = m;
+        }
         let tex = Texture::Bitmap(std::sync::Arc::new(bitmap));
         self.textures.insert(t, tex.clone());
         Ok(tex)
+    }
+
+    /// `<texture type="checkerboard">`: `color0`, `color1` (colours or
+    /// textures) and `to_uv`.
+    fn checkerboard(&mut self, t: usize) -> Result<Texture, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[t];
+        let mut pr = Params::new(p, t);
+        let mut used = vec![false; obj.children.len()];
+        let color0 = self.color_texture(&mut pr, t, &mut used, "color0", 0.4, None)?;
+        let color1 = self.color_texture(&mut pr, t, &mut used, "color1", 0.2, None)?;
+        let to_uv = pr
+            .transform("to_uv")?
+            .map(|m| uv_transform(&m))
+            .unwrap_or(glam::Affine2::IDENTITY);
+        pr.finish()?;
+        if let Some((i, _)) = used.iter().enumerate().find(|(_, u)| !**u) {
+            let c = &obj.children[i];
+            return Err(self.err(
+                c.node,
+                format!(
+                    "texture type 'checkerboard' takes only nested textures named color0 or color1, found {}",
+                    describe(c.node)
+                ),
+            ));
+        }
+        Ok(Texture::Checkerboard(std::sync::Arc::new(Checkerboard {
+            color0,
+            color1,
+            to_uv,
+        })))
     }
 }
