@@ -49,6 +49,9 @@ pub struct RawPhoton {
     pub direction: Vec3,
     /// 1 for the first surface hit after leaving the light.
     pub bounce: u32,
+    /// Geometric surface normal at the hit, on the side the photon arrived
+    /// from (for precomputed irradiance, [`super::precomputed`]).
+    pub normal: Vec3,
 }
 
 /// What a photon pass produced.
@@ -227,13 +230,29 @@ fn retarget(
     })
 }
 
-/// Trace one photon (index `i`) and append what it stores to `out`.
-fn trace_one(
+/// Where a traced photon's stores go: a `Vec` for the photon maps, or a
+/// callback that deposits them at once (progressive photon mapping keeps
+/// no map).
+pub trait PhotonSink {
+    fn push(&mut self, p: RawPhoton);
+}
+
+impl PhotonSink for Vec<RawPhoton> {
+    fn push(&mut self, p: RawPhoton) {
+        Vec::push(self, p)
+    }
+}
+
+/// Trace one photon (index `i`) and hand what it stores to `out`, with its
+/// power *not* divided by the number emitted. `spheres` are the caustic
+/// targets (empty for a global pass). `false` if the emission sample was
+/// dropped at the source (counted as guarded).
+pub fn trace_one<S: PhotonSink>(
     ctx: &Context,
     opts: &PassOptions,
     spheres: &[(Vec3, f32)],
     i: u64,
-    out: &mut Vec<RawPhoton>,
+    out: &mut S,
 ) -> bool {
     let scene = ctx.scene;
     let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + opts.kind as u64);
@@ -279,11 +298,17 @@ fn trace_one(
                 MapKind::Caustic => specular_only && bounce > 1,
             };
             if store {
+                let n = if d.dot(it.point.n) <= 0.0 {
+                    it.point.n
+                } else {
+                    -it.point.n
+                };
                 out.push(RawPhoton {
                     position: it.point.p,
                     power,
                     direction: d,
                     bounce,
+                    normal: n,
                 });
             }
             if opts.kind == MapKind::Caustic {
