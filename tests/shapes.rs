@@ -11,7 +11,7 @@ use caustica::sampling::Sampler;
 use caustica::scene::cylinder::Cylinder;
 use caustica::scene::instance::Instance;
 use caustica::scene::shape::{surface_interaction, ShapeSampler};
-use caustica::scene::{Bsdf, Geometry, Scene, Shape, TriangleMesh};
+use caustica::scene::{Geometry, Shape, TriangleMesh};
 use common::*;
 use glam::{DAffine3, DQuat, DVec3, Vec3};
 
@@ -233,7 +233,8 @@ fn instances_hit_like_flattened_copies() {
     }
 }
 
-fn instance_scene() -> Scene {
+#[cfg(feature = "embree")]
+fn instance_scene() -> caustica::scene::Scene {
     let (inst, _, _) = instanced_and_flat();
     let mut shapes: Vec<Shape> = inst.into_iter().map(|g| shape(g, 0, None)).collect();
     let (c, _, _, _) = tilted();
@@ -248,7 +249,7 @@ fn instance_scene() -> Scene {
     );
     scene(
         shapes,
-        vec![Bsdf::diffuse(Vec3::splat(0.5))],
+        vec![caustica::scene::Bsdf::diffuse(Vec3::splat(0.5))],
         vec![],
         cam,
         32,
