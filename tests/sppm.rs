@@ -86,8 +86,8 @@ fn furnace(rho: f32) -> Scene {
 /// cuts exactly pi R^2 of its surface (Archimedes), so the density estimate
 /// has no bias here at any radius: the test checks the normalisation by the
 /// photons emitted, the radius and flux updates, and that first hits are
-/// not counted twice. 16 passes x 40000 paths: the image mean's relative
-/// standard error, measured over seeds, is about 0.2%; 1% is 5 sigma while
+/// not counted twice. 16 passes x 40000 paths: the image means of seeds
+/// 1-6 were 1.9953-2.0028 (standard deviation 0.12%); 1% is 8 sigma, while
 /// counting the first hits too would give 2.25 (+12%), and a missed update
 /// of tau by R'^2 / R^2 at least +30%.
 #[test]
@@ -143,9 +143,10 @@ fn relmse_rows(img: &Image, reference: &Image, y0: u32, y1: u32) -> f64 {
 /// tracing's) must fall as passes are added: below half its 4-pass value
 /// after 64 passes, the mean over 2 seeds. With a fixed photon map the
 /// bias would hold the error up; here the radii shrink. Measured (see the
-/// printout): 0.89, 0.48 and 0.35 at 4, 16 and 64 passes (the caustic is
-/// a line under a pixel wide, which the radii resolve slowly); the reference's
-/// own noise is a floor far below.
+/// printout): 0.15, 0.056 and 0.034 at 4, 16 and 64 passes (the caustic
+/// is a line under a pixel wide, which the shrinking radii resolve slowly);
+/// single seeds vary by up to 2x at 4 passes, hence the mean of two and
+/// the bar at half rather than at the measured quarter.
 #[test]
 fn caustic_error_falls_with_passes() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -236,4 +237,44 @@ fn leaves_out_what_the_scene_does_not_need_and_rejects_bad_parameters() {
         let e = integrators::create(&s.integrator).err().unwrap();
         assert!(e.contains(k), "{e}");
     }
+}
+
+/// The XML reader passes `sppm` and its Mitsuba-0.6 parameters (in Mitsuba
+/// 3's spelling) to the renderer, which builds it; a misspelt one is an
+/// error that lists the parameters.
+#[test]
+fn reads_from_xml() {
+    let xml = |body: &str| {
+        format!(
+            r#"<scene version="3.0.0"><integrator type="sppm">{body}</integrator>
+               <shape type="sphere"/></scene>"#
+        )
+    };
+    let sc = caustica::scene::load_scene_str(
+        &xml(
+            r#"<integer name="photon_count" value="1000"/><float name="alpha" value="0.6"/>
+                <float name="initial_radius" value="0.01"/><integer name="max_depth" value="6"/>
+                <integer name="granularity" value="100"/>"#,
+        ),
+        Path::new("."),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(sc.integrator.kind, "sppm");
+    let integ = integrators::create(&sc.integrator).unwrap();
+    assert_eq!(integ.name(), "sppm");
+    let rep = integ.report();
+    assert_eq!(rep["photon_count"], 1000);
+    assert_eq!(rep["max_depth"], 6);
+    let sc = caustica::scene::load_scene_str(
+        &xml(r#"<integer name="photonCount" value="1000"/>"#),
+        Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let e = integrators::create(&sc.integrator).err().unwrap();
+    assert!(
+        e.contains("photonCount") && e.contains("photon_count"),
+        "{e}"
+    );
 }

@@ -3,17 +3,24 @@
 //! Hachisuka, Ogaki and Jensen 2008, *Progressive photon mapping*).
 //!
 //! Parameters (named as Mitsuba 0.6's `sppm`):
-//! - `photon_count` (integer, default 250000): photon paths *emitted* per
-//!   pass (Mitsuba counts photons stored; emitted paths make a pass's cost
-//!   independent of the scene's albedo);
+//! - `photon_count` (integer, default -1 = the pixel count, pbrt-v4's
+//!   rule): photon paths *emitted* per pass (Mitsuba counts photons stored;
+//!   emitted paths make a pass's cost independent of the scene's albedo).
+//!   Mitsuba's default is a fixed 250000; more, shorter passes shrink the
+//!   radii sooner (R^2 falls per pass, not per photon): on the glass-sphere
+//!   caustic at 64x64 in 8 s, 250000 per pass (21 passes) gave relMSE
+//!   2.0e-2, 10000 (285 passes) 6.0e-3, the pixel count 4096 (391) 7.0e-3;
 //! - `initial_radius` (float, default 0 = automatic): the radius every
-//!   pixel starts from. Automatic is 2.5 pixel footprints at the median
-//!   distance of the surfaces the camera sees (a 16x16 grid of rays).
-//!   Mitsuba 0.6 takes `5 r / max(width, height)` with `r` the radius of
-//!   the scene's bounding sphere, which is 2.5 footprints only where that
-//!   sphere fills the view: on the glass-sphere caustic (a wide floor, a
-//!   high light) it is 8 footprints and blurs the caustic for hundreds of
-//!   passes. Mitsuba's rule remains the fallback when no ray hits;
+//!   pixel starts from. Automatic is one pixel footprint at the median
+//!   distance of the surfaces the camera sees (a 16x16 grid of rays): the
+//!   jittered visible points already spread over the pixel, and a wider
+//!   disc blurs what the image could resolve, which relMSE punishes next to
+//!   a sharp caustic (1 footprint: 6.4e-3, 2.5 footprints: 3.3e-2 on the
+//!   glass-sphere caustic at 64x64 in 8 s). Mitsuba 0.6 takes
+//!   `5 r / max(width, height)` with `r` the radius of the scene's bounding
+//!   sphere, 2.5 footprints where that sphere fills the view, 8 on the
+//!   glass-sphere caustic (a wide floor, a high light). Mitsuba's rule
+//!   remains the fallback when no camera ray hits a surface;
 //! - `alpha` (float in (0, 1], default 0.7): the fraction of new photons
 //!   kept per pass, which sets how fast the radii shrink;
 //! - `max_depth` (integer, default -1 = unbounded): the longest path in
@@ -122,7 +129,10 @@ pub const UNITS_PER_GROUP: u64 = 32;
 
 /// Stochastic progressive photon mapping.
 pub struct Sppm {
+    /// 0: the pixel count (set in `preprocess`).
     pub photon_count: u64,
+    /// Photon paths per pass (`photon_count` resolved).
+    per_pass: u64,
     /// 0: automatic.
     pub initial_radius: f32,
     pub alpha: f32,
@@ -197,10 +207,10 @@ impl Sppm {
             ],
         )?;
         let err = |m: String| format!("integrator 'sppm': {m}");
-        let photon_count = p.integer("photon_count", 250_000)?;
-        if !(1..=1 << 30).contains(&photon_count) {
+        let photon_count = p.integer("photon_count", -1)?;
+        if photon_count != -1 && !(1..=1 << 30).contains(&photon_count) {
             return Err(err(format!(
-                "photon_count must be in 1..={}, got {photon_count}",
+                "photon_count must be -1 (the pixel count) or in 1..={}, got {photon_count}",
                 1 << 30
             )));
         }
@@ -228,7 +238,8 @@ impl Sppm {
             )));
         }
         Ok(Sppm {
-            photon_count: photon_count as u64,
+            photon_count: photon_count.max(0) as u64,
+            per_pass: photon_count.max(0) as u64,
             initial_radius: r as f32,
             alpha: alpha as f32,
             max_depth: if md < 0 {
@@ -341,7 +352,7 @@ impl Sppm {
 }
 
 /// Initial radius in pixel footprints (automatic `initial_radius`).
-pub const FOOTPRINTS: f32 = 2.5;
+pub const FOOTPRINTS: f32 = 1.0;
 
 /// The median width of a pixel's footprint at the first surface seen, over
 /// a 16x16 grid of camera rays through pixel centres: the distance to the
@@ -592,10 +603,17 @@ impl Integrator for Sppm {
                 w.max(h)
             );
         }
+        let photon_rule = if self.photon_count == 0 {
+            self.per_pass = (w as u64 * h as u64).clamp(1, 1 << 30);
+            " (the pixel count)"
+        } else {
+            self.per_pass = self.photon_count;
+            ""
+        };
         let (plan, _) = plan_maps(ctx.scene, 1, 0);
         log.push(format!(
-            "sppm: {} photon paths per pass, initial radius {:.5} ({}), alpha {}, max_depth {}, granularity {}; direct light by next-event estimation at the visible points, photons deposit from their second hit on",
-            self.photon_count,
+            "sppm: {} photon paths per pass{photon_rule}, initial radius {:.5} ({}), alpha {}, max_depth {}, granularity {}; direct light by next-event estimation at the visible points, photons deposit from their second hit on",
+            self.per_pass,
             self.radius0,
             self.radius_rule,
             self.alpha,
@@ -626,7 +644,7 @@ impl Integrator for Sppm {
         });
         json!({
             "integrator": "sppm",
-            "photon_count": self.photon_count,
+            "photon_count": self.per_pass,
             "initial_radius": self.radius0,
             "initial_radius_rule": self.radius_rule,
             "alpha": self.alpha,
@@ -751,7 +769,7 @@ impl Sppm {
                     targeting: false,
                     max_depth: self.photon_depth(),
                 };
-                let units = self.photon_count.div_ceil(self.granularity);
+                let units = self.per_pass.div_ceil(self.granularity);
                 let mut u0 = 0u64;
                 while u0 < units {
                     if stop(k).is_some() {
@@ -772,7 +790,7 @@ impl Sppm {
                                 nonfinite: 0,
                             };
                             let i0 = u * self.granularity;
-                            let i1 = (i0 + self.granularity).min(self.photon_count);
+                            let i1 = (i0 + self.granularity).min(self.per_pass);
                             let mut dead = 0;
                             for i in i0..i1 {
                                 if !trace_one(ctx, &opts, &[], i, &mut sink) {
@@ -822,7 +840,7 @@ impl Sppm {
                 }
             }
             if grid.is_some() {
-                emitted += self.photon_count;
+                emitted += self.per_pass;
             }
             stats.merge(&pass_stats);
             rec.deposits += deposits;
