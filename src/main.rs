@@ -262,6 +262,9 @@ fn positive_seconds(flag: &str, v: f64) -> Result<f64, String> {
 }
 
 fn cmd_render(a: RenderArgs) -> Result<(), String> {
+    // `--time` bounds the whole run from here: loading, preprocessing,
+    // rendering and writing.
+    let run_start = Instant::now();
     let args = &a.scene;
     let output = a.output.unwrap_or_else(|| default_output(&args.scene));
     // Fail on bad flags and a bad output name before any work is done.
@@ -384,8 +387,16 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         };
         let mut log = Vec::new();
         let tp = Instant::now();
+        // Time kept back from the budget for writing the image (and the
+        // filter), measured as a few ms for 256² EXR; 2% of the budget, at
+        // least 20 ms.
+        let write_reserve = time_limit.map(|t| (t / 50).max(Duration::from_millis(20)));
+        let deadline = time_limit.map(|t| run_start + t.saturating_sub(write_reserve.unwrap_or_default()));
+        integ.set_deadline(deadline);
         integ.preprocess(&ctx, a.seed, &mut log)?;
         let preprocess_time = tp.elapsed();
+        // The render gets what is left (its first pass always completes).
+        let time_limit = deadline.map(|d| d.saturating_duration_since(Instant::now()).max(Duration::from_millis(1)));
         if !quiet {
             for line in &log {
                 eprintln!("{line}");
@@ -407,7 +418,23 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             image = filter::apply(m, &image, filter::Guide::from_aovs(&r.aovs).as_ref())?;
         }
         let filter_ms = tf.elapsed().as_secs_f64() * 1e3;
+        let tw = Instant::now();
         write_image(&image, &output, a.exposure)?;
+        let write_time = tw.elapsed();
+        let total = run_start.elapsed().as_secs_f64().max(1e-9);
+        let setup_time = (tp - run_start).as_secs_f64();
+        let phases = [
+            ("setup", setup_time),
+            ("preprocess", preprocess_time.as_secs_f64()),
+            ("render", r.elapsed.as_secs_f64()),
+            ("filter", filter_ms / 1e3),
+            ("write", write_time.as_secs_f64()),
+        ];
+        let phase_line = phases
+            .iter()
+            .map(|(n, t)| format!("{n} {t:.2} s ({:.0}%)", 100.0 * t / total))
+            .collect::<Vec<_>>()
+            .join(", ");
         if let Some(path) = &a.report {
             let v = serde_json::json!({
                 "scene": a.scene.scene.display().to_string(),
@@ -417,6 +444,9 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 "spp": r.spp_done,
                 "seconds": r.elapsed_completed.as_secs_f64(),
                 "preprocess_seconds": preprocess_time.as_secs_f64(),
+                "wall_seconds": total,
+                "time_budget_seconds": a.time,
+                "phases": phases.iter().map(|(n, t)| (n.to_string(), serde_json::json!({"seconds": t, "share": t / total}))).collect::<serde_json::Map<_, _>>(),
                 "rays": r.stats.rays,
                 "shadow_rays": r.stats.shadow_rays,
                 "guarded": r.stats.guarded,
@@ -443,10 +473,10 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                     r.converged
                 );
             }
-            if let Some(t) = time_limit {
+            if let Some(t) = a.time {
                 extra += &format!(
-                    "; time budget {:.2} s: {} spp reached{}",
-                    t.as_secs_f64(),
+                    "; time budget {t:.2} s (rendering got {:.2} s of it): {} spp reached{}",
+                    time_limit.unwrap_or_default().as_secs_f64(),
                     r.spp_done,
                     if r.timed_out {
                         " (the pass running at the deadline was dropped)"
@@ -458,6 +488,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             if let Some(m) = filter {
                 extra += &format!("; filtered with {} in {filter_ms:.1} ms", m.name());
             }
+            extra += &format!("; wall {total:.2} s: {phase_line}");
             for aov in &aovs {
                 extra += &format!("; wrote {}", aov_path(&output, *aov).display());
             }

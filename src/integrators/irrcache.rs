@@ -121,6 +121,8 @@ impl Inner {
 struct FillReport {
     /// Pixel centres looked at.
     points: u64,
+    /// Film positions visited before the fill ended.
+    visited: u64,
     /// Records computed (kept or dropped).
     computed: u64,
     /// Computed records dropped because one inserted earlier in the same
@@ -130,6 +132,8 @@ struct FillReport {
     stats: Stats,
     built: bool,
     reason: String,
+    /// The fill stopped at its share of a time budget.
+    stopped_at_deadline: bool,
 }
 
 /// Irradiance caching around `path` or `photonmapper`.
@@ -153,7 +157,21 @@ pub struct IrrCache {
     fill: FillReport,
     relaxed: AtomicU64,
     on_the_spot: AtomicU64,
+    /// The run's deadline (`--time`) and whether the scene set
+    /// `sample_rays` / `accuracy` (else a budget chooses them).
+    deadline: Option<Instant>,
+    given_rays: bool,
+    given_accuracy: bool,
+    choices: Vec<String>,
 }
+
+/// Share of the time left after the photon pass that the fill may take
+/// under a budget; the rest renders (and every pass there is cheap).
+const FILL_SHARE: f64 = 0.6;
+/// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
+/// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
+/// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
+const RECORDS_PER_PIXEL_AT_0_1: f64 = 0.35;
 
 /// Longest chain of mirror and glass bounces followed to a diffuse surface.
 const MAX_SPECULAR_CHAIN: u32 = 16;
@@ -287,6 +305,10 @@ impl IrrCache {
             fill: FillReport::default(),
             relaxed: AtomicU64::new(0),
             on_the_spot: AtomicU64::new(0),
+            deadline: None,
+            given_rays: p.get("sample_rays").is_some(),
+            given_accuracy: p.get("accuracy").is_some(),
+            choices: Vec::new(),
         })
     }
 
@@ -414,9 +436,19 @@ impl IrrCache {
         if let Some(l) = cache.lookup(x, dp.n, 1.0, self.gradients) {
             return l.irradiance;
         }
-        if let Some(l) = cache.lookup(x, dp.n, 2.0, self.gradients) {
-            self.relaxed.fetch_add(1, Ordering::Relaxed);
-            return l.irradiance;
+        // A fill cut short by the budget leaves gaps: wider lookups first,
+        // so that the render's first pass (which always completes) does not
+        // compute records on the spot where the fill did not reach.
+        let scales: &[f32] = if self.fill.stopped_at_deadline {
+            &[2.0, 4.0, 8.0]
+        } else {
+            &[2.0]
+        };
+        for &scale in scales {
+            if let Some(l) = cache.lookup(x, dp.n, scale, self.gradients) {
+                self.relaxed.fetch_add(1, Ordering::Relaxed);
+                return l.irradiance;
+            }
         }
         self.on_the_spot.fetch_add(1, Ordering::Relaxed);
         // The key comes from the pixel sample's own stream, so the record
@@ -428,10 +460,82 @@ impl IrrCache {
     }
 
     /// The fill pass (module notes).
-    fn fill(&mut self, ctx: &Context) -> IrradianceCache {
+    /// Under a budget: time a pilot of records (the fill's first batches,
+    /// at the current `sample_rays`), predict the records a full fill makes
+    /// ([`RECORDS_PER_PIXEL_AT_0_1`] `(0.1/a)^2` per pixel) and choose
+    /// `sample_rays` (in [64, 1008]) and, if fewer than 256 rays would fit,
+    /// a coarser `accuracy` (up to 0.25, fewer records) so the fill ends
+    /// by `fill_deadline`. The choice and its evidence go to the log.
+    fn choose_from_pilot(&mut self, ctx: &Context, fill_deadline: Instant) {
+        let film = &ctx.scene.film;
+        let npix = film.width as f64 * film.height as f64;
+        let t = Instant::now();
+        let budget = fill_deadline.saturating_duration_since(t).as_secs_f64();
+        // Pilot: up to 2 batches of the coarsest level.
+        let rays0 = self.sample_rays;
+        let (w, h) = (film.width as usize, film.height as usize);
+        let points: Vec<(usize, usize)> = (0..h)
+            .step_by(32)
+            .flat_map(|y| (0..w).step_by(32).map(move |x| (x, y)))
+            .take(2 * FILL_BATCH)
+            .collect();
+        let made: Vec<u64> = points
+            .par_iter()
+            .map(|&(x, y)| {
+                let mut st = Stats::default();
+                let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
+                let ray = ctx
+                    .scene
+                    .camera
+                    .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                match self.first_vertex(ctx, &ray, &mut s, &mut st) {
+                    First::Diffuse(dp) => {
+                        let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
+                        1
+                    }
+                    _ => 0,
+                }
+            })
+            .collect();
+        let records: u64 = made.iter().sum();
+        let secs = t.elapsed().as_secs_f64();
+        if records == 0 {
+            return;
+        }
+        // Wall seconds per record per ray on this machine's threads.
+        let per_ray = secs / (records as f64 * rays0 as f64);
+        let left = (budget - secs).max(0.0);
+        let predict = |a: f64| RECORDS_PER_PIXEL_AT_0_1 * npix * (0.1 / a).powi(2);
+        let mut a = self.accuracy as f64;
+        let rays_for = |a: f64| left / (predict(a) * per_ray);
+        if !self.given_accuracy {
+            while rays_for(a) < 256.0 && a < 0.25 {
+                a = (a * 1.25).min(0.25);
+            }
+            self.accuracy = a as f32;
+        }
+        if !self.given_rays {
+            let r = rays_for(a).clamp(64.0, 1008.0) as u32;
+            self.sample_rays = r;
+            self.strata = strata_for(r);
+        }
+        self.choices.push(format!(
+            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
+            per_ray * 1e6,
+            predict(a),
+            FILL_SHARE * 100.0,
+            self.accuracy,
+            if self.given_accuracy { " (given)" } else { "" },
+            self.strata.0 * self.strata.1,
+            if self.given_rays { " (given)" } else { "" },
+        ));
+    }
+
+    fn fill(&mut self, ctx: &Context, deadline: Option<Instant>) -> IrradianceCache {
         let scene = ctx.scene;
         let b = scene.bounds();
         let mut cache = IrradianceCache::new(b.min, b.max, self.accuracy, self.neighbour_clamp);
+        let mut stopped = false;
         let (w, h) = (scene.film.width as usize, scene.film.height as usize);
         // (x, y, position in the pixel): 0 the centre, 1-4 the centres of its
         // quarters.
@@ -476,6 +580,14 @@ impl IrrCache {
             ..FillReport::default()
         };
         for batch in order.chunks(FILL_BATCH) {
+            // Under a budget the fill stops between batches at its share;
+            // the coarse-to-fine order leaves a coarser cache (the render's
+            // relaxed lookups and records made on the spot cover the rest).
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                stopped = true;
+                break;
+            }
+            report.visited += batch.len() as u64;
             let cache_ref = &cache;
             let made: Vec<(Option<Record>, Stats)> = batch
                 .par_iter()
@@ -517,6 +629,7 @@ impl IrrCache {
                 }
             }
         }
+        report.stopped_at_deadline = stopped;
         self.fill = report;
         cache
     }
@@ -591,7 +704,11 @@ impl Integrator for IrrCache {
         self.seed = seed;
         match &mut self.inner {
             Inner::Path(p) => p.preprocess(ctx, seed, log)?,
-            Inner::PhotonMapper(p) => p.preprocess(ctx, seed, log)?,
+            Inner::PhotonMapper(p) => {
+                p.pilot_gather = false;
+                p.set_deadline(self.deadline);
+                p.preprocess(ctx, seed, log)?
+            }
         }
         let scene = ctx.scene;
         let diag = scene.bounds().extent().length();
@@ -618,7 +735,17 @@ impl Integrator for IrrCache {
             return Ok(());
         }
         let t0 = Instant::now();
-        let cache = self.fill(ctx);
+        self.choices.clear();
+        let fill_deadline = self.deadline.map(|d| {
+            let left = d.saturating_duration_since(t0);
+            t0 + left.mul_f64(FILL_SHARE)
+        });
+        if let Some(fd) = fill_deadline {
+            if !(self.given_rays && self.given_accuracy) {
+                self.choose_from_pilot(ctx, fd);
+            }
+        }
+        let cache = self.fill(ctx, fill_deadline);
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
         self.fill.reason = format!(
@@ -644,12 +771,25 @@ impl Integrator for IrrCache {
             if self.gradients { "on" } else { "off" },
             if self.neighbour_clamp { "on" } else { "off" },
         ));
+        if self.fill.stopped_at_deadline {
+            log.push(format!(
+                "irradiance cache: the fill stopped at its share of the time budget after {} of {} film positions",
+                self.fill.visited, self.fill.points
+            ));
+        }
+        for c in &self.choices {
+            log.push(format!("irrcache budget: {c}"));
+        }
         self.cache = Some(cache);
         Ok(())
     }
 
     fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
         self.shade(ctx, ray, sampler, stats)
+    }
+
+    fn set_deadline(&mut self, deadline: Option<Instant>) {
+        self.deadline = deadline;
     }
 
     fn report(&self) -> serde_json::Value {
@@ -670,6 +810,9 @@ impl Integrator for IrrCache {
                 "fill_points": self.fill.points,
                 "fill_rays": self.fill.stats.rays,
                 "fill_millis": self.fill.millis,
+                "fill_visited": self.fill.visited,
+                "fill_stopped_at_deadline": self.fill.stopped_at_deadline,
+                "budget_choices": self.choices,
                 "strata": [self.strata.0, self.strata.1],
                 "accuracy": self.accuracy,
                 "gradients": self.gradients,

@@ -70,6 +70,11 @@ pub trait Integrator: Send + Sync {
         Ok(())
     }
 
+    /// The wall-clock deadline of the whole run (`--time`), set before
+    /// `preprocess`: an integrator with a preprocess sizes it (and chooses
+    /// its parameters) so that the run ends by then. Default: ignored.
+    fn set_deadline(&mut self, _deadline: Option<std::time::Instant>) {}
+
     /// What the integrator built, for `--report FILE.json` (`null` if
     /// nothing).
     fn report(&self) -> serde_json::Value {

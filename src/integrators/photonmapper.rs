@@ -72,7 +72,9 @@ use crate::photon::estimate::{radiance_estimate, EstimateParams, Filter};
 use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::photon::photon::Photon;
 use crate::photon::precomputed::{RadianceMap, DEFAULT_FRACTION};
-use crate::photon::trace::{specular_shapes, trace_photons, MapKind, PassOptions, PhotonPass};
+use crate::photon::trace::{
+    specular_shapes, trace_photons_until, MapKind, PassOptions, PhotonPass,
+};
 use crate::sampling::Sampler;
 use crate::scene::light::area_emission;
 use crate::scene::shape::{surface_interaction, Interaction};
@@ -253,7 +255,34 @@ pub struct PhotonMapper {
     fallbacks: std::sync::atomic::AtomicU64,
     /// Gather hits continued one bounce by the corner guard.
     guarded_hits: std::sync::atomic::AtomicU64,
+    /// The run's deadline (`--time`), and which parameters the scene set
+    /// (the others are chosen from the budget and a pilot).
+    deadline: Option<Instant>,
+    given: Given,
+    /// Whether the per-pixel gather's cost decides `gather_rays` (off inside
+    /// `irrcache`, which gathers per record).
+    pub(crate) pilot_gather: bool,
+    /// What the budget chose, and from what evidence.
+    choices: Vec<String>,
 }
+
+/// Which budget-sized parameters the scene gave explicitly.
+#[derive(Clone, Copy, Debug, Default)]
+struct Given {
+    global_photons: bool,
+    caustic_photons: bool,
+    global_lookup: bool,
+    gather_rays: bool,
+}
+
+/// Share of the time left at the start of `preprocess` that tracing photons
+/// may take under a budget (the precomputed irradiance then costs about as
+/// much again: 5% + ~10%, the rest renders).
+const PHOTON_SHARE: f64 = 0.05;
+/// Most photons a budget asks for per map (80 MB of photons).
+const MAX_AUTO_PHOTONS: usize = 4 << 20;
+/// Samples per pixel a budgeted per-pixel gather aims for.
+const AUTO_SPP: f64 = 16.0;
 
 impl PhotonMapper {
     pub fn from_props(p: &Properties) -> Result<PhotonMapper, String> {
@@ -357,12 +386,25 @@ impl PhotonMapper {
             radiance: None,
             fallbacks: Default::default(),
             guarded_hits: Default::default(),
+            deadline: None,
+            given: Given {
+                global_photons: p.get("global_photons").is_some(),
+                caustic_photons: p.get("caustic_photons").is_some(),
+                global_lookup: p.get("global_lookup").is_some(),
+                gather_rays: p.get("gather_rays").is_some(),
+            },
+            pilot_gather: true,
+            choices: Vec::new(),
         })
     }
 
-    fn build_map(ctx: &Context, opts: &PassOptions) -> (BuiltMap, PhotonPass) {
+    fn build_map(
+        ctx: &Context,
+        opts: &PassOptions,
+        deadline: Option<Instant>,
+    ) -> (BuiltMap, PhotonPass) {
         let t = Instant::now();
-        let pass: PhotonPass = trace_photons(ctx, opts);
+        let pass: PhotonPass = trace_photons_until(ctx, opts, deadline);
         let photons: Vec<Photon> = pass
             .photons
             .iter()
@@ -384,6 +426,38 @@ impl PhotonMapper {
     /// map).
     pub fn radiance_map(&self) -> Option<&RadianceMap> {
         self.radiance.as_ref()
+    }
+
+    /// Under a budget: time a pilot of 256 camera samples at random pixels
+    /// with the current `gather_rays`, and set `gather_rays` so that
+    /// [`AUTO_SPP`] samples per pixel fit in the time left (in [4, 256];
+    /// the cost of a sample is taken as proportional to its gather rays,
+    /// which overstates the camera ray's share and errs toward fewer rays).
+    fn choose_gather_rays(&mut self, ctx: &Context, deadline: Instant) {
+        let film = &ctx.scene.film;
+        let npix = film.width as f64 * film.height as f64;
+        let n = 256u64;
+        let t = Instant::now();
+        let mut stats = Stats::default();
+        (0..n).for_each(|i| {
+            let mut s = Sampler::new(0x9170_7000, i, 0);
+            let u = s.next_2d();
+            let ray = ctx.scene.camera.generate_ray(u.x, u.y);
+            let _ = self.li(ctx, &ray, &mut s, &mut stats);
+        });
+        let per_sample = t.elapsed().as_secs_f64() / n as f64;
+        let threads = rayon::current_num_threads().max(1) as f64;
+        let left = deadline
+            .saturating_duration_since(Instant::now())
+            .as_secs_f64();
+        let affordable = left * threads / (AUTO_SPP * npix * per_sample.max(1e-9));
+        let g = (self.gather_rays as f64 * affordable).clamp(4.0, 256.0) as u32;
+        self.choices.push(format!(
+            "gather_rays = {g}: a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left",
+            per_sample * 1e6,
+            self.gather_rays
+        ));
+        self.gather_rays = g;
     }
 
     /// The global photon map built by `preprocess`.
@@ -603,17 +677,41 @@ impl Integrator for PhotonMapper {
             1.0
         };
         let (gp, cp) = plan_maps(ctx.scene, self.global_photons, self.caustic_photons);
+        // Under a budget the photon pass gets a share of the time left: the
+        // counts the scene did not give are what that share traces (the
+        // pilot is the pass itself: it stops at its share), given counts
+        // are kept unless the share runs out first.
+        self.choices.clear();
+        let start = Instant::now();
+        let left = self
+            .deadline
+            .map(|d| d.saturating_duration_since(start).as_secs_f64());
+        let share = |frac: f64| {
+            left.map(|l| start + std::time::Duration::from_secs_f64(l * PHOTON_SHARE * frac))
+        };
+        let (g_share, c_share) = match (gp.build, cp.build) {
+            (true, true) => (share(0.5), share(0.5)),
+            _ => (share(1.0), share(1.0)),
+        };
+        let auto_target = |given: bool, n: usize| {
+            if left.is_some() && !given {
+                MAX_AUTO_PHOTONS
+            } else {
+                n
+            }
+        };
         let mut raw_global = Vec::new();
         if gp.build {
             let (m, pass) = Self::build_map(
                 ctx,
                 &PassOptions {
                     kind: MapKind::Global,
-                    target: self.global_photons,
+                    target: auto_target(self.given.global_photons, self.global_photons),
                     seed,
                     targeting: false,
                     max_depth: 64,
                 },
+                g_share,
             );
             self.global = m;
             raw_global = pass.photons;
@@ -623,13 +721,44 @@ impl Integrator for PhotonMapper {
                 ctx,
                 &PassOptions {
                     kind: MapKind::Caustic,
-                    target: self.caustic_photons,
+                    target: auto_target(self.given.caustic_photons, self.caustic_photons),
                     seed,
                     targeting: self.targeting,
                     max_depth: 64,
                 },
+                c_share.map(|d| d + g_share.map_or(Default::default(), |g| g - start)),
             )
             .0;
+        }
+        if let Some(l) = left {
+            for (name, given, m) in [
+                ("global", self.given.global_photons, &self.global),
+                ("caustic", self.given.caustic_photons, &self.caustic),
+            ] {
+                if let Some(map) = &m.map {
+                    self.choices.push(format!(
+                        "{name} photons: {} stored from {} emitted in {:.2} s ({}; {:.0}% of the {:.2} s left was the photon pass's share)",
+                        map.len(),
+                        m.emitted,
+                        m.millis / 1e3,
+                        if given { "count given, cut by the share if it ran out" } else { "what the share traced" },
+                        PHOTON_SHARE * 100.0,
+                        l
+                    ));
+                }
+            }
+            // k grows as sqrt(N) past 200k photons (noise and blur both
+            // shrink: the consistency of the estimate), from 50.
+            if !self.given.global_lookup {
+                if let Some(m) = &self.global.map {
+                    let k =
+                        (50.0 * (m.len() as f64 / 200_000.0).sqrt()).clamp(50.0, 200.0) as usize;
+                    self.global_lookup = k;
+                    self.choices.push(format!(
+                        "global_lookup k = {k}: 50 x sqrt(photons / 200000), in [50, 200]"
+                    ));
+                }
+            }
         }
         let choose = |given: Option<f32>, map: &Option<PhotonMap>, k: usize| match (given, map) {
             (Some(r), _) => (r, "given".to_string()),
@@ -672,6 +801,14 @@ impl Integrator for PhotonMapper {
             }
         }
         drop(raw_global);
+        if let (Some(d), true, false, true) = (
+            self.deadline,
+            self.pilot_gather && !self.given.gather_rays,
+            self.fast_estimate,
+            self.global.map.is_some(),
+        ) {
+            self.choose_gather_rays(ctx, d);
+        }
         for (name, plan, m) in [
             ("global", &gp, &self.global),
             ("caustic", &cp, &self.caustic),
@@ -710,6 +847,9 @@ impl Integrator for PhotonMapper {
                 String::new()
             }
         ));
+        for c in &self.choices {
+            log.push(format!("photonmapper budget: {c}"));
+        }
         self.plans = Some((gp, cp));
         Ok(())
     }
@@ -750,6 +890,7 @@ impl Integrator for PhotonMapper {
                 "fallback_lookups": self.fallbacks.load(Relaxed),
             })),
             "corner_guard": self.corner_guard,
+            "budget_choices": self.choices,
             "corner_guarded_hits": self.guarded_hits.load(Relaxed),
             "global_lookup": self.global_lookup,
             "caustic_lookup": self.caustic_lookup,
@@ -760,6 +901,10 @@ impl Integrator for PhotonMapper {
 
     fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
         self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
+    }
+
+    fn set_deadline(&mut self, deadline: Option<Instant>) {
+        self.deadline = deadline;
     }
 }
 

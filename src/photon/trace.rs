@@ -335,6 +335,19 @@ fn trace_one(
 /// Trace photons until `opts.target` are stored (or the emission cap), in
 /// parallel batches; powers are divided by the number emitted.
 pub fn trace_photons(ctx: &Context, opts: &PassOptions) -> PhotonPass {
+    trace_photons_until(ctx, opts, None)
+}
+
+/// [`trace_photons`] that also stops after the first batch to end past
+/// `deadline` (at least one batch is traced, so a map exists); the powers
+/// are divided by the photons actually emitted, so a pass cut short is as
+/// unbiased as a full one, only noisier. A cut pass depends on the machine's
+/// speed (the thread count does not change which photons a batch holds).
+pub fn trace_photons_until(
+    ctx: &Context,
+    opts: &PassOptions,
+    deadline: Option<std::time::Instant>,
+) -> PhotonPass {
     let spheres = if opts.kind == MapKind::Caustic {
         bounding_spheres(ctx.scene, &specular_shapes(ctx.scene))
     } else {
@@ -370,6 +383,9 @@ pub fn trace_photons(ctx: &Context, opts: &PassOptions) -> PhotonPass {
             pass.guarded += dead;
         }
         next += BATCH;
+        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            break;
+        }
     }
     pass.emitted = next;
     let inv = 1.0 / next as f32;

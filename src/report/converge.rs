@@ -392,6 +392,8 @@ fn shoot(
     let setup = sampling::setup_from_spec(&scene.sampler, seed, nominal)?;
     let t = Instant::now();
     let mut log = Vec::new();
+    // The budget bounds the preprocess too: it sizes itself to the rung.
+    integ.set_deadline(Some(t + Duration::from_secs_f64(budget)));
     integ.preprocess(ctx, seed, &mut log)?;
     let pre = t.elapsed().as_secs_f64();
     // The first pass always completes; a tiny limit means "one pass".
