@@ -374,7 +374,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
     let quiet = a.quiet;
     pool.install(|| {
         let t = Instant::now();
-        let acc = accel::build(backend, &scene.geometries())?;
+        let acc = accel::build_for_scene(backend, &scene)?;
         let build_time = t.elapsed();
         let lights = Lights::new(&scene);
         let ctx = Context {

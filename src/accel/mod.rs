@@ -11,6 +11,7 @@ pub mod bvh;
 pub mod crosscheck;
 #[cfg(feature = "embree")]
 pub mod embree;
+pub mod passthrough;
 
 use crate::geometry::{Hit, Ray};
 use crate::scene::Geometry;
@@ -70,6 +71,8 @@ impl Backend {
         }
     }
 }
+
+pub use passthrough::build_for_scene;
 
 /// Build the chosen backend over `shapes` (geometry id = index).
 pub fn build(backend: Backend, shapes: &[&Geometry]) -> Result<Box<dyn Accel>, String> {

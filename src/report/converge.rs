@@ -456,7 +456,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
     write_file_atomically(&probe, b"")?;
     let _ = std::fs::remove_file(&probe);
 
-    let acc = accel::build(cfg.backend, &scene.geometries())?;
+    let acc = accel::build_for_scene(cfg.backend, &scene)?;
     let lights = Lights::new(&scene);
     let ctx = Context {
         scene: &scene,

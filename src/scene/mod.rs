@@ -105,6 +105,18 @@ pub enum Bsdf {
     /// `twosided`: a one-sided BSDF (or a front and a back one) made
     /// two-sided.
     TwoSided(bsdf::TwoSided),
+    /// `roughdielectric`: microfacet glass interface, two-sided.
+    RoughDielectric(bsdf::RoughDielectric),
+    /// `thindielectric`: thin glass sheet, two-sided.
+    ThinDielectric(bsdf::ThinDielectric),
+    /// `roughplastic`: rough coating over a diffuse base, one-sided.
+    RoughPlastic(bsdf::RoughPlastic),
+    /// `null`: invisible (removed at the intersection).
+    Null(bsdf::Null),
+    /// `mask`: opacity cut-out around a nested BSDF.
+    Mask(bsdf::Mask),
+    /// `blendbsdf`: linear blend of two BSDFs.
+    Blend(bsdf::BlendBsdf),
 }
 
 /// Light sources (Mitsuba 3 names and parameters).

@@ -91,8 +91,8 @@ pub fn backends() -> Vec<Backend> {
     }
 }
 
-pub fn build(scene: &Scene, backend: Backend) -> Box<dyn Accel> {
-    accel::build(backend, &scene.geometries()).unwrap()
+pub fn build(scene: &Scene, backend: Backend) -> Box<dyn Accel + '_> {
+    accel::build_for_scene(backend, scene).unwrap()
 }
 
 /// What a whole render produced.

@@ -4,7 +4,8 @@
 //! One file per plugin, each opening with its user documentation (XML
 //! parameters, defaults, what it models) and then the maths it implements:
 //! [`diffuse`], [`conductor`], [`roughconductor`], [`dielectric`],
-//! [`plastic`], [`twosided`]. Shared maths: [`fresnel`] (Fresnel equations,
+//! [`plastic`], [`twosided`], [`roughdielectric`], [`thindielectric`],
+//! [`roughplastic`], [`null`], [`mask`], [`blendbsdf`]. Shared maths: [`fresnel`] (Fresnel equations,
 //! named IORs) and [`microfacet`] (Beckmann and GGX distributions, Smith
 //! masking, visible-normal sampling).
 //!
@@ -39,29 +40,43 @@
 //! direction's side (near silhouettes of smooth-shaded meshes); `eval`, `pdf`
 //! and `sample` apply the same test, so they stay consistent.
 
+pub mod blendbsdf;
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
 pub mod fresnel;
+pub mod mask;
 pub mod microfacet;
+pub mod null;
 pub mod plastic;
 pub mod roughconductor;
+pub mod roughdielectric;
+pub mod roughplastic;
+pub mod thindielectric;
 pub mod twosided;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_layered;
 
 use glam::{Vec2, Vec3};
 
 use super::shape::Interaction;
 use super::{Bsdf, Spectrum};
 
+pub use blendbsdf::BlendBsdf;
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
+pub use mask::Mask;
 pub use microfacet::{Microfacet, MicrofacetType};
+pub use null::Null;
 pub use plastic::Plastic;
 pub use roughconductor::RoughConductor;
+pub use roughdielectric::RoughDielectric;
+pub use roughplastic::RoughPlastic;
+pub use thindielectric::ThinDielectric;
 pub use twosided::TwoSided;
 
 /// Which kind of lobe produced a sample.
@@ -112,14 +127,20 @@ impl Bsdf {
     fn one_sided(&self) -> bool {
         matches!(
             self,
-            Bsdf::Diffuse(_) | Bsdf::Conductor(_) | Bsdf::RoughConductor(_) | Bsdf::Plastic(_)
+            Bsdf::Diffuse(_)
+                | Bsdf::Conductor(_)
+                | Bsdf::RoughConductor(_)
+                | Bsdf::Plastic(_)
+                | Bsdf::RoughPlastic(_)
         )
     }
 
     /// Whether any component transmits light (`twosided` refuses these).
     pub fn has_transmission(&self) -> bool {
         match self {
-            Bsdf::Dielectric(_) => true,
+            Bsdf::Dielectric(_) | Bsdf::RoughDielectric(_) | Bsdf::ThinDielectric(_) => true,
+            Bsdf::Mask(m) => m.nested.has_transmission(),
+            Bsdf::Blend(b) => b.a.has_transmission() || b.b.has_transmission(),
             Bsdf::TwoSided(t) => {
                 t.front.has_transmission() || t.back.as_ref().is_some_and(|b| b.has_transmission())
             }
@@ -147,11 +168,19 @@ fn geometry_ok(b: &Bsdf, it: &Interaction, wi: Vec3, transmission: bool) -> bool
 /// `f(wo, wi) |cos theta_i|` of the non-delta components (0 for pure delta
 /// BSDFs).
 pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
-    if let Bsdf::TwoSided(t) = b {
-        return match t.resolve(it) {
-            Some((inner, it2)) => eval(inner, &it2, wi),
-            None => Vec3::ZERO,
-        };
+    match b {
+        Bsdf::TwoSided(t) => {
+            return match t.resolve(it) {
+                Some((inner, it2)) => eval(inner, &it2, wi),
+                None => Vec3::ZERO,
+            };
+        }
+        Bsdf::Mask(m) => return eval(&m.nested, it, wi),
+        Bsdf::Blend(bl) => {
+            let w = bl.weight_at(it.uv);
+            return eval(&bl.a, it, wi) * (1.0 - w) + eval(&bl.b, it, wi) * w;
+        }
+        _ => {}
     }
     let wo_l = it.shading.to_local(it.wo);
     let wi_l = it.shading.to_local(wi);
@@ -163,18 +192,28 @@ pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
         Bsdf::Diffuse(d) => d.eval(wo_l, wi_l, uv),
         Bsdf::RoughConductor(r) => r.eval(wo_l, wi_l, uv),
         Bsdf::Plastic(p) => p.eval(wo_l, wi_l, uv),
-        Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::TwoSided(_) => Vec3::ZERO,
+        Bsdf::RoughDielectric(r) => r.eval(wo_l, wi_l, uv),
+        Bsdf::RoughPlastic(r) => r.eval(wo_l, wi_l, uv),
+        _ => Vec3::ZERO,
     }
 }
 
 /// Solid-angle density with which [`sample`] returns `wi` through its
 /// non-delta components.
 pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
-    if let Bsdf::TwoSided(t) = b {
-        return match t.resolve(it) {
-            Some((inner, it2)) => pdf(inner, &it2, wi),
-            None => 0.0,
-        };
+    match b {
+        Bsdf::TwoSided(t) => {
+            return match t.resolve(it) {
+                Some((inner, it2)) => pdf(inner, &it2, wi),
+                None => 0.0,
+            };
+        }
+        Bsdf::Mask(m) => return pdf(&m.nested, it, wi),
+        Bsdf::Blend(bl) => {
+            let w = bl.weight_at(it.uv);
+            return pdf(&bl.a, it, wi) * (1.0 - w) + pdf(&bl.b, it, wi) * w;
+        }
+        _ => {}
     }
     let wo_l = it.shading.to_local(it.wo);
     let wi_l = it.shading.to_local(wi);
@@ -185,7 +224,9 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
         Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
         Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l),
         Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
-        Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::TwoSided(_) => 0.0,
+        Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l),
+        Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
+        _ => 0.0,
     }
 }
 
@@ -194,9 +235,14 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
 /// one-sided BSDF, a direction that fails the geometric test, a degenerate
 /// density).
 pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
-    if let Bsdf::TwoSided(t) = b {
-        let (inner, it2) = t.resolve(it)?;
-        return sample(inner, &it2, u_lobe, u);
+    match b {
+        Bsdf::TwoSided(t) => {
+            let (inner, it2) = t.resolve(it)?;
+            return sample(inner, &it2, u_lobe, u);
+        }
+        Bsdf::Mask(m) => return sample(&m.nested, it, u_lobe, u),
+        Bsdf::Blend(bl) => return sample_blend(b, bl, it, u_lobe, u),
+        _ => {}
     }
     let wo_l = it.shading.to_local(it.wo);
     if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
@@ -209,7 +255,11 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
         Bsdf::RoughConductor(r) => r.sample(wo_l, uv, u),
         Bsdf::Dielectric(d) => d.sample(wo_l, uv, u_lobe),
         Bsdf::Plastic(p) => p.sample(wo_l, uv, u_lobe, u),
-        Bsdf::TwoSided(_) => None,
+        Bsdf::RoughDielectric(r) => r.sample(wo_l, uv, u_lobe, u),
+        Bsdf::ThinDielectric(t) => t.sample(wo_l, uv, u_lobe),
+        Bsdf::RoughPlastic(r) => r.sample(wo_l, uv, u_lobe, u),
+        Bsdf::Null(n) => n.sample(wo_l),
+        Bsdf::TwoSided(_) | Bsdf::Mask(_) | Bsdf::Blend(_) => None,
     }?;
     let wi = it.shading.to_world(s.wi).normalize_or_zero();
     if wi == Vec3::ZERO || !geometry_ok(b, it, wi, s.lobe.is_transmission()) {
@@ -228,12 +278,16 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
             Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
             Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l),
             Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
+            Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l),
+            Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
             _ => s.pdf,
         };
         let f = match b {
             Bsdf::Diffuse(d) => d.eval(wo_l, wi_l, uv),
             Bsdf::RoughConductor(r) => r.eval(wo_l, wi_l, uv),
             Bsdf::Plastic(p) => p.eval(wo_l, wi_l, uv),
+            Bsdf::RoughDielectric(r) => r.eval(wo_l, wi_l, uv),
+            Bsdf::RoughPlastic(r) => r.eval(wo_l, wi_l, uv),
             _ => s.weight * s.pdf,
         };
         s.weight = f / s.pdf;
@@ -242,11 +296,46 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
     ok.then_some(s)
 }
 
+/// [`sample`] of a `blendbsdf` (see [`blendbsdf`] for the weights).
+fn sample_blend(
+    b: &Bsdf,
+    bl: &BlendBsdf,
+    it: &Interaction,
+    u_lobe: f32,
+    u: Vec2,
+) -> Option<BsdfSample> {
+    let w = bl.weight_at(it.uv);
+    // Reuse u_lobe for the component's own choice, rescaled to [0, 1).
+    let (inner, p, u2) = if u_lobe < w {
+        (&bl.b, w, u_lobe / w)
+    } else {
+        (&bl.a, 1.0 - w, (u_lobe - w) / (1.0 - w))
+    };
+    let mut s = sample(inner, it, u2.min(1.0 - f32::EPSILON / 2.0), u)?;
+    if s.delta {
+        s.pdf *= p;
+    } else {
+        s.pdf = pdf(b, it, s.wi);
+        s.weight = eval(b, it, s.wi) / s.pdf;
+    }
+    let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
+    ok.then_some(s)
+}
+
 /// Any Dirac component (ideal mirror, smooth glass, plastic's coat)?
 pub fn has_delta(b: &Bsdf) -> bool {
     match b {
-        Bsdf::Diffuse(_) | Bsdf::RoughConductor(_) => false,
-        Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::Plastic(_) => true,
+        Bsdf::Diffuse(_)
+        | Bsdf::RoughConductor(_)
+        | Bsdf::RoughDielectric(_)
+        | Bsdf::RoughPlastic(_) => false,
+        Bsdf::Conductor(_)
+        | Bsdf::Dielectric(_)
+        | Bsdf::Plastic(_)
+        | Bsdf::ThinDielectric(_)
+        | Bsdf::Null(_) => true,
+        Bsdf::Mask(m) => has_delta(&m.nested),
+        Bsdf::Blend(bl) => has_delta(&bl.a) || has_delta(&bl.b),
         Bsdf::TwoSided(t) => has_delta(&t.front) || t.back.as_ref().is_some_and(|b| has_delta(b)),
     }
 }
@@ -254,8 +343,14 @@ pub fn has_delta(b: &Bsdf) -> bool {
 /// Any non-delta component (where next-event estimation is useful)?
 pub fn has_smooth(b: &Bsdf) -> bool {
     match b {
-        Bsdf::Diffuse(_) | Bsdf::RoughConductor(_) | Bsdf::Plastic(_) => true,
-        Bsdf::Conductor(_) | Bsdf::Dielectric(_) => false,
+        Bsdf::Diffuse(_)
+        | Bsdf::RoughConductor(_)
+        | Bsdf::Plastic(_)
+        | Bsdf::RoughDielectric(_)
+        | Bsdf::RoughPlastic(_) => true,
+        Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Null(_) => false,
+        Bsdf::Mask(m) => has_smooth(&m.nested),
+        Bsdf::Blend(bl) => has_smooth(&bl.a) || has_smooth(&bl.b),
         Bsdf::TwoSided(t) => has_smooth(&t.front) || t.back.as_ref().is_some_and(|b| has_smooth(b)),
     }
 }
@@ -268,11 +363,19 @@ pub fn has_smooth(b: &Bsdf) -> bool {
 /// integral `R_s F_o + rho' (1 - F_o)(1 - F_dr(eta)) / eta^2`. Zero where
 /// `wo` is on the back of a one-sided BSDF.
 pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
-    if let Bsdf::TwoSided(t) = b {
-        return match t.resolve(it) {
-            Some((inner, it2)) => albedo(inner, &it2),
-            None => Vec3::ZERO,
-        };
+    match b {
+        Bsdf::TwoSided(t) => {
+            return match t.resolve(it) {
+                Some((inner, it2)) => albedo(inner, &it2),
+                None => Vec3::ZERO,
+            };
+        }
+        Bsdf::Mask(m) => return albedo(&m.nested, it),
+        Bsdf::Blend(bl) => {
+            let w = bl.weight_at(it.uv);
+            return albedo(&bl.a, it) * (1.0 - w) + albedo(&bl.b, it) * w;
+        }
+        _ => {}
     }
     if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
         return Vec3::ZERO;
@@ -285,7 +388,12 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
         Bsdf::RoughConductor(r) => r.albedo(wo_l, uv),
         Bsdf::Dielectric(d) => d.albedo(wo_l, uv),
         Bsdf::Plastic(p) => p.albedo(wo_l, uv),
-        Bsdf::TwoSided(_) => Vec3::ZERO,
+        Bsdf::RoughDielectric(r) => r.albedo(wo_l, uv),
+        Bsdf::ThinDielectric(t) => t.albedo(wo_l, uv),
+        Bsdf::RoughPlastic(r) => r.albedo(wo_l, uv),
+        // Null: light passes unchanged (albedo 1 by transmission).
+        Bsdf::Null(_) => Vec3::ONE,
+        Bsdf::TwoSided(_) | Bsdf::Mask(_) | Bsdf::Blend(_) => Vec3::ZERO,
     }
 }
 
@@ -302,6 +410,32 @@ pub fn lambertian_reflectance(b: &Bsdf, it: &Interaction) -> Option<Spectrum> {
             Some(_) => None,
             None => Some(Spectrum::ZERO),
         },
+        // The pass-through was decided at the intersection.
+        Bsdf::Mask(m) => lambertian_reflectance(&m.nested, it),
         _ => None,
+    }
+}
+
+/// The probability that a ray meets a surface with BSDF `b` at texture
+/// coordinates `uv`, rather than passing through it: 0 for `null`, the
+/// opacity for `mask` (times that of what it nests), 1 for everything else.
+/// `twosided` with one nested BSDF passes the question on. Applied at the
+/// intersection by [`crate::accel::passthrough`].
+pub fn opacity(b: &Bsdf, uv: Vec2) -> f32 {
+    match b {
+        Bsdf::Null(_) => 0.0,
+        Bsdf::Mask(m) => m.opacity_at(uv) * opacity(&m.nested, uv),
+        Bsdf::TwoSided(TwoSided { front, back: None }) => opacity(front, uv),
+        _ => 1.0,
+    }
+}
+
+/// Whether [`opacity`] can be below 1 anywhere (the shape needs the
+/// pass-through test).
+pub fn can_pass_through(b: &Bsdf) -> bool {
+    match b {
+        Bsdf::Null(_) | Bsdf::Mask(_) => true,
+        Bsdf::TwoSided(TwoSided { front, back: None }) => can_pass_through(front),
+        _ => false,
     }
 }

@@ -40,7 +40,7 @@ fn normal() -> Vec3 {
 
 /// An interaction with shading normal = geometric normal = [`normal`] and
 /// `wo` given in the local frame.
-fn interaction(wo_local: Vec3) -> Interaction {
+pub(super) fn interaction(wo_local: Vec3) -> Interaction {
     let n = normal();
     let shading = Frame::from_normal(n);
     Interaction {
@@ -57,7 +57,7 @@ fn interaction(wo_local: Vec3) -> Interaction {
 }
 
 /// Local direction at polar angle `theta_deg` (degrees) and azimuth `phi`.
-fn dir(theta_deg: f32, phi: f32) -> Vec3 {
+pub(super) fn dir(theta_deg: f32, phi: f32) -> Vec3 {
     let t = theta_deg.to_radians();
     Vec3::new(t.sin() * phi.cos(), t.sin() * phi.sin(), t.cos())
 }
@@ -80,7 +80,7 @@ fn gold_like(kind: MicrofacetType, alpha: f32) -> Bsdf {
     })
 }
 
-fn plastic(rho: f32, eta: f32, nonlinear: bool) -> Bsdf {
+pub(super) fn plastic(rho: f32, eta: f32, nonlinear: bool) -> Bsdf {
     Bsdf::Plastic(Plastic::new(
         Texture::Constant(Vec3::new(rho, rho * 0.6, rho * 0.3)),
         Texture::Constant(Vec3::ONE),
@@ -96,11 +96,11 @@ fn twosided(b: Bsdf) -> Bsdf {
     })
 }
 
-fn rel_close(a: f32, b: f32, tol: f32) -> bool {
+pub(super) fn rel_close(a: f32, b: f32, tol: f32) -> bool {
     (a - b).abs() <= tol * a.abs().max(b.abs()).max(1e-30)
 }
 
-fn vec_rel_close(a: Vec3, b: Vec3, tol: f32) -> bool {
+pub(super) fn vec_rel_close(a: Vec3, b: Vec3, tol: f32) -> bool {
     (0..3).all(|i| rel_close(a[i], b[i], tol) || (a[i] - b[i]).abs() < 1e-6)
 }
 
@@ -286,7 +286,7 @@ fn bin_of(local: Vec3) -> usize {
 
 /// Check every non-delta sample for `weight == eval / pdf` and
 /// `pdf == pdf(wi)`; return the sample.
-fn checked_sample(
+pub(super) fn checked_sample(
     name: &str,
     b: &Bsdf,
     it: &Interaction,
@@ -333,6 +333,11 @@ fn checked_sample(
 
 /// The chi-square test of the module documentation; panics on failure.
 fn chi2(name: &str, b: &Bsdf, it: &Interaction, n: u64, seed: u64) {
+    chi2_sidak(name, b, it, n, seed, CHI2_TESTS)
+}
+
+/// [`chi2`] for a suite of `runs` tests (the Sidak correction's count).
+pub(super) fn chi2_sidak(name: &str, b: &Bsdf, it: &Interaction, n: u64, seed: u64, runs: usize) {
     let probs = bin_probabilities(b, it);
     let mut counts = vec![0u64; probs.len()];
     let mut other = 0u64;
@@ -384,7 +389,7 @@ fn chi2(name: &str, b: &Bsdf, it: &Interaction, n: u64, seed: u64) {
     let stat: f64 = cells.iter().map(|&(o, e)| (o - e) * (o - e) / e).sum();
     let dof = (cells.len() - 1) as f64;
     let p_value = gamma_q(dof / 2.0, stat / 2.0);
-    let alpha = 1.0 - (1.0 - 0.01f64).powf(1.0 / CHI2_TESTS as f64);
+    let alpha = 1.0 - (1.0 - 0.01f64).powf(1.0 / runs as f64);
     assert!(
         p_value > alpha,
         "{name}: chi-square {stat:.1} with {dof} dof, p = {p_value:e} < {alpha:e} (the sampled distribution does not match pdf()); (observed, expected) cells: {cells:?}"
@@ -699,7 +704,7 @@ fn values_stay_finite_over_roughness_range() {
 
 /// `∫ eval dwi` over the sphere, by jittered stratified sampling of
 /// (cos theta, phi) with `n x n` strata: the white-furnace albedo.
-fn furnace_uniform(b: &Bsdf, it: &Interaction, n: u64) -> f64 {
+pub(super) fn furnace_uniform(b: &Bsdf, it: &Interaction, n: u64) -> f64 {
     let mut s = 0.0f64;
     for i in 0..n {
         for j in 0..n {
@@ -716,7 +721,7 @@ fn furnace_uniform(b: &Bsdf, it: &Interaction, n: u64) -> f64 {
 
 /// `E[weight]` over `sample` (delta lobes included), first channel, with the
 /// standard error.
-fn furnace_sampled(b: &Bsdf, it: &Interaction, n: u64, undo_eta: bool) -> (f64, f64) {
+pub(super) fn furnace_sampled(b: &Bsdf, it: &Interaction, n: u64, undo_eta: bool) -> (f64, f64) {
     let (mut s, mut s2) = (0.0f64, 0.0f64);
     for i in 0..n {
         let mut r = Sampler::new(123, i, 0);

@@ -1,0 +1,126 @@
+//! Surfaces that rays pass through: `null` shapes and the transparent part
+//! of `mask` shapes, removed at the intersection so that every integrator
+//! and every shadow ray sees the same scene.
+//!
+//! [`build_for_scene`] wraps the chosen backend when some shape's BSDF can
+//! pass light ([`crate::scene::bsdf::can_pass_through`]); otherwise it
+//! returns the backend itself, at no cost. The wrapper answers a query by
+//! asking the backend for the closest hit, and while that hit is on a
+//! pass-through shape and the surface lets the ray through, asks again with
+//! the same origin and direction and `tmin` just past the hit (the backends
+//! compute the same `t` for the same ray and triangle, so the surface is not
+//! found again; a triangle edge shared by two triangles at the same `t` is
+//! crossed once). Hit distances stay relative to the caller's ray.
+//!
+//! The decision: a `null` surface always lets the ray through; a `mask`
+//! surface with opacity `a` at the hit's texture coordinates
+//! ([`crate::scene::bsdf::opacity`]) stops it with probability `a`, decided
+//! by comparing `a` with a hash of the ray (origin, direction), the shape,
+//! the primitive and the hit distance (pbrt-v4's stochastic alpha test,
+//! `Primitive::Intersect`). The same ray always gets the same answer, so
+//! images do not depend on the thread count, and different rays get
+//! independent answers. At most [`MAX_CROSSINGS`] pass-through surfaces are
+//! crossed by one ray; past that the ray is treated as escaping (a bound
+//! against pathological stacks, never reached by real scenes).
+
+use super::Accel;
+use crate::geometry::{Hit, Ray};
+use crate::sampling::{mix64, u64_to_unit_f32};
+use crate::scene::bsdf;
+use crate::scene::shape::surface_interaction;
+use crate::scene::Scene;
+
+/// The most pass-through surfaces one ray crosses.
+pub const MAX_CROSSINGS: usize = 1024;
+
+/// A backend with pass-through surfaces removed.
+pub struct PassThrough<'a> {
+    inner: Box<dyn Accel + 'a>,
+    scene: &'a Scene,
+    /// Per shape: whether its BSDF can let rays through.
+    pass: Vec<bool>,
+}
+
+/// Build `backend` over `scene`'s shapes, wrapped in [`PassThrough`] when
+/// some shape needs it.
+pub fn build_for_scene<'a>(
+    backend: super::Backend,
+    scene: &'a Scene,
+) -> Result<Box<dyn Accel + 'a>, String> {
+    let inner = super::build(backend, &scene.geometries())?;
+    Ok(wrap(inner, scene))
+}
+
+/// Wrap an already built backend (see [`build_for_scene`]).
+pub fn wrap<'a>(inner: Box<dyn Accel + 'a>, scene: &'a Scene) -> Box<dyn Accel + 'a> {
+    let pass: Vec<bool> = scene
+        .shapes
+        .iter()
+        .map(|s| bsdf::can_pass_through(&scene.bsdfs[s.bsdf]))
+        .collect();
+    if pass.iter().any(|&p| p) {
+        Box::new(PassThrough { inner, scene, pass })
+    } else {
+        inner
+    }
+}
+
+/// A uniform number in [0, 1) from the ray and the hit.
+fn hash_unit(ray: &Ray, hit: &Hit) -> f32 {
+    let mut h = 0x9e37_79b9_7f4a_7c15u64;
+    for v in [ray.o.x, ray.o.y, ray.o.z, ray.d.x, ray.d.y, ray.d.z, hit.t] {
+        h = mix64(h ^ v.to_bits() as u64);
+    }
+    h = mix64(h ^ ((hit.geom_id as u64) << 32 | hit.prim_id as u64));
+    u64_to_unit_f32(h)
+}
+
+impl PassThrough<'_> {
+    /// Whether the surface of `hit` stops `ray`.
+    fn stops(&self, ray: &Ray, hit: &Hit) -> bool {
+        let i = hit.geom_id as usize;
+        if !self.pass.get(i).copied().unwrap_or(false) {
+            return true;
+        }
+        let shape = &self.scene.shapes[i];
+        let b = &self.scene.bsdfs[shape.bsdf];
+        if matches!(b, crate::scene::Bsdf::Null(_)) {
+            return false;
+        }
+        let uv = surface_interaction(shape, i, ray, hit).uv;
+        let a = bsdf::opacity(b, uv);
+        a >= 1.0 || (a > 0.0 && hash_unit(ray, hit) < a)
+    }
+
+    fn first_stop(&self, ray: &Ray) -> Option<Hit> {
+        let mut r = *ray;
+        for _ in 0..=MAX_CROSSINGS {
+            let h = self.inner.intersect(&r)?;
+            if self.stops(ray, &h) {
+                return Some(h);
+            }
+            // Just past the hit: a few ulps, so the same surface is not
+            // reported again.
+            let next = h.t + h.t.abs() * 4.0 * f32::EPSILON + f32::MIN_POSITIVE;
+            if !(next <= r.tmax) {
+                return None;
+            }
+            r.tmin = next;
+        }
+        None
+    }
+}
+
+impl Accel for PassThrough<'_> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.first_stop(ray)
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        self.first_stop(ray).is_some()
+    }
+}
