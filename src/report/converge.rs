@@ -36,7 +36,9 @@
 //! first pass alone takes longer. The scene's acceleration structure is
 //! built once and not counted. Renders are interleaved (seed, then rung,
 //! then method) so that a change in the machine's load falls on all methods
-//! alike.
+//! alike. Integrators that drive their own passes (`sppm`: a camera pass and
+//! a photon pass per pass) go through the same call and the same deadline;
+//! their `spp` column counts passes.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
