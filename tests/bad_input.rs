@@ -132,10 +132,16 @@ fn unknown_plugin_type() {
     assert_eq!(e.line, Some(3));
     assert_mentions(&e, &["texture type 'bitmap'", "filename"]);
     let e = err(&scene(
-        "<bsdf type=\"diffuse\">\n<texture type=\"checkerboard\" name=\"reflectance\"/>\n</bsdf>",
+        "<bsdf type=\"diffuse\">\n<texture type=\"mesh_attribute\" name=\"reflectance\"/>\n</bsdf>",
     ));
     assert_eq!(e.line, Some(3));
-    assert_mentions(&e, &["unsupported texture type 'checkerboard'", "bitmap"]);
+    assert_mentions(
+        &e,
+        &[
+            "unsupported texture type 'mesh_attribute'",
+            "bitmap, checkerboard",
+        ],
+    );
 }
 
 #[test]

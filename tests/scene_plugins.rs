@@ -1,6 +1,7 @@
 //! The XML side of issue 9's shapes and textures: `serialized` against an OBJ
 //! of the same mesh (`tests/serialized/make_serialized.py` wrote both; Mitsuba
-//! 3.9.1 reads the file as 4 + 2 triangles with areas 2.366 and 4),
+//! 3.9.1 reads the file as 4 + 2 triangles with areas 2.366 and 4, and
+//! `two_v3.serialized` as the same two meshes in the other order),
 //! hostile `.serialized` files, `cylinder`, `shapegroup` + `instance`
 //! (shared geometry, images equal to flattened copies), `checkerboard` and
 //! bitmap `to_uv`.
@@ -44,9 +45,23 @@ fn serialized_matches_the_obj_of_the_same_mesh() {
         r#"<shape type="serialized"><string name="filename" value="two.serialized"/>
              <integer name="shape_index" value="1"/></shape>
            <shape type="obj"><string name="filename" value="mesh1.obj"/></shape>
-           <shape type="serialized"><string name="filename" value="two.serialized"/></shape>"#,
+           <shape type="serialized"><string name="filename" value="two.serialized"/></shape>
+           <shape type="serialized"><string name="filename" value="two_v3.serialized"/></shape>
+           <shape type="serialized"><string name="filename" value="two_v3.serialized"/>
+             <integer name="shape_index" value="1"/></shape>
+           <shape type="serialized"><string name="filename" value="two.serialized"/>
+             <integer name="shape_index" value="1"/><boolean name="face_normals" value="true"/></shape>"#,
     )
     .unwrap();
+    // Version 3 (no name, u32 dictionary), meshes in the other order.
+    assert_eq!(mesh(&s, 3).positions, mesh(&s, 0).positions);
+    assert_eq!(mesh(&s, 3).indices, mesh(&s, 0).indices);
+    assert_eq!(mesh(&s, 3).normals, mesh(&s, 0).normals);
+    assert_eq!(mesh(&s, 4).positions, mesh(&s, 2).positions);
+    assert_eq!(mesh(&s, 4).indices, mesh(&s, 2).indices);
+    // face_normals drops the stored normals (flat shading).
+    assert!(mesh(&s, 5).normals.is_none());
+    assert!(mesh(&s, 0).normals.is_some());
     let (a, b) = (mesh(&s, 0), mesh(&s, 1));
     assert_eq!(a.indices, b.indices);
     assert_eq!(a.positions, b.positions);

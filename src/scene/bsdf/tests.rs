@@ -1359,9 +1359,9 @@ fn xml_errors_name_the_position() {
             &["invalid filter_type \"cubic\""],
         ),
         (
-            "<bsdf type=\"diffuse\">\n<texture type=\"bitmap\" name=\"reflectance\">\n<string name=\"filename\" value=\"x.png\"/>\n<transform name=\"to_uv\"><scale value=\"2\"/></transform></texture>\n</bsdf>",
+            "<bsdf type=\"diffuse\">\n<texture type=\"bitmap\" name=\"reflectance\">\n<string name=\"filename\" value=\"x.png\"/>\n<string name=\"format\" value=\"fp16\"/></texture>\n</bsdf>",
             5,
-            &["unknown parameter 'to_uv'"],
+            &["unknown parameter 'format'"],
         ),
     ];
     for (body, line, needles) in cases {
