@@ -407,7 +407,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             image = filter::apply(m, &image, filter::Guide::from_aovs(&r.aovs).as_ref())?;
         }
         let filter_ms = tf.elapsed().as_secs_f64() * 1e3;
-        write_image(&image, &output, a.exposure)?;
+        write_film(&image, &r.film, &output, a.exposure, quiet)?;
         if let Some(path) = &a.report {
             let v = serde_json::json!({
                 "scene": a.scene.scene.display().to_string(),
@@ -726,4 +726,27 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Write the image, and the integrator's extra film channels (`moment`,
+/// `aov`) beside R, G, B when the output is EXR, as Mitsuba does.
+fn write_film(
+    image: &caustica::film::Image,
+    film: &caustica::film::Film,
+    output: &std::path::Path,
+    exposure: f32,
+    quiet: bool,
+) -> Result<(), String> {
+    let extra = film.extra_channels();
+    let exr = caustica::film::ImageFormat::from_path(output)? == caustica::film::ImageFormat::Exr;
+    if extra.is_empty() || !exr {
+        if !extra.is_empty() && !quiet {
+            eprintln!(
+                "note: the integrator's {} extra channels are written only to an .exr output",
+                extra.len()
+            );
+        }
+        return write_image(image, output, exposure);
+    }
+    caustica::film::output::write_exr_channels(image, &extra, output)
 }

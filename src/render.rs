@@ -8,6 +8,15 @@
 //! image depend on the seed, the sampler and the spp, never on the thread
 //! count or the tile schedule.
 //!
+//! Each sample is splatted into every pixel its reconstruction filter
+//! reaches (the scene's `<rfilter>`, [`crate::film::rfilter`]), weighted,
+//! and each pixel is divided by its weight sum, as Mitsuba's film does. A
+//! tile's samples go into the tile's own block, grown by the filter's
+//! border, and the blocks of a pass are added to the film in tile order, so
+//! a pixel near a tile edge still sums its contributions in a fixed order.
+//! Adaptive sampling and the `spp` AOV count the samples taken *in* a pixel;
+//! the hit AOVs (`--aov`) stay per-pixel means of the pixel's own samples.
+//!
 //! Three things can end a render before `spp`:
 //!
 //! - **Adaptive sampling** ([`Adaptive`]): after each pass, a pixel whose
@@ -32,7 +41,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::film::aov::AovSample;
-use crate::film::{luminance, Aov, AovBuffers, Film, Image, Welford};
+use crate::film::{luminance, Aov, AovBuffers, Block, Film, Image, Welford};
 use crate::geometry::Ray;
 use crate::integrators::{Context, Integrator, Stats};
 use crate::sampling::{Sampler, SamplerConfig};
@@ -239,13 +248,53 @@ pub fn render(
 
 /// One tile's share of a pass.
 struct TileOut {
-    sums: Vec<DVec3>,
+    /// The filter-weighted sums of the tile's samples, over the tile and the
+    /// filter's border around it.
+    block: Block,
     counts: Vec<u32>,
     /// Luminance statistics (adaptive sampling only).
     lum: Vec<Welford>,
     /// Hit AOV sums (only when one is asked for).
     aov: Vec<AovSample>,
     stats: Stats,
+}
+
+/// One camera sample of pixel `(x, y)` of a `w` x `h` image: its raster
+/// position (the pixel plus the sampler's first 2D sample, as Mitsuba's
+/// `render_sample`), the ray (with an aperture sample next when the camera
+/// needs one), and the integrator's RGB and extra channels in `values`
+/// (non-finite RGB is counted in `stats.nonfinite` and dropped to zero).
+#[allow(clippy::too_many_arguments)]
+fn camera_sample(
+    ctx: &Context,
+    integrator: &dyn Integrator,
+    sampler: &mut Sampler,
+    x: u32,
+    y: u32,
+    w: u32,
+    h: u32,
+    values: &mut [f32],
+    st: &mut Stats,
+) -> (f32, f32, Ray) {
+    let camera = &ctx.scene.camera;
+    let jitter = sampler.next_2d();
+    let (sx, sy) = (x as f32 + jitter.x, y as f32 + jitter.y);
+    let ray = if camera.needs_aperture_sample() {
+        let u = sampler.next_2d();
+        camera.sample_ray(sx / w as f32, sy / h as f32, u)
+    } else {
+        camera.generate_ray(sx / w as f32, sy / h as f32)
+    };
+    let (rgb, extra) = values.split_at_mut(3);
+    let l = integrator.li_aovs(ctx, &ray, sampler, st, extra);
+    let l = if l.is_finite() {
+        l
+    } else {
+        st.nonfinite += 1;
+        Vec3::ZERO
+    };
+    rgb.copy_from_slice(&l.to_array());
+    (sx, sy, ray)
 }
 
 /// Add the first hit of the camera ray to the AOV sums.
@@ -276,8 +325,9 @@ pub fn render_with(
     let deadline = s.time_limit.map(|t| start + t);
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
     let npix = w as usize * h as usize;
-    let camera = &ctx.scene.camera;
-    let mut film = Film::new(w, h);
+    let rfilter = &ctx.scene.film.rfilter;
+    let mut film = Film::with_channels(w, h, integrator.aov_names());
+    let nch = film.channels();
     let mut stats = Stats::default();
     let want_lum = s.adaptive.is_some();
     let want_hit = s.aovs.iter().any(|a| a.needs_hit());
@@ -346,7 +396,7 @@ pub fn render_with(
                 let y1 = (y0 + TILE).min(h);
                 let n = ((x1 - x0) * (y1 - y0)) as usize;
                 let mut out = TileOut {
-                    sums: Vec::with_capacity(n),
+                    block: Block::new(x0, y0, x1, y1, nch, rfilter),
                     counts: Vec::with_capacity(n),
                     lum: Vec::with_capacity(if want_lum { n } else { 0 }),
                     aov: Vec::with_capacity(if want_hit { n } else { 0 }),
@@ -354,10 +404,10 @@ pub fn render_with(
                 };
                 let st = &mut out.stats;
                 let mut taken = 0u64;
+                let mut values = vec![0.0f32; nch];
                 for y in y0..y1 {
                     for x in x0..x1 {
                         let pixel = y as u64 * w as u64 + x as u64;
-                        let mut sum = DVec3::ZERO;
                         let mut wl = Welford::default();
                         let mut av = AovSample::default();
                         let count = if active_ref[pixel as usize] {
@@ -367,28 +417,30 @@ pub fn render_with(
                         };
                         for i in s0..s0 + count {
                             let mut sampler = s.sampler.sampler(pixel, i as u64);
-                            let jitter = sampler.next_2d();
-                            let ray = camera.generate_ray(
-                                (x as f32 + jitter.x) / w as f32,
-                                (y as f32 + jitter.y) / h as f32,
+                            let (sx, sy, ray) = camera_sample(
+                                ctx,
+                                integrator,
+                                &mut sampler,
+                                x,
+                                y,
+                                w,
+                                h,
+                                &mut values,
+                                st,
                             );
-                            let l = integrator.li(ctx, &ray, &mut sampler, st);
-                            let v = if l.is_finite() {
-                                l.as_dvec3()
-                            } else {
-                                st.nonfinite += 1;
-                                DVec3::ZERO
-                            };
-                            sum += v;
+                            out.block.put(rfilter, x, y, sx, sy, &values);
                             if want_lum {
-                                wl.push(luminance(v));
+                                wl.push(luminance(DVec3::new(
+                                    values[0] as f64,
+                                    values[1] as f64,
+                                    values[2] as f64,
+                                )));
                             }
                             if want_hit {
                                 first_hit(ctx, &ray, &mut av);
                             }
                         }
                         taken += count as u64;
-                        out.sums.push(sum);
                         out.counts.push(count);
                         if want_lum {
                             out.lum.push(wl);
@@ -416,12 +468,13 @@ pub fn render_with(
         for (&(x0, y0), r) in tiles.iter().zip(results) {
             let out = r.expect("checked above");
             stats.merge(&out.stats);
+            film.add_block(&out.block);
             let x1 = (x0 + TILE).min(w);
             let mut k = 0;
             for y in y0..(y0 + TILE).min(h) {
                 for x in x0..x1 {
                     let p = y as usize * w as usize + x as usize;
-                    film.add(p, out.sums[k], out.counts[k]);
+                    film.add_count(p, out.counts[k]);
                     samples += out.counts[k] as u64;
                     if want_lum {
                         lum[p].merge(&out.lum[k]);

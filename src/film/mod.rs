@@ -1,14 +1,16 @@
-//! The film: per-pixel sums in f64 with a box reconstruction filter (each
-//! sample counts for the pixel it falls in, Mitsuba's `box` rfilter), and
-//! image output (EXR linear float, PNG sRGB), written atomically.
+//! The film: per-pixel filter-weighted sums in f64 with Mitsuba 3's
+//! reconstruction filters ([`rfilter`]; Gaussian by default), and image
+//! output (EXR linear float, PNG sRGB), written atomically.
 
 pub mod aov;
 pub mod output;
+pub mod rfilter;
 
 use glam::DVec3;
 
 pub use aov::{Aov, AovBuffers};
 pub use output::{read_image, write_image, ImageFormat};
+pub use rfilter::RFilter;
 
 /// Rec. 709 / sRGB luminance of linear RGB.
 #[inline]
@@ -74,13 +76,102 @@ impl Welford {
     }
 }
 
-/// Accumulated radiance per pixel.
+/// The film: per pixel, the filter-weighted sums of each channel (RGB, then
+/// the integrator's extra channels) and of the weights, in f64, and the
+/// number of samples that fell in the pixel. The image is the weighted sum
+/// over the weight sum (a pixel with weight 0 keeps its sum, 0, as in
+/// Mitsuba's `develop`).
 #[derive(Clone, Debug)]
 pub struct Film {
     pub width: u32,
     pub height: u32,
-    sum: Vec<DVec3>,
+    /// Names of the channels after R, G, B (as the EXR writes them).
+    extra: Vec<String>,
+    /// `(3 + extra.len())` values per pixel, pixel-major.
+    sum: Vec<f64>,
+    weight: Vec<f64>,
     count: Vec<u32>,
+}
+
+/// One tile's contributions: a block of the film grown by the filter's
+/// border on every side, so each sample splats into its block alone; blocks
+/// are then added to the film in a fixed order ([`Film::add_block`]), which
+/// keeps the image independent of the thread count.
+#[derive(Clone, Debug)]
+pub struct Block {
+    /// Film coordinates of the block's top-left pixel (may be negative).
+    pub x0: i64,
+    pub y0: i64,
+    pub width: u32,
+    pub height: u32,
+    channels: usize,
+    sum: Vec<f64>,
+    weight: Vec<f64>,
+    wx: Vec<f32>,
+    wy: Vec<f32>,
+}
+
+impl Block {
+    /// The block for the tile `[tx0, tx1) x [ty0, ty1)` with `channels`
+    /// values per sample, grown by `filter.border()`.
+    pub fn new(tx0: u32, ty0: u32, tx1: u32, ty1: u32, channels: usize, filter: &RFilter) -> Block {
+        let b = filter.border();
+        let (width, height) = (tx1 - tx0 + 2 * b, ty1 - ty0 + 2 * b);
+        let n = width as usize * height as usize;
+        Block {
+            x0: tx0 as i64 - b as i64,
+            y0: ty0 as i64 - b as i64,
+            width,
+            height,
+            channels,
+            sum: vec![0.0; n * channels],
+            weight: vec![0.0; n],
+            wx: Vec::new(),
+            wy: Vec::new(),
+        }
+    }
+
+    /// Add a sample taken in film pixel `(px, py)` at raster position
+    /// `(sx, sy)` (inside that pixel) with `values` (one per channel) to
+    /// every pixel the filter reaches, weighted.
+    pub fn put(&mut self, filter: &RFilter, px: u32, py: u32, sx: f32, sy: f32, values: &[f32]) {
+        debug_assert_eq!(values.len(), self.channels);
+        if filter.is_box() {
+            // Mitsuba's box: the sample's own pixel, weight 1.
+            let i = (py as i64 - self.y0) as usize * self.width as usize
+                + (px as i64 - self.x0) as usize;
+            self.weight[i] += 1.0;
+            let s = &mut self.sum[i * self.channels..(i + 1) * self.channels];
+            for (a, &v) in s.iter_mut().zip(values) {
+                *a += v as f64;
+            }
+            return;
+        }
+        let lx = filter.weights_1d(sx, &mut self.wx);
+        let ly = filter.weights_1d(sy, &mut self.wy);
+        for (j, &wy) in self.wy.iter().enumerate() {
+            let y = ly + j as i64 - self.y0;
+            if y < 0 || y >= self.height as i64 || wy == 0.0 {
+                continue;
+            }
+            for (i, &wx) in self.wx.iter().enumerate() {
+                let x = lx + i as i64 - self.x0;
+                if x < 0 || x >= self.width as i64 {
+                    continue;
+                }
+                let w = (wx * wy) as f64;
+                if w == 0.0 {
+                    continue;
+                }
+                let k = y as usize * self.width as usize + x as usize;
+                self.weight[k] += w;
+                let s = &mut self.sum[k * self.channels..(k + 1) * self.channels];
+                for (a, &v) in s.iter_mut().zip(values) {
+                    *a += w * v as f64;
+                }
+            }
+        }
+    }
 }
 
 /// A linear RGB image in f32, row 0 at the top.
@@ -118,20 +209,78 @@ impl Image {
 }
 
 impl Film {
+    /// A film of RGB only.
     pub fn new(width: u32, height: u32) -> Film {
+        Film::with_channels(width, height, Vec::new())
+    }
+
+    /// A film of RGB and the named extra channels.
+    pub fn with_channels(width: u32, height: u32, extra: Vec<String>) -> Film {
         let n = width as usize * height as usize;
+        let c = 3 + extra.len();
         Film {
             width,
             height,
-            sum: vec![DVec3::ZERO; n],
+            extra,
+            sum: vec![0.0; n * c],
+            weight: vec![0.0; n],
             count: vec![0; n],
         }
     }
 
-    /// Add a pixel's samples (already summed in sample order) and their count.
+    /// Values per pixel (3 + extra channels).
+    pub fn channels(&self) -> usize {
+        3 + self.extra.len()
+    }
+
+    /// The names of the channels after R, G, B.
+    pub fn extra_names(&self) -> &[String] {
+        &self.extra
+    }
+
+    /// Add a pixel's RGB samples (already summed in sample order) and their
+    /// count, each with weight 1 in this pixel alone (a box filter).
     pub fn add(&mut self, pixel: usize, sum: DVec3, count: u32) {
-        self.sum[pixel] += sum;
+        let c = self.channels();
+        let s = &mut self.sum[pixel * c..pixel * c + 3];
+        s[0] += sum.x;
+        s[1] += sum.y;
+        s[2] += sum.z;
+        self.weight[pixel] += count as f64;
         self.count[pixel] += count;
+    }
+
+    /// Add a block's weighted sums (the parts inside the film).
+    pub fn add_block(&mut self, b: &Block) {
+        debug_assert_eq!(b.channels, self.channels());
+        let c = self.channels();
+        for by in 0..b.height as i64 {
+            let y = b.y0 + by;
+            if y < 0 || y >= self.height as i64 {
+                continue;
+            }
+            for bx in 0..b.width as i64 {
+                let x = b.x0 + bx;
+                if x < 0 || x >= self.width as i64 {
+                    continue;
+                }
+                let k = (by * b.width as i64 + bx) as usize;
+                let p = y as usize * self.width as usize + x as usize;
+                self.weight[p] += b.weight[k];
+                for (a, v) in self.sum[p * c..(p + 1) * c]
+                    .iter_mut()
+                    .zip(&b.sum[k * c..(k + 1) * c])
+                {
+                    *a += *v;
+                }
+            }
+        }
+    }
+
+    /// Count `n` samples as taken in `pixel` (the `spp` AOV, adaptive
+    /// sampling's statistics); their values go in through blocks.
+    pub fn add_count(&mut self, pixel: usize, n: u32) {
+        self.count[pixel] += n;
     }
 
     /// Samples taken in `pixel`.
@@ -144,6 +293,61 @@ impl Film {
         &self.count
     }
 
+    /// The filter-weighted sums, `channels()` values per pixel, pixel-major
+    /// (with [`Film::weights`], what a partial render must keep to be merged).
+    pub fn weighted_sums(&self) -> &[f64] {
+        &self.sum
+    }
+
+    /// The sum of filter weights per pixel.
+    pub fn weights(&self) -> &[f64] {
+        &self.weight
+    }
+
+    /// A film from its parts (as [`Film::weighted_sums`], [`Film::weights`]
+    /// and [`Film::counts`] gave them); errors if the sizes disagree.
+    pub fn from_parts(
+        width: u32,
+        height: u32,
+        extra: Vec<String>,
+        sum: Vec<f64>,
+        weight: Vec<f64>,
+        count: Vec<u32>,
+    ) -> Result<Film, String> {
+        let n = width as usize * height as usize;
+        if weight.len() != n || count.len() != n || sum.len() != n * (3 + extra.len()) {
+            return Err(format!(
+                "film parts do not fit a {width}x{height} film of {} channels",
+                3 + extra.len()
+            ));
+        }
+        Ok(Film {
+            width,
+            height,
+            extra,
+            sum,
+            weight,
+            count,
+        })
+    }
+
+    /// Add another film's parts (same size and channels) to this one.
+    pub fn merge(&mut self, o: &Film) -> Result<(), String> {
+        if (o.width, o.height) != (self.width, self.height) || o.extra != self.extra {
+            return Err("films to merge differ in size or channels".into());
+        }
+        self.sum.iter_mut().zip(&o.sum).for_each(|(a, b)| *a += b);
+        self.weight
+            .iter_mut()
+            .zip(&o.weight)
+            .for_each(|(a, b)| *a += b);
+        self.count
+            .iter_mut()
+            .zip(&o.count)
+            .for_each(|(a, b)| *a += b);
+        Ok(())
+    }
+
     /// The per-pixel sample counts as an image (the `spp` AOV): the count in
     /// all three channels.
     pub fn count_image(&self) -> Image {
@@ -154,19 +358,41 @@ impl Film {
         }
     }
 
-    /// The mean per pixel (zero where no sample was taken).
-    pub fn image(&self) -> Image {
-        let pixels = self
-            .sum
+    /// Channel `k` (0..channels()) of every pixel, developed: the weighted
+    /// sum over the weight sum.
+    pub fn channel(&self, k: usize) -> Vec<f32> {
+        let c = self.channels();
+        self.weight
             .iter()
-            .zip(&self.count)
-            .map(|(s, &n)| {
-                if n == 0 {
-                    [0.0; 3]
-                } else {
-                    let m = *s / n as f64;
-                    [m.x as f32, m.y as f32, m.z as f32]
-                }
+            .enumerate()
+            .map(|(p, &w)| {
+                let d = if w == 0.0 { 1.0 } else { w };
+                (self.sum[p * c + k] / d) as f32
+            })
+            .collect()
+    }
+
+    /// The developed extra channels, by name (what the EXR holds after R, G,
+    /// B).
+    pub fn extra_channels(&self) -> Vec<(String, Vec<f32>)> {
+        self.extra
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), self.channel(3 + i)))
+            .collect()
+    }
+
+    /// The developed RGB image.
+    pub fn image(&self) -> Image {
+        let c = self.channels();
+        let pixels = self
+            .weight
+            .iter()
+            .enumerate()
+            .map(|(p, &w)| {
+                let d = if w == 0.0 { 1.0 } else { w };
+                let s = &self.sum[p * c..p * c + 3];
+                [(s[0] / d) as f32, (s[1] / d) as f32, (s[2] / d) as f32]
             })
             .collect();
         Image {
@@ -213,5 +439,47 @@ mod tests {
         assert_eq!(f.image().pixels, vec![[1.0, 2.0, 3.0], [0.0; 3]]);
         assert_eq!(f.counts(), &[2, 0]);
         assert_eq!(f.count_image().pixels, vec![[2.0; 3], [0.0; 3]]);
+    }
+
+    /// A sample splatted with a tent filter lands in the pixels whose
+    /// centres lie within the radius, weighted, and developing divides by the
+    /// weight sum per pixel; a block's border reaches outside its tile and
+    /// the parts outside the film are dropped.
+    #[test]
+    fn blocks_splat_and_normalise_per_pixel() {
+        let f = RFilter::Tent { radius: 1.0 };
+        let mut film = Film::new(4, 1);
+        let mut b = Block::new(0, 0, 2, 1, 3, &f);
+        assert_eq!((b.x0, b.width), (-1, 4));
+        // At x = 1.75: centres 1.5 (weight 0.75) and 2.5 (0.25); y = 0.5 is
+        // the centre row (weight 1).
+        b.put(&f, 1, 0, 1.75, 0.5, &[4.0, 0.0, 0.0]);
+        // At x = 0.25: centres -0.5 (outside the film, 0.25) and 0.5 (0.75).
+        b.put(&f, 0, 0, 0.25, 0.5, &[8.0, 0.0, 0.0]);
+        film.add_block(&b);
+        film.add_count(1, 1);
+        film.add_count(0, 1);
+        assert_eq!(film.weights(), &[0.75, 0.75, 0.25, 0.0]);
+        let img = film.image();
+        assert_eq!(img.pixels[0][0], 8.0);
+        assert_eq!(img.pixels[1][0], 4.0);
+        assert_eq!(img.pixels[2][0], 4.0);
+        assert_eq!(img.pixels[3][0], 0.0);
+        assert_eq!(film.counts(), &[1, 1, 0, 0]);
+        let again = Film::from_parts(
+            4,
+            1,
+            Vec::new(),
+            film.weighted_sums().to_vec(),
+            film.weights().to_vec(),
+            film.counts().to_vec(),
+        )
+        .unwrap();
+        let mut twice = film.clone();
+        twice.merge(&again).unwrap();
+        assert_eq!(twice.image(), film.image());
+        assert!(
+            Film::from_parts(4, 1, Vec::new(), vec![0.0; 3], vec![0.0; 4], vec![0; 4]).is_err()
+        );
     }
 }

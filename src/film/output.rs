@@ -84,6 +84,94 @@ pub fn write_image(img: &Image, path: &Path, exposure: f32) -> Result<(), String
     })
 }
 
+/// Write `img` with extra named channels (each `width * height` values,
+/// row-major) to the EXR `path` atomically: channels R, G, B and the extras,
+/// 32-bit float, as Mitsuba writes a film with AOVs.
+pub fn write_exr_channels(
+    img: &Image,
+    extra: &[(String, Vec<f32>)],
+    path: &Path,
+) -> Result<(), String> {
+    use exr::prelude::*;
+    if ImageFormat::from_path(path)? != ImageFormat::Exr {
+        return Err(format!(
+            "{}: extra channels need an .exr output",
+            path.display()
+        ));
+    }
+    let n = img.pixels.len();
+    let mut list: Vec<AnyChannel<FlatSamples>> = (0..3)
+        .map(|c| {
+            AnyChannel::new(
+                ["R", "G", "B"][c],
+                FlatSamples::F32(img.pixels.iter().map(|p| p[c]).collect()),
+            )
+        })
+        .collect();
+    for (name, data) in extra {
+        if data.len() != n {
+            return Err(format!(
+                "channel '{name}' has {} values, not {n}",
+                data.len()
+            ));
+        }
+        if ["R", "G", "B"].contains(&name.as_str()) || name.is_empty() {
+            return Err(format!("channel name '{name}' clashes with the image's"));
+        }
+        list.push(AnyChannel::new(
+            name.as_str(),
+            FlatSamples::F32(data.clone()),
+        ));
+    }
+    let layer = Layer::new(
+        (img.width as usize, img.height as usize),
+        LayerAttributes::default(),
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(list.into()),
+    );
+    let tmp = temp_path(path);
+    let result = Image::from_layer(layer)
+        .write()
+        .to_file(&tmp)
+        .map_err(|e| e.to_string());
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("{}: could not write image: {e}", path.display()));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!(
+            "{}: could not move the finished image into place: {e}",
+            path.display()
+        )
+    })
+}
+
+/// Every channel of the first layer of an EXR file, by name, as f32.
+pub fn read_exr_channels(path: &Path) -> Result<Vec<(String, Vec<f32>)>, String> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(image
+        .layer_data
+        .channel_data
+        .list
+        .iter()
+        .map(|c| {
+            (
+                c.name.to_string(),
+                c.sample_data.values_as_f32().collect::<Vec<f32>>(),
+            )
+        })
+        .collect())
+}
+
 fn write_exr(img: &Image, path: &Path) -> Result<(), String> {
     let w = img.width as usize;
     exr::prelude::write_rgb_file(path, w, img.height as usize, |x, y| {
@@ -194,6 +282,32 @@ mod tests {
         // No temporary file is left behind.
         let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
         assert_eq!(left.len(), 1);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn extra_channels_round_trip() {
+        let mut img = Image::new(3, 2);
+        img.pixels[4] = [1.0, 2.0, 3.0];
+        let extra = vec![
+            ("nested.X".to_string(), vec![0.5; 6]),
+            (
+                "m2_nested.X".to_string(),
+                (0..6).map(|i| i as f32).collect(),
+            ),
+        ];
+        let dir = std::env::temp_dir().join(format!("caustica-chan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.exr");
+        write_exr_channels(&img, &extra, &path).unwrap();
+        let ch = read_exr_channels(&path).unwrap();
+        let get = |n: &str| ch.iter().find(|(k, _)| k == n).unwrap().1.clone();
+        assert_eq!(get("G")[4], 2.0);
+        assert_eq!(get("nested.X"), vec![0.5; 6]);
+        assert_eq!(get("m2_nested.X")[5], 5.0);
+        assert_eq!(read_image(&path).unwrap(), img);
+        assert!(write_exr_channels(&img, &[("R".into(), vec![0.0; 6])], &path).is_err());
+        assert!(write_exr_channels(&img, &extra, &dir.join("c.png")).is_err());
         std::fs::remove_dir_all(&dir).ok();
     }
 

@@ -1,10 +1,13 @@
 //! Integrators: estimators of the radiance arriving along a camera ray, one
 //! file per method. Each is built from the scene's `<integrator>` element.
 
+pub mod aov;
 pub mod direct;
 pub mod irrcache;
+pub mod moment;
 pub mod path;
 pub mod photonmapper;
+pub mod volpath;
 
 use glam::Vec3;
 
@@ -58,6 +61,25 @@ pub trait Integrator: Send + Sync {
     /// One sample of the radiance arriving at the camera along `ray`.
     fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3;
 
+    /// Names of the extra film channels this integrator writes after R, G,
+    /// B (Mitsuba's `aov_names`), in [`Integrator::li_aovs`]'s order.
+    fn aov_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// One sample, as [`Integrator::li`], also writing the extra channels
+    /// into `aovs` (`aov_names().len()` values).
+    fn li_aovs(
+        &self,
+        ctx: &Context,
+        ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+        _aovs: &mut [f32],
+    ) -> Vec3 {
+        self.li(ctx, ray, sampler, stats)
+    }
+
     /// Work before the first pixel (photon tracing, cache filling). Lines
     /// for the render log go to `log`: what was built, and why anything was
     /// left out.
@@ -78,7 +100,17 @@ pub trait Integrator: Send + Sync {
 }
 
 /// The integrator names this build knows.
-pub const INTEGRATORS: &[&str] = &["direct", "path", "photonmapper", "irrcache"];
+pub const INTEGRATORS: &[&str] = &[
+    "direct",
+    "path",
+    "photonmapper",
+    "irrcache",
+    "moment",
+    "aov",
+    "volpath",
+    "volpathmis",
+    "prb",
+];
 
 /// Build the integrator a scene asks for. Unknown names and parameters are
 /// errors that list what is accepted.
@@ -90,6 +122,11 @@ pub fn create(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
             &spec.props,
         )?)),
         "irrcache" => Ok(Box::new(irrcache::IrrCache::from_spec(spec)?)),
+        "moment" => Ok(Box::new(moment::Moment::from_spec(spec)?)),
+        "aov" => Ok(Box::new(aov::AovIntegrator::from_spec(spec)?)),
+        k if volpath::ALIASES.contains(&k) => {
+            Ok(Box::new(volpath::AsPath::from_props(k, &spec.props)?))
+        }
         other => Err(format!(
             "unknown integrator '{other}'; this build has: {}",
             INTEGRATORS.join(", ")

@@ -346,6 +346,7 @@ fn setup_reads_the_sampler_element() {
                 .iter()
                 .map(|(k, v)| (k.to_string(), v.clone()))
                 .collect(),
+            ..Default::default()
         },
     };
     let s = setup_from_spec(&spec("stratified", &[]), 5, 10).unwrap();

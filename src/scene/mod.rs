@@ -20,7 +20,7 @@ use glam::{Vec2, Vec3};
 
 use crate::geometry::Aabb;
 
-pub use camera::Camera;
+pub use camera::{Camera, Projection};
 pub use xml::{load_scene, load_scene_str};
 
 /// Linear RGB, the only colour representation (Mitsuba's `*_rgb` variants).
@@ -158,11 +158,41 @@ impl Emitter {
     }
 }
 
-/// Film size and reconstruction.
+/// Film size and reconstruction (Mitsuba's `hdrfilm`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
+    /// The rendered image's size: the crop window's, or the whole film's
+    /// when there is no crop.
     pub width: u32,
     pub height: u32,
+    /// The reconstruction filter (`<rfilter>`; Mitsuba's default, a
+    /// Gaussian of standard deviation 0.5, when the file names none).
+    pub rfilter: crate::film::RFilter,
+    /// The crop window within the whole film (`crop_offset_x/y`,
+    /// `crop_width/height`), if any; the camera maps the window's [0,1]^2
+    /// onto it.
+    pub crop: Option<Crop>,
+}
+
+/// A crop window of a film: the whole film's size and the window's offset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    pub full_width: u32,
+    pub full_height: u32,
+    pub offset_x: u32,
+    pub offset_y: u32,
+}
+
+impl Film {
+    /// A film of `width` x `height` pixels, uncropped, with `rfilter`.
+    pub const fn new(width: u32, height: u32, rfilter: crate::film::RFilter) -> Film {
+        Film {
+            width,
+            height,
+            rfilter,
+            crop: None,
+        }
+    }
 }
 
 /// A parameter value from the XML file.
@@ -181,6 +211,9 @@ pub enum Value {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Properties {
     pub values: BTreeMap<String, Value>,
+    /// The plugin element's `name` attribute, where it has one (a nested
+    /// integrator's, which Mitsuba's `moment` and `aov` name channels after).
+    pub name: Option<String>,
 }
 
 impl Properties {

@@ -33,10 +33,7 @@ use crate::geometry::Aabb;
 /// Largest film accepted, in pixels (2^28: a 16384 x 16384 image).
 pub const MAX_FILM_PIXELS: u64 = 1 << 28;
 /// Mitsuba's `hdrfilm` default size.
-pub const DEFAULT_FILM: Film = Film {
-    width: 768,
-    height: 576,
-};
+pub const DEFAULT_FILM: Film = Film::new(768, 576, crate::film::RFilter::Gaussian { stddev: 0.5 });
 /// Deepest element nesting accepted (real scenes need fewer than 10 levels).
 const MAX_DEPTH: usize = 64;
 
@@ -2059,11 +2056,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     fn make_sensor(&mut self, o: usize) -> Result<(Camera, Film, SamplerSpec), SceneError> {
         let p = self.p;
         let obj = &p.objects[o];
-        if obj.kind != "perspective" {
+        if !["perspective", "thinlens", "orthographic"].contains(&obj.kind.as_str()) {
             return Err(self.err(
                 obj.node,
                 format!(
-                    "unsupported sensor type '{}'; supported: perspective",
+                    "unsupported sensor type '{}'; supported: perspective, thinlens, orthographic",
                     obj.kind
                 ),
             ));
@@ -2101,12 +2098,23 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
         let near = pr.float("near_clip")?.unwrap_or(1e-2);
         let far = pr.float("far_clip")?.unwrap_or(1e4);
-        // Read by Mitsuba's projective cameras (depth of field is thinlens'),
-        // so accepted and ignored.
-        let _ = pr.float("focus_distance")?;
-        let fov = pr.float("fov")?;
+        // Read by all of Mitsuba's projective cameras (only thinlens uses it).
+        let focus = pr.float("focus_distance")?.unwrap_or(far);
+        let aperture = if obj.kind == "thinlens" {
+            Some(pr.float("aperture_radius")?.ok_or_else(|| {
+                self.err(
+                    obj.node,
+                    "thinlens: the parameter 'aperture_radius' is required",
+                )
+            })?)
+        } else {
+            None
+        };
+        let ortho = obj.kind == "orthographic";
+        let fov = if ortho { None } else { pr.float("fov")? };
         let fov_node = pr.node("fov");
         let (fov_deg, axis) = match fov {
+            _ if ortho => (90.0, FovAxis::X),
             Some(f) => {
                 if pr.has("focal_length") {
                     return Err(self.err(
@@ -2148,16 +2156,32 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             }
         };
         pr.finish()?;
-        let camera = Camera::new(
-            to_world,
-            fov_deg as f32,
-            axis,
-            film.width,
-            film.height,
-            near as f32,
-            far as f32,
-        )
-        .map_err(|e| self.err(if fov.is_some() { fov_node } else { obj.node }, e))?;
+        let (fw, fh) = film
+            .crop
+            .map_or((film.width, film.height), |c| (c.full_width, c.full_height));
+        let camera = if ortho {
+            Camera::orthographic(to_world, fw, fh, near as f32, far as f32)
+        } else {
+            Camera::new(
+                to_world,
+                fov_deg as f32,
+                axis,
+                fw,
+                fh,
+                near as f32,
+                far as f32,
+            )
+        };
+        let mut camera =
+            camera.map_err(|e| self.err(if fov.is_some() { fov_node } else { obj.node }, e))?;
+        if let Some(a) = aperture {
+            camera = camera
+                .with_thin_lens(a as f32, focus as f32)
+                .map_err(|e| self.err(obj.node, e))?;
+        }
+        if let Some(c) = film.crop {
+            camera = camera.with_crop(c.offset_x, c.offset_y, film.width, film.height, fw, fh);
+        }
         Ok((camera, film, sampler))
     }
 
@@ -2216,6 +2240,21 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         }
         let wnode = pr.node("width");
         let hnode = pr.node("height");
+        let crop_vals = [
+            pr.integer("crop_offset_x")?,
+            pr.integer("crop_offset_y")?,
+            pr.integer("crop_width")?,
+            pr.integer("crop_height")?,
+        ];
+        let crop_node = pr.node("crop_width");
+        // Mitsuba's sample_border only changes where samples are taken near
+        // the edges (a render of the border around the film).
+        if pr.boolean("sample_border", false)? {
+            return Err(self.err(
+                pr.node("sample_border"),
+                "hdrfilm: sample_border=true is not supported (samples are taken inside the film only, Mitsuba's default)",
+            ));
+        }
         pr.finish()?;
         for (v, n, what) in [(width, wnode, "width"), (height, hnode, "height")] {
             if v <= 0 || v > u32::MAX as i64 {
@@ -2234,6 +2273,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 ),
             ));
         }
+        let mut rfilter = DEFAULT_FILM.rfilter;
         let mut have_filter = false;
         for child in &obj.children {
             let t = match child.kind {
@@ -2253,18 +2293,38 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             }
             have_filter = true;
             let f = &p.objects[t];
-            if f.kind != "box" {
-                return Err(self.err(
-                    f.node,
-                    format!("unsupported rfilter type '{}'; supported: box", f.kind),
-                ));
-            }
-            Params::new(p, t).finish()?;
+            let props = Params::new(p, t).rest()?;
+            rfilter = crate::film::RFilter::from_props(&f.kind, &props)
+                .map_err(|e| self.err(f.node, e))?;
             self.no_children(t)?;
         }
+        let (w, h) = (width as u32, height as u32);
+        // Mitsuba: the crop window defaults to the whole film, and must lie
+        // inside it.
+        let [ox, oy, cw, ch] = crop_vals;
+        if crop_vals.iter().all(|v| v.is_none()) {
+            return Ok(Film::new(w, h, rfilter));
+        }
+        let (ox, oy) = (ox.unwrap_or(0), oy.unwrap_or(0));
+        let (cw, ch) = (cw.unwrap_or(width - ox), ch.unwrap_or(height - oy));
+        if ox < 0 || oy < 0 || cw <= 0 || ch <= 0 || ox + cw > width || oy + ch > height {
+            return Err(self.err(
+                crop_node,
+                format!(
+                    "hdrfilm: the crop window ({cw} x {ch} at {ox}, {oy}) must be non-empty and lie inside the {width} x {height} film"
+                ),
+            ));
+        }
         Ok(Film {
-            width: width as u32,
-            height: height as u32,
+            width: cw as u32,
+            height: ch as u32,
+            rfilter,
+            crop: Some(crate::scene::Crop {
+                full_width: w,
+                full_height: h,
+                offset_x: ox as u32,
+                offset_y: oy as u32,
+            }),
         })
     }
 
@@ -2300,7 +2360,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     if nested.is_some() {
                         return Err(self.err(child.node, "an integrator can nest only one other"));
                     }
-                    nested = Some(Box::new(self.make_integrator(t)?));
+                    let mut spec = self.make_integrator(t)?;
+                    // Mitsuba names a nested integrator's channels after it
+                    // (`moment`, `aov`).
+                    spec.props.name = child.name.clone();
+                    nested = Some(Box::new(spec));
                 }
                 _ => {
                     return Err(self.err(
@@ -2392,13 +2456,7 @@ mod tests {
         assert!(m.y_axis.truncate().abs_diff_eq(Vec3::Y, 1e-6));
         assert!(m.z_axis.truncate().abs_diff_eq(-Vec3::Z, 1e-6));
         assert_eq!(m.w_axis.truncate(), Vec3::new(0.0, 0.0, 5.0));
-        assert_eq!(
-            s.film,
-            Film {
-                width: 64,
-                height: 32
-            }
-        );
+        assert_eq!(s.film, Film::new(64, 32, DEFAULT_FILM.rfilter));
         assert!((s.camera.tan_half_x - (22.5f32).to_radians().tan()).abs() < 1e-6);
     }
 
@@ -2414,13 +2472,7 @@ mod tests {
         );
         let s = load(&xml).unwrap();
         assert_eq!(s.sampler.sample_count, 8);
-        assert_eq!(
-            s.film,
-            Film {
-                width: 20,
-                height: 120
-            }
-        );
+        assert_eq!(s.film, Film::new(20, 120, DEFAULT_FILM.rfilter));
         let defines = vec![("spp".to_string(), "64".to_string())];
         let s = load_scene_str(&xml, Path::new("."), &defines).unwrap();
         assert_eq!(s.sampler.sample_count, 64);
@@ -2475,13 +2527,7 @@ mod tests {
             // Just under the ceiling, inside the room.
             assert!(a.y < room.max.y && a.y > room.max.y - 0.1, "{a}");
         }
-        assert_eq!(
-            s.film,
-            Film {
-                width: 256,
-                height: 256
-            }
-        );
+        assert_eq!(s.film, Film::new(256, 256, crate::film::RFilter::Box));
         assert_eq!(s.sampler.sample_count, 16);
         assert_eq!(s.integrator.kind, "direct");
         // The camera sees the light's front? It looks at the box from +z.
@@ -2659,6 +2705,65 @@ mod tests {
         assert_eq!(props.get("mode"), Some(&Value::String("fast".into())));
     }
 
+    /// rfilters, sensors and the crop window as Mitsuba's files write them.
+    #[test]
+    fn rfilters_sensors_and_crop() {
+        use crate::film::RFilter;
+        use crate::scene::Projection;
+        let film = |inner: &str| {
+            format!(
+                r#"<film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="20"/>{inner}</film>"#
+            )
+        };
+        let s = load(&scene(&format!(
+            r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+            film("")
+        )))
+        .unwrap();
+        assert_eq!(s.film.rfilter, RFilter::Gaussian { stddev: 0.5 });
+        let s = load(&scene(&format!(
+            r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+            film(r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#)
+        )))
+        .unwrap();
+        assert_eq!(s.film.rfilter, RFilter::Lanczos { lobes: 2 });
+        let s = load(&scene(&format!(r#"<sensor type="thinlens"><float name="fov" value="40"/><float name="aperture_radius" value="0.2"/><float name="focus_distance" value="3"/>{}</sensor>"#, film("")))).unwrap();
+        assert_eq!(
+            s.camera.projection,
+            Projection::ThinLens {
+                aperture_radius: 0.2,
+                focus_distance: 3.0
+            }
+        );
+        let e = load(&scene(&format!(
+            r#"<sensor type="thinlens"><float name="fov" value="40"/>{}</sensor>"#,
+            film("")
+        )))
+        .unwrap_err();
+        assert!(e.message.contains("aperture_radius"), "{e}");
+        let s = load(&scene(&format!(r#"<sensor type="orthographic"><transform name="to_world"><scale value="3"/></transform>{}</sensor>"#, film("")))).unwrap();
+        assert_eq!(s.camera.projection, Projection::Orthographic);
+        assert!((s.camera.tan_half_y - 0.5).abs() < 1e-6);
+        let crop = r#"<integer name="crop_offset_x" value="8"/><integer name="crop_offset_y" value="4"/><integer name="crop_width" value="16"/><integer name="crop_height" value="10"/>"#;
+        let s = load(&scene(&format!(
+            r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+            film(crop)
+        )))
+        .unwrap();
+        assert_eq!((s.film.width, s.film.height), (16, 10));
+        assert_eq!(s.camera.window, [0.2, 0.2, 0.4, 0.5]);
+        let bad =
+            r#"<integer name="crop_offset_x" value="30"/><integer name="crop_width" value="16"/>"#;
+        let e = load(&scene(&format!(
+            r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+            film(bad)
+        )))
+        .unwrap_err();
+        assert!(e.message.contains("crop window") && e.line.is_some(), "{e}");
+        let e = load(&scene(r#"<sensor type="fisheye"/>"#)).unwrap_err();
+        assert!(e.message.contains("thinlens, orthographic"), "{e}");
+    }
+
     #[test]
     fn no_sensor_gives_mitsuba_default_camera() {
         let s = load(&scene(r#"<shape type="cube"/>"#)).unwrap();
@@ -2731,9 +2836,9 @@ mod tests {
         assert!(e.message.contains("unsupported scene version"), "{e}");
         let e = load(&scene(r#"<emitter type="area"/>"#)).unwrap_err();
         assert!(e.message.contains("inside the <shape>"), "{e}");
-        let e = load(&scene(r#"<sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><rfilter type="gaussian"/></film></sensor>"#)).unwrap_err();
+        let e = load(&scene(r#"<sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><rfilter type="sinc"/></film></sensor>"#)).unwrap_err();
         assert!(
-            e.message.contains("unsupported rfilter type 'gaussian'"),
+            e.message.contains("unsupported rfilter type 'sinc'") && e.message.contains("lanczos"),
             "{e}"
         );
         let e = load(&scene(r#"<spectrum name="x" value="400:1, 500:2"/>"#)).unwrap_err();

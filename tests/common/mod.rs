@@ -73,10 +73,8 @@ pub fn scene(
         bsdfs,
         emitters,
         camera: cam,
-        film: Film {
-            width: w,
-            height: h,
-        },
+        // Box: these scenes' expectations are per-pixel means.
+        film: Film::new(w, h, caustica::film::RFilter::Box),
         sampler: SamplerSpec::default(),
         integrator: IntegratorSpec::default(),
         source: None,
