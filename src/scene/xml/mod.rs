@@ -37,10 +37,7 @@ use parse::{Parser, Source};
 /// Largest film accepted, in pixels (2^28: a 16384 x 16384 image).
 pub const MAX_FILM_PIXELS: u64 = 1 << 28;
 /// Mitsuba's `hdrfilm` default size.
-pub const DEFAULT_FILM: Film = Film {
-    width: 768,
-    height: 576,
-};
+pub const DEFAULT_FILM: Film = Film::new(768, 576, crate::film::RFilter::Gaussian { stddev: 0.5 });
 /// Deepest element nesting accepted (real scenes need fewer than 10 levels).
 pub(super) const MAX_DEPTH: usize = 64;
 

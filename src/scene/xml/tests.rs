@@ -75,13 +75,7 @@ fn sensor_lookat_matches_mitsuba() {
     assert!(m.y_axis.truncate().abs_diff_eq(Vec3::Y, 1e-6));
     assert!(m.z_axis.truncate().abs_diff_eq(-Vec3::Z, 1e-6));
     assert_eq!(m.w_axis.truncate(), Vec3::new(0.0, 0.0, 5.0));
-    assert_eq!(
-        s.film,
-        Film {
-            width: 64,
-            height: 32
-        }
-    );
+    assert_eq!(s.film, Film::new(64, 32, DEFAULT_FILM.rfilter));
     assert!((s.camera.tan_half_x - (22.5f32).to_radians().tan()).abs() < 1e-6);
 }
 
@@ -97,13 +91,7 @@ fn default_substitution_and_define_override() {
     );
     let s = load(&xml).unwrap();
     assert_eq!(s.sampler.sample_count, 8);
-    assert_eq!(
-        s.film,
-        Film {
-            width: 20,
-            height: 120
-        }
-    );
+    assert_eq!(s.film, Film::new(20, 120, DEFAULT_FILM.rfilter));
     let defines = vec![("spp".to_string(), "64".to_string())];
     let s = load_scene_str(&xml, Path::new("."), &defines).unwrap();
     assert_eq!(s.sampler.sample_count, 64);
@@ -158,13 +146,7 @@ fn area_light_rectangle_faces_down_in_cornell_box() {
         // Just under the ceiling, inside the room.
         assert!(a.y < room.max.y && a.y > room.max.y - 0.1, "{a}");
     }
-    assert_eq!(
-        s.film,
-        Film {
-            width: 256,
-            height: 256
-        }
-    );
+    assert_eq!(s.film, Film::new(256, 256, crate::film::RFilter::Box));
     assert_eq!(s.sampler.sample_count, 16);
     assert_eq!(s.integrator.kind, "direct");
     // The camera sees the light's front? It looks at the box from +z.
@@ -414,11 +396,70 @@ fn errors_carry_positions() {
     assert!(e.message.contains("unsupported scene version"), "{e}");
     let e = load(&scene(r#"<emitter type="area"/>"#)).unwrap_err();
     assert!(e.message.contains("inside the <shape>"), "{e}");
-    let e = load(&scene(r#"<sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><rfilter type="gaussian"/></film></sensor>"#)).unwrap_err();
+    let e = load(&scene(r#"<sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><rfilter type="sinc"/></film></sensor>"#)).unwrap_err();
     assert!(
-        e.message.contains("unsupported rfilter type 'gaussian'"),
+        e.message.contains("unsupported rfilter type 'sinc'") && e.message.contains("lanczos"),
         "{e}"
     );
     let e = load(&scene(r#"<spectrum name="x" value="400:1, 500:2"/>"#)).unwrap_err();
     assert!(e.message.contains("uniform"), "{e}");
+}
+
+/// rfilters, sensors and the crop window as Mitsuba's files write them.
+#[test]
+fn rfilters_sensors_and_crop() {
+    use crate::film::RFilter;
+    use crate::scene::Projection;
+    let film = |inner: &str| {
+        format!(
+            r#"<film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="20"/>{inner}</film>"#
+        )
+    };
+    let s = load(&scene(&format!(
+        r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+        film("")
+    )))
+    .unwrap();
+    assert_eq!(s.film.rfilter, RFilter::Gaussian { stddev: 0.5 });
+    let s = load(&scene(&format!(
+        r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+        film(r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#)
+    )))
+    .unwrap();
+    assert_eq!(s.film.rfilter, RFilter::Lanczos { lobes: 2 });
+    let s = load(&scene(&format!(r#"<sensor type="thinlens"><float name="fov" value="40"/><float name="aperture_radius" value="0.2"/><float name="focus_distance" value="3"/>{}</sensor>"#, film("")))).unwrap();
+    assert_eq!(
+        s.camera.projection,
+        Projection::ThinLens {
+            aperture_radius: 0.2,
+            focus_distance: 3.0
+        }
+    );
+    let e = load(&scene(&format!(
+        r#"<sensor type="thinlens"><float name="fov" value="40"/>{}</sensor>"#,
+        film("")
+    )))
+    .unwrap_err();
+    assert!(e.message.contains("aperture_radius"), "{e}");
+    let s = load(&scene(&format!(r#"<sensor type="orthographic"><transform name="to_world"><scale value="3"/></transform>{}</sensor>"#, film("")))).unwrap();
+    assert_eq!(s.camera.projection, Projection::Orthographic);
+    assert!((s.camera.tan_half_y - 0.5).abs() < 1e-6);
+    let crop = r#"<integer name="crop_offset_x" value="8"/><integer name="crop_offset_y" value="4"/><integer name="crop_width" value="16"/><integer name="crop_height" value="10"/>"#;
+    let s = load(&scene(&format!(
+        r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+        film(crop)
+    )))
+    .unwrap();
+    assert_eq!((s.film.width, s.film.height), (16, 10));
+    assert_eq!(s.camera.window, [0.2, 0.2, 0.4, 0.5]);
+    let bad =
+        r#"<integer name="crop_offset_x" value="30"/><integer name="crop_width" value="16"/>"#;
+    let e = load(&scene(&format!(
+        r#"<sensor type="perspective"><float name="fov" value="40"/>{}</sensor>"#,
+        film(bad)
+    )))
+    .unwrap_err();
+    assert!(e.message.contains("crop window") && e.line.is_some(), "{e}");
+    let e = load(&scene(r#"<sensor type="fisheye"/>"#)).unwrap_err();
+    assert!(e.message.contains("thinlens, orthographic"), "{e}");
 }

@@ -1,6 +1,6 @@
-//! Films and their reconstruction filters.
+//! Films (`hdrfilm`: size, crop window) and their reconstruction filters.
 
-use super::super::super::{Film, SceneError};
+use super::super::super::{Crop, Film, SceneError};
 use super::super::params::Params;
 use super::super::parse::{describe, ChildKind, Tag};
 use super::super::{DEFAULT_FILM, MAX_FILM_PIXELS};
@@ -25,6 +25,21 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         }
         let wnode = pr.node("width");
         let hnode = pr.node("height");
+        let crop_vals = [
+            pr.integer("crop_offset_x")?,
+            pr.integer("crop_offset_y")?,
+            pr.integer("crop_width")?,
+            pr.integer("crop_height")?,
+        ];
+        let crop_node = pr.node("crop_width");
+        // Mitsuba's sample_border also samples a border around the film.
+        let border_node = pr.node("sample_border");
+        if pr.boolean("sample_border", false)? {
+            return Err(self.err(
+                border_node,
+                "hdrfilm: sample_border=true is not supported (samples are taken inside the film only, Mitsuba's default)",
+            ));
+        }
         pr.finish()?;
         for (v, n, what) in [(width, wnode, "width"), (height, hnode, "height")] {
             if v <= 0 || v > u32::MAX as i64 {
@@ -43,6 +58,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 ),
             ));
         }
+        let mut rfilter = DEFAULT_FILM.rfilter;
         let mut have_filter = false;
         for child in &obj.children {
             let t = match child.kind {
@@ -61,11 +77,35 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 return Err(self.err(child.node, "more than one <rfilter> in the film"));
             }
             have_filter = true;
-            self.make_rfilter(t)?;
+            rfilter = self.make_rfilter(t)?;
+        }
+        let (w, h) = (width as u32, height as u32);
+        // Mitsuba: the crop window defaults to the whole film, and must lie
+        // inside it.
+        if crop_vals.iter().all(|v| v.is_none()) {
+            return Ok(Film::new(w, h, rfilter));
+        }
+        let [ox, oy, cw, ch] = crop_vals;
+        let (ox, oy) = (ox.unwrap_or(0), oy.unwrap_or(0));
+        let (cw, ch) = (cw.unwrap_or(width - ox), ch.unwrap_or(height - oy));
+        if ox < 0 || oy < 0 || cw <= 0 || ch <= 0 || ox + cw > width || oy + ch > height {
+            return Err(self.err(
+                crop_node,
+                format!(
+                    "hdrfilm: the crop window ({cw} x {ch} at {ox}, {oy}) must be non-empty and lie inside the {width} x {height} film"
+                ),
+            ));
         }
         Ok(Film {
-            width: width as u32,
-            height: height as u32,
+            width: cw as u32,
+            height: ch as u32,
+            rfilter,
+            crop: Some(Crop {
+                full_width: w,
+                full_height: h,
+                offset_x: ox as u32,
+                offset_y: oy as u32,
+            }),
         })
     }
 }

@@ -18,7 +18,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     if nested.is_some() {
                         return Err(self.err(child.node, "an integrator can nest only one other"));
                     }
-                    nested = Some(Box::new(self.make_integrator(t)?));
+                    let mut spec = self.make_integrator(t)?;
+                    // Mitsuba names a nested integrator's channels after it
+                    // (`moment`, `aov`).
+                    spec.props.name = child.name.clone();
+                    nested = Some(Box::new(spec));
                 }
                 _ => {
                     return Err(self.err(
