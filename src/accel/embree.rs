@@ -789,8 +789,10 @@ mod tests {
         let r = Ray::new(Vec3::new(0.25, 0.5, 1.0), Vec3::new(0.0, 0.0, -1.0));
         let h = s.intersect(&r).expect("hit");
         assert_eq!((h.geom_id, h.prim_id), (0, 0));
-        // Exact in f32 for this axis-aligned case.
-        assert_eq!(h.t, 1.0);
+        // t = 1 for this axis-aligned case, up to Embree's division: on
+        // some ISAs (seen with AVX-512 kernels) it multiplies by a refined
+        // reciprocal, which can land one f32 ulp (6e-8) off. 4 ulps allowed.
+        assert!((h.t - 1.0).abs() <= 4.0 * f32::EPSILON, "t = {}", h.t);
         // p = (1-u-v) p0 + u p1 + v p2 = (u, v, 0).
         assert!((h.u - 0.25).abs() < 1e-6 && (h.v - 0.5).abs() < 1e-6);
         // (p1-p0) x (p2-p0) = +z.
