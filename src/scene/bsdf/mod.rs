@@ -329,11 +329,13 @@ pub fn has_delta(b: &Bsdf) -> bool {
         | Bsdf::RoughConductor(_)
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_) => false,
-        Bsdf::Conductor(_)
-        | Bsdf::Dielectric(_)
-        | Bsdf::Plastic(_)
-        | Bsdf::ThinDielectric(_)
-        | Bsdf::Null(_) => true,
+        Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::Plastic(_) | Bsdf::ThinDielectric(_) => {
+            true
+        }
+        // Never reached (removed at the intersection): neither delta nor
+        // smooth, so photon mapping neither aims caustic photons at it nor
+        // stores photons on it.
+        Bsdf::Null(_) => false,
         Bsdf::Mask(m) => has_delta(&m.nested),
         Bsdf::Blend(bl) => has_delta(&bl.a) || has_delta(&bl.b),
         Bsdf::TwoSided(t) => has_delta(&t.front) || t.back.as_ref().is_some_and(|b| has_delta(b)),

@@ -1099,7 +1099,7 @@ fn flags_and_albedos() {
 // Loading from XML
 // ---------------------------------------------------------------------------
 
-fn load(body: &str) -> Result<crate::scene::Scene, crate::scene::SceneError> {
+pub(super) fn load(body: &str) -> Result<crate::scene::Scene, crate::scene::SceneError> {
     crate::scene::load_scene_str(
         &format!("<scene version=\"3.0.0\">\n{body}\n</scene>"),
         std::path::Path::new("."),
@@ -1118,7 +1118,7 @@ fn load_dir(
     )
 }
 
-fn only_bsdf(body: &str) -> Bsdf {
+pub(super) fn only_bsdf(body: &str) -> Bsdf {
     let s = load(body).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(s.bsdfs.len(), 1, "{:?}", s.bsdfs);
     s.bsdfs[0].clone()

@@ -7,8 +7,8 @@
 use glam::{Vec2, Vec3};
 
 use super::tests::{
-    checked_sample, chi2_sidak, dir, furnace_sampled, furnace_uniform, interaction, plastic,
-    rel_close, vec_rel_close,
+    checked_sample, chi2_sidak, dir, furnace_sampled, furnace_uniform, interaction, load,
+    only_bsdf, plastic, rel_close, vec_rel_close,
 };
 use super::*;
 use crate::sampling::{warp, Sampler};
@@ -534,7 +534,7 @@ fn null_and_mask() {
     let s = sample(&n, &it, 0.3, Vec2::splat(0.2)).unwrap();
     assert!(s.delta && s.weight == Vec3::ONE && (s.wi + it.wo).length() < 1e-6);
     assert_eq!(eval(&n, &it, -it.wo), Vec3::ZERO);
-    assert!(has_delta(&n) && !has_smooth(&n));
+    assert!(!has_delta(&n) && !has_smooth(&n));
     assert_eq!(opacity(&n, Vec2::ZERO), 0.0);
     assert!(can_pass_through(&n));
 
@@ -563,4 +563,114 @@ fn null_and_mask() {
     });
     assert!(can_pass_through(&ts));
     assert!((opacity(&ts, Vec2::ZERO) - lum).abs() < 1e-6);
+}
+
+// ---------------------------------------------------------------------------
+// XML
+// ---------------------------------------------------------------------------
+
+#[test]
+fn xml_defaults_and_parameters() {
+    use MicrofacetType::*;
+    // Mitsuba 3's defaults: Beckmann, alpha 0.1, visible normals, bk7/air.
+    let Bsdf::RoughDielectric(r) = only_bsdf(r#"<bsdf type="roughdielectric"/>"#) else {
+        panic!()
+    };
+    assert_eq!(r.distribution, Microfacet::new(Beckmann, 0.1, 0.1, true));
+    assert!((r.eta - 1.5046 / 1.000277).abs() < 1e-6);
+    let Bsdf::ThinDielectric(t) =
+        only_bsdf(r#"<bsdf type="thindielectric"><float name="int_ior" value="1.7"/></bsdf>"#)
+    else {
+        panic!()
+    };
+    assert!((t.eta - 1.7 / 1.000277).abs() < 1e-6);
+    // roughplastic: polypropylene/air, diffuse 0.5, specular 1, linear.
+    let Bsdf::RoughPlastic(p) = only_bsdf(r#"<bsdf type="roughplastic"/>"#) else {
+        panic!()
+    };
+    assert_eq!(p.distribution, Microfacet::new(Beckmann, 0.1, 0.1, true));
+    assert!((p.eta - 1.49 / 1.000277).abs() < 1e-6 && !p.nonlinear);
+    assert_eq!(p.diffuse_reflectance, Texture::Constant(Vec3::splat(0.5)));
+    assert!((p.specular_sampling_weight - 1.0 / 1.5).abs() < 1e-6);
+    let Bsdf::RoughPlastic(p) = only_bsdf(
+        r#"<bsdf type="roughplastic"><string name="distribution" value="GGX"/>
+           <float name="alpha" value="0.3"/><boolean name="nonlinear" value="true"/>
+           <rgb name="diffuse_reflectance" value="0.1, 0.2, 0.3"/></bsdf>"#,
+    ) else {
+        panic!()
+    };
+    assert_eq!(p.distribution, Microfacet::new(Ggx, 0.3, 0.3, true));
+    assert!(p.nonlinear);
+    assert_eq!(only_bsdf(r#"<bsdf type="null"/>"#), Bsdf::Null(Null));
+    // mask: opacity 0.5 by default; blendbsdf: weight and two BSDFs.
+    let s = load(r#"<bsdf type="mask"><bsdf type="diffuse"/></bsdf>"#).unwrap();
+    let Bsdf::Mask(m) = &s.bsdfs[0] else { panic!() };
+    assert_eq!(m.opacity, Texture::Constant(Vec3::splat(0.5)));
+    assert_eq!(*m.nested, Bsdf::diffuse(Vec3::splat(0.5)));
+    let s = load(
+        r#"<bsdf type="diffuse" id="d"/>
+           <bsdf type="blendbsdf"><float name="weight" value="0.25"/>
+           <ref id="d"/><bsdf type="conductor"/></bsdf>"#,
+    )
+    .unwrap();
+    let Bsdf::Blend(b) = &s.bsdfs[1] else {
+        panic!()
+    };
+    assert_eq!(b.weight, Texture::Constant(Vec3::splat(0.25)));
+    assert_eq!(*b.a, Bsdf::diffuse(Vec3::splat(0.5)));
+    assert_eq!(*b.b, Bsdf::Conductor(Conductor::mirror()));
+}
+
+#[test]
+fn xml_errors() {
+    for (body, expect) in [
+        (
+            r#"<bsdf type="blendbsdf"><bsdf type="diffuse"/><bsdf type="diffuse"/></bsdf>"#,
+            "needs a 'weight'",
+        ),
+        (
+            r#"<bsdf type="blendbsdf"><float name="weight" value="0.5"/><bsdf type="diffuse"/></bsdf>"#,
+            "exactly 2 nested BSDFs, found 1",
+        ),
+        (
+            r#"<bsdf type="blendbsdf"><float name="weight" value="0.5"/><bsdf type="diffuse"/><bsdf type="null"/></bsdf>"#,
+            "a nested 'null' is not supported",
+        ),
+        (r#"<bsdf type="mask"/>"#, "exactly 1 nested BSDF, found 0"),
+        (
+            r#"<bsdf type="mask"><float name="opacity" value="1.5"/><bsdf type="diffuse"/></bsdf>"#,
+            "opacity",
+        ),
+        (
+            r#"<bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf>"#,
+            "anisotropic",
+        ),
+        (
+            r#"<bsdf type="roughplastic"><float name="int_ior" value="1.000277"/></bsdf>"#,
+            "must differ",
+        ),
+        (
+            r#"<bsdf type="roughdielectric"><string name="distribution" value="phong"/></bsdf>"#,
+            "invalid distribution",
+        ),
+        (
+            r#"<bsdf type="twosided"><bsdf type="roughdielectric"/></bsdf>"#,
+            "without a transmission component",
+        ),
+        (
+            r#"<bsdf type="thindielectric"><float name="alpha" value="0.1"/></bsdf>"#,
+            "unknown parameter 'alpha'",
+        ),
+        (
+            r#"<bsdf type="principled"/>"#,
+            "unsupported bsdf type 'principled'",
+        ),
+    ] {
+        let e = load(body).unwrap_err().to_string();
+        assert!(e.contains(expect), "{body}: {e}");
+        assert!(
+            e.contains(":1") || e.contains(":2"),
+            "{body}: no line in {e}"
+        );
+    }
 }

@@ -170,10 +170,148 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     back: it.next().map(Box::new),
                 })
             }
+            "roughdielectric" | "thindielectric" => {
+                let int_ior = self.ior(&mut pr, o, "int_ior", "bk7")?;
+                let ext_ior = self.ior(&mut pr, o, "ext_ior", "air")?;
+                let specular_reflectance = self.color_texture(
+                    &mut pr,
+                    o,
+                    &mut used,
+                    "specular_reflectance",
+                    1.0,
+                    Some(1.0),
+                )?;
+                let specular_transmittance = self.color_texture(
+                    &mut pr,
+                    o,
+                    &mut used,
+                    "specular_transmittance",
+                    1.0,
+                    Some(1.0),
+                )?;
+                let eta = int_ior / ext_ior;
+                if obj.kind == "thindielectric" {
+                    Bsdf::ThinDielectric(bsdfs::ThinDielectric {
+                        eta,
+                        specular_reflectance,
+                        specular_transmittance,
+                    })
+                } else {
+                    let distribution = self.microfacet(&mut pr)?;
+                    Bsdf::RoughDielectric(bsdfs::RoughDielectric {
+                        distribution,
+                        eta,
+                        specular_reflectance,
+                        specular_transmittance,
+                    })
+                }
+            }
+            "roughplastic" => {
+                let int_ior = self.ior(&mut pr, o, "int_ior", "polypropylene")?;
+                let ext_ior = self.ior(&mut pr, o, "ext_ior", "air")?;
+                if int_ior == ext_ior {
+                    return Err(self.err(
+                        obj.node,
+                        "bsdf type 'roughplastic': the interior and exterior indices of refraction must differ",
+                    ));
+                }
+                let diffuse = self.color_texture(
+                    &mut pr,
+                    o,
+                    &mut used,
+                    "diffuse_reflectance",
+                    0.5,
+                    Some(1.0),
+                )?;
+                let specular = self.color_texture(
+                    &mut pr,
+                    o,
+                    &mut used,
+                    "specular_reflectance",
+                    1.0,
+                    Some(1.0),
+                )?;
+                let nonlinear = pr.boolean("nonlinear", false)?;
+                let md = self.microfacet(&mut pr)?;
+                if md.alpha_u != md.alpha_v {
+                    return Err(self.err(
+                        pr.node("alpha_u"),
+                        "bsdf type 'roughplastic' does not support anisotropic roughness (alpha_u != alpha_v), as in Mitsuba 3; use 'alpha'",
+                    ));
+                }
+                Bsdf::RoughPlastic(bsdfs::RoughPlastic::new(
+                    md.kind,
+                    md.alpha_u,
+                    md.sample_visible,
+                    diffuse,
+                    specular,
+                    int_ior / ext_ior,
+                    nonlinear,
+                ))
+            }
+            "null" => Bsdf::Null(bsdfs::Null),
+            "mask" | "blendbsdf" => {
+                let blend = obj.kind == "blendbsdf";
+                let param = if blend { "weight" } else { "opacity" };
+                let given = pr.has(param)
+                    || obj.children.iter().any(|c| c.name.as_deref() == Some(param));
+                if blend && !given {
+                    return Err(self.err(
+                        obj.node,
+                        "bsdf type 'blendbsdf' needs a 'weight' (a float in [0, 1] or a texture)",
+                    ));
+                }
+                let tex = self.color_texture(&mut pr, o, &mut used, param, 0.5, Some(1.0))?;
+                let mut nested = Vec::new();
+                for (i, child) in obj.children.iter().enumerate() {
+                    let t = p.target(child)?;
+                    if p.objects[t].tag != Tag::Bsdf {
+                        continue;
+                    }
+                    used[i] = true;
+                    let b = self.bsdf_value(t)?;
+                    if blend && bsdfs::can_pass_through(&b) {
+                        return Err(self.err(
+                            child.node,
+                            format!(
+                                "bsdf type 'blendbsdf': a nested '{}' is not supported (its pass-through is decided at the intersection); put the 'mask' around the blend instead",
+                                p.objects[t].kind
+                            ),
+                        ));
+                    }
+                    nested.push(b);
+                }
+                let want = if blend { 2 } else { 1 };
+                if nested.len() != want {
+                    return Err(self.err(
+                        obj.node,
+                        format!(
+                            "bsdf type '{}' needs exactly {want} nested BSDF{}, found {}",
+                            obj.kind,
+                            if want == 1 { "" } else { "s" },
+                            nested.len()
+                        ),
+                    ));
+                }
+                let mut it = nested.into_iter().map(Box::new);
+                let first = it.next().expect("counted");
+                if blend {
+                    Bsdf::Blend(bsdfs::BlendBsdf {
+                        weight: tex,
+                        a: first,
+                        b: it.next().expect("counted"),
+                    })
+                } else {
+                    Bsdf::Mask(bsdfs::Mask {
+                        opacity: tex,
+                        nested: first,
+                    })
+                }
+            }
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided"),
+                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf"),
                 ))
             }
         };
