@@ -36,7 +36,9 @@
 //! first pass alone takes longer. The scene's acceleration structure is
 //! built once and not counted. Renders are interleaved (seed, then rung,
 //! then method) so that a change in the machine's load falls on all methods
-//! alike.
+//! alike. Integrators that drive their own passes (`sppm`: a camera pass and
+//! a photon pass per pass) go through the same call and the same deadline;
+//! their `spp` column counts passes.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -392,6 +394,8 @@ fn shoot(
     let setup = sampling::setup_from_spec(&scene.sampler, seed, nominal)?;
     let t = Instant::now();
     let mut log = Vec::new();
+    // The budget bounds the preprocess too: it sizes itself to the rung.
+    integ.set_deadline(Some(t + Duration::from_secs_f64(budget)));
     integ.preprocess(ctx, seed, &mut log)?;
     let pre = t.elapsed().as_secs_f64();
     // The first pass always completes; a tiny limit means "one pass".
