@@ -14,10 +14,12 @@
 
 pub mod accel;
 pub mod cache;
+pub mod codec;
 pub mod film;
 pub mod filter;
 pub mod geometry;
 pub mod integrators;
+pub mod parts;
 pub mod photon;
 pub mod render;
 pub mod report;

@@ -8,7 +8,6 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
-use std::io::IsTerminal;
 
 use caustica::accel::{self, crosscheck, Backend};
 use caustica::film::{read_image, write_image, Aov};
@@ -16,7 +15,7 @@ use caustica::integrators::{self, Context};
 use caustica::render::{render_with, Adaptive, RenderSettings};
 use caustica::scene::light::Lights;
 use caustica::scene::{load_scene, Geometry, Scene};
-use caustica::{filter, report, sampling};
+use caustica::{filter, parts, report, sampling};
 
 #[derive(Parser)]
 #[command(
@@ -99,6 +98,31 @@ struct RenderArgs {
     /// albedo, normal and depth AOVs for their guide).
     #[arg(long, value_name = "METHOD")]
     filter: Option<String>,
+    #[command(flatten)]
+    parts: PartFlags,
+}
+
+/// Rendering in parts and resuming (see `caustica::parts`).
+#[derive(Args)]
+struct PartFlags {
+    /// Render part I of N (I from 0): the I-th of N equal sample ranges of
+    /// the total spp, written as a part file (-o must be .exr) for `caustica
+    /// merge`. With --time, --spp is required (the total the parts divide).
+    #[arg(long, value_name = "I/N")]
+    part: Option<String>,
+    /// Continue the render (or part) whose state is in FILE (a part file,
+    /// or the <stem>.partial.exr an interrupted render leaves) to its full
+    /// spp; same scene, flags and seed.
+    #[arg(long, value_name = "FILE.exr")]
+    resume: Option<PathBuf>,
+    /// Write what the integrator builds before rendering (photon maps,
+    /// irradiance cache) to FILE, for --load-preprocess.
+    #[arg(long, value_name = "FILE")]
+    save_preprocess: Option<PathBuf>,
+    /// Use the photon maps / irradiance cache in FILE instead of building
+    /// them; refused unless made for this scene, integrator and seed.
+    #[arg(long, value_name = "FILE", conflicts_with = "save_preprocess")]
+    load_preprocess: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -203,6 +227,23 @@ enum Command {
         #[arg(long)]
         depth: Option<PathBuf>,
     },
+    /// Merge part files (`render --part I/N`) into one image; refuses parts
+    /// of different renders, duplicated and (by default) missing ranges.
+    Merge {
+        /// The part files (.exr), in any order.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// The merged image: .exr (itself a part file, viewable RGB) or .png.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Merge the parts that are there when ranges are missing (each
+        /// pixel is the mean of the samples it has).
+        #[arg(long)]
+        allow_missing: bool,
+        /// Exposure in stops for PNG output.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+    },
     /// Describe a scene: shapes, triangles, emitters, BSDFs, bounds.
     Info {
         #[command(flatten)]
@@ -261,13 +302,57 @@ fn positive_seconds(flag: &str, v: f64) -> Result<f64, String> {
     }
 }
 
+/// The rules of --part and --resume that need no scene.
+fn parts_flags_check(
+    a: &RenderArgs,
+    output: &Path,
+    part: bool,
+    guided_filter: bool,
+) -> Result<(), String> {
+    let p = &a.parts;
+    if part && caustica::film::ImageFormat::from_path(output)? != caustica::film::ImageFormat::Exr {
+        return Err(format!(
+            "{}: a part is written as a part file: the output must end in .exr",
+            output.display()
+        ));
+    }
+    if part && (a.filter.is_some() || !a.aov.is_empty()) {
+        return Err("--filter and --aov apply to the merged image, not to a part".into());
+    }
+    if p.resume.is_some() && (guided_filter || !a.aov.is_empty()) {
+        return Err(
+            "--aov (and filters guided by AOVs) cannot be resumed: the AOVs of the \
+                    samples before the interruption are not kept"
+                .into(),
+        );
+    }
+    if (part || p.resume.is_some()) && a.time.is_some() && a.spp.is_none() {
+        return Err(
+            "--time with --part or --resume needs --spp: the total that the sample ranges divide"
+                .into(),
+        );
+    }
+    Ok(())
+}
+
 fn cmd_render(a: RenderArgs) -> Result<(), String> {
     let args = &a.scene;
-    let output = a.output.unwrap_or_else(|| default_output(&args.scene));
+    let output = a
+        .output
+        .clone()
+        .unwrap_or_else(|| default_output(&args.scene));
     // Fail on bad flags and a bad output name before any work is done.
     caustica::film::ImageFormat::from_path(&output)?;
     let aovs = Aov::parse_list(&a.aov)?;
     let filter = a.filter.as_deref().map(filter::Method::parse).transpose()?;
+    let part = a.parts.part.as_deref().map(parts::parse_part).transpose()?;
+    let stateful = part.is_some() || a.parts.resume.is_some();
+    parts_flags_check(
+        &a,
+        &output,
+        part.is_some(),
+        filter.is_some_and(|m| m.uses_guide()),
+    )?;
     let mut render_aovs = aovs.clone();
     if filter.is_some_and(|m| m.uses_guide()) {
         render_aovs.extend(filter::GUIDE_AOVS);
@@ -355,6 +440,39 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             .adaptive_min_samples
             .unwrap_or_else(|| Adaptive::default_min_samples(pattern)),
     });
+    if stateful && adaptive.is_some() {
+        return Err(
+            "adaptive sampling cannot be split into parts or resumed (pixels stop at \
+                    different counts, so sample ranges do not add up): drop --adaptive and the \
+                    sampler's adaptive_threshold"
+                .into(),
+        );
+    }
+    let defines = parse_defines(&args.defines)?;
+    let digest = std::sync::OnceLock::new();
+    let digest = || {
+        digest
+            .get_or_init(|| parts::digest::scene_digest(&scene, Some(&args.scene), &defines))
+            .clone()
+    };
+    let part_info = || parts::PartInfo {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        scene: args.scene.display().to_string(),
+        digest: digest(),
+        integrator: format!("{:?}", scene.integrator),
+        sampler: format!("{:?}", setup.config),
+        seed: a.seed,
+        width: scene.film.width,
+        height: scene.film.height,
+        spp: max_spp,
+        ranges: Vec::new(),
+        part: part.map_or("whole".into(), |(i, n)| format!("{i}/{n}")),
+    };
+    let pre_key = || parts::preprocess::Key {
+        digest: digest(),
+        integrator: format!("{:?}", scene.integrator),
+        seed: a.seed,
+    };
     let mut integ = integrators::create(&scene.integrator)?;
     let backend = match a.accel {
         Some(x) => Backend::parse(&x)?,
@@ -384,7 +502,26 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         };
         let mut log = Vec::new();
         let tp = Instant::now();
-        integ.preprocess(&ctx, a.seed, &mut log)?;
+        match &a.parts.load_preprocess {
+            Some(f) => {
+                let payload = parts::preprocess::load(f, &pre_key())?;
+                integ
+                    .load_preprocess(&ctx, &payload, &mut log)
+                    .map_err(|e| format!("{}: refused: {e}", f.display()))?;
+                log.push(format!("preprocessing loaded from {}", f.display()));
+            }
+            None => integ.preprocess(&ctx, a.seed, &mut log)?,
+        }
+        if let Some(f) = &a.parts.save_preprocess {
+            let payload = integ.save_preprocess().ok_or_else(|| {
+                format!(
+                    "--save-preprocess: integrator '{}' builds nothing before rendering",
+                    integ.name()
+                )
+            })?;
+            parts::preprocess::save(f, &pre_key(), &payload)?;
+            log.push(format!("preprocessing saved to {} ({} bytes)", f.display(), payload.len()));
+        }
         let preprocess_time = tp.elapsed();
         if !quiet {
             for line in &log {
@@ -394,13 +531,40 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         let settings = RenderSettings {
             spp: max_spp,
             sampler: setup.config,
-            progress: !quiet && std::io::stderr().is_terminal(),
+            progress: !quiet,
             adaptive,
             time_limit,
             aovs: render_aovs,
             pass_cap: None,
         };
-        let r = render_with(&ctx, integ.as_ref(), &settings, &cancel);
+        let (r, state) = if stateful {
+            let plan = parts::cli::plan(part_info(), part, a.parts.resume.as_deref())?;
+            let (r, info) = parts::cli::render_plan(&ctx, integ.as_ref(), &settings, plan, &cancel);
+            (r, Some(info))
+        } else {
+            (render_with(&ctx, integ.as_ref(), &settings, &cancel), None)
+        };
+        if part.is_some() {
+            let info = state.clone().expect("stateful");
+            parts::cli::write_state(&output, info, r.film.clone())?;
+            if !quiet {
+                let st = state.as_ref().expect("stateful");
+                eprintln!("{}: part {} holds samples {} of {}", output.display(), st.part, parts::format_ranges(&st.ranges), st.spp);
+            }
+            return Ok(());
+        }
+        if r.cancelled || state.as_ref().is_some_and(|st| parts::range_len(&st.ranges) < max_spp as u64 && time_limit.is_none()) {
+            // An interrupted render leaves its state for --resume.
+            let mut info = state.clone().unwrap_or_else(part_info);
+            if info.ranges.is_empty() && r.spp_done > 0 {
+                info.ranges = vec![(0, r.spp_done)];
+            }
+            if !info.ranges.is_empty() {
+                let p = parts::cli::partial_path(&output);
+                parts::cli::write_state(&p, info, r.film.clone())?;
+                eprintln!("{}: the state of the completed passes; continue with --resume {}", p.display(), p.display());
+            }
+        }
         let mut image = r.film.image();
         let tf = Instant::now();
         if let Some(m) = filter {
@@ -717,6 +881,13 @@ fn main() -> ExitCode {
             },
         )
         .map(|line| eprintln!("{line}")),
+        Command::Merge {
+            parts,
+            output,
+            allow_missing,
+            exposure,
+        } => caustica::parts::cli::run_merge(&parts, &output, allow_missing, exposure)
+            .map(|line| eprintln!("{line}")),
         Command::Info { scene } => cmd_info(&scene),
     };
     match result {

@@ -25,6 +25,7 @@
 //! - **Cancellation** (Ctrl-C): as the deadline, the pass in flight is
 //!   dropped and the completed passes are kept.
 
+use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -49,6 +50,9 @@ pub const PASS_CAP: u32 = 64;
 /// dropped, so passes are kept short (at most 4 spp) to waste little of the
 /// budget.
 pub const TIME_PASS_CAP: u32 = 4;
+
+/// Least time between two progress lines when stderr is not a terminal.
+pub const PROGRESS_LINE_INTERVAL: Duration = Duration::from_secs(5);
 
 /// How to render with the independent sampler (the simple form of
 /// [`RenderSettings`]).
@@ -109,7 +113,8 @@ pub struct RenderSettings {
     /// Samples per pixel; with a time limit, the upper bound.
     pub spp: u32,
     pub sampler: SamplerConfig,
-    /// Show a progress bar (only on a terminal).
+    /// Show progress: a bar on a terminal, else a plain line per completed
+    /// pass, at most one per [`PROGRESS_LINE_INTERVAL`] (for logs).
     pub progress: bool,
     pub adaptive: Option<Adaptive>,
     /// Stop at the end of the last pass that completes within this time.
@@ -272,6 +277,24 @@ pub fn render_with(
     s: &RenderSettings,
     cancel: &AtomicBool,
 ) -> RenderResult {
+    render_range(ctx, integrator, s, 0, cancel)
+}
+
+/// [`render_with`] over the sample indices `first..s.spp` only: one part of
+/// a render split by sample range (`render --part`), or the rest of an
+/// interrupted one (`render --resume`). Sample `i` of a pixel is the same
+/// sample whichever range it is rendered in, so the sums of the ranges add
+/// up to the sums of the whole render (to the rounding of the f64 sums,
+/// which are grouped by pass). The passes restart at size 1 from `first`;
+/// `spp_done` of the result is the end of the last completed pass (an
+/// absolute sample index, `first` if none completed).
+pub fn render_range(
+    ctx: &Context,
+    integrator: &dyn Integrator,
+    s: &RenderSettings,
+    first: u32,
+    cancel: &AtomicBool,
+) -> RenderResult {
     let start = Instant::now();
     let deadline = s.time_limit.map(|t| start + t);
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
@@ -292,14 +315,16 @@ pub fn render_with(
     let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
         .collect();
-    let bar = if s.progress {
+    let log_lines = s.progress && !std::io::stderr().is_terminal();
+    let mut last_line = start;
+    let bar = if s.progress && !log_lines {
         let (len, template) = match s.time_limit {
             Some(t) => (
                 (t.as_millis() as u64).max(1),
                 "{spinner} [{elapsed_precise}] {wide_bar} {percent}% of the time budget {msg}",
             ),
             None => (
-                npix as u64 * s.spp as u64,
+                npix as u64 * (s.spp.saturating_sub(first)) as u64,
                 "{spinner} [{elapsed_precise}] {wide_bar} {percent}% {msg} (eta {eta})",
             ),
         };
@@ -312,7 +337,7 @@ pub fn render_with(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let mut spp_done = 0;
+    let mut spp_done = first;
     let mut samples = 0u64;
     let mut cancelled = false;
     let mut timed_out = false;
@@ -322,7 +347,10 @@ pub fn render_with(
     } else {
         PASS_CAP
     });
-    for (pass, (s0, s1)) in passes_capped(s.spp, cap).enumerate() {
+    for (pass, (s0, s1)) in passes_capped(s.spp.saturating_sub(first), cap)
+        .map(|(a, b)| (a + first, b + first))
+        .enumerate()
+    {
         if pass > 0 && deadline.is_some_and(|d| Instant::now() >= d) {
             timed_out = true;
             break;
@@ -435,6 +463,23 @@ pub fn render_with(
         }
         spp_done = s1;
         elapsed_completed = start.elapsed();
+        if log_lines && (pass == 0 || last_line.elapsed() >= PROGRESS_LINE_INTERVAL || s1 == s.spp)
+        {
+            // Plain lines for a scheduler's log (no terminal control codes).
+            last_line = Instant::now();
+            let of = match s.time_limit {
+                Some(t) => format!("of a {:.1} s budget", t.as_secs_f64()),
+                None => format!(
+                    "of {}, {:.1}%",
+                    s.spp,
+                    100.0 * (s1 - first) as f64 / (s.spp - first).max(1) as f64
+                ),
+            };
+            eprintln!(
+                "progress: samples {first}..{s1} done ({of}) after {:.1} s",
+                elapsed_completed.as_secs_f64()
+            );
+        }
         if let Some(a) = &s.adaptive {
             for (p, on) in active.iter_mut().enumerate() {
                 if *on && a.converged(&lum[p]) {

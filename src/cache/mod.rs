@@ -143,6 +143,64 @@ impl IrradianceCache {
         self.tree.node_count()
     }
 
+    /// Append the cache to `w` (saved preprocessing): accuracy, clamping,
+    /// the records field by field, and the octree as built (so lookups visit
+    /// the records in the same order and sum to the same bits).
+    pub fn write(&self, w: &mut crate::codec::Writer) {
+        w.f32(self.accuracy);
+        w.bool(self.neighbour_clamp);
+        w.u64(self.records.len() as u64);
+        for r in &self.records {
+            for v in [r.p, r.n, r.e] {
+                w.vec3(v);
+            }
+            for v in [r.r_raw, r.r, r.r_lo, r.r_hi] {
+                w.f32(v);
+            }
+            for v in r.translational.iter().chain(&r.rotational) {
+                w.vec3(*v);
+            }
+        }
+        self.tree.write(w);
+    }
+
+    /// Read what [`IrradianceCache::write`] wrote.
+    pub fn read(rd: &mut crate::codec::Reader) -> Result<IrradianceCache, String> {
+        let accuracy = rd.f32()?;
+        if !(accuracy > 0.0 && accuracy <= 1.0) {
+            return Err("irradiance cache: damaged: accuracy out of range".into());
+        }
+        let neighbour_clamp = rd.bool()?;
+        let n = rd.count(31 * 4)?;
+        let mut records = Vec::with_capacity(n);
+        for _ in 0..n {
+            let (p, nn, e) = (rd.vec3()?, rd.vec3()?, rd.vec3()?);
+            let (r_raw, r, r_lo, r_hi) = (rd.f32()?, rd.f32()?, rd.f32()?, rd.f32()?);
+            let mut g = [Vec3::ZERO; 6];
+            for v in g.iter_mut() {
+                *v = rd.vec3()?;
+            }
+            records.push(Record {
+                p,
+                n: nn,
+                e,
+                r_raw,
+                r,
+                r_lo,
+                r_hi,
+                translational: [g[0], g[1], g[2]],
+                rotational: [g[3], g[4], g[5]],
+            });
+        }
+        let tree = Octree::read(rd, n)?;
+        Ok(IrradianceCache {
+            accuracy,
+            neighbour_clamp,
+            records,
+            tree,
+        })
+    }
+
     /// Ward's weight of record `rec` at `(x, n)` (the seed, slide 41), or
     /// `None` if the record lies in front of the point (the point is behind
     /// the record's tangent plane) or faces away.

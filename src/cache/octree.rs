@@ -106,6 +106,76 @@ impl Octree {
         }
     }
 
+    /// Append the tree to `w` (saved preprocessing): its nodes in order.
+    pub(crate) fn write(&self, w: &mut crate::codec::Writer) {
+        w.u64(self.nodes.len() as u64);
+        for n in &self.nodes {
+            w.vec3(n.center);
+            w.f32(n.half);
+            for c in n.children {
+                w.u32(c);
+            }
+            w.u64(n.items.len() as u64);
+            for &i in &n.items {
+                w.u32(i);
+            }
+        }
+    }
+
+    /// Read what [`Octree::write`] wrote for a cache of `records` records.
+    /// The structure is checked so that queries cannot fail: every child
+    /// comes after its parent and has one parent (a tree, no cycle), depth
+    /// at most `MAX_DEPTH`, every item a record index.
+    pub(crate) fn read(r: &mut crate::codec::Reader, records: usize) -> Result<Octree, String> {
+        let n = r.count(4 * 13)?;
+        if n == 0 {
+            return Err("irradiance cache: damaged: an octree without a root".into());
+        }
+        let mut nodes = Vec::with_capacity(n);
+        let mut depth = vec![u32::MAX; n];
+        depth[0] = 0;
+        for i in 0..n {
+            let center = r.vec3()?;
+            let half = r.f32()?;
+            let mut children = [0u32; 8];
+            for c in children.iter_mut() {
+                *c = r.u32()?;
+            }
+            let k = r.count(4)?;
+            let mut items = Vec::with_capacity(k);
+            for _ in 0..k {
+                let it = r.u32()?;
+                if it as usize >= records {
+                    return Err("irradiance cache: damaged: an octree item is not a record".into());
+                }
+                items.push(it);
+            }
+            if depth[i] == u32::MAX {
+                return Err("irradiance cache: damaged: an octree node has no parent".into());
+            }
+            for &c in &children {
+                if c == 0 {
+                    continue;
+                }
+                let c = c as usize;
+                if c <= i || c >= n || depth[c] != u32::MAX || depth[i] >= MAX_DEPTH {
+                    return Err("irradiance cache: damaged: the octree is not a tree".into());
+                }
+                depth[c] = depth[i] + 1;
+            }
+            if !(center.is_finite() && half.is_finite()) {
+                return Err("irradiance cache: damaged: an octree cell is not finite".into());
+            }
+            nodes.push(Node {
+                center,
+                half,
+                children,
+                items,
+            });
+        }
+        Ok(Octree { nodes })
+    }
+
     /// Number of nodes (for the report).
     pub fn node_count(&self) -> usize {
         self.nodes.len()

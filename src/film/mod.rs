@@ -134,6 +134,58 @@ impl Film {
         self.count[pixel] += count;
     }
 
+    /// A film from stored per-pixel sums, weight sums and sample counts (a
+    /// part file, an interrupted render): `None` unless every vector has
+    /// `width * height` entries. With the box filter every sample has
+    /// weight 1, so the weight sums must equal the counts; anything else was
+    /// written by a film this build does not have, and is refused.
+    pub fn from_sums(
+        width: u32,
+        height: u32,
+        sum: Vec<DVec3>,
+        weight: &[f64],
+        count: Vec<u32>,
+    ) -> Result<Film, String> {
+        let n = width as usize * height as usize;
+        if sum.len() != n || weight.len() != n || count.len() != n {
+            return Err(format!(
+                "{width}x{height} film: expected {n} pixels of sums, weights and counts"
+            ));
+        }
+        if let Some(p) = (0..n).find(|&p| weight[p] != count[p] as f64) {
+            return Err(format!(
+                "pixel {p}: weight sum {} differs from its {} samples (this build's film has the box filter only)",
+                weight[p], count[p]
+            ));
+        }
+        Ok(Film {
+            width,
+            height,
+            sum,
+            count,
+        })
+    }
+
+    /// The per-pixel sums of sample values (weighted by the reconstruction
+    /// filter), in pixel order.
+    pub fn sums(&self) -> &[DVec3] {
+        &self.sum
+    }
+
+    /// The per-pixel sums of filter weights (the sample counts for the box
+    /// filter): each pixel's value is `sums / weights`.
+    pub fn weights(&self) -> Vec<f64> {
+        self.count.iter().map(|&n| n as f64).collect()
+    }
+
+    /// Add the sums, weights and counts of `o` (same size) pixel by pixel.
+    pub fn add_film(&mut self, o: &Film) {
+        for p in 0..self.sum.len().min(o.sum.len()) {
+            self.sum[p] += o.sum[p];
+            self.count[p] += o.count[p];
+        }
+    }
+
     /// Samples taken in `pixel`.
     pub fn count(&self, pixel: usize) -> u32 {
         self.count[pixel]

@@ -652,6 +652,70 @@ impl Integrator for IrrCache {
         self.shade(ctx, ray, sampler, stats)
     }
 
+    /// The inner photon maps (if any), the fill's figures and the cache with
+    /// its octree.
+    fn save_preprocess(&self) -> Option<Vec<u8>> {
+        let mut w = crate::codec::Writer::default();
+        match &self.inner {
+            Inner::Path(_) => w.u8(0),
+            Inner::PhotonMapper(p) => {
+                w.u8(1);
+                p.write_maps(&mut w);
+            }
+        }
+        w.u64(self.seed);
+        w.f32(self.spacing.0);
+        w.f32(self.spacing.1);
+        w.f32(self.pixel_angle);
+        let f = &self.fill;
+        for v in [f.points, f.computed, f.dropped] {
+            w.u64(v);
+        }
+        w.f64(f.millis);
+        w.bool(f.built);
+        w.str(&f.reason);
+        w.bool(self.cache.is_some());
+        if let Some(c) = &self.cache {
+            c.write(&mut w);
+        }
+        Some(w.bytes)
+    }
+
+    fn load_preprocess(
+        &mut self,
+        ctx: &Context,
+        bytes: &[u8],
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let mut r = crate::codec::Reader::new(bytes, "irradiance cache");
+        match (r.u8()?, &mut self.inner) {
+            (0, Inner::Path(_)) => {}
+            (1, Inner::PhotonMapper(p)) => p.read_maps(ctx, &mut r, log)?,
+            _ => return Err("saved for another inner integrator".into()),
+        }
+        self.seed = r.u64()?;
+        self.spacing = (r.f32()?, r.f32()?);
+        self.pixel_angle = r.f32()?;
+        self.fill.points = r.u64()?;
+        self.fill.computed = r.u64()?;
+        self.fill.dropped = r.u64()?;
+        self.fill.millis = r.f64()?;
+        self.fill.built = r.bool()?;
+        self.fill.reason = r.str()?;
+        self.cache = if r.bool()? {
+            Some(IrradianceCache::read(&mut r)?)
+        } else {
+            None
+        };
+        r.finish()?;
+        log.push(format!(
+            "irradiance cache: {} records loaded (filled in {} ms when saved)",
+            self.cache.as_ref().map_or(0, |c| c.len()),
+            self.fill.millis.round()
+        ));
+        Ok(())
+    }
+
     fn report(&self) -> serde_json::Value {
         let c = self.cache.as_ref();
         let inner = self.inner.as_integrator().report();

@@ -70,6 +70,28 @@ pub trait Integrator: Send + Sync {
         Ok(())
     }
 
+    /// What `preprocess` built (photon maps, caches) as bytes, for
+    /// `render --save-preprocess` (see [`crate::parts::preprocess`]);
+    /// `None` if it builds nothing.
+    fn save_preprocess(&self) -> Option<Vec<u8>> {
+        None
+    }
+
+    /// Restore what [`Integrator::save_preprocess`] wrote, instead of
+    /// running `preprocess` (the file's scene digest, integrator and seed
+    /// were checked by the caller). A damaged payload is an error.
+    fn load_preprocess(
+        &mut self,
+        _ctx: &Context,
+        _bytes: &[u8],
+        _log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        Err(format!(
+            "integrator '{}' builds nothing before rendering, so there is nothing to load",
+            self.name()
+        ))
+    }
+
     /// What the integrator built, for `--report FILE.json` (`null` if
     /// nothing).
     fn report(&self) -> serde_json::Value {

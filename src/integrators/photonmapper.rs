@@ -420,11 +420,7 @@ impl Integrator for PhotonMapper {
         seed: u64,
         log: &mut Vec<String>,
     ) -> Result<(), String> {
-        let diag = ctx.scene.bounds().extent().length();
-        self.radius = self
-            .max_radius
-            .unwrap_or(if diag > 0.0 { diag / 20.0 } else { 1.0 });
-        let (gp, cp) = plan_maps(ctx.scene, self.global_photons, self.caustic_photons);
+        let (gp, cp) = self.plan(ctx);
         let needs_global = gp.build;
         if needs_global {
             self.global = Self::build_map(
@@ -450,10 +446,99 @@ impl Integrator for PhotonMapper {
                 },
             );
         }
-        for (name, plan, m) in [
-            ("global", &gp, &self.global),
-            ("caustic", &cp, &self.caustic),
-        ] {
+        self.log_maps(&gp, &cp, log);
+        self.plans = Some((gp, cp));
+        Ok(())
+    }
+
+    fn save_preprocess(&self) -> Option<Vec<u8>> {
+        let mut w = crate::codec::Writer::default();
+        self.write_maps(&mut w);
+        Some(w.bytes)
+    }
+
+    fn load_preprocess(
+        &mut self,
+        ctx: &Context,
+        bytes: &[u8],
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let mut r = crate::codec::Reader::new(bytes, "photon maps");
+        self.read_maps(ctx, &mut r, log)?;
+        r.finish()
+    }
+
+    fn report(&self) -> serde_json::Value {
+        self.report_json()
+    }
+
+    fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
+        self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
+    }
+}
+
+impl PhotonMapper {
+    /// The search radius and the plans of the two maps (from the scene).
+    fn plan(&mut self, ctx: &Context) -> (MapPlan, MapPlan) {
+        let diag = ctx.scene.bounds().extent().length();
+        self.radius = self
+            .max_radius
+            .unwrap_or(if diag > 0.0 { diag / 20.0 } else { 1.0 });
+        plan_maps(ctx.scene, self.global_photons, self.caustic_photons)
+    }
+
+    /// Append both maps (and what their report says) to `w`, for saved
+    /// preprocessing; [`Self::read_maps`] is the inverse.
+    pub(crate) fn write_maps(&self, w: &mut crate::codec::Writer) {
+        for m in [&self.global, &self.caustic] {
+            w.bool(m.map.is_some());
+            w.u64(m.emitted);
+            w.bool(m.capped);
+            w.f64(m.millis);
+            if let Some(map) = &m.map {
+                map.write(w);
+            }
+        }
+    }
+
+    /// Restore what [`Self::write_maps`] wrote, in place of pass 1.
+    pub(crate) fn read_maps(
+        &mut self,
+        ctx: &Context,
+        r: &mut crate::codec::Reader,
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let (gp, cp) = self.plan(ctx);
+        let mut maps = Vec::new();
+        for _ in 0..2 {
+            let present = r.bool()?;
+            let emitted = r.u64()?;
+            let capped = r.bool()?;
+            let millis = r.f64()?;
+            let map = if present {
+                Some(PhotonMap::read(r)?)
+            } else {
+                None
+            };
+            maps.push(BuiltMap {
+                map,
+                emitted,
+                capped,
+                millis,
+            });
+        }
+        self.caustic = maps.pop().expect("two maps");
+        self.global = maps.pop().expect("two maps");
+        if self.global.map.is_some() != gp.build || self.caustic.map.is_some() != cp.build {
+            return Err("the saved maps do not match what this scene and integrator build".into());
+        }
+        self.log_maps(&gp, &cp, log);
+        self.plans = Some((gp, cp));
+        Ok(())
+    }
+
+    fn log_maps(&self, gp: &MapPlan, cp: &MapPlan, log: &mut Vec<String>) {
+        for (name, plan, m) in [("global", gp, &self.global), ("caustic", cp, &self.caustic)] {
             match &m.map {
                 Some(map) => log.push(format!(
                     "{name} photon map: {} photons from {} emitted, {:.1} MiB, {:.0} ms{} ({})",
@@ -481,11 +566,9 @@ impl Integrator for PhotonMapper {
             self.filter,
             if self.fast_estimate { ", fast estimate" } else { "" }
         ));
-        self.plans = Some((gp, cp));
-        Ok(())
     }
 
-    fn report(&self) -> serde_json::Value {
+    fn report_json(&self) -> serde_json::Value {
         let (gp, cp) = self.plans.clone().unwrap_or((
             MapPlan {
                 build: false,
@@ -516,10 +599,6 @@ impl Integrator for PhotonMapper {
             "gather_rays": self.gather_rays,
             "fast_estimate": self.fast_estimate,
         })
-    }
-
-    fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
-        self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
     }
 }
 

@@ -245,7 +245,20 @@ impl PhotonMap {
             .into_par_iter()
             .map(|i| inorder[inorder_index(i, n)])
             .collect();
+        drop(inorder);
+        PhotonMap::from_heap(heap, bounds)
+    }
 
+    /// The map of photons already in heap order (as [`PhotonMap::build`]
+    /// leaves them, split axes in the flags): builds the query structure
+    /// only. Any photons make a map that answers queries without panicking;
+    /// they are a kd-tree only if they came from a built map.
+    fn from_heap(heap: Vec<Photon>, bounds: Aabb) -> PhotonMap {
+        let n = heap.len();
+        let inorder: Vec<Photon> = (0..n)
+            .into_par_iter()
+            .map(|j| heap[heap_index(j, n)])
+            .collect();
         // Cut depth: buckets of at most BUCKET_LEVELS levels. With
         // BUCKET_LEVELS >= 2 the level of the cut is full (it is above the
         // last level), so every bucket is non-empty.
@@ -307,6 +320,36 @@ impl PhotonMap {
             bucket_start,
             bounds,
         }
+    }
+
+    /// Append the map to `w` (for saved preprocessing): the photons in heap
+    /// order, 20 bytes each ([`Photon::to_bytes`]); the query structure is
+    /// rebuilt from them on reading. A new per-photon field goes after the
+    /// photons, with a bump of [`crate::parts::preprocess::VERSION`].
+    pub fn write(&self, w: &mut crate::codec::Writer) {
+        w.u64(self.photons.len() as u64);
+        for p in &self.photons {
+            w.bytes.extend_from_slice(&p.to_bytes());
+        }
+    }
+
+    /// Read what [`PhotonMap::write`] wrote: the same map, photon for photon.
+    pub fn read(r: &mut crate::codec::Reader) -> Result<PhotonMap, String> {
+        let n = r.count(20)?;
+        if n >= u32::MAX as usize {
+            return Err("photon map: too many photons".into());
+        }
+        let mut heap = Vec::with_capacity(n);
+        for _ in 0..n {
+            let b: [u8; 20] = r.take(20)?.try_into().expect("20 bytes");
+            let p = Photon::from_bytes(b);
+            if !p.position().is_finite() {
+                return Err("photon map: damaged: a photon position is not finite".into());
+            }
+            heap.push(p);
+        }
+        let bounds = bounds_of(&heap);
+        Ok(PhotonMap::from_heap(heap, bounds))
     }
 
     /// Number of photons kept (those with a finite position).

@@ -164,6 +164,18 @@ impl Photon {
         b
     }
 
+    /// The photon of [`Photon::to_bytes`].
+    pub fn from_bytes(b: [u8; 20]) -> Photon {
+        let f = |i: usize| f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        Photon {
+            position: [f(0), f(4), f(8)],
+            power: [b[12], b[13], b[14], b[15]],
+            theta: b[16],
+            phi: b[17],
+            flags: u16::from_le_bytes([b[18], b[19]]),
+        }
+    }
+
     /// The kd-tree bits of the flags: split axis 0-2, or [`FLAG_LEAF`].
     #[inline]
     pub(crate) fn axis_bits(&self) -> u16 {
