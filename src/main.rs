@@ -546,14 +546,18 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         };
         if part.is_some() {
             let info = state.clone().expect("stateful");
+            if info.ranges.is_empty() {
+                return Err(format!(
+                    "stopped before a pass completed: {} not written",
+                    output.display()
+                ));
+            }
             parts::cli::write_state(&output, info, r.film.clone())?;
             if !quiet {
                 let st = state.as_ref().expect("stateful");
                 eprintln!("{}: part {} holds samples {} of {}", output.display(), st.part, parts::format_ranges(&st.ranges), st.spp);
             }
-            return Ok(());
-        }
-        if r.cancelled || state.as_ref().is_some_and(|st| parts::range_len(&st.ranges) < max_spp as u64 && time_limit.is_none()) {
+        } else if r.cancelled || state.as_ref().is_some_and(|st| parts::range_len(&st.ranges) < max_spp as u64 && time_limit.is_none()) {
             // An interrupted render leaves its state for --resume.
             let mut info = state.clone().unwrap_or_else(part_info);
             if info.ranges.is_empty() && r.spp_done > 0 {
@@ -571,7 +575,9 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             image = filter::apply(m, &image, filter::Guide::from_aovs(&r.aovs).as_ref())?;
         }
         let filter_ms = tf.elapsed().as_secs_f64() * 1e3;
-        write_image(&image, &output, a.exposure)?;
+        if part.is_none() {
+            write_image(&image, &output, a.exposure)?;
+        }
         if let Some(path) = &a.report {
             let v = serde_json::json!({
                 "scene": a.scene.scene.display().to_string(),
