@@ -440,6 +440,9 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             .adaptive_min_samples
             .unwrap_or_else(|| Adaptive::default_min_samples(pattern)),
     });
+    if stateful {
+        parts::check_splittable(&scene.integrator.kind)?;
+    }
     if stateful && adaptive.is_some() {
         return Err(
             "adaptive sampling cannot be split into parts or resumed (pixels stop at \
@@ -557,7 +560,12 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 let st = state.as_ref().expect("stateful");
                 eprintln!("{}: part {} holds samples {} of {}", output.display(), st.part, parts::format_ranges(&st.ranges), st.spp);
             }
-        } else if r.cancelled || state.as_ref().is_some_and(|st| parts::range_len(&st.ranges) < max_spp as u64 && time_limit.is_none()) {
+        } else if parts::check_splittable(&scene.integrator.kind).is_ok()
+            && (r.cancelled
+                || state.as_ref().is_some_and(|st| {
+                    parts::range_len(&st.ranges) < max_spp as u64 && time_limit.is_none()
+                }))
+        {
             // An interrupted render leaves its state for --resume.
             let mut info = state.clone().unwrap_or_else(part_info);
             if info.ranges.is_empty() && r.spp_done > 0 {
@@ -823,6 +831,19 @@ fn cmd_info(args: &SceneArgs) -> Result<(), String> {
             Geometry::Sphere { center, radius } => {
                 format!("sphere, centre {center}, radius {radius}")
             }
+            Geometry::Cylinder(c) => {
+                format!("cylinder, radius {}, length {}", c.radius, c.length)
+            }
+            Geometry::Instance(inst) => format!(
+                "instance of a shared {} ({} primitives)",
+                match &*inst.child {
+                    Geometry::Mesh(_) => "mesh",
+                    Geometry::Sphere { .. } => "sphere",
+                    Geometry::Cylinder(_) => "cylinder",
+                    Geometry::Instance(_) => "instance",
+                },
+                inst.child.primitive_count()
+            ),
         };
         println!(
             "  [{i}] {}: {what}; bsdf {}{}{}",

@@ -240,6 +240,18 @@ fn bad_merges_are_refused_and_write_nothing() {
         s(&d.join("x.exr")),
     ]);
     assert!(e.contains("adaptive sampling cannot be split"), "{e}");
+    // sppm is progressive: its passes cannot be rendered apart.
+    let e = fail(&[
+        "render",
+        SCENE,
+        "--integrator",
+        "sppm",
+        "--part",
+        "0/2",
+        "-o",
+        s(&d.join("x.exr")),
+    ]);
+    assert!(e.contains("cannot be split into parts"), "{e}");
     let e = fail(&["render", SCENE, "--part", "2/2", "-o", s(&d.join("x.exr"))]);
     assert!(e.contains("0 <= I < N"), "{e}");
     std::fs::remove_dir_all(&d).ok();

@@ -88,6 +88,24 @@ pub struct Part {
     pub film: Film,
 }
 
+/// Integrators whose sample ranges cannot be rendered apart: `sppm` is
+/// progressive (pass `k`'s radii and flux depend on every pass before it),
+/// so a range of its passes is not a part of the whole.
+pub const NOT_SPLITTABLE: &[&str] = &["sppm"];
+
+/// `Err` with the reason if the integrator `kind` cannot be split into
+/// parts or resumed.
+pub fn check_splittable(kind: &str) -> Result<(), String> {
+    if NOT_SPLITTABLE.contains(&kind) {
+        return Err(format!(
+            "integrator '{kind}' cannot be split into parts or resumed: it is progressive (each \
+             pass shrinks the radii from the photons of all passes before it), so a range of its \
+             passes is not a part of the whole render"
+        ));
+    }
+    Ok(())
+}
+
 /// The range of part `i` of `n` of `spp` samples.
 pub fn part_range(i: u32, n: u32, spp: u32) -> (u32, u32) {
     let at = |k: u32| ((k as u64 * spp as u64) / n.max(1) as u64) as u32;
