@@ -562,9 +562,9 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             }
         } else if parts::check_splittable(&scene.integrator.kind).is_ok()
             && (r.cancelled
-                || state.as_ref().is_some_and(|st| {
-                    parts::range_len(&st.ranges) < max_spp as u64 && time_limit.is_none()
-                }))
+                || state
+                    .as_ref()
+                    .is_some_and(|st| parts::range_len(&st.ranges) < max_spp as u64))
         {
             // An interrupted render leaves its state for --resume.
             let mut info = state.clone().unwrap_or_else(part_info);
