@@ -283,6 +283,47 @@ impl Film {
         self.count[pixel] += n;
     }
 
+    /// A film of RGB from stored per-pixel filter-weighted sums, weight sums
+    /// and sample counts (a part file, an interrupted render); an error
+    /// unless every vector has `width * height` entries.
+    pub fn from_sums(
+        width: u32,
+        height: u32,
+        sum: Vec<DVec3>,
+        weight: &[f64],
+        count: Vec<u32>,
+    ) -> Result<Film, String> {
+        let flat = sum.iter().flat_map(|s| [s.x, s.y, s.z]).collect();
+        Film::from_parts(width, height, Vec::new(), flat, weight.to_vec(), count)
+    }
+
+    /// The per-pixel RGB sums of sample values (weighted by the
+    /// reconstruction filter), in pixel order.
+    pub fn sums(&self) -> Vec<DVec3> {
+        let c = self.channels();
+        self.sum
+            .chunks_exact(c)
+            .map(|s| DVec3::new(s[0], s[1], s[2]))
+            .collect()
+    }
+
+    /// Add the sums, weights and counts of `o` pixel by pixel; the films
+    /// have the same size and channels (for parts and resumed renders,
+    /// [`crate::parts::check_splittable`] keeps to R, G, B integrators).
+    pub fn add_film(&mut self, o: &Film) {
+        debug_assert_eq!((o.width, o.height), (self.width, self.height));
+        debug_assert_eq!(o.channels(), self.channels());
+        self.sum.iter_mut().zip(&o.sum).for_each(|(a, b)| *a += b);
+        self.weight
+            .iter_mut()
+            .zip(&o.weight)
+            .for_each(|(a, b)| *a += b);
+        self.count
+            .iter_mut()
+            .zip(&o.count)
+            .for_each(|(a, b)| *a += b);
+    }
+
     /// Samples taken in `pixel`.
     pub fn count(&self, pixel: usize) -> u32 {
         self.count[pixel]
@@ -336,15 +377,7 @@ impl Film {
         if (o.width, o.height) != (self.width, self.height) || o.extra != self.extra {
             return Err("films to merge differ in size or channels".into());
         }
-        self.sum.iter_mut().zip(&o.sum).for_each(|(a, b)| *a += b);
-        self.weight
-            .iter_mut()
-            .zip(&o.weight)
-            .for_each(|(a, b)| *a += b);
-        self.count
-            .iter_mut()
-            .zip(&o.count)
-            .for_each(|(a, b)| *a += b);
+        self.add_film(o);
         Ok(())
     }
 

@@ -811,10 +811,113 @@ impl Integrator for PhotonMapper {
         ) {
             self.choose_gather_rays(ctx, d);
         }
-        for (name, plan, m) in [
-            ("global", &gp, &self.global),
-            ("caustic", &cp, &self.caustic),
-        ] {
+        self.log_maps(&gp, &cp, log);
+        self.plans = Some((gp, cp));
+        Ok(())
+    }
+
+    fn save_preprocess(&self) -> Option<Vec<u8>> {
+        let mut w = crate::codec::Writer::default();
+        self.write_maps(&mut w);
+        Some(w.bytes)
+    }
+
+    fn load_preprocess(
+        &mut self,
+        ctx: &Context,
+        bytes: &[u8],
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let mut r = crate::codec::Reader::new(bytes, "photon maps");
+        self.read_maps(ctx, &mut r, log)?;
+        r.finish()
+    }
+
+    fn report(&self) -> serde_json::Value {
+        self.report_json()
+    }
+
+    fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
+        self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
+    }
+
+    fn set_deadline(&mut self, deadline: Option<Instant>) {
+        self.deadline = deadline;
+    }
+}
+
+impl PhotonMapper {
+    /// Append both maps (and what their report says) to `w`, for saved
+    /// preprocessing; [`Self::read_maps`] is the inverse.
+    pub(crate) fn write_maps(&self, w: &mut crate::codec::Writer) {
+        for m in [&self.global, &self.caustic] {
+            w.bool(m.map.is_some());
+            w.u64(m.emitted);
+            w.bool(m.capped);
+            w.f64(m.millis);
+            if let Some(map) = &m.map {
+                map.write(w);
+            }
+        }
+        w.f32(self.radius);
+        w.f32(self.caustic_r);
+        w.str(&self.radius_source.0);
+        w.str(&self.radius_source.1);
+        w.bool(self.radiance.is_some());
+        if let Some(rm) = &self.radiance {
+            rm.write(w);
+        }
+    }
+
+    /// Restore what [`Self::write_maps`] wrote, in place of pass 1.
+    pub(crate) fn read_maps(
+        &mut self,
+        ctx: &Context,
+        r: &mut crate::codec::Reader,
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let (gp, cp) = plan_maps(ctx.scene, self.global_photons, self.caustic_photons);
+        let mut maps = Vec::new();
+        for _ in 0..2 {
+            let present = r.bool()?;
+            let emitted = r.u64()?;
+            let capped = r.bool()?;
+            let millis = r.f64()?;
+            let map = if present {
+                Some(PhotonMap::read(r)?)
+            } else {
+                None
+            };
+            maps.push(BuiltMap {
+                map,
+                emitted,
+                capped,
+                millis,
+            });
+        }
+        self.caustic = maps.pop().expect("two maps");
+        self.global = maps.pop().expect("two maps");
+        if self.global.map.is_some() != gp.build || self.caustic.map.is_some() != cp.build {
+            return Err("the saved maps do not match what this scene and integrator build".into());
+        }
+        self.radius = r.f32()?;
+        self.caustic_r = r.f32()?;
+        if !(self.radius > 0.0 && self.caustic_r > 0.0) {
+            return Err("photon maps: damaged: a radius is not positive".into());
+        }
+        self.radius_source = (r.str()?, r.str()?);
+        self.radiance = if r.bool()? {
+            Some(RadianceMap::read(r)?)
+        } else {
+            None
+        };
+        self.log_maps(&gp, &cp, log);
+        self.plans = Some((gp, cp));
+        Ok(())
+    }
+
+    fn log_maps(&self, gp: &MapPlan, cp: &MapPlan, log: &mut Vec<String>) {
+        for (name, plan, m) in [("global", gp, &self.global), ("caustic", cp, &self.caustic)] {
             match &m.map {
                 Some(map) => log.push(format!(
                     "{name} photon map: {} photons from {} emitted, {:.1} MiB, {:.0} ms{} ({})",
@@ -852,11 +955,9 @@ impl Integrator for PhotonMapper {
         for c in &self.choices {
             log.push(format!("photonmapper budget: {c}"));
         }
-        self.plans = Some((gp, cp));
-        Ok(())
     }
 
-    fn report(&self) -> serde_json::Value {
+    fn report_json(&self) -> serde_json::Value {
         let (gp, cp) = self.plans.clone().unwrap_or((
             MapPlan {
                 build: false,
@@ -899,14 +1000,6 @@ impl Integrator for PhotonMapper {
             "gather_rays": self.gather_rays,
             "fast_estimate": self.fast_estimate,
         })
-    }
-
-    fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
-        self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
-    }
-
-    fn set_deadline(&mut self, deadline: Option<Instant>) {
-        self.deadline = deadline;
     }
 }
 

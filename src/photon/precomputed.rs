@@ -107,6 +107,27 @@ pub struct RadianceMap {
 }
 
 impl RadianceMap {
+    /// Append the map to `w` (saved preprocessing; see [`PhotonMap::write`]).
+    pub fn write(&self, w: &mut crate::codec::Writer) {
+        w.f32(self.fraction);
+        w.f64(self.millis);
+        self.map.write(w);
+    }
+
+    /// Read what [`RadianceMap::write`] wrote.
+    pub fn read(r: &mut crate::codec::Reader) -> Result<RadianceMap, String> {
+        let fraction = r.f32()?;
+        let millis = r.f64()?;
+        if !(fraction > 0.0 && fraction <= 1.0) {
+            return Err("radiance photons: damaged: fraction out of range".into());
+        }
+        Ok(RadianceMap {
+            map: PhotonMap::read(r)?,
+            fraction,
+            millis,
+        })
+    }
+
     /// Precompute the irradiance at every `round(1/fraction)`-th photon of
     /// `raw` (the photons `global` was built from) with `params`.
     pub fn build(
