@@ -8,6 +8,7 @@ pub mod camera;
 pub mod light;
 pub mod mesh_io;
 pub mod shape;
+pub mod spectrum;
 pub mod texture;
 pub mod transform;
 pub mod xml;

@@ -6,7 +6,7 @@ use roxmltree::Node;
 use super::super::{Properties, SceneError, Spectrum, Value};
 use super::link::Parsed;
 use super::parse::Obj;
-use super::parse::{PValue, Prop};
+use super::parse::{PValue, Prop, Tag};
 
 /// Typed, tracked access to one object's parameters; [`Params::finish`]
 /// rejects any parameter nobody asked for.
@@ -140,11 +140,22 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
         let Some(prop) = self.get(name) else {
             return Ok(Vec3::splat(default));
         };
-        let c = match prop.value {
-            PValue::Rgb(c) => c,
-            PValue::Float(f) | PValue::Uniform(f) => Vec3::splat(f as f32),
-            PValue::Integer(i) => Vec3::splat(i as f32),
-            _ => return Err(self.type_err(prop, "an <rgb>, a <float> or a uniform <spectrum>")),
+        let c = match &prop.value {
+            PValue::Rgb(c) => *c,
+            PValue::Float(f) | PValue::Uniform(f) => Vec3::splat(*f as f32),
+            PValue::Integer(i) => Vec3::splat(*i as f32),
+            // Reflectances (bounded by `max`) are clamped to [0, 1] as
+            // Mitsuba's RGB variants do; radiances and indices to >= 0.
+            v @ (PValue::Spectrum(_) | PValue::Blackbody(_) | PValue::ScaledBlackbody(..)) => {
+                let emitter = self.obj.tag == Tag::Emitter;
+                spectrum_rgb(v, max.is_some(), !emitter).map_err(|e| {
+                    self.p.err(
+                        prop.node,
+                        format!("parameter '{name}' of {}: {e}", self.what()),
+                    )
+                })?
+            }
+            _ => return Err(self.type_err(prop, "an <rgb>, a <float> or a <spectrum>")),
         };
         if !c.is_finite() || c.min_element() < 0.0 {
             return Err(self.p.err(
@@ -215,6 +226,9 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
                 PValue::Str(s) => Value::String(s.clone()),
                 PValue::Rgb(c) => Value::Rgb(*c),
                 PValue::Uniform(f) => Value::Rgb(Vec3::splat(*f as f32)),
+                v @ (PValue::Spectrum(_) | PValue::Blackbody(_) | PValue::ScaledBlackbody(..)) => {
+                    Value::Rgb(spectrum_rgb(v, false, true).map_err(|e| self.p.err(prop.node, e))?)
+                }
                 PValue::Point(p) => Value::Point(*p),
                 PValue::Vector(v) => Value::Vector(*v),
                 PValue::Transform(_) => {
@@ -231,5 +245,17 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
         }
         out.origins.object = Some(self.p.at(self.obj.node));
         Ok(out)
+    }
+}
+
+/// The RGB of a spectrum value (see `scene::spectrum`); `bounded` clamps to
+/// [0, 1] (reflectances), `lit` weights by D65 (all but emitters).
+fn spectrum_rgb(v: &PValue, bounded: bool, lit: bool) -> Result<Vec3, String> {
+    use crate::scene::spectrum;
+    match v {
+        PValue::Spectrum(pairs) => spectrum::list_to_srgb_lit(pairs, bounded, lit),
+        PValue::Blackbody(t) => spectrum::blackbody_to_srgb(*t),
+        PValue::ScaledBlackbody(t, s) => Ok(spectrum::blackbody_to_srgb(*t)? * *s as f32),
+        _ => Err("not a spectrum".into()),
     }
 }

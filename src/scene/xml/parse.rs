@@ -71,6 +71,13 @@ pub(super) enum PValue {
     Rgb(Vec3),
     /// `<spectrum value="v"/>`: a uniform spectrum (grey in RGB mode).
     Uniform(f64),
+    /// `<spectrum value="400:0.1, ...">` or `filename="x.spd"`: checked
+    /// (wavelength, value) pairs, converted to RGB where used.
+    Spectrum(Vec<(f64, f64)>),
+    /// `<spectrum type="blackbody">`: the temperature in kelvin.
+    Blackbody(f64),
+    /// `<blackbody temperature=... scale=...>`.
+    ScaledBlackbody(f64, f64),
     Point(Vec3),
     Vector(Vec3),
     Transform(Mat4),
@@ -84,7 +91,8 @@ impl PValue {
             PValue::Boolean(_) => "<boolean>",
             PValue::Str(_) => "<string>",
             PValue::Rgb(_) => "<rgb>",
-            PValue::Uniform(_) => "<spectrum>",
+            PValue::Uniform(_) | PValue::Spectrum(_) | PValue::Blackbody(_) => "<spectrum>",
+            PValue::ScaledBlackbody(..) => "<blackbody>",
             PValue::Point(_) => "<point>",
             PValue::Vector(_) => "<vector>",
             PValue::Transform(_) => "<transform>",
@@ -691,6 +699,10 @@ impl<'a, 'i> Parser<'a, 'i> {
                 let (name, value) = self.parse_value(node)?;
                 self.add_prop(parent, name, value, node)
             }
+            "blackbody" => {
+                let (name, value) = self.blackbody_tag(node)?;
+                self.add_prop(parent, name, value, node)
+            }
             "transform" => {
                 let a = self.attrs(node, &["name"], &["name"])?;
                 let name = a.get("name").unwrap_or_default().to_string();
@@ -853,17 +865,11 @@ impl<'a, 'i> Parser<'a, 'i> {
                 (a, v)
             }
             _ => {
-                if tag == "spectrum" && node.has_attribute("filename") {
-                    return Err(self.err(
-                        node,
-                        "<spectrum filename=...> is not supported; use a single uniform value or <rgb>",
-                    ));
-                }
                 if tag == "spectrum" && node.has_attribute("type") {
-                    return Err(self.err(
-                        node,
-                        format!("{} (a spectrum plugin) is not supported; use a single uniform value or <rgb>", describe(node)),
-                    ));
+                    return self.spectrum_plugin(node);
+                }
+                if tag == "spectrum" && node.has_attribute("filename") {
+                    return self.spectrum_file(node);
                 }
                 let a = self.attrs(node, &["name", "value"], &["name", "value"])?;
                 let s = a.get("value").unwrap_or_default().to_string();
@@ -907,22 +913,164 @@ impl<'a, 'i> Parser<'a, 'i> {
                     _ => {
                         // spectrum
                         let t = tokenize(&s);
-                        if t.len() != 1 || t[0].contains(':') {
-                            return Err(self.err(
-                                node,
-                                format!(
-                                    "only a single uniform value is supported for <spectrum> (got \"{s}\" in {}); wavelength:value lists are not in this subset -- use <rgb>",
-                                    describe(node)
-                                ),
-                            ));
+                        if t.len() == 1 && !t[0].contains(':') {
+                            PValue::Uniform(self.float(node, t[0])?)
+                        } else {
+                            let mut pairs = Vec::with_capacity(t.len());
+                            for tok in t {
+                                let bad = || {
+                                    self.err(
+                                        node,
+                                        format!(
+                                            "could not parse wavelength:value pair \"{}\" in {} (expected e.g. value=\"400:0.1, 500:0.3\")",
+                                            quote(tok),
+                                            describe(node)
+                                        ),
+                                    )
+                                };
+                                let (l, v) = tok.split_once(':').ok_or_else(bad)?;
+                                let l = l.trim().parse::<f64>().map_err(|_| bad())?;
+                                let v = v.trim().parse::<f64>().map_err(|_| bad())?;
+                                pairs.push((l, v));
+                            }
+                            self.check_pairs(node, &pairs)?;
+                            PValue::Spectrum(pairs)
                         }
-                        PValue::Uniform(self.float(node, t[0])?)
                     }
                 };
                 (a, v)
             }
         };
         Ok((a.get("name").unwrap_or_default().to_string(), value))
+    }
+
+    /// A wavelength:value list is well formed (the conversion itself waits
+    /// for the build, which knows whether it is a reflectance).
+    fn check_pairs(&self, node: Node, pairs: &[(f64, f64)]) -> Result<(), SceneError> {
+        crate::scene::spectrum::list_to_srgb(pairs, false)
+            .map(|_| ())
+            .map_err(|e| self.err(node, format!("{}: {e}", describe(node))))
+    }
+
+    /// `<spectrum name="..." filename="file.spd"/>`: a wavelength:value
+    /// list from a file, looked up like any file name.
+    fn spectrum_file(&mut self, node: Node<'a, 'i>) -> Result<(String, PValue), SceneError> {
+        let a = self.attrs(node, &["name", "filename"], &["name", "filename"])?;
+        let name = a.get("name").unwrap_or_default().to_string();
+        let file = a.get("filename").unwrap_or_default().to_string();
+        let dir = self.dir.clone();
+        let Some(path) = self
+            .candidates(&file, Some(&dir))
+            .into_iter()
+            .find(|c| c.is_file())
+        else {
+            return Err(self.err(
+                node,
+                format!("spectrum file \"{}\" not found", quote(&file)),
+            ));
+        };
+        const MAX_SPD_BYTES: u64 = 64 << 20;
+        let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        if size > MAX_SPD_BYTES {
+            return Err(self.err(
+                node,
+                format!(
+                    "spectrum file \"{}\" is {size} bytes; at most {MAX_SPD_BYTES} are read",
+                    path.display()
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            self.err(
+                node,
+                format!("cannot read spectrum file \"{}\": {e}", path.display()),
+            )
+        })?;
+        let pairs = crate::scene::spectrum::parse_spd(&text)
+            .map_err(|e| self.err(node, format!("spectrum file \"{}\": {e}", path.display())))?;
+        self.check_pairs(node, &pairs)?;
+        Ok((name, PValue::Spectrum(pairs)))
+    }
+
+    /// `<spectrum type="blackbody" name="..."><float name="temperature"
+    /// value="5000"/></spectrum>` (Mitsuba 3), the only spectrum plugin of
+    /// the subset.
+    fn spectrum_plugin(&mut self, node: Node<'a, 'i>) -> Result<(String, PValue), SceneError> {
+        let a = self.attrs(node, &["name", "type"], &["name", "type"])?;
+        let name = a.get("name").unwrap_or_default().to_string();
+        let kind = a.get("type").unwrap_or_default().to_string();
+        if kind != "blackbody" {
+            return Err(self.err(
+                node,
+                format!(
+                    "unsupported spectrum type \"{}\" in {}; supported: blackbody (or a value, a wavelength:value list or a .spd file without a type)",
+                    quote(&kind),
+                    describe(node)
+                ),
+            ));
+        }
+        let mut temperature = None;
+        for c in node.children() {
+            match c.node_type() {
+                NodeType::Element => {}
+                NodeType::Text if c.text().is_some_and(|t| !t.trim().is_empty()) => {
+                    return Err(self.err(c, format!("unexpected text inside {}", describe(node))));
+                }
+                _ => continue,
+            }
+            let (n, v) = match c.tag_name().name() {
+                "float" | "integer" => self.parse_value(c)?,
+                _ => (String::new(), PValue::Boolean(false)),
+            };
+            match (n.as_str(), v) {
+                ("temperature", PValue::Float(t)) if temperature.is_none() => temperature = Some(t),
+                ("temperature", PValue::Integer(t)) if temperature.is_none() => {
+                    temperature = Some(t as f64)
+                }
+                _ => {
+                    return Err(self.err(
+                        c,
+                        format!(
+                            "spectrum type 'blackbody' takes one <float name=\"temperature\">, found {}",
+                            describe(c)
+                        ),
+                    ))
+                }
+            }
+        }
+        let Some(t) = temperature else {
+            return Err(self.err(node, "spectrum type 'blackbody' needs <float name=\"temperature\" value=\"...\"/> (kelvin)"));
+        };
+        crate::scene::spectrum::blackbody_to_srgb(t)
+            .map_err(|e| self.err(node, format!("spectrum type 'blackbody': {e}")))?;
+        Ok((name, PValue::Blackbody(t)))
+    }
+
+    /// `<blackbody name="..." temperature="5000K"/>` (the Mitsuba 0.6 form;
+    /// an optional `scale` multiplies it).
+    fn blackbody_tag(&mut self, node: Node<'a, 'i>) -> Result<(String, PValue), SceneError> {
+        let a = self.attrs(
+            node,
+            &["name", "temperature", "scale"],
+            &["name", "temperature"],
+        )?;
+        let name = a.get("name").unwrap_or_default().to_string();
+        let t = a.get("temperature").unwrap_or_default();
+        let t = t.trim().strip_suffix(['K', 'k']).unwrap_or(t.trim());
+        let t = self.float(node, t)?;
+        let scale = match a.get("scale") {
+            Some(s) => self.float(node, s)?,
+            None => 1.0,
+        };
+        crate::scene::spectrum::blackbody_to_srgb(t)
+            .map_err(|e| self.err(node, format!("<blackbody>: {e}")))?;
+        if !(scale >= 0.0 && scale.is_finite()) {
+            return Err(self.err(
+                node,
+                format!("<blackbody>: scale must be finite and >= 0, got {scale}"),
+            ));
+        }
+        Ok((name, PValue::ScaledBlackbody(t, scale)))
     }
 
     /// `<transform>`: operations apply in document order, so the matrix is

@@ -420,5 +420,5 @@ fn errors_carry_positions() {
         "{e}"
     );
     let e = load(&scene(r#"<spectrum name="x" value="400:1, 500:2"/>"#)).unwrap_err();
-    assert!(e.message.contains("uniform"), "{e}");
+    assert!(e.message.contains("unknown parameter 'x'"), "{e}");
 }
