@@ -1,10 +1,14 @@
 //! Integrators: estimators of the radiance arriving along a camera ray, one
 //! file per method. Each is built from the scene's `<integrator>` element.
 
+pub mod aov;
 pub mod direct;
 pub mod irrcache;
+pub mod moment;
 pub mod path;
 pub mod photonmapper;
+pub mod sppm;
+pub mod volpath;
 
 use glam::Vec3;
 
@@ -58,6 +62,25 @@ pub trait Integrator: Send + Sync {
     /// One sample of the radiance arriving at the camera along `ray`.
     fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3;
 
+    /// Names of the extra film channels this integrator writes after R, G,
+    /// B (Mitsuba's `aov_names`), in [`Integrator::li_aovs`]'s order.
+    fn aov_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// One sample, as [`Integrator::li`], also writing the extra channels
+    /// into `aovs` (`aov_names().len()` values).
+    fn li_aovs(
+        &self,
+        ctx: &Context,
+        ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+        _aovs: &mut [f32],
+    ) -> Vec3 {
+        self.li(ctx, ray, sampler, stats)
+    }
+
     /// Work before the first pixel (photon tracing, cache filling). Lines
     /// for the render log go to `log`: what was built, and why anything was
     /// left out.
@@ -70,15 +93,68 @@ pub trait Integrator: Send + Sync {
         Ok(())
     }
 
+    /// The wall-clock deadline of the whole run (`--time`), set before
+    /// `preprocess`: an integrator with a preprocess sizes it (and chooses
+    /// its parameters) so that the run ends by then. Default: ignored.
+    fn set_deadline(&mut self, _deadline: Option<std::time::Instant>) {}
+
     /// What the integrator built, for `--report FILE.json` (`null` if
     /// nothing).
     fn report(&self) -> serde_json::Value {
         serde_json::Value::Null
     }
+
+    /// For integrators that do not fit a per-ray `li` (progressive photon
+    /// mapping updates every pixel after each photon pass): render the whole
+    /// image in passes here. `None` (the default): the common driver calls
+    /// `li` per sample.
+    fn render_passes(&self, _ctx: &Context, _job: &PassJob) -> Option<PassOutput> {
+        None
+    }
+}
+
+/// What a self-driven render ([`Integrator::render_passes`]) is asked for.
+pub struct PassJob<'a> {
+    /// Most passes to run (one sample per pixel each).
+    pub max_passes: u32,
+    /// The per-pixel sample streams: pass `k` of pixel `p` draws from
+    /// `sampler.sampler(p, k)`.
+    pub sampler: &'a crate::sampling::SamplerConfig,
+    /// No pass starts after it, and the pass running at it is dropped (the
+    /// first pass always completes).
+    pub deadline: Option<std::time::Instant>,
+    /// Polled as the deadline; set, the pass in flight is dropped.
+    pub cancel: &'a std::sync::atomic::AtomicBool,
+    /// Accumulate the first-hit AOVs.
+    pub hit_aovs: bool,
+}
+
+/// What a self-driven render produced (the whole passes only).
+pub struct PassOutput {
+    /// Each pixel's estimate times its pass count, with that count.
+    pub film: crate::film::Film,
+    pub aovs: Option<crate::film::AovBuffers>,
+    pub stats: Stats,
+    pub passes: u32,
+    /// From the call to the end of the last completed pass.
+    pub elapsed_completed: std::time::Duration,
+    pub cancelled: bool,
+    pub timed_out: bool,
 }
 
 /// The integrator names this build knows.
-pub const INTEGRATORS: &[&str] = &["direct", "path", "photonmapper", "irrcache"];
+pub const INTEGRATORS: &[&str] = &[
+    "direct",
+    "path",
+    "photonmapper",
+    "irrcache",
+    "moment",
+    "aov",
+    "volpath",
+    "volpathmis",
+    "prb",
+    "sppm",
+];
 
 /// Build the integrator a scene asks for. Unknown names and parameters are
 /// errors that list what is accepted.
@@ -107,6 +183,12 @@ fn create_here(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
             &spec.props,
         )?)),
         "irrcache" => Ok(Box::new(irrcache::IrrCache::from_spec(spec)?)),
+        "moment" => Ok(Box::new(moment::Moment::from_spec(spec)?)),
+        "aov" => Ok(Box::new(aov::AovIntegrator::from_spec(spec)?)),
+        k if volpath::ALIASES.contains(&k) => {
+            Ok(Box::new(volpath::AsPath::from_props(k, &spec.props)?))
+        }
+        "sppm" => Ok(Box::new(sppm::Sppm::from_props(&spec.props)?)),
         other => Err(format!(
             "unknown integrator '{other}'; this build has: {}",
             INTEGRATORS.join(", ")

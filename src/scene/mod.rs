@@ -5,8 +5,11 @@
 pub mod bsdf;
 pub mod builtin;
 pub mod camera;
+pub mod cylinder;
+pub mod instance;
 pub mod light;
 pub mod mesh_io;
+pub mod serialized;
 pub mod shape;
 pub mod spectrum;
 pub mod texture;
@@ -21,7 +24,7 @@ use glam::{Vec2, Vec3};
 
 use crate::geometry::Aabb;
 
-pub use camera::Camera;
+pub use camera::{Camera, Projection};
 pub use xml::{load_scene, load_scene_str};
 
 /// Linear RGB, the only colour representation (Mitsuba's `*_rgb` variants).
@@ -47,6 +50,10 @@ pub enum Geometry {
         center: Vec3,
         radius: f32,
     },
+    /// Mitsuba's analytic open `cylinder`.
+    Cylinder(cylinder::Cylinder),
+    /// One shape of a `shapegroup`, placed by an `instance` (geometry shared).
+    Instance(instance::Instance),
 }
 
 impl Geometry {
@@ -63,6 +70,8 @@ impl Geometry {
                 min: *center - Vec3::splat(*radius),
                 max: *center + Vec3::splat(*radius),
             },
+            Geometry::Cylinder(c) => c.bounds(),
+            Geometry::Instance(i) => i.bounds(),
         }
     }
 
@@ -70,7 +79,8 @@ impl Geometry {
     pub fn primitive_count(&self) -> usize {
         match self {
             Geometry::Mesh(m) => m.indices.len(),
-            Geometry::Sphere { .. } => 1,
+            Geometry::Sphere { .. } | Geometry::Cylinder(_) => 1,
+            Geometry::Instance(i) => i.child.primitive_count(),
         }
     }
 }
@@ -106,6 +116,18 @@ pub enum Bsdf {
     /// `twosided`: a one-sided BSDF (or a front and a back one) made
     /// two-sided.
     TwoSided(bsdf::TwoSided),
+    /// `roughdielectric`: microfacet glass interface, two-sided.
+    RoughDielectric(bsdf::RoughDielectric),
+    /// `thindielectric`: thin glass sheet, two-sided.
+    ThinDielectric(bsdf::ThinDielectric),
+    /// `roughplastic`: rough coating over a diffuse base, one-sided.
+    RoughPlastic(bsdf::RoughPlastic),
+    /// `null`: invisible (removed at the intersection).
+    Null(bsdf::Null),
+    /// `mask`: opacity cut-out around a nested BSDF.
+    Mask(bsdf::Mask),
+    /// `blendbsdf`: linear blend of two BSDFs.
+    Blend(bsdf::BlendBsdf),
 }
 
 /// Light sources (Mitsuba 3 names and parameters).
@@ -159,11 +181,41 @@ impl Emitter {
     }
 }
 
-/// Film size and reconstruction.
+/// Film size and reconstruction (Mitsuba's `hdrfilm`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
+    /// The rendered image's size: the crop window's, or the whole film's
+    /// when there is no crop.
     pub width: u32,
     pub height: u32,
+    /// The reconstruction filter (`<rfilter>`; Mitsuba's default, a
+    /// Gaussian of standard deviation 0.5, when the file names none).
+    pub rfilter: crate::film::RFilter,
+    /// The crop window within the whole film (`crop_offset_x/y`,
+    /// `crop_width/height`), if any; the camera maps the window's [0,1]^2
+    /// onto it.
+    pub crop: Option<Crop>,
+}
+
+/// A crop window of a film: the whole film's size and the window's offset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    pub full_width: u32,
+    pub full_height: u32,
+    pub offset_x: u32,
+    pub offset_y: u32,
+}
+
+impl Film {
+    /// A film of `width` x `height` pixels, uncropped, with `rfilter`.
+    pub const fn new(width: u32, height: u32, rfilter: crate::film::RFilter) -> Film {
+        Film {
+            width,
+            height,
+            rfilter,
+            crop: None,
+        }
+    }
 }
 
 /// A parameter value from the XML file.
@@ -182,6 +234,9 @@ pub enum Value {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Properties {
     pub values: BTreeMap<String, Value>,
+    /// The plugin element's `name` attribute, where it has one (a nested
+    /// integrator's, which Mitsuba's `moment` and `aov` name channels after).
+    pub name: Option<String>,
     /// Where the object and each parameter were written, for messages.
     pub origins: Origins,
 }
@@ -341,7 +396,11 @@ impl Scene {
             .iter()
             .map(|s| match &s.geometry {
                 Geometry::Mesh(m) => m.indices.len(),
-                Geometry::Sphere { .. } => 0,
+                Geometry::Sphere { .. } | Geometry::Cylinder(_) => 0,
+                Geometry::Instance(i) => match &*i.child {
+                    Geometry::Mesh(m) => m.indices.len(),
+                    _ => 0,
+                },
             })
             .sum()
     }

@@ -73,10 +73,8 @@ pub fn scene(
         bsdfs,
         emitters,
         camera: cam,
-        film: Film {
-            width: w,
-            height: h,
-        },
+        // Box: these scenes' expectations are per-pixel means.
+        film: Film::new(w, h, caustica::film::RFilter::Box),
         sampler: SamplerSpec::default(),
         integrator: IntegratorSpec::default(),
         source: None,
@@ -91,8 +89,8 @@ pub fn backends() -> Vec<Backend> {
     }
 }
 
-pub fn build(scene: &Scene, backend: Backend) -> Box<dyn Accel> {
-    accel::build(backend, &scene.geometries()).unwrap()
+pub fn build(scene: &Scene, backend: Backend) -> Box<dyn Accel + '_> {
+    accel::build_for_scene(backend, scene).unwrap()
 }
 
 /// What a whole render produced.

@@ -37,10 +37,7 @@ use parse::{Parser, Source};
 /// Largest film accepted, in pixels (2^28: a 16384 x 16384 image).
 pub const MAX_FILM_PIXELS: u64 = 1 << 28;
 /// Mitsuba's `hdrfilm` default size.
-pub const DEFAULT_FILM: Film = Film {
-    width: 768,
-    height: 576,
-};
+pub const DEFAULT_FILM: Film = Film::new(768, 576, crate::film::RFilter::Gaussian { stddev: 0.5 });
 /// Deepest element nesting accepted (real scenes need fewer than 10 levels).
 pub(super) const MAX_DEPTH: usize = 64;
 
@@ -130,6 +127,7 @@ fn load(
         bsdf_cache: HashMap::new(),
         default_bsdf: None,
         textures: HashMap::new(),
+        groups: HashMap::new(),
     };
     let mut scene = b.build(root)?;
     scene.source = file.map(Path::to_path_buf);
