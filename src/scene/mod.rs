@@ -11,6 +11,7 @@ pub mod light;
 pub mod mesh_io;
 pub mod serialized;
 pub mod shape;
+pub mod spectrum;
 pub mod texture;
 pub mod transform;
 pub mod xml;
