@@ -475,9 +475,9 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             }
             if let Some(t) = a.time {
                 extra += &format!(
-                    "; time budget {t:.2} s (rendering got {:.2} s of it): {} spp reached{}",
-                    time_limit.unwrap_or_default().as_secs_f64(),
+                    "; time budget {t:.2} s: {} spp reached in the {:.2} s left for rendering{}",
                     r.spp_done,
+                    time_limit.unwrap_or_default().as_secs_f64(),
                     if r.timed_out {
                         " (the pass running at the deadline was dropped)"
                     } else {
