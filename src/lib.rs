@@ -14,10 +14,13 @@
 
 pub mod accel;
 pub mod cache;
+pub mod cancel;
 pub mod film;
 pub mod filter;
+pub mod fuzzing;
 pub mod geometry;
 pub mod integrators;
+pub mod memory;
 pub mod photon;
 pub mod render;
 pub mod report;

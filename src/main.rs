@@ -3,8 +3,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
@@ -16,7 +14,9 @@ use caustica::integrators::{self, Context};
 use caustica::render::{render_with, Adaptive, RenderSettings};
 use caustica::scene::light::Lights;
 use caustica::scene::{load_scene, Geometry, Scene};
-use caustica::{filter, report, sampling};
+use caustica::{cancel, filter, report, sampling};
+
+mod cli;
 
 #[derive(Parser)]
 #[command(
@@ -36,8 +36,8 @@ struct SceneArgs {
     /// Set a scene parameter: `-D name=value` overrides `<default name=…>`.
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     defines: Vec<String>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
+    /// Worker threads, 1 to 1024 (default: all cores).
+    #[arg(long, value_parser = cli::threads, allow_negative_numbers = true)]
     threads: Option<usize>,
 }
 
@@ -50,10 +50,10 @@ struct RenderArgs {
     output: Option<PathBuf>,
     /// Samples per pixel (overrides the file's sampler sample_count; with
     /// --time, the upper bound).
-    #[arg(long)]
+    #[arg(long, value_parser = cli::spp, allow_negative_numbers = true)]
     spp: Option<u32>,
     /// Seed of the sample streams.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = cli::seed, allow_negative_numbers = true)]
     seed: u64,
     /// Set an integrator parameter, e.g. `-P global_photons=1000000` or
     /// `-P component=caustics` (after --integrator; typed as boolean,
@@ -89,7 +89,7 @@ struct RenderArgs {
     #[arg(long)]
     accel: Option<String>,
     /// Exposure in stops for PNG output.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = cli::exposure, allow_negative_numbers = true)]
     exposure: f32,
     /// No progress bar and no summary line.
     #[arg(long, short)]
@@ -126,13 +126,13 @@ struct ConvergeArgs {
     reference_budget: Option<f64>,
     /// Renders per method and budget (different seeds); two or more split
     /// the error into bias² and variance.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = cli::count, allow_negative_numbers = true)]
     seeds: usize,
     /// Number of budgets.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = cli::count, allow_negative_numbers = true)]
     steps: usize,
     /// First seed.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = cli::seed, allow_negative_numbers = true)]
     seed: u64,
     /// Output folder for converge.csv, converge.md, converge.png.
     #[arg(short, long, default_value = "converge-out")]
@@ -173,11 +173,11 @@ enum Command {
     Crosscheck {
         #[command(flatten)]
         scene: SceneArgs,
-        /// Number of rays.
-        #[arg(long, default_value_t = 1_000_000)]
+        /// Number of rays (1 to 2^32, within the memory).
+        #[arg(long, default_value_t = 1_000_000, value_parser = cli::rays, allow_negative_numbers = true)]
         rays: usize,
         /// Seed of the ray generator.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = cli::seed, allow_negative_numbers = true)]
         seed: u64,
         /// Print one JSON object instead of text.
         #[arg(long)]
@@ -211,17 +211,15 @@ enum Command {
 }
 
 fn parse_defines(d: &[String]) -> Result<Vec<(String, String)>, String> {
-    d.iter()
-        .map(|s| match s.split_once('=') {
-            Some((k, v)) if !k.is_empty() => Ok((k.to_string(), v.to_string())),
-            _ => Err(format!("-D {s}: expected NAME=VALUE")),
-        })
-        .collect()
+    cli::assignments("-D", d)
 }
 
 fn load(args: &SceneArgs) -> Result<Scene, String> {
     let defines = parse_defines(&args.defines)?;
-    load_scene(&args.scene, &defines).map_err(|e| e.to_string())
+    let scene = load_scene(&args.scene, &defines).map_err(|e| e.to_string())?;
+    accel::check_point("the camera", scene.camera.to_world.w_axis.truncate())
+        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    Ok(scene)
 }
 
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, String> {
@@ -266,6 +264,10 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
     let output = a.output.unwrap_or_else(|| default_output(&args.scene));
     // Fail on bad flags and a bad output name before any work is done.
     caustica::film::ImageFormat::from_path(&output)?;
+    cli::check_writable(&output, "-o")?;
+    if let Some(r) = &a.report {
+        cli::check_writable(r, "--report")?;
+    }
     let aovs = Aov::parse_list(&a.aov)?;
     let filter = a.filter.as_deref().map(filter::Method::parse).transpose()?;
     let mut render_aovs = aovs.clone();
@@ -292,34 +294,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             scene.integrator.nested = None;
         }
     }
-    for (k, v) in parse_defines(&a.params)? {
-        use caustica::scene::Value;
-        let value = match v.as_str() {
-            "true" => Value::Boolean(true),
-            "false" => Value::Boolean(false),
-            _ => match (v.parse::<i64>(), v.parse::<f64>()) {
-                (Ok(i), _) => Value::Integer(i),
-                (_, Ok(f)) => Value::Float(f),
-                _ => Value::String(v),
-            },
-        };
-        // `inner.NAME` sets a parameter of the nested integrator (irrcache's
-        // photon mapper by default).
-        match k.strip_prefix("inner.") {
-            Some(inner) => {
-                let nested = scene.integrator.nested.get_or_insert_with(|| {
-                    Box::new(caustica::scene::IntegratorSpec {
-                        kind: "photonmapper".into(),
-                        ..Default::default()
-                    })
-                });
-                nested.props.values.insert(inner.to_string(), value);
-            }
-            None => {
-                scene.integrator.props.values.insert(k, value);
-            }
-        }
-    }
+    cli::apply_params(&mut scene.integrator, &a.params)?;
     if let Some(name) = a.sampler {
         if name != scene.sampler.kind {
             scene.sampler.kind = name;
@@ -355,22 +330,20 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             .adaptive_min_samples
             .unwrap_or_else(|| Adaptive::default_min_samples(pattern)),
     });
+    cli::check_film_memory(
+        &scene,
+        adaptive.is_some(),
+        render_aovs.len(),
+        filter.is_some(),
+    )?;
     let mut integ = integrators::create(&scene.integrator)?;
     let backend = match a.accel {
         Some(x) => Backend::parse(&x)?,
         None => Backend::default_available(),
     };
     let pool = thread_pool(args.threads)?;
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        // A second Ctrl-C while the first is honoured ends the process.
-        let _ = ctrlc::set_handler(move || {
-            if c.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-        });
-    }
+    // SIGINT/SIGTERM stop every phase; a second one ends the process.
+    cancel::install()?;
     let quiet = a.quiet;
     pool.install(|| {
         let t = Instant::now();
@@ -384,7 +357,13 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         };
         let mut log = Vec::new();
         let tp = Instant::now();
-        integ.preprocess(&ctx, a.seed, &mut log)?;
+        if let Err(e) = integ.preprocess(&ctx, a.seed, &mut log) {
+            return Err(if cancel::cancelled() {
+                interrupted_message(&output, "during the preprocess (photon tracing, cache fill)")
+            } else {
+                e
+            });
+        }
         let preprocess_time = tp.elapsed();
         if !quiet {
             for line in &log {
@@ -400,7 +379,10 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             aovs: render_aovs,
             pass_cap: None,
         };
-        let r = render_with(&ctx, integ.as_ref(), &settings, &cancel);
+        let r = render_with(&ctx, integ.as_ref(), &settings, cancel::flag());
+        if r.cancelled && r.spp_done == 0 {
+            return Err(interrupted_message(&output, "before the first pass completed"));
+        }
         let mut image = r.film.image();
         let tf = Instant::now();
         if let Some(m) = filter {
@@ -489,8 +471,29 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 }
             );
         }
+        if r.cancelled {
+            eprintln!(
+                "interrupted by {}: wrote {} with the {} completed samples per pixel",
+                cancel::name(cancel::signal().unwrap_or(cancel::SIGINT)),
+                output.display(),
+                r.spp_done
+            );
+        }
         Ok(())
     })
+}
+
+/// The error of a render stopped by a signal before anything was written.
+fn interrupted_message(output: &Path, when: &str) -> String {
+    format!(
+        "interrupted by {} {when}: nothing written{}",
+        cancel::name(cancel::signal().unwrap_or(cancel::SIGINT)),
+        if output.exists() {
+            format!(" ({} is left as it was)", output.display())
+        } else {
+            String::new()
+        }
+    )
 }
 
 fn cmd_compare(
@@ -501,9 +504,11 @@ fn cmd_compare(
 ) -> Result<(), String> {
     if let Some(o) = &output {
         caustica::film::ImageFormat::from_path(o)?;
+        cli::check_writable(o, "-o")?;
     }
     let img = read_image(image)?;
     let reference_img = read_image(reference)?;
+
     let m = report::metrics(&img, &reference_img).map_err(|e| {
         format!(
             "cannot compare {} with {}: {e}",
@@ -511,6 +516,17 @@ fn cmd_compare(
             reference.display()
         )
     })?;
+    if m.compared == 0 {
+        return Err(format!(
+            "cannot compare {} with {}: no pixel is finite in both ({} of {} pixels of the image \
+             and {} of the reference are NaN or infinite)",
+            image.display(),
+            reference.display(),
+            m.nonfinite,
+            img.pixels.len(),
+            m.nonfinite_reference
+        ));
+    }
     if let Some(o) = &output {
         report::write_error_image(o, &img, &reference_img)?;
     }
@@ -546,7 +562,20 @@ fn cmd_converge(a: ConvergeArgs) -> Result<(), String> {
         },
         progress: !a.quiet,
     };
-    let study = thread_pool(a.scene.threads)?.install(|| report::converge::run(&cfg))?;
+    cancel::install()?;
+    let study = thread_pool(a.scene.threads)?
+        .install(|| report::converge::run(&cfg))
+        .map_err(|e| {
+            if cancel::cancelled() {
+                format!(
+                    "interrupted by {}: the study stopped; nothing more written in {}",
+                    cancel::name(cancel::signal().unwrap_or(cancel::SIGINT)),
+                    a.output.display()
+                )
+            } else {
+                e
+            }
+        })?;
     println!("{}\n", study.reference_text());
     print!("{}\n{}", study.table(), study.slopes_text());
     println!(
@@ -568,6 +597,13 @@ fn cmd_crosscheck(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Resul
         let t = Instant::now();
         let b = accel::build(Backend::Bvh, &geoms)?;
         let tb = t.elapsed();
+        caustica::memory::Need::new()
+            .add(
+                "test rays",
+                rays as u64,
+                std::mem::size_of::<crosscheck::TestRay>() as u64,
+            )
+            .check(&format!("crosscheck --rays {rays}"), "lower --rays")?;
         let test_rays = crosscheck::generate_rays(&scene, rays, seed);
         let rep = crosscheck::crosscheck(a.as_ref(), b.as_ref(), &test_rays, &scene);
         if json {
@@ -706,20 +742,30 @@ fn main() -> ExitCode {
             albedo,
             normal,
             depth,
-        } => filter::cli::run(
-            &input,
-            &output,
-            &method,
-            filter::cli::GuidePaths {
-                albedo: albedo.as_deref(),
-                normal: normal.as_deref(),
-                depth: depth.as_deref(),
-            },
-        )
-        .map(|line| eprintln!("{line}")),
+        } => cli::check_writable(&output, "-o").and_then(|()| {
+            filter::cli::run(
+                &input,
+                &output,
+                &method,
+                filter::cli::GuidePaths {
+                    albedo: albedo.as_deref(),
+                    normal: normal.as_deref(),
+                    depth: depth.as_deref(),
+                },
+            )
+            .map(|line| eprintln!("{line}"))
+        }),
         Command::Info { scene } => cmd_info(&scene),
     };
     match result {
+        // An interrupted command says so (above) and exits with 128 + the
+        // signal's number, whether or not it wrote the completed passes.
+        _ if cancel::cancelled() => {
+            if let Err(e) = result {
+                eprintln!("error: {e}");
+            }
+            ExitCode::from(cancel::exit_code())
+        }
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

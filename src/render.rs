@@ -355,6 +355,9 @@ pub fn render_with(
                 let st = &mut out.stats;
                 let mut taken = 0u64;
                 for y in y0..y1 {
+                    if cancel.load(Ordering::Relaxed) {
+                        return None;
+                    }
                     for x in x0..x1 {
                         let pixel = y as u64 * w as u64 + x as u64;
                         let mut sum = DVec3::ZERO;

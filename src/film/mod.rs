@@ -3,12 +3,14 @@
 //! image output (EXR linear float, PNG sRGB), written atomically.
 
 pub mod aov;
+pub mod input;
 pub mod output;
 
 use glam::DVec3;
 
 pub use aov::{Aov, AovBuffers};
-pub use output::{read_image, write_image, ImageFormat};
+pub use input::{read_image, InputFormat};
+pub use output::{write_image, ImageFormat};
 
 /// Rec. 709 / sRGB luminance of linear RGB.
 #[inline]

@@ -112,51 +112,6 @@ fn write_png(img: &Image, path: &Path, exposure: f32) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
-/// Read an EXR (RGB, first layer) or PNG (sRGB decoded to linear) image.
-pub fn read_image(path: &Path) -> Result<Image, String> {
-    match ImageFormat::from_path(path)? {
-        ImageFormat::Exr => {
-            let r = exr::prelude::read_first_rgba_layer_from_file(
-                path,
-                |res, _| {
-                    let (w, h) = (res.width(), res.height());
-                    Image {
-                        width: w as u32,
-                        height: h as u32,
-                        pixels: vec![[0.0; 3]; w * h],
-                    }
-                },
-                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                    let w = img.width as usize;
-                    img.pixels[pos.y() * w + pos.x()] = [r, g, b];
-                },
-            )
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-            Ok(r.layer_data.channel_data.pixels)
-        }
-        ImageFormat::Png => {
-            let d = image::open(path)
-                .map_err(|e| format!("{}: {e}", path.display()))?
-                .to_rgb8();
-            let pixels = d
-                .pixels()
-                .map(|p| {
-                    [
-                        srgb_to_linear(p[0] as f32 / 255.0),
-                        srgb_to_linear(p[1] as f32 / 255.0),
-                        srgb_to_linear(p[2] as f32 / 255.0),
-                    ]
-                })
-                .collect();
-            Ok(Image {
-                width: d.width(),
-                height: d.height(),
-                pixels,
-            })
-        }
-    }
-}
-
 /// Write `bytes` to `path` through a temporary file in the same directory
 /// renamed into place, so no reader ever sees a partial file.
 pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
@@ -177,6 +132,7 @@ pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::film::read_image;
 
     #[test]
     fn exr_round_trip_is_exact() {

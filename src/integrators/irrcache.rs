@@ -476,11 +476,17 @@ impl IrrCache {
             ..FillReport::default()
         };
         for batch in order.chunks(FILL_BATCH) {
+            if crate::cancel::cancelled() {
+                break;
+            }
             let cache_ref = &cache;
             let made: Vec<(Option<Record>, Stats)> = batch
                 .par_iter()
                 .map(|&(x, y, q)| {
                     let mut st = Stats::default();
+                    if crate::cancel::cancelled() {
+                        return (None, st);
+                    }
                     let key = ((y * w + x) * 5 + q) as u64;
                     let mut s = Sampler::new(seed, key, 0);
                     let (ox, oy) = match q {
@@ -617,8 +623,16 @@ impl Integrator for IrrCache {
             log.push(format!("irradiance cache: not built: {r}"));
             return Ok(());
         }
+        // The fill's positions (5 a pixel, 24 B each) and, as a bound, one
+        // record a pixel with its octree entry.
+        let pixels = scene.film.width as u64 * scene.film.height as u64;
+        crate::memory::Need::new()
+            .add("fill positions", 5 * pixels, 24)
+            .add("records", pixels, std::mem::size_of::<Record>() as u64 + 16)
+            .check("the irradiance cache", "lower the resolution")?;
         let t0 = Instant::now();
         let cache = self.fill(ctx);
+        crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
         self.fill.reason = format!(

@@ -277,6 +277,9 @@ impl PhotonMapper {
     fn build_map(ctx: &Context, opts: &PassOptions) -> BuiltMap {
         let t = Instant::now();
         let pass: PhotonPass = trace_photons(ctx, opts);
+        if crate::cancel::cancelled() {
+            return BuiltMap::default(); // preprocess returns the cancel error
+        }
         let photons: Vec<Photon> = pass
             .photons
             .iter()
@@ -425,6 +428,16 @@ impl Integrator for PhotonMapper {
             .max_radius
             .unwrap_or(if diag > 0.0 { diag / 20.0 } else { 1.0 });
         let (gp, cp) = plan_maps(ctx.scene, self.global_photons, self.caustic_photons);
+        // Per photon: the traced list (grown by doubling) and the kd-tree.
+        let per = 2 * std::mem::size_of::<crate::photon::trace::RawPhoton>() as u64 + 28;
+        let count = |build: bool, n: usize| if build { n as u64 } else { 0 };
+        crate::memory::Need::new()
+            .add("global", count(gp.build, self.global_photons), per)
+            .add("caustic", count(cp.build, self.caustic_photons), per)
+            .check(
+                "the photon maps",
+                "lower global_photons or caustic_photons (-P global_photons=...)",
+            )?;
         let needs_global = gp.build;
         if needs_global {
             self.global = Self::build_map(
@@ -437,6 +450,7 @@ impl Integrator for PhotonMapper {
                     max_depth: 64,
                 },
             );
+            crate::cancel::check()?;
         }
         if cp.build {
             self.caustic = Self::build_map(
@@ -449,6 +463,7 @@ impl Integrator for PhotonMapper {
                     max_depth: 64,
                 },
             );
+            crate::cancel::check()?;
         }
         for (name, plan, m) in [
             ("global", &gp, &self.global),

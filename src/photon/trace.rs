@@ -337,7 +337,7 @@ pub fn trace_photons(ctx: &Context, opts: &PassOptions) -> PhotonPass {
     }
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
     let mut next = 0u64;
-    while pass.photons.len() < opts.target {
+    while pass.photons.len() < opts.target && !crate::cancel::cancelled() {
         if next >= cap {
             pass.capped = true;
             break;

@@ -40,7 +40,6 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use crate::accel::{self, Backend};
@@ -400,8 +399,8 @@ fn shoot(
         time_limit: Some(Duration::from_secs_f64(left)),
         ..RenderSettings::new(setup.config, u32::MAX)
     };
-    let never = AtomicBool::new(false);
-    let r = render_with(ctx, integ.as_ref(), &settings, &never);
+    let r = render_with(ctx, integ.as_ref(), &settings, crate::cancel::flag());
+    crate::cancel::check()?;
     Ok(Shot {
         image: r.film.image(),
         seconds: pre + r.elapsed_completed.as_secs_f64(),

@@ -162,8 +162,22 @@ impl SamplerKind {
 /// Saturates below `u32::MAX` (a pattern smaller than the count is then
 /// repeated, which is still correct).
 pub fn round_sample_count(name: &str, spp: u32) -> u32 {
+    let r = rounded_count(name, spp);
+    if r > u32::MAX as u64 {
+        // Largest square (and m * k) below 2^32.
+        match name {
+            "multijitter" => 65535 * 65537,
+            _ => 65535 * 65535,
+        }
+    } else {
+        r as u32
+    }
+}
+
+/// The rounded count of [`round_sample_count`] before it saturates.
+fn rounded_count(name: &str, spp: u32) -> u64 {
     let spp = spp.max(1) as u64;
-    let r = match name {
+    match name {
         "stratified" => {
             let r = ceil_sqrt(spp);
             r * r
@@ -180,16 +194,25 @@ pub fn round_sample_count(name: &str, spp: u32) -> u32 {
             r * r
         }
         _ => spp,
-    };
-    if r > u32::MAX as u64 {
-        // Largest square (and m * k) below 2^32.
-        match name {
-            "multijitter" => 65535 * 65537,
-            _ => 65535 * 65535,
-        }
-    } else {
-        r as u32
     }
+}
+
+/// Refuse a count that sampler `name` cannot round up within 32 bits (a
+/// rounding must never give fewer samples than asked for).
+pub fn check_sample_count(name: &str, spp: u32) -> Result<(), String> {
+    let r = rounded_count(name, spp);
+    if r <= u32::MAX as u64 {
+        return Ok(());
+    }
+    let largest = match name {
+        "ldsampler" => 32768u64 * 32768,
+        "multijitter" => 65535 * 65537,
+        _ => 65535 * 65535,
+    };
+    Err(format!(
+        "sampler '{name}' would round {spp} samples per pixel up to {r}, beyond the largest \
+         count 4294967295; ask for at most {largest}"
+    ))
 }
 
 fn floor_sqrt(x: u64) -> u64 {
@@ -326,6 +349,7 @@ pub struct SamplerSetup {
 pub fn setup_from_spec(spec: &SamplerSpec, seed: u64, spp: u32) -> Result<SamplerSetup, String> {
     let kind = SamplerKind::parse(&spec.kind)?;
     let name = spec.kind.as_str();
+    check_sample_count(name, spp)?;
     let mut known = vec!["seed", "adaptive_threshold", "adaptive_min_samples"];
     if kind.has_jitter() {
         known.push("jitter");

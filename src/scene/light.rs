@@ -166,24 +166,9 @@ pub fn envmap_lookup(img: &Image, uv: Vec2) -> Spectrum {
 /// an 8-bit image (sRGB, decoded to linear). Refuses empty, huge or
 /// non-finite images with a message naming the file.
 pub fn load_envmap(path: &Path) -> Result<Image, String> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .unwrap_or_default();
-    let img = match ext.as_str() {
-        "exr" | "png" => crate::film::read_image(path)?,
-        "hdr" => {
-            let d = image::open(path)
-                .map_err(|e| format!("{}: {e}", path.display()))?
-                .to_rgb32f();
-            Image {
-                width: d.width(),
-                height: d.height(),
-                pixels: d.pixels().map(|p| [p[0], p[1], p[2]]).collect(),
-            }
-        }
-        _ => {
+    let img = match crate::film::InputFormat::from_path(path) {
+        Ok(_) => crate::film::read_image(path)?,
+        Err(_) => {
             return Err(format!(
                 "{}: unsupported environment image; expected .exr, .hdr or .png",
                 path.display()

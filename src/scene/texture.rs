@@ -220,10 +220,22 @@ impl Bitmap {
                 "image is {w} x {h} pixels; it must have at least one and at most 2^28 pixels"
             ));
         }
-        let img = image::ImageReader::open(path)
+        // The decoded image (up to 16 B a texel), its f32 copy and the
+        // texels (12 B each) are checked against the memory here; the image
+        // crate's own cap (512 MiB) would refuse valid large textures.
+        crate::memory::Need::new()
+            .add(
+                format!("{w} x {h} texels"),
+                w as u64 * h as u64,
+                16 + 12 + 12,
+            )
+            .check("the texture", "use a smaller image")?;
+        let mut reader = image::ImageReader::open(path)
             .map_err(|e| format!("cannot open image: {e}"))?
             .with_guessed_format()
-            .map_err(|e| format!("cannot read image: {e}"))?
+            .map_err(|e| format!("cannot read image: {e}"))?;
+        reader.no_limits();
+        let img = reader
             .decode()
             .map_err(|e| format!("cannot decode image: {e}"))?;
         let grey = matches!(

@@ -2277,7 +2277,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         if count <= 0 || count > u32::MAX as i64 {
             return Err(self.err(
                 node,
-                format!("sample_count must be a positive integer, got {count}"),
+                format!("sample_count must be an integer from 1 to 4294967295, got {count}"),
             ));
         }
         let props = pr.rest()?;

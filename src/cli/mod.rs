@@ -1,0 +1,242 @@
+//! Checks of the command line done before any work: numeric flags with their
+//! rule (also for negative numbers, which clap would otherwise answer with
+//! its "use '-- -1'" tip), `-D`/`-P` assignments, output paths that must be
+//! writable before a render starts, and the memory a render will need.
+
+use std::path::{Path, PathBuf};
+
+use caustica::memory::Need;
+use caustica::scene::{IntegratorSpec, Scene, Value};
+
+/// Most worker threads accepted (`--threads`): far beyond any useful count,
+/// and small enough that starting them is instant.
+pub const MAX_THREADS: usize = 1024;
+
+/// Most rays `crosscheck --rays` accepts (each is also checked against the
+/// memory).
+pub const MAX_RAYS: u64 = 1 << 32;
+
+/// An integer flag in `lo..=hi`; the error states the rule.
+fn integer_in(s: &str, lo: u64, hi: u64, what: &str) -> Result<u64, String> {
+    let rule = || format!("expected {what}: an integer from {lo} to {hi}");
+    let t = s.trim();
+    match t.parse::<u64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        _ => Err(rule()),
+    }
+}
+
+/// `--threads`.
+pub fn threads(s: &str) -> Result<usize, String> {
+    integer_in(s, 1, MAX_THREADS as u64, "the number of worker threads").map(|v| v as usize)
+}
+
+/// `--spp`.
+pub fn spp(s: &str) -> Result<u32, String> {
+    integer_in(s, 1, u32::MAX as u64, "samples per pixel").map(|v| v as u32)
+}
+
+/// `--seed`.
+pub fn seed(s: &str) -> Result<u64, String> {
+    integer_in(s, 0, u64::MAX, "a seed")
+}
+
+/// `--rays`.
+pub fn rays(s: &str) -> Result<usize, String> {
+    integer_in(s, 1, MAX_RAYS, "the number of rays").map(|v| v as usize)
+}
+
+/// `--seeds`, `--steps` (converge).
+pub fn count(s: &str) -> Result<usize, String> {
+    integer_in(s, 1, 1 << 20, "a count").map(|v| v as usize)
+}
+
+/// `--exposure`: a finite number of stops.
+pub fn exposure(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v.abs() <= 1000.0 => Ok(v),
+        _ => Err("expected the exposure in stops: a finite number from -1000 to 1000".into()),
+    }
+}
+
+/// `NAME=VALUE` assignments of `flag` (`-D` or `-P`). A name given twice
+/// keeps its last value, as Mitsuba's `-D` does.
+pub fn assignments(flag: &str, items: &[String]) -> Result<Vec<(String, String)>, String> {
+    let mut out: Vec<(String, String)> = Vec::new();
+    for s in items {
+        match s.split_once('=') {
+            Some((k, v)) if !k.trim().is_empty() => {
+                out.retain(|(name, _)| name != k);
+                out.push((k.to_string(), v.to_string()));
+            }
+            _ => {
+                let shown: String = s.chars().take(60).collect();
+                return Err(format!("{flag} {shown}: expected NAME=VALUE"));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Integrators with a nested integrator (`-P inner.NAME=VALUE`).
+const NESTING: &[&str] = &["irrcache"];
+
+/// Apply `-P` assignments to the scene's integrator; values are typed
+/// boolean, integer, float or string by their form.
+pub fn apply_params(spec: &mut IntegratorSpec, params: &[String]) -> Result<(), String> {
+    for (k, v) in assignments("-P", params)? {
+        let value = match v.as_str() {
+            "true" => Value::Boolean(true),
+            "false" => Value::Boolean(false),
+            _ => match (v.parse::<i64>(), v.parse::<f64>()) {
+                (Ok(i), _) => Value::Integer(i),
+                (_, Ok(f)) => Value::Float(f),
+                _ => Value::String(v),
+            },
+        };
+        // `inner.NAME` sets a parameter of the nested integrator (irrcache's
+        // photon mapper by default).
+        match k.strip_prefix("inner.") {
+            Some(inner) => {
+                if !NESTING.contains(&spec.kind.as_str()) {
+                    return Err(format!(
+                        "-P {k}: integrator '{}' has no nested integrator (only {} has one)",
+                        spec.kind,
+                        NESTING.join(", ")
+                    ));
+                }
+                let nested = spec.nested.get_or_insert_with(|| {
+                    Box::new(IntegratorSpec {
+                        kind: "photonmapper".into(),
+                        ..Default::default()
+                    })
+                });
+                nested.props.values.insert(inner.to_string(), value);
+            }
+            None => {
+                spec.props.values.insert(k, value);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The folder a file will be written into.
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Refuse an output path that cannot be written, before the work starts:
+/// its folder must exist and take a new file, and the path must not be a
+/// folder. `what` names the flag ("-o", "--report").
+pub fn check_writable(path: &Path, what: &str) -> Result<(), String> {
+    if path.is_dir() {
+        return Err(format!(
+            "{what} {}: is a folder; give a file name",
+            path.display()
+        ));
+    }
+    let dir = parent_dir(path);
+    if !dir.is_dir() {
+        return Err(format!(
+            "{what} {}: the folder {} does not exist",
+            path.display(),
+            dir.display()
+        ));
+    }
+    // A probe file beside the target: permissions, read-only mounts and
+    // full disks all show here, before hours of rendering.
+    let probe = dir.join(format!(".caustica-probe-{}", std::process::id()));
+    match std::fs::write(&probe, b"") {
+        Ok(()) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(format!(
+            "{what} {}: cannot write into {}: {e}",
+            path.display(),
+            dir.display()
+        )),
+    }
+}
+
+/// The memory a render of `scene` will hold at once, per pixel: the film's
+/// sums and counts (28 B), the active mask, one pass of tile results (28 B),
+/// the image (12 B) and its encoding for the file (12 B); adaptive sampling's
+/// statistics (2 x 24 B), the AOVs' hit sums (56 B) and images (12 B each),
+/// and a filter's working copies (3 x 12 B).
+pub fn check_film_memory(
+    scene: &Scene,
+    adaptive: bool,
+    aovs: usize,
+    filter: bool,
+) -> Result<(), String> {
+    let (w, h) = (scene.film.width as u64, scene.film.height as u64);
+    let n = w * h;
+    let mut need =
+        Need::new()
+            .add("film", n, 28 + 1)
+            .add("pass", n, 28)
+            .add("image and file", n, 24);
+    if adaptive {
+        need = need.add("adaptive statistics", n, 48);
+    }
+    if aovs > 0 {
+        need = need.add("AOVs", n, 56 + 12 * aovs as u64);
+    }
+    if filter {
+        need = need.add("filter", n, 36);
+    }
+    need.check(
+        &format!("the {w} x {h} film"),
+        "lower the resolution (-D res=... or the film's width and height)",
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_and_huge_numbers_get_the_rule() {
+        for bad in ["-1", "0", "100000", "x", "1e3"] {
+            let e = threads(bad).unwrap_err();
+            assert!(e.contains("from 1 to 1024"), "{bad}: {e}");
+        }
+        assert_eq!(threads("2"), Ok(2));
+        assert!(spp("4611686018427387904")
+            .unwrap_err()
+            .contains("from 1 to 4294967295"));
+        assert!(seed("-1").unwrap_err().contains("from 0 to"));
+        assert!(rays("10000000000").unwrap_err().contains("4294967296"));
+        assert!(exposure("nan").is_err() && exposure("inf").is_err());
+        assert_eq!(exposure("-2.5"), Ok(-2.5));
+    }
+
+    #[test]
+    fn the_last_assignment_wins() {
+        let v = assignments("-D", &["res=4".into(), "spp=2".into(), "res=8".into()]).unwrap();
+        assert_eq!(
+            v,
+            vec![("spp".into(), "2".into()), ("res".into(), "8".into())]
+        );
+        let e = assignments("-P", &["x".into()]).unwrap_err();
+        assert!(e.starts_with("-P x"), "{e}");
+    }
+
+    #[test]
+    fn inner_needs_an_integrator_with_one() {
+        let mut s = IntegratorSpec {
+            kind: "direct".into(),
+            ..Default::default()
+        };
+        let e = apply_params(&mut s, &["inner.max_depth=3".into()]).unwrap_err();
+        assert!(e.contains("'direct' has no nested integrator"), "{e}");
+        s.kind = "irrcache".into();
+        apply_params(&mut s, &["inner.max_depth=3".into()]).unwrap();
+        assert!(s.nested.unwrap().props.values.contains_key("max_depth"));
+    }
+}

@@ -1,0 +1,232 @@
+//! Image input: OpenEXR (linear), PNG (sRGB, decoded to linear) and Radiance
+//! HDR (linear), for `compare`, `filter`, `converge --reference` and
+//! environment maps. The header is read first and its size checked, against
+//! [`MAX_INPUT_PIXELS`] and against the machine's memory
+//! ([`crate::memory`]), before any pixel buffer is allocated: a file that
+//! claims 10^12 pixels is an error naming the size, not an allocation abort.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use super::Image;
+
+/// Largest input image, in pixels (2^28, a 16384 x 16384 image; the largest
+/// film caustica renders).
+pub const MAX_INPUT_PIXELS: u64 = 1 << 28;
+
+/// Bytes per pixel while an image is decoded: the decoder's buffer (up to
+/// four f32 channels) and the [`Image`] (three f32), a bound rather than a
+/// measurement.
+const BYTES_PER_PIXEL: u64 = 16 + 12;
+
+/// An input image format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputFormat {
+    Exr,
+    Png,
+    Hdr,
+}
+
+impl InputFormat {
+    /// The format named by a file's extension, or an error listing the
+    /// accepted ones.
+    pub fn from_path(path: &Path) -> Result<InputFormat, String> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref()
+        {
+            Some("exr") => Ok(InputFormat::Exr),
+            Some("png") => Ok(InputFormat::Png),
+            Some("hdr") => Ok(InputFormat::Hdr),
+            _ => Err(format!(
+                "{}: cannot read this kind of image; an input image must be .exr, .png or .hdr",
+                path.display()
+            )),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            InputFormat::Exr => "OpenEXR",
+            InputFormat::Png => "PNG",
+            InputFormat::Hdr => "Radiance HDR",
+        }
+    }
+}
+
+/// Read an image file; the format follows the extension.
+pub fn read_image(path: &Path) -> Result<Image, String> {
+    let format = InputFormat::from_path(path)?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+    decode_image(&bytes, format).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Refuse an image of `w` x `h` pixels that is empty, larger than
+/// [`MAX_INPUT_PIXELS`] or larger than the memory allows.
+pub fn check_size(w: u64, h: u64) -> Result<(), String> {
+    if w == 0 || h == 0 {
+        return Err(format!("the image is {w} x {h} pixels: empty"));
+    }
+    let n = w.saturating_mul(h);
+    if n > MAX_INPUT_PIXELS {
+        return Err(format!(
+            "the header says {w} x {h} pixels; at most 2^28 ({MAX_INPUT_PIXELS}) pixels are accepted"
+        ));
+    }
+    crate::memory::Need::new()
+        .add(format!("{w} x {h} pixels"), n, BYTES_PER_PIXEL)
+        .check("reading the image", "use a smaller image")
+}
+
+/// Decode an image held in memory (messages without the path).
+pub fn decode_image(bytes: &[u8], format: InputFormat) -> Result<Image, String> {
+    match format {
+        InputFormat::Exr => decode_exr(bytes),
+        InputFormat::Png | InputFormat::Hdr => decode_with_image_crate(bytes, format),
+    }
+}
+
+fn exr_error(e: exr::error::Error) -> String {
+    use exr::error::Error;
+    match e {
+        Error::NotSupported(what) => {
+            format!("this OpenEXR file uses a feature caustica cannot read ({what})")
+        }
+        Error::Io(e) => format!("the OpenEXR file is truncated or unreadable ({e})"),
+        Error::Aborted => "reading the OpenEXR file was aborted".to_string(),
+        Error::Invalid(what) => format!(
+            "not a valid OpenEXR file (expected a scan-line or tiled RGB(A) image; the decoder found: {what})"
+        ),
+    }
+}
+
+fn decode_exr(bytes: &[u8]) -> Result<Image, String> {
+    use exr::prelude::{read, ReadChannels, ReadLayers};
+    let meta =
+        exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(exr_error)?;
+    let (mut w, mut h) = (0u64, 0u64);
+    for header in meta.headers.iter() {
+        let s = header.layer_size;
+        if s.0 as u64 * s.1 as u64 >= w * h {
+            (w, h) = (s.0 as u64, s.1 as u64);
+        }
+    }
+    check_size(w, h)?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| {
+                let (w, h) = (res.width(), res.height());
+                Image {
+                    width: w as u32,
+                    height: h as u32,
+                    pixels: vec![[0.0; 3]; w * h],
+                }
+            },
+            |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                let w = img.width as usize;
+                img.pixels[pos.y() * w + pos.x()] = [r, g, b];
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(exr_error)?;
+    Ok(image.layer_data.channel_data.pixels)
+}
+
+fn decode_with_image_crate(bytes: &[u8], format: InputFormat) -> Result<Image, String> {
+    let f = match format {
+        InputFormat::Png => image::ImageFormat::Png,
+        _ => image::ImageFormat::Hdr,
+    };
+    let bad = |e: image::ImageError| format!("not a valid {} file ({e})", format.name());
+    let (w, h) = image::ImageReader::with_format(Cursor::new(bytes), f)
+        .into_dimensions()
+        .map_err(bad)?;
+    check_size(w as u64, h as u64)?;
+    // The size is checked above, against the memory; the image crate's own
+    // default cap (512 MiB) would refuse large valid files.
+    let mut reader = image::ImageReader::with_format(Cursor::new(bytes), f);
+    reader.no_limits();
+    let img = reader.decode().map_err(bad)?;
+    let pixels = match format {
+        InputFormat::Png => img
+            .to_rgb8()
+            .pixels()
+            .map(|p| {
+                [
+                    super::output::srgb_to_linear(p[0] as f32 / 255.0),
+                    super::output::srgb_to_linear(p[1] as f32 / 255.0),
+                    super::output::srgb_to_linear(p[2] as f32 / 255.0),
+                ]
+            })
+            .collect(),
+        _ => img
+            .to_rgb32f()
+            .pixels()
+            .map(|p| [p[0], p[1], p[2]])
+            .collect(),
+    };
+    Ok(Image {
+        width: img.width(),
+        height: img.height(),
+        pixels,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A valid 1 x 1 EXR from our own writer with its data window patched
+    /// to claim `w` x `h` pixels.
+    fn exr_claiming(w: i32, h: i32) -> Vec<u8> {
+        let dir = std::env::temp_dir().join(format!("caustica-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("one.exr");
+        super::super::write_image(&Image::new(1, 1), &p, 0.0).unwrap();
+        let mut b = std::fs::read(&p).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        for key in [&b"dataWindow\0box2i\0"[..], &b"displayWindow\0box2i\0"[..]] {
+            let at = b.windows(key.len()).position(|x| x == key).unwrap() + key.len() + 4;
+            b[at + 8..at + 12].copy_from_slice(&(w - 1).to_le_bytes());
+            b[at + 12..at + 16].copy_from_slice(&(h - 1).to_le_bytes());
+        }
+        b
+    }
+
+    #[test]
+    fn a_huge_exr_header_is_refused_before_allocating() {
+        let e = decode_image(&exr_claiming(1_000_000, 1_000_000), InputFormat::Exr).unwrap_err();
+        assert!(e.contains("1000000 x 1000000") && e.contains("2^28"), "{e}");
+    }
+
+    #[test]
+    fn exr_patch_keeps_a_valid_file() {
+        let img = decode_image(&exr_claiming(1, 1), InputFormat::Exr).unwrap();
+        assert_eq!((img.width, img.height), (1, 1));
+    }
+
+    #[test]
+    fn input_names_say_what_is_accepted() {
+        let e = InputFormat::from_path(Path::new("photo.jpg")).unwrap_err();
+        assert!(
+            e.contains(".exr, .png or .hdr") && !e.contains("output"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn garbage_is_an_error_naming_the_format() {
+        for f in [InputFormat::Exr, InputFormat::Png, InputFormat::Hdr] {
+            let e = decode_image(b"not an image at all", f).unwrap_err();
+            assert!(e.contains(f.name()), "{e}");
+        }
+    }
+}
