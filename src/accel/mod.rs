@@ -11,6 +11,7 @@ pub mod bvh;
 pub mod crosscheck;
 #[cfg(feature = "embree")]
 pub mod embree;
+pub mod passthrough;
 
 use crate::geometry::{Hit, Ray};
 use crate::scene::Geometry;
@@ -71,6 +72,8 @@ impl Backend {
     }
 }
 
+pub use passthrough::build_for_scene;
+
 /// Build the chosen backend over `shapes` (geometry id = index).
 pub fn build(backend: Backend, shapes: &[&Geometry]) -> Result<Box<dyn Accel>, String> {
     check_range(shapes)?;
@@ -127,6 +130,12 @@ pub fn check_range(shapes: &[&Geometry]) -> Result<(), String> {
             Geometry::Sphere { center, radius } => {
                 let far = *center + center.signum() * radius.abs();
                 check_point(&format!("shape {i} (a sphere of radius {radius:e})"), far)?;
+            }
+            other => {
+                let b = other.bounds();
+                if !b.is_empty() {
+                    check_point(&format!("shape {i}"), b.min.abs().max(b.max.abs()))?;
+                }
             }
         }
     }

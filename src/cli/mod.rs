@@ -111,10 +111,10 @@ pub fn apply_params(spec: &mut IntegratorSpec, params: &[String]) -> Result<(), 
                         ..Default::default()
                     })
                 });
-                nested.props.values.insert(inner.to_string(), value);
+                nested.props.set(inner.to_string(), value);
             }
             None => {
-                spec.props.values.insert(k, value);
+                spec.props.set(k, value);
             }
         }
     }

@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 
 use super::Image;
 
+/// Image input moved to [`super::input`]; kept here for existing callers.
+pub use super::input::read_image;
+
 /// Output format, chosen by the file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageFormat {
@@ -132,7 +135,6 @@ pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::film::read_image;
 
     #[test]
     fn exr_round_trip_is_exact() {

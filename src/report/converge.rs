@@ -391,6 +391,8 @@ fn shoot(
     let setup = sampling::setup_from_spec(&scene.sampler, seed, nominal)?;
     let t = Instant::now();
     let mut log = Vec::new();
+    // The budget bounds the preprocess too: it sizes itself to the rung.
+    integ.set_deadline(Some(t + Duration::from_secs_f64(budget)));
     integ.preprocess(ctx, seed, &mut log)?;
     let pre = t.elapsed().as_secs_f64();
     // The first pass always completes; a tiny limit means "one pass".
@@ -455,7 +457,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
     write_file_atomically(&probe, b"")?;
     let _ = std::fs::remove_file(&probe);
 
-    let acc = accel::build(cfg.backend, &scene.geometries())?;
+    let acc = accel::build_for_scene(cfg.backend, &scene)?;
     let lights = Lights::new(&scene);
     let ctx = Context {
         scene: &scene,

@@ -1,0 +1,439 @@
+//! Shapes with their nested BSDF and area emitter: one match arm per type in
+//! [`Builder::build_shape`].
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::{DAffine3, Mat4, Vec3};
+
+use super::super::super::cylinder::Cylinder;
+use super::super::super::instance::Instance;
+use super::super::super::{
+    builtin, mesh_io, serialized, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
+};
+use super::super::params::Params;
+use super::super::parse::{ChildKind, Tag};
+use super::Builder;
+
+/// One shape of a `shapegroup`: its geometry (shared by every instance),
+/// BSDF, `flip_normals` and name.
+#[derive(Debug)]
+pub(in super::super) struct GroupMember {
+    geometry: Arc<Geometry>,
+    bsdf: usize,
+    flip_normals: bool,
+    name: String,
+}
+
+impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    /// A `shapegroup`'s shapes, built once (in the group's space).
+    fn group(&mut self, o: usize) -> Result<Arc<Vec<GroupMember>>, SceneError> {
+        if let Some(g) = self.groups.get(&o) {
+            return Ok(g.clone());
+        }
+        let p = self.p;
+        let obj = &p.objects[o];
+        let pr = Params::new(p, o);
+        pr.finish()?;
+        let mut members = Vec::new();
+        for child in &obj.children {
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            if tobj.tag != Tag::Shape {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "a shapegroup holds only <shape>s, found <{}>",
+                        tobj.tag.name()
+                    ),
+                ));
+            }
+            if matches!(tobj.kind.as_str(), "shapegroup" | "instance") {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "a shapegroup cannot contain a '{}' (nested instancing is not supported, as in Mitsuba)",
+                        tobj.kind
+                    ),
+                ));
+            }
+            let before = self.emitters.len();
+            self.build_shape(t)?;
+            let s = self.shapes.pop().expect("build_shape pushed a shape");
+            if s.emitter.is_some() || self.emitters.len() != before {
+                return Err(self.err(
+                    child.node,
+                    "a shape inside a shapegroup cannot carry an emitter (instancing of emitters is not supported, as in Mitsuba)",
+                ));
+            }
+            members.push(GroupMember {
+                geometry: Arc::new(s.geometry),
+                bsdf: s.bsdf,
+                flip_normals: s.flip_normals,
+                name: s.name,
+            });
+        }
+        let g = Arc::new(members);
+        self.groups.insert(o, g.clone());
+        Ok(g)
+    }
+
+    /// `<shape type="instance">`: one scene shape per shape of the group.
+    fn build_instance(&mut self, o: usize, name: &str) -> Result<(), SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let mut pr = Params::new(p, o);
+        let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        let to_world_node = pr.node("to_world");
+        pr.finish()?;
+        let mut group = None;
+        for child in &obj.children {
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            if tobj.tag != Tag::Shape || tobj.kind != "shapegroup" {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "instance '{name}' takes one <ref id=\"...\"/> to a shapegroup, found {}",
+                        super::super::parse::describe(tobj.node)
+                    ),
+                ));
+            }
+            if group.is_some() {
+                return Err(self.err(
+                    child.node,
+                    format!("instance '{name}' refers to more than one shapegroup"),
+                ));
+            }
+            group = Some(t);
+        }
+        let Some(g) = group else {
+            return Err(self.err(
+                obj.node,
+                format!("instance '{name}' needs a <ref id=\"...\"/> to a shapegroup"),
+            ));
+        };
+        let members = self.group(g)?;
+        let m = DAffine3::from_mat4(to_world.as_dmat4());
+        for (k, mem) in members.iter().enumerate() {
+            let inst = Instance::new(mem.geometry.clone(), m).ok_or_else(|| {
+                self.err(
+                    to_world_node,
+                    format!("instance '{name}': to_world must be invertible and finite"),
+                )
+            })?;
+            self.shapes.push(Shape {
+                geometry: Geometry::Instance(inst),
+                bsdf: mem.bsdf,
+                emitter: None,
+                flip_normals: mem.flip_normals,
+                name: format!("{name}/{}#{k}", mem.name),
+            });
+        }
+        Ok(())
+    }
+
+    pub(super) fn build_shape(&mut self, o: usize) -> Result<(), SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        if obj.kind == "shapegroup" {
+            // Renders only through its instances; built (and checked) once.
+            if obj.id.is_none() {
+                return Err(self.err(
+                    obj.node,
+                    "a shapegroup needs an id for instances to refer to",
+                ));
+            }
+            self.group(o)?;
+            return Ok(());
+        }
+        if obj.kind == "instance" {
+            let (line, _) = obj.pos;
+            let name = obj.id.clone().unwrap_or_else(|| format!("instance@{line}"));
+            return self.build_instance(o, &name);
+        }
+        let (line, _) = obj.pos;
+        let name = obj
+            .id
+            .clone()
+            .unwrap_or_else(|| format!("{}@{line}", obj.kind));
+        let mut pr = Params::new(p, o);
+        let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        let to_world_node = pr.node("to_world");
+        let flip_normals = pr.boolean("flip_normals", false)?;
+
+        enum Src {
+            File {
+                path: PathBuf,
+                ply: bool,
+                flip_tex_coords: bool,
+                /// `Some(shape_index)` for a `.serialized` file.
+                serialized: Option<i64>,
+            },
+            Cylinder {
+                p0: Vec3,
+                p1: Vec3,
+                radius: f64,
+            },
+            /// A built-in mesh; `flat_analytic` for Mitsuba's analytic planar
+            /// shapes (rectangle, disk), whose normal is the transformed +z.
+            Builtin {
+                mesh: TriangleMesh,
+                flat_analytic: bool,
+            },
+            Sphere {
+                center: Vec3,
+                radius: f64,
+            },
+        }
+        let mut face_normals = false;
+        let src = match obj.kind.as_str() {
+            "obj" | "ply" | "serialized" => {
+                let ply = obj.kind == "ply";
+                let serialized = if obj.kind == "serialized" {
+                    Some(pr.integer("shape_index")?.unwrap_or(0))
+                } else {
+                    None
+                };
+                let filename = pr.string("filename")?.ok_or_else(|| {
+                    self.err(
+                        obj.node,
+                        format!("shape type '{}' needs <string name=\"filename\" value=\"...\"/>", obj.kind),
+                    )
+                })?;
+                face_normals = pr.boolean("face_normals", false)?;
+                let flip_tex_coords = if ply || serialized.is_some() {
+                    false
+                } else {
+                    pr.boolean("flip_tex_coords", true)?
+                };
+                let path = p.resolve(&filename);
+                Src::File {
+                    path,
+                    ply,
+                    flip_tex_coords,
+                    serialized,
+                }
+            }
+            "cylinder" => Src::Cylinder {
+                p0: pr.point("p0")?.unwrap_or(Vec3::ZERO),
+                p1: pr.point("p1")?.unwrap_or(Vec3::Z),
+                radius: pr.float("radius")?.unwrap_or(1.0),
+            },
+            "rectangle" => Src::Builtin {
+                mesh: builtin::rectangle(),
+                flat_analytic: true,
+            },
+            "disk" => Src::Builtin {
+                mesh: builtin::disk(),
+                flat_analytic: true,
+            },
+            "cube" => {
+                // Mitsuba's cube is a mesh, so it takes the mesh parameter
+                // `face_normals` (its normals are flat either way).
+                face_normals = pr.boolean("face_normals", false)?;
+                Src::Builtin {
+                    mesh: builtin::cube(),
+                    flat_analytic: false,
+                }
+            }
+            "sphere" => Src::Sphere {
+                center: pr.point("center")?.unwrap_or(Vec3::ZERO),
+                radius: pr.float("radius")?.unwrap_or(1.0),
+            },
+            other => {
+                return Err(self.err(
+                    obj.node,
+                    format!("unsupported shape type '{other}'; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, shapegroup, instance"),
+                ))
+            }
+        };
+        let radius_node = pr.node("radius");
+        let filename_node = pr.node("filename");
+        pr.finish()?;
+
+        // Nested BSDF / area emitter.
+        let mut bsdf = None;
+        let mut area: Option<usize> = None;
+        for child in &obj.children {
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            match (tobj.tag, &child.kind) {
+                (Tag::Bsdf, _) => {
+                    if bsdf.is_some() {
+                        return Err(self.err(child.node, format!("shape '{name}' has more than one bsdf")));
+                    }
+                    bsdf = Some(self.bsdf_index(t)?);
+                }
+                (Tag::Emitter, ChildKind::Nested(_)) => {
+                    if area.is_some() {
+                        return Err(self.err(child.node, format!("shape '{name}' has more than one emitter")));
+                    }
+                    area = Some(t);
+                }
+                (tag, ChildKind::Ref(id)) => {
+                    return Err(self.err(
+                        child.node,
+                        format!("<ref id=\"{id}\"> refers to a <{}>; only bsdfs can be referenced in this subset", tag.name()),
+                    ))
+                }
+                (tag, _) => {
+                    return Err(self.err(
+                        child.node,
+                        format!("<{}> cannot be nested inside a <shape>", tag.name()),
+                    ))
+                }
+            }
+        }
+        let radiance = match area {
+            None => None,
+            Some(e) => {
+                let eobj = &p.objects[e];
+                if eobj.kind != "area" {
+                    return Err(self.err(
+                        eobj.node,
+                        format!(
+                            "emitter type '{}' cannot be attached to a shape; only 'area'",
+                            eobj.kind
+                        ),
+                    ));
+                }
+                let mut er = Params::new(p, e);
+                let r = er.color("radiance", 1.0, None)?;
+                er.finish()?;
+                self.no_children(e)?;
+                Some(r)
+            }
+        };
+
+        let geometry = match src {
+            Src::Cylinder { p0, p1, radius } => {
+                transform::uniform_scale(&to_world).ok_or_else(|| {
+                    self.err(
+                        to_world_node,
+                        format!("cylinder '{name}': to_world must be a similarity transform (rotation, uniform scale, translation); non-uniform scale or shear is not supported"),
+                    )
+                })?;
+                let m = DAffine3::from_mat4(to_world.as_dmat4());
+                let c = Cylinder::new(m, p0.as_dvec3(), p1.as_dvec3(), radius).ok_or_else(|| {
+                    self.err(
+                        obj.node,
+                        format!("cylinder '{name}': needs a positive finite radius (got {radius}) and p0 != p1 (got {p0} and {p1})"),
+                    )
+                })?;
+                Geometry::Cylinder(c)
+            }
+            Src::Sphere { center, radius } => {
+                if !(radius > 0.0 && radius.is_finite()) {
+                    return Err(self.err(
+                        radius_node,
+                        format!(
+                            "sphere '{name}': radius must be positive and finite, got {radius}"
+                        ),
+                    ));
+                }
+                let scale = transform::uniform_scale(&to_world).ok_or_else(|| {
+                    self.err(
+                        to_world_node,
+                        format!("sphere '{name}': to_world must be a similarity transform (rotation, uniform scale, translation); non-uniform scale or shear is not supported"),
+                    )
+                })?;
+                let c = to_world.transform_point3(center);
+                let r = radius as f32 * scale;
+                if !c.is_finite() || r <= 0.0 || !r.is_finite() {
+                    return Err(self.err(
+                        obj.node,
+                        format!("sphere '{name}': center or radius is not finite after to_world"),
+                    ));
+                }
+                Geometry::Sphere {
+                    center: c,
+                    radius: r,
+                }
+            }
+            Src::Builtin {
+                mut mesh,
+                flat_analytic,
+            } => {
+                if face_normals {
+                    mesh.normals = None;
+                }
+                transform::transform_mesh(&mut mesh, &to_world)
+                    .map_err(|e| self.err(to_world_node, format!("shape '{name}': {e}")))?;
+                if flat_analytic && transform::flips_handedness(&to_world) {
+                    // Mitsuba's analytic rectangle and disk take their normal
+                    // from to_world applied to +z as a normal; keep the
+                    // triangles' winding consistent with it.
+                    for t in &mut mesh.indices {
+                        t.swap(1, 2);
+                    }
+                }
+                let (mesh, _dropped) = mesh_io::finish_mesh(mesh, false)
+                    .map_err(|e| self.err(obj.node, format!("shape '{name}': {e}")))?;
+                Geometry::Mesh(mesh)
+            }
+            Src::File {
+                path,
+                ply,
+                flip_tex_coords,
+                serialized: shape_index,
+            } => {
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    self.err(
+                        filename_node,
+                        format!(
+                            "shape '{name}': cannot open mesh file '{}': {e}",
+                            path.display()
+                        ),
+                    )
+                })?;
+                let context = format!(" (mesh of shape '{name}' at {})", p.place(o));
+                let parsed = if let Some(k) = shape_index {
+                    serialized::parse_serialized(&bytes, &path, k)
+                } else if ply {
+                    mesh_io::parse_ply(&bytes, &path)
+                } else {
+                    mesh_io::parse_obj(&bytes, &path, flip_tex_coords)
+                };
+                let mut mesh = parsed.map_err(|mut e| {
+                    e.message += &context;
+                    e
+                })?;
+                if face_normals {
+                    mesh.normals = None;
+                }
+                transform::transform_mesh(&mut mesh, &to_world)
+                    .map_err(|e| self.err(to_world_node, format!("shape '{name}': {e}")))?;
+                let (mesh, _dropped) =
+                    mesh_io::finish_mesh(mesh, !face_normals).map_err(|e| SceneError {
+                        file: Some(path.clone()),
+                        line: None,
+                        column: None,
+                        message: format!("{e}{context}"),
+                    })?;
+                Geometry::Mesh(mesh)
+            }
+        };
+
+        let bsdf = match bsdf {
+            Some(b) => b,
+            None => self.default_bsdf(),
+        };
+        let index = self.shapes.len();
+        let emitter = radiance.map(|radiance| {
+            self.emitters.push(Emitter::Area {
+                shape: index,
+                radiance,
+            });
+            self.emitters.len() - 1
+        });
+        self.shapes.push(Shape {
+            geometry,
+            bsdf,
+            emitter,
+            flip_normals,
+            name,
+        });
+        Ok(())
+    }
+}

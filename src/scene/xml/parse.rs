@@ -1,0 +1,1016 @@
+//! Pass 1, parse: walk the document in order, substituting `$name`
+//! parameters (caller defines first, then `<default>`s as they are met), and
+//! turn every object tag into an [`Obj`] holding its typed parameters, nested
+//! objects and `<ref>`s. Value tags and transforms are fully parsed and
+//! checked here, so their errors carry their own position.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec3};
+use roxmltree::{Document, Node, NodeType};
+use typed_arena::Arena;
+
+use super::super::{transform, SceneError};
+use super::MAX_DEPTH;
+
+/// The object tags of the subset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Tag {
+    Scene,
+    Shape,
+    Bsdf,
+    Emitter,
+    Sensor,
+    Film,
+    Sampler,
+    Integrator,
+    RFilter,
+    Texture,
+}
+
+impl Tag {
+    pub(super) fn from_name(s: &str) -> Option<Tag> {
+        Some(match s {
+            "shape" => Tag::Shape,
+            "bsdf" => Tag::Bsdf,
+            "emitter" => Tag::Emitter,
+            "sensor" => Tag::Sensor,
+            "film" => Tag::Film,
+            "sampler" => Tag::Sampler,
+            "integrator" => Tag::Integrator,
+            "rfilter" => Tag::RFilter,
+            "texture" => Tag::Texture,
+            _ => return None,
+        })
+    }
+
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            Tag::Scene => "scene",
+            Tag::Shape => "shape",
+            Tag::Bsdf => "bsdf",
+            Tag::Emitter => "emitter",
+            Tag::Sensor => "sensor",
+            Tag::Film => "film",
+            Tag::Sampler => "sampler",
+            Tag::Integrator => "integrator",
+            Tag::RFilter => "rfilter",
+            Tag::Texture => "texture",
+        }
+    }
+}
+
+/// A parameter value, as typed by its tag.
+#[derive(Clone, Debug)]
+pub(super) enum PValue {
+    Integer(i64),
+    Float(f64),
+    Boolean(bool),
+    Str(String),
+    Rgb(Vec3),
+    /// `<spectrum value="v"/>`: a uniform spectrum (grey in RGB mode).
+    Uniform(f64),
+    Point(Vec3),
+    Vector(Vec3),
+    Transform(Mat4),
+}
+
+impl PValue {
+    pub(super) fn tag(&self) -> &'static str {
+        match self {
+            PValue::Integer(_) => "<integer>",
+            PValue::Float(_) => "<float>",
+            PValue::Boolean(_) => "<boolean>",
+            PValue::Str(_) => "<string>",
+            PValue::Rgb(_) => "<rgb>",
+            PValue::Uniform(_) => "<spectrum>",
+            PValue::Point(_) => "<point>",
+            PValue::Vector(_) => "<vector>",
+            PValue::Transform(_) => "<transform>",
+        }
+    }
+}
+
+pub(super) struct Prop<'a, 'i> {
+    pub(super) name: String,
+    pub(super) value: PValue,
+    pub(super) node: Node<'a, 'i>,
+}
+
+pub(super) enum ChildKind {
+    Nested(usize),
+    Ref(String),
+}
+
+pub(super) struct Child<'a, 'i> {
+    pub(super) kind: ChildKind,
+    pub(super) node: Node<'a, 'i>,
+    /// The `name` attribute of a nested object or `<ref>` (the parameter it
+    /// fills, e.g. `reflectance` for a texture).
+    pub(super) name: Option<String>,
+}
+
+/// One object tag with everything inside it.
+pub(super) struct Obj<'a, 'i> {
+    pub(super) tag: Tag,
+    /// The `type` attribute.
+    pub(super) kind: String,
+    pub(super) id: Option<String>,
+    pub(super) node: Node<'a, 'i>,
+    /// Line and column of `node` in its file, found while parsing (in
+    /// document order, so finding them costs linear time overall).
+    pub(super) pos: (u32, u32),
+    pub(super) props: Vec<Prop<'a, 'i>>,
+    pub(super) children: Vec<Child<'a, 'i>>,
+}
+
+/// Line and column of `node` in its own document (which may be an included
+/// file). Scans the text from its start: for error messages; positions
+/// wanted for every object come from [`Obj::pos`]. `_doc` is kept so the
+/// call reads the same in every pass.
+pub(super) fn position(_doc: &Document, node: Node) -> (u32, u32) {
+    let p = node.document().text_pos_at(node.range().start);
+    (p.row, p.col)
+}
+
+/// Longest value echoed into a message, in characters.
+pub(super) const QUOTE_MAX: usize = 100;
+
+/// `s` for an error message: at most [`QUOTE_MAX`] characters, the rest
+/// replaced by a note of how long the value was.
+pub(super) fn quote(s: &str) -> String {
+    match s.char_indices().nth(QUOTE_MAX) {
+        None => s.to_string(),
+        Some((i, _)) => format!("{}... ({} bytes in all)", &s[..i], s.len()),
+    }
+}
+
+/// One document read by the parser: the scene file or an included one.
+pub(super) struct Source<'a, 'i> {
+    pub(super) doc: &'a Document<'i>,
+    pub(super) file: Option<PathBuf>,
+    /// " (included from a.xml:3:5)" chain, empty for the scene file.
+    pub(super) included_from: String,
+}
+
+/// Deepest `<include>` nesting accepted (Mitsuba's limit is 15 too).
+pub(super) const MAX_INCLUDE_DEPTH: usize = 15;
+/// Most documents one scene may read through `<include>` (guards against a
+/// file that includes another many times over, nested: 10 x 10 x ...).
+pub(super) const MAX_INCLUDES: usize = 1000;
+/// Largest included file, in bytes.
+pub(super) const MAX_INCLUDE_BYTES: u64 = 1 << 30;
+
+pub(super) fn error_at(
+    doc: &Document,
+    file: &Option<PathBuf>,
+    node: Node,
+    msg: impl Into<String>,
+) -> SceneError {
+    let (line, col) = position(doc, node);
+    SceneError {
+        file: file.clone(),
+        line: Some(line),
+        column: Some(col),
+        message: msg.into(),
+    }
+}
+
+/// `<tag name="..." type="..." id="...">` as written, for messages.
+pub(super) fn describe(node: Node) -> String {
+    let mut s = format!("<{}", node.tag_name().name());
+    for a in ["name", "type", "id"] {
+        if let Some(v) = node.attribute(a) {
+            s += &format!(" {a}=\"{}\"", quote(v));
+        }
+    }
+    s + ">"
+}
+
+/// Mitsuba's tokenizer for lists of numbers: separators are commas and
+/// whitespace.
+pub(super) fn tokenize(s: &str) -> Vec<&str> {
+    s.split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|t| !t.is_empty())
+        .collect()
+}
+
+/// The attributes of one element after `$name` substitution.
+pub(super) struct Attrs<'a, 'i> {
+    pub(super) node: Node<'a, 'i>,
+    pub(super) list: Vec<(String, String)>,
+}
+
+impl Attrs<'_, '_> {
+    pub(super) fn get(&self, name: &str) -> Option<&str> {
+        self.list
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_str())
+    }
+
+    pub(super) fn has(&self, name: &str) -> bool {
+        self.get(name).is_some()
+    }
+}
+
+pub(super) struct Parser<'a, 'i> {
+    /// The document being read (the scene file or an included one).
+    pub(super) doc: &'a Document<'i>,
+    pub(super) file: Option<PathBuf>,
+    /// `$name` parameters: caller defines, then `<default>`s in document order.
+    pub(super) params: Vec<(String, String)>,
+    pub(super) objects: Vec<Obj<'a, 'i>>,
+    pub(super) ids: HashMap<String, usize>,
+    /// Where included files' texts and documents live until loading ends.
+    pub(super) texts: &'i Arena<String>,
+    pub(super) docs: &'a Arena<Document<'i>>,
+    /// Every document read so far (the scene file first).
+    pub(super) sources: Vec<Source<'a, 'i>>,
+    /// " (included from ...)" for the current document.
+    pub(super) included_from: String,
+    /// The files being included, outermost first (for cycles and depth).
+    pub(super) include_stack: Vec<PathBuf>,
+    /// `<path>` folders, in document order (searched last one first).
+    pub(super) search: Vec<PathBuf>,
+    /// The folder of the scene file (or the caller's base folder).
+    pub(super) base_dir: PathBuf,
+    /// The folder of the current document.
+    pub(super) dir: PathBuf,
+    /// Byte offset, line and column of the last position asked of
+    /// [`Parser::pos`] in the current document.
+    pub(super) cursor: (usize, u32, u32),
+}
+
+impl<'a, 'i> Parser<'a, 'i> {
+    pub(super) fn err(&self, node: Node, msg: impl Into<String>) -> SceneError {
+        let mut e = error_at(self.doc, &self.file, node, msg);
+        e.message += &self.included_from;
+        e
+    }
+
+    /// Line and column of `node` in the current document. Nodes are asked
+    /// for in document order, so this advances a cursor instead of scanning
+    /// from the start each time (which made loading quadratic in the number
+    /// of objects); an earlier node falls back to a scan.
+    pub(super) fn pos(&mut self, node: Node) -> (u32, u32) {
+        let target = node.range().start;
+        let (mut off, mut row, mut col) = self.cursor;
+        if target < off {
+            (off, row, col) = (0, 1, 1);
+        }
+        let text = self.doc.input_text();
+        for c in text[off..target].chars() {
+            if c == '\n' {
+                row += 1;
+                col = 1;
+            } else {
+                col += 1;
+            }
+        }
+        self.cursor = (target, row, col);
+        (row, col)
+    }
+
+    /// Substitute parameters into every attribute (as Mitsuba does: longest
+    /// names first; any `$` left over is an undefined parameter), then check
+    /// the attribute names against `allowed` and `required`.
+    pub(super) fn attrs(
+        &self,
+        node: Node<'a, 'i>,
+        allowed: &[&str],
+        required: &[&str],
+    ) -> Result<Attrs<'a, 'i>, SceneError> {
+        let mut params: Vec<&(String, String)> = self.params.iter().collect();
+        params.sort_by_key(|(n, _)| std::cmp::Reverse(n.len()));
+        let mut list = Vec::new();
+        for a in node.attributes() {
+            let name = a.name();
+            if a.namespace().is_some() || !allowed.contains(&name) {
+                return Err(self.err(
+                    node,
+                    format!(
+                        "unexpected attribute \"{}\" in {}; allowed: {}",
+                        quote(name),
+                        describe(node),
+                        allowed.join(", ")
+                    ),
+                ));
+            }
+            let mut v = a.value().to_string();
+            if v.contains('$') {
+                for (pn, pv) in &params {
+                    if !pn.is_empty() {
+                        v = v.replace(&format!("${pn}"), pv);
+                    }
+                }
+                if v.contains('$') {
+                    return Err(self.err(
+                        node,
+                        format!(
+                            "undefined parameter in attribute {name}=\"{}\" of {} (declare it with <default name=\"...\" value=\"...\"/> or pass -D name=value)",
+                            quote(a.value()),
+                            describe(node)
+                        ),
+                    ));
+                }
+            }
+            list.push((name.to_string(), v));
+        }
+        for r in required {
+            if !list.iter().any(|(n, _)| n == r) {
+                return Err(self.err(
+                    node,
+                    format!("missing attribute \"{r}\" in {}", describe(node)),
+                ));
+            }
+        }
+        Ok(Attrs { node, list })
+    }
+
+    pub(super) fn parse_root(&mut self) -> Result<usize, SceneError> {
+        let root = self.doc.root_element();
+        if root.tag_name().name() != "scene" {
+            return Err(self.err(
+                root,
+                format!(
+                    "the root element must be <scene version=\"3.0.0\">, found <{}>",
+                    root.tag_name().name()
+                ),
+            ));
+        }
+        let a = self.attrs(root, &["version"], &["version"])?;
+        let version = a.get("version").unwrap_or_default().to_string();
+        self.check_version(root, &version)?;
+        self.parse_body(root, Tag::Scene, "scene".into(), None, 0)
+    }
+
+    /// A scene's `version` attribute: 2.x.y or 3.x.y.
+    fn check_version(&self, root: Node, version: &str) -> Result<(), SceneError> {
+        let parts: Vec<&str> = version.split('.').map(str::trim).collect();
+        let nums: Option<Vec<u32>> = parts.iter().map(|p| p.parse().ok()).collect();
+        match nums.as_deref() {
+            Some([2 | 3, _, _]) => {}
+            Some([_, _, _]) => {
+                return Err(self.err(
+                    root,
+                    format!("unsupported scene version \"{}\"; this reader accepts versions 2.x.y and 3.x.y", quote(version)),
+                ))
+            }
+            _ => {
+                return Err(self.err(
+                    root,
+                    format!("could not parse version number \"{}\" (expected major.minor.patch, e.g. 3.0.0)", quote(version)),
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// The files a relative name may stand for, in search order: the
+    /// `<path>` folders, last declared first, then `first` (if given), then
+    /// the scene's folder. Mitsuba 3 searches its `<path>` folders the same
+    /// way; it also looks in the working directory before the scene's folder,
+    /// which caustica does not (a scene must not change with where it is run
+    /// from).
+    pub(super) fn candidates(&self, name: &str, first: Option<&Path>) -> Vec<PathBuf> {
+        let p = Path::new(name);
+        if p.is_absolute() {
+            return vec![p.to_path_buf()];
+        }
+        let mut out: Vec<PathBuf> = self.search.iter().rev().map(|d| d.join(p)).collect();
+        if let Some(f) = first {
+            out.push(f.join(p));
+        }
+        out.push(self.base_dir.join(p));
+        out
+    }
+
+    /// `<path value="folder"/>`: a folder searched for relative file names
+    /// (meshes, textures, spectra, includes). As in Mitsuba 3: only at the
+    /// top level of a scene; relative to the current file's folder, else
+    /// looked up like any file name; it must exist.
+    fn path(&mut self, node: Node<'a, 'i>, depth: usize) -> Result<(), SceneError> {
+        let a = self.attrs(node, &["value"], &["value"])?;
+        let value = a.get("value").unwrap_or_default().to_string();
+        if depth != 1 {
+            return Err(self.err(node, "<path> can only occur at the top level of a <scene>"));
+        }
+        let here = self.dir.join(&value);
+        let found = if here.is_dir() {
+            Some(here)
+        } else {
+            self.candidates(&value, None)
+                .into_iter()
+                .find(|c| c.is_dir())
+        };
+        let Some(dir) = found else {
+            return Err(self.err(
+                node,
+                format!(
+                    "<path>: folder \"{}\" not found (looked in {})",
+                    quote(&value),
+                    self.dir.display()
+                ),
+            ));
+        };
+        self.search.push(dir);
+        Ok(())
+    }
+
+    /// `<include filename="other.xml"/>`: the objects of another file, read
+    /// as if written here. A file whose root is a `<scene>` contributes its
+    /// children; any other root element is one nested object. The name is
+    /// searched for in the `<path>` folders, then beside the including file,
+    /// then beside the scene file. Cycles, nesting deeper than
+    /// [`MAX_INCLUDE_DEPTH`] and more than [`MAX_INCLUDES`] files are errors.
+    fn include(
+        &mut self,
+        parent: usize,
+        node: Node<'a, 'i>,
+        depth: usize,
+    ) -> Result<(), SceneError> {
+        let a = self.attrs(node, &["filename"], &["filename"])?;
+        let name = a.get("filename").unwrap_or_default().to_string();
+        let dir = self.dir.clone();
+        let Some(path) = self
+            .candidates(&name, Some(&dir))
+            .into_iter()
+            .find(|c| c.is_file())
+        else {
+            return Err(self.err(
+                node,
+                format!(
+                    "included file \"{}\" not found (looked in the <path> folders, {} and {})",
+                    quote(&name),
+                    dir.display(),
+                    self.base_dir.display()
+                ),
+            ));
+        };
+        let canon = path.canonicalize().unwrap_or_else(|_| path.clone());
+        if let Some(i) = self.include_stack.iter().position(|f| *f == canon) {
+            let mut chain: Vec<String> = self.include_stack[i..]
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect();
+            chain.push(canon.display().to_string());
+            return Err(self.err(
+                node,
+                format!("<include> cycle: {}", chain.join(" includes ")),
+            ));
+        }
+        if self.include_stack.len() >= MAX_INCLUDE_DEPTH {
+            return Err(self.err(
+                node,
+                format!("<include> nested more than {MAX_INCLUDE_DEPTH} deep"),
+            ));
+        }
+        if self.sources.len() > MAX_INCLUDES {
+            return Err(self.err(
+                node,
+                format!("more than {MAX_INCLUDES} files read through <include>"),
+            ));
+        }
+        let io_err = |e: std::io::Error| {
+            self.err(
+                node,
+                format!("cannot read included file \"{}\": {e}", path.display()),
+            )
+        };
+        let size = std::fs::metadata(&path).map_err(io_err)?.len();
+        if size > MAX_INCLUDE_BYTES {
+            return Err(self.err(
+                node,
+                format!(
+                    "included file \"{}\" is {size} bytes; at most {MAX_INCLUDE_BYTES} are read",
+                    path.display()
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(&path).map_err(io_err)?;
+        let (line, col) = position(self.doc, node);
+        let here = match &self.file {
+            Some(f) => format!("{}:{line}:{col}", f.display()),
+            None => format!("line {line}, col {col}"),
+        };
+        let included_from = format!(" (included from {here}){}", self.included_from);
+        let text: &'i String = self.texts.alloc(text);
+        let doc = Document::parse(text).map_err(|e| {
+            let p = e.pos();
+            SceneError {
+                file: Some(path.clone()),
+                line: Some(p.row),
+                column: Some(p.col),
+                message: format!("malformed XML: {e}{included_from}"),
+            }
+        })?;
+        let doc: &'a Document<'i> = self.docs.alloc(doc);
+        let new_dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        self.sources.push(Source {
+            doc,
+            file: Some(path.clone()),
+            included_from: included_from.clone(),
+        });
+        // Enter the included document, read it, and come back.
+        let saved = (
+            std::mem::replace(&mut self.doc, doc),
+            self.file.replace(path),
+            std::mem::replace(&mut self.included_from, included_from),
+            std::mem::replace(&mut self.dir, new_dir),
+            std::mem::replace(&mut self.cursor, (0, 1, 1)),
+        );
+        self.include_stack.push(canon);
+        let result = self.include_body(parent, depth);
+        self.include_stack.pop();
+        (
+            self.doc,
+            self.file,
+            self.included_from,
+            self.dir,
+            self.cursor,
+        ) = saved;
+        result
+    }
+
+    fn include_body(&mut self, parent: usize, depth: usize) -> Result<(), SceneError> {
+        let root = self.doc.root_element();
+        if root.tag_name().name() != "scene" {
+            return self.parse_child(parent, root, depth);
+        }
+        let a = self.attrs(root, &["version"], &[])?;
+        if let Some(v) = a.get("version") {
+            let v = v.to_string();
+            self.check_version(root, &v)?;
+        }
+        for child in root.children() {
+            match child.node_type() {
+                NodeType::Element => self.parse_child(parent, child, depth)?,
+                NodeType::Text if child.text().is_some_and(|t| !t.trim().is_empty()) => {
+                    return Err(self.err(child, "unexpected text inside <scene>"));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn parse_object(
+        &mut self,
+        node: Node<'a, 'i>,
+        tag: Tag,
+        depth: usize,
+    ) -> Result<(usize, Option<String>), SceneError> {
+        let a = self.attrs(node, &["type", "id", "name"], &["type"])?;
+        let name = a.get("name").map(str::to_string);
+        let kind = a.get("type").unwrap_or_default().to_string();
+        if kind.is_empty() {
+            return Err(self.err(node, format!("empty \"type\" in {}", describe(node))));
+        }
+        if kind.len() > QUOTE_MAX {
+            return Err(self.err(
+                node,
+                format!(
+                    "unknown {} type \"{}\" (see scenes/README.md for the plugins of each kind)",
+                    tag.name(),
+                    quote(&kind)
+                ),
+            ));
+        }
+        let id = match a.get("id") {
+            None => None,
+            Some(id) if id.is_empty() || id.starts_with('_') => {
+                return Err(self.err(
+                    node,
+                    format!(
+                    "invalid id \"{}\" in {}: ids must be non-empty and must not start with '_'",
+                    quote(id),
+                    describe(node)
+                ),
+                ))
+            }
+            Some(id) => Some(id.to_string()),
+        };
+        Ok((self.parse_body(node, tag, kind, id, depth)?, name))
+    }
+
+    pub(super) fn parse_body(
+        &mut self,
+        node: Node<'a, 'i>,
+        tag: Tag,
+        kind: String,
+        id: Option<String>,
+        depth: usize,
+    ) -> Result<usize, SceneError> {
+        if depth > MAX_DEPTH {
+            return Err(self.err(node, format!("elements nested more than {MAX_DEPTH} deep")));
+        }
+        let idx = self.objects.len();
+        if let Some(id) = &id {
+            if let Some(&prev) = self.ids.get(id) {
+                let (l, c) = position(self.doc, self.objects[prev].node);
+                return Err(self.err(
+                    node,
+                    format!(
+                        "{} has duplicate id \"{}\" (previous was at line {l}, col {c})",
+                        describe(node),
+                        quote(id)
+                    ),
+                ));
+            }
+            self.ids.insert(id.clone(), idx);
+        }
+        let pos = self.pos(node);
+        self.objects.push(Obj {
+            tag,
+            kind,
+            id,
+            node,
+            pos,
+            props: Vec::new(),
+            children: Vec::new(),
+        });
+        for child in node.children() {
+            match child.node_type() {
+                NodeType::Element => self.parse_child(idx, child, depth + 1)?,
+                NodeType::Text if child.text().is_some_and(|t| !t.trim().is_empty()) => {
+                    return Err(
+                        self.err(child, format!("unexpected text inside {}", describe(node)))
+                    );
+                }
+                _ => {}
+            }
+        }
+        Ok(idx)
+    }
+
+    pub(super) fn add_prop(
+        &mut self,
+        parent: usize,
+        name: String,
+        value: PValue,
+        node: Node<'a, 'i>,
+    ) -> Result<(), SceneError> {
+        if name.is_empty() || name.starts_with('_') {
+            return Err(self.err(
+                node,
+                format!(
+                    "invalid parameter name \"{}\" in {}",
+                    quote(&name),
+                    describe(node)
+                ),
+            ));
+        }
+        if let Some(prev) = self.objects[parent].props.iter().find(|p| p.name == name) {
+            let (l, c) = position(self.doc, prev.node);
+            return Err(self.err(
+                node,
+                format!(
+                    "parameter \"{}\" is specified twice (first at line {l}, col {c})",
+                    quote(&name)
+                ),
+            ));
+        }
+        self.objects[parent].props.push(Prop { name, value, node });
+        Ok(())
+    }
+
+    pub(super) fn parse_child(
+        &mut self,
+        parent: usize,
+        node: Node<'a, 'i>,
+        depth: usize,
+    ) -> Result<(), SceneError> {
+        let tag = node.tag_name().name();
+        match tag {
+            "integer" | "float" | "boolean" | "string" | "rgb" | "spectrum" | "point" | "vector" => {
+                let (name, value) = self.parse_value(node)?;
+                self.add_prop(parent, name, value, node)
+            }
+            "transform" => {
+                let a = self.attrs(node, &["name"], &["name"])?;
+                let name = a.get("name").unwrap_or_default().to_string();
+                let m = self.parse_transform(node)?;
+                self.add_prop(parent, name, PValue::Transform(m), node)
+            }
+            "ref" => {
+                let a = self.attrs(node, &["id", "name"], &["id"])?;
+                let id = a.get("id").unwrap_or_default().to_string();
+                let name = a.get("name").map(str::to_string);
+                self.objects[parent].children.push(Child {
+                    kind: ChildKind::Ref(id),
+                    node,
+                    name,
+                });
+                Ok(())
+            }
+            "default" => {
+                let a = self.attrs(node, &["name", "value"], &["name", "value"])?;
+                let name = a.get("name").unwrap_or_default().to_string();
+                if name.is_empty() {
+                    return Err(self.err(node, "<default>: name must be non-empty"));
+                }
+                let value = a.get("value").unwrap_or_default().to_string();
+                // Caller defines (and earlier defaults) win.
+                if !self.params.iter().any(|(n, _)| *n == name) {
+                    self.params.push((name, value));
+                }
+                Ok(())
+            }
+            "translate" | "rotate" | "scale" | "matrix" | "lookat" => Err(self.err(
+                node,
+                format!("<{}> can only occur inside a <transform>", quote(tag)),
+            )),
+            "scene" => Err(self.err(node, "<scene> cannot be nested")),
+            "medium" | "phase" | "volume" => Err(self.err(
+                node,
+                format!(
+                    "{} is not supported by caustica yet (the subset has no media or volumes; see scenes/README.md)",
+                    describe(node)
+                ),
+            )),
+            "include" => self.include(parent, node, depth),
+            "path" => self.path(node, depth),
+            "alias" => Err(self.err(
+                node,
+                "<alias> is not supported by this reader; give the object the id you refer to (see scenes/README.md for the subset)",
+            )),
+            _ => match Tag::from_name(tag) {
+                Some(t) => {
+                    let (c, name) = self.parse_object(node, t, depth)?;
+                    self.objects[parent].children.push(Child {
+                        kind: ChildKind::Nested(c),
+                        node,
+                        name,
+                    });
+                    Ok(())
+                }
+                None => Err(self.err(
+                    node,
+                    format!(
+                        "unknown element <{}>; expected one of: shape, bsdf, texture, emitter, sensor, film, sampler, rfilter, integrator, ref, default, include, path, integer, float, boolean, string, rgb, spectrum, point, vector, transform",
+                        quote(tag)
+                    ),
+                )),
+            },
+        }
+    }
+
+    pub(super) fn float(&self, node: Node, s: &str) -> Result<f64, SceneError> {
+        s.trim().parse::<f64>().map_err(|_| {
+            self.err(
+                node,
+                format!(
+                    "could not parse floating point value \"{}\" in {}",
+                    quote(s),
+                    describe(node)
+                ),
+            )
+        })
+    }
+
+    pub(super) fn float3(&self, node: Node, s: &str, what: &str) -> Result<Vec3, SceneError> {
+        let t = tokenize(s);
+        if t.len() != 3 {
+            return Err(self.err(
+                node,
+                format!(
+                    "{what} in {} must have exactly 3 values, got \"{}\"",
+                    describe(node),
+                    quote(s)
+                ),
+            ));
+        }
+        Ok(Vec3::new(
+            self.float(node, t[0])? as f32,
+            self.float(node, t[1])? as f32,
+            self.float(node, t[2])? as f32,
+        ))
+    }
+
+    /// x/y/z attributes or `value` with 1 or 3 numbers; missing components
+    /// take `default`.
+    pub(super) fn xyz(&self, a: &Attrs<'a, 'i>, default: f32) -> Result<Vec3, SceneError> {
+        let node = a.node;
+        if let Some(v) = a.get("value") {
+            if a.has("x") || a.has("y") || a.has("z") {
+                return Err(self.err(
+                    node,
+                    format!(
+                        "can't mix \"value\" and \"x\"/\"y\"/\"z\" attributes in {}",
+                        describe(node)
+                    ),
+                ));
+            }
+            let t = tokenize(v);
+            return match t.len() {
+                1 => Ok(Vec3::splat(self.float(node, t[0])? as f32)),
+                3 => Ok(Vec3::new(
+                    self.float(node, t[0])? as f32,
+                    self.float(node, t[1])? as f32,
+                    self.float(node, t[2])? as f32,
+                )),
+                _ => Err(self.err(
+                    node,
+                    format!(
+                        "\"value\" of {} must have exactly 1 or 3 numbers, got \"{}\"",
+                        describe(node),
+                        quote(v)
+                    ),
+                )),
+            };
+        }
+        let mut out = Vec3::splat(default);
+        for (i, c) in ["x", "y", "z"].iter().enumerate() {
+            if let Some(s) = a.get(c) {
+                out[i] = self.float(node, s)? as f32;
+            }
+        }
+        Ok(out)
+    }
+
+    pub(super) fn parse_value(
+        &mut self,
+        node: Node<'a, 'i>,
+    ) -> Result<(String, PValue), SceneError> {
+        let tag = node.tag_name().name();
+        let (a, value) = match tag {
+            "point" | "vector" => {
+                let a = self.attrs(node, &["name", "x", "y", "z", "value"], &["name"])?;
+                let v = self.xyz(&a, 0.0)?;
+                if !v.is_finite() {
+                    return Err(self.err(node, format!("non-finite value in {}", describe(node))));
+                }
+                let v = if tag == "point" {
+                    PValue::Point(v)
+                } else {
+                    PValue::Vector(v)
+                };
+                (a, v)
+            }
+            _ => {
+                if tag == "spectrum" && node.has_attribute("filename") {
+                    return Err(self.err(
+                        node,
+                        "<spectrum filename=...> is not supported; use a single uniform value or <rgb>",
+                    ));
+                }
+                if tag == "spectrum" && node.has_attribute("type") {
+                    return Err(self.err(
+                        node,
+                        format!("{} (a spectrum plugin) is not supported; use a single uniform value or <rgb>", describe(node)),
+                    ));
+                }
+                let a = self.attrs(node, &["name", "value"], &["name", "value"])?;
+                let s = a.get("value").unwrap_or_default().to_string();
+                let v = match tag {
+                    "integer" => PValue::Integer(s.trim().parse::<i64>().map_err(|_| {
+                        self.err(
+                            node,
+                            format!("could not parse integer value \"{}\" in {}", quote(&s), describe(node)),
+                        )
+                    })?),
+                    "float" => PValue::Float(self.float(node, &s)?),
+                    "boolean" => match s.trim().to_ascii_lowercase().as_str() {
+                        "true" => PValue::Boolean(true),
+                        "false" => PValue::Boolean(false),
+                        _ => {
+                            return Err(self.err(
+                                node,
+                                format!("could not parse boolean value \"{}\" in {} -- must be \"true\" or \"false\"", quote(&s), describe(node)),
+                            ))
+                        }
+                    },
+                    "string" => PValue::Str(s),
+                    "rgb" => {
+                        let t = tokenize(&s);
+                        let c = match t.len() {
+                            1 => Vec3::splat(self.float(node, t[0])? as f32),
+                            3 => Vec3::new(
+                                self.float(node, t[0])? as f32,
+                                self.float(node, t[1])? as f32,
+                                self.float(node, t[2])? as f32,
+                            ),
+                            _ => {
+                                return Err(self.err(
+                                    node,
+                                    format!("<rgb> requires one or three values, got \"{}\" in {}", quote(&s), describe(node)),
+                                ))
+                            }
+                        };
+                        PValue::Rgb(c)
+                    }
+                    _ => {
+                        // spectrum
+                        let t = tokenize(&s);
+                        if t.len() != 1 || t[0].contains(':') {
+                            return Err(self.err(
+                                node,
+                                format!(
+                                    "only a single uniform value is supported for <spectrum> (got \"{s}\" in {}); wavelength:value lists are not in this subset -- use <rgb>",
+                                    describe(node)
+                                ),
+                            ));
+                        }
+                        PValue::Uniform(self.float(node, t[0])?)
+                    }
+                };
+                (a, v)
+            }
+        };
+        Ok((a.get("name").unwrap_or_default().to_string(), value))
+    }
+
+    /// `<transform>`: operations apply in document order, so the matrix is
+    /// `T_last * ... * T_first`.
+    pub(super) fn parse_transform(&self, node: Node<'a, 'i>) -> Result<Mat4, SceneError> {
+        let mut m = Mat4::IDENTITY;
+        for op in node.children() {
+            match op.node_type() {
+                NodeType::Element => {}
+                NodeType::Text if op.text().is_some_and(|t| !t.trim().is_empty()) => {
+                    return Err(self.err(op, "unexpected text inside <transform>"));
+                }
+                _ => continue,
+            }
+            let t = match op.tag_name().name() {
+                "translate" => {
+                    let a = self.attrs(op, &["x", "y", "z", "value"], &[])?;
+                    Mat4::from_translation(self.xyz(&a, 0.0)?)
+                }
+                "scale" => {
+                    let a = self.attrs(op, &["x", "y", "z", "value"], &[])?;
+                    Mat4::from_scale(self.xyz(&a, 1.0)?)
+                }
+                "rotate" => {
+                    let a = self.attrs(op, &["x", "y", "z", "value", "angle"], &["angle"])?;
+                    let axis = self.xyz(&a, 0.0)?;
+                    let angle = self.float(op, a.get("angle").unwrap_or_default())? as f32;
+                    transform::rotate(axis, angle)
+                        .map_err(|e| self.err(op, format!("invalid <rotate>: {e}")))?
+                }
+                "matrix" => {
+                    let a = self.attrs(op, &["value"], &["value"])?;
+                    let s = a.get("value").unwrap_or_default();
+                    let t = tokenize(s);
+                    let vals: Vec<f32> = t
+                        .iter()
+                        .map(|x| self.float(op, x).map(|v| v as f32))
+                        .collect::<Result<_, _>>()?;
+                    match vals.len() {
+                        16 => {
+                            let mut arr = [0.0f32; 16];
+                            arr.copy_from_slice(&vals);
+                            transform::from_rows(&arr)
+                        }
+                        9 => {
+                            let mut arr = [0.0f32; 9];
+                            arr.copy_from_slice(&vals);
+                            transform::from_rows3(&arr)
+                        }
+                        n => {
+                            return Err(self.err(
+                                op,
+                                format!("<matrix> needs 16 values (row-major 4x4) or 9 (3x3), got {n}"),
+                            ))
+                        }
+                    }
+                }
+                "lookat" => {
+                    let a = self.attrs(op, &["origin", "target", "up"], &["origin", "target"])?;
+                    let origin = self.float3(op, a.get("origin").unwrap_or_default(), "\"origin\"")?;
+                    let target = self.float3(op, a.get("target").unwrap_or_default(), "\"target\"")?;
+                    let up = match a.get("up") {
+                        Some(u) => {
+                            let u = self.float3(op, u, "\"up\"")?;
+                            // Mitsuba: a zero `up` means "pick one".
+                            if u == Vec3::ZERO {
+                                None
+                            } else {
+                                Some(u)
+                            }
+                        }
+                        None => None,
+                    };
+                    transform::look_at(origin, target, up)
+                        .map_err(|e| self.err(op, format!("invalid <lookat>: {e}")))?
+                }
+                other => {
+                    return Err(self.err(
+                        op,
+                        format!("<transform> can only contain translate, rotate, scale, matrix and lookat, found <{}>", quote(other)),
+                    ))
+                }
+            };
+            m = t * m;
+        }
+        if !m.is_finite() {
+            return Err(self.err(node, "the transform has non-finite entries"));
+        }
+        Ok(m)
+    }
+}
