@@ -1,5 +1,5 @@
-//! Sensors (with their nested film and sampler), and Mitsuba's default
-//! camera for a scene without one.
+//! Sensors (`perspective`, `thinlens`, `orthographic`, with their nested
+//! film and sampler), and Mitsuba's default camera for a scene without one.
 
 use glam::{Mat4, Vec3};
 use roxmltree::Node;
@@ -19,11 +19,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     ) -> Result<(Camera, Film, SamplerSpec), SceneError> {
         let p = self.p;
         let obj = &p.objects[o];
-        if obj.kind != "perspective" {
+        if !["perspective", "thinlens", "orthographic"].contains(&obj.kind.as_str()) {
             return Err(self.err(
                 obj.node,
                 format!(
-                    "unsupported sensor type '{}'; supported: perspective",
+                    "unsupported sensor type '{}'; supported: perspective, thinlens, orthographic",
                     obj.kind
                 ),
             ));
@@ -61,12 +61,23 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
         let near = pr.float("near_clip")?.unwrap_or(1e-2);
         let far = pr.float("far_clip")?.unwrap_or(1e4);
-        // Read by Mitsuba's projective cameras (depth of field is thinlens'),
-        // so accepted and ignored.
-        let _ = pr.float("focus_distance")?;
-        let fov = pr.float("fov")?;
+        // Read by all of Mitsuba's projective cameras (only thinlens uses it).
+        let focus = pr.float("focus_distance")?.unwrap_or(far);
+        let aperture = if obj.kind == "thinlens" {
+            Some(pr.float("aperture_radius")?.ok_or_else(|| {
+                self.err(
+                    obj.node,
+                    "thinlens: the parameter 'aperture_radius' is required",
+                )
+            })?)
+        } else {
+            None
+        };
+        let ortho = obj.kind == "orthographic";
+        let fov = if ortho { None } else { pr.float("fov")? };
         let fov_node = pr.node("fov");
         let (fov_deg, axis) = match fov {
+            _ if ortho => (90.0, FovAxis::X),
             Some(f) => {
                 if pr.has("focal_length") {
                     return Err(self.err(
@@ -108,16 +119,33 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             }
         };
         pr.finish()?;
-        let camera = Camera::new(
-            to_world,
-            fov_deg as f32,
-            axis,
-            film.width,
-            film.height,
-            near as f32,
-            far as f32,
-        )
-        .map_err(|e| self.err(if fov.is_some() { fov_node } else { obj.node }, e))?;
+        // The camera sees the whole film; a crop window then picks its part.
+        let (fw, fh) = film
+            .crop
+            .map_or((film.width, film.height), |c| (c.full_width, c.full_height));
+        let camera = if ortho {
+            Camera::orthographic(to_world, fw, fh, near as f32, far as f32)
+        } else {
+            Camera::new(
+                to_world,
+                fov_deg as f32,
+                axis,
+                fw,
+                fh,
+                near as f32,
+                far as f32,
+            )
+        };
+        let mut camera =
+            camera.map_err(|e| self.err(if fov.is_some() { fov_node } else { obj.node }, e))?;
+        if let Some(a) = aperture {
+            camera = camera
+                .with_thin_lens(a as f32, focus as f32)
+                .map_err(|e| self.err(obj.node, e))?;
+        }
+        if let Some(c) = film.crop {
+            camera = camera.with_crop(c.offset_x, c.offset_y, film.width, film.height, fw, fh);
+        }
         Ok((camera, film, sampler))
     }
 
