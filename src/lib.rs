@@ -14,11 +14,14 @@
 
 pub mod accel;
 pub mod cache;
+pub mod cancel;
 pub mod codec;
 pub mod film;
 pub mod filter;
+pub mod fuzzing;
 pub mod geometry;
 pub mod integrators;
+pub mod memory;
 pub mod parts;
 pub mod photon;
 pub mod render;

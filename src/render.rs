@@ -439,6 +439,9 @@ pub fn render_range(
                 let mut taken = 0u64;
                 let mut values = vec![0.0f32; nch];
                 for y in y0..y1 {
+                    if cancel.load(Ordering::Relaxed) {
+                        return None;
+                    }
                     for x in x0..x1 {
                         let pixel = y as u64 * w as u64 + x as u64;
                         let mut wl = Welford::default();

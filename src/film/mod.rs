@@ -3,13 +3,15 @@
 //! output (EXR linear float, PNG sRGB), written atomically.
 
 pub mod aov;
+pub mod input;
 pub mod output;
 pub mod rfilter;
 
 use glam::DVec3;
 
 pub use aov::{Aov, AovBuffers};
-pub use output::{read_image, write_image, ImageFormat};
+pub use input::{read_image, InputFormat};
+pub use output::{write_image, ImageFormat};
 pub use rfilter::RFilter;
 
 /// Rec. 709 / sRGB luminance of linear RGB.

@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 
 use super::Image;
 
+/// Image input moved to [`super::input`]; kept here for existing callers.
+pub use super::input::read_image;
+
 /// Output format, chosen by the file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageFormat {
@@ -198,51 +201,6 @@ fn write_png(img: &Image, path: &Path, exposure: f32) -> Result<(), String> {
     }
     buf.save_with_format(path, image::ImageFormat::Png)
         .map_err(|e| e.to_string())
-}
-
-/// Read an EXR (RGB, first layer) or PNG (sRGB decoded to linear) image.
-pub fn read_image(path: &Path) -> Result<Image, String> {
-    match ImageFormat::from_path(path)? {
-        ImageFormat::Exr => {
-            let r = exr::prelude::read_first_rgba_layer_from_file(
-                path,
-                |res, _| {
-                    let (w, h) = (res.width(), res.height());
-                    Image {
-                        width: w as u32,
-                        height: h as u32,
-                        pixels: vec![[0.0; 3]; w * h],
-                    }
-                },
-                |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                    let w = img.width as usize;
-                    img.pixels[pos.y() * w + pos.x()] = [r, g, b];
-                },
-            )
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-            Ok(r.layer_data.channel_data.pixels)
-        }
-        ImageFormat::Png => {
-            let d = image::open(path)
-                .map_err(|e| format!("{}: {e}", path.display()))?
-                .to_rgb8();
-            let pixels = d
-                .pixels()
-                .map(|p| {
-                    [
-                        srgb_to_linear(p[0] as f32 / 255.0),
-                        srgb_to_linear(p[1] as f32 / 255.0),
-                        srgb_to_linear(p[2] as f32 / 255.0),
-                    ]
-                })
-                .collect();
-            Ok(Image {
-                width: d.width(),
-                height: d.height(),
-                pixels,
-            })
-        }
-    }
 }
 
 /// Write `bytes` to `path` through a temporary file in the same directory

@@ -580,6 +580,9 @@ impl IrrCache {
             ..FillReport::default()
         };
         for batch in order.chunks(FILL_BATCH) {
+            if crate::cancel::cancelled() {
+                break;
+            }
             // Under a budget the fill stops between batches at its share;
             // the coarse-to-fine order leaves a coarser cache (the render's
             // relaxed lookups and records made on the spot cover the rest).
@@ -593,6 +596,9 @@ impl IrrCache {
                 .par_iter()
                 .map(|&(x, y, q)| {
                     let mut st = Stats::default();
+                    if crate::cancel::cancelled() {
+                        return (None, st);
+                    }
                     let key = ((y * w + x) * 5 + q) as u64;
                     let mut s = Sampler::new(seed, key, 0);
                     let (ox, oy) = match q {
@@ -734,6 +740,13 @@ impl Integrator for IrrCache {
             log.push(format!("irradiance cache: not built: {r}"));
             return Ok(());
         }
+        // The fill's positions (5 a pixel, 24 B each) and, as a bound, one
+        // record a pixel with its octree entry.
+        let pixels = scene.film.width as u64 * scene.film.height as u64;
+        crate::memory::Need::new()
+            .add("fill positions", 5 * pixels, 24)
+            .add("records", pixels, std::mem::size_of::<Record>() as u64 + 16)
+            .check("the irradiance cache", "lower the resolution")?;
         let t0 = Instant::now();
         self.choices.clear();
         let fill_deadline = self.deadline.map(|d| {
@@ -746,6 +759,7 @@ impl Integrator for IrrCache {
             }
         }
         let cache = self.fill(ctx, fill_deadline);
+        crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
         self.fill.reason = format!(

@@ -407,6 +407,10 @@ impl PhotonMapper {
     ) -> (BuiltMap, PhotonPass) {
         let t = Instant::now();
         let pass: PhotonPass = trace_photons_until(ctx, opts, deadline);
+        if crate::cancel::cancelled() {
+            // preprocess returns the cancel error
+            return (BuiltMap::default(), PhotonPass::default());
+        }
         let photons: Vec<Photon> = pass
             .photons
             .iter()
@@ -679,6 +683,16 @@ impl Integrator for PhotonMapper {
             1.0
         };
         let (gp, cp) = plan_maps(ctx.scene, self.global_photons, self.caustic_photons);
+        // Per photon: the traced list (grown by doubling) and the kd-tree.
+        let per = 2 * std::mem::size_of::<crate::photon::trace::RawPhoton>() as u64 + 28;
+        let count = |build: bool, n: usize| if build { n as u64 } else { 0 };
+        crate::memory::Need::new()
+            .add("global", count(gp.build, self.global_photons), per)
+            .add("caustic", count(cp.build, self.caustic_photons), per)
+            .check(
+                "the photon maps",
+                "lower global_photons or caustic_photons (-P global_photons=...)",
+            )?;
         // Under a budget the photon pass gets a share of the time left: the
         // counts the scene did not give are what that share traces (the
         // pilot is the pass itself: it stops at its share), given counts
@@ -717,6 +731,7 @@ impl Integrator for PhotonMapper {
             );
             self.global = m;
             raw_global = pass.photons;
+            crate::cancel::check()?;
         }
         if cp.build {
             self.caustic = Self::build_map(
@@ -731,6 +746,7 @@ impl Integrator for PhotonMapper {
                 c_share.map(|d| d + g_share.map_or(Default::default(), |g| g - start)),
             )
             .0;
+            crate::cancel::check()?;
         }
         if let Some(l) = left {
             for (name, given, m) in [
