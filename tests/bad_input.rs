@@ -115,17 +115,23 @@ fn unknown_plugin_type() {
         &["unsupported shape type 'teapot'", "supported: obj, ply"],
     );
     let e = err(&scene(
-        "<shape type=\"cube\">\n<bsdf type=\"roughplastic\"/>\n</shape>",
+        "<shape type=\"cube\">\n<bsdf type=\"principled\"/>\n</shape>",
     ));
     assert_eq!(e.line, Some(3));
     assert_eq!(
         e.message,
-        "unsupported bsdf type 'roughplastic'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided"
+        "unsupported bsdf type 'principled'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf"
     );
     let e = err(&scene("<emitter type=\"sunsky\"/>"));
     assert_mentions(&e, &["unsupported emitter type 'sunsky'"]);
-    let e = err(&scene("<sensor type=\"thinlens\"/>"));
-    assert_mentions(&e, &["unsupported sensor type 'thinlens'"]);
+    let e = err(&scene("<sensor type=\"radiancemeter\"/>"));
+    assert_mentions(
+        &e,
+        &[
+            "unsupported sensor type 'radiancemeter'",
+            "supported: perspective, thinlens, orthographic",
+        ],
+    );
     let e = err(&scene(
         "<bsdf type=\"diffuse\">\n<texture type=\"bitmap\" name=\"reflectance\"/>\n</bsdf>",
     ));

@@ -107,7 +107,7 @@ fn bad_input_exits_nonzero_without_panicking() {
             "-o",
             out_s,
         ],
-        "at least 1",
+        "an integer from 1 to",
     );
     fails_cleanly(
         &[

@@ -39,9 +39,7 @@ const CASES: &[(&str, &str)] = &[
 ];
 
 fn edge_scene(rfilter: &str) -> Scene {
-    let text = std::fs::read_to_string(Path::new(REFS).join("scene.xml"))
-        .unwrap()
-        .replace("<!--RFILTER-->", rfilter);
+    let text = sensor_scene("perspective", PINHOLE, "", rfilter);
     load_scene_str(&text, Path::new(REFS), &[]).unwrap()
 }
 
