@@ -155,6 +155,58 @@ fn merge_equals_single_render_irrcache() {
     merge_equals_single("irrcache");
 }
 
+/// Parts under a reconstruction filter that spreads samples over several
+/// pixels (Mitsuba's default gaussian, radius 2 pixels) and across tile
+/// edges (48² is 2 x 2 tiles of 32): the merged weighted sums and weight
+/// sums equal the single render's to the rounding of f64 sums added in
+/// another order, so at most 1 f32 ulp per channel once divided.
+#[test]
+fn merge_equals_single_render_with_a_gaussian_filter() {
+    let d = dir("gaussian");
+    let text = std::fs::read_to_string(SCENE)
+        .unwrap()
+        .replace(r#"<rfilter type="box"/>"#, r#"<rfilter type="gaussian"/>"#);
+    assert!(text.contains(r#"<rfilter type="gaussian"/>"#));
+    let scene = d.join("cornell-gaussian.xml");
+    std::fs::write(&scene, text).unwrap();
+    let go = |extra: &[&str], out: &Path| {
+        let mut a = vec![
+            "render",
+            s(&scene),
+            "-D",
+            "res=48",
+            "--spp",
+            "8",
+            "--seed",
+            "5",
+            "-o",
+            s(out),
+        ];
+        a.extend(method("path"));
+        a.extend(extra);
+        ok(&a);
+    };
+    let whole = d.join("whole.exr");
+    go(&[], &whole);
+    let parts: Vec<PathBuf> = (0..3).map(|i| d.join(format!("part{i}.exr"))).collect();
+    for (i, p) in parts.iter().enumerate() {
+        go(&["--part", &format!("{i}/3")], p);
+    }
+    let merged = d.join("merged.exr");
+    ok(&[
+        "merge",
+        s(&parts[1]),
+        s(&parts[2]),
+        s(&parts[0]),
+        "-o",
+        s(&merged),
+    ]);
+    let (worst, same) = ulps(&merged, &whole);
+    assert!(worst <= 1.0, "gaussian: {worst} ulps");
+    eprintln!("gaussian: {worst} ulps at most, {same} of 2304 pixels bit-identical");
+    std::fs::remove_dir_all(&d).ok();
+}
+
 #[test]
 fn bad_merges_are_refused_and_write_nothing() {
     let d = dir("bad");
