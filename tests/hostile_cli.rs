@@ -231,7 +231,13 @@ fn row6_thread_and_ray_counts_are_bounded() {
         ])
         .env("CAUSTICA_MEMORY_LIMIT", "1G"));
     assert_eq!(code, 1, "{err}");
-    assert_says(&err, &["--rays 4000000000", "needs about", "lower --rays"]);
+    if cfg!(feature = "embree") {
+        assert_says(&err, &["--rays 4000000000", "needs about", "lower --rays"]);
+    } else {
+        // crosscheck compares Embree with the BVH: a build without Embree
+        // refuses it before any ray count matters.
+        assert_says(&err, &["without the `embree` feature"]);
+    }
 }
 
 /// Row 7: a film of 2^28 pixels against the memory: the need, the limit and
