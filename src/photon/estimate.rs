@@ -86,6 +86,45 @@ pub struct EstimateParams {
     pub disc: f32,
 }
 
+/// The k-nearest search of the disc estimate (the seed's slide 56): the
+/// photons of `map` within the largest radius around `x`, in the disc of
+/// half-thickness `disc * radius` about the plane of `n` (unit, the side the
+/// viewer is on), that arrived from that side, left in `buf`. Returns the
+/// estimate's radius squared — the farthest photon kept, or the search limit
+/// if fewer than k were found (the estimate then covers the whole disc
+/// searched) — or `None` if no photon or a zero radius.
+pub fn disc_search(
+    map: &PhotonMap,
+    x: Vec3,
+    n: Vec3,
+    params: &EstimateParams,
+    buf: &mut Nearest,
+) -> Option<f32> {
+    let half = params.disc * params.max_dist2.sqrt();
+    map.k_nearest_filtered(
+        x,
+        params.k,
+        params.max_dist2,
+        |ph| {
+            let d = ph.position() - x;
+            d.dot(n).abs() <= half && ph.direction().dot(n) < 0.0
+        },
+        buf,
+    );
+    if buf.is_empty() {
+        return None;
+    }
+    let r2 = if buf.len() >= params.k {
+        buf.max_dist2()
+    } else {
+        params.max_dist2
+    };
+    if !(r2 > 0.0) {
+        return None;
+    }
+    Some(r2)
+}
+
 /// Reflected radiance at `it` toward `it.wo` from the photons of `map`, with
 /// `b` the surface's BSDF (only its non-delta part; delta lobes see no
 /// photon). `buf` is a reusable query buffer.
@@ -106,30 +145,9 @@ pub fn radiance_estimate(
     } else {
         -it.point.n
     };
-    let half = params.disc * params.max_dist2.sqrt();
-    map.k_nearest_filtered(
-        x,
-        params.k,
-        params.max_dist2,
-        |ph| {
-            let d = ph.position() - x;
-            d.dot(n).abs() <= half && ph.direction().dot(n) < 0.0
-        },
-        buf,
-    );
-    if buf.is_empty() {
+    let Some(r2) = disc_search(map, x, n, params, buf) else {
         return Vec3::ZERO;
-    }
-    // The radius: the farthest photon kept, or the search limit if fewer
-    // than k were found (then the estimate covers the whole disc searched).
-    let r2 = if buf.len() >= params.k {
-        buf.max_dist2()
-    } else {
-        params.max_dist2
     };
-    if !(r2 > 0.0) {
-        return Vec3::ZERO;
-    }
     let mut sum = Vec3::ZERO;
     for (i, d2) in buf.iter() {
         let ph = map.photon(i);

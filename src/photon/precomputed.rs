@@ -38,7 +38,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::estimate::{filter_weight, EstimateParams};
+use super::estimate::{disc_search, filter_weight, EstimateParams};
 use super::kdtree::{Nearest, PhotonMap};
 use super::photon::{decode_direction, encode_direction, Photon};
 use super::trace::RawPhoton;
@@ -66,28 +66,9 @@ pub fn irradiance_estimate(
     if map.is_empty() {
         return Vec3::ZERO;
     }
-    let half = params.disc * params.max_dist2.sqrt();
-    map.k_nearest_filtered(
-        x,
-        params.k,
-        params.max_dist2,
-        |ph| {
-            let d = ph.position() - x;
-            d.dot(n).abs() <= half && ph.direction().dot(n) < 0.0
-        },
-        buf,
-    );
-    if buf.is_empty() {
+    let Some(r2) = disc_search(map, x, n, params, buf) else {
         return Vec3::ZERO;
-    }
-    let r2 = if buf.len() >= params.k {
-        buf.max_dist2()
-    } else {
-        params.max_dist2
     };
-    if !(r2 > 0.0) {
-        return Vec3::ZERO;
-    }
     let mut sum = glam::DVec3::ZERO;
     for (i, d2) in buf.iter() {
         let ph = map.photon(i);
