@@ -21,6 +21,7 @@ pub struct Ray {
 
 impl Ray {
     /// A ray with `tmin = 0` and unbounded `tmax`.
+    #[inline]
     pub fn new(o: Vec3, d: Vec3) -> Self {
         Ray {
             o,
@@ -31,6 +32,7 @@ impl Ray {
     }
 
     /// The point at parameter `t`.
+    #[inline]
     pub fn at(&self, t: f32) -> Vec3 {
         self.o + self.d * t
     }
@@ -125,12 +127,14 @@ pub const SHADOW_EPSILON: f32 = 1e-4;
 
 impl SurfacePoint {
     /// A ray leaving the surface in direction `d`.
+    #[inline]
     pub fn spawn_ray(&self, d: Vec3) -> Ray {
         Ray::new(offset_ray_origin(self.p, self.p_error, self.n, d), d)
     }
 
     /// A shadow ray from this point toward point `target` (not normalised:
     /// `tmax` is just under 1, so it stops before `target`).
+    #[inline]
     pub fn spawn_ray_to(&self, target: Vec3) -> Ray {
         let o = offset_ray_origin(self.p, self.p_error, self.n, target - self.p);
         let d = target - o;
@@ -144,6 +148,7 @@ impl SurfacePoint {
 
     /// A shadow ray between two surface points, each offset to the side that
     /// faces the other.
+    #[inline]
     pub fn spawn_ray_to_surface(&self, other: &SurfacePoint) -> Ray {
         let o = offset_ray_origin(self.p, self.p_error, self.n, other.p - self.p);
         let t = offset_ray_origin(other.p, other.p_error, other.n, o - other.p);
@@ -166,6 +171,7 @@ pub struct Frame {
 }
 
 impl Frame {
+    #[inline]
     pub fn from_normal(n: Vec3) -> Self {
         let sign = 1.0f32.copysign(n.z);
         let a = -1.0 / (sign + n.z);
@@ -176,11 +182,13 @@ impl Frame {
     }
 
     /// World vector to local coordinates (z along the normal).
+    #[inline]
     pub fn to_local(&self, v: Vec3) -> Vec3 {
         Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
     }
 
     /// Local vector to world coordinates.
+    #[inline]
     pub fn to_world(&self, v: Vec3) -> Vec3 {
         self.s * v.x + self.t * v.y + self.n * v.z
     }

@@ -49,8 +49,14 @@ use crate::sampling::{Sampler, SamplerConfig};
 use crate::scene::bsdf;
 use crate::scene::shape::surface_interaction;
 
-/// Tile edge in pixels.
-pub const TILE: u32 = 32;
+/// Tile edge in pixels. A tile is the unit of work a thread takes (rayon
+/// steals whole tiles), so a pass ends with at most one tile's work on one
+/// thread while the other waits: 16 px gives a 128² image 64 tiles per pass
+/// (32 per thread on 2 threads), small enough that this tail is about 1% of
+/// a pass, and large enough that a tile's own cost (its block, its merge)
+/// stays negligible. With the default box filter the image does not depend
+/// on the tile size (each sample lands in its own pixel's block only).
+pub const TILE: u32 = 16;
 
 /// Largest pass, in samples per pixel.
 pub const PASS_CAP: u32 = 64;

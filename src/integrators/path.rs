@@ -201,14 +201,14 @@ impl Path {
                 let u_extra = sampler.next_1d();
                 match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
                     Ok(ls) => {
-                        let f = bsdf::eval(b, &it, ls.wi);
+                        let (f, bsdf_pdf) = bsdf::eval_pdf(b, &it, ls.wi);
                         if f != Vec3::ZERO {
                             stats.shadow_rays += 1;
                             if !ctx.accel.occluded(&ls.shadow) {
                                 let w = if ls.delta {
                                     1.0
                                 } else {
-                                    power_heuristic(ls.pdf, bsdf::pdf(b, &it, ls.wi))
+                                    power_heuristic(ls.pdf, bsdf_pdf)
                                 };
                                 l += beta * f * ls.weight * w;
                             }

@@ -48,7 +48,14 @@ impl Distribution1D {
 
     /// Pick an item for `u` in `[0,1)`: returns the item, its probability, and
     /// `u` rescaled to `[0,1)` within the item (for reuse as a fresh sample).
+    #[inline]
     pub fn sample(&self, u: f32) -> (usize, f64, f32) {
+        if self.cdf.len() == 1 {
+            // One item (one emitter, a one-triangle shape): `(u t) / t`
+            // rounds back to `u` exactly (an f32 through f64), so this is
+            // what the general case returns, without the search.
+            return (0, 1.0, u.clamp(0.0, 1.0 - f32::EPSILON * 0.5));
+        }
         let target = u as f64 * self.total;
         // First index whose cumulative weight exceeds the target; zero-weight
         // items are never chosen.
@@ -57,7 +64,8 @@ impl Distribution1D {
             i = self.cdf.len() - 1;
         }
         // Skip back over trailing zero-weight items if rounding landed there.
-        while i > 0 && self.pmf(i) == 0.0 {
+        // (`pmf(i) == 0` exactly where the cumulative sum does not grow.)
+        while i > 0 && self.cdf[i] == self.cdf[i - 1] {
             i -= 1;
         }
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
@@ -92,6 +100,29 @@ mod tests {
         for (i, w) in [1.0, 0.0, 3.0, 4.0].iter().enumerate() {
             let expect = n as f64 * w / 8.0;
             assert!((counts[i] as f64 - expect).abs() <= 2.0, "{i}: {counts:?}");
+        }
+    }
+
+    #[test]
+    fn one_item_takes_the_general_rule_bit_for_bit() {
+        // The one-item shortcut claims that the general rule's remapped
+        // `((u t) / t) as f32`, clamped, is `u` itself for every f32 `u` in
+        // [0, 1) and any total: check it exactly over a spread of `u`
+        // (including the ends and values one ulp apart) and totals.
+        let totals = [
+            1e-30, 3.7e-7, 0.5, 1.0, 2.0, 3.0, 7.123, 1e5, 6.02e23, 1e300,
+        ];
+        let mut us: Vec<f32> = (0..20_000).map(|k| k as f32 / 20_000.0).collect();
+        us.extend([0.0, f32::MIN_POSITIVE, 1e-30, 0.5, 1.0 - f32::EPSILON * 0.5]);
+        us.extend((1..200).map(|k| f32::from_bits((1.0f32 - f32::EPSILON * 0.5).to_bits() - k)));
+        for &t in &totals {
+            let d = Distribution1D::new([t]).unwrap();
+            for &u in &us {
+                let general = (((u as f64 * t) / t) as f32).clamp(0.0, 1.0 - f32::EPSILON * 0.5);
+                let (i, p, r) = d.sample(u);
+                assert_eq!((i, p), (0, 1.0));
+                assert_eq!(r.to_bits(), general.to_bits(), "u {u} total {t}");
+            }
         }
     }
 

@@ -455,7 +455,7 @@ impl Sampler {
     }
 
     /// Independent uniform for dimension `d` of this sample.
-    #[inline]
+    #[inline(always)]
     fn uniform(&self, d: u32) -> f32 {
         u64_to_unit_f32(mix64(
             self.base ^ (d as u64).wrapping_mul(0xd1b5_4a32_d192_ed03),
@@ -503,8 +503,21 @@ impl Sampler {
     }
 
     /// The next dimension, uniform in `[0, 1)`.
-    #[inline]
+    #[inline(always)]
     pub fn next_1d(&mut self) -> f32 {
+        // The independent stream (the default, and the one every path
+        // vertex draws from) inline: one hash; the other kinds out of line.
+        if self.mode == Mode::Independent {
+            let d = self.dim;
+            self.dim += 1;
+            return self.uniform(d);
+        }
+        self.next_1d_patterned()
+    }
+
+    /// [`Sampler::next_1d`] of the kinds other than `independent`.
+    #[inline(never)]
+    fn next_1d_patterned(&mut self) -> f32 {
         let d = self.dim;
         self.dim += 1;
         match self.mode {
@@ -524,8 +537,19 @@ impl Sampler {
     }
 
     /// The next two dimensions.
-    #[inline]
+    #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
+        if self.mode == Mode::Independent {
+            let d = self.dim;
+            self.dim += 2;
+            return Vec2::new(self.uniform(d), self.uniform(d + 1));
+        }
+        self.next_2d_patterned()
+    }
+
+    /// [`Sampler::next_2d`] of the kinds other than `independent`.
+    #[inline(never)]
+    fn next_2d_patterned(&mut self) -> Vec2 {
         let d = self.dim;
         match self.mode {
             Mode::Independent | Mode::Lhs { .. } | Mode::Halton => {

@@ -5,6 +5,7 @@ use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
 
 /// Concentric map of the unit square to the unit disk (Shirley and Chiu 1997).
+#[inline]
 pub fn square_to_disk_concentric(u: Vec2) -> Vec2 {
     let o = 2.0 * u - Vec2::ONE;
     if o.x == 0.0 && o.y == 0.0 {
@@ -20,6 +21,7 @@ pub fn square_to_disk_concentric(u: Vec2) -> Vec2 {
 
 /// Cosine-weighted direction on the +z hemisphere (Malley's method); density
 /// `cos(theta) / pi` per steradian. This is the seed's "diffuse direction".
+#[inline]
 pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = square_to_disk_concentric(u);
     let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
@@ -27,11 +29,13 @@ pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
 }
 
 /// Density of [`square_to_cosine_hemisphere`].
+#[inline]
 pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
     cos_theta.max(0.0) * FRAC_1_PI
 }
 
 /// Uniform direction on the unit sphere; density `1 / (4 pi)`.
+#[inline]
 pub fn square_to_uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
@@ -44,6 +48,7 @@ pub const UNIFORM_SPHERE_PDF: f32 = 0.25 * FRAC_1_PI;
 
 /// Uniform barycentrics `(b1, b2)` on a triangle (the square-root
 /// parameterisation, Osada et al. 2002): `p = (1-b1-b2) p0 + b1 p1 + b2 p2`.
+#[inline]
 pub fn square_to_triangle(u: Vec2) -> Vec2 {
     let su = u.x.sqrt();
     Vec2::new(1.0 - su, u.y * su)

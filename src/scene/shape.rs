@@ -60,6 +60,7 @@ fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
 /// reprojected onto the sphere and bounded by `gamma(5)` of its magnitude
 /// (§6.8.5), plus the rounding of the centre translation. To the triangle
 /// bound is added the backends' own rounding ([`intersector_error`]).
+#[inline]
 pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &Hit) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
     let (p, p_error, mut ng, mut ns, uv) = local_geometry(&shape.geometry, ray, hit);
@@ -148,6 +149,9 @@ fn local_geometry(geometry: &Geometry, ray: &Ray, hit: &Hit) -> (Vec3, Vec3, Vec
 pub struct ShapeSampler {
     /// Triangle choice by area (meshes only).
     triangles: Option<Distribution1D>,
+    /// Meshes: each triangle's unit geometric normal, computed once as the
+    /// sampler would compute it per sample (the same bits).
+    triangle_normals: Vec<Vec3>,
     area: f32,
     /// For an instance: the sampler of its group-space geometry and the
     /// instance's uniform scale (instances must be similarities to sample).
@@ -171,8 +175,15 @@ impl ShapeSampler {
                     0.5 * (b - a).cross(c - a).length() as f64
                 }))?;
                 let area = d.total() as f32;
+                let triangle_normals = (0..m.indices.len())
+                    .map(|i| {
+                        let [p0, p1, p2] = triangle(m, i);
+                        (p1 - p0).cross(p2 - p0).normalize_or_zero()
+                    })
+                    .collect();
                 Some(ShapeSampler {
                     triangles: Some(d),
+                    triangle_normals,
                     area,
                     child: None,
                 })
@@ -181,6 +192,7 @@ impl ShapeSampler {
                 let area = 4.0 * std::f32::consts::PI * radius * radius;
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
+                    triangle_normals: Vec::new(),
                     area,
                     child: None,
                 })
@@ -189,6 +201,7 @@ impl ShapeSampler {
                 let area = c.area();
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
+                    triangle_normals: Vec::new(),
                     area,
                     child: None,
                 })
@@ -203,6 +216,7 @@ impl ShapeSampler {
                 let area = child.area * s * s;
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
+                    triangle_normals: Vec::new(),
                     area,
                     child: Some((Box::new(child), s)),
                 })
@@ -217,6 +231,7 @@ impl ShapeSampler {
 
     /// A uniformly distributed point; the normal is on the front side of
     /// `shape` (after `flip_normals`).
+    #[inline]
     pub fn sample(&self, shape: &Shape, u_choice: f32, u: Vec2) -> AreaSample {
         let (p, err, mut n) = self.sample_geometry(&shape.geometry, u_choice, u);
         if shape.flip_normals {
@@ -241,7 +256,7 @@ impl ShapeSampler {
                 let p = b0 * p0 + b.x * p1 + b.y * p2;
                 let err = gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs())
                     + intersector_error(p0, p1, p2);
-                (p, err, (p1 - p0).cross(p2 - p0).normalize_or_zero())
+                (p, err, self.triangle_normals[i])
             }
             (Geometry::Sphere { center, radius }, _) => {
                 let dir = warp::square_to_uniform_sphere(u);

@@ -45,6 +45,7 @@ impl Diffuse {
         }
     }
 
+    #[inline]
     pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Vec3::ZERO;
@@ -52,6 +53,7 @@ impl Diffuse {
         self.reflectance.eval(uv) * (FRAC_1_PI * wi.z)
     }
 
+    #[inline]
     pub(super) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
@@ -59,6 +61,7 @@ impl Diffuse {
         warp::cosine_hemisphere_pdf(wi.z)
     }
 
+    #[inline]
     pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;

@@ -230,6 +230,23 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
     }
 }
 
+/// [`eval`] and [`pdf`] of the same direction at once (what next-event
+/// estimation needs for its MIS weight): the same values, bit for bit. For
+/// `diffuse`, the commonest case, the shading-frame transforms and the
+/// geometric test are done once; every other BSDF calls the two.
+#[inline]
+pub fn eval_pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> (Spectrum, f32) {
+    let Bsdf::Diffuse(d) = b else {
+        return (eval(b, it, wi), pdf(b, it, wi));
+    };
+    let wo_l = it.shading.to_local(it.wo);
+    let wi_l = it.shading.to_local(wi);
+    if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
+        return (Vec3::ZERO, 0.0);
+    }
+    (d.eval(wo_l, wi_l, it.uv), d.pdf(wo_l, wi_l))
+}
+
 /// Sample an incident direction. `u_lobe` chooses among components, `u`
 /// drives the direction. `None` where nothing can be sampled (the back of a
 /// one-sided BSDF, a direction that fails the geometric test, a degenerate
@@ -343,6 +360,7 @@ pub fn has_delta(b: &Bsdf) -> bool {
 }
 
 /// Any non-delta component (where next-event estimation is useful)?
+#[inline]
 pub fn has_smooth(b: &Bsdf) -> bool {
     match b {
         Bsdf::Diffuse(_)
@@ -439,5 +457,45 @@ pub fn can_pass_through(b: &Bsdf) -> bool {
         Bsdf::Null(_) | Bsdf::Mask(_) => true,
         Bsdf::TwoSided(TwoSided { front, back: None }) => can_pass_through(front),
         _ => false,
+    }
+}
+
+#[cfg(test)]
+mod eval_pdf_tests {
+    use super::*;
+    use crate::geometry::Frame;
+    use crate::sampling::{warp, Sampler};
+
+    /// `eval_pdf` returns what `eval` and `pdf` return, bit for bit, for
+    /// `diffuse` (its own code) and the others (which call the two), over
+    /// random frames, tilted geometric normals and directions on both sides.
+    #[test]
+    fn eval_pdf_is_eval_and_pdf() {
+        let bsdfs = [
+            Bsdf::diffuse(Vec3::new(0.7, 0.5, 0.2)),
+            tests::gold_like(MicrofacetType::Ggx, 0.3),
+            tests::plastic(0.5, 1.5, false),
+            Bsdf::Dielectric(Dielectric::new(1.5)),
+        ];
+        for i in 0..4000u64 {
+            let mut s = Sampler::new(9, i, 0);
+            let ns = warp::square_to_uniform_sphere(s.next_2d());
+            let tilt = warp::square_to_uniform_sphere(s.next_2d()) * 0.3;
+            let mut it = tests::interaction(Vec3::Z);
+            it.point.n = (ns + tilt).normalize();
+            it.shading = Frame::from_normal(ns);
+            it.uv = s.next_2d();
+            it.wo = warp::square_to_uniform_sphere(s.next_2d());
+            let wi = warp::square_to_uniform_sphere(s.next_2d());
+            for b in &bsdfs {
+                let (f, p) = eval_pdf(b, &it, wi);
+                let (fe, pe) = (eval(b, &it, wi), pdf(b, &it, wi));
+                assert_eq!(
+                    f.to_array().map(f32::to_bits),
+                    fe.to_array().map(f32::to_bits)
+                );
+                assert_eq!(p.to_bits(), pe.to_bits());
+            }
+        }
     }
 }

@@ -71,7 +71,7 @@ fn rough(kind: MicrofacetType, au: f32, av: f32, visible: bool) -> Bsdf {
     })
 }
 
-fn gold_like(kind: MicrofacetType, alpha: f32) -> Bsdf {
+pub(super) fn gold_like(kind: MicrofacetType, alpha: f32) -> Bsdf {
     Bsdf::RoughConductor(RoughConductor {
         distribution: Microfacet::new(kind, alpha, alpha, true),
         eta: Vec3::new(0.2, 0.42, 1.37),
