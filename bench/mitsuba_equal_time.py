@@ -6,8 +6,19 @@ Needs `pip install mitsuba==3.9.1 numpy`, and for the LLVM variant Debian's
 libllvm19 with DRJIT_LIBLLVM_PATH (see shared notes). Not used by CI.
 
 usage: bench/mitsuba_equal_time.py SCENE REFERENCE.exr [spp ...] [-D k=v ...]
+                                   [-r REPS] [--threads N]
+
+A scene whose own integrator Mitsuba lacks (photonmapper, irrcache) is
+loaded with its <integrator> replaced by Mitsuba's `path` (max_depth -1),
+as bench/mitsuba_reference.py does; caustica renders it with
+`--integrator path`. With `-r REPS` every spp is rendered REPS times by
+each renderer, alternating (Mitsuba, caustica, Mitsuba, ...), and the
+medians are reported. `--threads N` is passed to caustica; Mitsuba's LLVM
+variant uses every core (on the project's 2-core machine, N = 2 is equal).
+CAUSTICA names the binary (default target/release/caustica); several
+separated by ':' are all run in each repetition (before/after a change).
 """
-import os, subprocess, sys, time, re
+import os, subprocess, sys, time, re, tempfile
 import numpy as np
 
 os.environ.setdefault("DRJIT_LIBLLVM_PATH", "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1")
@@ -16,11 +27,19 @@ import mitsuba as mi
 args = sys.argv[1:]
 defines = {}
 rest = []
+reps = 1
+threads = None
 i = 0
 while i < len(args):
     if args[i] == "-D":
         k, v = args[i + 1].split("=", 1)
         defines[k] = v
+        i += 2
+    elif args[i] == "-r":
+        reps = int(args[i + 1])
+        i += 2
+    elif args[i] == "--threads":
+        threads = int(args[i + 1])
         i += 2
     else:
         rest.append(args[i])
@@ -34,30 +53,72 @@ ref = np.array(mi.Bitmap(ref_path))[..., :3].astype(np.float64)
 def relmse(img):
     return float(np.mean((img - ref) ** 2 / (ref ** 2 + 0.01)))
 
-scene = mi.load_file(scene_path, **defines)
-exe = os.environ.get("CAUSTICA", "target/release/caustica")
+def load_as_path(path):
+    text = open(path).read()
+    if re.search(r'<integrator type="path"', text) or "$integrator" in text:
+        return mi.load_file(path, **defines)
+    text = re.sub(r"<integrator .*?</integrator>|<integrator [^>]*/>",
+                  '<integrator type="path"><integer name="max_depth" value="-1"/></integrator>',
+                  text, count=1, flags=re.S)
+    d = os.path.dirname(os.path.abspath(path))
+    with tempfile.NamedTemporaryFile("w", suffix=".xml", dir=d, delete=False) as f:
+        f.write(text)
+    try:
+        return mi.load_file(f.name, **defines)
+    finally:
+        os.unlink(f.name)
+
+scene = load_as_path(scene_path)
+# CAUSTICA may list several binaries separated by ':' (e.g. before and after
+# a change): each is run after Mitsuba in every repetition.
+exes = os.environ.get("CAUSTICA", "target/release/caustica").split(":")
 rows = []
+npix = ref.shape[0] * ref.shape[1]
 for spp in spps:
     # Mitsuba: warm up at this spp (LLVM kernels compile per spp value).
     np.array(mi.render(scene, spp=spp, seed=1))
-    t = time.time()
-    img = np.array(mi.render(scene, spp=spp, seed=2))[..., :3]
-    mt = time.time() - t
-    me = relmse(img)
-    # caustica: wall time of the render itself, from its summary line.
-    out = "/tmp/caustica-equal-time.exr"
-    cmd = [exe, "render", scene_path, "--integrator", "path", "--spp", str(spp), "--seed", "2", "-o", out]
-    for k, v in defines.items():
-        cmd += ["-D", f"{k}={v}"]
-    r = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    ct = float(re.search(r" in ([0-9.]+) s:", r.stderr).group(1))
-    ce = relmse(np.array(mi.Bitmap(out))[..., :3].astype(np.float64))
-    rows.append((spp, mt, me, ct, ce))
-    print(f"spp {spp:5d}  mitsuba {mt:7.3f} s relMSE {me:.3e}   caustica {ct:7.3f} s relMSE {ce:.3e}", flush=True)
+    ms, cs = [], {e: [] for e in exes}
+    for rep in range(reps):
+        t = time.time()
+        img = np.array(mi.render(scene, spp=spp, seed=2 + rep))[..., :3]
+        mt = time.time() - t
+        ms.append((mt, relmse(img)))
+        for exe in exes:
+            # caustica: wall time of the render itself, from its summary line.
+            out = "/tmp/caustica-equal-time.exr"
+            cmd = [exe, "render", scene_path, "--integrator", "path", "--spp", str(spp),
+                   "--seed", str(2 + rep), "-o", out]
+            if threads:
+                cmd += ["--threads", str(threads)]
+            for k, v in defines.items():
+                cmd += ["-D", f"{k}={v}"]
+            r = subprocess.run(cmd, capture_output=True, text=True, check=True)
+            ct = float(re.search(r" in ([0-9.]+) s:", r.stderr).group(1))
+            rays = re.search(r"\(([0-9]+) rays, ([0-9]+) shadow rays\)", r.stderr)
+            nrays = int(rays.group(1)) + int(rays.group(2))
+            ce = relmse(np.array(mi.Bitmap(out))[..., :3].astype(np.float64))
+            cs[exe].append((ct, ce, nrays))
+    mt, me = np.median([m[0] for m in ms]), np.median([m[1] for m in ms])
+    mp = np.median([m[0] * m[1] for m in ms])
+    line = (f"spp {spp:5d}  mitsuba {mt:7.3f} s relMSE {me:.3e} "
+            f"({npix * spp / mt / 1e6:.2f} Mpaths/s)")
+    row = [spp, mp]
+    for exe in exes:
+        c = cs[exe]
+        ct, ce = np.median([x[0] for x in c]), np.median([x[1] for x in c])
+        nrays = np.median([x[2] for x in c])
+        cp = np.median([x[0] * x[1] for x in c])
+        row.append(cp)
+        line += (f" | {os.path.basename(exe)} {ct:7.3f} s relMSE {ce:.3e} "
+                 f"({npix * spp / ct / 1e6:.2f} Mpaths/s, {nrays / ct / 1e6:.2f} Mrays/s) "
+                 f"relMSE*s vs mitsuba {cp / mp:.2f}")
+    rows.append(row)
+    print(line + f"  [{reps} reps, medians]", flush=True)
 
 # Equal time: error x time is constant for an unbiased estimator (error ~ 1/spp,
 # time ~ spp), so the ratio of the products is the speed-up at equal error.
-m = np.median([r[1] * r[2] for r in rows])
-c = np.median([r[3] * r[4] for r in rows])
-print(f"variant {variant}; median relMSE x seconds: mitsuba {m:.3e}, caustica {c:.3e}; "
-      f"caustica reaches equal error {m / c:.2f}x faster")
+m = np.median([r[1] for r in rows])
+for k, exe in enumerate(exes):
+    c = np.median([r[2 + k] for r in rows])
+    print(f"variant {variant}; median relMSE x seconds: mitsuba {m:.3e}, {exe} {c:.3e}; "
+          f"caustica/mitsuba {c / m:.2f} (caustica reaches equal error {m / c:.2f}x faster)")
