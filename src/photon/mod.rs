@@ -10,3 +10,4 @@ pub mod kdtree;
 pub mod photon;
 pub mod precomputed;
 pub mod trace;
+pub mod volume;
