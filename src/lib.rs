@@ -3,7 +3,8 @@
 //! H. W. Jensen, *Biased Monte Carlo Ray Tracing* (SIGGRAPH 2002 course).
 //!
 //! Layout: [`accel`] (intersection interface, Embree, our BVH), [`scene`]
-//! (loading, shapes, materials, lights, camera), [`sampling`], [`integrators`]
+//! (loading, shapes, materials, lights, camera), [`media`] (participating
+//! media and phase functions), [`sampling`], [`integrators`]
 //! (one file per method), [`film`], [`filter`] (noise filters of the final
 //! image), [`render`] (the parallel driver) and [`report`] (statistics of a
 //! render).
@@ -21,6 +22,7 @@ pub mod filter;
 pub mod fuzzing;
 pub mod geometry;
 pub mod integrators;
+pub mod media;
 pub mod memory;
 pub mod parts;
 pub mod photon;

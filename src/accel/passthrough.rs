@@ -12,7 +12,8 @@
 //! found again; a triangle edge shared by two triangles at the same `t` is
 //! crossed once). Hit distances stay relative to the caller's ray.
 //!
-//! The decision: a `null` surface always lets the ray through; a `mask`
+//! The decision: a `null` surface always lets the ray through (unless it
+//! bounds a participating medium: then it is kept, see [`wrap`]); a `mask`
 //! surface with opacity `a` at the hit's texture coordinates
 //! ([`crate::scene::bsdf::opacity`]) stops it with probability `a`, decided
 //! by comparing `a` with a hash of the ray (origin, direction), the shape,
@@ -53,10 +54,18 @@ pub fn build_for_scene<'a>(
 
 /// Wrap an already built backend (see [`build_for_scene`]).
 pub fn wrap<'a>(inner: Box<dyn Accel + 'a>, scene: &'a Scene) -> Box<dyn Accel + 'a> {
+    // A `null` shape that bounds a participating medium is not removed: the
+    // volumetric estimators must see it to change media (they step through
+    // it themselves, `crate::integrators::volpath`).
     let pass: Vec<bool> = scene
         .shapes
         .iter()
-        .map(|s| bsdf::can_pass_through(&scene.bsdfs[s.bsdf]))
+        .enumerate()
+        .map(|(i, s)| {
+            let b = &scene.bsdfs[s.bsdf];
+            bsdf::can_pass_through(b)
+                && !(matches!(b, crate::scene::Bsdf::Null(_)) && scene.media.has_media(i))
+        })
         .collect();
     if pass.iter().any(|&p| p) {
         Box::new(PassThrough { inner, scene, pass })

@@ -380,6 +380,9 @@ pub struct Scene {
     pub integrator: IntegratorSpec,
     /// The file it came from (for messages), if any.
     pub source: Option<PathBuf>,
+    /// Participating media, the shapes that bound them and the sensor's
+    /// medium (empty for a scene without media).
+    pub media: crate::media::SceneMedia,
 }
 
 impl Scene {

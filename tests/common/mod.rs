@@ -78,6 +78,7 @@ pub fn scene(
         sampler: SamplerSpec::default(),
         integrator: IntegratorSpec::default(),
         source: None,
+        media: Default::default(),
     }
 }
 

@@ -128,6 +128,10 @@ fn load(
         default_bsdf: None,
         textures: HashMap::new(),
         groups: HashMap::new(),
+        media: Vec::new(),
+        medium_cache: HashMap::new(),
+        shape_media: HashMap::new(),
+        camera_medium: None,
     };
     let mut scene = b.build(root)?;
     scene.source = file.map(Path::to_path_buf);

@@ -27,6 +27,12 @@ pub(super) enum Tag {
     Integrator,
     RFilter,
     Texture,
+    /// `<medium>` (participating media, `crate::media`).
+    Medium,
+    /// `<phase>` (phase functions, nested in a medium).
+    Phase,
+    /// `<volume>` (gridded or constant medium coefficients).
+    Volume,
 }
 
 impl Tag {
@@ -41,6 +47,9 @@ impl Tag {
             "integrator" => Tag::Integrator,
             "rfilter" => Tag::RFilter,
             "texture" => Tag::Texture,
+            "medium" => Tag::Medium,
+            "phase" => Tag::Phase,
+            "volume" => Tag::Volume,
             _ => return None,
         })
     }
@@ -57,6 +66,9 @@ impl Tag {
             Tag::Integrator => "integrator",
             Tag::RFilter => "rfilter",
             Tag::Texture => "texture",
+            Tag::Medium => "medium",
+            Tag::Phase => "phase",
+            Tag::Volume => "volume",
         }
     }
 }
@@ -738,13 +750,6 @@ impl<'a, 'i> Parser<'a, 'i> {
                 format!("<{}> can only occur inside a <transform>", quote(tag)),
             )),
             "scene" => Err(self.err(node, "<scene> cannot be nested")),
-            "medium" | "phase" | "volume" => Err(self.err(
-                node,
-                format!(
-                    "{} is not supported by caustica yet (the subset has no media or volumes; see scenes/README.md)",
-                    describe(node)
-                ),
-            )),
             "include" => self.include(parent, node, depth),
             "path" => self.path(node, depth),
             "alias" => Err(self.err(
@@ -764,7 +769,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                 None => Err(self.err(
                     node,
                     format!(
-                        "unknown element <{}>; expected one of: shape, bsdf, texture, emitter, sensor, film, sampler, rfilter, integrator, ref, default, include, path, integer, float, boolean, string, rgb, spectrum, point, vector, transform",
+                        "unknown element <{}>; expected one of: shape, bsdf, texture, medium, phase, volume, emitter, sensor, film, sampler, rfilter, integrator, ref, default, include, path, integer, float, boolean, string, rgb, spectrum, point, vector, transform",
                         quote(tag)
                     ),
                 )),

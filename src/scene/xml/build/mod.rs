@@ -8,6 +8,7 @@ mod bsdf;
 mod emitter;
 mod film;
 mod integrator;
+mod medium;
 mod rfilter;
 mod sampler;
 mod sensor;
@@ -36,6 +37,15 @@ pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) textures: HashMap<usize, Texture>,
     /// Object index of a `shapegroup` -> its shapes, built once.
     pub(super) groups: HashMap<usize, std::sync::Arc<Vec<shape::GroupMember>>>,
+    /// The scene's participating media, in the order they are built.
+    pub(super) media: Vec<crate::media::Medium>,
+    /// Object index of a `<medium>` -> index in `media`, so a referenced
+    /// medium is built once.
+    pub(super) medium_cache: HashMap<usize, usize>,
+    /// Shape index -> the media it bounds (shapes naming a medium only).
+    pub(super) shape_media: HashMap<usize, crate::media::Boundary>,
+    /// The medium the sensor sits in.
+    pub(super) camera_medium: Option<usize>,
 }
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
@@ -124,6 +134,8 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 Tag::Texture => {
                     self.texture(c)?;
                 }
+                // Built (and so checked) even if nothing refers to it.
+                Tag::Medium | Tag::Phase | Tag::Volume => self.check_unattached(c)?,
                 Tag::Scene => {}
             }
         }
@@ -131,6 +143,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             Some(s) => s,
             None => self.default_sensor(scene.node)?,
         };
+        let camera_medium = self.camera_medium;
         Ok(Scene {
             shapes: std::mem::take(&mut self.shapes),
             bsdfs: std::mem::take(&mut self.bsdfs),
@@ -140,6 +153,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             sampler,
             integrator: integrator.unwrap_or_default(),
             source: None,
+            media: crate::media::SceneMedia {
+                media: std::mem::take(&mut self.media),
+                boundaries: self.boundaries(),
+                camera: camera_medium,
+            },
         })
     }
 }

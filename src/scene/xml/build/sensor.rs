@@ -33,11 +33,24 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         for child in &obj.children {
             let t = match child.kind {
                 ChildKind::Nested(t) => t,
+                ChildKind::Ref(_) if p.objects[p.target(child)?].tag == Tag::Medium => {
+                    p.target(child)?
+                }
                 ChildKind::Ref(_) => {
-                    return Err(self.err(child.node, "<ref> inside a <sensor> is not supported"))
+                    return Err(self.err(
+                        child.node,
+                        "<ref> inside a <sensor> can only name the medium the sensor is in",
+                    ))
                 }
             };
             match p.objects[t].tag {
+                // The medium the sensor sits in (Mitsuba: any name).
+                Tag::Medium if self.camera_medium.is_none() => {
+                    self.camera_medium = Some(self.medium_index(t)?);
+                }
+                Tag::Medium => {
+                    return Err(self.err(child.node, "more than one medium in the sensor"))
+                }
                 Tag::Film if film.is_none() => film = Some(self.make_film(t)?),
                 Tag::Sampler if sampler.is_none() => sampler = Some(self.make_sampler(t)?),
                 Tag::Film | Tag::Sampler => {

@@ -60,6 +60,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             let before = self.emitters.len();
             self.build_shape(t)?;
             let s = self.shapes.pop().expect("build_shape pushed a shape");
+            if self.shape_media.remove(&self.shapes.len()).is_some() {
+                return Err(self.err(
+                    child.node,
+                    "a shape inside a shapegroup cannot bound a medium (interior/exterior media of instanced shapes are not supported)",
+                ));
+            }
             if s.emitter.is_some() || self.emitters.len() != before {
                 return Err(self.err(
                     child.node,
@@ -255,10 +261,40 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         // Nested BSDF / area emitter.
         let mut bsdf = None;
         let mut area: Option<usize> = None;
+        let mut boundary = crate::media::Boundary::default();
+        let mut seen_media = [false; 2];
         for child in &obj.children {
             let t = p.target(child)?;
             let tobj = &p.objects[t];
             match (tobj.tag, &child.kind) {
+                (Tag::Medium, _) => {
+                    let side = match child.name.as_deref() {
+                        Some("interior") => 0,
+                        Some("exterior") => 1,
+                        other => {
+                            return Err(self.err(
+                                child.node,
+                                format!(
+                                    "a medium in shape '{name}' must be named \"interior\" or \"exterior\" (name=\"...\"), found {}",
+                                    other.map_or("no name".to_string(), |n| format!("name \"{n}\""))
+                                ),
+                            ))
+                        }
+                    };
+                    if seen_media[side] {
+                        return Err(self.err(
+                            child.node,
+                            format!("shape '{name}' has more than one {} medium", ["interior", "exterior"][side]),
+                        ));
+                    }
+                    seen_media[side] = true;
+                    let m = Some(self.medium_index(t)?);
+                    if side == 0 {
+                        boundary.interior = m;
+                    } else {
+                        boundary.exterior = m;
+                    }
+                }
                 (Tag::Bsdf, _) => {
                     if bsdf.is_some() {
                         return Err(self.err(child.node, format!("shape '{name}' has more than one bsdf")));
@@ -274,7 +310,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 (tag, ChildKind::Ref(id)) => {
                     return Err(self.err(
                         child.node,
-                        format!("<ref id=\"{id}\"> refers to a <{}>; only bsdfs can be referenced in this subset", tag.name()),
+                        format!("<ref id=\"{id}\"> refers to a <{}>; only bsdfs and media can be referenced from a shape", tag.name()),
                     ))
                 }
                 (tag, _) => {
@@ -434,6 +470,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             flip_normals,
             name,
         });
+        if boundary != crate::media::Boundary::default() {
+            self.shape_media.insert(index, boundary);
+        }
         Ok(())
     }
 }

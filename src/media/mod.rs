@@ -1,0 +1,569 @@
+//! Participating media (Mitsuba 3's `homogeneous` and `heterogeneous`), their
+//! phase functions ([`phase`]) and density grids ([`grid`]).
+//!
+//! ```xml
+//! <medium type="homogeneous" id="fog">
+//!     <rgb name="albedo" value="0.8, 0.8, 0.9"/>   <!-- single-scattering albedo, in [0,1]; default 0.75 -->
+//!     <float name="sigma_t" value="1"/>            <!-- extinction per unit length, >= 0; default 1 -->
+//!     <float name="scale" value="1"/>              <!-- multiplies sigma_t; default 1 -->
+//!     <boolean name="sample_emitters" value="true"/>
+//!     <phase type="hg"> <float name="g" value="0.7"/> </phase>  <!-- default isotropic -->
+//! </medium>
+//! <medium type="heterogeneous" id="smoke">
+//!     <volume type="gridvolume" name="sigma_t"> <string name="filename" value="d.vol"/> </volume>
+//!     <rgb name="albedo" value="0.9"/>              <!-- or a gridvolume -->
+//!     <float name="scale" value="10"/>
+//! </medium>
+//! <shape type="sphere">
+//!     <bsdf type="null"/>                           <!-- a boundary without a surface -->
+//!     <ref name="interior" id="fog"/>               <!-- or a nested <medium name="interior"> -->
+//! </shape>
+//! ```
+//!
+//! A shape says which medium lies on each side of it ([`Boundary`]:
+//! `interior` opposite its front normal, `exterior` on the side of it); a
+//! ray crossing it by transmission enters [`Boundary::target`], and a shape
+//! that names no medium leaves the ray in the one it was in (Mitsuba 3's
+//! `is_medium_transition` / `target_medium`). The sensor may sit in a
+//! medium ([`SceneMedia::camera`]). The estimators that use this are
+//! `volpath`/`volpathmis` (`crate::integrators::volpath`).
+//!
+//! Sampling (Novák et al. 2018, *Monte Carlo methods for volumetric light
+//! transport simulation*, §3-5; pbrt-v4 §14.2): a homogeneous medium draws
+//! the free-flight distance exactly from `sigma_t` of one colour channel;
+//! a heterogeneous one by delta tracking (Woodcock et al. 1965) against the
+//! grid's global majorant `scale * max(sigma_t)`. Transmittance along a
+//! shadow ray is `exp(-sigma_t d)` for a homogeneous medium and ratio
+//! tracking (Novák et al. 2014) for a heterogeneous one. The free-flight
+//! sample returns, per channel, the path throughput factor `f / p_ch` and
+//! the ratio `p_c / p_ch` of every channel's density to the sampling
+//! channel's, so that an estimator can either weight by the sampling
+//! channel alone (Mitsuba 3's `volpath` in RGB) or combine the three
+//! channels' strategies by the balance heuristic, `f / mean_c(p_c)`
+//! (Mitsuba 3's `volpathmis`; pbrt-v4's `r_u`).
+
+pub mod grid;
+pub mod phase;
+
+use std::sync::Arc;
+
+use glam::Vec3;
+
+pub use grid::Grid;
+pub use phase::{Phase, PhaseSample};
+
+/// Most tentative collisions of one delta- or ratio-tracking walk; past it
+/// the walk is cut (counted by the caller as a truncation). Never reached
+/// unless the majorant times the length exceeds about 10^6.
+pub const MAX_TRACKING_STEPS: u32 = 1 << 22;
+
+/// A scalar or gridded coefficient (Mitsuba's `volume` textures).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Volume {
+    /// The same value everywhere (`constvolume`, or a plain value).
+    Constant(Vec3),
+    /// A `gridvolume`.
+    Grid(Arc<Grid>),
+}
+
+impl Volume {
+    /// The value at world point `p`.
+    #[inline]
+    pub fn eval(&self, p: Vec3) -> Vec3 {
+        match self {
+            Volume::Constant(c) => *c,
+            Volume::Grid(g) => g.lookup(p),
+        }
+    }
+
+    /// The largest value of any channel anywhere.
+    pub fn max(&self) -> f32 {
+        match self {
+            Volume::Constant(c) => c.max_element(),
+            Volume::Grid(g) => g.max,
+        }
+    }
+}
+
+/// How a medium's coefficients vary in space.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Density {
+    /// `homogeneous`: constant extinction (already times `scale`) and albedo.
+    Homogeneous {
+        /// Extinction per unit length, per channel.
+        sigma_t: Vec3,
+        /// Single-scattering albedo `sigma_s / sigma_t`.
+        albedo: Vec3,
+    },
+    /// `heterogeneous`: extinction `scale * sigma_t(p)` inside the box of the
+    /// `sigma_t` grid (zero outside), albedo `albedo(p)`.
+    Heterogeneous {
+        /// The extinction grid (its box bounds the medium).
+        sigma_t: Arc<Grid>,
+        /// The albedo (constant or a grid).
+        albedo: Volume,
+        /// Multiplies the grid's values.
+        scale: f32,
+        /// `scale * max(sigma_t)`: the majorant of delta and ratio tracking.
+        majorant: f32,
+    },
+}
+
+/// A participating medium.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Medium {
+    /// The XML `id` (or `type@line`), for messages and reports.
+    pub name: String,
+    /// Coefficients.
+    pub density: Density,
+    /// Phase function.
+    pub phase: Phase,
+    /// Whether estimators sample emitters at scattering points inside it
+    /// (Mitsuba's `sample_emitters`, default true).
+    pub sample_emitters: bool,
+}
+
+/// Extinction and albedo at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coefficients {
+    /// Extinction per unit length.
+    pub sigma_t: Vec3,
+    /// Single-scattering albedo.
+    pub albedo: Vec3,
+}
+
+/// The result of sampling a free-flight distance along a ray segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeFlight {
+    /// Distance to the real (scattering) collision, or `None`: the ray
+    /// reached the end of the segment without one.
+    pub t: Option<f32>,
+    /// Per channel, the segment's contribution to the path throughput over
+    /// the sampling channel's density: at a collision
+    /// `T(t) sigma_s(t) / p_ch`, at the end `T(d) / P_ch`.
+    pub weight: Vec3,
+    /// Per channel, that channel's density of the same decisions over the
+    /// sampling channel's (all ones in a grey medium).
+    pub ratio: Vec3,
+    /// The walk was cut at [`MAX_TRACKING_STEPS`] (weight set to zero).
+    pub truncated: bool,
+}
+
+/// `exp(-s d)` per channel, 1 where `s` is 0 (also for infinite `d`).
+#[inline]
+pub fn tr(s: Vec3, d: f32) -> Vec3 {
+    let e = |s: f32| if s > 0.0 { (-s * d).exp() } else { 1.0 };
+    Vec3::new(e(s.x), e(s.y), e(s.z))
+}
+
+/// Draw an exponential step of rate `mu` from `u` in [0, 1).
+#[inline]
+fn exp_step(mu: f32, u: f32) -> f32 {
+    -(1.0 - u).ln() / mu
+}
+
+impl Medium {
+    /// A homogeneous medium; `sigma_t` is already scaled.
+    pub fn homogeneous(
+        name: impl Into<String>,
+        sigma_t: Vec3,
+        albedo: Vec3,
+        phase: Phase,
+    ) -> Medium {
+        Medium {
+            name: name.into(),
+            density: Density::Homogeneous { sigma_t, albedo },
+            phase,
+            sample_emitters: true,
+        }
+    }
+
+    /// Whether the coefficients are the same everywhere.
+    pub fn is_homogeneous(&self) -> bool {
+        matches!(self.density, Density::Homogeneous { .. })
+    }
+
+    /// Extinction and albedo at world point `p`.
+    #[inline]
+    pub fn coefficients(&self, p: Vec3) -> Coefficients {
+        match &self.density {
+            Density::Homogeneous { sigma_t, albedo } => Coefficients {
+                sigma_t: *sigma_t,
+                albedo: *albedo,
+            },
+            Density::Heterogeneous {
+                sigma_t,
+                albedo,
+                scale,
+                ..
+            } => {
+                let u = sigma_t.to_local.transform_point3(p);
+                let inside = u.cmpge(Vec3::ZERO).all() && u.cmple(Vec3::ONE).all();
+                Coefficients {
+                    sigma_t: if inside {
+                        (sigma_t.lookup_local(u) * *scale).max(Vec3::ZERO)
+                    } else {
+                        Vec3::ZERO
+                    },
+                    albedo: albedo.eval(p).clamp(Vec3::ZERO, Vec3::ONE),
+                }
+            }
+        }
+    }
+
+    /// A bound on the extinction, per channel: `sigma_t` itself for a
+    /// homogeneous medium, the grid's global majorant (the same in every
+    /// channel) for a heterogeneous one.
+    pub fn majorant(&self) -> Vec3 {
+        match &self.density {
+            Density::Homogeneous { sigma_t, .. } => *sigma_t,
+            Density::Heterogeneous { majorant, .. } => Vec3::splat(*majorant),
+        }
+    }
+
+    /// The part `[t0, t1]` of `o + t d`, `t` in `[0, tmax]`, where the
+    /// extinction may be nonzero (all of it for a homogeneous medium, the
+    /// grid's box for a heterogeneous one); `None` if empty.
+    pub fn support(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<(f32, f32)> {
+        match &self.density {
+            Density::Homogeneous { .. } => Some((0.0, tmax)),
+            Density::Heterogeneous { sigma_t, .. } => sigma_t.clip(o, d, tmax),
+        }
+    }
+
+    /// Sample a free-flight distance along `o + t d` (`d` unit), `t` in
+    /// `[0, tmax]` (`tmax` may be infinite), with the densities of colour
+    /// channel `channel` (0, 1 or 2); `rng` gives uniform numbers in
+    /// [0, 1). See [`FreeFlight`] for what is returned.
+    pub fn sample_free_flight(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        tmax: f32,
+        channel: usize,
+        rng: &mut impl FnMut() -> f32,
+    ) -> FreeFlight {
+        match &self.density {
+            Density::Homogeneous { sigma_t, albedo } => {
+                let s = *sigma_t;
+                let sc = s[channel];
+                let u = rng();
+                let t = if sc > 0.0 {
+                    exp_step(sc, u)
+                } else {
+                    f32::INFINITY
+                };
+                if t < tmax {
+                    // Density per channel s_c exp(-s_c t); over the
+                    // sampling channel's, written so nothing underflows.
+                    let e = |s: f32| {
+                        if s > 0.0 {
+                            (s / sc * ((sc - s) * t).exp()).min(f32::MAX)
+                        } else {
+                            0.0
+                        }
+                    };
+                    let ratio = Vec3::new(e(s.x), e(s.y), e(s.z));
+                    FreeFlight {
+                        t: Some(t),
+                        weight: *albedo * ratio,
+                        ratio,
+                        truncated: false,
+                    }
+                } else {
+                    let ratio = escape_ratio(s, sc, tmax);
+                    FreeFlight {
+                        t: None,
+                        weight: ratio,
+                        ratio,
+                        truncated: false,
+                    }
+                }
+            }
+            Density::Heterogeneous { majorant, .. } => {
+                let mut out = FreeFlight {
+                    t: None,
+                    weight: Vec3::ONE,
+                    ratio: Vec3::ONE,
+                    truncated: false,
+                };
+                let mu = *majorant;
+                let Some((t0, t1)) = self.support(o, d, tmax) else {
+                    return out;
+                };
+                if !(mu > 0.0) {
+                    return out;
+                }
+                let mut t = t0;
+                for _ in 0..MAX_TRACKING_STEPS {
+                    t += exp_step(mu, rng());
+                    if !(t < t1) {
+                        return out;
+                    }
+                    let c = self.coefficients(o + d * t);
+                    let st = c.sigma_t.min(Vec3::splat(mu));
+                    let sc = st[channel];
+                    if rng() * mu < sc {
+                        // Real collision: probability sigma_t[ch] / mu.
+                        out.weight *= c.albedo * st / sc;
+                        out.ratio *= st / sc;
+                        out.t = Some(t);
+                        return out;
+                    }
+                    // Null collision: probability (mu - sigma_t[ch]) / mu.
+                    let sn = Vec3::splat(mu) - st;
+                    let snc = mu - sc;
+                    out.weight *= sn / snc;
+                    out.ratio *= sn / snc;
+                }
+                out.weight = Vec3::ZERO;
+                out.truncated = true;
+                out
+            }
+        }
+    }
+
+    /// Transmittance along `o + t d` (`d` unit) for `t` in `[0, dist]`
+    /// (`dist` may be infinite): exact for a homogeneous medium, an
+    /// unbiased ratio-tracking estimate (with Russian roulette once it falls
+    /// under 0.05, pbrt-v4's rule) for a heterogeneous one.
+    pub fn transmittance(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        dist: f32,
+        rng: &mut impl FnMut() -> f32,
+    ) -> Vec3 {
+        match &self.density {
+            Density::Homogeneous { sigma_t, .. } => tr(*sigma_t, dist),
+            Density::Heterogeneous { majorant, .. } => {
+                let mu = *majorant;
+                let Some((t0, t1)) = self.support(o, d, dist) else {
+                    return Vec3::ONE;
+                };
+                if !(mu > 0.0) {
+                    return Vec3::ONE;
+                }
+                let mut tr = Vec3::ONE;
+                let mut t = t0;
+                for _ in 0..MAX_TRACKING_STEPS {
+                    t += exp_step(mu, rng());
+                    if !(t < t1) {
+                        return tr;
+                    }
+                    let st = self.coefficients(o + d * t).sigma_t.min(Vec3::splat(mu));
+                    tr *= Vec3::ONE - st / mu;
+                    let m = tr.max_element();
+                    if m <= 0.0 {
+                        return Vec3::ZERO;
+                    }
+                    if m < 0.05 {
+                        if rng() < 0.75 {
+                            return Vec3::ZERO;
+                        }
+                        tr /= 0.25;
+                    }
+                }
+                Vec3::ZERO
+            }
+        }
+    }
+}
+
+/// `exp(-s_c d) / exp(-s_ch d)` per channel without overflow or NaN.
+#[inline]
+fn escape_ratio(s: Vec3, sc: f32, d: f32) -> Vec3 {
+    if d.is_infinite() {
+        // Only reachable with sc == 0: channels with s_c > 0 carry nothing.
+        return Vec3::select(s.cmpgt(Vec3::ZERO), Vec3::ZERO, Vec3::ONE);
+    }
+    let e = |s: f32| ((sc - s) * d).exp().min(f32::MAX);
+    Vec3::new(e(s.x), e(s.y), e(s.z))
+}
+
+/// The media on the two sides of a shape (indices into
+/// [`SceneMedia::media`]; `None` is vacuum).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Boundary {
+    /// The medium behind the shape's front side (opposite its normal after
+    /// `flip_normals`).
+    pub interior: Option<usize>,
+    /// The medium on its front side.
+    pub exterior: Option<usize>,
+}
+
+impl Boundary {
+    /// Whether crossing the shape changes the medium (Mitsuba's
+    /// `is_medium_transition`: the two sides differ).
+    #[inline]
+    pub fn is_transition(&self) -> bool {
+        self.interior != self.exterior
+    }
+
+    /// The medium a ray leaving the surface along `d` enters: `exterior`
+    /// if `d` points to the front side of normal `n`, else `interior`.
+    #[inline]
+    pub fn target(&self, n: Vec3, d: Vec3) -> Option<usize> {
+        if d.dot(n) > 0.0 {
+            self.exterior
+        } else {
+            self.interior
+        }
+    }
+}
+
+/// All media of a scene and where they are.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneMedia {
+    /// The media, in the order the file defines them.
+    pub media: Vec<Medium>,
+    /// Per shape (by index in `Scene::shapes`), its boundary; shorter than
+    /// the shape list (or empty) where the remaining shapes name no medium.
+    pub boundaries: Vec<Boundary>,
+    /// The medium the sensor sits in.
+    pub camera: Option<usize>,
+}
+
+impl SceneMedia {
+    /// Whether the scene has no medium at all (then no estimator needs any
+    /// of this: the media-free code paths run).
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.media.is_empty()
+    }
+
+    /// The boundary of shape `shape` (vacuum on both sides where it names
+    /// no medium).
+    #[inline]
+    pub fn boundary(&self, shape: usize) -> Boundary {
+        self.boundaries.get(shape).copied().unwrap_or_default()
+    }
+
+    /// The medium a ray is in after leaving shape `shape` along `d` (with
+    /// front normal `n`), having been in `current`: unchanged where the
+    /// shape is no medium transition.
+    #[inline]
+    pub fn after_crossing(
+        &self,
+        shape: usize,
+        n: Vec3,
+        d: Vec3,
+        current: Option<usize>,
+    ) -> Option<usize> {
+        let b = self.boundary(shape);
+        if b.is_transition() {
+            b.target(n, d)
+        } else {
+            current
+        }
+    }
+
+    /// Whether shape `shape` names a medium on either side.
+    #[inline]
+    pub fn has_media(&self, shape: usize) -> bool {
+        let b = self.boundary(shape);
+        b.interior.is_some() || b.exterior.is_some()
+    }
+
+    /// One line per medium for the render log.
+    pub fn describe(&self) -> Vec<String> {
+        self.media
+            .iter()
+            .map(|m| {
+                let kind = match &m.density {
+                    Density::Homogeneous { sigma_t, albedo } => format!(
+                        "homogeneous, sigma_t ({}, {}, {}), albedo ({}, {}, {})",
+                        sigma_t.x, sigma_t.y, sigma_t.z, albedo.x, albedo.y, albedo.z
+                    ),
+                    Density::Heterogeneous {
+                        sigma_t, majorant, ..
+                    } => format!(
+                        "heterogeneous, {}x{}x{} grid, majorant {majorant}",
+                        sigma_t.res[0], sigma_t.res[1], sigma_t.res[2]
+                    ),
+                };
+                let phase = match m.phase {
+                    Phase::Isotropic => "isotropic".to_string(),
+                    Phase::HenyeyGreenstein { g } => format!("hg g={g}"),
+                };
+                format!("medium '{}': {kind}, phase {phase}", m.name)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: u64) -> impl FnMut() -> f32 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32) / (1u64 << 24) as f32
+        }
+    }
+
+    #[test]
+    fn homogeneous_escape_probability_is_the_transmittance() {
+        // Fraction of free flights passing a slab of optical depth 1.5:
+        // exp(-1.5) = 0.2231; 200000 samples give a standard deviation of
+        // 0.00093, so 0.004 is more than 4 sigma.
+        let m = Medium::homogeneous("m", Vec3::splat(0.75), Vec3::ONE, Phase::Isotropic);
+        let mut rng = lcg(1);
+        let n = 200_000;
+        let mut pass = 0;
+        for _ in 0..n {
+            let f = m.sample_free_flight(Vec3::ZERO, Vec3::X, 2.0, 0, &mut rng);
+            if f.t.is_none() {
+                assert_eq!(f.weight, Vec3::ONE);
+                pass += 1;
+            }
+        }
+        let p = pass as f64 / n as f64;
+        assert!((p - (-1.5f64).exp()).abs() < 0.004, "{p}");
+    }
+
+    #[test]
+    fn chromatic_weights_are_unbiased() {
+        // E[weight] over escapes is each channel's transmittance, sampling
+        // with channel 1: (exp(-0.5), exp(-1), exp(-2)) over d = 1. The
+        // weights are bounded by exp(1)=2.72, so 200000 samples give a
+        // standard deviation under 0.006.
+        let s = Vec3::new(0.5, 1.0, 2.0);
+        let m = Medium::homogeneous("m", s, Vec3::ONE, Phase::Isotropic);
+        let mut rng = lcg(7);
+        let n = 200_000;
+        let mut sum = Vec3::ZERO;
+        for _ in 0..n {
+            let f = m.sample_free_flight(Vec3::ZERO, Vec3::X, 1.0, 1, &mut rng);
+            if f.t.is_none() {
+                sum += f.weight;
+            }
+        }
+        let mean = sum / n as f32;
+        let want = tr(s, 1.0);
+        assert!((mean - want).abs().max_element() < 0.02, "{mean} vs {want}");
+    }
+
+    #[test]
+    fn boundary_targets() {
+        let b = Boundary {
+            interior: Some(0),
+            exterior: None,
+        };
+        assert!(b.is_transition());
+        assert_eq!(b.target(Vec3::Z, -Vec3::Z), Some(0));
+        assert_eq!(b.target(Vec3::Z, Vec3::Z), None);
+        let sm = SceneMedia {
+            media: vec![],
+            boundaries: vec![Boundary::default(), b],
+            camera: None,
+        };
+        assert_eq!(sm.after_crossing(0, Vec3::Z, -Vec3::Z, Some(3)), Some(3));
+        assert_eq!(sm.after_crossing(1, Vec3::Z, -Vec3::Z, None), Some(0));
+        assert_eq!(sm.after_crossing(7, Vec3::Z, -Vec3::Z, Some(2)), Some(2));
+    }
+}

@@ -1,0 +1,331 @@
+//! Media (`homogeneous`, `heterogeneous`), their phase functions
+//! (`isotropic`, `hg`) and volumes (`gridvolume`, `constvolume`), built once
+//! per object however often they are referenced; and the media each shape
+//! bounds. The parameters are Mitsuba 3's (see `crate::media`); every value
+//! is checked here, so a bad one is an error at its line, never clamped.
+
+use std::sync::Arc;
+
+use glam::Mat4;
+
+use super::super::super::SceneError;
+use super::super::params::Params;
+use super::super::parse::{describe, position, Tag};
+use super::Builder;
+use crate::media::{Boundary, Density, Grid, Medium, Phase, Volume};
+
+/// The medium types of the subset.
+pub(super) const MEDIUM_TYPES: &str = "homogeneous, heterogeneous";
+
+impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    /// The index in the scene's media of medium object `o`, built once.
+    pub(super) fn medium_index(&mut self, o: usize) -> Result<usize, SceneError> {
+        if let Some(&i) = self.medium_cache.get(&o) {
+            return Ok(i);
+        }
+        let m = self.make_medium(o)?;
+        self.media.push(m);
+        let i = self.media.len() - 1;
+        self.medium_cache.insert(o, i);
+        Ok(i)
+    }
+
+    /// Per shape, the media it bounds (for `SceneMedia::boundaries`).
+    pub(super) fn boundaries(&self) -> Vec<Boundary> {
+        let n = self.shape_media.keys().max().map_or(0, |&k| k + 1);
+        let mut out = vec![Boundary::default(); n];
+        for (&k, &b) in &self.shape_media {
+            out[k] = b;
+        }
+        out
+    }
+
+    fn make_medium(&mut self, o: usize) -> Result<Medium, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let (line, _) = obj.pos;
+        let name = obj
+            .id
+            .clone()
+            .unwrap_or_else(|| format!("{}@{line}", obj.kind));
+        if !["homogeneous", "heterogeneous"].contains(&obj.kind.as_str()) {
+            return Err(self.err(
+                obj.node,
+                format!(
+                    "unsupported medium type '{}'; supported: {MEDIUM_TYPES}",
+                    obj.kind
+                ),
+            ));
+        }
+        let mut pr = Params::new(p, o);
+        let mut used = vec![false; obj.children.len()];
+        let sigma_t = self.volume_param(&mut pr, o, &mut used, "sigma_t", 1.0, None)?;
+        let albedo = self.volume_param(&mut pr, o, &mut used, "albedo", 0.75, Some(1.0))?;
+        let scale = pr.float("scale")?.unwrap_or(1.0);
+        if !(scale >= 0.0 && scale.is_finite()) {
+            return Err(self.err(
+                pr.node("scale"),
+                format!(
+                    "parameter 'scale' of {} must be finite and non-negative, got {scale}",
+                    pr.what()
+                ),
+            ));
+        }
+        let sample_emitters = pr.boolean("sample_emitters", true)?;
+        // Mitsuba 3 parameters with no effect on an RGB render.
+        let _ = pr.boolean("has_spectral_extinction", true)?;
+        pr.finish()?;
+        // Phase function: at most one nested or referenced <phase>.
+        let mut phase = None;
+        for (k, child) in obj.children.iter().enumerate() {
+            if used[k] {
+                continue;
+            }
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            if tobj.tag != Tag::Phase {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "{} cannot contain {}; a medium takes a <phase> and the volumes 'sigma_t' and 'albedo'",
+                        describe(obj.node),
+                        describe(tobj.node)
+                    ),
+                ));
+            }
+            if phase.is_some() {
+                return Err(self.err(
+                    child.node,
+                    format!("medium '{name}' has more than one <phase>"),
+                ));
+            }
+            phase = Some(self.make_phase(t)?);
+        }
+        let phase = phase.unwrap_or(Phase::Isotropic);
+        let density = match (sigma_t, albedo) {
+            (Volume::Constant(s), Volume::Constant(a)) => Density::Homogeneous {
+                sigma_t: s * scale as f32,
+                albedo: a,
+            },
+            (Volume::Grid(g), albedo) if obj.kind == "heterogeneous" => Density::Heterogeneous {
+                majorant: g.max * scale as f32,
+                sigma_t: g,
+                albedo,
+                scale: scale as f32,
+            },
+            (Volume::Grid(_), _) => {
+                return Err(self.err(
+                    obj.node,
+                    format!("medium '{name}': a 'homogeneous' medium takes constant coefficients; use type=\"heterogeneous\" for a gridvolume"),
+                ))
+            }
+            (Volume::Constant(_), Volume::Grid(_)) => {
+                return Err(self.err(
+                    obj.node,
+                    format!("medium '{name}': an albedo grid needs a sigma_t gridvolume too (its box bounds the medium); caustica has no heterogeneous medium with constant sigma_t and a gridded albedo"),
+                ))
+            }
+        };
+        if !density_finite(&density) {
+            return Err(self.err(
+                obj.node,
+                format!("medium '{name}': sigma_t times scale overflows to infinity"),
+            ));
+        }
+        Ok(Medium {
+            name,
+            density,
+            phase,
+            sample_emitters,
+        })
+    }
+
+    /// A coefficient of medium `o`: a value (`<float>`, `<rgb>`,
+    /// `<spectrum>`, checked as [`Params::color`] does) or a nested or
+    /// referenced `<volume name="...">`.
+    fn volume_param(
+        &mut self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        used: &mut [bool],
+        name: &'static str,
+        default: f32,
+        max: Option<f32>,
+    ) -> Result<Volume, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let child = obj
+            .children
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.name.as_deref() == Some(name));
+        let Some((k, child)) = child else {
+            return Ok(Volume::Constant(pr.color(name, default, max)?));
+        };
+        if pr.has(name) {
+            let (l, c) = position(p.doc, pr.node(name));
+            return Err(self.err(
+                child.node,
+                format!("parameter \"{name}\" is specified twice (first at line {l}, col {c})"),
+            ));
+        }
+        pr.known.push(name);
+        let t = p.target(child)?;
+        let tobj = &p.objects[t];
+        if tobj.tag != Tag::Volume {
+            return Err(self.err(
+                child.node,
+                format!(
+                    "parameter '{name}' of {} must be a value or a <volume>, found {}",
+                    pr.what(),
+                    describe(tobj.node)
+                ),
+            ));
+        }
+        used[k] = true;
+        let v = self.make_volume(t, name, max)?;
+        Ok(v)
+    }
+
+    /// `<volume type="gridvolume">` or `"constvolume"`; values must be
+    /// non-negative and at most `max`.
+    fn make_volume(
+        &mut self,
+        t: usize,
+        what: &str,
+        max: Option<f32>,
+    ) -> Result<Volume, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[t];
+        let mut pr = Params::new(p, t);
+        match obj.kind.as_str() {
+            "constvolume" => {
+                let c = pr.color("value", 0.75, max)?;
+                pr.finish()?;
+                self.no_children(t)?;
+                Ok(Volume::Constant(c))
+            }
+            "gridvolume" => {
+                let filename = pr.string("filename")?.ok_or_else(|| {
+                    self.err(
+                        obj.node,
+                        "volume type 'gridvolume' needs <string name=\"filename\" value=\"...\"/>",
+                    )
+                })?;
+                let filename_node = pr.node("filename");
+                let trilinear = match pr.string("filter_type")?.as_deref() {
+                    None | Some("trilinear") => true,
+                    Some("nearest") => false,
+                    Some(s) => {
+                        return Err(self.err(
+                            pr.node("filter_type"),
+                            format!("volume type 'gridvolume': filter_type must be 'trilinear' or 'nearest', got '{s}'"),
+                        ))
+                    }
+                };
+                match pr.string("wrap_mode")?.as_deref() {
+                    None | Some("clamp") => {}
+                    Some(s) => {
+                        return Err(self.err(
+                            pr.node("wrap_mode"),
+                            format!("volume type 'gridvolume': only wrap_mode 'clamp' is supported (a medium is looked up inside its box only), got '{s}'"),
+                        ))
+                    }
+                }
+                let use_grid_bbox = pr.boolean("use_grid_bbox", false)?;
+                // No conversion of stored values happens in RGB mode.
+                let _ = pr.boolean("raw", false)?;
+                let _ = pr.boolean("accel", true)?;
+                let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                let to_world_node = pr.node("to_world");
+                pr.finish()?;
+                self.no_children(t)?;
+                let path = p.resolve(&filename);
+                let mut g = Grid::load(&path).map_err(|e| {
+                    self.err(
+                        filename_node,
+                        format!(
+                            "volume type 'gridvolume': grid file '{}': {e}",
+                            path.display()
+                        ),
+                    )
+                })?;
+                g.trilinear = trilinear;
+                let (lo, hi) = g.min_max();
+                if lo < 0.0 || max.is_some_and(|m| hi > m) {
+                    let range = match max {
+                        Some(m) => format!("[0, {m}]"),
+                        None => "[0, inf)".into(),
+                    };
+                    return Err(self.err(
+                        filename_node,
+                        format!(
+                            "volume '{what}' from '{}': values must lie in {range}, found values from {lo} to {hi}",
+                            path.display()
+                        ),
+                    ));
+                }
+                let unit_to_grid = if use_grid_bbox {
+                    let (bmin, bmax) = g.file_bbox;
+                    Mat4::from_translation(bmin) * Mat4::from_scale(bmax - bmin)
+                } else {
+                    Mat4::IDENTITY
+                };
+                let m = to_world * unit_to_grid;
+                let det = m.determinant();
+                if !(det.is_finite() && det.abs() > 0.0) {
+                    return Err(self.err(
+                        to_world_node,
+                        "volume type 'gridvolume': to_world (with the grid's bbox, if used) must be invertible",
+                    ));
+                }
+                g.to_local = m.inverse();
+                Ok(Volume::Grid(Arc::new(g)))
+            }
+            other => Err(self.err(
+                obj.node,
+                format!("unsupported volume type '{other}'; supported: gridvolume, constvolume"),
+            )),
+        }
+    }
+
+    /// `<phase type="isotropic">` or `"hg"` (with `g`, default 0.8).
+    fn make_phase(&mut self, t: usize) -> Result<Phase, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[t];
+        let mut pr = Params::new(p, t);
+        let phase = match obj.kind.as_str() {
+            "isotropic" => Phase::Isotropic,
+            "hg" => {
+                let g = pr.float("g")?.unwrap_or(0.8);
+                Phase::hg(g).map_err(|e| self.err(pr.node("g"), format!("phase type 'hg': {e}")))?
+            }
+            other => {
+                return Err(self.err(
+                    obj.node,
+                    format!("unsupported phase type '{other}'; supported: isotropic, hg"),
+                ))
+            }
+        };
+        pr.finish()?;
+        self.no_children(t)?;
+        Ok(phase)
+    }
+
+    /// A phase function or volume at the top level of the scene: built (and
+    /// so checked) even if nothing refers to it, as in Mitsuba.
+    pub(super) fn check_unattached(&mut self, o: usize) -> Result<(), SceneError> {
+        match self.p.objects[o].tag {
+            Tag::Phase => self.make_phase(o).map(|_| ()),
+            Tag::Volume => self.make_volume(o, "volume", None).map(|_| ()),
+            _ => self.medium_index(o).map(|_| ()),
+        }
+    }
+}
+
+fn density_finite(d: &Density) -> bool {
+    match d {
+        Density::Homogeneous { sigma_t, .. } => sigma_t.is_finite(),
+        Density::Heterogeneous { majorant, .. } => majorant.is_finite(),
+    }
+}
