@@ -208,7 +208,7 @@ fn create_here(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
         "moment" => Ok(Box::new(moment::Moment::from_spec(spec)?)),
         "aov" => Ok(Box::new(aov::AovIntegrator::from_spec(spec)?)),
         k if volpath::ALIASES.contains(&k) => {
-            Ok(Box::new(volpath::AsPath::from_props(k, &spec.props)?))
+            Ok(Box::new(volpath::VolPath::from_props(k, &spec.props)?))
         }
         "sppm" => Ok(Box::new(sppm::Sppm::from_props(&spec.props)?)),
         other => Err(format!(

@@ -25,9 +25,10 @@ use crate::geometry::Frame;
 use crate::sampling::warp;
 
 /// A phase function.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Phase {
     /// Uniform over the sphere: `1 / (4 pi)`.
+    #[default]
     Isotropic,
     /// Henyey-Greenstein with mean cosine `g`, `-1 < g < 1`.
     HenyeyGreenstein {
@@ -45,12 +46,6 @@ pub struct PhaseSample {
     pub pdf: f32,
     /// `p(wo, wi) / pdf`: 1, since both phase functions are sampled exactly.
     pub weight: f32,
-}
-
-impl Default for Phase {
-    fn default() -> Self {
-        Phase::Isotropic
-    }
 }
 
 /// `(1 - g^2) / (4 pi (1 + g^2 + 2 g c)^(3/2))` with `c = dot(wo, wi)`.

@@ -1,0 +1,173 @@
+//! Mitsuba 3's `volpath` and `volpathmis` (volumetric path tracing), and
+//! `prb`.
+//!
+//! ```xml
+//! <integrator type="volpath">          <!-- or volpathmis, prb -->
+//!     <integer name="max_depth" value="-1"/>   <!-- longest path in segments; -1 unbounded -->
+//!     <integer name="rr_depth" value="5"/>     <!-- Russian roulette from this depth -->
+//!     <boolean name="hide_emitters" value="false"/>
+//! </integrator>
+//! ```
+//!
+//! **Without participating media** (the scene names no `<medium>`) each is
+//! the unidirectional path tracer with next-event estimation and MIS (Veach
+//! 1997, ch. 9), the estimator of [`super::path::Path`]: the render runs
+//! exactly `path`'s code, no media code is on its hot path, and the render
+//! log says so.
+//!
+//! **With media**, `volpath` and `volpathmis` run the volumetric path tracer
+//! of [`tracer`] (Novák et al. 2018, *Monte Carlo methods for volumetric
+//! light transport simulation*; Mitsuba 3's `volpath.cpp`): free-flight
+//! sampling (exact in homogeneous media, delta tracking in heterogeneous
+//! ones), next-event estimation at surface and medium vertices with the
+//! transmittance of the shadow ray through media and `null` boundaries
+//! (exact for homogeneous media, ratio tracking for heterogeneous ones),
+//! MIS by the power heuristic between light sampling and BSDF/phase
+//! sampling, Russian roulette as in `path`. In RGB, as Mitsuba 3's RGB
+//! variants do, each path picks one colour channel uniformly and samples
+//! distances with that channel's coefficients: `volpath` then weights each
+//! channel by `f / p_channel` (Mitsuba 3's `volpath`), `volpathmis`
+//! combines the three channels' sampling strategies by the balance
+//! heuristic, `f / mean_c p_c` (Mitsuba 3's `volpathmis`, which does this
+//! "spectral MIS" over the RGB channels; in a grey medium both are the same
+//! estimator). `volpath` is unbiased where every channel's coefficients are
+//! nonzero wherever another's are; `volpathmis` is unbiased always.
+//!
+//! `prb` is Mitsuba's differentiable surface path tracer; its primal image
+//! is the path tracer's, and it ignores media as Mitsuba's does.
+
+pub mod tracer;
+
+use glam::Vec3;
+
+use super::path::Path;
+use super::{Context, Integrator, Stats};
+use crate::geometry::Ray;
+use crate::sampling::Sampler;
+use crate::scene::Properties;
+
+/// The names this file builds.
+pub const ALIASES: &[&str] = &["volpath", "volpathmis", "prb"];
+
+/// `volpath`, `volpathmis` or `prb`.
+pub struct VolPath {
+    kind: &'static str,
+    inner: Path,
+    /// Combine the channels' distance sampling by the balance heuristic.
+    mis: bool,
+    /// Set by `preprocess`: the scene has media and this integrator renders
+    /// them.
+    volumetric: bool,
+    /// What `preprocess` found, for `report`.
+    media_lines: Vec<String>,
+}
+
+/// The old name of [`VolPath`].
+pub type AsPath = VolPath;
+
+impl VolPath {
+    pub fn from_props(kind: &str, props: &Properties) -> Result<VolPath, String> {
+        let kind = ALIASES
+            .iter()
+            .copied()
+            .find(|k| *k == kind)
+            .ok_or_else(|| format!("'{kind}' is not one of {}", ALIASES.join(", ")))?;
+        let inner =
+            Path::from_props(props).map_err(|e| e.replace("'path'", &format!("'{kind}'")))?;
+        Ok(VolPath {
+            kind,
+            inner,
+            mis: kind == "volpathmis",
+            volumetric: false,
+            media_lines: Vec::new(),
+        })
+    }
+
+    /// Whether `preprocess` chose the volumetric estimator.
+    pub fn is_volumetric(&self) -> bool {
+        self.volumetric
+    }
+}
+
+impl Integrator for VolPath {
+    fn name(&self) -> &'static str {
+        self.kind
+    }
+
+    fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
+        if self.volumetric {
+            tracer::li(&self.inner, self.mis, ctx, ray, sampler, stats)
+        } else {
+            self.inner.li(ctx, ray, sampler, stats)
+        }
+    }
+
+    fn preprocess(
+        &mut self,
+        ctx: &Context,
+        seed: u64,
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let media = &ctx.scene.media;
+        self.volumetric = !media.is_empty() && self.kind != "prb";
+        self.media_lines = media.describe();
+        if media.is_empty() {
+            log.push(format!(
+                "integrator '{}': the scene has no participating media, so it renders as 'path' (the same estimator without media)",
+                self.kind
+            ));
+        } else if !self.volumetric {
+            log.push(format!(
+                "integrator 'prb': the scene has {} participating medium/media, which prb ignores (as Mitsuba 3's does): it renders as 'path'",
+                media.media.len()
+            ));
+        } else {
+            let het = media.media.iter().filter(|m| !m.is_homogeneous()).count();
+            log.push(format!(
+                "integrator '{}': the scene has {} participating medium/media ({} homogeneous, {het} heterogeneous){}: volumetric path tracing (free-flight sampling{}, next-event estimation with {} transmittance, {})",
+                self.kind,
+                media.media.len(),
+                media.media.len() - het,
+                if media.camera.is_some() { ", the sensor inside one" } else { "" },
+                if het > 0 { ", delta tracking in the heterogeneous ones" } else { "" },
+                if het > 0 { "exact and ratio-tracked" } else { "exact" },
+                if self.mis {
+                    "the RGB channels' distance sampling combined by the balance heuristic"
+                } else {
+                    "one RGB channel's distance sampling per path"
+                }
+            ));
+            for l in &self.media_lines {
+                log.push(format!("  {l}"));
+            }
+        }
+        self.inner.preprocess(ctx, seed, log)
+    }
+
+    fn report(&self) -> serde_json::Value {
+        serde_json::json!({
+            "estimator": if self.volumetric { "volumetric path tracing" } else { "path" },
+            "channel_mis": self.volumetric && self.mis,
+            "media": self.media_lines,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Value;
+
+    #[test]
+    fn takes_paths_parameters_and_names_itself() {
+        let mut p = Properties::default();
+        p.values.insert("max_depth".into(), Value::Integer(3));
+        assert_eq!(
+            VolPath::from_props("volpath", &p).unwrap().name(),
+            "volpath"
+        );
+        p.values.insert("sigma".into(), Value::Float(1.0));
+        let e = VolPath::from_props("prb", &p).err().unwrap();
+        assert!(e.contains("'prb'") && e.contains("sigma"), "{e}");
+    }
+}

@@ -1,0 +1,364 @@
+//! The volumetric path tracer behind `volpath` and `volpathmis` on scenes
+//! with participating media (see the parent module for the method).
+//!
+//! Per camera ray: a colour channel is chosen uniformly (one number); then,
+//! at every segment, the ray's current medium (the sensor's at first,
+//! changed where a transmitted ray crosses a shape that bounds media,
+//! [`crate::media::SceneMedia::after_crossing`]) samples a free flight up
+//! to the closest surface. A real collision is a medium vertex: light
+//! sampling (phase function x transmittance of the shadow ray, MIS against
+//! phase sampling), then phase sampling. Otherwise the surface is a
+//! `null` boundary (crossed: the medium changes, the depth does not) or an
+//! ordinary surface (emission with MIS, light sampling with the shadow
+//! ray's transmittance, BSDF sampling). Throughput is kept as `beta = f /
+//! p_ch` and, for `volpathmis`, `r = p_c / p_ch` per channel, a
+//! contribution being `beta L / mean(r)` (pbrt-v4's `r_u`).
+
+use glam::{Vec2, Vec3};
+
+use super::super::path::{emission_weight, power_heuristic, Path, Prev, Q_MAX, SAFETY_DEPTH};
+use super::super::{Context, Stats};
+use crate::accel::passthrough::MAX_CROSSINGS;
+use crate::geometry::{Frame, Ray, SurfacePoint};
+use crate::sampling::Sampler;
+use crate::scene::bsdf;
+use crate::scene::light::{area_emission, NoSample};
+use crate::scene::shape::{surface_interaction, Interaction};
+use crate::scene::{Bsdf, Emitter};
+
+/// An [`Interaction`] at a point inside a medium, for light sampling (which
+/// reads only the position; the normal only orients the tiny offset of the
+/// shadow ray's origin, which has no surface to clear).
+fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
+    Interaction {
+        point: SurfacePoint {
+            p,
+            p_error: Vec3::ZERO,
+            n: wo,
+        },
+        shading: Frame::from_normal(wo),
+        uv: Vec2::ZERO,
+        wo,
+        shape: usize::MAX,
+    }
+}
+
+/// `beta / mean(r)` for `volpathmis`, `beta` for `volpath`.
+#[inline]
+fn weighted(beta: Vec3, r: Vec3, mis: bool) -> Vec3 {
+    if mis {
+        let m = (r.x + r.y + r.z) / 3.0;
+        if m > 0.0 {
+            beta / m
+        } else {
+            Vec3::ZERO
+        }
+    } else {
+        beta
+    }
+}
+
+/// Transmittance along shadow ray `shadow` (as [`crate::scene::light::Lights::sample`]
+/// makes it) starting in `medium`, through the `null` boundaries on its way
+/// (each changes the medium); zero if an ordinary surface blocks it.
+pub(crate) fn shadow_transmittance(
+    ctx: &Context,
+    shadow: &Ray,
+    medium: Option<usize>,
+    sampler: &mut Sampler,
+    stats: &mut Stats,
+) -> Vec3 {
+    let scene = ctx.scene;
+    let len = shadow.d.length();
+    if !(len > 0.0 && len.is_finite()) {
+        return Vec3::ZERO;
+    }
+    let dir = shadow.d / len;
+    let total = shadow.tmax * len;
+    let end = shadow.o + shadow.d * shadow.tmax;
+    let mut o = shadow.o;
+    let mut remaining = total;
+    let mut med = medium;
+    let mut tr = Vec3::ONE;
+    for _ in 0..=MAX_CROSSINGS {
+        let ray = Ray {
+            o,
+            d: dir,
+            tmin: 0.0,
+            tmax: remaining,
+        };
+        let hit = ctx.accel.intersect(&ray);
+        let seg = hit.map_or(remaining, |h| h.t);
+        if let Some(m) = med {
+            let mut rng = || sampler.next_1d();
+            tr *= scene.media.media[m].transmittance(o, dir, seg, &mut rng);
+            if tr == Vec3::ZERO {
+                return tr;
+            }
+        }
+        let Some(h) = hit else {
+            return tr;
+        };
+        let si = h.geom_id as usize;
+        let shape = &scene.shapes[si];
+        if !matches!(scene.bsdfs[shape.bsdf], Bsdf::Null(_)) {
+            return Vec3::ZERO;
+        }
+        stats.shadow_rays += 1;
+        let it = surface_interaction(shape, si, &ray, &h);
+        med = scene.media.after_crossing(si, it.point.n, dir, med);
+        o = it.point.spawn_ray(dir).o;
+        remaining = if total.is_finite() {
+            (end - o).dot(dir)
+        } else {
+            f32::INFINITY
+        };
+        if !(remaining > 0.0) {
+            return tr;
+        }
+    }
+    Vec3::ZERO
+}
+
+/// One sample of the radiance along camera ray `ray`.
+pub(crate) fn li(
+    params: &Path,
+    mis: bool,
+    ctx: &Context,
+    ray: &Ray,
+    sampler: &mut Sampler,
+    stats: &mut Stats,
+) -> Vec3 {
+    let scene = ctx.scene;
+    let media = &scene.media;
+    let channel = ((sampler.next_1d() * 3.0) as usize).min(2);
+    let mut medium = media.camera;
+    let mut l = Vec3::ZERO;
+    let mut beta = Vec3::ONE;
+    let mut r = Vec3::ONE;
+    let mut eta_scale = 1.0f32;
+    let len = ray.d.length();
+    if !(len > 0.0 && len.is_finite()) {
+        return Vec3::ZERO;
+    }
+    let mut ray = Ray {
+        o: ray.o,
+        d: ray.d / len,
+        tmin: ray.tmin * len,
+        tmax: ray.tmax * len,
+    };
+    let mut prev: Option<Prev> = None;
+    let mut depth = 0u32;
+    let mut crossings = 0usize;
+    loop {
+        stats.rays += 1;
+        let hit = ctx.accel.intersect(&ray);
+        if let Some(m) = medium {
+            let med = &media.media[m];
+            let t_end = hit.map_or(f32::INFINITY, |h| h.t);
+            let mut rng = || sampler.next_1d();
+            let ff = med.sample_free_flight(ray.o, ray.d, t_end, channel, &mut rng);
+            if ff.truncated {
+                stats.truncated += 1;
+            }
+            beta *= ff.weight;
+            r *= ff.ratio;
+            if !beta.is_finite() {
+                stats.guarded += 1;
+                break;
+            }
+            if beta == Vec3::ZERO {
+                break;
+            }
+            if let Some(t) = ff.t {
+                // A scattering vertex inside the medium.
+                if depth + 1 >= params.max_depth {
+                    break;
+                }
+                if depth >= SAFETY_DEPTH {
+                    stats.truncated += 1;
+                    break;
+                }
+                let p = ray.o + ray.d * t;
+                let wo = -ray.d;
+                let u_choice = sampler.next_1d();
+                let u = sampler.next_2d();
+                let u_extra = sampler.next_1d();
+                if med.sample_emitters {
+                    let it = medium_point(p, wo);
+                    match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
+                        Ok(ls) => {
+                            let ph = med.phase.eval(wo, ls.wi);
+                            if ph > 0.0 {
+                                stats.shadow_rays += 1;
+                                let tr =
+                                    shadow_transmittance(ctx, &ls.shadow, medium, sampler, stats);
+                                if tr != Vec3::ZERO {
+                                    let w = if ls.delta {
+                                        1.0
+                                    } else {
+                                        power_heuristic(ls.pdf, med.phase.pdf(wo, ls.wi))
+                                    };
+                                    l += weighted(beta, r, mis) * tr * ls.weight * (ph * w);
+                                }
+                            }
+                        }
+                        Err(NoSample::Guarded) => stats.guarded += 1,
+                        Err(NoSample::Dark) => {}
+                    }
+                }
+                let ps = med.phase.sample(wo, sampler.next_2d());
+                if !(ps.pdf > 0.0) {
+                    stats.guarded += 1;
+                    break;
+                }
+                beta *= ps.weight;
+                prev = Some(Prev {
+                    point: SurfacePoint {
+                        p,
+                        p_error: Vec3::ZERO,
+                        n: ps.wi,
+                    },
+                    pdf: ps.pdf,
+                    // Without light sampling here, emission found by the
+                    // phase-sampled ray has no competing strategy.
+                    delta: !med.sample_emitters,
+                });
+                ray = Ray::new(p, ps.wi);
+                depth += 1;
+                if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+                    break;
+                }
+                continue;
+            }
+        }
+        let Some(hit) = hit else {
+            if ctx.lights.has_environment() && !(depth == 0 && params.hide_emitters) {
+                let le = ctx.lights.env_radiance(scene, ray.d);
+                let w = emission_weight(prev.as_ref(), |_| ctx.lights.pdf_env(scene, ray.d));
+                l += weighted(beta, r, mis) * le * w;
+            }
+            break;
+        };
+        let si = hit.geom_id as usize;
+        let shape = &scene.shapes[si];
+        let it = surface_interaction(shape, si, &ray, &hit);
+        let b = &scene.bsdfs[shape.bsdf];
+        if matches!(b, Bsdf::Null(_)) {
+            // A medium boundary without a surface: step through it.
+            crossings += 1;
+            if crossings > MAX_CROSSINGS {
+                stats.truncated += 1;
+                break;
+            }
+            medium = media.after_crossing(si, it.point.n, ray.d, medium);
+            ray = Ray::new(it.point.spawn_ray(ray.d).o, ray.d);
+            continue;
+        }
+        if let Some(e) = shape.emitter {
+            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+                if !(depth == 0 && params.hide_emitters) {
+                    let le = area_emission(*radiance, &it.point, it.wo);
+                    if le != Vec3::ZERO {
+                        let w = emission_weight(prev.as_ref(), |p| {
+                            ctx.lights.pdf_area(scene, e, &p.point, &it.point)
+                        });
+                        l += weighted(beta, r, mis) * le * w;
+                    }
+                }
+            }
+        }
+        if depth + 1 >= params.max_depth {
+            break;
+        }
+        if depth >= SAFETY_DEPTH {
+            stats.truncated += 1;
+            break;
+        }
+        let u_choice = sampler.next_1d();
+        let u = sampler.next_2d();
+        let u_extra = sampler.next_1d();
+        if bsdf::has_smooth(b) {
+            match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
+                Ok(ls) => {
+                    let f = bsdf::eval(b, &it, ls.wi);
+                    if f != Vec3::ZERO {
+                        stats.shadow_rays += 1;
+                        let start = media.after_crossing(si, it.point.n, ls.wi, medium);
+                        let start = if ls.wi.dot(it.point.n) * it.wo.dot(it.point.n) < 0.0 {
+                            start
+                        } else {
+                            medium
+                        };
+                        let tr = shadow_transmittance(ctx, &ls.shadow, start, sampler, stats);
+                        if tr != Vec3::ZERO {
+                            let w = if ls.delta {
+                                1.0
+                            } else {
+                                power_heuristic(ls.pdf, bsdf::pdf(b, &it, ls.wi))
+                            };
+                            l += weighted(beta, r, mis) * f * ls.weight * tr * w;
+                        }
+                    }
+                }
+                Err(NoSample::Guarded) => stats.guarded += 1,
+                Err(NoSample::Dark) => {}
+            }
+        }
+        let u_lobe = sampler.next_1d();
+        let u = sampler.next_2d();
+        let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
+            break;
+        };
+        if !(bs.pdf > 0.0) || !bs.weight.is_finite() {
+            stats.guarded += 1;
+            break;
+        }
+        beta *= bs.weight;
+        if bs.eta != 1.0 {
+            eta_scale *= bs.eta * bs.eta;
+        }
+        prev = Some(Prev {
+            point: it.point,
+            pdf: bs.pdf,
+            delta: bs.delta,
+        });
+        // A transmitted ray enters the medium on the other side.
+        if bs.wi.dot(it.point.n) * it.wo.dot(it.point.n) < 0.0 {
+            medium = media.after_crossing(si, it.point.n, bs.wi, medium);
+        }
+        ray = it.point.spawn_ray(bs.wi.normalize());
+        depth += 1;
+        if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+            break;
+        }
+    }
+    l
+}
+
+/// Russian roulette as `path` plays it (one number per vertex, survival
+/// `min(max(beta) eta^2, Q_MAX)` from `rr_depth` on); false ends the path.
+#[inline]
+fn roulette(
+    params: &Path,
+    beta: &mut Vec3,
+    r: Vec3,
+    mis: bool,
+    eta_scale: f32,
+    depth: u32,
+    sampler: &mut Sampler,
+) -> bool {
+    let u_rr = sampler.next_1d();
+    let m = weighted(*beta, r, mis).max_element();
+    if !(m > 0.0) {
+        return false;
+    }
+    if depth >= params.rr_depth {
+        let q = (m * eta_scale).min(Q_MAX);
+        if u_rr >= q {
+            return false;
+        }
+        *beta /= q;
+    }
+    true
+}
