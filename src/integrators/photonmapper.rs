@@ -59,6 +59,13 @@
 //! receives caustics but does not make them), no global map where no
 //! non-specular surface can receive indirect light, no photon pass without
 //! emitters; the log and the report say which and why.
+//!
+//! **Participating media** ([`volume`]): on a scene with a `<medium>`, a
+//! third map, the volume photon map (Jensen and Christensen 1998), read by
+//! ray marching camera rays through the media; parameters `volume_photons`
+//! (default 200000), `volume_lookup` (default 50), `volume_radius` (default
+//! from the photon density) and `volume_step` (default the volume radius).
+//! A scene without media builds no volume map and runs none of that code.
 
 use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
@@ -79,6 +86,9 @@ use crate::sampling::Sampler;
 use crate::scene::light::area_emission;
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::{bsdf, Emitter, Geometry, Properties, Scene};
+
+pub mod volume;
+pub use volume::plan_volume;
 
 /// Whether a map is built, and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -245,6 +255,14 @@ pub struct PhotonMapper {
     pub max_depth: u32,
     pub targeting: bool,
     pub component: Component,
+    /// Photons stored in the volume map (scenes with media only).
+    pub volume_photons: usize,
+    pub volume_lookup: usize,
+    /// `None`: derived from the volume photon density.
+    pub volume_radius: Option<f32>,
+    /// `None`: the volume radius.
+    pub volume_step: Option<f32>,
+    volume: volume::VolumeState,
     global: BuiltMap,
     caustic: BuiltMap,
     plans: Option<(MapPlan, MapPlan)>,
@@ -307,6 +325,10 @@ impl PhotonMapper {
                 "max_depth",
                 "targeting",
                 "component",
+                "volume_photons",
+                "volume_lookup",
+                "volume_radius",
+                "volume_step",
             ],
         )?;
         let count = |name: &str, d: i64, lo: i64, hi: i64| -> Result<i64, String> {
@@ -379,6 +401,11 @@ impl PhotonMapper {
                     ))
                 }
             },
+            volume_photons: count("volume_photons", 200_000, 0, 1 << 28)? as usize,
+            volume_lookup: count("volume_lookup", 50, 1, 100_000)? as usize,
+            volume_radius: radius("volume_radius")?,
+            volume_step: radius("volume_step")?,
+            volume: Default::default(),
             global: BuiltMap::default(),
             caustic: BuiltMap::default(),
             plans: None,
@@ -654,7 +681,10 @@ impl PhotonMapper {
 
     /// Run `f` with this thread's photon query buffer.
     pub(crate) fn with_nearest<R>(&self, f: impl FnOnce(&mut Nearest) -> R) -> R {
-        let k = self.global_lookup.max(self.caustic_lookup);
+        let k = self
+            .global_lookup
+            .max(self.caustic_lookup)
+            .max(self.volume_lookup);
         NEAREST.with(|cell| {
             let mut slot = cell.borrow_mut();
             if slot.is_none() {
@@ -689,6 +719,14 @@ impl Integrator for PhotonMapper {
         crate::memory::Need::new()
             .add("global", count(gp.build, self.global_photons), per)
             .add("caustic", count(cp.build, self.caustic_photons), per)
+            .add(
+                "volume",
+                count(
+                    plan_volume(ctx.scene, self.volume_photons).build,
+                    self.volume_photons,
+                ),
+                per,
+            )
             .check(
                 "the photon maps",
                 "lower global_photons or caustic_photons (-P global_photons=...)",
@@ -748,6 +786,12 @@ impl Integrator for PhotonMapper {
             .0;
             crate::cancel::check()?;
         }
+        // Media: the volume map (nothing at all on scenes without media).
+        let vol_deadline = self.deadline.map(|d| {
+            let now = Instant::now();
+            now + d.saturating_duration_since(now).mul_f64(PHOTON_SHARE)
+        });
+        self.build_volume(ctx, seed, vol_deadline, log)?;
         if let Some(l) = left {
             for (name, given, m) in [
                 ("global", self.given.global_photons, &self.global),
@@ -854,6 +898,9 @@ impl Integrator for PhotonMapper {
     }
 
     fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
+        if !ctx.scene.media.is_empty() {
+            return self.with_nearest(|buf| self.li_media(ctx, ray, sampler, stats, buf));
+        }
         self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
     }
 
@@ -882,6 +929,13 @@ impl PhotonMapper {
         w.bool(self.radiance.is_some());
         if let Some(rm) = &self.radiance {
             rm.write(w);
+        }
+        w.bool(self.volume.map.is_some());
+        w.u64(self.volume.emitted);
+        w.bool(self.volume.capped);
+        w.f64(self.volume.millis);
+        if let Some(map) = &self.volume.map {
+            map.write(w);
         }
     }
 
@@ -927,6 +981,21 @@ impl PhotonMapper {
         } else {
             None
         };
+        let vp = plan_volume(ctx.scene, self.volume_photons);
+        let present = r.bool()?;
+        self.volume = volume::VolumeState {
+            emitted: r.u64()?,
+            capped: r.bool()?,
+            millis: r.f64()?,
+            ..Default::default()
+        };
+        if present {
+            self.volume.map = Some(PhotonMap::read(r)?);
+        }
+        if present != vp.build {
+            return Err("the saved volume map does not match what this scene builds".into());
+        }
+        self.finish_volume(ctx, vp, log);
         self.log_maps(&gp, &cp, log);
         self.plans = Some((gp, cp));
         Ok(())
@@ -997,7 +1066,23 @@ impl PhotonMapper {
         };
         json!({
             "integrator": "photonmapper",
-            "maps": { "global": one(&gp, &self.global), "caustic": one(&cp, &self.caustic) },
+            "maps": {
+                "global": one(&gp, &self.global),
+                "caustic": one(&cp, &self.caustic),
+                "volume": json!({
+                    "built": self.volume.map.is_some(),
+                    "photons": self.volume.map.as_ref().map_or(0, |m| m.len()),
+                    "bytes": self.volume.map.as_ref().map_or(0, |m| m.bytes()),
+                    "emitted": self.volume.emitted,
+                    "capped": self.volume.capped,
+                    "millis": self.volume.millis,
+                    "reason": self.volume.plan.as_ref().map_or("preprocess not run", |p| p.reason.as_str()),
+                    "radius": self.volume.radius,
+                    "radius_source": self.volume.radius_source,
+                    "step": self.volume.step,
+                    "lookup": self.volume_lookup,
+                }),
+            },
             "global_radius": self.radius,
             "caustic_radius": self.caustic_r,
             "radius_source": [self.radius_source.0, self.radius_source.1],

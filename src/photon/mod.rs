@@ -5,6 +5,7 @@
 
 pub mod estimate;
 pub mod kdtree;
+pub mod media_trace;
 // `photon::photon` holds the seed's `struct photon`; the name is the literature's.
 #[allow(clippy::module_inception)]
 pub mod photon;

@@ -38,6 +38,9 @@ use crate::scene::{Emitter, Geometry, Scene, Spectrum};
 pub enum MapKind {
     Global,
     Caustic,
+    /// Scattering events inside participating media
+    /// ([`super::media_trace`]).
+    Volume,
 }
 
 /// A stored photon before packing: world position, power (not yet divided
@@ -91,7 +94,7 @@ pub const MAX_EMITTED_PER_TARGET: u64 = 256;
 
 /// Whether a BSDF sample came from a specular or glossy lobe (the S of the
 /// L S+ D caustic paths).
-fn is_specular(lobe: Lobe, delta: bool) -> bool {
+pub(crate) fn is_specular(lobe: Lobe, delta: bool) -> bool {
     delta || matches!(lobe, Lobe::GlossyReflection | Lobe::GlossyTransmission)
 }
 
@@ -280,6 +283,11 @@ pub fn trace_one<S: PhotonSink>(
             }
         }
     }
+    if !scene.media.is_empty() {
+        // Media: free flights, scattering and null boundaries.
+        super::media_trace::trace_in_media(ctx, opts, e, &mut s, out);
+        return true;
+    }
     let mut power = e.power;
     let mut ray = e.ray;
     let mut specular_only = true;
@@ -296,6 +304,7 @@ pub fn trace_one<S: PhotonSink>(
             let store = match opts.kind {
                 MapKind::Global => true,
                 MapKind::Caustic => specular_only && bounce > 1,
+                MapKind::Volume => false,
             };
             if store {
                 let n = if d.dot(it.point.n) <= 0.0 {

@@ -45,6 +45,7 @@
 use glam::Vec3;
 
 use super::kdtree::{Nearest, PhotonMap};
+use crate::media::Phase;
 use crate::scene::Spectrum;
 
 /// Parameters of the volume estimate.
@@ -56,27 +57,70 @@ pub struct VolumeParams {
     pub max_dist2: f32,
 }
 
+/// User flag bit of a volume photon stored at its first interaction, having
+/// come straight from an emitter (single scattering, which camera rays
+/// compute by next-event estimation and so skip in the estimate).
+pub const FLAG_DIRECT: u16 = 1 << 2;
+
+/// Which photons of the volume map an estimate counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scattering {
+    /// All of them (single scattering included): where no next-event
+    /// estimate covers single scattering (gather rays).
+    All,
+    /// Multiple scattering and volume caustics only: photons without
+    /// [`FLAG_DIRECT`] (camera rays, which add single scattering by
+    /// next-event estimation).
+    Indirect,
+}
+
+/// Pack traced volume photons (powers already divided by the number
+/// emitted) into a map, marking single-scattering ones with
+/// [`FLAG_DIRECT`].
+pub fn build_map(raw: &[super::trace::RawPhoton]) -> PhotonMap {
+    PhotonMap::build(
+        raw.iter()
+            .map(|p| {
+                let mut ph = super::photon::Photon::new(p.position, p.power, p.direction);
+                if p.bounce == 1 {
+                    ph.set_flags(FLAG_DIRECT);
+                }
+                ph
+            })
+            .collect(),
+    )
+}
+
 /// The volume radiance estimate at `x` toward the viewer direction `wo`
 /// (unit, pointing *away* from `x` toward the viewer): `sum f dPhi /
 /// ((4/3) pi r^3)`, the in-scattered radiance per unit length
-/// `sigma_s L_i(x, wo)` (see the module docs). `phase(wi, wo)` is the phase
-/// function's value for light arriving from `wi` (unit, pointing from `x`
-/// toward where the light came from) and leaving toward `wo`, as Mitsuba
-/// and pbrt orient it; for isotropic scattering it is `1 / (4 pi)`. `r` is
-/// the distance to the farthest of the `k` photons, or the search radius if
-/// fewer were found. Zero without photons.
+/// `sigma_s L_i(x, wo)` (see the module docs), with `f = phase.eval(wo,
+/// wi)` for the photon's arrival direction `wi` (toward where it came from;
+/// the media module's convention). `r` is the distance to the farthest of
+/// the `k` photons counted, or the search radius if fewer were found. Zero
+/// without photons.
 pub fn volume_estimate(
     map: &PhotonMap,
     x: Vec3,
     wo: Vec3,
-    phase: impl Fn(Vec3, Vec3) -> f32,
+    phase: &Phase,
+    which: Scattering,
     params: &VolumeParams,
     buf: &mut Nearest,
 ) -> Spectrum {
     if map.is_empty() || params.k == 0 {
         return Vec3::ZERO;
     }
-    map.k_nearest(x, params.k, params.max_dist2, buf);
+    match which {
+        Scattering::All => map.k_nearest(x, params.k, params.max_dist2, buf),
+        Scattering::Indirect => map.k_nearest_filtered(
+            x,
+            params.k,
+            params.max_dist2,
+            |ph| ph.flags() & FLAG_DIRECT == 0,
+            buf,
+        ),
+    }
     if buf.is_empty() {
         return Vec3::ZERO;
     }
@@ -89,7 +133,7 @@ pub fn volume_estimate(
     let mut sum = [0.0f64; 3];
     for (i, _) in buf.iter() {
         let ph = map.photon(i);
-        let f = phase(-ph.direction(), wo);
+        let f = phase.eval(wo, -ph.direction());
         if !(f > 0.0) {
             continue;
         }
@@ -104,22 +148,6 @@ pub fn volume_estimate(
         (sum[1] / vol) as f32,
         (sum[2] / vol) as f32,
     )
-}
-
-/// The isotropic phase function, `1 / (4 pi)`, as a closure for
-/// [`volume_estimate`].
-pub fn isotropic(_wi: Vec3, _wo: Vec3) -> f32 {
-    std::f32::consts::FRAC_1_PI * 0.25
-}
-
-/// Henyey-Greenstein with asymmetry `g`, oriented as [`volume_estimate`]
-/// wants (`wi` toward the light, `wo` toward the viewer): forward
-/// scattering (`g > 0`) favours `wo = -wi`, so the cosine in the formula is
-/// `-wi . wo` (pbrt-v4's and Mitsuba 3's convention).
-pub fn henyey_greenstein(g: f32, wi: Vec3, wo: Vec3) -> f32 {
-    let cos = -wi.dot(wo);
-    let denom = 1.0 + g * g - 2.0 * g * cos;
-    std::f32::consts::FRAC_1_PI * 0.25 * (1.0 - g * g) / (denom * denom.max(0.0).sqrt())
 }
 
 /// A search radius set by the volume photon density: twice the median
@@ -153,6 +181,8 @@ pub fn density_radius(map: &PhotonMap, k: usize) -> Option<(f32, f32)> {
 mod tests {
     use super::*;
     use crate::photon::photon::Photon;
+
+    const ISO: Phase = Phase::Isotropic;
 
     /// A small deterministic generator (SplitMix64) for the tests' photon
     /// clouds.
@@ -222,7 +252,8 @@ mod tests {
                         0.25 + 0.1 * j as f32,
                         0.25 + 0.1 * l as f32,
                     );
-                    let e = volume_estimate(&map, x, Vec3::Z, isotropic, &params, &mut buf);
+                    let e =
+                        volume_estimate(&map, x, Vec3::Z, &ISO, Scattering::All, &params, &mut buf);
                     assert!((e.x - e.y).abs() < 1e-6 * e.x && (e.x - e.z).abs() < 1e-6 * e.x);
                     v.push(e.x as f64);
                 }
@@ -269,11 +300,11 @@ mod tests {
             max_dist2: f32::INFINITY,
         };
         let mut buf = Nearest::new(k);
-        let g = 0.6;
-        let hg = |wi: Vec3, wo: Vec3| henyey_greenstein(g, wi, wo);
+        let g = 0.6f32;
+        let hg = Phase::hg(g as f64).unwrap();
         let x = Vec3::splat(0.5);
-        let fwd = volume_estimate(&map, x, Vec3::X, hg, &params, &mut buf).x;
-        let back = volume_estimate(&map, x, -Vec3::X, hg, &params, &mut buf).x;
+        let fwd = volume_estimate(&map, x, Vec3::X, &hg, Scattering::All, &params, &mut buf).x;
+        let back = volume_estimate(&map, x, -Vec3::X, &hg, Scattering::All, &params, &mut buf).x;
         let ratio = fwd / back;
         let exact = ((1.0 + g) / (1.0 - g)).powi(3);
         assert!(
@@ -282,27 +313,9 @@ mod tests {
         );
         // And the forward value itself, against the isotropic estimate of
         // the same photons times HG / (1/4pi).
-        let iso = volume_estimate(&map, x, Vec3::X, isotropic, &params, &mut buf).x;
-        let want = iso * henyey_greenstein(g, -Vec3::X, Vec3::X) * 4.0 * std::f32::consts::PI;
+        let iso = volume_estimate(&map, x, Vec3::X, &ISO, Scattering::All, &params, &mut buf).x;
+        let want = iso * hg.eval(Vec3::X, -Vec3::X) * 4.0 * std::f32::consts::PI;
         assert!((fwd / want - 1.0).abs() < 0.02, "{fwd} vs {want}");
-    }
-
-    /// HG integrates to 1 over the sphere and is 1/(4 pi) at g = 0.
-    #[test]
-    fn henyey_greenstein_is_normalised() {
-        for g in [-0.9f32, -0.3, 0.0, 0.5, 0.95] {
-            let n = 200_000;
-            let mut s = 0.0f64;
-            for i in 0..n {
-                // Midpoint rule in cos theta (the integrand depends on it
-                // alone): 2 pi int_{-1}^{1} HG d cos.
-                let c = -1.0 + 2.0 * (i as f32 + 0.5) / n as f32;
-                let wo = Vec3::new((1.0 - c * c).sqrt(), 0.0, c);
-                s += henyey_greenstein(g, -Vec3::Z, wo) as f64 * 2.0 / n as f64;
-            }
-            s *= 2.0 * std::f64::consts::PI;
-            assert!((s - 1.0).abs() < 1e-3, "g {g}: {s}");
-        }
     }
 
     /// Consistency: with k growing as sqrt(N) (the radius shrinking as
@@ -342,10 +355,11 @@ mod tests {
             for i in 0..9 {
                 for j in 0..3 {
                     let x = Vec3::new(0.1 + 0.1 * i as f32, 0.3 + 0.2 * j as f32, 0.5);
-                    let e = volume_estimate(&map, x, Vec3::Z, isotropic, &params, &mut buf).x
-                        as f64
-                        * 4.0
-                        * std::f64::consts::PI;
+                    let e =
+                        volume_estimate(&map, x, Vec3::Z, &ISO, Scattering::All, &params, &mut buf)
+                            .x as f64
+                            * 4.0
+                            * std::f64::consts::PI;
                     let d = e - rho(x) as f64;
                     mse += d * d;
                     m += 1;
@@ -357,6 +371,59 @@ mod tests {
         }
     }
 
+    /// Single-scattering photons (bounce 1) are flagged by [`build_map`] and
+    /// skipped by the `Indirect` estimate: with every other photon direct,
+    /// the indirect estimate is half the full one (to the two estimates'
+    /// independent k-NN noise: at k = 200, 1/sqrt(198) = 7% each, so the
+    /// mean of the ratio over 27 separated points is within 3%).
+    #[test]
+    fn indirect_estimate_skips_single_scattering() {
+        let n = 400_000;
+        let mut rng = Rng(5);
+        let raw: Vec<super::super::trace::RawPhoton> = (0..n)
+            .map(|i| super::super::trace::RawPhoton {
+                position: rng.v3(),
+                power: Vec3::splat(1.0 / n as f32),
+                direction: rng.dir(),
+                bounce: 1 + (i % 2) as u32,
+                normal: Vec3::ZERO,
+            })
+            .collect();
+        let map = build_map(&raw);
+        assert_eq!(
+            map.photons()
+                .iter()
+                .filter(|p| p.flags() & FLAG_DIRECT != 0)
+                .count(),
+            n / 2
+        );
+        let params = VolumeParams {
+            k: 200,
+            max_dist2: f32::INFINITY,
+        };
+        let mut buf = Nearest::new(200);
+        let mut r = 0.0;
+        for i in 0..27 {
+            let x = Vec3::new(
+                0.3 + 0.2 * (i % 3) as f32,
+                0.3 + 0.2 * ((i / 3) % 3) as f32,
+                0.3 + 0.2 * (i / 9) as f32,
+            );
+            let all = volume_estimate(&map, x, Vec3::Z, &ISO, Scattering::All, &params, &mut buf);
+            let ind = volume_estimate(
+                &map,
+                x,
+                Vec3::Z,
+                &ISO,
+                Scattering::Indirect,
+                &params,
+                &mut buf,
+            );
+            r += (ind.x / all.x) as f64 / 27.0;
+        }
+        assert!((r - 0.5).abs() < 0.015, "ratio {r}");
+    }
+
     #[test]
     fn empty_map_and_zero_k_give_zero() {
         let map = PhotonMap::build(Vec::new());
@@ -366,7 +433,15 @@ mod tests {
             max_dist2: 1.0,
         };
         assert_eq!(
-            volume_estimate(&map, Vec3::ZERO, Vec3::Z, isotropic, &p, &mut buf),
+            volume_estimate(
+                &map,
+                Vec3::ZERO,
+                Vec3::Z,
+                &ISO,
+                Scattering::All,
+                &p,
+                &mut buf
+            ),
             Vec3::ZERO
         );
         let map = uniform_cube(100, 1.0, 3);
@@ -375,7 +450,15 @@ mod tests {
             max_dist2: 1.0,
         };
         assert_eq!(
-            volume_estimate(&map, Vec3::splat(0.5), Vec3::Z, isotropic, &p, &mut buf),
+            volume_estimate(
+                &map,
+                Vec3::splat(0.5),
+                Vec3::Z,
+                &ISO,
+                Scattering::All,
+                &p,
+                &mut buf
+            ),
             Vec3::ZERO
         );
     }
