@@ -1,0 +1,166 @@
+//! The volume photon map end to end (`photonmapper` on scenes with media,
+//! `src/integrators/photonmapper/volume.rs`): which maps a scene gets,
+//! agreement with the unbiased `volpath` on a homogeneous fog box, and
+//! determinism across thread counts. (The volume radiance estimate itself
+//! is tested against analytic photon clouds in `src/photon/volume.rs`.)
+
+mod common;
+
+use std::path::Path;
+
+use caustica::accel::Backend;
+use caustica::film::Image;
+use caustica::scene::{load_scene_str, Scene};
+
+/// A fog box (homogeneous, sigma_t 0.5, albedo 0.8, isotropic; null
+/// walls) on a diffuse floor under a square area light (just out of view,
+/// so that no block's mean is dominated by the light's edge pixels), seen
+/// from the side.
+fn fog_scene(integrator: &str, res: u32) -> Scene {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    {integrator}
+    <sensor type="perspective">
+        <float name="fov" value="38"/>
+        <transform name="to_world"><lookat origin="0, 1.2, 5" target="0, 1, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/>
+            <rfilter type="box"/></film>
+    </sensor>
+    <medium type="homogeneous" id="fog">
+        <rgb name="albedo" value="0.8, 0.8, 0.8"/>
+        <float name="sigma_t" value="0.5"/>
+    </medium>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.5, 0.5, 0.5"/></bsdf>
+    </shape>
+    <shape type="cube">
+        <transform name="to_world"><translate y="1.01"/></transform>
+        <bsdf type="null"/>
+        <ref name="interior" id="fog"/>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="0.4"/><rotate x="1" angle="90"/><translate y="3"/></transform>
+        <emitter type="area"><rgb name="radiance" value="30, 30, 30"/></emitter>
+    </shape>
+</scene>"#
+    );
+    load_scene_str(&xml, Path::new("."), &[]).unwrap()
+}
+
+const PM: &str = r#"<integrator type="photonmapper">
+        <integer name="gather_rays" value="16"/>
+        <integer name="volume_photons" value="400000"/>
+        <integer name="volume_lookup" value="100"/>
+    </integrator>"#;
+
+/// Mean of each `b x b` block (grey: the channel mean), in f64.
+fn blocks(img: &Image, b: u32) -> Vec<f64> {
+    let mut v = Vec::new();
+    for by in 0..img.height / b {
+        for bx in 0..img.width / b {
+            let mut s = 0.0f64;
+            for y in by * b..(by + 1) * b {
+                for x in bx * b..(bx + 1) * b {
+                    let p = img.pixels[(y * img.width + x) as usize];
+                    s += (p[0] + p[1] + p[2]) as f64 / 3.0;
+                }
+            }
+            v.push(s / (b * b) as f64);
+        }
+    }
+    v
+}
+
+#[test]
+fn media_free_scene_builds_no_volume_map_and_says_why() {
+    let mut sc = caustica::scene::load_scene(Path::new("scenes/cornell-box.xml"), &[]).unwrap();
+    sc.integrator.kind = "photonmapper".into();
+    let r = common::render_run(&sc, Backend::default_available(), 1, 1);
+    let v = &r.report["maps"]["volume"];
+    assert_eq!(v["built"], false, "{v}");
+    assert_eq!(v["photons"], 0);
+    assert!(v["reason"]
+        .as_str()
+        .unwrap()
+        .contains("no participating medium"));
+    assert!(!r.log.iter().any(|l| l.contains("volume")), "{:?}", r.log);
+}
+
+#[test]
+fn fog_box_builds_a_volume_map_and_says_why() {
+    let sc = fog_scene(PM, 8);
+    let r = common::render_run(&sc, Backend::default_available(), 1, 1);
+    let v = &r.report["maps"]["volume"];
+    assert_eq!(v["built"], true, "{v}");
+    assert!(v["photons"].as_u64().unwrap() >= 400_000);
+    assert!(v["reason"].as_str().unwrap().contains("scattering medium"));
+    assert!(
+        r.log.iter().any(|l| l.starts_with("volume photon map:")),
+        "{:?}",
+        r.log
+    );
+}
+
+/// photonmapper with the volume map against volpath on the fog box, 24x24
+/// in 3x3 blocks of 8x8 pixels. volpath at 2 x 1024 spp: the two seeds'
+/// block means differ by at most 2 x 1.4% (measured; the test requires
+/// under 2%, so the reference is good to about 1.5% per block).
+/// photonmapper at 8 spp x 16 gather rays has its own noise (a few % per
+/// block) and its bias: the k-nearest sphere reaching out of the box at its
+/// walls (no photons outside) and the blur of the lighting's gradient.
+/// Measured: image mean -1.4%, blocks 0.964 to 1.008 (reference noise
+/// 1.3%).
+/// We allow 3.5% on the image mean and 7% on every block: a missing term
+/// (the `indirect` component, the volume map's multiple scattering with the
+/// floor's gathered light, was measured at 21-40% of every fog block;
+/// single scattering is most of the rest) or a transmittance error in the
+/// march exceeds that.
+#[test]
+fn fog_box_matches_volpath() {
+    let res = 24;
+    let vp = fog_scene(r#"<integrator type="volpath"/>"#, res);
+    let pm = fog_scene(PM, res);
+    let be = Backend::default_available();
+    let (r1, _) = common::render_image(&vp, be, 1024, 11);
+    let (r2, _) = common::render_image(&vp, be, 1024, 12);
+    let (p, _) = common::render_image(&pm, be, 8, 3);
+    let (b1, b2, bp) = (blocks(&r1, 8), blocks(&r2, 8), blocks(&p, 8));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let rf: Vec<f64> = b1.iter().zip(&b2).map(|(a, b)| 0.5 * (a + b)).collect();
+    // Relative noise of the reference's block means, from the seeds' halves.
+    let noise = b1
+        .iter()
+        .zip(&b2)
+        .map(|(a, b)| ((a - b) / (a + b)).abs())
+        .fold(0.0f64, f64::max);
+    let ratios: Vec<f64> = bp.iter().zip(&rf).map(|(a, b)| a / b).collect();
+    let msg = format!(
+        "image mean {:.4} vs {:.4}, block ratios {ratios:.3?}, reference noise <= {noise:.4}",
+        mean(&bp),
+        mean(&rf)
+    );
+    eprintln!("{msg}");
+    assert!(noise < 0.02, "{msg}");
+    assert!((mean(&bp) / mean(&rf) - 1.0).abs() < 0.035, "{msg}");
+    assert!(ratios.iter().all(|r| (r - 1.0).abs() < 0.07), "{msg}");
+}
+
+/// Same seed, same image for 1 and 2 threads (photon passes are batched by
+/// index, the render by tile).
+#[test]
+fn fog_box_is_deterministic_across_threads() {
+    let sc = fog_scene(
+        r#"<integrator type="photonmapper">
+        <integer name="gather_rays" value="4"/>
+        <integer name="volume_photons" value="20000"/>
+        <integer name="global_photons" value="20000"/>
+    </integrator>"#,
+        16,
+    );
+    let be = Backend::default_available();
+    let a = common::with_threads(1, || common::render_image(&sc, be, 2, 5).0);
+    let b = common::with_threads(2, || common::render_image(&sc, be, 2, 5).0);
+    assert!(a.pixels.iter().any(|p| p[0] > 0.0));
+    assert_eq!(a.pixels, b.pixels);
+}
