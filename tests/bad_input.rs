@@ -543,3 +543,115 @@ fn spot_with_beam_wider_than_cutoff() {
     ));
     assert_mentions(&e, &["beam_width", "cutoff_angle"]);
 }
+
+#[test]
+fn bad_media() {
+    // Each bad medium value is an error at its own line, never a clamp.
+    let medium = |body: &str| {
+        scene(&format!(
+            "<medium type=\"homogeneous\" id=\"m\">\n{body}\n</medium>"
+        ))
+    };
+    for (body, words) in [
+        (
+            "<float name=\"sigma_t\" value=\"-1\"/>",
+            &["sigma_t", "finite and non-negative"][..],
+        ),
+        (
+            "<float name=\"sigma_t\" value=\"nan\"/>",
+            &["sigma_t", "finite and non-negative"],
+        ),
+        (
+            "<rgb name=\"sigma_t\" value=\"1, inf, 1\"/>",
+            &["sigma_t", "finite"],
+        ),
+        (
+            "<float name=\"albedo\" value=\"1.5\"/>",
+            &["albedo", "[0, 1]"],
+        ),
+        (
+            "<rgb name=\"albedo\" value=\"0.5, -0.1, 0.5\"/>",
+            &["albedo", "non-negative"],
+        ),
+        (
+            "<float name=\"scale\" value=\"-2\"/>",
+            &["scale", "non-negative"],
+        ),
+        (
+            "<phase type=\"hg\"><float name=\"g\" value=\"1\"/></phase>",
+            &["g", "strictly between -1 and 1"],
+        ),
+        (
+            "<phase type=\"hg\"><float name=\"g\" value=\"-1.5\"/></phase>",
+            &["strictly between -1 and 1"],
+        ),
+        (
+            "<phase type=\"rayleigh\"/>",
+            &["unsupported phase type 'rayleigh'", "isotropic, hg"],
+        ),
+        (
+            "<float name=\"density\" value=\"1\"/>",
+            &["unknown parameter 'density'"],
+        ),
+    ] {
+        let e = err(&medium(body));
+        assert_eq!(e.line, Some(3), "{e}");
+        assert_mentions(&e, words);
+    }
+    let e = err(&scene("<medium type=\"rgbgrid\"/>"));
+    assert_eq!(e.line, Some(2));
+    assert_mentions(
+        &e,
+        &[
+            "unsupported medium type 'rgbgrid'",
+            "homogeneous, heterogeneous",
+        ],
+    );
+    // A medium referenced but never defined.
+    let e = err(&scene(
+        "<shape type=\"cube\">\n<bsdf type=\"null\"/>\n<ref name=\"interior\" id=\"fog\"/>\n</shape>",
+    ));
+    assert_eq!(e.line, Some(4));
+    assert_mentions(&e, &["unknown id \"fog\""]);
+    // A medium in a shape needs its side.
+    let e = err(&scene(
+        "<shape type=\"cube\">\n<medium type=\"homogeneous\" name=\"inside\"/>\n</shape>",
+    ));
+    assert_eq!(e.line, Some(3));
+    assert_mentions(&e, &["\"interior\" or \"exterior\""]);
+}
+
+#[test]
+fn vol_header_disagreeing_with_its_size() {
+    let dir = TempDir::new("vol");
+    let mut bytes =
+        caustica::media::grid::vol_bytes([4, 4, 4], 1, (Vec3::ZERO, Vec3::ONE), &[0.5; 64]);
+    bytes.truncate(bytes.len() - 4);
+    dir.write("short.vol", &bytes);
+    // A header claiming 2^30 voxels in a 300-byte file: refused before
+    // anything is allocated.
+    let mut huge = caustica::media::grid::vol_bytes([1, 1, 1], 1, (Vec3::ZERO, Vec3::ONE), &[0.5]);
+    huge[8..12].copy_from_slice(&1024i32.to_le_bytes());
+    huge[12..16].copy_from_slice(&1024i32.to_le_bytes());
+    huge[16..20].copy_from_slice(&1024i32.to_le_bytes());
+    dir.write("huge.vol", &huge);
+    dir.write(
+        "neg.vol",
+        &caustica::media::grid::vol_bytes([1, 1, 1], 1, (Vec3::ZERO, Vec3::ONE), &[-1.0]),
+    );
+    for (file, words) in [
+        ("short.vol", &["needs 304 bytes", "the file has 300"][..]),
+        ("huge.vol", &["needs", "the file has 52"]),
+        ("neg.vol", &["values must lie in [0, inf)"]),
+        ("missing.vol", &["cannot open"]),
+    ] {
+        let xml = scene(&format!(
+            "<medium type=\"heterogeneous\" id=\"m\">\n<volume type=\"gridvolume\" name=\"sigma_t\">\n<string name=\"filename\" value=\"{file}\"/>\n</volume>\n</medium>"
+        ));
+        let path = dir.write("scene.xml", xml.as_bytes());
+        let e = load_scene(&path, &[]).unwrap_err();
+        assert_eq!(e.line, Some(4), "{e}");
+        assert_mentions(&e, words);
+        assert!(e.to_string().contains("scene.xml"), "{e}");
+    }
+}

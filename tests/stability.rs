@@ -520,3 +520,113 @@ fn counters_are_in_the_cli_render_log() {
     assert!(truncated.is_some_and(|n| n > 0), "{err}");
     std::fs::remove_file(&out).ok();
 }
+
+/// A camera looking at an emitter of radiance 1 through a slab of
+/// thickness 1 holding `medium` (id "m"), rendered by volpath with at most
+/// `max_depth` segments.
+fn media_slab(medium: &str, max_depth: i32) -> Scene {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+        <integrator type="volpath"><integer name="max_depth" value="{max_depth}"/></integrator>
+        <sensor type="orthographic">
+            <transform name="to_world"><scale value="0.5"/><lookat origin="0,0,3" target="0,0,0" up="0,1,0"/></transform>
+            <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/><rfilter type="box"/></film>
+        </sensor>
+        {medium}
+        <shape type="cube"><transform name="to_world"><scale x="4" y="4" z="0.5"/></transform>
+            <bsdf type="null"/><ref name="interior" id="m"/></shape>
+        <shape type="rectangle"><transform name="to_world"><scale value="5"/><translate z="-2"/></transform>
+            <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+        </scene>"#
+    );
+    caustica::scene::load_scene_str(&xml, Path::new("."), &[]).unwrap()
+}
+
+#[test]
+fn stiff_media() {
+    let homog = |sigma: &str, albedo: &str, phase: &str| {
+        format!(
+            r#"<medium type="homogeneous" id="m"><float name="sigma_t" value="{sigma}"/><float name="albedo" value="{albedo}"/>{phase}</medium>"#
+        )
+    };
+    // (medium, max_depth, expected image mean, tolerance); None: finite only.
+    type Case = (String, i32, Option<(f64, f64)>);
+    let cases: Vec<Case> = vec![
+        // Optically very thick: 10^4 mean free paths, nothing gets through
+        // within 64 segments.
+        (homog("1e4", "0.5", ""), 64, Some((0.0, 1e-3))),
+        // Very thin: T = exp(-1e-4); of 4096 paths about 0.4 collide, each
+        // moving the mean by at most 1/4096.
+        (homog("1e-4", "0.5", ""), -1, Some((1.0, 2e-3))),
+        // Albedo 1, thick enough for many scatterings: finite, at most 1
+        // (the slab only redistributes the emitter's light).
+        (homog("5", "1", ""), -1, None),
+        // Strongly forward scattering, lossless: the slab is nearly
+        // transparent (every deflection is under a few degrees and the
+        // emitter fills the view): within 3% of 1.
+        (
+            homog(
+                "1",
+                "1",
+                r#"<phase type="hg"><float name="g" value="0.999"/></phase>"#,
+            ),
+            -1,
+            Some((1.0, 0.03)),
+        ),
+        (
+            homog(
+                "1",
+                "1",
+                r#"<phase type="hg"><float name="g" value="-0.999"/></phase>"#,
+            ),
+            -1,
+            None,
+        ),
+    ];
+    for (m, depth, expect) in cases {
+        let scene = media_slab(&m, depth);
+        let r = run_with(&scene, Backend::default_available(), 64, 1);
+        assert_finite(&m, &r);
+        let (mean, _) = mean_and_se(&r.img);
+        assert!(mean <= 1.0 + 0.02, "{m}: {mean}");
+        if let Some((want, tol)) = expect {
+            assert!((mean - want).abs() <= tol, "{m}: {mean} vs {want}");
+        }
+    }
+    // A grid that is zero everywhere, and one that is zero in its lower
+    // half and 2 in the upper one: the zero region passes everything (the
+    // majorant 0 skips tracking altogether; in the half-empty grid, delta
+    // tracking must step through zeros without stopping).
+    let dir = std::env::temp_dir().join(format!("caustica-stiff-media-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, data, want) in [
+        ("zero.vol", vec![0.0f32; 8], 1.0f64),
+        (
+            "half.vol",
+            vec![0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 2.0, 2.0],
+            (-1.0f64).exp(),
+        ),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(
+            &p,
+            caustica::media::grid::vol_bytes([2, 2, 2], 1, (Vec3::ZERO, Vec3::ONE), &data),
+        )
+        .unwrap();
+        // Albedo 0: the image is the transmittance. The half grid's
+        // trilinear lookup ramps from 0 to 2 between the texel centres at
+        // z = 0.25 and 0.75, so its optical depth is 1 exactly.
+        let m = format!(
+            r#"<medium type="heterogeneous" id="m"><float name="albedo" value="0"/>
+            <volume type="gridvolume" name="sigma_t"><string name="filename" value="{}"/>
+            <transform name="to_world"><scale x="8" y="8" z="1"/><translate x="-4" y="-4" z="-0.5"/></transform></volume></medium>"#,
+            p.display()
+        );
+        let r = run_with(&media_slab(&m, -1), Backend::default_available(), 64, 2);
+        assert_finite(name, &r);
+        let (mean, _) = mean_and_se(&r.img);
+        // 4096 paths: Bernoulli noise under 0.03 at 4 sigma.
+        assert!((mean - want).abs() < 0.03, "{name}: {mean} vs {want}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
