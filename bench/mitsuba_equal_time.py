@@ -6,6 +6,8 @@ Needs `pip install mitsuba==3.9.1 numpy`, and for the LLVM variant Debian's
 libllvm19 with DRJIT_LIBLLVM_PATH (see shared notes). Not used by CI.
 
 usage: bench/mitsuba_equal_time.py SCENE REFERENCE.exr [spp ...] [-D k=v ...]
+(INTEGRATOR=volpath in the environment renders caustica with that integrator
+instead of path; Mitsuba renders the scene file's own.)
 """
 import os, subprocess, sys, time, re
 import numpy as np
@@ -46,7 +48,7 @@ for spp in spps:
     me = relmse(img)
     # caustica: wall time of the render itself, from its summary line.
     out = "/tmp/caustica-equal-time.exr"
-    cmd = [exe, "render", scene_path, "--integrator", "path", "--spp", str(spp), "--seed", "2", "-o", out]
+    cmd = [exe, "render", scene_path, "--integrator", os.environ.get("INTEGRATOR", "path"), "--spp", str(spp), "--seed", "2", "-o", out]
     for k, v in defines.items():
         cmd += ["-D", f"{k}={v}"]
     r = subprocess.run(cmd, capture_output=True, text=True, check=True)

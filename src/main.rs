@@ -505,6 +505,15 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 }
             }
         }
+        // Scene analysis: an integrator that says nothing of the scene's media
+        // does not render them.
+        if !scene.media.is_empty() && !log.iter().any(|l| l.contains("medi")) {
+            log.push(format!(
+                "the scene has {} participating medium/media, which integrator '{}' ignores (volpath and volpathmis render media)",
+                scene.media.media.len(),
+                integ.name()
+            ));
+        }
         if let Some(f) = &a.parts.save_preprocess {
             let payload = integ.save_preprocess().ok_or_else(|| {
                 format!(

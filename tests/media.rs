@@ -365,16 +365,12 @@ fn medium_inside_glass_matches_mitsuba() {
     parity("glass", 256, 0.02, 0.08);
 }
 
-// The grid scene comes out 3.6% brighter than Mitsuba's over the image
-// (measured: 1816.8 against 1754.1) and up to 12.6% in a 16x16 block
-// (111.7 against 99.2), more than our noise explains. The cause is not
-// found yet: the transmittance of gridded media is exact in
-// `transmittance_through_a_slab` and `shadow_rays_carry_the_transmittance`,
-// and Mitsuba's trilinear convention fits better than nearest-neighbour (a
-// relMSE of 0.021 against 0.023). Ignored, not loosened, until it is: run it
-// with `cargo test --release --test media -- --ignored`.
+// The grid's cube stands 0.1 above the floor: with its bottom face on the
+// floor, which medium a floor point's rays start in depends on which of two
+// coplanar hits the intersector reports first, and the two renderers
+// disagreed there by up to 34% per block (an ill-posed scene, not an
+// estimator difference).
 #[test]
-#[ignore = "open: 3.6% brighter than Mitsuba 3 on the heterogeneous grid (see the comment)"]
 fn heterogeneous_grid_matches_mitsuba() {
     parity("grid", 256, 0.02, 0.08);
 }

@@ -34,7 +34,7 @@
             <string name="filename" value="blob.vol"/>
             <transform name="to_world">
                 <scale value="2"/>
-                <translate x="-1" y="0" z="-1"/>
+                <translate x="-1" y="0.1" z="-1"/>
             </transform>
         </volume>
         <rgb name="albedo" value="0.8, 0.8, 0.8"/>
@@ -42,7 +42,7 @@
     </medium>
     <shape type="cube">
         <transform name="to_world">
-            <translate y="1"/>
+            <translate y="1.1"/>
         </transform>
         <bsdf type="null"/>
         <ref name="interior" id="smoke"/>
