@@ -17,6 +17,8 @@ medians are reported. `--threads N` is passed to caustica; Mitsuba's LLVM
 variant uses every core (on the project's 2-core machine, N = 2 is equal).
 CAUSTICA names the binary (default target/release/caustica); several
 separated by ':' are all run in each repetition (before/after a change).
+INTEGRATOR=volpath in the environment renders caustica with that integrator
+instead of path; Mitsuba renders the scene file's own.
 """
 import os, subprocess, sys, time, re, tempfile
 import numpy as np
@@ -55,7 +57,9 @@ def relmse(img):
 
 def load_as_path(path):
     text = open(path).read()
-    if re.search(r'<integrator type="path"', text) or "$integrator" in text:
+    # Only integrators Mitsuba lacks are replaced (volpath, path stay).
+    m = re.search(r'<integrator type="([^"]*)"', text)
+    if not m or m.group(1) not in ("photonmapper", "irrcache", "sppm"):
         return mi.load_file(path, **defines)
     text = re.sub(r"<integrator .*?</integrator>|<integrator [^>]*/>",
                   '<integrator type="path"><integer name="max_depth" value="-1"/></integrator>',
@@ -86,7 +90,8 @@ for spp in spps:
         for exe in exes:
             # caustica: wall time of the render itself, from its summary line.
             out = "/tmp/caustica-equal-time.exr"
-            cmd = [exe, "render", scene_path, "--integrator", "path", "--spp", str(spp),
+            cmd = [exe, "render", scene_path, "--integrator", os.environ.get("INTEGRATOR", "path"),
+                   "--spp", str(spp),
                    "--seed", str(2 + rep), "-o", out]
             if threads:
                 cmd += ["--threads", str(threads)]
