@@ -171,8 +171,17 @@ impl PhotonMapper {
             let map = volume::build_map(&pass.photons);
             self.volume.emitted = pass.emitted;
             self.volume.capped = pass.capped;
-            self.volume.map = Some(map);
             self.volume.millis = t.elapsed().as_secs_f64() * 1e3;
+            if deadline.is_some() {
+                self.choices.push(format!(
+                    "volume photons: {} stored from {} emitted in {:.2} s (volume_photons = {} unless the photon share of the time left ran out first)",
+                    map.len(),
+                    pass.emitted,
+                    self.volume.millis / 1e3,
+                    self.volume_photons
+                ));
+            }
+            self.volume.map = Some(map);
         }
         self.finish_volume(ctx, plan, log);
         Ok(())
