@@ -30,11 +30,14 @@ try:
     scene = mi.load_file(f.name, **defines)
 finally:
     os.unlink(f.name)
+# SEED_OFFSET (environment) gives independent renders, e.g. two halves
+# whose difference measures the reference's own noise.
+seed_offset = int(os.environ.get("SEED_OFFSET", "0"))
 # Render in chunks of 256 spp with different seeds and average (bounded memory).
 acc, n = None, 0
 while n < spp:
     s = min(256, spp - n)
-    img = mi.render(scene, spp=s, seed=n + 17) * s
+    img = mi.render(scene, spp=s, seed=n + 17 + seed_offset) * s
     acc = img if acc is None else acc + img
     n += s
 mi.Bitmap(acc / n).write(out)

@@ -77,6 +77,12 @@ struct RenderArgs {
     /// deadline is dropped); --spp, if given, is the upper bound.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     time: Option<f64>,
+    /// Stop once the image's estimated relMSE is at most E: the noise from
+    /// the difference of the even- and odd-sample half images, plus the
+    /// error floor (bias) the integrator's pilot estimates. With --time too,
+    /// whichever comes first; --spp, if given, is the upper bound.
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    target_error: Option<f64>,
     /// Debug outputs beside the image as <stem>.<aov>.exr: albedo, normal,
     /// depth, spp (repeat the flag or separate names by commas).
     #[arg(long, value_name = "AOV")]
@@ -374,6 +380,16 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         positive_seconds("--adaptive", t)
             .map_err(|_| format!("--adaptive must be a positive number, got {t}"))?;
     }
+    if let Some(e) = a.target_error {
+        if !(e.is_finite() && e > 0.0) {
+            return Err(format!(
+                "--target-error must be a positive relMSE (e.g. 0.001), got {e}"
+            ));
+        }
+        if stateful {
+            return Err("--target-error cannot be split into parts or resumed (each part would stop on its own estimate)".into());
+        }
+    }
     let mut scene = load(args)?;
     if let Some(name) = a.integrator {
         if name != scene.integrator.kind {
@@ -408,8 +424,8 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
     }
     // With a time budget --spp is an upper bound, and without it there is
     // none; the stratified patterns keep the nominal size.
-    let max_spp = match (time_limit, a.spp) {
-        (Some(_), None) => u32::MAX,
+    let max_spp = match (time_limit.is_some() || a.target_error.is_some(), a.spp) {
+        (true, None) => u32::MAX,
         _ => pattern,
     };
     let adaptive = a.adaptive.or(setup.adaptive_threshold).map(|t| Adaptive {
@@ -420,6 +436,18 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
     });
     if stateful {
         parts::check_splittable(&scene.integrator.kind)?;
+    }
+    // `sppm` renders its own passes, every pixel in every photon pass.
+    if scene.integrator.kind == "sppm" {
+        if a.adaptive.is_some() {
+            return Err("--adaptive does not apply to sppm: every pixel takes part in every photon pass (use --time or --spp for the number of passes)".into());
+        }
+        if a.target_error.is_some() {
+            return Err("--target-error does not apply to sppm: most of its error is a bias that shrinks with the passes, which the half-image noise estimate cannot see (use --time)".into());
+        }
+        if setup.adaptive_threshold.is_some() && !a.quiet {
+            eprintln!("warning: the sampler's adaptive_threshold is ignored by sppm (every pixel takes part in every photon pass)");
+        }
     }
     if stateful && adaptive.is_some() {
         return Err(
@@ -486,7 +514,17 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         // least 20 ms.
         let write_reserve = time_limit.map(|t| (t / 50).max(Duration::from_millis(20)));
         let deadline = time_limit.map(|t| run_start + t.saturating_sub(write_reserve.unwrap_or_default()));
-        integ.set_deadline(deadline);
+        // Parts must agree on what the preprocess builds and chooses, which a
+        // pilot timed against the budget would not: under --part or --resume
+        // the preprocess keeps the scene's parameters and only the render is
+        // bounded by --time.
+        if stateful && deadline.is_some() {
+            log.push("--time with --part/--resume: the preprocess keeps the scene's parameters (a pilot timed against the budget could choose differently in each part); the budget bounds the render".into());
+            integ.set_deadline(None);
+        } else {
+            integ.set_deadline(deadline);
+        }
+        integ.set_target_error(a.target_error);
         match &a.parts.load_preprocess {
             Some(f) => {
                 let payload = parts::preprocess::load(f, &pre_key())?;
@@ -531,6 +569,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
             time_limit,
             aovs: render_aovs,
             pass_cap: None,
+            target_error: a.target_error,
         };
         let (r, state) = if stateful {
             let plan = parts::cli::plan(part_info(), part, a.parts.resume.as_deref())?;
@@ -608,6 +647,14 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 "preprocess_seconds": preprocess_time.as_secs_f64(),
                 "wall_seconds": total,
                 "time_budget_seconds": a.time,
+                "target_error": r.error_estimate.as_ref().map(|e| serde_json::json!({
+                    "target": e.target,
+                    "estimated_relmse": e.variance + e.floor,
+                    "variance": e.variance,
+                    "floor": e.floor,
+                    "floor_source": e.floor_source,
+                    "reached": e.reached,
+                })),
                 "phases": phases.iter().map(|(n, t)| (n.to_string(), serde_json::json!({"seconds": t, "share": t / total}))).collect::<serde_json::Map<_, _>>(),
                 "rays": r.stats.rays,
                 "shadow_rays": r.stats.shadow_rays,
@@ -646,6 +693,19 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                         ""
                     }
                 );
+            }
+            if let Some(e) = &r.error_estimate {
+                extra += &format!(
+                    "; target relMSE {:.3e}: estimated {:.3e} (noise {:.3e} from the half images + floor {:.3e}: {}){}",
+                    e.target,
+                    e.variance + e.floor,
+                    e.variance,
+                    e.floor,
+                    e.floor_source,
+                    if e.reached { "" } else { ", not reached" }
+                );
+            } else if a.target_error.is_some() {
+                extra += "; target relMSE: no estimate (fewer than 2 samples per pixel)";
             }
             if let Some(m) = filter {
                 extra += &format!("; filtered with {} in {filter_ms:.1} ms", m.name());

@@ -28,11 +28,27 @@
 //!   the deadline, and the pass running at the deadline is *dropped* (its
 //!   tiles stop as they are polled), so the image holds whole passes only
 //!   and is the same image that a render of `spp_done` samples (with the
-//!   same pass cap) gives, and no method gets more than its budget. Passes
-//!   are then at most [`TIME_PASS_CAP`] samples, so little work is wasted.
+//!   same passes) gives, and no method gets more than its budget. Passes
+//!   are sized from the measured rate (below), or with adaptive sampling at
+//!   most [`TIME_PASS_CAP`] samples, so little work is wasted.
 //!   The first pass is always completed, so there is an image.
 //! - **Cancellation** (Ctrl-C): as the deadline, the pass in flight is
 //!   dropped and the completed passes are kept.
+//! - **A target error** ([`RenderSettings::target_error`]): after each pass
+//!   the relMSE of the image is estimated ([`half_buffer_relmse`]: the
+//!   samples with even and odd indices are two independent half images, and
+//!   the squared difference of their means, per pixel channel, estimates the
+//!   variance of the whole mean), the integrator's error floor (the bias its
+//!   pilot estimated, [`Integrator::error_floor`]; 0 for unbiased methods) is
+//!   added, and the render stops once the sum is at most the target. The
+//!   next pass is sized from the estimate (variance falls as 1/spp), so the
+//!   render overshoots the samples needed by little.
+//!
+//! **Pass sizes under a time budget** (without adaptive sampling or a given
+//! pass cap): after the first pass (1 spp), each pass is a third of what the
+//! rate measured over the previous pass says the time left affords, so the
+//! budget is spent in a few large passes that finish before the deadline
+//! (a pass is dropped only if the rate falls 3x), not in 1, 1, 2, 4, 4, ...
 
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -134,6 +150,9 @@ pub struct RenderSettings {
     /// [`TIME_PASS_CAP`] with a time limit. The passes group each pixel's
     /// f64 sums, so two renders are bit-identical only with the same caps.
     pub pass_cap: Option<u32>,
+    /// Stop once the estimated relMSE (variance from the half images plus
+    /// the integrator's error floor) is at most this (see the module notes).
+    pub target_error: Option<f64>,
 }
 
 impl RenderSettings {
@@ -147,6 +166,7 @@ impl RenderSettings {
             time_limit: None,
             aovs: Vec::new(),
             pass_cap: None,
+            target_error: None,
         }
     }
 }
@@ -183,6 +203,51 @@ pub struct RenderResult {
     pub timed_out: bool,
     /// The AOV images asked for, in [`Aov`] order.
     pub aovs: Vec<(Aov, Image)>,
+    /// With a target error: the last estimate of the image's relMSE
+    /// (variance from the half images plus the error floor), and whether
+    /// it reached the target.
+    pub error_estimate: Option<ErrorEstimate>,
+}
+
+/// The error a render with a target estimated for its image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ErrorEstimate {
+    pub target: f64,
+    /// relMSE from the variance of the half images (what more samples lower).
+    pub variance: f64,
+    /// The integrator's error floor (bias, estimated by its pilot) and how.
+    pub floor: f64,
+    pub floor_source: String,
+    pub reached: bool,
+}
+
+/// relMSE of an image's noise, from per-pixel sums of its even-index and
+/// odd-index samples (`sums[p]` = RGB of the even half then of the odd half,
+/// `counts[p]` = their sample counts): per channel, with `m_a`, `m_b` the
+/// half means, `m` the whole mean of `n` samples,
+/// `(m_a - m_b)^2 / (n (1/n_a + 1/n_b))` is an unbiased estimate of the variance of `m` (the halves are
+/// independent), weighted by `1 / (m^2 + 0.01)` as relMSE weights by the
+/// reference. Pixels without samples in both halves are left out; `None` if
+/// no pixel has both.
+pub fn half_buffer_relmse(sums: &[[f64; 6]], counts: &[[u32; 2]]) -> Option<f64> {
+    let (mut sum, mut n) = (0.0f64, 0u64);
+    for (h, c) in sums.iter().zip(counts) {
+        if c[0] == 0 || c[1] == 0 {
+            continue;
+        }
+        let (na, nb) = (c[0] as f64, c[1] as f64);
+        let nt = na + nb;
+        for ch in 0..3 {
+            let (ma, mb) = (h[ch] / na, h[3 + ch] / nb);
+            let m = (h[ch] + h[3 + ch]) / nt;
+            let var = (ma - mb).powi(2) / (nt * (1.0 / na + 1.0 / nb));
+            if var.is_finite() && m.is_finite() {
+                sum += var / (m * m + crate::report::RELMSE_EPSILON);
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
 }
 
 /// The sample ranges of progressive passes: doubling pass sizes
@@ -261,6 +326,8 @@ struct TileOut {
     lum: Vec<Welford>,
     /// Hit AOV sums (only when one is asked for).
     aov: Vec<AovSample>,
+    /// Even- and odd-index sample sums and counts (target error only).
+    halves: Vec<([f64; 6], [u32; 2])>,
     stats: Stats,
 }
 
@@ -402,10 +469,48 @@ pub fn render_range(
     } else {
         PASS_CAP
     });
-    for (pass, (s0, s1)) in passes_capped(s.spp.saturating_sub(first), cap)
-        .map(|(a, b)| (a + first, b + first))
-        .enumerate()
-    {
+    // Passes sized from the measured rate (module notes).
+    let rate_sized = s.time_limit.is_some() && s.pass_cap.is_none() && s.adaptive.is_none();
+    let want_halves = s.target_error.is_some();
+    let mut halves: Vec<([f64; 6], [u32; 2])> = if want_halves {
+        vec![([0.0; 6], [0, 0]); npix]
+    } else {
+        Vec::new()
+    };
+    let floor = integrator.error_floor();
+    let mut error_estimate: Option<ErrorEstimate> = None;
+    // Samples the target error predicts are still needed (None: unknown).
+    let mut needed: Option<u64> = None;
+    let mut last_pass = (Duration::ZERO, 0u32);
+    let mut pass = 0usize;
+    loop {
+        let s0 = spp_done;
+        if s0 >= s.spp {
+            break;
+        }
+        let size = if pass == 0 || (pass == 1 && !rate_sized) {
+            1
+        } else if rate_sized {
+            // The slower of the last pass's rate and the rate over the whole
+            // render so far (a loaded machine's rate varies from pass to pass).
+            let per_spp = (last_pass.0.as_secs_f64() / last_pass.1.max(1) as f64)
+                .max(elapsed_completed.as_secs_f64() / (spp_done - first).max(1) as f64);
+            let left = deadline.map_or(0.0, |d| {
+                d.saturating_duration_since(Instant::now()).as_secs_f64()
+            });
+            ((left / 3.0 / per_spp.max(1e-9)).floor() as u64).clamp(1, 1 << 20) as u32
+        } else {
+            // The ladder of [`passes_capped`]: 1, 1, 2, 4, ... up to the cap.
+            1u32.checked_shl(pass as u32 - 1)
+                .unwrap_or(u32::MAX)
+                .min(cap.max(1))
+        };
+        let mut s1 = s0.saturating_add(size).min(s.spp);
+        if let Some(n) = needed {
+            // No more than the target predicts (at least one sample).
+            s1 = s1.min(s0.saturating_add(n.clamp(1, u32::MAX as u64) as u32));
+        }
+        let pass_start = Instant::now();
         if pass > 0 && deadline.is_some_and(|d| Instant::now() >= d) {
             timed_out = true;
             break;
@@ -433,19 +538,26 @@ pub fn render_range(
                     counts: Vec::with_capacity(n),
                     lum: Vec::with_capacity(if want_lum { n } else { 0 }),
                     aov: Vec::with_capacity(if want_hit { n } else { 0 }),
+                    halves: Vec::with_capacity(if want_halves { n } else { 0 }),
                     stats: Stats::default(),
                 };
                 let st = &mut out.stats;
                 let mut taken = 0u64;
                 let mut values = vec![0.0f32; nch];
                 for y in y0..y1 {
-                    if cancel.load(Ordering::Relaxed) {
+                    // Polled per row too: a pass sized from the rate can be
+                    // one long tile (a small image), and the pass in flight
+                    // at the deadline is dropped within a row's work.
+                    if cancel.load(Ordering::Relaxed)
+                        || (pass > 0 && deadline.is_some_and(|d| Instant::now() >= d))
+                    {
                         return None;
                     }
                     for x in x0..x1 {
                         let pixel = y as u64 * w as u64 + x as u64;
                         let mut wl = Welford::default();
                         let mut av = AovSample::default();
+                        let mut half = ([0.0f64; 6], [0u32; 2]);
                         let count = if active_ref[pixel as usize] {
                             s1 - s0
                         } else {
@@ -475,6 +587,13 @@ pub fn render_range(
                             if want_hit {
                                 first_hit(ctx, &ray, &mut av);
                             }
+                            if want_halves {
+                                let o = 3 * (i % 2) as usize;
+                                for (h, v) in half.0[o..o + 3].iter_mut().zip(&values[..3]) {
+                                    *h += *v as f64;
+                                }
+                                half.1[(i % 2) as usize] += 1;
+                            }
                         }
                         taken += count as u64;
                         out.counts.push(count);
@@ -483,6 +602,9 @@ pub fn render_range(
                         }
                         if want_hit {
                             out.aov.push(av);
+                        }
+                        if want_halves {
+                            out.halves.push(half);
                         }
                     }
                 }
@@ -518,12 +640,44 @@ pub fn render_range(
                     if let Some(b) = aov_buf.as_mut() {
                         b.add(p, &out.aov[k]);
                     }
+                    if want_halves {
+                        let (hs, hc) = &out.halves[k];
+                        for (h, v) in halves[p].0.iter_mut().zip(hs) {
+                            *h += v;
+                        }
+                        halves[p].1[0] += hc[0];
+                        halves[p].1[1] += hc[1];
+                    }
                     k += 1;
                 }
             }
         }
         spp_done = s1;
         elapsed_completed = start.elapsed();
+        last_pass = (pass_start.elapsed(), s1 - s0);
+        if let (Some(target), true) = (s.target_error, s1 - first >= 2) {
+            let (sums, counts): (Vec<[f64; 6]>, Vec<[u32; 2]>) = halves.iter().cloned().unzip();
+            if let Some(v) = half_buffer_relmse(&sums, &counts) {
+                let (f, src) = floor.clone().unwrap_or((0.0, "unbiased: no floor".into()));
+                // A floor at or above the target cannot be passed: stop
+                // once the noise is a quarter of the target.
+                let goal = (target - f).max(target / 4.0);
+                let reached = v + f <= target;
+                error_estimate = Some(ErrorEstimate {
+                    target,
+                    variance: v,
+                    floor: f,
+                    floor_source: src,
+                    reached,
+                });
+                if v <= goal {
+                    break;
+                }
+                // Variance ~ 1/spp: the samples still needed, +10%.
+                let n = (s1 - first) as f64;
+                needed = Some((n * (v / goal - 1.0) * 1.1).ceil().max(1.0) as u64);
+            }
+        }
         if log_lines && (pass == 0 || last_line.elapsed() >= PROGRESS_LINE_INTERVAL || s1 == s.spp)
         {
             // Plain lines for a scheduler's log (no terminal control codes).
@@ -552,6 +706,7 @@ pub fn render_range(
                 break;
             }
         }
+        pass += 1;
     }
     bar.finish_and_clear();
     let aovs = s
@@ -580,6 +735,7 @@ pub fn render_range(
         cancelled,
         timed_out,
         aovs,
+        error_estimate,
     }
 }
 
@@ -627,6 +783,7 @@ fn render_self_driven(
         cancelled: out.cancelled,
         timed_out: out.timed_out,
         aovs,
+        error_estimate: None,
     })
 }
 

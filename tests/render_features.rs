@@ -214,12 +214,21 @@ fn a_time_budget_keeps_whole_passes() {
     assert!(r.spp_done >= 1);
     assert!(r.film.counts().iter().all(|&n| n == r.spp_done));
     assert!(r.elapsed_completed <= r.elapsed);
-    // The image is exactly the render of spp_done samples: the pass in
-    // flight at the deadline was dropped, not half-added.
-    let mut f = RenderSettings::new(SamplerConfig::new(SamplerKind::Sobol, 4, 64), r.spp_done);
-    f.pass_cap = Some(caustica::render::TIME_PASS_CAP);
+    // The image is the render of spp_done samples: the pass in flight at
+    // the deadline was dropped, not half-added. The budget sizes its passes
+    // from the measured rate, so the f64 sums are grouped differently from a
+    // fixed render's: equal to float rounding (1e-5 relative; a half-added
+    // pass would differ by whole samples).
+    let f = RenderSettings::new(SamplerConfig::new(SamplerKind::Sobol, 4, 64), r.spp_done);
     let fixed = run(&sc, &f, false);
-    assert_eq!(fixed.film.image(), r.film.image());
+    for (a, b) in fixed.film.image().pixels.iter().zip(&r.film.image().pixels) {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-5 * a[c].abs().max(1e-3),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
     // A budget too short for anything still completes the first pass.
     s.time_limit = Some(Duration::from_nanos(1));
     let r = run(&sc, &s, false);

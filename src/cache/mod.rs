@@ -265,6 +265,27 @@ impl IrradianceCache {
         found
     }
 
+    /// The irradiance of the nearest record within `radius` of `x` whose
+    /// normal is within about 25 degrees of `n` and which is not in front of
+    /// `x` (the weight's side test): the last resort of a cache whose fill
+    /// a time budget cut short, cheaper than a record made on the spot.
+    pub fn nearest_agreeing(&self, x: Vec3, n: Vec3, radius: f32) -> Option<Vec3> {
+        let mut best: Option<(f32, Vec3)> = None;
+        self.tree.for_each_near(x, radius, |i| {
+            let rec = &self.records[i as usize];
+            let d = rec.p - x;
+            let d2 = d.length_squared();
+            if d2 <= radius * radius
+                && rec.n.dot(n) >= 0.9
+                && d.dot(n + rec.n) >= -0.05 * d2.sqrt()
+                && best.is_none_or(|(b, _)| d2 < b)
+            {
+                best = Some((d2, rec.e));
+            }
+        });
+        best.map(|(_, e)| e)
+    }
+
     /// Whether a record lies within `radius` of `x` (for the overlay).
     pub fn record_within(&self, x: Vec3, radius: f32) -> bool {
         let mut found = false;

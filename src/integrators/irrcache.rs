@@ -156,6 +156,8 @@ pub struct IrrCache {
     seed: u64,
     fill: FillReport,
     relaxed: AtomicU64,
+    /// Render lookups a cut-short fill answered with the nearest record.
+    nearest: AtomicU64,
     on_the_spot: AtomicU64,
     /// The run's deadline (`--time`) and whether the scene set
     /// `sample_rays` / `accuracy` (else a budget chooses them).
@@ -304,6 +306,7 @@ impl IrrCache {
             seed: 0,
             fill: FillReport::default(),
             relaxed: AtomicU64::new(0),
+            nearest: AtomicU64::new(0),
             on_the_spot: AtomicU64::new(0),
             deadline: None,
             given_rays: p.get("sample_rays").is_some(),
@@ -436,18 +439,19 @@ impl IrrCache {
         if let Some(l) = cache.lookup(x, dp.n, 1.0, self.gradients) {
             return l.irradiance;
         }
-        // A fill cut short by the budget leaves gaps: wider lookups first,
-        // so that the render's first pass (which always completes) does not
-        // compute records on the spot where the fill did not reach.
-        let scales: &[f32] = if self.fill.stopped_at_deadline {
-            &[2.0, 4.0, 8.0]
-        } else {
-            &[2.0]
-        };
-        for &scale in scales {
-            if let Some(l) = cache.lookup(x, dp.n, scale, self.gradients) {
-                self.relaxed.fetch_add(1, Ordering::Relaxed);
-                return l.irradiance;
+        if let Some(l) = cache.lookup(x, dp.n, 2.0, self.gradients) {
+            self.relaxed.fetch_add(1, Ordering::Relaxed);
+            return l.irradiance;
+        }
+        // A fill cut short by the budget leaves gaps: the nearest agreeing
+        // record within the largest spacing, so that the render's first
+        // pass (which always completes) does not make records on the spot
+        // where the fill did not reach (they cost the budget's overrun).
+        if self.fill.stopped_at_deadline {
+            let reach = self.r_bounds(dp.travelled).1 * self.accuracy * 4.0;
+            if let Some(e) = cache.nearest_agreeing(x, dp.n, reach) {
+                self.nearest.fetch_add(1, Ordering::Relaxed);
+                return e;
             }
         }
         self.on_the_spot.fetch_add(1, Ordering::Relaxed);
@@ -471,8 +475,12 @@ impl IrrCache {
         let npix = film.width as f64 * film.height as f64;
         let t = Instant::now();
         let budget = fill_deadline.saturating_duration_since(t).as_secs_f64();
-        // Pilot: up to 2 batches of the coarsest level.
-        let rays0 = self.sample_rays;
+        // Pilot: up to 2 batches of the coarsest level, at no more than 128
+        // rays a record (a record's cost is proportional to its rays), so
+        // that the pilot itself stays small against short budgets.
+        let full_strata = self.strata;
+        self.strata = strata_for(self.sample_rays.min(128));
+        let rays0 = self.strata.0 * self.strata.1;
         let (w, h) = (film.width as usize, film.height as usize);
         let points: Vec<(usize, usize)> = (0..h)
             .step_by(32)
@@ -499,6 +507,7 @@ impl IrrCache {
             .collect();
         let records: u64 = made.iter().sum();
         let secs = t.elapsed().as_secs_f64();
+        self.strata = full_strata;
         if records == 0 {
             return;
         }
@@ -727,7 +736,11 @@ impl Integrator for IrrCache {
             self.min_spacing.unwrap_or(diag * 1e-4),
             self.max_spacing.unwrap_or(diag / 8.0),
         );
-        self.pixel_angle = 2.0 * scene.camera.tan_half_x / scene.film.width.max(1) as f32;
+        // The angle of one pixel of the whole film: under a crop window the
+        // film is the window (`window[2]` its share of the full width), while
+        // the camera's field of view spans the full film.
+        self.pixel_angle =
+            2.0 * scene.camera.tan_half_x * scene.camera.window[2] / scene.film.width.max(1) as f32;
         let reason = if scene.emitters.is_empty() {
             Some("the scene has no emitters")
         } else if matches!(&self.inner, Inner::PhotonMapper(pm) if !pm.has_global_map()) {
@@ -870,6 +883,29 @@ impl Integrator for IrrCache {
         self.deadline = deadline;
     }
 
+    fn set_target_error(&mut self, target: Option<f64>) {
+        if let Inner::PhotonMapper(p) = &mut self.inner {
+            p.set_target_error(target);
+        }
+    }
+
+    /// The inner photon mapper's floor (its caustic map, read at the first
+    /// surface here too); the cache's interpolation error is not estimated.
+    fn error_floor(&self) -> Option<(f64, String)> {
+        match &self.inner {
+            Inner::PhotonMapper(p) => p.error_floor().map(|(f, s)| {
+                (
+                    f,
+                    format!("{s}; the cache's interpolation error not estimated"),
+                )
+            }),
+            Inner::Path(_) => Some((
+                0.0,
+                "path-traced records: the cache's interpolation error not estimated".into(),
+            )),
+        }
+    }
+
     fn report(&self) -> serde_json::Value {
         let c = self.cache.as_ref();
         let inner = self.inner.as_integrator().report();
@@ -898,6 +934,7 @@ impl Integrator for IrrCache {
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
                 "render_relaxed_lookups": self.relaxed.load(Ordering::Relaxed),
+                "render_nearest_record_lookups": self.nearest.load(Ordering::Relaxed),
                 "render_records_on_the_spot": self.on_the_spot.load(Ordering::Relaxed),
             },
         })

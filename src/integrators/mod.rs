@@ -120,6 +120,19 @@ pub trait Integrator: Send + Sync {
     /// its parameters) so that the run ends by then. Default: ignored.
     fn set_deadline(&mut self, _deadline: Option<std::time::Instant>) {}
 
+    /// With `--target-error`: told the target before `preprocess`, so that a
+    /// pilot can size what it builds to it. Default: ignored.
+    fn set_target_error(&mut self, _target: Option<f64>) {}
+
+    /// The part of the image's relMSE that more camera samples do not lower
+    /// (the bias of a density estimate, the noise of a photon map shared by
+    /// every sample), as estimated by the pilot, with how it was estimated;
+    /// `None` for unbiased methods. A render with a target error stops when
+    /// its noise plus this floor reaches the target.
+    fn error_floor(&self) -> Option<(f64, String)> {
+        None
+    }
+
     /// What the integrator built, for `--report FILE.json` (`null` if
     /// nothing).
     fn report(&self) -> serde_json::Value {

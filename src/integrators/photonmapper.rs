@@ -66,6 +66,8 @@ use std::time::Instant;
 use glam::Vec3;
 use serde_json::json;
 
+mod floor;
+
 use super::{check_params, Context, Integrator, Stats};
 use crate::geometry::Ray;
 use crate::photon::estimate::{radiance_estimate, EstimateParams, Filter};
@@ -266,6 +268,9 @@ pub struct PhotonMapper {
     pub(crate) pilot_gather: bool,
     /// What the budget chose, and from what evidence.
     choices: Vec<String>,
+    /// `--target-error`, and the error floor the pilot estimated for it.
+    target_error: Option<f64>,
+    floor: Option<(f64, String)>,
 }
 
 /// Which budget-sized parameters the scene gave explicitly.
@@ -281,6 +286,17 @@ struct Given {
 /// may take under a budget (the precomputed irradiance then costs about as
 /// much again: 5% + ~10%, the rest renders).
 const PHOTON_SHARE: f64 = 0.05;
+/// Share of the time left at the start of `preprocess` that the
+/// precomputed irradiance may take under a budget: its cost is timed on a
+/// pilot of estimates and the fraction of photons precomputed is lowered
+/// (to at least [`MIN_AUTO_FRACTION`]) if the default would take longer.
+const PRECOMPUTE_SHARE: f64 = 0.05;
+/// Least precomputed fraction a budget chooses.
+const MIN_AUTO_FRACTION: f32 = 1.0 / 32.0;
+/// Largest k a budget chooses: past it the precomputation (N/4 searches of
+/// size k) costs more than the smoother estimate returns (measured:
+/// k = 189 at 2.9M photons took a third of a 448 s budget).
+const MAX_AUTO_LOOKUP: f64 = 100.0;
 /// Most photons a budget asks for per map (80 MB of photons).
 const MAX_AUTO_PHOTONS: usize = 4 << 20;
 /// Samples per pixel a budgeted per-pixel gather aims for.
@@ -397,6 +413,8 @@ impl PhotonMapper {
             },
             pilot_gather: true,
             choices: Vec::new(),
+            target_error: None,
+            floor: None,
         })
     }
 
@@ -769,11 +787,11 @@ impl Integrator for PhotonMapper {
             // shrink: the consistency of the estimate), from 50.
             if !self.given.global_lookup {
                 if let Some(m) = &self.global.map {
-                    let k =
-                        (50.0 * (m.len() as f64 / 200_000.0).sqrt()).clamp(50.0, 200.0) as usize;
+                    let k = (50.0 * (m.len() as f64 / 200_000.0).sqrt())
+                        .clamp(50.0, MAX_AUTO_LOOKUP) as usize;
                     self.global_lookup = k;
                     self.choices.push(format!(
-                        "global_lookup k = {k}: 50 x sqrt(photons / 200000), in [50, 200]"
+                        "global_lookup k = {k}: 50 x sqrt(photons / 200000), in [50, {MAX_AUTO_LOOKUP}]"
                     ));
                 }
             }
@@ -802,12 +820,31 @@ impl Integrator for PhotonMapper {
         self.radiance = None;
         if let (Some(g), true) = (&self.global.map, self.precomputed_fraction > 0.0) {
             if !self.fast_estimate {
-                let rm = RadianceMap::build(
-                    g,
-                    &raw_global,
-                    self.precomputed_fraction,
-                    &self.params(false),
-                );
+                let params = self.params(false);
+                let mut fraction = self.precomputed_fraction;
+                if let Some(l) = left {
+                    // Charge the precomputation to the budget: time a pilot
+                    // of its estimates and precompute fewer photons if the
+                    // fraction asked for would overrun its share.
+                    let per = RadianceMap::time_per_estimate(g, &raw_global, &params, 256);
+                    let threads = rayon::current_num_threads().max(1) as f64;
+                    let n = raw_global.len() as f64;
+                    let share = l * PRECOMPUTE_SHARE;
+                    let predicted = n * fraction as f64 * per / threads;
+                    if predicted > share {
+                        fraction = ((share * threads / (n * per.max(1e-12))) as f32)
+                            .clamp(MIN_AUTO_FRACTION.min(fraction), fraction);
+                    }
+                    self.choices.push(format!(
+                        "precomputed_fraction {fraction:.4}: a pilot of 256 irradiance estimates at k = {} took {:.1} us each; {:.0} photons x {:.4} on {threads} threads predicted {predicted:.2} s against the {share:.2} s share ({:.0}% of the {l:.2} s left)",
+                        params.k,
+                        per * 1e6,
+                        n,
+                        self.precomputed_fraction,
+                        PRECOMPUTE_SHARE * 100.0
+                    ));
+                }
+                let rm = RadianceMap::build(g, &raw_global, fraction, &params);
                 log.push(format!(
                     "precomputed irradiance (Christensen 1999): {} radiance photons (1 in {} of the global map), {:.1} MiB, {:.0} ms",
                     rm.len(),
@@ -826,6 +863,10 @@ impl Integrator for PhotonMapper {
             self.global.map.is_some(),
         ) {
             self.choose_gather_rays(ctx, d);
+        }
+        self.floor = None;
+        if let Some(e) = self.target_error {
+            self.estimate_floor(ctx, e);
         }
         self.log_maps(&gp, &cp, log);
         self.plans = Some((gp, cp));
@@ -859,6 +900,14 @@ impl Integrator for PhotonMapper {
 
     fn set_deadline(&mut self, deadline: Option<Instant>) {
         self.deadline = deadline;
+    }
+
+    fn set_target_error(&mut self, target: Option<f64>) {
+        self.target_error = target;
+    }
+
+    fn error_floor(&self) -> Option<(f64, String)> {
+        self.floor.clone()
     }
 }
 

@@ -502,9 +502,12 @@ impl Grid {
     }
 }
 
-/// What a work unit returns: its deposits, photons dropped at emission, and
-/// deposits dropped as not finite.
-type UnitOut = (Vec<(u32, Vec3)>, u64, u64);
+/// What a work unit returns: its deposits, photons dropped at emission,
+/// deposits dropped as not finite, and photon rays traced (to each photon's
+/// last non-specular vertex, at least one per photon: a lower bound, as
+/// the rays after that vertex and through mirrors and glass beyond it are
+/// not seen by the sink).
+type UnitOut = (Vec<(u32, Vec3)>, u64, u64, u64);
 
 /// A work unit's deposits: (pixel, flux already times the point's `beta`).
 struct Deposits<'a> {
@@ -515,10 +518,14 @@ struct Deposits<'a> {
     max_depth: u32,
     out: Vec<(u32, Vec3)>,
     nonfinite: u64,
+    /// The deepest bounce handed over for the photon being traced: the rays
+    /// it traced up to its last non-specular vertex.
+    deepest: u32,
 }
 
 impl PhotonSink for Deposits<'_> {
     fn push(&mut self, p: RawPhoton) {
+        self.deepest = self.deepest.max(p.bounce);
         // First hits are direct light, which NEE counts.
         if p.bounce < 2 {
             return;
@@ -788,20 +795,25 @@ impl Sppm {
                                 max_depth: self.max_depth,
                                 out: Vec::new(),
                                 nonfinite: 0,
+                                deepest: 0,
                             };
                             let i0 = u * self.granularity;
                             let i1 = (i0 + self.granularity).min(self.per_pass);
-                            let mut dead = 0;
+                            let (mut dead, mut rays) = (0, 0u64);
                             for i in i0..i1 {
+                                sink.deepest = 0;
                                 if !trace_one(ctx, &opts, &[], i, &mut sink) {
                                     dead += 1;
+                                } else {
+                                    rays += sink.deepest.max(1) as u64;
                                 }
                             }
-                            (sink.out, dead, sink.nonfinite)
+                            (sink.out, dead, sink.nonfinite, rays)
                         })
                         .collect();
-                    for (out, dead, nonfinite) in outs {
+                    for (out, dead, nonfinite, rays) in outs {
                         guarded += dead;
+                        pass_stats.rays += rays;
                         pass_stats.nonfinite += nonfinite;
                         deposits += out.len() as u64;
                         for (i, f) in out {

@@ -196,6 +196,7 @@ pub fn render_plan(
             cancelled,
             timed_out,
             aovs: Vec::new(),
+            error_estimate: None,
         },
         info,
     )

@@ -152,6 +152,30 @@ impl RadianceMap {
         }
     }
 
+    /// Seconds one irradiance estimate takes on one thread, timed over up
+    /// to `n` photons of `raw` spread over the list (a budget's pilot of the
+    /// precomputation's cost, which is `raw.len() * fraction` such estimates).
+    pub fn time_per_estimate(
+        global: &PhotonMap,
+        raw: &[RawPhoton],
+        params: &EstimateParams,
+        n: usize,
+    ) -> f64 {
+        if raw.is_empty() || n == 0 {
+            return 0.0;
+        }
+        let stride = (raw.len() / n).max(1);
+        let mut buf = Nearest::new(params.k);
+        let t = std::time::Instant::now();
+        let mut done = 0usize;
+        for p in raw.iter().step_by(stride).take(n) {
+            let e = irradiance_estimate(global, p.position, p.normal, params, &mut buf);
+            std::hint::black_box(e);
+            done += 1;
+        }
+        t.elapsed().as_secs_f64() / done.max(1) as f64
+    }
+
     pub fn len(&self) -> usize {
         self.map.len()
     }
