@@ -71,9 +71,11 @@ pub const TILE: u32 = 32;
 /// Largest pass, in samples per pixel.
 pub const PASS_CAP: u32 = 64;
 
-/// Largest pass with a time budget: the pass running at the deadline is
-/// dropped, so passes are kept short (at most 4 spp) to waste little of the
-/// budget.
+/// Largest pass with a time budget and adaptive sampling (or the cap a
+/// caller asks for): the pass running at the deadline is dropped, so passes
+/// are kept short (at most 4 spp) to waste little of the budget. Without
+/// adaptive sampling a budget sizes its passes from the measured rate
+/// instead (module notes).
 pub const TIME_PASS_CAP: u32 = 4;
 
 /// Least time between two progress lines when stderr is not a terminal.

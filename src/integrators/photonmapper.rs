@@ -866,6 +866,7 @@ impl Integrator for PhotonMapper {
             if !self.fast_estimate {
                 let params = self.params(false);
                 let mut fraction = self.precomputed_fraction;
+                let mut until = None;
                 if let Some(l) = left {
                     // Charge the precomputation to the budget: time a pilot
                     // of its estimates and precompute fewer photons if the
@@ -887,8 +888,12 @@ impl Integrator for PhotonMapper {
                         self.precomputed_fraction,
                         PRECOMPUTE_SHARE * 100.0
                     ));
+                    // The pilot runs on one thread while the precomputation
+                    // shares the cores with whatever else runs: the share is
+                    // also a deadline (photons not reached get no value).
+                    until = Some(Instant::now() + std::time::Duration::from_secs_f64(share));
                 }
-                let rm = RadianceMap::build(g, &raw_global, fraction, &params);
+                let rm = RadianceMap::build_until(g, &raw_global, fraction, &params, until);
                 log.push(format!(
                     "precomputed irradiance (Christensen 1999): {} radiance photons (1 in {} of the global map), {:.1} MiB, {:.0} ms",
                     rm.len(),

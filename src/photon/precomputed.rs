@@ -117,6 +117,21 @@ impl RadianceMap {
         fraction: f32,
         params: &EstimateParams,
     ) -> RadianceMap {
+        RadianceMap::build_until(global, raw, fraction, params, None)
+    }
+
+    /// [`RadianceMap::build`] that stops at `deadline` (a time budget's
+    /// share): chunks of photons not started by then get no radiance
+    /// photon. The photons are in tracing order, which is unrelated to
+    /// their position, so the ones done are a thinner but still uniform
+    /// subset (`fraction` is then what was done).
+    pub fn build_until(
+        global: &PhotonMap,
+        raw: &[RawPhoton],
+        fraction: f32,
+        params: &EstimateParams,
+        deadline: Option<std::time::Instant>,
+    ) -> RadianceMap {
         let t = std::time::Instant::now();
         let stride = if fraction > 0.0 {
             (1.0 / fraction).round().max(1.0) as usize
@@ -129,6 +144,9 @@ impl RadianceMap {
             .map_init(
                 || Nearest::new(params.k),
                 |buf, chunk| {
+                    if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                        return Vec::new();
+                    }
                     chunk
                         .iter()
                         .map(|p| {
@@ -145,9 +163,14 @@ impl RadianceMap {
             )
             .flatten()
             .collect();
+        let fraction = if deadline.is_some() && !raw.is_empty() {
+            (photons.len() as f32 / raw.len() as f32).clamp(f32::MIN_POSITIVE, 1.0)
+        } else {
+            1.0 / stride as f32
+        };
         RadianceMap {
             map: PhotonMap::build(photons),
-            fraction: 1.0 / stride as f32,
+            fraction,
             millis: t.elapsed().as_secs_f64() * 1e3,
         }
     }
