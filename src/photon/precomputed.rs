@@ -117,6 +117,21 @@ impl RadianceMap {
         fraction: f32,
         params: &EstimateParams,
     ) -> RadianceMap {
+        RadianceMap::build_until(global, raw, fraction, params, None)
+    }
+
+    /// [`RadianceMap::build`] that stops at `deadline` (a time budget's
+    /// share): chunks of photons not started by then get no radiance
+    /// photon. The photons are in tracing order, which is unrelated to
+    /// their position, so the ones done are a thinner but still uniform
+    /// subset (`fraction` is then what was done).
+    pub fn build_until(
+        global: &PhotonMap,
+        raw: &[RawPhoton],
+        fraction: f32,
+        params: &EstimateParams,
+        deadline: Option<std::time::Instant>,
+    ) -> RadianceMap {
         let t = std::time::Instant::now();
         let stride = if fraction > 0.0 {
             (1.0 / fraction).round().max(1.0) as usize
@@ -129,6 +144,9 @@ impl RadianceMap {
             .map_init(
                 || Nearest::new(params.k),
                 |buf, chunk| {
+                    if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                        return Vec::new();
+                    }
                     chunk
                         .iter()
                         .map(|p| {
@@ -145,11 +163,40 @@ impl RadianceMap {
             )
             .flatten()
             .collect();
+        let fraction = if deadline.is_some() && !raw.is_empty() {
+            (photons.len() as f32 / raw.len() as f32).clamp(f32::MIN_POSITIVE, 1.0)
+        } else {
+            1.0 / stride as f32
+        };
         RadianceMap {
             map: PhotonMap::build(photons),
-            fraction: 1.0 / stride as f32,
+            fraction,
             millis: t.elapsed().as_secs_f64() * 1e3,
         }
+    }
+
+    /// Seconds one irradiance estimate takes on one thread, timed over up
+    /// to `n` photons of `raw` spread over the list (a budget's pilot of the
+    /// precomputation's cost, which is `raw.len() * fraction` such estimates).
+    pub fn time_per_estimate(
+        global: &PhotonMap,
+        raw: &[RawPhoton],
+        params: &EstimateParams,
+        n: usize,
+    ) -> f64 {
+        if raw.is_empty() || n == 0 {
+            return 0.0;
+        }
+        let stride = (raw.len() / n).max(1);
+        let mut buf = Nearest::new(params.k);
+        let t = std::time::Instant::now();
+        let mut done = 0usize;
+        for p in raw.iter().step_by(stride).take(n) {
+            let e = irradiance_estimate(global, p.position, p.normal, params, &mut buf);
+            std::hint::black_box(e);
+            done += 1;
+        }
+        t.elapsed().as_secs_f64() / done.max(1) as f64
     }
 
     pub fn len(&self) -> usize {
