@@ -354,7 +354,12 @@ fn parity(name: &str, spp: u32, mean_tol: f64, block_tol: f64) {
 // per block (measured) and 0.5% over the image; so 2% on the mean and 8% per
 // block (16x16 blocks holding at least 2% of the image's energy) are about
 // 4 sigma of our noise, and far below the error of a missing term (single
-// scattering alone is 20-40% of these images).
+// scattering alone is 20-40% of these images). Measured at 1024 spp, the
+// image means are 1.0043-1.0061 of Mitsuba's in all three scenes, and the
+// same scene without its medium rendered by `path` is 1.0064 of Mitsuba's
+// `path` (scalar_rgb and llvm_ad_rgb alike): that offset comes from the
+// surfaces and the rectangle light, not from the media (an open question
+// for the path tracer, outside these tests).
 #[test]
 fn homogeneous_slab_matches_mitsuba() {
     parity("slab", 256, 0.02, 0.08);
@@ -373,4 +378,41 @@ fn medium_inside_glass_matches_mitsuba() {
 #[test]
 fn heterogeneous_grid_matches_mitsuba() {
     parity("grid", 256, 0.02, 0.08);
+}
+
+#[test]
+fn chromatic_extinction_for_both_weightings() {
+    // sigma_t = (0.5, 1, 2) over a slab of thickness 1, absorbing: each
+    // channel must come out exp(-sigma_t,c), whichever channel drew the
+    // distances: volpath weights by that channel's density (weights up to
+    // exp(1.5) = 4.5 when the red channel samples the blue one's), volpathmis
+    // by the mean of the three. 16384 paths with weights bounded by 4.5:
+    // 4 sigma under 0.035; volpathmis's weights are bounded by 3.
+    let dir = std::env::temp_dir();
+    let emitter = r#"<shape type="rectangle"><transform name="to_world"><scale value="5"/><translate z="-2"/></transform>
+        <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#;
+    for integ in ["volpath", "volpathmis"] {
+        let xml = format!(
+            r#"<scene version="3.0.0">{}<medium type="homogeneous" id="m"><float name="albedo" value="0"/><rgb name="sigma_t" value="0.5, 1, 2"/></medium>{}{emitter}</scene>"#,
+            ortho(64, 16, integ, -1),
+            slab("m", -0.5, 1.0)
+        );
+        let got = mean(&render_run(&load(&xml, &dir), backends()[0], 64, 11).img);
+        for (c, s) in [0.5f64, 1.0, 2.0].iter().enumerate() {
+            let want = (-s).exp();
+            assert!(
+                (got[c] - want).abs() < 0.035,
+                "{integ} channel {c}: {got:?} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn same_image_for_1_and_2_threads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/media");
+    let scene = load_scene(&dir.join("grid.xml"), &[]).unwrap();
+    let a = with_threads(1, || render_image(&scene, backends()[0], 4, 3).0);
+    let b = with_threads(2, || render_image(&scene, backends()[0], 4, 3).0);
+    assert_eq!(a.pixels, b.pixels);
 }

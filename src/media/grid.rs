@@ -294,12 +294,13 @@ mod tests {
         b.pop();
         let e = Grid::from_vol_bytes(&b).unwrap_err();
         assert!(e.contains("needs 80 bytes") && e.contains("79"), "{e}");
-        // A header claiming 2^32 voxels in a short file: refused before
+        // A header claiming 2^33 voxels in a short file: refused before
         // allocating anything.
         let mut b = vol_bytes([2, 2, 2], 1, (Vec3::ZERO, Vec3::ONE), &[0.0; 8]);
         b[8..12].copy_from_slice(&65536i32.to_le_bytes());
         b[12..16].copy_from_slice(&65536i32.to_le_bytes());
-        assert!(Grid::from_vol_bytes(&b).unwrap_err().contains("needs"));
+        let e = Grid::from_vol_bytes(&b).unwrap_err();
+        assert!(e.contains("more than 2147483648 values"), "{e}");
         let e = Grid::from_vol_bytes(b"VOX\x03").unwrap_err();
         assert!(e.contains("header"), "{e}");
         let mut b = vol_bytes([1, 1, 1], 1, (Vec3::ZERO, Vec3::ONE), &[f32::NAN]);
