@@ -6,6 +6,12 @@
 //! triangles, and 1M random small triangles. Every figure of one row comes
 //! from the same run, so the Embree/BVH ratio is meaningful on a noisy
 //! machine even where the absolute numbers drift.
+//!
+//! A second table compares Embree's entry points behind
+//! [`Accel::intersect_batch`] / [`Accel::occluded_batch`] on the Cornell box:
+//! one `rtcIntersect1` per ray, `rtcIntersect1M` streams, `rtcIntersect16`
+//! packets (and the same for occlusion), interleaved repetitions, median.
+//! `ENTRY_ONLY=1` prints that table alone.
 
 use std::time::Instant;
 
@@ -147,7 +153,123 @@ fn study(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
     );
 }
 
+/// Mrays/s of `f` over `rays` in chunks of 256 (a wavefront's size) on
+/// `threads`, one run.
+#[cfg(feature = "embree")]
+fn batch_rate(rays: &[Ray], threads: usize, f: &(dyn Fn(&[Ray]) -> usize + Sync)) -> f64 {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let t = Instant::now();
+    let n = pool.install(|| rays.par_chunks(256).map(f).sum::<usize>());
+    std::hint::black_box(n);
+    rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6
+}
+
+#[cfg(feature = "embree")]
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Embree's entry points against each other (and the BVH's batch, a scalar
+/// loop), closest hit and occlusion, camera and incoherent rays.
+#[cfg(feature = "embree")]
+fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
+    use caustica::accel::embree::EmbreeScene;
+    use caustica::geometry::Hit;
+    let b = geoms
+        .iter()
+        .fold(caustica::geometry::Aabb::EMPTY, |b, g| b.union(&g.bounds()));
+    let e = EmbreeScene::build(geoms).expect("embree");
+    let bvh = accel::build(Backend::Bvh, geoms).expect("bvh");
+    type Run<'a> = Box<dyn Fn(&[Ray]) -> usize + Sync + 'a>;
+    type HitsFn<'a> = &'a dyn Fn(&[Ray], &mut [Option<Hit>]);
+    let hits = |f: HitsFn, r: &[Ray]| {
+        let mut h = [None; 256];
+        f(r, &mut h[..r.len()]);
+        h.iter().filter(|h| h.is_some()).count()
+    };
+    let occ = |f: &dyn Fn(&[Ray], &mut [bool]), r: &[Ray]| {
+        let mut o = [false; 256];
+        f(r, &mut o[..r.len()]);
+        o.iter().filter(|&&o| o).count()
+    };
+    let modes: Vec<(&str, Run)> = vec![
+        (
+            "intersect: rtcIntersect1",
+            Box::new(|r: &[Ray]| r.iter().filter(|r| e.intersect(r).is_some()).count()),
+        ),
+        (
+            "intersect: rtcIntersect1M",
+            Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_stream(r, h), r)),
+        ),
+        (
+            "intersect: rtcIntersect16",
+            Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_packets16(r, h), r)),
+        ),
+        (
+            "intersect: BVH batch",
+            Box::new(|r: &[Ray]| hits(&|r, h| bvh.intersect_batch(r, h), r)),
+        ),
+        (
+            "occluded: rtcOccluded1",
+            Box::new(|r: &[Ray]| r.iter().filter(|r| e.occluded(r)).count()),
+        ),
+        (
+            "occluded: rtcOccluded1M",
+            Box::new(|r: &[Ray]| occ(&|r, o| e.occluded_stream(r, o), r)),
+        ),
+        (
+            "occluded: rtcOccluded16",
+            Box::new(|r: &[Ray]| occ(&|r, o| e.occluded_packets16(r, o), r)),
+        ),
+        (
+            "occluded: BVH batch",
+            Box::new(|r: &[Ray]| occ(&|r, o| bvh.occluded_batch(r, o), r)),
+        ),
+    ];
+    let sets = [camera_rays(cam, n_rays), random_rays(b.min, b.max, n_rays)];
+    let reps = 5;
+    println!();
+    println!("{name}: Embree entry points, Mrays/s, median of {reps} interleaved runs, batches of 256 rays");
+    println!();
+    println!("| entry point | camera, 1 thread | camera, 2 threads | incoherent, 1 thread | incoherent, 2 threads |");
+    println!("|---|---|---|---|---|");
+    // rate[mode][set * 2 + threads - 1][rep]
+    let mut rate = vec![vec![Vec::new(); 4]; modes.len()];
+    for _ in 0..reps {
+        for (k, rays) in sets.iter().enumerate() {
+            for threads in [1, 2] {
+                for (m, (_, f)) in modes.iter().enumerate() {
+                    rate[m][k * 2 + threads - 1].push(batch_rate(rays, threads, f.as_ref()));
+                }
+            }
+        }
+    }
+    for (m, (label, _)) in modes.iter().enumerate() {
+        println!(
+            "| {label} | {} |",
+            rate[m]
+                .iter()
+                .map(|v| format!("{:.2}", median(v.clone())))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
+}
+
 fn main() {
+    if std::env::var("ENTRY_ONLY").is_ok() {
+        #[cfg(feature = "embree")]
+        if let Ok(scene) =
+            caustica::scene::load_scene(std::path::Path::new("scenes/cornell-box.xml"), &[])
+        {
+            entry_points("Cornell box", &scene.geometries(), &scene.camera, 1 << 20);
+        }
+        return;
+    }
     let n_rays: usize = std::env::var("RAYS")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -162,6 +284,8 @@ fn main() {
         caustica::scene::load_scene(std::path::Path::new("scenes/cornell-box.xml"), &[])
     {
         study("Cornell box", &scene.geometries(), &scene.camera, n_rays);
+        #[cfg(feature = "embree")]
+        entry_points("Cornell box", &scene.geometries(), &scene.camera, n_rays);
     }
     let look = |o: Vec3| {
         Camera::new(

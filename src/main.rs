@@ -831,6 +831,10 @@ fn cmd_crosscheck(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Resul
                 "self_hits_bvh": rep.self_hits_b,
                 "embree_mrays": rep.mrays_a,
                 "bvh_mrays": rep.mrays_b,
+                "batch_mismatches_embree": rep.batch_mismatches_a,
+                "batch_mismatches_bvh": rep.batch_mismatches_b,
+                "occluded_mismatches_embree": rep.occluded_mismatches_a,
+                "occluded_mismatches_bvh": rep.occluded_mismatches_b,
                 "embree_build_ms": ta.as_secs_f64() * 1e3,
                 "bvh_build_ms": tb.as_secs_f64() * 1e3,
             });
@@ -853,6 +857,13 @@ fn cmd_crosscheck(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Resul
                 rep.max_rel_distance_diff, rep.max_rel_normal_diff
             );
             println!("self-hit disagreements   {}", rep.self_hit_disagreements);
+            println!(
+                "batch vs one-ray diffs   {} / {} (embree / bvh; occlusion vs hit: {} / {})",
+                rep.batch_mismatches_a,
+                rep.batch_mismatches_b,
+                rep.occluded_mismatches_a,
+                rep.occluded_mismatches_b
+            );
             println!(
                 "self-hits embree / bvh   {} / {}",
                 rep.self_hits_a, rep.self_hits_b

@@ -40,6 +40,24 @@ fn check_with(scene: &Scene, n: usize, what: &str, normal_tol: f32) -> Crosschec
     // Along the ray the distance of a grazing hit is ill-conditioned (its
     // error grows as 1/cos), so it is reported but not held to this bar.
     assert!(rep.max_rel_normal_diff < normal_tol, "{what}: {rep:?}");
+    // The batch (stream) entry points answer what the one-ray calls do, on
+    // each backend, by the same rules and bar as across backends (Embree's
+    // stream kernels round differently), and occlusion agrees with the
+    // closest hit, one ray at a time and in batches.
+    assert_eq!(
+        (
+            rep.batch_mismatches_a,
+            rep.batch_mismatches_b,
+            rep.occluded_mismatches_a,
+            rep.occluded_mismatches_b
+        ),
+        (0, 0, 0, 0),
+        "{what}: batch/occlusion disagreements: {rep:?}"
+    );
+    assert!(
+        rep.max_rel_normal_diff_batch < normal_tol,
+        "{what}: batch hit points: {rep:?}"
+    );
     rep
 }
 

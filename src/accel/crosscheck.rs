@@ -77,6 +77,23 @@ pub struct CrosscheckReport {
     pub self_hits_b: u64,
     pub mrays_a: f64,
     pub mrays_b: f64,
+    /// Rays whose batch answer ([`Accel::intersect_batch`]) disagrees with
+    /// the same backend's one-ray answer, per backend, by the rules used
+    /// across backends (another primitive at a distance that is not a tie,
+    /// or a hit against a miss, neither explained by a boundary graze).
+    /// Embree's stream kernels round differently from its one-ray kernels
+    /// (seen on spheres), so equality is not expected, agreement is.
+    pub batch_mismatches_a: u64,
+    pub batch_mismatches_b: u64,
+    /// Rays whose occlusion answer, one at a time or in a batch
+    /// ([`Accel::occluded_batch`]), disagrees with the same backend's closest
+    /// hit (occluded = some hit), per backend; half the rays are cut at
+    /// half their hit distance (or at 1) so that both answers are tested.
+    pub occluded_mismatches_a: u64,
+    pub occluded_mismatches_b: u64,
+    /// [`Self::max_rel_normal_diff`] between each backend's batch and one-ray
+    /// answers (the larger of the two backends).
+    pub max_rel_normal_diff_batch: f32,
     /// Disagreeing rays (up to 20), for diagnosis.
     pub examples: Vec<String>,
 }
@@ -216,6 +233,104 @@ fn trace_all(a: &dyn Accel, rays: &[TestRay]) -> (Vec<Option<Hit>>, f64) {
     (hits, rays.len() as f64 / secs / 1e6)
 }
 
+/// What `a` answers through its batch entry points: the closest hits of
+/// `rays`, and for `shadow` the one-ray closest hits, the batch occlusion
+/// and the one-ray occlusion.
+struct BatchAnswers {
+    hits: Vec<Option<Hit>>,
+    shadow_hits: Vec<Option<Hit>>,
+    occ: Vec<bool>,
+    occ_one: Vec<bool>,
+}
+
+fn trace_all_batch(a: &dyn Accel, rays: &[Ray], shadow: &[Ray]) -> BatchAnswers {
+    // Odd chunk sizes, so that partly filled packets and streams are tested.
+    const CHUNK: usize = 4093;
+    let mut hits = vec![None; rays.len()];
+    hits.par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(CHUNK))
+        .for_each(|(h, r)| a.intersect_batch(r, h));
+    let mut occ = vec![false; shadow.len()];
+    occ.par_chunks_mut(CHUNK)
+        .zip(shadow.par_chunks(CHUNK))
+        .for_each(|(o, r)| a.occluded_batch(r, o));
+    BatchAnswers {
+        hits,
+        shadow_hits: shadow.par_iter().map(|r| a.intersect(r)).collect(),
+        occ,
+        occ_one: shadow.par_iter().map(|r| a.occluded(r)).collect(),
+    }
+}
+
+/// Shadow-ray versions of the test rays: every second ray ends at half its
+/// hit distance on `reference` (so that it is not occluded by that hit),
+/// or at 1 where it misses.
+fn shadow_rays(rays: &[TestRay], reference: &[Option<Hit>]) -> Vec<Ray> {
+    rays.iter()
+        .zip(reference)
+        .enumerate()
+        .map(|(i, (r, h))| {
+            let mut s = r.ray;
+            if i % 2 == 1 {
+                s.tmax = h.map_or(1.0, |h| 0.5 * h.t);
+            }
+            s
+        })
+        .collect()
+}
+
+/// Count the rays where a backend's batch answers disagree with its one-ray
+/// answers `one` by the rules of [`crosscheck`] (ties and boundary grazes
+/// are not disagreements): (closest-hit disagreements, occlusion
+/// disagreements, largest relative hit-point difference across the surface
+/// where both found the same primitive).
+fn batch_disagreements(
+    one: &[Option<Hit>],
+    b: &BatchAnswers,
+    rays: &[Ray],
+    shadow: &[Ray],
+    scene: &Scene,
+) -> (u64, u64, f32) {
+    let mut max_normal = 0f32;
+    let mut hit_bad = 0;
+    for ((x, y), r) in one.iter().zip(&b.hits).zip(rays) {
+        let graze = |h: &Hit| grazes_boundary(scene, r, h.geom_id, h.prim_id);
+        match (x, y) {
+            (None, None) => {}
+            (Some(x), Some(y)) => {
+                let rel = (x.t - y.t).abs() / distance_scale(r, x, y);
+                if (x.geom_id, x.prim_id) == (y.geom_id, y.prim_id) {
+                    if rel.is_finite() {
+                        let cos = r.d.normalize_or_zero().dot(x.ng).abs();
+                        max_normal = max_normal.max(rel * cos);
+                    }
+                } else if rel > TIE_TOLERANCE && !graze(if x.t < y.t { x } else { y }) {
+                    hit_bad += 1;
+                }
+            }
+            (Some(h), None) | (None, Some(h)) => hit_bad += u64::from(!graze(h)),
+        }
+    }
+    let occ_bad = (0..b.occ.len())
+        .filter(|&i| {
+            let h = &b.shadow_hits[i];
+            let explained =
+                h.is_some_and(|h| grazes_boundary(scene, &shadow[i], h.geom_id, h.prim_id));
+            (b.occ[i] != h.is_some() || b.occ_one[i] != h.is_some()) && !explained
+        })
+        .count() as u64;
+    (hit_bad, occ_bad, max_normal)
+}
+
+/// The distance scale of [`crosscheck`]'s relative differences: the larger
+/// hit distance, or the origin's magnitude where that bounds the precision.
+fn distance_scale(r: &Ray, x: &Hit, y: &Hit) -> f32 {
+    x.t.abs()
+        .max(y.t.abs())
+        .max(r.o.abs().max_element() / r.d.length())
+        .max(f32::MIN_POSITIVE)
+}
+
 /// Whether `ray`, recomputed in f64, passes within the rounding band of the
 /// boundary of primitive `prim` of shape `geom` (see [`BOUNDARY_TOLERANCE`]).
 pub fn grazes_boundary(scene: &Scene, ray: &Ray, geom: u32, prim: u32) -> bool {
@@ -345,6 +460,21 @@ pub fn crosscheck(
         mrays_b,
         ..Default::default()
     };
+    // The batch entry points against each backend's own one-ray answers
+    // (the one-ray answers are compared across backends below).
+    let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+    let shadow = shadow_rays(rays, &ha);
+    let check = |acc: &dyn Accel, one: &[Option<Hit>]| {
+        let answers = trace_all_batch(acc, &plain, &shadow);
+        batch_disagreements(one, &answers, &plain, &shadow, scene)
+    };
+    let (ma, oa, na) = check(a, &ha);
+    let (mb, ob, nb) = check(b, &hb);
+    rep.batch_mismatches_a = ma;
+    rep.batch_mismatches_b = mb;
+    rep.occluded_mismatches_a = oa;
+    rep.occluded_mismatches_b = ob;
+    rep.max_rel_normal_diff_batch = na.max(nb);
     let diag: Vec<f32> = scene
         .shapes
         .iter()

@@ -164,6 +164,12 @@ pub struct EmbreeScene {
     /// Boxed so that their addresses stay put while the vector grows.
     #[allow(clippy::vec_box)]
     cylinders: Vec<Box<Cylinder>>,
+    /// An initialised intersect context (`rtcInitIntersectContext` through
+    /// the shim, once, at build), copied onto the stack by every query:
+    /// Embree writes the instance stack of its copy during traversal, so
+    /// queries cannot share one, and copying 24 bytes is cheaper than the
+    /// call into the shim per ray.
+    ctx: sys::RTCIntersectContext,
     device: Device,
 }
 
@@ -192,6 +198,7 @@ impl EmbreeScene {
             kinds: Vec::with_capacity(shapes.len()),
             child_scenes: Vec::new(),
             cylinders: Vec::new(),
+            ctx: Self::context(),
             device,
         };
         // SAFETY: `scene` is a live scene of this device.
@@ -662,8 +669,9 @@ impl Accel for EmbreeScene {
         "embree"
     }
 
+    #[inline]
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let mut ctx = Self::context();
+        let mut ctx = self.ctx;
         let mut rh = sys::RTCRayHit {
             ray: Self::to_rtc_ray(ray),
             hit: Self::empty_hit(),
@@ -686,17 +694,111 @@ impl Accel for EmbreeScene {
         ))
     }
 
+    #[inline]
     fn occluded(&self, ray: &Ray) -> bool {
-        let mut ctx = Self::context();
+        let mut ctx = self.ctx;
         let mut r = Self::to_rtc_ray(ray);
         // SAFETY: as in `intersect`; rtcOccluded1 sets tfar = -inf on a hit.
         unsafe { sys::rtcOccluded1(self.scene, &mut ctx, &mut r) };
         r.tfar == f32::NEG_INFINITY
     }
 
+    /// `rtcIntersect1M` (a stream of single rays; measured faster than
+    /// 16-wide packets on incoherent and camera rays, BENCHMARKS.md).
     fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.intersect_stream(rays, hits)
+    }
+
+    /// `rtcOccluded1M`, as `intersect_batch`.
+    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        self.occluded_stream(rays, out)
+    }
+}
+
+/// Rays per `rtcIntersect1M` / `rtcOccluded1M` call: the stream buffer lives
+/// on the stack (64 x 80 bytes), so batches allocate nothing.
+const STREAM: usize = 64;
+
+/// The entry points the batch methods of [`Accel`] can use, public so that
+/// `examples/accel_study` can time them against each other.
+impl EmbreeScene {
+    /// [`Accel::intersect_batch`] through `rtcIntersect1M`, [`STREAM`] rays
+    /// per call.
+    pub fn intersect_stream(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), hits.len());
-        let mut ctx = Self::context();
+        let mut ctx = self.ctx;
+        let blank = sys::RTCRayHit {
+            ray: Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)),
+            hit: Self::empty_hit(),
+        };
+        let mut buf = [blank; STREAM];
+        for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
+            for (b, r) in buf.iter_mut().zip(rs) {
+                b.ray = Self::to_rtc_ray(r);
+                b.hit = Self::empty_hit();
+            }
+            // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
+            // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
+            // stride of their size, exclusively borrowed for the call, as is
+            // the context copy.
+            unsafe {
+                sys::rtcIntersect1M(
+                    self.scene,
+                    &mut ctx,
+                    buf.as_mut_ptr(),
+                    rs.len() as u32,
+                    std::mem::size_of::<sys::RTCRayHit>(),
+                )
+            };
+            for (h, b) in hs.iter_mut().zip(&buf) {
+                *h = if b.hit.geomID == INVALID_ID {
+                    None
+                } else {
+                    Some(self.to_hit(
+                        b.ray.tfar,
+                        Vec3::new(b.hit.Ng_x, b.hit.Ng_y, b.hit.Ng_z),
+                        b.hit.u,
+                        b.hit.v,
+                        b.hit.geomID,
+                        b.hit.primID,
+                        b.hit.instID[0],
+                    ))
+                };
+            }
+        }
+    }
+
+    /// [`Accel::occluded_batch`] through `rtcOccluded1M`.
+    pub fn occluded_stream(&self, rays: &[Ray], out: &mut [bool]) {
+        assert_eq!(rays.len(), out.len());
+        let mut ctx = self.ctx;
+        let mut buf = [Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
+        for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
+            for (b, r) in buf.iter_mut().zip(rs) {
+                *b = Self::to_rtc_ray(r);
+            }
+            // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
+            // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.
+            unsafe {
+                sys::rtcOccluded1M(
+                    self.scene,
+                    &mut ctx,
+                    buf.as_mut_ptr(),
+                    rs.len() as u32,
+                    std::mem::size_of::<sys::RTCRay>(),
+                )
+            };
+            for (o, b) in os.iter_mut().zip(&buf) {
+                *o = b.tfar == f32::NEG_INFINITY;
+            }
+        }
+    }
+
+    /// [`Accel::intersect_batch`] through `rtcIntersect16` with a 64-byte
+    /// aligned valid mask (the last packet partly filled).
+    pub fn intersect_packets16(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), hits.len());
+        let mut ctx = self.ctx;
         for (rs, hs) in rays.chunks(16).zip(hits.chunks_mut(16)) {
             let mut valid = Valid16([0; 16]);
             // SAFETY: RTCRayHit16 is plain old data (floats and integers), so
@@ -737,9 +839,10 @@ impl Accel for EmbreeScene {
         }
     }
 
-    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+    /// [`Accel::occluded_batch`] through `rtcOccluded16`.
+    pub fn occluded_packets16(&self, rays: &[Ray], out: &mut [bool]) {
         assert_eq!(rays.len(), out.len());
-        let mut ctx = Self::context();
+        let mut ctx = self.ctx;
         for (rs, os) in rays.chunks(16).zip(out.chunks_mut(16)) {
             let mut valid = Valid16([0; 16]);
             // SAFETY: RTCRay16 is plain old data; all-zero is a valid value.
@@ -756,7 +859,7 @@ impl Accel for EmbreeScene {
                 p.tfar[i] = r.tmax;
                 p.mask[i] = u32::MAX;
             }
-            // SAFETY: as in `intersect_batch`.
+            // SAFETY: as in `intersect_packets16`.
             unsafe { sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
             for (i, o) in os.iter_mut().enumerate() {
                 *o = p.tfar[i] == f32::NEG_INFINITY;
@@ -831,22 +934,58 @@ mod tests {
     }
 
     #[test]
-    fn packets_agree_with_single_rays() {
-        let g = triangle();
-        let s = EmbreeScene::build(&[&g]).unwrap();
-        let rays: Vec<Ray> = (0..37)
-            .map(|i| {
-                let x = (i as f32) / 37.0;
-                Ray::new(Vec3::new(x, 0.3, 1.0), Vec3::new(0.0, 0.0, -1.0))
-            })
-            .collect();
-        let mut hits = vec![None; rays.len()];
-        s.intersect_batch(&rays, &mut hits);
-        let mut occ = vec![false; rays.len()];
-        s.occluded_batch(&rays, &mut occ);
-        for (i, r) in rays.iter().enumerate() {
-            assert_eq!(hits[i], s.intersect(r));
-            assert_eq!(occ[i], s.occluded(r));
+    fn packets_and_streams_agree_with_single_rays() {
+        let tri = triangle();
+        let ball = Geometry::Sphere {
+            center: Vec3::new(0.5, 0.5, -2.0),
+            radius: 0.4,
+        };
+        let s = EmbreeScene::build(&[&tri, &ball]).unwrap();
+        // 37 and 100 rays: partly filled last packets (37 = 2 x 16 + 5) and
+        // streams (100 = 64 + 36); some hit the triangle, some pass it and
+        // hit the sphere behind, some miss, some are cut short by tmax.
+        for n in [1usize, 37, 100] {
+            let rays: Vec<Ray> = (0..n)
+                .map(|i| {
+                    let x = (i as f32 + 0.5) / n as f32 * 1.2 - 0.1;
+                    let mut r = Ray::new(Vec3::new(x, 0.45, 1.0), Vec3::new(0.0, 0.0, -1.0));
+                    if i % 7 == 3 {
+                        r.tmax = 0.5;
+                    }
+                    r
+                })
+                .collect();
+            let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
+            let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+            if n > 1 {
+                assert!(one.iter().any(|h| h.is_some_and(|h| h.geom_id == 1)));
+                assert!(one.iter().any(|h| h.is_none()));
+            }
+            let mut hits = vec![None; n];
+            let mut occ = vec![false; n];
+            s.intersect_stream(&rays, &mut hits);
+            s.occluded_stream(&rays, &mut occ);
+            assert_eq!(hits, one, "rtcIntersect1M, {n} rays");
+            assert_eq!(occ, occ_one, "rtcOccluded1M, {n} rays");
+            s.intersect_packets16(&rays, &mut hits);
+            s.occluded_packets16(&rays, &mut occ);
+            // Packets run other kernels: the same primitives, distances
+            // within 4 ulps (as in the triangle test above).
+            for (a, b) in hits.iter().zip(&one) {
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        assert_eq!((a.geom_id, a.prim_id), (b.geom_id, b.prim_id));
+                        assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                    }
+                    (a, b) => assert_eq!(a.is_some(), b.is_some(), "{a:?} {b:?}"),
+                }
+            }
+            assert_eq!(occ, occ_one, "rtcOccluded16, {n} rays");
+            // Through the trait, too.
+            s.intersect_batch(&rays, &mut hits);
+            assert_eq!(hits, one);
+            s.occluded_batch(&rays, &mut occ);
+            assert_eq!(occ, occ_one);
         }
     }
 

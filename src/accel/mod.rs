@@ -27,7 +27,15 @@ pub trait Accel: Send + Sync {
     /// Whether anything lies on the ray with `ray.tmin <= t <= ray.tmax`.
     fn occluded(&self, ray: &Ray) -> bool;
 
-    /// `intersect` over a slice; backends may override with packet calls.
+    /// The batch (stream) entry point: `hits[i] = intersect(&rays[i])` for
+    /// every `i`. Any length; `rays` and `hits` must have the same length
+    /// (panics otherwise). No allocation: call it with buffers the caller
+    /// reuses (a wavefront of independent rays, e.g. one bounce of many
+    /// photons or paths). Embree answers through `rtcIntersect1M` over
+    /// stack buffers of 64 rays; the answers are those of [`Accel::intersect`]
+    /// (tested). The default, used by the Rust BVH and the pass-through
+    /// wrapper, is the scalar loop (BENCHMARKS.md, "Ray batches", compares
+    /// the entry points).
     fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), hits.len());
         for (r, h) in rays.iter().zip(hits.iter_mut()) {
@@ -35,7 +43,8 @@ pub trait Accel: Send + Sync {
         }
     }
 
-    /// `occluded` over a slice; backends may override with packet calls.
+    /// The batch entry point for shadow rays: `out[i] = occluded(&rays[i])`,
+    /// as [`Accel::intersect_batch`] (Embree: `rtcOccluded1M`).
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         assert_eq!(rays.len(), out.len());
         for (r, o) in rays.iter().zip(out.iter_mut()) {
