@@ -133,24 +133,23 @@ fn bounding_spheres(scene: &Scene, shapes: &[usize]) -> Vec<(Vec3, f32)> {
         .collect()
 }
 
-/// Cones toward bounding spheres as seen from `x`: (axis, cos of the half
-/// angle, solid angle). A point inside a sphere sees it everywhere.
-fn cones(x: Vec3, spheres: &[(Vec3, f32)]) -> Vec<(Vec3, f32, f32)> {
-    spheres
-        .iter()
-        .map(|&(c, r)| {
-            let d = c - x;
-            let dist2 = d.length_squared();
-            if dist2 <= r * r {
-                (Vec3::Z, -1.0, 4.0 * std::f32::consts::PI)
-            } else {
-                let cos_max = (1.0 - r * r / dist2).max(0.0).sqrt();
-                let omega = 2.0 * std::f32::consts::PI * (1.0 - cos_max);
-                (d / dist2.sqrt(), cos_max, omega.max(f32::MIN_POSITIVE))
-            }
-        })
-        .collect()
+/// The cone toward a bounding sphere as seen from `x`: (axis, cos of the
+/// half angle, solid angle). A point inside the sphere sees it everywhere.
+fn cone(x: Vec3, (c, r): (Vec3, f32)) -> (Vec3, f32, f32) {
+    let d = c - x;
+    let dist2 = d.length_squared();
+    if dist2 <= r * r {
+        (Vec3::Z, -1.0, 4.0 * std::f32::consts::PI)
+    } else {
+        let cos_max = (1.0 - r * r / dist2).max(0.0).sqrt();
+        let omega = 2.0 * std::f32::consts::PI * (1.0 - cos_max);
+        (d / dist2.sqrt(), cos_max, omega.max(f32::MIN_POSITIVE))
+    }
 }
+
+/// Cones toward up to this many specular objects are kept on the stack per
+/// photon; more are recomputed on each pass over them (no allocation).
+const STACK_CONES: usize = 16;
 
 /// Re-aim an emission sample into the cones toward the specular objects.
 /// The power becomes `Le(d) cos / (p_pos p_choice p_mix(d))` in place of the
@@ -166,22 +165,38 @@ fn retarget(
 ) -> Option<EmissionSample> {
     let scene = ctx.scene;
     let o = e.ray.o;
-    let cs = cones(o, spheres);
-    let total: f32 = cs.iter().map(|c| c.2).sum();
+    // The cones, on the stack where they fit (this runs once per caustic
+    // photon); the sums run in the same order either way.
+    let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); STACK_CONES];
+    let on_stack = spheres.len() <= STACK_CONES;
+    if on_stack {
+        for (c, &s) in stack.iter_mut().zip(spheres) {
+            *c = cone(o, s);
+        }
+    }
+    let cone_at = |i: usize| {
+        if on_stack {
+            stack[i]
+        } else {
+            cone(o, spheres[i])
+        }
+    };
+    let n = spheres.len();
+    let total: f32 = (0..n).map(|i| cone_at(i).2).sum();
     if !(total > 0.0) {
         return None;
     }
     // Pick a cone by solid angle, then a direction uniform in it.
     let mut acc = 0.0;
-    let mut pick = cs.len() - 1;
-    for (i, c) in cs.iter().enumerate() {
-        acc += c.2 / total;
+    let mut pick = n - 1;
+    for i in 0..n {
+        acc += cone_at(i).2 / total;
         if u_pick < acc {
             pick = i;
             break;
         }
     }
-    let (axis, cos_max, _) = cs[pick];
+    let (axis, cos_max, _) = cone_at(pick);
     let cos_t = 1.0 - u_dir.x * (1.0 - cos_max);
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
     let phi = 2.0 * std::f32::consts::PI * u_dir.y;
@@ -189,8 +204,8 @@ fn retarget(
         .to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t))
         .normalize_or_zero();
     // Mixture density over all cones containing d.
-    let pdf: f32 = cs
-        .iter()
+    let pdf: f32 = (0..n)
+        .map(cone_at)
         .filter(|c| d.dot(c.0) >= c.1)
         .map(|c| (c.2 / total) / c.2)
         .sum();
@@ -374,28 +389,45 @@ pub fn trace_photons_until(
         return pass;
     }
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
+    // One buffer per chunk of a batch, reused by every batch (chunk c always
+    // fills buffer c, so the order of the photons does not depend on the
+    // threads): after the first batch nothing is allocated per photon or
+    // per chunk, and no freshly mapped memory is faulted in per batch.
+    const CHUNK: u64 = 1024;
+    let mut bufs: Vec<(Vec<RawPhoton>, u64)> =
+        (0..BATCH / CHUNK).map(|_| (Vec::new(), 0)).collect();
     let mut next = 0u64;
     while pass.photons.len() < opts.target && !crate::cancel::cancelled() {
         if next >= cap {
             pass.capped = true;
             break;
         }
-        let chunks: Vec<(Vec<RawPhoton>, u64)> = (0..(BATCH / 1024))
-            .into_par_iter()
-            .map(|c| {
-                let mut out = Vec::new();
-                let mut dead = 0;
-                for k in 0..1024 {
-                    let i = next + c * 1024 + k;
-                    if !trace_one(ctx, opts, &spheres, i, &mut out) {
-                        dead += 1;
+        bufs.par_iter_mut()
+            .enumerate()
+            .for_each(|(c, (out, dead))| {
+                out.clear();
+                *dead = 0;
+                for k in 0..CHUNK {
+                    let i = next + c as u64 * CHUNK + k;
+                    if !trace_one(ctx, opts, &spheres, i, out) {
+                        *dead += 1;
                     }
                 }
-                (out, dead)
-            })
-            .collect();
-        for (c, dead) in chunks {
-            pass.photons.extend(c);
+            });
+        let stored: usize = bufs.iter().map(|b| b.0.len()).sum();
+        if pass.photons.capacity() == 0 {
+            // Room for the batches to the target plus one (the pass stops
+            // at the first batch reaching it), estimated from this first
+            // batch and capped by the memory a target of this size allows.
+            let batches = opts.target.div_ceil(stored.max(1)) + 1;
+            pass.photons.reserve(
+                stored
+                    .saturating_mul(batches)
+                    .min(opts.target.saturating_mul(2)),
+            );
+        }
+        for (c, dead) in &bufs {
+            pass.photons.extend_from_slice(c);
             pass.guarded += dead;
         }
         next += BATCH;
@@ -405,9 +437,7 @@ pub fn trace_photons_until(
     }
     pass.emitted = next;
     let inv = 1.0 / next as f32;
-    for p in &mut pass.photons {
-        p.power *= inv;
-    }
+    pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     pass
 }
 
