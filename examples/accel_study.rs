@@ -153,18 +153,41 @@ fn study(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
     );
 }
 
-/// Mrays/s of `f` over `rays` in chunks of 256 (a wavefront's size) on
-/// `threads`, one run.
+/// CPU seconds used by this process so far (user + system, all threads),
+/// from `/proc/self/stat` (10 ms ticks); 0 where it cannot be read. On a
+/// loaded machine rays per CPU second is the steadier figure: wall clock
+/// counts the time other processes hold the cores.
 #[cfg(feature = "embree")]
-fn batch_rate(rays: &[Ray], threads: usize, f: &(dyn Fn(&[Ray]) -> usize + Sync)) -> f64 {
+fn cpu_seconds() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the parenthesised command name: utime and stime are the
+    // 12th and 13th (fields 14 and 15 of the whole line).
+    let rest = s.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// (wall, CPU) Mrays/s of `f` over `rays` in chunks of 256 (a wavefront's
+/// size) on `threads`, one run; the CPU rate is rays per CPU second.
+#[cfg(feature = "embree")]
+fn batch_rate(rays: &[Ray], threads: usize, f: &(dyn Fn(&[Ray]) -> usize + Sync)) -> (f64, f64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
+    let c = cpu_seconds();
     let t = Instant::now();
     let n = pool.install(|| rays.par_chunks(256).map(f).sum::<usize>());
     std::hint::black_box(n);
-    rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6
+    let wall = t.elapsed().as_secs_f64();
+    let cpu = (cpu_seconds() - c).max(0.01);
+    (
+        rays.len() as f64 / wall / 1e6,
+        rays.len() as f64 / cpu / 1e6,
+    )
 }
 
 #[cfg(feature = "embree")]
@@ -237,17 +260,36 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
     println!();
     println!("| entry point | camera, 1 thread | camera, 2 threads | incoherent, 1 thread | incoherent, 2 threads |");
     println!("|---|---|---|---|---|");
-    // rate[mode][set * 2 + threads - 1][rep]
+    // rate[mode][set * 2 + threads - 1][rep], and the same per CPU second
     let mut rate = vec![vec![Vec::new(); 4]; modes.len()];
+    let mut cpu_rate = rate.clone();
     for _ in 0..reps {
         for (k, rays) in sets.iter().enumerate() {
             for threads in [1, 2] {
                 for (m, (_, f)) in modes.iter().enumerate() {
-                    rate[m][k * 2 + threads - 1].push(batch_rate(rays, threads, f.as_ref()));
+                    let (w, c) = batch_rate(rays, threads, f.as_ref());
+                    rate[m][k * 2 + threads - 1].push(w);
+                    cpu_rate[m][k * 2 + threads - 1].push(c);
                 }
             }
         }
     }
+    for (m, (label, _)) in modes.iter().enumerate() {
+        println!(
+            "| {label} | {} |",
+            rate[m]
+                .iter()
+                .map(|v| format!("{:.2}", median(v.clone())))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
+    println!();
+    println!("The same per CPU second (Mrays per CPU-s, all threads' time summed):");
+    println!();
+    println!("| entry point | camera, 1 thread | camera, 2 threads | incoherent, 1 thread | incoherent, 2 threads |");
+    println!("|---|---|---|---|---|");
+    let rate = cpu_rate;
     for (m, (label, _)) in modes.iter().enumerate() {
         println!(
             "| {label} | {} |",
