@@ -58,7 +58,11 @@ pub mod twosided;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_energy;
+#[cfg(test)]
 mod tests_layered;
+#[cfg(test)]
+mod tests_xml;
 
 use glam::{Vec2, Vec3};
 

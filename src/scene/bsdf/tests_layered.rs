@@ -7,9 +7,10 @@
 use glam::{Vec2, Vec3};
 
 use super::tests::{
-    checked_sample, chi2_sidak, dir, furnace_sampled, furnace_uniform, interaction, load,
-    only_bsdf, plastic, rel_close, vec_rel_close,
+    checked_sample, chi2_sidak, dir, interaction, plastic, rel_close, vec_rel_close,
 };
+use super::tests_energy::{furnace_sampled, furnace_uniform};
+use super::tests_xml::{load, only_bsdf};
 use super::*;
 use crate::sampling::{warp, Sampler};
 use crate::scene::texture::Texture;
