@@ -301,6 +301,8 @@ fn interaction(p: Vec3, n: Vec3) -> Interaction {
         },
         shading: Frame::from_normal(n),
         uv: Vec2::ZERO,
+        dp_du: Frame::from_normal(n).s,
+        dp_dv: Frame::from_normal(n).t,
         wo: n,
         shape: 0,
     }

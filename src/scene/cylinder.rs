@@ -164,6 +164,23 @@ impl Cylinder {
         self.point_at(x, y, z)
     }
 
+    /// `dp/du = M 2 pi (-y, x, 0)` and `dp/dv = M (0, 0, 1)` at the surface
+    /// point nearest `p` (Mitsuba's `cylinder.cpp`).
+    pub fn tangents_at(&self, p: Vec3) -> (Vec3, Vec3) {
+        let local = self.to_object.transform_point3(p.as_dvec3());
+        let r = local.x.hypot(local.y);
+        let (x, y) = if r > 0.0 && r.is_finite() {
+            (local.x / r, local.y / r)
+        } else {
+            (1.0, 0.0)
+        };
+        let du = DVec3::new(-y, x, 0.0) * std::f64::consts::TAU;
+        (
+            self.to_world.transform_vector3(du).as_vec3(),
+            self.to_world.transform_vector3(DVec3::Z).as_vec3(),
+        )
+    }
+
     /// Position, error bound, outward normal and uv of the object-space
     /// point `(x, y, z)` with `x^2 + y^2 = 1`.
     fn point_at(&self, x: f64, y: f64, z: f64) -> (Vec3, Vec3, Vec3, Vec2) {

@@ -18,6 +18,15 @@ pub struct Interaction {
     pub shading: Frame,
     /// Texture coordinates (0 where the mesh has none).
     pub uv: Vec2,
+    /// Surface tangents `dp/du`, `dp/dv` of the shape's uv parametrisation
+    /// (world space, not normalised, not flipped by `flip_normals`), as
+    /// Mitsuba's `SurfaceInteraction::dp_du`/`dp_dv`: meshes from their uvs
+    /// (barycentric `p1 - p0`, `p2 - p0` without uvs; an arbitrary basis
+    /// of the face normal where the uvs are degenerate), the sphere and the
+    /// cylinder analytically. Only [`Interaction::tangent_frame`] and the
+    /// bump map read them.
+    pub dp_du: Vec3,
+    pub dp_dv: Vec3,
     /// Direction back toward the ray origin (unit).
     pub wo: Vec3,
     /// Index of the shape in the scene.
@@ -25,6 +34,25 @@ pub struct Interaction {
 }
 
 impl Interaction {
+    /// Mitsuba's shading frame: the shading normal with the tangent `s`
+    /// along `dp_du` (Gram-Schmidt), `t = n x s`; Frisvad/Duff's basis of
+    /// the normal where `dp_du` is zero or parallel to it
+    /// (`SurfaceInteraction::initialize_sh_frame`). What tangent-space
+    /// normal maps and anisotropic roughness are defined in; [`Self::shading`]
+    /// has the same normal and an arbitrary tangent.
+    pub fn tangent_frame(&self) -> Frame {
+        let n = self.shading.n;
+        let s = (self.dp_du - n * n.dot(self.dp_du)).normalize_or_zero();
+        if s == Vec3::ZERO {
+            return Frame::from_normal(n);
+        }
+        Frame {
+            s,
+            t: n.cross(s),
+            n,
+        }
+    }
+
     /// Whether `w` lies on the front side of the surface.
     pub fn is_front(&self, w: Vec3) -> bool {
         w.dot(self.point.n) > 0.0
@@ -67,12 +95,69 @@ pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &H
         ng = -ng;
         ns = -ns;
     }
+    let (dp_du, dp_dv) = tangents(&shape.geometry, hit, p);
     Interaction {
         point: SurfacePoint { p, p_error, n: ng },
         shading: Frame::from_normal(ns),
         uv,
+        dp_du,
+        dp_dv,
         wo,
         shape: shape_index,
+    }
+}
+
+/// `dp/du` and `dp/dv` at `hit` (at `p`, in the geometry's space), by
+/// Mitsuba 3's conventions: `src/render/mesh.cpp` (from the uvs, else the
+/// barycentric parametrisation, `coordinate_system(n)` where the uv
+/// determinant is 0), `src/shapes/sphere.cpp` (`2 pi (-y, x, 0)` and
+/// `pi (z cos phi, z sin phi, -r_xy)` scaled by the radius, `dp_dv = (1, 0,
+/// 0)` at the poles), `src/shapes/cylinder.cpp` (`2 pi (-y, x, 0)` and `(0,
+/// 0, 1)` through `to_world`), instances through their `to_world`.
+fn tangents(geometry: &Geometry, hit: &Hit, p: Vec3) -> (Vec3, Vec3) {
+    match geometry {
+        Geometry::Mesh(m) => {
+            let i = hit.prim_id as usize;
+            let [p0, p1, p2] = triangle(m, i);
+            let (dp0, dp1) = (p1 - p0, p2 - p0);
+            let Some(t) = &m.uvs else {
+                return (dp0, dp1);
+            };
+            let [ia, ib, ic] = m.indices[i];
+            let uv0 = t[ia as usize];
+            let duv0 = t[ib as usize] - uv0;
+            let duv1 = t[ic as usize] - uv0;
+            let det = duv0.x * duv1.y - duv0.y * duv1.x;
+            if det == 0.0 || !det.is_finite() {
+                let f = Frame::from_normal(dp0.cross(dp1).normalize_or_zero());
+                return (f.s, f.t);
+            }
+            let inv = 1.0 / det;
+            (
+                (dp0 * duv1.y - dp1 * duv0.y) * inv,
+                (dp1 * duv0.x - dp0 * duv1.x) * inv,
+            )
+        }
+        Geometry::Sphere { center, radius } => {
+            let l = (p - *center) / *radius;
+            let rd = (l.x * l.x + l.y * l.y).sqrt();
+            let dp_du = Vec3::new(-l.y, l.x, 0.0) * (std::f32::consts::TAU * radius);
+            let dp_dv = if rd > 0.0 {
+                Vec3::new(l.z * l.x / rd, l.z * l.y / rd, -rd) * (std::f32::consts::PI * radius)
+            } else {
+                Vec3::new(std::f32::consts::PI * radius, 0.0, 0.0)
+            };
+            (dp_du, dp_dv)
+        }
+        Geometry::Cylinder(c) => c.tangents_at(p),
+        Geometry::Instance(inst) => {
+            let pl = inst.to_object.transform_point3(p);
+            let (u, v) = tangents(&inst.child, hit, pl);
+            (
+                inst.to_world.transform_vector3(u),
+                inst.to_world.transform_vector3(v),
+            )
+        }
     }
 }
 
@@ -261,5 +346,176 @@ impl ShapeSampler {
             }
             (Geometry::Mesh(_), None) => unreachable!("mesh samplers always hold a distribution"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use glam::{DAffine3, DVec3, Mat4, Quat};
+
+    use super::*;
+    use crate::scene::builtin;
+
+    fn shape(geometry: Geometry) -> Shape {
+        Shape {
+            geometry,
+            bsdf: 0,
+            emitter: None,
+            flip_normals: false,
+            name: "t".into(),
+        }
+    }
+
+    fn transformed(mut m: TriangleMesh, t: Mat4) -> TriangleMesh {
+        for p in &mut m.positions {
+            *p = t.transform_point3(*p);
+        }
+        m
+    }
+
+    /// The interaction at barycentrics `(b1, b2)` of triangle `prim`.
+    fn at_bary(s: &Shape, prim: u32, b1: f32, b2: f32) -> Interaction {
+        let hit = Hit {
+            t: 1.0,
+            geom_id: 0,
+            prim_id: prim,
+            u: b1,
+            v: b2,
+            ng: Vec3::Z,
+        };
+        surface_interaction(s, 0, &Ray::new(Vec3::ZERO, Vec3::Z), &hit)
+    }
+
+    /// The interaction at the surface point `q` of an analytic shape, seen
+    /// along `-n`.
+    fn at_point(s: &Shape, q: Vec3, n: Vec3) -> Interaction {
+        let hit = Hit {
+            t: 1.0,
+            geom_id: 0,
+            prim_id: 0,
+            u: 0.0,
+            v: 0.0,
+            ng: n,
+        };
+        surface_interaction(s, 0, &Ray::new(q + n, -n), &hit)
+    }
+
+    /// `dp = dp_du du + dp_dv dv` between two nearby points, to first order
+    /// (relative 2e-2 of |dp| for steps of about 1e-3: the second-order term
+    /// of a sphere or cylinder is of the order of the step; f32 rounding of
+    /// the positions is about 1e-4 of |dp|).
+    fn check_first_order(name: &str, a: &Interaction, b: &Interaction) {
+        let dp = b.point.p - a.point.p;
+        let duv = b.uv - a.uv;
+        let lin = a.dp_du * duv.x + a.dp_dv * duv.y;
+        assert!(dp.length() > 1e-5, "{name}: points too close");
+        assert!(
+            (dp - lin).length() <= 2e-2 * dp.length(),
+            "{name}: dp {dp} vs dp_du du + dp_dv dv {lin} (dp_du {}, dp_dv {})",
+            a.dp_du,
+            a.dp_dv
+        );
+        // The frame built on dp_du: s along the tangent, right-handed.
+        let f = a.tangent_frame();
+        assert!(
+            f.s.dot(a.dp_du) > 0.0 && f.s.dot(f.n).abs() < 1e-5,
+            "{name}"
+        );
+        assert!(f.s.cross(f.t).dot(f.n) > 0.999, "{name}");
+    }
+
+    #[test]
+    fn tangents_are_the_uv_derivatives() {
+        let t = Mat4::from_scale_rotation_translation(
+            Vec3::new(2.0, 0.5, 1.0),
+            Quat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1),
+            Vec3::new(1.0, -2.0, 0.5),
+        );
+        // Meshes with uvs: the rectangle (Mitsuba's dp_du = (2, 0, 0)
+        // before the transform), the cube, through a non-uniform transform.
+        let rect = shape(Geometry::Mesh(transformed(
+            builtin::rectangle(),
+            Mat4::IDENTITY,
+        )));
+        let i = at_bary(&rect, 0, 0.3, 0.2);
+        assert!(
+            i.dp_du.abs_diff_eq(Vec3::new(2.0, 0.0, 0.0), 1e-6),
+            "{}",
+            i.dp_du
+        );
+        assert!(
+            i.dp_dv.abs_diff_eq(Vec3::new(0.0, 2.0, 0.0), 1e-6),
+            "{}",
+            i.dp_dv
+        );
+        for (name, m) in [
+            ("rectangle", transformed(builtin::rectangle(), t)),
+            ("cube", transformed(builtin::cube(), t)),
+            (
+                "disk (no uvs: barycentric)",
+                transformed(builtin::disk(), t),
+            ),
+        ] {
+            let s = shape(Geometry::Mesh(m));
+            for prim in [0, 1] {
+                let a = at_bary(&s, prim, 0.3, 0.2);
+                let b = at_bary(&s, prim, 0.31, 0.215);
+                check_first_order(name, &a, &b);
+            }
+        }
+        // A mesh whose uvs are all equal: an orthonormal basis of the face.
+        let mut flat = builtin::rectangle();
+        flat.uvs = Some(vec![Vec2::splat(0.5); 4]);
+        let i = at_bary(&shape(Geometry::Mesh(flat)), 0, 0.3, 0.3);
+        assert!((i.dp_du.length() - 1.0).abs() < 1e-6 && i.dp_du.dot(Vec3::Z).abs() < 1e-6);
+        // Sphere.
+        let (c, r) = (Vec3::new(0.5, -1.0, 2.0), 1.7);
+        let s = shape(Geometry::Sphere {
+            center: c,
+            radius: r,
+        });
+        for d in [
+            Vec3::new(0.3, 0.5, 0.8),
+            Vec3::new(-0.9, 0.1, -0.4),
+            Vec3::new(0.2, -0.9, 0.1),
+        ] {
+            let d = d.normalize();
+            let d2 = (d + Vec3::new(1e-3, -7e-4, 5e-4)).normalize();
+            let a = at_point(&s, c + d * r, d);
+            let b = at_point(&s, c + d2 * r, d2);
+            check_first_order("sphere", &a, &b);
+        }
+        // Cylinder through a rotation and scale.
+        let m = DAffine3::from_scale_rotation_translation(
+            DVec3::splat(1.5),
+            glam::DQuat::from_rotation_x(0.6),
+            DVec3::new(0.0, 1.0, 0.0),
+        );
+        let cyl =
+            super::super::cylinder::Cylinder::new(m, DVec3::ZERO, DVec3::new(0.2, 0.1, 2.0), 0.8)
+                .unwrap();
+        let s = shape(Geometry::Cylinder(cyl));
+        let on = |phi: f64, z: f64| {
+            let p = cyl
+                .to_world
+                .transform_point3(DVec3::new(phi.cos(), phi.sin(), z));
+            let n = cyl.to_object.matrix3.transpose() * DVec3::new(phi.cos(), phi.sin(), 0.0);
+            (p.as_vec3(), n.normalize().as_vec3())
+        };
+        for (phi, z) in [(0.3, 0.4), (2.5, 0.9), (4.0, 0.1)] {
+            let (p, n) = on(phi, z);
+            let (q, nq) = on(phi + 2e-3, z + 1e-3);
+            check_first_order("cylinder", &at_point(&s, p, n), &at_point(&s, q, nq));
+        }
+        // An instance of a mesh: the child's tangents through to_world.
+        let child = Arc::new(Geometry::Mesh(builtin::cube()));
+        let inst = super::super::instance::Instance::new(child, DAffine3::from_mat4(t.as_dmat4()))
+            .unwrap();
+        let s = shape(Geometry::Instance(inst));
+        let a = at_bary(&s, 3, 0.3, 0.2);
+        let b = at_bary(&s, 3, 0.31, 0.215);
+        check_first_order("instance", &a, &b);
     }
 }

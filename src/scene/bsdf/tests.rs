@@ -51,6 +51,9 @@ pub(super) fn interaction(wo_local: Vec3) -> Interaction {
         },
         shading,
         uv: Vec2::new(0.25, 0.75),
+        // Along the frame's tangent: tangent_frame() == shading.
+        dp_du: shading.s * 2.0,
+        dp_dv: shading.t * 3.0,
         wo: shading.to_world(wo_local.normalize()),
         shape: 0,
     }
