@@ -115,12 +115,12 @@ fn unknown_plugin_type() {
         &["unsupported shape type 'teapot'", "supported: obj, ply"],
     );
     let e = err(&scene(
-        "<shape type=\"cube\">\n<bsdf type=\"principled\"/>\n</shape>",
+        "<shape type=\"cube\">\n<bsdf type=\"hair\"/>\n</shape>",
     ));
     assert_eq!(e.line, Some(3));
     assert_eq!(
         e.message,
-        "unsupported bsdf type 'principled'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf"
+        "unsupported bsdf type 'hair'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"
     );
     let e = err(&scene("<emitter type=\"sunsky\"/>"));
     assert_mentions(&e, &["unsupported emitter type 'sunsky'"]);

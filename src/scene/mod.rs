@@ -128,6 +128,12 @@ pub enum Bsdf {
     Mask(bsdf::Mask),
     /// `blendbsdf`: linear blend of two BSDFs.
     Blend(bsdf::BlendBsdf),
+    /// `principled`: Disney's principled BSDF.
+    Principled(bsdf::Principled),
+    /// `normalmap`: tangent-space normal map around a nested BSDF.
+    NormalMap(bsdf::NormalMap),
+    /// `bumpmap`: height-field bump map around a nested BSDF.
+    BumpMap(bsdf::BumpMap),
 }
 
 /// Light sources (Mitsuba 3 names and parameters).

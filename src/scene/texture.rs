@@ -358,6 +358,45 @@ impl Bitmap {
     }
 }
 
+impl Bitmap {
+    /// The gradient in uv of the luminance of [`Bitmap::eval`] (Mitsuba's
+    /// `eval_1_grad`, which `bumpmap` uses): for the bilinear filter the
+    /// exact derivative of the interpolant, through `to_uv` by the chain
+    /// rule; 0 for `nearest` (constant almost everywhere).
+    ///
+    /// Mitsuba multiplies the `to_uv`-transposed texel-space gradient by the
+    /// resolution afterwards, which is the chain rule only when `to_uv` has
+    /// no off-diagonal part or the image is square; caustica applies the
+    /// chain rule (the same where Mitsuba is right).
+    pub fn eval_1_grad(&self, uv: Vec2) -> Vec2 {
+        if self.filter == FilterType::Nearest {
+            return Vec2::ZERO;
+        }
+        let t = self.to_uv.transform_point2(uv);
+        let (w, h) = (self.width as f32, self.height as f32);
+        let x = t.x * w - 0.5;
+        let y = t.y * h - 0.5;
+        let (fx, fy) = (x.floor(), y.floor());
+        let (w1x, w1y) = (x - fx, y - fy);
+        if !(w1x.is_finite() && w1y.is_finite()) {
+            return Vec2::ZERO;
+        }
+        let (x0, y0) = (fx as i64, fy as i64);
+        let (x1, y1) = (x0.saturating_add(1), y0.saturating_add(1));
+        let f = |x, y| luminance(self.texel(x, y));
+        let (f00, f10, f01, f11) = (f(x0, y0), f(x1, y0), f(x0, y1), f(x1, y1));
+        // d/dx and d/dy of the interpolant, then d/du = dx/du f_x + dy/du f_y.
+        let fx_ = (1.0 - w1y) * (f10 - f00) + w1y * (f11 - f01);
+        let fy_ = (1.0 - w1x) * (f01 - f00) + w1x * (f11 - f10);
+        let m = self.to_uv.matrix2;
+        let (gx, gy) = (fx_ * w, fy_ * h);
+        Vec2::new(
+            m.x_axis.x * gx + m.x_axis.y * gy,
+            m.y_axis.x * gx + m.y_axis.y * gy,
+        )
+    }
+}
+
 /// Mitsuba's `checkerboard`: two colours (or textures) alternating on the
 /// unit squares of `to_uv(uv)`, two squares per unit of `u` and `v`.
 #[derive(Clone, Debug, PartialEq)]
@@ -545,6 +584,36 @@ mod tests {
                 let _ = b.eval(uv);
             }
         }
+    }
+
+    #[test]
+    fn gradient_is_the_derivative_of_the_lookup() {
+        // Central differences of eval's luminance (step 1e-3 of a texel: the
+        // interpolant is linear within a cell, so only f32 rounding, about
+        // 1e-3 relative here, separates them), under a to_uv with an
+        // off-diagonal part on a non-square image.
+        let mut b = bitmap(5, 3, FilterType::Bilinear, WrapMode::Repeat);
+        b.to_uv = Affine2::from_mat2_translation(
+            Mat2::from_cols(Vec2::new(1.5, 0.4), Vec2::new(-0.3, 0.8)),
+            Vec2::new(0.1, 0.2),
+        );
+        for uv in [
+            Vec2::new(0.31, 0.47),
+            Vec2::new(0.77, 0.13),
+            Vec2::new(0.05, 0.9),
+        ] {
+            let g = b.eval_1_grad(uv);
+            let e = 1e-4;
+            let d =
+                |du: Vec2| (luminance(b.eval(uv + du)) - luminance(b.eval(uv - du))) / (2.0 * e);
+            let fd = Vec2::new(d(Vec2::new(e, 0.0)), d(Vec2::new(0.0, e)));
+            assert!(
+                (g - fd).length() <= 2e-2 * fd.length().max(1.0),
+                "{uv}: {g} vs {fd}"
+            );
+        }
+        let n = bitmap(5, 3, FilterType::Nearest, WrapMode::Repeat);
+        assert_eq!(n.eval_1_grad(Vec2::new(0.3, 0.3)), Vec2::ZERO);
     }
 
     #[test]

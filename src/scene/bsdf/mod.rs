@@ -5,7 +5,8 @@
 //! parameters, defaults, what it models) and then the maths it implements:
 //! [`diffuse`], [`conductor`], [`roughconductor`], [`dielectric`],
 //! [`plastic`], [`twosided`], [`roughdielectric`], [`thindielectric`],
-//! [`roughplastic`], [`null`], [`mask`], [`blendbsdf`]. Shared maths: [`fresnel`] (Fresnel equations,
+//! [`roughplastic`], [`null`], [`mask`], [`blendbsdf`], [`principled`],
+//! [`normalmap`], [`bumpmap`]. Shared maths: [`fresnel`] (Fresnel equations,
 //! named IORs) and [`microfacet`] (Beckmann and GGX distributions, Smith
 //! masking, visible-normal sampling).
 //!
@@ -41,14 +42,17 @@
 //! and `sample` apply the same test, so they stay consistent.
 
 pub mod blendbsdf;
+pub mod bumpmap;
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
 pub mod fresnel;
 pub mod mask;
 pub mod microfacet;
+pub mod normalmap;
 pub mod null;
 pub mod plastic;
+pub mod principled;
 pub mod roughconductor;
 pub mod roughdielectric;
 pub mod roughplastic;
@@ -62,21 +66,28 @@ mod tests_energy;
 #[cfg(test)]
 mod tests_layered;
 #[cfg(test)]
+mod tests_maps;
+#[cfg(test)]
 mod tests_xml;
 
 use glam::{Vec2, Vec3};
 
 use super::shape::Interaction;
 use super::{Bsdf, Spectrum};
+use crate::geometry::Frame;
+use normalmap::Perturbed;
 
 pub use blendbsdf::BlendBsdf;
+pub use bumpmap::BumpMap;
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
 pub use mask::Mask;
 pub use microfacet::{Microfacet, MicrofacetType};
+pub use normalmap::NormalMap;
 pub use null::Null;
 pub use plastic::Plastic;
+pub use principled::Principled;
 pub use roughconductor::RoughConductor;
 pub use roughdielectric::RoughDielectric;
 pub use roughplastic::RoughPlastic;
@@ -129,14 +140,42 @@ impl Bsdf {
 
     /// Whether the BSDF is black from the back (Mitsuba's one-sided models).
     fn one_sided(&self) -> bool {
-        matches!(
-            self,
+        match self {
             Bsdf::Diffuse(_)
-                | Bsdf::Conductor(_)
-                | Bsdf::RoughConductor(_)
-                | Bsdf::Plastic(_)
-                | Bsdf::RoughPlastic(_)
-        )
+            | Bsdf::Conductor(_)
+            | Bsdf::RoughConductor(_)
+            | Bsdf::Plastic(_)
+            | Bsdf::RoughPlastic(_) => true,
+            Bsdf::Principled(p) => p.one_sided(),
+            _ => false,
+        }
+    }
+
+    /// The frame the BSDF is evaluated in: Mitsuba's tangent frame for the
+    /// anisotropic models, else the shading frame.
+    #[inline]
+    fn frame(&self, it: &Interaction) -> Frame {
+        let aniso = match self {
+            Bsdf::RoughConductor(r) => r.distribution.alpha_u != r.distribution.alpha_v,
+            Bsdf::Principled(p) => p.is_anisotropic(),
+            _ => false,
+        };
+        if aniso {
+            it.tangent_frame()
+        } else {
+            it.shading
+        }
+    }
+
+    /// The perturbed interaction and nested BSDF of a `normalmap` or
+    /// `bumpmap` (`None` for other BSDFs, and where the perturbed normal is
+    /// degenerate).
+    fn perturbed(&self, it: &Interaction) -> Option<(&Bsdf, Perturbed)> {
+        match self {
+            Bsdf::NormalMap(m) => Some((&m.nested, m.perturb(it)?)),
+            Bsdf::BumpMap(m) => Some((&m.nested, m.perturb(it)?)),
+            _ => None,
+        }
     }
 
     /// Whether any component transmits light (`twosided` refuses these).
@@ -144,6 +183,9 @@ impl Bsdf {
         match self {
             Bsdf::Dielectric(_) | Bsdf::RoughDielectric(_) | Bsdf::ThinDielectric(_) => true,
             Bsdf::Mask(m) => m.nested.has_transmission(),
+            Bsdf::NormalMap(m) => m.nested.has_transmission(),
+            Bsdf::BumpMap(m) => m.nested.has_transmission(),
+            Bsdf::Principled(p) => !p.one_sided(),
             Bsdf::Blend(b) => b.a.has_transmission() || b.b.has_transmission(),
             Bsdf::TwoSided(t) => {
                 t.front.has_transmission() || t.back.as_ref().is_some_and(|b| b.has_transmission())
@@ -184,21 +226,48 @@ pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
             let w = bl.weight_at(it.uv);
             return eval(&bl.a, it, wi) * (1.0 - w) + eval(&bl.b, it, wi) * w;
         }
+        Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
+            return match b.perturbed(it) {
+                Some((inner, p)) if p.side_ok(wi) => eval(inner, &p.it, wi) * p.term(wi),
+                _ => Vec3::ZERO,
+            };
+        }
         _ => {}
     }
-    let wo_l = it.shading.to_local(it.wo);
-    let wi_l = it.shading.to_local(wi);
+    let fr = b.frame(it);
+    let wo_l = fr.to_local(it.wo);
+    let wi_l = fr.to_local(wi);
     if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return Vec3::ZERO;
     }
-    let uv = it.uv;
+    eval_local(b, wo_l, wi_l, it.uv)
+}
+
+/// `eval` of a plain (non-wrapper) BSDF in its local frame.
+#[inline]
+fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> Spectrum {
     match b {
         Bsdf::Diffuse(d) => d.eval(wo_l, wi_l, uv),
         Bsdf::RoughConductor(r) => r.eval(wo_l, wi_l, uv),
         Bsdf::Plastic(p) => p.eval(wo_l, wi_l, uv),
         Bsdf::RoughDielectric(r) => r.eval(wo_l, wi_l, uv),
         Bsdf::RoughPlastic(r) => r.eval(wo_l, wi_l, uv),
+        Bsdf::Principled(p) => p.eval(wo_l, wi_l, uv),
         _ => Vec3::ZERO,
+    }
+}
+
+/// `pdf` of a plain (non-wrapper) BSDF in its local frame.
+#[inline]
+fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> f32 {
+    match b {
+        Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
+        Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l),
+        Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
+        Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l),
+        Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
+        Bsdf::Principled(p) => p.pdf(wo_l, wi_l, uv),
+        _ => 0.0,
     }
 }
 
@@ -217,21 +286,21 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
             let w = bl.weight_at(it.uv);
             return pdf(&bl.a, it, wi) * (1.0 - w) + pdf(&bl.b, it, wi) * w;
         }
+        Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
+            return match b.perturbed(it) {
+                Some((inner, p)) if p.side_ok(wi) => pdf(inner, &p.it, wi),
+                _ => 0.0,
+            };
+        }
         _ => {}
     }
-    let wo_l = it.shading.to_local(it.wo);
-    let wi_l = it.shading.to_local(wi);
+    let fr = b.frame(it);
+    let wo_l = fr.to_local(it.wo);
+    let wi_l = fr.to_local(wi);
     if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return 0.0;
     }
-    match b {
-        Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
-        Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l),
-        Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
-        Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l),
-        Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
-        _ => 0.0,
-    }
+    pdf_local(b, wo_l, wi_l, it.uv)
 }
 
 /// Sample an incident direction. `u_lobe` chooses among components, `u`
@@ -246,9 +315,20 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
         }
         Bsdf::Mask(m) => return sample(&m.nested, it, u_lobe, u),
         Bsdf::Blend(bl) => return sample_blend(b, bl, it, u_lobe, u),
+        Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
+            let (inner, p) = b.perturbed(it)?;
+            let mut s = sample(inner, &p.it, u_lobe, u)?;
+            if !p.side_ok(s.wi) {
+                return None;
+            }
+            s.weight *= p.term(s.wi);
+            let ok = s.weight.is_finite() && s.weight.max_element() > 0.0;
+            return ok.then_some(s);
+        }
         _ => {}
     }
-    let wo_l = it.shading.to_local(it.wo);
+    let fr = b.frame(it);
+    let wo_l = fr.to_local(it.wo);
     if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
         return None;
     }
@@ -263,9 +343,14 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
         Bsdf::ThinDielectric(t) => t.sample(wo_l, uv, u_lobe),
         Bsdf::RoughPlastic(r) => r.sample(wo_l, uv, u_lobe, u),
         Bsdf::Null(n) => n.sample(wo_l),
-        Bsdf::TwoSided(_) | Bsdf::Mask(_) | Bsdf::Blend(_) => None,
+        Bsdf::Principled(p) => p.sample(wo_l, uv, u_lobe, u),
+        Bsdf::TwoSided(_)
+        | Bsdf::Mask(_)
+        | Bsdf::Blend(_)
+        | Bsdf::NormalMap(_)
+        | Bsdf::BumpMap(_) => None,
     }?;
-    let wi = it.shading.to_world(s.wi).normalize_or_zero();
+    let wi = fr.to_world(s.wi).normalize_or_zero();
     if wi == Vec3::ZERO || !geometry_ok(b, it, wi, s.lobe.is_transmission()) {
         return None;
     }
@@ -277,24 +362,9 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
         // the same code as pdf() and eval(): narrow lobes (small alpha, or
         // grazing half vectors) are so sensitive to the last bits of `wi`
         // that the local values could differ from pdf(wi) by 1e-4.
-        let wi_l = it.shading.to_local(wi);
-        s.pdf = match b {
-            Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
-            Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l),
-            Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
-            Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l),
-            Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
-            _ => s.pdf,
-        };
-        let f = match b {
-            Bsdf::Diffuse(d) => d.eval(wo_l, wi_l, uv),
-            Bsdf::RoughConductor(r) => r.eval(wo_l, wi_l, uv),
-            Bsdf::Plastic(p) => p.eval(wo_l, wi_l, uv),
-            Bsdf::RoughDielectric(r) => r.eval(wo_l, wi_l, uv),
-            Bsdf::RoughPlastic(r) => r.eval(wo_l, wi_l, uv),
-            _ => s.weight * s.pdf,
-        };
-        s.weight = f / s.pdf;
+        let wi_l = fr.to_local(wi);
+        s.pdf = pdf_local(b, wo_l, wi_l, uv);
+        s.weight = eval_local(b, wo_l, wi_l, uv) / s.pdf;
     }
     let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
     ok.then_some(s)
@@ -332,7 +402,10 @@ pub fn has_delta(b: &Bsdf) -> bool {
         Bsdf::Diffuse(_)
         | Bsdf::RoughConductor(_)
         | Bsdf::RoughDielectric(_)
-        | Bsdf::RoughPlastic(_) => false,
+        | Bsdf::RoughPlastic(_)
+        | Bsdf::Principled(_) => false,
+        Bsdf::NormalMap(m) => has_delta(&m.nested),
+        Bsdf::BumpMap(m) => has_delta(&m.nested),
         Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::Plastic(_) | Bsdf::ThinDielectric(_) => {
             true
         }
@@ -353,7 +426,10 @@ pub fn has_smooth(b: &Bsdf) -> bool {
         | Bsdf::RoughConductor(_)
         | Bsdf::Plastic(_)
         | Bsdf::RoughDielectric(_)
-        | Bsdf::RoughPlastic(_) => true,
+        | Bsdf::RoughPlastic(_)
+        | Bsdf::Principled(_) => true,
+        Bsdf::NormalMap(m) => has_smooth(&m.nested),
+        Bsdf::BumpMap(m) => has_smooth(&m.nested),
         Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Null(_) => false,
         Bsdf::Mask(m) => has_smooth(&m.nested),
         Bsdf::Blend(bl) => has_smooth(&bl.a) || has_smooth(&bl.b),
@@ -381,12 +457,18 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
             let w = bl.weight_at(it.uv);
             return albedo(&bl.a, it) * (1.0 - w) + albedo(&bl.b, it) * w;
         }
+        Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
+            return match b.perturbed(it) {
+                Some((inner, p)) => albedo(inner, &p.it),
+                None => Vec3::ZERO,
+            };
+        }
         _ => {}
     }
     if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
         return Vec3::ZERO;
     }
-    let wo_l = it.shading.to_local(it.wo);
+    let wo_l = b.frame(it).to_local(it.wo);
     let uv = it.uv;
     match b {
         Bsdf::Diffuse(d) => d.albedo(wo_l, uv),
@@ -397,9 +479,14 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
         Bsdf::RoughDielectric(r) => r.albedo(wo_l, uv),
         Bsdf::ThinDielectric(t) => t.albedo(wo_l, uv),
         Bsdf::RoughPlastic(r) => r.albedo(wo_l, uv),
+        Bsdf::Principled(p) => p.albedo(wo_l, uv),
         // Null: light passes unchanged (albedo 1 by transmission).
         Bsdf::Null(_) => Vec3::ONE,
-        Bsdf::TwoSided(_) | Bsdf::Mask(_) | Bsdf::Blend(_) => Vec3::ZERO,
+        Bsdf::TwoSided(_)
+        | Bsdf::Mask(_)
+        | Bsdf::Blend(_)
+        | Bsdf::NormalMap(_)
+        | Bsdf::BumpMap(_) => Vec3::ZERO,
     }
 }
 

@@ -374,10 +374,10 @@ fn errors_carry_positions() {
         e.message.contains("unknown parameter 'radiuss'") && e.message.contains("radius"),
         "{e}"
     );
-    let e = load(&scene(r#"<bsdf type="principled"/>"#)).unwrap_err();
+    let e = load(&scene(r#"<bsdf type="hair"/>"#)).unwrap_err();
     assert_eq!(
         e.message,
-        "unsupported bsdf type 'principled'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf"
+        "unsupported bsdf type 'hair'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"
     );
     assert_eq!(e.line, Some(2));
     let e = load(&scene(

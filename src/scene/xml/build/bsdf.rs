@@ -4,6 +4,7 @@
 use glam::Vec3;
 
 use super::super::super::bsdf::{self as bsdfs, fresnel, Microfacet, MicrofacetType};
+use super::super::super::texture::Texture;
 use super::super::super::{Bsdf, SceneError, Spectrum};
 use super::super::params::Params;
 use super::super::parse::{describe, PValue, Tag};
@@ -308,10 +309,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     })
                 }
             }
+            "principled" => self.principled(&mut pr, o, &mut used)?,
+            "normalmap" | "bumpmap" => self.perturbing(&mut pr, o, &mut used)?,
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf"),
+                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"),
                 ))
             }
         };
@@ -329,6 +332,219 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             ));
         }
         Ok(bsdf)
+    }
+
+    /// A `principled` lobe parameter: `None` when absent or given as the
+    /// float 0 (Mitsuba's `get_flag`: the lobe is off), else its texture.
+    fn lobe_texture(
+        &mut self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        used: &mut [bool],
+        name: &'static str,
+    ) -> Result<Option<Texture>, SceneError> {
+        let child = self.p.objects[o]
+            .children
+            .iter()
+            .any(|c| c.name.as_deref() == Some(name));
+        let zero = matches!(pr.get(name).map(|p| &p.value), Some(PValue::Float(f)) if *f == 0.0);
+        let given = child || (pr.has(name) && !zero);
+        let t = self.color_texture(pr, o, used, name, 0.0, Some(1.0))?;
+        Ok(given.then_some(t))
+    }
+
+    /// `principled` (see [`bsdfs::principled`]).
+    fn principled(
+        &mut self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        used: &mut [bool],
+    ) -> Result<Bsdf, SceneError> {
+        let base_color = self.color_texture(pr, o, used, "base_color", 0.5, Some(1.0))?;
+        let roughness = self.color_texture(pr, o, used, "roughness", 0.5, Some(1.0))?;
+        let anisotropic = self.lobe_texture(pr, o, used, "anisotropic")?;
+        let metallic = self.lobe_texture(pr, o, used, "metallic")?;
+        let spec_trans = self.lobe_texture(pr, o, used, "spec_trans")?;
+        let spec_tint = self.lobe_texture(pr, o, used, "spec_tint")?;
+        let sheen = self.lobe_texture(pr, o, used, "sheen")?;
+        let sheen_tint = self.lobe_texture(pr, o, used, "sheen_tint")?;
+        let flatness = self.lobe_texture(pr, o, used, "flatness")?;
+        let clearcoat = self.lobe_texture(pr, o, used, "clearcoat")?;
+        let clearcoat_gloss = self.color_texture(pr, o, used, "clearcoat_gloss", 0.0, Some(1.0))?;
+        let rate = |pr: &mut Params<'p, 'a, 'i>, name: &'static str| -> Result<f32, SceneError> {
+            let v = pr.float(name)?.unwrap_or(1.0) as f32;
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(self.err(
+                    pr.node(name),
+                    format!("parameter '{name}' of bsdf type 'principled' must be finite and non-negative, got {v}"),
+                ));
+            }
+            Ok(v)
+        };
+        let diffuse_sampling_rate = rate(pr, "diffuse_reflectance_sampling_rate")?;
+        let specular_sampling_rate = rate(pr, "main_specular_sampling_rate")?;
+        let clearcoat_sampling_rate = rate(pr, "clearcoat_sampling_rate")?;
+        let has_eta = pr.has("eta");
+        let has_specular = pr.has("specular");
+        if has_eta && has_specular {
+            return Err(self.err(
+                pr.node("specular"),
+                "bsdf type 'principled': specify either 'eta' or 'specular', not both",
+            ));
+        }
+        let eta = if has_eta {
+            let e = pr.float("eta")?.unwrap_or(1.5) as f32;
+            if !(e > 0.0 && e.is_finite()) {
+                return Err(self.err(
+                    pr.node("eta"),
+                    format!("parameter 'eta' of bsdf type 'principled' must be positive and finite, got {e}"),
+                ));
+            }
+            // Mitsuba: eta = 1 is not plausible for transmission.
+            if spec_trans.is_some() && e == 1.0 {
+                1.001
+            } else {
+                e
+            }
+        } else {
+            let mut sp = pr.float("specular")?.unwrap_or(0.5) as f32;
+            if !(0.0..1.0).contains(&(0.08 * sp)) || !sp.is_finite() {
+                return Err(self.err(
+                    pr.node("specular"),
+                    format!("parameter 'specular' of bsdf type 'principled' must lie in [0, 12.5), got {sp}"),
+                ));
+            }
+            if spec_trans.is_some() && sp == 0.0 {
+                sp = 1e-3;
+            }
+            bsdfs::Principled::eta_from_specular(sp)
+        };
+        Ok(Bsdf::Principled(bsdfs::Principled {
+            base_color,
+            roughness,
+            anisotropic,
+            metallic,
+            spec_trans,
+            spec_tint,
+            sheen,
+            sheen_tint,
+            flatness,
+            clearcoat,
+            clearcoat_gloss,
+            eta,
+            diffuse_sampling_rate,
+            specular_sampling_rate,
+            clearcoat_sampling_rate,
+        }))
+    }
+
+    /// `normalmap` and `bumpmap` (see [`bsdfs::normalmap`],
+    /// [`bsdfs::bumpmap`]): one nested BSDF and one bitmap.
+    fn perturbing(
+        &mut self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        used: &mut [bool],
+    ) -> Result<Bsdf, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        let kind = obj.kind.as_str();
+        let normal = kind == "normalmap";
+        let mut nested = None;
+        let mut texture = None;
+        for (i, child) in obj.children.iter().enumerate() {
+            let t = p.target(child)?;
+            let tag = p.objects[t].tag;
+            if tag != Tag::Bsdf && tag != Tag::Texture {
+                continue;
+            }
+            if tag == Tag::Texture && normal && child.name.as_deref() != Some("normalmap") {
+                continue;
+            }
+            used[i] = true;
+            let what = if tag == Tag::Bsdf { "BSDF" } else { "texture" };
+            let slot_full = if tag == Tag::Bsdf {
+                nested.is_some()
+            } else {
+                texture.is_some()
+            };
+            if slot_full {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "bsdf type '{kind}': only a single {what} child object can be specified"
+                    ),
+                ));
+            }
+            if tag == Tag::Bsdf {
+                let b = self.bsdf_value(t)?;
+                if bsdfs::can_pass_through(&b) {
+                    return Err(self.err(
+                        child.node,
+                        format!(
+                            "bsdf type '{kind}': a nested '{}' is not supported (its pass-through is decided at the intersection); put the 'mask' around the '{kind}' instead",
+                            p.objects[t].kind
+                        ),
+                    ));
+                }
+                nested = Some(b);
+            } else {
+                match self.texture(t)? {
+                    Texture::Bitmap(b) => texture = Some(b),
+                    _ => {
+                        return Err(self.err(
+                            child.node,
+                            format!("bsdf type '{kind}': the {} must be a 'bitmap' texture (the only one with {}), found '{}'",
+                                if normal { "normal map" } else { "height field" },
+                                if normal { "RGB directions" } else { "a gradient" },
+                                p.objects[t].kind),
+                        ))
+                    }
+                }
+            }
+        }
+        let Some(nested) = nested else {
+            return Err(self.err(
+                obj.node,
+                format!("bsdf type '{kind}': exactly one nested BSDF must be specified"),
+            ));
+        };
+        let Some(texture) = texture else {
+            return Err(self.err(
+                obj.node,
+                if normal {
+                    "bsdf type 'normalmap' needs <texture type=\"bitmap\" name=\"normalmap\"> (with raw=\"true\")".to_string()
+                } else {
+                    "bsdf type 'bumpmap' needs one nested <texture type=\"bitmap\"> (the height field)".to_string()
+                },
+            ));
+        };
+        let flip_invalid_normals = pr.boolean("flip_invalid_normals", true)?;
+        let use_shadowing_function = pr.boolean("use_shadowing_function", true)?;
+        let nested = Box::new(nested);
+        Ok(if normal {
+            Bsdf::NormalMap(bsdfs::NormalMap {
+                normalmap: Texture::Bitmap(texture),
+                nested,
+                flip_invalid_normals,
+                use_shadowing_function,
+            })
+        } else {
+            let scale = pr.float("scale")?.unwrap_or(1.0) as f32;
+            if !scale.is_finite() {
+                return Err(self.err(
+                    pr.node("scale"),
+                    format!("parameter 'scale' of bsdf type 'bumpmap' must be finite, got {scale}"),
+                ));
+            }
+            Bsdf::BumpMap(bsdfs::BumpMap {
+                height: texture,
+                scale,
+                nested,
+                flip_invalid_normals,
+                use_shadowing_function,
+            })
+        })
     }
 
     /// A float index of refraction, or one of Mitsuba's named ones
