@@ -127,6 +127,8 @@ fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
         },
         shading: Frame::from_normal(wo),
         uv: Vec2::ZERO,
+        dp_du: Vec3::ZERO,
+        dp_dv: Vec3::ZERO,
         wo,
         shape: usize::MAX,
     }

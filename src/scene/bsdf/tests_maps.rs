@@ -354,3 +354,93 @@ fn xml_principled_and_maps() {
     let e = load(r#"<bsdf type="normalmap"><bsdf type="null"/></bsdf>"#).unwrap_err();
     assert!(e.message.contains("'null' is not supported"), "{e}");
 }
+
+/// Mitsuba 3.9.1's `eval` (RGB) and `pdf` of `principled` at fixed
+/// directions, from `tests/principled/mitsuba_eval.py` (its output,
+/// `tests/principled/mitsuba_eval.txt`): (case, (theta, phi) of `wo`,
+/// (theta, phi) of `wi`, eval, pdf).
+#[rustfmt::skip]
+const MITSUBA: &[(&str, (f32, f32), (f32, f32), [f32; 3], f32)] = &[
+("default", (30.0, 0.3), (40.0, 3.5), [2.4475220e-01, 1.7159100e-01, 1.2281689e-01], 7.0490104e-01),
+("default", (60.0, 1.0), (20.0, 2.0), [2.4401884e-01, 1.5340163e-01, 9.2990153e-02], 1.7873631e-01),
+("default", (10.0, 0.0), (15.0, 3.1), [2.9479539e-01, 2.0255627e-01, 1.4106351e-01], 7.6413649e-01),
+("default", (45.0, 0.5), (135.0, 3.7), [0.0000000e+00, 0.0000000e+00, 0.0000000e+00], 0.0000000e+00),
+("default", (150.0, 0.2), (160.0, 3.0), [0.0000000e+00, 0.0000000e+00, 0.0000000e+00], 1.0107592e+00),
+("default", (150.0, 0.2), (30.0, 3.0), [0.0000000e+00, 0.0000000e+00, 0.0000000e+00], 0.0000000e+00),
+("all", (30.0, 0.3), (40.0, 3.5), [7.3552674e-01, 4.8335102e-01, 3.1523392e-01], 1.3621709e+00),
+("all", (60.0, 1.0), (20.0, 2.0), [1.6974433e-01, 1.0660450e-01, 6.4511292e-02], 1.2789907e-01),
+("all", (10.0, 0.0), (15.0, 3.1), [1.0123730e+00, 6.8733561e-01, 4.7064406e-01], 1.9296644e+00),
+("all", (45.0, 0.5), (135.0, 3.7), [0.0000000e+00, 0.0000000e+00, 0.0000000e+00], 0.0000000e+00),
+("all", (150.0, 0.2), (160.0, 3.0), [0.0000000e+00, 0.0000000e+00, 0.0000000e+00], 1.5606121e+00),
+("all", (150.0, 0.2), (30.0, 3.0), [0.0000000e+00, 0.0000000e+00, 0.0000000e+00], 0.0000000e+00),
+("glass", (30.0, 0.3), (40.0, 3.5), [3.6261231e-01, 2.5623509e-01, 1.8531695e-01], 9.3800712e-01),
+("glass", (60.0, 1.0), (20.0, 2.0), [6.5577731e-02, 4.1076109e-02, 2.4741696e-02], 6.6460714e-02),
+("glass", (10.0, 0.0), (15.0, 3.1), [7.5268215e-01, 5.3175342e-01, 3.8446748e-01], 2.0594432e+00),
+("glass", (45.0, 0.5), (135.0, 3.7), [4.6128165e-02, 3.6467515e-02, 2.8247619e-02], 7.9753593e-02),
+("glass", (150.0, 0.2), (160.0, 3.0), [3.0955648e-02, 3.0955648e-02, 3.0955648e-02], 4.9149130e-02),
+("glass", (150.0, 0.2), (30.0, 3.0), [7.5672731e-02, 5.9824545e-02, 4.6339899e-02], 6.8563126e-02),
+];
+
+#[test]
+fn principled_matches_mitsuba() {
+    // Relative 1e-3: both are f32 evaluations of the same expressions in a
+    // different order (and Mitsuba's numbers are printed to 8 digits); any
+    // lobe or weight that differed would be off by far more.
+    let xml = |name: &str| match name {
+        "default" => {
+            r#"<bsdf type="principled"><rgb name="base_color" value="0.8, 0.5, 0.3"/></bsdf>"#
+        }
+        "all" => {
+            r#"<bsdf type="principled"><rgb name="base_color" value="0.8, 0.5, 0.3"/>
+            <float name="roughness" value="0.4"/><float name="metallic" value="0.3"/>
+            <float name="spec_tint" value="0.5"/><float name="sheen" value="0.7"/>
+            <float name="sheen_tint" value="0.4"/><float name="flatness" value="0.3"/>
+            <float name="clearcoat" value="0.8"/><float name="clearcoat_gloss" value="0.6"/></bsdf>"#
+        }
+        _ => {
+            r#"<bsdf type="principled"><rgb name="base_color" value="0.8, 0.5, 0.3"/>
+            <float name="roughness" value="0.3"/><float name="spec_trans" value="0.7"/>
+            <float name="metallic" value="0.1"/><float name="eta" value="1.4"/></bsdf>"#
+        }
+    };
+    let frame = crate::geometry::Frame {
+        s: Vec3::X,
+        t: Vec3::Y,
+        n: Vec3::Z,
+    };
+    for &(name, (to, po), (ti, pi), f, p) in MITSUBA {
+        let b = only_bsdf(xml(name));
+        let wo = dir(to, po);
+        let it = crate::scene::shape::Interaction {
+            point: crate::geometry::SurfacePoint {
+                p: Vec3::ZERO,
+                p_error: Vec3::ZERO,
+                n: Vec3::Z,
+            },
+            shading: frame,
+            uv: Vec2::splat(0.5),
+            dp_du: Vec3::X,
+            dp_dv: Vec3::Y,
+            wo,
+            shape: 0,
+        };
+        let wi = dir(ti, pi);
+        let v = eval(&b, &it, wi);
+        assert!(
+            vec_rel_close(v, Vec3::from(f), 1e-3),
+            "{name} {to} {ti}: eval {v} vs Mitsuba {f:?}"
+        );
+        // From the back without transmission Mitsuba reports a density its
+        // sampler never produces; caustica reports 0 (see principled.rs).
+        let expect = if !b.has_transmission() && wo.z < 0.0 {
+            0.0
+        } else {
+            p
+        };
+        let q = pdf(&b, &it, wi);
+        assert!(
+            (q - expect).abs() <= 1e-3 * expect.max(1e-6),
+            "{name} {to} {ti}: pdf {q} vs Mitsuba {p}"
+        );
+    }
+}
