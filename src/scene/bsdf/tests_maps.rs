@@ -360,6 +360,7 @@ fn xml_principled_and_maps() {
 /// `tests/principled/mitsuba_eval.txt`): (case, (theta, phi) of `wo`,
 /// (theta, phi) of `wi`, eval, pdf).
 #[rustfmt::skip]
+#[allow(clippy::type_complexity, clippy::excessive_precision)] // Mitsuba's printed table, as printed
 const MITSUBA: &[(&str, (f32, f32), (f32, f32), [f32; 3], f32)] = &[
 ("default", (30.0, 0.3), (40.0, 3.5), [2.4475220e-01, 1.7159100e-01, 1.2281689e-01], 7.0490104e-01),
 ("default", (60.0, 1.0), (20.0, 2.0), [2.4401884e-01, 1.5340163e-01, 9.2990153e-02], 1.7873631e-01),
