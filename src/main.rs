@@ -12,7 +12,7 @@ use caustica::film::{read_image, write_image, Aov};
 use caustica::integrators::{self, Context};
 use caustica::render::{render_with, Adaptive, RenderSettings};
 use caustica::scene::light::Lights;
-use caustica::scene::{load_scene, Geometry, Scene};
+use caustica::scene::{load_scene, Scene};
 use caustica::{cancel, filter, parts, report, sampling};
 
 mod cli;
@@ -876,69 +876,15 @@ fn cmd_crosscheck(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Resul
 }
 
 fn cmd_info(args: &SceneArgs) -> Result<(), String> {
-    let scene = load(args)?;
-    let b = scene.bounds();
-    println!("scene      {}", args.scene.display());
-    println!("film       {}x{}", scene.film.width, scene.film.height);
-    println!(
-        "sampler    {} ({} spp)",
-        scene.sampler.kind, scene.sampler.sample_count
-    );
-    println!("integrator {}", scene.integrator.kind);
-    println!(
-        "shapes     {} ({} triangles)",
-        scene.shapes.len(),
-        scene.triangle_count()
-    );
-    for (i, s) in scene.shapes.iter().enumerate() {
-        let what = match &s.geometry {
-            Geometry::Mesh(m) => format!(
-                "mesh, {} triangles, {} vertices",
-                m.indices.len(),
-                m.positions.len()
-            ),
-            Geometry::Sphere { center, radius } => {
-                format!("sphere, centre {center}, radius {radius}")
-            }
-            Geometry::Cylinder(c) => {
-                format!("cylinder, radius {}, length {}", c.radius, c.length)
-            }
-            Geometry::Instance(inst) => format!(
-                "instance of a shared {} ({} primitives)",
-                match &*inst.child {
-                    Geometry::Mesh(_) => "mesh",
-                    Geometry::Sphere { .. } => "sphere",
-                    Geometry::Cylinder(_) => "cylinder",
-                    Geometry::Instance(_) => "instance",
-                },
-                inst.child.primitive_count()
-            ),
-        };
-        println!(
-            "  [{i}] {}: {what}; bsdf {}{}{}",
-            s.name,
-            s.bsdf,
-            if s.emitter.is_some() {
-                "; area emitter"
-            } else {
-                ""
-            },
-            if s.flip_normals { "; flip_normals" } else { "" }
-        );
-    }
-    println!("emitters   {}", scene.emitters.len());
-    for (i, e) in scene.emitters.iter().enumerate() {
-        println!("  [{i}] {e:?}");
-    }
-    println!("bsdfs      {}", scene.bsdfs.len());
-    for (i, bs) in scene.bsdfs.iter().enumerate() {
-        println!("  [{i}] {bs:?}");
-    }
-    if b.is_empty() {
-        println!("bounds     (empty)");
-    } else {
-        println!("bounds     {} .. {}", b.min, b.max);
-    }
+    let defines = parse_defines(&args.defines)?;
+    let (scene, textures) = caustica::scene::xml::load_scene_with_textures(&args.scene, &defines)
+        .map_err(|e| e.to_string())?;
+    accel::check_point("the camera", scene.camera.to_world.w_axis.truncate())
+        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    // The integrator is made as `render` would make it, so info refuses what
+    // render refuses.
+    integrators::create(&scene.integrator)?;
+    print!("{}", cli::info::summary(&args.scene, &scene, &textures));
     Ok(())
 }
 

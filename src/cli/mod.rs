@@ -3,6 +3,8 @@
 //! its "use '-- -1'" tip), `-D`/`-P` assignments, output paths that must be
 //! writable before a render starts, and the memory a render will need.
 
+pub mod info;
+
 use std::path::{Path, PathBuf};
 
 use caustica::memory::Need;

@@ -1269,9 +1269,9 @@ fn xml_errors_name_the_position() {
             &["unknown parameter 'alpha'", "diffuse_reflectance", "int_ior", "nonlinear"],
         ),
         (
-            "<bsdf type=\"conductor\">\n<string name=\"material\" value=\"Au\"/>\n</bsdf>",
+            "<bsdf type=\"conductor\">\n<string name=\"material\" value=\"Unobtainium\"/>\n</bsdf>",
             3,
-            &["unsupported conductor material 'Au'", "none", "eta"],
+            &["unknown conductor material 'Unobtainium'", "none", "Au, Be", "eta"],
         ),
         (
             "<bsdf type=\"roughconductor\">\n<string name=\"material\" value=\"Cu\"/>\n<rgb name=\"eta\" value=\"1\"/>\n</bsdf>",

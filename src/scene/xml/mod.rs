@@ -29,6 +29,7 @@ use std::path::Path;
 use roxmltree::Document;
 use typed_arena::Arena;
 
+use super::texture::Texture;
 use super::{Film, Scene, SceneError};
 use build::Builder;
 use link::Parsed;
@@ -53,6 +54,25 @@ pub fn load_scene(path: &Path, defines: &[(String, String)]) -> Result<Scene, Sc
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    load(&text, base, defines, Some(path)).map(|(s, _)| s)
+}
+
+/// [`load_scene`], also returning every texture the file declares (once
+/// each, in document order), for summaries such as `caustica info`.
+pub fn load_scene_with_textures(
+    path: &Path,
+    defines: &[(String, String)],
+) -> Result<(Scene, Vec<Texture>), SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: Some(path.to_path_buf()),
+        line: None,
+        column: None,
+        message: format!("cannot read scene file: {e}"),
+    })?;
+    let base = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
     load(&text, base, defines, Some(path))
 }
 
@@ -62,7 +82,7 @@ pub fn load_scene_str(
     base_dir: &Path,
     defines: &[(String, String)],
 ) -> Result<Scene, SceneError> {
-    load(text, base_dir, defines, None)
+    load(text, base_dir, defines, None).map(|(s, _)| s)
 }
 
 fn load(
@@ -70,7 +90,7 @@ fn load(
     base_dir: &Path,
     defines: &[(String, String)],
     file: Option<&Path>,
-) -> Result<Scene, SceneError> {
+) -> Result<(Scene, Vec<Texture>), SceneError> {
     // Included files' texts and documents live here until loading ends;
     // `docs` is declared last so that it is dropped first.
     let texts: Arena<String> = Arena::new();
@@ -128,10 +148,13 @@ fn load(
         default_bsdf: None,
         textures: HashMap::new(),
         groups: HashMap::new(),
+        attached: HashMap::new(),
     };
     let mut scene = b.build(root)?;
     scene.source = file.map(Path::to_path_buf);
-    Ok(scene)
+    let mut textures: Vec<(usize, Texture)> = b.textures.drain().collect();
+    textures.sort_by_key(|t| t.0);
+    Ok((scene, textures.into_iter().map(|t| t.1).collect()))
 }
 
 #[cfg(test)]

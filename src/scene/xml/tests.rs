@@ -463,3 +463,111 @@ fn rfilters_sensors_and_crop() {
     let e = load(&scene(r#"<sensor type="fisheye"/>"#)).unwrap_err();
     assert!(e.message.contains("thinlens, orthographic"), "{e}");
 }
+
+#[test]
+fn top_level_area_emitter_referenced_from_a_shape() {
+    // Mitsuba's cbox declares its area emitter at the top level and refers
+    // to it from the luminaire: it is that shape's emitter, not a second one.
+    let s = load(&scene(
+        r#"<emitter type="area" id="light"><rgb name="radiance" value="1, 2, 3"/></emitter>
+        <shape type="rectangle"><ref id="light"/></shape>
+        <shape type="disk"/>"#,
+    ))
+    .unwrap();
+    assert_eq!(s.emitters.len(), 1);
+    match &s.emitters[0] {
+        Emitter::Area { shape, radiance } => {
+            assert_eq!(*shape, 0);
+            assert_eq!(*radiance, Vec3::new(1.0, 2.0, 3.0));
+        }
+        e => panic!("not an area emitter: {e:?}"),
+    }
+    assert_eq!(s.shapes[0].emitter, Some(0));
+    assert_eq!(s.shapes[1].emitter, None);
+}
+
+#[test]
+fn area_emitter_referenced_twice_is_an_error() {
+    let e = load(&scene(
+        r#"<emitter type="area" id="light"/>
+        <shape type="rectangle" id="a"><ref id="light"/></shape>
+        <shape type="disk"><ref id="light"/></shape>"#,
+    ))
+    .unwrap_err();
+    assert_eq!(e.line, Some(4), "{}", e.message);
+    assert!(
+        e.message.contains("already attached to shape 'a'"),
+        "{}",
+        e.message
+    );
+}
+
+#[test]
+fn unreferenced_top_level_area_emitter_and_sampler_are_errors() {
+    let e = load(&scene(r#"<sampler type="independent"/>"#)).unwrap_err();
+    assert!(
+        e.message
+            .contains("<sampler> must be nested inside a <sensor>"),
+        "{}",
+        e.message
+    );
+    let e = load(&scene(r#"<emitter type="area"/>"#)).unwrap_err();
+    assert!(e.message.contains("area"), "{}", e.message);
+}
+
+#[test]
+fn top_level_sampler_and_film_referenced_from_the_sensor() {
+    // Mitsuba's docs/scenes/sampler_*.xml declare the sampler at the top
+    // level and refer to it from the sensor of an included file.
+    let s = load(&scene(
+        r#"<sampler type="independent" id="smp"><integer name="sample_count" value="9"/></sampler>
+        <film type="hdrfilm" id="f"><integer name="width" value="12"/><integer name="height" value="7"/></film>
+        <sensor type="perspective"><float name="fov" value="40"/><ref id="smp"/><ref id="f"/></sensor>"#,
+    ))
+    .unwrap();
+    assert_eq!(s.sampler.sample_count, 9);
+    assert_eq!((s.film.width, s.film.height), (12, 7));
+}
+
+#[test]
+fn named_conductor_materials_take_mitsubas_rgb_index() {
+    // Values read back from Mitsuba 3.9.1 scalar_rgb (bench/conductor_ior.py):
+    // gold eta (0.143, 0.375, 1.442), k (3.983, 2.386, 1.603). Exact to the
+    // printed digits (the table is generated from the same numbers).
+    let s = load(&scene(
+        r#"<bsdf type="conductor" id="g"><string name="material" value="Au"/></bsdf>
+        <shape type="rectangle"><ref id="g"/></shape>"#,
+    ))
+    .unwrap();
+    match &s.bsdfs[0] {
+        Bsdf::Conductor(c) => {
+            assert!(c
+                .eta
+                .abs_diff_eq(Vec3::new(0.143036, 0.3753071, 1.442045), 1e-6));
+            assert!(c
+                .k
+                .abs_diff_eq(Vec3::new(3.982997, 2.385556, 1.603359), 1e-6));
+        }
+        b => panic!("not a conductor: {b:?}"),
+    }
+    let e = load(&scene(
+        r#"<bsdf type="roughconductor"><string name="material" value="Unobtainium"/></bsdf>"#,
+    ))
+    .unwrap_err();
+    assert_eq!(e.line, Some(2), "{}", e.message);
+    assert!(
+        e.message.contains("'Unobtainium'") && e.message.contains("Au, Be"),
+        "{}",
+        e.message
+    );
+    // Both a material and eta: Mitsuba's error.
+    let e = load(&scene(
+        r#"<bsdf type="conductor"><string name="material" value="Au"/><rgb name="eta" value="1"/></bsdf>"#,
+    ))
+    .unwrap_err();
+    assert!(
+        e.message.contains("either (eta, k) or material"),
+        "{}",
+        e.message
+    );
+}

@@ -387,11 +387,15 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     ),
                 ));
             }
+            if let Some((eta, k)) = super::conductor_ior::lookup(m) {
+                return Ok((Vec3::from(eta), Vec3::from(k)));
+            }
             return Err(self.err(
                 material_node,
                 format!(
-                    "{}: unsupported conductor material '{m}'; supported: 'none' (an ideal mirror, the default), or give the complex index as <rgb name=\"eta\"/> and <rgb name=\"k\"/>",
-                    pr.what()
+                    "{}: unknown conductor material '{m}'; supported: 'none' (an ideal mirror, the default), one of Mitsuba 3's named materials ({}), or give the complex index as <rgb name=\"eta\"/> and <rgb name=\"k\"/>",
+                    pr.what(),
+                    super::conductor_ior::CONDUCTORS.iter().map(|c| c.0).collect::<Vec<_>>().join(", ")
                 ),
             ));
         }

@@ -5,6 +5,7 @@
 //! match arm in the `make_*` function of its kind's file.
 
 mod bsdf;
+mod conductor_ior;
 mod emitter;
 mod film;
 mod integrator;
@@ -36,6 +37,9 @@ pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) textures: HashMap<usize, Texture>,
     /// Object index of a `shapegroup` -> its shapes, built once.
     pub(super) groups: HashMap<usize, std::sync::Arc<Vec<shape::GroupMember>>>,
+    /// Area emitter object -> the shape it is attached to (a referenced
+    /// emitter belongs to one shape only, as in Mitsuba).
+    pub(super) attached: HashMap<usize, String>,
 }
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
@@ -66,6 +70,19 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let mut sensor = None;
         let mut integrator = None;
         let mut have_env = false;
+        // Objects some `<ref>` points at: a top-level emitter, sampler or
+        // film declared with an id is built where it is referenced (Mitsuba's
+        // cbox declares its area emitter at the top level and refers to it
+        // from the luminaire).
+        let referenced: std::collections::HashSet<usize> = p
+            .objects
+            .iter()
+            .flat_map(|o| o.children.iter())
+            .filter_map(|c| match &c.kind {
+                ChildKind::Ref(id) => p.ids.get(id).copied(),
+                ChildKind::Nested(_) => None,
+            })
+            .collect();
         for child in &scene.children {
             let c = match child.kind {
                 ChildKind::Nested(c) => c,
@@ -77,6 +94,14 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 }
             };
             let obj = &p.objects[c];
+            if referenced.contains(&c)
+                && matches!(
+                    obj.tag,
+                    Tag::Emitter | Tag::Film | Tag::Sampler | Tag::RFilter
+                )
+            {
+                continue;
+            }
             match obj.tag {
                 Tag::Shape => self.build_shape(c)?,
                 // Built (and so checked) even if nothing refers to it, as in
@@ -117,7 +142,10 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 Tag::Film | Tag::Sampler | Tag::RFilter => {
                     return Err(self.err(
                         obj.node,
-                        format!("<{}> must be nested inside a <sensor>", obj.tag.name()),
+                        format!(
+                            "<{}> must be nested inside a <sensor> (or given an id and referenced from one)",
+                            obj.tag.name()
+                        ),
                     ))
                 }
                 // Built (and so checked) even if nothing refers to it.

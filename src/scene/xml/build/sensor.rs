@@ -7,7 +7,7 @@ use roxmltree::Node;
 use super::super::super::camera::FovAxis;
 use super::super::super::{Camera, Film, SamplerSpec, SceneError};
 use super::super::params::Params;
-use super::super::parse::{describe, ChildKind, Tag};
+use super::super::parse::{describe, Tag};
 use super::super::DEFAULT_FILM;
 use super::Builder;
 use crate::geometry::Aabb;
@@ -31,12 +31,8 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let mut film = None;
         let mut sampler = None;
         for child in &obj.children {
-            let t = match child.kind {
-                ChildKind::Nested(t) => t,
-                ChildKind::Ref(_) => {
-                    return Err(self.err(child.node, "<ref> inside a <sensor> is not supported"))
-                }
-            };
+            // A referenced film or sampler is built here, where it is used.
+            let t = p.target(child)?;
             match p.objects[t].tag {
                 Tag::Film if film.is_none() => film = Some(self.make_film(t)?),
                 Tag::Sampler if sampler.is_none() => sampler = Some(self.make_sampler(t)?),

@@ -265,16 +265,25 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     }
                     bsdf = Some(self.bsdf_index(t)?);
                 }
-                (Tag::Emitter, ChildKind::Nested(_)) => {
+                (Tag::Emitter, kind) => {
                     if area.is_some() {
                         return Err(self.err(child.node, format!("shape '{name}' has more than one emitter")));
+                    }
+                    if let ChildKind::Ref(id) = kind {
+                        if let Some(other) = self.attached.get(&t) {
+                            return Err(self.err(
+                                child.node,
+                                format!("<ref id=\"{id}\">: the emitter is already attached to shape '{other}'; an area emitter belongs to one shape (declare one per shape)"),
+                            ));
+                        }
+                        self.attached.insert(t, name.clone());
                     }
                     area = Some(t);
                 }
                 (tag, ChildKind::Ref(id)) => {
                     return Err(self.err(
                         child.node,
-                        format!("<ref id=\"{id}\"> refers to a <{}>; only bsdfs can be referenced in this subset", tag.name()),
+                        format!("<ref id=\"{id}\"> refers to a <{}>; only bsdfs and area emitters can be referenced from a shape", tag.name()),
                     ))
                 }
                 (tag, _) => {
