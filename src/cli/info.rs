@@ -299,6 +299,26 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
         let _ = writeln!(o, "  ... and {} more bitmaps", bitmaps.len() - MAX_LISTED);
     }
 
+    let media = &scene.media.media;
+    if !media.is_empty() {
+        let names: Vec<&str> = media
+            .iter()
+            .take(MAX_LISTED)
+            .map(|m| m.name.as_str())
+            .collect();
+        let _ = writeln!(
+            o,
+            "media      {}: {}{}",
+            media.len(),
+            names.join(", "),
+            if scene.media.camera.is_some() {
+                "; the sensor sits in one"
+            } else {
+                ""
+            }
+        );
+    }
+
     let spec = &scene.integrator;
     let params: Vec<String> = spec
         .props

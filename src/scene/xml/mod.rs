@@ -149,6 +149,10 @@ fn load(
         textures: HashMap::new(),
         groups: HashMap::new(),
         attached: HashMap::new(),
+        media: Vec::new(),
+        medium_cache: HashMap::new(),
+        shape_media: HashMap::new(),
+        camera_medium: None,
     };
     let mut scene = b.build(root)?;
     scene.source = file.map(Path::to_path_buf);

@@ -34,6 +34,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             // A referenced film or sampler is built here, where it is used.
             let t = p.target(child)?;
             match p.objects[t].tag {
+                // The medium the sensor sits in (Mitsuba: any name).
+                Tag::Medium if self.camera_medium.is_none() => {
+                    self.camera_medium = Some(self.medium_index(t)?);
+                }
+                Tag::Medium => {
+                    return Err(self.err(child.node, "more than one medium in the sensor"))
+                }
                 Tag::Film if film.is_none() => film = Some(self.make_film(t)?),
                 Tag::Sampler if sampler.is_none() => sampler = Some(self.make_sampler(t)?),
                 Tag::Film | Tag::Sampler => {
