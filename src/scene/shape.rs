@@ -40,15 +40,28 @@ impl Interaction {
     /// (`SurfaceInteraction::initialize_sh_frame`). What tangent-space
     /// normal maps and anisotropic roughness are defined in; [`Self::shading`]
     /// has the same normal and an arbitrary tangent.
+    ///
+    /// The frame keeps [`Self::shading`]'s handedness: seen from the back,
+    /// `twosided` mirrors the frame through the tangent plane,
+    /// `(s, t, n) -> (s, t, -n)` (Mitsuba's local `z -> -z`), a left-handed
+    /// frame, and `t` must stay `t` there rather than become `(-n) x s`, or
+    /// an anisotropic lobe's samples would be rotated, not mirrored.
     pub fn tangent_frame(&self) -> Frame {
         let n = self.shading.n;
         let s = (self.dp_du - n * n.dot(self.dp_du)).normalize_or_zero();
+        let right_handed = self.shading.s.cross(self.shading.t).dot(n) >= 0.0;
         if s == Vec3::ZERO {
-            return Frame::from_normal(n);
+            let f = Frame::from_normal(n);
+            return if right_handed {
+                f
+            } else {
+                Frame { t: -f.t, ..f }
+            };
         }
+        let t = n.cross(s);
         Frame {
             s,
-            t: n.cross(s),
+            t: if right_handed { t } else { -t },
             n,
         }
     }

@@ -662,10 +662,7 @@ fn xml_errors() {
             r#"<bsdf type="thindielectric"><float name="alpha" value="0.1"/></bsdf>"#,
             "unknown parameter 'alpha'",
         ),
-        (
-            r#"<bsdf type="principled"/>"#,
-            "unsupported bsdf type 'principled'",
-        ),
+        (r#"<bsdf type="hair"/>"#, "unsupported bsdf type 'hair'"),
     ] {
         let e = load(body).unwrap_err().to_string();
         assert!(e.contains(expect), "{body}: {e}");
