@@ -547,7 +547,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
         // does not render them.
         if !scene.media.is_empty() && !log.iter().any(|l| l.contains("medi")) {
             log.push(format!(
-                "the scene has {} participating medium/media, which integrator '{}' ignores (volpath and volpathmis render media)",
+                "the scene has {} participating medium/media, which integrator '{}' ignores (volpath, volpathmis and photonmapper render media)",
                 scene.media.media.len(),
                 integ.name()
             ));
