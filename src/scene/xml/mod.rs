@@ -146,6 +146,7 @@ fn load(
         emitters: Vec::new(),
         bsdf_cache: HashMap::new(),
         default_bsdf: None,
+        default_emitter_bsdf: None,
         textures: HashMap::new(),
         groups: HashMap::new(),
         attached: HashMap::new(),

@@ -238,6 +238,23 @@ fn bsdf_refs_are_shared_and_default_bsdf() {
     assert_eq!(s.shapes[4].name, "sphere@7");
 }
 
+/// Mitsuba 3 gives an emitting shape without a BSDF a black `diffuse`, not the
+/// 0.5 grey of other shapes: with the grey, a floor under a BSDF-less rectangle
+/// light (tests/media/slab.xml without its medium) rendered 0.6% brighter than
+/// Mitsuba's `path` from light reflected off the emitter.
+#[test]
+fn emitter_without_bsdf_is_black() {
+    let s = load(&scene(
+        r#"<shape type="rectangle"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+           <shape type="sphere"/>
+           <shape type="disk"><emitter type="area"><rgb name="radiance" value="2"/></emitter></shape>"#,
+    ))
+    .unwrap();
+    assert_eq!(s.bsdfs[s.shapes[0].bsdf], Bsdf::diffuse(Vec3::ZERO));
+    assert_eq!(s.bsdfs[s.shapes[1].bsdf], Bsdf::diffuse(Vec3::splat(0.5)));
+    assert_eq!(s.shapes[0].bsdf, s.shapes[2].bsdf);
+}
+
 #[test]
 fn sphere_from_to_world() {
     let s = load(&scene(

@@ -686,13 +686,23 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         Ok(Microfacet::new(kind, au as f32, av as f32, sample_visible))
     }
 
-    pub(super) fn default_bsdf(&mut self) -> usize {
-        if let Some(i) = self.default_bsdf {
+    /// The BSDF of a shape that names none. As Mitsuba 3 (`Shape::Shape` in
+    /// `src/render/shape.cpp`): `diffuse` with reflectance 0.5, but reflectance 0
+    /// (black) when the shape carries an area emitter, so a light without a BSDF
+    /// does not reflect.
+    pub(super) fn default_bsdf(&mut self, emitting: bool) -> usize {
+        let slot = if emitting {
+            &mut self.default_emitter_bsdf
+        } else {
+            &mut self.default_bsdf
+        };
+        if let Some(i) = *slot {
             return i;
         }
         let i = self.bsdfs.len();
-        self.bsdfs.push(Bsdf::diffuse(Vec3::splat(0.5)));
-        self.default_bsdf = Some(i);
+        *slot = Some(i);
+        let albedo = if emitting { 0.0 } else { 0.5 };
+        self.bsdfs.push(Bsdf::diffuse(Vec3::splat(albedo)));
         i
     }
 }

@@ -34,6 +34,7 @@ pub(super) struct Builder<'p, 'a, 'i> {
     /// Object index -> index in `bsdfs`, so a referenced BSDF is built once.
     pub(super) bsdf_cache: HashMap<usize, usize>,
     pub(super) default_bsdf: Option<usize>,
+    pub(super) default_emitter_bsdf: Option<usize>,
     /// Object index -> texture, so a referenced image is decoded once.
     pub(super) textures: HashMap<usize, Texture>,
     /// Object index of a `shapegroup` -> its shapes, built once.

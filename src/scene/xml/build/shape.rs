@@ -462,7 +462,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
 
         let bsdf = match bsdf {
             Some(b) => b,
-            None => self.default_bsdf(),
+            None => self.default_bsdf(radiance.is_some()),
         };
         let index = self.shapes.len();
         let emitter = radiance.map(|radiance| {
