@@ -77,7 +77,7 @@ mod maps;
 
 use super::{check_params, Context, Integrator, Stats};
 use crate::geometry::Ray;
-use crate::photon::estimate::{radiance_estimate, EstimateParams, Filter};
+use crate::photon::estimate::{density_radius, radiance_estimate, EstimateParams, Filter};
 use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::photon::photon::Photon;
 use crate::photon::precomputed::{RadianceMap, DEFAULT_FRACTION};
@@ -167,33 +167,6 @@ fn is_planar(m: &crate::scene::TriangleMesh) -> bool {
         }
     }
     true
-}
-
-/// A search radius set by the photon density: twice the median distance
-/// to the `k`-th nearest photon, over up to 512 of the map's photons spread
-/// evenly through it; also returns the median. `None` for fewer than `k`
-/// photons.
-pub fn density_radius(map: &PhotonMap, k: usize) -> Option<(f32, f32)> {
-    let n = map.len();
-    if n < k.max(2) {
-        return None;
-    }
-    let samples = n.min(512);
-    let mut buf = Nearest::new(k);
-    let mut d: Vec<f32> = (0..samples)
-        .filter_map(|i| {
-            let p = map.photon(i * n / samples).position();
-            map.k_nearest(p, k, f32::INFINITY, &mut buf);
-            let r2 = buf.farthest_dist2();
-            (r2 > 0.0 && r2.is_finite()).then(|| r2.sqrt())
-        })
-        .collect();
-    if d.is_empty() {
-        return None;
-    }
-    d.sort_by(f32::total_cmp);
-    let med = d[d.len() / 2];
-    Some((2.0 * med, med))
 }
 
 /// Which term of the rendering-equation split to render.

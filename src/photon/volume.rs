@@ -150,33 +150,6 @@ pub fn volume_estimate(
     )
 }
 
-/// A search radius set by the volume photon density: twice the median
-/// distance to the `k`-th nearest photon over up to 512 of the map's
-/// photons spread through it (the rule the surface maps use), and the
-/// median. `None` for fewer than `k` photons.
-pub fn density_radius(map: &PhotonMap, k: usize) -> Option<(f32, f32)> {
-    let n = map.len();
-    if n < k.max(2) {
-        return None;
-    }
-    let samples = n.min(512);
-    let mut buf = Nearest::new(k);
-    let mut d: Vec<f32> = (0..samples)
-        .filter_map(|i| {
-            let p = map.photon(i * n / samples).position();
-            map.k_nearest(p, k, f32::INFINITY, &mut buf);
-            let r2 = buf.farthest_dist2();
-            (r2 > 0.0 && r2.is_finite()).then(|| r2.sqrt())
-        })
-        .collect();
-    if d.is_empty() {
-        return None;
-    }
-    d.sort_by(f32::total_cmp);
-    let med = d[d.len() / 2];
-    Some((2.0 * med, med))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

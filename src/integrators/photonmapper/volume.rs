@@ -205,7 +205,8 @@ impl PhotonMapper {
         };
         let (r, src) = match (self.volume_radius, &self.volume.map) {
             (Some(r), _) => (r, "given".to_string()),
-            (None, Some(m)) => match volume::density_radius(m, self.volume_lookup) {
+            (None, Some(m)) => match crate::photon::estimate::density_radius(m, self.volume_lookup)
+            {
                 Some((r, med)) => (
                     r,
                     format!(
