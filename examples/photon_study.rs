@@ -9,14 +9,19 @@
 //! (e.g. `ONLY=cornell:global:1`) runs one configuration alone, for
 //! `perf stat` / `perf record`; `ACCEL=bvh` picks the Rust BVH. Rates are
 //! given per wall-clock second and per CPU second (`/proc/self/stat`, all
-//! threads summed), the steadier figure on a loaded machine.
+//! threads summed), the steadier figure on a loaded machine. The map build
+//! that follows a pass (packing and kd-tree balance) is timed apart
+//! (`NO_BUILD=1` skips it, for `perf stat` of the passes alone).
 
 use std::time::Instant;
 
 use caustica::accel::{self, Backend};
 use caustica::integrators::Context;
+use caustica::photon::kdtree::PhotonMap;
+use caustica::photon::photon::Photon;
 use caustica::photon::trace::{trace_photons, MapKind, PassOptions};
 use caustica::scene::light::Lights;
+use rayon::prelude::*;
 
 struct Case {
     label: &'static str,
@@ -46,9 +51,33 @@ const CASES: [Case; 3] = [
     },
 ];
 
-/// CPU seconds used by this process so far (user + system, all threads),
-/// from `/proc/self/stat` (10 ms ticks); 0 where it cannot be read.
+/// CPU seconds used by this process's live threads so far (all threads
+/// summed), from `/proc/self/task/*/schedstat` (nanoseconds on a CPU);
+/// where that cannot be read, from `/proc/self/stat` (10 ms ticks, dead
+/// threads included); 0 where neither can be read. A pass's threads live
+/// from before to after it (the pool is built first), so the difference of
+/// two readings is its CPU time.
 fn cpu_seconds() -> f64 {
+    if let Ok(dir) = std::fs::read_dir("/proc/self/task") {
+        let mut ns = 0u64;
+        let mut any = false;
+        for e in dir.flatten() {
+            let Ok(s) = std::fs::read_to_string(e.path().join("schedstat")) else {
+                continue;
+            };
+            if let Some(v) = s
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+            {
+                ns += v;
+                any = true;
+            }
+        }
+        if any {
+            return ns as f64 * 1e-9;
+        }
+    }
     let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
         return 0.0;
     };
@@ -59,8 +88,18 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
-/// (wall seconds, emitted, stored, CPU seconds) of one pass on `threads`.
-fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> (f64, u64, usize, f64) {
+/// One pass: wall seconds, emitted, stored, CPU seconds, and the wall
+/// seconds of the photon map build after it (packing into 20-byte photons
+/// and the kd-tree balance, [`PhotonMap::build`]), measured separately.
+struct Run {
+    wall: f64,
+    emitted: u64,
+    stored: usize,
+    cpu: f64,
+    build: f64,
+}
+
+fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -76,12 +115,34 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> (f64, u64
     let t = Instant::now();
     let pass = pool.install(|| trace_photons(ctx, &opts));
     let wall = t.elapsed().as_secs_f64();
-    (
+    let cpu = (cpu_seconds() - c).max(1e-6);
+    if std::env::var_os("NO_BUILD").is_some() {
+        return Run {
+            wall,
+            emitted: pass.emitted,
+            stored: pass.photons.len(),
+            cpu,
+            build: 0.0,
+        };
+    }
+    let t = Instant::now();
+    let map = pool.install(|| {
+        let photons: Vec<Photon> = pass
+            .photons
+            .par_iter()
+            .map(|p| Photon::new(p.position, p.power, p.direction))
+            .collect();
+        PhotonMap::build(photons)
+    });
+    let build = t.elapsed().as_secs_f64();
+    assert_eq!(map.len(), pass.photons.len());
+    Run {
         wall,
-        pass.emitted,
-        pass.photons.len(),
-        (cpu_seconds() - c).max(0.01),
-    )
+        emitted: pass.emitted,
+        stored: pass.photons.len(),
+        cpu,
+        build,
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -101,8 +162,8 @@ fn main() {
     let only = std::env::var("ONLY").ok();
     println!("photons emitted per second (M/s), median of {reps}, {backend:?}");
     println!();
-    println!("| pass | stored / emitted | 1 thread | 2 threads | speed-up | per CPU-s, 1 thread | per CPU-s, 2 threads | CPU efficiency |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| pass | stored / emitted | 1 thread | 2 threads | speed-up | per CPU-s, 1 thread | per CPU-s, 2 threads | CPU efficiency | map build ms, 1 / 2 threads |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for case in &CASES {
         if let Some(o) = &only {
             if !o.starts_with(case.label) {
@@ -125,25 +186,32 @@ fn main() {
                 .and_then(|t| t.parse().ok())
                 .unwrap_or(1);
             for _ in 0..reps {
-                let (s, e, n, c) = run(&ctx, case.kind, case.target, threads);
+                let r = run(&ctx, case.kind, case.target, threads);
                 println!(
-                    "{}: {n} stored / {e} emitted in {s:.3} s ({c:.2} CPU-s): {:.3} M/s, {:.3} M per CPU-s",
+                    "{}: {} stored / {} emitted in {:.3} s ({:.3} CPU-s): {:.3} M/s, {:.3} M per CPU-s; map build {:.1} ms",
                     case.label,
-                    e as f64 / s / 1e6,
-                    e as f64 / c / 1e6
+                    r.stored,
+                    r.emitted,
+                    r.wall,
+                    r.cpu,
+                    r.emitted as f64 / r.wall / 1e6,
+                    r.emitted as f64 / r.cpu / 1e6,
+                    r.build * 1e3
                 );
             }
             continue;
         }
         let mut rate = [Vec::new(), Vec::new()];
         let mut cpu = [Vec::new(), Vec::new()];
+        let mut build = [Vec::new(), Vec::new()];
         let mut counts = (0, 0);
         for _ in 0..reps {
             for (k, threads) in [1, 2].into_iter().enumerate() {
-                let (s, e, n, c) = run(&ctx, case.kind, case.target, threads);
-                rate[k].push(e as f64 / s / 1e6);
-                cpu[k].push(e as f64 / c / 1e6);
-                counts = (n, e);
+                let r = run(&ctx, case.kind, case.target, threads);
+                rate[k].push(r.emitted as f64 / r.wall / 1e6);
+                cpu[k].push(r.emitted as f64 / r.cpu / 1e6);
+                build[k].push(r.build * 1e3);
+                counts = (r.stored, r.emitted);
             }
         }
         let (r1, r2) = (median(rate[0].clone()), median(rate[1].clone()));
@@ -154,13 +222,15 @@ fn main() {
         // serial sections or idle spinning; speed-up = 2 x this on free cores).
         let (c1, c2) = (median(cpu[0].clone()), median(cpu[1].clone()));
         println!(
-            "| {} | {} / {} | {r1:.3} | {r2:.3} | {:.2} (ratio of medians {:.2}) | {c1:.3} | {c2:.3} | {:.2} |",
+            "| {} | {} / {} | {r1:.3} | {r2:.3} | {:.2} (ratio of medians {:.2}) | {c1:.3} | {c2:.3} | {:.2} | {:.1} / {:.1} |",
             case.label,
             counts.0,
             counts.1,
             median(ratios),
             r2 / r1,
-            c2 / c1
+            c2 / c1,
+            median(build[0].clone()),
+            median(build[1].clone())
         );
     }
 }

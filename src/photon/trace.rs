@@ -85,8 +85,11 @@ pub struct PassOptions {
     pub max_depth: u32,
 }
 
-/// Photons emitted per parallel batch.
+/// Photons emitted per batch: a pass emits a whole number of batches.
 pub const BATCH: u64 = 1 << 14;
+
+/// Photon indices a thread traces at a time (a batch is 64 chunks).
+const CHUNK: u64 = 256;
 
 /// Emission cap: a pass never emits more than this many photons per photon
 /// asked for (a scene where almost nothing sticks must still end).
@@ -383,69 +386,157 @@ pub fn trace_photons(ctx: &Context, opts: &PassOptions) -> PhotonPass {
 /// are divided by the photons actually emitted, so a pass cut short is as
 /// unbiased as a full one, only noisier. A cut pass depends on the machine's
 /// speed (the thread count does not change which photons a batch holds).
+///
+/// The batches are a bookkeeping unit, not a barrier: every thread takes the
+/// next chunk of [`CHUNK`] photon indices from one counter and traces it,
+/// and the pass ends at the first batch boundary, in index order, where the
+/// chunks before it have stored `opts.target` photons (or the cap, the
+/// deadline or a cancel is met). Chunks a thread started past that boundary
+/// are abandoned. So the photons are those of the batch loop (the same
+/// indices, concatenated in index order, the same for any thread count),
+/// without the idle tail and serial copy that a barrier per batch costs
+/// two threads. Whichever thread completes the in-order prefix appends it to
+/// the pass (a copy far faster than the tracing, which goes on meanwhile).
 pub fn trace_photons_until(
     ctx: &Context,
     opts: &PassOptions,
     deadline: Option<std::time::Instant>,
 ) -> PhotonPass {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+
     let spheres = if opts.kind == MapKind::Caustic {
         bounding_spheres(ctx.scene, &specular_shapes(ctx.scene))
     } else {
         Vec::new()
     };
-    let mut pass = PhotonPass::default();
-    if ctx.lights.is_empty() || opts.target == 0 {
-        return pass;
+    if ctx.lights.is_empty() || opts.target == 0 || crate::cancel::cancelled() {
+        return PhotonPass::default();
     }
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
-    // One buffer per chunk of a batch, reused by every batch (chunk c always
-    // fills buffer c, so the order of the photons does not depend on the
-    // threads): after the first batch nothing is allocated per photon or
-    // per chunk, and no freshly mapped memory is faulted in per batch.
-    const CHUNK: u64 = 1024;
-    let mut bufs: Vec<(Vec<RawPhoton>, u64)> =
-        (0..BATCH / CHUNK).map(|_| (Vec::new(), 0)).collect();
-    let mut next = 0u64;
-    while pass.photons.len() < opts.target && !crate::cancel::cancelled() {
-        if next >= cap {
-            pass.capped = true;
-            break;
-        }
-        bufs.par_iter_mut()
-            .enumerate()
-            .for_each(|(c, (out, dead))| {
-                out.clear();
-                *dead = 0;
-                for k in 0..CHUNK {
-                    let i = next + c as u64 * CHUNK + k;
-                    if !trace_one(ctx, opts, &spheres, i, out) {
-                        *dead += 1;
-                    }
-                }
-            });
-        let stored: usize = bufs.iter().map(|b| b.0.len()).sum();
-        if pass.photons.capacity() == 0 {
-            // Room for the batches to the target plus one (the pass stops
-            // at the first batch reaching it), estimated from this first
-            // batch and capped by the memory a target of this size allows.
-            let batches = opts.target.div_ceil(stored.max(1)) + 1;
-            pass.photons.reserve(
-                stored
-                    .saturating_mul(batches)
-                    .min(opts.target.saturating_mul(2)),
-            );
-        }
-        for (c, dead) in &bufs {
-            pass.photons.extend_from_slice(c);
-            pass.guarded += dead;
-        }
-        next += BATCH;
-        if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
-            break;
-        }
+    let per_batch = (BATCH / CHUNK) as usize;
+    // The batch loop ran batches while fewer than `cap` had been emitted.
+    let limit = usize::try_from(cap.div_ceil(BATCH))
+        .unwrap_or(usize::MAX)
+        .saturating_mul(per_batch);
+
+    /// The in-order prefix of the chunks that is done, already appended to
+    /// the pass, and the chunks done out of order.
+    struct Progress {
+        /// Chunks 0..prefix are in `pass`.
+        prefix: usize,
+        pass: PhotonPass,
+        /// Photons and dropped samples of the whole batches in `pass`.
+        whole: (usize, u64),
+        /// Chunks done past the prefix, by index: stores and dropped samples.
+        pending: Vec<(usize, Vec<RawPhoton>, u64)>,
+        /// Buffers of appended or abandoned chunks, for reuse (no memory is
+        /// freshly mapped, and faulted in, per chunk).
+        free: Vec<Vec<RawPhoton>>,
     }
-    pass.emitted = next;
-    let inv = 1.0 / next as f32;
+    let progress = Mutex::new(Progress {
+        prefix: 0,
+        pass: PhotonPass::default(),
+        whole: (0, 0),
+        pending: Vec::new(),
+        free: Vec::new(),
+    });
+    // Chunks handed out, and the number of chunks of the pass once known.
+    let next = AtomicUsize::new(0);
+    let end = AtomicUsize::new(usize::MAX);
+
+    let worker = || {
+        let mut out = Vec::new();
+        loop {
+            if crate::cancel::cancelled() {
+                return;
+            }
+            let c = next.fetch_add(1, Ordering::Relaxed);
+            if c >= limit || c >= end.load(Ordering::Relaxed) {
+                return;
+            }
+            out.clear();
+            let mut dead = 0u64;
+            let first = c as u64 * CHUNK;
+            let mut abandoned = false;
+            for k in 0..CHUNK {
+                // Abandon a chunk past the end of the pass once it is known.
+                if k.is_multiple_of(64) && c >= end.load(Ordering::Relaxed) {
+                    abandoned = true;
+                    break;
+                }
+                if !trace_one(ctx, opts, &spheres, first + k, &mut out) {
+                    dead += 1;
+                }
+            }
+            if abandoned {
+                continue;
+            }
+            let mut guard = progress.lock().expect("photon pass lock");
+            let p = &mut *guard;
+            let spare = p.free.pop().unwrap_or_default();
+            p.pending
+                .push((c, std::mem::replace(&mut out, spare), dead));
+            // Append the chunks that extend the prefix, in index order.
+            while end.load(Ordering::Relaxed) == usize::MAX {
+                let Some(j) = p.pending.iter().position(|q| q.0 == p.prefix) else {
+                    break;
+                };
+                let (_, buf, dead) = p.pending.swap_remove(j);
+                p.pass.photons.extend_from_slice(&buf);
+                p.pass.guarded += dead;
+                p.free.push(buf);
+                p.prefix += 1;
+                if !p.prefix.is_multiple_of(per_batch) {
+                    continue;
+                }
+                let stored = p.pass.photons.len();
+                p.whole = (stored, p.pass.guarded);
+                if p.prefix == per_batch {
+                    // Room for the batches to the target plus one (the pass
+                    // stops at the first batch reaching it), estimated from
+                    // the first batch and capped by the memory a target of
+                    // this size allows.
+                    let batches = opts.target.div_ceil(stored.max(1)) + 1;
+                    let room = stored
+                        .saturating_mul(batches)
+                        .min(opts.target.saturating_mul(2));
+                    p.pass.photons.reserve(room.saturating_sub(stored));
+                }
+                let reached = stored >= opts.target;
+                if !reached && p.prefix >= limit {
+                    p.pass.capped = true;
+                }
+                if reached
+                    || p.prefix >= limit
+                    || deadline.is_some_and(|d| std::time::Instant::now() >= d)
+                {
+                    end.store(p.prefix, Ordering::Relaxed);
+                }
+            }
+        }
+    };
+    let threads = rayon::current_num_threads().max(1);
+    rayon::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|_| worker());
+        }
+    });
+
+    let p = progress.into_inner().expect("photon pass lock");
+    let mut pass = p.pass;
+    // A cancelled pass ends at the last whole batch it appended.
+    let n_chunks = match end.load(Ordering::Relaxed) {
+        usize::MAX => p.prefix / per_batch * per_batch,
+        e => e,
+    };
+    if n_chunks < p.prefix {
+        // Only after a cancel: keep the whole batches.
+        pass.photons.truncate(p.whole.0);
+        pass.guarded = p.whole.1;
+    }
+    pass.emitted = n_chunks as u64 * CHUNK;
+    let inv = 1.0 / pass.emitted as f32;
     pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     pass
 }
