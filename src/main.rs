@@ -543,15 +543,8 @@ fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 }
             }
         }
-        // Scene analysis: an integrator that says nothing of the scene's media
-        // does not render them.
-        if !scene.media.is_empty() && !log.iter().any(|l| l.contains("medi")) {
-            log.push(format!(
-                "the scene has {} participating medium/media, which integrator '{}' ignores (volpath, volpathmis and photonmapper render media)",
-                scene.media.media.len(),
-                integ.name()
-            ));
-        }
+        // Scene analysis: what the integrator leaves out of the scene's media.
+        log.extend(caustica::integrators::media_notes(integ.as_ref(), &scene.media));
         if let Some(f) = &a.parts.save_preprocess {
             let payload = integ.save_preprocess().ok_or_else(|| {
                 format!(

@@ -239,6 +239,12 @@ impl Integrator for AovIntegrator {
         }
     }
 
+    fn media_support(&self) -> super::MediaSupport {
+        self.inner
+            .as_ref()
+            .map_or(super::MediaSupport::Ignored, |i| i.media_support())
+    }
+
     fn report(&self) -> serde_json::Value {
         self.inner
             .as_ref()

@@ -274,12 +274,18 @@ impl IrrCache {
         };
         let inner = match &spec.nested {
             None => {
-                Inner::PhotonMapper(Box::new(PhotonMapper::from_props(&Properties::default())?))
+                let mut pm = PhotonMapper::from_props(&Properties::default())?;
+                pm.volume_photons = 0;
+                Inner::PhotonMapper(Box::new(pm))
             }
             Some(n) => match n.kind.as_str() {
                 "path" => Inner::Path(Path::from_props(&n.props)?),
                 "photonmapper" => {
-                    Inner::PhotonMapper(Box::new(PhotonMapper::from_props(&n.props)?))
+                    let mut pm = PhotonMapper::from_props(&n.props)?;
+                    // irrcache ignores media (its gathers read surfaces
+                    // only; the render log says so): no volume map.
+                    pm.volume_photons = 0;
+                    Inner::PhotonMapper(Box::new(pm))
                 }
                 other => {
                     return Err(format!(

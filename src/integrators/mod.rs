@@ -133,6 +133,12 @@ pub trait Integrator: Send + Sync {
         None
     }
 
+    /// What the integrator renders of the scene's participating media,
+    /// once `preprocess` has run (default: nothing; see [`media_notes`]).
+    fn media_support(&self) -> MediaSupport {
+        MediaSupport::Ignored
+    }
+
     /// What the integrator built, for `--report FILE.json` (`null` if
     /// nothing).
     fn report(&self) -> serde_json::Value {
@@ -175,6 +181,53 @@ pub struct PassOutput {
     pub elapsed_completed: std::time::Duration,
     pub cancelled: bool,
     pub timed_out: bool,
+}
+
+/// How much of the participating media an integrator renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MediaSupport {
+    /// Camera and light paths ignore media: the scene renders as in vacuum.
+    Ignored,
+    /// Absorption and scattering, but not the media's emission (`Le`).
+    NoEmission,
+    /// Absorption, scattering and emission.
+    Full,
+}
+
+/// The render-log lines saying what integrator `integ` (after its
+/// `preprocess`) leaves out of the scene's media: nothing on a media-free
+/// scene or when it renders all of them; otherwise one line naming what is
+/// ignored.
+pub fn media_notes(integ: &dyn Integrator, media: &crate::media::SceneMedia) -> Vec<String> {
+    if media.is_empty() {
+        return Vec::new();
+    }
+    let names = |it: &mut dyn Iterator<Item = &crate::media::Medium>| {
+        it.map(|m| format!("'{}'", m.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match integ.media_support() {
+        MediaSupport::Full => Vec::new(),
+        MediaSupport::Ignored => vec![format!(
+            "the scene has {} participating medium/media ({}), which integrator '{}' ignores: no absorption, scattering or emission, the image is the scene in vacuum (volpath and volpathmis render media fully, photonmapper all but their emission)",
+            media.media.len(),
+            names(&mut media.media.iter()),
+            integ.name()
+        )],
+        MediaSupport::NoEmission => {
+            let emissive: Vec<_> = media.media.iter().filter(|m| m.is_emissive()).collect();
+            if emissive.is_empty() {
+                Vec::new()
+            } else {
+                vec![format!(
+                    "integrator '{}' ignores the emission (Le) of medium/media {}: it renders their absorption and scattering only (volpath and volpathmis render medium emission)",
+                    integ.name(),
+                    names(&mut emissive.into_iter())
+                )]
+            }
+        }
+    }
 }
 
 /// The integrator names this build knows.

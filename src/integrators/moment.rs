@@ -118,6 +118,10 @@ impl Integrator for Moment {
         self.inner.preprocess(ctx, seed, log)
     }
 
+    fn media_support(&self) -> super::MediaSupport {
+        self.inner.media_support()
+    }
+
     fn report(&self) -> serde_json::Value {
         self.inner.report()
     }

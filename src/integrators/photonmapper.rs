@@ -691,6 +691,11 @@ impl Integrator for PhotonMapper {
         "photonmapper"
     }
 
+    fn media_support(&self) -> super::MediaSupport {
+        // Absorption and scattering (photonmapper/volume.rs), no emission.
+        super::MediaSupport::NoEmission
+    }
+
     fn preprocess(
         &mut self,
         ctx: &Context,

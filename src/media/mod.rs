@@ -8,6 +8,8 @@
 //!     <float name="scale" value="1"/>              <!-- multiplies sigma_t; default 1 -->
 //!     <boolean name="sample_emitters" value="true"/>
 //!     <phase type="hg"> <float name="g" value="0.7"/> </phase>  <!-- default isotropic -->
+//!     <rgb name="Le" value="0"/>                    <!-- caustica extension (pbrt-v4's): emitted radiance; default 0 -->
+//!     <float name="Lescale" value="1"/>             <!-- caustica extension: multiplies Le; default 1 -->
 //! </medium>
 //! <medium type="heterogeneous" id="smoke">
 //!     <volume type="gridvolume" name="sigma_t"> <string name="filename" value="d.vol"/> </volume>
@@ -41,6 +43,27 @@
 //! channel alone (Mitsuba 3's `volpath` in RGB) or combine the three
 //! channels' strategies by the balance heuristic, `f / mean_c(p_c)`
 //! (Mitsuba 3's `volpathmis`; pbrt-v4's `r_u`).
+//!
+//! **Emission** (a caustica extension: Mitsuba 3 has no emitting media; the
+//! convention is pbrt-v4's `Le`/`Lescale`, §11.1.4, in RGB without pbrt's
+//! photometric normalisation of the spectrum): a medium with `Le` adds
+//! `sigma_a(p) Le` per unit length to the radiance, `sigma_a = sigma_t (1 -
+//! albedo)` (in a heterogeneous medium `sigma_a` follows the grid and `Le`
+//! is constant). So along a segment `[0, d]` the emitted radiance arriving
+//! at its start is `E = int_0^d T(t) sigma_a(t) Le dt`, and in an infinite
+//! homogeneous medium the radiance is `L = (1 - a) Le + a L`, i.e. `L = Le`:
+//! the unscattered emission `(1 - a) Le` over `1 - a`. The free-flight
+//! sample ([`Medium::sample_free_flight_emissive`]) estimates `E` beside the
+//! distance, in the units of `weight` (to be multiplied by the throughput
+//! before the segment): a homogeneous medium gives it exactly, per channel
+//! `(1 - a) Le (1 - exp(-sigma_t d))`; a heterogeneous one collects it at
+//! every tentative (real or null) collision of the delta-tracking walk, as
+//! pbrt-v4 does: the tentative collisions form a Poisson process of rate
+//! `mu` along the ray, and the walk reaches the one at `t` with the product
+//! `w(t)` of the null-collision weights so far, whose expectation given
+//! `t` is `T(t)` (ratio tracking's identity, Novák et al. 2014), so
+//! `sum_k w(t_k) sigma_a(t_k) Le / mu` has expectation
+//! `int_0^d mu T(t) sigma_a(t) Le / mu dt = E`.
 
 pub mod grid;
 pub mod phase;
@@ -121,6 +144,10 @@ pub struct Medium {
     /// Whether estimators sample emitters at scattering points inside it
     /// (Mitsuba's `sample_emitters`, default true).
     pub sample_emitters: bool,
+    /// Emitted radiance `Le * Lescale` (zero: not emissive; a caustica
+    /// extension, see the module doc): the medium emits `sigma_a Le` per
+    /// unit length.
+    pub emission: Vec3,
 }
 
 /// Extinction and albedo at a point.
@@ -147,6 +174,10 @@ pub struct FreeFlight {
     pub ratio: Vec3,
     /// The walk was cut at [`MAX_TRACKING_STEPS`] (weight set to zero).
     pub truncated: bool,
+    /// The emission estimate `E` of the segment up to the collision (or
+    /// the end), in the units of `weight` (zero for a medium without
+    /// emission; see the module doc).
+    pub emission: Vec3,
 }
 
 /// `exp(-s d)` per channel, 1 where `s` is 0 (also for infinite `d`).
@@ -175,7 +206,14 @@ impl Medium {
             density: Density::Homogeneous { sigma_t, albedo },
             phase,
             sample_emitters: true,
+            emission: Vec3::ZERO,
         }
+    }
+
+    /// Whether the medium emits light (`Le` nonzero).
+    #[inline]
+    pub fn is_emissive(&self) -> bool {
+        self.emission != Vec3::ZERO
     }
 
     /// Whether the coefficients are the same everywhere.
@@ -243,11 +281,37 @@ impl Medium {
         channel: usize,
         rng: &mut impl FnMut() -> f32,
     ) -> FreeFlight {
+        self.sample_free_flight_emissive(o, d, tmax, channel, None, rng)
+    }
+
+    /// [`Medium::sample_free_flight`], also estimating the segment's
+    /// emission ([`FreeFlight::emission`]). `mis_ratio` is, for an
+    /// estimator that combines the channels by the balance heuristic, the
+    /// path's ratio `r` before this segment: a heterogeneous medium's
+    /// emission at a tentative collision reached with ratio `r'` (the
+    /// null-collision decisions so far) is then scaled by `mean(r) /
+    /// mean(r r')`, so that the caller's `beta E / mean(r)` weights it by
+    /// `1 / mean(r r')`, its own balance weight (pbrt-v4's `r_e`).
+    pub fn sample_free_flight_emissive(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        tmax: f32,
+        channel: usize,
+        mis_ratio: Option<Vec3>,
+        rng: &mut impl FnMut() -> f32,
+    ) -> FreeFlight {
         match &self.density {
             Density::Homogeneous { sigma_t, albedo } => {
                 let s = *sigma_t;
                 let sc = s[channel];
                 let u = rng();
+                let emission = if self.is_emissive() {
+                    // Exact: (1 - a) Le (1 - T(d)) per channel.
+                    (Vec3::ONE - *albedo) * self.emission * (Vec3::ONE - tr(s, tmax))
+                } else {
+                    Vec3::ZERO
+                };
                 let t = if sc > 0.0 {
                     exp_step(sc, u)
                 } else {
@@ -269,6 +333,7 @@ impl Medium {
                         weight: *albedo * ratio,
                         ratio,
                         truncated: false,
+                        emission,
                     }
                 } else {
                     let ratio = escape_ratio(s, sc, tmax);
@@ -277,6 +342,7 @@ impl Medium {
                         weight: ratio,
                         ratio,
                         truncated: false,
+                        emission,
                     }
                 }
             }
@@ -286,7 +352,10 @@ impl Medium {
                     weight: Vec3::ONE,
                     ratio: Vec3::ONE,
                     truncated: false,
+                    emission: Vec3::ZERO,
                 };
+                let emissive = self.is_emissive();
+                let mis_mean = mis_ratio.map(|r| (r.x + r.y + r.z) / 3.0);
                 let mu = *majorant;
                 let Some((t0, t1)) = self.support(o, d, tmax) else {
                     return out;
@@ -303,6 +372,24 @@ impl Medium {
                     let c = self.coefficients(o + d * t);
                     let st = c.sigma_t.min(Vec3::splat(mu));
                     let sc = st[channel];
+                    if emissive {
+                        // Collected at every tentative collision, real or
+                        // null, before its decision (see the module doc).
+                        let s = match (mis_ratio, mis_mean) {
+                            (Some(r), Some(m)) => {
+                                let rr = r * out.ratio;
+                                let mm = (rr.x + rr.y + rr.z) / 3.0;
+                                if mm > 0.0 {
+                                    m / mm
+                                } else {
+                                    0.0
+                                }
+                            }
+                            _ => 1.0,
+                        };
+                        out.emission +=
+                            out.weight * st * (Vec3::ONE - c.albedo) * self.emission * (s / mu);
+                    }
                     if rng() * mu < sc {
                         // Real collision: probability sigma_t[ch] / mu.
                         out.weight *= c.albedo * st / sc;
@@ -486,7 +573,15 @@ impl SceneMedia {
                     Phase::Isotropic => "isotropic".to_string(),
                     Phase::HenyeyGreenstein { g } => format!("hg g={g}"),
                 };
-                format!("medium '{}': {kind}, phase {phase}", m.name)
+                let emits = if m.is_emissive() {
+                    format!(
+                        ", emitting Le ({}, {}, {}) (sigma_a Le per unit length)",
+                        m.emission.x, m.emission.y, m.emission.z
+                    )
+                } else {
+                    String::new()
+                };
+                format!("medium '{}': {kind}, phase {phase}{emits}", m.name)
             })
             .collect()
     }

@@ -23,7 +23,9 @@
 //! transmittance of the shadow ray through media and `null` boundaries
 //! (exact for homogeneous media, ratio tracking for heterogeneous ones),
 //! MIS by the power heuristic between light sampling and BSDF/phase
-//! sampling, Russian roulette as in `path`. In RGB, as Mitsuba 3's RGB
+//! sampling, Russian roulette as in `path`, and the emission of media with
+//! `Le` (a caustica extension, pbrt-v4's convention, see [`crate::media`])
+//! along every segment. In RGB, as Mitsuba 3's RGB
 //! variants do, each path picks one colour channel uniformly and samples
 //! distances with that channel's coefficients: `volpath` then weights each
 //! channel by `f / p_channel` (Mitsuba 3's `volpath`), `volpathmis`
@@ -137,11 +139,26 @@ impl Integrator for VolPath {
                     "one RGB channel's distance sampling per path"
                 }
             ));
+            let emissive = media.media.iter().filter(|m| m.is_emissive()).count();
+            if emissive > 0 {
+                log.push(format!(
+                    "integrator '{}': {emissive} medium/media emit (Le): their emission sigma_a Le is estimated along every segment (exactly in homogeneous media, at every real and null collision in heterogeneous ones)",
+                    self.kind
+                ));
+            }
             for l in &self.media_lines {
                 log.push(format!("  {l}"));
             }
         }
         self.inner.preprocess(ctx, seed, log)
+    }
+
+    fn media_support(&self) -> super::MediaSupport {
+        if self.volumetric {
+            super::MediaSupport::Full
+        } else {
+            super::MediaSupport::Ignored
+        }
     }
 
     fn report(&self) -> serde_json::Value {

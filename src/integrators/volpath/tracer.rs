@@ -12,7 +12,13 @@
 //! ordinary surface (emission with MIS, light sampling with the shadow
 //! ray's transmittance, BSDF sampling). Throughput is kept as `beta = f /
 //! p_ch` and, for `volpathmis`, `r = p_c / p_ch` per channel, a
-//! contribution being `beta L / mean(r)` (pbrt-v4's `r_u`).
+//! contribution being `beta L / mean(r)` (pbrt-v4's `r_u`). An emitting
+//! medium (`Le`, a caustica extension) adds each segment's emission
+//! estimate ([`crate::media::FreeFlight::emission`]: exact in a homogeneous
+//! medium, collected at every real and null collision of delta tracking in
+//! a heterogeneous one) times the throughput before the segment; it is
+//! found only by this unidirectional strategy (media are not light sources
+//! for next-event estimation), so it takes no MIS weight but the channels'.
 
 use glam::{Vec2, Vec3};
 
@@ -159,9 +165,24 @@ pub(crate) fn li(
             let med = &media.media[m];
             let t_end = hit.map_or(f32::INFINITY, |h| h.t);
             let mut rng = || sampler.next_1d();
-            let ff = med.sample_free_flight(ray.o, ray.d, t_end, channel, &mut rng);
+            let ff = if med.is_emissive() {
+                let mis_ratio = if mis { Some(r) } else { None };
+                med.sample_free_flight_emissive(ray.o, ray.d, t_end, channel, mis_ratio, &mut rng)
+            } else {
+                med.sample_free_flight(ray.o, ray.d, t_end, channel, &mut rng)
+            };
             if ff.truncated {
                 stats.truncated += 1;
+            }
+            if ff.emission != Vec3::ZERO {
+                // The segment's emission with the throughput before it (no
+                // light sampling competes: media are not in the light list).
+                let e = weighted(beta, r, mis) * ff.emission;
+                if e.is_finite() {
+                    l += e;
+                } else {
+                    stats.guarded += 1;
+                }
             }
             beta *= ff.weight;
             r *= ff.ratio;

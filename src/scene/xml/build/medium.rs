@@ -1,7 +1,8 @@
 //! Media (`homogeneous`, `heterogeneous`), their phase functions
 //! (`isotropic`, `hg`) and volumes (`gridvolume`, `constvolume`), built once
 //! per object however often they are referenced; and the media each shape
-//! bounds. The parameters are Mitsuba 3's (see `crate::media`); every value
+//! bounds. The parameters are Mitsuba 3's (see `crate::media`), with
+//! pbrt-v4's `Le`/`Lescale` (emission) as a caustica extension; every value
 //! is checked here, so a bad one is an error at its line, never clamped.
 
 use std::sync::Arc;
@@ -72,6 +73,25 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             ));
         }
         let sample_emitters = pr.boolean("sample_emitters", true)?;
+        // caustica extension (pbrt-v4's convention): emission sigma_a Le.
+        let le = pr.color("Le", 0.0, None)?;
+        let le_scale = pr.float("Lescale")?.unwrap_or(1.0);
+        if !(le_scale >= 0.0 && le_scale.is_finite()) {
+            return Err(self.err(
+                pr.node("Lescale"),
+                format!(
+                    "parameter 'Lescale' of {} must be finite and non-negative, got {le_scale}",
+                    pr.what()
+                ),
+            ));
+        }
+        let emission = le * le_scale as f32;
+        if !emission.is_finite() {
+            return Err(self.err(
+                pr.node("Lescale"),
+                format!("medium '{name}': Le times Lescale overflows to infinity"),
+            ));
+        }
         // Mitsuba 3 parameters with no effect on an RGB render.
         let _ = pr.boolean("has_spectral_extinction", true)?;
         pr.finish()?;
@@ -137,6 +157,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             density,
             phase,
             sample_emitters,
+            emission,
         })
     }
 
