@@ -51,33 +51,12 @@ const CASES: [Case; 3] = [
     },
 ];
 
-/// CPU seconds used by this process's live threads so far (all threads
-/// summed), from `/proc/self/task/*/schedstat` (nanoseconds on a CPU);
-/// where that cannot be read, from `/proc/self/stat` (10 ms ticks, dead
-/// threads included); 0 where neither can be read. A pass's threads live
-/// from before to after it (the pool is built first), so the difference of
-/// two readings is its CPU time.
+/// CPU seconds used by this process so far (user + system, all threads),
+/// from `/proc/self/stat` (10 ms ticks); 0 where it cannot be read. (This
+/// VM's `/proc/*/schedstat` reads 0 ns on the CPU, so there is no finer
+/// clock without `unsafe`; `perf stat -e task-clock` of an `ONLY` run with
+/// `NO_BUILD=1` gives the CPU time to the microsecond.)
 fn cpu_seconds() -> f64 {
-    if let Ok(dir) = std::fs::read_dir("/proc/self/task") {
-        let mut ns = 0u64;
-        let mut any = false;
-        for e in dir.flatten() {
-            let Ok(s) = std::fs::read_to_string(e.path().join("schedstat")) else {
-                continue;
-            };
-            if let Some(v) = s
-                .split_whitespace()
-                .next()
-                .and_then(|v| v.parse::<u64>().ok())
-            {
-                ns += v;
-                any = true;
-            }
-        }
-        if any {
-            return ns as f64 * 1e-9;
-        }
-    }
     let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
         return 0.0;
     };
