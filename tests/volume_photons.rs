@@ -164,3 +164,86 @@ fn fog_box_is_deterministic_across_threads() {
     assert!(a.pixels.iter().any(|p| p[0] > 0.0));
     assert_eq!(a.pixels, b.pixels);
 }
+
+/// A point (or spot) light at the centre of a null sphere of radius 1
+/// holding a purely absorbing medium (sigma_t 1), inside a closed diffuse
+/// sphere of radius 3 that faces inward.
+fn light_in_medium(emitter: &str) -> Scene {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <sensor type="perspective"><transform name="to_world"><lookat origin="0,0,2" target="0,0,0" up="0,1,0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/></film></sensor>
+    <medium type="homogeneous" id="ink"><float name="albedo" value="0"/><float name="sigma_t" value="1"/></medium>
+    <shape type="sphere"><float name="radius" value="1"/><bsdf type="null"/><ref name="interior" id="ink"/></shape>
+    <shape type="sphere"><float name="radius" value="3"/><boolean name="flip_normals" value="true"/><bsdf type="diffuse"/></shape>
+    {emitter}
+    </scene>"#
+    );
+    load_scene_str(&xml, Path::new("."), &[]).unwrap()
+}
+
+#[test]
+fn a_point_light_inside_a_medium_emits_into_it() {
+    // Every photon crosses 1 unit of the medium before the wall: the
+    // first-hit photons carry Phi exp(-1) of the emitted power Phi = 4 pi I
+    // (a photon starting as if in vacuum would carry all of Phi). The
+    // escaped fraction is binomial: over N emitted photons its relative
+    // standard deviation is sqrt((1 - T) / (T N)), 0.93% at N ~ 20000;
+    // 4% allowed. (Next-event estimation needs no fix: shadow rays start
+    // in the receiver's medium and follow the crossings to the light.)
+    use caustica::integrators::Context;
+    use caustica::photon::trace::{trace_photons_until, MapKind, PassOptions};
+    use caustica::scene::light::Lights;
+    for emitter in [
+        r#"<emitter type="point"><point name="position" x="0" y="0" z="0.1"/><rgb name="intensity" value="1"/></emitter>"#,
+        r#"<emitter type="spot"><transform name="to_world"><lookat origin="0.1,0,0" target="0,0,-1" up="0,1,0"/></transform>
+            <rgb name="intensity" value="1"/><float name="cutoff_angle" value="30"/><float name="beam_width" value="30"/></emitter>"#,
+    ] {
+        let scene = light_in_medium(emitter);
+        let acc = common::build(&scene, common::backends()[0]);
+        let lights = Lights::new(&scene);
+        let ctx = Context {
+            scene: &scene,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        assert_eq!(
+            caustica::photon::media_trace::medium_at(&ctx, glam::Vec3::new(0.0, 0.0, 0.1)),
+            Some(0)
+        );
+        assert_eq!(
+            caustica::photon::media_trace::medium_at(&ctx, glam::Vec3::new(0.0, 2.0, 0.0)),
+            None
+        );
+        let pass = trace_photons_until(
+            &ctx,
+            &PassOptions {
+                kind: MapKind::Global,
+                target: 8000,
+                seed: 3,
+                targeting: false,
+                max_depth: 1,
+            },
+            None,
+        );
+        let first: f64 = pass
+            .photons
+            .iter()
+            .filter(|p| p.bounce == 1)
+            .map(|p| p.power.x as f64)
+            .sum();
+        // Emitted power: 4 pi I for the point light; for the spot (a cone
+        // of half-angle 30 degrees at full intensity) 2 pi (1 - cos 30) I.
+        let phi = if emitter.contains("point") {
+            4.0 * std::f64::consts::PI
+        } else {
+            2.0 * std::f64::consts::PI * (1.0 - (30f64).to_radians().cos())
+        };
+        let want = phi * (-1f64).exp();
+        assert!(
+            pass.emitted > 15_000 && ((first - want) / want).abs() < 0.04,
+            "{emitter}: {first} vs {want} ({} emitted)",
+            pass.emitted
+        );
+    }
+}

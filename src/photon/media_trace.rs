@@ -31,7 +31,8 @@
 //!   ([`super::volume::FLAG_DIRECT`]).
 //!
 //! A photon begins in vacuum, or — leaving an area emitter whose shape
-//! bounds a medium — in that shape's exterior medium.
+//! bounds a medium — in that shape's exterior medium, or — leaving a point
+//! or spot light — in the medium around the light ([`medium_at`]).
 
 use glam::Vec3;
 
@@ -44,6 +45,38 @@ use crate::scene::bsdf;
 use crate::scene::light::EmissionSample;
 use crate::scene::shape::surface_interaction;
 use crate::scene::{Bsdf, Emitter};
+
+/// The medium around point `p` (`None`: vacuum), found from the geometry:
+/// along a fixed direction from `p`, the first shape that is a medium
+/// transition tells by which side the ray leaves it (through its front:
+/// `p` is in its interior; through its back: in its exterior); shapes that
+/// are no transition are passed. No such shape: vacuum. (Mitsuba 3 instead
+/// takes the medium nested in the emitter; caustica's scene format has no
+/// emitter media, so the light's place decides.)
+pub fn medium_at(ctx: &Context, p: Vec3) -> Option<usize> {
+    let media = &ctx.scene.media;
+    if media.is_empty() {
+        return None;
+    }
+    // Not along an axis, so a box's edges and faces are not grazed.
+    let d = Vec3::new(0.5772, 0.6123, 0.5403).normalize();
+    let mut ray = Ray::new(p, d);
+    for _ in 0..=MAX_CROSSINGS {
+        let hit = ctx.accel.intersect(&ray)?;
+        let si = hit.geom_id as usize;
+        let it = surface_interaction(&ctx.scene.shapes[si], si, &ray, &hit);
+        let b = media.boundary(si);
+        if b.is_transition() {
+            return if d.dot(it.point.n) > 0.0 {
+                b.interior
+            } else {
+                b.exterior
+            };
+        }
+        ray = Ray::new(it.point.spawn_ray(d).o, d);
+    }
+    None
+}
 
 /// Trace photon `e` (already emitted, and re-aimed for a caustic pass)
 /// through a scene with media, handing its stores to `out`.
@@ -59,6 +92,8 @@ pub fn trace_in_media<S: PhotonSink>(
     let channel = ((s.next_1d() * 3.0) as usize).min(2);
     let mut medium = match scene.emitters[e.emitter] {
         Emitter::Area { shape, .. } => media.boundary(shape).exterior,
+        // A light at a point: in the medium around that point.
+        Emitter::Point { .. } | Emitter::Spot { .. } => medium_at(ctx, e.ray.o),
         _ => None,
     };
     let mut power = e.power;
