@@ -45,12 +45,12 @@
 
 use std::time::Instant;
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 use super::{Component, MapPlan, PhotonMapper};
 use crate::accel::passthrough::MAX_CROSSINGS;
-use crate::geometry::{Frame, Ray, SurfacePoint};
-use crate::integrators::volpath::tracer::shadow_transmittance;
+use crate::geometry::Ray;
+use crate::integrators::volpath::tracer::{medium_point, shadow_transmittance};
 use crate::integrators::{Context, Stats};
 use crate::media::{Density, Medium};
 use crate::photon::kdtree::{Nearest, PhotonMap};
@@ -113,24 +113,6 @@ fn scatters(m: &Medium) -> bool {
         Density::Heterogeneous {
             albedo, majorant, ..
         } => *majorant > 0.0 && albedo.max() > 0.0,
-    }
-}
-
-/// A scattering point inside a medium as an [`Interaction`] for light
-/// sampling (only the position is read; the normal orients nothing).
-fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
-    Interaction {
-        point: SurfacePoint {
-            p,
-            p_error: Vec3::ZERO,
-            n: wo,
-        },
-        shading: Frame::from_normal(wo),
-        uv: Vec2::ZERO,
-        dp_du: Vec3::ZERO,
-        dp_dv: Vec3::ZERO,
-        wo,
-        shape: usize::MAX,
     }
 }
 

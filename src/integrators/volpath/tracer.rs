@@ -34,8 +34,9 @@ use crate::scene::{Bsdf, Emitter};
 
 /// An [`Interaction`] at a point inside a medium, for light sampling (which
 /// reads only the position; the normal only orients the tiny offset of the
-/// shadow ray's origin, which has no surface to clear).
-fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
+/// shadow ray's origin, which has no surface to clear). Shared with
+/// `photonmapper`'s ray march.
+pub(crate) fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
     Interaction {
         point: SurfacePoint {
             p,
