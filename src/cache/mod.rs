@@ -20,11 +20,13 @@
 //! for every pair of records that overlap when the later one is inserted
 //! (before the spacing clamp, whose bounds vary with the pixel footprint).
 
+pub mod grid;
 pub mod hemisphere;
 pub mod octree;
 
 use glam::Vec3;
 
+use grid::Grid;
 pub use hemisphere::{sample_hemisphere, strata_for, HemisphereSample};
 use octree::Octree;
 
@@ -109,6 +111,9 @@ pub struct IrradianceCache {
     pub neighbour_clamp: bool,
     records: Vec<Record>,
     tree: Octree,
+    /// The render's lookup grid, built by [`IrradianceCache::freeze`] once
+    /// the fill is done (dropped by an insertion).
+    grid: Option<Grid>,
 }
 
 /// Tolerance of the in-front test, as a fraction of a record's radius of
@@ -124,6 +129,7 @@ impl IrradianceCache {
             neighbour_clamp,
             records: Vec::new(),
             tree: Octree::new(min, max),
+            grid: None,
         }
     }
 
@@ -193,12 +199,15 @@ impl IrradianceCache {
             });
         }
         let tree = Octree::read(rd, n)?;
-        Ok(IrradianceCache {
+        let mut c = IrradianceCache {
             accuracy,
             neighbour_clamp,
             records,
             tree,
-        })
+            grid: None,
+        };
+        c.freeze();
+        Ok(c)
     }
 
     /// Ward's weight of record `rec` at `(x, n)` (the seed, slide 41), or
@@ -230,8 +239,14 @@ impl IrradianceCache {
         let mut sum = glam::DVec3::ZERO;
         let mut wsum = 0.0f64;
         let mut count = 0u32;
-        self.tree.for_each_near(x, 0.0, |i| {
+        let visit = |i: u32| {
             let rec = &self.records[i as usize];
+            // w > q needs |x - x_i| / R_i < a relax: a cheap rejection of
+            // the candidates whose sphere does not hold x.
+            let reach = self.accuracy * relax * rec.r;
+            if (x - rec.p).length_squared() >= reach * reach {
+                return;
+            }
             if let Some(w) = self.weight(rec, x, n) {
                 if w > q {
                     let e = if gradients {
@@ -244,12 +259,32 @@ impl IrradianceCache {
                     count += 1;
                 }
             }
-        });
+        };
+        match &self.grid {
+            Some(g) => g.for_each_near(x, relax > 1.0, visit),
+            None => self.tree.for_each_near(x, 0.0, visit),
+        }
         (count > 0).then(|| Lookup {
             irradiance: (sum / wsum).as_vec3(),
             weight: wsum as f32,
             records: count,
         })
+    }
+
+    /// Build the read-only lookup grid (after the fill; see [`grid`]).
+    /// Later lookups read it; an insertion drops it.
+    pub fn freeze(&mut self) {
+        let spheres: Vec<(Vec3, f32)> = self
+            .records
+            .iter()
+            .map(|r| (r.p, self.accuracy * r.r))
+            .collect();
+        self.grid = Grid::build(&spheres);
+    }
+
+    /// List entries of the lookup grid (0 before [`IrradianceCache::freeze`]).
+    pub fn grid_entries(&self) -> usize {
+        self.grid.as_ref().map_or(0, |g| g.entries())
     }
 
     /// Whether some record qualifies at `(x, n)` (the seed, slide 42).
@@ -321,6 +356,7 @@ impl IrradianceCache {
                 }
             }
         }
+        self.grid = None;
         let id = self.records.len() as u32;
         self.tree.insert(id, rec.p, self.accuracy * rec.r);
         self.records.push(rec);

@@ -49,6 +49,8 @@
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
+//! - `fill_share` [0.6]: under `--time`, the share of the time left after
+//!   the photon pass that the fill may take (the rest renders).
 //! - `component` [all]: `direct`, `caustics`, `indirect` (the cached term
 //!   `rho E/pi` alone), `irradiance` (`E/pi`, the indirect light a white
 //!   surface would reflect: the seed's slide 34), or `records` (the image
@@ -146,6 +148,7 @@ pub struct IrrCache {
     pub max_pixel_spacing: f32,
     pub gradients: bool,
     pub neighbour_clamp: bool,
+    pub fill_share: f64,
     pub component: Component,
     inner: Inner,
     strata: (u32, u32),
@@ -226,6 +229,7 @@ impl IrrCache {
                 "gradients",
                 "neighbour_clamp",
                 "component",
+                "fill_share",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -263,6 +267,12 @@ impl IrrCache {
         {
             return Err("integrator 'irrcache': a minimum spacing exceeds the maximum".to_string());
         }
+        let fill_share = p.float("fill_share", FILL_SHARE)?;
+        if !(fill_share > 0.0 && fill_share < 1.0) {
+            return Err(format!(
+                "integrator 'irrcache': fill_share must be in (0, 1), got {fill_share}"
+            ));
+        }
         let component = match p.get("component") {
             None => Component::All,
             Some(Value::String(s)) => Component::parse(s)?,
@@ -297,6 +307,7 @@ impl IrrCache {
             max_pixel_spacing,
             gradients: p.boolean("gradients", true)?,
             neighbour_clamp: p.boolean("neighbour_clamp", true)?,
+            fill_share,
             component,
             inner,
             strata: strata_for(rays as u32),
@@ -475,16 +486,29 @@ impl IrrCache {
         let npix = film.width as f64 * film.height as f64;
         let t = Instant::now();
         let budget = fill_deadline.saturating_duration_since(t).as_secs_f64();
-        // Pilot: up to 2 batches of the coarsest level, at no more than 128
+        // Pilot: up to 2 batches of points, at no more than 128
         // rays a record (a record's cost is proportional to its rays), so
         // that the pilot itself stays small against short budgets.
         let full_strata = self.strata;
         self.strata = strata_for(self.sample_rays.min(128));
         let rays0 = self.strata.0 * self.strata.1;
         let (w, h) = (film.width as usize, film.height as usize);
-        let points: Vec<(usize, usize)> = (0..h)
-            .step_by(32)
-            .flat_map(|y| (0..w).step_by(32).map(move |x| (x, y)))
+        // The coarsest pixel stride with at least 2 batches of points (a
+        // 128² film has only 16 points 32 pixels apart: too few to time, 9
+        // records made the pilot under-predict the fill 4x), every n-th of
+        // them so that the pilot spreads over the whole film.
+        let mut stride = 32usize;
+        while stride > 1 && w.div_ceil(stride) * h.div_ceil(stride) < 2 * FILL_BATCH {
+            stride /= 2;
+        }
+        let all: Vec<(usize, usize)> = (0..h)
+            .step_by(stride)
+            .flat_map(|y| (0..w).step_by(stride).map(move |x| (x, y)))
+            .collect();
+        let every = (all.len() / (2 * FILL_BATCH)).max(1);
+        let points: Vec<(usize, usize)> = all
+            .into_iter()
+            .step_by(every)
             .take(2 * FILL_BATCH)
             .collect();
         let made: Vec<u64> = points
@@ -532,7 +556,7 @@ impl IrrCache {
             "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
             per_ray * 1e6,
             predict(a),
-            FILL_SHARE * 100.0,
+            self.fill_share * 100.0,
             self.accuracy,
             if self.given_accuracy { " (given)" } else { "" },
             self.strata.0 * self.strata.1,
@@ -764,14 +788,15 @@ impl Integrator for IrrCache {
         self.choices.clear();
         let fill_deadline = self.deadline.map(|d| {
             let left = d.saturating_duration_since(t0);
-            t0 + left.mul_f64(FILL_SHARE)
+            t0 + left.mul_f64(self.fill_share)
         });
         if let Some(fd) = fill_deadline {
             if !(self.given_rays && self.given_accuracy) {
                 self.choose_from_pilot(ctx, fd);
             }
         }
-        let cache = self.fill(ctx, fill_deadline);
+        let mut cache = self.fill(ctx, fill_deadline);
+        cache.freeze();
         crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
@@ -919,6 +944,7 @@ impl Integrator for IrrCache {
                 "reason": self.fill.reason,
                 "records": c.map_or(0, |c| c.len()),
                 "octree_nodes": c.map_or(0, |c| c.node_count()),
+                "grid_entries": c.map_or(0, |c| c.grid_entries()),
                 "computed": self.fill.computed,
                 "dropped": self.fill.dropped,
                 "fill_points": self.fill.points,
