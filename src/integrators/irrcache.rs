@@ -49,8 +49,11 @@
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
-//! - `fill_share` [0.6]: under `--time`, the share of the time left after
+//! - `fill_share` [0.4]: under `--time`, the share of the time left after
 //!   the photon pass that the fill may take (the rest renders).
+//!
+//! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
+//! given (record rays that land near an edge continue one bounce).
 //! - `component` [all]: `direct`, `caustics`, `indirect` (the cached term
 //!   `rho E/pi` alone), `irradiance` (`E/pi`, the indirect light a white
 //!   surface would reflect: the seed's slide 34), or `records` (the image
@@ -167,12 +170,25 @@ pub struct IrrCache {
     deadline: Option<Instant>,
     given_rays: bool,
     given_accuracy: bool,
+    given_corner_guard: bool,
     choices: Vec<String>,
 }
 
 /// Share of the time left after the photon pass that the fill may take
 /// under a budget; the rest renders (and every pass there is cheap).
-const FILL_SHARE: f64 = 0.6;
+/// 0.4 measured best of 0.3 / 0.4 / 0.6 / 0.75 on the plain Cornell box at
+/// Mitsuba's 256-spp time (BENCHMARKS.md, irrcache section of issue 12's
+/// third session): after the fill a render sample is two rays and a grid
+/// lookup, so time moved from the fill to the render lowers the direct
+/// light's noise faster than the coarser cache raises its error.
+const FILL_SHARE: f64 = 0.4;
+/// The inner photon mapper's `corner_guard` under a budget unless given:
+/// on the plain Cornell box the cache's error is mostly the photon map's
+/// darkening along the room's edges (the estimate's disc there half off the
+/// surface), read by record rays that land near an edge; letting those rays
+/// continue one bounce halved the frozen error of a full fill (bias² 8.9e-5
+/// to 4.7e-5 at 256 spp) where 4x the photons took it only to 6.8e-5.
+const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
@@ -322,6 +338,10 @@ impl IrrCache {
             deadline: None,
             given_rays: p.get("sample_rays").is_some(),
             given_accuracy: p.get("accuracy").is_some(),
+            given_corner_guard: spec
+                .nested
+                .as_ref()
+                .is_some_and(|n| n.props.get("corner_guard").is_some()),
             choices: Vec::new(),
         })
     }
@@ -745,6 +765,9 @@ impl Integrator for IrrCache {
             Inner::Path(p) => p.preprocess(ctx, seed, log)?,
             Inner::PhotonMapper(p) => {
                 p.pilot_gather = false;
+                if self.deadline.is_some() && !self.given_corner_guard {
+                    p.corner_guard = BUDGET_CORNER_GUARD;
+                }
                 p.set_deadline(self.deadline);
                 p.preprocess(ctx, seed, log)?
             }
@@ -786,6 +809,14 @@ impl Integrator for IrrCache {
             .check("the irradiance cache", "lower the resolution")?;
         let t0 = Instant::now();
         self.choices.clear();
+        if matches!(self.inner, Inner::PhotonMapper(_))
+            && self.deadline.is_some()
+            && !self.given_corner_guard
+        {
+            self.choices.push(format!(
+                "inner corner_guard {BUDGET_CORNER_GUARD} (record rays landing within {BUDGET_CORNER_GUARD} global radii continue one bounce: the photon estimate darkens along edges)"
+            ));
+        }
         let fill_deadline = self.deadline.map(|d| {
             let left = d.saturating_duration_since(t0);
             t0 + left.mul_f64(self.fill_share)
