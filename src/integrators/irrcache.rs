@@ -531,24 +531,35 @@ impl IrrCache {
             .step_by(every)
             .take(2 * FILL_BATCH)
             .collect();
-        let made: Vec<u64> = points
-            .par_iter()
-            .map(|&(x, y)| {
-                let mut st = Stats::default();
-                let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
-                let ray = ctx
-                    .scene
-                    .camera
-                    .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
-                match self.first_vertex(ctx, &ray, &mut s, &mut st) {
-                    First::Diffuse(dp) => {
-                        let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
-                        1
-                    }
-                    _ => 0,
-                }
-            })
-            .collect();
+        // In chunks of 16, stopping once the pilot has used a fifth of the
+        // fill's share (a budget of a second on a small film must not be
+        // spent timing records).
+        let mut made: Vec<u64> = Vec::new();
+        for chunk in points.chunks(16) {
+            if !made.is_empty() && t.elapsed().as_secs_f64() > 0.2 * budget {
+                break;
+            }
+            made.extend(
+                chunk
+                    .par_iter()
+                    .map(|&(x, y)| {
+                        let mut st = Stats::default();
+                        let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
+                        let ray = ctx
+                            .scene
+                            .camera
+                            .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                        match self.first_vertex(ctx, &ray, &mut s, &mut st) {
+                            First::Diffuse(dp) => {
+                                let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
+                                1
+                            }
+                            _ => 0,
+                        }
+                    })
+                    .collect::<Vec<u64>>(),
+            );
+        }
         let records: u64 = made.iter().sum();
         let secs = t.elapsed().as_secs_f64();
         self.strata = full_strata;
