@@ -49,6 +49,11 @@
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
+//! - `fill_share` [0.4]: under `--time`, the share of the time left after
+//!   the photon pass that the fill may take (the rest renders).
+//!
+//! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
+//! given (record rays that land near an edge continue one bounce).
 //! - `component` [all]: `direct`, `caustics`, `indirect` (the cached term
 //!   `rho E/pi` alone), `irradiance` (`E/pi`, the indirect light a white
 //!   surface would reflect: the seed's slide 34), or `records` (the image
@@ -146,6 +151,7 @@ pub struct IrrCache {
     pub max_pixel_spacing: f32,
     pub gradients: bool,
     pub neighbour_clamp: bool,
+    pub fill_share: f64,
     pub component: Component,
     inner: Inner,
     strata: (u32, u32),
@@ -164,12 +170,25 @@ pub struct IrrCache {
     deadline: Option<Instant>,
     given_rays: bool,
     given_accuracy: bool,
+    given_corner_guard: bool,
     choices: Vec<String>,
 }
 
 /// Share of the time left after the photon pass that the fill may take
 /// under a budget; the rest renders (and every pass there is cheap).
-const FILL_SHARE: f64 = 0.6;
+/// 0.4 measured best of 0.3 / 0.4 / 0.6 / 0.75 on the plain Cornell box at
+/// Mitsuba's 256-spp time (BENCHMARKS.md, irrcache section of issue 12's
+/// third session): after the fill a render sample is two rays and a grid
+/// lookup, so time moved from the fill to the render lowers the direct
+/// light's noise faster than the coarser cache raises its error.
+const FILL_SHARE: f64 = 0.4;
+/// The inner photon mapper's `corner_guard` under a budget unless given:
+/// on the plain Cornell box the cache's error is mostly the photon map's
+/// darkening along the room's edges (the estimate's disc there half off the
+/// surface), read by record rays that land near an edge; letting those rays
+/// continue one bounce halved the frozen error of a full fill (bias² 8.9e-5
+/// to 4.7e-5 at 256 spp) where 4x the photons took it only to 6.8e-5.
+const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
@@ -226,6 +245,7 @@ impl IrrCache {
                 "gradients",
                 "neighbour_clamp",
                 "component",
+                "fill_share",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -262,6 +282,12 @@ impl IrrCache {
             || min_spacing.zip(max_spacing).is_some_and(|(a, b)| a > b)
         {
             return Err("integrator 'irrcache': a minimum spacing exceeds the maximum".to_string());
+        }
+        let fill_share = p.float("fill_share", FILL_SHARE)?;
+        if !(fill_share > 0.0 && fill_share < 1.0) {
+            return Err(format!(
+                "integrator 'irrcache': fill_share must be in (0, 1), got {fill_share}"
+            ));
         }
         let component = match p.get("component") {
             None => Component::All,
@@ -303,6 +329,7 @@ impl IrrCache {
             max_pixel_spacing,
             gradients: p.boolean("gradients", true)?,
             neighbour_clamp: p.boolean("neighbour_clamp", true)?,
+            fill_share,
             component,
             inner,
             strata: strata_for(rays as u32),
@@ -317,6 +344,10 @@ impl IrrCache {
             deadline: None,
             given_rays: p.get("sample_rays").is_some(),
             given_accuracy: p.get("accuracy").is_some(),
+            given_corner_guard: spec
+                .nested
+                .as_ref()
+                .is_some_and(|n| n.props.get("corner_guard").is_some()),
             choices: Vec::new(),
         })
     }
@@ -481,36 +512,60 @@ impl IrrCache {
         let npix = film.width as f64 * film.height as f64;
         let t = Instant::now();
         let budget = fill_deadline.saturating_duration_since(t).as_secs_f64();
-        // Pilot: up to 2 batches of the coarsest level, at no more than 128
+        // Pilot: up to 2 batches of points, at no more than 128
         // rays a record (a record's cost is proportional to its rays), so
         // that the pilot itself stays small against short budgets.
         let full_strata = self.strata;
         self.strata = strata_for(self.sample_rays.min(128));
         let rays0 = self.strata.0 * self.strata.1;
         let (w, h) = (film.width as usize, film.height as usize);
-        let points: Vec<(usize, usize)> = (0..h)
-            .step_by(32)
-            .flat_map(|y| (0..w).step_by(32).map(move |x| (x, y)))
+        // The coarsest pixel stride with at least 2 batches of points (a
+        // 128² film has only 16 points 32 pixels apart: too few to time, 9
+        // records made the pilot under-predict the fill 4x), every n-th of
+        // them so that the pilot spreads over the whole film.
+        let mut stride = 32usize;
+        while stride > 1 && w.div_ceil(stride) * h.div_ceil(stride) < 2 * FILL_BATCH {
+            stride /= 2;
+        }
+        let all: Vec<(usize, usize)> = (0..h)
+            .step_by(stride)
+            .flat_map(|y| (0..w).step_by(stride).map(move |x| (x, y)))
+            .collect();
+        let every = (all.len() / (2 * FILL_BATCH)).max(1);
+        let points: Vec<(usize, usize)> = all
+            .into_iter()
+            .step_by(every)
             .take(2 * FILL_BATCH)
             .collect();
-        let made: Vec<u64> = points
-            .par_iter()
-            .map(|&(x, y)| {
-                let mut st = Stats::default();
-                let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
-                let ray = ctx
-                    .scene
-                    .camera
-                    .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
-                match self.first_vertex(ctx, &ray, &mut s, &mut st) {
-                    First::Diffuse(dp) => {
-                        let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
-                        1
-                    }
-                    _ => 0,
-                }
-            })
-            .collect();
+        // In chunks of 16, stopping once the pilot has used a fifth of the
+        // fill's share (a budget of a second on a small film must not be
+        // spent timing records).
+        let mut made: Vec<u64> = Vec::new();
+        for chunk in points.chunks(16) {
+            if !made.is_empty() && t.elapsed().as_secs_f64() > 0.2 * budget {
+                break;
+            }
+            made.extend(
+                chunk
+                    .par_iter()
+                    .map(|&(x, y)| {
+                        let mut st = Stats::default();
+                        let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
+                        let ray = ctx
+                            .scene
+                            .camera
+                            .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                        match self.first_vertex(ctx, &ray, &mut s, &mut st) {
+                            First::Diffuse(dp) => {
+                                let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
+                                1
+                            }
+                            _ => 0,
+                        }
+                    })
+                    .collect::<Vec<u64>>(),
+            );
+        }
         let records: u64 = made.iter().sum();
         let secs = t.elapsed().as_secs_f64();
         self.strata = full_strata;
@@ -538,7 +593,7 @@ impl IrrCache {
             "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
             per_ray * 1e6,
             predict(a),
-            FILL_SHARE * 100.0,
+            self.fill_share * 100.0,
             self.accuracy,
             if self.given_accuracy { " (given)" } else { "" },
             self.strata.0 * self.strata.1,
@@ -727,6 +782,9 @@ impl Integrator for IrrCache {
             Inner::Path(p) => p.preprocess(ctx, seed, log)?,
             Inner::PhotonMapper(p) => {
                 p.pilot_gather = false;
+                if self.deadline.is_some() && !self.given_corner_guard {
+                    p.corner_guard = BUDGET_CORNER_GUARD;
+                }
                 p.set_deadline(self.deadline);
                 p.preprocess(ctx, seed, log)?
             }
@@ -768,16 +826,25 @@ impl Integrator for IrrCache {
             .check("the irradiance cache", "lower the resolution")?;
         let t0 = Instant::now();
         self.choices.clear();
+        if matches!(self.inner, Inner::PhotonMapper(_))
+            && self.deadline.is_some()
+            && !self.given_corner_guard
+        {
+            self.choices.push(format!(
+                "inner corner_guard {BUDGET_CORNER_GUARD} (record rays landing within {BUDGET_CORNER_GUARD} global radii continue one bounce: the photon estimate darkens along edges)"
+            ));
+        }
         let fill_deadline = self.deadline.map(|d| {
             let left = d.saturating_duration_since(t0);
-            t0 + left.mul_f64(FILL_SHARE)
+            t0 + left.mul_f64(self.fill_share)
         });
         if let Some(fd) = fill_deadline {
             if !(self.given_rays && self.given_accuracy) {
                 self.choose_from_pilot(ctx, fd);
             }
         }
-        let cache = self.fill(ctx, fill_deadline);
+        let mut cache = self.fill(ctx, fill_deadline);
+        cache.freeze();
         crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
@@ -925,6 +992,7 @@ impl Integrator for IrrCache {
                 "reason": self.fill.reason,
                 "records": c.map_or(0, |c| c.len()),
                 "octree_nodes": c.map_or(0, |c| c.node_count()),
+                "grid_entries": c.map_or(0, |c| c.grid_entries()),
                 "computed": self.fill.computed,
                 "dropped": self.fill.dropped,
                 "fill_points": self.fill.points,
