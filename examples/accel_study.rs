@@ -12,6 +12,15 @@
 //! one `rtcIntersect1` per ray, `rtcIntersect1M` streams, `rtcIntersect16`
 //! packets (and the same for occlusion), interleaved repetitions, median.
 //! `ENTRY_ONLY=1` prints that table alone.
+//!
+//! `REPLAY=1` compares a `path` render with Embree alone on the same rays
+//! (issue 11): it records every closest-hit and shadow ray a `path` render
+//! of the Cornell box (128², `SPP` samples per pixel, default 16) traces,
+//! then times, interleaved, the render (the integrator over every pixel and
+//! sample, as the render driver calls it, without the film) and Embree's
+//! `rtcIntersect1` / `rtcOccluded1` over the recorded rays in the same
+//! order, on 1 and 2 threads; rays per wall-clock and per CPU second,
+//! median of 5.
 
 use std::time::Instant;
 
@@ -302,7 +311,147 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
     }
 }
 
+/// An accelerator that records every ray it is asked about (one thread).
+#[cfg(feature = "embree")]
+struct Recorder<'a> {
+    inner: &'a dyn Accel,
+    rays: std::sync::Mutex<(Vec<Ray>, Vec<Ray>)>,
+}
+
+#[cfg(feature = "embree")]
+impl Accel for Recorder<'_> {
+    fn name(&self) -> &'static str {
+        "recorder"
+    }
+    fn intersect(&self, ray: &Ray) -> Option<caustica::geometry::Hit> {
+        self.rays.lock().unwrap().0.push(*ray);
+        self.inner.intersect(ray)
+    }
+    fn occluded(&self, ray: &Ray) -> bool {
+        self.rays.lock().unwrap().1.push(*ray);
+        self.inner.occluded(ray)
+    }
+}
+
+/// `REPLAY=1`: a `path` render against Embree alone on the render's own rays.
+#[cfg(feature = "embree")]
+fn replay() {
+    use caustica::integrators::{path::Path, Context, Integrator, Stats};
+    use caustica::scene::light::Lights;
+    let spp: u32 = std::env::var("SPP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(16);
+    let defines = [("res".to_string(), "128".to_string())];
+    let scene =
+        caustica::scene::load_scene(std::path::Path::new("scenes/cornell-box.xml"), &defines)
+            .expect("scenes/cornell-box.xml");
+    let e = accel::build(Backend::Embree, &scene.geometries()).expect("embree");
+    let lights = Lights::new(&scene);
+    let path = Path {
+        max_depth: u32::MAX,
+        rr_depth: 5,
+        hide_emitters: false,
+    };
+    let (w, h) = (scene.film.width, scene.film.height);
+    let pixels: Vec<u32> = (0..w * h).collect();
+    // One chunk of pixels, every sample of each, as the driver traces them.
+    let render = |accel: &dyn Accel, chunk: &[u32]| -> (f32, Stats) {
+        let ctx = Context {
+            scene: &scene,
+            accel,
+            lights: &lights,
+        };
+        let mut st = Stats::default();
+        let mut sum = 0.0f32;
+        for &p in chunk {
+            let (x, y) = (p % w, p / w);
+            for i in 0..spp {
+                let mut sampler = Sampler::new(0, p as u64, i as u64);
+                let j = sampler.next_2d();
+                let ray = scene
+                    .camera
+                    .generate_ray((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32);
+                sum += path.li(&ctx, &ray, &mut sampler, &mut st).x;
+            }
+        }
+        (sum, st)
+    };
+    let rec = Recorder {
+        inner: e.as_ref(),
+        rays: Default::default(),
+    };
+    let (_, st) = render(&rec, &pixels);
+    let (closest, shadow) = rec.rays.into_inner().unwrap();
+    assert_eq!(closest.len() as u64, st.rays);
+    assert_eq!(shadow.len() as u64, st.shadow_rays);
+    let n = (closest.len() + shadow.len()) as f64;
+    println!(
+        "Cornell box 128², {spp} spp: {} closest-hit and {} shadow rays ({:.2} per path)",
+        closest.len(),
+        shadow.len(),
+        n / (pixels.len() as f64 * spp as f64)
+    );
+    // (wall, CPU) seconds of `f` on `threads`.
+    let time = |threads: usize, f: &(dyn Fn() + Sync)| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let c = cpu_seconds();
+        let t = Instant::now();
+        pool.install(f);
+        (t.elapsed().as_secs_f64(), (cpu_seconds() - c).max(0.01))
+    };
+    let run_path = || {
+        let s: f32 = pixels
+            .par_chunks(256)
+            .map(|c| render(e.as_ref(), c).0)
+            .sum();
+        std::hint::black_box(s);
+    };
+    let run_embree = || {
+        let a = closest
+            .par_chunks(256)
+            .map(|c| c.iter().filter(|r| e.intersect(r).is_some()).count())
+            .sum::<usize>();
+        let b = shadow
+            .par_chunks(256)
+            .map(|c| c.iter().filter(|r| e.occluded(r)).count())
+            .sum::<usize>();
+        std::hint::black_box(a + b);
+    };
+    let reps = 5;
+    println!();
+    println!("| | threads | Mrays/s (wall) | Mrays per CPU-s |");
+    println!("|---|---|---|---|");
+    for threads in [1, 2] {
+        let (mut pw, mut pc, mut ew, mut ec) = (vec![], vec![], vec![], vec![]);
+        for _ in 0..reps {
+            let (w, c) = time(threads, &run_path);
+            pw.push(n / w / 1e6);
+            pc.push(n / c / 1e6);
+            let (w, c) = time(threads, &run_embree);
+            ew.push(n / w / 1e6);
+            ec.push(n / c / 1e6);
+        }
+        let (pw, pc, ew, ec) = (median(pw), median(pc), median(ew), median(ec));
+        println!("| `path` render | {threads} | {pw:.2} | {pc:.2} |");
+        println!("| Embree alone, same rays | {threads} | {ew:.2} | {ec:.2} |");
+        println!(
+            "| ratio render / Embree | {threads} | {:.2} | {:.2} |",
+            pw / ew,
+            pc / ec
+        );
+    }
+}
+
 fn main() {
+    #[cfg(feature = "embree")]
+    if std::env::var("REPLAY").is_ok() {
+        replay();
+        return;
+    }
     if std::env::var("ENTRY_ONLY").is_ok() {
         #[cfg(feature = "embree")]
         if let Ok(scene) =
