@@ -139,9 +139,23 @@ struct ConvergeArgs {
     #[arg(long, value_delimiter = ',', required = true)]
     methods: Vec<String>,
     /// Largest wall-time budget per render in seconds; the rungs are
-    /// BUDGET / 2^k (preprocess included).
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
-    budget: f64,
+    /// BUDGET / 2^k (preprocess included). With --sweep: every render's
+    /// budget (equal time at every setting).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        allow_negative_numbers = true,
+        required_unless_present = "sweep"
+    )]
+    budget: Option<f64>,
+    /// Rungs over a parameter instead of budgets, e.g. `--sweep
+    /// photonmapper.global_photons=1000,4000,16000` (repeatable: lists of
+    /// one method are zipped; every method must be swept).
+    #[arg(long, value_name = "METHOD.NAME=V1,V2,...")]
+    sweep: Vec<String>,
+    /// With --sweep: samples per pixel of each render (no time limit).
+    #[arg(long, value_parser = cli::count, allow_negative_numbers = true, conflicts_with = "budget")]
+    spp: Option<usize>,
     /// Reference image (.exr); without it one is rendered with `path`.
     #[arg(long)]
     reference: Option<PathBuf>,
@@ -830,6 +844,8 @@ fn cmd_converge(a: ConvergeArgs) -> Result<(), String> {
         methods: a.methods,
         params: a.params,
         budget: a.budget,
+        sweep: a.sweep,
+        spp: a.spp.map(|n| n.min(u32::MAX as usize) as u32),
         steps: a.steps,
         seeds: a.seeds,
         seed: a.seed,

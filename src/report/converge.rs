@@ -39,6 +39,26 @@
 //! alike. Integrators that drive their own passes (`sppm`: a camera pass and
 //! a photon pass per pass) go through the same call and the same deadline;
 //! their `spp` column counts passes.
+//!
+//! ## Parameter sweeps (consistency)
+//!
+//! With `--sweep METHOD.NAME=V1,V2,...` (repeatable; the lists of one
+//! method are zipped, so `-s photonmapper.global_photons=1000,4000 -s
+//! photonmapper.caustic_photons=250,1000` scales both maps together) the
+//! rungs are the settings instead of budgets: every method in `--methods`
+//! is swept, all lists have the same length, and each render gets either a
+//! fixed `--spp` (no time limit: the same camera samples at every setting,
+//! so what changes from rung to rung is the parameter's effect) or
+//! `--budget` seconds (equal time at every setting). The plot's x axis is
+//! each method's first swept value; the `setting` column says the rest.
+//! The value `default` leaves a parameter unset at its rung (the
+//! integrator's default, or under `--budget` what the budget chooses), so
+//! `--budget 4 --sweep photonmapper.gather_rays=default,16,64` sets the
+//! automatic choice beside hand settings at equal time (a non-numeric
+//! first value puts the rung's index on the x axis).
+//! This is how the consistency of a biased method shows: its bias² falls
+//! as the photon count grows, where a time ladder at fixed photon counts
+//! shows it flatten.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -221,8 +241,14 @@ pub struct Config {
     pub methods: Vec<String>,
     /// `-P method.name=value`, as written.
     pub params: Vec<String>,
-    /// The largest rung, in seconds.
-    pub budget: f64,
+    /// The largest rung, in seconds (with `sweep`: every render's budget;
+    /// `None` there means a fixed `spp` instead).
+    pub budget: Option<f64>,
+    /// `METHOD.NAME=V1,V2,...`: rungs over parameter values instead of
+    /// budgets (see the module documentation).
+    pub sweep: Vec<String>,
+    /// Samples per pixel of each render of a sweep (no time limit).
+    pub spp: Option<u32>,
     /// Rungs (budgets `budget / 2^k`).
     pub steps: usize,
     /// Renders per rung and method; seeds `seed .. seed + seeds`.
@@ -242,7 +268,11 @@ pub struct Config {
 #[derive(Clone, Debug)]
 pub struct Row {
     pub method: String,
+    /// The rung's budget; NaN for a sweep at fixed spp.
     pub budget: f64,
+    /// A sweep's rung: the first swept value (the plot's x) and every
+    /// swept parameter as `name=value`.
+    pub setting: Option<(f64, String)>,
     /// Mean over seeds of preprocess plus completed passes.
     pub seconds: f64,
     /// Mean over seeds of the preprocess (photon pass).
@@ -287,6 +317,8 @@ pub struct Study {
     pub rows: Vec<Row>,
     /// Wall time of the whole study.
     pub total_seconds: f64,
+    /// A sweep: the swept parameter names (the x axis first).
+    pub swept: Option<Vec<String>>,
 }
 
 /// Seeds of the reference's two halves: far from any study seed.
@@ -331,9 +363,7 @@ fn method_specs(scene: &Scene, cfg: &Config) -> Result<Vec<IntegratorSpec>, Stri
             .iter_mut()
             .find(|s| s.kind == method)
             .ok_or_else(|| format!("-P {p}: '{method}' is not one of --methods"))?;
-        spec.props
-            .values
-            .insert(name.to_string(), parse_value(value));
+        set_param(spec, name, parse_value(value)).map_err(|e| format!("-P {p}: {e}"))?;
     }
     // Unknown or ill-typed parameters fail here, before any render.
     for s in &specs {
@@ -342,25 +372,44 @@ fn method_specs(scene: &Scene, cfg: &Config) -> Result<Vec<IntegratorSpec>, Stri
     Ok(specs)
 }
 
-fn describe(spec: &IntegratorSpec) -> String {
-    if spec.props.values.is_empty() {
-        return "defaults".into();
+/// Set `name` on `spec`; `INNER.NAME` sets it on the nested integrator
+/// (e.g. `irrcache`'s `photonmapper.global_photons`), made if absent.
+fn set_param(spec: &mut IntegratorSpec, name: &str, v: Value) -> Result<(), String> {
+    match name.split_once('.') {
+        None => {
+            spec.props.values.insert(name.to_string(), v);
+            Ok(())
+        }
+        Some((inner, rest)) => {
+            let n = spec.nested.get_or_insert_with(|| {
+                Box::new(IntegratorSpec {
+                    kind: inner.to_string(),
+                    ..Default::default()
+                })
+            });
+            if n.kind != inner {
+                return Err(format!("'{}' wraps '{}', not '{inner}'", spec.kind, n.kind));
+            }
+            set_param(n, rest, v)
+        }
     }
-    spec.props
-        .values
-        .iter()
-        .map(|(k, v)| {
-            let v = match v {
-                Value::Integer(i) => i.to_string(),
-                Value::Float(f) => f.to_string(),
-                Value::Boolean(b) => b.to_string(),
-                Value::String(s) => s.clone(),
-                other => format!("{other:?}"),
-            };
-            format!("{k}={v}")
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
+}
+
+fn describe(spec: &IntegratorSpec) -> String {
+    let own = if spec.props.values.is_empty() {
+        "defaults".to_string()
+    } else {
+        spec.props
+            .values
+            .iter()
+            .map(|(k, v)| format!("{k}={}", value_text(v)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match &spec.nested {
+        Some(n) => format!("{own}; around `{}`: {}", n.kind, describe(n)),
+        None => own,
+    }
 }
 
 fn positive(flag: &str, v: f64) -> Result<f64, String> {
@@ -386,7 +435,8 @@ fn shoot(
     scene: &Scene,
     spec: &IntegratorSpec,
     seed: u64,
-    budget: f64,
+    budget: Option<f64>,
+    spp: u32,
 ) -> Result<Shot, String> {
     let mut integ = integrators::create(spec)?;
     let nominal = scene.sampler.sample_count.max(1);
@@ -394,14 +444,16 @@ fn shoot(
     let t = Instant::now();
     let mut log = Vec::new();
     // The budget bounds the preprocess too: it sizes itself to the rung.
-    integ.set_deadline(Some(t + Duration::from_secs_f64(budget)));
+    integ.set_deadline(budget.map(|b| t + Duration::from_secs_f64(b)));
     integ.preprocess(ctx, seed, &mut log)?;
     let pre = t.elapsed().as_secs_f64();
     // The first pass always completes; a tiny limit means "one pass".
-    let left = (budget - pre).max(1e-6);
-    let settings = RenderSettings {
-        time_limit: Some(Duration::from_secs_f64(left)),
-        ..RenderSettings::new(setup.config, u32::MAX)
+    let settings = match budget {
+        Some(b) => RenderSettings {
+            time_limit: Some(Duration::from_secs_f64((b - pre).max(1e-6))),
+            ..RenderSettings::new(setup.config, u32::MAX)
+        },
+        None => RenderSettings::new(setup.config, spp),
     };
     let r = render_with(ctx, integ.as_ref(), &settings, crate::cancel::flag());
     crate::cancel::check()?;
@@ -413,12 +465,149 @@ fn shoot(
     })
 }
 
+/// A sweep value that leaves the parameter unset at its rung.
+pub const UNSET: &str = "default";
+
+/// One rung of the study: a budget, or a sweep's setting.
+struct Rung {
+    budget: Option<f64>,
+    /// Per method: the parameters this rung sets.
+    overrides: Vec<Vec<(String, Value)>>,
+    setting: Option<(f64, String)>,
+}
+
+fn value_text(v: &Value) -> String {
+    match v {
+        Value::Integer(i) => i.to_string(),
+        Value::Float(f) => f.to_string(),
+        Value::Boolean(b) => b.to_string(),
+        Value::String(s) => s.clone(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// The rungs of a sweep (see the module documentation), and the swept
+/// names of the first method (the x axis first).
+fn sweep_rungs(cfg: &Config, specs: &[IntegratorSpec]) -> Result<(Vec<Rung>, Vec<String>), String> {
+    // Per method: (name, values).
+    let mut lists: Vec<Vec<(String, Vec<Value>)>> = specs.iter().map(|_| Vec::new()).collect();
+    for p in &cfg.sweep {
+        let (key, values) = p
+            .split_once('=')
+            .ok_or_else(|| format!("--sweep {p}: expected METHOD.NAME=V1,V2,..."))?;
+        let (method, name) = key
+            .split_once('.')
+            .filter(|(m, n)| !m.is_empty() && !n.is_empty())
+            .ok_or_else(|| {
+                format!("--sweep {p}: expected METHOD.NAME=V1,V2,..., e.g. --sweep photonmapper.global_photons=1000,4000")
+            })?;
+        let i = specs
+            .iter()
+            .position(|s| s.kind == method)
+            .ok_or_else(|| format!("--sweep {p}: '{method}' is not one of --methods"))?;
+        if lists[i].iter().any(|(n, _)| n == name) {
+            return Err(format!("--sweep {p}: {method}.{name} is swept twice"));
+        }
+        let vals: Vec<Value> = values
+            .split(',')
+            .filter(|v| !v.is_empty())
+            .map(parse_value)
+            .collect();
+        if vals.is_empty() {
+            return Err(format!("--sweep {p}: no values"));
+        }
+        lists[i].push((name.to_string(), vals));
+    }
+    let mut len = None;
+    for (i, l) in lists.iter().enumerate() {
+        if l.is_empty() {
+            return Err(format!(
+                "--sweep: method '{}' of --methods is not swept; with --sweep every method needs one",
+                specs[i].kind
+            ));
+        }
+        for (name, v) in l {
+            match len {
+                None => len = Some(v.len()),
+                Some(n) if n != v.len() => {
+                    return Err(format!(
+                        "--sweep {}.{name}: {} values, but another sweep has {n}; the lists are zipped and need the same length",
+                        specs[i].kind,
+                        v.len()
+                    ))
+                }
+                _ => {}
+            }
+        }
+    }
+    let n = len.unwrap_or(0);
+    let mut rungs = Vec::new();
+    for j in 0..n {
+        let x = match &lists[0][0].1[j] {
+            Value::Integer(i) => *i as f64,
+            Value::Float(f) => *f,
+            _ => (j + 1) as f64,
+        };
+        let text = lists
+            .iter()
+            .flatten()
+            .map(|(k, v)| format!("{k}={}", value_text(&v[j])))
+            .collect::<Vec<_>>()
+            .join(" ");
+        // `default`: the parameter is left unset at this rung (the
+        // integrator's default; under --budget, what the budget chooses).
+        let overrides: Vec<Vec<(String, Value)>> = lists
+            .iter()
+            .map(|l| {
+                l.iter()
+                    .filter(|(_, v)| v[j] != Value::String(UNSET.into()))
+                    .map(|(name, v)| (name.clone(), v[j].clone()))
+                    .collect()
+            })
+            .collect();
+        rungs.push(Rung {
+            budget: cfg.budget,
+            overrides,
+            setting: Some((x, text)),
+        });
+    }
+    // Every setting must be valid before any render.
+    for r in &rungs {
+        for (s, o) in specs.iter().zip(&r.overrides) {
+            let mut s = s.clone();
+            for (k, v) in o {
+                set_param(&mut s, k, v.clone())?;
+            }
+            integrators::create(&s).map_err(|e| format!("--sweep, method '{}': {e}", s.kind))?;
+        }
+    }
+    Ok((rungs, lists[0].iter().map(|(n, _)| n.clone()).collect()))
+}
+
 /// Run the study and write `converge.csv`, `converge.md`, `converge.png`
 /// (and `reference.exr` when the reference is made here) into the output
 /// folder, each atomically.
 pub fn run(cfg: &Config) -> Result<Study, String> {
     let start = Instant::now();
-    positive("--budget", cfg.budget)?;
+    match (cfg.budget, cfg.sweep.is_empty(), cfg.spp) {
+        (Some(b), _, None) => {
+            positive("--budget", b)?;
+        }
+        (None, false, Some(n)) if n > 0 => {}
+        (None, false, Some(_)) => return Err("--spp must be at least 1".into()),
+        (Some(_), _, Some(_)) => {
+            return Err("--spp and --budget exclude each other: a sweep renders either a fixed number of samples or a fixed time".into())
+        }
+        (None, true, _) => {
+            return Err("--budget is needed (a ladder of budgets), unless --sweep with --spp".into())
+        }
+        (None, false, None) => {
+            return Err("--sweep needs --spp N (fixed samples per render) or --budget S (equal time per render)".into())
+        }
+    }
+    if cfg.spp.is_some() && cfg.sweep.is_empty() {
+        return Err("--spp applies to --sweep only".into());
+    }
     if cfg.steps == 0 {
         return Err("--steps must be at least 1".into());
     }
@@ -430,6 +619,21 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
     }
     let scene = load_scene(&cfg.scene, &cfg.defines).map_err(|e| e.to_string())?;
     let specs = method_specs(&scene, cfg)?;
+    let (rungs, swept) = if cfg.sweep.is_empty() {
+        let budgets = budget_ladder(cfg.budget.unwrap_or(1.0), cfg.steps);
+        let rungs = budgets
+            .iter()
+            .map(|&b| Rung {
+                budget: Some(b),
+                overrides: specs.iter().map(|_| Vec::new()).collect(),
+                setting: None,
+            })
+            .collect();
+        (rungs, None)
+    } else {
+        let (r, names) = sweep_rungs(cfg, &specs)?;
+        (r, Some(names))
+    };
     let (w, h) = (scene.film.width, scene.film.height);
     let given = match &cfg.reference {
         Some(p) => {
@@ -478,7 +682,10 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
             ReferenceInfo::File(cfg.reference.clone().unwrap_or_default()),
         ),
         None => {
-            let budget = cfg.reference_budget.unwrap_or(8.0 * cfg.budget);
+            let budget = cfg
+                .reference_budget
+                .or(cfg.budget.map(|b| 8.0 * b))
+                .ok_or("a sweep at fixed --spp needs --reference or --reference-budget")?;
             // `path` as the study configures it, else the scene's or the defaults.
             let spec = specs
                 .iter()
@@ -501,8 +708,22 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
                 REFERENCE_SEEDS.1
             ));
             let t = Instant::now();
-            let a = shoot(&ctx, &scene, &spec, REFERENCE_SEEDS.0, budget / 2.0)?;
-            let b = shoot(&ctx, &scene, &spec, REFERENCE_SEEDS.1, budget / 2.0)?;
+            let a = shoot(
+                &ctx,
+                &scene,
+                &spec,
+                REFERENCE_SEEDS.0,
+                Some(budget / 2.0),
+                0,
+            )?;
+            let b = shoot(
+                &ctx,
+                &scene,
+                &spec,
+                REFERENCE_SEEDS.1,
+                Some(budget / 2.0),
+                0,
+            )?;
             let seconds = t.elapsed().as_secs_f64();
             let r = combine_halves(&a.image, a.spp, &b.image, b.spp)?;
             let noise = reference_noise(&a.image, a.spp, &b.image, b.spp)?;
@@ -528,20 +749,28 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
         }
     };
 
-    let budgets = budget_ladder(cfg.budget, cfg.steps);
     // shots[method][rung] = one per seed.
     let mut shots: Vec<Vec<Vec<Shot>>> = specs
         .iter()
-        .map(|_| budgets.iter().map(|_| Vec::new()).collect())
+        .map(|_| rungs.iter().map(|_| Vec::new()).collect())
         .collect();
     for k in 0..cfg.seeds {
         let seed = cfg.seed.wrapping_add(k as u64);
-        for (j, &b) in budgets.iter().enumerate() {
+        for (j, rung) in rungs.iter().enumerate() {
             for (i, spec) in specs.iter().enumerate() {
-                let s = shoot(&ctx, &scene, spec, seed, b)?;
+                let mut spec = spec.clone();
+                for (name, v) in &rung.overrides[i] {
+                    set_param(&mut spec, name, v.clone())?;
+                }
+                let s = shoot(&ctx, &scene, &spec, seed, rung.budget, cfg.spp.unwrap_or(1))?;
                 let e = super::metrics(&s.image, &reference)?;
+                let at = match (&rung.setting, rung.budget) {
+                    (Some((_, t)), Some(b)) => format!("{t}, budget {b:.3} s"),
+                    (Some((_, t)), None) => t.clone(),
+                    (None, b) => format!("budget {:8.3} s", b.unwrap_or(f64::NAN)),
+                };
                 say(format!(
-                    "{:<14} budget {b:8.3} s  seed {seed:3}: {:6} spp in {:8.3} s (preprocess {:.3} s), relMSE {:.3e}",
+                    "{:<14} {at}  seed {seed:3}: {:6} spp in {:8.3} s (preprocess {:.3} s), relMSE {:.3e}",
                     spec.kind, s.spp, s.seconds, s.preprocess, e.relmse
                 ));
                 shots[i][j].push(s);
@@ -550,7 +779,8 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
     }
     let mut rows = Vec::new();
     for (i, spec) in specs.iter().enumerate() {
-        for (j, &b) in budgets.iter().enumerate() {
+        for (j, rung) in rungs.iter().enumerate() {
+            let b = rung.budget.unwrap_or(f64::NAN);
             let ss = std::mem::take(&mut shots[i][j]);
             let n = ss.len() as f64;
             let mean = |f: &dyn Fn(&Shot) -> f64| ss.iter().map(f).sum::<f64>() / n;
@@ -561,6 +791,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
             rows.push(Row {
                 method: spec.kind.clone(),
                 budget: b,
+                setting: rung.setting.clone(),
                 seconds,
                 preprocess,
                 spp,
@@ -584,6 +815,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
         reference: ref_info,
         rows,
         total_seconds: start.elapsed().as_secs_f64(),
+        swept,
     };
     write_outputs(&study, &cfg.out_dir)?;
     Ok(study)
@@ -629,9 +861,12 @@ impl Study {
     /// one seed.
     pub fn csv(&self) -> String {
         let mut s = String::from(CSV_HEADER);
+        if self.swept.is_some() {
+            s.push_str(",setting");
+        }
         s.push('\n');
         for r in &self.rows {
-            let _ = writeln!(
+            let _ = write!(
                 s,
                 "{},{:.4},{:.4},{:.4},{:.1},{},{:.6e},{:.6e},{},{}",
                 r.method,
@@ -645,19 +880,47 @@ impl Study {
                 opt(r.error.bias2),
                 opt(r.error.variance)
             );
+            if let Some((_, t)) = &r.setting {
+                s.push(',');
+                s.push_str(t);
+            }
+            s.push('\n');
         }
         s
+    }
+
+    /// A row's x: the sweep's first value, else its actual seconds.
+    fn x_of(r: &Row) -> f64 {
+        r.setting.as_ref().map_or(r.seconds, |(x, _)| *x)
+    }
+
+    /// What the x axis is.
+    fn x_name(&self) -> String {
+        match &self.swept {
+            Some(n) => n.first().cloned().unwrap_or_default(),
+            None => "seconds".into(),
+        }
     }
 
     fn rows_of<'a>(&'a self, method: &'a str) -> impl Iterator<Item = &'a Row> + 'a {
         self.rows.iter().filter(move |r| r.method == method)
     }
 
-    /// Slope of log relMSE against log seconds for `method`.
+    /// Slope of log relMSE against log seconds (a sweep: log of the first
+    /// swept value) for `method`.
     pub fn slope(&self, method: &str) -> Option<f64> {
         let p: Vec<(f64, f64)> = self
             .rows_of(method)
-            .map(|r| (r.seconds, r.error.relmse))
+            .map(|r| (Self::x_of(r), r.error.relmse))
+            .collect();
+        log_slope(&p)
+    }
+
+    /// Slope of log bias² against the same x (positive bias² only).
+    pub fn bias_slope(&self, method: &str) -> Option<f64> {
+        let p: Vec<(f64, f64)> = self
+            .rows_of(method)
+            .filter_map(|r| r.error.bias2.map(|b| (Self::x_of(r), b)))
             .collect();
         log_slope(&p)
     }
@@ -693,17 +956,30 @@ impl Study {
 
     /// The Markdown table of the rows, without the heading.
     pub fn table(&self) -> String {
-        let mut s = String::from(
+        let sweep = self.swept.is_some();
+        let mut s = String::from(if sweep {
+            "| method | setting | budget s | actual s | preprocess s | spp | relMSE | RMSE | bias² | variance |\n\
+             |---|---|---|---|---|---|---|---|---|---|\n"
+        } else {
             "| method | budget s | actual s | preprocess s | spp | relMSE | RMSE | bias² | variance |\n\
-             |---|---|---|---|---|---|---|---|---|\n",
-        );
+             |---|---|---|---|---|---|---|---|---|\n"
+        });
         let e = |v: Option<f64>| v.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "–".into());
         for r in &self.rows {
+            let setting = r
+                .setting
+                .as_ref()
+                .map(|(_, t)| format!(" {t} |"))
+                .unwrap_or_default();
+            let budget = if r.budget.is_finite() {
+                format!("{:.3}", r.budget)
+            } else {
+                "–".into()
+            };
             let _ = writeln!(
                 s,
-                "| {} | {:.3} | {:.3}{} | {:.3} | {:.1} | {:.3e} | {:.3e} | {} | {} |",
+                "| {} |{setting} {budget} | {:.3}{} | {:.3} | {:.1} | {:.3e} | {:.3e} | {} | {} |",
                 r.method,
-                r.budget,
                 r.seconds,
                 if r.seconds > r.budget * 1.05 {
                     " (over)"
@@ -722,14 +998,33 @@ impl Study {
     }
 
     /// One line per method: slope of the relMSE curve, and the bias share
-    /// at the largest budget.
+    /// at the largest budget (a sweep: also the slope of bias², and the
+    /// share at the last setting).
     pub fn slopes_text(&self) -> String {
         let mut s = String::new();
+        let x = self.x_name();
         for (m, _) in &self.methods {
             let slope = self
                 .slope(m)
                 .map(|v| format!("{v:.2}"))
                 .unwrap_or_else(|| "n/a (fewer than two distinct times)".into());
+            if self.swept.is_some() {
+                let b = self
+                    .bias_slope(m)
+                    .map(|v| format!("{v:.2}"))
+                    .unwrap_or_else(|| "n/a".into());
+                let share = self
+                    .rows_of(m)
+                    .last()
+                    .and_then(|r| r.error.bias2.map(|b| b / r.error.relmse))
+                    .map(|f| format!("; bias² is {:.0}% of relMSE at the last setting", 100.0 * f))
+                    .unwrap_or_default();
+                let _ = writeln!(
+                    s,
+                    "- `{m}`: slope of log relMSE against log {x} {slope}, of log bias² {b}{share}"
+                );
+                continue;
+            }
             let last = self.rows_of(m).last();
             let share = last
                 .and_then(|r| r.error.bias2.map(|b| b / r.error.relmse))
@@ -751,7 +1046,20 @@ impl Study {
     /// The whole `converge.md`.
     pub fn markdown(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "# Error against run time: `{}`\n", self.scene.display());
+        match &self.swept {
+            Some(names) => {
+                let _ = writeln!(
+                    s,
+                    "# Error against {}: `{}`\n\nSwept: {} (rows of one method zipped).\n",
+                    self.x_name(),
+                    self.scene.display(),
+                    names.join(", ")
+                );
+            }
+            None => {
+                let _ = writeln!(s, "# Error against run time: `{}`\n", self.scene.display());
+            }
+        }
         let defines = if self.defines.is_empty() {
             "none".to_string()
         } else {
@@ -799,7 +1107,10 @@ impl Study {
             let rows: Vec<&Row> = self.rows_of(m).collect();
             curves.push(Curve {
                 label: format!("{m} relMSE"),
-                points: rows.iter().map(|r| (r.seconds, r.error.relmse)).collect(),
+                points: rows
+                    .iter()
+                    .map(|r| (Self::x_of(r), r.error.relmse))
+                    .collect(),
                 colour: i,
                 style: LineKind::Solid,
             });
@@ -808,7 +1119,7 @@ impl Study {
                     label: format!("{m} bias^2"),
                     points: rows
                         .iter()
-                        .map(|r| (r.seconds, r.error.bias2.unwrap_or(f64::NAN)))
+                        .map(|r| (Self::x_of(r), r.error.bias2.unwrap_or(f64::NAN)))
                         .collect(),
                     colour: i,
                     style: LineKind::Dashed,
@@ -816,9 +1127,10 @@ impl Study {
             }
         }
         if let ReferenceInfo::Rendered { noise_relmse, .. } = &self.reference {
+            let x0 = self.rows.first().map_or(1.0, Self::x_of);
             curves.push(Curve {
                 label: "reference noise".into(),
-                points: vec![(1.0, *noise_relmse)],
+                points: vec![(x0, *noise_relmse)],
                 colour: 0,
                 style: LineKind::Guide,
             });
@@ -829,8 +1141,15 @@ impl Study {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         plot::render_png(&LogLogPlot {
-            title: format!("{name}: error against time ({} seeds)", self.seeds),
-            x_label: "seconds".into(),
+            title: match &self.swept {
+                Some(_) => format!(
+                    "{name}: error against {} ({} seeds)",
+                    self.x_name(),
+                    self.seeds
+                ),
+                None => format!("{name}: error against time ({} seeds)", self.seeds),
+            },
+            x_label: self.x_name(),
             y_label: "relMSE".into(),
             curves,
             width: 800,
