@@ -153,6 +153,10 @@ struct ConvergeArgs {
     /// one method are zipped; every method must be swept).
     #[arg(long, value_name = "METHOD.NAME=V1,V2,...")]
     sweep: Vec<String>,
+    /// Measure the error over pixels X0..X1, Y0..Y1 only (X1, Y1
+    /// exclusive), e.g. to leave out fireflies no parameter changes.
+    #[arg(long, value_name = "X0,Y0,X1,Y1")]
+    crop: Option<String>,
     /// With --sweep: samples per pixel of each render (no time limit).
     #[arg(long, value_parser = cli::count, allow_negative_numbers = true, conflicts_with = "budget")]
     spp: Option<usize>,
@@ -838,6 +842,7 @@ fn cmd_converge(a: ConvergeArgs) -> Result<(), String> {
         params: a.params,
         budget: a.budget,
         sweep: a.sweep,
+        crop: a.crop,
         spp: a.spp.map(|n| n.min(u32::MAX as usize) as u32),
         steps: a.steps,
         seeds: a.seeds,

@@ -48,7 +48,9 @@
 //! pass cap): after the first pass (1 spp), each pass is a third of what the
 //! rate measured over the previous pass says the time left affords, so the
 //! budget is spent in a few large passes that finish before the deadline
-//! (a pass is dropped only if the rate falls 3x), not in 1, 1, 2, 4, 4, ...
+//! (a pass is dropped only if the rate falls 3x), not in 1, 1, 2, 4, 4, ...;
+//! and no pass is more than 3x the samples done before it, so a rate taken
+//! from a tiny first pass cannot size one pass to take the whole budget.
 
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -506,7 +508,13 @@ pub fn render_range(
             let left = deadline.map_or(0.0, |d| {
                 d.saturating_duration_since(Instant::now()).as_secs_f64()
             });
-            ((left / 3.0 / per_spp.max(1e-9)).floor() as u64).clamp(1, 1 << 20) as u32
+            // At most 3x the samples done so far: a rate measured on a
+            // millisecond pass can be several times the sustained rate of a
+            // loaded machine, and a pass sized from it alone overran and was
+            // dropped, leaving a whole budget at 1 spp (seen in `converge`).
+            ((left / 3.0 / per_spp.max(1e-9)).floor() as u64)
+                .min(3 * (spp_done - first).max(1) as u64)
+                .clamp(1, 1 << 20) as u32
         } else {
             // The ladder of [`passes_capped`]: 1, 1, 2, 4, ... up to the cap.
             1u32.checked_shl(pass as u32 - 1)

@@ -50,6 +50,8 @@ fn sweep_rows_are_the_settings() {
         "2",
         "--seeds",
         "2",
+        "--crop",
+        "0,18,32,26",
         "-o",
         out.to_str().unwrap(),
     ]);

@@ -291,7 +291,12 @@ const MAX_AUTO_LOOKUP: f64 = 100.0;
 /// Most photons a budget asks for per map (80 MB of photons).
 const MAX_AUTO_PHOTONS: usize = 4 << 20;
 /// Samples per pixel a budgeted per-pixel gather aims for.
-const AUTO_SPP: f64 = 16.0;
+const AUTO_SPP: f64 = 64.0;
+/// Most gather rays a budget chooses: at equal time (4 s, 32², four of the
+/// seed's scenes, BENCHMARKS.md) 16 rays at ~35-60 spp beat 64 rays at
+/// 8-20 spp by 1.2-3.4x in relMSE, since every camera sample also draws
+/// the direct light, the caustic lookup and the pixel footprint anew.
+const MAX_AUTO_GATHER: f64 = 16.0;
 
 impl PhotonMapper {
     pub fn from_props(p: &Properties) -> Result<PhotonMapper, String> {
@@ -454,7 +459,8 @@ impl PhotonMapper {
 
     /// Under a budget: time a pilot of 256 camera samples at random pixels
     /// with the current `gather_rays`, and set `gather_rays` so that
-    /// [`AUTO_SPP`] samples per pixel fit in the time left (in [4, 256];
+    /// [`AUTO_SPP`] samples per pixel fit in the time left (in [4,
+    /// [`MAX_AUTO_GATHER`]];
     /// the cost of a sample is taken as proportional to its gather rays,
     /// which overstates the camera ray's share and errs toward fewer rays).
     fn choose_gather_rays(&mut self, ctx: &Context, deadline: Instant) {
@@ -475,9 +481,9 @@ impl PhotonMapper {
             .saturating_duration_since(Instant::now())
             .as_secs_f64();
         let affordable = left * threads / (AUTO_SPP * npix * per_sample.max(1e-9));
-        let g = (self.gather_rays as f64 * affordable).clamp(4.0, 256.0) as u32;
+        let g = (self.gather_rays as f64 * affordable).clamp(4.0, MAX_AUTO_GATHER) as u32;
         self.choices.push(format!(
-            "gather_rays = {g}: a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left",
+            "gather_rays = {g}: a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left (at most {MAX_AUTO_GATHER}: more camera samples beat more gather rays at equal time)",
             per_sample * 1e6,
             self.gather_rays
         ));

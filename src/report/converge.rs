@@ -249,6 +249,9 @@ pub struct Config {
     pub sweep: Vec<String>,
     /// Samples per pixel of each render of a sweep (no time limit).
     pub spp: Option<u32>,
+    /// Pixels `x0, y0, x1, y1` (half-open) the error is measured over;
+    /// `None`: the whole image.
+    pub crop: Option<String>,
     /// Rungs (budgets `budget / 2^k`).
     pub steps: usize,
     /// Renders per rung and method; seeds `seed .. seed + seeds`.
@@ -319,6 +322,8 @@ pub struct Study {
     pub total_seconds: f64,
     /// A sweep: the swept parameter names (the x axis first).
     pub swept: Option<Vec<String>>,
+    /// The pixels the error is measured over (`None`: all).
+    pub crop: Option<[u32; 4]>,
 }
 
 /// Seeds of the reference's two halves: far from any study seed.
@@ -463,6 +468,34 @@ fn shoot(
         preprocess: pre,
         spp: r.spp_done,
     })
+}
+
+/// The `x0..x1` by `y0..y1` part of `im`.
+pub fn crop_image(im: &Image, c: [u32; 4]) -> Image {
+    let [x0, y0, x1, y1] = c;
+    let mut out = Image::new(x1 - x0, y1 - y0);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            out.pixels[((y - y0) * (x1 - x0) + (x - x0)) as usize] = im.get(x, y);
+        }
+    }
+    out
+}
+
+/// Parse `--crop X0,Y0,X1,Y1` for a `w` x `h` image.
+pub fn parse_crop(s: &str, w: u32, h: u32) -> Result<[u32; 4], String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|t| t.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("--crop {s}: expected four pixel coordinates X0,Y0,X1,Y1"))?;
+    match v[..] {
+        [x0, y0, x1, y1] if x0 < x1 && y0 < y1 && x1 <= w && y1 <= h => Ok([x0, y0, x1, y1]),
+        [_, _, _, _] => Err(format!(
+            "--crop {s}: need X0 < X1 <= {w} and Y0 < Y1 <= {h} (the image is {w}x{h}; X1, Y1 exclusive)"
+        )),
+        _ => Err(format!("--crop {s}: expected four pixel coordinates X0,Y0,X1,Y1")),
+    }
 }
 
 /// A sweep value that leaves the parameter unset at its rung.
@@ -749,6 +782,17 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
         }
     };
 
+    // The error is measured over the crop, when given.
+    let crop = cfg
+        .crop
+        .as_deref()
+        .map(|c| parse_crop(c, w, h))
+        .transpose()?;
+    let cropped = |im: &Image| match crop {
+        Some(c) => crop_image(im, c),
+        None => im.clone(),
+    };
+    let measured = cropped(&reference);
     // shots[method][rung] = one per seed.
     let mut shots: Vec<Vec<Vec<Shot>>> = specs
         .iter()
@@ -763,7 +807,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
                     set_param(&mut spec, name, v.clone())?;
                 }
                 let s = shoot(&ctx, &scene, &spec, seed, rung.budget, cfg.spp.unwrap_or(1))?;
-                let e = super::metrics(&s.image, &reference)?;
+                let e = super::metrics(&cropped(&s.image), &measured)?;
                 let at = match (&rung.setting, rung.budget) {
                     (Some((_, t)), Some(b)) => format!("{t}, budget {b:.3} s"),
                     (Some((_, t)), None) => t.clone(),
@@ -787,7 +831,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
             let seconds = mean(&|s| s.seconds);
             let preprocess = mean(&|s| s.preprocess);
             let spp = mean(&|s| s.spp as f64);
-            let images: Vec<Image> = ss.into_iter().map(|s| s.image).collect();
+            let images: Vec<Image> = ss.into_iter().map(|s| cropped(&s.image)).collect();
             rows.push(Row {
                 method: spec.kind.clone(),
                 budget: b,
@@ -795,7 +839,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
                 seconds,
                 preprocess,
                 spp,
-                error: split_error(&images, &reference)?,
+                error: split_error(&images, &measured)?,
             });
         }
     }
@@ -816,6 +860,7 @@ pub fn run(cfg: &Config) -> Result<Study, String> {
         rows,
         total_seconds: start.elapsed().as_secs_f64(),
         swept,
+        crop,
     };
     write_outputs(&study, &cfg.out_dir)?;
     Ok(study)
@@ -1083,6 +1128,12 @@ impl Study {
         );
         for (m, p) in &self.methods {
             let _ = writeln!(s, "- `{m}`: {p}");
+        }
+        if let Some([x0, y0, x1, y1]) = self.crop {
+            let _ = writeln!(
+                s,
+                "\nThe error is measured over pixels x {x0}..{x1}, y {y0}..{y1} only (--crop)."
+            );
         }
         let _ = writeln!(s, "\n{}\n", self.reference_text());
         s += &self.table();
