@@ -445,6 +445,34 @@ impl Texture {
         }
     }
 
+    /// Mitsuba's `eval_1`, a grey value at `uv` (what scalar parameters
+    /// such as a microfacet `alpha` read): a grey colour's value exactly (a
+    /// `<float>` is one), else the luminance (what Mitsuba's `bitmap`
+    /// returns for a 3-channel image).
+    ///
+    /// Mitsuba 3.9.1's `checkerboard::eval_1` picks `color0` where
+    /// `(frac(u') > 1/2) != (frac(v') > 1/2)`, the opposite squares of its
+    /// `eval` (`src/textures/checkerboard.cpp`, `m0 = mask.x() != mask.y()`
+    /// against `mask.x() == mask.y()`), so a checkerboard of roughness is
+    /// the colour checkerboard with its colours swapped; caustica follows
+    /// it, since files written for Mitsuba look the way Mitsuba draws them.
+    #[inline]
+    pub fn eval_1(&self, uv: Vec2) -> f32 {
+        if let Texture::Checkerboard(c) = self {
+            return if c.is_color0(uv) {
+                c.color1.eval_1(uv)
+            } else {
+                c.color0.eval_1(uv)
+            };
+        }
+        let c = self.eval(uv);
+        if c.x == c.y && c.y == c.z {
+            c.x
+        } else {
+            luminance(c)
+        }
+    }
+
     /// Mitsuba's `Texture::mean()`: mean of the components for a constant,
     /// mean luminance for a bitmap, the mean of the two colours' means for a
     /// checkerboard.
@@ -484,6 +512,24 @@ mod tests {
 
     fn centre(i: usize, j: usize, w: usize, h: usize) -> Vec2 {
         Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32)
+    }
+
+    #[test]
+    fn checkerboard_eval_1_swaps_the_colours_as_mitsuba_does() {
+        let c = Texture::Checkerboard(Arc::new(Checkerboard {
+            color0: Texture::Constant(Vec3::splat(0.25)),
+            color1: Texture::Constant(Vec3::new(0.1, 0.5, 0.9)),
+            to_uv: Affine2::IDENTITY,
+        }));
+        // (0.2, 0.2): both fractions below 1/2, an `eval` color0 square.
+        assert_eq!(c.eval(Vec2::new(0.2, 0.2)), Vec3::splat(0.25));
+        assert_eq!(
+            c.eval_1(Vec2::new(0.2, 0.2)),
+            luminance(Vec3::new(0.1, 0.5, 0.9))
+        );
+        assert_eq!(c.eval_1(Vec2::new(0.7, 0.2)), 0.25);
+        // A grey constant is its value exactly; a colour its luminance.
+        assert_eq!(Texture::Constant(Vec3::splat(0.3)).eval_1(Vec2::ZERO), 0.3);
     }
 
     #[test]

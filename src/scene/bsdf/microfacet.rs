@@ -50,6 +50,8 @@
 //! the model stays finite as `alpha -> 0`.
 
 use glam::{Vec2, Vec3};
+
+use crate::scene::texture::Texture;
 use std::f32::consts::PI;
 
 /// Microfacet normal distribution.
@@ -69,6 +71,32 @@ pub struct Microfacet {
     pub alpha_u: f32,
     pub alpha_v: f32,
     pub sample_visible: bool,
+}
+
+/// Roughness given as textures (Mitsuba 3's `roughconductor` and
+/// `roughdielectric` read `alpha`, `alpha_u` and `alpha_v` with
+/// `get_unbounded_texture` and evaluate them with `eval_1` at each
+/// interaction ([`Texture::eval_1`]: the value of a grey texture, the
+/// luminance of an RGB one).
+/// The distribution at `uv` is [`Microfacet::new`] of those values, so
+/// Mitsuba's clamp to [`MIN_ALPHA`] applies per point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlphaTexture {
+    pub u: Texture,
+    pub v: Texture,
+}
+
+impl AlphaTexture {
+    /// `base` (kind, `sample_visible`) with the roughness looked up at `uv`.
+    #[inline]
+    pub fn at(&self, base: &Microfacet, uv: Vec2) -> Microfacet {
+        Microfacet::new(
+            base.kind,
+            self.u.eval_1(uv),
+            self.v.eval_1(uv),
+            base.sample_visible,
+        )
+    }
 }
 
 const INV_SQRT_PI: f32 = 0.564_189_6;

@@ -68,6 +68,8 @@ mod tests_layered;
 #[cfg(test)]
 mod tests_maps;
 #[cfg(test)]
+mod tests_textured;
+#[cfg(test)]
 mod tests_xml;
 
 use glam::{Vec2, Vec3};
@@ -156,7 +158,14 @@ impl Bsdf {
     #[inline]
     fn frame(&self, it: &Interaction) -> Frame {
         let aniso = match self {
-            Bsdf::RoughConductor(r) => r.distribution.alpha_u != r.distribution.alpha_v,
+            Bsdf::RoughConductor(r) => {
+                r.distribution.alpha_u != r.distribution.alpha_v
+                    || r.alpha_texture.as_ref().is_some_and(|t| t.u != t.v)
+            }
+            Bsdf::RoughDielectric(r) => {
+                r.distribution.alpha_u != r.distribution.alpha_v
+                    || r.alpha_texture.as_ref().is_some_and(|t| t.u != t.v)
+            }
             Bsdf::Principled(p) => p.is_anisotropic(),
             _ => false,
         };
@@ -262,9 +271,9 @@ fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> Spectrum {
 fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> f32 {
     match b {
         Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
-        Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l),
+        Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l, uv),
         Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
-        Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l),
+        Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l, uv),
         Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
         Bsdf::Principled(p) => p.pdf(wo_l, wi_l, uv),
         _ => 0.0,

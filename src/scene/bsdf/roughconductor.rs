@@ -13,8 +13,8 @@
 //! | Parameter | Type | Default |
 //! |---|---|---|
 //! | `distribution` | string: `beckmann` or `ggx` (any letter case) | `beckmann`, as in Mitsuba 3 |
-//! | `alpha` | float >= 0 | 0.1 |
-//! | `alpha_u`, `alpha_v` | float >= 0, both or neither, not with `alpha` | `alpha` |
+//! | `alpha` | float >= 0, or texture | 0.1 |
+//! | `alpha_u`, `alpha_v` | float >= 0 or texture, both or neither, not with `alpha` | `alpha` |
 //! | `sample_visible` | boolean | true |
 //! | `material`, `eta`, `k`, `specular_reflectance` | as for [`conductor`](super::conductor) | mirror, reflectance 1 |
 //!
@@ -25,6 +25,10 @@
 //! and bitangent (brushed metal). Mitsuba's default, with no parameters, is
 //! a 100% reflecting mirror of Beckmann roughness 0.1. Roughness below
 //! `1e-4` is clamped to `1e-4`. One-sided: black from the back.
+//!
+//! A textured roughness is looked up per point with Mitsuba's `eval_1`
+//! ([`crate::scene::texture::Texture::eval_1`]) and clamped the same way
+//! ([`super::microfacet::AlphaTexture`]); `roughdielectric` takes the same.
 //!
 //! # Maths
 //!
@@ -59,7 +63,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::microfacet::Microfacet;
+use super::microfacet::{AlphaTexture, Microfacet};
 use super::{fresnel, BsdfSample, Lobe};
 use crate::scene::texture::Texture;
 use crate::scene::Spectrum;
@@ -68,12 +72,25 @@ use crate::scene::Spectrum;
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughConductor {
     pub distribution: Microfacet,
+    /// Textured roughness (`alpha`/`alpha_u`/`alpha_v` given as
+    /// `<texture>`s): replaces `distribution`'s roughness at each point.
+    pub alpha_texture: Option<AlphaTexture>,
     pub eta: Spectrum,
     pub k: Spectrum,
     pub specular_reflectance: Texture,
 }
 
 impl RoughConductor {
+    /// The distribution at texture coordinates `uv` (`distribution` itself
+    /// unless the roughness is textured).
+    #[inline]
+    pub fn distribution_at(&self, uv: Vec2) -> Microfacet {
+        match &self.alpha_texture {
+            None => self.distribution,
+            Some(t) => t.at(&self.distribution, uv),
+        }
+    }
+
     fn half(wo: Vec3, wi: Vec3) -> Option<Vec3> {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return None;
@@ -87,7 +104,7 @@ impl RoughConductor {
         let Some(h) = Self::half(wo, wi) else {
             return Vec3::ZERO;
         };
-        let md = &self.distribution;
+        let md = &self.distribution_at(uv);
         let d = md.d(h);
         if d == 0.0 {
             return Vec3::ZERO;
@@ -102,11 +119,11 @@ impl RoughConductor {
         }
     }
 
-    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> f32 {
         let Some(h) = Self::half(wo, wi) else {
             return 0.0;
         };
-        let md = &self.distribution;
+        let md = &self.distribution_at(uv);
         let p = if md.sample_visible {
             md.d(h) * md.smith_g1(wo, h) / (4.0 * wo.z)
         } else {
@@ -123,7 +140,7 @@ impl RoughConductor {
         if wo.z <= 0.0 {
             return None;
         }
-        let m = self.distribution.sample(wo, u);
+        let m = self.distribution_at(uv).sample(wo, u);
         if m == Vec3::ZERO || wo.dot(m) <= 0.0 {
             return None;
         }
@@ -133,7 +150,7 @@ impl RoughConductor {
         }
         // Weight and density from the same expressions as eval() and pdf()
         // (the caller recomputes both for the world-space direction).
-        let pdf = self.pdf(wo, wi);
+        let pdf = self.pdf(wo, wi, uv);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }

@@ -61,7 +61,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::microfacet::Microfacet;
+use super::microfacet::{AlphaTexture, Microfacet};
 use super::{fresnel, BsdfSample, Lobe};
 use crate::scene::texture::Texture;
 use crate::scene::Spectrum;
@@ -70,6 +70,9 @@ use crate::scene::Spectrum;
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughDielectric {
     pub distribution: Microfacet,
+    /// Textured roughness (`alpha`/`alpha_u`/`alpha_v` given as
+    /// `<texture>`s): replaces `distribution`'s roughness at each point.
+    pub alpha_texture: Option<AlphaTexture>,
     /// `int_ior / ext_ior`.
     pub eta: f32,
     pub specular_reflectance: Texture,
@@ -94,10 +97,20 @@ fn half(wo: Vec3, wi: Vec3, eta_int: f32) -> Option<(Vec3, bool, f32)> {
 }
 
 impl RoughDielectric {
+    /// The distribution at texture coordinates `uv` (`distribution` itself
+    /// unless the roughness is textured).
+    #[inline]
+    pub fn distribution_at(&self, uv: Vec2) -> Microfacet {
+        match &self.alpha_texture {
+            None => self.distribution,
+            Some(t) => t.at(&self.distribution, uv),
+        }
+    }
+
     /// The distribution normals are drawn from (Walter's widening when not
     /// sampling visible normals).
-    fn sample_distribution(&self, cos_o: f32) -> Microfacet {
-        let md = self.distribution;
+    fn sample_distribution(&self, cos_o: f32, uv: Vec2) -> Microfacet {
+        let md = self.distribution_at(uv);
         if md.sample_visible {
             md
         } else {
@@ -110,7 +123,7 @@ impl RoughDielectric {
         let Some((m, reflect, eta)) = half(wo, wi, self.eta) else {
             return Vec3::ZERO;
         };
-        let md = &self.distribution;
+        let md = &self.distribution_at(uv);
         let d = md.d(m);
         if d == 0.0 {
             return Vec3::ZERO;
@@ -132,7 +145,7 @@ impl RoughDielectric {
         }
     }
 
-    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> f32 {
         let Some((m, reflect, eta)) = half(wo, wi, self.eta) else {
             return 0.0;
         };
@@ -143,7 +156,7 @@ impl RoughDielectric {
             let den = wo.dot(m) + eta * im;
             eta * eta * im.abs() / (den * den)
         };
-        let sd = self.sample_distribution(wo.z);
+        let sd = self.sample_distribution(wo.z, uv);
         let wo_up = wo * wo.z.signum();
         let f = fresnel::dielectric(wo.dot(m), self.eta).0;
         let p = sd.pdf(wo_up, m) * if reflect { f } else { 1.0 - f } * jac;
@@ -158,7 +171,7 @@ impl RoughDielectric {
         if wo.z == 0.0 {
             return None;
         }
-        let sd = self.sample_distribution(wo.z);
+        let sd = self.sample_distribution(wo.z, uv);
         let wo_up = wo * wo.z.signum();
         let m = sd.sample(wo_up, u);
         if m == Vec3::ZERO || wo_up.dot(m) <= 0.0 {
@@ -181,7 +194,7 @@ impl RoughDielectric {
         if wi == Vec3::ZERO || wi.z == 0.0 || transmitted != lobe.is_transmission() {
             return None;
         }
-        let pdf = self.pdf(wo, wi);
+        let pdf = self.pdf(wo, wi, uv);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }

@@ -68,6 +68,7 @@ pub(super) fn dir(theta_deg: f32, phi: f32) -> Vec3 {
 pub(super) fn rough(kind: MicrofacetType, au: f32, av: f32, visible: bool) -> Bsdf {
     Bsdf::RoughConductor(RoughConductor {
         distribution: Microfacet::new(kind, au, av, visible),
+        alpha_texture: None,
         eta: Vec3::ZERO,
         k: Vec3::ONE,
         specular_reflectance: Texture::Constant(Vec3::ONE),
@@ -77,6 +78,7 @@ pub(super) fn rough(kind: MicrofacetType, au: f32, av: f32, visible: bool) -> Bs
 pub(super) fn gold_like(kind: MicrofacetType, alpha: f32) -> Bsdf {
     Bsdf::RoughConductor(RoughConductor {
         distribution: Microfacet::new(kind, alpha, alpha, true),
+        alpha_texture: None,
         eta: Vec3::new(0.2, 0.42, 1.37),
         k: Vec3::new(3.6, 2.3, 1.8),
         specular_reflectance: Texture::Constant(Vec3::ONE),

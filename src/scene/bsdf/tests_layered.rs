@@ -21,6 +21,7 @@ const N: u64 = 100_000;
 fn glass(kind: MicrofacetType, alpha: f32, eta: f32, visible: bool) -> Bsdf {
     Bsdf::RoughDielectric(RoughDielectric {
         distribution: Microfacet::new(kind, alpha, alpha, visible),
+        alpha_texture: None,
         eta,
         specular_reflectance: Texture::Constant(Vec3::ONE),
         specular_transmittance: Texture::Constant(Vec3::ONE),
@@ -61,6 +62,7 @@ fn blend(w: f32, a: Bsdf, b: Bsdf) -> Bsdf {
 fn rough_metal(alpha: f32) -> Bsdf {
     Bsdf::RoughConductor(RoughConductor {
         distribution: Microfacet::new(MicrofacetType::Ggx, alpha, alpha, true),
+        alpha_texture: None,
         eta: Vec3::new(0.2, 0.42, 1.37),
         k: Vec3::new(3.6, 2.3, 1.8),
         specular_reflectance: Texture::Constant(Vec3::ONE),

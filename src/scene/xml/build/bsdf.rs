@@ -3,6 +3,7 @@
 
 use glam::Vec3;
 
+use super::super::super::bsdf::microfacet::AlphaTexture;
 use super::super::super::bsdf::{self as bsdfs, fresnel, Microfacet, MicrofacetType};
 use super::super::super::texture::Texture;
 use super::super::super::{Bsdf, SceneError, Spectrum};
@@ -73,9 +74,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     1.0,
                     Some(1.0),
                 )?;
-                let distribution = self.microfacet(&mut pr)?;
+                let (distribution, alpha_texture) =
+                    self.microfacet_textured(&mut pr, o, &mut used)?;
                 Bsdf::RoughConductor(bsdfs::RoughConductor {
                     distribution,
+                    alpha_texture,
                     eta,
                     k,
                     specular_reflectance,
@@ -198,9 +201,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                         specular_transmittance,
                     })
                 } else {
-                    let distribution = self.microfacet(&mut pr)?;
+                    let (distribution, alpha_texture) =
+                        self.microfacet_textured(&mut pr, o, &mut used)?;
                     Bsdf::RoughDielectric(bsdfs::RoughDielectric {
                         distribution,
+                        alpha_texture,
                         eta,
                         specular_reflectance,
                         specular_transmittance,
@@ -326,9 +331,16 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 Some(n) => format!("{} (name=\"{n}\")", describe(p.objects[t].node)),
                 None => describe(p.objects[t].node),
             };
+            let hint = match (obj.kind.as_str(), c.name.as_deref()) {
+                ("roughplastic", Some("alpha" | "alpha_u" | "alpha_v")) => "; 'alpha' of bsdf type 'roughplastic' is a float in Mitsuba 3 (no texture): use <float name=\"alpha\" value=\"...\"/>, or a roughconductor/roughdielectric, whose roughness may be textured",
+                _ => "",
+            };
             return Err(self.err(
                 c.node,
-                format!("bsdf type '{}' does not take the nested {what}", obj.kind),
+                format!(
+                    "bsdf type '{}' does not take the nested {what}{hint}",
+                    obj.kind
+                ),
             ));
         }
         Ok(bsdf)
@@ -622,22 +634,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
 
     /// `distribution`, `alpha` / `alpha_u` + `alpha_v`, `sample_visible`.
     pub(super) fn microfacet(&self, pr: &mut Params<'p, 'a, 'i>) -> Result<Microfacet, SceneError> {
-        let kind = match pr.string("distribution")? {
-            None => MicrofacetType::Beckmann,
-            Some(s) => match s.to_lowercase().as_str() {
-                "beckmann" => MicrofacetType::Beckmann,
-                "ggx" => MicrofacetType::Ggx,
-                _ => {
-                    return Err(self.err(
-                        pr.node("distribution"),
-                        format!(
-                            "{}: invalid distribution \"{s}\", must be \"beckmann\" or \"ggx\"",
-                            pr.what()
-                        ),
-                    ))
-                }
-            },
-        };
+        let kind = self.microfacet_kind(pr)?;
         let alpha = pr.float("alpha")?;
         let au = pr.float("alpha_u")?;
         let av = pr.float("alpha_v")?;
@@ -684,6 +681,97 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         }
         let sample_visible = pr.boolean("sample_visible", true)?;
         Ok(Microfacet::new(kind, au as f32, av as f32, sample_visible))
+    }
+
+    /// `distribution` (Beckmann by default, as in Mitsuba 3).
+    fn microfacet_kind(&self, pr: &mut Params<'p, 'a, 'i>) -> Result<MicrofacetType, SceneError> {
+        Ok(match pr.string("distribution")? {
+            None => MicrofacetType::Beckmann,
+            Some(s) => match s.to_lowercase().as_str() {
+                "beckmann" => MicrofacetType::Beckmann,
+                "ggx" => MicrofacetType::Ggx,
+                _ => {
+                    return Err(self.err(
+                        pr.node("distribution"),
+                        format!(
+                            "{}: invalid distribution \"{s}\", must be \"beckmann\" or \"ggx\"",
+                            pr.what()
+                        ),
+                    ))
+                }
+            },
+        })
+    }
+
+    /// [`Self::microfacet`], where `alpha` or `alpha_u`/`alpha_v` may also be
+    /// nested or referenced `<texture>`s (Mitsuba 3's `roughconductor` and
+    /// `roughdielectric` read them with `get_unbounded_texture`): the same
+    /// rules (`alpha` or both of `alpha_u`/`alpha_v`), no range check on
+    /// the texture values (they are clamped to `1e-4` per point, as
+    /// Mitsuba's distribution does).
+    pub(super) fn microfacet_textured(
+        &mut self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        used: &mut [bool],
+    ) -> Result<(Microfacet, Option<AlphaTexture>), SceneError> {
+        let nested = |b: &Self, n: &str| {
+            b.p.objects[o]
+                .children
+                .iter()
+                .any(|c| c.name.as_deref() == Some(n))
+        };
+        if !["alpha", "alpha_u", "alpha_v"]
+            .iter()
+            .any(|n| nested(self, n))
+        {
+            return Ok((self.microfacet(pr)?, None));
+        }
+        let kind = self.microfacet_kind(pr)?;
+        let has = |b: &Self, pr: &Params<'p, 'a, 'i>, n: &str| nested(b, n) || pr.has(n);
+        let (a, au, av) = (
+            has(self, pr, "alpha"),
+            has(self, pr, "alpha_u"),
+            has(self, pr, "alpha_v"),
+        );
+        let node = |b: &Self, pr: &Params<'p, 'a, 'i>, n: &str| {
+            b.p.objects[o]
+                .children
+                .iter()
+                .find(|c| c.name.as_deref() == Some(n))
+                .map_or_else(|| pr.node(n), |c| c.node)
+        };
+        if a && (au || av) {
+            return Err(self.err(
+                node(self, pr, "alpha"),
+                format!(
+                    "{}: specify either 'alpha' or 'alpha_u'/'alpha_v', not both",
+                    pr.what()
+                ),
+            ));
+        }
+        let (u, v) = if a {
+            let t = self.color_texture(pr, o, used, "alpha", 0.1, None)?;
+            (t.clone(), t)
+        } else {
+            if au != av {
+                let n = if au { "alpha_u" } else { "alpha_v" };
+                return Err(self.err(
+                    node(self, pr, n),
+                    format!(
+                        "{}: both 'alpha_u' and 'alpha_v' must be specified",
+                        pr.what()
+                    ),
+                ));
+            }
+            (
+                self.color_texture(pr, o, used, "alpha_u", 0.1, None)?,
+                self.color_texture(pr, o, used, "alpha_v", 0.1, None)?,
+            )
+        };
+        let sample_visible = pr.boolean("sample_visible", true)?;
+        let base = Microfacet::new(kind, 0.1, 0.1, sample_visible);
+        Ok((base, Some(AlphaTexture { u, v })))
     }
 
     /// The BSDF of a shape that names none. As Mitsuba 3 (`Shape::Shape` in

@@ -23,6 +23,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         for s in ["pixel_format", "component_format", "file_format"] {
             pr.string(s)?;
         }
+        // Mitsuba 3 marks `banner` queried and ignores it (no banner in
+        // Mitsuba 3, `src/films/hdrfilm.cpp`); files written for Mitsuba 0.6 carry it.
+        pr.boolean("banner", true)?;
         let wnode = pr.node("width");
         let hnode = pr.node("height");
         let crop_vals = [
