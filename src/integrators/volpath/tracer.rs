@@ -103,11 +103,17 @@ pub(crate) fn shadow_transmittance(
         };
         let si = h.geom_id as usize;
         let shape = &scene.shapes[si];
-        if !matches!(scene.bsdfs[shape.bsdf], Bsdf::Null(_)) {
-            return Vec3::ZERO;
+        let b = &scene.bsdfs[shape.bsdf];
+        let it = surface_interaction(shape, si, &ray, &h);
+        if !matches!(b, Bsdf::Null(_)) {
+            // A thin dielectric lets (1 - R') T_s through, as Mitsuba's
+            // volpath has it (its transmission is a null interaction).
+            match bsdf::null_transmission(b, &it) {
+                Some(t) if t != Vec3::ZERO => tr *= t,
+                _ => return Vec3::ZERO,
+            }
         }
         stats.shadow_rays += 1;
-        let it = surface_interaction(shape, si, &ray, &h);
         med = scene.media.after_crossing(si, it.point.n, dir, med);
         o = it.point.spawn_ray(dir).o;
         remaining = if total.is_finite() {
@@ -269,6 +275,53 @@ pub(crate) fn li(
                     }
                 }
             }
+        }
+        // Mitsuba 3 flags thindielectric's transmission `Null`: volpath steps
+        // through it like a medium boundary, without counting a bounce or
+        // moving the MIS reference vertex, and its shadow rays pass through
+        // (see `shadow_transmittance`). Its reflection is a delta bounce.
+        if matches!(b, Bsdf::ThinDielectric(_)) {
+            let u_lobe = sampler.next_1d();
+            let Some(bs) = bsdf::sample(b, &it, u_lobe, sampler.next_2d()) else {
+                break;
+            };
+            if bs.lobe.is_transmission() {
+                crossings += 1;
+                if crossings > MAX_CROSSINGS {
+                    stats.truncated += 1;
+                    break;
+                }
+                beta *= bs.weight;
+                if !beta.is_finite() {
+                    stats.guarded += 1;
+                    break;
+                }
+                medium = media.after_crossing(si, it.point.n, bs.wi, medium);
+                ray = it.point.spawn_ray(bs.wi.normalize());
+                if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+                    break;
+                }
+                continue;
+            }
+            if depth + 1 >= params.max_depth {
+                break;
+            }
+            if depth >= SAFETY_DEPTH {
+                stats.truncated += 1;
+                break;
+            }
+            beta *= bs.weight;
+            prev = Some(Prev {
+                point: it.point,
+                pdf: bs.pdf,
+                delta: true,
+            });
+            ray = it.point.spawn_ray(bs.wi.normalize());
+            depth += 1;
+            if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+                break;
+            }
+            continue;
         }
         if depth + 1 >= params.max_depth {
             break;

@@ -436,6 +436,18 @@ pub fn has_delta(b: &Bsdf) -> bool {
     }
 }
 
+/// The fraction of light `b` lets straight through at `it` as a null
+/// interaction (Mitsuba 3's `eval_null_transmission`): `(1 - R') T_s` for
+/// `thindielectric`, whose transmission lobe Mitsuba flags `Null`; `None`
+/// for every other BSDF (`null` itself is stepped through before any BSDF
+/// is asked).
+pub fn null_transmission(b: &Bsdf, it: &Interaction) -> Option<Spectrum> {
+    match b {
+        Bsdf::ThinDielectric(t) => Some(t.null_transmission(b.frame(it).to_local(it.wo), it.uv)),
+        _ => None,
+    }
+}
+
 /// Any non-delta component (where next-event estimation is useful)?
 #[inline]
 pub fn has_smooth(b: &Bsdf) -> bool {

@@ -95,6 +95,13 @@ impl ThinDielectric {
         }
     }
 
+    /// `(1 - R') T_s`: what passes straight through, Mitsuba 3's
+    /// `eval_null_transmission` (its transmission lobe is a null
+    /// interaction, which `volpath` steps through like a medium boundary).
+    pub(super) fn null_transmission(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+        self.specular_transmittance.eval(uv) * (1.0 - self.reflectance(wo.z))
+    }
+
     /// `R' R_s + (1 - R') T_s`.
     pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
         let r = self.reflectance(wo.z);
