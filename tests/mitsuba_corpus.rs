@@ -16,14 +16,29 @@ fn corpus() -> PathBuf {
 }
 
 /// The scene files of the corpus, one a line in `SCENES.txt` (relative to
-/// `mitsuba-data/`).
-fn scenes() -> Vec<PathBuf> {
+/// `mitsuba-data/`), each followed by the `-D name=value` overrides it is
+/// loaded with, if any (as `caustica -D` takes them).
+fn scene_list() -> Vec<(PathBuf, Vec<(String, String)>)> {
     let list = std::fs::read_to_string(corpus().parent().unwrap().join("SCENES.txt")).unwrap();
     list.lines()
         .map(str::trim)
         .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .map(|l| corpus().join(l))
+        .map(|l| {
+            let mut parts = l.split(" -D ");
+            let path = corpus().join(parts.next().unwrap().trim());
+            let defines = parts
+                .map(|d| {
+                    let (k, v) = d.trim().split_once('=').expect("-D name=value");
+                    (k.to_string(), v.to_string())
+                })
+                .collect();
+            (path, defines)
+        })
         .collect()
+}
+
+fn scenes() -> Vec<PathBuf> {
+    scene_list().into_iter().map(|(p, _)| p).collect()
 }
 
 #[test]
@@ -38,8 +53,8 @@ fn corpus_has_at_least_ten_public_scenes() {
 #[test]
 fn every_corpus_scene_loads_and_renders_a_small_window() {
     let mut failures = Vec::new();
-    for path in scenes() {
-        let mut scene = match load_scene(&path, &[]) {
+    for (path, defines) in scene_list() {
+        let mut scene = match load_scene(&path, &defines) {
             Ok(s) => s,
             Err(e) => {
                 failures.push(format!("{}: load: {e}", path.display()));
