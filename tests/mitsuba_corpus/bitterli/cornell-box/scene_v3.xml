@@ -1,9 +1,8 @@
 <scene version="3.0.0">
 	<default name="integrator" value="path" />
-	<default name="lsp" value="12" />
-	<default name="spp" value="32" />
-	<default name="resx" value="800" />
-	<default name="resy" value="800" />
+	<default name="spp" value="64" />
+	<default name="resy" value="1024" />
+	<default name="resx" value="1024" />
 	<default name="max_depth" value="65" />
 	<integrator type="$integrator">
 		<integer name="max_depth" value="$max_depth" />
@@ -11,16 +10,15 @@
 	<sensor type="perspective">
 		<float name="fov" value="19.5" />
 		<transform name="to_world">
-			<matrix value="-1 0 0 0 0 1 0 1 0 0 -1 4 0 0 0 1" />
+			<matrix value="-1 0 0 0 0 1 0 1 0 0 -1 6.8 0 0 0 1" />
 		</transform>
 		<sampler type="independent">
 			<integer name="sample_count" value="$spp" />
-			<integer name="light_samples" value="$lsp" />
 		</sampler>
 		<film type="hdrfilm">
 			<integer name="width" value="$resx" />
 			<integer name="height" value="$resy" />
-			<string name="file_format" value="png" />
+			<string name="file_format" value="openexr" />
 			<string name="pixel_format" value="rgb" />
 			<rfilter type="tent" />
 		</film>
