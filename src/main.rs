@@ -978,6 +978,8 @@ fn cmd_info(args: &SceneArgs) -> Result<(), String> {
     // The integrator is made as `render` would make it, so info refuses what
     // render refuses.
     integrators::create(&scene.integrator)?;
+    // And the sampler, for the same reason (seed and spp do not matter here).
+    caustica::sampling::setup_from_spec(&scene.sampler, 0, scene.sampler.sample_count)?;
     print!("{}", cli::info::summary(&args.scene, &scene, &textures));
     Ok(())
 }

@@ -274,3 +274,41 @@ fn irrcache_wraps_the_photon_mapper_and_reports_its_records() {
     assert!(!d.join("bad.exr").exists());
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// An unknown sampler parameter is refused by `info` as by `render`, and both
+/// name the line of the parameter in the file.
+#[test]
+fn an_unknown_sampler_parameter_names_its_line() {
+    let d = tmpdir("sampler-param");
+    let scene = d.join("s.xml");
+    std::fs::write(
+        &scene,
+        r#"<scene version="3.0.0">
+  <integrator type="path"/>
+  <sensor type="perspective">
+    <sampler type="independent">
+      <integer name="sample_count" value="4"/>
+      <integer name="light_samples" value="4"/>
+    </sampler>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+  </sensor>
+  <shape type="sphere"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+</scene>
+"#,
+    )
+    .unwrap();
+    let out = d.join("s.exr");
+    for args in [
+        vec!["info"],
+        vec!["render", "-q", "-o", out.to_str().unwrap()],
+    ] {
+        let o = bin().args(&args).arg(&scene).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} accepted it: {err}");
+        assert!(
+            err.contains("s.xml:6:") && err.contains("no parameter 'light_samples'"),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out.exists());
+}

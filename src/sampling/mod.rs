@@ -346,7 +346,13 @@ pub struct SamplerSetup {
 /// pixel (the file's `sample_count` unless the caller overrides it) and the
 /// caller's `seed` (plus the element's `seed` offset, as in Mitsuba).
 /// Unknown types and parameters are errors that list what is accepted.
+/// Errors name the place in the scene file of the parameter (or sampler)
+/// they are about, when the spec came from a file.
 pub fn setup_from_spec(spec: &SamplerSpec, seed: u64, spp: u32) -> Result<SamplerSetup, String> {
+    setup_unlocated(spec, seed, spp).map_err(|e| spec.props.locate(&e).unwrap_or(e))
+}
+
+fn setup_unlocated(spec: &SamplerSpec, seed: u64, spp: u32) -> Result<SamplerSetup, String> {
     let kind = SamplerKind::parse(&spec.kind)?;
     let name = spec.kind.as_str();
     check_sample_count(name, spp)?;
