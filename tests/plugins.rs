@@ -105,3 +105,10 @@ fn matches_mitsuba(name: &str) {
 fn textured_roughness_matches_mitsuba() {
     matches_mitsuba("textured_roughness");
 }
+
+/// `normalmap` (tangent-space map from a raw bitmap) and `bumpmap` (a raw
+/// bitmap height field, `scale` 0.3), each over a diffuse BSDF.
+#[test]
+fn normalmap_and_bumpmap_match_mitsuba() {
+    matches_mitsuba("normalmap_bumpmap");
+}
