@@ -112,3 +112,14 @@ fn textured_roughness_matches_mitsuba() {
 fn normalmap_and_bumpmap_match_mitsuba() {
     matches_mitsuba("normalmap_bumpmap");
 }
+
+/// `principled`: a metallic square with a clearcoat and a dielectric one
+/// at a grazing angle with sheen and partial specular transmission. The
+/// clearcoat is resolved (clearcoat 0 fails by 2.6% in a tile, 3x the
+/// tolerance); the sheen is not (sheen 0 still passes): its lobe is a few
+/// tenths of a percent here. The per-direction BSDF values against
+/// Mitsuba's, sheen included, are checked in `tests/principled/`.
+#[test]
+fn principled_matches_mitsuba() {
+    matches_mitsuba("principled");
+}
