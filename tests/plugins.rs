@@ -115,7 +115,7 @@ fn normalmap_and_bumpmap_match_mitsuba() {
 
 /// `principled`: a metallic square with a clearcoat and a dielectric one
 /// at a grazing angle with sheen and partial specular transmission. The
-/// clearcoat is resolved (clearcoat 0 fails by 2.6% in a tile, 3x the
+/// clearcoat is resolved (clearcoat 0 fails by 2.7% in a tile, 1.4x its
 /// tolerance); the sheen is not (sheen 0 still passes): its lobe is a few
 /// tenths of a percent here. The per-direction BSDF values against
 /// Mitsuba's, sheen included, are checked in `tests/principled/`.
