@@ -44,17 +44,7 @@ pub(super) const MAX_DEPTH: usize = 64;
 
 /// Read a scene file, with `-D name=value` substitutions.
 pub fn load_scene(path: &Path, defines: &[(String, String)]) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: Some(path.to_path_buf()),
-        line: None,
-        column: None,
-        message: format!("cannot read scene file: {e}"),
-    })?;
-    let base = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    load(&text, base, defines, Some(path)).map(|(s, _)| s)
+    load_scene_with_textures(path, defines).map(|(s, _)| s)
 }
 
 /// [`load_scene`], also returning every texture the file declares (once
