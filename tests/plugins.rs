@@ -3,7 +3,8 @@
 //! rendering of the same file: `mitsuba-64.exr` (scalar_rgb `path`,
 //! 4096 spp, 64x64), made by `make_reference.py` beside it.
 //!
-//! The comparison is the one of tests/bsdfs_mitsuba.rs, by 8x8-pixel tiles
+//! The comparison (`common::assert_tiles_match`, shared with
+//! tests/bsdfs_mitsuba.rs) is by 8x8-pixel tiles
 //! (64 tiles): each tile's mean over two caustica renders (256 spp each,
 //! seeds 1 and 2) must match the reference's within 5 standard errors plus
 //! 1% of the value. The standard error comes from the data: the two renders
@@ -23,8 +24,6 @@ use std::path::Path;
 use caustica::film::{read_image, Image};
 use caustica::scene::load_scene;
 
-const TILE: u32 = 8;
-
 fn render(scene: &str, spp: u32, seed: u64) -> Image {
     let defines = [("res".to_string(), "64".to_string())];
     let sc = load_scene(Path::new(scene), &defines).unwrap_or_else(|e| panic!("{e}"));
@@ -37,20 +36,6 @@ fn render(scene: &str, spp: u32, seed: u64) -> Image {
     .0
 }
 
-fn tile_sums(img: &Image, f: &dyn Fn(u32, u32, usize) -> f64) -> Vec<[f64; 3]> {
-    let tw = img.width / TILE;
-    let mut out = vec![[0.0f64; 3]; (tw * (img.height / TILE)) as usize];
-    for y in 0..img.height {
-        for x in 0..img.width {
-            let t = &mut out[((y / TILE) * tw + x / TILE) as usize];
-            for (c, v) in t.iter_mut().enumerate() {
-                *v += f(x, y, c);
-            }
-        }
-    }
-    out
-}
-
 /// The tile test of the module documentation for `tests/plugins/NAME/`.
 fn matches_mitsuba(name: &str) {
     let dir = format!("tests/plugins/{name}");
@@ -58,45 +43,8 @@ fn matches_mitsuba(name: &str) {
     let scene = format!("{dir}/scene.xml");
     let a = render(&scene, 256, 1);
     let b = render(&scene, 256, 2);
-    assert_eq!((a.width, a.height), (reference.width, reference.height));
-    let n = (TILE * TILE) as f64;
-    let mean = |img: &Image| tile_sums(img, &|x, y, c| img.get(x, y)[c] as f64 / n);
-    let (ta, tb, tr) = (mean(&a), mean(&b), mean(&reference));
-    let tv = tile_sums(&a, &|x, y, c| {
-        let d = (a.get(x, y)[c] - b.get(x, y)[c]) as f64;
-        d * d / (4.0 * n * n)
-    });
-    let mut worst = (0.0f64, 0usize, 0usize);
-    for t in 0..tr.len() {
-        for c in 0..3 {
-            let m = 0.5 * (ta[t][c] + tb[t][c]);
-            let var = tv[t][c] * (1.0 + 1.0 / 8.0);
-            let tol = 5.0 * var.sqrt() + 0.01 * tr[t][c].abs();
-            let err = (m - tr[t][c]).abs();
-            if err / tol > worst.0 {
-                worst = (err / tol, t, c);
-            }
-            assert!(
-                err <= tol,
-                "{name}: tile {t} ({}, {}) channel {c}: caustica {m} (renders {} and {}) vs Mitsuba {}; tolerance {tol}",
-                (t as u32 % (64 / TILE)) * TILE,
-                (t as u32 / (64 / TILE)) * TILE,
-                ta[t][c],
-                tb[t][c],
-                tr[t][c]
-            );
-        }
-    }
-    eprintln!("{name}: worst tile error / tolerance: {worst:?}");
-    let (ma, mb, mr) = (a.mean(), b.mean(), reference.mean());
-    for c in 0..3 {
-        let m = 0.5 * (ma[c] + mb[c]);
-        assert!(
-            ((m - mr[c]) / mr[c]).abs() < 0.01,
-            "{name}: channel {c}: mean {m} vs Mitsuba {}",
-            mr[c]
-        );
-    }
+    let worst = common::assert_tiles_match(name, &a, &b, &reference);
+    eprintln!("{name}: worst tile error / tolerance: {worst}");
 }
 
 /// `roughconductor` with `alpha_u`/`alpha_v` checkerboards and

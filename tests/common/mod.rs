@@ -231,3 +231,71 @@ pub fn icosphere_inward(levels: u32, r: f32) -> TriangleMesh {
     }
     m
 }
+
+/// The tile comparison against a Mitsuba image shared by
+/// tests/bsdfs_mitsuba.rs and tests/plugins.rs: `a` and `b` are two
+/// caustica renders with different seeds, `reference` Mitsuba's with 8x the
+/// samples of their average. Per 8x8 tile and channel the average's mean
+/// must match the reference's within 5 standard errors plus 1% of the value:
+/// the standard error comes from the data (`a` and `b` differ by noise
+/// alone, so `sum_p (a_p - b_p)^2 / (4 N^2)` estimates the variance of the
+/// tile mean of their average; the reference's noise adds 1/8 of it), and
+/// 5 sigma over 64 tiles x 3 channels leaves a false-alarm probability near
+/// 1e-4 for a correct renderer (the seeds are fixed, so the test is
+/// deterministic). The whole image's mean must agree within 1%. Returns the
+/// worst tile's error over its tolerance.
+pub fn assert_tiles_match(name: &str, a: &Image, b: &Image, reference: &Image) -> f64 {
+    const TILE: u32 = 8;
+    assert_eq!((a.width, a.height), (reference.width, reference.height));
+    assert_eq!((b.width, b.height), (reference.width, reference.height));
+    let tw = reference.width / TILE;
+    let tiles = (tw * (reference.height / TILE)) as usize;
+    let n = (TILE * TILE) as f64;
+    let sums = |f: &dyn Fn(u32, u32, usize) -> f64| {
+        let mut out = vec![[0.0f64; 3]; tiles];
+        for y in 0..reference.height {
+            for x in 0..reference.width {
+                let t = &mut out[((y / TILE) * tw + x / TILE) as usize];
+                for (c, v) in t.iter_mut().enumerate() {
+                    *v += f(x, y, c);
+                }
+            }
+        }
+        out
+    };
+    let mean = |img: &Image| sums(&|x, y, c| img.get(x, y)[c] as f64 / n);
+    let (ta, tb, tr) = (mean(a), mean(b), mean(reference));
+    let tv = sums(&|x, y, c| {
+        let d = (a.get(x, y)[c] - b.get(x, y)[c]) as f64;
+        d * d / (4.0 * n * n)
+    });
+    let mut worst = 0.0f64;
+    for t in 0..tiles {
+        for c in 0..3 {
+            let m = 0.5 * (ta[t][c] + tb[t][c]);
+            let var = tv[t][c] * (1.0 + 1.0 / 8.0);
+            let tol = 5.0 * var.sqrt() + 0.01 * tr[t][c].abs();
+            let err = (m - tr[t][c]).abs();
+            worst = worst.max(err / tol);
+            assert!(
+                err <= tol,
+                "{name}: tile {t} ({}, {}) channel {c}: caustica {m} (renders {} and {}) vs Mitsuba {}; tolerance {tol}",
+                (t as u32 % tw) * TILE,
+                (t as u32 / tw) * TILE,
+                ta[t][c],
+                tb[t][c],
+                tr[t][c]
+            );
+        }
+    }
+    let (ma, mb, mr) = (a.mean(), b.mean(), reference.mean());
+    for c in 0..3 {
+        let m = 0.5 * (ma[c] + mb[c]);
+        assert!(
+            ((m - mr[c]) / mr[c]).abs() < 0.01,
+            "{name}: channel {c}: mean {m} vs Mitsuba {}",
+            mr[c]
+        );
+    }
+    worst
+}
