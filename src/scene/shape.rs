@@ -101,15 +101,108 @@ fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
 /// reprojected onto the sphere and bounded by `gamma(5)` of its magnitude
 /// (§6.8.5), plus the rounding of the centre translation. To the triangle
 /// bound is added the backends' own rounding ([`intersector_error`]).
+///
+/// Meshes take [`mesh_interaction`], which fetches the triangle once and
+/// derives the normal, uv and tangents from the same edges; the result is
+/// bit for bit what [`local_geometry`] and [`tangents`] give (the same
+/// expressions in the same order, tested).
 #[inline]
 pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &Hit) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
+    if let Geometry::Mesh(m) = &shape.geometry {
+        return mesh_interaction(m, shape.flip_normals, shape_index, hit, wo);
+    }
+    general_interaction(shape, shape_index, ray, hit, wo)
+}
+
+/// [`surface_interaction`] through the per-kind [`local_geometry`] and
+/// [`tangents`] (every shape but meshes; for meshes the reference that
+/// [`mesh_interaction`] is tested against).
+fn general_interaction(
+    shape: &Shape,
+    shape_index: usize,
+    ray: &Ray,
+    hit: &Hit,
+    wo: Vec3,
+) -> Interaction {
     let (p, p_error, mut ng, mut ns, uv) = local_geometry(&shape.geometry, ray, hit);
     if shape.flip_normals {
         ng = -ng;
         ns = -ns;
     }
     let (dp_du, dp_dv) = tangents(&shape.geometry, hit, p);
+    Interaction {
+        point: SurfacePoint { p, p_error, n: ng },
+        shading: Frame::from_normal(ns),
+        uv,
+        dp_du,
+        dp_dv,
+        wo,
+        shape: shape_index,
+    }
+}
+
+/// [`surface_interaction`] on a triangle mesh: [`local_geometry`]'s and
+/// [`tangents`]' mesh arms fused, so that the triangle's indices, vertices
+/// and uvs are fetched once, its edges serve the geometric normal and the
+/// tangents alike, and the degenerate-uv basis reuses the unit normal
+/// (before `flip_normals`) instead of normalising the same cross product
+/// again. Same arithmetic, same order: the same bits.
+#[inline(always)]
+fn mesh_interaction(
+    m: &TriangleMesh,
+    flip_normals: bool,
+    shape_index: usize,
+    hit: &Hit,
+    wo: Vec3,
+) -> Interaction {
+    let [ia, ib, ic] = m.indices[hit.prim_id as usize];
+    let (p0, p1, p2) = (
+        m.positions[ia as usize],
+        m.positions[ib as usize],
+        m.positions[ic as usize],
+    );
+    let (b1, b2) = (hit.u, hit.v);
+    let b0 = 1.0 - b1 - b2;
+    let p = b0 * p0 + b1 * p1 + b2 * p2;
+    let p_error = gamma(7) * ((b0 * p0).abs() + (b1 * p1).abs() + (b2 * p2).abs())
+        + intersector_error(p0, p1, p2);
+    let (dp0, dp1) = (p1 - p0, p2 - p0);
+    let ng = dp0.cross(dp1).normalize_or_zero();
+    let ns = match &m.normals {
+        Some(n) => {
+            let v = b0 * n[ia as usize] + b1 * n[ib as usize] + b2 * n[ic as usize];
+            let v = v.normalize_or_zero();
+            if v == Vec3::ZERO {
+                ng
+            } else {
+                v
+            }
+        }
+        None => ng,
+    };
+    let (uv, dp_du, dp_dv) = match &m.uvs {
+        Some(t) => {
+            let (uv0, uv1, uv2) = (t[ia as usize], t[ib as usize], t[ic as usize]);
+            let uv = b0 * uv0 + b1 * uv1 + b2 * uv2;
+            let duv0 = uv1 - uv0;
+            let duv1 = uv2 - uv0;
+            let det = duv0.x * duv1.y - duv0.y * duv1.x;
+            if det == 0.0 || !det.is_finite() {
+                let f = Frame::from_normal(ng);
+                (uv, f.s, f.t)
+            } else {
+                let inv = 1.0 / det;
+                (
+                    uv,
+                    (dp0 * duv1.y - dp1 * duv0.y) * inv,
+                    (dp1 * duv0.x - dp0 * duv1.x) * inv,
+                )
+            }
+        }
+        None => (Vec2::new(b1, b2), dp0, dp1),
+    };
+    let (ng, ns) = if flip_normals { (-ng, -ns) } else { (ng, ns) };
     Interaction {
         point: SurfacePoint { p, p_error, n: ng },
         shading: Frame::from_normal(ns),
@@ -247,13 +340,25 @@ fn local_geometry(geometry: &Geometry, ray: &Ray, hit: &Hit) -> (Vec3, Vec3, Vec
 pub struct ShapeSampler {
     /// Triangle choice by area (meshes only).
     triangles: Option<Distribution1D>,
-    /// Meshes: each triangle's unit geometric normal, computed once as the
-    /// sampler would compute it per sample (the same bits).
-    triangle_normals: Vec<Vec3>,
+    /// Meshes: each triangle's vertices, unit geometric normal and
+    /// intersector error bound, computed once as the sampler would compute
+    /// them per sample (the same bits), so that a sample reads one record
+    /// instead of the index and three vertex arrays.
+    triangle_data: Vec<SampledTriangle>,
     area: f32,
     /// For an instance: the sampler of its group-space geometry and the
     /// instance's uniform scale (instances must be similarities to sample).
     child: Option<(Box<ShapeSampler>, f32)>,
+}
+
+/// What [`ShapeSampler`] keeps per mesh triangle.
+#[derive(Clone, Copy, Debug)]
+struct SampledTriangle {
+    p: [Vec3; 3],
+    /// `normalize((p1 - p0) x (p2 - p0))`.
+    n: Vec3,
+    /// [`intersector_error`] of the vertices.
+    err: Vec3,
 }
 
 /// A point sampled on a shape, with the density of choosing it per unit area.
@@ -273,15 +378,19 @@ impl ShapeSampler {
                     0.5 * (b - a).cross(c - a).length() as f64
                 }))?;
                 let area = d.total() as f32;
-                let triangle_normals = (0..m.indices.len())
+                let triangle_data = (0..m.indices.len())
                     .map(|i| {
                         let [p0, p1, p2] = triangle(m, i);
-                        (p1 - p0).cross(p2 - p0).normalize_or_zero()
+                        SampledTriangle {
+                            p: [p0, p1, p2],
+                            n: (p1 - p0).cross(p2 - p0).normalize_or_zero(),
+                            err: intersector_error(p0, p1, p2),
+                        }
                     })
                     .collect();
                 Some(ShapeSampler {
                     triangles: Some(d),
-                    triangle_normals,
+                    triangle_data,
                     area,
                     child: None,
                 })
@@ -290,7 +399,7 @@ impl ShapeSampler {
                 let area = 4.0 * std::f32::consts::PI * radius * radius;
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
-                    triangle_normals: Vec::new(),
+                    triangle_data: Vec::new(),
                     area,
                     child: None,
                 })
@@ -299,7 +408,7 @@ impl ShapeSampler {
                 let area = c.area();
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
-                    triangle_normals: Vec::new(),
+                    triangle_data: Vec::new(),
                     area,
                     child: None,
                 })
@@ -314,7 +423,7 @@ impl ShapeSampler {
                 let area = child.area * s * s;
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
                     triangles: None,
-                    triangle_normals: Vec::new(),
+                    triangle_data: Vec::new(),
                     area,
                     child: Some((Box::new(child), s)),
                 })
@@ -331,7 +440,10 @@ impl ShapeSampler {
     /// `shape` (after `flip_normals`).
     #[inline]
     pub fn sample(&self, shape: &Shape, u_choice: f32, u: Vec2) -> AreaSample {
-        let (p, err, mut n) = self.sample_geometry(&shape.geometry, u_choice, u);
+        let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
+            (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
+            (g, _) => self.sample_geometry(g, u_choice, u),
+        };
         if shape.flip_normals {
             n = -n;
         }
@@ -341,21 +453,27 @@ impl ShapeSampler {
         }
     }
 
+    /// [`Self::sample_geometry`] on a mesh (inline at [`Self::sample`], the
+    /// area lights' common case): a triangle by area, then a uniform point
+    /// on it.
+    #[inline(always)]
+    fn sample_triangle(&self, d: &Distribution1D, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
+        let (i, _, _) = d.sample(u_choice);
+        let tri = &self.triangle_data[i];
+        let [p0, p1, p2] = tri.p;
+        let b = warp::square_to_triangle(u);
+        let b0 = 1.0 - b.x - b.y;
+        let p = b0 * p0 + b.x * p1 + b.y * p2;
+        let err = gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs()) + tri.err;
+        (p, err, tri.n)
+    }
+
     /// Position, error bound and normal (before `flip_normals`) of a
     /// uniformly distributed point on `geometry` (the one this sampler was
     /// made for).
     fn sample_geometry(&self, geometry: &Geometry, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
         match (geometry, &self.triangles) {
-            (Geometry::Mesh(m), Some(d)) => {
-                let (i, _, _) = d.sample(u_choice);
-                let [p0, p1, p2] = triangle(m, i);
-                let b = warp::square_to_triangle(u);
-                let b0 = 1.0 - b.x - b.y;
-                let p = b0 * p0 + b.x * p1 + b.y * p2;
-                let err = gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs())
-                    + intersector_error(p0, p1, p2);
-                (p, err, self.triangle_normals[i])
-            }
+            (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
             (Geometry::Sphere { center, radius }, _) => {
                 let dir = warp::square_to_uniform_sphere(u);
                 let p = *center + dir * *radius;
@@ -452,6 +570,89 @@ mod tests {
             "{name}"
         );
         assert!(f.s.cross(f.t).dot(f.n) > 0.999, "{name}");
+    }
+
+    /// The bits of an interaction, for exact comparisons.
+    fn bits(i: &Interaction) -> Vec<u32> {
+        let v = [
+            i.point.p,
+            i.point.p_error,
+            i.point.n,
+            i.shading.s,
+            i.shading.t,
+            i.shading.n,
+            i.dp_du,
+            i.dp_dv,
+            i.wo,
+        ];
+        let mut out: Vec<u32> = v
+            .iter()
+            .flat_map(|x| x.to_array())
+            .map(f32::to_bits)
+            .collect();
+        out.extend(i.uv.to_array().map(f32::to_bits));
+        out.push(i.shape as u32);
+        out
+    }
+
+    /// The fused mesh path gives what the general per-kind path gives, bit
+    /// for bit: meshes with and without normals and uvs, degenerate uvs,
+    /// `flip_normals`, random barycentrics and triangles.
+    #[test]
+    fn mesh_interaction_is_the_general_path_bit_for_bit() {
+        let t = Mat4::from_scale_rotation_translation(
+            Vec3::new(2.0, 0.5, 1.0),
+            Quat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1),
+            Vec3::new(1.0, -2.0, 0.5),
+        );
+        let mut flat = builtin::rectangle();
+        flat.uvs = Some(vec![Vec2::splat(0.5); 4]);
+        let mut no_uv_normals = transformed(builtin::cube(), t);
+        no_uv_normals.uvs = None;
+        no_uv_normals.normals = Some(
+            no_uv_normals
+                .positions
+                .iter()
+                .map(|p| (*p - Vec3::new(1.0, -2.0, 0.5)).normalize())
+                .collect(),
+        );
+        let meshes = [
+            transformed(builtin::rectangle(), t),
+            transformed(builtin::cube(), t),
+            transformed(builtin::disk(), t),
+            flat,
+            no_uv_normals,
+        ];
+        let mut rng = crate::sampling::Sampler::new(3, 0, 0);
+        for m in meshes {
+            let n = m.indices.len() as u32;
+            for flip in [false, true] {
+                let mut s = shape(Geometry::Mesh(m.clone()));
+                s.flip_normals = flip;
+                for k in 0..200 {
+                    let u = rng.next_2d();
+                    let (b1, b2) = if u.x + u.y > 1.0 {
+                        (1.0 - u.x, 1.0 - u.y)
+                    } else {
+                        (u.x, u.y)
+                    };
+                    let hit = Hit {
+                        t: 1.5,
+                        geom_id: 0,
+                        prim_id: k % n,
+                        u: b1,
+                        v: b2,
+                        ng: Vec3::Z,
+                    };
+                    let d = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d()) * 3.0;
+                    let ray = Ray::new(Vec3::new(0.1, 0.2, 0.3), d);
+                    let wo = (-ray.d).normalize_or_zero();
+                    let fused = surface_interaction(&s, 7, &ray, &hit);
+                    let general = general_interaction(&s, 7, &ray, &hit, wo);
+                    assert_eq!(bits(&fused), bits(&general), "{fused:?} vs {general:?}");
+                }
+            }
+        }
     }
 
     #[test]

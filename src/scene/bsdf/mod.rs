@@ -333,7 +333,19 @@ pub fn eval_pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> (Spectrum, f32) {
 /// drives the direction. `None` where nothing can be sampled (the back of a
 /// one-sided BSDF, a direction that fails the geometric test, a degenerate
 /// density).
+///
+/// `diffuse` is sampled inline at the caller ([`sample_diffuse`]); every
+/// other BSDF goes through the general, recursive [`sample_any`].
+#[inline]
 pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    match b {
+        Bsdf::Diffuse(d) => sample_diffuse(d, it, u),
+        _ => sample_any(b, it, u_lobe, u),
+    }
+}
+
+/// [`sample`] of any BSDF (wrappers recurse through [`sample`]).
+fn sample_any(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
     match b {
         Bsdf::TwoSided(t) => {
             let (inner, it2) = t.resolve(it)?;
@@ -353,6 +365,12 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
         }
         _ => {}
     }
+    sample_plain(b, it, u_lobe, u)
+}
+
+/// [`sample`] of a plain (non-wrapper) BSDF through the general dispatch
+/// (`diffuse` takes [`sample_diffuse`], which is tested against this).
+fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
     let fr = b.frame(it);
     let wo_l = fr.to_local(it.wo);
     if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
@@ -394,6 +412,25 @@ pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
     }
     let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
     ok.then_some(s)
+}
+
+/// [`sample`] of a plain `diffuse`, the commonest case, without the general
+/// dispatch (the frame choice, the lobe match, the one-sided test done
+/// twice): the same tests on the same values, so the same sample bit for
+/// bit (tested against [`sample_plain`]).
+#[inline]
+fn sample_diffuse(d: &Diffuse, it: &Interaction, u: Vec2) -> Option<BsdfSample> {
+    let go = it.wo.dot(it.point.n);
+    if !(go > 0.0) {
+        return None;
+    }
+    let s = d.sample(it.shading.to_local(it.wo), it.uv, u)?;
+    let wi = it.shading.to_world(s.wi).normalize_or_zero();
+    if wi == Vec3::ZERO || !(go * wi.dot(it.point.n) > 0.0) {
+        return None;
+    }
+    let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
+    ok.then_some(BsdfSample { wi, ..s })
 }
 
 /// [`sample`] of a `blendbsdf` (see [`blendbsdf`] for the weights).
@@ -458,8 +495,24 @@ pub fn null_transmission(b: &Bsdf, it: &Interaction) -> Option<Spectrum> {
 }
 
 /// Any non-delta component (where next-event estimation is useful)?
+/// The plain BSDFs answer inline at the caller; wrappers recurse through
+/// [`has_smooth_nested`].
 #[inline]
 pub fn has_smooth(b: &Bsdf) -> bool {
+    match b {
+        Bsdf::Diffuse(_)
+        | Bsdf::RoughConductor(_)
+        | Bsdf::Plastic(_)
+        | Bsdf::RoughDielectric(_)
+        | Bsdf::RoughPlastic(_)
+        | Bsdf::Principled(_) => true,
+        Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Null(_) => false,
+        _ => has_smooth_nested(b),
+    }
+}
+
+/// [`has_smooth`] of the wrapper BSDFs (recursive, so out of line).
+fn has_smooth_nested(b: &Bsdf) -> bool {
     match b {
         Bsdf::Diffuse(_)
         | Bsdf::RoughConductor(_)
@@ -577,6 +630,49 @@ mod eval_pdf_tests {
     use super::*;
     use crate::geometry::Frame;
     use crate::sampling::{warp, Sampler};
+
+    /// `diffuse`'s own `sample` returns what the general path returns, bit
+    /// for bit (or `None` alike), over random frames, tilted geometric
+    /// normals, both sides and a textured-like spread of reflectances.
+    #[test]
+    fn sample_diffuse_is_the_general_path() {
+        let bsdfs = [
+            Bsdf::diffuse(Vec3::new(0.7, 0.5, 0.2)),
+            Bsdf::diffuse(Vec3::ZERO),
+        ];
+        let mut some = 0;
+        for i in 0..20000u64 {
+            let mut s = Sampler::new(11, i, 0);
+            let ns = warp::square_to_uniform_sphere(s.next_2d());
+            let tilt = warp::square_to_uniform_sphere(s.next_2d()) * 0.3;
+            let mut it = tests::interaction(Vec3::Z);
+            it.point.n = (ns + tilt).normalize();
+            it.shading = Frame::from_normal(ns);
+            it.uv = s.next_2d();
+            it.wo = warp::square_to_uniform_sphere(s.next_2d());
+            let u = s.next_2d();
+            for b in &bsdfs {
+                let fast = sample(b, &it, 0.5, u);
+                let general = sample_plain(b, &it, 0.5, u);
+                some += fast.is_some() as u32;
+                let key = |x: Option<BsdfSample>| {
+                    x.map(|x| {
+                        (
+                            x.wi.to_array().map(f32::to_bits),
+                            x.weight.to_array().map(f32::to_bits),
+                            x.pdf.to_bits(),
+                            x.delta,
+                            x.lobe,
+                            x.eta.to_bits(),
+                        )
+                    })
+                };
+                assert_eq!(key(fast), key(general));
+            }
+        }
+        // Both outcomes occur (wo on either side of the tilted normals).
+        assert!(some > 5000 && some < 35000, "{some}");
+    }
 
     /// `eval_pdf` returns what `eval` and `pdf` return, bit for bit, for
     /// `diffuse` (its own code) and the others (which call the two), over
