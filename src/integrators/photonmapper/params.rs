@@ -1,0 +1,235 @@
+//! [`PhotonMapper`]'s parameters: the scene's parameter block (see the
+//! module's doc comment), which of them the scene gave, the shares and
+//! limits a `--time` budget sizes the others by, and the pilot that chooses
+//! `gather_rays` from the time left.
+
+use std::time::Instant;
+
+use super::{BuiltMap, PhotonMapper};
+use crate::integrators::{check_params, Context, Integrator, Stats};
+use crate::photon::estimate::Filter;
+use crate::photon::precomputed::DEFAULT_FRACTION;
+use crate::sampling::Sampler;
+use crate::scene::Properties;
+
+/// Which term of the rendering-equation split to render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Component {
+    All,
+    Direct,
+    Specular,
+    Caustics,
+    Indirect,
+    Photons,
+}
+
+impl Component {
+    pub fn parse(s: &str) -> Result<Component, String> {
+        Ok(match s {
+            "all" => Component::All,
+            "direct" => Component::Direct,
+            "specular" => Component::Specular,
+            "caustics" => Component::Caustics,
+            "indirect" => Component::Indirect,
+            "photons" => Component::Photons,
+            _ => {
+                return Err(format!(
+                    "integrator 'photonmapper': unknown component '{s}'; expected all, direct, specular, caustics, indirect or photons"
+                ))
+            }
+        })
+    }
+}
+
+/// Which budget-sized parameters the scene gave explicitly.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Given {
+    pub(super) global_photons: bool,
+    pub(super) caustic_photons: bool,
+    pub(super) global_lookup: bool,
+    pub(super) gather_rays: bool,
+}
+
+/// Share of the time left at the start of `preprocess` that tracing photons
+/// may take under a budget (the precomputed irradiance then costs about as
+/// much again: 5% + ~10%, the rest renders).
+pub(super) const PHOTON_SHARE: f64 = 0.05;
+/// Share of the time left at the start of `preprocess` that the
+/// precomputed irradiance may take under a budget: its cost is timed on a
+/// pilot of estimates and the fraction of photons precomputed is lowered
+/// (to at least [`MIN_AUTO_FRACTION`]) if the default would take longer.
+pub(super) const PRECOMPUTE_SHARE: f64 = 0.05;
+/// Least precomputed fraction a budget chooses.
+pub(super) const MIN_AUTO_FRACTION: f32 = 1.0 / 32.0;
+/// Largest k a budget chooses: past it the precomputation (N/4 searches of
+/// size k) costs more than the smoother estimate returns (measured:
+/// k = 189 at 2.9M photons took a third of a 448 s budget).
+pub(super) const MAX_AUTO_LOOKUP: f64 = 100.0;
+/// Most photons a budget asks for per map (80 MB of photons).
+pub(super) const MAX_AUTO_PHOTONS: usize = 4 << 20;
+/// Samples per pixel a budgeted per-pixel gather aims for.
+pub(super) const AUTO_SPP: f64 = 64.0;
+/// Most gather rays a budget chooses: at equal time (4 s, 32², four of the
+/// seed's scenes, BENCHMARKS.md) 16 rays at ~35-60 spp beat 64 rays at
+/// 8-20 spp by 1.2-3.4x in relMSE, since every camera sample also draws
+/// the direct light, the caustic lookup and the pixel footprint anew.
+pub(super) const MAX_AUTO_GATHER: f64 = 16.0;
+
+impl PhotonMapper {
+    pub fn from_props(p: &Properties) -> Result<PhotonMapper, String> {
+        check_params(
+            "photonmapper",
+            p,
+            &[
+                "global_photons",
+                "caustic_photons",
+                "global_lookup",
+                "caustic_lookup",
+                "max_radius",
+                "global_radius",
+                "caustic_radius",
+                "gather_rays",
+                "precomputed_fraction",
+                "corner_guard",
+                "filter",
+                "fast_estimate",
+                "max_depth",
+                "targeting",
+                "component",
+                "volume_photons",
+                "volume_lookup",
+                "volume_radius",
+                "volume_step",
+            ],
+        )?;
+        let count = |name: &str, d: i64, lo: i64, hi: i64| -> Result<i64, String> {
+            let v = p.integer(name, d)?;
+            if !(lo..=hi).contains(&v) {
+                return Err(format!(
+                    "integrator 'photonmapper': {name} must be in {lo}..={hi}, got {v}"
+                ));
+            }
+            Ok(v)
+        };
+        let radius = |name: &str| -> Result<Option<f32>, String> {
+            match p.get(name) {
+                None => Ok(None),
+                Some(_) => {
+                    let r = p.float(name, 0.0)? as f32;
+                    if !(r > 0.0 && r.is_finite()) {
+                        return Err(format!(
+                            "integrator 'photonmapper': {name} must be positive and finite, got {r}"
+                        ));
+                    }
+                    Ok(Some(r))
+                }
+            }
+        };
+        let max_radius = radius("max_radius")?;
+        let global_radius = radius("global_radius")?.or(max_radius);
+        let caustic_radius = radius("caustic_radius")?.or(max_radius.map(|r| r * 0.5));
+        let fraction = p.float("precomputed_fraction", DEFAULT_FRACTION as f64)? as f32;
+        if !(0.0..=1.0).contains(&fraction) {
+            return Err(format!(
+                "integrator 'photonmapper': precomputed_fraction must be in [0, 1], got {fraction}"
+            ));
+        }
+        let corner_guard = p.float("corner_guard", 0.0)? as f32;
+        if !(0.0..=1e3).contains(&corner_guard) {
+            return Err(format!(
+                "integrator 'photonmapper': corner_guard must be in [0, 1000] (global radii), got {corner_guard}"
+            ));
+        }
+        let filter = match p.get("filter") {
+            None => Filter::Box,
+            Some(crate::scene::Value::String(s)) => Filter::parse(s)?,
+            Some(v) => {
+                return Err(format!(
+                    "parameter 'filter' should be a string, found {v:?}"
+                ))
+            }
+        };
+        Ok(PhotonMapper {
+            global_photons: count("global_photons", 200_000, 0, 1 << 28)? as usize,
+            caustic_photons: count("caustic_photons", 50_000, 0, 1 << 28)? as usize,
+            global_lookup: count("global_lookup", 50, 1, 100_000)? as usize,
+            caustic_lookup: count("caustic_lookup", 50, 1, 100_000)? as usize,
+            global_radius,
+            caustic_radius,
+            gather_rays: count("gather_rays", 64, 1, 1 << 16)? as u32,
+            precomputed_fraction: fraction,
+            corner_guard,
+            filter,
+            fast_estimate: p.boolean("fast_estimate", false)?,
+            max_depth: count("max_depth", 16, 1, 1 << 16)? as u32,
+            targeting: p.boolean("targeting", true)?,
+            component: match p.get("component") {
+                None => Component::All,
+                Some(crate::scene::Value::String(s)) => Component::parse(s)?,
+                Some(v) => {
+                    return Err(format!(
+                        "parameter 'component' should be a string, found {v:?}"
+                    ))
+                }
+            },
+            volume_photons: count("volume_photons", 200_000, 0, 1 << 28)? as usize,
+            volume_lookup: count("volume_lookup", 50, 1, 100_000)? as usize,
+            volume_radius: radius("volume_radius")?,
+            volume_step: radius("volume_step")?,
+            volume: Default::default(),
+            global: BuiltMap::default(),
+            caustic: BuiltMap::default(),
+            plans: None,
+            radius: 0.0,
+            caustic_r: 0.0,
+            radius_source: Default::default(),
+            radiance: None,
+            fallbacks: Default::default(),
+            guarded_hits: Default::default(),
+            deadline: None,
+            given: Given {
+                global_photons: p.get("global_photons").is_some(),
+                caustic_photons: p.get("caustic_photons").is_some(),
+                global_lookup: p.get("global_lookup").is_some(),
+                gather_rays: p.get("gather_rays").is_some(),
+            },
+            pilot_gather: true,
+            choices: Vec::new(),
+            target_error: None,
+            floor: None,
+        })
+    }
+
+    /// Under a budget: time a pilot of 256 camera samples at random pixels
+    /// with the current `gather_rays`, and set `gather_rays` so that
+    /// [`AUTO_SPP`] samples per pixel fit in the time left (in [4,
+    /// [`MAX_AUTO_GATHER`]];
+    /// the cost of a sample is taken as proportional to its gather rays,
+    /// which overstates the camera ray's share and errs toward fewer rays).
+    pub(super) fn choose_gather_rays(&mut self, ctx: &Context, deadline: Instant) {
+        let film = &ctx.scene.film;
+        let npix = film.width as f64 * film.height as f64;
+        let n = 256u64;
+        let t = Instant::now();
+        let mut stats = Stats::default();
+        (0..n).for_each(|i| {
+            let mut s = Sampler::new(0x9170_7000, i, 0);
+            let u = s.next_2d();
+            let ray = ctx.scene.camera.generate_ray(u.x, u.y);
+            let _ = self.li(ctx, &ray, &mut s, &mut stats);
+        });
+        let per_sample = t.elapsed().as_secs_f64() / n as f64;
+        let threads = rayon::current_num_threads().max(1) as f64;
+        let left = deadline
+            .saturating_duration_since(Instant::now())
+            .as_secs_f64();
+        let affordable = left * threads / (AUTO_SPP * npix * per_sample.max(1e-9));
+        let g = (self.gather_rays as f64 * affordable).clamp(4.0, MAX_AUTO_GATHER) as u32;
+        self.choices.push(format!(
+            "gather_rays = {g}: a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left (at most {MAX_AUTO_GATHER}: more camera samples beat more gather rays at equal time)",
+            per_sample * 1e6,
+            self.gather_rays
+        ));
+        self.gather_rays = g;
+    }
+}
