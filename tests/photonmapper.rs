@@ -118,6 +118,11 @@ fn fast_estimate_is_consistent_on_the_cornell_box() {
 }
 
 fn render_pm(sc: &Scene, spp: u32) -> caustica::film::Image {
+    render_pm_report(sc, spp).0
+}
+
+/// [`render_pm`] with the integrator's report after rendering.
+fn render_pm_report(sc: &Scene, spp: u32) -> (caustica::film::Image, serde_json::Value) {
     let acc = common::build(sc, caustica::accel::Backend::default_available());
     let lights = Lights::new(sc);
     let ctx = Context {
@@ -139,7 +144,43 @@ fn render_pm(sc: &Scene, spp: u32) -> caustica::film::Image {
         },
         &cancel,
     );
-    r.film.image()
+    (r.film.image(), integ.report())
+}
+
+/// The report counts the final gather's rays and the share the corner
+/// guard continued, checked against the exact share in the furnace: from a
+/// point on the inside of a sphere of radius R, a cosine-distributed ray
+/// travels 2R cos(theta) to its hit, and P(2R cos(theta) < d) = (d / 2R)^2
+/// (the pdf of cos(theta) is 2 cos(theta)). With the global radius set to
+/// 0.1 (R = 1) and corner_guard 10, d = 1 and the share is 1/4. 32^2 pixels
+/// x 1 spp x 16 gather rays = 16384 rays, each on the diffuse sphere (no
+/// sample fails, none is delta), so the count is exact; the share's
+/// standard error is sqrt(0.25 x 0.75 / 16384) = 0.0034, the tolerance
+/// 0.015 is 4.4 of them. The guard's own continuation rays are not gathers
+/// (were they counted, the share would be 0.25 / 1.25 = 0.2); corner_guard
+/// 0 guards nothing, and a guard past the sphere's diameter guards all.
+#[test]
+fn report_counts_guarded_gathers() {
+    for (guard, want) in [(0.0, 0.0), (10.0, 0.25), (1000.0, 1.0)] {
+        let mut sc = load_scene(Path::new("scenes/furnace.xml"), &[]).unwrap();
+        sc.integrator.kind = "photonmapper".into();
+        let p = &mut sc.integrator.props.values;
+        p.clear();
+        p.insert("global_photons".into(), Value::Integer(10_000));
+        p.insert("gather_rays".into(), Value::Integer(16));
+        p.insert("global_radius".into(), Value::Float(0.1));
+        p.insert("corner_guard".into(), Value::Float(guard));
+        let (_, rep) = render_pm_report(&sc, 1);
+        let gathers = rep["gathers"].as_u64().unwrap();
+        let guarded = rep["corner_guarded_hits"].as_u64().unwrap();
+        let share = rep["corner_guarded_share"].as_f64().unwrap();
+        assert_eq!(gathers, 32 * 32 * 16, "{rep}");
+        assert_eq!(share, guarded as f64 / gathers as f64);
+        assert!(
+            (share - want).abs() <= 0.015,
+            "corner_guard {guard}: share {share}, expected {want}"
+        );
+    }
 }
 
 /// The white furnace (albedo 0.8, L = 5 everywhere) read from the global

@@ -148,6 +148,10 @@ pub struct PhotonMapper {
     fallbacks: std::sync::atomic::AtomicU64,
     /// Gather hits continued one bounce by the corner guard.
     guarded_hits: std::sync::atomic::AtomicU64,
+    /// Final-gather rays traced from camera hits and irradiance-cache
+    /// records (the corner guard's own continuation rays not counted): the
+    /// denominator of the report's guarded share.
+    gathers: std::sync::atomic::AtomicU64,
     /// The run's deadline (`--time`), and which parameters the scene set
     /// (the others are chosen from the budget and a pilot).
     deadline: Option<Instant>,

@@ -3,6 +3,8 @@
 //! non-specular surface seen through any chain of mirrors and glass, and
 //! the `component` views (slides 53, 97-100).
 
+use std::sync::atomic::Ordering::Relaxed;
+
 use glam::Vec3;
 
 use super::{Component, PhotonMapper};
@@ -86,6 +88,7 @@ impl PhotonMapper {
                     }
                     if self.global.map.is_some() {
                         let mut g = Vec3::ZERO;
+                        let mut traced = 0u64;
                         for _ in 0..self.gather_rays {
                             let Some(bs) =
                                 bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d())
@@ -96,8 +99,11 @@ impl PhotonMapper {
                                 continue;
                             }
                             let r = it.point.spawn_ray(bs.wi);
+                            traced += 1;
                             g += bs.weight * self.gather_lookup(ctx, r, sampler, stats, buf);
                         }
+                        // One atomic add per camera hit, not per ray.
+                        self.gathers.fetch_add(traced, Relaxed);
                         if want(Component::Indirect, via_specular) {
                             l += beta * g / self.gather_rays as f32;
                         }

@@ -33,7 +33,8 @@ impl PhotonMapper {
     /// Radiance from the global map seen along a gather ray: follows delta
     /// lobes (up to 4) to the first non-specular surface and reads the map
     /// there; emission and the environment are skipped (direct light and
-    /// caustics at the gather origin come from the other terms).
+    /// caustics at the gather origin come from the other terms). The
+    /// caller counts its rays in `gathers` (once per camera hit).
     pub(super) fn gather_lookup(
         &self,
         ctx: &Context,
@@ -42,11 +43,13 @@ impl PhotonMapper {
         stats: &mut Stats,
         buf: &mut Nearest,
     ) -> Vec3 {
-        self.gather_radiance(ctx, ray, s, stats, buf).0
+        self.gather_radiance_guarded(ctx, ray, s, stats, buf, self.corner_guard > 0.0)
+            .0
     }
 
     /// [`Self::gather_lookup`] with the distance to the ray's first hit
-    /// (infinite on a miss), for the irradiance cache's records.
+    /// (infinite on a miss), for the irradiance cache's records; each call
+    /// is counted in `gathers`.
     pub(crate) fn gather_radiance(
         &self,
         ctx: &Context,
@@ -55,6 +58,7 @@ impl PhotonMapper {
         stats: &mut Stats,
         buf: &mut Nearest,
     ) -> (Vec3, f32) {
+        self.gathers.fetch_add(1, Relaxed);
         self.gather_radiance_guarded(ctx, ray, s, stats, buf, self.corner_guard > 0.0)
     }
 

@@ -167,6 +167,8 @@ impl PhotonMapper {
                 "reason": plan.reason,
             })
         };
+        let guarded = self.guarded_hits.load(Relaxed);
+        let gathers = self.gathers.load(Relaxed);
         json!({
             "integrator": "photonmapper",
             "maps": {
@@ -198,7 +200,12 @@ impl PhotonMapper {
             })),
             "corner_guard": self.corner_guard,
             "budget_choices": self.choices,
-            "corner_guarded_hits": self.guarded_hits.load(Relaxed),
+            "corner_guarded_hits": guarded,
+            "gathers": gathers,
+            // Share of the final-gather rays whose first hit lay closer than
+            // corner_guard global radii and so continued one bounce (null
+            // before any gather; the media path's gathers do not take part).
+            "corner_guarded_share": (gathers > 0).then(|| guarded as f64 / gathers as f64),
             "global_lookup": self.global_lookup,
             "caustic_lookup": self.caustic_lookup,
             "gather_rays": self.gather_rays,

@@ -186,6 +186,7 @@ impl PhotonMapper {
             radiance: None,
             fallbacks: Default::default(),
             guarded_hits: Default::default(),
+            gathers: Default::default(),
             deadline: None,
             given: Given {
                 global_photons: p.get("global_photons").is_some(),
