@@ -7,9 +7,29 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use caustica::accel;
+use caustica::integrators;
 use caustica::memory::human;
 use caustica::scene::texture::Texture;
 use caustica::scene::{Emitter, Geometry, IntegratorSpec, Scene, Value};
+
+use crate::SceneArgs;
+
+/// `caustica info`.
+pub fn run(args: &SceneArgs) -> Result<(), String> {
+    let defines = super::parse_defines(&args.defines)?;
+    let (scene, textures) = caustica::scene::xml::load_scene_with_textures(&args.scene, &defines)
+        .map_err(|e| e.to_string())?;
+    accel::check_point("the camera", scene.camera.to_world.w_axis.truncate())
+        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    // The integrator is made as `render` would make it, so info refuses what
+    // render refuses.
+    integrators::create(&scene.integrator)?;
+    // And the sampler, for the same reason (seed and spp do not matter here).
+    caustica::sampling::setup_from_spec(&scene.sampler, 0, scene.sampler.sample_count)?;
+    print!("{}", summary(&args.scene, &scene, &textures));
+    Ok(())
+}
 
 /// Most emitters listed one per line; the rest are counted by kind.
 const MAX_LISTED: usize = 16;

@@ -1,14 +1,23 @@
 //! Checks of the command line done before any work: numeric flags with their
 //! rule (also for negative numbers, which clap would otherwise answer with
 //! its "use '-- -1'" tip), `-D`/`-P` assignments, output paths that must be
-//! writable before a render starts, and the memory a render will need.
+//! writable before a render starts, and the memory a render will need; the
+//! scene loading and worker threads every subcommand shares, and one module
+//! per subcommand.
 
+pub mod compare;
+pub mod converge;
+pub mod crosscheck;
 pub mod info;
+pub mod render;
 
 use std::path::{Path, PathBuf};
 
+use caustica::accel;
 use caustica::memory::Need;
-use caustica::scene::{IntegratorSpec, Scene, Value};
+use caustica::scene::{load_scene, IntegratorSpec, Scene, Value};
+
+use crate::SceneArgs;
 
 /// Most worker threads accepted (`--threads`): far beyond any useful count,
 /// and small enough that starting them is instant.
@@ -196,6 +205,33 @@ pub fn check_film_memory(
         &format!("the {w} x {h} film"),
         "lower the resolution (-D res=... or the film's width and height)",
     )
+}
+
+/// The `-D` assignments.
+pub fn parse_defines(d: &[String]) -> Result<Vec<(String, String)>, String> {
+    assignments("-D", d)
+}
+
+/// The scene of `args`, with its `-D` values, its camera checked.
+pub fn load(args: &SceneArgs) -> Result<Scene, String> {
+    let defines = parse_defines(&args.defines)?;
+    let scene = load_scene(&args.scene, &defines).map_err(|e| e.to_string())?;
+    accel::check_point("the camera", scene.camera.to_world.w_axis.truncate())
+        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    Ok(scene)
+}
+
+/// The worker threads of `--threads` (default: all cores).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, String> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err("--threads must be at least 1".into());
+        }
+        b = b.num_threads(n);
+    }
+    b.build()
+        .map_err(|e| format!("could not start the worker threads: {e}"))
 }
 
 #[cfg(test)]

@@ -1,0 +1,98 @@
+//! `caustica crosscheck`: the same rays fired at Embree and at the Rust BVH,
+//! disagreements counted.
+
+use std::time::Instant;
+
+use caustica::accel::{self, crosscheck, Backend};
+
+use crate::SceneArgs;
+
+/// `caustica crosscheck`.
+pub fn run(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Result<(), String> {
+    let scene = super::load(args)?;
+    let pool = super::thread_pool(args.threads)?;
+    pool.install(|| {
+        let geoms = scene.geometries();
+        let t = Instant::now();
+        let a = accel::build(Backend::Embree, &geoms)?;
+        let ta = t.elapsed();
+        let t = Instant::now();
+        let b = accel::build(Backend::Bvh, &geoms)?;
+        let tb = t.elapsed();
+        caustica::memory::Need::new()
+            .add(
+                "test rays",
+                rays as u64,
+                std::mem::size_of::<crosscheck::TestRay>() as u64,
+            )
+            .check(&format!("crosscheck --rays {rays}"), "lower --rays")?;
+        let test_rays = crosscheck::generate_rays(&scene, rays, seed);
+        let rep = crosscheck::crosscheck(a.as_ref(), b.as_ref(), &test_rays, &scene);
+        if json {
+            let v = serde_json::json!({
+                "rays": rep.rays,
+                "hit_mismatches": rep.hit_mismatches,
+                "id_mismatches": rep.id_mismatches,
+                "max_rel_distance_diff": rep.max_rel_distance_diff,
+                "ties": rep.ties,
+                "boundary": rep.boundary,
+                "self_hit_disagreements": rep.self_hit_disagreements,
+                "max_rel_normal_diff": rep.max_rel_normal_diff,
+                "self_hits_embree": rep.self_hits_a,
+                "self_hits_bvh": rep.self_hits_b,
+                "embree_mrays": rep.mrays_a,
+                "bvh_mrays": rep.mrays_b,
+                "batch_mismatches_embree": rep.batch_mismatches_a,
+                "batch_mismatches_bvh": rep.batch_mismatches_b,
+                "occluded_mismatches_embree": rep.occluded_mismatches_a,
+                "occluded_mismatches_bvh": rep.occluded_mismatches_b,
+                "embree_build_ms": ta.as_secs_f64() * 1e3,
+                "bvh_build_ms": tb.as_secs_f64() * 1e3,
+            });
+            println!("{v}");
+        } else {
+            println!("rays                     {}", rep.rays);
+            println!("hit/miss disagreements   {}", rep.hit_mismatches);
+            println!(
+                "id disagreements         {} (plus {} ties within {:e} relative)",
+                rep.id_mismatches,
+                rep.ties,
+                crosscheck::TIE_TOLERANCE
+            );
+            println!(
+                "boundary grazes          {} (hit or miss decided by rounding, see --help)",
+                rep.boundary
+            );
+            println!(
+                "max rel. distance diff   {:e} (across the surface: {:e})",
+                rep.max_rel_distance_diff, rep.max_rel_normal_diff
+            );
+            println!("self-hit disagreements   {}", rep.self_hit_disagreements);
+            println!(
+                "batch vs one-ray diffs   {} / {} (embree / bvh; occlusion vs hit: {} / {})",
+                rep.batch_mismatches_a,
+                rep.batch_mismatches_b,
+                rep.occluded_mismatches_a,
+                rep.occluded_mismatches_b
+            );
+            println!(
+                "self-hits embree / bvh   {} / {}",
+                rep.self_hits_a, rep.self_hits_b
+            );
+            println!(
+                "embree                   {:.2} Mrays/s (build {:.1} ms)",
+                rep.mrays_a,
+                ta.as_secs_f64() * 1e3
+            );
+            println!(
+                "bvh                      {:.2} Mrays/s (build {:.1} ms)",
+                rep.mrays_b,
+                tb.as_secs_f64() * 1e3
+            );
+            for e in &rep.examples {
+                println!("  {e}");
+            }
+        }
+        Ok(())
+    })
+}
