@@ -117,9 +117,14 @@ fn target_error_stops_near_the_samples_it_needs() {
 /// `--time T` bounds the whole run (load, photon passes, precomputation,
 /// cache fill, render, write: the report's `wall_seconds`, timed from the
 /// start of the command) for every integrator, on a scene that needs both
-/// photon maps. Tolerance 10% + 0.1 s: the pass or fill batch running at the
-/// deadline is dropped at the next tile or batch, and the machine is
-/// shared.
+/// photon maps. Tolerance 10% + 0.1 s x the run's stretch: the pass or fill
+/// batch running at the deadline is dropped at the next tile or batch, and
+/// the image is written after the deadline's reserve; that slack is CPU
+/// work, which a loaded machine stretches (`common::output_and_stretch`:
+/// 1 when idle, ~10 at a load of 20 on 2 cores, where a fixed 0.1 s failed).
+/// A run that ignored the deadline has no end (no --spp), and one that kept
+/// the slack's work unbounded would overrun by whole passes, so the bound
+/// still fails on what it is there for.
 #[test]
 fn time_budget_holds_for_every_integrator() {
     let d = tmpdir("time");
@@ -134,23 +139,23 @@ fn time_budget_holds_for_every_integrator() {
     ] {
         let out = d.join(format!("{integ}.exr"));
         let rep = d.join(format!("{integ}.json"));
-        let o = bin()
-            .args(["render", "scenes/cornell-both-maps.xml", "-D", "res=48"])
-            .args([
-                "--integrator",
-                integ,
-                "--time",
-                &t.to_string(),
-                "--threads",
-                "2",
-                "-q",
-            ])
-            .arg("-o")
-            .arg(&out)
-            .arg("--report")
-            .arg(&rep)
-            .output()
-            .unwrap();
+        let (o, stretch) = common::output_and_stretch(
+            bin()
+                .args(["render", "scenes/cornell-both-maps.xml", "-D", "res=48"])
+                .args([
+                    "--integrator",
+                    integ,
+                    "--time",
+                    &t.to_string(),
+                    "--threads",
+                    "2",
+                    "-q",
+                ])
+                .arg("-o")
+                .arg(&out)
+                .arg("--report")
+                .arg(&rep),
+        );
         assert!(
             o.status.success(),
             "{integ}: {}",
@@ -160,12 +165,12 @@ fn time_budget_holds_for_every_integrator() {
             serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
         let wall = v["wall_seconds"].as_f64().unwrap();
         eprintln!(
-            "{integ}: wall {wall:.3} s for a {t} s budget, {} spp",
+            "{integ}: wall {wall:.3} s for a {t} s budget, {} spp, stretch {stretch:.2}",
             v["spp"]
         );
         assert!(
-            wall <= t * 1.1 + 0.1,
-            "{integ}: {wall} s for a {t} s budget"
+            wall <= t * 1.1 + 0.1 * stretch,
+            "{integ}: {wall} s for a {t} s budget (stretch {stretch:.2})"
         );
         // Spent, not abandoned: at least half the budget went into the run.
         assert!(wall >= t * 0.5, "{integ}: only {wall} s of {t}");
@@ -173,7 +178,8 @@ fn time_budget_holds_for_every_integrator() {
 }
 
 /// The same in `converge`: each rung's `seconds_actual` (preprocess plus the
-/// completed passes) stays within the rung's budget (+10%, + 0.1 s).
+/// completed passes) stays within the rung's budget (+10%, + 0.1 s x the
+/// stretch the study's run measured, as above).
 #[test]
 fn converge_rungs_keep_their_budget() {
     let d = tmpdir("converge");
@@ -186,30 +192,34 @@ fn converge_rungs_keep_their_budget() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = d.join("conv");
-    let o = bin()
-        .args(["converge", "scenes/cornell-both-maps.xml", "-D", "res=32"])
-        .args(["--methods", "path,photonmapper,irrcache,sppm"])
-        .args([
-            "--budget",
-            "1.5",
-            "--steps",
-            "2",
-            "--seeds",
-            "1",
-            "--reference",
-        ])
-        .arg(&reference)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let (o, stretch) = common::output_and_stretch(
+        bin()
+            .args(["converge", "scenes/cornell-both-maps.xml", "-D", "res=32"])
+            .args(["--methods", "path,photonmapper,irrcache,sppm"])
+            .args([
+                "--budget",
+                "1.5",
+                "--steps",
+                "2",
+                "--seeds",
+                "1",
+                "--reference",
+            ])
+            .arg(&reference)
+            .arg("-o")
+            .arg(&out),
+    );
+    eprintln!("converge: stretch {stretch:.2}");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("converge.csv")).unwrap();
     let mut rows = 0;
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         let (budget, actual): (f64, f64) = (f[1].parse().unwrap(), f[2].parse().unwrap());
-        assert!(actual <= budget * 1.1 + 0.1, "{line}");
+        assert!(
+            actual <= budget * 1.1 + 0.1 * stretch,
+            "{line} (stretch {stretch:.2})"
+        );
         rows += 1;
     }
     assert_eq!(rows, 8, "{csv}");

@@ -128,13 +128,30 @@ fn writes_csv_markdown_and_plot_and_path_error_falls() {
     assert!(rows.iter().filter(|r| r[0] == "photonmapper").count() == 3);
     let budgets: Vec<f64> = path.iter().map(|r| num(r, 1)).collect();
     assert_eq!(budgets, [0.1, 0.2, 0.4]);
-    // path at 4x the time: relMSE near 1/4 (plus the reference's noise);
-    // asked for is a fall of at least 20%.
+    // What the budgets buy depends on the machine's load (a 0.1 s rung at
+    // a load of 20 on 2 cores gets a pass or two), so the error is judged
+    // against the samples each rung measured, not against its seconds.
+    // 4x the time never buys fewer samples (only a machine slowing 4x
+    // within a second would).
+    let spp: Vec<f64> = path.iter().map(|r| num(r, 4)).collect();
+    assert!(spp[2] >= spp[0], "fewer samples with more time: {spp:?}");
+    // Path tracing's noise falls as 1/spp: variance x spp is the same at
+    // every rung, measured 0.19-0.25 (1 to 80 spp, loads 0-13); allowed
+    // a spread of 1.6x. Rungs that shared or dropped samples, or a variance
+    // column not the seeds' spread, break the law.
+    let vn: Vec<f64> = path.iter().map(|r| num(r, 9) * num(r, 4)).collect();
+    let (lo, hi) = vn
+        .iter()
+        .fold((f64::MAX, 0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    assert!(hi < 1.6 * lo, "variance x spp by rung: {vn:?}\n{csv}");
+    // And the error falls: with at least twice the samples (4x on a quiet
+    // machine, where relMSE is near 1/4 plus the reference's noise) by at
+    // least 20%; with fewer (a loaded machine) it does not rise.
     let (first, last) = (num(path[0], 6), num(path[2], 6));
-    assert!(last < 0.8 * first, "path relMSE {first} -> {last}\n{csv}");
+    let fall = if spp[2] >= 2.0 * spp[0] { 0.8 } else { 1.05 };
     assert!(
-        num(path[2], 4) > num(path[0], 4),
-        "more samples with more time"
+        last < fall * first,
+        "path relMSE {first} -> {last} at {spp:?} spp\n{csv}"
     );
     // Markdown and plot.
     let md = std::fs::read_to_string(out.join("converge.md")).unwrap();

@@ -299,3 +299,70 @@ pub fn assert_tiles_match(name: &str, a: &Image, b: &Image, reference: &Image) -
     }
     worst
 }
+
+/// Runs `cmd` to its end (as `Command::output` does) and measures how much
+/// the machine's load stretched the run: the sum over the child's threads of
+/// (time on a CPU + time runnable but waiting for one) / time on a CPU, from
+/// Linux's `/proc/PID/task/TID/schedstat`, sampled every 10 ms. 1 on an idle
+/// machine, about the number of runnable threads per core under load (10 at
+/// a load of 20 on 2 cores). Where Linux does not tell it, 1.
+///
+/// A wall-clock bound's fixed slack (the tile or batch running at a
+/// deadline, the write, the timer's granularity) is CPU work, so it takes
+/// `stretch` times longer on a loaded machine: a test scales that slack by
+/// the stretch its own run measured instead of assuming a quiet machine.
+pub fn output_and_stretch(cmd: &mut std::process::Command) -> (std::process::Output, f64) {
+    use std::collections::HashMap;
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the command starts");
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            v
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().unwrap()));
+    let err = drain(Box::new(child.stderr.take().unwrap()));
+    let tasks = format!("/proc/{}/task", child.id());
+    // Per thread the last (cpu, wait) seen: a thread that ends keeps its
+    // last sample.
+    let mut seen: HashMap<String, (u64, u64)> = HashMap::new();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait for the command") {
+            break s;
+        }
+        if let Ok(dir) = std::fs::read_dir(&tasks) {
+            for e in dir.flatten() {
+                let f = e.path().join("schedstat");
+                let Ok(text) = std::fs::read_to_string(&f) else {
+                    continue;
+                };
+                let mut it = text.split_whitespace().map(|x| x.parse::<u64>().ok());
+                if let (Some(Some(cpu)), Some(Some(wait))) = (it.next(), it.next()) {
+                    seen.insert(e.file_name().to_string_lossy().into_owned(), (cpu, wait));
+                }
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    let (cpu, wait) = seen
+        .values()
+        .fold((0u64, 0u64), |(c, w), &(a, b)| (c + a, w + b));
+    let stretch = if cpu > 0 {
+        (cpu + wait) as f64 / cpu as f64
+    } else {
+        1.0
+    };
+    let output = std::process::Output {
+        status,
+        stdout: out.join().unwrap(),
+        stderr: err.join().unwrap(),
+    };
+    (output, stretch)
+}
