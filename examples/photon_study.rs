@@ -10,18 +10,20 @@
 //! `perf stat` / `perf record`; `ACCEL=bvh` picks the Rust BVH. Rates are
 //! given per wall-clock second and per CPU second (`/proc/self/stat`, all
 //! threads summed), the steadier figure on a loaded machine. The map build
-//! that follows a pass (packing and kd-tree balance) is timed apart
-//! (`NO_BUILD=1` skips it, for `perf stat` of the passes alone).
+//! that follows a pass (packing and kd-tree balance,
+//! `PhotonMap::build_from_raw`) is timed apart, wall and CPU (`NO_BUILD=1`
+//! skips it, for `perf stat` of the passes alone), and the photons per
+//! second of the map *made* (trace + build) are given beside those of the
+//! trace. Each speed-up is the median of the per-repetition ratios (1 and
+//! 2 threads back to back) with their range: the run-to-run noise.
 
 use std::time::Instant;
 
 use caustica::accel::{self, Backend};
 use caustica::integrators::Context;
 use caustica::photon::kdtree::PhotonMap;
-use caustica::photon::photon::Photon;
 use caustica::photon::trace::{trace_photons, MapKind, PassOptions};
 use caustica::scene::light::Lights;
-use rayon::prelude::*;
 
 struct Case {
     label: &'static str,
@@ -67,15 +69,17 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
-/// One pass: wall seconds, emitted, stored, CPU seconds, and the wall
-/// seconds of the photon map build after it (packing into 20-byte photons
-/// and the kd-tree balance, [`PhotonMap::build`]), measured separately.
+/// One pass: wall seconds, emitted, stored, CPU seconds, and the wall and
+/// CPU seconds of the photon map build after it (packing into 20-byte
+/// photons and the kd-tree balance, [`PhotonMap::build_from_raw`]),
+/// measured separately. A photon map is *made* in `wall + build`.
 struct Run {
     wall: f64,
     emitted: u64,
     stored: usize,
     cpu: f64,
     build: f64,
+    build_cpu: f64,
 }
 
 fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
@@ -102,18 +106,14 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
             stored: pass.photons.len(),
             cpu,
             build: 0.0,
+            build_cpu: 0.0,
         };
     }
+    let c = cpu_seconds();
     let t = Instant::now();
-    let map = pool.install(|| {
-        let photons: Vec<Photon> = pass
-            .photons
-            .par_iter()
-            .map(|p| Photon::new(p.position, p.power, p.direction))
-            .collect();
-        PhotonMap::build(photons)
-    });
+    let map = pool.install(|| PhotonMap::build_from_raw(&pass.photons));
     let build = t.elapsed().as_secs_f64();
+    let build_cpu = cpu_seconds() - c;
     assert_eq!(map.len(), pass.photons.len());
     Run {
         wall,
@@ -121,7 +121,15 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
         stored: pass.photons.len(),
         cpu,
         build,
+        build_cpu,
     }
+}
+
+/// `median (min-max)` of the per-repetition ratios.
+fn spread(v: &[f64]) -> String {
+    let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    format!("{:.2} ({lo:.2}-{hi:.2})", median(v.to_vec()))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -141,8 +149,8 @@ fn main() {
     let only = std::env::var("ONLY").ok();
     println!("photons emitted per second (M/s), median of {reps}, {backend:?}");
     println!();
-    println!("| pass | stored / emitted | 1 thread | 2 threads | speed-up | per CPU-s, 1 thread | per CPU-s, 2 threads | CPU efficiency | map build ms, 1 / 2 threads |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| pass | stored / emitted | trace, 1 thread | 2 threads | trace speed-up | made (trace + build), 1 thread | 2 threads | made speed-up | trace per CPU-s, 1 / 2 threads | trace CPU efficiency | build ms, 1 / 2 threads | build CPU ms, 1 / 2 threads |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for case in &CASES {
         if let Some(o) = &only {
             if !o.starts_with(case.label) {
@@ -181,35 +189,48 @@ fn main() {
             continue;
         }
         let mut rate = [Vec::new(), Vec::new()];
+        let mut made = [Vec::new(), Vec::new()];
         let mut cpu = [Vec::new(), Vec::new()];
         let mut build = [Vec::new(), Vec::new()];
+        let mut build_cpu = [Vec::new(), Vec::new()];
         let mut counts = (0, 0);
         for _ in 0..reps {
             for (k, threads) in [1, 2].into_iter().enumerate() {
                 let r = run(&ctx, case.kind, case.target, threads);
                 rate[k].push(r.emitted as f64 / r.wall / 1e6);
+                made[k].push(r.emitted as f64 / (r.wall + r.build) / 1e6);
                 cpu[k].push(r.emitted as f64 / r.cpu / 1e6);
                 build[k].push(r.build * 1e3);
+                build_cpu[k].push(r.build_cpu * 1e3);
                 counts = (r.stored, r.emitted);
             }
         }
-        let (r1, r2) = (median(rate[0].clone()), median(rate[1].clone()));
-        // The per-repetition ratios, whose median is less sensitive to load
-        // drifting between repetitions than the ratio of medians.
-        let ratios: Vec<f64> = rate[1].iter().zip(&rate[0]).map(|(b, a)| b / a).collect();
+        // The per-repetition ratios (both thread counts back to back), whose
+        // median is less sensitive to load drifting between repetitions
+        // than the ratio of medians; their range is the run-to-run noise.
+        let ratios = |v: &[Vec<f64>; 2]| -> Vec<f64> {
+            v[1].iter().zip(&v[0]).map(|(b, a)| b / a).collect()
+        };
+        let m = |v: &Vec<f64>| median(v.clone());
         // Per CPU second: 2-thread CPU efficiency (1.0 = no time lost to
         // serial sections or idle spinning; speed-up = 2 x this on free cores).
-        let (c1, c2) = (median(cpu[0].clone()), median(cpu[1].clone()));
+        let (c1, c2) = (m(&cpu[0]), m(&cpu[1]));
         println!(
-            "| {} | {} / {} | {r1:.3} | {r2:.3} | {:.2} (ratio of medians {:.2}) | {c1:.3} | {c2:.3} | {:.2} | {:.1} / {:.1} |",
+            "| {} | {} / {} | {:.3} | {:.3} | {} | {:.3} | {:.3} | {} | {c1:.3} / {c2:.3} | {:.2} | {:.1} / {:.1} | {:.0} / {:.0} |",
             case.label,
             counts.0,
             counts.1,
-            median(ratios),
-            r2 / r1,
+            m(&rate[0]),
+            m(&rate[1]),
+            spread(&ratios(&rate)),
+            m(&made[0]),
+            m(&made[1]),
+            spread(&ratios(&made)),
             c2 / c1,
-            median(build[0].clone()),
-            median(build[1].clone())
+            m(&build[0]),
+            m(&build[1]),
+            m(&build_cpu[0]),
+            m(&build_cpu[1]),
         );
     }
 }

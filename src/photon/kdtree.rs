@@ -173,6 +173,18 @@ fn bounds_of(s: &[Photon]) -> Aabb {
     b
 }
 
+/// Split axis of a node whose photons have extent `e`: the largest, ties to
+/// the lower axis.
+fn widest_axis(e: Vec3) -> usize {
+    if e.x >= e.y && e.x >= e.z {
+        0
+    } else if e.y >= e.z {
+        1
+    } else {
+        2
+    }
+}
+
 /// Balances `s` in place into the in-order layout of a left-balanced kd-tree
 /// and writes the split axes into the flags.
 fn balance(s: &mut [Photon]) {
@@ -184,14 +196,7 @@ fn balance(s: &mut [Photon]) {
         s[0].set_axis_bits(FLAG_LEAF);
         return;
     }
-    let e = bounds_of(s).extent();
-    let axis = if e.x >= e.y && e.x >= e.z {
-        0
-    } else if e.y >= e.z {
-        1
-    } else {
-        2
-    };
+    let axis = widest_axis(bounds_of(s).extent());
     let m = left_size(n);
     s.select_nth_unstable_by(m, |a, b| a.position[axis].total_cmp(&b.position[axis]));
     s[m].set_axis_bits(axis as u16);
@@ -203,6 +208,179 @@ fn balance(s: &mut [Photon]) {
         balance(left);
         balance(right);
     }
+}
+
+/// Subtrees of more photons than this are split at their median by
+/// [`par_split`] (parallel, out of place) instead of one serial
+/// `select_nth_unstable`: the top levels of the tree, which [`balance`]
+/// would run on one thread while the others wait.
+pub const PAR_SPLIT: usize = 1 << 16;
+
+/// Photons per task of [`par_split`]'s passes: fixed, so the split does not
+/// depend on the number of threads.
+const SPLIT_CHUNK: usize = 1 << 13;
+
+/// A `u32` whose unsigned order is `f32::total_cmp`'s order.
+#[inline]
+fn order_key(x: f32) -> u32 {
+    let b = x.to_bits();
+    if b & 0x8000_0000 != 0 {
+        !b
+    } else {
+        b | 0x8000_0000
+    }
+}
+
+/// The key of rank `m` (0-based, ascending) of `keys`, by three parallel
+/// radix-histogram passes (12, 12 and 8 bits, each counting only the keys
+/// that share the digits found so far).
+fn par_select_key(keys: &[u32], m: usize) -> u32 {
+    let mut prefix = 0u32;
+    let mut known = 0u32; // high bits of the answer known so far
+    let mut rank = m;
+    for bits in [12u32, 12, 8] {
+        let shift = 32 - known - bits;
+        let bins = 1usize << bits;
+        let mask = (bins - 1) as u32;
+        let count = |c: &[u32]| {
+            let mut h = vec![0u32; bins];
+            for &k in c {
+                // `checked_shr` is `None` for a shift by 32 (nothing known).
+                if k.checked_shr(32 - known).unwrap_or(0) == prefix {
+                    h[((k >> shift) & mask) as usize] += 1;
+                }
+            }
+            h
+        };
+        let hist = keys.par_chunks(SPLIT_CHUNK).map(count).reduce(
+            || vec![0u32; bins],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    *x += y;
+                }
+                a
+            },
+        );
+        let mut bin = bins - 1;
+        for (i, &c) in hist.iter().enumerate() {
+            if rank < c as usize {
+                bin = i;
+                break;
+            }
+            rank -= c as usize;
+        }
+        prefix = (prefix << bits) | bin as u32;
+        known += bits;
+    }
+    prefix
+}
+
+/// Splits `src` into `dst` at its median along `axis`: `dst[..m]` gets the
+/// photons whose coordinate is below the one of rank `m`, `dst[m]` the
+/// photon of rank `m`, `dst[m + 1..]` the rest, each part in the photons'
+/// order in `src`; of photons tied with the median's coordinate, the first
+/// ones (in `src` order) fill the left part, the next is the median. The
+/// sets are those of a `select_nth_unstable` at `m` whenever the median's
+/// coordinate is not tied (which photons of a tie go left differs).
+fn par_split(src: &[Photon], dst: &mut [Photon], axis: usize, m: usize) {
+    let keys: Vec<u32> = src
+        .par_iter()
+        .map(|p| order_key(p.position[axis]))
+        .collect();
+    let v = par_select_key(&keys, m);
+    // Per chunk: photons below v and tied with it.
+    let counts: Vec<(usize, usize)> = keys
+        .par_chunks(SPLIT_CHUNK)
+        .map(|c| {
+            c.iter().fold((0, 0), |(lt, eq), &k| {
+                (lt + (k < v) as usize, eq + (k == v) as usize)
+            })
+        })
+        .collect();
+    let below: usize = counts.iter().map(|c| c.0).sum();
+    // Ties that go left, before the median.
+    let ties_left = m - below;
+    // Each chunk's slices of the left and right parts, in chunk order.
+    let (mut left, rest) = dst.split_at_mut(m);
+    let (median, mut right) = rest.split_at_mut(1);
+    let mut median = Some(&mut median[0]);
+    let mut jobs = Vec::with_capacity(counts.len());
+    let mut ties_seen = 0usize;
+    for (c, &(lt, eq)) in counts.iter().enumerate() {
+        // Of this chunk's ties: how many go left, whether one is the median.
+        let tl = ties_left.saturating_sub(ties_seen).min(eq);
+        let has_median = ties_seen + tl == ties_left && tl < eq && median.is_some();
+        let n_left = lt + tl;
+        let n_right = src[c * SPLIT_CHUNK..].len().min(SPLIT_CHUNK) - n_left - has_median as usize;
+        let (l, lr) = std::mem::take(&mut left).split_at_mut(n_left);
+        let (r, rr) = std::mem::take(&mut right).split_at_mut(n_right);
+        left = lr;
+        right = rr;
+        let med = if has_median { median.take() } else { None };
+        jobs.push((c, tl, l, med, r));
+        ties_seen += eq;
+    }
+    jobs.into_par_iter().for_each(|(c, tl, l, mut med, r)| {
+        let lo = c * SPLIT_CHUNK;
+        let hi = (lo + SPLIT_CHUNK).min(src.len());
+        let (mut il, mut ir, mut ties) = (0, 0, 0);
+        for (p, &k) in src[lo..hi].iter().zip(&keys[lo..hi]) {
+            if k < v || (k == v && ties < tl) {
+                ties += (k == v) as usize;
+                l[il] = *p;
+                il += 1;
+            } else if k == v && med.is_some() {
+                ties += 1;
+                if let Some(slot) = med.take() {
+                    *slot = *p;
+                }
+            } else {
+                r[ir] = *p;
+                ir += 1;
+            }
+        }
+    });
+}
+
+/// Balances the photons held in `home` (`in_home`) or in `spare` into the
+/// in-order layout of a left-balanced kd-tree in `home` (same length), with
+/// [`par_split`] above `par_split_above` photons and [`balance`] below.
+/// The parts ping-pong between the two buffers; a part small enough for
+/// [`balance`] is copied home first if it is in `spare`.
+fn balance_par(home: &mut [Photon], spare: &mut [Photon], in_home: bool, par_split_above: usize) {
+    let n = home.len();
+    if n <= par_split_above.max(1) {
+        if !in_home {
+            home.copy_from_slice(spare);
+        }
+        balance(home);
+        return;
+    }
+    let m = left_size(n);
+    let now_home = {
+        let (src, dst) = if in_home {
+            (&*home, &mut *spare)
+        } else {
+            (&*spare, &mut *home)
+        };
+        let b = src
+            .par_chunks(SPLIT_CHUNK)
+            .map(bounds_of)
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+        let axis = widest_axis(b.extent());
+        par_split(src, dst, axis, m);
+        dst[m].set_axis_bits(axis as u16);
+        !in_home
+    };
+    if !now_home {
+        home[m] = spare[m];
+    }
+    let (hl, hr) = home.split_at_mut(m);
+    let (sl, sr) = spare.split_at_mut(m);
+    rayon::join(
+        || balance_par(hl, sl, now_home, par_split_above),
+        || balance_par(&mut hr[1..], &mut sr[1..], now_home, par_split_above),
+    );
 }
 
 impl Default for PhotonMap {
@@ -230,8 +408,28 @@ impl PhotonMap {
     /// heap order (in parallel, deterministically), and builds the bucketed
     /// query structure. Bits 0-1 of each photon's flags are overwritten with
     /// its split axis; the other bits are kept.
-    pub fn build(mut photons: Vec<Photon>) -> PhotonMap {
-        photons.retain(|p| p.position().is_finite());
+    pub fn build(photons: Vec<Photon>) -> PhotonMap {
+        PhotonMap::build_splitting_above(photons, PAR_SPLIT)
+    }
+
+    /// Packs a photon pass's stored photons into 20-byte [`Photon`]s and
+    /// builds their map, all in parallel: the map of
+    /// `PhotonMap::build(raw.iter().map(|p| Photon::new(..)).collect())`.
+    pub fn build_from_raw(raw: &[super::trace::RawPhoton]) -> PhotonMap {
+        let photons: Vec<Photon> = raw
+            .par_iter()
+            .map(|p| Photon::new(p.position, p.power, p.direction))
+            .collect();
+        PhotonMap::build(photons)
+    }
+
+    /// [`PhotonMap::build`] with the parallel median split
+    /// ([`par_split`]) above `par_split_above` photons (the tests use small
+    /// values to put small maps through it).
+    fn build_splitting_above(mut photons: Vec<Photon>, par_split_above: usize) -> PhotonMap {
+        if !photons.par_iter().all(|p| p.position().is_finite()) {
+            photons.retain(|p| p.position().is_finite());
+        }
         photons.truncate(u32::MAX as usize - 1);
         let n = photons.len();
         let bounds = photons
@@ -239,14 +437,18 @@ impl PhotonMap {
             .map(bounds_of)
             .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
 
-        balance(&mut photons);
+        if n > par_split_above {
+            let mut spare: Vec<Photon> = photons.par_iter().copied().collect();
+            balance_par(&mut photons, &mut spare, true, par_split_above);
+        } else {
+            balance(&mut photons);
+        }
         let inorder = photons;
         let heap: Vec<Photon> = (0..n)
             .into_par_iter()
             .map(|i| inorder[inorder_index(i, n)])
             .collect();
-        drop(inorder);
-        PhotonMap::from_heap(heap, bounds)
+        PhotonMap::from_heap_and_inorder(heap, inorder, bounds)
     }
 
     /// The map of photons already in heap order (as [`PhotonMap::build`]
@@ -259,6 +461,14 @@ impl PhotonMap {
             .into_par_iter()
             .map(|j| heap[heap_index(j, n)])
             .collect();
+        PhotonMap::from_heap_and_inorder(heap, inorder, bounds)
+    }
+
+    /// [`PhotonMap::from_heap`] given also the same photons in in-order
+    /// (`inorder[j] == heap[heap_index(j, n)]`).
+    fn from_heap_and_inorder(heap: Vec<Photon>, inorder: Vec<Photon>, bounds: Aabb) -> PhotonMap {
+        let n = heap.len();
+        debug_assert_eq!(inorder.len(), n);
         // Cut depth: buckets of at most BUCKET_LEVELS levels. With
         // BUCKET_LEVELS >= 2 the level of the cut is full (it is above the
         // last level), so every bucket is non-empty.

@@ -30,8 +30,8 @@ use crate::integrators::Context;
 use crate::sampling::Sampler;
 use crate::scene::bsdf::{self, Lobe};
 use crate::scene::light::EmissionSample;
-use crate::scene::shape::surface_interaction;
-use crate::scene::{Emitter, Geometry, Scene, Spectrum};
+use crate::scene::shape::{surface_interaction, surface_interaction_untangented};
+use crate::scene::{Bsdf, Emitter, Geometry, Scene, Spectrum};
 
 /// Which map a pass fills.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -251,6 +251,26 @@ fn retarget(
     })
 }
 
+/// Whether sampling `b` may read an interaction's tangents (`dp_du`,
+/// `dp_dv`): anisotropic lobes and normal or bump maps do. Conservative:
+/// only the BSDFs known not to read them say `false`, so a photon hitting
+/// them takes [`surface_interaction_untangented`].
+pub(crate) fn uses_tangents(b: &Bsdf) -> bool {
+    match b {
+        Bsdf::Diffuse(_)
+        | Bsdf::Conductor(_)
+        | Bsdf::Dielectric(_)
+        | Bsdf::ThinDielectric(_)
+        | Bsdf::Plastic(_)
+        | Bsdf::Null(_) => false,
+        Bsdf::TwoSided(t) => {
+            uses_tangents(&t.front) || t.back.as_deref().is_some_and(uses_tangents)
+        }
+        Bsdf::Mask(m) => uses_tangents(&m.nested),
+        _ => true,
+    }
+}
+
 /// Where a traced photon's stores go: a `Vec` for the photon maps, or a
 /// callback that deposits them at once (progressive photon mapping keeps
 /// no map).
@@ -269,6 +289,19 @@ impl PhotonSink for Vec<RawPhoton> {
 /// targets (empty for a global pass). `false` if the emission sample was
 /// dropped at the source (counted as guarded).
 pub fn trace_one<S: PhotonSink>(
+    ctx: &Context,
+    opts: &PassOptions,
+    spheres: &[(Vec3, f32)],
+    i: u64,
+    out: &mut S,
+) -> bool {
+    trace_one_with::<S, true>(ctx, opts, spheres, i, out)
+}
+
+/// [`trace_one`]; `LEAN` takes [`surface_interaction_untangented`] at hits
+/// whose BSDF does not read the tangents (`false` only for the test that
+/// shows it changes no photon).
+fn trace_one_with<S: PhotonSink, const LEAN: bool>(
     ctx: &Context,
     opts: &PassOptions,
     spheres: &[(Vec3, f32)],
@@ -315,8 +348,12 @@ pub fn trace_one<S: PhotonSink>(
         };
         let si = hit.geom_id as usize;
         let shape = &scene.shapes[si];
-        let it = surface_interaction(shape, si, &ray, &hit);
         let b = &scene.bsdfs[shape.bsdf];
+        let it = if LEAN && !uses_tangents(b) {
+            surface_interaction_untangented(shape, si, &ray, &hit)
+        } else {
+            surface_interaction(shape, si, &ray, &hit)
+        };
         let d = ray.d.normalize_or_zero();
         if bsdf::has_smooth(b) {
             let store = match opts.kind {
@@ -554,4 +591,73 @@ pub fn power_by_bounce(photons: &[RawPhoton]) -> Vec<[f64; 3]> {
         }
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::{self, Backend};
+    use crate::scene::light::Lights;
+
+    /// The untangented interaction changes no photon: the first 3 x 4096
+    /// photons of a global and a caustic pass on the two photon scenes store
+    /// the same positions, powers, directions, bounces and normals, bit for
+    /// bit, with and without it (what the photons read of an interaction is
+    /// the same; the tangents only feed BSDFs that `uses_tangents` keeps on
+    /// the full path).
+    #[test]
+    fn untangented_hits_store_the_same_photons() {
+        for (file, kind) in [
+            ("scenes/cornell-box.xml", MapKind::Global),
+            ("scenes/glass-sphere-caustic.xml", MapKind::Global),
+            ("scenes/glass-sphere-caustic.xml", MapKind::Caustic),
+        ] {
+            let scene = crate::scene::load_scene(std::path::Path::new(file), &[]).unwrap();
+            let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+            let lights = Lights::new(&scene);
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let opts = PassOptions {
+                kind,
+                target: 1,
+                seed: 3,
+                targeting: true,
+                max_depth: 64,
+            };
+            let spheres = if kind == MapKind::Caustic {
+                bounding_spheres(&scene, &specular_shapes(&scene))
+            } else {
+                Vec::new()
+            };
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            for i in 0..3 * 4096 {
+                let ka = trace_one_with::<_, true>(&ctx, &opts, &spheres, i, &mut a);
+                let kb = trace_one_with::<_, false>(&ctx, &opts, &spheres, i, &mut b);
+                assert_eq!(ka, kb);
+            }
+            assert!(a.len() > 1000, "{file}: {} photons", a.len());
+            let bits = |v: &[RawPhoton]| -> Vec<[u32; 13]> {
+                v.iter()
+                    .map(|p| {
+                        let f = [
+                            p.position.to_array(),
+                            p.power.to_array(),
+                            p.direction.to_array(),
+                            p.normal.to_array(),
+                        ]
+                        .concat();
+                        let mut w = [p.bounce; 13];
+                        for (x, y) in w.iter_mut().zip(f) {
+                            *x = y.to_bits();
+                        }
+                        w
+                    })
+                    .collect()
+            };
+            assert!(bits(&a) == bits(&b), "{file} {kind:?}");
+        }
+    }
 }

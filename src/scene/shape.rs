@@ -121,6 +121,36 @@ pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &H
     }
 }
 
+/// [`surface_interaction`] without the tangents, for callers whose BSDF
+/// never reads `dp_du` / `dp_dv` (photon tracing through isotropic,
+/// unperturbed BSDFs): they are set to the shading frame's `s` and `t`
+/// (unit vectors, not the parametrisation's derivatives), which saves the
+/// second triangle fetch and the uv solve of [`tangents`] per hit. Every
+/// other field is the one [`surface_interaction`] gives, bit for bit.
+pub fn surface_interaction_untangented(
+    shape: &Shape,
+    shape_index: usize,
+    ray: &Ray,
+    hit: &Hit,
+) -> Interaction {
+    let wo = (-ray.d).normalize_or_zero();
+    let (p, p_error, mut ng, mut ns, uv) = local_geometry(&shape.geometry, ray, hit);
+    if shape.flip_normals {
+        ng = -ng;
+        ns = -ns;
+    }
+    let shading = Frame::from_normal(ns);
+    Interaction {
+        point: SurfacePoint { p, p_error, n: ng },
+        shading,
+        uv,
+        dp_du: shading.s,
+        dp_dv: shading.t,
+        wo,
+        shape: shape_index,
+    }
+}
+
 /// `dp/du` and `dp/dv` at `hit` (at `p`, in the geometry's space), by
 /// Mitsuba 3's conventions: `src/render/mesh.cpp` (from the uvs, else the
 /// barycentric parametrisation, `coordinate_system(n)` where the uv

@@ -195,7 +195,10 @@ fn query_points(map: &PhotonMap, n: usize, seed: u64) -> Vec<Vec3> {
 }
 
 fn check_distribution(photons: Vec<Photon>, queries: usize) {
-    let map = PhotonMap::build(photons);
+    check_map(PhotonMap::build(photons), queries);
+}
+
+fn check_map(map: PhotonMap, queries: usize) {
     let b = map.bounds();
     let diag2 = if b.is_empty() {
         1.0
@@ -420,8 +423,16 @@ fn tree_structure() {
         (5000, uniform(5000, 5)),
         (3000, lattice(15)[..3000].to_vec()),
     ] {
+        check_structure(n, photons, usize::MAX);
+    }
+}
+
+/// The checks of [`tree_structure`] on the map of `photons` built with the
+/// parallel median split above `split` photons.
+fn check_structure(n: usize, photons: Vec<Photon>, split: usize) {
+    {
         let mut before: Vec<[u8; 20]> = photons.iter().map(|p| p.to_bytes()).collect();
-        let map = PhotonMap::build(photons);
+        let map = PhotonMap::build_splitting_above(photons, split);
         assert_eq!(map.len(), n);
         let h = map.photons();
         for i in 0..n {
@@ -524,4 +535,96 @@ fn nearest_buffer_is_reused() {
         assert_eq!(out.len(), 100);
     }
     assert_eq!(out.buf.capacity(), cap);
+}
+
+/// Photons with no two coordinates equal on any axis (integers, exact in
+/// f32), in a scrambled order: no median is ever tied.
+fn distinct(n: usize) -> Vec<Photon> {
+    assert!(n < 1 << 24 && n % 7 != 0 && n % 11 != 0 && n % 13 != 0);
+    (0..n)
+        .map(|i| {
+            let c = |a: usize| ((i * a + 3) % n) as f32;
+            photon_at(Vec3::new(c(7), c(11), c(13)) * 1e-3)
+        })
+        .collect()
+}
+
+/// Without ties at a median, the parallel split builds the serial balance's
+/// tree photon for photon (the same set on each side of every median); the
+/// threshold is lowered so that small maps go through many levels of it.
+#[test]
+fn parallel_split_builds_the_serial_tree_without_ties() {
+    for (n, split) in [(3001usize, 40usize), (60_001, 700), (150_001, PAR_SPLIT)] {
+        let p = distinct(n);
+        let a = PhotonMap::build_splitting_above(p.clone(), usize::MAX);
+        let b = PhotonMap::build_splitting_above(p, split);
+        let bytes =
+            |m: &PhotonMap| -> Vec<[u8; 20]> { m.photons().iter().map(|p| p.to_bytes()).collect() };
+        assert!(bytes(&a) == bytes(&b), "n={n} split={split}");
+        assert_eq!(a.buckets, b.buckets);
+        assert_eq!(a.bucket_start, b.bucket_start);
+    }
+}
+
+/// With ties (lattice, quantised collinear, planar, coincident photons) the
+/// parallel split puts tied photons on either side of a median by their
+/// order, so the tree may differ from the serial one: it must still be a
+/// left-balanced kd-tree of the same photons answering every query as the
+/// brute-force scan does, and the same for any thread count.
+#[test]
+fn parallel_split_with_ties_is_a_valid_tree() {
+    for split in [1usize, 33, 500] {
+        check_structure(3000, lattice(15)[..3000].to_vec(), split);
+        check_structure(1000, collinear(1000, 4), split);
+        check_structure(2000, planar(2000, 6), split);
+        check_structure(999, vec![photon_at(Vec3::new(0.5, 0.5, 0.5)); 999], split);
+        check_structure(5000, clustered(5000, 5), split);
+    }
+    check_map(PhotonMap::build_splitting_above(lattice(12), 50), 90);
+    check_map(PhotonMap::build_splitting_above(collinear(3000, 5), 64), 60);
+    check_map(PhotonMap::build_splitting_above(planar(3000, 6), 100), 60);
+    check_map(
+        PhotonMap::build_splitting_above(clustered(20_000, 3), 300),
+        120,
+    );
+    let photons = lattice(20);
+    let build_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| PhotonMap::build_splitting_above(photons.clone(), 100))
+    };
+    let (a, b) = (build_with(1), build_with(2));
+    let bytes =
+        |m: &PhotonMap| -> Vec<[u8; 20]> { m.photons().iter().map(|p| p.to_bytes()).collect() };
+    assert!(bytes(&a) == bytes(&b));
+    assert_eq!(a.buckets, b.buckets);
+}
+
+/// `build_from_raw` packs as `Photon::new` does, in order.
+#[test]
+fn build_from_raw_is_build_of_the_packed_photons() {
+    use crate::photon::trace::RawPhoton;
+    let raw: Vec<RawPhoton> = (0..20_000u64)
+        .map(|i| {
+            let mut s = Sampler::new(4, i, 0);
+            RawPhoton {
+                position: Vec3::new(s.next_1d(), s.next_1d(), (i % 7) as f32),
+                power: Vec3::new(s.next_1d(), 0.5, 2.0),
+                direction: Vec3::new(s.next_1d() - 0.5, 1.0, -0.3),
+                bounce: 1,
+                normal: Vec3::Y,
+            }
+        })
+        .collect();
+    let packed: Vec<Photon> = raw
+        .iter()
+        .map(|p| Photon::new(p.position, p.power, p.direction))
+        .collect();
+    let a = PhotonMap::build(packed);
+    let b = PhotonMap::build_from_raw(&raw);
+    let bytes =
+        |m: &PhotonMap| -> Vec<[u8; 20]> { m.photons().iter().map(|p| p.to_bytes()).collect() };
+    assert!(bytes(&a) == bytes(&b));
 }
