@@ -82,7 +82,6 @@ use super::{Context, Integrator, Stats};
 use crate::geometry::Ray;
 use crate::photon::estimate::{density_radius, EstimateParams, Filter};
 use crate::photon::kdtree::{Nearest, PhotonMap};
-use crate::photon::photon::Photon;
 use crate::photon::precomputed::RadianceMap;
 use crate::photon::trace::{trace_photons_until, MapKind, PassOptions, PhotonPass};
 use crate::sampling::Sampler;
@@ -174,12 +173,8 @@ impl PhotonMapper {
             // preprocess returns the cancel error
             return (BuiltMap::default(), PhotonPass::default());
         }
-        let photons: Vec<Photon> = pass
-            .photons
-            .iter()
-            .map(|p| Photon::new(p.position, p.power, p.direction))
-            .collect();
-        let map = PhotonMap::build(photons);
+        // Packed and balanced in parallel.
+        let map = PhotonMap::build_from_raw(&pass.photons);
         (
             BuiltMap {
                 map: Some(map),

@@ -17,11 +17,18 @@
 //! Photons in the left subtree of a node are `<=` its coordinate on its axis,
 //! those in the right subtree `>=`.
 //!
-//! The build balances in place into *in-order* layout first (every subtree a
-//! contiguous range, its root after its left subtree), in parallel with
-//! `rayon::join` above [`PAR_THRESHOLD`] photons, then permutes to heap
-//! order by a closed-form index map (`inorder_index`). The result depends
-//! on the input only, never on the number of threads.
+//! The build balances into *in-order* layout first (every subtree a
+//! contiguous range, its root after its left subtree), then permutes to heap
+//! order by a closed-form index map (`inorder_index`). It balances 16-byte
+//! keys (the coordinates as integers ordered like `f32::total_cmp`, and the
+//! photon's index), not the photons themselves, and gathers the photons
+//! once at the end. Subtrees of more than [`PAR_SPLIT`] photons are split at
+//! their median by a parallel radix select and a stable three-way partition
+//! (out of place, between two buffers), smaller ones by
+//! `select_nth_unstable`, the two halves of every node in parallel with
+//! `rayon::join` above [`PAR_THRESHOLD`] photons. The result depends on the
+//! input only, never on the number of threads; where no median's coordinate
+//! is tied it is the tree a serial median split gives, photon for photon.
 //!
 //! # The query structure
 //!
@@ -185,36 +192,114 @@ fn widest_axis(e: Vec3) -> usize {
     }
 }
 
+/// A photon during the balance: the [`order_key`]s of its coordinates and
+/// its index in the input. 16 bytes, compared as integers: the balance
+/// moves and compares these instead of the 20-byte photons.
+#[derive(Clone, Copy, Debug, Default)]
+struct Key {
+    k: [u32; 3],
+    i: u32,
+}
+
+/// The `f32` of an [`order_key`].
+#[inline]
+fn from_order_key(k: u32) -> f32 {
+    if k & 0x8000_0000 != 0 {
+        f32::from_bits(k & 0x7fff_ffff)
+    } else {
+        f32::from_bits(!k)
+    }
+}
+
+/// Extent of the bounding box of `s`: the same floats as
+/// `bounds_of(photons).extent()` (min and max of the keys are those of the
+/// coordinates; only the sign of a zero bound can differ, which changes no
+/// difference).
+fn key_extent(s: &[Key]) -> Vec3 {
+    let mut lo = [u32::MAX; 3];
+    let mut hi = [0u32; 3];
+    for p in s {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p.k[a]);
+            hi[a] = hi[a].max(p.k[a]);
+        }
+    }
+    let e = |a: usize| from_order_key(hi[a]) - from_order_key(lo[a]);
+    Vec3::new(e(0), e(1), e(2))
+}
+
+/// [`key_extent`] over chunks in parallel.
+fn par_key_extent(s: &[Key]) -> Vec3 {
+    let (lo, hi) = s
+        .par_chunks(SPLIT_CHUNK)
+        .map(|c| {
+            let mut lo = [u32::MAX; 3];
+            let mut hi = [0u32; 3];
+            for p in c {
+                for a in 0..3 {
+                    lo[a] = lo[a].min(p.k[a]);
+                    hi[a] = hi[a].max(p.k[a]);
+                }
+            }
+            (lo, hi)
+        })
+        .reduce(
+            || ([u32::MAX; 3], [0u32; 3]),
+            |a, b| {
+                (
+                    [0, 1, 2].map(|i| a.0[i].min(b.0[i])),
+                    [0, 1, 2].map(|i| a.1[i].max(b.1[i])),
+                )
+            },
+        );
+    let e = |a: usize| from_order_key(hi[a]) - from_order_key(lo[a]);
+    Vec3::new(e(0), e(1), e(2))
+}
+
 /// Balances `s` in place into the in-order layout of a left-balanced kd-tree
-/// and writes the split axes into the flags.
-fn balance(s: &mut [Photon]) {
+/// and writes each node's split axis (or [`FLAG_LEAF`]) into `axes`, at the
+/// same position.
+fn balance(s: &mut [Key], axes: &mut [u8]) {
     let n = s.len();
     if n == 0 {
         return;
     }
     if n == 1 {
-        s[0].set_axis_bits(FLAG_LEAF);
+        axes[0] = FLAG_LEAF as u8;
         return;
     }
-    let axis = widest_axis(bounds_of(s).extent());
+    let axis = widest_axis(key_extent(s));
     let m = left_size(n);
-    s.select_nth_unstable_by(m, |a, b| a.position[axis].total_cmp(&b.position[axis]));
-    s[m].set_axis_bits(axis as u16);
+    match axis {
+        0 => s.select_nth_unstable_by_key(m, |p| p.k[0]),
+        1 => s.select_nth_unstable_by_key(m, |p| p.k[1]),
+        _ => s.select_nth_unstable_by_key(m, |p| p.k[2]),
+    };
+    axes[m] = axis as u8;
     let (left, rest) = s.split_at_mut(m);
     let right = &mut rest[1..];
+    let (al, ar) = axes.split_at_mut(m);
+    let ar = &mut ar[1..];
     if n > PAR_THRESHOLD {
-        rayon::join(|| balance(left), || balance(right));
+        rayon::join(|| balance(left, al), || balance(right, ar));
     } else {
-        balance(left);
-        balance(right);
+        balance(left, al);
+        balance(right, ar);
     }
 }
 
 /// Subtrees of more photons than this are split at their median by
 /// [`par_split`] (parallel, out of place) instead of one serial
 /// `select_nth_unstable`: the top levels of the tree, which [`balance`]
-/// would run on one thread while the others wait.
-pub const PAR_SPLIT: usize = 1 << 16;
+/// would run on one thread while the others wait. The parallel split does
+/// about 3x the work of the serial one (radix passes, a count, the
+/// scatter; cachegrind: ~150 M instructions more on the 423k-photon
+/// Cornell map when it ran above 2^16), so on 2 threads it is slower than
+/// the one serial level it replaces (that level is ~26 M instructions,
+/// 3% of the build) and can pay only on more cores. It is kept for
+/// subtrees over 2^20 photons (not measured on more than 2 cores); the
+/// tree depends on this constant and the input, never on the threads.
+pub const PAR_SPLIT: usize = 1 << 20;
 
 /// Photons per task of [`par_split`]'s passes: fixed, so the split does not
 /// depend on the number of threads.
@@ -231,10 +316,10 @@ fn order_key(x: f32) -> u32 {
     }
 }
 
-/// The key of rank `m` (0-based, ascending) of `keys`, by three parallel
-/// radix-histogram passes (12, 12 and 8 bits, each counting only the keys
-/// that share the digits found so far).
-fn par_select_key(keys: &[u32], m: usize) -> u32 {
+/// The key on `axis` of rank `m` (0-based, ascending) of `s`, by three
+/// parallel radix-histogram passes (12, 12 and 8 bits, each counting only
+/// the keys that share the digits found so far).
+fn par_select_key(s: &[Key], axis: usize, m: usize) -> u32 {
     let mut prefix = 0u32;
     let mut known = 0u32; // high bits of the answer known so far
     let mut rank = m;
@@ -242,9 +327,10 @@ fn par_select_key(keys: &[u32], m: usize) -> u32 {
         let shift = 32 - known - bits;
         let bins = 1usize << bits;
         let mask = (bins - 1) as u32;
-        let count = |c: &[u32]| {
+        let count = |c: &[Key]| {
             let mut h = vec![0u32; bins];
-            for &k in c {
+            for p in c {
+                let k = p.k[axis];
                 // `checked_shr` is `None` for a shift by 32 (nothing known).
                 if k.checked_shr(32 - known).unwrap_or(0) == prefix {
                     h[((k >> shift) & mask) as usize] += 1;
@@ -252,7 +338,7 @@ fn par_select_key(keys: &[u32], m: usize) -> u32 {
             }
             h
         };
-        let hist = keys.par_chunks(SPLIT_CHUNK).map(count).reduce(
+        let hist = s.par_chunks(SPLIT_CHUNK).map(count).reduce(
             || vec![0u32; bins],
             |mut a, b| {
                 for (x, y) in a.iter_mut().zip(b) {
@@ -282,17 +368,14 @@ fn par_select_key(keys: &[u32], m: usize) -> u32 {
 /// ones (in `src` order) fill the left part, the next is the median. The
 /// sets are those of a `select_nth_unstable` at `m` whenever the median's
 /// coordinate is not tied (which photons of a tie go left differs).
-fn par_split(src: &[Photon], dst: &mut [Photon], axis: usize, m: usize) {
-    let keys: Vec<u32> = src
-        .par_iter()
-        .map(|p| order_key(p.position[axis]))
-        .collect();
-    let v = par_select_key(&keys, m);
+fn par_split(src: &[Key], dst: &mut [Key], axis: usize, m: usize) {
+    let v = par_select_key(src, axis, m);
     // Per chunk: photons below v and tied with it.
-    let counts: Vec<(usize, usize)> = keys
+    let counts: Vec<(usize, usize)> = src
         .par_chunks(SPLIT_CHUNK)
         .map(|c| {
-            c.iter().fold((0, 0), |(lt, eq), &k| {
+            c.iter().fold((0, 0), |(lt, eq), p| {
+                let k = p.k[axis];
                 (lt + (k < v) as usize, eq + (k == v) as usize)
             })
         })
@@ -311,7 +394,8 @@ fn par_split(src: &[Photon], dst: &mut [Photon], axis: usize, m: usize) {
         let tl = ties_left.saturating_sub(ties_seen).min(eq);
         let has_median = ties_seen + tl == ties_left && tl < eq && median.is_some();
         let n_left = lt + tl;
-        let n_right = src[c * SPLIT_CHUNK..].len().min(SPLIT_CHUNK) - n_left - has_median as usize;
+        let len = src[c * SPLIT_CHUNK..].len().min(SPLIT_CHUNK);
+        let n_right = len - n_left - has_median as usize;
         let (l, lr) = std::mem::take(&mut left).split_at_mut(n_left);
         let (r, rr) = std::mem::take(&mut right).split_at_mut(n_right);
         left = lr;
@@ -324,7 +408,8 @@ fn par_split(src: &[Photon], dst: &mut [Photon], axis: usize, m: usize) {
         let lo = c * SPLIT_CHUNK;
         let hi = (lo + SPLIT_CHUNK).min(src.len());
         let (mut il, mut ir, mut ties) = (0, 0, 0);
-        for (p, &k) in src[lo..hi].iter().zip(&keys[lo..hi]) {
+        for p in &src[lo..hi] {
+            let k = p.k[axis];
             if k < v || (k == v && ties < tl) {
                 ties += (k == v) as usize;
                 l[il] = *p;
@@ -343,17 +428,24 @@ fn par_split(src: &[Photon], dst: &mut [Photon], axis: usize, m: usize) {
 }
 
 /// Balances the photons held in `home` (`in_home`) or in `spare` into the
-/// in-order layout of a left-balanced kd-tree in `home` (same length), with
-/// [`par_split`] above `par_split_above` photons and [`balance`] below.
-/// The parts ping-pong between the two buffers; a part small enough for
-/// [`balance`] is copied home first if it is in `spare`.
-fn balance_par(home: &mut [Photon], spare: &mut [Photon], in_home: bool, par_split_above: usize) {
+/// in-order layout of a left-balanced kd-tree in `home` (same length), the
+/// split axes into `axes`, with [`par_split`] above `par_split_above`
+/// photons and [`balance`] below. The parts ping-pong between the two
+/// buffers; a part small enough for [`balance`] is copied home first if it
+/// is in `spare`.
+fn balance_par(
+    home: &mut [Key],
+    spare: &mut [Key],
+    axes: &mut [u8],
+    in_home: bool,
+    par_split_above: usize,
+) {
     let n = home.len();
     if n <= par_split_above.max(1) {
         if !in_home {
             home.copy_from_slice(spare);
         }
-        balance(home);
+        balance(home, axes);
         return;
     }
     let m = left_size(n);
@@ -363,13 +455,9 @@ fn balance_par(home: &mut [Photon], spare: &mut [Photon], in_home: bool, par_spl
         } else {
             (&*spare, &mut *home)
         };
-        let b = src
-            .par_chunks(SPLIT_CHUNK)
-            .map(bounds_of)
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
-        let axis = widest_axis(b.extent());
+        let axis = widest_axis(par_key_extent(src));
         par_split(src, dst, axis, m);
-        dst[m].set_axis_bits(axis as u16);
+        axes[m] = axis as u8;
         !in_home
     };
     if !now_home {
@@ -377,9 +465,18 @@ fn balance_par(home: &mut [Photon], spare: &mut [Photon], in_home: bool, par_spl
     }
     let (hl, hr) = home.split_at_mut(m);
     let (sl, sr) = spare.split_at_mut(m);
+    let (al, ar) = axes.split_at_mut(m);
     rayon::join(
-        || balance_par(hl, sl, now_home, par_split_above),
-        || balance_par(&mut hr[1..], &mut sr[1..], now_home, par_split_above),
+        || balance_par(hl, sl, al, now_home, par_split_above),
+        || {
+            balance_par(
+                &mut hr[1..],
+                &mut sr[1..],
+                &mut ar[1..],
+                now_home,
+                par_split_above,
+            )
+        },
     );
 }
 
@@ -437,13 +534,31 @@ impl PhotonMap {
             .map(bounds_of)
             .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
 
+        let mut keys: Vec<Key> = photons
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| Key {
+                k: p.position.map(order_key),
+                i: i as u32,
+            })
+            .collect();
+        let mut axes = vec![0u8; n];
         if n > par_split_above {
-            let mut spare: Vec<Photon> = photons.par_iter().copied().collect();
-            balance_par(&mut photons, &mut spare, true, par_split_above);
+            let mut spare: Vec<Key> = keys.par_iter().copied().collect();
+            balance_par(&mut keys, &mut spare, &mut axes, true, par_split_above);
         } else {
-            balance(&mut photons);
+            balance(&mut keys, &mut axes);
         }
-        let inorder = photons;
+        let inorder: Vec<Photon> = keys
+            .par_iter()
+            .zip(axes.par_iter())
+            .map(|(k, &a)| {
+                let mut p = photons[k.i as usize];
+                p.set_axis_bits(a as u16);
+                p
+            })
+            .collect();
+        drop((keys, axes, photons));
         let heap: Vec<Photon> = (0..n)
             .into_par_iter()
             .map(|i| inorder[inorder_index(i, n)])

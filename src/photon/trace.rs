@@ -255,6 +255,7 @@ fn retarget(
 /// `dp_dv`): anisotropic lobes and normal or bump maps do. Conservative:
 /// only the BSDFs known not to read them say `false`, so a photon hitting
 /// them takes [`surface_interaction_untangented`].
+#[inline]
 pub(crate) fn uses_tangents(b: &Bsdf) -> bool {
     match b {
         Bsdf::Diffuse(_)
@@ -263,6 +264,15 @@ pub(crate) fn uses_tangents(b: &Bsdf) -> bool {
         | Bsdf::ThinDielectric(_)
         | Bsdf::Plastic(_)
         | Bsdf::Null(_) => false,
+        _ => nested_uses_tangents(b),
+    }
+}
+
+/// [`uses_tangents`] of the BSDFs that wrap others (out of line: it
+/// recurses).
+#[inline(never)]
+fn nested_uses_tangents(b: &Bsdf) -> bool {
+    match b {
         Bsdf::TwoSided(t) => {
             uses_tangents(&t.front) || t.back.as_deref().is_some_and(uses_tangents)
         }

@@ -540,7 +540,7 @@ fn nearest_buffer_is_reused() {
 /// Photons with no two coordinates equal on any axis (integers, exact in
 /// f32), in a scrambled order: no median is ever tied.
 fn distinct(n: usize) -> Vec<Photon> {
-    assert!(n < 1 << 24 && n % 7 != 0 && n % 11 != 0 && n % 13 != 0);
+    assert!(n < 1 << 24 && !n.is_multiple_of(7) && !n.is_multiple_of(11) && !n.is_multiple_of(13));
     (0..n)
         .map(|i| {
             let c = |a: usize| ((i * a + 3) % n) as f32;
@@ -554,7 +554,7 @@ fn distinct(n: usize) -> Vec<Photon> {
 /// threshold is lowered so that small maps go through many levels of it.
 #[test]
 fn parallel_split_builds_the_serial_tree_without_ties() {
-    for (n, split) in [(3001usize, 40usize), (60_001, 700), (150_001, PAR_SPLIT)] {
+    for (n, split) in [(3001usize, 40usize), (60_001, 700), (150_001, 1 << 16)] {
         let p = distinct(n);
         let a = PhotonMap::build_splitting_above(p.clone(), usize::MAX);
         let b = PhotonMap::build_splitting_above(p, split);
