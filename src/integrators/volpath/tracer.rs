@@ -298,64 +298,16 @@ pub(crate) fn li(
                 }
             }
         }
-        // Mitsuba 3 flags thindielectric's transmission `Null`: volpath steps
-        // through it like a medium boundary, without counting a bounce or
-        // moving the MIS reference vertex, and its shadow rays pass through
-        // (see `shadow_transmittance`). Its reflection is a delta bounce.
-        if matches!(b, Bsdf::ThinDielectric(_)) {
-            let u_lobe = sampler.next_1d();
-            let Some(bs) = bsdf::sample(b, &it, u_lobe, sampler.next_2d()) else {
-                break;
-            };
-            if bs.lobe.is_transmission() {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
-                    stats.truncated += 1;
-                    break;
-                }
-                beta *= bs.weight;
-                if !beta.is_finite() {
-                    stats.guarded += 1;
-                    break;
-                }
-                medium = media.after_crossing(si, it.point.n, bs.wi, medium);
-                ray = it.point.spawn_ray(bs.wi.normalize());
-                if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
-                    break;
-                }
-                continue;
-            }
-            if depth + 1 >= params.max_depth {
-                break;
-            }
-            if depth >= SAFETY_DEPTH {
-                stats.truncated += 1;
-                break;
-            }
-            beta *= bs.weight;
-            prev = Some(Prev {
-                point: it.point,
-                pdf: bs.pdf,
-                delta: true,
-            });
-            ray = it.point.spawn_ray(bs.wi.normalize());
-            depth += 1;
-            if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
-                break;
-            }
-            continue;
-        }
-        if depth + 1 >= params.max_depth {
-            break;
-        }
-        if depth >= SAFETY_DEPTH {
-            stats.truncated += 1;
-            break;
-        }
+        // The depth checks wait for the BSDF's sample: a null sample
+        // (thindielectric's transmission, which Mitsuba 3 flags `Null`) is
+        // a crossing, not a bounce, and goes on at any depth. No light is
+        // sampled from a vertex that cannot bounce.
+        let last = depth + 1 >= params.max_depth;
+        let too_deep = !last && depth >= SAFETY_DEPTH;
         let u_choice = sampler.next_1d();
         let u = sampler.next_2d();
         let u_extra = sampler.next_1d();
-        if bsdf::has_smooth(b) {
+        if !last && !too_deep && bsdf::has_smooth(b) {
             match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
                 Ok(ls) => {
                     let f = bsdf::eval(b, &it, ls.wi);
@@ -384,7 +336,36 @@ pub(crate) fn li(
         }
         let u_lobe = sampler.next_1d();
         let u = sampler.next_2d();
-        let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
+        let sample = bsdf::sample(b, &it, u_lobe, u);
+        if let Some(bs) = sample.filter(|bs| bs.null) {
+            // Stepped through like a medium boundary, without counting a
+            // bounce or moving the MIS reference vertex; its shadow rays
+            // pass through too (see `shadow_transmittance`).
+            crossings += 1;
+            if crossings > MAX_CROSSINGS {
+                stats.truncated += 1;
+                break;
+            }
+            beta *= bs.weight;
+            if !beta.is_finite() {
+                stats.guarded += 1;
+                break;
+            }
+            medium = media.after_crossing(si, it.point.n, bs.wi, medium);
+            ray = it.point.spawn_ray(bs.wi.normalize());
+            if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+                break;
+            }
+            continue;
+        }
+        if last {
+            break;
+        }
+        if too_deep {
+            stats.truncated += 1;
+            break;
+        }
+        let Some(bs) = sample else {
             break;
         };
         if !(bs.pdf > 0.0) || !bs.weight.is_finite() {

@@ -71,6 +71,7 @@ impl Conductor {
             delta: true,
             lobe: Lobe::SpecularReflection,
             eta: 1.0,
+            null: false,
         })
     }
 

@@ -94,6 +94,7 @@ impl Dielectric {
                 delta: true,
                 lobe: Lobe::SpecularReflection,
                 eta: 1.0,
+                null: false,
             })
         } else if t > 0.0 {
             let wi = fresnel::refract(wo, cos_t, eta_ti);
@@ -104,6 +105,7 @@ impl Dielectric {
                 delta: true,
                 lobe: Lobe::SpecularTransmission,
                 eta: eta_it,
+                null: false,
             })
         } else {
             None

@@ -78,6 +78,7 @@ impl Diffuse {
             delta: false,
             lobe: Lobe::DiffuseReflection,
             eta: 1.0,
+            null: false,
         })
     }
 

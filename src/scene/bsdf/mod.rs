@@ -132,6 +132,11 @@ pub struct BsdfSample {
     /// travel (`n` on the side of `wi` over `n` on the side of `wo`), the
     /// ratio used for the radiance scaling; 1 otherwise.
     pub eta: f32,
+    /// A pass-through (Mitsuba 3's `BSDFFlags::Null`): `wi = -wo`, no
+    /// surface event. Set by `null` and by thindielectric's transmission;
+    /// volpath steps through such a sample like a medium boundary, without
+    /// counting a bounce or moving the MIS reference vertex.
+    pub null: bool,
 }
 
 impl Bsdf {

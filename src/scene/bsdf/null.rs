@@ -43,6 +43,7 @@ impl Null {
             delta: true,
             lobe: Lobe::SpecularTransmission,
             eta: 1.0,
+            null: true,
         })
     }
 }

@@ -152,6 +152,7 @@ impl Plastic {
                 delta: true,
                 lobe: Lobe::SpecularReflection,
                 eta: 1.0,
+                null: false,
             });
         }
         let wi = warp::square_to_cosine_hemisphere(u);
@@ -167,6 +168,7 @@ impl Plastic {
             delta: false,
             lobe: Lobe::DiffuseReflection,
             eta: 1.0,
+            null: false,
         })
     }
 

@@ -527,6 +527,7 @@ impl Principled {
             delta: false,
             lobe,
             eta,
+            null: false,
         })
     }
 

@@ -162,6 +162,7 @@ impl RoughConductor {
             delta: false,
             lobe: Lobe::GlossyReflection,
             eta: 1.0,
+            null: false,
         })
     }
 

@@ -206,6 +206,7 @@ impl RoughDielectric {
             delta: false,
             lobe,
             eta,
+            null: false,
         })
     }
 

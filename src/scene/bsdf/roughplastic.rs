@@ -298,6 +298,7 @@ impl RoughPlastic {
             delta: false,
             lobe,
             eta: 1.0,
+            null: false,
         })
     }
 

@@ -80,6 +80,7 @@ impl ThinDielectric {
                 delta: true,
                 lobe: Lobe::SpecularReflection,
                 eta: 1.0,
+                null: false,
             })
         } else if t > 0.0 {
             Some(BsdfSample {
@@ -89,6 +90,7 @@ impl ThinDielectric {
                 delta: true,
                 lobe: Lobe::SpecularTransmission,
                 eta: 1.0,
+                null: true,
             })
         } else {
             None
