@@ -1,7 +1,7 @@
 //! Mitsuba 3 plugins and parameters added for issue 9 (one small scene
 //! each under tests/plugins/NAME/), path-traced against Mitsuba 3's
 //! rendering of the same file: `mitsuba-64.exr` (scalar_rgb `path`,
-//! 4096 spp, 64x64), made by `make_reference.py` beside it.
+//! 4096 spp, 64x64, seed 7), made by `tests/plugins/make_reference.py NAME`.
 //!
 //! The comparison (`common::assert_tiles_match`, shared with
 //! tests/bsdfs_mitsuba.rs) is by 8x8-pixel tiles
