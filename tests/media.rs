@@ -9,12 +9,8 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use caustica::film::output::read_image;
-use caustica::scene::{load_scene, load_scene_str, Scene};
+use caustica::scene::load_scene;
 use common::*;
-
-fn load(xml: &str, dir: &Path) -> Scene {
-    load_scene_str(xml, dir, &[]).unwrap_or_else(|e| panic!("{e}\n{xml}"))
-}
 
 /// Mean of every pixel, per channel.
 fn mean(img: &caustica::film::Image) -> [f64; 3] {
@@ -53,27 +49,6 @@ fn slab(id: &str, z0: f32, thickness: f32) -> String {
     )
 }
 
-/// A `.vol` file of `n^3` voxels with values `f(x, y, z)` at the voxel
-/// centres, in the system temp dir.
-fn write_vol(name: &str, n: u32, f: impl Fn(f32, f32, f32) -> f32) -> std::path::PathBuf {
-    let mut data = Vec::new();
-    for z in 0..n {
-        for y in 0..n {
-            for x in 0..n {
-                let c = |i: u32| (i as f32 + 0.5) / n as f32;
-                data.push(f(c(x), c(y), c(z)));
-            }
-        }
-    }
-    let bytes =
-        caustica::media::grid::vol_bytes([n; 3], 1, (glam::Vec3::ZERO, glam::Vec3::ONE), &data);
-    let dir = std::env::temp_dir().join(format!("caustica-media-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
-}
-
 #[test]
 fn transmittance_through_a_slab() {
     // A camera looks straight at an emitter of radiance 1 through a purely
@@ -104,7 +79,7 @@ fn transmittance_through_a_slab() {
             ortho(64, 16, "volpath", -1),
             slab("m", -0.5, 1.0)
         );
-        let scene = load(&xml, &dir);
+        let scene = load_xml(&xml, &dir);
         let run = render_run(&scene, backends()[0], 64, 1);
         let got = mean(&run.img);
         let want = (-sigma).exp();
@@ -168,7 +143,7 @@ fn shadow_rays_carry_the_transmittance() {
             ortho(64, 16, "volpath", 2),
             slab("m", 0.5, 1.0)
         );
-        let scene = load(&xml, &dir);
+        let scene = load_xml(&xml, &dir);
         let got = mean(&render_run(&scene, backends()[0], 64, 2).img);
         let want = (-2.0 * tau).exp() / PI;
         for c in got {
@@ -206,7 +181,7 @@ fn single_scattering_in_a_thin_slab() {
                 ortho(256, 16, integ, 2),
                 slab("m", 0.0, d as f32)
             );
-            let scene = load(&xml, &dir);
+            let scene = load_xml(&xml, &dir);
             let got = mean(&render_run(&scene, backends()[0], 256, 3).img);
             let p = (1.0 - g * g) / (4.0 * PI * (1.0 + g).powi(3));
             let want = a * p * (1.0 - (-2.0 * sigma * d).exp()) / 2.0;
@@ -258,7 +233,7 @@ fn furnace_with_a_lossless_medium() {
             r#"<medium type="homogeneous" id="m"><float name="albedo" value="1"/><float name="sigma_t" value="2"/></medium>"#,
             r#"<medium type="homogeneous" id="m"><float name="albedo" value="1"/><float name="sigma_t" value="0.5"/><phase type="hg"><float name="g" value="0.7"/></phase></medium>"#,
         ] {
-            let scene = load(&furnace(rho, m, spp), &dir);
+            let scene = load_xml(&furnace(rho, m, spp), &dir);
             let got = mean(&render_run(&scene, backends()[0], spp, 4).img);
             let want = 1.0 / (1.0 - rho);
             for c in got {
@@ -270,7 +245,7 @@ fn furnace_with_a_lossless_medium() {
         }
     }
     // Black walls: the radiance is Le = 1 exactly for any lossless medium.
-    let scene = load(
+    let scene = load_xml(
         &furnace(
             0.0,
             r#"<medium type="homogeneous" id="m"><float name="albedo" value="1"/><float name="sigma_t" value="3"/></medium>"#,
@@ -293,7 +268,7 @@ fn media_free_scenes_render_as_path() {
             <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape></scene>"#,
         ortho(4, 4, "volpath", -1)
     );
-    let run = render_run(&load(&xml, &dir), backends()[0], 4, 1);
+    let run = render_run(&load_xml(&xml, &dir), backends()[0], 4, 1);
     assert!(
         run.log
             .iter()
@@ -397,7 +372,7 @@ fn chromatic_extinction_for_both_weightings() {
             ortho(64, 16, integ, -1),
             slab("m", -0.5, 1.0)
         );
-        let got = mean(&render_run(&load(&xml, &dir), backends()[0], 64, 11).img);
+        let got = mean(&render_run(&load_xml(&xml, &dir), backends()[0], 64, 11).img);
         for (c, s) in [0.5f64, 1.0, 2.0].iter().enumerate() {
             let want = (-s).exp();
             assert!(

@@ -28,14 +28,8 @@
 
 mod common;
 
-use std::path::Path;
-
-use caustica::scene::{load_scene_str, Scene};
+use caustica::scene::load_scene_str;
 use common::*;
-
-fn load(xml: &str, dir: &Path) -> Scene {
-    load_scene_str(xml, dir, &[]).unwrap_or_else(|e| panic!("{e}\n{xml}"))
-}
 
 /// Per channel, the mean of the pixels and its standard error.
 fn mean_se(img: &caustica::film::Image) -> [(f64, f64); 3] {
@@ -105,7 +99,7 @@ fn infinite_homogeneous_furnace() {
         // the homogeneous emission is integrated exactly: (1 - a^k) Le with
         // no noise at all, so only f32 rounding is allowed.
         for k in [1, 3] {
-            let scene = load(
+            let scene = load_xml(
                 &inside("volpath", k, &homogeneous(&a.to_string(), "1"), 4),
                 &dir,
             );
@@ -123,7 +117,7 @@ fn infinite_homogeneous_furnace() {
         // number of segments (roulette keeps the throughput at 1), whose
         // standard deviation is about Le; 64 pixels x 256 paths give
         // se ~ Le / 128 ~ 0.8% (measured 0.64-0.74%): 2% allowed for se.
-        let scene = load(
+        let scene = load_xml(
             &inside("volpath", -1, &homogeneous(&a.to_string(), "1"), 256),
             &dir,
         );
@@ -141,33 +135,13 @@ fn infinite_homogeneous_furnace() {
     // with sigma_t 0.8, 1, 1.25), as Mitsuba 3's volpath would. Both
     // converge to Le in every channel; measured se 0.1-1.2%, 3% allowed.
     for (integ, sigma_t) in [("volpath", "1"), ("volpathmis", "0.5, 1, 2")] {
-        let scene = load(
+        let scene = load_xml(
             &inside(integ, -1, &homogeneous("0.9, 0.95, 0.99", sigma_t), 256),
             &dir,
         );
         let run = render_run(&scene, backends()[0], 256, 3);
         check(&format!("{integ} chromatic"), &run.img, LE, 0.03);
     }
-}
-
-/// A `.vol` grid of `n^3` voxels with values `f(x, y, z)` at voxel centres.
-fn write_vol(name: &str, n: u32, f: impl Fn(f32, f32, f32) -> f32) -> std::path::PathBuf {
-    let mut data = Vec::new();
-    for z in 0..n {
-        for y in 0..n {
-            for x in 0..n {
-                let c = |i: u32| (i as f32 + 0.5) / n as f32;
-                data.push(f(c(x), c(y), c(z)));
-            }
-        }
-    }
-    let bytes =
-        caustica::media::grid::vol_bytes([n; 3], 1, (glam::Vec3::ZERO, glam::Vec3::ONE), &data);
-    let dir = std::env::temp_dir().join(format!("caustica-emission-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
 }
 
 #[test]
@@ -197,7 +171,7 @@ fn infinite_heterogeneous_furnace() {
             <transform name="to_world"><scale value="20000"/><translate value="-10000, -10000, -10000"/></transform></volume></medium>"#,
             vol.display()
         );
-        let scene = load(&inside(integ, k, &medium, spp), &dir);
+        let scene = load_xml(&inside(integ, k, &medium, spp), &dir);
         let run = render_run(&scene, backends()[0], spp, 4);
         let want = LE.map(|l| if k > 0 { l * (1.0 - a.powi(k)) } else { l });
         check(
@@ -252,7 +226,7 @@ fn thin_emitting_slab() {
                 </shape></scene>"#,
                 h = d / 2.0
             );
-            let scene = load(&xml, &dir);
+            let scene = load_xml(&xml, &dir);
             let run = render_run(&scene, backends()[0], 256, 5);
             let e = 1.0 - (-sigma * d).exp();
             let want = LE.map(|l| l * e);
@@ -362,7 +336,7 @@ fn integrators_say_what_they_leave_out_of_media() {
                 <emitter type="area"><rgb name="radiance" value="5"/></emitter></shape>
             </scene>"#
         );
-        let scene = load(&xml, &dir);
+        let scene = load_xml(&xml, &dir);
         let acc = build(&scene, backends()[0]);
         let lights = Lights::new(&scene);
         let ctx = Context {

@@ -18,22 +18,6 @@ use caustica::sampling::SamplerConfig;
 use caustica::scene::light::Lights;
 use caustica::scene::{load_scene, Properties, Scene, Value};
 
-/// relMSE (the project's weights) over rows `y0..y1` only.
-fn relmse_rows(img: &Image, reference: &Image, y0: u32, y1: u32) -> f64 {
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    for y in y0..y1 {
-        for x in 0..img.width {
-            let (a, b) = (img.get(x, y), reference.get(x, y));
-            for c in 0..3 {
-                let r = b[c] as f64;
-                sum += (a[c] as f64 - r).powi(2) / (r * r + caustica::report::RELMSE_EPSILON);
-                n += 1;
-            }
-        }
-    }
-    sum / n as f64
-}
-
 /// `photonmapper` with `n` photons in each map and k-nearest lookups of
 /// `k`, `spp` samples per pixel of 16 gather rays.
 fn render(sc: &Scene, n: i64, k: i64, spp: u32, seed: u64) -> Image {

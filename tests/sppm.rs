@@ -13,7 +13,7 @@ use common::*;
 use glam::Vec3;
 
 use caustica::accel::Backend;
-use caustica::film::{read_image, Image};
+use caustica::film::read_image;
 use caustica::integrators::{self, Context};
 use caustica::render::{render_with, RenderResult, RenderSettings};
 use caustica::sampling::SamplerConfig;
@@ -116,22 +116,6 @@ fn furnace_converges_to_le_over_one_minus_rho() {
         "radius {rmin}..{rmax} from {r0}"
     );
     assert_eq!(rep["photons_emitted"].as_u64(), Some(16 * 40_000));
-}
-
-/// relMSE (the project's weights) over rows `y0..y1` only.
-fn relmse_rows(img: &Image, reference: &Image, y0: u32, y1: u32) -> f64 {
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    for y in y0..y1 {
-        for x in 0..img.width {
-            let (a, b) = (img.get(x, y), reference.get(x, y));
-            for c in 0..3 {
-                let r = b[c] as f64;
-                sum += (a[c] as f64 - r).powi(2) / (r * r + caustica::report::RELMSE_EPSILON);
-                n += 1;
-            }
-        }
-    }
-    sum / n as f64
 }
 
 /// The glass-sphere caustic (the seed's slides 61-62) at 32x32 against a

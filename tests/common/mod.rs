@@ -366,3 +366,47 @@ pub fn output_and_stretch(cmd: &mut std::process::Command) -> (std::process::Out
     };
     (output, stretch)
 }
+
+/// A scene from XML text (relative paths against `dir`); the XML is shown
+/// if it does not load.
+pub fn load_xml(xml: &str, dir: &std::path::Path) -> Scene {
+    load_scene_str(xml, dir, &[]).unwrap_or_else(|e| panic!("{e}\n{xml}"))
+}
+
+/// A `.vol` file of `n^3` voxels over the unit cube with values `f(x, y, z)`
+/// at the voxel centres, written as `name` in a temp folder of this test
+/// process.
+pub fn write_vol(name: &str, n: u32, f: impl Fn(f32, f32, f32) -> f32) -> std::path::PathBuf {
+    let mut data = Vec::new();
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let c = |i: u32| (i as f32 + 0.5) / n as f32;
+                data.push(f(c(x), c(y), c(z)));
+            }
+        }
+    }
+    let bytes = caustica::media::grid::vol_bytes([n; 3], 1, (Vec3::ZERO, Vec3::ONE), &data);
+    let dir = std::env::temp_dir().join(format!("caustica-vol-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+/// relMSE (the project's weights) over rows `y0..y1` only (a crop of
+/// whole rows, e.g. the floor under a caustic).
+pub fn relmse_rows(img: &Image, reference: &Image, y0: u32, y1: u32) -> f64 {
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for y in y0..y1 {
+        for x in 0..img.width {
+            let (a, b) = (img.get(x, y), reference.get(x, y));
+            for c in 0..3 {
+                let r = b[c] as f64;
+                sum += (a[c] as f64 - r).powi(2) / (r * r + caustica::report::RELMSE_EPSILON);
+                n += 1;
+            }
+        }
+    }
+    sum / n as f64
+}
