@@ -179,20 +179,27 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
-/// (wall, CPU) Mrays/s of `f` over `rays` in chunks of 256 (a wavefront's
-/// size) on `threads`, one run; the CPU rate is rays per CPU second.
+/// (wall, CPU) seconds of one run of `f` on a pool of `threads` (CPU time
+/// at least 10 ms, the tick of `cpu_seconds`).
 #[cfg(feature = "embree")]
-fn batch_rate(rays: &[Ray], threads: usize, f: &(dyn Fn(&[Ray]) -> usize + Sync)) -> (f64, f64) {
+fn timed(threads: usize, f: &(dyn Fn() + Sync)) -> (f64, f64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     let c = cpu_seconds();
     let t = Instant::now();
-    let n = pool.install(|| rays.par_chunks(256).map(f).sum::<usize>());
-    std::hint::black_box(n);
-    let wall = t.elapsed().as_secs_f64();
-    let cpu = (cpu_seconds() - c).max(0.01);
+    pool.install(f);
+    (t.elapsed().as_secs_f64(), (cpu_seconds() - c).max(0.01))
+}
+
+/// (wall, CPU) Mrays/s of `f` over `rays` in chunks of 256 (a wavefront's
+/// size) on `threads`, one run; the CPU rate is rays per CPU second.
+#[cfg(feature = "embree")]
+fn batch_rate(rays: &[Ray], threads: usize, f: &(dyn Fn(&[Ray]) -> usize + Sync)) -> (f64, f64) {
+    let (wall, cpu) = timed(threads, &|| {
+        std::hint::black_box(rays.par_chunks(256).map(f).sum::<usize>());
+    });
     (
         rays.len() as f64 / wall / 1e6,
         rays.len() as f64 / cpu / 1e6,
@@ -392,17 +399,6 @@ fn replay() {
         shadow.len(),
         n / (pixels.len() as f64 * spp as f64)
     );
-    // (wall, CPU) seconds of `f` on `threads`.
-    let time = |threads: usize, f: &(dyn Fn() + Sync)| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let c = cpu_seconds();
-        let t = Instant::now();
-        pool.install(f);
-        (t.elapsed().as_secs_f64(), (cpu_seconds() - c).max(0.01))
-    };
     let run_path = || {
         let s: f32 = pixels
             .par_chunks(256)
@@ -428,10 +424,10 @@ fn replay() {
     for threads in [1, 2] {
         let (mut pw, mut pc, mut ew, mut ec) = (vec![], vec![], vec![], vec![]);
         for _ in 0..reps {
-            let (w, c) = time(threads, &run_path);
+            let (w, c) = timed(threads, &run_path);
             pw.push(n / w / 1e6);
             pc.push(n / c / 1e6);
-            let (w, c) = time(threads, &run_embree);
+            let (w, c) = timed(threads, &run_embree);
             ew.push(n / w / 1e6);
             ec.push(n / c / 1e6);
         }
