@@ -11,8 +11,15 @@
 //! and [`Sampler::next_2d`]. Which sequence stands behind it is chosen by
 //! `<sampler type=…>` ([`SamplerKind`]):
 //!
-//! - `independent`: the seed's "fixed (random) sequence": every dimension of
-//!   every sample is an independent hash of its key.
+//! - `independent`: the seed's "fixed (random) sequence": the key (seed,
+//!   pixel, sample index) is hashed once per sample into a 64-bit `base`,
+//!   and each call is one SplitMix64 hash of (`base`, its first dimension
+//!   `d`): `next_1d` takes the hash's top 24 bits, `next_2d` the top and the
+//!   next 24 bits (issue 11: one hash per call instead of one per
+//!   dimension). A call's values are a pure function of (seed, pixel,
+//!   index, `d`), so images do not depend on threads or tiles; they differ
+//!   from earlier versions' (which hashed the second dimension of a 2D call
+//!   on its own), so the same seed gives a different noise pattern.
 //! - `stratified` (Mitsuba 3's, `jitter` true by default): for `n = r^2`
 //!   samples per pixel, every `next_2d` call is an `r x r` jittered grid and
 //!   every `next_1d` call `n` jittered 1D strata; sample `i` of a pixel takes
@@ -91,7 +98,17 @@ pub fn mix64(mut z: u64) -> u64 {
 /// representable in f32, so the result is never 1).
 #[inline]
 pub fn u64_to_unit_f32(x: u64) -> f32 {
-    (x >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    // Through u32: `u64 as f32` compiles to a branchy unsigned conversion on
+    // x86-64, `u32 as f32` to one instruction; the value (< 2^24) is exact
+    // either way, so the bits are the same.
+    ((x >> 40) as u32) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// Bits 16..40 of a `u64` as a float uniformly in `[0, 1)`: the second
+/// 24-bit field of a hash whose top 24 bits [`u64_to_unit_f32`] takes.
+#[inline]
+pub fn u64_low_to_unit_f32(x: u64) -> f32 {
+    (((x >> 16) as u32) & 0x00ff_ffff) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
 /// The sample generators (see the module documentation).
@@ -460,12 +477,18 @@ impl Sampler {
         }
     }
 
-    /// Independent uniform for dimension `d` of this sample.
+    /// The hash of the independent stream's call at dimension `d`.
+    #[inline(always)]
+    fn hash_at(&self, d: u32) -> u64 {
+        mix64(self.base ^ (d as u64).wrapping_mul(0xd1b5_4a32_d192_ed03))
+    }
+
+    /// Independent uniform for dimension `d` of this sample (what
+    /// [`Sampler::next_1d`] gives at dimension `d`; random access, for the
+    /// jitter of the patterned kinds and Halton's fallback).
     #[inline(always)]
     fn uniform(&self, d: u32) -> f32 {
-        u64_to_unit_f32(mix64(
-            self.base ^ (d as u64).wrapping_mul(0xd1b5_4a32_d192_ed03),
-        ))
+        u64_to_unit_f32(self.hash_at(d))
     }
 
     #[inline]
@@ -548,7 +571,9 @@ impl Sampler {
         if self.mode == Mode::Independent {
             let d = self.dim;
             self.dim += 2;
-            return Vec2::new(self.uniform(d), self.uniform(d + 1));
+            // One hash for both values: its top and next 24 bits.
+            let h = self.hash_at(d);
+            return Vec2::new(u64_to_unit_f32(h), u64_low_to_unit_f32(h));
         }
         self.next_2d_patterned()
     }

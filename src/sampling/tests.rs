@@ -60,18 +60,83 @@ fn the_independent_config_is_the_old_sampler() {
         }
         assert_eq!(a.dimension(), 60);
     }
-    // The stream itself is pinned: these are the values of the sampler the
-    // existing reference images were rendered with.
+    // The stream itself is pinned (the construction the module documentation
+    // gives): a 1D call at dimension d is the top 24 bits of the hash of
+    // (base, d); a 2D call at d is the top and the next 24 bits of it.
+    let base = mix64(mix64(mix64(0x9e37_79b9_7f4a_7c15)));
+    let h = |d: u64| mix64(base ^ d.wrapping_mul(0xd1b5_4a32_d192_ed03));
     let mut s = Sampler::new(0, 0, 0);
-    let v = s.next_1d();
-    let mut t = Sampler::new(0, 0, 0);
-    assert_eq!(
-        v,
-        u64_to_unit_f32(mix64(
-            mix64(mix64(mix64(0x9e37_79b9_7f4a_7c15))) ^ 0u64.wrapping_mul(0xd1b5_4a32_d192_ed03)
-        ))
-    );
-    assert_eq!(t.next_1d(), v);
+    assert_eq!(s.next_1d(), ((h(0) >> 40) as f32) / 16_777_216.0);
+    let v = s.next_2d();
+    assert_eq!(v.x, ((h(1) >> 40) as f32) / 16_777_216.0);
+    assert_eq!(v.y, (((h(1) >> 16) & 0xff_ffff) as f32) / 16_777_216.0);
+    assert_eq!(s.next_1d(), ((h(3) >> 40) as f32) / 16_777_216.0);
+}
+
+/// A call's values are a function of the key and the call's dimension
+/// alone (not of the calls before it): 200 random patterns of 1D and 2D
+/// calls, each call compared with the hash at its dimension, exactly.
+#[test]
+fn independent_calls_depend_only_on_their_dimension() {
+    for trial in 0..200u64 {
+        let mut s = Sampler::new(11, trial, 3);
+        let r = Sampler::new(11, trial, 3);
+        let mut pattern = mix64(trial);
+        while s.dimension() < 40 {
+            let d = s.dimension();
+            let h = r.hash_at(d);
+            if pattern & 1 == 0 {
+                assert_eq!(s.next_1d().to_bits(), u64_to_unit_f32(h).to_bits());
+            } else {
+                let v = s.next_2d();
+                assert_eq!(v.x.to_bits(), u64_to_unit_f32(h).to_bits(), "trial {trial}");
+                assert_eq!(v.y.to_bits(), u64_low_to_unit_f32(h).to_bits());
+            }
+            pattern >>= 1;
+        }
+    }
+}
+
+/// The two values of one 2D call (one hash) and two consecutive 1D calls
+/// are uniform on the square: chi-square of 64 000 points over a 16 x 16
+/// grid (255 degrees of freedom: mean 255, standard deviation 22.6; the
+/// bound 360 is 4.6 standard deviations, a false alarm about once in 10^5),
+/// and the correlation of the two coordinates is within 5 standard errors
+/// (1/sqrt(n)) of 0.
+#[test]
+fn independent_pairs_fill_the_square_uniformly() {
+    for two_d in [true, false] {
+        let n = 64_000u64;
+        let mut c = vec![0u32; 256];
+        let (mut sxy, mut sx, mut sy, mut sxx, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            let mut s = Sampler::new(5, i / 16, i % 16);
+            s.next_1d();
+            let (x, y) = if two_d {
+                let v = s.next_2d();
+                (v.x, v.y)
+            } else {
+                (s.next_1d(), s.next_1d())
+            };
+            c[(y * 16.0) as usize * 16 + (x * 16.0) as usize] += 1;
+            let (x, y) = (x as f64, y as f64);
+            sxy += x * y;
+            sx += x;
+            sy += y;
+            sxx += x * x;
+            syy += y * y;
+        }
+        let e = n as f64 / 256.0;
+        let chi2: f64 = c.iter().map(|&k| (k as f64 - e).powi(2) / e).sum();
+        assert!(chi2 < 360.0, "2d {two_d}: chi2 {chi2}");
+        let nf = n as f64;
+        let cov = sxy / nf - sx / nf * sy / nf;
+        let corr = cov / ((sxx / nf - (sx / nf).powi(2)) * (syy / nf - (sy / nf).powi(2))).sqrt();
+        assert!(
+            corr.abs() < 5.0 / nf.sqrt(),
+            "2d {two_d}: correlation {corr}"
+        );
+    }
 }
 
 #[test]
