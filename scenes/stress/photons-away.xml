@@ -7,7 +7,10 @@
   Right answer: the photon pass emits up to its cap (256 photons per photon
   asked for) and stores none; the render log and the report say 0 photons;
   the image is finite and black except the light's (black) back seen by the
-  camera: every pixel is 0.
+  camera: every pixel is 0. The camera sits below the light's plane (z 0.5
+  < 1), so it sees only that back; at z 2 it looked down on the emitting
+  face edge-on, and whether a few camera samples hit that sliver depended
+  on the sample stream (seeds 0 and 2 did at 4 spp).
 -->
 <scene version="3.0.0">
     <default name="spp" value="4"/>
@@ -19,7 +22,7 @@
     <sensor type="perspective">
         <float name="fov" value="60"/>
         <transform name="to_world">
-            <lookat origin="0, -3, 2" target="0, 0, 0" up="0, 0, 1"/>
+            <lookat origin="0, -3, 0.5" target="0, 0, 0" up="0, 0, 1"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>
