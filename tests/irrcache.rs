@@ -147,6 +147,11 @@ fn cornell(
 
 /// Preprocess and render; returns the image, the report, the records.
 fn render_ic(sc: &Scene, spp: u32) -> (Image, serde_json::Value, Vec<Record>) {
+    render_ic_seed(sc, spp, 2)
+}
+
+/// [`render_ic`] with the render's seed given (the fill's stays 1).
+fn render_ic_seed(sc: &Scene, spp: u32, seed: u64) -> (Image, serde_json::Value, Vec<Record>) {
     let acc = common::build(sc, caustica::accel::Backend::default_available());
     let lights = Lights::new(sc);
     let ctx = Context {
@@ -164,7 +169,7 @@ fn render_ic(sc: &Scene, spp: u32) -> (Image, serde_json::Value, Vec<Record>) {
         &ic as &dyn Integrator,
         &caustica::render::RenderOptions {
             spp,
-            seed: 2,
+            seed,
             progress: false,
         },
         &cancel,
@@ -475,4 +480,99 @@ fn components_add_up_to_all() {
         parts[2].pixels.iter().any(|p| p[0] > 0.0),
         "indirect light is missing"
     );
+}
+
+/// Several light samples per camera sample (`light_samples`) estimate the
+/// same direct light with less noise. 16² Cornell box, the `direct` term:
+/// (1) 1 sample at 1024 spp and 4 samples at 256 spp (the same number of
+/// shadow rays) agree in the mean over the lit surfaces to 1.5% (pixels
+/// whose every channel is under 1 in both, which leaves out the light and
+/// its edges, where the pixel position's noise of a radiance of ~17 would
+/// swamp the comparison; each mean is over ~200k shadow rays with a
+/// relative standard error of about 0.3%, so 1.5% is 5 of them) and the
+/// whole images to a relMSE of 2e-3 (their two noises add to a few 1e-4);
+/// (measured: means 24.360 and 24.365 over 252 pixels, relMSE 2.7e-4);
+/// (2) at 48², 16 spp, over the lit surfaces, against a 9-sample 256-spp
+/// image of another seed, 4 stratified samples have under 0.7x the error
+/// of 1 (measured 0.58x, 9.4e-4 against 1.6e-3; without a gain the ratio
+/// would be about 1; the pixel position's noise, which more light samples
+/// do not touch, keeps it from 0.25x).
+#[test]
+fn light_samples_agree_and_cut_the_direct_noise() {
+    let render_at = |res: u32, ls: i64, spp: u32, seed: u64| {
+        let sc = cornell(
+            res,
+            "photonmapper",
+            &[
+                ("sample_rays", Value::Integer(32)),
+                ("component", Value::String("direct".into())),
+                ("light_samples", Value::Integer(ls)),
+            ],
+            &pm_params(),
+        );
+        render_ic_seed(&sc, spp, seed).0
+    };
+    let render = |ls: i64, spp: u32, seed: u64| render_at(16, ls, spp, seed);
+    let one = render(1, 1024, 3);
+    let four = render(4, 256, 4);
+    let (mut m1, mut m4, mut n) = (0.0f64, 0.0f64, 0usize);
+    for (a, b) in one.pixels.iter().zip(&four.pixels) {
+        if a.iter().chain(b).all(|&v| v < 1.0) {
+            m1 += a.iter().map(|&v| v as f64).sum::<f64>();
+            m4 += b.iter().map(|&v| v as f64).sum::<f64>();
+            n += 1;
+        }
+    }
+    let between = relmse(&one, &four);
+    // The noise test at 48², where a pixel's own spread (edges, the shadow
+    // boundaries) is smaller against the light's, over the lit surfaces.
+    let lit = |a: &Image, r: &Image| {
+        let (mut s, mut m) = (0.0f64, 0usize);
+        for (p, q) in a.pixels.iter().zip(&r.pixels) {
+            if q.iter().all(|&v| v < 1.0) {
+                for c in 0..3 {
+                    let d = (p[c] - q[c]) as f64;
+                    s += d * d / (q[c] as f64 * q[c] as f64 + 0.01);
+                    m += 1;
+                }
+            }
+        }
+        s / m as f64
+    };
+    let reference = render_at(48, 9, 256, 5);
+    let e1 = lit(&render_at(48, 1, 16, 6), &reference);
+    let e4 = lit(&render_at(48, 4, 16, 6), &reference);
+    eprintln!(
+        "lit-surface means over {n} pixels: 1 sample {m1}, 4 samples {m4}; relMSE between them {between:.3e}; \
+         48², 16 spp, lit surfaces, against the 9-sample image: 1 sample {e1:.3e}, 4 samples {e4:.3e}"
+    );
+    assert!(n > 150, "{n} pixels compared");
+    assert!((m1 - m4).abs() < 0.015 * m1, "{m1} vs {m4}");
+    assert!(between < 2e-3, "{between}");
+    assert!(e4 < 0.7 * e1, "{e4} vs {e1}");
+}
+
+/// Below `accuracy` 0.1 the pixel bound on record spacing shrinks with `a`,
+/// so a finer accuracy still adds records: at 32² a fixed bound of one
+/// pixel held the cache at 927, 999, 1023 records for a = 0.1, 0.05, 0.025
+/// (the film has 1024 pixels) and the interpolation error at a floor;
+/// scaled, a = 0.025 makes 3824 (4.1x). Ward's spacing predicts up to 16x
+/// where the bound did not bind; 3x is the threshold, far above 1.1x.
+#[test]
+fn finer_accuracy_refines_below_the_pixel_spacing() {
+    let records = |a: f64| {
+        let sc = cornell(
+            32,
+            "photonmapper",
+            &[
+                ("accuracy", Value::Float(a)),
+                ("sample_rays", Value::Integer(32)),
+            ],
+            &pm_params(),
+        );
+        render_ic(&sc, 1).2.len()
+    };
+    let (coarse, fine) = (records(0.1), records(0.025));
+    eprintln!("records at a = 0.1: {coarse}, at 0.025: {fine}");
+    assert!(fine >= 3 * coarse, "{fine} vs {coarse}");
 }

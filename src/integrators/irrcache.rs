@@ -45,12 +45,23 @@
 //!   record's radius of influence `a R`, in world units.
 //! - `min_pixel_spacing`, `max_pixel_spacing` [1, 64]: the same bounds in
 //!   pixels at the record (its distance along the camera path times the
-//!   angle a pixel subtends).
+//!   angle a pixel subtends). The minimum holds at `accuracy` 0.1 and
+//!   above; below 0.1 it shrinks with `a` (`min_pixel_spacing a / 0.1`), so
+//!   that a finer accuracy keeps refining the cache where the pixel bound
+//!   would otherwise fix the record spacing and the interpolation error
+//!   with it (the bias floor `converge` showed on the Cornell box).
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
 //! - `fill_share` [0.4]: under `--time`, the share of the time left after
 //!   the photon pass that the fill may take (the rest renders).
+//! - `light_samples` [1]: light samples (shadow rays) per camera sample for
+//!   the direct term at the first diffuse surface, stratified over the
+//!   light's square of random numbers (`k x k` strata when a square, else
+//!   `n x 1`) and averaged. Once the cache is filled, a camera sample is
+//!   its ray, one grid lookup and these shadow rays, and the direct light
+//!   is most of its noise: more light samples cost less than more camera
+//!   samples.
 //!
 //! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
 //! given (record rays that land near an edge continue one bounce).
@@ -68,7 +79,7 @@ use serde_json::json;
 
 use super::path::Path;
 use super::photonmapper::PhotonMapper;
-use super::{check_params, direct_light, Context, Integrator, Stats};
+use super::{check_params, direct_light, direct_light_at, Context, Integrator, Stats};
 use crate::cache::{sample_hemisphere, strata_for, IrradianceCache, Record};
 use crate::geometry::{Frame, Ray};
 use crate::sampling::{mix64, Sampler};
@@ -152,6 +163,7 @@ pub struct IrrCache {
     pub gradients: bool,
     pub neighbour_clamp: bool,
     pub fill_share: f64,
+    pub light_samples: u32,
     pub component: Component,
     inner: Inner,
     strata: (u32, u32),
@@ -246,6 +258,7 @@ impl IrrCache {
                 "neighbour_clamp",
                 "component",
                 "fill_share",
+                "light_samples",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -289,6 +302,12 @@ impl IrrCache {
                 "integrator 'irrcache': fill_share must be in (0, 1), got {fill_share}"
             ));
         }
+        let light_samples = p.integer("light_samples", 1)?;
+        if !(1..=1024).contains(&light_samples) {
+            return Err(format!(
+                "integrator 'irrcache': light_samples must be in 1..=1024, got {light_samples}"
+            ));
+        }
         let component = match p.get("component") {
             None => Component::All,
             Some(Value::String(s)) => Component::parse(s)?,
@@ -330,6 +349,7 @@ impl IrrCache {
             gradients: p.boolean("gradients", true)?,
             neighbour_clamp: p.boolean("neighbour_clamp", true)?,
             fill_share,
+            light_samples: light_samples as u32,
             component,
             inner,
             strata: strata_for(rays as u32),
@@ -418,11 +438,24 @@ impl IrrCache {
         First::Done(emitted)
     }
 
+    /// The minimum record spacing in pixels at this accuracy:
+    /// `min_pixel_spacing` at `a >= 0.1`, scaled by `a / 0.1` below. With a
+    /// fixed pixel bound a smaller `a` stops adding records once the spacing
+    /// reaches it, and the interpolation error stays: on the 32² Cornell box
+    /// bias² stayed at 9.9e-5 from a = 0.1 to 0.025 with 16x the photons,
+    /// and fell 7.8e-5, 2.3e-5, 9.9e-6 at a pixel bound of 1, 1/2, 1/4.
+    fn min_pixel_spacing_at_accuracy(&self) -> f32 {
+        self.min_pixel_spacing * (self.accuracy / 0.1).min(1.0)
+    }
+
     /// Bounds on `R` at a point `travelled` from the camera: the spacing
     /// limits on `a R`, divided by `a`.
     fn r_bounds(&self, travelled: f32) -> (f32, f32) {
         let px = self.pixel_angle * travelled;
-        let lo = self.spacing.0.max(self.min_pixel_spacing * px);
+        let lo = self
+            .spacing
+            .0
+            .max(self.min_pixel_spacing_at_accuracy() * px);
         let hi = self.spacing.1.min(self.max_pixel_spacing * px);
         (lo / self.accuracy, hi.max(lo) / self.accuracy)
     }
@@ -710,6 +743,39 @@ impl IrrCache {
         cache
     }
 
+    /// Direct light at a camera ray's first diffuse vertex: the mean of
+    /// `light_samples` light samples, their positions on the light
+    /// stratified (`k x k` cells of the light's square when `light_samples`
+    /// is `k^2`, else `n` columns); each sample is uniform on its own, so
+    /// the mean is unbiased as one sample is.
+    fn direct(
+        &self,
+        ctx: &Context,
+        it: &Interaction,
+        b: &crate::scene::Bsdf,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+    ) -> Vec3 {
+        let n = self.light_samples;
+        if n <= 1 {
+            return direct_light(ctx, it, b, sampler, stats);
+        }
+        let k = (n as f64).sqrt().round() as u32;
+        let (kx, ky) = if k * k == n { (k, k) } else { (n, 1) };
+        let cell = |i: u32, u: f32, k: u32| {
+            ((i as f32 + u) / k as f32).min(crate::sampling::sequences::ONE_MINUS_EPSILON)
+        };
+        let mut sum = Vec3::ZERO;
+        for i in 0..n {
+            let u_choice = sampler.next_1d();
+            let u = sampler.next_2d();
+            let u_extra = sampler.next_1d();
+            let u = glam::Vec2::new(cell(i % kx, u.x, kx), cell(i / kx, u.y, ky));
+            sum += direct_light_at(ctx, it, b, u_choice, u, u_extra, stats);
+        }
+        sum / n as f32
+    }
+
     fn shade(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
         let dp = match self.first_vertex(ctx, ray, sampler, stats) {
             First::Done(l) => {
@@ -740,7 +806,7 @@ impl IrrCache {
         }
         // Every term is computed whatever the component, so the sample
         // streams, and the terms' sum, match `all` exactly.
-        let direct = dp.emitted + dp.beta * direct_light(ctx, &dp.it, b, sampler, stats);
+        let direct = dp.emitted + dp.beta * self.direct(ctx, &dp.it, b, sampler, stats);
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
                 dp.beta * pm.with_nearest(|buf| pm.caustic_radiance(&dp.it, b, buf))
@@ -909,6 +975,10 @@ impl Integrator for IrrCache {
         }
         w.f64(f.millis);
         w.bool(f.built);
+        // A fill the budget cut short is read with the nearest-record
+        // fallback (see `indirect_irradiance`), loaded as well as built.
+        w.bool(f.stopped_at_deadline);
+        w.u64(f.visited);
         w.str(&f.reason);
         w.bool(self.cache.is_some());
         if let Some(c) = &self.cache {
@@ -937,6 +1007,8 @@ impl Integrator for IrrCache {
         self.fill.dropped = r.u64()?;
         self.fill.millis = r.f64()?;
         self.fill.built = r.bool()?;
+        self.fill.stopped_at_deadline = r.bool()?;
+        self.fill.visited = r.u64()?;
         self.fill.reason = r.str()?;
         self.cache = if r.bool()? {
             Some(IrradianceCache::read(&mut r)?)
@@ -1005,6 +1077,7 @@ impl Integrator for IrrCache {
                 "accuracy": self.accuracy,
                 "gradients": self.gradients,
                 "neighbour_clamp": self.neighbour_clamp,
+                "light_samples": self.light_samples,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
                 "render_relaxed_lookups": self.relaxed.load(Ordering::Relaxed),

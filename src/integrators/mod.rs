@@ -296,10 +296,25 @@ pub(crate) fn direct_light(
     s: &mut Sampler,
     stats: &mut Stats,
 ) -> Vec3 {
-    use crate::scene::light::NoSample;
     let u_choice = s.next_1d();
     let u = s.next_2d();
     let u_extra = s.next_1d();
+    direct_light_at(ctx, it, b, u_choice, u, u_extra, stats)
+}
+
+/// [`direct_light`] with its random numbers given (light choice, position
+/// on the light, the light's extra dimension), for callers that stratify
+/// several light samples.
+pub(crate) fn direct_light_at(
+    ctx: &Context,
+    it: &crate::scene::shape::Interaction,
+    b: &crate::scene::Bsdf,
+    u_choice: f32,
+    u: glam::Vec2,
+    u_extra: f32,
+    stats: &mut Stats,
+) -> Vec3 {
+    use crate::scene::light::NoSample;
     match ctx.lights.sample(ctx.scene, it, u_choice, u, u_extra) {
         Ok(ls) => {
             let f = crate::scene::bsdf::eval(b, it, ls.wi);
