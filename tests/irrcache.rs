@@ -576,3 +576,35 @@ fn finer_accuracy_refines_below_the_pixel_spacing() {
     eprintln!("records at a = 0.1: {coarse}, at 0.025: {fine}");
     assert!(fine >= 3 * coarse, "{fine} vs {coarse}");
 }
+
+/// Under a time budget `light_samples` is 2 unless the scene gives it;
+/// without a budget it stays at its default 1.
+#[test]
+fn budget_chooses_two_light_samples_unless_given() {
+    let chosen = |given: Option<i64>, budget: bool| {
+        let mut params = vec![("sample_rays", Value::Integer(16))];
+        if let Some(n) = given {
+            params.push(("light_samples", Value::Integer(n)));
+        }
+        let sc = cornell(8, "photonmapper", &params, &pm_params());
+        let acc = common::build(&sc, caustica::accel::Backend::default_available());
+        let lights = Lights::new(&sc);
+        let ctx = Context {
+            scene: &sc,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+        if budget {
+            ic.set_deadline(Some(
+                std::time::Instant::now() + std::time::Duration::from_secs(5),
+            ));
+        }
+        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        ic.report()["cache"]["light_samples"].as_u64().unwrap()
+    };
+    assert_eq!(chosen(None, false), 1);
+    assert_eq!(chosen(None, true), 2);
+    assert_eq!(chosen(Some(3), true), 3);
+    assert_eq!(chosen(Some(1), true), 1);
+}

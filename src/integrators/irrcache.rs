@@ -61,7 +61,7 @@
 //!   `n x 1`) and averaged. Once the cache is filled, a camera sample is
 //!   its ray, one grid lookup and these shadow rays, and the direct light
 //!   is most of its noise: more light samples cost less than more camera
-//!   samples.
+//!   samples. Under `--time` it is 2 unless given.
 //!
 //! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
 //! given (record rays that land near an edge continue one bounce).
@@ -183,6 +183,7 @@ pub struct IrrCache {
     given_rays: bool,
     given_accuracy: bool,
     given_corner_guard: bool,
+    given_light_samples: bool,
     choices: Vec<String>,
 }
 
@@ -201,6 +202,11 @@ const FILL_SHARE: f64 = 0.4;
 /// continue one bounce halved the frozen error of a full fill (bias² 8.9e-5
 /// to 4.7e-5 at 256 spp) where 4x the photons took it only to 6.8e-5.
 const BUDGET_CORNER_GUARD: f32 = 3.0;
+/// `light_samples` under a budget unless given: at Mitsuba's 256-spp time
+/// 2 had 0.54-0.74x the relMSE of 1 in three runs on the plain Cornell box
+/// and 0.98x on the box with two spheres, 4 and 9 more than 2
+/// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
+const BUDGET_LIGHT_SAMPLES: u32 = 2;
 /// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
@@ -364,6 +370,7 @@ impl IrrCache {
             deadline: None,
             given_rays: p.get("sample_rays").is_some(),
             given_accuracy: p.get("accuracy").is_some(),
+            given_light_samples: p.get("light_samples").is_some(),
             given_corner_guard: spec
                 .nested
                 .as_ref()
@@ -898,6 +905,12 @@ impl Integrator for IrrCache {
         {
             self.choices.push(format!(
                 "inner corner_guard {BUDGET_CORNER_GUARD} (record rays landing within {BUDGET_CORNER_GUARD} global radii continue one bounce: the photon estimate darkens along edges)"
+            ));
+        }
+        if self.deadline.is_some() && !self.given_light_samples {
+            self.light_samples = BUDGET_LIGHT_SAMPLES;
+            self.choices.push(format!(
+                "light_samples {BUDGET_LIGHT_SAMPLES} (shadow rays per camera sample: after the fill the direct light is most of a sample's noise)"
             ));
         }
         let fill_deadline = self.deadline.map(|d| {
