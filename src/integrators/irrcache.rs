@@ -203,7 +203,7 @@ const FILL_SHARE: f64 = 0.4;
 /// to 4.7e-5 at 256 spp) where 4x the photons took it only to 6.8e-5.
 const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// `light_samples` under a budget unless given: at Mitsuba's 256-spp time
-/// 2 had 0.54-0.74x the relMSE of 1 in three runs on the plain Cornell box
+/// 2 had 0.54-0.76x the relMSE of 1 in four pairs on the plain Cornell box
 /// and 0.98x on the box with two spheres, 4 and 9 more than 2
 /// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
 const BUDGET_LIGHT_SAMPLES: u32 = 2;
