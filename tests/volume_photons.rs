@@ -144,6 +144,72 @@ fn fog_box_matches_volpath() {
     assert!(noise < 0.02, "{msg}");
     assert!((mean(&bp) / mean(&rf) - 1.0).abs() < 0.035, "{msg}");
     assert!(ratios.iter().all(|r| (r - 1.0).abs() < 0.07), "{msg}");
+
+    // Consistency: the error against the same reference falls as the volume
+    // map grows (k = 50 fixed, so the radius shrinks as N^(-1/3) and with it
+    // the blur at the box's walls and across the light cone). Mean squared
+    // relative block error, photonmapper at 8 spp x 16 gather rays (its own
+    // block noise, a few %, is the floor both counts share).
+    let block_err = |vol: u32| {
+        let sc = fog_scene(
+            &format!(
+                r#"<integrator type="photonmapper">
+        <integer name="gather_rays" value="16"/>
+        <integer name="volume_photons" value="{vol}"/>
+    </integrator>"#
+            ),
+            res,
+        );
+        let (img, _) = common::render_image(&sc, be, 8, 3);
+        let b = blocks(&img, 8);
+        b.iter()
+            .zip(&rf)
+            .map(|(a, r)| (a / r - 1.0).powi(2))
+            .sum::<f64>()
+            / b.len() as f64
+    };
+    let errs: Vec<f64> = [2_000, 20_000, 200_000].map(block_err).to_vec();
+    eprintln!("fog box block relMSE by volume photons 2k, 20k, 200k: {errs:?}");
+    assert!(errs[2] < errs[0] / 2.0 && errs[1] < errs[0], "{errs:?}");
+}
+
+/// `--time` bounds the run on a media scene with the volume map sized by
+/// the budget (volume_photons not given: the photon share of the time left
+/// traces what it can, as for the surface maps): wall clock within 10% +
+/// 0.1 s of the budget (the batch or pass running at the deadline is
+/// dropped), and four times the budget emits at least 1.5x the volume
+/// photons (4x less fixed costs expected, measured 2x: the pass stops at
+/// batch boundaries; the machine is shared, +-30% per run).
+#[test]
+fn volume_map_grows_with_the_time_budget() {
+    let d = std::env::temp_dir().join(format!("caustica-volbudget-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let mut emitted = Vec::new();
+    for t in [1.5f64, 6.0] {
+        let rep = d.join(format!("{t}.json"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
+            .args(["render", "scenes/volume-caustic.xml", "-D", "res=24"])
+            .args(["--time", &t.to_string(), "--threads", "2", "-q"])
+            .arg("-o")
+            .arg(d.join(format!("{t}.exr")))
+            .arg("--report")
+            .arg(&rep)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        let wall = v["wall_seconds"].as_f64().unwrap();
+        let vol = &v["integrator"]["maps"]["volume"];
+        eprintln!("--time {t}: wall {wall:.2} s, volume map {vol}");
+        assert!(wall <= t * 1.1 + 0.1, "{wall} s for a {t} s budget");
+        assert!(vol["photons"].as_u64().unwrap() > 0, "{vol}");
+        let said = v["integrator"]["budget_choices"].to_string();
+        assert!(said.contains("volume photons"), "{said}");
+        emitted.push(vol["emitted"].as_u64().unwrap());
+    }
+    let _ = std::fs::remove_dir_all(&d);
+    assert!(emitted[1] as f64 >= 1.5 * emitted[0] as f64, "{emitted:?}");
 }
 
 /// Same seed, same image for 1 and 2 threads (photon passes are batched by

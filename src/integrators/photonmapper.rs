@@ -63,8 +63,11 @@
 //! **Participating media** ([`volume`]): on a scene with a `<medium>`, a
 //! third map, the volume photon map (Jensen and Christensen 1998), read by
 //! ray marching camera rays through the media; parameters `volume_photons`
-//! (default 200000), `volume_lookup` (default 50), `volume_radius` (default
-//! from the photon density) and `volume_step` (default the volume radius).
+//! (default 200000; under `--time`, unless given, what the photon share of
+//! the time left traces, as for the surface maps), `volume_lookup` (default
+//! 50; under `--time`, unless given, 50 x sqrt(photons / 200000) in [50,
+//! 100]), `volume_radius` (default from the photon density) and
+//! `volume_step` (default the volume radius).
 //! A scene without media builds no volume map and runs none of that code.
 
 use std::time::Instant;

@@ -48,6 +48,8 @@ pub(super) struct Given {
     pub(super) caustic_photons: bool,
     pub(super) global_lookup: bool,
     pub(super) gather_rays: bool,
+    pub(super) volume_photons: bool,
+    pub(super) volume_lookup: bool,
 }
 
 /// Share of the time left at the start of `preprocess` that tracing photons
@@ -193,6 +195,8 @@ impl PhotonMapper {
                 caustic_photons: p.get("caustic_photons").is_some(),
                 global_lookup: p.get("global_lookup").is_some(),
                 gather_rays: p.get("gather_rays").is_some(),
+                volume_photons: p.get("volume_photons").is_some(),
+                volume_lookup: p.get("volume_lookup").is_some(),
             },
             pilot_gather: true,
             choices: Vec::new(),

@@ -47,6 +47,7 @@ use std::time::Instant;
 
 use glam::Vec3;
 
+use super::params::{MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS, PHOTON_SHARE};
 use super::{Component, MapPlan, PhotonMapper};
 use crate::accel::passthrough::MAX_CROSSINGS;
 use crate::geometry::Ray;
@@ -140,11 +141,18 @@ impl PhotonMapper {
         self.volume = VolumeState::default();
         if plan.build {
             let t = Instant::now();
+            // Under a budget, as the surface maps: a count the scene did not
+            // give is what the share traces (batches go on while it lasts).
+            let target = if deadline.is_some() && !self.given.volume_photons {
+                MAX_AUTO_PHOTONS
+            } else {
+                self.volume_photons
+            };
             let pass = trace_photons_until(
                 ctx,
                 &PassOptions {
                     kind: MapKind::Volume,
-                    target: self.volume_photons,
+                    target,
                     seed,
                     targeting: false,
                     max_depth: 64,
@@ -158,12 +166,25 @@ impl PhotonMapper {
             self.volume.millis = t.elapsed().as_secs_f64() * 1e3;
             if deadline.is_some() {
                 self.choices.push(format!(
-                    "volume photons: {} stored from {} emitted in {:.2} s (volume_photons = {} unless the photon share of the time left ran out first)",
+                    "volume photons: {} stored from {} emitted in {:.2} s ({})",
                     map.len(),
                     pass.emitted,
                     self.volume.millis / 1e3,
-                    self.volume_photons
+                    if self.given.volume_photons {
+                        format!("volume_photons = {} given, cut by the photon share of the time left if it ran out first", self.volume_photons)
+                    } else {
+                        format!("what the photon share ({:.0}%) of the time left traced", PHOTON_SHARE * 100.0)
+                    }
                 ));
+                // k grows as sqrt(N) past 200k photons, as the global map's.
+                if !self.given.volume_lookup {
+                    let k = (50.0 * (map.len() as f64 / 200_000.0).sqrt())
+                        .clamp(50.0, MAX_AUTO_LOOKUP) as usize;
+                    self.volume_lookup = k;
+                    self.choices.push(format!(
+                        "volume_lookup k = {k}: 50 x sqrt(volume photons / 200000), in [50, {MAX_AUTO_LOOKUP}]"
+                    ));
+                }
             }
             self.volume.map = Some(map);
         }
