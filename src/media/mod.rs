@@ -65,6 +65,7 @@
 //! `sum_k w(t_k) sigma_a(t_k) Le / mu` has expectation
 //! `int_0^d mu T(t) sigma_a(t) Le / mu dt = E`.
 
+pub mod crossing;
 pub mod grid;
 pub mod phase;
 
@@ -72,6 +73,7 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
+pub use crossing::Crossings;
 pub use grid::Grid;
 pub use phase::{Phase, PhaseSample};
 

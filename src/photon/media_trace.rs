@@ -40,6 +40,7 @@ use super::trace::{is_specular, MapKind, PassOptions, PhotonSink, RawPhoton};
 use crate::accel::passthrough::MAX_CROSSINGS;
 use crate::geometry::Ray;
 use crate::integrators::Context;
+use crate::media::Crossings;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::EmissionSample;
@@ -104,7 +105,7 @@ pub fn trace_in_media<S: PhotonSink>(
     let mut ray = Ray::new(e.ray.o, d0);
     let mut specular_only = true;
     let mut interactions = 0u32;
-    let mut crossings = 0usize;
+    let mut crossings = Crossings::new(MAX_CROSSINGS);
     while interactions < opts.max_depth {
         let hit = ctx.accel.intersect(&ray);
         let d = ray.d;
@@ -164,12 +165,10 @@ pub fn trace_in_media<S: PhotonSink>(
         let it = surface_interaction(shape, si, &ray, &hit);
         let b = &scene.bsdfs[shape.bsdf];
         if matches!(b, Bsdf::Null(_)) {
-            crossings += 1;
-            if crossings > MAX_CROSSINGS {
+            let Some((next, m)) = crossings.step_null(media, si, &it.point, d, medium) else {
                 return;
-            }
-            medium = media.after_crossing(si, it.point.n, d, medium);
-            ray = Ray::new(it.point.spawn_ray(d).o, d);
+            };
+            (ray, medium) = (next, m);
             continue;
         }
         interactions += 1;

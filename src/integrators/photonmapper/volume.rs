@@ -53,6 +53,7 @@ use crate::accel::passthrough::MAX_CROSSINGS;
 use crate::geometry::Ray;
 use crate::integrators::volpath::tracer::{medium_point, shadow_transmittance};
 use crate::integrators::{Context, Stats};
+use crate::media::Crossings;
 use crate::media::{Density, Medium};
 use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::photon::trace::{trace_photons_until, MapKind, PassOptions};
@@ -440,7 +441,7 @@ impl PhotonMapper {
         let channel = ((s.next_1d() * 3.0) as usize).min(2);
         let mut beta = Vec3::ONE;
         let mut bounces = 0;
-        let mut crossings = 0;
+        let mut crossings = Crossings::new(MAX_CROSSINGS);
         ray.d = ray.d.normalize_or_zero();
         loop {
             stats.rays += 1;
@@ -495,13 +496,12 @@ impl PhotonMapper {
             let it = surface_interaction(sh, si, &ray, &hit);
             let b = &scene.bsdfs[sh.bsdf];
             if matches!(b, Bsdf::Null(_)) {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
+                let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium)
+                else {
                     stats.truncated += 1;
                     return Vec3::ZERO;
-                }
-                medium = media.after_crossing(si, it.point.n, ray.d, medium);
-                ray = Ray::new(it.point.spawn_ray(ray.d).o, ray.d);
+                };
+                (ray, medium) = (next, m);
                 continue;
             }
             if bsdf::has_smooth(b) {
@@ -549,7 +549,7 @@ impl PhotonMapper {
             self.component == Component::All || self.component == class
         };
         let mut depth = 0;
-        let mut crossings = 0;
+        let mut crossings = Crossings::new(MAX_CROSSINGS);
         while depth < self.max_depth {
             stats.rays += 1;
             let hit = ctx.accel.intersect(&ray);
@@ -578,13 +578,12 @@ impl PhotonMapper {
             let it = surface_interaction(shape, si, &ray, &hit);
             let b = &scene.bsdfs[shape.bsdf];
             if matches!(b, Bsdf::Null(_)) {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
+                let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium)
+                else {
                     stats.truncated += 1;
                     break;
-                }
-                medium = media.after_crossing(si, it.point.n, ray.d, medium);
-                ray = Ray::new(it.point.spawn_ray(ray.d).o, ray.d);
+                };
+                (ray, medium) = (next, m);
                 continue;
             }
             depth += 1;

@@ -26,6 +26,7 @@ use super::super::path::{emission_weight, power_heuristic, Path, Prev, Q_MAX, SA
 use super::super::{Context, Stats};
 use crate::accel::passthrough::MAX_CROSSINGS;
 use crate::geometry::{Frame, Ray, SurfacePoint};
+use crate::media::Crossings;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::{area_emission, NoSample};
@@ -164,7 +165,7 @@ pub(crate) fn li(
     };
     let mut prev: Option<Prev> = None;
     let mut depth = 0u32;
-    let mut crossings = 0usize;
+    let mut crossings = Crossings::new(MAX_CROSSINGS);
     loop {
         stats.rays += 1;
         let hit = ctx.accel.intersect(&ray);
@@ -276,13 +277,11 @@ pub(crate) fn li(
         let b = &scene.bsdfs[shape.bsdf];
         if matches!(b, Bsdf::Null(_)) {
             // A medium boundary without a surface: step through it.
-            crossings += 1;
-            if crossings > MAX_CROSSINGS {
+            let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium) else {
                 stats.truncated += 1;
                 break;
-            }
-            medium = media.after_crossing(si, it.point.n, ray.d, medium);
-            ray = Ray::new(it.point.spawn_ray(ray.d).o, ray.d);
+            };
+            (ray, medium) = (next, m);
             continue;
         }
         if let Some(e) = shape.emitter {
@@ -308,8 +307,7 @@ pub(crate) fn li(
                 break;
             };
             if bs.lobe.is_transmission() {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
+                if !crossings.cross() {
                     stats.truncated += 1;
                     break;
                 }
