@@ -47,11 +47,13 @@ use std::time::Instant;
 
 use glam::Vec3;
 
+use super::params::{MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS, PHOTON_SHARE};
 use super::{Component, MapPlan, PhotonMapper};
 use crate::accel::passthrough::MAX_CROSSINGS;
 use crate::geometry::Ray;
 use crate::integrators::volpath::tracer::{medium_point, shadow_transmittance};
 use crate::integrators::{Context, Stats};
+use crate::media::Crossings;
 use crate::media::{Density, Medium};
 use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::photon::trace::{trace_photons_until, MapKind, PassOptions};
@@ -140,11 +142,18 @@ impl PhotonMapper {
         self.volume = VolumeState::default();
         if plan.build {
             let t = Instant::now();
+            // Under a budget, as the surface maps: a count the scene did not
+            // give is what the share traces (batches go on while it lasts).
+            let target = if deadline.is_some() && !self.given.volume_photons {
+                MAX_AUTO_PHOTONS
+            } else {
+                self.volume_photons
+            };
             let pass = trace_photons_until(
                 ctx,
                 &PassOptions {
                     kind: MapKind::Volume,
-                    target: self.volume_photons,
+                    target,
                     seed,
                     targeting: false,
                     max_depth: 64,
@@ -158,12 +167,25 @@ impl PhotonMapper {
             self.volume.millis = t.elapsed().as_secs_f64() * 1e3;
             if deadline.is_some() {
                 self.choices.push(format!(
-                    "volume photons: {} stored from {} emitted in {:.2} s (volume_photons = {} unless the photon share of the time left ran out first)",
+                    "volume photons: {} stored from {} emitted in {:.2} s ({})",
                     map.len(),
                     pass.emitted,
                     self.volume.millis / 1e3,
-                    self.volume_photons
+                    if self.given.volume_photons {
+                        format!("volume_photons = {} given, cut by the photon share of the time left if it ran out first", self.volume_photons)
+                    } else {
+                        format!("what the photon share ({:.0}%) of the time left traced", PHOTON_SHARE * 100.0)
+                    }
                 ));
+                // k grows as sqrt(N) past 200k photons, as the global map's.
+                if !self.given.volume_lookup {
+                    let k = (50.0 * (map.len() as f64 / 200_000.0).sqrt())
+                        .clamp(50.0, MAX_AUTO_LOOKUP) as usize;
+                    self.volume_lookup = k;
+                    self.choices.push(format!(
+                        "volume_lookup k = {k}: 50 x sqrt(volume photons / 200000), in [50, {MAX_AUTO_LOOKUP}]"
+                    ));
+                }
             }
             self.volume.map = Some(map);
         }
@@ -419,7 +441,7 @@ impl PhotonMapper {
         let channel = ((s.next_1d() * 3.0) as usize).min(2);
         let mut beta = Vec3::ONE;
         let mut bounces = 0;
-        let mut crossings = 0;
+        let mut crossings = Crossings::new(MAX_CROSSINGS);
         ray.d = ray.d.normalize_or_zero();
         loop {
             stats.rays += 1;
@@ -474,13 +496,12 @@ impl PhotonMapper {
             let it = surface_interaction(sh, si, &ray, &hit);
             let b = &scene.bsdfs[sh.bsdf];
             if matches!(b, Bsdf::Null(_)) {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
+                let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium)
+                else {
                     stats.truncated += 1;
                     return Vec3::ZERO;
-                }
-                medium = media.after_crossing(si, it.point.n, ray.d, medium);
-                ray = Ray::new(it.point.spawn_ray(ray.d).o, ray.d);
+                };
+                (ray, medium) = (next, m);
                 continue;
             }
             if bsdf::has_smooth(b) {
@@ -528,7 +549,7 @@ impl PhotonMapper {
             self.component == Component::All || self.component == class
         };
         let mut depth = 0;
-        let mut crossings = 0;
+        let mut crossings = Crossings::new(MAX_CROSSINGS);
         while depth < self.max_depth {
             stats.rays += 1;
             let hit = ctx.accel.intersect(&ray);
@@ -557,13 +578,12 @@ impl PhotonMapper {
             let it = surface_interaction(shape, si, &ray, &hit);
             let b = &scene.bsdfs[shape.bsdf];
             if matches!(b, Bsdf::Null(_)) {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
+                let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium)
+                else {
                     stats.truncated += 1;
                     break;
-                }
-                medium = media.after_crossing(si, it.point.n, ray.d, medium);
-                ray = Ray::new(it.point.spawn_ray(ray.d).o, ray.d);
+                };
+                (ray, medium) = (next, m);
                 continue;
             }
             depth += 1;
