@@ -31,8 +31,10 @@ pub const MAGIC: &[u8; 20] = b"CAUSTICA-PREPROCESS\n";
 
 /// Format version of the container and of every payload in it: bump it when
 /// a payload's layout changes (a photon map gains a field), so that old
-/// files are refused as stale instead of misread.
-pub const VERSION: u32 = 1;
+/// files are refused as stale instead of misread. 2: the irradiance
+/// cache's payload records whether its fill stopped at the deadline and how
+/// many film positions it visited.
+pub const VERSION: u32 = 2;
 
 /// What a preprocess file is for.
 #[derive(Clone, Debug, PartialEq)]
