@@ -162,8 +162,12 @@ mod tests {
         let mut flipped = b.clone();
         flipped[40] ^= 1;
         assert!(e(&key(), &flipped).contains("damaged"));
-        let mut v2 = b.clone();
-        v2[20] = 2;
-        assert!(e(&key(), &v2).contains("stale"));
+        // A file of the previous format version and one of the next: the
+        // version is a little-endian u32 right after the 20-byte magic.
+        for v in [VERSION - 1, VERSION + 1] {
+            let mut other_version = b.clone();
+            other_version[20..24].copy_from_slice(&v.to_le_bytes());
+            assert!(e(&key(), &other_version).contains("stale"), "{v}");
+        }
     }
 }
