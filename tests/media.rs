@@ -12,17 +12,6 @@ use caustica::film::output::read_image;
 use caustica::scene::load_scene;
 use common::*;
 
-/// Mean of every pixel, per channel.
-fn mean(img: &caustica::film::Image) -> [f64; 3] {
-    let mut s = [0.0f64; 3];
-    for p in &img.pixels {
-        for c in 0..3 {
-            s[c] += p[c] as f64;
-        }
-    }
-    s.map(|v| v / img.pixels.len() as f64)
-}
-
 /// An orthographic camera at z = 3 looking down -z over [-0.5, 0.5]^2.
 fn ortho(spp: u32, res: u32, integrator: &str, max_depth: i32) -> String {
     format!(
@@ -81,7 +70,7 @@ fn transmittance_through_a_slab() {
         );
         let scene = load_xml(&xml, &dir);
         let run = render_run(&scene, backends()[0], 64, 1);
-        let got = mean(&run.img);
+        let got = image_mean(&run.img);
         let want = (-sigma).exp();
         for c in got {
             assert!((c - want).abs() < 0.016, "medium {k}: {got:?} vs {want}");
@@ -144,7 +133,7 @@ fn shadow_rays_carry_the_transmittance() {
             slab("m", 0.5, 1.0)
         );
         let scene = load_xml(&xml, &dir);
-        let got = mean(&render_run(&scene, backends()[0], 64, 2).img);
+        let got = image_mean(&render_run(&scene, backends()[0], 64, 2).img);
         let want = (-2.0 * tau).exp() / PI;
         for c in got {
             assert!((c - want).abs() < 0.006, "tau {tau}: {got:?} vs {want}");
@@ -182,7 +171,7 @@ fn single_scattering_in_a_thin_slab() {
                 slab("m", 0.0, d as f32)
             );
             let scene = load_xml(&xml, &dir);
-            let got = mean(&render_run(&scene, backends()[0], 256, 3).img);
+            let got = image_mean(&render_run(&scene, backends()[0], 256, 3).img);
             let p = (1.0 - g * g) / (4.0 * PI * (1.0 + g).powi(3));
             let want = a * p * (1.0 - (-2.0 * sigma * d).exp()) / 2.0;
             for c in got {
@@ -234,7 +223,7 @@ fn furnace_with_a_lossless_medium() {
             r#"<medium type="homogeneous" id="m"><float name="albedo" value="1"/><float name="sigma_t" value="0.5"/><phase type="hg"><float name="g" value="0.7"/></phase></medium>"#,
         ] {
             let scene = load_xml(&furnace(rho, m, spp), &dir);
-            let got = mean(&render_run(&scene, backends()[0], spp, 4).img);
+            let got = image_mean(&render_run(&scene, backends()[0], spp, 4).img);
             let want = 1.0 / (1.0 - rho);
             for c in got {
                 assert!(
@@ -253,7 +242,7 @@ fn furnace_with_a_lossless_medium() {
         ),
         &dir,
     );
-    let got = mean(&render_run(&scene, backends()[0], 256, 5).img);
+    let got = image_mean(&render_run(&scene, backends()[0], 256, 5).img);
     for c in got {
         assert!((c - 1.0).abs() < 0.02, "{got:?}");
     }
@@ -372,7 +361,7 @@ fn chromatic_extinction_for_both_weightings() {
             ortho(64, 16, integ, -1),
             slab("m", -0.5, 1.0)
         );
-        let got = mean(&render_run(&load_xml(&xml, &dir), backends()[0], 64, 11).img);
+        let got = image_mean(&render_run(&load_xml(&xml, &dir), backends()[0], 64, 11).img);
         for (c, s) in [0.5f64, 1.0, 2.0].iter().enumerate() {
             let want = (-s).exp();
             assert!(

@@ -19,17 +19,6 @@ use std::f64::consts::PI;
 use caustica::scene::load_scene_str;
 use common::*;
 
-/// Mean of every pixel, per channel.
-fn mean(img: &caustica::film::Image) -> [f64; 3] {
-    let mut s = [0.0f64; 3];
-    for p in &img.pixels {
-        for c in 0..3 {
-            s[c] += p[c] as f64;
-        }
-    }
-    s.map(|v| v / img.pixels.len() as f64)
-}
-
 /// An orthographic camera at z = 3 looking down -z over [-0.5, 0.5]^2.
 fn ortho(spp: u32, res: u32, max_depth: i32) -> String {
     format!(
@@ -87,7 +76,7 @@ fn stepping_through_a_pane_is_not_a_bounce() {
         slab(-0.5, tau)
     );
     let scene = load_scene_str(&xml, &std::env::temp_dir(), &[]).unwrap();
-    let got = mean(&render_run(&scene, backends()[0], 64, 1).img);
+    let got = image_mean(&render_run(&scene, backends()[0], 64, 1).img);
     let want = t_sheet() * (-tau).exp();
     for c in got {
         assert!((c - want).abs() < 0.016, "{got:?} vs {want}");
@@ -116,7 +105,7 @@ fn shadow_rays_pass_through_a_pane() {
         slab(0.5, tau)
     );
     let scene = load_scene_str(&xml, &std::env::temp_dir(), &[]).unwrap();
-    let got = mean(&render_run(&scene, backends()[0], 64, 2).img);
+    let got = image_mean(&render_run(&scene, backends()[0], 64, 2).img);
     let want = t_sheet() * t_sheet() * (-2.0 * tau).exp() / PI;
     for c in got {
         assert!((c - want).abs() < 0.006, "{got:?} vs {want}");

@@ -410,3 +410,14 @@ pub fn relmse_rows(img: &Image, reference: &Image, y0: u32, y1: u32) -> f64 {
     }
     sum / n as f64
 }
+
+/// Mean of every pixel of `img`, per channel (f64 sums).
+pub fn image_mean(img: &caustica::film::Image) -> [f64; 3] {
+    let mut s = [0.0f64; 3];
+    for p in &img.pixels {
+        for c in 0..3 {
+            s[c] += p[c] as f64;
+        }
+    }
+    s.map(|v| v / img.pixels.len() as f64)
+}
