@@ -1,31 +1,19 @@
 //! The sampler, adaptive, time-budget and AOV flags of `caustica render`, and
 //! `caustica compare`, end to end through the binary.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::TempDir;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_caustica"))
 }
 
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> TempDir {
-        let d = std::env::temp_dir().join(format!("caustica-rc-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn join(&self, f: &str) -> PathBuf {
-        self.0.join(f)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// This file's scratch directories (`common::TempDir`, prefix "rc").
+fn tmp(name: &str) -> TempDir {
+    TempDir::new("rc", name)
 }
 
 fn run(args: &[&str]) -> Output {
@@ -75,7 +63,7 @@ fn render(extra: &[&str], out: &Path) -> String {
 
 #[test]
 fn every_sampler_renders_and_non_squares_are_rounded_with_a_warning() {
-    let d = TempDir::new("samplers");
+    let d = tmp("samplers");
     for name in [
         "independent",
         "stratified",
@@ -107,7 +95,7 @@ fn every_sampler_renders_and_non_squares_are_rounded_with_a_warning() {
 
 #[test]
 fn adaptive_time_and_aov_flags() {
-    let d = TempDir::new("flags");
+    let d = tmp("flags");
     let out = d.join("cb.png");
     let log = render(
         &[
@@ -161,7 +149,7 @@ fn adaptive_time_and_aov_flags() {
 
 #[test]
 fn compare_images() {
-    let d = TempDir::new("compare");
+    let d = tmp("compare");
     let a = d.join("a.exr");
     let b = d.join("b.exr");
     render(&["--spp", "2", "--seed", "1"], &a);

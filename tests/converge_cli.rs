@@ -1,31 +1,19 @@
 //! `caustica converge` end to end on a tiny Cornell box: the outputs, their
 //! columns, that path tracing's error falls with time, and bad input.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::TempDir;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_caustica"))
 }
 
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> TempDir {
-        let d = std::env::temp_dir().join(format!("caustica-cv-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn join(&self, f: &str) -> PathBuf {
-        self.0.join(f)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// This file's scratch directories (`common::TempDir`, prefix "cv").
+fn tmp(name: &str) -> TempDir {
+    TempDir::new("cv", name)
 }
 
 fn s(p: &Path) -> &str {
@@ -57,7 +45,7 @@ fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
 
 #[test]
 fn writes_csv_markdown_and_plot_and_path_error_falls() {
-    let d = TempDir::new("run");
+    let d = tmp("run");
     let out = d.join("out");
     // 3 budgets (0.1, 0.2, 0.4 s) x 2 seeds x 2 methods, reference 1 s:
     // about 4 s in all.
@@ -223,7 +211,7 @@ fn fails(extra: &[&str], expect: &str, out: &Path) {
 
 #[test]
 fn bad_input_is_a_clear_error() {
-    let d = TempDir::new("bad");
+    let d = tmp("bad");
     let out = d.join("never");
     let b = ["--budget", "0.1"];
     let with = |x: &[&'static str]| -> Vec<&'static str> { [&b[..], x].concat() };

@@ -11,10 +11,16 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// How soon an interrupted run must have exited. The loops poll the flag at
-/// least every few milliseconds of work; a second leaves room for the
-/// writing of the image and a loaded machine.
+/// How soon an interrupted run must have exited, on an idle machine. The
+/// loops poll the flag at least every few milliseconds of work; a second
+/// leaves room for the writing of the image. Both this bound and the delay
+/// before the signal are CPU work, so each is scaled by the load stretch the
+/// child's own run measured (`common::Stretch`, as `tests/budgets.rs` scales
+/// its slack): on a loaded machine the child reaches the phase a test aims
+/// at later, and finishes its last poll interval later.
 const PROMPT: Duration = Duration::from_secs(2);
+
+mod common;
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("caustica-signals-{}-{name}", std::process::id()));
@@ -37,10 +43,25 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
-/// Let `child` run `after`, send `sig`, and return (exit code, stderr,
-/// seconds from the signal to the exit).
-fn interrupt(mut child: Child, after: Duration, sig: &str) -> (i32, String, f64) {
-    std::thread::sleep(after);
+/// Let `child` run `after` times the load stretch measured so far (the
+/// phase a test aims at comes that much later on a loaded machine), send
+/// `sig`, and return (exit code, stderr, seconds from the signal to the
+/// exit, the stretch over the whole run).
+fn interrupt(mut child: Child, after: Duration, sig: &str) -> (i32, String, f64, f64) {
+    let mut stretch = common::Stretch::new(child.id());
+    let start = Instant::now();
+    loop {
+        stretch.sample();
+        if start.elapsed().as_secs_f64() >= after.as_secs_f64() * stretch.value() {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run's stretch {:.1} keeps the signal from being sent",
+            stretch.value()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
     assert!(
         child.try_wait().unwrap().is_none(),
         "the run ended before the signal was sent"
@@ -56,6 +77,7 @@ fn interrupt(mut child: Child, after: Duration, sig: &str) -> (i32, String, f64)
         if let Some(_status) = child.try_wait().unwrap() {
             break;
         }
+        stretch.sample();
         if t.elapsed() > Duration::from_secs(60) {
             let _ = child.kill();
             panic!("no exit 60 s after {sig}");
@@ -69,13 +91,14 @@ fn interrupt(mut child: Child, after: Duration, sig: &str) -> (i32, String, f64)
         code,
         String::from_utf8_lossy(&out.stderr).into_owned(),
         secs,
+        stretch.value(),
     )
 }
 
-fn prompt(secs: f64, what: &str) {
+fn prompt(secs: f64, stretch: f64, what: &str) {
     assert!(
-        secs < PROMPT.as_secs_f64(),
-        "{what}: exit took {secs:.2} s after the signal"
+        secs < PROMPT.as_secs_f64() * stretch.max(1.0),
+        "{what}: exit took {secs:.2} s after the signal (stretch {stretch:.2})"
     );
 }
 
@@ -95,8 +118,8 @@ fn sigint_in_the_photon_pass_writes_nothing_and_keeps_the_old_file() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    let (code, err, secs) = interrupt(child, Duration::from_millis(1500), "INT");
-    prompt(secs, "photon pass");
+    let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(1500), "INT");
+    prompt(secs, stretch, "photon pass");
     assert_eq!(code, 130, "{err}");
     assert!(
         err.contains("interrupted by SIGINT during the preprocess"),
@@ -135,8 +158,8 @@ fn sigterm_in_the_cache_fill_writes_nothing() {
         out.to_str().unwrap(),
     ]);
     // Late enough to be past the ordering of the fill's positions (a sort).
-    let (code, err, secs) = interrupt(child, Duration::from_millis(3000), "TERM");
-    prompt(secs, "cache fill");
+    let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(3000), "TERM");
+    prompt(secs, stretch, "cache fill");
     assert_eq!(code, 143, "{err}");
     assert!(
         err.contains("interrupted by SIGTERM during the preprocess"),
@@ -164,8 +187,8 @@ fn sigterm_while_rendering_writes_the_completed_passes() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    let (code, err, secs) = interrupt(child, Duration::from_millis(1500), "TERM");
-    prompt(secs, "render");
+    let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(1500), "TERM");
+    prompt(secs, stretch, "render");
     assert_eq!(code, 143, "{err}");
     assert!(err.contains("interrupted by SIGTERM: wrote"), "{err}");
     let img = caustica::film::read_image(&out).unwrap();
@@ -193,8 +216,8 @@ fn sigint_before_the_first_pass_completes_keeps_the_old_file() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    let (code, err, secs) = interrupt(child, Duration::from_millis(1000), "INT");
-    prompt(secs, "first pass");
+    let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(1000), "INT");
+    prompt(secs, stretch, "first pass");
     assert_eq!(code, 130, "{err}");
     assert!(err.contains("nothing written"), "{err}");
     assert_eq!(std::fs::read(&out).unwrap(), b"the previous render");
@@ -220,8 +243,8 @@ fn sigint_stops_converge() {
         "-o",
         d.join("out").to_str().unwrap(),
     ]);
-    let (code, err, secs) = interrupt(child, Duration::from_millis(1500), "INT");
-    prompt(secs, "converge");
+    let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(1500), "INT");
+    prompt(secs, stretch, "converge");
     assert_eq!(code, 130, "{err}");
     assert!(err.contains("interrupted by SIGINT"), "{err}");
     assert!(!d.join("out/converge.csv").exists());

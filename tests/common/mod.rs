@@ -312,7 +312,6 @@ pub fn assert_tiles_match(name: &str, a: &Image, b: &Image, reference: &Image) -
 /// `stretch` times longer on a loaded machine: a test scales that slack by
 /// the stretch its own run measured instead of assuming a quiet machine.
 pub fn output_and_stretch(cmd: &mut std::process::Command) -> (std::process::Output, f64) {
-    use std::collections::HashMap;
     use std::io::Read;
     use std::process::Stdio;
     let mut child = cmd
@@ -329,15 +328,41 @@ pub fn output_and_stretch(cmd: &mut std::process::Command) -> (std::process::Out
     };
     let out = drain(Box::new(child.stdout.take().unwrap()));
     let err = drain(Box::new(child.stderr.take().unwrap()));
-    let tasks = format!("/proc/{}/task", child.id());
-    // Per thread the last (cpu, wait) seen: a thread that ends keeps its
-    // last sample.
-    let mut seen: HashMap<String, (u64, u64)> = HashMap::new();
+    let mut stretch = Stretch::new(child.id());
     let status = loop {
         if let Some(s) = child.try_wait().expect("wait for the command") {
             break s;
         }
-        if let Ok(dir) = std::fs::read_dir(&tasks) {
+        stretch.sample();
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    let output = std::process::Output {
+        status,
+        stdout: out.join().unwrap(),
+        stderr: err.join().unwrap(),
+    };
+    (output, stretch.value())
+}
+
+/// The load stretch of a running process (see [`output_and_stretch`]):
+/// call [`Stretch::sample`] every few milliseconds while it runs; a thread
+/// that ends keeps its last sample.
+pub struct Stretch {
+    tasks: String,
+    seen: std::collections::HashMap<String, (u64, u64)>,
+}
+
+impl Stretch {
+    pub fn new(pid: u32) -> Stretch {
+        Stretch {
+            tasks: format!("/proc/{pid}/task"),
+            seen: Default::default(),
+        }
+    }
+
+    /// Reads each thread's (time on a CPU, time waiting for one).
+    pub fn sample(&mut self) {
+        if let Ok(dir) = std::fs::read_dir(&self.tasks) {
             for e in dir.flatten() {
                 let f = e.path().join("schedstat");
                 let Ok(text) = std::fs::read_to_string(&f) else {
@@ -345,26 +370,51 @@ pub fn output_and_stretch(cmd: &mut std::process::Command) -> (std::process::Out
                 };
                 let mut it = text.split_whitespace().map(|x| x.parse::<u64>().ok());
                 if let (Some(Some(cpu)), Some(Some(wait))) = (it.next(), it.next()) {
-                    seen.insert(e.file_name().to_string_lossy().into_owned(), (cpu, wait));
+                    self.seen
+                        .insert(e.file_name().to_string_lossy().into_owned(), (cpu, wait));
                 }
             }
         }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    };
-    let (cpu, wait) = seen
-        .values()
-        .fold((0u64, 0u64), |(c, w), &(a, b)| (c + a, w + b));
-    let stretch = if cpu > 0 {
-        (cpu + wait) as f64 / cpu as f64
-    } else {
-        1.0
-    };
-    let output = std::process::Output {
-        status,
-        stdout: out.join().unwrap(),
-        stderr: err.join().unwrap(),
-    };
-    (output, stretch)
+    }
+
+    /// (cpu + wait) / cpu over the samples so far; 1 where Linux does not
+    /// tell it (or nothing ran yet).
+    pub fn value(&self) -> f64 {
+        let (cpu, wait) = self
+            .seen
+            .values()
+            .fold((0u64, 0u64), |(c, w), &(a, b)| (c + a, w + b));
+        if cpu > 0 {
+            (cpu + wait) as f64 / cpu as f64
+        } else {
+            1.0
+        }
+    }
+}
+
+/// A scratch directory under the system's temp dir, named after the test
+/// file's `prefix`, `name` and the process id, made empty on creation and
+/// removed on drop.
+pub struct TempDir(pub std::path::PathBuf);
+
+impl TempDir {
+    pub fn new(prefix: &str, name: &str) -> TempDir {
+        let d =
+            std::env::temp_dir().join(format!("caustica-{prefix}-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        TempDir(d)
+    }
+
+    pub fn join(&self, f: &str) -> std::path::PathBuf {
+        self.0.join(f)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// A scene from XML text (relative paths against `dir`); the XML is shown
