@@ -10,6 +10,13 @@
 //! | `wrap_mode` | string | `repeat` | what happens outside `[0, 1]^2`: `repeat` tiles, `mirror` tiles with every other copy mirrored, `clamp` repeats the edge texels |
 //! | `raw` | boolean | `false` | `true` leaves 8/16-bit data as stored; `false` decodes it from the sRGB transfer curve to linear |
 //! | `to_uv` | transform | identity | affine map applied to the surface's `uv` before the lookup (see below) |
+//! | `format` | string | `auto` | texel storage: `auto`/`variant` (f32), `float16` (rounded to half precision) |
+//!
+//! # `<texture type="rawconstant">`
+//!
+//! | Parameter | Type | Default | Meaning |
+//! |---|---|---|---|
+//! | `value` | float, vector or rgb (required) | | the value returned everywhere, with no colour conversion |
 //!
 //! # `<texture type="checkerboard">`
 //!
@@ -73,7 +80,11 @@
 //! - Mitsuba up-samples an image narrower or shorter than 2 pixels to 2 x 2
 //!   with a tent filter; caustica looks up such an image as it is (a 1 x 1
 //!   image is the same constant in both).
-//! - `format` and `accel` are not supported (an error).
+//! - `format`: `auto` and `variant` keep f32 texels, `float16` rounds them
+//!   to half precision as Mitsuba stores them; `uint8` and `accel` are not
+//!   supported (an error).
+//! - A one-channel OpenEXR file (Mitsuba's `Y` pixel format, with or without
+//!   `A`) is read as grey texels, as Mitsuba reads it.
 
 use std::fmt;
 use std::path::Path;
@@ -109,6 +120,77 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     } else {
         ((c + 0.055) / 1.055).powf(2.4)
     }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// The texels of an OpenEXR file whose first layer has one colour channel
+/// (`Y`, as Mitsuba writes a `PixelFormat::Y` bitmap, optionally with `A`;
+/// or any single channel), as grey texels (Mitsuba's `bitmap` reads such a
+/// file as a one-channel texture: `eval` gives the grey colour and `eval_1`
+/// the value). `None` for any other channel layout (RGB files go through the
+/// image crate). The header's size is checked before the pixels are read.
+fn exr_one_channel(path: &Path) -> Result<Option<(usize, usize, Vec<Vec3>)>, String> {
+    use exr::prelude::{read, ReadChannels, ReadLayers};
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| format!("cannot decode image header: {e}"))?;
+    let Some(header) = meta.headers.first() else {
+        return Ok(None);
+    };
+    let names: Vec<String> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    let colour: Vec<&String> = names.iter().filter(|n| n.as_str() != "A").collect();
+    let pick = match colour.as_slice() {
+        [one] => (*one).clone(),
+        _ => return Ok(None),
+    };
+    let (w, h) = (header.layer_size.0, header.layer_size.1);
+    if w == 0 || h == 0 || w as u64 * h as u64 > MAX_TEXELS {
+        return Err(format!(
+            "image is {w} x {h} pixels; it must have at least one and at most 2^28 pixels"
+        ));
+    }
+    crate::memory::Need::new()
+        .add(format!("{w} x {h} texels"), w as u64 * h as u64, 8 + 12)
+        .check("the texture", "use a smaller image")?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_file(path)
+        .map_err(|e| format!("cannot decode image: {e}"))?;
+    let layer = &image.layer_data;
+    let (lw, lh) = (layer.size.0, layer.size.1);
+    let Some(ch) = layer
+        .channel_data
+        .list
+        .iter()
+        .find(|c| c.name.to_string() == pick)
+    else {
+        return Ok(None);
+    };
+    let texels: Vec<Vec3> = ch.sample_data.values_as_f32().map(Vec3::splat).collect();
+    if texels.len() != lw * lh {
+        return Err(format!(
+            "channel {pick} has {} samples for {lw} x {lh} pixels",
+            texels.len()
+        ));
+    }
+    if let Some(i) = texels.iter().position(|t| !t.is_finite()) {
+        return Err(format!("texel ({}, {}) is not finite", i % lw, i / lw));
+    }
+    Ok(Some((lw, lh, texels)))
 }
 
 /// How texels are interpolated.
@@ -242,6 +324,13 @@ impl Bitmap {
         let format = reader.format().ok_or_else(|| {
             "unrecognised image format (supported: PNG, JPEG, OpenEXR, Radiance HDR)".to_string()
         })?;
+        if format == ImageFormat::OpenExr {
+            if let Some(texels) = exr_one_channel(path)? {
+                let (w, h, texels) = texels;
+                return Bitmap::from_texels(w, h, texels, filter, wrap, file_name(path))
+                    .ok_or_else(|| "image has no pixels".to_string());
+            }
+        }
         let linear = match format {
             ImageFormat::Png | ImageFormat::Jpeg => false,
             ImageFormat::OpenExr | ImageFormat::Hdr => true,
@@ -310,12 +399,20 @@ impl Bitmap {
                 i / width.max(1)
             ));
         }
-        let name = path
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        Bitmap::from_texels(width, height, texels, filter, wrap, name)
+        Bitmap::from_texels(width, height, texels, filter, wrap, file_name(path))
             .ok_or_else(|| "image has no pixels".to_string())
+    }
+
+    /// Rounds every texel to the nearest half-precision value (Mitsuba's
+    /// `format="float16"` storage); the mean is recomputed.
+    pub fn round_to_half(&mut self) {
+        use exr::prelude::f16;
+        let r = |x: f32| f16::from_f32(x).to_f32();
+        for t in &mut self.texels {
+            *t = Vec3::new(r(t.x), r(t.y), r(t.z));
+        }
+        let sum: f64 = self.texels.iter().map(|&c| luminance(c) as f64).sum();
+        self.mean = (sum / self.texels.len() as f64) as f32;
     }
 
     fn texel(&self, x: i64, y: i64) -> Vec3 {

@@ -502,13 +502,17 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 nested = Some(b);
             } else {
                 match self.texture(t)? {
-                    Texture::Bitmap(b) => texture = Some(b),
+                    Texture::Bitmap(b) => texture = Some(Texture::Bitmap(b)),
+                    // A constant normal (Mitsuba's `rawconstant`, as in
+                    // mitsuba-data's identity normal-map test) is exact.
+                    c @ Texture::Constant(_) if normal => texture = Some(c),
                     _ => {
                         return Err(self.err(
                             child.node,
-                            format!("bsdf type '{kind}': the {} must be a 'bitmap' texture (the only one with {}), found '{}'",
+                            format!("bsdf type '{kind}': the {} must be a {} texture (the only {}), found '{}'",
                                 if normal { "normal map" } else { "height field" },
-                                if normal { "RGB directions" } else { "a gradient" },
+                                if normal { "'bitmap' or 'rawconstant'" } else { "'bitmap'" },
+                                if normal { "ones with RGB directions" } else { "one with a gradient" },
                                 p.objects[t].kind),
                         ))
                     }
@@ -536,7 +540,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let nested = Box::new(nested);
         Ok(if normal {
             Bsdf::NormalMap(bsdfs::NormalMap {
-                normalmap: Texture::Bitmap(texture),
+                normalmap: texture,
                 nested,
                 flip_invalid_normals,
                 use_shadowing_function,
@@ -549,6 +553,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     format!("parameter 'scale' of bsdf type 'bumpmap' must be finite, got {scale}"),
                 ));
             }
+            let Texture::Bitmap(texture) = texture else {
+                return Err(self.err(
+                    obj.node,
+                    "bsdf type 'bumpmap' needs a 'bitmap' height field",
+                ));
+            };
             Bsdf::BumpMap(bsdfs::BumpMap {
                 height: texture,
                 scale,

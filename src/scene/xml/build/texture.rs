@@ -68,11 +68,16 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             self.textures.insert(t, tex.clone());
             return Ok(tex);
         }
+        if obj.kind == "rawconstant" {
+            let tex = self.rawconstant(t)?;
+            self.textures.insert(t, tex.clone());
+            return Ok(tex);
+        }
         if obj.kind != "bitmap" {
             return Err(self.err(
                 obj.node,
                 format!(
-                    "unsupported texture type '{}'; supported: bitmap, checkerboard",
+                    "unsupported texture type '{}'; supported: bitmap, checkerboard, rawconstant",
                     obj.kind
                 ),
             ));
@@ -101,6 +106,22 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             })?,
         };
         let raw = pr.boolean("raw", false)?;
+        // Mitsuba's storage format: "auto" and "variant" keep the texels at
+        // the variant's precision (f32 here; see the texture module for
+        // auto's half-precision 8-bit storage); "float16" rounds each texel
+        // to half precision as Mitsuba stores it.
+        let half = match pr.string("format")?.as_deref() {
+            None | Some("auto") | Some("variant") => false,
+            Some("float16") => true,
+            Some(other) => {
+                return Err(self.err(
+                    pr.node("format"),
+                    format!(
+                        "texture type 'bitmap': format \"{other}\" is not supported; supported: auto, variant, float16"
+                    ),
+                ))
+            }
+        };
         let to_uv = pr.transform("to_uv")?.map(|m| uv_transform(&m));
         pr.finish()?;
         self.no_children(t)?;
@@ -115,12 +136,46 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             )
         })?;
         let mut bitmap = bitmap;
+        if half {
+            bitmap.round_to_half();
+        }
         if let Some(m) = to_uv {
             bitmap.to_uv = m;
         }
         let tex = Texture::Bitmap(std::sync::Arc::new(bitmap));
         self.textures.insert(t, tex.clone());
         Ok(tex)
+    }
+
+    /// `<texture type="rawconstant">`: `value`, a `<float>`, `<vector>`,
+    /// `<point>` or `<rgb>` returned as it is (no colour conversion; what
+    /// `normalmap` reads a constant normal from).
+    fn rawconstant(&mut self, t: usize) -> Result<Texture, SceneError> {
+        use super::super::parse::PValue;
+        let p = self.p;
+        let obj = &p.objects[t];
+        let mut pr = Params::new(p, t);
+        let Some(prop) = pr.get("value") else {
+            return Err(self.err(
+                obj.node,
+                "texture type 'rawconstant' needs a <float>, <vector> or <rgb> named \"value\"",
+            ));
+        };
+        let v = match &prop.value {
+            PValue::Float(f) => glam::Vec3::splat(*f as f32),
+            PValue::Integer(i) => glam::Vec3::splat(*i as f32),
+            PValue::Vector(v) | PValue::Point(v) | PValue::Rgb(v) => *v,
+            _ => return Err(pr.type_err(prop, "a <float>, <vector> or <rgb>")),
+        };
+        if !v.is_finite() {
+            return Err(self.err(
+                prop.node,
+                format!("texture type 'rawconstant': value must be finite, got {v}"),
+            ));
+        }
+        pr.finish()?;
+        self.no_children(t)?;
+        Ok(Texture::Constant(v))
     }
 
     /// `<texture type="checkerboard">`: `color0`, `color1` (colours or
