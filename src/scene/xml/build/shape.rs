@@ -391,9 +391,33 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                         format!("sphere '{name}': center or radius is not finite after to_world"),
                     ));
                 }
-                Geometry::Sphere {
-                    center: c,
-                    radius: r,
+                // Mitsuba takes the sphere's uv and tangents in its object
+                // space (`to_object(p)`), so a rotation (or mirroring) turns
+                // the texture with the sphere. A rotated sphere without an
+                // emitter is placed as an instance of the object-space
+                // sphere, whose interaction is computed in that space; an
+                // emitting sphere stays analytic in world space (its
+                // sampling needs the centre; area emission is untextured).
+                let lin = glam::Mat3::from_mat4(to_world) * (1.0 / scale);
+                let rotated = !lin.abs_diff_eq(glam::Mat3::IDENTITY, 1e-6);
+                if rotated && radiance.is_none() {
+                    let child = std::sync::Arc::new(Geometry::Sphere {
+                        center,
+                        radius: radius as f32,
+                    });
+                    let m = DAffine3::from_mat4(to_world.as_dmat4());
+                    let inst = Instance::new(child, m).ok_or_else(|| {
+                        self.err(
+                            to_world_node,
+                            format!("sphere '{name}': to_world must be invertible and finite"),
+                        )
+                    })?;
+                    Geometry::Instance(inst)
+                } else {
+                    Geometry::Sphere {
+                        center: c,
+                        radius: r,
+                    }
                 }
             }
             Src::Builtin {
