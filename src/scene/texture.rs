@@ -10,7 +10,7 @@
 //! | `wrap_mode` | string | `repeat` | what happens outside `[0, 1]^2`: `repeat` tiles, `mirror` tiles with every other copy mirrored, `clamp` repeats the edge texels |
 //! | `raw` | boolean | `false` | `true` leaves 8/16-bit data as stored; `false` decodes it from the sRGB transfer curve to linear |
 //! | `to_uv` | transform | identity | affine map applied to the surface's `uv` before the lookup (see below) |
-//! | `format` | string | `auto` | texel storage: `auto`/`variant` (f32), `float16` (rounded to half precision) |
+//! | `format` | string | `auto` | texel storage: `auto`/`variant` (f32), `float16`/`fp16` (rounded to half precision) |
 //!
 //! # `<texture type="rawconstant">`
 //!

@@ -276,9 +276,9 @@ fn xml_errors_name_the_position() {
             &["invalid filter_type \"cubic\""],
         ),
         (
-            "<bsdf type=\"diffuse\">\n<texture type=\"bitmap\" name=\"reflectance\">\n<string name=\"filename\" value=\"x.png\"/>\n<string name=\"format\" value=\"fp16\"/></texture>\n</bsdf>",
+            "<bsdf type=\"diffuse\">\n<texture type=\"bitmap\" name=\"reflectance\">\n<string name=\"filename\" value=\"x.png\"/>\n<string name=\"format\" value=\"fp64\"/></texture>\n</bsdf>",
             5,
-            &["unknown parameter 'format'"],
+            &["format \"fp64\" is not supported"],
         ),
     ];
     for (body, line, needles) in cases {

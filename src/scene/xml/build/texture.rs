@@ -112,7 +112,8 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         // to half precision as Mitsuba stores it.
         let half = match pr.string("format")?.as_deref() {
             None | Some("auto") | Some("variant") => false,
-            Some("float16") => true,
+            // Mitsuba 3.9.1 takes "fp16" too (its message names float16).
+            Some("float16") | Some("fp16") => true,
             Some(other) => {
                 return Err(self.err(
                     pr.node("format"),
