@@ -296,7 +296,7 @@ fn instance_errors_are_clear() {
     let m = e(r#"<shape type="shapegroup" id="g"><shape type="shapegroup" id="h"/></shape>"#);
     assert!(m.contains("nested instancing"), "{m}");
     let m = e(
-        r#"<shape type="cylinder"><transform name="to_world"><scale x="2"/></transform></shape>"#,
+        r#"<shape type="cylinder"><emitter type="area"/><transform name="to_world"><scale x="2"/></transform></shape>"#,
     );
     assert!(m.contains("similarity"), "{m}");
     let m = e(r#"<shape type="cylinder"><point name="p1" x="0" y="0" z="0"/></shape>"#);

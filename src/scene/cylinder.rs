@@ -9,7 +9,7 @@
 //! | `p1` | point | (0, 0, 1) | object-space end of the centre line |
 //! | `radius` | float | 1 | radius in object space |
 //! | `flip_normals` | boolean | `false` | the front side (normal) points inward |
-//! | `to_world` | transform | identity | a similarity (rotation, uniform scale, translation, mirror) |
+//! | `to_world` | transform | identity | any invertible affine map; a non-similarity (non-uniform scale, shear) makes an elliptic cylinder, placed as an instance of the object-space one (refused for an emitting cylinder) |
 //!
 //! # Conventions (as Mitsuba's)
 //!
@@ -35,7 +35,9 @@
 //! # Differences from Mitsuba 3
 //!
 //! Mitsuba warns about a non-uniform scale or shear in `to_world` and goes
-//! on with an area formula that is then wrong; caustica refuses them.
+//! on: it intersects the elliptic cylinder in object space (as caustica's
+//! instance does) but samples it as an emitter with an area formula that is
+//! then wrong; caustica refuses them on an emitting cylinder only.
 
 use glam::{DAffine3, DMat3, DVec3, Vec2, Vec3};
 

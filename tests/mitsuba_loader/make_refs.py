@@ -10,6 +10,8 @@ ya.exr: the same values with an alpha channel (PixelFormat.YA, alpha 0.5).
 sphere_uv.txt: rays at the sphere of rotated_sphere.xml (rotated, scaled,
         moved) and the uv, dp_du, dp_dv and normal of Mitsuba's hit, one
         ray a line: o (3), d (3), uv (2), dp_du (3), dp_dv (3), n (3).
+cylinder_uv.txt: the same for the cylinder of elliptic_cylinder.xml (a
+        non-uniform scale: an elliptic cylinder), rays at its side.
 y_values.txt: what Mitsuba's `bitmap` texture returns at each texel centre
         (nearest filter), read back through Mitsuba: one line per texel,
         row-major from the top row.
@@ -31,21 +33,29 @@ for j in range(2):
         out.append(f"{tex.eval_1(si):.9g}")
 open("y_values.txt", "w").write("\n".join(out) + "\n")
 
-scene = mi.load_file("rotated_sphere.xml")
-rng = np.random.default_rng(7)
-lines = []
-# The sphere's world centre and radius (to_world maps the object-space
-# sphere at (0.1, -0.2, 0.3) with radius 0.8 to these).
-c = np.array(scene.shapes()[0].bbox().center())
-r = 0.8 * 1.5
-while len(lines) < 24:
-    o = c + rng.normal(size=3) * 4.0
-    target = c + rng.uniform(-0.9, 0.9, size=3) * r / np.sqrt(3)
-    d = target - o
-    d /= np.linalg.norm(d)
-    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*o), mi.Vector3f(*d)))
-    if not si.is_valid():
-        continue
-    vals = list(o) + list(d) + list(si.uv) + list(si.dp_du) + list(si.dp_dv) + list(si.n)
-    lines.append(" ".join(f"{float(v):.9g}" for v in vals))
-open("sphere_uv.txt", "w").write("\n".join(lines) + "\n")
+
+
+def hits(xml, out, n=24):
+    """Rays from random points at random points inside the shape's box, and
+    Mitsuba's hit of each (misses skipped)."""
+    scene = mi.load_file(xml)
+    box = scene.shapes()[0].bbox()
+    lo, hi = np.array(box.min), np.array(box.max)
+    c, ext = (lo + hi) / 2, (hi - lo) / 2
+    rng = np.random.default_rng(7)
+    lines = []
+    while len(lines) < n:
+        o = c + rng.normal(size=3) * 4.0 * np.linalg.norm(ext)
+        target = c + rng.uniform(-0.5, 0.5, size=3) * ext
+        d = target - o
+        d /= np.linalg.norm(d)
+        si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*o), mi.Vector3f(*d)))
+        if not si.is_valid():
+            continue
+        vals = list(o) + list(d) + list(si.uv) + list(si.dp_du) + list(si.dp_dv) + list(si.n)
+        lines.append(" ".join(f"{float(v):.9g}" for v in vals))
+    open(out, "w").write("\n".join(lines) + "\n")
+
+
+hits("rotated_sphere.xml", "sphere_uv.txt")
+hits("elliptic_cylinder.xml", "cylinder_uv.txt")

@@ -263,15 +263,23 @@ fn sphere_from_to_world() {
              <boolean name="flip_normals" value="true"/></shape>"#,
     ))
     .unwrap();
-    match s.shapes[0].geometry {
-        Geometry::Sphere { center, radius } => {
+    // A rotated sphere is an instance of its object-space sphere (so that
+    // its uv turns with it, as Mitsuba's does).
+    match &s.shapes[0].geometry {
+        Geometry::Instance(inst) => {
+            let Geometry::Sphere { center, radius } = *inst.child else {
+                panic!("{:?}", inst.child)
+            };
+            assert_eq!((center, radius), (Vec3::X, 0.5));
             let expected = Mat4::from_translation(Vec3::new(0.0, 3.0, 0.0))
                 * Mat4::from_rotation_y(30f32.to_radians())
                 * Vec3::new(2.0, 0.0, 0.0).extend(1.0);
-            assert!(center.abs_diff_eq(expected.truncate(), 1e-5), "{center}");
-            assert!((radius - 1.0).abs() < 1e-6);
+            let c = inst.to_world.transform_point3(center);
+            assert!(c.abs_diff_eq(expected.truncate(), 1e-5), "{c}");
+            let r = inst.to_world.transform_vector3(Vec3::X * radius).length();
+            assert!((r - 1.0).abs() < 1e-6);
         }
-        _ => panic!(),
+        other => panic!("{other:?}"),
     }
     assert!(s.shapes[0].flip_normals);
     assert_eq!(s.shapes[0].name, "ball");

@@ -353,20 +353,38 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
 
         let geometry = match src {
             Src::Cylinder { p0, p1, radius } => {
-                transform::uniform_scale(&to_world).ok_or_else(|| {
-                    self.err(
+                let similar = transform::uniform_scale(&to_world).is_some();
+                if !similar && radiance.is_some() {
+                    return Err(self.err(
                         to_world_node,
-                        format!("cylinder '{name}': to_world must be a similarity transform (rotation, uniform scale, translation); non-uniform scale or shear is not supported"),
-                    )
-                })?;
+                        format!("cylinder '{name}': an emitting cylinder's to_world must be a similarity transform (rotation, uniform scale, translation); non-uniform scale or shear is supported only without an area emitter"),
+                    ));
+                }
+                // Mitsuba intersects a cylinder in its object space, so a
+                // non-uniform scale or shear makes an elliptic (or oblique)
+                // cylinder: placed as an instance of the object-space
+                // cylinder, whose hit, normal (inverse transpose) and uv are
+                // computed in that space as Mitsuba's are.
                 let m = DAffine3::from_mat4(to_world.as_dmat4());
-                let c = Cylinder::new(m, p0.as_dvec3(), p1.as_dvec3(), radius).ok_or_else(|| {
+                let local = if similar { m } else { DAffine3::IDENTITY };
+                let c = Cylinder::new(local, p0.as_dvec3(), p1.as_dvec3(), radius).ok_or_else(|| {
                     self.err(
                         obj.node,
                         format!("cylinder '{name}': needs a positive finite radius (got {radius}) and p0 != p1 (got {p0} and {p1})"),
                     )
                 })?;
-                Geometry::Cylinder(c)
+                if similar {
+                    Geometry::Cylinder(c)
+                } else {
+                    let child = std::sync::Arc::new(Geometry::Cylinder(c));
+                    let inst = Instance::new(child, m).ok_or_else(|| {
+                        self.err(
+                            to_world_node,
+                            format!("cylinder '{name}': to_world must be invertible and finite"),
+                        )
+                    })?;
+                    Geometry::Instance(inst)
+                }
             }
             Src::Sphere { center, radius } => {
                 if !(radius > 0.0 && radius.is_finite()) {
