@@ -50,8 +50,12 @@ pub fn look_at(origin: Vec3, target: Vec3, up: Option<Vec3>) -> Result<Mat4, Str
     ))
 }
 
-/// Mitsuba's `Transform4f::rotate(axis, angle)`: `angle_deg` degrees about the
-/// normalised `axis`, right-handed.
+/// Mitsuba's `Transform4f::rotate(axis, angle)`: `angle_deg` degrees about
+/// `axis`, right-handed: `c I + s [axis]x + (1 - c) axis axis^T` with the
+/// axis as given. Mitsuba 3 does not normalise it (Dr.Jit's
+/// `transform.h`), so a non-unit axis such as `<rotate y="1" z="1">` (in
+/// mitsuba-data's `scenes/hello.xml`) also scales and shears, and a file
+/// renders as it does in Mitsuba; for a unit axis it is the rotation.
 pub fn rotate(axis: Vec3, angle_deg: f32) -> Result<Mat4, String> {
     let l = axis.length();
     if !(l > 0.0 && l.is_finite()) {
@@ -67,7 +71,7 @@ pub fn rotate(axis: Vec3, angle_deg: f32) -> Result<Mat4, String> {
     // degrees: f32's sin(pi/2) path leaves 4e-8 residues, which open cracks
     // between rectangles that should share an edge (the Cornell box's walls)
     // and let diagonal rays through.
-    let a = (axis / l).as_dvec3();
+    let a = axis.as_dvec3();
     let deg = angle_deg as f64;
     let quarter = deg / 90.0;
     let (s, c) = if quarter == quarter.round() {
@@ -80,13 +84,13 @@ pub fn rotate(axis: Vec3, angle_deg: f32) -> Result<Mat4, String> {
     } else {
         deg.to_radians().sin_cos()
     };
-    let m = glam::DMat3::from_axis_angle(a, 0.0); // identity, for the shape
     let k = glam::DMat3::from_cols(
         glam::DVec3::new(0.0, a.z, -a.y),
         glam::DVec3::new(-a.z, 0.0, a.x),
         glam::DVec3::new(a.y, -a.x, 0.0),
     );
-    let r = m + k * s + k * k * (1.0 - c);
+    let aat = glam::DMat3::from_cols(a * a.x, a * a.y, a * a.z);
+    let r = glam::DMat3::IDENTITY * c + k * s + aat * (1.0 - c);
     Ok(Mat4::from_mat3(r.as_mat3()))
 }
 
@@ -240,11 +244,34 @@ mod tests {
 
     #[test]
     fn rotate_is_right_handed_in_degrees() {
-        let m = rotate(Vec3::new(0.0, 0.0, 2.0), 90.0).unwrap();
+        let m = rotate(Vec3::new(0.0, 0.0, 1.0), 90.0).unwrap();
         assert!(m.transform_vector3(Vec3::X).abs_diff_eq(Vec3::Y, 1e-6));
         let m = rotate(Vec3::X, 90.0).unwrap();
         assert!(m.transform_vector3(Vec3::Z).abs_diff_eq(-Vec3::Y, 1e-6));
         assert!(rotate(Vec3::ZERO, 10.0).is_err());
+    }
+
+    #[test]
+    fn rotate_keeps_a_non_unit_axis_as_mitsuba_does() {
+        // Mitsuba 3.9.1: mi.ScalarTransform4f().rotate([1, 1, 0], 40).matrix
+        // (printed to 6 digits, hence the tolerance).
+        let want = [
+            [1.0, 0.233956, 0.642788],
+            [0.233956, 1.0, -0.642788],
+            [-0.642788, 0.642788, 0.766044],
+        ];
+        let m = rotate(Vec3::new(1.0, 1.0, 0.0), 40.0).unwrap();
+        for (i, row) in want.iter().enumerate() {
+            for (j, &w) in row.iter().enumerate() {
+                let got = m.col(j)[i];
+                assert!((got - w).abs() < 2e-6, "({i}, {j}): {got} vs {w}");
+            }
+        }
+        // The axis (0, 0, 2) by 90 degrees takes x to 2y.
+        let m = rotate(Vec3::new(0.0, 0.0, 2.0), 90.0).unwrap();
+        assert!(m
+            .transform_vector3(Vec3::X)
+            .abs_diff_eq(Vec3::new(0.0, 2.0, 0.0), 1e-6));
     }
 
     #[test]
@@ -310,7 +337,7 @@ mod exact_rotation_tests {
             }
         }
         // Other angles agree with glam's f32 rotation to rounding.
-        let m = rotate(Vec3::new(1.0, 2.0, 3.0), 33.0).unwrap();
+        let m = rotate(Vec3::new(1.0, 2.0, 3.0).normalize(), 33.0).unwrap();
         let g = Mat4::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 33f32.to_radians());
         assert!(m.abs_diff_eq(g, 1e-6));
     }
