@@ -358,15 +358,7 @@ fn camera_sample(
     values: &mut [f32],
     st: &mut Stats,
 ) -> (f32, f32, Ray) {
-    let camera = &ctx.scene.camera;
-    let jitter = sampler.next_2d();
-    let (sx, sy) = (x as f32 + jitter.x, y as f32 + jitter.y);
-    let ray = if camera.needs_aperture_sample() {
-        let u = sampler.next_2d();
-        camera.sample_ray(sx / w as f32, sy / h as f32, u)
-    } else {
-        camera.generate_ray(sx / w as f32, sy / h as f32)
-    };
+    let (sx, sy, ray) = camera_ray(ctx, sampler, x, y, w, h);
     let (rgb, extra) = values.split_at_mut(3);
     let l = integrator.li_aovs(ctx, &ray, sampler, st, extra);
     let l = if l.is_finite() {
@@ -377,6 +369,175 @@ fn camera_sample(
     };
     rgb.copy_from_slice(&l.to_array());
     (sx, sy, ray)
+}
+
+/// The camera ray of one sample of pixel `(x, y)`, as [`camera_sample`]
+/// draws it: the raster position and the ray.
+fn camera_ray(
+    ctx: &Context,
+    sampler: &mut Sampler,
+    x: u32,
+    y: u32,
+    w: u32,
+    h: u32,
+) -> (f32, f32, Ray) {
+    let camera = &ctx.scene.camera;
+    let jitter = sampler.next_2d();
+    let (sx, sy) = (x as f32 + jitter.x, y as f32 + jitter.y);
+    let ray = if camera.needs_aperture_sample() {
+        let u = sampler.next_2d();
+        camera.sample_ray(sx / w as f32, sy / h as f32, u)
+    } else {
+        camera.generate_ray(sx / w as f32, sy / h as f32)
+    };
+    (sx, sy, ray)
+}
+
+/// Most samples handed to [`Integrator::li_batch`] at once (a wavefront's
+/// size; a tile's pass is cut into batches of this many, a pixel's samples
+/// may straddle two).
+const BATCH: usize = 4096;
+
+/// A tile's pixels and the samples of this pass.
+struct BatchTile {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+    s0: u32,
+    count: u32,
+}
+
+/// The per-pixel statistics a pass keeps.
+#[derive(Clone, Copy)]
+struct BatchFlags {
+    lum: bool,
+    hit: bool,
+    halves: bool,
+}
+
+/// One tile's pass through [`Integrator::li_batch`]: the same samples, the
+/// same sums in the same order as the per-sample loop of [`render_range`]
+/// (so the film does not depend on the batching), `None` if `stop` said so
+/// between batches. Returns the samples taken.
+#[allow(clippy::too_many_arguments)]
+fn batched_tile(
+    ctx: &Context,
+    integrator: &dyn Integrator,
+    s: &RenderSettings,
+    t: &BatchTile,
+    active: &[bool],
+    f: BatchFlags,
+    out: &mut TileOut,
+    stop: &dyn Fn() -> bool,
+) -> Option<u64> {
+    let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
+    let rfilter = &ctx.scene.film.rfilter;
+    let px: Vec<(u32, u32, u64, u32)> = (t.y0..t.y1)
+        .flat_map(|y| (t.x0..t.x1).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let pixel = y as u64 * w as u64 + x as u64;
+            let count = if active[pixel as usize] { t.count } else { 0 };
+            (x, y, pixel, count)
+        })
+        .collect();
+    let mut jobs: Vec<(u32, u32, f32, f32)> = Vec::with_capacity(BATCH);
+    let mut rays: Vec<Ray> = Vec::with_capacity(BATCH);
+    let mut samplers: Vec<Sampler> = Vec::with_capacity(BATCH);
+    let mut ls: Vec<Vec3> = Vec::with_capacity(BATCH);
+    let (mut pi, mut si) = (0usize, 0u32);
+    let mut flushed = 0usize;
+    let mut wl = Welford::default();
+    let mut av = AovSample::default();
+    let mut half = ([0.0f64; 6], [0u32; 2]);
+    let mut taken = 0u64;
+    let flush = |out: &mut TileOut,
+                 k: usize,
+                 wl: &mut Welford,
+                 av: &mut AovSample,
+                 half: &mut ([f64; 6], [u32; 2])| {
+        out.counts.push(px[k].3);
+        if f.lum {
+            out.lum.push(std::mem::take(wl));
+        }
+        if f.hit {
+            out.aov.push(std::mem::take(av));
+        }
+        if f.halves {
+            out.halves.push(std::mem::replace(half, ([0.0; 6], [0; 2])));
+        }
+    };
+    while pi < px.len() {
+        if stop() {
+            return None;
+        }
+        jobs.clear();
+        rays.clear();
+        samplers.clear();
+        while jobs.len() < BATCH && pi < px.len() {
+            let (x, y, pixel, count) = px[pi];
+            if si < count {
+                let i = t.s0 + si;
+                let mut sampler = s.sampler.sampler(pixel, i as u64);
+                let (sx, sy, ray) = camera_ray(ctx, &mut sampler, x, y, w, h);
+                jobs.push((pi as u32, i, sx, sy));
+                rays.push(ray);
+                samplers.push(sampler);
+                si += 1;
+            } else {
+                pi += 1;
+                si = 0;
+            }
+        }
+        ls.clear();
+        ls.resize(jobs.len(), Vec3::ZERO);
+        if !integrator.li_batch(ctx, &rays, &samplers, &mut ls, &mut out.stats) {
+            // Not batched after all: one sample at a time.
+            for ((r, sm), l) in rays.iter().zip(&samplers).zip(ls.iter_mut()) {
+                let mut sm = sm.clone();
+                *l = integrator.li(ctx, r, &mut sm, &mut out.stats);
+            }
+        }
+        for (j, &(k, i, sx, sy)) in jobs.iter().enumerate() {
+            let k = k as usize;
+            while flushed < k {
+                flush(out, flushed, &mut wl, &mut av, &mut half);
+                flushed += 1;
+            }
+            let l = if ls[j].is_finite() {
+                ls[j]
+            } else {
+                out.stats.nonfinite += 1;
+                Vec3::ZERO
+            };
+            let values = l.to_array();
+            let (x, y) = (px[k].0, px[k].1);
+            out.block.put(rfilter, x, y, sx, sy, &values);
+            if f.lum {
+                wl.push(luminance(DVec3::new(
+                    values[0] as f64,
+                    values[1] as f64,
+                    values[2] as f64,
+                )));
+            }
+            if f.hit {
+                first_hit(ctx, &rays[j], &mut av);
+            }
+            if f.halves {
+                let o = 3 * (i % 2) as usize;
+                for (h, v) in half.0[o..o + 3].iter_mut().zip(&values) {
+                    *h += *v as f64;
+                }
+                half.1[(i % 2) as usize] += 1;
+            }
+            taken += 1;
+        }
+    }
+    while flushed < px.len() {
+        flush(out, flushed, &mut wl, &mut av, &mut half);
+        flushed += 1;
+    }
+    Some(taken)
 }
 
 /// Add the first hit of the camera ray to the AOV sums.
@@ -538,6 +699,9 @@ pub fn render_range(
         };
         bar.set_message(msg);
         let active_ref = &active;
+        // A wavefront integrator takes a tile's samples together (only
+        // with the three colour channels: no integrator AOVs).
+        let batched = integrator.batches() && nch == 3;
         let results: Vec<Option<TileOut>> = tiles
             .par_iter()
             .map(|&(x0, y0)| {
@@ -557,6 +721,32 @@ pub fn render_range(
                     halves: Vec::with_capacity(if want_halves { n } else { 0 }),
                     stats: Stats::default(),
                 };
+                if batched {
+                    let tile = BatchTile {
+                        x0,
+                        y0,
+                        x1,
+                        y1,
+                        s0,
+                        count: s1 - s0,
+                    };
+                    let f = BatchFlags {
+                        lum: want_lum,
+                        hit: want_hit,
+                        halves: want_halves,
+                    };
+                    let stop = || {
+                        cancel.load(Ordering::Relaxed)
+                            || (pass > 0 && deadline.is_some_and(|d| Instant::now() >= d))
+                    };
+                    let taken =
+                        batched_tile(ctx, integrator, s, &tile, active_ref, f, &mut out, &stop)?;
+                    match s.time_limit {
+                        Some(_) => bar.set_position(start.elapsed().as_millis() as u64),
+                        None => bar.inc(taken),
+                    }
+                    return Some(out);
+                }
                 let st = &mut out.stats;
                 let mut taken = 0u64;
                 let mut values = vec![0.0f32; nch];

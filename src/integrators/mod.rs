@@ -9,6 +9,7 @@ pub mod path;
 pub mod photonmapper;
 pub mod sppm;
 pub mod volpath;
+pub mod wavefront;
 
 use glam::Vec3;
 
@@ -152,6 +153,27 @@ pub trait Integrator: Send + Sync {
     fn render_passes(&self, _ctx: &Context, _job: &PassJob) -> Option<PassOutput> {
         None
     }
+
+    /// Whether [`Integrator::li_batch`] traces many samples at once (a
+    /// wavefront); the driver then hands it a tile's samples together.
+    fn batches(&self) -> bool {
+        false
+    }
+
+    /// Many camera samples at once: `out[i]` is one sample of the radiance
+    /// along `rays[i]` drawn from `samplers[i]` (past the camera's
+    /// dimensions), as [`Integrator::li`] gives it. Returns false, leaving
+    /// `out` alone, where the integrator does not batch (the default).
+    fn li_batch(
+        &self,
+        _ctx: &Context,
+        _rays: &[Ray],
+        _samplers: &[Sampler],
+        _out: &mut [Vec3],
+        _stats: &mut Stats,
+    ) -> bool {
+        false
+    }
 }
 
 /// What a self-driven render ([`Integrator::render_passes`]) is asked for.
@@ -266,7 +288,7 @@ pub fn create(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
 fn create_here(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
     match spec.kind.as_str() {
         "direct" => Ok(Box::new(direct::Direct::from_props(&spec.props)?)),
-        "path" => Ok(Box::new(path::Path::from_props(&spec.props)?)),
+        "path" => Ok(Box::new(wavefront::WavefrontPath::from_props(&spec.props)?)),
         "photonmapper" => Ok(Box::new(photonmapper::PhotonMapper::from_props(
             &spec.props,
         )?)),

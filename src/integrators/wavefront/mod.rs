@@ -1,0 +1,250 @@
+//! `path` as a wavefront: many paths of a tile at once, rays through the
+//! accelerator's batch entry points (Embree's `rtcIntersect1M` /
+//! `rtcOccluded1M`), shading eight lanes at a time in SIMD.
+//!
+//! Parameters: those of [`crate::integrators::path`] (`max_depth`,
+//! `rr_depth`, `hide_emitters`), plus
+//! - `wavefront` (boolean, default true): run the wavefront where the scene
+//!   is inside its subset; `false` forces the scalar loop (for tests and
+//!   A/B timing). `-P wavefront=false` on the command line.
+//!
+//! The subset ([`prepared::Prepared::new`]): every shape a triangle mesh,
+//! every BSDF `diffuse` with a constant reflectance, every emitter `area`,
+//! no media. Any sampler: each path draws from its own [`Sampler`] (its
+//! pixel and sample index), the same dimensions in the same order as the
+//! scalar loop, so the lanes' random numbers do not depend on the lane
+//! order, the tile or the thread count. Outside the subset the scalar
+//! `Path` renders, and the render log says why.
+//!
+//! The estimator is the scalar one (next-event estimation and BSDF sampling
+//! combined by the power heuristic, Veach 1997 §9.2; Russian roulette from
+//! `rr_depth`), so the image equals the scalar `path`'s in expectation; the
+//! lanes differ from the scalar loop only in rounding (the SIMD sine and
+//! cosine of the diffuse warp), so most paths are the same bit for bit and
+//! the images agree far below their noise (tested).
+//!
+//! Per bounce: trace the live paths' rays in one batch; end the paths that
+//! missed (the subset has no environment light); shade the rest
+//! ([`kernel::shade`]); test their shadow rays in one batch and add the
+//! unblocked contributions; drop the paths that ended (compaction: the live
+//! ones stay in order, so the batches stay dense).
+
+pub mod kernel;
+pub mod prepared;
+pub mod simd;
+
+use glam::Vec3;
+
+use super::path::Path;
+use super::{Context, Integrator, Stats};
+use crate::geometry::{Hit, Ray};
+use crate::sampling::Sampler;
+use crate::scene::Properties;
+use kernel::{Params, PathState, Shaded};
+use prepared::Prepared;
+
+/// `path` with a wavefront for the scenes inside the subset.
+#[derive(Clone, Debug)]
+pub struct WavefrontPath {
+    pub path: Path,
+    /// `wavefront = false` forces the scalar loop.
+    pub enabled: bool,
+    /// Built by `preprocess` where the scene is inside the subset.
+    prepared: Option<Prepared>,
+}
+
+impl WavefrontPath {
+    pub fn from_props(p: &Properties) -> Result<WavefrontPath, String> {
+        let enabled = p.boolean("wavefront", true)?;
+        let mut rest = p.clone();
+        rest.values.remove("wavefront");
+        Ok(WavefrontPath {
+            path: Path::from_props(&rest)?,
+            enabled,
+            prepared: None,
+        })
+    }
+
+    /// The scalar `Path` with the wavefront on (for callers that build one
+    /// in code).
+    pub fn new(path: Path) -> WavefrontPath {
+        WavefrontPath {
+            path,
+            enabled: true,
+            prepared: None,
+        }
+    }
+
+    /// Build the tables for `ctx`'s scene, or say why it is outside the
+    /// subset: the line for the render log.
+    pub fn prepare(&mut self, ctx: &Context) -> String {
+        self.prepared = None;
+        if !self.enabled {
+            return "path: scalar (wavefront = false)".into();
+        }
+        match Prepared::new(ctx.scene) {
+            Ok(p) => {
+                let line = format!("path: wavefront ({})", p.summary);
+                self.prepared = Some(p);
+                line
+            }
+            Err(why) => format!("path: scalar ({why}: not in the wavefront subset)"),
+        }
+    }
+
+    /// Whether [`Self::trace`] runs the wavefront (else the scalar loop).
+    pub fn is_wavefront(&self) -> bool {
+        self.prepared.is_some()
+    }
+
+    /// `out[i]` = one sample of the radiance along `rays[i]`, drawing from
+    /// `samplers[i]` (already past the camera's dimensions), as
+    /// [`Integrator::li`] would give it; the scalar loop where the scene is
+    /// outside the subset.
+    pub fn trace(
+        &self,
+        ctx: &Context,
+        rays: &[Ray],
+        samplers: &[Sampler],
+        out: &mut [Vec3],
+        stats: &mut Stats,
+    ) {
+        assert!(rays.len() == samplers.len() && rays.len() == out.len());
+        let Some(prep) = &self.prepared else {
+            for ((r, s), o) in rays.iter().zip(samplers).zip(out.iter_mut()) {
+                let mut s = s.clone();
+                *o = self.path.li(ctx, r, &mut s, stats);
+            }
+            return;
+        };
+        let params = Params {
+            max_depth: self.path.max_depth,
+            rr_depth: self.path.rr_depth,
+            hide_emitters: self.path.hide_emitters,
+        };
+        let mut states: Vec<PathState> = rays
+            .iter()
+            .zip(samplers)
+            .enumerate()
+            .map(|(i, (r, s))| PathState {
+                ray: *r,
+                beta: Vec3::ONE,
+                l: Vec3::ZERO,
+                prev_p: Vec3::ZERO,
+                prev_pdf: f32::INFINITY,
+                depth: 0,
+                out: i as u32,
+                sampler: s.clone(),
+            })
+            .collect();
+        let n = states.len();
+        let mut ray_buf: Vec<Ray> = Vec::with_capacity(n);
+        let mut hit_buf: Vec<Option<Hit>> = Vec::with_capacity(n);
+        let mut hits: Vec<Hit> = Vec::with_capacity(n);
+        let mut shaded: Vec<Shaded> = Vec::with_capacity(n);
+        let mut shadow: Vec<Ray> = Vec::with_capacity(n);
+        let mut shadow_of: Vec<u32> = Vec::with_capacity(n);
+        let mut blocked: Vec<bool> = Vec::with_capacity(n);
+        let mut next: Vec<PathState> = Vec::with_capacity(n);
+        while !states.is_empty() {
+            ray_buf.clear();
+            ray_buf.extend(states.iter().map(|s| s.ray));
+            hit_buf.clear();
+            hit_buf.resize(states.len(), None);
+            stats.rays += states.len() as u64;
+            ctx.accel.intersect_batch(&ray_buf, &mut hit_buf);
+            // Misses end their paths (no environment in the subset).
+            next.clear();
+            hits.clear();
+            for (s, h) in states.drain(..).zip(&hit_buf) {
+                match h {
+                    Some(h) => {
+                        next.push(s);
+                        hits.push(*h);
+                    }
+                    None => out[s.out as usize] = s.l,
+                }
+            }
+            std::mem::swap(&mut states, &mut next);
+            if states.is_empty() {
+                break;
+            }
+            shaded.clear();
+            shaded.resize(
+                states.len(),
+                Shaded {
+                    alive: false,
+                    shadow: None,
+                    contrib: Vec3::ZERO,
+                },
+            );
+            kernel::shade(prep, &params, &mut states, &hits, &mut shaded, stats);
+            shadow.clear();
+            shadow_of.clear();
+            for (i, sh) in shaded.iter().enumerate() {
+                if let Some(r) = sh.shadow {
+                    shadow.push(r);
+                    shadow_of.push(i as u32);
+                }
+            }
+            blocked.clear();
+            blocked.resize(shadow.len(), false);
+            ctx.accel.occluded_batch(&shadow, &mut blocked);
+            for (&i, &b) in shadow_of.iter().zip(&blocked) {
+                if !b {
+                    let i = i as usize;
+                    states[i].l += shaded[i].contrib;
+                }
+            }
+            next.clear();
+            for (s, sh) in states.drain(..).zip(&shaded) {
+                if sh.alive {
+                    next.push(s);
+                } else {
+                    out[s.out as usize] = s.l;
+                }
+            }
+            std::mem::swap(&mut states, &mut next);
+        }
+    }
+}
+
+impl Integrator for WavefrontPath {
+    fn name(&self) -> &'static str {
+        "path"
+    }
+
+    fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
+        self.path.li(ctx, ray, sampler, stats)
+    }
+
+    fn preprocess(
+        &mut self,
+        ctx: &Context,
+        _seed: u64,
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
+        let line = self.prepare(ctx);
+        log.push(line);
+        Ok(())
+    }
+
+    fn li_batch(
+        &self,
+        ctx: &Context,
+        rays: &[Ray],
+        samplers: &[Sampler],
+        out: &mut [Vec3],
+        stats: &mut Stats,
+    ) -> bool {
+        if self.prepared.is_none() {
+            return false;
+        }
+        self.trace(ctx, rays, samplers, out, stats);
+        true
+    }
+
+    fn batches(&self) -> bool {
+        self.prepared.is_some()
+    }
+}

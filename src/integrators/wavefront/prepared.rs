@@ -1,0 +1,276 @@
+//! The scene as the wavefront's SIMD shading reads it: one flat record per
+//! triangle (vertices, shading normals, geometric normal, error bound,
+//! reflectance, emission), one per emitter triangle, and the emitter choice.
+//! Built once per render from the [`Scene`], for the scenes inside the
+//! subset that [`Prepared::new`] checks; anything outside it gets a reason
+//! and the scalar loop.
+//!
+//! Every record holds what the scalar code computes per hit from the mesh
+//! (`shape::mesh_interaction`, `ShapeSampler::sample`,
+//! `Lights::sample`/`pdf_area`), with the same expressions, so that a lane
+//! and a scalar path draw the same random numbers for the same decisions
+//! and differ only in rounding (the SIMD sine and cosine, the order of a few
+//! products).
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+
+use crate::geometry::gamma;
+use crate::sampling::Distribution1D;
+use crate::scene::light::luminance;
+use crate::scene::texture::Texture;
+use crate::scene::{Bsdf, Emitter, Geometry, Scene};
+
+/// A triangle as a hit on it needs it. Normals are already flipped where
+/// the shape has `flip_normals` (a sign flip is exact, so interpolating and
+/// normalising the flipped normals gives the flipped result bit for bit).
+#[derive(Clone, Copy, Debug)]
+pub struct Tri {
+    pub p: [Vec3; 3],
+    /// Per-vertex shading normals (the geometric normal three times where
+    /// the mesh has none).
+    pub n: [Vec3; 3],
+    /// Unit geometric normal on the front side.
+    pub ng: Vec3,
+    /// The intersector's own rounding (`shape::intersector_error`).
+    pub err: Vec3,
+    /// Diffuse reflectance.
+    pub albedo: Vec3,
+    /// Emitted radiance on the front side (zero if not an emitter).
+    pub emit: Vec3,
+    /// Area density of light sampling on this triangle's emitter: the
+    /// emitter's choice probability over its area (0 if not an emitter).
+    pub light_pdf_area: f32,
+}
+
+/// An emitter triangle as light sampling needs it.
+#[derive(Clone, Copy, Debug)]
+pub struct LightTri {
+    pub p: [Vec3; 3],
+    /// Unit normal on the emitting side.
+    pub n: Vec3,
+    pub err: Vec3,
+}
+
+/// One area emitter: its triangles by area.
+#[derive(Clone, Debug)]
+pub struct LightMesh {
+    pub triangles: Distribution1D,
+    /// Index of its first triangle in [`Prepared::light_tris`].
+    pub first: usize,
+    pub radiance: Vec3,
+    /// `1 / area`.
+    pub pdf_area: f32,
+}
+
+/// The flattened scene (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    pub tris: Vec<Tri>,
+    /// Per shape (geometry id), the index of its first triangle in `tris`.
+    pub tri_base: Vec<u32>,
+    pub light_tris: Vec<LightTri>,
+    pub lights: Vec<LightMesh>,
+    /// Emitter choice by power (`Lights::new`'s weights); `None` when no
+    /// emitter has power.
+    pub choice: Option<Distribution1D>,
+    /// What the subset check found, for the render log.
+    pub summary: String,
+}
+
+/// `shape::intersector_error`: `gamma(3)` of the largest vertex coordinate.
+fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
+    let m = p0.abs().max(p1.abs()).max(p2.abs()).max_element();
+    Vec3::splat(gamma(3) * m)
+}
+
+impl Prepared {
+    /// The tables, or why the scene is outside the wavefront's subset: every
+    /// shape a triangle mesh (rectangles, cubes, OBJ/PLY/serialized meshes),
+    /// every BSDF `diffuse` with a constant reflectance, every emitter an
+    /// `area` emitter, no media.
+    pub fn new(scene: &Scene) -> Result<Prepared, String> {
+        if !scene.media.is_empty() {
+            return Err("the scene has participating media".into());
+        }
+        for (i, s) in scene.shapes.iter().enumerate() {
+            if !matches!(s.geometry, Geometry::Mesh(_)) {
+                return Err(format!("shape {i} ('{}') is not a triangle mesh", s.name));
+            }
+            match scene.bsdfs.get(s.bsdf) {
+                Some(Bsdf::Diffuse(d)) if matches!(d.reflectance, Texture::Constant(_)) => {}
+                Some(Bsdf::Diffuse(_)) => {
+                    return Err(format!(
+                        "shape {i} ('{}') has a textured diffuse reflectance",
+                        s.name
+                    ))
+                }
+                Some(b) => {
+                    return Err(format!(
+                        "shape {i} ('{}') has BSDF {} (only diffuse)",
+                        s.name,
+                        bsdf_name(b)
+                    ))
+                }
+                None => return Err(format!("shape {i} has no BSDF")),
+            }
+        }
+        for e in &scene.emitters {
+            if !matches!(e, Emitter::Area { .. }) {
+                return Err("an emitter other than 'area' (point, spot, environment...)".into());
+            }
+        }
+        // Emitter meshes, their areas and the choice by power, as
+        // `Lights::new` and `ShapeSampler::new` compute them.
+        let mut lights = Vec::new();
+        let mut light_tris = Vec::new();
+        let mut light_of_shape = vec![None; scene.shapes.len()];
+        let mut powers = Vec::new();
+        for (ei, e) in scene.emitters.iter().enumerate() {
+            let Emitter::Area { shape, radiance } = e else {
+                unreachable!("checked above")
+            };
+            let sh = &scene.shapes[*shape];
+            let Geometry::Mesh(m) = &sh.geometry else {
+                unreachable!("checked above")
+            };
+            let tri = |i: usize| {
+                let [a, b, c] = m.indices[i];
+                [
+                    m.positions[a as usize],
+                    m.positions[b as usize],
+                    m.positions[c as usize],
+                ]
+            };
+            let d = Distribution1D::new((0..m.indices.len()).map(|i| {
+                let [a, b, c] = tri(i);
+                0.5 * (b - a).cross(c - a).length() as f64
+            }));
+            let Some(d) = d else {
+                // No area: the scalar `Lights` gives it no power either.
+                powers.push(0.0);
+                lights.push(None);
+                continue;
+            };
+            let area = d.total() as f32;
+            let first = light_tris.len();
+            for i in 0..m.indices.len() {
+                let [p0, p1, p2] = tri(i);
+                let n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+                light_tris.push(LightTri {
+                    p: [p0, p1, p2],
+                    n: if sh.flip_normals { -n } else { n },
+                    err: intersector_error(p0, p1, p2),
+                });
+            }
+            powers.push((PI * area * luminance(*radiance)) as f64);
+            light_of_shape[*shape] = Some(ei);
+            lights.push(Some(LightMesh {
+                triangles: d,
+                first,
+                radiance: *radiance,
+                pdf_area: 1.0 / area,
+            }));
+        }
+        let choice = Distribution1D::new(powers);
+        let mut tris = Vec::with_capacity(scene.triangle_count());
+        let mut tri_base = Vec::with_capacity(scene.shapes.len());
+        for (si, s) in scene.shapes.iter().enumerate() {
+            let Geometry::Mesh(m) = &s.geometry else {
+                unreachable!("checked above")
+            };
+            let Bsdf::Diffuse(d) = &scene.bsdfs[s.bsdf] else {
+                unreachable!("checked above")
+            };
+            let Texture::Constant(albedo) = d.reflectance else {
+                unreachable!("checked above")
+            };
+            let (emit, light_pdf_area) = match (s.emitter, light_of_shape[si]) {
+                (Some(e), Some(le)) if e == le => {
+                    let lm = lights[le].as_ref().expect("emitters with area are kept");
+                    let pc = choice.as_ref().map_or(0.0, |c| c.pmf(le) as f32);
+                    (lm.radiance, pc * lm.pdf_area)
+                }
+                (Some(e), _) => match &scene.emitters[e] {
+                    // An emitter without area: it still shines when hit
+                    // (the scalar path adds it with weight from pdf_area,
+                    // which is then 0).
+                    Emitter::Area { radiance, .. } => (*radiance, 0.0),
+                    _ => (Vec3::ZERO, 0.0),
+                },
+                _ => (Vec3::ZERO, 0.0),
+            };
+            tri_base.push(tris.len() as u32);
+            let sign = if s.flip_normals { -1.0 } else { 1.0 };
+            for &[ia, ib, ic] in &m.indices {
+                let p = [
+                    m.positions[ia as usize],
+                    m.positions[ib as usize],
+                    m.positions[ic as usize],
+                ];
+                let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+                let n = match &m.normals {
+                    Some(n) => [n[ia as usize], n[ib as usize], n[ic as usize]],
+                    None => [ng; 3],
+                };
+                tris.push(Tri {
+                    p,
+                    n: n.map(|v| v * sign),
+                    ng: ng * sign,
+                    err: intersector_error(p[0], p[1], p[2]),
+                    albedo,
+                    emit,
+                    light_pdf_area,
+                });
+            }
+        }
+        if tris.len() > u32::MAX as usize {
+            return Err("more than 2^32 triangles".into());
+        }
+        let summary = format!(
+            "all {} shapes meshes, all BSDFs diffuse, {} area emitters",
+            scene.shapes.len(),
+            scene.emitters.len()
+        );
+        Ok(Prepared {
+            tris,
+            tri_base,
+            light_tris,
+            lights: lights
+                .into_iter()
+                .map(|l| {
+                    l.unwrap_or(LightMesh {
+                        triangles: Distribution1D::new([1.0]).expect("one positive weight"),
+                        first: 0,
+                        radiance: Vec3::ZERO,
+                        pdf_area: 0.0,
+                    })
+                })
+                .collect(),
+            choice,
+            summary,
+        })
+    }
+}
+
+/// The plugin name of a BSDF, for the log.
+fn bsdf_name(b: &Bsdf) -> &'static str {
+    match b {
+        Bsdf::Diffuse(_) => "diffuse",
+        Bsdf::Conductor(_) => "conductor",
+        Bsdf::RoughConductor(_) => "roughconductor",
+        Bsdf::Dielectric(_) => "dielectric",
+        Bsdf::RoughDielectric(_) => "roughdielectric",
+        Bsdf::ThinDielectric(_) => "thindielectric",
+        Bsdf::Plastic(_) => "plastic",
+        Bsdf::RoughPlastic(_) => "roughplastic",
+        Bsdf::TwoSided(_) => "twosided",
+        Bsdf::Null(_) => "null",
+        Bsdf::Mask(_) => "mask",
+        Bsdf::Blend(_) => "blendbsdf",
+        Bsdf::Principled(_) => "principled",
+        Bsdf::NormalMap(_) => "normalmap",
+        Bsdf::BumpMap(_) => "bumpmap",
+    }
+}
