@@ -43,6 +43,26 @@ use crate::scene::Properties;
 use kernel::{Params, PathState, Shaded};
 use prepared::Prepared;
 
+/// A thread's wavefront buffers, kept between calls (a batch's state is
+/// some hundred kilobytes: allocated afresh per call, it would be mapped and
+/// page-faulted in each time).
+#[derive(Default)]
+struct Scratch {
+    states: Vec<PathState>,
+    next: Vec<PathState>,
+    ray_buf: Vec<Ray>,
+    hit_buf: Vec<Option<Hit>>,
+    hits: Vec<Hit>,
+    shaded: Vec<Shaded>,
+    shadow: Vec<Ray>,
+    shadow_of: Vec<u32>,
+    blocked: Vec<bool>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
 /// `path` with a wavefront for the scenes inside the subset.
 #[derive(Clone, Debug)]
 pub struct WavefrontPath {
@@ -122,41 +142,64 @@ impl WavefrontPath {
             rr_depth: self.path.rr_depth,
             hide_emitters: self.path.hide_emitters,
         };
-        let mut states: Vec<PathState> = rays
-            .iter()
-            .zip(samplers)
-            .enumerate()
-            .map(|(i, (r, s))| PathState {
-                ray: *r,
-                beta: Vec3::ONE,
-                l: Vec3::ZERO,
-                prev_p: Vec3::ZERO,
-                prev_pdf: f32::INFINITY,
-                depth: 0,
-                out: i as u32,
-                sampler: s.clone(),
-            })
-            .collect();
-        let n = states.len();
-        let mut ray_buf: Vec<Ray> = Vec::with_capacity(n);
-        let mut hit_buf: Vec<Option<Hit>> = Vec::with_capacity(n);
-        let mut hits: Vec<Hit> = Vec::with_capacity(n);
-        let mut shaded: Vec<Shaded> = Vec::with_capacity(n);
-        let mut shadow: Vec<Ray> = Vec::with_capacity(n);
-        let mut shadow_of: Vec<u32> = Vec::with_capacity(n);
-        let mut blocked: Vec<bool> = Vec::with_capacity(n);
-        let mut next: Vec<PathState> = Vec::with_capacity(n);
+        SCRATCH.with(|cell| {
+            let mut guard = cell.borrow_mut();
+            let sc = &mut *guard;
+            self.run(ctx, prep, &params, rays, samplers, out, stats, sc);
+        });
+    }
+
+    /// [`Self::trace`]'s wavefront over the thread's reused buffers.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &self,
+        ctx: &Context,
+        prep: &Prepared,
+        params: &Params,
+        rays: &[Ray],
+        samplers: &[Sampler],
+        out: &mut [Vec3],
+        stats: &mut Stats,
+        sc: &mut Scratch,
+    ) {
+        let Scratch {
+            states,
+            next,
+            ray_buf,
+            hit_buf,
+            hits,
+            shaded,
+            shadow,
+            shadow_of,
+            blocked,
+        } = sc;
+        states.clear();
+        states.extend(
+            rays.iter()
+                .zip(samplers)
+                .enumerate()
+                .map(|(i, (r, s))| PathState {
+                    ray: *r,
+                    beta: Vec3::ONE,
+                    l: Vec3::ZERO,
+                    prev_p: Vec3::ZERO,
+                    prev_pdf: f32::INFINITY,
+                    depth: 0,
+                    out: i as u32,
+                    sampler: s.clone(),
+                }),
+        );
         while !states.is_empty() {
             ray_buf.clear();
             ray_buf.extend(states.iter().map(|s| s.ray));
             hit_buf.clear();
             hit_buf.resize(states.len(), None);
             stats.rays += states.len() as u64;
-            ctx.accel.intersect_batch(&ray_buf, &mut hit_buf);
+            ctx.accel.intersect_batch(ray_buf, hit_buf);
             // Misses end their paths (no environment in the subset).
             next.clear();
             hits.clear();
-            for (s, h) in states.drain(..).zip(&hit_buf) {
+            for (s, h) in states.drain(..).zip(hit_buf.iter()) {
                 match h {
                     Some(h) => {
                         next.push(s);
@@ -165,7 +208,7 @@ impl WavefrontPath {
                     None => out[s.out as usize] = s.l,
                 }
             }
-            std::mem::swap(&mut states, &mut next);
+            std::mem::swap(states, next);
             if states.is_empty() {
                 break;
             }
@@ -178,7 +221,7 @@ impl WavefrontPath {
                     contrib: Vec3::ZERO,
                 },
             );
-            kernel::shade(prep, &params, &mut states, &hits, &mut shaded, stats);
+            kernel::shade(prep, params, states, hits, shaded, stats);
             shadow.clear();
             shadow_of.clear();
             for (i, sh) in shaded.iter().enumerate() {
@@ -189,22 +232,22 @@ impl WavefrontPath {
             }
             blocked.clear();
             blocked.resize(shadow.len(), false);
-            ctx.accel.occluded_batch(&shadow, &mut blocked);
-            for (&i, &b) in shadow_of.iter().zip(&blocked) {
+            ctx.accel.occluded_batch(shadow, blocked);
+            for (&i, &b) in shadow_of.iter().zip(blocked.iter()) {
                 if !b {
                     let i = i as usize;
                     states[i].l += shaded[i].contrib;
                 }
             }
             next.clear();
-            for (s, sh) in states.drain(..).zip(&shaded) {
+            for (s, sh) in states.drain(..).zip(shaded.iter()) {
                 if sh.alive {
                     next.push(s);
                 } else {
                     out[s.out as usize] = s.l;
                 }
             }
-            std::mem::swap(&mut states, &mut next);
+            std::mem::swap(states, next);
         }
     }
 }
