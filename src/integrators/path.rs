@@ -9,7 +9,8 @@
 //!   camera render black.
 //!
 //! At every vertex the estimator combines next-event estimation (a light
-//! sample and a shadow ray) with BSDF sampling, weighting both by the power
+//! sample drawn from one 2D sample, emitter choice included, as Mitsuba 3's
+//! `path` draws it, and a shadow ray) with BSDF sampling, weighting both by the power
 //! heuristic (Veach 1997, §9.2, beta = 2), and follows delta lobes (mirrors,
 //! glass) by BSDF sampling alone. Russian roulette (Arvo and Kirk 1990; the
 //! seed, slides 83-93) survives with probability `q = min(max(beta) eta^2,
@@ -196,10 +197,10 @@ impl Path {
             let b = &scene.bsdfs[shape.bsdf];
             // Next-event estimation.
             if bsdf::has_smooth(b) {
-                let u_choice = sampler.next_1d();
+                // One 2D sample chooses the emitter and places the point on
+                // it (Mitsuba 3's `path`; see `Lights::sample_reuse`).
                 let u = sampler.next_2d();
-                let u_extra = sampler.next_1d();
-                match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
+                match ctx.lights.sample_reuse(scene, &it, u) {
                     Ok(ls) => {
                         let (f, bsdf_pdf) = bsdf::eval_pdf(b, &it, ls.wi);
                         if f != Vec3::ZERO {
@@ -220,9 +221,7 @@ impl Path {
             } else {
                 // Keep the dimension count per vertex fixed, so samplers that
                 // stratify by dimension see the same layout at every vertex.
-                sampler.next_1d();
                 sampler.next_2d();
-                sampler.next_1d();
             }
             // BSDF sampling.
             let u_lobe = sampler.next_1d();

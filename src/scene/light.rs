@@ -340,7 +340,41 @@ impl Lights {
     ) -> Result<LightSample, NoSample> {
         let choice = self.choice.as_ref().ok_or(NoSample::Dark)?;
         let (idx, p_choice, _) = choice.sample(u_choice);
-        let p_choice = p_choice as f32;
+        self.sample_chosen(scene, it, idx, p_choice as f32, u, Some(u_extra))
+    }
+
+    /// [`Lights::sample`] from one 2D sample alone, as Mitsuba 3's `path`
+    /// draws it (`sample_emitter_direction`): `u.x` chooses the emitter and,
+    /// rescaled to `[0, 1)` within the emitter's share, goes on as the
+    /// point's first coordinate; on a mesh emitter `u.y` chooses the
+    /// triangle and, rescaled, is the second ([`ShapeSampler::sample_reuse`]).
+    /// The same distribution of light samples as [`Lights::sample`], so the
+    /// same densities and estimator, from two dimensions instead of four.
+    #[inline]
+    pub fn sample_reuse(
+        &self,
+        scene: &Scene,
+        it: &Interaction,
+        u: Vec2,
+    ) -> Result<LightSample, NoSample> {
+        let choice = self.choice.as_ref().ok_or(NoSample::Dark)?;
+        let (idx, p_choice, ux) = choice.sample(u.x);
+        self.sample_chosen(scene, it, idx, p_choice as f32, Vec2::new(ux, u.y), None)
+    }
+
+    /// A light sample on emitter `idx`, chosen with probability `p_choice`;
+    /// a mesh emitter's triangle by `u_extra`, or where that is `None` by
+    /// `u.y` reused.
+    #[inline(always)]
+    fn sample_chosen(
+        &self,
+        scene: &Scene,
+        it: &Interaction,
+        idx: usize,
+        p_choice: f32,
+        u: Vec2,
+        u_extra: Option<f32>,
+    ) -> Result<LightSample, NoSample> {
         let x = &it.point;
         let delta = |wi: Vec3, li: Spectrum, shadow: Ray| {
             if li == Vec3::ZERO {
@@ -369,7 +403,10 @@ impl Lights {
                             .ok_or(NoSample::Guarded)?
                     }
                     _ => {
-                        let s = sampler.sample(sh, u_extra, u);
+                        let s = match u_extra {
+                            Some(c) => sampler.sample(sh, c, u),
+                            None => sampler.sample_reuse(sh, u),
+                        };
                         let d = s.point.p - x.p;
                         let dist2 = d.length_squared();
                         let cos_l = (d.dot(s.point.n) / dist2.sqrt()).abs();
@@ -841,6 +878,100 @@ mod tests {
         // E[1/pdf] = the cone's solid angle, exactly (constant pdf).
         let omega = 2.0 * std::f64::consts::PI * (1.0 - (1.0 - (r as f64 / 5.0).powi(2)).sqrt());
         assert!((mean_inv_pdf / n as f64 - omega).abs() < 1e-4 * omega);
+    }
+
+    #[test]
+    fn one_2d_sample_gives_the_same_light_estimate() {
+        // `sample_reuse` (emitter, triangle and point from one 2D sample)
+        // against `sample` (four dimensions), as estimators of the same
+        // integrals at a point: the irradiance E = int L cos, per channel,
+        // and the luminance-weighted first moments of the direction, int
+        // lum(L) cos wi.x and .y. Two emitters of different power (choice
+        // by power), one a box scaled so its triangles differ in area
+        // (choice by area), with faces toward and away from the point.
+        // Each estimate has n = 400k independent samples; the two must
+        // agree within 5 standard errors of their difference (a false
+        // alarm once in ~1.7 million runs per quantity); both sample
+        // streams are fixed, so the test is deterministic.
+        let scene = crate::scene::load_scene_str(
+            r#"<scene version="3.0.0">
+            <shape type="rectangle">
+                <transform name="to_world"><rotate x="1" angle="180"/><translate value="0 0 3"/></transform>
+                <emitter type="area"><rgb name="radiance" value="1, 2, 3"/></emitter>
+            </shape>
+            <shape type="cube">
+                <transform name="to_world"><scale value="0.5, 1, 1.5"/><translate value="2 0.5 4"/></transform>
+                <emitter type="area"><rgb name="radiance" value="4, 1, 0.5"/></emitter>
+            </shape>
+            </scene>"#,
+            std::path::Path::new("."),
+            &[],
+        )
+        .unwrap();
+        let lights = Lights::new(&scene);
+        let n = Vec3::Z;
+        let it = Interaction {
+            point: SurfacePoint {
+                p: Vec3::ZERO,
+                p_error: Vec3::ZERO,
+                n,
+            },
+            shading: Frame::from_normal(n),
+            uv: Vec2::ZERO,
+            dp_du: Vec3::X,
+            dp_dv: Vec3::Y,
+            wo: n,
+            shape: 0,
+        };
+        let count = 400_000u64;
+        let estimate = |reuse: bool| {
+            let (mut sum, mut sum2) = ([0.0f64; 5], [0.0f64; 5]);
+            let mut dark = 0u64;
+            for i in 0..count {
+                let mut s = Sampler::new(if reuse { 11 } else { 12 }, i, 0);
+                let ls = if reuse {
+                    lights.sample_reuse(&scene, &it, s.next_2d())
+                } else {
+                    let (c, u, e) = (s.next_1d(), s.next_2d(), s.next_1d());
+                    lights.sample(&scene, &it, c, u, e)
+                };
+                let v = match ls {
+                    Ok(ls) => {
+                        let c = ls.weight * ls.wi.z.max(0.0);
+                        let lum = luminance(c);
+                        [c.x, c.y, c.z, lum * ls.wi.x, lum * ls.wi.y].map(|x| x as f64)
+                    }
+                    Err(NoSample::Dark) => {
+                        dark += 1;
+                        [0.0; 5]
+                    }
+                    Err(NoSample::Guarded) => panic!("guarded sample"),
+                };
+                for k in 0..5 {
+                    sum[k] += v[k];
+                    sum2[k] += v[k] * v[k];
+                }
+            }
+            let m = count as f64;
+            let mean = sum.map(|s| s / m);
+            let var = std::array::from_fn::<f64, 5, _>(|k| (sum2[k] / m - mean[k] * mean[k]) / m);
+            (mean, var, dark)
+        };
+        let (a, va, dark_a) = estimate(true);
+        let (b, vb, dark_b) = estimate(false);
+        // Both see dark samples (the box's far faces), in the same share.
+        assert!(
+            dark_a > count / 20 && dark_b > count / 20,
+            "{dark_a} {dark_b}"
+        );
+        for k in 0..5 {
+            let se = (va[k] + vb[k]).sqrt();
+            assert!(a[k].abs() > 10.0 * se, "quantity {k} not resolved: {a:?}");
+            assert!(
+                (a[k] - b[k]).abs() <= 5.0 * se,
+                "quantity {k}: {a:?} vs {b:?}, se {se}"
+            );
+        }
     }
 
     #[test]

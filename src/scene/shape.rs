@@ -472,7 +472,7 @@ impl ShapeSampler {
     pub fn sample(&self, shape: &Shape, u_choice: f32, u: Vec2) -> AreaSample {
         let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
             (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
-            (g, _) => self.sample_geometry(g, u_choice, u),
+            (g, _) => self.sample_geometry(g, Some(u_choice), u),
         };
         if shape.flip_normals {
             n = -n;
@@ -483,12 +483,46 @@ impl ShapeSampler {
         }
     }
 
+    /// [`Self::sample`] from one 2D sample alone (Mitsuba 3's
+    /// `Mesh::sample_position`): on a mesh, `u.y` chooses the triangle and,
+    /// rescaled to `[0, 1)` within the triangle's share, places the point
+    /// with `u.x`; other shapes use `u` as [`Self::sample`] does. The points
+    /// have the same distribution (uniform by area), so the same density.
+    #[inline]
+    pub fn sample_reuse(&self, shape: &Shape, u: Vec2) -> AreaSample {
+        let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
+            (Geometry::Mesh(_), Some(d)) => self.sample_triangle_reuse(d, u),
+            (g, _) => self.sample_geometry(g, None, u),
+        };
+        if shape.flip_normals {
+            n = -n;
+        }
+        AreaSample {
+            point: SurfacePoint { p, p_error: err, n },
+            pdf_area: 1.0 / self.area,
+        }
+    }
+
+    /// [`Self::sample_triangle`] with the triangle chosen by `u.y`, whose
+    /// rescaled remainder then serves as the point's second coordinate.
+    #[inline(always)]
+    fn sample_triangle_reuse(&self, d: &Distribution1D, u: Vec2) -> (Vec3, Vec3, Vec3) {
+        let (i, _, uy) = d.sample(u.y);
+        self.triangle_point(i, Vec2::new(u.x, uy))
+    }
+
     /// [`Self::sample_geometry`] on a mesh (inline at [`Self::sample`], the
     /// area lights' common case): a triangle by area, then a uniform point
     /// on it.
     #[inline(always)]
     fn sample_triangle(&self, d: &Distribution1D, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
         let (i, _, _) = d.sample(u_choice);
+        self.triangle_point(i, u)
+    }
+
+    /// A uniform point on triangle `i` for `u`.
+    #[inline(always)]
+    fn triangle_point(&self, i: usize, u: Vec2) -> (Vec3, Vec3, Vec3) {
         let tri = &self.triangle_data[i];
         let [p0, p1, p2] = tri.p;
         let b = warp::square_to_triangle(u);
@@ -500,10 +534,19 @@ impl ShapeSampler {
 
     /// Position, error bound and normal (before `flip_normals`) of a
     /// uniformly distributed point on `geometry` (the one this sampler was
-    /// made for).
-    fn sample_geometry(&self, geometry: &Geometry, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
+    /// made for). A mesh chooses its triangle by `u_choice`, or where that
+    /// is `None` by `u.y` reused ([`Self::sample_reuse`]).
+    fn sample_geometry(
+        &self,
+        geometry: &Geometry,
+        u_choice: Option<f32>,
+        u: Vec2,
+    ) -> (Vec3, Vec3, Vec3) {
         match (geometry, &self.triangles) {
-            (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
+            (Geometry::Mesh(_), Some(d)) => match u_choice {
+                Some(c) => self.sample_triangle(d, c, u),
+                None => self.sample_triangle_reuse(d, u),
+            },
             (Geometry::Sphere { center, radius }, _) => {
                 let dir = warp::square_to_uniform_sphere(u);
                 let p = *center + dir * *radius;
