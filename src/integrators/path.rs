@@ -25,10 +25,11 @@ use glam::Vec3;
 
 use super::{check_params, Context, Integrator, Stats};
 use crate::geometry::{Ray, SurfacePoint};
+use crate::photon::trace::uses_tangents;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::{area_emission, NoSample};
-use crate::scene::shape::surface_interaction;
+use crate::scene::shape::surface_interaction_lean;
 use crate::scene::{Emitter, Properties};
 
 /// Largest survival probability of Russian roulette.
@@ -173,7 +174,9 @@ impl Path {
             }
             let si = hit.geom_id as usize;
             let shape = &scene.shapes[si];
-            let it = surface_interaction(shape, si, &ray, &hit);
+            let b = &scene.bsdfs[shape.bsdf];
+            // The uv tangents only where the BSDF reads them.
+            let it = surface_interaction_lean(shape, si, &ray, &hit, uses_tangents(b));
             if let Some(e) = shape.emitter {
                 if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
                     if !(skip || depth == 0 && self.hide_emitters) {
@@ -194,7 +197,6 @@ impl Path {
                 stats.truncated += 1;
                 break;
             }
-            let b = &scene.bsdfs[shape.bsdf];
             // Next-event estimation.
             if bsdf::has_smooth(b) {
                 // One 2D sample chooses the emitter and places the point on

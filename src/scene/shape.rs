@@ -110,7 +110,33 @@ fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
 pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &Hit) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
     if let Geometry::Mesh(m) = &shape.geometry {
-        return mesh_interaction(m, shape.flip_normals, shape_index, hit, wo);
+        return mesh_interaction::<true>(m, shape.flip_normals, shape_index, hit, wo);
+    }
+    general_interaction(shape, shape_index, ray, hit, wo)
+}
+
+/// [`surface_interaction`] where `tangents` is true; otherwise, on a mesh,
+/// the fused [`mesh_interaction`] without the uv solve for `dp_du` /
+/// `dp_dv`, which are then the shading frame's `s` and `t`, as
+/// [`surface_interaction_untangented`] sets them (bit for bit that
+/// function's result, tested). Other shapes take the full interaction.
+/// For the path tracer's hits, with `tangents` false where the BSDF never
+/// reads the tangents.
+#[inline]
+pub fn surface_interaction_lean(
+    shape: &Shape,
+    shape_index: usize,
+    ray: &Ray,
+    hit: &Hit,
+    tangents: bool,
+) -> Interaction {
+    let wo = (-ray.d).normalize_or_zero();
+    if let Geometry::Mesh(m) = &shape.geometry {
+        return if tangents {
+            mesh_interaction::<true>(m, shape.flip_normals, shape_index, hit, wo)
+        } else {
+            mesh_interaction::<false>(m, shape.flip_normals, shape_index, hit, wo)
+        };
     }
     general_interaction(shape, shape_index, ray, hit, wo)
 }
@@ -147,9 +173,11 @@ fn general_interaction(
 /// and uvs are fetched once, its edges serve the geometric normal and the
 /// tangents alike, and the degenerate-uv basis reuses the unit normal
 /// (before `flip_normals`) instead of normalising the same cross product
-/// again. Same arithmetic, same order: the same bits.
+/// again. Same arithmetic, same order: the same bits. Without `TANGENTS`
+/// the uv solve is skipped and `dp_du` / `dp_dv` are the shading frame's
+/// `s` and `t` (see [`surface_interaction_lean`]).
 #[inline(always)]
-fn mesh_interaction(
+fn mesh_interaction<const TANGENTS: bool>(
     m: &TriangleMesh,
     flip_normals: bool,
     shape_index: usize,
@@ -181,6 +209,23 @@ fn mesh_interaction(
         }
         None => ng,
     };
+    if !TANGENTS {
+        let uv = match &m.uvs {
+            Some(t) => b0 * t[ia as usize] + b1 * t[ib as usize] + b2 * t[ic as usize],
+            None => Vec2::new(b1, b2),
+        };
+        let (ng, ns) = if flip_normals { (-ng, -ns) } else { (ng, ns) };
+        let shading = Frame::from_normal(ns);
+        return Interaction {
+            point: SurfacePoint { p, p_error, n: ng },
+            shading,
+            uv,
+            dp_du: shading.s,
+            dp_dv: shading.t,
+            wo,
+            shape: shape_index,
+        };
+    }
     let (uv, dp_du, dp_dv) = match &m.uvs {
         Some(t) => {
             let (uv0, uv1, uv2) = (t[ia as usize], t[ib as usize], t[ic as usize]);
@@ -723,6 +768,19 @@ mod tests {
                     let fused = surface_interaction(&s, 7, &ray, &hit);
                     let general = general_interaction(&s, 7, &ray, &hit, wo);
                     assert_eq!(bits(&fused), bits(&general), "{fused:?} vs {general:?}");
+                    // Without tangents: the untangented interaction's bits,
+                    // and the full one's in every field but the tangents.
+                    let lean = surface_interaction_lean(&s, 7, &ray, &hit, false);
+                    let untangented = surface_interaction_untangented(&s, 7, &ray, &hit);
+                    assert_eq!(bits(&lean), bits(&untangented), "{lean:?}");
+                    let full = surface_interaction_lean(&s, 7, &ray, &hit, true);
+                    assert_eq!(bits(&full), bits(&fused));
+                    let retangented = Interaction {
+                        dp_du: fused.dp_du,
+                        dp_dv: fused.dp_dv,
+                        ..lean
+                    };
+                    assert_eq!(bits(&retangented), bits(&fused));
                 }
             }
         }
