@@ -9,7 +9,8 @@
 //!   camera render black.
 //!
 //! At every vertex the estimator combines next-event estimation (a light
-//! sample and a shadow ray) with BSDF sampling, weighting both by the power
+//! sample drawn from one 2D sample, emitter choice included, as Mitsuba 3's
+//! `path` draws it, and a shadow ray) with BSDF sampling, weighting both by the power
 //! heuristic (Veach 1997, §9.2, beta = 2), and follows delta lobes (mirrors,
 //! glass) by BSDF sampling alone. Russian roulette (Arvo and Kirk 1990; the
 //! seed, slides 83-93) survives with probability `q = min(max(beta) eta^2,
@@ -24,10 +25,11 @@ use glam::Vec3;
 
 use super::{check_params, Context, Integrator, Stats};
 use crate::geometry::{Ray, SurfacePoint};
+use crate::photon::trace::uses_tangents;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::{area_emission, NoSample};
-use crate::scene::shape::surface_interaction;
+use crate::scene::shape::surface_interaction_lean;
 use crate::scene::{Emitter, Properties};
 
 /// Largest survival probability of Russian roulette.
@@ -172,7 +174,9 @@ impl Path {
             }
             let si = hit.geom_id as usize;
             let shape = &scene.shapes[si];
-            let it = surface_interaction(shape, si, &ray, &hit);
+            let b = &scene.bsdfs[shape.bsdf];
+            // The uv tangents only where the BSDF reads them.
+            let it = surface_interaction_lean(shape, si, &ray, &hit, uses_tangents(b));
             if let Some(e) = shape.emitter {
                 if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
                     if !(skip || depth == 0 && self.hide_emitters) {
@@ -193,13 +197,12 @@ impl Path {
                 stats.truncated += 1;
                 break;
             }
-            let b = &scene.bsdfs[shape.bsdf];
             // Next-event estimation.
             if bsdf::has_smooth(b) {
-                let u_choice = sampler.next_1d();
+                // One 2D sample chooses the emitter and places the point on
+                // it (Mitsuba 3's `path`; see `Lights::sample_reuse`).
                 let u = sampler.next_2d();
-                let u_extra = sampler.next_1d();
-                match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
+                match ctx.lights.sample_reuse(scene, &it, u) {
                     Ok(ls) => {
                         let (f, bsdf_pdf) = bsdf::eval_pdf(b, &it, ls.wi);
                         if f != Vec3::ZERO {
@@ -220,9 +223,7 @@ impl Path {
             } else {
                 // Keep the dimension count per vertex fixed, so samplers that
                 // stratify by dimension see the same layout at every vertex.
-                sampler.next_1d();
                 sampler.next_2d();
-                sampler.next_1d();
             }
             // BSDF sampling.
             let u_lobe = sampler.next_1d();

@@ -110,7 +110,33 @@ fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
 pub fn surface_interaction(shape: &Shape, shape_index: usize, ray: &Ray, hit: &Hit) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
     if let Geometry::Mesh(m) = &shape.geometry {
-        return mesh_interaction(m, shape.flip_normals, shape_index, hit, wo);
+        return mesh_interaction::<true>(m, shape.flip_normals, shape_index, hit, wo);
+    }
+    general_interaction(shape, shape_index, ray, hit, wo)
+}
+
+/// [`surface_interaction`] where `tangents` is true; otherwise, on a mesh,
+/// the fused [`mesh_interaction`] without the uv solve for `dp_du` /
+/// `dp_dv`, which are then the shading frame's `s` and `t`, as
+/// [`surface_interaction_untangented`] sets them (bit for bit that
+/// function's result, tested). Other shapes take the full interaction.
+/// For the path tracer's hits, with `tangents` false where the BSDF never
+/// reads the tangents.
+#[inline]
+pub fn surface_interaction_lean(
+    shape: &Shape,
+    shape_index: usize,
+    ray: &Ray,
+    hit: &Hit,
+    tangents: bool,
+) -> Interaction {
+    let wo = (-ray.d).normalize_or_zero();
+    if let Geometry::Mesh(m) = &shape.geometry {
+        return if tangents {
+            mesh_interaction::<true>(m, shape.flip_normals, shape_index, hit, wo)
+        } else {
+            mesh_interaction::<false>(m, shape.flip_normals, shape_index, hit, wo)
+        };
     }
     general_interaction(shape, shape_index, ray, hit, wo)
 }
@@ -147,9 +173,11 @@ fn general_interaction(
 /// and uvs are fetched once, its edges serve the geometric normal and the
 /// tangents alike, and the degenerate-uv basis reuses the unit normal
 /// (before `flip_normals`) instead of normalising the same cross product
-/// again. Same arithmetic, same order: the same bits.
+/// again. Same arithmetic, same order: the same bits. Without `TANGENTS`
+/// the uv solve is skipped and `dp_du` / `dp_dv` are the shading frame's
+/// `s` and `t` (see [`surface_interaction_lean`]).
 #[inline(always)]
-fn mesh_interaction(
+fn mesh_interaction<const TANGENTS: bool>(
     m: &TriangleMesh,
     flip_normals: bool,
     shape_index: usize,
@@ -181,6 +209,23 @@ fn mesh_interaction(
         }
         None => ng,
     };
+    if !TANGENTS {
+        let uv = match &m.uvs {
+            Some(t) => b0 * t[ia as usize] + b1 * t[ib as usize] + b2 * t[ic as usize],
+            None => Vec2::new(b1, b2),
+        };
+        let (ng, ns) = if flip_normals { (-ng, -ns) } else { (ng, ns) };
+        let shading = Frame::from_normal(ns);
+        return Interaction {
+            point: SurfacePoint { p, p_error, n: ng },
+            shading,
+            uv,
+            dp_du: shading.s,
+            dp_dv: shading.t,
+            wo,
+            shape: shape_index,
+        };
+    }
     let (uv, dp_du, dp_dv) = match &m.uvs {
         Some(t) => {
             let (uv0, uv1, uv2) = (t[ia as usize], t[ib as usize], t[ic as usize]);
@@ -472,7 +517,7 @@ impl ShapeSampler {
     pub fn sample(&self, shape: &Shape, u_choice: f32, u: Vec2) -> AreaSample {
         let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
             (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
-            (g, _) => self.sample_geometry(g, u_choice, u),
+            (g, _) => self.sample_geometry(g, Some(u_choice), u),
         };
         if shape.flip_normals {
             n = -n;
@@ -483,12 +528,46 @@ impl ShapeSampler {
         }
     }
 
+    /// [`Self::sample`] from one 2D sample alone (Mitsuba 3's
+    /// `Mesh::sample_position`): on a mesh, `u.y` chooses the triangle and,
+    /// rescaled to `[0, 1)` within the triangle's share, places the point
+    /// with `u.x`; other shapes use `u` as [`Self::sample`] does. The points
+    /// have the same distribution (uniform by area), so the same density.
+    #[inline]
+    pub fn sample_reuse(&self, shape: &Shape, u: Vec2) -> AreaSample {
+        let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
+            (Geometry::Mesh(_), Some(d)) => self.sample_triangle_reuse(d, u),
+            (g, _) => self.sample_geometry(g, None, u),
+        };
+        if shape.flip_normals {
+            n = -n;
+        }
+        AreaSample {
+            point: SurfacePoint { p, p_error: err, n },
+            pdf_area: 1.0 / self.area,
+        }
+    }
+
+    /// [`Self::sample_triangle`] with the triangle chosen by `u.y`, whose
+    /// rescaled remainder then serves as the point's second coordinate.
+    #[inline(always)]
+    fn sample_triangle_reuse(&self, d: &Distribution1D, u: Vec2) -> (Vec3, Vec3, Vec3) {
+        let (i, _, uy) = d.sample(u.y);
+        self.triangle_point(i, Vec2::new(u.x, uy))
+    }
+
     /// [`Self::sample_geometry`] on a mesh (inline at [`Self::sample`], the
     /// area lights' common case): a triangle by area, then a uniform point
     /// on it.
     #[inline(always)]
     fn sample_triangle(&self, d: &Distribution1D, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
         let (i, _, _) = d.sample(u_choice);
+        self.triangle_point(i, u)
+    }
+
+    /// A uniform point on triangle `i` for `u`.
+    #[inline(always)]
+    fn triangle_point(&self, i: usize, u: Vec2) -> (Vec3, Vec3, Vec3) {
         let tri = &self.triangle_data[i];
         let [p0, p1, p2] = tri.p;
         let b = warp::square_to_triangle(u);
@@ -500,10 +579,19 @@ impl ShapeSampler {
 
     /// Position, error bound and normal (before `flip_normals`) of a
     /// uniformly distributed point on `geometry` (the one this sampler was
-    /// made for).
-    fn sample_geometry(&self, geometry: &Geometry, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
+    /// made for). A mesh chooses its triangle by `u_choice`, or where that
+    /// is `None` by `u.y` reused ([`Self::sample_reuse`]).
+    fn sample_geometry(
+        &self,
+        geometry: &Geometry,
+        u_choice: Option<f32>,
+        u: Vec2,
+    ) -> (Vec3, Vec3, Vec3) {
         match (geometry, &self.triangles) {
-            (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
+            (Geometry::Mesh(_), Some(d)) => match u_choice {
+                Some(c) => self.sample_triangle(d, c, u),
+                None => self.sample_triangle_reuse(d, u),
+            },
             (Geometry::Sphere { center, radius }, _) => {
                 let dir = warp::square_to_uniform_sphere(u);
                 let p = *center + dir * *radius;
@@ -680,6 +768,19 @@ mod tests {
                     let fused = surface_interaction(&s, 7, &ray, &hit);
                     let general = general_interaction(&s, 7, &ray, &hit, wo);
                     assert_eq!(bits(&fused), bits(&general), "{fused:?} vs {general:?}");
+                    // Without tangents: the untangented interaction's bits,
+                    // and the full one's in every field but the tangents.
+                    let lean = surface_interaction_lean(&s, 7, &ray, &hit, false);
+                    let untangented = surface_interaction_untangented(&s, 7, &ray, &hit);
+                    assert_eq!(bits(&lean), bits(&untangented), "{lean:?}");
+                    let full = surface_interaction_lean(&s, 7, &ray, &hit, true);
+                    assert_eq!(bits(&full), bits(&fused));
+                    let retangented = Interaction {
+                        dp_du: fused.dp_du,
+                        dp_dv: fused.dp_dv,
+                        ..lean
+                    };
+                    assert_eq!(bits(&retangented), bits(&fused));
                 }
             }
         }

@@ -132,25 +132,28 @@ fn shade8(
         has_light: [false; W],
     };
     for (k, st) in states.iter_mut().enumerate() {
-        // The scalar loop's dimension layout per vertex: 1d, 2d, 1d for the
-        // light, 1d, 2d for the BSDF, 1d for the roulette.
+        // The scalar loop's dimension layout per vertex: 2d for the light
+        // (emitter, triangle and point, `Lights::sample_reuse`), 1d, 2d for
+        // the BSDF, 1d for the roulette.
         let s = &mut st.sampler;
-        let u_choice = s.next_1d();
         let ul = s.next_2d();
-        let u_extra = s.next_1d();
         let _u_lobe = s.next_1d();
         let ub = s.next_2d();
         let u_rr = s.next_1d();
-        for (j, v) in [u_choice, ul.x, ul.y, u_extra, ub.x, ub.y, u_rr]
+        for (j, v) in [0.0, ul.x, ul.y, 0.0, ub.x, ub.y, u_rr]
             .into_iter()
             .enumerate()
         {
             g.u[j][k] = v;
         }
         if let Some(c) = &prep.choice {
-            let (e, pc, _) = c.sample(u_choice);
+            // `u.x` chooses the emitter and `u.y` the triangle; each goes on
+            // rescaled within its choice as a coordinate of the point.
+            let (e, pc, ux) = c.sample(ul.x);
             let lm = &prep.lights[e];
-            let (t, _, _) = lm.triangles.sample(u_extra);
+            let (t, _, uy) = lm.triangles.sample(ul.y);
+            g.u[1][k] = ux;
+            g.u[2][k] = uy;
             let lt = &prep.light_tris[lm.first + t];
             g.p_choice[k] = pc as f32;
             g.lp[k] = lt.p;
