@@ -227,6 +227,16 @@ pub fn surface_interaction_untangented(
     hit: &Hit,
 ) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
+    if let Geometry::Mesh(m) = &shape.geometry {
+        // The fused mesh path; its tangents are overwritten, so the uv solve
+        // that computes them is dead code and compiled away.
+        let it = mesh_interaction(m, shape.flip_normals, shape_index, hit, wo);
+        return Interaction {
+            dp_du: it.shading.s,
+            dp_dv: it.shading.t,
+            ..it
+        };
+    }
     let (p, p_error, mut ng, mut ns, uv) = local_geometry(&shape.geometry, ray, hit);
     if shape.flip_normals {
         ng = -ng;
