@@ -48,6 +48,11 @@
 //! `sin theta sin theta' <= 1`); near the poles the `phi` error shrinks with
 //! `sin theta`. At the poles themselves `phi` is meaningless and the decoded
 //! direction is `pi/512` from the pole.
+//!
+//! The encoder finds the two steps without `acos` or `atan2`, by binary
+//! searches in tables of the step edges (see [`encode_direction`]); the
+//! stored bytes mean what they meant before, so saved photon maps decode
+//! as they did.
 
 use std::f32::consts::PI;
 use std::sync::OnceLock;
@@ -231,7 +236,11 @@ pub fn rgbe_encode(c: Vec3) -> [u8; 4] {
         e = RGBE_E_MAX;
     }
     let scale = exp2i(8 - e);
-    let q = |x: f64| -> u8 { (x * scale).floor().clamp(0.0, 255.0) as u8 };
+    // `x * scale` is in [0, 256) (every channel is at most the largest,
+    // which is below 2^e), so truncation is the floor, and `as` saturates
+    // besides: no libm `floor` call (baseline x86-64 has no rounding
+    // instruction), the same bytes.
+    let q = |x: f64| -> u8 { (x * scale) as u8 };
     [q(rgb[0]), q(rgb[1]), q(rgb[2]), (e + 128) as u8]
 }
 
@@ -248,12 +257,19 @@ pub fn rgbe_decode(e: [u8; 4]) -> Vec3 {
     Vec3::new(d(e[0]), d(e[1]), d(e[2]))
 }
 
-/// cos and sin of the centres of the 256 theta steps and 256 phi steps.
+/// cos and sin of the centres of the 256 theta steps and 256 phi steps
+/// (the decoder's), and the cell edges the encoder compares against.
 struct DirTables {
     cos_theta: [f32; 256],
     sin_theta: [f32; 256],
     cos_phi: [f32; 256],
     sin_phi: [f32; 256],
+    /// `cos(k pi/256)`, `k = 0..256`: the lower theta edges (descending).
+    theta_edge: [f32; 256],
+    /// `cos(j pi/128)` and `sin(j pi/128)`, `j = 0..128`: the lower phi
+    /// edges of the upper half plane.
+    phi_edge_cos: [f32; 128],
+    phi_edge_sin: [f32; 128],
 }
 
 fn dir_tables() -> &'static DirTables {
@@ -264,6 +280,9 @@ fn dir_tables() -> &'static DirTables {
             sin_theta: [0.0; 256],
             cos_phi: [0.0; 256],
             sin_phi: [0.0; 256],
+            theta_edge: [0.0; 256],
+            phi_edge_cos: [0.0; 128],
+            phi_edge_sin: [0.0; 128],
         };
         for i in 0..256 {
             let th = (i as f64 + 0.5) * std::f64::consts::PI / 256.0;
@@ -272,6 +291,12 @@ fn dir_tables() -> &'static DirTables {
             t.sin_theta[i] = th.sin() as f32;
             t.cos_phi[i] = ph.cos() as f32;
             t.sin_phi[i] = ph.sin() as f32;
+            t.theta_edge[i] = (i as f64 * std::f64::consts::PI / 256.0).cos() as f32;
+        }
+        for j in 0..128 {
+            let a = j as f64 * std::f64::consts::PI / 128.0;
+            t.phi_edge_cos[j] = a.cos() as f32;
+            t.phi_edge_sin[j] = a.sin() as f32;
         }
         t
     })
@@ -281,7 +306,49 @@ fn dir_tables() -> &'static DirTables {
 /// steps over `[0, pi]`, `phi = atan2(y, x)` in 256 steps over `[0, 2 pi)`.
 /// The direction is normalised first; a zero, infinite or NaN direction
 /// encodes as +z's `(0, 0)`.
+///
+/// No trigonometry (issue 11: `acos` and `atan2` were half the cost of
+/// packing a photon): theta is the last edge `cos(k pi/256) >= z`, found by
+/// an 8-step binary search in a table of the edges; phi, after a half turn
+/// that brings `y` to `y >= 0` (adding 128 steps), is the last edge angle
+/// `a_j = j pi/128` with `sin(phi - a_j) > 0`, i.e. with
+/// `y cos a_j - x sin a_j` positive (or 0 if none), a 7-step search with
+/// two products per step. The cells are those of [`encode_direction_trig`]
+/// (the definition) except where a direction lies within the f32 rounding
+/// of the tables (~1e-7 rad) of a cell edge, where either neighbour may be
+/// chosen; the decoded direction's error bound is the same (tested).
 pub fn encode_direction(d: Vec3) -> (u8, u8) {
+    let d = d.normalize_or_zero();
+    if d == Vec3::ZERO {
+        return (0, 0);
+    }
+    let t = dir_tables();
+    let z = d.z.clamp(-1.0, 1.0);
+    let mut k = 0usize;
+    for step in [128, 64, 32, 16, 8, 4, 2, 1] {
+        if z <= t.theta_edge[(k + step) & 255] {
+            k += step;
+        }
+    }
+    let (x, y, base) = if d.y < 0.0 {
+        (-d.x, -d.y, 128usize)
+    } else {
+        (d.x, d.y, 0)
+    };
+    let mut j = 0usize;
+    for step in [64, 32, 16, 8, 4, 2, 1] {
+        let i = (j + step) & 127;
+        if y * t.phi_edge_cos[i] - x * t.phi_edge_sin[i] > 0.0 {
+            j = i;
+        }
+    }
+    (k as u8, (base + j) as u8)
+}
+
+/// [`encode_direction`] by its definition, with `acos` and `atan2` (the
+/// encoder before issue 11; kept as the reference the table search is
+/// tested against).
+pub fn encode_direction_trig(d: Vec3) -> (u8, u8) {
     let d = d.normalize_or_zero();
     if d == Vec3::ZERO {
         return (0, 0);
@@ -354,6 +421,61 @@ mod tests {
             let v = (2.0f32).powi(e);
             assert_rgbe_bound(Vec3::new(v * 0.999_999, v * 0.5, v * 0.25));
             assert_rgbe_bound(Vec3::splat(v));
+        }
+    }
+
+    /// The truncating quantiser gives the bytes of the `floor` and clamp it
+    /// replaced (issue 11), over random colours across 2^-140..2^140,
+    /// powers of two and the saturating and non-power inputs.
+    #[test]
+    fn rgbe_bytes_are_the_floor_quantisers() {
+        fn with_floor(c: Vec3) -> [u8; 4] {
+            let safe = |x: f32| -> f64 {
+                if x > 0.0 {
+                    x.min(f32::MAX) as f64
+                } else {
+                    0.0
+                }
+            };
+            let mut rgb = [safe(c.x), safe(c.y), safe(c.z)];
+            let v = rgb[0].max(rgb[1]).max(rgb[2]);
+            if !(v > 0.0) {
+                return [0; 4];
+            }
+            let mut e = ((v.to_bits() >> 52) & 0x7ff) as i32 - 1022;
+            if e < RGBE_E_MIN {
+                return [0; 4];
+            }
+            if e > RGBE_E_MAX {
+                let s = (255.0 / 256.0) * exp2i(RGBE_E_MAX) / v;
+                for x in rgb.iter_mut() {
+                    *x *= s;
+                }
+                e = RGBE_E_MAX;
+            }
+            let scale = exp2i(8 - e);
+            let q = |x: f64| -> u8 { (x * scale).floor().clamp(0.0, 255.0) as u8 };
+            [q(rgb[0]), q(rgb[1]), q(rgb[2]), (e + 128) as u8]
+        }
+        let mut cases = vec![
+            Vec3::ZERO,
+            Vec3::splat(f32::MAX),
+            Vec3::new(f32::INFINITY, 1.0, f32::NAN),
+            Vec3::new(-1.0, 2.0, -0.0),
+            Vec3::splat(2.0f32.powi(-127)),
+            Vec3::splat(f32::from_bits(1)),
+        ];
+        for e in -130..128 {
+            let v = 2.0f32.powi(e);
+            cases.push(Vec3::new(v, v * 0.999_999, v * 0.5));
+            cases.push(Vec3::new(v * 0.999_999, v, 0.0));
+        }
+        for i in 0..100_000u64 {
+            let u = rand3(3, i);
+            cases.push(rand3(4, i) * (2.0f32).powf((u.x - 0.5) * 280.0));
+        }
+        for c in cases {
+            assert_eq!(rgbe_encode(c), with_floor(c), "{c:?}");
         }
     }
 
@@ -489,6 +611,80 @@ mod tests {
         // Unnormalised input is normalised first.
         let (t, p) = encode_direction(Vec3::new(3.0, -4.0, 1.0));
         assert!(angle(Vec3::new(3.0, -4.0, 1.0), decode_direction(t, p)) <= tol);
+    }
+
+    /// The table search picks the cells of the `acos`/`atan2` definition
+    /// except within the tables' f32 rounding of a cell edge, where it may
+    /// pick the neighbour: over 10^6 random directions (and directions
+    /// placed on the edges themselves) every difference is one step in
+    /// theta or phi (mod 256), and the direction is within 1e-6 rad of
+    /// that edge (f32 rounding of the edge tables, of `acos`/`atan2` and
+    /// of the products is ~1e-7 rad; 1e-6 leaves a margin of 10).
+    #[test]
+    fn table_encoder_is_the_trig_definition_off_the_edges() {
+        use std::f64::consts::PI as PI64;
+        let check = |d: Vec3| -> u32 {
+            let (a, b) = (encode_direction(d), encode_direction_trig(d));
+            if a == b {
+                return 0;
+            }
+            let d = d.as_dvec3().normalize();
+            let theta = d.z.clamp(-1.0, 1.0).acos();
+            let phi = d.y.atan2(d.x).rem_euclid(2.0 * PI64);
+            let step = |x: u8, y: u8| x.wrapping_sub(y).min(y.wrapping_sub(x));
+            // At the poles themselves phi is meaningless (either encoder
+            // may say anything there; the decoded error is pi/512 anyway).
+            let pole = theta.sin() < 1e-6;
+            assert!(step(a.0, b.0) <= 1, "{d:?}: {a:?} vs {b:?}");
+            assert!(pole || step(a.1, b.1) <= 1, "{d:?}: {a:?} vs {b:?}");
+            if a.0 != b.0 {
+                let edge = a.0.max(b.0) as f64 * PI64 / 256.0;
+                assert!(
+                    (theta - edge).abs() < 1e-6,
+                    "{d:?}: theta {theta} edge {edge}"
+                );
+            }
+            if a.1 != b.1 && !pole {
+                let e = a.1.max(b.1) as f64;
+                let e = if a.1.min(b.1) == 0 && a.1.max(b.1) == 255 {
+                    256.0
+                } else {
+                    e
+                };
+                let edge = e * PI64 / 128.0;
+                let dist = (phi - edge)
+                    .abs()
+                    .min((phi - edge + 2.0 * PI64).abs())
+                    .min((phi - edge - 2.0 * PI64).abs());
+                // Near the poles phi's rounding grows as 1/sin(theta).
+                assert!(dist * theta.sin() < 1e-6, "{d:?}: phi {phi} edge {edge}");
+            }
+            1
+        };
+        let mut random = 0;
+        for i in 0..1_000_000u64 {
+            let mut s = Sampler::new(9, i, 0);
+            let z = 2.0 * s.next_1d() - 1.0;
+            let ph = 2.0 * PI * s.next_1d();
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            random += check(Vec3::new(r * ph.cos(), r * ph.sin(), z));
+        }
+        // On the edges: every theta and phi edge, a few directions each.
+        for k in 0..=256 {
+            for j in 0..=256 {
+                if j % 16 != 0 && k % 16 != 0 {
+                    continue;
+                }
+                let (th, ph) = (k as f64 * PI64 / 256.0, j as f64 * PI64 / 128.0);
+                let _ = check(Vec3::new(
+                    (th.sin() * ph.cos()) as f32,
+                    (th.sin() * ph.sin()) as f32,
+                    th.cos() as f32,
+                ));
+            }
+        }
+        // Directions near edges are rare: the cells agree almost always.
+        assert!(random < 200, "{random} of 10^6 random directions differ");
     }
 
     #[test]
