@@ -272,6 +272,11 @@ pub fn surface_interaction_untangented(
     hit: &Hit,
 ) -> Interaction {
     let wo = (-ray.d).normalize_or_zero();
+    if let Geometry::Mesh(m) = &shape.geometry {
+        // The fused mesh path without the uv solve: `dp_du` / `dp_dv` are
+        // the shading frame's `s` and `t`, as below.
+        return mesh_interaction::<false>(m, shape.flip_normals, shape_index, hit, wo);
+    }
     let (p, p_error, mut ng, mut ns, uv) = local_geometry(&shape.geometry, ray, hit);
     if shape.flip_normals {
         ng = -ng;
