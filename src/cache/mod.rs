@@ -90,6 +90,34 @@ impl Record {
     }
 }
 
+/// The weight a qualifying record gets in the interpolated mean: Ward's
+/// `w` (`ward`, computed with the clamped `R`) unless the minimum spacing
+/// stretched the record's `R` past its own harmonic mean distance `r_raw`
+/// (next to an edge or corner, where `r_raw -> 0`), in which case Ward's
+/// weight with `r_raw`. The stretched `R` lets such a record answer points
+/// up to a pixel or more away so that corners do not spawn records without
+/// end, but its irradiance is that of the edge (darker or brighter than a
+/// pixel farther out) and, with its gradient scaled down, nothing corrects
+/// it there: measured on the plain Cornell box, that bleed was most of the
+/// cache's frozen error (the pixels beside the room's edges 10-25% dark).
+/// With the raw weight an unstretched neighbour farther out dominates
+/// where it qualifies, and where only stretched records qualify the
+/// nearest of them do.
+fn interpolation_weight(rec: &Record, x: Vec3, n: Vec3, ward: f32) -> f32 {
+    if !(rec.r > rec.r_raw) {
+        return ward;
+    }
+    // Bounded below so that a record at the very edge (r_raw ~ 0) keeps a
+    // weight in f32 range; the mean is normalised, only ratios matter.
+    let r = rec.r_raw.max(rec.r * 1e-4);
+    let eps = (x - rec.p).length() / r + (1.0 - n.dot(rec.n)).max(0.0).sqrt();
+    if eps > 1e-7 {
+        1.0 / eps
+    } else {
+        1e7
+    }
+}
+
 fn clamp_r(r: f32, lo: f32, hi: f32) -> f32 {
     let r = if r.is_nan() { hi } else { r };
     r.max(lo).min(hi.max(lo))
@@ -109,6 +137,11 @@ pub struct Lookup {
 pub struct IrradianceCache {
     pub accuracy: f32,
     pub neighbour_clamp: bool,
+    /// Interpolate with weights from each record's own `r_raw` where the
+    /// spacing clamp stretched its `R` (see [`interpolation_weight`]); the
+    /// stretched `R` still decides which records qualify. Not saved: the
+    /// integrator sets it (default true).
+    pub raw_radius_weights: bool,
     records: Vec<Record>,
     tree: Octree,
     /// The render's lookup grid, built by [`IrradianceCache::freeze`] once
@@ -127,6 +160,7 @@ impl IrradianceCache {
         IrradianceCache {
             accuracy,
             neighbour_clamp,
+            raw_radius_weights: true,
             records: Vec::new(),
             tree: Octree::new(min, max),
             grid: None,
@@ -202,6 +236,7 @@ impl IrradianceCache {
         let mut c = IrradianceCache {
             accuracy,
             neighbour_clamp,
+            raw_radius_weights: true,
             records,
             tree,
             grid: None,
@@ -238,6 +273,7 @@ impl IrradianceCache {
         let q = 1.0 / (self.accuracy * relax);
         let mut sum = glam::DVec3::ZERO;
         let mut wsum = 0.0f64;
+        let mut wward = 0.0f64;
         let mut count = 0u32;
         let visit = |i: u32| {
             let rec = &self.records[i as usize];
@@ -254,8 +290,14 @@ impl IrradianceCache {
                     } else {
                         rec.e
                     };
-                    sum += e.as_dvec3() * w as f64;
-                    wsum += w as f64;
+                    let wi = if self.raw_radius_weights {
+                        interpolation_weight(rec, x, n, w)
+                    } else {
+                        w
+                    };
+                    sum += e.as_dvec3() * wi as f64;
+                    wsum += wi as f64;
+                    wward += w as f64;
                     count += 1;
                 }
             }
@@ -266,7 +308,7 @@ impl IrradianceCache {
         }
         (count > 0).then(|| Lookup {
             irradiance: (sum / wsum).as_vec3(),
-            weight: wsum as f32,
+            weight: wward as f32,
             records: count,
         })
     }
@@ -430,6 +472,52 @@ mod tests {
                 assert!(a.r <= b.r + (a.p - b.p).length() + 1e-5);
             }
         }
+    }
+
+    /// An edge at x = 0: a record beside it (x = 0.02, E = 0, its harmonic
+    /// mean distance 0.02 as next to a real edge) that the minimum spacing
+    /// stretches to R = 0.5, and two records farther out (x = 0.3 and 0.45,
+    /// E = 1, R = 1, unstretched); a = 0.5. At x = 0.25 the edge record
+    /// still qualifies (w = 0.5 / 0.23 > 2). With Ward's weight from the
+    /// stretched R it pulls the mean to 0.9 (its value bleeds outward, as
+    /// the pixels beside the Cornell box's edges were 10-25% dark); with
+    /// its own distance it weighs 1/25 of that and the mean is within 0.01
+    /// of 1 (tolerance: a tenth of the bleed). Right beside the edge record
+    /// (x = 0.0201) it still dominates (mean below 0.2).
+    #[test]
+    fn stretched_records_do_not_bleed_outward() {
+        let make = |raw: bool| {
+            let mut c = IrradianceCache::new(Vec3::splat(-2.0), Vec3::splat(2.0), 0.5, false);
+            c.raw_radius_weights = raw;
+            for (x, e, r) in [
+                (0.02f32, 0.0f32, 0.02f32),
+                (0.3, 1.0, 1.0),
+                (0.45, 1.0, 1.0),
+            ] {
+                let s = HemisphereSample {
+                    irradiance: Vec3::splat(e),
+                    harmonic_mean_distance: r,
+                    translational: [Vec3::ZERO; 3],
+                    rotational: [Vec3::ZERO; 3],
+                };
+                c.insert(Record::new(Vec3::new(x, 0.0, 0.0), Vec3::Z, &s, 0.5, 10.0));
+            }
+            c.freeze();
+            c
+        };
+        let at = |c: &IrradianceCache, x: f32| {
+            let l = c
+                .lookup(Vec3::new(x, 0.0, 0.0), Vec3::Z, 1.0, false)
+                .unwrap();
+            (l.irradiance.x, l.records)
+        };
+        let (old, n_old) = at(&make(false), 0.25);
+        let (new, n_new) = at(&make(true), 0.25);
+        assert_eq!((n_old, n_new), (3, 3), "the same records qualify");
+        assert!((new - 1.0).abs() < 0.01, "raw weights: {new}");
+        assert!(old < 0.95, "stretched weights: {old}");
+        let (edge, _) = at(&make(true), 0.0201);
+        assert!(edge < 0.2, "beside the edge record: {edge}");
     }
 
     #[test]

@@ -53,6 +53,11 @@
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
+//! - `raw_radius_weights` [true]: where the minimum spacing stretched a
+//!   record's `R` (next to edges and corners), interpolate with Ward's
+//!   weight from its own harmonic mean distance, so that the edge's value
+//!   does not bleed a pixel outward (the stretched `R` still decides which
+//!   records qualify; `IrradianceCache::lookup`).
 //! - `fill_share` [0.4]: under `--time`, the share of the time left after
 //!   the photon pass that the fill may take (the rest renders).
 //! - `light_samples` [1]: light samples (shadow rays) per camera sample for
@@ -162,6 +167,7 @@ pub struct IrrCache {
     pub max_pixel_spacing: f32,
     pub gradients: bool,
     pub neighbour_clamp: bool,
+    pub raw_radius_weights: bool,
     pub fill_share: f64,
     pub light_samples: u32,
     pub component: Component,
@@ -265,6 +271,7 @@ impl IrrCache {
                 "component",
                 "fill_share",
                 "light_samples",
+                "raw_radius_weights",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -354,6 +361,7 @@ impl IrrCache {
             max_pixel_spacing,
             gradients: p.boolean("gradients", true)?,
             neighbour_clamp: p.boolean("neighbour_clamp", true)?,
+            raw_radius_weights: p.boolean("raw_radius_weights", true)?,
             fill_share,
             light_samples: light_samples as u32,
             component,
@@ -923,6 +931,7 @@ impl Integrator for IrrCache {
             }
         }
         let mut cache = self.fill(ctx, fill_deadline);
+        cache.raw_radius_weights = self.raw_radius_weights;
         cache.freeze();
         crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
@@ -1024,7 +1033,9 @@ impl Integrator for IrrCache {
         self.fill.visited = r.u64()?;
         self.fill.reason = r.str()?;
         self.cache = if r.bool()? {
-            Some(IrradianceCache::read(&mut r)?)
+            let mut c = IrradianceCache::read(&mut r)?;
+            c.raw_radius_weights = self.raw_radius_weights;
+            Some(c)
         } else {
             None
         };
@@ -1090,6 +1101,7 @@ impl Integrator for IrrCache {
                 "accuracy": self.accuracy,
                 "gradients": self.gradients,
                 "neighbour_clamp": self.neighbour_clamp,
+                "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
