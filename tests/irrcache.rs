@@ -608,3 +608,41 @@ fn budget_chooses_two_light_samples_unless_given() {
     assert_eq!(chosen(Some(3), true), 3);
     assert_eq!(chosen(Some(1), true), 1);
 }
+
+/// Under a budget the inner photon mapper's caustic pass gets 4x the global
+/// pass's share of the photon time (`BUDGET_CAUSTIC_SHARE_SCALE`): with a
+/// 4 s budget the photon time is 5% of it, so the caustic pass may run to
+/// 0.4 s (2.5 x 0.05 x 4 s from the start, less the global pass's 0.1 s);
+/// with equal shares it stopped at 0.1 s plus its tree build. The passes
+/// stop at a wall-clock deadline whatever the load, and neither reaches its
+/// photon cap in that time (asserted), so the caustic pass's time is what
+/// the share sets: measured 403 ms; threshold 250 ms, midway.
+#[test]
+fn budget_gives_the_caustic_pass_four_times_the_share() {
+    let defines = vec![("res".to_string(), "32".to_string())];
+    let mut sc = load_scene(Path::new("scenes/cornell-both-maps.xml"), &defines).unwrap();
+    sc.integrator = IntegratorSpec {
+        kind: "irrcache".into(),
+        ..IntegratorSpec::default()
+    };
+    let acc = common::build(&sc, caustica::accel::Backend::default_available());
+    let lights = Lights::new(&sc);
+    let ctx = Context {
+        scene: &sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+    ic.set_deadline(Some(
+        std::time::Instant::now() + std::time::Duration::from_secs(4),
+    ));
+    ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+    let maps = &ic.report()["maps"];
+    let ms = |m: &str| maps[m]["millis"].as_f64().unwrap();
+    let c = ms("caustic");
+    assert!(
+        maps["global"]["capped"] == false && maps["caustic"]["capped"] == false,
+        "{maps}"
+    );
+    assert!(c > 250.0, "caustic pass {c} ms (global {} ms)", ms("global"));
+}

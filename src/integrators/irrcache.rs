@@ -69,7 +69,8 @@
 //!   samples. Under `--time` it is 2 unless given.
 //!
 //! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
-//! given (record rays that land near an edge continue one bounce).
+//! given (record rays that land near an edge continue one bounce), and its
+//! caustic pass gets 4x the global pass's share of the photon time.
 //! - `component` [all]: `direct`, `caustics`, `indirect` (the cached term
 //!   `rho E/pi` alone), `irradiance` (`E/pi`, the indirect light a white
 //!   surface would reflect: the seed's slide 34), or `records` (the image
@@ -213,6 +214,15 @@ const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// and 0.98x on the box with two spheres, 4 and 9 more than 2
 /// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
 const BUDGET_LIGHT_SAMPLES: u32 = 2;
+/// Under a budget, the inner photon mapper's caustic pass gets this many
+/// times the global pass's share of the photon time (the share is what
+/// bounds a count, given or not): here the caustic map is read at every
+/// camera sample, and on the box with a mirror and a glass sphere (128²,
+/// a 30 s budget's cache) its blur was 63% of the frozen error; 4x the
+/// caustic photons (30k to 120k) took the frozen error from 2.5e-4 to
+/// 1.8e-4, 16x to 1.6e-4 (BENCHMARKS.md, branch `irrcache3`). 4x costs
+/// about 2 s of a 30 s budget.
+const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
 /// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
@@ -866,6 +876,9 @@ impl Integrator for IrrCache {
                 if self.deadline.is_some() && !self.given_corner_guard {
                     p.corner_guard = BUDGET_CORNER_GUARD;
                 }
+                if self.deadline.is_some() {
+                    p.caustic_share_scale = BUDGET_CAUSTIC_SHARE_SCALE;
+                }
                 p.set_deadline(self.deadline);
                 p.preprocess(ctx, seed, log)?
             }
@@ -913,6 +926,11 @@ impl Integrator for IrrCache {
         {
             self.choices.push(format!(
                 "inner corner_guard {BUDGET_CORNER_GUARD} (record rays landing within {BUDGET_CORNER_GUARD} global radii continue one bounce: the photon estimate darkens along edges)"
+            ));
+        }
+        if self.deadline.is_some() && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map()) {
+            self.choices.push(format!(
+                "inner caustic pass {BUDGET_CAUSTIC_SHARE_SCALE}x the global pass's share of the photon time (the caustic map is read at every camera sample: its blur is the frozen error on caustic scenes)"
             ));
         }
         if self.deadline.is_some() && !self.given_light_samples {

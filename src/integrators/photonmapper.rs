@@ -125,6 +125,11 @@ pub struct PhotonMapper {
     pub gather_rays: u32,
     pub precomputed_fraction: f32,
     pub corner_guard: f32,
+    /// Under a budget, the caustic pass's share of the photon time relative
+    /// to the global pass's (1: equal halves). `irrcache` raises it: there
+    /// the caustic map is read at every camera sample and its blur is most
+    /// of the frozen error on a caustic scene.
+    pub caustic_share_scale: f64,
     pub filter: Filter,
     pub fast_estimate: bool,
     pub max_depth: u32,
@@ -229,6 +234,10 @@ impl PhotonMapper {
         self.global.map.is_some()
     }
 
+    pub(crate) fn has_caustic_map(&self) -> bool {
+        self.caustic.map.is_some()
+    }
+
     /// Run `f` with this thread's photon query buffer.
     pub(crate) fn with_nearest<R>(&self, f: impl FnOnce(&mut Nearest) -> R) -> R {
         let k = self
@@ -299,7 +308,7 @@ impl Integrator for PhotonMapper {
             left.map(|l| start + std::time::Duration::from_secs_f64(l * PHOTON_SHARE * frac))
         };
         let (g_share, c_share) = match (gp.build, cp.build) {
-            (true, true) => (share(0.5), share(0.5)),
+            (true, true) => (share(0.5), share(0.5 * self.caustic_share_scale)),
             _ => (share(1.0), share(1.0)),
         };
         let auto_target = |given: bool, n: usize| {

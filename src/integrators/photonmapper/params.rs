@@ -161,6 +161,7 @@ impl PhotonMapper {
             gather_rays: count("gather_rays", 64, 1, 1 << 16)? as u32,
             precomputed_fraction: fraction,
             corner_guard,
+            caustic_share_scale: 1.0,
             filter,
             fast_estimate: p.boolean("fast_estimate", false)?,
             max_depth: count("max_depth", 16, 1, 1 << 16)? as u32,
