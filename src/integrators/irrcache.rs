@@ -928,7 +928,9 @@ impl Integrator for IrrCache {
                 "inner corner_guard {BUDGET_CORNER_GUARD} (record rays landing within {BUDGET_CORNER_GUARD} global radii continue one bounce: the photon estimate darkens along edges)"
             ));
         }
-        if self.deadline.is_some() && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map()) {
+        if self.deadline.is_some()
+            && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
+        {
             self.choices.push(format!(
                 "inner caustic pass {BUDGET_CAUSTIC_SHARE_SCALE}x the global pass's share of the photon time (the caustic map is read at every camera sample: its blur is the frozen error on caustic scenes)"
             ));
