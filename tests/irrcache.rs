@@ -608,3 +608,48 @@ fn budget_chooses_two_light_samples_unless_given() {
     assert_eq!(chosen(Some(3), true), 3);
     assert_eq!(chosen(Some(1), true), 1);
 }
+
+/// Under a budget the inner photon mapper's caustic pass gets 4x the global
+/// pass's share of the photon time (`BUDGET_CAUSTIC_SHARE_SCALE`), and the
+/// report says so; without a budget (or without a caustic map) nothing is
+/// chosen. The pass's time itself is not asserted: its deadline is absolute
+/// from the photon pass's start, so a global pass slowed by other builds
+/// eats into it (measured 403 ms alone, 112 ms beside the test suite's
+/// build); BENCHMARKS.md gives the photon counts it bought.
+#[test]
+fn budget_gives_the_caustic_pass_four_times_the_share() {
+    let defines = vec![("res".to_string(), "32".to_string())];
+    let mut sc = load_scene(Path::new("scenes/cornell-both-maps.xml"), &defines).unwrap();
+    sc.integrator = IntegratorSpec {
+        kind: "irrcache".into(),
+        ..IntegratorSpec::default()
+    };
+    let acc = common::build(&sc, caustica::accel::Backend::default_available());
+    let lights = Lights::new(&sc);
+    let ctx = Context {
+        scene: &sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let choices = |budget: bool| {
+        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+        if budget {
+            ic.set_deadline(Some(
+                std::time::Instant::now() + std::time::Duration::from_secs(2),
+            ));
+        }
+        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        let r = ic.report();
+        assert_eq!(r["maps"]["caustic"]["built"], true, "{}", r["maps"]);
+        r["cache"]["budget_choices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c.as_str().unwrap().contains("caustic pass 4x"))
+    };
+    assert!(
+        choices(true),
+        "a budget gives the caustic pass 4x the share"
+    );
+    assert!(!choices(false), "no budget, no share");
+}

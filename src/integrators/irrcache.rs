@@ -53,6 +53,11 @@
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
+//! - `raw_radius_weights` [true]: where the minimum spacing stretched a
+//!   record's `R` (next to edges and corners), interpolate with Ward's
+//!   weight from its own harmonic mean distance, so that the edge's value
+//!   does not bleed a pixel outward (the stretched `R` still decides which
+//!   records qualify; `IrradianceCache::lookup`).
 //! - `fill_share` [0.4]: under `--time`, the share of the time left after
 //!   the photon pass that the fill may take (the rest renders).
 //! - `light_samples` [1]: light samples (shadow rays) per camera sample for
@@ -64,7 +69,8 @@
 //!   samples. Under `--time` it is 2 unless given.
 //!
 //! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
-//! given (record rays that land near an edge continue one bounce).
+//! given (record rays that land near an edge continue one bounce), and its
+//! caustic pass gets 4x the global pass's share of the photon time.
 //! - `component` [all]: `direct`, `caustics`, `indirect` (the cached term
 //!   `rho E/pi` alone), `irradiance` (`E/pi`, the indirect light a white
 //!   surface would reflect: the seed's slide 34), or `records` (the image
@@ -162,6 +168,7 @@ pub struct IrrCache {
     pub max_pixel_spacing: f32,
     pub gradients: bool,
     pub neighbour_clamp: bool,
+    pub raw_radius_weights: bool,
     pub fill_share: f64,
     pub light_samples: u32,
     pub component: Component,
@@ -207,6 +214,15 @@ const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// and 0.98x on the box with two spheres, 4 and 9 more than 2
 /// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
 const BUDGET_LIGHT_SAMPLES: u32 = 2;
+/// Under a budget, the inner photon mapper's caustic pass gets this many
+/// times the global pass's share of the photon time (the share is what
+/// bounds a count, given or not): here the caustic map is read at every
+/// camera sample, and on the box with a mirror and a glass sphere (128²,
+/// a 30 s budget's cache) its blur was 63% of the frozen error; 4x the
+/// caustic photons (30k to 120k) took the frozen error from 2.5e-4 to
+/// 1.8e-4, 16x to 1.6e-4 (BENCHMARKS.md, branch `irrcache3`). 4x costs
+/// about 2 s of a 30 s budget.
+const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
 /// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
@@ -265,6 +281,7 @@ impl IrrCache {
                 "component",
                 "fill_share",
                 "light_samples",
+                "raw_radius_weights",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -354,6 +371,7 @@ impl IrrCache {
             max_pixel_spacing,
             gradients: p.boolean("gradients", true)?,
             neighbour_clamp: p.boolean("neighbour_clamp", true)?,
+            raw_radius_weights: p.boolean("raw_radius_weights", true)?,
             fill_share,
             light_samples: light_samples as u32,
             component,
@@ -858,6 +876,9 @@ impl Integrator for IrrCache {
                 if self.deadline.is_some() && !self.given_corner_guard {
                     p.corner_guard = BUDGET_CORNER_GUARD;
                 }
+                if self.deadline.is_some() {
+                    p.caustic_share_scale = BUDGET_CAUSTIC_SHARE_SCALE;
+                }
                 p.set_deadline(self.deadline);
                 p.preprocess(ctx, seed, log)?
             }
@@ -907,6 +928,13 @@ impl Integrator for IrrCache {
                 "inner corner_guard {BUDGET_CORNER_GUARD} (record rays landing within {BUDGET_CORNER_GUARD} global radii continue one bounce: the photon estimate darkens along edges)"
             ));
         }
+        if self.deadline.is_some()
+            && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
+        {
+            self.choices.push(format!(
+                "inner caustic pass {BUDGET_CAUSTIC_SHARE_SCALE}x the global pass's share of the photon time (the caustic map is read at every camera sample: its blur is the frozen error on caustic scenes)"
+            ));
+        }
         if self.deadline.is_some() && !self.given_light_samples {
             self.light_samples = BUDGET_LIGHT_SAMPLES;
             self.choices.push(format!(
@@ -923,6 +951,7 @@ impl Integrator for IrrCache {
             }
         }
         let mut cache = self.fill(ctx, fill_deadline);
+        cache.raw_radius_weights = self.raw_radius_weights;
         cache.freeze();
         crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
@@ -1024,7 +1053,9 @@ impl Integrator for IrrCache {
         self.fill.visited = r.u64()?;
         self.fill.reason = r.str()?;
         self.cache = if r.bool()? {
-            Some(IrradianceCache::read(&mut r)?)
+            let mut c = IrradianceCache::read(&mut r)?;
+            c.raw_radius_weights = self.raw_radius_weights;
+            Some(c)
         } else {
             None
         };
@@ -1090,6 +1121,7 @@ impl Integrator for IrrCache {
                 "accuracy": self.accuracy,
                 "gradients": self.gradients,
                 "neighbour_clamp": self.neighbour_clamp,
+                "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
