@@ -183,6 +183,75 @@ fn report_counts_guarded_gathers() {
     }
 }
 
+/// The corner guard on a scene with media: the furnace of
+/// [`report_counts_guarded_gathers`] with a null sphere (radius 0.3,
+/// centre (0, 0, 0.5)) holding a nearly transparent absorbing medium
+/// (sigma_t 1e-4, albedo 0), so the integrator takes its media path
+/// (`photonmapper/volume.rs`) while the gather rays still reach the wall as
+/// in the furnace (a free-flight collision is a ~1e-4 event per ray) and
+/// travel in straight lines (the null sphere does not bend them). The
+/// share guarded is the same 1/4 for corner_guard 10 (same tolerance,
+/// 0.015 = 4.4 standard errors), 0 for 0 and 1 for 1000; before the media
+/// path applied the guard it was 0 for all three. The furnace's radiance,
+/// 5 (the medium absorbs at most 2e-4 of it per bounce), must hold with the
+/// guard on as off: the image mean within 3% of 5 (at 1 spp x 16 gather
+/// rays of a 10k-photon map, k = 50, the mean over 1024 pixels; measured
+/// when written: see the eprintln).
+#[test]
+fn corner_guard_applies_on_the_media_path() {
+    for (guard, want) in [(0.0, 0.0), (10.0, 0.25), (1000.0, 1.0)] {
+        let xml = format!(
+            r#"<scene version="3.0.0">
+    <integrator type="photonmapper">
+        <integer name="global_photons" value="10000"/>
+        <integer name="gather_rays" value="16"/>
+        <float name="global_radius" value="0.1"/>
+        <float name="corner_guard" value="{guard}"/>
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="90"/>
+        <transform name="to_world"><lookat origin="0, 0, 0" target="0, 0, 1" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/>
+            <rfilter type="box"/></film>
+    </sensor>
+    <medium type="homogeneous" id="haze">
+        <float name="albedo" value="0"/>
+        <float name="sigma_t" value="0.0001"/>
+    </medium>
+    <shape type="sphere">
+        <boolean name="flip_normals" value="true"/>
+        <bsdf type="diffuse"><float name="reflectance" value="0.8"/></bsdf>
+        <emitter type="area"><rgb name="radiance" value="1, 1, 1"/></emitter>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0" y="0" z="0.5"/>
+        <float name="radius" value="0.3"/>
+        <bsdf type="null"/>
+        <ref name="interior" id="haze"/>
+    </shape>
+</scene>"#
+        );
+        let sc = load_scene_str(&xml, Path::new("."), &[]).unwrap();
+        assert!(!sc.media.is_empty());
+        let (img, rep) = render_pm_report(&sc, 1);
+        let gathers = rep["gathers"].as_u64().unwrap();
+        let share = rep["corner_guarded_share"].as_f64().unwrap();
+        let mean = common::image_mean(&img);
+        eprintln!("media corner_guard {guard}: share {share}, gathers {gathers}, mean {mean:?}");
+        assert_eq!(gathers, 32 * 32 * 16, "{rep}");
+        assert!(
+            (share - want).abs() <= 0.015,
+            "corner_guard {guard}: share {share}, expected {want}"
+        );
+        for c in mean {
+            assert!(
+                (c / 5.0 - 1.0).abs() < 0.03,
+                "corner_guard {guard}: mean {mean:?}"
+            );
+        }
+    }
+}
+
 /// The white furnace (albedo 0.8, L = 5 everywhere) read from the global
 /// map directly: the photon density is uniform, so the estimate's error is
 /// its noise, about L_r / sqrt(k) for the reflected part L_r = 4, which must

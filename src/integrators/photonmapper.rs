@@ -67,7 +67,9 @@
 //! the time left traces, as for the surface maps), `volume_lookup` (default
 //! 50; under `--time`, unless given, 50 x sqrt(photons / 200000) in [50,
 //! 100]), `volume_radius` (default from the photon density) and
-//! `volume_step` (default the volume radius).
+//! `volume_step` (default the volume radius), `volume_share` (under
+//! `--time`: the share of the time left that the volume pass may trace;
+//! default 0.05).
 //! A scene without media builds no volume map and runs none of that code.
 
 use std::time::Instant;
@@ -137,6 +139,9 @@ pub struct PhotonMapper {
     pub volume_radius: Option<f32>,
     /// `None`: the volume radius.
     pub volume_step: Option<f32>,
+    /// Share of the time left that the volume photon pass may take under
+    /// `--time`.
+    pub volume_share: f64,
     volume: volume::VolumeState,
     global: BuiltMap,
     caustic: BuiltMap,
@@ -344,7 +349,7 @@ impl Integrator for PhotonMapper {
         // Media: the volume map (nothing at all on scenes without media).
         let vol_deadline = self.deadline.map(|d| {
             let now = Instant::now();
-            now + d.saturating_duration_since(now).mul_f64(PHOTON_SHARE)
+            now + d.saturating_duration_since(now).mul_f64(self.volume_share)
         });
         self.build_volume(ctx, seed, vol_deadline, log)?;
         if let Some(l) = left {

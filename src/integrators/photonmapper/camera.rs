@@ -87,47 +87,52 @@ impl PhotonMapper {
                         }
                     }
                     if self.global.map.is_some() {
-                        let mut g = Vec3::ZERO;
-                        let mut traced = 0u64;
-                        for _ in 0..self.gather_rays {
-                            let Some(bs) =
-                                bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d())
-                            else {
-                                continue;
-                            };
-                            if bs.delta {
-                                continue;
-                            }
-                            let r = it.point.spawn_ray(bs.wi);
-                            traced += 1;
-                            g += bs.weight * self.gather_lookup(ctx, r, sampler, stats, buf);
-                        }
-                        // One atomic add per camera hit, not per ray.
-                        self.gathers.fetch_add(traced, Relaxed);
+                        let g = self.final_gather(b, &it, sampler, |wi, s| {
+                            let r = it.point.spawn_ray(wi);
+                            self.gather_lookup(ctx, r, s, stats, buf)
+                        });
                         if want(Component::Indirect, via_specular) {
                             l += beta * g / self.gather_rays as f32;
                         }
                     }
                 }
             }
-            if !bsdf::has_delta(b) {
-                break;
-            }
-            // Follow the delta part; a non-delta sample is already covered.
-            let Some(bs) = bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d()) else {
+            let Some(wi) = follow_delta(b, &it, sampler, &mut beta) else {
                 break;
             };
-            if !bs.delta {
-                break;
-            }
-            beta *= bs.weight;
-            if beta.max_element() <= 0.0 {
-                break;
-            }
             via_specular = true;
-            ray = it.point.spawn_ray(bs.wi);
+            ray = it.point.spawn_ray(wi);
         }
         l
+    }
+
+    /// Final gathering at `it` (slide 101's indirect term): the sum over
+    /// `gather_rays` BSDF samples of each non-delta one's weight times what
+    /// `read` returns for its direction (the radiance arriving along it);
+    /// the caller divides by `gather_rays` (delta samples count as zero:
+    /// the specular term covers them). Counts the rays traced in `gathers`,
+    /// one atomic add per call.
+    pub(super) fn final_gather(
+        &self,
+        b: &crate::scene::Bsdf,
+        it: &Interaction,
+        sampler: &mut Sampler,
+        mut read: impl FnMut(Vec3, &mut Sampler) -> Vec3,
+    ) -> Vec3 {
+        let mut g = Vec3::ZERO;
+        let mut traced = 0u64;
+        for _ in 0..self.gather_rays {
+            let Some(bs) = bsdf::sample(b, it, sampler.next_1d(), sampler.next_2d()) else {
+                continue;
+            };
+            if bs.delta {
+                continue;
+            }
+            traced += 1;
+            g += bs.weight * read(bs.wi, sampler);
+        }
+        self.gathers.fetch_add(traced, Relaxed);
+        g
     }
 
     /// White where a stored photon (global or caustic map) lies within 1/50
@@ -142,4 +147,32 @@ impl PhotonMapper {
         }
         Vec3::ZERO
     }
+}
+
+/// One step of a camera path through mirrors and glass, shared by the
+/// media-free path ([`PhotonMapper::li_with`]) and the media path
+/// (`li_media`): when `b` has a delta lobe, sample `b` once and, if the
+/// sample is a delta one, multiply `beta` by its weight and return its
+/// direction (unnormalised, as the BSDF gives it). `None` ends the path: no
+/// delta lobe, a non-delta sample (its light is already covered by the
+/// direct, caustic and gather terms at `it`), or a path whose throughput
+/// fell to zero.
+pub(super) fn follow_delta(
+    b: &crate::scene::Bsdf,
+    it: &Interaction,
+    sampler: &mut Sampler,
+    beta: &mut Vec3,
+) -> Option<Vec3> {
+    if !bsdf::has_delta(b) {
+        return None;
+    }
+    let bs = bsdf::sample(b, it, sampler.next_1d(), sampler.next_2d())?;
+    if !bs.delta {
+        return None;
+    }
+    *beta *= bs.weight;
+    if beta.max_element() <= 0.0 {
+        return None;
+    }
+    Some(bs.wi)
 }

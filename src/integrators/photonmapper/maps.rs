@@ -204,7 +204,7 @@ impl PhotonMapper {
             "gathers": gathers,
             // Share of the final-gather rays whose first hit lay closer than
             // corner_guard global radii and so continued one bounce (null
-            // before any gather; the media path's gathers do not take part).
+            // before any gather; the media path's gathers count too).
             "corner_guarded_share": (gathers > 0).then(|| guarded as f64 / gathers as f64),
             "global_lookup": self.global_lookup,
             "caustic_lookup": self.caustic_lookup,

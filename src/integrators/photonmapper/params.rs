@@ -61,6 +61,10 @@ pub(super) const PHOTON_SHARE: f64 = 0.05;
 /// pilot of estimates and the fraction of photons precomputed is lowered
 /// (to at least [`MIN_AUTO_FRACTION`]) if the default would take longer.
 pub(super) const PRECOMPUTE_SHARE: f64 = 0.05;
+/// Default share of the time left (after the surface maps) that the volume
+/// photon pass may take under a budget, on scenes with a scattering medium
+/// (parameter `volume_share`).
+pub(super) const VOLUME_SHARE: f64 = 0.05;
 /// Least precomputed fraction a budget chooses.
 pub(super) const MIN_AUTO_FRACTION: f32 = 1.0 / 32.0;
 /// Largest k a budget chooses: past it the precomputation (N/4 searches of
@@ -102,6 +106,7 @@ impl PhotonMapper {
                 "volume_lookup",
                 "volume_radius",
                 "volume_step",
+                "volume_share",
             ],
         )?;
         let count = |name: &str, d: i64, lo: i64, hi: i64| -> Result<i64, String> {
@@ -142,6 +147,12 @@ impl PhotonMapper {
                 "integrator 'photonmapper': corner_guard must be in [0, 1000] (global radii), got {corner_guard}"
             ));
         }
+        let volume_share = p.float("volume_share", VOLUME_SHARE)?;
+        if !(volume_share > 0.0 && volume_share < 1.0) {
+            return Err(format!(
+                "integrator 'photonmapper': volume_share must be in (0, 1) (a share of the time left), got {volume_share}"
+            ));
+        }
         let filter = match p.get("filter") {
             None => Filter::Box,
             Some(crate::scene::Value::String(s)) => Filter::parse(s)?,
@@ -178,6 +189,7 @@ impl PhotonMapper {
             volume_lookup: count("volume_lookup", 50, 1, 100_000)? as usize,
             volume_radius: radius("volume_radius")?,
             volume_step: radius("volume_step")?,
+            volume_share,
             volume: Default::default(),
             global: BuiltMap::default(),
             caustic: BuiltMap::default(),

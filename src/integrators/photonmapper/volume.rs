@@ -9,6 +9,7 @@
 //!     <integer name="volume_lookup" value="50"/>      <!-- k of the volume estimate -->
 //!     <float name="volume_radius" value="..."/>       <!-- default: from the photon density -->
 //!     <float name="volume_step" value="..."/>         <!-- ray-march step; default: the volume radius -->
+//!     <float name="volume_share" value="0.05"/>       <!-- under --time: share of the time left the volume pass traces -->
 //! </integrator>
 //! ```
 //!
@@ -38,16 +39,21 @@
 //! flight's weight `T sigma_s / p` times `L_i = estimate / sigma_s` from
 //! the whole volume map (single scattering included: a gather ray has no
 //! next-event estimate of its own); past it, the surface reads the global
-//! map as without media. The corner guard is not applied on such scenes.
+//! map as without media. The corner guard applies as without media: a
+//! gather ray whose first surface lies closer than `corner_guard` global
+//! radii to its origin continues one more bounce there (direct light
+//! through the media, the caustic map, one BSDF-sampled gather ray).
 //!
 //! Components: single scattering counts as `direct`, the volume map as
 //! `indirect` (or `specular` when seen through mirrors and glass).
 
+use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 
 use glam::Vec3;
 
-use super::params::{MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS, PHOTON_SHARE};
+use super::camera::follow_delta;
+use super::params::{MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS};
 use super::{Component, MapPlan, PhotonMapper};
 use crate::accel::passthrough::MAX_CROSSINGS;
 use crate::geometry::Ray;
@@ -172,9 +178,9 @@ impl PhotonMapper {
                     pass.emitted,
                     self.volume.millis / 1e3,
                     if self.given.volume_photons {
-                        format!("volume_photons = {} given, cut by the photon share of the time left if it ran out first", self.volume_photons)
+                        format!("volume_photons = {} given, cut by the volume share ({:.0}%) of the time left if it ran out first", self.volume_photons, self.volume_share * 100.0)
                     } else {
-                        format!("what the photon share ({:.0}%) of the time left traced", PHOTON_SHARE * 100.0)
+                        format!("what the volume share ({:.0}%, volume_share) of the time left traced", self.volume_share * 100.0)
                     }
                 ));
                 // k grows as sqrt(N) past 200k photons, as the global map's.
@@ -426,7 +432,11 @@ impl PhotonMapper {
 
     /// One final-gather ray in a scene with media (see the module docs):
     /// the global map at its first non-specular surface, attenuated by the
-    /// media it crosses, or the volume map at a free-flight collision.
+    /// media it crosses, or the volume map at a free-flight collision. With
+    /// `guard`, a first surface closer to the ray's origin than
+    /// `corner_guard` global radii continues one more bounce there
+    /// ([`Self::one_more_bounce_media`]), as on scenes without media.
+    #[allow(clippy::too_many_arguments)]
     fn gather_media(
         &self,
         ctx: &Context,
@@ -435,8 +445,10 @@ impl PhotonMapper {
         s: &mut Sampler,
         stats: &mut Stats,
         buf: &mut Nearest,
+        guard: bool,
     ) -> Vec3 {
         let scene = ctx.scene;
+        let origin = ray.o;
         let media = &scene.media;
         let channel = ((s.next_1d() * 3.0) as usize).min(2);
         let mut beta = Vec3::ONE;
@@ -505,6 +517,15 @@ impl PhotonMapper {
                 continue;
             }
             if bsdf::has_smooth(b) {
+                // Distance along the straight ray (null boundaries do not
+                // bend it), as `hit.t` is on scenes without media.
+                if guard
+                    && bounces == 0
+                    && (it.point.p - origin).length() < self.corner_guard * self.radius
+                {
+                    self.guarded_hits.fetch_add(1, Relaxed);
+                    return beta * self.one_more_bounce_media(ctx, &it, b, medium, s, stats, buf);
+                }
                 let Some(map) = &self.global.map else {
                     return Vec3::ZERO;
                 };
@@ -522,6 +543,34 @@ impl PhotonMapper {
             medium = start_medium(scene, &it, wi, medium);
             ray = it.point.spawn_ray(wi);
         }
+    }
+
+    /// The corner guard's extra bounce at a gather hit `it` reached in
+    /// `medium`: direct light (with the shadow ray's transmittance), the
+    /// caustic map, and one BSDF-sampled gather ray (unguarded) through
+    /// the media.
+    #[allow(clippy::too_many_arguments)]
+    fn one_more_bounce_media(
+        &self,
+        ctx: &Context,
+        it: &Interaction,
+        b: &Bsdf,
+        medium: Option<usize>,
+        s: &mut Sampler,
+        stats: &mut Stats,
+        buf: &mut Nearest,
+    ) -> Vec3 {
+        let mut l = self.direct_media(ctx, it, b, medium, s, stats);
+        l += self.caustic_radiance(it, b, buf);
+        if let Some(bs) = bsdf::sample(b, it, s.next_1d(), s.next_2d()) {
+            if !bs.delta {
+                let wi = bs.wi.normalize_or_zero();
+                let start = start_medium(ctx.scene, it, wi, medium);
+                let r = it.point.spawn_ray(wi);
+                l += bs.weight * self.gather_media(ctx, r, start, s, stats, buf, false);
+            }
+        }
+        l
     }
 
     /// [`PhotonMapper::li`] on a scene with media (see the module docs).
@@ -615,40 +664,22 @@ impl PhotonMapper {
                     }
                 }
                 if self.global.map.is_some() || self.volume.map.is_some() {
-                    let mut g = Vec3::ZERO;
-                    for _ in 0..self.gather_rays {
-                        let Some(bs) = bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d())
-                        else {
-                            continue;
-                        };
-                        if bs.delta {
-                            continue;
-                        }
-                        let wi = bs.wi.normalize_or_zero();
+                    let g = self.final_gather(b, &it, sampler, |wi, s| {
+                        let wi = wi.normalize_or_zero();
                         let start = start_medium(scene, &it, wi, medium);
                         let r = it.point.spawn_ray(wi);
-                        g += bs.weight * self.gather_media(ctx, r, start, sampler, stats, buf);
-                    }
+                        self.gather_media(ctx, r, start, s, stats, buf, self.corner_guard > 0.0)
+                    });
                     if want(Component::Indirect, via_specular) {
                         l += beta * g / self.gather_rays as f32;
                     }
                 }
             }
-            if !bsdf::has_delta(b) {
-                break;
-            }
-            let Some(bs) = bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d()) else {
+            let Some(wi) = follow_delta(b, &it, sampler, &mut beta) else {
                 break;
             };
-            if !bs.delta {
-                break;
-            }
-            beta *= bs.weight;
-            if beta.max_element() <= 0.0 {
-                break;
-            }
             via_specular = true;
-            let wi = bs.wi.normalize_or_zero();
+            let wi = wi.normalize_or_zero();
             medium = start_medium(scene, &it, wi, medium);
             ray = it.point.spawn_ray(wi);
         }
