@@ -252,6 +252,43 @@ fn corner_guard_applies_on_the_media_path() {
     }
 }
 
+/// Under `--time`, `gather_rays` (not given) is chosen in [1, 4]: the
+/// equal-time sweep of BENCHMARKS.md (branch `pmfigures`) had 4 rays at
+/// 0.49-0.85x the relMSE of 16 on three of four scenes (the rule before
+/// chose 16 on a 32² image at 2 s). The report must say so, and a given
+/// value must be kept.
+#[test]
+fn budget_chooses_at_most_four_gather_rays() {
+    let d = std::env::temp_dir().join(format!("caustica-gather4-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let run = |extra: &[&str]| {
+        let rep = d.join("r.json");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
+            .args(["render", "scenes/cornell-box.xml", "-D", "res=32"])
+            .args(["--integrator", "photonmapper", "--time", "2", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(d.join("r.exr"))
+            .arg("--report")
+            .arg(&rep)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        v["integrator"].clone()
+    };
+    let auto = run(&[]);
+    let given = run(&["-P", "gather_rays=16"]);
+    let _ = std::fs::remove_dir_all(&d);
+    let g = auto["gather_rays"].as_u64().unwrap();
+    assert!((1..=4).contains(&g), "{auto}");
+    assert!(auto["budget_choices"]
+        .to_string()
+        .contains(&format!("gather_rays = {g}")));
+    assert_eq!(given["gather_rays"].as_u64(), Some(16));
+}
+
 /// The white furnace (albedo 0.8, L = 5 everywhere) read from the global
 /// map directly: the photon density is uniform, so the estimate's error is
 /// its noise, about L_r / sqrt(k) for the reflected part L_r = 4, which must

@@ -212,6 +212,52 @@ fn volume_map_grows_with_the_time_budget() {
     assert!(emitted[1] as f64 >= 1.5 * emitted[0] as f64, "{emitted:?}");
 }
 
+/// The volume pass's share of the time under `--time` (`volume_share`,
+/// default 0.15 since the volume-share study of BENCHMARKS.md; 0.05
+/// before): on `scenes/volume-caustic.xml` at 24² with `--time 3`, the
+/// default must store at least twice the volume photons of
+/// `volume_share=0.05` (the pass traces for 3x as long; its rate is the
+/// same, so 3x is expected and 2x leaves room for the machine's load), and
+/// its pass must take 8-30% of the wall clock (0.15 of the ~95% left after
+/// the surface maps is 14%; the last batch may run past its deadline).
+#[test]
+fn volume_share_defaults_to_fifteen_percent() {
+    let d = std::env::temp_dir().join(format!("caustica-volshare-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let run = |extra: &[&str]| {
+        let rep = d.join("r.json");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
+            .args(["render", "scenes/volume-caustic.xml", "-D", "res=24"])
+            .args(["--time", "3", "--threads", "2", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(d.join("r.exr"))
+            .arg("--report")
+            .arg(&rep)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        let vol = &v["integrator"]["maps"]["volume"];
+        (
+            vol["photons"].as_u64().unwrap(),
+            vol["millis"].as_f64().unwrap() / 1e3 / v["wall_seconds"].as_f64().unwrap(),
+            v["integrator"]["budget_choices"].to_string(),
+        )
+    };
+    let (low, _, _) = run(&["-P", "volume_share=0.05"]);
+    let (def, share, said) = run(&[]);
+    let _ = std::fs::remove_dir_all(&d);
+    eprintln!("volume photons: {low} at 0.05, {def} at the default ({share:.3} of the wall clock)");
+    assert!(def >= 2 * low, "{def} vs {low}");
+    assert!(
+        (0.08..=0.30).contains(&share),
+        "volume pass {share} of the wall clock"
+    );
+    assert!(said.contains("volume share (15%"), "{said}");
+}
+
 /// Same seed, same image for 1 and 2 threads (photon passes are batched by
 /// index, the render by tile).
 #[test]

@@ -32,6 +32,9 @@
 //!   older single parameter, is still accepted: it sets `global_radius`, and
 //!   `caustic_radius` to half of it, unless those are given;
 //! - `gather_rays` (default 64);
+//! - `photon_share` (float in (0, 1), default 0.05): under `--time`, the
+//!   share of the time left that the global and caustic photon passes may
+//!   take (counts not given are what it traces; given counts are cut by it);
 //! - `precomputed_fraction` (float in [0, 1], default 0.25): Christensen's
 //!   precomputed irradiance ([`crate::photon::precomputed`]) at this fraction
 //!   of the global photons; a gather ray that lands on a Lambertian surface
@@ -63,13 +66,13 @@
 //! **Participating media** ([`volume`]): on a scene with a `<medium>`, a
 //! third map, the volume photon map (Jensen and Christensen 1998), read by
 //! ray marching camera rays through the media; parameters `volume_photons`
-//! (default 200000; under `--time`, unless given, what the photon share of
+//! (default 200000; under `--time`, unless given, what the volume share of
 //! the time left traces, as for the surface maps), `volume_lookup` (default
 //! 50; under `--time`, unless given, 50 x sqrt(photons / 200000) in [50,
 //! 100]), `volume_radius` (default from the photon density) and
 //! `volume_step` (default the volume radius), `volume_share` (under
 //! `--time`: the share of the time left that the volume pass may trace;
-//! default 0.05).
+//! default 0.15).
 //! A scene without media builds no volume map and runs none of that code.
 
 use std::time::Instant;
@@ -92,9 +95,7 @@ use crate::photon::trace::{trace_photons_until, MapKind, PassOptions, PhotonPass
 use crate::sampling::Sampler;
 
 pub use params::Component;
-use params::{
-    Given, MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS, MIN_AUTO_FRACTION, PHOTON_SHARE, PRECOMPUTE_SHARE,
-};
+use params::{Given, MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS, MIN_AUTO_FRACTION, PRECOMPUTE_SHARE};
 pub use plan::{plan_maps, MapPlan};
 
 pub mod volume;
@@ -142,6 +143,9 @@ pub struct PhotonMapper {
     /// Share of the time left that the volume photon pass may take under
     /// `--time`.
     pub volume_share: f64,
+    /// Share of the time left that the global and caustic photon passes
+    /// may take under `--time` (together).
+    pub photon_share: f64,
     volume: volume::VolumeState,
     global: BuiltMap,
     caustic: BuiltMap,
@@ -301,7 +305,7 @@ impl Integrator for PhotonMapper {
             .deadline
             .map(|d| d.saturating_duration_since(start).as_secs_f64());
         let share = |frac: f64| {
-            left.map(|l| start + std::time::Duration::from_secs_f64(l * PHOTON_SHARE * frac))
+            left.map(|l| start + std::time::Duration::from_secs_f64(l * self.photon_share * frac))
         };
         let (g_share, c_share) = match (gp.build, cp.build) {
             (true, true) => (share(0.5), share(0.5)),
@@ -364,7 +368,7 @@ impl Integrator for PhotonMapper {
                         m.emitted,
                         m.millis / 1e3,
                         if given { "count given, cut by the share if it ran out" } else { "what the share traced" },
-                        PHOTON_SHARE * 100.0,
+                        self.photon_share * 100.0,
                         l
                     ));
                 }

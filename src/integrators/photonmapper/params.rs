@@ -52,8 +52,8 @@ pub(super) struct Given {
     pub(super) volume_lookup: bool,
 }
 
-/// Share of the time left at the start of `preprocess` that tracing photons
-/// may take under a budget (the precomputed irradiance then costs about as
+/// Default share of the time left at the start of `preprocess` that tracing
+/// the surface photons may take under a budget (parameter `photon_share`) (the precomputed irradiance then costs about as
 /// much again: 5% + ~10%, the rest renders).
 pub(super) const PHOTON_SHARE: f64 = 0.05;
 /// Share of the time left at the start of `preprocess` that the
@@ -63,8 +63,12 @@ pub(super) const PHOTON_SHARE: f64 = 0.05;
 pub(super) const PRECOMPUTE_SHARE: f64 = 0.05;
 /// Default share of the time left (after the surface maps) that the volume
 /// photon pass may take under a budget, on scenes with a scattering medium
-/// (parameter `volume_share`).
-pub(super) const VOLUME_SHARE: f64 = 0.05;
+/// (parameter `volume_share`). Measured on `scenes/volume-caustic.xml` at
+/// 32², 8 and 16 s, 4 seeds (BENCHMARKS.md): against 0.05, 0.15 halves the
+/// volume estimate's blur (block error 0.56x and 0.62x) at equal or lower
+/// relMSE (0.85x and 1.01x); 0.3 lowers the blur further but loses relMSE
+/// to the fewer camera samples.
+pub(super) const VOLUME_SHARE: f64 = 0.15;
 /// Least precomputed fraction a budget chooses.
 pub(super) const MIN_AUTO_FRACTION: f32 = 1.0 / 32.0;
 /// Largest k a budget chooses: past it the precomputation (N/4 searches of
@@ -74,12 +78,18 @@ pub(super) const MAX_AUTO_LOOKUP: f64 = 100.0;
 /// Most photons a budget asks for per map (80 MB of photons).
 pub(super) const MAX_AUTO_PHOTONS: usize = 4 << 20;
 /// Samples per pixel a budgeted per-pixel gather aims for.
-pub(super) const AUTO_SPP: f64 = 64.0;
-/// Most gather rays a budget chooses: at equal time (4 s, 32², four of the
-/// seed's scenes, BENCHMARKS.md) 16 rays at ~35-60 spp beat 64 rays at
-/// 8-20 spp by 1.2-3.4x in relMSE, since every camera sample also draws
-/// the direct light, the caustic lookup and the pixel footprint anew.
-pub(super) const MAX_AUTO_GATHER: f64 = 16.0;
+pub(super) const AUTO_SPP: f64 = 256.0;
+/// Most gather rays a budget chooses. At equal time (4 s, 32², 2 seeds;
+/// BENCHMARKS.md, branch `pmfigures`) 4 rays per camera sample had 0.40x
+/// to 0.85x the relMSE of 16 rays on the glass box, the Cornell box, the
+/// glass sphere and the glossy caustic, and 1.01x on the glass cube; 1 and
+/// 2 rays were within 0.92-1.29x of 4: every camera sample also draws the
+/// direct light, the caustic lookup and the pixel footprint anew, so past a
+/// few gather rays camera samples are worth more (before: 16, chosen
+/// against 64).
+pub(super) const MAX_AUTO_GATHER: f64 = 4.0;
+/// Fewest gather rays a budget chooses.
+pub(super) const MIN_AUTO_GATHER: f64 = 1.0;
 
 impl PhotonMapper {
     pub fn from_props(p: &Properties) -> Result<PhotonMapper, String> {
@@ -107,6 +117,7 @@ impl PhotonMapper {
                 "volume_radius",
                 "volume_step",
                 "volume_share",
+                "photon_share",
             ],
         )?;
         let count = |name: &str, d: i64, lo: i64, hi: i64| -> Result<i64, String> {
@@ -145,6 +156,12 @@ impl PhotonMapper {
         if !(0.0..=1e3).contains(&corner_guard) {
             return Err(format!(
                 "integrator 'photonmapper': corner_guard must be in [0, 1000] (global radii), got {corner_guard}"
+            ));
+        }
+        let photon_share = p.float("photon_share", PHOTON_SHARE)?;
+        if !(photon_share > 0.0 && photon_share < 1.0) {
+            return Err(format!(
+                "integrator 'photonmapper': photon_share must be in (0, 1) (a share of the time left), got {photon_share}"
             ));
         }
         let volume_share = p.float("volume_share", VOLUME_SHARE)?;
@@ -190,6 +207,7 @@ impl PhotonMapper {
             volume_radius: radius("volume_radius")?,
             volume_step: radius("volume_step")?,
             volume_share,
+            photon_share,
             volume: Default::default(),
             global: BuiltMap::default(),
             caustic: BuiltMap::default(),
@@ -219,8 +237,8 @@ impl PhotonMapper {
 
     /// Under a budget: time a pilot of 256 camera samples at random pixels
     /// with the current `gather_rays`, and set `gather_rays` so that
-    /// [`AUTO_SPP`] samples per pixel fit in the time left (in [4,
-    /// [`MAX_AUTO_GATHER`]];
+    /// [`AUTO_SPP`] samples per pixel fit in the time left (in
+    /// [[`MIN_AUTO_GATHER`], [`MAX_AUTO_GATHER`]]);
     /// the cost of a sample is taken as proportional to its gather rays,
     /// which overstates the camera ray's share and errs toward fewer rays).
     pub(super) fn choose_gather_rays(&mut self, ctx: &Context, deadline: Instant) {
@@ -241,7 +259,8 @@ impl PhotonMapper {
             .saturating_duration_since(Instant::now())
             .as_secs_f64();
         let affordable = left * threads / (AUTO_SPP * npix * per_sample.max(1e-9));
-        let g = (self.gather_rays as f64 * affordable).clamp(4.0, MAX_AUTO_GATHER) as u32;
+        let g =
+            (self.gather_rays as f64 * affordable).clamp(MIN_AUTO_GATHER, MAX_AUTO_GATHER) as u32;
         self.choices.push(format!(
             "gather_rays = {g}: a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left (at most {MAX_AUTO_GATHER}: more camera samples beat more gather rays at equal time)",
             per_sample * 1e6,

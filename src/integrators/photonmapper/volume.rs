@@ -9,7 +9,7 @@
 //!     <integer name="volume_lookup" value="50"/>      <!-- k of the volume estimate -->
 //!     <float name="volume_radius" value="..."/>       <!-- default: from the photon density -->
 //!     <float name="volume_step" value="..."/>         <!-- ray-march step; default: the volume radius -->
-//!     <float name="volume_share" value="0.05"/>       <!-- under --time: share of the time left the volume pass traces -->
+//!     <float name="volume_share" value="0.15"/>       <!-- under --time: share of the time left the volume pass traces -->
 //! </integrator>
 //! ```
 //!
