@@ -343,7 +343,7 @@ impl Accel for Recorder<'_> {
 /// `REPLAY=1`: a `path` render against Embree alone on the render's own rays.
 #[cfg(feature = "embree")]
 fn replay() {
-    use caustica::integrators::{path::Path, Context, Integrator, Stats};
+    use caustica::integrators::{path::Path, wavefront::WavefrontPath, Context, Integrator, Stats};
     use caustica::scene::light::Lights;
     let spp: u32 = std::env::var("SPP")
         .ok()
@@ -417,12 +417,62 @@ fn replay() {
             .sum::<usize>();
         std::hint::black_box(a + b);
     };
+    // The same samples through the wavefront (`li_batch`), as the render
+    // driver hands them over: every sample of a chunk's pixels at once.
+    let mut wf = WavefrontPath::new(path.clone());
+    let wf_line = wf.prepare(&Context {
+        scene: &scene,
+        accel: e.as_ref(),
+        lights: &lights,
+    });
+    let render_wf = |accel: &dyn Accel, chunk: &[u32]| -> (f32, Stats) {
+        let ctx = Context {
+            scene: &scene,
+            accel,
+            lights: &lights,
+        };
+        let mut st = Stats::default();
+        let (mut rays, mut samplers) = (Vec::new(), Vec::new());
+        for &p in chunk {
+            let (x, y) = (p % w, p / w);
+            for i in 0..spp {
+                let mut sampler = Sampler::new(0, p as u64, i as u64);
+                let j = sampler.next_2d();
+                rays.push(
+                    scene
+                        .camera
+                        .generate_ray((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32),
+                );
+                samplers.push(sampler);
+            }
+        }
+        let mut out = vec![Vec3::ZERO; rays.len()];
+        wf.trace(&ctx, &rays, &samplers, &mut out, &mut st);
+        (out.iter().map(|v| v.x).sum(), st)
+    };
+    let wf_rec = Recorder {
+        inner: e.as_ref(),
+        rays: Default::default(),
+    };
+    let (_, wst) = render_wf(&wf_rec, &pixels);
+    println!(
+        "{wf_line}: {} closest-hit and {} shadow rays (scalar: {} and {})",
+        wst.rays, wst.shadow_rays, st.rays, st.shadow_rays
+    );
+    let run_wf = || {
+        let s: f32 = pixels
+            .par_chunks(256)
+            .map(|c| render_wf(e.as_ref(), c).0)
+            .sum();
+        std::hint::black_box(s);
+    };
     let reps = 5;
     println!();
     println!("| | threads | Mrays/s (wall) | Mrays per CPU-s |");
     println!("|---|---|---|---|");
     for threads in [1, 2] {
         let (mut pw, mut pc, mut ew, mut ec) = (vec![], vec![], vec![], vec![]);
+        let (mut fw, mut fc) = (vec![], vec![]);
         for _ in 0..reps {
             let (w, c) = timed(threads, &run_path);
             pw.push(n / w / 1e6);
@@ -430,14 +480,24 @@ fn replay() {
             let (w, c) = timed(threads, &run_embree);
             ew.push(n / w / 1e6);
             ec.push(n / c / 1e6);
+            let (w, c) = timed(threads, &run_wf);
+            fw.push(n / w / 1e6);
+            fc.push(n / c / 1e6);
         }
         let (pw, pc, ew, ec) = (median(pw), median(pc), median(ew), median(ec));
+        let (fw, fc) = (median(fw), median(fc));
         println!("| `path` render | {threads} | {pw:.2} | {pc:.2} |");
         println!("| Embree alone, same rays | {threads} | {ew:.2} | {ec:.2} |");
         println!(
             "| ratio render / Embree | {threads} | {:.2} | {:.2} |",
             pw / ew,
             pc / ec
+        );
+        println!("| wavefront `path` render | {threads} | {fw:.2} | {fc:.2} |");
+        println!(
+            "| ratio wavefront render / Embree | {threads} | {:.2} | {:.2} |",
+            fw / ew,
+            fc / ec
         );
     }
 }
