@@ -175,6 +175,7 @@ fn main() {
             l: Vec3::ZERO,
             prev_p: Vec3::ZERO,
             prev_pdf: f32::INFINITY,
+            eta_scale: 1.0,
             depth: 0,
             out: i as u32,
             sampler,

@@ -32,9 +32,12 @@ pub struct PathState {
     pub l: Vec3,
     /// Position of the vertex the ray left (MIS of emission found by it).
     pub prev_p: Vec3,
-    /// BSDF density of the ray's direction; infinite for camera rays (the
-    /// power heuristic then gives weight 1, as for no competing strategy).
+    /// BSDF density of the ray's direction; infinite for camera rays and
+    /// after delta bounces (the power heuristic then gives weight 1, as for
+    /// no competing strategy).
     pub prev_pdf: f32,
+    /// Product of `eta^2` over the refractions so far (Russian roulette).
+    pub eta_scale: f32,
     pub depth: u32,
     /// Where its radiance goes in the caller's output.
     pub out: u32,
@@ -205,6 +208,7 @@ fn shade8(
     let wo = (-d).normalize_or_zero();
     let beta = V3::gather(|i| states[li(i)].beta);
     let depth: [u32; W] = std::array::from_fn(|i| states[li(i)].depth);
+    let eta_scale = lane_f(&|i| states[li(i)].eta_scale);
     let go = wo.dot(ng);
 
     // Emission found by the ray (`area_emission`, `Lights::pdf_area`).
@@ -315,7 +319,7 @@ fn shade8(
     let mx = beta2.max_element();
     let alive_rr = mx.simd_gt(F::ZERO);
     let mut go_on = cont & bits(s_ok & alive_rr);
-    let q = mx.min(F::splat(Q_MAX));
+    let q = (mx * eta_scale).min(F::splat(Q_MAX));
     let u_rr = u(6);
     let rr_kill = bits(u_rr.simd_ge(q));
     let rr_apply: u32 = (0..m)

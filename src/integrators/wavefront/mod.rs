@@ -8,13 +8,19 @@
 //!   is inside its subset; `false` forces the scalar loop (for tests and
 //!   A/B timing). `-P wavefront=false` on the command line.
 //!
-//! The subset ([`prepared::Prepared::new`]): every shape a triangle mesh,
-//! every BSDF `diffuse` with a constant reflectance, every emitter `area`,
-//! no media. Any sampler: each path draws from its own [`Sampler`] (its
+//! The subset ([`prepared::Prepared::new`]): every emitter an `area`
+//! emitter on a triangle mesh, no media. Hits on triangle meshes with an
+//! untextured `diffuse` BSDF are shaded eight lanes at a time in SIMD
+//! ([`kernel::shade`]); hits on anything else (spheres, disks, smooth
+//! `dielectric`/`conductor`, rough or textured BSDFs) are shaded one lane at
+//! a time by the scalar loop's own per-vertex code ([`fallback::shade`]),
+//! and both kinds of lanes share the ray and shadow-ray batches. Any
+//! sampler: each path draws from its own [`Sampler`] (its
 //! pixel and sample index), the same dimensions in the same order as the
 //! scalar loop, so the lanes' random numbers do not depend on the lane
 //! order, the tile or the thread count. Outside the subset the scalar
-//! `Path` renders, and the render log says why.
+//! `Path` renders, and the render log says why; inside it the log names
+//! the shapes shaded by the scalar code.
 //!
 //! The estimator is the scalar one (next-event estimation and BSDF sampling
 //! combined by the power heuristic, Veach 1997 §9.2; Russian roulette from
@@ -25,10 +31,12 @@
 //!
 //! Per bounce: trace the live paths' rays in one batch; end the paths that
 //! missed (the subset has no environment light); shade the rest
-//! ([`kernel::shade`]); test their shadow rays in one batch and add the
-//! unblocked contributions; drop the paths that ended (compaction: the live
+//! ([`kernel::shade`] for the SIMD lanes, gathered first, then
+//! [`fallback::shade`] for the others); test their shadow rays in one
+//! batch and add the unblocked contributions; drop the paths that ended (compaction: the live
 //! ones stay in order, so the batches stay dense).
 
+pub mod fallback;
 pub mod kernel;
 pub mod prepared;
 pub mod simd;
@@ -53,6 +61,9 @@ struct Scratch {
     ray_buf: Vec<Ray>,
     hit_buf: Vec<Option<Hit>>,
     hits: Vec<Hit>,
+    /// The states and hits that take the scalar per-vertex code.
+    scalar_states: Vec<PathState>,
+    scalar_hits: Vec<Hit>,
     shaded: Vec<Shaded>,
     shadow: Vec<Ray>,
     shadow_of: Vec<u32>,
@@ -168,6 +179,8 @@ impl WavefrontPath {
             ray_buf,
             hit_buf,
             hits,
+            scalar_states,
+            scalar_hits,
             shaded,
             shadow,
             shadow_of,
@@ -184,6 +197,7 @@ impl WavefrontPath {
                     l: Vec3::ZERO,
                     prev_p: Vec3::ZERO,
                     prev_pdf: f32::INFINITY,
+                    eta_scale: 1.0,
                     depth: 0,
                     out: i as u32,
                     sampler: s.clone(),
@@ -196,18 +210,27 @@ impl WavefrontPath {
             hit_buf.resize(states.len(), None);
             stats.rays += states.len() as u64;
             ctx.accel.intersect_batch(ray_buf, hit_buf);
-            // Misses end their paths (no environment in the subset).
+            // Misses end their paths (no environment in the subset). The
+            // hits the SIMD kernel shades go first, the others after them.
             next.clear();
             hits.clear();
+            scalar_states.clear();
+            scalar_hits.clear();
             for (s, h) in states.drain(..).zip(hit_buf.iter()) {
                 match h {
-                    Some(h) => {
+                    Some(h) if prep.simd[h.geom_id as usize] => {
                         next.push(s);
                         hits.push(*h);
+                    }
+                    Some(h) => {
+                        scalar_states.push(s);
+                        scalar_hits.push(*h);
                     }
                     None => out[s.out as usize] = s.l,
                 }
             }
+            let n_simd = next.len();
+            next.append(scalar_states);
             std::mem::swap(states, next);
             if states.is_empty() {
                 break;
@@ -221,7 +244,21 @@ impl WavefrontPath {
                     contrib: Vec3::ZERO,
                 },
             );
-            kernel::shade(prep, params, states, hits, shaded, stats);
+            kernel::shade(
+                prep,
+                params,
+                &mut states[..n_simd],
+                hits,
+                &mut shaded[..n_simd],
+                stats,
+            );
+            for ((st, h), sh) in states[n_simd..]
+                .iter_mut()
+                .zip(scalar_hits.iter())
+                .zip(shaded[n_simd..].iter_mut())
+            {
+                *sh = fallback::shade(ctx, params, st, h, stats);
+            }
             shadow.clear();
             shadow_of.clear();
             for (i, sh) in shaded.iter().enumerate() {

@@ -1,6 +1,8 @@
 //! The scene as the wavefront's SIMD shading reads it: one flat record per
 //! triangle (vertices, shading normals, geometric normal, error bound,
-//! reflectance, emission), one per emitter triangle, and the emitter choice.
+//! reflectance, emission) of the shapes the SIMD kernel shades (diffuse
+//! meshes), one per emitter triangle, the emitter choice, and per shape
+//! whether its hits take the SIMD kernel or the scalar per-vertex code.
 //! Built once per render from the [`Scene`], for the scenes inside the
 //! subset that [`Prepared::new`] checks; anything outside it gets a reason
 //! and the scalar loop.
@@ -75,6 +77,10 @@ pub struct Prepared {
     /// Emitter choice by power (`Lights::new`'s weights); `None` when no
     /// emitter has power.
     pub choice: Option<Distribution1D>,
+    /// Per shape, whether the SIMD kernel shades hits on it (a triangle mesh
+    /// with an untextured `diffuse` BSDF); hits on the others take the
+    /// scalar per-vertex code.
+    pub simd: Vec<bool>,
     /// What the subset check found, for the render log.
     pub summary: String,
 }
@@ -87,38 +93,44 @@ fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
 
 impl Prepared {
     /// The tables, or why the scene is outside the wavefront's subset: every
-    /// shape a triangle mesh (rectangles, cubes, OBJ/PLY/serialized meshes),
-    /// every BSDF `diffuse` with a constant reflectance, every emitter an
-    /// `area` emitter, no media.
+    /// emitter an `area` emitter on a triangle mesh (rectangles, cubes,
+    /// OBJ/PLY/serialized meshes), no media. Shapes may be of any kind with
+    /// any BSDF: those that are not a mesh with an untextured `diffuse` BSDF
+    /// are shaded by the scalar per-vertex code.
     pub fn new(scene: &Scene) -> Result<Prepared, String> {
         if !scene.media.is_empty() {
             return Err("the scene has participating media".into());
         }
+        // Which shapes the SIMD kernel shades; hits on the others take the
+        // scalar per-vertex code (`super::fallback`).
+        let mut simd = Vec::with_capacity(scene.shapes.len());
+        let mut scalar_why = Vec::new();
         for (i, s) in scene.shapes.iter().enumerate() {
-            if !matches!(s.geometry, Geometry::Mesh(_)) {
-                return Err(format!("shape {i} ('{}') is not a triangle mesh", s.name));
-            }
-            match scene.bsdfs.get(s.bsdf) {
-                Some(Bsdf::Diffuse(d)) if matches!(d.reflectance, Texture::Constant(_)) => {}
-                Some(Bsdf::Diffuse(_)) => {
-                    return Err(format!(
-                        "shape {i} ('{}') has a textured diffuse reflectance",
-                        s.name
-                    ))
+            let why = match (&s.geometry, scene.bsdfs.get(s.bsdf)) {
+                (_, None) => return Err(format!("shape {i} has no BSDF")),
+                (Geometry::Mesh(_), Some(Bsdf::Diffuse(d)))
+                    if matches!(d.reflectance, Texture::Constant(_)) =>
+                {
+                    None
                 }
-                Some(b) => {
-                    return Err(format!(
-                        "shape {i} ('{}') has BSDF {} (only diffuse)",
-                        s.name,
-                        bsdf_name(b)
-                    ))
-                }
-                None => return Err(format!("shape {i} has no BSDF")),
+                (Geometry::Mesh(_), Some(Bsdf::Diffuse(_))) => Some("textured diffuse".to_string()),
+                (Geometry::Mesh(_), Some(b)) => Some(bsdf_name(b).to_string()),
+                (_, Some(b)) => Some(format!("not a mesh, {}", bsdf_name(b))),
+            };
+            simd.push(why.is_none());
+            if let Some(w) = why {
+                scalar_why.push(format!("{i} '{}': {w}", s.name));
             }
         }
         for e in &scene.emitters {
-            if !matches!(e, Emitter::Area { .. }) {
+            let Emitter::Area { shape, .. } = e else {
                 return Err("an emitter other than 'area' (point, spot, environment...)".into());
+            };
+            if !matches!(scene.shapes[*shape].geometry, Geometry::Mesh(_)) {
+                return Err(format!(
+                    "the area emitter on shape {shape} ('{}') is not a triangle mesh",
+                    scene.shapes[*shape].name
+                ));
             }
         }
         // Emitter meshes, their areas and the choice by power, as
@@ -177,14 +189,12 @@ impl Prepared {
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut tri_base = Vec::with_capacity(scene.shapes.len());
         for (si, s) in scene.shapes.iter().enumerate() {
-            let Geometry::Mesh(m) = &s.geometry else {
-                unreachable!("checked above")
-            };
-            let Bsdf::Diffuse(d) = &scene.bsdfs[s.bsdf] else {
-                unreachable!("checked above")
+            tri_base.push(tris.len() as u32);
+            let (Geometry::Mesh(m), Bsdf::Diffuse(d)) = (&s.geometry, &scene.bsdfs[s.bsdf]) else {
+                continue;
             };
             let Texture::Constant(albedo) = d.reflectance else {
-                unreachable!("checked above")
+                continue;
             };
             let (emit, light_pdf_area) = match (s.emitter, light_of_shape[si]) {
                 (Some(e), Some(le)) if e == le => {
@@ -201,7 +211,6 @@ impl Prepared {
                 },
                 _ => (Vec3::ZERO, 0.0),
             };
-            tri_base.push(tris.len() as u32);
             let sign = if s.flip_normals { -1.0 } else { 1.0 };
             for &[ia, ib, ic] in &m.indices {
                 let p = [
@@ -228,11 +237,21 @@ impl Prepared {
         if tris.len() > u32::MAX as usize {
             return Err("more than 2^32 triangles".into());
         }
-        let summary = format!(
-            "all {} shapes meshes, all BSDFs diffuse, {} area emitters",
-            scene.shapes.len(),
-            scene.emitters.len()
-        );
+        let summary = if scalar_why.is_empty() {
+            format!(
+                "all {} shapes meshes, all BSDFs diffuse, {} area emitters",
+                scene.shapes.len(),
+                scene.emitters.len()
+            )
+        } else {
+            format!(
+                "{} of {} shapes SIMD (diffuse meshes), hits on the others scalar per vertex ({}), {} area emitters",
+                scene.shapes.len() - scalar_why.len(),
+                scene.shapes.len(),
+                scalar_why.join("; "),
+                scene.emitters.len()
+            )
+        };
         Ok(Prepared {
             tris,
             tri_base,
@@ -249,6 +268,7 @@ impl Prepared {
                 })
                 .collect(),
             choice,
+            simd,
             summary,
         })
     }
