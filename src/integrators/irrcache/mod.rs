@@ -80,19 +80,22 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use glam::Vec3;
-use rayon::prelude::*;
 use serde_json::json;
+
+mod fill;
+mod params;
 
 use super::path::Path;
 use super::photonmapper::PhotonMapper;
-use super::{check_params, direct_light, direct_light_at, Context, Integrator, Stats};
-use crate::cache::{sample_hemisphere, strata_for, IrradianceCache, Record};
-use crate::geometry::{Frame, Ray};
-use crate::sampling::{mix64, Sampler};
+use super::{direct_light, direct_light_at, Context, Integrator, Stats};
+use crate::cache::{IrradianceCache, Record};
+use crate::geometry::Ray;
+use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::area_emission;
 use crate::scene::shape::{surface_interaction, Interaction};
-use crate::scene::{Emitter, IntegratorSpec, Properties, Value};
+use crate::scene::Emitter;
+use params::{BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES};
 
 /// Which term(s) of the split to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -194,48 +197,8 @@ pub struct IrrCache {
     choices: Vec<String>,
 }
 
-/// Share of the time left after the photon pass that the fill may take
-/// under a budget; the rest renders (and every pass there is cheap).
-/// 0.4 measured best of 0.3 / 0.4 / 0.6 / 0.75 on the plain Cornell box at
-/// Mitsuba's 256-spp time (BENCHMARKS.md, irrcache section of issue 12's
-/// third session): after the fill a render sample is two rays and a grid
-/// lookup, so time moved from the fill to the render lowers the direct
-/// light's noise faster than the coarser cache raises its error.
-const FILL_SHARE: f64 = 0.4;
-/// The inner photon mapper's `corner_guard` under a budget unless given:
-/// on the plain Cornell box the cache's error is mostly the photon map's
-/// darkening along the room's edges (the estimate's disc there half off the
-/// surface), read by record rays that land near an edge; letting those rays
-/// continue one bounce halved the frozen error of a full fill (bias² 8.9e-5
-/// to 4.7e-5 at 256 spp) where 4x the photons took it only to 6.8e-5.
-const BUDGET_CORNER_GUARD: f32 = 3.0;
-/// `light_samples` under a budget unless given: at Mitsuba's 256-spp time
-/// 2 had 0.54-0.76x the relMSE of 1 in four pairs on the plain Cornell box
-/// and 0.98x on the box with two spheres, 4 and 9 more than 2
-/// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
-const BUDGET_LIGHT_SAMPLES: u32 = 2;
-/// Under a budget, the inner photon mapper's caustic pass gets this many
-/// times the global pass's share of the photon time (the share is what
-/// bounds a count, given or not): here the caustic map is read at every
-/// camera sample, and on the box with a mirror and a glass sphere (128²,
-/// a 30 s budget's cache) its blur was 63% of the frozen error; 4x the
-/// caustic photons (30k to 120k) took the frozen error from 2.5e-4 to
-/// 1.8e-4, 16x to 1.6e-4 (BENCHMARKS.md, branch `irrcache3`). 4x costs
-/// about 2 s of a 30 s budget.
-const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
-/// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
-/// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
-/// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
-const RECORDS_PER_PIXEL_AT_0_1: f64 = 0.35;
-
 /// Longest chain of mirror and glass bounces followed to a diffuse surface.
 const MAX_SPECULAR_CHAIN: u32 = 16;
-/// Pixels per fill batch: few enough that records computed in one batch
-/// rarely overlap, enough to keep the workers busy.
-const FILL_BATCH: usize = 64;
-/// Sampler stream tags, apart from the camera samples'.
-const TAG_FILL: u64 = 0x1ca5_f111;
-const TAG_RECORD: u64 = 0x1ca5_3ec0;
 
 /// Where a camera ray's first non-specular vertex is.
 enum First {
@@ -264,139 +227,6 @@ struct DiffusePoint {
 }
 
 impl IrrCache {
-    pub fn from_spec(spec: &IntegratorSpec) -> Result<IrrCache, String> {
-        let p = &spec.props;
-        check_params(
-            "irrcache",
-            p,
-            &[
-                "accuracy",
-                "sample_rays",
-                "min_spacing",
-                "max_spacing",
-                "min_pixel_spacing",
-                "max_pixel_spacing",
-                "gradients",
-                "neighbour_clamp",
-                "component",
-                "fill_share",
-                "light_samples",
-                "raw_radius_weights",
-            ],
-        )?;
-        let positive = |name: &str, d: f64| -> Result<f32, String> {
-            let v = p.float(name, d)? as f32;
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(format!(
-                    "integrator 'irrcache': {name} must be positive and finite, got {v}"
-                ));
-            }
-            Ok(v)
-        };
-        let optional = |name: &str| -> Result<Option<f32>, String> {
-            match p.get(name) {
-                None => Ok(None),
-                Some(_) => Ok(Some(positive(name, 1.0)?)),
-            }
-        };
-        let accuracy = positive("accuracy", 0.1)?;
-        if accuracy > 1.0 {
-            return Err(format!(
-                "integrator 'irrcache': accuracy must be in (0, 1], got {accuracy}"
-            ));
-        }
-        let rays = p.integer("sample_rays", 1000)?;
-        if !(1..=1 << 20).contains(&rays) {
-            return Err(format!(
-                "integrator 'irrcache': sample_rays must be in 1..=1048576, got {rays}"
-            ));
-        }
-        let min_pixel_spacing = positive("min_pixel_spacing", 1.0)?;
-        let max_pixel_spacing = positive("max_pixel_spacing", 64.0)?;
-        let (min_spacing, max_spacing) = (optional("min_spacing")?, optional("max_spacing")?);
-        if min_pixel_spacing > max_pixel_spacing
-            || min_spacing.zip(max_spacing).is_some_and(|(a, b)| a > b)
-        {
-            return Err("integrator 'irrcache': a minimum spacing exceeds the maximum".to_string());
-        }
-        let fill_share = p.float("fill_share", FILL_SHARE)?;
-        if !(fill_share > 0.0 && fill_share < 1.0) {
-            return Err(format!(
-                "integrator 'irrcache': fill_share must be in (0, 1), got {fill_share}"
-            ));
-        }
-        let light_samples = p.integer("light_samples", 1)?;
-        if !(1..=1024).contains(&light_samples) {
-            return Err(format!(
-                "integrator 'irrcache': light_samples must be in 1..=1024, got {light_samples}"
-            ));
-        }
-        let component = match p.get("component") {
-            None => Component::All,
-            Some(Value::String(s)) => Component::parse(s)?,
-            Some(v) => {
-                return Err(format!(
-                    "parameter 'component' should be a string, found {v:?}"
-                ))
-            }
-        };
-        let inner = match &spec.nested {
-            None => {
-                let mut pm = PhotonMapper::from_props(&Properties::default())?;
-                pm.volume_photons = 0;
-                Inner::PhotonMapper(Box::new(pm))
-            }
-            Some(n) => match n.kind.as_str() {
-                "path" => Inner::Path(Path::from_props(&n.props)?),
-                "photonmapper" => {
-                    let mut pm = PhotonMapper::from_props(&n.props)?;
-                    // irrcache ignores media (its gathers read surfaces
-                    // only; the render log says so): no volume map.
-                    pm.volume_photons = 0;
-                    Inner::PhotonMapper(Box::new(pm))
-                }
-                other => {
-                    return Err(format!(
-                        "integrator 'irrcache' can wrap 'path' or 'photonmapper', not '{other}'"
-                    ))
-                }
-            },
-        };
-        Ok(IrrCache {
-            accuracy,
-            sample_rays: rays as u32,
-            min_spacing,
-            max_spacing,
-            min_pixel_spacing,
-            max_pixel_spacing,
-            gradients: p.boolean("gradients", true)?,
-            neighbour_clamp: p.boolean("neighbour_clamp", true)?,
-            raw_radius_weights: p.boolean("raw_radius_weights", true)?,
-            fill_share,
-            light_samples: light_samples as u32,
-            component,
-            inner,
-            strata: strata_for(rays as u32),
-            cache: None,
-            pixel_angle: 0.0,
-            spacing: (0.0, f32::INFINITY),
-            seed: 0,
-            fill: FillReport::default(),
-            relaxed: AtomicU64::new(0),
-            nearest: AtomicU64::new(0),
-            on_the_spot: AtomicU64::new(0),
-            deadline: None,
-            given_rays: p.get("sample_rays").is_some(),
-            given_accuracy: p.get("accuracy").is_some(),
-            given_light_samples: p.get("light_samples").is_some(),
-            given_corner_guard: spec
-                .nested
-                .as_ref()
-                .is_some_and(|n| n.props.get("corner_guard").is_some()),
-            choices: Vec::new(),
-        })
-    }
-
     /// The cache built by `preprocess` (for tests and studies).
     pub fn cache(&self) -> Option<&IrradianceCache> {
         self.cache.as_ref()
@@ -463,63 +293,6 @@ impl IrrCache {
         First::Done(emitted)
     }
 
-    /// The minimum record spacing in pixels at this accuracy:
-    /// `min_pixel_spacing` at `a >= 0.1`, scaled by `a / 0.1` below. With a
-    /// fixed pixel bound a smaller `a` stops adding records once the spacing
-    /// reaches it, and the interpolation error stays: on the 32² Cornell box
-    /// bias² stayed at 9.9e-5 from a = 0.1 to 0.025 with 16x the photons,
-    /// and fell 7.8e-5, 2.3e-5, 9.9e-6 at a pixel bound of 1, 1/2, 1/4.
-    fn min_pixel_spacing_at_accuracy(&self) -> f32 {
-        self.min_pixel_spacing * (self.accuracy / 0.1).min(1.0)
-    }
-
-    /// Bounds on `R` at a point `travelled` from the camera: the spacing
-    /// limits on `a R`, divided by `a`.
-    fn r_bounds(&self, travelled: f32) -> (f32, f32) {
-        let px = self.pixel_angle * travelled;
-        let lo = self
-            .spacing
-            .0
-            .max(self.min_pixel_spacing_at_accuracy() * px);
-        let hi = self.spacing.1.min(self.max_pixel_spacing * px);
-        (lo / self.accuracy, hi.max(lo) / self.accuracy)
-    }
-
-    /// Sample a new record at `dp`; `key` picks its random numbers.
-    fn compute_record(
-        &self,
-        ctx: &Context,
-        dp: &DiffusePoint,
-        key: u64,
-        stats: &mut Stats,
-    ) -> Record {
-        let frame = Frame::from_normal(dp.n);
-        let seed = mix64(self.seed ^ TAG_RECORD);
-        let (t, p) = self.strata;
-        let jitter = |i: u32| {
-            let mut s = Sampler::new(seed, key, i as u64);
-            let u = s.next_2d();
-            (u.x, u.y)
-        };
-        let it = &dp.it;
-        let s = match &self.inner {
-            Inner::Path(path) => sample_hemisphere(&frame, t, p, jitter, |i, dir| {
-                let mut s = Sampler::new(seed ^ 1, key, i as u64);
-                let ray = it.point.spawn_ray(dir);
-                path.radiance_excluding_emission(ctx, &ray, &mut s, stats, 1)
-            }),
-            Inner::PhotonMapper(pm) => pm.with_nearest(|buf| {
-                sample_hemisphere(&frame, t, p, jitter, |i, dir| {
-                    let mut s = Sampler::new(seed ^ 1, key, i as u64);
-                    let ray = it.point.spawn_ray(dir);
-                    pm.gather_radiance(ctx, ray, &mut s, stats, buf)
-                })
-            }),
-        };
-        let (lo, hi) = self.r_bounds(dp.travelled);
-        Record::new(it.point.p, dp.n, &s, lo, hi)
-    }
-
     /// Indirect irradiance at `dp` from the cache (see the module notes for
     /// points the fill did not cover).
     fn indirect_irradiance(
@@ -556,216 +329,6 @@ impl IrrCache {
             | (sampler.next_1d().to_bits() as u64) << 31
             | sampler.next_1d().to_bits() as u64;
         self.compute_record(ctx, dp, key, stats).e
-    }
-
-    /// The fill pass (module notes).
-    /// Under a budget: time a pilot of records (the fill's first batches,
-    /// at the current `sample_rays`), predict the records a full fill makes
-    /// ([`RECORDS_PER_PIXEL_AT_0_1`] `(0.1/a)^2` per pixel) and choose
-    /// `sample_rays` (in [64, 1008]) and, if fewer than 256 rays would fit,
-    /// a coarser `accuracy` (up to 0.25, fewer records) so the fill ends
-    /// by `fill_deadline`. The choice and its evidence go to the log.
-    fn choose_from_pilot(&mut self, ctx: &Context, fill_deadline: Instant) {
-        let film = &ctx.scene.film;
-        let npix = film.width as f64 * film.height as f64;
-        let t = Instant::now();
-        let budget = fill_deadline.saturating_duration_since(t).as_secs_f64();
-        // Pilot: up to 2 batches of points, at no more than 128
-        // rays a record (a record's cost is proportional to its rays), so
-        // that the pilot itself stays small against short budgets.
-        let full_strata = self.strata;
-        self.strata = strata_for(self.sample_rays.min(128));
-        let rays0 = self.strata.0 * self.strata.1;
-        let (w, h) = (film.width as usize, film.height as usize);
-        // The coarsest pixel stride with at least 2 batches of points (a
-        // 128² film has only 16 points 32 pixels apart: too few to time, 9
-        // records made the pilot under-predict the fill 4x), every n-th of
-        // them so that the pilot spreads over the whole film.
-        let mut stride = 32usize;
-        while stride > 1 && w.div_ceil(stride) * h.div_ceil(stride) < 2 * FILL_BATCH {
-            stride /= 2;
-        }
-        let all: Vec<(usize, usize)> = (0..h)
-            .step_by(stride)
-            .flat_map(|y| (0..w).step_by(stride).map(move |x| (x, y)))
-            .collect();
-        let every = (all.len() / (2 * FILL_BATCH)).max(1);
-        let points: Vec<(usize, usize)> = all
-            .into_iter()
-            .step_by(every)
-            .take(2 * FILL_BATCH)
-            .collect();
-        // In chunks of 16, stopping once the pilot has used a fifth of the
-        // fill's share (a budget of a second on a small film must not be
-        // spent timing records).
-        let mut made: Vec<u64> = Vec::new();
-        for chunk in points.chunks(16) {
-            if !made.is_empty() && t.elapsed().as_secs_f64() > 0.2 * budget {
-                break;
-            }
-            made.extend(
-                chunk
-                    .par_iter()
-                    .map(|&(x, y)| {
-                        let mut st = Stats::default();
-                        let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
-                        let ray = ctx
-                            .scene
-                            .camera
-                            .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
-                        match self.first_vertex(ctx, &ray, &mut s, &mut st) {
-                            First::Diffuse(dp) => {
-                                let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
-                                1
-                            }
-                            _ => 0,
-                        }
-                    })
-                    .collect::<Vec<u64>>(),
-            );
-        }
-        let records: u64 = made.iter().sum();
-        let secs = t.elapsed().as_secs_f64();
-        self.strata = full_strata;
-        if records == 0 {
-            return;
-        }
-        // Wall seconds per record per ray on this machine's threads.
-        let per_ray = secs / (records as f64 * rays0 as f64);
-        let left = (budget - secs).max(0.0);
-        let predict = |a: f64| RECORDS_PER_PIXEL_AT_0_1 * npix * (0.1 / a).powi(2);
-        let mut a = self.accuracy as f64;
-        let rays_for = |a: f64| left / (predict(a) * per_ray);
-        if !self.given_accuracy {
-            while rays_for(a) < 256.0 && a < 0.25 {
-                a = (a * 1.25).min(0.25);
-            }
-            self.accuracy = a as f32;
-        }
-        if !self.given_rays {
-            let r = rays_for(a).clamp(64.0, 1008.0) as u32;
-            self.sample_rays = r;
-            self.strata = strata_for(r);
-        }
-        self.choices.push(format!(
-            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
-            per_ray * 1e6,
-            predict(a),
-            self.fill_share * 100.0,
-            self.accuracy,
-            if self.given_accuracy { " (given)" } else { "" },
-            self.strata.0 * self.strata.1,
-            if self.given_rays { " (given)" } else { "" },
-        ));
-    }
-
-    fn fill(&mut self, ctx: &Context, deadline: Option<Instant>) -> IrradianceCache {
-        let scene = ctx.scene;
-        let b = scene.bounds();
-        let mut cache = IrradianceCache::new(b.min, b.max, self.accuracy, self.neighbour_clamp);
-        let mut stopped = false;
-        let (w, h) = (scene.film.width as usize, scene.film.height as usize);
-        // (x, y, position in the pixel): 0 the centre, 1-4 the centres of its
-        // quarters.
-        let mut order: Vec<(usize, usize, usize)> = Vec::with_capacity(w * h * 5);
-        let mut stride = 32usize;
-        loop {
-            let start = order.len();
-            for y in (0..h).step_by(stride) {
-                for x in (0..w).step_by(stride) {
-                    let coarser = stride < 32 && x % (2 * stride) == 0 && y % (2 * stride) == 0;
-                    if !coarser {
-                        order.push((x, y, 0));
-                    }
-                }
-            }
-            // Within a level, a fixed pseudo-random order spreads each batch
-            // over the image, so that its records (computed against the
-            // cache before the batch) seldom cover each other.
-            order[start..].sort_by_key(|&(x, y, _)| mix64((y * w + x) as u64 ^ stride as u64));
-            if stride == 1 {
-                break;
-            }
-            stride /= 2;
-        }
-        // Last, the quarter-pixel positions: camera samples land anywhere in
-        // the pixel, and a sliver of surface that no centre sees (the edge
-        // of a box against the floor behind it) would otherwise need
-        // records made while rendering.
-        let start = order.len();
-        for y in 0..h {
-            for x in 0..w {
-                for q in 1..=4 {
-                    order.push((x, y, q));
-                }
-            }
-        }
-        order[start..].sort_by_key(|&(x, y, q)| mix64(((y * w + x) * 5 + q) as u64));
-        let seed = mix64(self.seed ^ TAG_FILL);
-        let this = &*self;
-        let mut report = FillReport {
-            points: order.len() as u64,
-            ..FillReport::default()
-        };
-        for batch in order.chunks(FILL_BATCH) {
-            if crate::cancel::cancelled() {
-                break;
-            }
-            // Under a budget the fill stops between batches at its share;
-            // the coarse-to-fine order leaves a coarser cache (the render's
-            // relaxed lookups and records made on the spot cover the rest).
-            if deadline.is_some_and(|d| Instant::now() >= d) {
-                stopped = true;
-                break;
-            }
-            report.visited += batch.len() as u64;
-            let cache_ref = &cache;
-            let made: Vec<(Option<Record>, Stats)> = batch
-                .par_iter()
-                .map(|&(x, y, q)| {
-                    let mut st = Stats::default();
-                    if crate::cancel::cancelled() {
-                        return (None, st);
-                    }
-                    let key = ((y * w + x) * 5 + q) as u64;
-                    let mut s = Sampler::new(seed, key, 0);
-                    let (ox, oy) = match q {
-                        0 => (0.5, 0.5),
-                        1 => (0.25, 0.25),
-                        2 => (0.75, 0.25),
-                        3 => (0.25, 0.75),
-                        _ => (0.75, 0.75),
-                    };
-                    let ray = scene
-                        .camera
-                        .generate_ray((x as f32 + ox) / w as f32, (y as f32 + oy) / h as f32);
-                    let rec = match this.first_vertex(ctx, &ray, &mut s, &mut st) {
-                        First::Diffuse(dp)
-                            if dp.rho.max_element() > 0.0
-                                && !cache_ref.covers(dp.it.point.p, dp.n) =>
-                        {
-                            Some(this.compute_record(ctx, &dp, key, &mut st))
-                        }
-                        _ => None,
-                    };
-                    (rec, st)
-                })
-                .collect();
-            for (rec, st) in made {
-                report.stats.merge(&st);
-                if let Some(r) = rec {
-                    report.computed += 1;
-                    if cache.covers(r.p, r.n) {
-                        report.dropped += 1;
-                    } else {
-                        cache.insert(r);
-                    }
-                }
-            }
-        }
-        report.stopped_at_deadline = stopped;
-        self.fill = report;
-        cache
     }
 
     /// Direct light at a camera ray's first diffuse vertex: the mean of

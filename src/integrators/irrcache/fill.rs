@@ -1,0 +1,189 @@
+//! The fill pass of [`IrrCache`](super::IrrCache) (the module notes give
+//! its order and its determinism), and the record it computes at a diffuse
+//! point.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{DiffusePoint, FillReport, First, Inner, IrrCache};
+use crate::cache::{sample_hemisphere, IrradianceCache, Record};
+use crate::geometry::Frame;
+use crate::integrators::{Context, Stats};
+use crate::sampling::{mix64, Sampler};
+
+/// Pixels per fill batch: few enough that records computed in one batch
+/// rarely overlap, enough to keep the workers busy.
+pub(super) const FILL_BATCH: usize = 64;
+/// Sampler stream tags, apart from the camera samples'.
+const TAG_FILL: u64 = 0x1ca5_f111;
+const TAG_RECORD: u64 = 0x1ca5_3ec0;
+
+impl IrrCache {
+    /// The minimum record spacing in pixels at this accuracy:
+    /// `min_pixel_spacing` at `a >= 0.1`, scaled by `a / 0.1` below. With a
+    /// fixed pixel bound a smaller `a` stops adding records once the spacing
+    /// reaches it, and the interpolation error stays: on the 32² Cornell box
+    /// bias² stayed at 9.9e-5 from a = 0.1 to 0.025 with 16x the photons,
+    /// and fell 7.8e-5, 2.3e-5, 9.9e-6 at a pixel bound of 1, 1/2, 1/4.
+    fn min_pixel_spacing_at_accuracy(&self) -> f32 {
+        self.min_pixel_spacing * (self.accuracy / 0.1).min(1.0)
+    }
+
+    /// Bounds on `R` at a point `travelled` from the camera: the spacing
+    /// limits on `a R`, divided by `a`.
+    pub(super) fn r_bounds(&self, travelled: f32) -> (f32, f32) {
+        let px = self.pixel_angle * travelled;
+        let lo = self
+            .spacing
+            .0
+            .max(self.min_pixel_spacing_at_accuracy() * px);
+        let hi = self.spacing.1.min(self.max_pixel_spacing * px);
+        (lo / self.accuracy, hi.max(lo) / self.accuracy)
+    }
+
+    /// Sample a new record at `dp`; `key` picks its random numbers.
+    pub(super) fn compute_record(
+        &self,
+        ctx: &Context,
+        dp: &DiffusePoint,
+        key: u64,
+        stats: &mut Stats,
+    ) -> Record {
+        let frame = Frame::from_normal(dp.n);
+        let seed = mix64(self.seed ^ TAG_RECORD);
+        let (t, p) = self.strata;
+        let jitter = |i: u32| {
+            let mut s = Sampler::new(seed, key, i as u64);
+            let u = s.next_2d();
+            (u.x, u.y)
+        };
+        let it = &dp.it;
+        let s = match &self.inner {
+            Inner::Path(path) => sample_hemisphere(&frame, t, p, jitter, |i, dir| {
+                let mut s = Sampler::new(seed ^ 1, key, i as u64);
+                let ray = it.point.spawn_ray(dir);
+                path.radiance_excluding_emission(ctx, &ray, &mut s, stats, 1)
+            }),
+            Inner::PhotonMapper(pm) => pm.with_nearest(|buf| {
+                sample_hemisphere(&frame, t, p, jitter, |i, dir| {
+                    let mut s = Sampler::new(seed ^ 1, key, i as u64);
+                    let ray = it.point.spawn_ray(dir);
+                    pm.gather_radiance(ctx, ray, &mut s, stats, buf)
+                })
+            }),
+        };
+        let (lo, hi) = self.r_bounds(dp.travelled);
+        Record::new(it.point.p, dp.n, &s, lo, hi)
+    }
+
+    /// The fill pass (module notes).
+    pub(super) fn fill(&mut self, ctx: &Context, deadline: Option<Instant>) -> IrradianceCache {
+        let scene = ctx.scene;
+        let b = scene.bounds();
+        let mut cache = IrradianceCache::new(b.min, b.max, self.accuracy, self.neighbour_clamp);
+        let mut stopped = false;
+        let (w, h) = (scene.film.width as usize, scene.film.height as usize);
+        // (x, y, position in the pixel): 0 the centre, 1-4 the centres of its
+        // quarters.
+        let mut order: Vec<(usize, usize, usize)> = Vec::with_capacity(w * h * 5);
+        let mut stride = 32usize;
+        loop {
+            let start = order.len();
+            for y in (0..h).step_by(stride) {
+                for x in (0..w).step_by(stride) {
+                    let coarser = stride < 32 && x % (2 * stride) == 0 && y % (2 * stride) == 0;
+                    if !coarser {
+                        order.push((x, y, 0));
+                    }
+                }
+            }
+            // Within a level, a fixed pseudo-random order spreads each batch
+            // over the image, so that its records (computed against the
+            // cache before the batch) seldom cover each other.
+            order[start..].sort_by_key(|&(x, y, _)| mix64((y * w + x) as u64 ^ stride as u64));
+            if stride == 1 {
+                break;
+            }
+            stride /= 2;
+        }
+        // Last, the quarter-pixel positions: camera samples land anywhere in
+        // the pixel, and a sliver of surface that no centre sees (the edge
+        // of a box against the floor behind it) would otherwise need
+        // records made while rendering.
+        let start = order.len();
+        for y in 0..h {
+            for x in 0..w {
+                for q in 1..=4 {
+                    order.push((x, y, q));
+                }
+            }
+        }
+        order[start..].sort_by_key(|&(x, y, q)| mix64(((y * w + x) * 5 + q) as u64));
+        let seed = mix64(self.seed ^ TAG_FILL);
+        let this = &*self;
+        let mut report = FillReport {
+            points: order.len() as u64,
+            ..FillReport::default()
+        };
+        for batch in order.chunks(FILL_BATCH) {
+            if crate::cancel::cancelled() {
+                break;
+            }
+            // Under a budget the fill stops between batches at its share;
+            // the coarse-to-fine order leaves a coarser cache (the render's
+            // relaxed lookups and records made on the spot cover the rest).
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                stopped = true;
+                break;
+            }
+            report.visited += batch.len() as u64;
+            let cache_ref = &cache;
+            let made: Vec<(Option<Record>, Stats)> = batch
+                .par_iter()
+                .map(|&(x, y, q)| {
+                    let mut st = Stats::default();
+                    if crate::cancel::cancelled() {
+                        return (None, st);
+                    }
+                    let key = ((y * w + x) * 5 + q) as u64;
+                    let mut s = Sampler::new(seed, key, 0);
+                    let (ox, oy) = match q {
+                        0 => (0.5, 0.5),
+                        1 => (0.25, 0.25),
+                        2 => (0.75, 0.25),
+                        3 => (0.25, 0.75),
+                        _ => (0.75, 0.75),
+                    };
+                    let ray = scene
+                        .camera
+                        .generate_ray((x as f32 + ox) / w as f32, (y as f32 + oy) / h as f32);
+                    let rec = match this.first_vertex(ctx, &ray, &mut s, &mut st) {
+                        First::Diffuse(dp)
+                            if dp.rho.max_element() > 0.0
+                                && !cache_ref.covers(dp.it.point.p, dp.n) =>
+                        {
+                            Some(this.compute_record(ctx, &dp, key, &mut st))
+                        }
+                        _ => None,
+                    };
+                    (rec, st)
+                })
+                .collect();
+            for (rec, st) in made {
+                report.stats.merge(&st);
+                if let Some(r) = rec {
+                    report.computed += 1;
+                    if cache.covers(r.p, r.n) {
+                        report.dropped += 1;
+                    } else {
+                        cache.insert(r);
+                    }
+                }
+            }
+        }
+        report.stopped_at_deadline = stopped;
+        self.fill = report;
+        cache
+    }
+}

@@ -1,0 +1,286 @@
+//! Parameters of [`IrrCache`](super::IrrCache): parsing the scene's
+//! `<integrator type="irrcache">` block, and under `--time` the budget's
+//! choice of `sample_rays` and `accuracy` from a timed pilot of records.
+
+use std::sync::atomic::AtomicU64;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::fill::FILL_BATCH;
+use super::{Component, FillReport, First, Inner, IrrCache};
+use crate::cache::strata_for;
+use crate::integrators::path::Path;
+use crate::integrators::photonmapper::PhotonMapper;
+use crate::integrators::{check_params, Context, Stats};
+use crate::sampling::Sampler;
+use crate::scene::{IntegratorSpec, Properties, Value};
+
+/// Share of the time left after the photon pass that the fill may take
+/// under a budget; the rest renders (and every pass there is cheap).
+/// 0.4 measured best of 0.3 / 0.4 / 0.6 / 0.75 on the plain Cornell box at
+/// Mitsuba's 256-spp time (BENCHMARKS.md, irrcache section of issue 12's
+/// third session): after the fill a render sample is two rays and a grid
+/// lookup, so time moved from the fill to the render lowers the direct
+/// light's noise faster than the coarser cache raises its error.
+const FILL_SHARE: f64 = 0.4;
+/// The inner photon mapper's `corner_guard` under a budget unless given:
+/// on the plain Cornell box the cache's error is mostly the photon map's
+/// darkening along the room's edges (the estimate's disc there half off the
+/// surface), read by record rays that land near an edge; letting those rays
+/// continue one bounce halved the frozen error of a full fill (bias² 8.9e-5
+/// to 4.7e-5 at 256 spp) where 4x the photons took it only to 6.8e-5.
+pub(super) const BUDGET_CORNER_GUARD: f32 = 3.0;
+/// `light_samples` under a budget unless given: at Mitsuba's 256-spp time
+/// 2 had 0.54-0.76x the relMSE of 1 in four pairs on the plain Cornell box
+/// and 0.98x on the box with two spheres, 4 and 9 more than 2
+/// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
+pub(super) const BUDGET_LIGHT_SAMPLES: u32 = 2;
+/// Under a budget, the inner photon mapper's caustic pass gets this many
+/// times the global pass's share of the photon time (the share is what
+/// bounds a count, given or not): here the caustic map is read at every
+/// camera sample, and on the box with a mirror and a glass sphere (128²,
+/// a 30 s budget's cache) its blur was 63% of the frozen error; 4x the
+/// caustic photons (30k to 120k) took the frozen error from 2.5e-4 to
+/// 1.8e-4, 16x to 1.6e-4 (BENCHMARKS.md, branch `irrcache3`). 4x costs
+/// about 2 s of a 30 s budget.
+pub(super) const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
+/// Records per film pixel a full fill makes at `accuracy` 0.1 (measured:
+/// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
+/// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
+const RECORDS_PER_PIXEL_AT_0_1: f64 = 0.35;
+
+impl IrrCache {
+    pub fn from_spec(spec: &IntegratorSpec) -> Result<IrrCache, String> {
+        let p = &spec.props;
+        check_params(
+            "irrcache",
+            p,
+            &[
+                "accuracy",
+                "sample_rays",
+                "min_spacing",
+                "max_spacing",
+                "min_pixel_spacing",
+                "max_pixel_spacing",
+                "gradients",
+                "neighbour_clamp",
+                "component",
+                "fill_share",
+                "light_samples",
+                "raw_radius_weights",
+            ],
+        )?;
+        let positive = |name: &str, d: f64| -> Result<f32, String> {
+            let v = p.float(name, d)? as f32;
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!(
+                    "integrator 'irrcache': {name} must be positive and finite, got {v}"
+                ));
+            }
+            Ok(v)
+        };
+        let optional = |name: &str| -> Result<Option<f32>, String> {
+            match p.get(name) {
+                None => Ok(None),
+                Some(_) => Ok(Some(positive(name, 1.0)?)),
+            }
+        };
+        let accuracy = positive("accuracy", 0.1)?;
+        if accuracy > 1.0 {
+            return Err(format!(
+                "integrator 'irrcache': accuracy must be in (0, 1], got {accuracy}"
+            ));
+        }
+        let rays = p.integer("sample_rays", 1000)?;
+        if !(1..=1 << 20).contains(&rays) {
+            return Err(format!(
+                "integrator 'irrcache': sample_rays must be in 1..=1048576, got {rays}"
+            ));
+        }
+        let min_pixel_spacing = positive("min_pixel_spacing", 1.0)?;
+        let max_pixel_spacing = positive("max_pixel_spacing", 64.0)?;
+        let (min_spacing, max_spacing) = (optional("min_spacing")?, optional("max_spacing")?);
+        if min_pixel_spacing > max_pixel_spacing
+            || min_spacing.zip(max_spacing).is_some_and(|(a, b)| a > b)
+        {
+            return Err("integrator 'irrcache': a minimum spacing exceeds the maximum".to_string());
+        }
+        let fill_share = p.float("fill_share", FILL_SHARE)?;
+        if !(fill_share > 0.0 && fill_share < 1.0) {
+            return Err(format!(
+                "integrator 'irrcache': fill_share must be in (0, 1), got {fill_share}"
+            ));
+        }
+        let light_samples = p.integer("light_samples", 1)?;
+        if !(1..=1024).contains(&light_samples) {
+            return Err(format!(
+                "integrator 'irrcache': light_samples must be in 1..=1024, got {light_samples}"
+            ));
+        }
+        let component = match p.get("component") {
+            None => Component::All,
+            Some(Value::String(s)) => Component::parse(s)?,
+            Some(v) => {
+                return Err(format!(
+                    "parameter 'component' should be a string, found {v:?}"
+                ))
+            }
+        };
+        let inner = match &spec.nested {
+            None => {
+                let mut pm = PhotonMapper::from_props(&Properties::default())?;
+                pm.volume_photons = 0;
+                Inner::PhotonMapper(Box::new(pm))
+            }
+            Some(n) => match n.kind.as_str() {
+                "path" => Inner::Path(Path::from_props(&n.props)?),
+                "photonmapper" => {
+                    let mut pm = PhotonMapper::from_props(&n.props)?;
+                    // irrcache ignores media (its gathers read surfaces
+                    // only; the render log says so): no volume map.
+                    pm.volume_photons = 0;
+                    Inner::PhotonMapper(Box::new(pm))
+                }
+                other => {
+                    return Err(format!(
+                        "integrator 'irrcache' can wrap 'path' or 'photonmapper', not '{other}'"
+                    ))
+                }
+            },
+        };
+        Ok(IrrCache {
+            accuracy,
+            sample_rays: rays as u32,
+            min_spacing,
+            max_spacing,
+            min_pixel_spacing,
+            max_pixel_spacing,
+            gradients: p.boolean("gradients", true)?,
+            neighbour_clamp: p.boolean("neighbour_clamp", true)?,
+            raw_radius_weights: p.boolean("raw_radius_weights", true)?,
+            fill_share,
+            light_samples: light_samples as u32,
+            component,
+            inner,
+            strata: strata_for(rays as u32),
+            cache: None,
+            pixel_angle: 0.0,
+            spacing: (0.0, f32::INFINITY),
+            seed: 0,
+            fill: FillReport::default(),
+            relaxed: AtomicU64::new(0),
+            nearest: AtomicU64::new(0),
+            on_the_spot: AtomicU64::new(0),
+            deadline: None,
+            given_rays: p.get("sample_rays").is_some(),
+            given_accuracy: p.get("accuracy").is_some(),
+            given_light_samples: p.get("light_samples").is_some(),
+            given_corner_guard: spec
+                .nested
+                .as_ref()
+                .is_some_and(|n| n.props.get("corner_guard").is_some()),
+            choices: Vec::new(),
+        })
+    }
+
+    /// Under a budget: time a pilot of records (the fill's first batches,
+    /// at the current `sample_rays`), predict the records a full fill makes
+    /// ([`RECORDS_PER_PIXEL_AT_0_1`] `(0.1/a)^2` per pixel) and choose
+    /// `sample_rays` (in [64, 1008]) and, if fewer than 256 rays would fit,
+    /// a coarser `accuracy` (up to 0.25, fewer records) so the fill ends
+    /// by `fill_deadline`. The choice and its evidence go to the log.
+    pub(super) fn choose_from_pilot(&mut self, ctx: &Context, fill_deadline: Instant) {
+        let film = &ctx.scene.film;
+        let npix = film.width as f64 * film.height as f64;
+        let t = Instant::now();
+        let budget = fill_deadline.saturating_duration_since(t).as_secs_f64();
+        // Pilot: up to 2 batches of points, at no more than 128
+        // rays a record (a record's cost is proportional to its rays), so
+        // that the pilot itself stays small against short budgets.
+        let full_strata = self.strata;
+        self.strata = strata_for(self.sample_rays.min(128));
+        let rays0 = self.strata.0 * self.strata.1;
+        let (w, h) = (film.width as usize, film.height as usize);
+        // The coarsest pixel stride with at least 2 batches of points (a
+        // 128² film has only 16 points 32 pixels apart: too few to time, 9
+        // records made the pilot under-predict the fill 4x), every n-th of
+        // them so that the pilot spreads over the whole film.
+        let mut stride = 32usize;
+        while stride > 1 && w.div_ceil(stride) * h.div_ceil(stride) < 2 * FILL_BATCH {
+            stride /= 2;
+        }
+        let all: Vec<(usize, usize)> = (0..h)
+            .step_by(stride)
+            .flat_map(|y| (0..w).step_by(stride).map(move |x| (x, y)))
+            .collect();
+        let every = (all.len() / (2 * FILL_BATCH)).max(1);
+        let points: Vec<(usize, usize)> = all
+            .into_iter()
+            .step_by(every)
+            .take(2 * FILL_BATCH)
+            .collect();
+        // In chunks of 16, stopping once the pilot has used a fifth of the
+        // fill's share (a budget of a second on a small film must not be
+        // spent timing records).
+        let mut made: Vec<u64> = Vec::new();
+        for chunk in points.chunks(16) {
+            if !made.is_empty() && t.elapsed().as_secs_f64() > 0.2 * budget {
+                break;
+            }
+            made.extend(
+                chunk
+                    .par_iter()
+                    .map(|&(x, y)| {
+                        let mut st = Stats::default();
+                        let mut s = Sampler::new(0x9170_7001, (y * w + x) as u64, 0);
+                        let ray = ctx
+                            .scene
+                            .camera
+                            .generate_ray((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                        match self.first_vertex(ctx, &ray, &mut s, &mut st) {
+                            First::Diffuse(dp) => {
+                                let _ = self.compute_record(ctx, &dp, (y * w + x) as u64, &mut st);
+                                1
+                            }
+                            _ => 0,
+                        }
+                    })
+                    .collect::<Vec<u64>>(),
+            );
+        }
+        let records: u64 = made.iter().sum();
+        let secs = t.elapsed().as_secs_f64();
+        self.strata = full_strata;
+        if records == 0 {
+            return;
+        }
+        // Wall seconds per record per ray on this machine's threads.
+        let per_ray = secs / (records as f64 * rays0 as f64);
+        let left = (budget - secs).max(0.0);
+        let predict = |a: f64| RECORDS_PER_PIXEL_AT_0_1 * npix * (0.1 / a).powi(2);
+        let mut a = self.accuracy as f64;
+        let rays_for = |a: f64| left / (predict(a) * per_ray);
+        if !self.given_accuracy {
+            while rays_for(a) < 256.0 && a < 0.25 {
+                a = (a * 1.25).min(0.25);
+            }
+            self.accuracy = a as f32;
+        }
+        if !self.given_rays {
+            let r = rays_for(a).clamp(64.0, 1008.0) as u32;
+            self.sample_rays = r;
+            self.strata = strata_for(r);
+        }
+        self.choices.push(format!(
+            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
+            per_ray * 1e6,
+            predict(a),
+            self.fill_share * 100.0,
+            self.accuracy,
+            if self.given_accuracy { " (given)" } else { "" },
+            self.strata.0 * self.strata.1,
+            if self.given_rays { " (given)" } else { "" },
+        ));
+    }
+}
