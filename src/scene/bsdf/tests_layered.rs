@@ -536,6 +536,8 @@ fn null_and_mask() {
     let it = interaction(dir(35.0, 1.0));
     let s = sample(&n, &it, 0.3, Vec2::splat(0.2)).unwrap();
     assert!(s.delta && s.weight == Vec3::ONE && (s.wi + it.wo).length() < 1e-6);
+    // Flagged as a null interaction (volpath steps through it).
+    assert!(s.null);
     assert_eq!(eval(&n, &it, -it.wo), Vec3::ZERO);
     assert!(!has_delta(&n) && !has_smooth(&n));
     assert_eq!(opacity(&n, Vec2::ZERO), 0.0);
@@ -555,6 +557,19 @@ fn null_and_mask() {
     let wi = it.shading.to_world(dir(20.0, 0.0));
     assert_eq!(eval(&m, &it, wi), eval(&inner, &it, wi));
     assert_eq!(pdf(&m, &it, wi), pdf(&inner, &it, wi));
+    // The pass-through is decided at the intersection
+    // (`crate::accel::passthrough`), never sampled here: a met mask samples
+    // as its nested BSDF, sample for sample, and no sample is a null one
+    // (flagging it would step volpath through a surface the ray has met).
+    for k in 0..16 {
+        let u = Vec2::new(
+            (k as f32 + 0.5) / 16.0,
+            (k as f32 * 7.0 + 0.5) % 16.0 / 16.0,
+        );
+        let s = sample(&m, &it, u.y, u);
+        assert_eq!(s, sample(&inner, &it, u.y, u));
+        assert!(s.is_some_and(|s| !s.null));
+    }
     assert_eq!(
         lambertian_reflectance(&m, &it),
         lambertian_reflectance(&inner, &it)
