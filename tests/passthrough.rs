@@ -59,7 +59,11 @@ fn scene(integrator: &str, extra: &str) -> caustica::scene::Scene {
 #[test]
 fn null_shapes_are_invisible_in_every_integrator() {
     let integrators = [
-        r#"<integrator type="path"/>"#,
+        // The scalar loop on both sides: scenes with pass-through shapes
+        // are outside the wavefront's subset, and the base scene (diffuse
+        // mesh + glass sphere) would otherwise run the wavefront, which
+        // equals the scalar image only up to rounding.
+        r#"<integrator type="path"><boolean name="wavefront" value="false"/></integrator>"#,
         r#"<integrator type="direct"/>"#,
         r#"<integrator type="photonmapper"><integer name="global_photons" value="20000"/><integer name="caustic_photons" value="20000"/></integrator>"#,
         r#"<integrator type="irrcache"><integrator type="path"><integer name="max_depth" value="4"/></integrator></integrator>"#,

@@ -108,6 +108,15 @@ impl Prepared {
         for (i, s) in scene.shapes.iter().enumerate() {
             let why = match (&s.geometry, scene.bsdfs.get(s.bsdf)) {
                 (_, None) => return Err(format!("shape {i} has no BSDF")),
+                // The scalar tracer steps through these (accel/passthrough.rs);
+                // the batched rays have not been checked to do the same.
+                (_, Some(b)) if crate::scene::bsdf::can_pass_through(b) => {
+                    return Err(format!(
+                        "shape {i} ('{}') has a pass-through BSDF ({})",
+                        s.name,
+                        bsdf_name(b)
+                    ))
+                }
                 (Geometry::Mesh(_), Some(Bsdf::Diffuse(d)))
                     if matches!(d.reflectance, Texture::Constant(_)) =>
                 {
