@@ -452,3 +452,92 @@ fn precomputed_irradiance_matches_the_full_estimate() {
     assert!((ratio - 1.0).abs() < 0.02, "mean ratio {ratio}");
     assert!(median < 0.10, "median relative difference {median}");
 }
+
+/// Render `scene` at 32² with `photonmapper` under `--time secs` and return
+/// the report's integrator object.
+fn budget_report(scene: &str, secs: &str, extra: &[&str]) -> serde_json::Value {
+    let d = std::env::temp_dir().join(format!(
+        "caustica-cshare-{}-{}",
+        std::process::id(),
+        scene.replace(['/', '.'], "_")
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    let rep = d.join("r.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
+        .args(["render", scene, "-D", "res=32"])
+        .args(["--integrator", "photonmapper", "--time", secs, "-q"])
+        .args(extra)
+        .arg("-o")
+        .arg(d.join("r.exr"))
+        .arg("--report")
+        .arg(&rep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+    v["integrator"].clone()
+}
+
+/// The stored count of the pilot caustic pass, read from its budget line.
+fn pilot_caustic_photons(rep: &serde_json::Value) -> u64 {
+    let line = rep["budget_choices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c.as_str())
+        .find(|c| c.starts_with("caustic photons: "))
+        .unwrap_or_else(|| panic!("no caustic pass line: {rep}"));
+    line["caustic photons: ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+/// On a scene without caustics (the Cornell box: no mirror or glass) the
+/// caustic-share pilot does not run: no caustic map, no share line, and the
+/// global pass keeps the 5% share it had (its line says so).
+#[test]
+fn caustic_share_leaves_scenes_without_caustics_alone() {
+    let rep = budget_report("scenes/cornell-box.xml", "2", &[]);
+    let choices = rep["budget_choices"].to_string();
+    assert_eq!(rep["maps"]["caustic"]["built"], false, "{rep}");
+    assert!(!choices.contains("caustic share"), "{choices}");
+    assert!(
+        choices.contains("global photons:") && choices.contains("5% of the"),
+        "{choices}"
+    );
+}
+
+/// On the glass sphere's caustic the pilot finds the caustic map's error
+/// (blur bias and frozen noise on the floor) larger than what the camera
+/// samples it would cost, and raises the caustic share: the map ends with
+/// at least 1.5x the pilot pass's photons (measured when written: 6.2x at
+/// 32², 4 s, load 8; the rule asks for a tenth more at least, so 1.5x
+/// leaves room for a slow pass under load), and the report says from what
+/// evidence. A given `caustic_photons` is kept (the pilot does not run).
+#[test]
+fn caustic_share_rises_on_the_glass_sphere() {
+    let rep = budget_report("scenes/glass-sphere-caustic.xml", "3", &[]);
+    let pilot = pilot_caustic_photons(&rep);
+    let stored = rep["maps"]["caustic"]["photons"].as_u64().unwrap();
+    let choices = rep["budget_choices"].to_string();
+    assert!(choices.contains("caustic share raised"), "{choices}");
+    assert!(choices.contains("caustic blur bias"), "{choices}");
+    assert!(
+        stored as f64 >= 1.5 * pilot as f64,
+        "stored {stored}, pilot {pilot}: {choices}"
+    );
+    let given = budget_report(
+        "scenes/glass-sphere-caustic.xml",
+        "3",
+        &["-P", "caustic_photons=20000"],
+    );
+    assert!(!given["budget_choices"]
+        .to_string()
+        .contains("caustic share"));
+    assert!(given["maps"]["caustic"]["photons"].as_u64().unwrap() <= 20_000 * 2);
+}

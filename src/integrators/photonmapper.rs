@@ -34,7 +34,12 @@
 //! - `gather_rays` (default 64);
 //! - `photon_share` (float in (0, 1), default 0.05): under `--time`, the
 //!   share of the time left that the global and caustic photon passes may
-//!   take (counts not given are what it traces; given counts are cut by it);
+//!   take (counts not given are what it traces; given counts are cut by it).
+//!   Where a caustic map is built and `caustic_photons` is not given, that
+//!   share traces a pilot caustic map, and a pilot of camera samples then
+//!   gives the caustic pass the extra time that minimises the predicted
+//!   relMSE (its blur bias and frozen noise against the camera-sample
+//!   noise; `photonmapper/share.rs`); the log's budget lines give the evidence;
 //! - `precomputed_fraction` (float in [0, 1], default 0.25): Christensen's
 //!   precomputed irradiance ([`crate::photon::precomputed`]) at this fraction
 //!   of the global photons; a gather ray that lands on a Lambertian surface
@@ -85,6 +90,7 @@ mod gather;
 mod maps;
 mod params;
 mod plan;
+mod share;
 
 use super::{Context, Integrator, Stats};
 use crate::geometry::Ray;
@@ -316,10 +322,11 @@ impl Integrator for PhotonMapper {
         let share = |frac: f64| {
             left.map(|l| start + std::time::Duration::from_secs_f64(l * self.photon_share * frac))
         };
-        let (g_share, c_share) = match (gp.build, cp.build) {
-            (true, true) => (share(0.5), share(0.5 * self.caustic_share_scale)),
-            _ => (share(1.0), share(1.0)),
+        let (g_frac, c_frac) = match (gp.build, cp.build) {
+            (true, true) => (0.5, 0.5 * self.caustic_share_scale),
+            _ => (1.0, 1.0),
         };
+        let g_share = share(g_frac);
         let auto_target = |given: bool, n: usize| {
             if left.is_some() && !given {
                 MAX_AUTO_PHOTONS
@@ -344,8 +351,15 @@ impl Integrator for PhotonMapper {
             raw_global = pass.photons;
             crate::cancel::check()?;
         }
+        let mut raw_caustic = Vec::new();
         if cp.build {
-            self.caustic = Self::build_map(
+            // The caustic pass's deadline counts from when the global pass
+            // actually ended (a global pass that overran its share, e.g. in
+            // its kd-tree build, does not eat the caustic share).
+            let c_share = left.map(|l| {
+                Instant::now() + std::time::Duration::from_secs_f64(l * self.photon_share * c_frac)
+            });
+            let (m, pass) = Self::build_map(
                 ctx,
                 &PassOptions {
                     kind: MapKind::Caustic,
@@ -354,9 +368,10 @@ impl Integrator for PhotonMapper {
                     targeting: self.targeting,
                     max_depth: 64,
                 },
-                c_share.map(|d| d + g_share.map_or(Default::default(), |g| g - start)),
-            )
-            .0;
+                c_share,
+            );
+            self.caustic = m;
+            raw_caustic = pass.photons;
             crate::cancel::check()?;
         }
         // Media: the volume map (nothing at all on scenes without media).
@@ -468,6 +483,22 @@ impl Integrator for PhotonMapper {
         ) {
             self.choose_gather_rays(ctx, d);
         }
+        // The caustic pass's share from the pilot's evidence (photonmapper's
+        // own per-pixel render only: irrcache sets its share by
+        // `caustic_share_scale`; scenes with media keep the pilot pass).
+        if let (Some(d), true, true) = (
+            self.deadline,
+            self.pilot_gather && !self.given.caustic_photons,
+            ctx.scene.media.is_empty() && self.caustic.map.is_some(),
+        ) {
+            if self.choose_caustic_share(ctx, seed, d, &raw_caustic) {
+                crate::cancel::check()?;
+                let (rc, sc) = choose(self.caustic_radius, &self.caustic.map, self.caustic_lookup);
+                self.caustic_r = rc;
+                self.radius_source.1 = sc;
+            }
+        }
+        drop(raw_caustic);
         self.floor = None;
         if let Some(e) = self.target_error {
             self.estimate_floor(ctx, e);
