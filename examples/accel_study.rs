@@ -9,8 +9,11 @@
 //!
 //! A second table compares Embree's entry points behind
 //! [`Accel::intersect_batch`] / [`Accel::occluded_batch`] on the Cornell box:
-//! one `rtcIntersect1` per ray, `rtcIntersect1M` streams, `rtcIntersect16`
-//! packets (and the same for occlusion), interleaved repetitions, median.
+//! one `rtcIntersect1` per ray, `rtcIntersect1M` streams (with the default
+//! and the coherent context, and on a scene built with
+//! `RTC_SCENE_FLAG_ROBUST`), `rtcIntersect8` and `rtcIntersect16` packets
+//! (and the same for occlusion), interleaved repetitions, median. Scenes
+//! are built with `RTC_SCENE_FLAG_NONE` unless the row says otherwise.
 //! `ENTRY_ONLY=1` prints that table alone.
 //!
 //! `REPLAY=1` compares a `path` render with Embree alone on the same rays
@@ -222,6 +225,7 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
         .iter()
         .fold(caustica::geometry::Aabb::EMPTY, |b, g| b.union(&g.bounds()));
     let e = EmbreeScene::build(geoms).expect("embree");
+    let er = EmbreeScene::build_with(geoms, true).expect("embree, robust");
     let bvh = accel::build(Backend::Bvh, geoms).expect("bvh");
     type Run<'a> = Box<dyn Fn(&[Ray]) -> usize + Sync + 'a>;
     type HitsFn<'a> = &'a dyn Fn(&[Ray], &mut [Option<Hit>]);
@@ -245,6 +249,18 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
             Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_stream(r, h), r)),
         ),
         (
+            "intersect: rtcIntersect1M, coherent context",
+            Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_stream_coherent(r, h), r)),
+        ),
+        (
+            "intersect: rtcIntersect1M, robust scene",
+            Box::new(|r: &[Ray]| hits(&|r, h| er.intersect_stream(r, h), r)),
+        ),
+        (
+            "intersect: rtcIntersect8",
+            Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_packets8(r, h), r)),
+        ),
+        (
             "intersect: rtcIntersect16",
             Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_packets16(r, h), r)),
         ),
@@ -259,6 +275,14 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
         (
             "occluded: rtcOccluded1M",
             Box::new(|r: &[Ray]| occ(&|r, o| e.occluded_stream(r, o), r)),
+        ),
+        (
+            "occluded: rtcOccluded1M, robust scene",
+            Box::new(|r: &[Ray]| occ(&|r, o| er.occluded_stream(r, o), r)),
+        ),
+        (
+            "occluded: rtcOccluded8",
+            Box::new(|r: &[Ray]| occ(&|r, o| e.occluded_packets8(r, o), r)),
         ),
         (
             "occluded: rtcOccluded16",
@@ -323,6 +347,17 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
 struct Recorder<'a> {
     inner: &'a dyn Accel,
     rays: std::sync::Mutex<(Vec<Ray>, Vec<Ray>)>,
+    /// The batches asked through the batch entry points, in order.
+    batches: std::sync::Mutex<Vec<(BatchKind, Vec<Ray>)>>,
+}
+
+/// Which batch entry point a recorded batch came through.
+#[cfg(feature = "embree")]
+#[derive(Clone, Copy, PartialEq)]
+enum BatchKind {
+    Coherent,
+    Closest,
+    Shadow,
 }
 
 #[cfg(feature = "embree")]
@@ -337,6 +372,24 @@ impl Accel for Recorder<'_> {
     fn occluded(&self, ray: &Ray) -> bool {
         self.rays.lock().unwrap().1.push(*ray);
         self.inner.occluded(ray)
+    }
+    fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<caustica::geometry::Hit>]) {
+        self.rays.lock().unwrap().0.extend_from_slice(rays);
+        let b = (BatchKind::Closest, rays.to_vec());
+        self.batches.lock().unwrap().push(b);
+        self.inner.intersect_batch(rays, hits)
+    }
+    fn intersect_batch_coherent(&self, rays: &[Ray], hits: &mut [Option<caustica::geometry::Hit>]) {
+        self.rays.lock().unwrap().0.extend_from_slice(rays);
+        let b = (BatchKind::Coherent, rays.to_vec());
+        self.batches.lock().unwrap().push(b);
+        self.inner.intersect_batch_coherent(rays, hits)
+    }
+    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        self.rays.lock().unwrap().1.extend_from_slice(rays);
+        let b = (BatchKind::Shadow, rays.to_vec());
+        self.batches.lock().unwrap().push(b);
+        self.inner.occluded_batch(rays, out)
     }
 }
 
@@ -387,6 +440,7 @@ fn replay() {
     let rec = Recorder {
         inner: e.as_ref(),
         rays: Default::default(),
+        batches: Default::default(),
     };
     let (_, st) = render(&rec, &pixels);
     let (closest, shadow) = rec.rays.into_inner().unwrap();
@@ -453,12 +507,75 @@ fn replay() {
     let wf_rec = Recorder {
         inner: e.as_ref(),
         rays: Default::default(),
+        batches: Default::default(),
     };
     let (_, wst) = render_wf(&wf_rec, &pixels);
     println!(
         "{wf_line}: {} closest-hit and {} shadow rays (scalar: {} and {})",
         wst.rays, wst.shadow_rays, st.rays, st.shadow_rays
     );
+    // The wavefront's own batches (camera batch, later bounces, shadow
+    // rays), replayed through each of Embree's batch entry points.
+    let batches = wf_rec.batches.into_inner().unwrap();
+    let n_wf = batches.iter().map(|b| b.1.len()).sum::<usize>() as f64;
+    let es = caustica::accel::embree::EmbreeScene::build(&scene.geometries()).expect("embree");
+    type Way<'a> = (&'a str, [Box<dyn Fn(&[Ray]) -> usize + Sync + 'a>; 3]);
+    type HitsFn<'a> = &'a dyn Fn(&[Ray], &mut [Option<caustica::geometry::Hit>]);
+    let hits = |f: HitsFn, r: &[Ray]| {
+        let mut h = vec![None; r.len()];
+        f(r, &mut h);
+        h.iter().filter(|h| h.is_some()).count()
+    };
+    let occ = |f: &dyn Fn(&[Ray], &mut [bool]), r: &[Ray]| {
+        let mut o = vec![false; r.len()];
+        f(r, &mut o);
+        o.iter().filter(|&&o| o).count()
+    };
+    let ways: Vec<Way> = vec![
+        (
+            "rtcIntersect1M / rtcOccluded1M, camera batch coherent",
+            [
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream_coherent(r, h), r)),
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
+            ],
+        ),
+        (
+            "rtcIntersect1M / rtcOccluded1M, all incoherent",
+            [
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
+            ],
+        ),
+        (
+            "rtcIntersect8 / rtcOccluded8",
+            [
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_packets8(r, h), r)),
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_packets8(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_packets8(r, o), r)),
+            ],
+        ),
+        (
+            "camera batch coherent 1M, then rtcIntersect8 / rtcOccluded8",
+            [
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream_coherent(r, h), r)),
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_packets8(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_packets8(r, o), r)),
+            ],
+        ),
+    ];
+    let run_way = |w: &Way| {
+        let k = batches
+            .par_iter()
+            .map(|(kind, r)| match kind {
+                BatchKind::Coherent => w.1[0](r),
+                BatchKind::Closest => w.1[1](r),
+                BatchKind::Shadow => w.1[2](r),
+            })
+            .sum::<usize>();
+        std::hint::black_box(k);
+    };
     let run_wf = || {
         let s: f32 = pixels
             .par_chunks(256)
@@ -467,6 +584,33 @@ fn replay() {
         std::hint::black_box(s);
     };
     let reps = 5;
+    println!();
+    println!(
+        "Embree alone on the wavefront's {} batches ({n_wf} rays), median of {reps}:",
+        batches.len()
+    );
+    println!();
+    println!("| entry points | threads | Mrays/s (wall) | Mrays per CPU-s |");
+    println!("|---|---|---|---|");
+    for threads in [1, 2] {
+        let mut rw = vec![Vec::new(); ways.len()];
+        let mut rc = rw.clone();
+        for _ in 0..reps {
+            for (k, w) in ways.iter().enumerate() {
+                let (wall, cpu) = timed(threads, &|| run_way(w));
+                rw[k].push(n_wf / wall / 1e6);
+                rc[k].push(n_wf / cpu / 1e6);
+            }
+        }
+        for (k, w) in ways.iter().enumerate() {
+            println!(
+                "| {} | {threads} | {:.2} | {:.2} |",
+                w.0,
+                median(rw[k].clone()),
+                median(rc[k].clone())
+            );
+        }
+    }
     println!();
     println!("| | threads | Mrays/s (wall) | Mrays per CPU-s |");
     println!("|---|---|---|---|");

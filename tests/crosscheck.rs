@@ -191,8 +191,18 @@ fn degenerate_and_sliver_triangles() {
     assert!(rep.self_hits_a + rep.self_hits_b <= 50, "{rep:?}");
 }
 
+/// Rays aimed exactly at a shared vertex or edge midpoint of the grid that
+/// Embree's default mode (`RTC_SCENE_FLAG_NONE`, Mitsuba 3's default) may
+/// let through: without the robust flag Embree's triangle test is not
+/// watertight. Measured: 75 of the 675 rays (11%, Embree 3.13.5, AVX2);
+/// the bound is 1/6 of the rays (112). Robust mode leaks none (tested in
+/// `shared_edges_are_watertight_in_robust_mode`), nor does the BVH; rays not
+/// aimed at an edge see no difference (`rays_from_inside_a_closed_mesh_always_hit`,
+/// the crosschecks above: zero disagreements in either mode).
+const LEAK_BOUND: usize = 675 / 6;
+
 #[test]
-fn shared_edges_and_vertices_are_watertight() {
+fn shared_edges_and_vertices_default_mode_leaks_little() {
     let sc = mesh_scene(vec![grid(16)]);
     let a = build(&sc, Backend::Embree);
     let b = build(&sc, Backend::Bvh);
@@ -213,16 +223,17 @@ fn shared_edges_and_vertices_are_watertight() {
             rays.push(caustica::geometry::Ray::new(o, (target - o).normalize()));
         }
     }
+    let mut leaks = 0;
     for r in &rays {
-        assert!(
-            a.intersect(r).is_some(),
-            "Embree leaked through a shared edge/vertex: {r:?}"
-        );
+        leaks += a.intersect(r).is_none() as usize;
         assert!(
             b.intersect(r).is_some(),
             "the BVH leaked through a shared edge/vertex: {r:?}"
         );
     }
+    eprintln!("default-mode Embree: {leaks} of {} rays leaked", rays.len());
+    assert_eq!(rays.len(), 675);
+    assert!(leaks <= LEAK_BOUND, "{leaks} of {} rays leaked", rays.len());
 }
 
 #[test]
@@ -292,4 +303,143 @@ fn spheres_agree() {
     let sc = scene(shapes, vec![Bsdf::diffuse(Vec3::ONE)], vec![], cam, 64, 64);
     let rep = check(&sc, 50_000, "spheres");
     assert_eq!((rep.self_hits_a, rep.self_hits_b), (0, 0), "{rep:?}");
+}
+
+/// The same scene with Embree built in robust mode (the scene property
+/// `embree_use_robust_intersections`).
+fn robust(mut sc: Scene) -> Scene {
+    sc.embree_use_robust_intersections = true;
+    sc
+}
+
+#[test]
+fn robust_mode_crosscheck_is_exact() {
+    // `RTC_SCENE_FLAG_ROBUST` on the scenes the default mode is checked on
+    // above, by the same bar (zero disagreements that are not ties, hit
+    // points within 4e-6 of the coordinates).
+    let cbox =
+        caustica::scene::load_scene(std::path::Path::new("scenes/cornell-box.xml"), &[]).unwrap();
+    assert_eq!(
+        build(&robust(cbox.clone()), Backend::Embree).name(),
+        "embree-robust"
+    );
+    check(&robust(cbox), 50_000, "Cornell box, robust");
+    check(&robust(mesh_scene(vec![grid(16)])), 30_000, "grid, robust");
+    for s in [1e-4f32, 1e5] {
+        let rep = check(
+            &robust(mesh_scene(vec![
+                scaled(icosphere(3), s),
+                scaled(grid(8), s * 3.0),
+            ])),
+            30_000,
+            &format!("scale {s}, robust"),
+        );
+        assert_eq!((rep.self_hits_a, rep.self_hits_b), (0, 0), "{rep:?}");
+    }
+}
+
+#[test]
+fn shared_edges_are_watertight_in_robust_mode() {
+    // As `shared_edges_and_vertices_are_watertight`, Embree in robust mode:
+    // no ray leaks.
+    let sc = robust(mesh_scene(vec![grid(16)]));
+    let a = build(&sc, Backend::Embree);
+    assert_eq!(a.name(), "embree-robust");
+    let g = grid(16);
+    let mut n = 0;
+    for (k, v) in g.positions.iter().enumerate() {
+        if v.x.abs() >= 1.0 || v.y.abs() >= 1.0 {
+            continue;
+        }
+        let mut s = Sampler::new(4, k as u64, 0);
+        for target in [
+            *v,
+            *v + Vec3::new(1.0 / 16.0, 0.0, 0.0),
+            *v + Vec3::new(1.0 / 16.0, 1.0 / 16.0, 0.0),
+        ] {
+            let o = Vec3::new(s.next_1d() - 0.5, s.next_1d() - 0.5, 1.0 + s.next_1d()) * 3.0;
+            let r = caustica::geometry::Ray::new(o, (target - o).normalize());
+            assert!(a.intersect(&r).is_some(), "robust Embree leaked: {r:?}");
+            n += 1;
+        }
+    }
+    assert!(n > 600, "{n} rays");
+}
+
+/// A scene file in a fresh temporary directory, loaded.
+fn load_file(name: &str, xml: &str) -> Result<Scene, caustica::scene::SceneError> {
+    let dir = std::env::temp_dir().join(format!("caustica-robust-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("scene.xml");
+    std::fs::write(&p, xml).unwrap();
+    let r = caustica::scene::load_scene(&p, &[]);
+    std::fs::remove_dir_all(&dir).ok();
+    r
+}
+
+fn flag_scene(prop: &str) -> String {
+    format!("<scene version=\"3.0.0\">\n    {prop}\n    <shape type=\"sphere\"/>\n</scene>\n")
+}
+
+#[test]
+fn scene_property_chooses_the_embree_flags() {
+    use caustica::accel::embree::EmbreeScene;
+    let robust_flag = 4; // RTC_SCENE_FLAG_ROBUST
+    for (prop, want) in [
+        ("", false),
+        (
+            r#"<boolean name="embree_use_robust_intersections" value="false"/>"#,
+            false,
+        ),
+        (
+            r#"<boolean name="embree_use_robust_intersections" value="true"/>"#,
+            true,
+        ),
+    ] {
+        let sc = load_file("ok", &flag_scene(prop)).unwrap_or_else(|e| panic!("{prop}: {e}"));
+        assert_eq!(sc.embree_use_robust_intersections, want, "{prop}");
+        // What Embree itself reports for the scene the renderer builds.
+        let e =
+            EmbreeScene::build_with(&sc.geometries(), sc.embree_use_robust_intersections).unwrap();
+        assert_eq!(e.is_robust(), want, "{prop}");
+        assert_eq!(e.scene_flags(), vec![if want { robust_flag } else { 0 }]);
+        let name = build(&sc, Backend::Embree).name();
+        assert_eq!(name, if want { "embree-robust" } else { "embree" });
+    }
+    // Child scenes of instances carry the same flags.
+    let child = std::sync::Arc::new(Geometry::Mesh(grid(2)));
+    let inst = Geometry::Instance(
+        caustica::scene::instance::Instance::new(child, glam::DAffine3::IDENTITY).unwrap(),
+    );
+    for robust in [false, true] {
+        let e = EmbreeScene::build_with(&[&inst], robust).unwrap();
+        let f = if robust { robust_flag } else { 0 };
+        assert_eq!(e.scene_flags(), vec![f, f], "robust {robust}");
+    }
+}
+
+#[test]
+fn ill_typed_robust_property_is_a_clear_error() {
+    for (prop, want) in [
+        (
+            r#"<integer name="embree_use_robust_intersections" value="1"/>"#,
+            "must be a <boolean>",
+        ),
+        (
+            r#"<boolean name="embree_use_robust_intersections" value="maybe"/>"#,
+            "maybe",
+        ),
+        (
+            r#"<boolean name="embree_use_robust" value="true"/>"#,
+            "unknown parameter 'embree_use_robust'",
+        ),
+    ] {
+        let e = load_file("bad", &flag_scene(prop)).expect_err(prop);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("scene.xml") && msg.contains(":2"),
+            "{prop}: {msg}"
+        );
+        assert!(msg.contains(want), "{prop}: {msg}");
+    }
 }

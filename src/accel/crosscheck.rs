@@ -77,8 +77,9 @@ pub struct CrosscheckReport {
     pub self_hits_b: u64,
     pub mrays_a: f64,
     pub mrays_b: f64,
-    /// Rays whose batch answer ([`Accel::intersect_batch`]) disagrees with
-    /// the same backend's one-ray answer, per backend, by the rules used
+    /// Rays whose batch answer ([`Accel::intersect_batch`], and again
+    /// [`Accel::intersect_batch_coherent`]: a ray counts once per entry
+    /// point) disagrees with the same backend's one-ray answer, per backend, by the rules used
     /// across backends (another primitive at a distance that is not a tie,
     /// or a hit against a miss, neither explained by a boundary graze).
     /// Embree's stream kernels round differently from its one-ray kernels
@@ -238,6 +239,8 @@ fn trace_all(a: &dyn Accel, rays: &[TestRay]) -> (Vec<Option<Hit>>, f64) {
 /// and the one-ray occlusion.
 struct BatchAnswers {
     hits: Vec<Option<Hit>>,
+    /// The same rays through [`Accel::intersect_batch_coherent`].
+    hits_coherent: Vec<Option<Hit>>,
     shadow_hits: Vec<Option<Hit>>,
     occ: Vec<bool>,
     occ_one: Vec<bool>,
@@ -250,12 +253,18 @@ fn trace_all_batch(a: &dyn Accel, rays: &[Ray], shadow: &[Ray]) -> BatchAnswers 
     hits.par_chunks_mut(CHUNK)
         .zip(rays.par_chunks(CHUNK))
         .for_each(|(h, r)| a.intersect_batch(r, h));
+    let mut hits_coherent = vec![None; rays.len()];
+    hits_coherent
+        .par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(CHUNK))
+        .for_each(|(h, r)| a.intersect_batch_coherent(r, h));
     let mut occ = vec![false; shadow.len()];
     occ.par_chunks_mut(CHUNK)
         .zip(shadow.par_chunks(CHUNK))
         .for_each(|(o, r)| a.occluded_batch(r, o));
     BatchAnswers {
         hits,
+        hits_coherent,
         shadow_hits: shadow.par_iter().map(|r| a.intersect(r)).collect(),
         occ,
         occ_one: shadow.par_iter().map(|r| a.occluded(r)).collect(),
@@ -293,7 +302,8 @@ fn batch_disagreements(
 ) -> (u64, u64, f32) {
     let mut max_normal = 0f32;
     let mut hit_bad = 0;
-    for ((x, y), r) in one.iter().zip(&b.hits).zip(rays) {
+    let both = b.hits.iter().chain(&b.hits_coherent);
+    for ((x, y), r) in one.iter().cycle().zip(both).zip(rays.iter().cycle()) {
         let graze = |h: &Hit| grazes_boundary(scene, r, h.geom_id, h.prim_id);
         match (x, y) {
             (None, None) => {}

@@ -170,6 +170,9 @@ pub struct EmbreeScene {
     /// queries cannot share one, and copying 24 bytes is cheaper than the
     /// call into the shim per ray.
     ctx: sys::RTCIntersectContext,
+    /// The flags every scene of this one (top level and children) is
+    /// built with: `RTC_SCENE_FLAG_NONE` or `RTC_SCENE_FLAG_ROBUST`.
+    flags: sys::RTCSceneFlags,
     device: Device,
 }
 
@@ -180,11 +183,20 @@ unsafe impl Send for EmbreeScene {}
 unsafe impl Sync for EmbreeScene {}
 
 impl EmbreeScene {
+    /// Build and commit a scene over `shapes` (geometry id = index) with
+    /// `RTC_SCENE_FLAG_NONE`, Mitsuba 3's default; see [`EmbreeScene::build_with`].
+    pub fn build(shapes: &[&Geometry]) -> Result<EmbreeScene, EmbreeError> {
+        Self::build_with(shapes, false)
+    }
+
     /// Build and commit a scene over `shapes` (geometry id = index). Triangle
     /// meshes become `RTC_GEOMETRY_TYPE_TRIANGLE`, spheres
-    /// `RTC_GEOMETRY_TYPE_SPHERE_POINT`. The scene is built with
-    /// `RTC_SCENE_FLAG_ROBUST` (no accuracy-reducing shortcuts) and high quality.
-    pub fn build(shapes: &[&Geometry]) -> Result<EmbreeScene, EmbreeError> {
+    /// `RTC_GEOMETRY_TYPE_SPHERE_POINT`. The scene and the child scenes of
+    /// instances are built with high quality and, as Mitsuba 3 does
+    /// (`scene_embree.inl`, the scene property
+    /// `embree_use_robust_intersections`), with `RTC_SCENE_FLAG_ROBUST` (no
+    /// accuracy-reducing shortcuts) when `robust`, else `RTC_SCENE_FLAG_NONE`.
+    pub fn build_with(shapes: &[&Geometry], robust: bool) -> Result<EmbreeScene, EmbreeError> {
         let device = Device::new()?;
         // SAFETY: `device.raw` is live; every handle created below is checked
         // for null and for device errors before use.
@@ -199,11 +211,16 @@ impl EmbreeScene {
             child_scenes: Vec::new(),
             cylinders: Vec::new(),
             ctx: Self::context(),
+            flags: if robust {
+                sys::RTC_SCENE_FLAG_ROBUST
+            } else {
+                sys::RTC_SCENE_FLAG_NONE
+            },
             device,
         };
         // SAFETY: `scene` is a live scene of this device.
         unsafe {
-            sys::rtcSetSceneFlags(scene, sys::RTC_SCENE_FLAG_ROBUST);
+            sys::rtcSetSceneFlags(scene, out.flags);
             sys::rtcSetSceneBuildQuality(scene, sys::RTC_BUILD_QUALITY_HIGH);
         }
         let mut children: HashMap<*const Geometry, sys::RTCScene> = HashMap::new();
@@ -274,7 +291,7 @@ impl EmbreeScene {
                 return Err(EmbreeError("rtcNewScene returned null".into()));
             }
             self.child_scenes.push(scene);
-            sys::rtcSetSceneFlags(scene, sys::RTC_SCENE_FLAG_ROBUST);
+            sys::rtcSetSceneFlags(scene, self.flags);
             sys::rtcSetSceneBuildQuality(scene, sys::RTC_BUILD_QUALITY_HIGH);
             let geom = self.new_leaf_geometry(g)?;
             sys::rtcAttachGeometryByID(scene, geom, 0);
@@ -449,6 +466,24 @@ impl EmbreeScene {
             }
             Ok(geom)
         }
+    }
+
+    /// The flags of the committed top-level scene and of every child
+    /// scene, as Embree reports them (`rtcGetSceneFlags`).
+    pub fn scene_flags(&self) -> Vec<u32> {
+        // SAFETY: the scenes are live (released only in `drop`).
+        std::iter::once(self.scene)
+            .chain(self.child_scenes.iter().copied())
+            .map(|s| unsafe { sys::rtcGetSceneFlags(s) })
+            .collect()
+    }
+
+    /// Whether the scenes were built with `RTC_SCENE_FLAG_ROBUST`, as
+    /// Embree reports it for the top-level scene.
+    pub fn is_robust(&self) -> bool {
+        // SAFETY: the scene is live.
+        let f = unsafe { sys::rtcGetSceneFlags(self.scene) };
+        f & sys::RTC_SCENE_FLAG_ROBUST != 0
     }
 
     fn context() -> sys::RTCIntersectContext {
@@ -665,8 +700,14 @@ unsafe extern "C" fn cylinder_occluded(args: *const sys::RTCOccludedFunctionNArg
 struct Valid16([i32; 16]);
 
 impl Accel for EmbreeScene {
+    /// "embree", or "embree-robust" for a scene built with
+    /// `RTC_SCENE_FLAG_ROBUST` (so the render log says which was built).
     fn name(&self) -> &'static str {
-        "embree"
+        if self.flags & sys::RTC_SCENE_FLAG_ROBUST != 0 {
+            "embree-robust"
+        } else {
+            "embree"
+        }
     }
 
     #[inline]
@@ -709,6 +750,11 @@ impl Accel for EmbreeScene {
         self.intersect_stream(rays, hits)
     }
 
+    /// `rtcIntersect1M` with `RTC_INTERSECT_CONTEXT_FLAG_COHERENT`.
+    fn intersect_batch_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.intersect_stream_coherent(rays, hits)
+    }
+
     /// `rtcOccluded1M`, as `intersect_batch`.
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         self.occluded_stream(rays, out)
@@ -723,10 +769,34 @@ const STREAM: usize = 64;
 /// `examples/accel_study` can time them against each other.
 impl EmbreeScene {
     /// [`Accel::intersect_batch`] through `rtcIntersect1M`, [`STREAM`] rays
-    /// per call.
+    /// per call, with Embree's default (incoherent) context.
     pub fn intersect_stream(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.intersect_stream_with(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT)
+    }
+
+    /// [`Accel::intersect_batch_coherent`]: `rtcIntersect1M` with
+    /// `RTC_INTERSECT_CONTEXT_FLAG_COHERENT`, Embree's hint for rays that
+    /// travel together (camera rays of a tile). The answers are those of
+    /// [`EmbreeScene::intersect_stream`] (tested).
+    pub fn intersect_stream_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.intersect_stream_with(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT)
+    }
+
+    /// `rtcIntersect1M` with context `flags`. Per ray only what Embree reads
+    /// or answers in is written: origin, direction, `tnear`, `tfar`, and the
+    /// hit's `geomID` / `instID[0]` reset to invalid (`mask`, `time`, `id`
+    /// and `flags`, which Embree does not write, keep the values of the
+    /// buffer's initialisation); misses convert to `None` without reading
+    /// the rest of the hit.
+    fn intersect_stream_with(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+        flags: sys::RTCIntersectContextFlags,
+    ) {
         assert_eq!(rays.len(), hits.len());
         let mut ctx = self.ctx;
+        ctx.flags = flags;
         let blank = sys::RTCRayHit {
             ray: Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)),
             hit: Self::empty_hit(),
@@ -734,8 +804,16 @@ impl EmbreeScene {
         let mut buf = [blank; STREAM];
         for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
             for (b, r) in buf.iter_mut().zip(rs) {
-                b.ray = Self::to_rtc_ray(r);
-                b.hit = Self::empty_hit();
+                b.ray.org_x = r.o.x;
+                b.ray.org_y = r.o.y;
+                b.ray.org_z = r.o.z;
+                b.ray.tnear = r.tmin;
+                b.ray.dir_x = r.d.x;
+                b.ray.dir_y = r.d.y;
+                b.ray.dir_z = r.d.z;
+                b.ray.tfar = r.tmax;
+                b.hit.geomID = INVALID_ID;
+                b.hit.instID[0] = INVALID_ID;
             }
             // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
             // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
@@ -775,7 +853,14 @@ impl EmbreeScene {
         let mut buf = [Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
         for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
             for (b, r) in buf.iter_mut().zip(rs) {
-                *b = Self::to_rtc_ray(r);
+                b.org_x = r.o.x;
+                b.org_y = r.o.y;
+                b.org_z = r.o.z;
+                b.tnear = r.tmin;
+                b.dir_x = r.d.x;
+                b.dir_y = r.d.y;
+                b.dir_z = r.d.z;
+                b.tfar = r.tmax;
             }
             // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
             // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.
@@ -861,6 +946,87 @@ impl EmbreeScene {
             }
             // SAFETY: as in `intersect_packets16`.
             unsafe { sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+            for (i, o) in os.iter_mut().enumerate() {
+                *o = p.tfar[i] == f32::NEG_INFINITY;
+            }
+        }
+    }
+}
+
+/// A 32-byte-aligned lane mask, as `rtcIntersect8` requires.
+#[repr(C, align(32))]
+struct Valid8([i32; 8]);
+
+/// 8-wide packets (AVX2, the width Mitsuba 3's LLVM variant uses on this
+/// machine), for `examples/accel_study` to time against the streams.
+impl EmbreeScene {
+    /// [`Accel::intersect_batch`] through `rtcIntersect8` with a 32-byte
+    /// aligned valid mask (the last packet partly filled).
+    pub fn intersect_packets8(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), hits.len());
+        let mut ctx = self.ctx;
+        for (rs, hs) in rays.chunks(8).zip(hits.chunks_mut(8)) {
+            let mut valid = Valid8([0; 8]);
+            // SAFETY: RTCRayHit8 is plain old data (floats and integers), so
+            // the all-zero bit pattern is a valid value.
+            let mut p: sys::RTCRayHit8 = unsafe { std::mem::zeroed() };
+            for (i, r) in rs.iter().enumerate() {
+                valid.0[i] = -1;
+                p.ray.org_x[i] = r.o.x;
+                p.ray.org_y[i] = r.o.y;
+                p.ray.org_z[i] = r.o.z;
+                p.ray.dir_x[i] = r.d.x;
+                p.ray.dir_y[i] = r.d.y;
+                p.ray.dir_z[i] = r.d.z;
+                p.ray.tnear[i] = r.tmin;
+                p.ray.tfar[i] = r.tmax;
+                p.ray.mask[i] = u32::MAX;
+                p.hit.geomID[i] = INVALID_ID;
+                p.hit.instID[0][i] = INVALID_ID;
+            }
+            // SAFETY: `valid` is 32-byte aligned and marks only the lanes we
+            // filled; `p` is bindgen's align(32) packet, exclusively borrowed.
+            unsafe { sys::rtcIntersect8(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+            for (i, h) in hs.iter_mut().enumerate() {
+                *h = if p.hit.geomID[i] == INVALID_ID {
+                    None
+                } else {
+                    Some(self.to_hit(
+                        p.ray.tfar[i],
+                        Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
+                        p.hit.u[i],
+                        p.hit.v[i],
+                        p.hit.geomID[i],
+                        p.hit.primID[i],
+                        p.hit.instID[0][i],
+                    ))
+                };
+            }
+        }
+    }
+
+    /// [`Accel::occluded_batch`] through `rtcOccluded8`.
+    pub fn occluded_packets8(&self, rays: &[Ray], out: &mut [bool]) {
+        assert_eq!(rays.len(), out.len());
+        let mut ctx = self.ctx;
+        for (rs, os) in rays.chunks(8).zip(out.chunks_mut(8)) {
+            let mut valid = Valid8([0; 8]);
+            // SAFETY: RTCRay8 is plain old data; all-zero is a valid value.
+            let mut p: sys::RTCRay8 = unsafe { std::mem::zeroed() };
+            for (i, r) in rs.iter().enumerate() {
+                valid.0[i] = -1;
+                p.org_x[i] = r.o.x;
+                p.org_y[i] = r.o.y;
+                p.org_z[i] = r.o.z;
+                p.dir_x[i] = r.d.x;
+                p.dir_y[i] = r.d.y;
+                p.dir_z[i] = r.d.z;
+                p.tnear[i] = r.tmin;
+                p.tfar[i] = r.tmax;
+                p.mask[i] = u32::MAX;
+            }
+            // SAFETY: as in `intersect_packets8`.
+            unsafe { sys::rtcOccluded8(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
             for (i, o) in os.iter_mut().enumerate() {
                 *o = p.tfar[i] == f32::NEG_INFINITY;
             }
@@ -967,6 +1133,20 @@ mod tests {
             s.occluded_stream(&rays, &mut occ);
             assert_eq!(hits, one, "rtcIntersect1M, {n} rays");
             assert_eq!(occ, occ_one, "rtcOccluded1M, {n} rays");
+            s.intersect_stream_coherent(&rays, &mut hits);
+            assert_eq!(hits, one, "rtcIntersect1M coherent, {n} rays");
+            s.intersect_packets8(&rays, &mut hits);
+            s.occluded_packets8(&rays, &mut occ);
+            for (a, b) in hits.iter().zip(&one) {
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        assert_eq!((a.geom_id, a.prim_id), (b.geom_id, b.prim_id));
+                        assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                    }
+                    (a, b) => assert_eq!(a.is_some(), b.is_some(), "{a:?} {b:?}"),
+                }
+            }
+            assert_eq!(occ, occ_one, "rtcOccluded8, {n} rays");
             s.intersect_packets16(&rays, &mut hits);
             s.occluded_packets16(&rays, &mut occ);
             // Packets run other kernels: the same primitives, distances

@@ -43,6 +43,15 @@ pub trait Accel: Send + Sync {
         }
     }
 
+    /// [`Accel::intersect_batch`] for rays known to travel together (the
+    /// camera rays of a tile, consecutive rays through neighbouring pixel
+    /// positions): the same answers, a hint to the backend. Embree passes
+    /// `RTC_INTERSECT_CONTEXT_FLAG_COHERENT` (BENCHMARKS.md, "Embree scene
+    /// flags and entry points", measures it); the default forwards.
+    fn intersect_batch_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.intersect_batch(rays, hits)
+    }
+
     /// The batch entry point for shadow rays: `out[i] = occluded(&rays[i])`,
     /// as [`Accel::intersect_batch`] (Embree: `rtcOccluded1M`).
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
@@ -83,14 +92,30 @@ impl Backend {
 
 pub use passthrough::build_for_scene;
 
-/// Build the chosen backend over `shapes` (geometry id = index).
+/// Build the chosen backend over `shapes` (geometry id = index); Embree
+/// with `RTC_SCENE_FLAG_NONE`, Mitsuba 3's default (see [`build_with`]).
 pub fn build(backend: Backend, shapes: &[&Geometry]) -> Result<Box<dyn Accel>, String> {
+    build_with(backend, shapes, false)
+}
+
+/// [`build`], with Embree's scenes built with `RTC_SCENE_FLAG_ROBUST` when
+/// `robust` (the scene property `embree_use_robust_intersections`, as in
+/// Mitsuba 3; the Rust BVH has one mode and ignores it). Robust mode avoids
+/// Embree's accuracy-reducing shortcuts (BENCHMARKS.md, "Embree scene
+/// flags", measures both).
+pub fn build_with(
+    backend: Backend,
+    shapes: &[&Geometry],
+    robust: bool,
+) -> Result<Box<dyn Accel>, String> {
     check_range(shapes)?;
+    #[cfg(not(feature = "embree"))]
+    let _ = robust;
     match backend {
         Backend::Bvh => Ok(Box::new(bvh::Bvh::build(shapes))),
         #[cfg(feature = "embree")]
         Backend::Embree => Ok(Box::new(
-            embree::EmbreeScene::build(shapes).map_err(|e| e.to_string())?,
+            embree::EmbreeScene::build_with(shapes, robust).map_err(|e| e.to_string())?,
         )),
         #[cfg(not(feature = "embree"))]
         Backend::Embree => {

@@ -48,7 +48,11 @@ pub fn build_for_scene<'a>(
     backend: super::Backend,
     scene: &'a Scene,
 ) -> Result<Box<dyn Accel + 'a>, String> {
-    let inner = super::build(backend, &scene.geometries())?;
+    let inner = super::build_with(
+        backend,
+        &scene.geometries(),
+        scene.embree_use_robust_intersections,
+    )?;
     Ok(wrap(inner, scene))
 }
 

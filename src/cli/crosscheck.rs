@@ -14,7 +14,11 @@ pub fn run(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Result<(), S
     pool.install(|| {
         let geoms = scene.geometries();
         let t = Instant::now();
-        let a = accel::build(Backend::Embree, &geoms)?;
+        let a = accel::build_with(
+            Backend::Embree,
+            &geoms,
+            scene.embree_use_robust_intersections,
+        )?;
         let ta = t.elapsed();
         let t = Instant::now();
         let b = accel::build(Backend::Bvh, &geoms)?;

@@ -389,6 +389,10 @@ pub struct Scene {
     /// Participating media, the shapes that bound them and the sensor's
     /// medium (empty for a scene without media).
     pub media: crate::media::SceneMedia,
+    /// Mitsuba's scene property `embree_use_robust_intersections` (default
+    /// `false`): build the Embree scene with `RTC_SCENE_FLAG_ROBUST` instead
+    /// of `RTC_SCENE_FLAG_NONE` (no effect on the Rust BVH).
+    pub embree_use_robust_intersections: bool,
 }
 
 impl Scene {

@@ -79,6 +79,7 @@ pub fn scene(
         integrator: IntegratorSpec::default(),
         source: None,
         media: Default::default(),
+        embree_use_robust_intersections: false,
     }
 }
 

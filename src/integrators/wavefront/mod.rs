@@ -203,13 +203,19 @@ impl WavefrontPath {
                     sampler: s.clone(),
                 }),
         );
+        // The first batch holds the camera rays (coherent: a tile's pixels).
+        let mut camera = true;
         while !states.is_empty() {
             ray_buf.clear();
             ray_buf.extend(states.iter().map(|s| s.ray));
             hit_buf.clear();
             hit_buf.resize(states.len(), None);
             stats.rays += states.len() as u64;
-            ctx.accel.intersect_batch(ray_buf, hit_buf);
+            if std::mem::take(&mut camera) {
+                ctx.accel.intersect_batch_coherent(ray_buf, hit_buf);
+            } else {
+                ctx.accel.intersect_batch(ray_buf, hit_buf);
+            }
             // Misses end their paths (no environment in the subset). The
             // hits the SIMD kernel shades go first, the others after them.
             next.clear();

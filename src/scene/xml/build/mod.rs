@@ -77,7 +77,11 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     pub(super) fn build(&mut self, root: usize) -> Result<Scene, SceneError> {
         let p = self.p;
         let scene = &p.objects[root];
-        Params::new(p, root).finish()?;
+        let mut props = Params::new(p, root);
+        // Mitsuba's scene-wide Embree flag (src/render/scene_embree.inl).
+        let embree_use_robust_intersections =
+            props.boolean("embree_use_robust_intersections", false)?;
+        props.finish()?;
         let mut sensor = None;
         let mut integrator = None;
         let mut have_env = false;
@@ -187,6 +191,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 boundaries: self.boundaries(),
                 camera: camera_medium,
             },
+            embree_use_robust_intersections,
         })
     }
 }
