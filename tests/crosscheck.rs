@@ -443,3 +443,40 @@ fn ill_typed_robust_property_is_a_clear_error() {
         assert!(msg.contains(want), "{prop}: {msg}");
     }
 }
+
+#[test]
+fn coherent_camera_batch_answers_bit_for_bit() {
+    // The camera batch goes through `intersect_batch_coherent`: it must give
+    // the very hits `intersect_batch` gives (not only up to ties), in both
+    // modes, so that the coherent hint changes no image (robust-mode images
+    // stay those of before the hint).
+    let sc = caustica::scene::load_scene(
+        std::path::Path::new("scenes/cornell-box.xml"),
+        &[("res".to_string(), "64".to_string())],
+    )
+    .unwrap();
+    let (w, h) = (sc.film.width, sc.film.height);
+    let mut rays = Vec::new();
+    for p in 0..w * h {
+        for i in 0..4u64 {
+            let mut s = Sampler::new(0, p as u64, i);
+            let j = s.next_2d();
+            let (x, y) = ((p % w) as f32 + j.x, (p / w) as f32 + j.y);
+            rays.push(sc.camera.generate_ray(x / w as f32, y / h as f32));
+        }
+    }
+    for sc in [sc.clone(), robust(sc)] {
+        let a = build(&sc, Backend::Embree);
+        let mut plain = vec![None; rays.len()];
+        let mut coherent = vec![None; rays.len()];
+        for (r, (p, c)) in rays
+            .chunks(1024)
+            .zip(plain.chunks_mut(1024).zip(coherent.chunks_mut(1024)))
+        {
+            a.intersect_batch(r, p);
+            a.intersect_batch_coherent(r, c);
+        }
+        assert!(plain.iter().filter(|h| h.is_some()).count() > rays.len() / 2);
+        assert_eq!(plain, coherent, "{}", a.name());
+    }
+}
