@@ -653,3 +653,162 @@ fn budget_gives_the_caustic_pass_four_times_the_share() {
     );
     assert!(!choices(false), "no budget, no share");
 }
+
+/// A closed furnace room for the crease test: the cube `[-1,1]^3`, every
+/// wall Lambertian with reflectance `RHO` and emitting radiance 1 into the
+/// room, the camera inside on the axis (`z = 0.9`, looking down -z, 90
+/// degree field of view, square film), so that the four edges receding
+/// from the camera lie on the image's diagonals, through pixel centres.
+const FURNACE_RHO: f32 = 0.5;
+
+fn furnace_room(res: u32, rays: i64) -> Scene {
+    let wall = |rot: &str, tr: &str| {
+        format!(
+            r#"<shape type="rectangle"><transform name="to_world">{rot}<translate {tr}/></transform>
+            <bsdf type="diffuse"><rgb name="reflectance" value="{FURNACE_RHO}"/></bsdf>
+            <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#
+        )
+    };
+    let walls = [
+        wall(r#"<rotate x="1" angle="-90"/>"#, r#"y="-1""#),
+        wall(r#"<rotate x="1" angle="90"/>"#, r#"y="1""#),
+        wall("", r#"z="-1""#),
+        wall(r#"<rotate y="1" angle="180"/>"#, r#"z="1""#),
+        wall(r#"<rotate y="1" angle="90"/>"#, r#"x="-1""#),
+        wall(r#"<rotate y="1" angle="-90"/>"#, r#"x="1""#),
+    ]
+    .join("\n");
+    let xml = format!(
+        r#"<scene version="3.0.0">
+        <integrator type="irrcache"><integer name="sample_rays" value="{rays}"/>
+            <integrator type="path"><integer name="max_depth" value="-1"/></integrator></integrator>
+        <sensor type="perspective"><float name="fov" value="90"/>
+            <transform name="to_world"><lookat origin="0, 0, 0.9" target="0, 0, 0" up="0, 1, 0"/></transform>
+            <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
+            <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/></film>
+        </sensor>
+        {walls}
+        </scene>"#
+    );
+    load_scene_str(&xml, Path::new("."), &[]).unwrap()
+}
+
+/// The room's inward normal at a point on its walls (the axis the point
+/// lies farthest along).
+fn furnace_normal(p: Vec3) -> Vec3 {
+    let a = p.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        Vec3::X * p.x.signum()
+    } else if a.y >= a.z {
+        Vec3::Y * p.y.signum()
+    } else {
+        Vec3::Z * p.z.signum()
+    };
+    -axis
+}
+
+/// The distance from a point on one wall to the nearest other wall (0 on
+/// an edge of the room).
+fn furnace_crease_distance(p: Vec3) -> f32 {
+    let n = furnace_normal(p);
+    let mut d = f32::INFINITY;
+    for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+        if axis.dot(n).abs() < 0.5 {
+            d = d.min(1.0 - p.dot(axis).abs());
+        }
+    }
+    d
+}
+
+/// The dark pixel line along the room's receding edges. In the closed
+/// furnace room every wall leaves radiance `1/(1 - rho)` = 2, so the
+/// indirect irradiance (what arrives minus the emission of the surfaces it
+/// leaves) is exactly `pi rho/(1 - rho)` = pi everywhere, edges included:
+/// `E/pi` is 1 at every record and at every interpolated point.
+///
+/// Before the fix the fill's camera rays through pixel centres on the
+/// image diagonals hit the room's edges exactly (to the last bit), and a
+/// record made on an edge loses the rays toward the other wall (they start
+/// on its plane and leave the room): those records read 0.6-0.75, and with
+/// the minimum spacing stretching them a pixel wide they darken the pixel
+/// line beside every receding edge (as on the Cornell box).
+///
+/// Checked: (1) every record within 0.02 (about half a pixel here) of an
+/// edge reads `E/pi` within 0.12 of 1: a record's noise with 1024
+/// path-traced rays is a few percent (measured standard deviation printed),
+/// an edge record that lost a quarter of its rays or more is off by 0.25;
+/// (2) the cache's interpolated `E/pi` averaged over 8 camera samples in
+/// each pixel on the diagonals is within 0.03 of 1 (the mean of 512
+/// lookups over some 60 records of sd ~0.018 each: its noise is well under
+/// 0.01). Measured before the fix: edge records at 0.47-0.48 (check 1
+/// failed); after: record sd 0.018, worst edge record +0.066, the
+/// diagonal's mean 0.998.
+#[test]
+fn edges_of_a_furnace_room_are_not_dark() {
+    let res = 32u32;
+    let sc = furnace_room(res, 1024);
+    let acc = common::build(&sc, caustica::accel::Backend::default_available());
+    let lights = Lights::new(&sc);
+    let ctx = Context {
+        scene: &sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+    let mut log = Vec::new();
+    ic.preprocess(&ctx, 1, &mut log).unwrap();
+    let cache = ic.cache().expect("a cache is built");
+    let pi = std::f32::consts::PI;
+    let (mut worst, mut n_edge, mut sum, mut sum2, mut n_all) = (0.0f32, 0, 0.0f64, 0.0f64, 0);
+    for r in cache.records() {
+        let v = r.e.x / pi;
+        sum += v as f64;
+        sum2 += (v as f64) * (v as f64);
+        n_all += 1;
+        if furnace_crease_distance(r.p) < 0.02 {
+            n_edge += 1;
+            if (v - 1.0).abs() > worst.abs() {
+                worst = v - 1.0;
+                eprintln!("edge record at {:?}: E/pi = {v:.3}", r.p);
+            }
+        }
+    }
+    let mean = sum / n_all as f64;
+    eprintln!(
+        "{n_all} records, E/pi mean {mean:.4} sd {:.4}; {n_edge} within 0.02 of an edge, worst {worst:+.3}",
+        (sum2 / n_all as f64 - mean * mean).max(0.0).sqrt()
+    );
+    assert!(
+        n_edge > 0,
+        "no record near an edge: the test lost its point"
+    );
+    assert!(worst.abs() < 0.12, "an edge record is off by {worst}");
+    let mut st = 5u64;
+    let (mut s, mut n) = (0.0f64, 0);
+    for i in 0..res as usize {
+        for j in [i, res as usize - 1 - i] {
+            for _ in 0..8 {
+                let (u, v) = (rnd(&mut st), rnd(&mut st));
+                let ray = sc
+                    .camera
+                    .generate_ray((j as f32 + u) / res as f32, (i as f32 + v) / res as f32);
+                let Some(hit) = acc.intersect(&ray) else {
+                    continue;
+                };
+                let p = ray.o + ray.d * hit.t;
+                let nrm = furnace_normal(p);
+                if let Some(l) = cache
+                    .lookup(p, nrm, 1.0, true)
+                    .or_else(|| cache.lookup(p, nrm, 2.0, true))
+                {
+                    s += (l.irradiance.x / pi) as f64;
+                    n += 1;
+                }
+            }
+        }
+    }
+    let m = s / n as f64;
+    eprintln!("interpolated E/pi on the diagonal pixels: {m:.4} over {n} lookups");
+    assert!(n > 100);
+    assert!((m - 1.0).abs() < 0.03, "interpolated E/pi {m}");
+}

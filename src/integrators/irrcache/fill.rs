@@ -10,7 +10,7 @@ use super::{DiffusePoint, FillReport, First, Inner, IrrCache};
 use crate::cache::{sample_hemisphere, IrradianceCache, Record};
 use crate::geometry::Frame;
 use crate::integrators::{Context, Stats};
-use crate::sampling::{mix64, Sampler};
+use crate::sampling::{mix64, u64_to_unit_f32, Sampler};
 
 /// Pixels per fill batch: few enough that records computed in one batch
 /// rarely overlap, enough to keep the workers busy.
@@ -18,6 +18,32 @@ pub(super) const FILL_BATCH: usize = 64;
 /// Sampler stream tags, apart from the camera samples'.
 const TAG_FILL: u64 = 0x1ca5_f111;
 const TAG_RECORD: u64 = 0x1ca5_3ec0;
+const TAG_JITTER: u64 = 0x1ca5_d1e7;
+
+/// Where in its pixel fill position `q` looks (0 the centre, 1-4 the
+/// centres of the pixel's quarters), jittered by up to an eighth of a pixel
+/// in each axis by `key`'s hash (deterministic). Without the jitter the
+/// positions sit on the image's symmetry lines, and in a symmetric view
+/// (the Cornell box's camera on the room's axis, a square film) the room's
+/// receding edges project onto the image diagonals, through the pixel
+/// centres: those camera rays hit an edge exactly, and a record made on
+/// the edge loses its rays toward the other wall (they start on that
+/// wall's plane and leave the room), so it reads about half the
+/// irradiance, and the minimum spacing stretches it over the pixel line
+/// beside the edge (the dark line of BENCHMARKS.md; test
+/// `edges_of_a_furnace_room_are_not_dark`).
+fn fill_position(q: usize, key: u64) -> (f32, f32) {
+    let (ox, oy) = match q {
+        0 => (0.5, 0.5),
+        1 => (0.25, 0.25),
+        2 => (0.75, 0.25),
+        3 => (0.25, 0.75),
+        _ => (0.75, 0.75),
+    };
+    let h = mix64(key);
+    let j = |bits: u64| (u64_to_unit_f32(bits) - 0.5) * 0.25;
+    (ox + j(h), oy + j(h.rotate_left(32)))
+}
 
 impl IrrCache {
     /// The minimum record spacing in pixels at this accuracy:
@@ -121,6 +147,7 @@ impl IrrCache {
         }
         order[start..].sort_by_key(|&(x, y, q)| mix64(((y * w + x) * 5 + q) as u64));
         let seed = mix64(self.seed ^ TAG_FILL);
+        let jitter_seed = mix64(self.seed ^ TAG_JITTER);
         let this = &*self;
         let mut report = FillReport {
             points: order.len() as u64,
@@ -148,13 +175,7 @@ impl IrrCache {
                     }
                     let key = ((y * w + x) * 5 + q) as u64;
                     let mut s = Sampler::new(seed, key, 0);
-                    let (ox, oy) = match q {
-                        0 => (0.5, 0.5),
-                        1 => (0.25, 0.25),
-                        2 => (0.75, 0.25),
-                        3 => (0.25, 0.75),
-                        _ => (0.75, 0.75),
-                    };
+                    let (ox, oy) = fill_position(q, key ^ jitter_seed);
                     let ray = scene
                         .camera
                         .generate_ray((x as f32 + ox) / w as f32, (y as f32 + oy) / h as f32);

@@ -28,7 +28,9 @@
 //!
 //! The cache is filled before rendering, in a fixed coarse-to-fine order of
 //! pixel centres (every 32nd pixel, then every 16th, ... every pixel, then
-//! the centres of every pixel's four quarters), in batches: the batch's new records are computed in parallel against the
+//! the centres of every pixel's four quarters; each position jittered by up
+//! to 1/8 pixel by a fixed hash, so that no fill ray runs exactly along a
+//! symmetry line of the image onto an edge of the room), in batches: the batch's new records are computed in parallel against the
 //! cache as it stood before the batch, then inserted one by one in pixel
 //! order, each only if the records inserted before it do not already cover
 //! it. The cache, and the image, are therefore the same for any thread
