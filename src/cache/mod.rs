@@ -98,8 +98,10 @@ impl Record {
 /// up to a pixel or more away so that corners do not spawn records without
 /// end, but its irradiance is that of the edge (darker or brighter than a
 /// pixel farther out) and, with its gradient scaled down, nothing corrects
-/// it there: measured on the plain Cornell box, that bleed was most of the
-/// cache's frozen error (the pixels beside the room's edges 10-25% dark).
+/// it there. (On the plain Cornell box the pixel line beside the room's
+/// edges was 8-14% dark, but that came from records made exactly on the
+/// edges, fixed in the fill (`irrcache::fill::fill_position`); with those
+/// gone the raw weights change that box's frozen error by under 1e-6.)
 /// With the raw weight an unstretched neighbour farther out dominates
 /// where it qualifies, and where only stretched records qualify the
 /// nearest of them do.
