@@ -73,7 +73,11 @@ fn one_channel_exr_bitmaps_read_as_mitsuba_reads_them() {
         for (k, &v) in expect.iter().enumerate() {
             assert_eq!(b.texels[k], Vec3::splat(v), "{file}: texel {k}");
             let uv = glam::Vec2::new(((k % 3) as f32 + 0.5) / 3.0, ((k / 3) as f32 + 0.5) / 2.0);
-            assert_eq!(tex.eval_1(uv), v, "{file}: eval_1 at texel {k}");
+            assert_eq!(
+                tex.eval_1(caustica::scene::texture::TexPoint::at_uv(uv)),
+                v,
+                "{file}: eval_1 at texel {k}"
+            );
         }
     }
 }

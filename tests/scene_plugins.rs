@@ -328,7 +328,7 @@ fn checkerboard_and_to_uv_from_xml() {
     };
     // translate 0.5: (0.1, 0.1) -> (0.6, 0.1): color1.
     assert!(!c.is_color0(Vec2::new(0.1, 0.1)));
-    assert_eq!(c.color0.eval(Vec2::ZERO), Vec3::new(0.9, 0.5, 0.1));
+    assert_eq!(c.color0.eval_uv(Vec2::ZERO), Vec3::new(0.9, 0.5, 0.1));
     let Texture::Bitmap(b) = &c.color1 else {
         panic!()
     };

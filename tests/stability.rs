@@ -305,6 +305,8 @@ fn interaction(p: Vec3, n: Vec3) -> Interaction {
         dp_dv: Frame::from_normal(n).t,
         wo: n,
         shape: 0,
+        prim: 0,
+        bary: Vec2::ZERO,
     }
 }
 

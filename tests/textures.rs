@@ -108,7 +108,7 @@ fn bitmap_and_checkerboard_match_mitsuba() {
         };
         for (uv, want) in uvs.iter().zip(case["values"].as_array().unwrap()) {
             let want = vec3(want);
-            let got = tex.eval(*uv);
+            let got = tex.eval_uv(*uv);
             assert!(
                 got.abs_diff_eq(want, TOL),
                 "{case:?}\n  at uv {uv}: caustica {got}, Mitsuba {want}",
@@ -141,5 +141,8 @@ fn checkerboard_edges_and_to_uv_rule() {
     let c2 = Checkerboard { to_uv: t, ..c };
     assert!(!c2.is_color0(Vec2::new(0.1, 0.1)));
     // Non-finite uv: a colour, no panic.
-    let _ = c2.eval(Vec2::new(f32::NAN, f32::INFINITY));
+    let _ = c2.eval(caustica::scene::texture::TexPoint::at_uv(Vec2::new(
+        f32::NAN,
+        f32::INFINITY,
+    )));
 }

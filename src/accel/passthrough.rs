@@ -96,7 +96,7 @@ impl PassThrough<'_> {
         if matches!(b, crate::scene::Bsdf::Null(_)) {
             return false;
         }
-        let uv = surface_interaction(shape, i, ray, hit).uv;
+        let uv = surface_interaction(shape, i, ray, hit).tex();
         let a = bsdf::opacity(b, uv);
         a >= 1.0 || (a > 0.0 && hash_unit(ray, hit) < a)
     }

@@ -291,6 +291,7 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
     let mut tex_bytes = 0u64;
     let mut bitmaps = Vec::new();
     let mut checkers = 0;
+    let mut attrs: Vec<String> = Vec::new();
     for t in textures {
         match t {
             Texture::Bitmap(bm) => {
@@ -303,15 +304,20 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
                 ));
             }
             Texture::Checkerboard(_) => checkers += 1,
+            Texture::MeshAttribute(m) => attrs.push(m.name.clone()),
             Texture::Constant(_) => {}
         }
     }
     let _ = writeln!(
         o,
-        "textures   {} ({} bitmap, {checkers} checkerboard)",
+        "textures   {} ({} bitmap, {checkers} checkerboard, {} mesh_attribute)",
         textures.len(),
-        bitmaps.len()
+        bitmaps.len(),
+        attrs.len()
     );
+    for a in attrs.iter().take(MAX_LISTED) {
+        let _ = writeln!(o, "  mesh_attribute {a}");
+    }
     for (i, bm) in bitmaps.iter().enumerate().take(MAX_LISTED) {
         let _ = writeln!(o, "  [{i}] bitmap {bm}");
     }

@@ -922,6 +922,8 @@ mod tests {
             dp_dv: Vec3::Y,
             wo: n,
             shape: 0,
+            prim: 0,
+            bary: Vec2::ZERO,
         };
         let count = 400_000u64;
         let estimate = |reuse: bool| {

@@ -8,6 +8,7 @@ pub mod camera;
 pub mod cylinder;
 pub mod instance;
 pub mod light;
+pub mod mesh_attribute;
 pub mod mesh_io;
 pub mod serialized;
 pub mod shape;

@@ -31,6 +31,11 @@ pub struct Interaction {
     pub wo: Vec3,
     /// Index of the shape in the scene.
     pub shape: usize,
+    /// The hit's triangle (0 off meshes) and its barycentrics `(b1, b2)`
+    /// (the backend's `Hit::u`, `Hit::v`): where `mesh_attribute`
+    /// textures look up vertex and face attributes.
+    pub prim: u32,
+    pub bary: Vec2,
 }
 
 impl Interaction {
@@ -63,6 +68,17 @@ impl Interaction {
             s,
             t: if right_handed { t } else { -t },
             n,
+        }
+    }
+
+    /// The point at which textures are looked up.
+    #[inline]
+    pub fn tex(&self) -> crate::scene::texture::TexPoint {
+        crate::scene::texture::TexPoint {
+            uv: self.uv,
+            shape: self.shape as u32,
+            prim: self.prim,
+            bary: self.bary,
         }
     }
 
@@ -165,6 +181,8 @@ fn general_interaction(
         dp_dv,
         wo,
         shape: shape_index,
+        prim: hit.prim_id,
+        bary: Vec2::new(hit.u, hit.v),
     }
 }
 
@@ -224,6 +242,8 @@ fn mesh_interaction<const TANGENTS: bool>(
             dp_dv: shading.t,
             wo,
             shape: shape_index,
+            prim: hit.prim_id,
+            bary: Vec2::new(hit.u, hit.v),
         };
     }
     let (uv, dp_du, dp_dv) = match &m.uvs {
@@ -256,6 +276,8 @@ fn mesh_interaction<const TANGENTS: bool>(
         dp_dv,
         wo,
         shape: shape_index,
+        prim: hit.prim_id,
+        bary: Vec2::new(hit.u, hit.v),
     }
 }
 
@@ -291,6 +313,8 @@ pub fn surface_interaction_untangented(
         dp_dv: shading.t,
         wo,
         shape: shape_index,
+        prim: hit.prim_id,
+        bary: Vec2::new(hit.u, hit.v),
     }
 }
 

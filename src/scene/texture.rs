@@ -92,6 +92,7 @@ use std::sync::Arc;
 
 use glam::{Affine2, Mat2, Mat4, Vec2, Vec3};
 
+pub use super::mesh_attribute::{MeshAttribute, TexPoint};
 use super::Spectrum;
 
 /// Mitsuba's `to_uv`: the 2-D affine map in a 4 x 4 transform (rows 0 and 1,
@@ -512,10 +513,10 @@ impl Checkerboard {
         (f.x > 0.5) == (f.y > 0.5)
     }
 
-    /// The value at `uv`: the chosen colour, looked up at the same `uv`.
+    /// The value at `p`: the chosen colour, looked up at the same point.
     #[inline]
-    pub fn eval(&self, uv: Vec2) -> Spectrum {
-        if self.is_color0(uv) {
+    pub fn eval(&self, uv: TexPoint) -> Spectrum {
+        if self.is_color0(uv.uv) {
             self.color0.eval(uv)
         } else {
             self.color1.eval(uv)
@@ -529,17 +530,27 @@ pub enum Texture {
     Constant(Spectrum),
     Bitmap(Arc<Bitmap>),
     Checkerboard(Arc<Checkerboard>),
+    /// `mesh_attribute`: a vertex or face attribute of the mesh hit.
+    MeshAttribute(Arc<MeshAttribute>),
 }
 
 impl Texture {
-    /// The value at texture coordinates `uv`.
+    /// The value at surface point `p`.
     #[inline]
-    pub fn eval(&self, uv: Vec2) -> Spectrum {
+    pub fn eval(&self, p: TexPoint) -> Spectrum {
         match self {
             Texture::Constant(c) => *c,
-            Texture::Bitmap(b) => b.eval(uv),
-            Texture::Checkerboard(c) => c.eval(uv),
+            Texture::Bitmap(b) => b.eval(p.uv),
+            Texture::Checkerboard(c) => c.eval(p),
+            Texture::MeshAttribute(m) => m.eval(&p),
         }
+    }
+
+    /// The value at texture coordinates `uv` on no particular shape (mesh
+    /// attributes are 0 there): environment lookups and tests.
+    #[inline]
+    pub fn eval_uv(&self, uv: Vec2) -> Spectrum {
+        self.eval(TexPoint::at_uv(uv))
     }
 
     /// Mitsuba's `eval_1`, a grey value at `uv` (what scalar parameters
@@ -554,13 +565,17 @@ impl Texture {
     /// the colour checkerboard with its colours swapped; caustica follows
     /// it, since files written for Mitsuba look the way Mitsuba draws them.
     #[inline]
-    pub fn eval_1(&self, uv: Vec2) -> f32 {
-        if let Texture::Checkerboard(c) = self {
-            return if c.is_color0(uv) {
-                c.color1.eval_1(uv)
-            } else {
-                c.color0.eval_1(uv)
-            };
+    pub fn eval_1(&self, uv: TexPoint) -> f32 {
+        match self {
+            Texture::Checkerboard(c) => {
+                return if c.is_color0(uv.uv) {
+                    c.color1.eval_1(uv)
+                } else {
+                    c.color0.eval_1(uv)
+                };
+            }
+            Texture::MeshAttribute(m) => return m.eval_1(&uv),
+            _ => {}
         }
         let c = self.eval(uv);
         if c.x == c.y && c.y == c.z {
@@ -578,6 +593,7 @@ impl Texture {
             Texture::Constant(c) => (c.x + c.y + c.z) / 3.0,
             Texture::Bitmap(b) => b.mean,
             Texture::Checkerboard(c) => 0.5 * (c.color0.mean() + c.color1.mean()),
+            Texture::MeshAttribute(m) => m.mean(),
         }
     }
 
@@ -585,7 +601,7 @@ impl Texture {
     pub fn constant(&self) -> Option<Spectrum> {
         match self {
             Texture::Constant(c) => Some(*c),
-            Texture::Bitmap(_) | Texture::Checkerboard(_) => None,
+            Texture::Bitmap(_) | Texture::Checkerboard(_) | Texture::MeshAttribute(_) => None,
         }
     }
 }
@@ -619,14 +635,17 @@ mod tests {
             to_uv: Affine2::IDENTITY,
         }));
         // (0.2, 0.2): both fractions below 1/2, an `eval` color0 square.
-        assert_eq!(c.eval(Vec2::new(0.2, 0.2)), Vec3::splat(0.25));
+        assert_eq!(c.eval_uv(Vec2::new(0.2, 0.2)), Vec3::splat(0.25));
         assert_eq!(
-            c.eval_1(Vec2::new(0.2, 0.2)),
+            c.eval_1(TexPoint::at_uv(Vec2::new(0.2, 0.2))),
             luminance(Vec3::new(0.1, 0.5, 0.9))
         );
-        assert_eq!(c.eval_1(Vec2::new(0.7, 0.2)), 0.25);
+        assert_eq!(c.eval_1(TexPoint::at_uv(Vec2::new(0.7, 0.2))), 0.25);
         // A grey constant is its value exactly; a colour its luminance.
-        assert_eq!(Texture::Constant(Vec3::splat(0.3)).eval_1(Vec2::ZERO), 0.3);
+        assert_eq!(
+            Texture::Constant(Vec3::splat(0.3)).eval_1(TexPoint::at_uv(Vec2::ZERO)),
+            0.3
+        );
     }
 
     #[test]

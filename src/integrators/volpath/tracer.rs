@@ -50,6 +50,8 @@ pub(crate) fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
         dp_dv: Vec3::ZERO,
         wo,
         shape: usize::MAX,
+        prim: 0,
+        bary: Vec2::ZERO,
     }
 }
 

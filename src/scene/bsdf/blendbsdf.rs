@@ -25,7 +25,7 @@
 //! component's own. Nesting `null` or `mask` in a blend is refused (their
 //! pass-through is decided at the intersection, which a blend cannot split).
 
-use glam::Vec2;
+use crate::scene::texture::TexPoint;
 
 use super::Bsdf;
 use crate::scene::texture::{luminance, Texture};
@@ -40,7 +40,7 @@ pub struct BlendBsdf {
 
 impl BlendBsdf {
     /// The weight of the second BSDF at `uv`, in [0, 1].
-    pub fn weight_at(&self, uv: Vec2) -> f32 {
+    pub fn weight_at(&self, uv: TexPoint) -> f32 {
         let w = luminance(self.weight.eval(uv));
         if w.is_nan() {
             0.0

@@ -32,7 +32,8 @@
 //! (Mitsuba 3 `src/bsdfs/conductor.cpp`; pbrt-v4 §9.3). `eval` and `pdf`
 //! are 0: nothing but the delta can find the mirror direction.
 
-use glam::{Vec2, Vec3};
+use crate::scene::texture::TexPoint;
+use glam::Vec3;
 
 use super::{fresnel, BsdfSample, Lobe};
 use crate::scene::texture::Texture;
@@ -56,11 +57,11 @@ impl Conductor {
         }
     }
 
-    fn reflectance(&self, cos_o: f32, uv: Vec2) -> Spectrum {
+    fn reflectance(&self, cos_o: f32, uv: TexPoint) -> Spectrum {
         self.specular_reflectance.eval(uv) * fresnel::conductor_rgb(cos_o, self.eta, self.k)
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(&self, wo: Vec3, uv: TexPoint) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
@@ -75,7 +76,7 @@ impl Conductor {
         })
     }
 
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 {
             return Vec3::ZERO;
         }

@@ -56,7 +56,8 @@
 //! `delta = true` with `pdf` the discrete probability of the chosen lobe
 //! (Mitsuba 3 `src/bsdfs/dielectric.cpp`).
 
-use glam::{Vec2, Vec3};
+use crate::scene::texture::TexPoint;
+use glam::Vec3;
 
 use super::{fresnel, BsdfSample, Lobe};
 use crate::scene::texture::Texture;
@@ -81,7 +82,7 @@ impl Dielectric {
         }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u_lobe: f32) -> Option<BsdfSample> {
+    pub(super) fn sample(&self, wo: Vec3, uv: TexPoint, u_lobe: f32) -> Option<BsdfSample> {
         let (r, cos_t, eta_it, eta_ti) = fresnel::dielectric(wo.z, self.eta);
         let t = 1.0 - r;
         // u < r has probability exactly r for u uniform in [0, 1), so a lobe
@@ -114,7 +115,7 @@ impl Dielectric {
 
     /// `F R_s + (1 - F) T_s`: the fraction of light scattered, without the
     /// radiance scaling of refraction.
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         let (r, _, _, _) = fresnel::dielectric(wo.z, self.eta);
         self.specular_reflectance.eval(uv) * r + self.specular_transmittance.eval(uv) * (1.0 - r)
     }

@@ -24,6 +24,7 @@
 //! hemisphere), density `cos theta_i / pi`, so the sample weight
 //! `f cos / pdf = rho` (Mitsuba 3's `src/bsdfs/diffuse.cpp`).
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -46,7 +47,7 @@ impl Diffuse {
     }
 
     #[inline]
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Vec3::ZERO;
         }
@@ -62,7 +63,7 @@ impl Diffuse {
     }
 
     #[inline]
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(&self, wo: Vec3, uv: TexPoint, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
@@ -82,7 +83,7 @@ impl Diffuse {
         })
     }
 
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 {
             return Vec3::ZERO;
         }

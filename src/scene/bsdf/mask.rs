@@ -33,7 +33,7 @@
 //! alone, which is what [`super::eval`], [`super::pdf`] and
 //! [`super::sample`] then return for a `mask`.
 
-use glam::Vec2;
+use crate::scene::texture::TexPoint;
 
 use super::Bsdf;
 use crate::scene::texture::{luminance, Texture};
@@ -47,7 +47,7 @@ pub struct Mask {
 
 impl Mask {
     /// The opacity at `uv`, in [0, 1].
-    pub fn opacity_at(&self, uv: Vec2) -> f32 {
+    pub fn opacity_at(&self, uv: TexPoint) -> f32 {
         let a = luminance(self.opacity.eval(uv));
         if a.is_nan() {
             0.0

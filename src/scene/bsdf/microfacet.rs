@@ -49,6 +49,7 @@
 //! Roughness is clamped below at `1e-4`, as in Mitsuba (`configure()`), so
 //! the model stays finite as `alpha -> 0`.
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 
 use crate::scene::texture::Texture;
@@ -89,7 +90,7 @@ pub struct AlphaTexture {
 impl AlphaTexture {
     /// `base` (kind, `sample_visible`) with the roughness looked up at `uv`.
     #[inline]
-    pub fn at(&self, base: &Microfacet, uv: Vec2) -> Microfacet {
+    pub fn at(&self, base: &Microfacet, uv: TexPoint) -> Microfacet {
         Microfacet::new(
             base.kind,
             self.u.eval_1(uv),

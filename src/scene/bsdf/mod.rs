@@ -72,6 +72,7 @@ mod tests_textured;
 #[cfg(test)]
 mod tests_xml;
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 
 use super::shape::Interaction;
@@ -237,7 +238,7 @@ pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
         }
         Bsdf::Mask(m) => return eval(&m.nested, it, wi),
         Bsdf::Blend(bl) => {
-            let w = bl.weight_at(it.uv);
+            let w = bl.weight_at(it.tex());
             return eval(&bl.a, it, wi) * (1.0 - w) + eval(&bl.b, it, wi) * w;
         }
         Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
@@ -254,12 +255,12 @@ pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
     if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return Vec3::ZERO;
     }
-    eval_local(b, wo_l, wi_l, it.uv)
+    eval_local(b, wo_l, wi_l, it.tex())
 }
 
 /// `eval` of a plain (non-wrapper) BSDF in its local frame.
 #[inline]
-fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> Spectrum {
+fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> Spectrum {
     match b {
         Bsdf::Diffuse(d) => d.eval(wo_l, wi_l, uv),
         Bsdf::RoughConductor(r) => r.eval(wo_l, wi_l, uv),
@@ -273,7 +274,7 @@ fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> Spectrum {
 
 /// `pdf` of a plain (non-wrapper) BSDF in its local frame.
 #[inline]
-fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: Vec2) -> f32 {
+fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> f32 {
     match b {
         Bsdf::Diffuse(d) => d.pdf(wo_l, wi_l),
         Bsdf::RoughConductor(r) => r.pdf(wo_l, wi_l, uv),
@@ -297,7 +298,7 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
         }
         Bsdf::Mask(m) => return pdf(&m.nested, it, wi),
         Bsdf::Blend(bl) => {
-            let w = bl.weight_at(it.uv);
+            let w = bl.weight_at(it.tex());
             return pdf(&bl.a, it, wi) * (1.0 - w) + pdf(&bl.b, it, wi) * w;
         }
         Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
@@ -314,7 +315,7 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
     if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return 0.0;
     }
-    pdf_local(b, wo_l, wi_l, it.uv)
+    pdf_local(b, wo_l, wi_l, it.tex())
 }
 
 /// [`eval`] and [`pdf`] of the same direction at once (what next-event
@@ -331,7 +332,7 @@ pub fn eval_pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> (Spectrum, f32) {
     if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return (Vec3::ZERO, 0.0);
     }
-    (d.eval(wo_l, wi_l, it.uv), d.pdf(wo_l, wi_l))
+    (d.eval(wo_l, wi_l, it.tex()), d.pdf(wo_l, wi_l))
 }
 
 /// Sample an incident direction. `u_lobe` chooses among components, `u`
@@ -381,7 +382,7 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
     if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
         return None;
     }
-    let uv = it.uv;
+    let uv = it.tex();
     let s = match b {
         Bsdf::Diffuse(d) => d.sample(wo_l, uv, u),
         Bsdf::Conductor(c) => c.sample(wo_l, uv),
@@ -429,7 +430,7 @@ fn sample_diffuse(d: &Diffuse, it: &Interaction, u: Vec2) -> Option<BsdfSample> 
     if !(go > 0.0) {
         return None;
     }
-    let s = d.sample(it.shading.to_local(it.wo), it.uv, u)?;
+    let s = d.sample(it.shading.to_local(it.wo), it.tex(), u)?;
     let wi = it.shading.to_world(s.wi).normalize_or_zero();
     if wi == Vec3::ZERO || !(go * wi.dot(it.point.n) > 0.0) {
         return None;
@@ -446,7 +447,7 @@ fn sample_blend(
     u_lobe: f32,
     u: Vec2,
 ) -> Option<BsdfSample> {
-    let w = bl.weight_at(it.uv);
+    let w = bl.weight_at(it.tex());
     // Reuse u_lobe for the component's own choice, rescaled to [0, 1).
     let (inner, p, u2) = if u_lobe < w {
         (&bl.b, w, u_lobe / w)
@@ -494,7 +495,7 @@ pub fn has_delta(b: &Bsdf) -> bool {
 /// is asked).
 pub fn null_transmission(b: &Bsdf, it: &Interaction) -> Option<Spectrum> {
     match b {
-        Bsdf::ThinDielectric(t) => Some(t.null_transmission(b.frame(it).to_local(it.wo), it.uv)),
+        Bsdf::ThinDielectric(t) => Some(t.null_transmission(b.frame(it).to_local(it.wo), it.tex())),
         _ => None,
     }
 }
@@ -551,7 +552,7 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
         }
         Bsdf::Mask(m) => return albedo(&m.nested, it),
         Bsdf::Blend(bl) => {
-            let w = bl.weight_at(it.uv);
+            let w = bl.weight_at(it.tex());
             return albedo(&bl.a, it) * (1.0 - w) + albedo(&bl.b, it) * w;
         }
         Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
@@ -566,7 +567,7 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
         return Vec3::ZERO;
     }
     let wo_l = b.frame(it).to_local(it.wo);
-    let uv = it.uv;
+    let uv = it.tex();
     match b {
         Bsdf::Diffuse(d) => d.albedo(wo_l, uv),
         Bsdf::Conductor(c) => c.albedo(wo_l, uv),
@@ -611,7 +612,7 @@ pub fn lambertian_reflectance(b: &Bsdf, it: &Interaction) -> Option<Spectrum> {
 /// opacity for `mask` (times that of what it nests), 1 for everything else.
 /// `twosided` with one nested BSDF passes the question on. Applied at the
 /// intersection by [`crate::accel::passthrough`].
-pub fn opacity(b: &Bsdf, uv: Vec2) -> f32 {
+pub fn opacity(b: &Bsdf, uv: TexPoint) -> f32 {
     match b {
         Bsdf::Null(_) => 0.0,
         Bsdf::Mask(m) => m.opacity_at(uv) * opacity(&m.nested, uv),

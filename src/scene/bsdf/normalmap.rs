@@ -147,7 +147,7 @@ impl NormalMap {
     /// The perturbed interaction at `it`.
     pub fn perturb(&self, it: &Interaction) -> Option<Perturbed> {
         let base = it.tangent_frame();
-        let n = self.normalmap.eval(it.uv) * 2.0 - Vec3::ONE;
+        let n = self.normalmap.eval(it.tex()) * 2.0 - Vec3::ONE;
         Perturbed::new(
             it,
             base,

@@ -53,6 +53,7 @@
 //! The albedo estimate is `R_s F_o + rho' (1 - F_o)(1 - F_dr,ext) / eta^2`
 //! with `F_dr,ext = F_dr(eta)`: the exact integral of the model over `wi`.
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -99,7 +100,7 @@ impl Plastic {
     }
 
     /// `rho'`: the base reflectance with the internal bounces.
-    fn base(&self, uv: Vec2) -> Spectrum {
+    fn base(&self, uv: TexPoint) -> Spectrum {
         let rho = self.diffuse_reflectance.eval(uv);
         let denom = if self.nonlinear {
             Vec3::ONE - rho * self.fdr_int
@@ -121,7 +122,7 @@ impl Plastic {
         }
     }
 
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Vec3::ZERO;
         }
@@ -138,7 +139,13 @@ impl Plastic {
         (1.0 - self.prob_specular(f_o)) * warp::cosine_hemisphere_pdf(wi.z)
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(
+        &self,
+        wo: Vec3,
+        uv: TexPoint,
+        u_lobe: f32,
+        u: Vec2,
+    ) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
@@ -172,7 +179,7 @@ impl Plastic {
         })
     }
 
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 {
             return Vec3::ZERO;
         }

@@ -79,6 +79,7 @@
 //! Radiance-mode transmission only (photon tracing undoes the `1 /
 //! eta^2` with [`super::BsdfSample::eta`], as for `roughdielectric`).
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
 
@@ -113,14 +114,14 @@ pub struct Principled {
 
 /// A texture's scalar value (Mitsuba's `eval_1`): the float of a grey
 /// constant, else the luminance.
-fn scalar(t: &Texture, uv: Vec2) -> f32 {
+fn scalar(t: &Texture, uv: TexPoint) -> f32 {
     match t {
         Texture::Constant(c) if c.x == c.y && c.y == c.z => c.x,
         _ => luminance(t.eval(uv)),
     }
 }
 
-fn opt(t: &Option<Texture>, uv: Vec2) -> f32 {
+fn opt(t: &Option<Texture>, uv: TexPoint) -> f32 {
     t.as_ref().map_or(0.0, |t| scalar(t, uv))
 }
 
@@ -241,7 +242,7 @@ impl Principled {
         self.spec_trans.is_none()
     }
 
-    fn at(&self, uv: Vec2) -> At {
+    fn at(&self, uv: TexPoint) -> At {
         let roughness = scalar(&self.roughness, uv);
         let metallic = opt(&self.metallic, uv);
         let spec_trans = opt(&self.spec_trans, uv);
@@ -272,7 +273,7 @@ impl Principled {
         self.anisotropic.is_some()
     }
 
-    fn clearcoat_alpha(&self, uv: Vec2) -> f32 {
+    fn clearcoat_alpha(&self, uv: TexPoint) -> f32 {
         let g = scalar(&self.clearcoat_gloss, uv);
         0.1 * (1.0 - g) + 0.001 * g
     }
@@ -328,7 +329,7 @@ impl Principled {
         Some((mulsign(h, h.z), reflect, eta_path))
     }
 
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> Spectrum {
         let Some((h, reflect, eta_path)) = self.half(wo, wi) else {
             return Vec3::ZERO;
         };
@@ -422,7 +423,7 @@ impl Principled {
         }
     }
 
-    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> f32 {
+    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> f32 {
         let Some((h, reflect, eta_path)) = self.half(wo, wi) else {
             return 0.0;
         };
@@ -468,7 +469,13 @@ impl Principled {
         }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(
+        &self,
+        wo: Vec3,
+        uv: TexPoint,
+        u_lobe: f32,
+        u: Vec2,
+    ) -> Option<BsdfSample> {
         let ci = wo.z;
         if ci == 0.0 {
             return None;
@@ -533,7 +540,7 @@ impl Principled {
 
     /// Mitsuba's albedo for AOVs (`eval_diffuse_reflectance`): the base
     /// colour; black from the back without a transmission lobe.
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 && self.one_sided() {
             return Vec3::ZERO;
         }

@@ -61,6 +61,7 @@
 //! "Multiple-Scattering Microfacet BSDFs with the Smith Model"): for a white
 //! GGX mirror about 1% at alpha 0.1 and 20-40% at alpha 1.
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 
 use super::microfacet::{AlphaTexture, Microfacet};
@@ -84,7 +85,7 @@ impl RoughConductor {
     /// The distribution at texture coordinates `uv` (`distribution` itself
     /// unless the roughness is textured).
     #[inline]
-    pub fn distribution_at(&self, uv: Vec2) -> Microfacet {
+    pub fn distribution_at(&self, uv: TexPoint) -> Microfacet {
         match &self.alpha_texture {
             None => self.distribution,
             Some(t) => t.at(&self.distribution, uv),
@@ -100,7 +101,7 @@ impl RoughConductor {
         (h != Vec3::ZERO && wo.dot(h) > 0.0 && wi.dot(h) > 0.0).then_some(h)
     }
 
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> Spectrum {
         let Some(h) = Self::half(wo, wi) else {
             return Vec3::ZERO;
         };
@@ -119,7 +120,7 @@ impl RoughConductor {
         }
     }
 
-    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> f32 {
+    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> f32 {
         let Some(h) = Self::half(wo, wi) else {
             return 0.0;
         };
@@ -136,7 +137,7 @@ impl RoughConductor {
         }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(&self, wo: Vec3, uv: TexPoint, u: Vec2) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
@@ -168,7 +169,7 @@ impl RoughConductor {
 
     /// `R F(cos theta_o)`: the albedo without the microfacet energy loss
     /// (an upper bound, exact as alpha -> 0).
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 {
             return Vec3::ZERO;
         }

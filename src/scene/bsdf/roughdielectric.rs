@@ -59,6 +59,7 @@
 //! `1 / (4 |wi . m|)` (reflection, eq. 14) and
 //! `eta^2 |wi . m| / (wo . m + eta wi . m)^2` (refraction, eq. 17).
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 
 use super::microfacet::{AlphaTexture, Microfacet};
@@ -100,7 +101,7 @@ impl RoughDielectric {
     /// The distribution at texture coordinates `uv` (`distribution` itself
     /// unless the roughness is textured).
     #[inline]
-    pub fn distribution_at(&self, uv: Vec2) -> Microfacet {
+    pub fn distribution_at(&self, uv: TexPoint) -> Microfacet {
         match &self.alpha_texture {
             None => self.distribution,
             Some(t) => t.at(&self.distribution, uv),
@@ -109,7 +110,7 @@ impl RoughDielectric {
 
     /// The distribution normals are drawn from (Walter's widening when not
     /// sampling visible normals).
-    fn sample_distribution(&self, cos_o: f32, uv: Vec2) -> Microfacet {
+    fn sample_distribution(&self, cos_o: f32, uv: TexPoint) -> Microfacet {
         let md = self.distribution_at(uv);
         if md.sample_visible {
             md
@@ -119,7 +120,7 @@ impl RoughDielectric {
         }
     }
 
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> Spectrum {
         let Some((m, reflect, eta)) = half(wo, wi, self.eta) else {
             return Vec3::ZERO;
         };
@@ -145,7 +146,7 @@ impl RoughDielectric {
         }
     }
 
-    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> f32 {
+    pub(super) fn pdf(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> f32 {
         let Some((m, reflect, eta)) = half(wo, wi, self.eta) else {
             return 0.0;
         };
@@ -167,7 +168,13 @@ impl RoughDielectric {
         }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(
+        &self,
+        wo: Vec3,
+        uv: TexPoint,
+        u_lobe: f32,
+        u: Vec2,
+    ) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;
         }
@@ -212,7 +219,7 @@ impl RoughDielectric {
 
     /// `F R_s + (1 - F) T_s` of the smooth interface: an estimate (rough
     /// surfaces lose some energy to masking).
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         let r = fresnel::dielectric(wo.z, self.eta).0;
         self.specular_reflectance.eval(uv) * r + self.specular_transmittance.eval(uv) * (1.0 - r)
     }

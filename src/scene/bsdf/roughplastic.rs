@@ -56,6 +56,7 @@
 //! `P_s = (1 - t) w_s / ((1 - t) w_s + t (1 - w_s))`, the base
 //! (cosine-weighted) otherwise; `pdf = P_s p_coat + (1 - P_s) cos theta_i / pi`.
 
+use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -207,7 +208,7 @@ impl RoughPlastic {
     }
 
     /// `rho'`.
-    fn base(&self, uv: Vec2) -> Spectrum {
+    fn base(&self, uv: TexPoint) -> Spectrum {
         let rho = self.diffuse_reflectance.eval(uv);
         let denom = if self.nonlinear {
             Vec3::ONE - rho * self.internal_reflectance
@@ -217,7 +218,7 @@ impl RoughPlastic {
         rho / denom.max(Vec3::splat(1e-6))
     }
 
-    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn eval(&self, wo: Vec3, wi: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Vec3::ZERO;
         }
@@ -263,7 +264,13 @@ impl RoughPlastic {
         }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    pub(super) fn sample(
+        &self,
+        wo: Vec3,
+        uv: TexPoint,
+        u_lobe: f32,
+        u: Vec2,
+    ) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
@@ -305,7 +312,7 @@ impl RoughPlastic {
     /// `R_s (1 - T(cos theta_o)) + rho' T(cos theta_o) (1 - F_dr(eta)) /
     /// eta^2`: the coat's reflectance and the base seen through it (an
     /// estimate, exact as alpha -> 0).
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         if wo.z <= 0.0 {
             return Vec3::ZERO;
         }

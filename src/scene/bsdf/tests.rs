@@ -56,6 +56,8 @@ pub(super) fn interaction(wo_local: Vec3) -> Interaction {
         dp_dv: shading.t * 3.0,
         wo: shading.to_world(wo_local.normalize()),
         shape: 0,
+        prim: 0,
+        bary: Vec2::ZERO,
     }
 }
 

@@ -540,7 +540,10 @@ fn null_and_mask() {
     assert!(s.null);
     assert_eq!(eval(&n, &it, -it.wo), Vec3::ZERO);
     assert!(!has_delta(&n) && !has_smooth(&n));
-    assert_eq!(opacity(&n, Vec2::ZERO), 0.0);
+    assert_eq!(
+        opacity(&n, crate::scene::texture::TexPoint::at_uv(Vec2::ZERO)),
+        0.0
+    );
     assert!(can_pass_through(&n));
 
     let inner = Bsdf::diffuse(Vec3::splat(0.4));
@@ -550,9 +553,12 @@ fn null_and_mask() {
     });
     // Opacity: luminance of the RGB value, as Mitsuba's eval_1.
     let lum = crate::scene::texture::luminance(Vec3::new(0.2, 0.5, 0.9));
-    assert!((opacity(&m, Vec2::ZERO) - lum).abs() < 1e-6);
+    assert!((opacity(&m, crate::scene::texture::TexPoint::at_uv(Vec2::ZERO)) - lum).abs() < 1e-6);
     assert!(can_pass_through(&m) && !can_pass_through(&inner));
-    assert_eq!(opacity(&inner, Vec2::ZERO), 1.0);
+    assert_eq!(
+        opacity(&inner, crate::scene::texture::TexPoint::at_uv(Vec2::ZERO)),
+        1.0
+    );
     // Met surfaces scatter with the nested BSDF alone.
     let wi = it.shading.to_world(dir(20.0, 0.0));
     assert_eq!(eval(&m, &it, wi), eval(&inner, &it, wi));
@@ -580,7 +586,7 @@ fn null_and_mask() {
         back: None,
     });
     assert!(can_pass_through(&ts));
-    assert!((opacity(&ts, Vec2::ZERO) - lum).abs() < 1e-6);
+    assert!((opacity(&ts, crate::scene::texture::TexPoint::at_uv(Vec2::ZERO)) - lum).abs() < 1e-6);
 }
 
 // ---------------------------------------------------------------------------

@@ -424,6 +424,8 @@ fn principled_matches_mitsuba() {
             dp_dv: Vec3::Y,
             wo,
             shape: 0,
+            prim: 0,
+            bary: Vec2::ZERO,
         };
         let wi = dir(ti, pi);
         let v = eval(&b, &it, wi);

@@ -333,12 +333,12 @@ fn xml_bitmap_textures() {
     );
     // Row 0 (top of the file) at small v, sRGB decoded.
     assert_eq!(
-        d.reflectance.eval(Vec2::new(0.2, 0.2)),
+        d.reflectance.eval_uv(Vec2::new(0.2, 0.2)),
         Vec3::new(1.0, 0.0, 0.0)
     );
     assert!(d
         .reflectance
-        .eval(Vec2::new(0.8, 0.8))
+        .eval_uv(Vec2::new(0.8, 0.8))
         .abs_diff_eq(Vec3::splat(0.502_886), 1e-5));
     // The referenced texture is decoded once and shared.
     let Bsdf::Conductor(c) = &s.bsdfs[2] else {

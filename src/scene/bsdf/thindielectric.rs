@@ -31,7 +31,8 @@
 //! probability `R'` (weight `R_s`), transmission `wi = -wo` with probability
 //! `T'` (weight `T_s`). Both lobes are Dirac deltas.
 
-use glam::{Vec2, Vec3};
+use crate::scene::texture::TexPoint;
+use glam::Vec3;
 
 use super::{fresnel, BsdfSample, Lobe};
 use crate::scene::texture::Texture;
@@ -66,7 +67,7 @@ impl ThinDielectric {
         }
     }
 
-    pub(super) fn sample(&self, wo: Vec3, uv: Vec2, u_lobe: f32) -> Option<BsdfSample> {
+    pub(super) fn sample(&self, wo: Vec3, uv: TexPoint, u_lobe: f32) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;
         }
@@ -100,12 +101,12 @@ impl ThinDielectric {
     /// `(1 - R') T_s`: what passes straight through, Mitsuba 3's
     /// `eval_null_transmission` (its transmission lobe is a null
     /// interaction, which `volpath` steps through like a medium boundary).
-    pub(super) fn null_transmission(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn null_transmission(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         self.specular_transmittance.eval(uv) * (1.0 - self.reflectance(wo.z))
     }
 
     /// `R' R_s + (1 - R') T_s`.
-    pub(super) fn albedo(&self, wo: Vec3, uv: Vec2) -> Spectrum {
+    pub(super) fn albedo(&self, wo: Vec3, uv: TexPoint) -> Spectrum {
         let r = self.reflectance(wo.z);
         self.specular_reflectance.eval(uv) * r + self.specular_transmittance.eval(uv) * (1.0 - r)
     }

@@ -24,7 +24,7 @@ mod ply;
 mod tests;
 
 pub use obj::{load_obj, parse_obj};
-pub use ply::{load_ply, parse_ply, write_ply, PlyFormat};
+pub use ply::{load_ply, parse_ply, parse_ply_attributes, write_ply, PlyAttribute, PlyFormat};
 
 pub(super) fn mesh_err(path: &Path, line: Option<u32>, message: impl Into<String>) -> SceneError {
     SceneError {
@@ -112,9 +112,20 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
 ///
 /// Errors if no triangle with non-zero area remains.
 pub fn finish_mesh(
-    mut mesh: TriangleMesh,
+    mesh: TriangleMesh,
     compute_normals: bool,
 ) -> Result<(TriangleMesh, usize), String> {
+    let total = mesh.indices.len();
+    finish_mesh_kept(mesh, compute_normals).map(|(m, kept)| (m, total - kept.len()))
+}
+
+/// [`finish_mesh`], returning with the mesh which of the input's triangles
+/// were kept (their indices, in order) instead of how many were dropped:
+/// what face attributes are carried over with.
+pub fn finish_mesh_kept(
+    mut mesh: TriangleMesh,
+    compute_normals: bool,
+) -> Result<(TriangleMesh, Vec<u32>), String> {
     let nv = mesh.positions.len();
     if let Some(n) = &mesh.normals {
         if n.len() != nv {
@@ -143,12 +154,17 @@ pub fn finish_mesh(
     }
     let total = mesh.indices.len();
     let positions = &mesh.positions;
-    mesh.indices.retain(|t| {
+    let keep = |t: &[u32; 3]| {
         let [a, b, c] = t.map(|i| positions[i as usize]);
         let l2 = (b - a).cross(c - a).length_squared();
         l2 > 0.0 && l2.is_finite()
-    });
-    let dropped = total - mesh.indices.len();
+    };
+    let kept: Vec<u32> = (0..total as u32)
+        .filter(|&i| keep(&mesh.indices[i as usize]))
+        .collect();
+    if kept.len() < total {
+        mesh.indices = kept.iter().map(|&i| mesh.indices[i as usize]).collect();
+    }
     if mesh.indices.is_empty() {
         return Err(if total == 0 {
             "mesh has no triangles".into()
@@ -179,5 +195,5 @@ pub fn finish_mesh(
         }
         None => {}
     }
-    Ok((mesh, dropped))
+    Ok((mesh, kept))
 }

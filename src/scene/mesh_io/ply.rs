@@ -289,6 +289,26 @@ pub fn load_ply(path: &Path) -> Result<TriangleMesh, SceneError> {
 /// with fewer than three corners are dropped. Other elements and properties
 /// are skipped.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> {
+    parse_ply_attributes(bytes, path).map(|(m, _)| m)
+}
+
+/// A PLY attribute as read: its name (`vertex_color`, `face_weight`, ...),
+/// channels, and `dim` values per vertex or per triangle (a polygon's value
+/// repeated over its fan), in the mesh's triangle order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlyAttribute {
+    pub name: String,
+    pub dim: usize,
+    pub values: Vec<f32>,
+}
+
+/// [`parse_ply`], with the vertex and face attributes Mitsuba reads from the
+/// other scalar properties (grouped by
+/// [`crate::scene::mesh_attribute::group_ply_attributes`]).
+pub fn parse_ply_attributes(
+    bytes: &[u8],
+    path: &Path,
+) -> Result<(TriangleMesh, Vec<PlyAttribute>), SceneError> {
     let fail = |m: String| mesh_err(path, None, m);
     let (format, elements, body_start) = parse_header(bytes).map_err(&fail)?;
 
@@ -377,6 +397,53 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> 
         }
         roles.push(role);
     }
+    // Attribute channels: per element, property position -> (attribute,
+    // channel); attributes of the vertex element first, then the face's.
+    let mut attrs: Vec<PlyAttribute> = Vec::new();
+    let mut attr_slots: Vec<Vec<Option<(usize, usize)>>> = Vec::with_capacity(elements.len());
+    let mut attr_ranges: Vec<std::ops::Range<usize>> = Vec::with_capacity(elements.len());
+    for el in &elements {
+        let mut slots = vec![None; el.props.len()];
+        let first = attrs.len();
+        let kind = match el.name.as_str() {
+            "vertex" => "vertex_",
+            "face" => "face_",
+            _ => {
+                attr_slots.push(slots);
+                attr_ranges.push(first..first);
+                continue;
+            }
+        };
+        let is_vertex = kind == "vertex_";
+        let names: Vec<(usize, &str)> = el
+            .props
+            .iter()
+            .enumerate()
+            .filter(|(pi, p)| {
+                matches!(p, PlyProp::Scalar { .. })
+                    && !(is_vertex && roles[*pi] != Role::Skip)
+                    && !(is_vertex
+                        && ["x", "y", "z", "nx", "ny", "nz", "u", "v"].contains(&p.name()))
+            })
+            .map(|(i, p)| (i, p.name()))
+            .collect();
+        for (name, pos) in crate::scene::mesh_attribute::group_ply_attributes(kind, &names) {
+            if attrs.iter().any(|a| a.name == name) {
+                continue;
+            }
+            for (ch, &pi) in pos.iter().enumerate() {
+                slots[pi] = Some((attrs.len(), ch));
+            }
+            attrs.push(PlyAttribute {
+                name,
+                dim: pos.len(),
+                values: Vec::new(),
+            });
+        }
+        attr_slots.push(slots);
+        attr_ranges.push(first..attrs.len());
+    }
+    let mut row_vals = vec![[0.0f32; 4]; attrs.len()];
     for r in [Role::X, Role::Y, Role::Z] {
         if !roles.contains(&r) {
             return Err(fail(
@@ -419,7 +486,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> 
         }
     };
 
-    for el in &elements {
+    for (ei, el) in elements.iter().enumerate() {
+        let slots = &attr_slots[ei];
+        let own = attr_ranges[ei].clone();
         let face_prop = if el.name == "face" {
             let i = el
                 .props
@@ -445,12 +514,16 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> 
         let is_vertex = el.name == "vertex";
         for row in 0..el.count {
             let mut v = [0.0f64; 8];
+            let mut fan = 0usize;
             for (pi, p) in el.props.iter().enumerate() {
                 match p {
                     PlyProp::Scalar { ty, .. } => {
                         let x = body
                             .value(*ty)
                             .map_err(|e| err(e, &el.name, row, el.count))?;
+                        if let Some((a, ch)) = slots[pi] {
+                            row_vals[a][ch] = x as f32;
+                        }
                         if is_vertex {
                             let slot = match roles[pi] {
                                 Role::X => 0,
@@ -505,8 +578,18 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> 
                             for k in 1..poly.len() - 1 {
                                 indices.push([poly[0], poly[k], poly[k + 1]]);
                             }
+                            fan += poly.len() - 2;
                         }
                     }
+                }
+            }
+            // This row's attribute values: once per vertex, once per
+            // triangle of a face's fan.
+            let copies = if is_vertex { 1 } else { fan };
+            for a in own.clone() {
+                let dim = attrs[a].dim;
+                for _ in 0..copies {
+                    attrs[a].values.extend_from_slice(&row_vals[a][..dim]);
                 }
             }
             if is_vertex {
@@ -538,12 +621,15 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> 
         }
     }
 
-    Ok(TriangleMesh {
-        positions,
-        normals,
-        uvs,
-        indices,
-    })
+    Ok((
+        TriangleMesh {
+            positions,
+            normals,
+            uvs,
+            indices,
+        },
+        attrs,
+    ))
 }
 
 /// Serialise a mesh as PLY (float positions, normals and uvs if present;

@@ -144,6 +144,7 @@ fn load(
         medium_cache: HashMap::new(),
         shape_media: HashMap::new(),
         camera_medium: None,
+        attrs: Default::default(),
     };
     let mut scene = b.build(root)?;
     scene.source = file.map(Path::to_path_buf);

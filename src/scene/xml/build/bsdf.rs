@@ -14,12 +14,16 @@ use super::Builder;
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     pub(super) fn bsdf_index(&mut self, o: usize) -> Result<usize, SceneError> {
         if let Some(&i) = self.bsdf_cache.get(&o) {
+            self.attrs.replay(o);
             return Ok(i);
         }
+        let start = self.attrs.log.len();
         let b = self.make_bsdf(o)?;
+        self.attrs.record(o, start);
         let i = self.bsdfs.len();
         self.bsdfs.push(b);
         self.bsdf_cache.insert(o, i);
+        self.attrs.bsdf_object.insert(i, o);
         Ok(i)
     }
 
@@ -27,9 +31,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     /// one already built for a referenced id, else built now.
     fn bsdf_value(&mut self, o: usize) -> Result<Bsdf, SceneError> {
         if let Some(&i) = self.bsdf_cache.get(&o) {
+            self.attrs.replay(o);
             return Ok(self.bsdfs[i].clone());
         }
-        self.make_bsdf(o)
+        let start = self.attrs.log.len();
+        let b = self.make_bsdf(o)?;
+        self.attrs.record(o, start);
+        Ok(b)
     }
 
     /// One match arm per BSDF type (see `src/scene/bsdf/` for each plugin's

@@ -4,6 +4,7 @@
 //! outside the subset. One file per plugin kind; adding a plugin type is one
 //! match arm in the `make_*` function of its kind's file.
 
+pub(super) mod attributes;
 mod bsdf;
 mod conductor_ior;
 mod emitter;
@@ -51,6 +52,9 @@ pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) shape_media: HashMap<usize, crate::media::Boundary>,
     /// The medium the sensor sits in.
     pub(super) camera_medium: Option<usize>,
+    /// Which BSDFs and textures use `mesh_attribute` textures, and the
+    /// shapes' attribute data bound to them.
+    pub(super) attrs: attributes::AttrUses<'a, 'i>,
 }
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
@@ -172,6 +176,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             Some(s) => s,
             None => self.default_sensor(scene.node)?,
         };
+        self.bind_attributes()?;
         let camera_medium = self.camera_medium;
         Ok(Scene {
             shapes: std::mem::take(&mut self.shapes),

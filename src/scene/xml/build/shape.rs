@@ -254,6 +254,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 ))
             }
         };
+        let mut file_attributes: Option<(Vec<mesh_io::PlyAttribute>, Vec<u32>)> = None;
         let radius_node = pr.node("radius");
         let filename_node = pr.node("filename");
         pr.finish()?;
@@ -476,13 +477,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 })?;
                 let context = format!(" (mesh of shape '{name}' at {})", p.place(o));
                 let parsed = if let Some(k) = shape_index {
-                    serialized::parse_serialized(&bytes, &path, k)
+                    serialized::parse_serialized(&bytes, &path, k).map(|m| (m, Vec::new()))
                 } else if ply {
-                    mesh_io::parse_ply(&bytes, &path)
+                    mesh_io::parse_ply_attributes(&bytes, &path)
                 } else {
-                    mesh_io::parse_obj(&bytes, &path, flip_tex_coords)
+                    mesh_io::parse_obj(&bytes, &path, flip_tex_coords).map(|m| (m, Vec::new()))
                 };
-                let mut mesh = parsed.map_err(|mut e| {
+                let (mut mesh, attributes) = parsed.map_err(|mut e| {
                     e.message += &context;
                     e
                 })?;
@@ -491,13 +492,14 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 }
                 transform::transform_mesh(&mut mesh, &to_world)
                     .map_err(|e| self.err(to_world_node, format!("shape '{name}': {e}")))?;
-                let (mesh, _dropped) =
-                    mesh_io::finish_mesh(mesh, !face_normals).map_err(|e| SceneError {
+                let (mesh, kept) =
+                    mesh_io::finish_mesh_kept(mesh, !face_normals).map_err(|e| SceneError {
                         file: Some(path.clone()),
                         line: None,
                         column: None,
                         message: format!("{e}{context}"),
                     })?;
+                file_attributes = Some((attributes, kept));
                 Geometry::Mesh(mesh)
             }
         };
@@ -507,6 +509,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             None => self.default_bsdf(radiance.is_some()),
         };
         let index = self.shapes.len();
+        if let (Some((attributes, kept)), Geometry::Mesh(m)) = (&file_attributes, &geometry) {
+            self.bind_shape_attributes(index, &name, obj.node, bsdf, m, attributes, kept)?;
+        }
         let emitter = radiance.map(|radiance| {
             self.emitters.push(Emitter::Area {
                 shape: index,

@@ -2,7 +2,7 @@
 //! `<texture>`, and the texture plugins ([`Builder::texture`]).
 
 use super::super::super::texture::{
-    uv_transform, Bitmap, Checkerboard, FilterType, Texture, WrapMode,
+    uv_transform, Bitmap, Checkerboard, FilterType, MeshAttribute, Texture, WrapMode,
 };
 use super::super::super::SceneError;
 use super::super::params::Params;
@@ -59,10 +59,24 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     /// A `<texture>` object, decoded once however often it is referenced.
     pub(super) fn texture(&mut self, t: usize) -> Result<Texture, SceneError> {
         if let Some(tex) = self.textures.get(&t) {
-            return Ok(tex.clone());
+            let tex = tex.clone();
+            self.attrs.replay(t);
+            return Ok(tex);
         }
+        let start = self.attrs.log.len();
+        let tex = self.make_texture(t)?;
+        self.attrs.record(t, start);
+        Ok(tex)
+    }
+
+    fn make_texture(&mut self, t: usize) -> Result<Texture, SceneError> {
         let p = self.p;
         let obj = &p.objects[t];
+        if obj.kind == "mesh_attribute" {
+            let tex = self.mesh_attribute(t)?;
+            self.textures.insert(t, tex.clone());
+            return Ok(tex);
+        }
         if obj.kind == "checkerboard" {
             let tex = self.checkerboard(t)?;
             self.textures.insert(t, tex.clone());
@@ -77,7 +91,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             return Err(self.err(
                 obj.node,
                 format!(
-                    "unsupported texture type '{}'; supported: bitmap, checkerboard, rawconstant",
+                    "unsupported texture type '{}'; supported: bitmap, checkerboard, rawconstant, mesh_attribute",
                     obj.kind
                 ),
             ));
@@ -146,6 +160,34 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let tex = Texture::Bitmap(std::sync::Arc::new(bitmap));
         self.textures.insert(t, tex.clone());
         Ok(tex)
+    }
+
+    /// `<texture type="mesh_attribute">` (`src/scene/mesh_attribute.rs`):
+    /// `name` and `scale`; bound to the attribute data of the shapes whose
+    /// BSDF uses it when the scene is complete ([`Builder::bind_attributes`]).
+    fn mesh_attribute(&mut self, t: usize) -> Result<Texture, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[t];
+        let mut pr = Params::new(p, t);
+        let name = pr.string("name")?.ok_or_else(|| {
+            self.err(
+                obj.node,
+                "texture type 'mesh_attribute' needs <string name=\"name\" value=\"vertex_...\"/> (or face_...)",
+            )
+        })?;
+        if !name.starts_with("vertex_") && !name.starts_with("face_") {
+            return Err(self.err(
+                pr.node("name"),
+                format!("texture type 'mesh_attribute': the attribute name must start with \"vertex_\" or \"face_\", found \"{name}\""),
+            ));
+        }
+        let scale = pr.float("scale")?.unwrap_or(1.0) as f32;
+        pr.finish()?;
+        self.no_children(t)?;
+        let m = std::sync::Arc::new(MeshAttribute::new(name, scale));
+        self.attrs.all.push((m.clone(), obj.node));
+        self.attrs.log.push(m.clone());
+        Ok(Texture::MeshAttribute(m))
     }
 
     /// `<texture type="rawconstant">`: `value`, a `<float>`, `<vector>`,
