@@ -26,6 +26,7 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
+use crate::geometry::{Hit, Ray};
 use crate::integrators::Context;
 use crate::sampling::Sampler;
 use crate::scene::bsdf::{self, Lobe};
@@ -70,6 +71,42 @@ pub struct PhotonPass {
     /// Emitted photons whose power came out zero or not finite and were
     /// dropped at the source.
     pub guarded: u64,
+    /// Which tracer ran (the batched one falls back to the scalar one on
+    /// scenes with media): for the log.
+    pub tracer: Tracer,
+}
+
+/// How a pass traces its photons: the same photons either way, bit for bit
+/// (`photon::batch`'s tests).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Tracer {
+    /// One photon at a time, one `Accel::intersect` per ray ([`trace_one`]).
+    #[default]
+    Scalar,
+    /// Wavefronts of `width` live photon paths per thread, their rays through
+    /// `Accel::intersect_batch` ([`super::batch`]); not on scenes with media.
+    Batched { width: usize },
+}
+
+impl Tracer {
+    /// What [`trace_photons`] and [`trace_photons_until`] use.
+    pub const DEFAULT: Tracer = Tracer::Scalar;
+
+    /// The tracer that runs on `scene`: media keep the scalar one.
+    pub fn for_scene(self, scene: &Scene) -> Tracer {
+        match self {
+            Tracer::Batched { .. } if !scene.media.is_empty() => Tracer::Scalar,
+            t => t,
+        }
+    }
+
+    /// For the log: "batched (64 lanes)", "scalar".
+    pub fn describe(&self) -> String {
+        match self {
+            Tracer::Scalar => "scalar".into(),
+            Tracer::Batched { width } => format!("batched ({width} lanes)"),
+        }
+    }
 }
 
 /// How photons are shot.
@@ -318,6 +355,56 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
     i: u64,
     out: &mut S,
 ) -> bool {
+    match emit(ctx, opts, spheres, i) {
+        Emitted::Dead => false,
+        Emitted::Done => true,
+        Emitted::Media(e, mut s) => {
+            // Media: free flights, scattering and null boundaries.
+            super::media_trace::trace_in_media(ctx, opts, e, &mut s, out);
+            true
+        }
+        Emitted::Path(mut p) => {
+            loop {
+                let hit = ctx.accel.intersect(&p.ray);
+                if !scatter::<_, LEAN>(ctx, opts, &mut p, hit.as_ref(), |r| out.push(r)) {
+                    break;
+                }
+            }
+            true
+        }
+    }
+}
+
+/// A photon between two surface hits: its random stream, power, next ray,
+/// the bounce its next hit will be (1 = the first after the light) and
+/// whether every bounce so far was specular. [`trace_one`] carries one
+/// through its loop, the batched tracer ([`super::batch`]) one per lane.
+#[derive(Clone, Debug)]
+pub(crate) struct PhotonPath {
+    s: Sampler,
+    power: Spectrum,
+    pub(crate) ray: Ray,
+    bounce: u32,
+    specular_only: bool,
+}
+
+/// What emitting photon `i` gave.
+pub(crate) enum Emitted {
+    /// The emission sample was dropped at the source (counted as guarded).
+    Dead,
+    /// Emitted, and nothing to trace (the caustic re-aim found no light, or
+    /// `max_depth` is 0).
+    Done,
+    /// A scene with media: the photon goes to [`super::media_trace`].
+    Media(EmissionSample, Sampler),
+    /// A surface path to trace, starting with `ray`.
+    Path(PhotonPath),
+}
+
+/// Emit photon `i`: its emission sample from the stream keyed by (seed, i),
+/// re-aimed at the caustic targets `spheres` on a caustic pass.
+#[inline]
+pub(crate) fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> Emitted {
     let scene = ctx.scene;
     let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + opts.kind as u64);
     let u_choice = s.next_1d();
@@ -328,7 +415,7 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
         .lights
         .sample_emission(scene, u_choice, u_pos, u_dir, u_extra)
     else {
-        return false;
+        return Emitted::Dead;
     };
     if opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty() {
         let is_local = matches!(
@@ -340,85 +427,111 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
             let u2 = s.next_2d();
             match retarget(ctx, &e, spheres, u_pick, u2) {
                 Some(r) => e = r,
-                None => return true,
+                None => return Emitted::Done,
             }
         }
     }
     if !scene.media.is_empty() {
-        // Media: free flights, scattering and null boundaries.
-        super::media_trace::trace_in_media(ctx, opts, e, &mut s, out);
-        return true;
+        return Emitted::Media(e, s);
     }
-    let mut power = e.power;
-    let mut ray = e.ray;
-    let mut specular_only = true;
-    for bounce in 1..=opts.max_depth {
-        let Some(hit) = ctx.accel.intersect(&ray) else {
-            break;
+    if opts.max_depth == 0 {
+        return Emitted::Done;
+    }
+    Emitted::Path(PhotonPath {
+        s,
+        power: e.power,
+        ray: e.ray,
+        bounce: 1,
+        specular_only: true,
+    })
+}
+
+/// One bounce of photon `p` at its next hit `hit` (`None`: it left the
+/// scene): store it where the map keeps it (through `store`), then sample
+/// the BSDF and Russian roulette. `true` if the photon goes on, with
+/// `p.ray` its next ray.
+#[inline]
+pub(crate) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
+    ctx: &Context,
+    opts: &PassOptions,
+    p: &mut PhotonPath,
+    hit: Option<&Hit>,
+    mut store: F,
+) -> bool {
+    let Some(hit) = hit else {
+        return false;
+    };
+    let scene = ctx.scene;
+    let bounce = p.bounce;
+    let ray = &p.ray;
+    let si = hit.geom_id as usize;
+    let shape = &scene.shapes[si];
+    let b = &scene.bsdfs[shape.bsdf];
+    let it = if LEAN && !uses_tangents(b) {
+        surface_interaction_untangented(shape, si, ray, hit)
+    } else {
+        surface_interaction(shape, si, ray, hit)
+    };
+    let d = ray.d.normalize_or_zero();
+    if bsdf::has_smooth(b) {
+        let keep = match opts.kind {
+            MapKind::Global => true,
+            MapKind::Caustic => p.specular_only && bounce > 1,
+            MapKind::Volume => false,
         };
-        let si = hit.geom_id as usize;
-        let shape = &scene.shapes[si];
-        let b = &scene.bsdfs[shape.bsdf];
-        let it = if LEAN && !uses_tangents(b) {
-            surface_interaction_untangented(shape, si, &ray, &hit)
-        } else {
-            surface_interaction(shape, si, &ray, &hit)
-        };
-        let d = ray.d.normalize_or_zero();
-        if bsdf::has_smooth(b) {
-            let store = match opts.kind {
-                MapKind::Global => true,
-                MapKind::Caustic => specular_only && bounce > 1,
-                MapKind::Volume => false,
+        if keep {
+            let n = if d.dot(it.point.n) <= 0.0 {
+                it.point.n
+            } else {
+                -it.point.n
             };
-            if store {
-                let n = if d.dot(it.point.n) <= 0.0 {
-                    it.point.n
-                } else {
-                    -it.point.n
-                };
-                out.push(RawPhoton {
-                    position: it.point.p,
-                    power,
-                    direction: d,
-                    bounce,
-                    normal: n,
-                });
-            }
-            if opts.kind == MapKind::Caustic {
-                // A caustic path ends at its first non-specular surface.
-                break;
-            }
+            store(RawPhoton {
+                position: it.point.p,
+                power: p.power,
+                direction: d,
+                bounce,
+                normal: n,
+            });
         }
-        // Scatter: the BSDF sampled as seen from where the photon came from.
-        let u_lobe = s.next_1d();
-        let u = s.next_2d();
-        let u_rr = s.next_1d();
-        let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
-            break;
-        };
-        // Radiance-mode weights of refraction carry 1/eta^2; flux does not.
-        let w = if bs.lobe.is_transmission() {
-            bs.weight * (bs.eta * bs.eta)
-        } else {
-            bs.weight
-        };
-        if !w.is_finite() {
-            break;
+        if opts.kind == MapKind::Caustic {
+            // A caustic path ends at its first non-specular surface.
+            return false;
         }
-        if opts.kind == MapKind::Caustic && !is_specular(bs.lobe, bs.delta) {
-            break;
-        }
-        specular_only &= is_specular(bs.lobe, bs.delta);
-        // Russian roulette on the scattering albedo (slides 83-93): survive
-        // with q = max(w), capped at 1, and keep the photon's power similar.
-        let q = w.max_element().min(1.0);
-        if !(q > 0.0) || u_rr >= q {
-            break;
-        }
-        power *= w / q;
-        ray = it.point.spawn_ray(bs.wi);
     }
+    // Scatter: the BSDF sampled as seen from where the photon came from.
+    let s = &mut p.s;
+    let u_lobe = s.next_1d();
+    let u = s.next_2d();
+    let u_rr = s.next_1d();
+    let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
+        return false;
+    };
+    // Radiance-mode weights of refraction carry 1/eta^2; flux does not.
+    let w = if bs.lobe.is_transmission() {
+        bs.weight * (bs.eta * bs.eta)
+    } else {
+        bs.weight
+    };
+    if !w.is_finite() {
+        return false;
+    }
+    if opts.kind == MapKind::Caustic && !is_specular(bs.lobe, bs.delta) {
+        return false;
+    }
+    p.specular_only &= is_specular(bs.lobe, bs.delta);
+    // Russian roulette on the scattering albedo (slides 83-93): survive
+    // with q = max(w), capped at 1, and keep the photon's power similar.
+    let q = w.max_element().min(1.0);
+    if !(q > 0.0) || u_rr >= q {
+        return false;
+    }
+    if bounce >= opts.max_depth {
+        // The scalar loop's last bounce (its power and ray are not used).
+        return false;
+    }
+    p.power *= w / q;
+    p.ray = it.point.spawn_ray(bs.wi);
+    p.bounce += 1;
     true
 }
 
@@ -449,8 +562,22 @@ pub fn trace_photons_until(
     opts: &PassOptions,
     deadline: Option<std::time::Instant>,
 ) -> PhotonPass {
+    trace_photons_with(ctx, opts, deadline, Tracer::DEFAULT)
+}
+
+/// [`trace_photons_until`] with the given tracer (on scenes with media the
+/// scalar one runs whatever is asked; `PhotonPass::tracer` says which ran).
+/// The photons are the same, bit for bit, for either tracer.
+pub fn trace_photons_with(
+    ctx: &Context,
+    opts: &PassOptions,
+    deadline: Option<std::time::Instant>,
+    tracer: Tracer,
+) -> PhotonPass {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
+
+    let tracer = tracer.for_scene(ctx.scene);
 
     let spheres = if opts.kind == MapKind::Caustic {
         bounding_spheres(ctx.scene, &specular_shapes(ctx.scene))
@@ -458,7 +585,10 @@ pub fn trace_photons_until(
         Vec::new()
     };
     if ctx.lights.is_empty() || opts.target == 0 || crate::cancel::cancelled() {
-        return PhotonPass::default();
+        return PhotonPass {
+            tracer,
+            ..PhotonPass::default()
+        };
     }
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
     let per_batch = (BATCH / CHUNK) as usize;
@@ -492,8 +622,19 @@ pub fn trace_photons_until(
     let next = AtomicUsize::new(0);
     let end = AtomicUsize::new(usize::MAX);
 
+    let exact = match tracer {
+        Tracer::Batched { .. } => super::batch::Exact::new(ctx.scene),
+        Tracer::Scalar => Default::default(),
+    };
+    let job = super::batch::Job {
+        ctx,
+        opts,
+        spheres: &spheres,
+        exact: &exact,
+    };
     let worker = || {
         let mut out = Vec::new();
+        let mut wavefront = super::batch::Wavefront::default();
         loop {
             if crate::cancel::cancelled() {
                 return;
@@ -503,22 +644,30 @@ pub fn trace_photons_until(
                 return;
             }
             out.clear();
-            let mut dead = 0u64;
             let first = c as u64 * CHUNK;
-            let mut abandoned = false;
-            for k in 0..CHUNK {
-                // Abandon a chunk past the end of the pass once it is known.
-                if k.is_multiple_of(64) && c >= end.load(Ordering::Relaxed) {
-                    abandoned = true;
-                    break;
+            // Abandon a chunk past the end of the pass once it is known.
+            let abandon = || c >= end.load(Ordering::Relaxed);
+            let dead = match tracer {
+                Tracer::Scalar => {
+                    let mut dead = Some(0u64);
+                    for k in 0..CHUNK {
+                        if k.is_multiple_of(64) && abandon() {
+                            dead = None;
+                            break;
+                        }
+                        if !trace_one(ctx, opts, &spheres, first + k, &mut out) {
+                            dead = dead.map(|d| d + 1);
+                        }
+                    }
+                    dead
                 }
-                if !trace_one(ctx, opts, &spheres, first + k, &mut out) {
-                    dead += 1;
+                Tracer::Batched { width } => {
+                    wavefront.trace_chunk(&job, (first, CHUNK as u32), width, &mut out, &abandon)
                 }
-            }
-            if abandoned {
+            };
+            let Some(dead) = dead else {
                 continue;
-            }
+            };
             let mut guard = progress.lock().expect("photon pass lock");
             let p = &mut *guard;
             let spare = p.free.pop().unwrap_or_default();
@@ -583,6 +732,7 @@ pub fn trace_photons_until(
         pass.guarded = p.whole.1;
     }
     pass.emitted = n_chunks as u64 * CHUNK;
+    pass.tracer = tracer;
     let inv = 1.0 / pass.emitted as f32;
     pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     pass
