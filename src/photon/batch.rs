@@ -194,7 +194,9 @@ impl Wavefront {
                     tagged.push((k, r))
                 });
                 if on {
-                    self.lanes.swap(live, j);
+                    if live != j {
+                        self.lanes[live] = self.lanes[j].clone();
+                    }
                     live += 1;
                 }
             }
