@@ -3,10 +3,10 @@
 //! traced once, then the shading of those hits is timed two ways over the
 //! same hits and the same sample streams:
 //!
-//! - scalar: today's per-vertex code of `Path::trace` (surface interaction,
-//!   emission and its MIS weight, `Lights::sample`, `bsdf::eval_pdf`, the
-//!   power heuristic, `bsdf::sample`, the throughput update, the spawned
-//!   ray, Russian roulette), one path at a time;
+//! - scalar: the per-vertex code of `Path::trace` (`Path::vertex`: surface
+//!   interaction, emission and its MIS weight, `Lights::sample_reuse`,
+//!   `bsdf::eval_pdf`, the power heuristic, `bsdf::sample`, the throughput
+//!   update, the spawned ray, Russian roulette), one path at a time;
 //! - SIMD: `integrators::wavefront::kernel::shade`, the same maths eight
 //!   lanes at a time (structure of arrays in registers, `wide::f32x8`).
 //!
@@ -22,16 +22,13 @@
 use std::time::Instant;
 
 use caustica::accel::{self, Backend};
-use caustica::geometry::Hit;
-use caustica::integrators::path::{power_heuristic, Q_MAX};
-use caustica::integrators::wavefront::kernel::{self, Params, PathState, Shaded};
+use caustica::geometry::{Hit, Ray};
+use caustica::integrators::path::{Path, PathVertex, VertexStep};
+use caustica::integrators::wavefront::kernel::{self, Bounce, Params, PathState};
 use caustica::integrators::wavefront::prepared::Prepared;
 use caustica::integrators::{Context, Stats};
 use caustica::sampling::Sampler;
-use caustica::scene::bsdf;
-use caustica::scene::light::{area_emission, Lights};
-use caustica::scene::shape::surface_interaction;
-use caustica::scene::Emitter;
+use caustica::scene::light::Lights;
 use glam::Vec3;
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -41,91 +38,17 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
         .unwrap_or(d)
 }
 
-/// The scalar loop's body for one vertex, writing what the kernel writes.
+/// The scalar loop's body for each vertex (`Path::vertex`).
 fn scalar_shade(
     ctx: &Context,
-    params: &Params,
+    path: &Path,
     states: &mut [PathState],
     hits: &[Hit],
-    out: &mut [Shaded],
+    out: &mut [VertexStep],
     stats: &mut Stats,
 ) {
-    let scene = ctx.scene;
     for ((s, hit), o) in states.iter_mut().zip(hits).zip(out.iter_mut()) {
-        *o = Shaded {
-            alive: false,
-            shadow: None,
-            contrib: Vec3::ZERO,
-        };
-        let si = hit.geom_id as usize;
-        let shape = &scene.shapes[si];
-        let it = surface_interaction(shape, si, &s.ray, hit);
-        if let Some(e) = shape.emitter {
-            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
-                if !(s.depth == 0 && params.hide_emitters) {
-                    let le = area_emission(*radiance, &it.point, it.wo);
-                    if le != Vec3::ZERO {
-                        let w = if s.prev_pdf.is_infinite() {
-                            1.0
-                        } else {
-                            let from = caustica::geometry::SurfacePoint {
-                                p: s.prev_p,
-                                p_error: Vec3::ZERO,
-                                n: Vec3::Z,
-                            };
-                            power_heuristic(
-                                s.prev_pdf,
-                                ctx.lights.pdf_area(scene, e, &from, &it.point),
-                            )
-                        };
-                        s.l += s.beta * le * w;
-                    }
-                }
-            }
-        }
-        if s.depth + 1 >= params.max_depth {
-            continue;
-        }
-        let b = &scene.bsdfs[shape.bsdf];
-        let sm = &mut s.sampler;
-        let u_choice = sm.next_1d();
-        let u = sm.next_2d();
-        let u_extra = sm.next_1d();
-        match ctx.lights.sample(scene, &it, u_choice, u, u_extra) {
-            Ok(ls) => {
-                let (f, bsdf_pdf) = bsdf::eval_pdf(b, &it, ls.wi);
-                if f != Vec3::ZERO {
-                    stats.shadow_rays += 1;
-                    o.shadow = Some(ls.shadow);
-                    o.contrib = s.beta * f * ls.weight * power_heuristic(ls.pdf, bsdf_pdf);
-                }
-            }
-            Err(caustica::scene::light::NoSample::Guarded) => stats.guarded += 1,
-            Err(_) => {}
-        }
-        let u_lobe = sm.next_1d();
-        let u = sm.next_2d();
-        let u_rr = sm.next_1d();
-        let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
-            continue;
-        };
-        s.beta *= bs.weight;
-        s.prev_p = it.point.p;
-        s.prev_pdf = bs.pdf;
-        s.ray = it.point.spawn_ray(bs.wi);
-        s.depth += 1;
-        let m = s.beta.max_element();
-        if m <= 0.0 {
-            continue;
-        }
-        if s.depth >= params.rr_depth {
-            let q = m.min(Q_MAX);
-            if u_rr >= q {
-                continue;
-            }
-            s.beta /= q;
-        }
-        o.alive = true;
+        *o = path.vertex(ctx, &mut s.v, hit, &mut s.sampler, stats, false);
     }
 }
 
@@ -156,6 +79,11 @@ fn main() {
         rr_depth: 5,
         hide_emitters: false,
     };
+    let path = Path {
+        max_depth: params.max_depth,
+        rr_depth: params.rr_depth,
+        hide_emitters: params.hide_emitters,
+    };
     let (w, h) = (scene.film.width, scene.film.height);
     // N camera paths (pixels in order, several samples per pixel if N is
     // larger than the image), their hits; with DEPTH=k, advanced k bounces
@@ -170,14 +98,7 @@ fn main() {
             .camera
             .generate_ray((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32);
         states.push(PathState {
-            ray,
-            beta: Vec3::ONE,
-            l: Vec3::ZERO,
-            prev_p: Vec3::ZERO,
-            prev_pdf: f32::INFINITY,
-            eta_scale: 1.0,
-            depth: 0,
-            out: i as u32,
+            v: PathVertex::new(ray, 0),
             sampler,
         });
     }
@@ -186,7 +107,7 @@ fn main() {
         let mut keep = Vec::new();
         let mut hits = Vec::new();
         for s in states {
-            if let Some(hh) = ctx.accel.intersect(&s.ray) {
+            if let Some(hh) = ctx.accel.intersect(&s.v.ray) {
                 keep.push(s);
                 hits.push(hh);
             }
@@ -194,35 +115,36 @@ fn main() {
         (keep, hits)
     };
     let (mut states, mut hits) = trace(states);
+    let mut bounce = Bounce::default();
     for _ in 0..depth {
-        let mut out = vec![
-            Shaded {
-                alive: false,
-                shadow: None,
-                contrib: Vec3::ZERO
-            };
-            states.len()
-        ];
-        kernel::shade(&prep, &params, &mut states, &hits, &mut out, &mut st);
-        let alive: Vec<PathState> = states
-            .into_iter()
-            .zip(&out)
-            .filter(|(_, o)| o.alive)
-            .map(|(s, _)| s)
+        let idx: Vec<u32> = (0..states.len() as u32).collect();
+        bounce.clear();
+        kernel::shade(
+            &prep,
+            &params,
+            &mut states,
+            &idx,
+            &hits,
+            &mut bounce,
+            &mut st,
+        );
+        let alive: Vec<PathState> = bounce
+            .live
+            .iter()
+            .map(|&i| states[i as usize].clone())
             .collect();
         (states, hits) = trace(alive);
     }
     let m = states.len();
+    let idx: Vec<u32> = (0..m as u32).collect();
     println!(
         "Cornell box 128², {m} hits at bounce {depth} (of {n} paths), {reps} interleaved repetitions"
     );
-    let blank = Shaded {
-        alive: false,
+    let blank = VertexStep {
         shadow: None,
-        contrib: Vec3::ZERO,
+        alive: false,
     };
     let mut out_s = vec![blank; m];
-    let mut out_v = vec![blank; m];
     let (mut ts, mut tv) = (Vec::new(), Vec::new());
     let mut res_s = states.clone();
     let mut res_v = states.clone();
@@ -230,14 +152,15 @@ fn main() {
         if only != "simd" {
             let mut s = states.clone();
             let t = Instant::now();
-            scalar_shade(&ctx, &params, &mut s, &hits, &mut out_s, &mut st);
+            scalar_shade(&ctx, &path, &mut s, &hits, &mut out_s, &mut st);
             ts.push(t.elapsed().as_secs_f64() * 1e9 / m as f64);
             res_s = s;
         }
         if only != "scalar" {
             let mut s = states.clone();
+            bounce.clear();
             let t = Instant::now();
-            kernel::shade(&prep, &params, &mut s, &hits, &mut out_v, &mut st);
+            kernel::shade(&prep, &params, &mut s, &idx, &hits, &mut bounce, &mut st);
             tv.push(t.elapsed().as_secs_f64() * 1e9 / m as f64);
             res_v = s;
         }
@@ -250,6 +173,19 @@ fn main() {
     println!("scalar: {ms:.1} ns per hit (median)");
     println!("simd:   {mv:.1} ns per hit (median)");
     println!("speed-up: {:.2}x", ms / mv);
+    // The kernel's results per slot.
+    let mut out_v: Vec<(Option<(Ray, Vec3)>, bool)> = vec![(None, false); m];
+    for ((&i, r), c) in bounce
+        .shadow_of
+        .iter()
+        .zip(&bounce.shadow)
+        .zip(&bounce.contrib)
+    {
+        out_v[i as usize].0 = Some((*r, *c));
+    }
+    for &i in &bounce.live {
+        out_v[i as usize].1 = true;
+    }
     // Agreement, lane by lane: the same decisions, values within 1e-4
     // relative (the SIMD sine/cosine differ from libm in the last bits).
     let close =
@@ -257,12 +193,13 @@ fn main() {
     let mut same = 0;
     for i in 0..m {
         let (a, b) = (&out_s[i], &out_v[i]);
-        let ok = a.alive == b.alive
-            && a.shadow.is_some() == b.shadow.is_some()
-            && (a.shadow.is_none() || close(a.contrib, b.contrib))
-            && close(res_s[i].l, res_v[i].l)
+        let ok = a.alive == b.1
+            && a.shadow.is_some() == b.0.is_some()
+            && a.shadow.zip(b.0).is_none_or(|(x, y)| close(x.1, y.1))
+            && close(res_s[i].v.l, res_v[i].v.l)
             && (!a.alive
-                || (close(res_s[i].beta, res_v[i].beta) && close(res_s[i].ray.d, res_v[i].ray.d)));
+                || (close(res_s[i].v.beta, res_v[i].v.beta)
+                    && close(res_s[i].v.ray.d, res_v[i].v.ray.d)));
         same += ok as usize;
     }
     println!("lanes agreeing with the scalar result: {same} of {m}");

@@ -46,6 +46,29 @@ fn shape_index(s: &Scene, name: &str) -> usize {
     s.shapes.iter().position(|sh| sh.name == name).unwrap()
 }
 
+/// `make(wavefront)` rendered twice, the wavefront on and off, with the
+/// same backend, spp and seed: (wavefront, scalar).
+fn both_ways(make: impl Fn(bool) -> Scene, backend: Backend, spp: u32, seed: u64) -> (Run, Run) {
+    (
+        render_run(&make(true), backend, spp, seed),
+        render_run(&make(false), backend, spp, seed),
+    )
+}
+
+/// The wavefront log line starts with `prefix`.
+fn assert_log(r: &Run, prefix: &str) {
+    assert!(r.log.iter().any(|l| l.starts_with(prefix)), "{:?}", r.log);
+}
+
+/// Same seed, same image and counters for 1 and 2 threads, bit for bit.
+fn assert_same_over_threads(s: &Scene) {
+    let a = with_threads(1, || render_run(s, Backend::default_available(), 4, 9));
+    let b = with_threads(2, || render_run(s, Backend::default_available(), 4, 9));
+    assert_log(&a, "path: wavefront");
+    assert_eq!(a.img.pixels, b.img.pixels);
+    assert_eq!(a.stats, b.stats);
+}
+
 /// The wavefront's image and counters against the scalar loop's (the
 /// tolerances of [`wavefront_image_is_the_scalar_image`]).
 fn assert_same_as_scalar(wf: &Run, sc: &Run, what: &str) {
@@ -102,53 +125,67 @@ fn relmse(a: &Image, b: &Image) -> f64 {
 #[test]
 fn wavefront_image_is_the_scalar_image() {
     for backend in backends() {
-        let wf = render_run(&cornell(32, true), backend, 16, 3);
-        let sc = render_run(&cornell(32, false), backend, 16, 3);
-        assert!(
-            wf.log
-                .iter()
-                .any(|l| l.starts_with("path: wavefront (all 8 shapes meshes")),
-            "{:?}",
-            wf.log
-        );
-        assert!(
-            sc.log
-                .iter()
-                .any(|l| l == "path: scalar (wavefront = false)"),
-            "{:?}",
-            sc.log
-        );
-        let e = relmse(&wf.img, &sc.img);
-        assert!(
-            e < 1e-6,
-            "{backend:?}: relMSE {e:e} between wavefront and scalar"
-        );
-        let m = image_mean(&wf.img);
-        assert!(m[0] > 0.05, "the image is lit: {m:?}");
-        for (k, (a, b)) in [
-            (wf.stats.rays, sc.stats.rays),
-            (wf.stats.shadow_rays, sc.stats.shadow_rays),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let d = (a as f64 - b as f64).abs() / b as f64;
-            assert!(d < 1e-3, "counter {k}: {a} vs {b}");
-        }
-        assert_eq!(wf.stats.nonfinite, 0);
-        assert_eq!(wf.stats.truncated, sc.stats.truncated);
+        let (wf, sc) = both_ways(|w| cornell(32, w), backend, 16, 3);
+        assert_log(&wf, "path: wavefront (all 8 shapes meshes");
+        assert_same_as_scalar(&wf, &sc, &format!("{backend:?} Cornell box"));
     }
+}
+
+/// Diffuse meshes with per-vertex shading normals in the SIMD lanes (the
+/// interpolated, normalised normal), next to flat ones in the same groups of
+/// eight (whose shading normal is the geometric one, as in the scalar code):
+/// the Cornell box with the two blocks given normals that lean by up to
+/// ~25 degrees from the faces, so a lane taking the wrong normal changes its
+/// BSDF sample and the image far beyond 1e-6.
+#[test]
+fn smooth_normals_wavefront_is_the_scalar_image() {
+    let make = |wf: bool| {
+        let mut s = cornell(32, wf);
+        let mut bent = 0;
+        for sh in s.shapes.iter_mut() {
+            if sh.emitter.is_some() || !sh.name.contains("box") {
+                continue;
+            }
+            let Geometry::Mesh(m) = &mut sh.geometry else {
+                continue;
+            };
+            let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len() as f32;
+            let mut n = vec![Vec3::ZERO; m.positions.len()];
+            for &[a, b, cc] in &m.indices {
+                let (p0, p1, p2) = (
+                    m.positions[a as usize],
+                    m.positions[b as usize],
+                    m.positions[cc as usize],
+                );
+                let f = (p1 - p0).cross(p2 - p0).normalize();
+                for i in [a, b, cc] {
+                    n[i as usize] = f;
+                }
+            }
+            // Each vertex's normal: its face's, pulled towards the
+            // outward direction from the block's centre.
+            for (ni, p) in n.iter_mut().zip(&m.positions) {
+                *ni = (*ni + 0.5 * (*p - c).normalize()).normalize();
+            }
+            m.normals = Some(n);
+            bent += 1;
+        }
+        assert_eq!(bent, 2, "the Cornell box has two blocks");
+        s
+    };
+    let (wf, sc) = both_ways(make, Backend::default_available(), 16, 4);
+    assert_log(&wf, "path: wavefront (all 8 shapes meshes");
+    assert_same_as_scalar(&wf, &sc, "smooth normals");
+    // The normals change the image: far from the flat box's.
+    let (flat, _) = both_ways(|w| cornell(32, w), Backend::default_available(), 16, 4);
+    let e = relmse(&wf.img, &flat.img);
+    assert!(e > 1e-4, "the bent normals change the image: {e:e}");
 }
 
 /// Same seed, same image for 1 and 2 threads, bit for bit.
 #[test]
 fn wavefront_is_deterministic_over_threads() {
-    let s = cornell(32, true);
-    let a = with_threads(1, || render_run(&s, Backend::default_available(), 4, 9));
-    let b = with_threads(2, || render_run(&s, Backend::default_available(), 4, 9));
-    assert!(a.log.iter().any(|l| l.starts_with("path: wavefront")));
-    assert_eq!(a.img.pixels, b.img.pixels);
-    assert_eq!(a.stats, b.stats);
+    assert_same_over_threads(&cornell(32, true));
 }
 
 /// Scenes outside the subset keep the scalar loop and the log says why.
@@ -184,7 +221,7 @@ fn outside_the_subset_is_scalar_with_a_reason() {
 }
 
 /// The glass + mirror box takes the wavefront, the spheres' hits through
-/// the scalar per-vertex code (`wavefront::fallback`), and its image is
+/// the scalar per-vertex code (`Path::vertex`), and its image is
 /// the scalar loop's: the same argument and tolerances as for the Cornell
 /// box (every path draws the same dimensions for the same decisions; the
 /// scalar lanes are the scalar code, the SIMD lanes differ in rounding
@@ -195,14 +232,10 @@ fn outside_the_subset_is_scalar_with_a_reason() {
 #[test]
 fn glass_box_wavefront_is_the_scalar_image() {
     for backend in backends() {
-        let wf = render_run(&glass_box(32, true), backend, 16, 3);
-        let sc = render_run(&glass_box(32, false), backend, 16, 3);
-        assert!(
-            wf.log.iter().any(|l| l.starts_with(
-                "path: wavefront (6 of 8 shapes SIMD (diffuse meshes), hits on the others scalar per vertex (5 'mirror_sphere': not a mesh, conductor; 6 'glass_sphere': not a mesh, dielectric)"
-            )),
-            "{:?}",
-            wf.log
+        let (wf, sc) = both_ways(|w| glass_box(32, w), backend, 16, 3);
+        assert_log(
+            &wf,
+            "path: wavefront (6 of 8 shapes SIMD (diffuse meshes), hits on the others scalar per vertex (5 'mirror_sphere': not a mesh, conductor; 6 'glass_sphere': not a mesh, dielectric)",
         );
         assert_same_as_scalar(&wf, &sc, &format!("{backend:?} glass box"));
     }
@@ -223,9 +256,7 @@ fn mixed_meshes_wavefront_is_the_scalar_image() {
         s.shapes[light].bsdf = mirror;
         s
     };
-    let backend = Backend::default_available();
-    let wf = render_run(&make(true), backend, 16, 5);
-    let sc = render_run(&make(false), backend, 16, 5);
+    let (wf, sc) = both_ways(make, Backend::default_available(), 16, 5);
     assert!(
         wf.log
             .iter()
@@ -242,12 +273,7 @@ fn mixed_meshes_wavefront_is_the_scalar_image() {
 /// both sides of the SIMD / scalar split.
 #[test]
 fn glass_box_wavefront_is_deterministic_over_threads() {
-    let s = glass_box(32, true);
-    let a = with_threads(1, || render_run(&s, Backend::default_available(), 4, 9));
-    let b = with_threads(2, || render_run(&s, Backend::default_available(), 4, 9));
-    assert!(a.log.iter().any(|l| l.starts_with("path: wavefront")));
-    assert_eq!(a.img.pixels, b.img.pixels);
-    assert_eq!(a.stats, b.stats);
+    assert_same_over_threads(&glass_box(32, true));
 }
 
 /// A cancelled render returns at once with the pass dropped, as the scalar

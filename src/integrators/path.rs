@@ -24,7 +24,7 @@
 use glam::Vec3;
 
 use super::{check_params, Context, Integrator, Stats};
-use crate::geometry::{Ray, SurfacePoint};
+use crate::geometry::{Hit, Ray, SurfacePoint};
 use crate::photon::trace::uses_tangents;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
@@ -109,6 +109,63 @@ pub(crate) fn emission_weight(prev: Option<&Prev>, light_pdf: impl FnOnce(&Prev)
     }
 }
 
+/// What the path loop carries from one vertex to the next (the scalar
+/// loop's locals; a wavefront lane's state besides its sampler).
+#[derive(Clone, Copy, Debug)]
+pub struct PathVertex {
+    /// The ray to trace next.
+    pub ray: Ray,
+    pub beta: Vec3,
+    /// Radiance gathered so far.
+    pub l: Vec3,
+    /// Position of the vertex the ray left (MIS of emission found by it).
+    pub prev_p: Vec3,
+    /// BSDF density of the ray's direction; infinite for camera rays and
+    /// after delta bounces (the power heuristic then gives weight 1, as for
+    /// no competing strategy).
+    pub prev_pdf: f32,
+    /// Product of `eta^2` over the refractions so far (Russian roulette).
+    pub eta_scale: f32,
+    /// Segments so far.
+    pub depth: u32,
+}
+
+impl PathVertex {
+    /// A path starting along `ray` after `depth` segments.
+    pub fn new(ray: Ray, depth: u32) -> PathVertex {
+        PathVertex {
+            ray,
+            beta: Vec3::ONE,
+            l: Vec3::ZERO,
+            prev_p: Vec3::ZERO,
+            prev_pdf: f32::INFINITY,
+            eta_scale: 1.0,
+            depth,
+        }
+    }
+
+    /// [`emission_weight`] for emission found by `ray`: 1 after a camera
+    /// ray or a delta bounce, else the power heuristic against light
+    /// sampling's density `light_pdf()`.
+    #[inline(always)]
+    fn emission_weight(&self, light_pdf: impl FnOnce() -> f32) -> f32 {
+        if self.prev_pdf.is_finite() {
+            power_heuristic(self.prev_pdf, light_pdf())
+        } else {
+            1.0
+        }
+    }
+}
+
+/// What [`Path::vertex`] leaves besides the updated [`PathVertex`].
+#[derive(Clone, Copy, Debug)]
+pub struct VertexStep {
+    /// A shadow ray to trace, and what to add to `l` if it is unblocked.
+    pub shadow: Option<(Ray, Vec3)>,
+    /// The path goes on along `ray`.
+    pub alive: bool,
+}
+
 impl Integrator for Path {
     fn name(&self) -> &'static str {
         "path"
@@ -147,119 +204,149 @@ impl Path {
         skip_first_emission: bool,
     ) -> (Vec3, f32) {
         let scene = ctx.scene;
-        let mut l = Vec3::ZERO;
-        let mut beta = Vec3::ONE;
-        let mut eta_scale = 1.0f32;
-        let mut ray = *ray;
-        let mut prev: Option<Prev> = None;
-        let mut depth = start_depth;
+        let mut v = PathVertex::new(*ray, start_depth);
         let mut first_t = f32::INFINITY;
         let mut first = true;
         loop {
             stats.rays += 1;
             let skip = first && skip_first_emission;
-            let Some(hit) = ctx.accel.intersect(&ray) else {
-                if ctx.lights.has_environment() && !(depth == 0 && self.hide_emitters) && !skip {
-                    let le = ctx.lights.env_radiance(scene, ray.d.normalize());
-                    let w = emission_weight(prev.as_ref(), |_| {
-                        ctx.lights.pdf_env(scene, ray.d.normalize())
-                    });
-                    l += beta * le * w;
+            let Some(hit) = ctx.accel.intersect(&v.ray) else {
+                if ctx.lights.has_environment() && !(v.depth == 0 && self.hide_emitters) && !skip {
+                    let le = ctx.lights.env_radiance(scene, v.ray.d.normalize());
+                    let w = v.emission_weight(|| ctx.lights.pdf_env(scene, v.ray.d.normalize()));
+                    v.l += v.beta * le * w;
                 }
                 break;
             };
             if first {
-                first_t = hit.t * ray.d.length();
+                first_t = hit.t * v.ray.d.length();
                 first = false;
             }
-            let si = hit.geom_id as usize;
-            let shape = &scene.shapes[si];
-            let b = &scene.bsdfs[shape.bsdf];
-            // The uv tangents only where the BSDF reads them.
-            let it = surface_interaction_lean(shape, si, &ray, &hit, uses_tangents(b));
-            if let Some(e) = shape.emitter {
-                if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
-                    if !(skip || depth == 0 && self.hide_emitters) {
-                        let le = area_emission(*radiance, &it.point, it.wo);
-                        if le != Vec3::ZERO {
-                            let w = emission_weight(prev.as_ref(), |p| {
-                                ctx.lights.pdf_area(scene, e, &p.point, &it.point)
-                            });
-                            l += beta * le * w;
-                        }
-                    }
+            let step = self.vertex(ctx, &mut v, &hit, sampler, stats, skip);
+            if let Some((shadow, contrib)) = step.shadow {
+                if !ctx.accel.occluded(&shadow) {
+                    v.l += contrib;
                 }
             }
-            if depth + 1 >= self.max_depth {
+            if !step.alive {
                 break;
-            }
-            if depth >= SAFETY_DEPTH {
-                stats.truncated += 1;
-                break;
-            }
-            // Next-event estimation.
-            if bsdf::has_smooth(b) {
-                // One 2D sample chooses the emitter and places the point on
-                // it (Mitsuba 3's `path`; see `Lights::sample_reuse`).
-                let u = sampler.next_2d();
-                match ctx.lights.sample_reuse(scene, &it, u) {
-                    Ok(ls) => {
-                        let (f, bsdf_pdf) = bsdf::eval_pdf(b, &it, ls.wi);
-                        if f != Vec3::ZERO {
-                            stats.shadow_rays += 1;
-                            if !ctx.accel.occluded(&ls.shadow) {
-                                let w = if ls.delta {
-                                    1.0
-                                } else {
-                                    power_heuristic(ls.pdf, bsdf_pdf)
-                                };
-                                l += beta * f * ls.weight * w;
-                            }
-                        }
-                    }
-                    Err(NoSample::Guarded) => stats.guarded += 1,
-                    Err(NoSample::Dark) => {}
-                }
-            } else {
-                // Keep the dimension count per vertex fixed, so samplers that
-                // stratify by dimension see the same layout at every vertex.
-                sampler.next_2d();
-            }
-            // BSDF sampling.
-            let u_lobe = sampler.next_1d();
-            let u = sampler.next_2d();
-            let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
-                break;
-            };
-            if !(bs.pdf > 0.0) || !bs.weight.is_finite() {
-                stats.guarded += 1;
-                break;
-            }
-            beta *= bs.weight;
-            if bs.eta != 1.0 {
-                eta_scale *= bs.eta * bs.eta;
-            }
-            prev = Some(Prev {
-                point: it.point,
-                pdf: bs.pdf,
-                delta: bs.delta,
-            });
-            ray = it.point.spawn_ray(bs.wi);
-            depth += 1;
-            // Russian roulette.
-            let u_rr = sampler.next_1d();
-            let m = beta.max_element();
-            if m <= 0.0 {
-                break;
-            }
-            if depth >= self.rr_depth {
-                let q = (m * eta_scale).min(Q_MAX);
-                if u_rr >= q {
-                    break;
-                }
-                beta /= q;
             }
         }
-        (l, first_t)
+        (v.l, first_t)
+    }
+
+    /// One vertex of the path, the body of the scalar loop and of the
+    /// wavefront's scalar lanes: at `hit` (on `v.ray`), add the emission
+    /// found by the ray with its MIS weight (left out if `skip_emission`),
+    /// draw the light sample and give back its shadow ray with the
+    /// contribution to add if that ray is unblocked (the caller traces it),
+    /// sample the BSDF, update the throughput, `eta^2` and the ray, and play
+    /// Russian roulette. The sampler's dimensions per vertex: 2 for the
+    /// light (drawn and dropped where the BSDF has no smooth lobe), 1 for
+    /// the lobe, 2 for the direction, 1 for the roulette.
+    #[inline(always)]
+    pub fn vertex(
+        &self,
+        ctx: &Context,
+        v: &mut PathVertex,
+        hit: &Hit,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+        skip_emission: bool,
+    ) -> VertexStep {
+        let scene = ctx.scene;
+        let mut step = VertexStep {
+            shadow: None,
+            alive: false,
+        };
+        let si = hit.geom_id as usize;
+        let shape = &scene.shapes[si];
+        let b = &scene.bsdfs[shape.bsdf];
+        // The uv tangents only where the BSDF reads them.
+        let it = surface_interaction_lean(shape, si, &v.ray, hit, uses_tangents(b));
+        if let Some(e) = shape.emitter {
+            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+                if !(skip_emission || v.depth == 0 && self.hide_emitters) {
+                    let le = area_emission(*radiance, &it.point, it.wo);
+                    if le != Vec3::ZERO {
+                        // `Lights::pdf_area` reads only the position of `from`.
+                        let from = SurfacePoint {
+                            p: v.prev_p,
+                            p_error: Vec3::ZERO,
+                            n: Vec3::ZERO,
+                        };
+                        let w =
+                            v.emission_weight(|| ctx.lights.pdf_area(scene, e, &from, &it.point));
+                        v.l += v.beta * le * w;
+                    }
+                }
+            }
+        }
+        if v.depth + 1 >= self.max_depth {
+            return step;
+        }
+        if v.depth >= SAFETY_DEPTH {
+            stats.truncated += 1;
+            return step;
+        }
+        // Next-event estimation.
+        if bsdf::has_smooth(b) {
+            // One 2D sample chooses the emitter and places the point on
+            // it (Mitsuba 3's `path`; see `Lights::sample_reuse`).
+            let u = sampler.next_2d();
+            match ctx.lights.sample_reuse(scene, &it, u) {
+                Ok(ls) => {
+                    let (f, bsdf_pdf) = bsdf::eval_pdf(b, &it, ls.wi);
+                    if f != Vec3::ZERO {
+                        stats.shadow_rays += 1;
+                        let w = if ls.delta {
+                            1.0
+                        } else {
+                            power_heuristic(ls.pdf, bsdf_pdf)
+                        };
+                        step.shadow = Some((ls.shadow, v.beta * f * ls.weight * w));
+                    }
+                }
+                Err(NoSample::Guarded) => stats.guarded += 1,
+                Err(NoSample::Dark) => {}
+            }
+        } else {
+            // Keep the dimension count per vertex fixed, so samplers that
+            // stratify by dimension see the same layout at every vertex.
+            sampler.next_2d();
+        }
+        // BSDF sampling.
+        let u_lobe = sampler.next_1d();
+        let u = sampler.next_2d();
+        let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
+            return step;
+        };
+        if !(bs.pdf > 0.0) || !bs.weight.is_finite() {
+            stats.guarded += 1;
+            return step;
+        }
+        v.beta *= bs.weight;
+        if bs.eta != 1.0 {
+            v.eta_scale *= bs.eta * bs.eta;
+        }
+        v.prev_p = it.point.p;
+        v.prev_pdf = if bs.delta { f32::INFINITY } else { bs.pdf };
+        v.ray = it.point.spawn_ray(bs.wi);
+        v.depth += 1;
+        // Russian roulette.
+        let u_rr = sampler.next_1d();
+        let m = v.beta.max_element();
+        if m <= 0.0 {
+            return step;
+        }
+        if v.depth >= self.rr_depth {
+            let q = (m * v.eta_scale).min(Q_MAX);
+            if u_rr >= q {
+                return step;
+            }
+            v.beta /= q;
+        }
+        step.alive = true;
+        step
     }
 }

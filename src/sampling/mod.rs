@@ -631,6 +631,15 @@ impl Sampler {
         }
     }
 
+    /// Step over `n` dimensions without drawing them: what `n` calls of
+    /// [`Sampler::next_1d`] whose values are not used leave (every kind's
+    /// value at a dimension depends only on the dimension, not on what was
+    /// drawn before).
+    #[inline(always)]
+    pub fn skip(&mut self, n: u32) {
+        self.dim += n;
+    }
+
     /// How many dimensions have been drawn.
     pub fn dimension(&self) -> u32 {
         self.dim

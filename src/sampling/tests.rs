@@ -48,6 +48,27 @@ fn every_kind_is_a_function_of_the_key() {
     }
 }
 
+/// `skip(1)` leaves every kind's stream where an unused `next_1d` leaves
+/// it (the wavefront's diffuse lanes skip the lobe dimension): the draws
+/// after it are the same bits, over the path layout 2d, 1d, 2d, 1d.
+#[test]
+fn skip_is_an_unused_draw() {
+    for kind in ALL {
+        let cfg = SamplerConfig::new(kind, 3, 16);
+        for (pixel, index) in [(0, 0), (5, 3), (77, 15), (1 << 20, 1 << 33)] {
+            let (mut a, mut b) = (cfg.sampler(pixel, index), cfg.sampler(pixel, index));
+            for _ in 0..8 {
+                assert_eq!(a.next_2d(), b.next_2d(), "{kind:?}");
+                a.next_1d();
+                b.skip(1);
+                assert_eq!(a.dimension(), b.dimension());
+                assert_eq!(a.next_2d(), b.next_2d(), "{kind:?}");
+                assert_eq!(a.next_1d().to_bits(), b.next_1d().to_bits(), "{kind:?}");
+            }
+        }
+    }
+}
+
 #[test]
 fn the_independent_config_is_the_old_sampler() {
     let cfg = SamplerConfig::independent(42);

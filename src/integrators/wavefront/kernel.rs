@@ -2,56 +2,62 @@
 //! `Path::trace`'s loop, for hits inside the wavefront's subset (diffuse
 //! triangle meshes, area emitters).
 //!
-//! For eight paths at a time the kernel gathers what each lane's hit and
-//! light sample read from the [`Prepared`] tables, draws each lane's random
-//! numbers from its own [`Sampler`] (same dimensions, same order as the
-//! scalar loop: light choice, light point, triangle choice, lobe, BSDF
-//! direction, Russian roulette), and then computes, lane-wise: the surface
+//! For eight paths at a time the kernel gathers, in one pass over the
+//! lanes, what each lane's state, hit and light sample read from the
+//! [`Prepared`] tables straight into structure-of-arrays lanes, draws each
+//! lane's random numbers from its own [`Sampler`] (same dimensions, same
+//! order as the scalar loop: the light's 2D sample, which also chooses the
+//! emitter and the triangle; the lobe, skipped, as diffuse has one; the BSDF
+//! direction; Russian roulette), and then computes, lane-wise: the surface
 //! interaction, the emission found by the ray with its MIS weight, the light
 //! sample with its shadow ray and candidate contribution (Veach 1997 §9.2,
 //! power heuristic), the cosine-weighted BSDF sample, the throughput update,
 //! the spawned ray and Russian roulette.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 use super::prepared::Prepared;
 use super::simd::{self, bits, F, V3, W};
 use crate::geometry::{gamma, Hit, Ray, SHADOW_EPSILON};
-use crate::integrators::path::{Q_MAX, SAFETY_DEPTH};
+use crate::integrators::path::{PathVertex, Q_MAX, SAFETY_DEPTH};
 use crate::integrators::Stats;
 use crate::sampling::Sampler;
 use std::f32::consts::FRAC_1_PI;
 
-/// One path in flight.
+/// One path in flight: the scalar loop's state and its own sampler.
 #[derive(Clone, Debug)]
 pub struct PathState {
-    /// The ray to trace next.
-    pub ray: Ray,
-    pub beta: Vec3,
-    /// Radiance gathered so far.
-    pub l: Vec3,
-    /// Position of the vertex the ray left (MIS of emission found by it).
-    pub prev_p: Vec3,
-    /// BSDF density of the ray's direction; infinite for camera rays and
-    /// after delta bounces (the power heuristic then gives weight 1, as for
-    /// no competing strategy).
-    pub prev_pdf: f32,
-    /// Product of `eta^2` over the refractions so far (Russian roulette).
-    pub eta_scale: f32,
-    pub depth: u32,
-    /// Where its radiance goes in the caller's output.
-    pub out: u32,
+    pub v: PathVertex,
     pub sampler: Sampler,
 }
 
-/// What [`shade`] leaves per lane besides the updated [`PathState`].
-#[derive(Clone, Copy, Debug)]
-pub struct Shaded {
-    /// Still going: `state.ray` is its next ray.
-    pub alive: bool,
-    /// A shadow ray to test; `contrib` is added to `l` if it is unblocked.
-    pub shadow: Option<Ray>,
-    pub contrib: Vec3,
+/// What a bounce's shading leaves besides the updated [`PathState`]s, by
+/// state index ("slot"): the shadow rays to test, with the contribution to
+/// add to their path's `l` where unblocked, and the slots still going (their
+/// `ray` is the next one), in shading order.
+#[derive(Clone, Debug, Default)]
+pub struct Bounce {
+    pub shadow: Vec<Ray>,
+    pub shadow_of: Vec<u32>,
+    pub contrib: Vec<Vec3>,
+    pub live: Vec<u32>,
+}
+
+impl Bounce {
+    pub fn clear(&mut self) {
+        self.shadow.clear();
+        self.shadow_of.clear();
+        self.contrib.clear();
+        self.live.clear();
+    }
+
+    /// A shadow ray of path `slot`, and what it adds where unblocked.
+    #[inline(always)]
+    pub fn push_shadow(&mut self, slot: u32, ray: Ray, contrib: Vec3) {
+        self.shadow.push(ray);
+        self.shadow_of.push(slot);
+        self.contrib.push(contrib);
+    }
 }
 
 /// The integrator's parameters the kernel needs.
@@ -62,49 +68,49 @@ pub struct Params {
     pub hide_emitters: bool,
 }
 
-/// Shade `states[i]` at `hits[i]` (every state's ray hit something inside
-/// the subset) and write `out[i]`; counts shadow rays, guarded light samples
+/// Shade `states[idx[i]]` at `hits[i]` (every one of those states' rays hit
+/// something inside the subset), pushing shadow rays and the live slots into
+/// `out` in the order of `idx`; counts shadow rays, guarded light samples
 /// and truncated paths into `stats`.
 pub fn shade(
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
+    idx: &[u32],
     hits: &[Hit],
-    out: &mut [Shaded],
+    out: &mut Bounce,
     stats: &mut Stats,
 ) {
-    assert!(states.len() == hits.len() && hits.len() == out.len());
-    let n = states.len();
-    let mut i = 0;
-    while i < n {
-        let m = (n - i).min(W);
-        shade8(
-            prep,
-            params,
-            &mut states[i..i + m],
-            &hits[i..i + m],
-            &mut out[i..i + m],
-            stats,
-        );
-        i += m;
+    assert_eq!(idx.len(), hits.len());
+    for (ix, hs) in idx.chunks(W).zip(hits.chunks(W)) {
+        shade8(prep, params, states, ix, hs, out, stats);
     }
 }
 
-/// Per-lane scalar inputs of one group of up to eight lanes.
-struct Gathered {
-    /// Random numbers: light choice, light point (2), triangle choice, BSDF
-    /// direction (2), Russian roulette.
-    u: [[f32; W]; 7],
-    p_choice: [f32; W],
-    /// The light triangle's vertices, normal, error bound; the emitter's
-    /// radiance and area density.
-    lp: [[Vec3; 3]; W],
-    ln: [Vec3; W],
-    lerr: [Vec3; W],
-    lrad: [Vec3; W],
-    lpdf_area: [f32; W],
-    /// Whether a light could be chosen at all.
-    has_light: [bool; W],
+/// Lane `k` of three lane arrays.
+#[inline(always)]
+fn put3(a: &mut [[f32; W]; 3], k: usize, v: Vec3) {
+    a[0][k] = v.x;
+    a[1][k] = v.y;
+    a[2][k] = v.z;
+}
+
+#[inline(always)]
+fn v3(a: &[[f32; W]; 3]) -> V3 {
+    V3 {
+        x: F::from_array(a[0]),
+        y: F::from_array(a[1]),
+        z: F::from_array(a[2]),
+    }
+}
+
+/// All lanes of a mask whose lane `k` is bit `k` of `b`.
+#[inline(always)]
+fn mask(b: u32) -> F {
+    let on = f32::from_bits(u32::MAX);
+    F::from_array(std::array::from_fn(
+        |k| if b >> k & 1 != 0 { on } else { 0.0 },
+    ))
 }
 
 #[inline(always)]
@@ -112,184 +118,193 @@ fn shade8(
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
+    idx: &[u32],
     hits: &[Hit],
-    out: &mut [Shaded],
+    out: &mut Bounce,
     stats: &mut Stats,
 ) {
-    let m = states.len();
+    let m = idx.len();
     let live = (1u32 << m) - 1;
-    // Lanes past `m` repeat the last lane; their results are dropped.
-    let li = |i: usize| i.min(m - 1);
-    let tri = |i: usize| {
-        let h = &hits[li(i)];
-        &prep.tris[(prep.tri_base[h.geom_id as usize] + h.prim_id) as usize]
-    };
-    let mut g = Gathered {
-        u: [[0.0; W]; 7],
-        p_choice: [0.0; W],
-        lp: [[Vec3::ZERO; 3]; W],
-        ln: [Vec3::ZERO; W],
-        lerr: [Vec3::ZERO; W],
-        lrad: [Vec3::ZERO; W],
-        lpdf_area: [0.0; W],
-        has_light: [false; W],
-    };
-    for (k, st) in states.iter_mut().enumerate() {
-        // The scalar loop's dimension layout per vertex: 2d for the light
-        // (emitter, triangle and point, `Lights::sample_reuse`), 1d, 2d for
-        // the BSDF, 1d for the roulette.
-        let s = &mut st.sampler;
-        let ul = s.next_2d();
-        let _u_lobe = s.next_1d();
-        let ub = s.next_2d();
-        let u_rr = s.next_1d();
-        for (j, v) in [0.0, ul.x, ul.y, 0.0, ub.x, ub.y, u_rr]
-            .into_iter()
-            .enumerate()
-        {
-            g.u[j][k] = v;
-        }
+    // One pass over the lanes gathers everything the maths reads, straight
+    // into lanes. Lanes past `m` repeat the last lane (the same light
+    // sample, no sampler drawn); their results are dropped.
+    let z3 = [[0.0f32; W]; 3];
+    let (mut p0, mut p1, mut p2, mut perr, mut ng_a, mut emit_a, mut alb) =
+        (z3, z3, z3, z3, z3, z3, z3);
+    let (mut d_a, mut beta_a, mut prevp_a) = (z3, z3, z3);
+    let (mut lq0, mut lq1, mut lq2, mut ln_a, mut lerr_a, mut lrad_a) = (z3, z3, z3, z3, z3, z3);
+    let z = [0.0f32; W];
+    let (mut b1_a, mut b2_a, mut lpa_a, mut prevpdf_a, mut eta_a) = (z, z, z, z, z);
+    let (mut ulx, mut uly, mut lu1, mut lu2, mut ubx, mut uby, mut urr) = (z, z, z, z, z, z, z);
+    let (mut pch, mut lpdfa) = (z, z);
+    let mut tri_ix = [0usize; W];
+    let (mut flat, mut has_light, mut emit_off, mut cont, mut rr_apply) =
+        (0u32, 0u32, 0u32, live, 0u32);
+    for k in 0..W {
+        let j = k.min(m - 1);
+        let h = &hits[j];
+        let ti = (prep.tri_base[h.geom_id as usize] + h.prim_id) as usize;
+        tri_ix[k] = ti;
+        let t = &prep.tris[ti];
+        put3(&mut p0, k, t.p[0]);
+        put3(&mut p1, k, t.p[1]);
+        put3(&mut p2, k, t.p[2]);
+        put3(&mut perr, k, t.err);
+        put3(&mut ng_a, k, t.ng);
+        put3(&mut emit_a, k, t.emit);
+        put3(&mut alb, k, t.albedo);
+        lpa_a[k] = t.light_pdf_area;
+        flat |= (t.flat as u32) << k;
+        b1_a[k] = h.u;
+        b2_a[k] = h.v;
+        let s = &mut states[idx[j] as usize];
+        let v = &s.v;
+        put3(&mut d_a, k, v.ray.d);
+        put3(&mut beta_a, k, v.beta);
+        put3(&mut prevp_a, k, v.prev_p);
+        prevpdf_a[k] = v.prev_pdf;
+        eta_a[k] = v.eta_scale;
+        let (ul, ub, u_rr) = if k < m {
+            let bit = 1u32 << k;
+            let dk = v.depth;
+            if params.hide_emitters && dk == 0 {
+                emit_off |= bit;
+            }
+            if dk.saturating_add(1) >= params.max_depth {
+                cont &= !bit;
+            } else if dk >= SAFETY_DEPTH {
+                cont &= !bit;
+                stats.truncated += 1;
+            }
+            if dk.saturating_add(1) >= params.rr_depth {
+                rr_apply |= bit;
+            }
+            // The scalar loop's dimension layout per vertex: 2d for the
+            // light (emitter, triangle and point, `Lights::sample_reuse`),
+            // 1d for the lobe (diffuse has one: not drawn), 2d for the
+            // BSDF, 1d for the roulette.
+            let sm = &mut s.sampler;
+            let ul = sm.next_2d();
+            sm.skip(1);
+            let ub = sm.next_2d();
+            (ul, ub, sm.next_1d())
+        } else {
+            (
+                Vec2::new(ulx[m - 1], uly[m - 1]),
+                Vec2::new(ubx[m - 1], uby[m - 1]),
+                urr[m - 1],
+            )
+        };
+        ulx[k] = ul.x;
+        uly[k] = ul.y;
+        ubx[k] = ub.x;
+        uby[k] = ub.y;
+        urr[k] = u_rr;
+        lu1[k] = ul.x;
+        lu2[k] = ul.y;
         if let Some(c) = &prep.choice {
             // `u.x` chooses the emitter and `u.y` the triangle; each goes on
             // rescaled within its choice as a coordinate of the point.
             let (e, pc, ux) = c.sample(ul.x);
             let lm = &prep.lights[e];
-            let (t, _, uy) = lm.triangles.sample(ul.y);
-            g.u[1][k] = ux;
-            g.u[2][k] = uy;
-            let lt = &prep.light_tris[lm.first + t];
-            g.p_choice[k] = pc as f32;
-            g.lp[k] = lt.p;
-            g.ln[k] = lt.n;
-            g.lerr[k] = lt.err;
-            g.lrad[k] = lm.radiance;
-            g.lpdf_area[k] = lm.pdf_area;
-            g.has_light[k] = true;
+            let (lt, _, uy) = lm.triangles.sample(ul.y);
+            let lt = &prep.light_tris[lm.first + lt];
+            lu1[k] = ux;
+            lu2[k] = uy;
+            pch[k] = pc as f32;
+            put3(&mut lq0, k, lt.p[0]);
+            put3(&mut lq1, k, lt.p[1]);
+            put3(&mut lq2, k, lt.p[2]);
+            put3(&mut ln_a, k, lt.n);
+            put3(&mut lerr_a, k, lt.err);
+            put3(&mut lrad_a, k, lm.radiance);
+            lpdfa[k] = lm.pdf_area;
+            has_light |= 1 << k;
         }
     }
-    for k in m..W {
-        g.p_choice[k] = g.p_choice[m - 1];
-        g.lp[k] = g.lp[m - 1];
-        g.ln[k] = g.ln[m - 1];
-        g.lerr[k] = g.lerr[m - 1];
-        g.lrad[k] = g.lrad[m - 1];
-        g.lpdf_area[k] = g.lpdf_area[m - 1];
-        g.has_light[k] = g.has_light[m - 1];
-        for j in 0..7 {
-            g.u[j][k] = g.u[j][m - 1];
-        }
-    }
-    let lane_f = |f: &dyn Fn(usize) -> f32| {
-        let mut a = [0.0f32; W];
-        for (k, v) in a.iter_mut().enumerate() {
-            *v = f(k);
-        }
-        F::from_array(a)
-    };
+    let all = (1u32 << W) - 1;
 
     // Surface interaction (`shape::mesh_interaction`).
-    let p0 = V3::gather(|i| tri(i).p[0]);
-    let p1 = V3::gather(|i| tri(i).p[1]);
-    let p2 = V3::gather(|i| tri(i).p[2]);
-    let b1 = lane_f(&|i| hits[li(i)].u);
-    let b2 = lane_f(&|i| hits[li(i)].v);
+    let (p0, p1, p2) = (v3(&p0), v3(&p1), v3(&p2));
+    let b1 = F::from_array(b1_a);
+    let b2 = F::from_array(b2_a);
     let b0 = F::ONE - b1 - b2;
     let p = p0 * b0 + p1 * b1 + p2 * b2;
-    let p_error = ((p0 * b0).abs() + (p1 * b1).abs() + (p2 * b2).abs()) * F::splat(gamma(7))
-        + V3::gather(|i| tri(i).err);
-    let ng = V3::gather(|i| tri(i).ng);
-    let nsi = (V3::gather(|i| tri(i).n[0]) * b0
-        + V3::gather(|i| tri(i).n[1]) * b1
-        + V3::gather(|i| tri(i).n[2]) * b2)
-        .normalize_or_zero();
-    let ns_zero = nsi.x.simd_eq(F::ZERO) & nsi.y.simd_eq(F::ZERO) & nsi.z.simd_eq(F::ZERO);
-    let ns = V3::select(ns_zero, ng, nsi);
-    let d = V3::gather(|i| states[li(i)].ray.d);
-    let wo = (-d).normalize_or_zero();
-    let beta = V3::gather(|i| states[li(i)].beta);
-    let depth: [u32; W] = std::array::from_fn(|i| states[li(i)].depth);
-    let eta_scale = lane_f(&|i| states[li(i)].eta_scale);
+    let p_error =
+        ((p0 * b0).abs() + (p1 * b1).abs() + (p2 * b2).abs()) * F::splat(gamma(7)) + v3(&perr);
+    let ng = v3(&ng_a);
+    // The shading normal: the geometric one on meshes without normals (as
+    // the scalar code takes it), else the interpolated normals normalised.
+    let ns = if flat == all {
+        ng
+    } else {
+        let (mut n0, mut n1, mut n2) = (z3, z3, z3);
+        for (k, &ti) in tri_ix.iter().enumerate() {
+            let t = &prep.tris[ti];
+            put3(&mut n0, k, t.n[0]);
+            put3(&mut n1, k, t.n[1]);
+            put3(&mut n2, k, t.n[2]);
+        }
+        let nsi = (v3(&n0) * b0 + v3(&n1) * b1 + v3(&n2) * b2).normalize_or_zero();
+        let ns_zero = nsi.x.simd_eq(F::ZERO) & nsi.y.simd_eq(F::ZERO) & nsi.z.simd_eq(F::ZERO);
+        V3::select(ns_zero | mask(flat), ng, nsi)
+    };
+    let wo = (-v3(&d_a)).normalize_or_zero();
+    let beta = v3(&beta_a);
+    let eta_scale = F::from_array(eta_a);
     let go = wo.dot(ng);
 
     // Emission found by the ray (`area_emission`, `Lights::pdf_area`).
-    let emit = V3::gather(|i| tri(i).emit);
+    let emit = v3(&emit_a);
     let emits = bits(go.simd_gt(F::ZERO))
         & !bits(emit.x.simd_eq(F::ZERO) & emit.y.simd_eq(F::ZERO) & emit.z.simd_eq(F::ZERO))
-        & live;
+        & live
+        & !emit_off;
     let mut l_add = V3::splat(Vec3::ZERO);
     if emits != 0 {
-        let prev_p = V3::gather(|i| states[li(i)].prev_p);
-        let prev_pdf = lane_f(&|i| states[li(i)].prev_pdf);
+        let prev_p = v3(&prevp_a);
+        let prev_pdf = F::from_array(prevpdf_a);
         let dv = p - prev_p;
         let dist2 = dv.length_squared();
         let cos_l = (dv.dot(ng) / dist2.sqrt()).abs();
         let ok = cos_l.simd_gt(F::ZERO) & dist2.simd_gt(F::ZERO);
-        let lpa = lane_f(&|i| tri(i).light_pdf_area);
+        let lpa = F::from_array(lpa_a);
         let light_pdf = ok.select(lpa * dist2 / cos_l, F::ZERO);
         let w = simd::power_heuristic(prev_pdf, light_pdf);
         l_add = beta.mul_v(emit) * w;
     }
-    let mut emits = emits;
-    if params.hide_emitters {
-        for (k, &dk) in depth.iter().enumerate() {
-            if dk == 0 {
-                emits &= !(1 << k);
-            }
-        }
-    }
-
-    // Which lanes go on past this vertex.
-    let mut cont = live;
-    for (k, &dk) in depth.iter().enumerate().take(m) {
-        if dk.saturating_add(1) >= params.max_depth {
-            cont &= !(1 << k);
-        } else if dk >= SAFETY_DEPTH {
-            cont &= !(1 << k);
-            stats.truncated += 1;
-        }
-    }
 
     // Next-event estimation (`Lights::sample` on a mesh emitter, then
     // `bsdf::eval_pdf` of diffuse).
-    let u = |j: usize| F::from_array(g.u[j]);
-    let lsu = u(1).sqrt();
+    let lsu = F::from_array(lu1).sqrt();
     let lb1 = F::ONE - lsu;
-    let lb2 = u(2) * lsu;
+    let lb2 = F::from_array(lu2) * lsu;
     let lb0 = F::ONE - lb1 - lb2;
-    let lq0 = V3::gather(|i| g.lp[i][0]);
-    let lq1 = V3::gather(|i| g.lp[i][1]);
-    let lq2 = V3::gather(|i| g.lp[i][2]);
+    let (lq0, lq1, lq2) = (v3(&lq0), v3(&lq1), v3(&lq2));
     let lpos = lq0 * lb0 + lq1 * lb1 + lq2 * lb2;
     let lerr = ((lq0 * lb0).abs() + (lq1 * lb1).abs() + (lq2 * lb2).abs()) * F::splat(gamma(6))
-        + V3::gather(|i| g.lerr[i]);
-    let ln = V3::gather(|i| g.ln[i]);
+        + v3(&lerr_a);
+    let ln = v3(&ln_a);
     let dl = lpos - p;
     let dist2 = dl.length_squared();
     let dist = dist2.sqrt();
     let cos_l = (dl.dot(ln) / dist).abs();
-    let lpdf_area = F::from_array(g.lpdf_area);
-    let pdf_w = lpdf_area * dist2 / cos_l;
+    let pdf_w = F::from_array(lpdfa) * dist2 / cos_l;
     let dist_ok = dist2.simd_gt(F::ZERO) & dist2.is_finite();
     let wi = dl / dist;
     let front = (-wi.dot(ln)).simd_gt(F::ZERO);
-    let pdf = pdf_w * F::from_array(g.p_choice);
+    let pdf = pdf_w * F::from_array(pch);
     let pdf_ok = pdf.simd_gt(F::ZERO) & pdf.is_finite();
-    let has_light = g
-        .has_light
-        .iter()
-        .enumerate()
-        .fold(0u32, |a, (k, &b)| a | (b as u32) << k);
     let guarded = cont & has_light & (!bits(dist_ok) | (bits(front) & !bits(pdf_ok)));
     stats.guarded += guarded.count_ones() as u64;
-    let lrad = V3::gather(|i| g.lrad[i]);
-    let lweight = lrad / pdf;
+    let lweight = v3(&lrad_a) / pdf;
     // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
     // geometric tests.
     let wo_z = wo.dot(ns);
     let wi_z = wi.dot(ns);
     let geo_ok = go.simd_gt(F::ZERO) & (go * wi.dot(ng)).simd_gt(F::ZERO);
     let lobe_ok = wo_z.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
-    let albedo = V3::gather(|i| tri(i).albedo);
+    let albedo = v3(&alb);
     let f = albedo * (F::splat(FRAC_1_PI) * wi_z);
     let bsdf_pdf = simd::cosine_hemisphere_pdf(wi_z);
     let f_nonzero = !(f.x.simd_eq(F::ZERO) & f.y.simd_eq(F::ZERO) & f.z.simd_eq(F::ZERO));
@@ -302,7 +317,7 @@ fn shade8(
 
     // BSDF sampling (`bsdf::sample_diffuse`).
     let (fs, ft) = simd::frame(ns);
-    let wl = simd::square_to_cosine_hemisphere(u(4), u(5));
+    let wl = simd::square_to_cosine_hemisphere(F::from_array(ubx), F::from_array(uby));
     let spdf = simd::cosine_hemisphere_pdf(wl.z);
     let wi_s = (fs * wl.x + ft * wl.y + ns * wl.z).normalize_or_zero();
     let wi_zero = wi_s.x.simd_eq(F::ZERO) & wi_s.y.simd_eq(F::ZERO) & wi_s.z.simd_eq(F::ZERO);
@@ -320,38 +335,34 @@ fn shade8(
     let alive_rr = mx.simd_gt(F::ZERO);
     let mut go_on = cont & bits(s_ok & alive_rr);
     let q = (mx * eta_scale).min(F::splat(Q_MAX));
-    let u_rr = u(6);
-    let rr_kill = bits(u_rr.simd_ge(q));
-    let rr_apply: u32 = (0..m)
-        .filter(|&k| depth[k] + 1 >= params.rr_depth)
-        .fold(0, |a, k| a | 1 << k);
+    let rr_kill = bits(F::from_array(urr).simd_ge(q));
     go_on &= !(rr_apply & rr_kill);
     let beta_rr = beta2 / q;
+    let beta_next = V3::select(mask(rr_apply), beta_rr, beta2);
 
     // Write the lanes back.
-    for (k, (s, o)) in states.iter_mut().zip(out.iter_mut()).enumerate() {
+    for (k, &slot) in idx.iter().enumerate() {
         let bit = 1u32 << k;
+        let v = &mut states[slot as usize].v;
         if emits & bit != 0 {
-            s.l += l_add.lane(k);
+            v.l += l_add.lane(k);
         }
-        o.shadow = (nee & bit != 0).then(|| Ray {
-            o: so.lane(k),
-            d: sd.lane(k),
-            tmin: 0.0,
-            tmax: 1.0 - SHADOW_EPSILON,
-        });
-        o.contrib = contrib.lane(k);
-        o.alive = go_on & bit != 0;
-        if o.alive {
-            s.ray = Ray::new(ro.lane(k), wi_s.lane(k));
-            s.beta = if rr_apply & bit != 0 {
-                beta_rr.lane(k)
-            } else {
-                beta2.lane(k)
+        if nee & bit != 0 {
+            let r = Ray {
+                o: so.lane(k),
+                d: sd.lane(k),
+                tmin: 0.0,
+                tmax: 1.0 - SHADOW_EPSILON,
             };
-            s.prev_p = p.lane(k);
-            s.prev_pdf = spdf.as_array()[k];
-            s.depth += 1;
+            out.push_shadow(slot, r, contrib.lane(k));
+        }
+        if go_on & bit != 0 {
+            v.ray = Ray::new(ro.lane(k), wi_s.lane(k));
+            v.beta = beta_next.lane(k);
+            v.prev_p = p.lane(k);
+            v.prev_pdf = spdf.as_array()[k];
+            v.depth += 1;
+            out.live.push(slot);
         }
     }
     stats.shadow_rays += nee.count_ones() as u64;

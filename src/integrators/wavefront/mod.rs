@@ -13,7 +13,8 @@
 //! untextured `diffuse` BSDF are shaded eight lanes at a time in SIMD
 //! ([`kernel::shade`]); hits on anything else (spheres, disks, smooth
 //! `dielectric`/`conductor`, rough or textured BSDFs) are shaded one lane at
-//! a time by the scalar loop's own per-vertex code ([`fallback::shade`]),
+//! a time by the scalar loop's own per-vertex code (`Path::vertex`, the body
+//! of `Path::trace`'s loop, called by both),
 //! and both kinds of lanes share the ray and shadow-ray batches. Any
 //! sampler: each path draws from its own [`Sampler`] (its
 //! pixel and sample index), the same dimensions in the same order as the
@@ -32,23 +33,24 @@
 //! Per bounce: trace the live paths' rays in one batch; end the paths that
 //! missed (the subset has no environment light); shade the rest
 //! ([`kernel::shade`] for the SIMD lanes, gathered first, then
-//! [`fallback::shade`] for the others); test their shadow rays in one
-//! batch and add the unblocked contributions; drop the paths that ended (compaction: the live
-//! ones stay in order, so the batches stay dense).
+//! `Path::vertex` for the others, whose shadow ray goes into the batch
+//! instead of being traced at once); test their shadow rays in one batch
+//! and add the unblocked contributions; keep the indices of the paths still
+//! going (the states themselves stay where they are, so a bounce moves 4
+//! bytes per path, not the state).
 
-pub mod fallback;
 pub mod kernel;
 pub mod prepared;
 pub mod simd;
 
 use glam::Vec3;
 
-use super::path::Path;
+use super::path::{Path, PathVertex};
 use super::{Context, Integrator, Stats};
 use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
 use crate::scene::Properties;
-use kernel::{Params, PathState, Shaded};
+use kernel::{Bounce, Params, PathState};
 use prepared::Prepared;
 
 /// A thread's wavefront buffers, kept between calls (a batch's state is
@@ -56,17 +58,20 @@ use prepared::Prepared;
 /// page-faulted in each time).
 #[derive(Default)]
 struct Scratch {
+    /// One per sample of the call, in the caller's order; never moved (the
+    /// bounces pass indices into it around).
     states: Vec<PathState>,
-    next: Vec<PathState>,
+    /// The indices of the paths still going, in shading order.
+    live: Vec<u32>,
     ray_buf: Vec<Ray>,
     hit_buf: Vec<Option<Hit>>,
+    /// The paths whose hits the SIMD kernel shades, and those hits.
+    simd_idx: Vec<u32>,
     hits: Vec<Hit>,
-    /// The states and hits that take the scalar per-vertex code.
-    scalar_states: Vec<PathState>,
+    /// The paths whose hits take the scalar per-vertex code.
+    scalar_idx: Vec<u32>,
     scalar_hits: Vec<Hit>,
-    shaded: Vec<Shaded>,
-    shadow: Vec<Ray>,
-    shadow_of: Vec<u32>,
+    bounce: Bounce,
     blocked: Vec<bool>,
 }
 
@@ -175,116 +180,80 @@ impl WavefrontPath {
     ) {
         let Scratch {
             states,
-            next,
+            live,
             ray_buf,
             hit_buf,
+            simd_idx,
             hits,
-            scalar_states,
+            scalar_idx,
             scalar_hits,
-            shaded,
-            shadow,
-            shadow_of,
+            bounce,
             blocked,
         } = sc;
         states.clear();
-        states.extend(
-            rays.iter()
-                .zip(samplers)
-                .enumerate()
-                .map(|(i, (r, s))| PathState {
-                    ray: *r,
-                    beta: Vec3::ONE,
-                    l: Vec3::ZERO,
-                    prev_p: Vec3::ZERO,
-                    prev_pdf: f32::INFINITY,
-                    eta_scale: 1.0,
-                    depth: 0,
-                    out: i as u32,
-                    sampler: s.clone(),
-                }),
-        );
-        while !states.is_empty() {
+        states.extend(rays.iter().zip(samplers).map(|(r, s)| PathState {
+            v: PathVertex::new(*r, 0),
+            sampler: s.clone(),
+        }));
+        live.clear();
+        live.extend(0..states.len() as u32);
+        while !live.is_empty() {
             ray_buf.clear();
-            ray_buf.extend(states.iter().map(|s| s.ray));
+            ray_buf.extend(live.iter().map(|&i| states[i as usize].v.ray));
             hit_buf.clear();
-            hit_buf.resize(states.len(), None);
-            stats.rays += states.len() as u64;
+            hit_buf.resize(live.len(), None);
+            stats.rays += live.len() as u64;
             ctx.accel.intersect_batch(ray_buf, hit_buf);
             // Misses end their paths (no environment in the subset). The
             // hits the SIMD kernel shades go first, the others after them.
-            next.clear();
+            simd_idx.clear();
             hits.clear();
-            scalar_states.clear();
+            scalar_idx.clear();
             scalar_hits.clear();
-            for (s, h) in states.drain(..).zip(hit_buf.iter()) {
+            for (&i, h) in live.iter().zip(hit_buf.iter()) {
                 match h {
                     Some(h) if prep.simd[h.geom_id as usize] => {
-                        next.push(s);
+                        simd_idx.push(i);
                         hits.push(*h);
                     }
                     Some(h) => {
-                        scalar_states.push(s);
+                        scalar_idx.push(i);
                         scalar_hits.push(*h);
                     }
-                    None => out[s.out as usize] = s.l,
+                    None => {}
                 }
             }
-            let n_simd = next.len();
-            next.append(scalar_states);
-            std::mem::swap(states, next);
-            if states.is_empty() {
-                break;
-            }
-            shaded.clear();
-            shaded.resize(
-                states.len(),
-                Shaded {
-                    alive: false,
-                    shadow: None,
-                    contrib: Vec3::ZERO,
-                },
-            );
-            kernel::shade(
-                prep,
-                params,
-                &mut states[..n_simd],
-                hits,
-                &mut shaded[..n_simd],
-                stats,
-            );
-            for ((st, h), sh) in states[n_simd..]
-                .iter_mut()
-                .zip(scalar_hits.iter())
-                .zip(shaded[n_simd..].iter_mut())
-            {
-                *sh = fallback::shade(ctx, params, st, h, stats);
-            }
-            shadow.clear();
-            shadow_of.clear();
-            for (i, sh) in shaded.iter().enumerate() {
-                if let Some(r) = sh.shadow {
-                    shadow.push(r);
-                    shadow_of.push(i as u32);
+            bounce.clear();
+            kernel::shade(prep, params, states, simd_idx, hits, bounce, stats);
+            for (&i, h) in scalar_idx.iter().zip(scalar_hits.iter()) {
+                let st = &mut states[i as usize];
+                let step = self
+                    .path
+                    .vertex(ctx, &mut st.v, h, &mut st.sampler, stats, false);
+                if let Some((r, c)) = step.shadow {
+                    bounce.push_shadow(i, r, c);
+                }
+                if step.alive {
+                    bounce.live.push(i);
                 }
             }
             blocked.clear();
-            blocked.resize(shadow.len(), false);
-            ctx.accel.occluded_batch(shadow, blocked);
-            for (&i, &b) in shadow_of.iter().zip(blocked.iter()) {
+            blocked.resize(bounce.shadow.len(), false);
+            ctx.accel.occluded_batch(&bounce.shadow, blocked);
+            for ((&i, c), &b) in bounce
+                .shadow_of
+                .iter()
+                .zip(bounce.contrib.iter())
+                .zip(blocked.iter())
+            {
                 if !b {
-                    let i = i as usize;
-                    states[i].l += shaded[i].contrib;
+                    states[i as usize].v.l += *c;
                 }
             }
-            next.clear();
-            for (s, sh) in states.drain(..).zip(shaded.iter()) {
-                if sh.alive {
-                    next.push(s);
-                } else {
-                    out[s.out as usize] = s.l;
-                }
-            }
-            std::mem::swap(states, next);
+            std::mem::swap(live, &mut bounce.live);
+        }
+        for (o, s) in out.iter_mut().zip(states.iter()) {
+            *o = s.v.l;
         }
     }
 }

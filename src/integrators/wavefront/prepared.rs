@@ -33,6 +33,9 @@ pub struct Tri {
     /// Per-vertex shading normals (the geometric normal three times where
     /// the mesh has none).
     pub n: [Vec3; 3],
+    /// The mesh has no normals: the shading normal is `ng` itself (as the
+    /// scalar `mesh_interaction` takes it), not the interpolation of `n`.
+    pub flat: bool,
     /// Unit geometric normal on the front side.
     pub ng: Vec3,
     /// The intersector's own rounding (`shape::intersector_error`).
@@ -235,6 +238,7 @@ impl Prepared {
                 tris.push(Tri {
                     p,
                     n: n.map(|v| v * sign),
+                    flat: m.normals.is_none(),
                     ng: ng * sign,
                     err: intersector_error(p[0], p[1], p[2]),
                     albedo,
