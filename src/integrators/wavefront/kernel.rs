@@ -2,7 +2,7 @@
 //! `Path::trace`'s loop, for hits inside the wavefront's subset (diffuse
 //! triangle meshes, area emitters).
 //!
-//! For eight paths at a time the kernel gathers, in one pass over the
+//! For a group of `W` paths (four) at a time the kernel gathers, in one pass over the
 //! lanes, what each lane's state, hit and light sample read from the
 //! [`Prepared`] tables straight into structure-of-arrays lanes, draws each
 //! lane's random numbers from its own [`Sampler`] (same dimensions, same
@@ -83,7 +83,7 @@ pub fn shade(
 ) {
     assert_eq!(idx.len(), hits.len());
     for (ix, hs) in idx.chunks(W).zip(hits.chunks(W)) {
-        shade8(prep, params, states, ix, hs, out, stats);
+        shade_group(prep, params, states, ix, hs, out, stats);
     }
 }
 
@@ -114,7 +114,7 @@ fn mask(b: u32) -> F {
 }
 
 #[inline(always)]
-fn shade8(
+fn shade_group(
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
@@ -129,17 +129,16 @@ fn shade8(
     // into lanes. Lanes past `m` repeat the last lane (the same light
     // sample, no sampler drawn); their results are dropped.
     let z3 = [[0.0f32; W]; 3];
-    let (mut p0, mut p1, mut p2, mut perr, mut ng_a, mut emit_a, mut alb) =
-        (z3, z3, z3, z3, z3, z3, z3);
-    let (mut d_a, mut beta_a, mut prevp_a) = (z3, z3, z3);
-    let (mut lq0, mut lq1, mut lq2, mut ln_a, mut lerr_a, mut lrad_a) = (z3, z3, z3, z3, z3, z3);
+    let (mut p0, mut p1, mut p2, mut ng_a, mut alb) = (z3, z3, z3, z3, z3);
+    let (mut d_a, mut beta_a) = (z3, z3);
+    let (mut lq0, mut lq1, mut lq2, mut ln_a, mut lrad_a) = (z3, z3, z3, z3, z3);
     let z = [0.0f32; W];
-    let (mut b1_a, mut b2_a, mut lpa_a, mut prevpdf_a, mut eta_a) = (z, z, z, z, z);
+    let (mut b1_a, mut b2_a, mut eta_a) = (z, z, z);
     let (mut ulx, mut uly, mut lu1, mut lu2, mut ubx, mut uby, mut urr) = (z, z, z, z, z, z, z);
-    let (mut pch, mut lpdfa) = (z, z);
+    let (mut pch, mut lpdfa, mut perr, mut lerr_a) = (z, z, z, z);
     let mut tri_ix = [0usize; W];
-    let (mut flat, mut has_light, mut emit_off, mut cont, mut rr_apply) =
-        (0u32, 0u32, 0u32, live, 0u32);
+    let (mut flat, mut emitter, mut has_light) = (0u32, 0u32, 0u32);
+    let (mut emit_off, mut cont, mut rr_apply) = (0u32, live, 0u32);
     for k in 0..W {
         let j = k.min(m - 1);
         let h = &hits[j];
@@ -149,20 +148,17 @@ fn shade8(
         put3(&mut p0, k, t.p[0]);
         put3(&mut p1, k, t.p[1]);
         put3(&mut p2, k, t.p[2]);
-        put3(&mut perr, k, t.err);
+        perr[k] = t.err;
         put3(&mut ng_a, k, t.ng);
-        put3(&mut emit_a, k, t.emit);
         put3(&mut alb, k, t.albedo);
-        lpa_a[k] = t.light_pdf_area;
         flat |= (t.flat as u32) << k;
+        emitter |= (t.emits as u32) << k;
         b1_a[k] = h.u;
         b2_a[k] = h.v;
         let s = &mut states[idx[j] as usize];
         let v = &s.v;
         put3(&mut d_a, k, v.ray.d);
         put3(&mut beta_a, k, v.beta);
-        put3(&mut prevp_a, k, v.prev_p);
-        prevpdf_a[k] = v.prev_pdf;
         eta_a[k] = v.eta_scale;
         let (ul, ub, u_rr) = if k < m {
             let bit = 1u32 << k;
@@ -216,7 +212,7 @@ fn shade8(
             put3(&mut lq1, k, lt.p[1]);
             put3(&mut lq2, k, lt.p[2]);
             put3(&mut ln_a, k, lt.n);
-            put3(&mut lerr_a, k, lt.err);
+            lerr_a[k] = lt.err;
             put3(&mut lrad_a, k, lm.radiance);
             lpdfa[k] = lm.pdf_area;
             has_light |= 1 << k;
@@ -230,8 +226,8 @@ fn shade8(
     let b2 = F::from_array(b2_a);
     let b0 = F::ONE - b1 - b2;
     let p = p0 * b0 + p1 * b1 + p2 * b2;
-    let p_error =
-        ((p0 * b0).abs() + (p1 * b1).abs() + (p2 * b2).abs()) * F::splat(gamma(7)) + v3(&perr);
+    let p_error = ((p0 * b0).abs() + (p1 * b1).abs() + (p2 * b2).abs()) * F::splat(gamma(7))
+        + V3::splat_f(F::from_array(perr));
     let ng = v3(&ng_a);
     // The shading normal: the geometric one on meshes without normals (as
     // the scalar code takes it), else the interpolated normals normalised.
@@ -254,14 +250,22 @@ fn shade8(
     let eta_scale = F::from_array(eta_a);
     let go = wo.dot(ng);
 
-    // Emission found by the ray (`area_emission`, `Lights::pdf_area`).
-    let emit = v3(&emit_a);
-    let emits = bits(go.simd_gt(F::ZERO))
-        & !bits(emit.x.simd_eq(F::ZERO) & emit.y.simd_eq(F::ZERO) & emit.z.simd_eq(F::ZERO))
-        & live
-        & !emit_off;
+    // Emission found by the ray (`area_emission`, `Lights::pdf_area`),
+    // gathered only where a lane hit an emitter.
+    let emits = bits(go.simd_gt(F::ZERO)) & emitter & live & !emit_off;
     let mut l_add = V3::splat(Vec3::ZERO);
     if emits != 0 {
+        let (mut emit_a, mut prevp_a) = (z3, z3);
+        let (mut lpa_a, mut prevpdf_a) = (z, z);
+        for (k, &ti) in tri_ix.iter().enumerate() {
+            let t = &prep.tris[ti];
+            put3(&mut emit_a, k, t.emit);
+            lpa_a[k] = t.light_pdf_area;
+            let v = &states[idx[k.min(m - 1)] as usize].v;
+            put3(&mut prevp_a, k, v.prev_p);
+            prevpdf_a[k] = v.prev_pdf;
+        }
+        let emit = v3(&emit_a);
         let prev_p = v3(&prevp_a);
         let prev_pdf = F::from_array(prevpdf_a);
         let dv = p - prev_p;
@@ -283,7 +287,7 @@ fn shade8(
     let (lq0, lq1, lq2) = (v3(&lq0), v3(&lq1), v3(&lq2));
     let lpos = lq0 * lb0 + lq1 * lb1 + lq2 * lb2;
     let lerr = ((lq0 * lb0).abs() + (lq1 * lb1).abs() + (lq2 * lb2).abs()) * F::splat(gamma(6))
-        + v3(&lerr_a);
+        + V3::splat_f(F::from_array(lerr_a));
     let ln = v3(&ln_a);
     let dl = lpos - p;
     let dist2 = dl.length_squared();

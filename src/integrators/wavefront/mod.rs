@@ -1,6 +1,6 @@
 //! `path` as a wavefront: many paths of a tile at once, rays through the
 //! accelerator's batch entry points (Embree's `rtcIntersect1M` /
-//! `rtcOccluded1M`), shading eight lanes at a time in SIMD.
+//! `rtcOccluded1M`), shading four lanes at a time in SIMD.
 //!
 //! Parameters: those of [`crate::integrators::path`] (`max_depth`,
 //! `rr_depth`, `hide_emitters`), plus
@@ -10,7 +10,7 @@
 //!
 //! The subset ([`prepared::Prepared::new`]): every emitter an `area`
 //! emitter on a triangle mesh, no media. Hits on triangle meshes with an
-//! untextured `diffuse` BSDF are shaded eight lanes at a time in SIMD
+//! untextured `diffuse` BSDF are shaded four lanes at a time in SIMD
 //! ([`kernel::shade`]); hits on anything else (spheres, disks, smooth
 //! `dielectric`/`conductor`, rough or textured BSDFs) are shaded one lane at
 //! a time by the scalar loop's own per-vertex code (`Path::vertex`, the body

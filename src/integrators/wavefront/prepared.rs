@@ -38,12 +38,15 @@ pub struct Tri {
     pub flat: bool,
     /// Unit geometric normal on the front side.
     pub ng: Vec3,
-    /// The intersector's own rounding (`shape::intersector_error`).
-    pub err: Vec3,
+    /// The intersector's own rounding (`shape::intersector_error`, the
+    /// same bound on every axis).
+    pub err: f32,
     /// Diffuse reflectance.
     pub albedo: Vec3,
     /// Emitted radiance on the front side (zero if not an emitter).
     pub emit: Vec3,
+    /// `emit` is not zero (a hit gathers the emission only then).
+    pub emits: bool,
     /// Area density of light sampling on this triangle's emitter: the
     /// emitter's choice probability over its area (0 if not an emitter).
     pub light_pdf_area: f32,
@@ -55,7 +58,8 @@ pub struct LightTri {
     pub p: [Vec3; 3],
     /// Unit normal on the emitting side.
     pub n: Vec3,
-    pub err: Vec3,
+    /// `shape::intersector_error`, the same on every axis.
+    pub err: f32,
 }
 
 /// One area emitter: its triangles by area.
@@ -88,10 +92,11 @@ pub struct Prepared {
     pub summary: String,
 }
 
-/// `shape::intersector_error`: `gamma(3)` of the largest vertex coordinate.
-fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
+/// `shape::intersector_error`: `gamma(3)` of the largest vertex coordinate
+/// (which that function splats over the three axes).
+fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> f32 {
     let m = p0.abs().max(p1.abs()).max(p2.abs()).max_element();
-    Vec3::splat(gamma(3) * m)
+    gamma(3) * m
 }
 
 impl Prepared {
@@ -243,6 +248,7 @@ impl Prepared {
                     err: intersector_error(p[0], p[1], p[2]),
                     albedo,
                     emit,
+                    emits: emit != Vec3::ZERO,
                     light_pdf_area,
                 });
             }

@@ -1,6 +1,6 @@
-//! Eight-wide vectors of 3D vectors (structure of arrays) over `wide`'s
-//! `f32x8` (two SSE2 registers on baseline x86-64, one AVX register where
-//! the build enables AVX), and the few geometric helpers the shading needs,
+//! Four-wide vectors of 3D vectors (structure of arrays) over `wide`'s
+//! `f32x4` (one SSE2 register on baseline x86-64), and the few geometric
+//! helpers the shading needs,
 //! each the lane-wise twin of a scalar function in `crate::geometry` or
 //! `crate::sampling::warp`.
 
@@ -8,17 +8,20 @@ use std::f32::consts::{FRAC_1_PI, PI};
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use glam::Vec3;
-use wide::f32x8;
+use wide::f32x4;
 
 use crate::geometry::gamma;
 
-/// Eight lanes of `f32`.
-pub type F = f32x8;
+/// Lanes of `f32`: four. (`f32x8` is two SSE2 registers on baseline
+/// x86-64: the same operations per lane, but a vector of 3D vectors takes 6
+/// of the 16 registers and the kernel spilled; measured, four lanes take
+/// fewer instructions per lane.)
+pub type F = f32x4;
 
 /// Lanes per vector.
-pub const W: usize = 8;
+pub const W: usize = 4;
 
-/// Eight 3D vectors, one per lane.
+/// `W` 3D vectors, one per lane.
 #[derive(Clone, Copy, Debug)]
 pub struct V3 {
     pub x: F,
@@ -34,6 +37,12 @@ impl V3 {
             y: F::splat(v.y),
             z: F::splat(v.z),
         }
+    }
+
+    /// The same lanes on every axis.
+    #[inline(always)]
+    pub fn splat_f(v: F) -> V3 {
+        V3 { x: v, y: v, z: v }
     }
 
     /// Lane `i` from `f(i)`.
