@@ -197,13 +197,19 @@ impl WavefrontPath {
         }));
         live.clear();
         live.extend(0..states.len() as u32);
+        // The first batch holds the camera rays (coherent: a tile's pixels).
+        let mut camera = true;
         while !live.is_empty() {
             ray_buf.clear();
             ray_buf.extend(live.iter().map(|&i| states[i as usize].v.ray));
             hit_buf.clear();
             hit_buf.resize(live.len(), None);
             stats.rays += live.len() as u64;
-            ctx.accel.intersect_batch(ray_buf, hit_buf);
+            if std::mem::take(&mut camera) {
+                ctx.accel.intersect_batch_coherent(ray_buf, hit_buf);
+            } else {
+                ctx.accel.intersect_batch(ray_buf, hit_buf);
+            }
             // Misses end their paths (no environment in the subset). The
             // hits the SIMD kernel shades go first, the others after them.
             simd_idx.clear();
