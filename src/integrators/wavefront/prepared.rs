@@ -33,14 +33,20 @@ pub struct Tri {
     /// Per-vertex shading normals (the geometric normal three times where
     /// the mesh has none).
     pub n: [Vec3; 3],
+    /// The mesh has no normals: the shading normal is `ng` itself (as the
+    /// scalar `mesh_interaction` takes it), not the interpolation of `n`.
+    pub flat: bool,
     /// Unit geometric normal on the front side.
     pub ng: Vec3,
-    /// The intersector's own rounding (`shape::intersector_error`).
-    pub err: Vec3,
+    /// The intersector's own rounding (`shape::intersector_error`, the
+    /// same bound on every axis).
+    pub err: f32,
     /// Diffuse reflectance.
     pub albedo: Vec3,
     /// Emitted radiance on the front side (zero if not an emitter).
     pub emit: Vec3,
+    /// `emit` is not zero (a hit gathers the emission only then).
+    pub emits: bool,
     /// Area density of light sampling on this triangle's emitter: the
     /// emitter's choice probability over its area (0 if not an emitter).
     pub light_pdf_area: f32,
@@ -52,7 +58,8 @@ pub struct LightTri {
     pub p: [Vec3; 3],
     /// Unit normal on the emitting side.
     pub n: Vec3,
-    pub err: Vec3,
+    /// `shape::intersector_error`, the same on every axis.
+    pub err: f32,
 }
 
 /// One area emitter: its triangles by area.
@@ -85,10 +92,11 @@ pub struct Prepared {
     pub summary: String,
 }
 
-/// `shape::intersector_error`: `gamma(3)` of the largest vertex coordinate.
-fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
+/// `shape::intersector_error`: `gamma(3)` of the largest vertex coordinate
+/// (which that function splats over the three axes).
+fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> f32 {
     let m = p0.abs().max(p1.abs()).max(p2.abs()).max_element();
-    Vec3::splat(gamma(3) * m)
+    gamma(3) * m
 }
 
 impl Prepared {
@@ -235,10 +243,12 @@ impl Prepared {
                 tris.push(Tri {
                     p,
                     n: n.map(|v| v * sign),
+                    flat: m.normals.is_none(),
                     ng: ng * sign,
                     err: intersector_error(p[0], p[1], p[2]),
                     albedo,
                     emit,
+                    emits: emit != Vec3::ZERO,
                     light_pdf_area,
                 });
             }
