@@ -141,12 +141,14 @@ fn unknown_plugin_type() {
         "<bsdf type=\"diffuse\">\n<texture type=\"mesh_attribute\" name=\"reflectance\"/>\n</bsdf>",
     ));
     assert_eq!(e.line, Some(3));
+    assert_mentions(&e, &["texture type 'mesh_attribute'", "vertex_"]);
+    let e = err(&scene(
+        "<bsdf type=\"diffuse\">\n<texture type=\"volume\" name=\"reflectance\"/>\n</bsdf>",
+    ));
+    assert_eq!(e.line, Some(3));
     assert_mentions(
         &e,
-        &[
-            "unsupported texture type 'mesh_attribute'",
-            "bitmap, checkerboard",
-        ],
+        &["unsupported texture type 'volume'", "bitmap, checkerboard"],
     );
 }
 
