@@ -123,6 +123,8 @@ pub enum Bsdf {
     ThinDielectric(bsdf::ThinDielectric),
     /// `roughplastic`: rough coating over a diffuse base, one-sided.
     RoughPlastic(bsdf::RoughPlastic),
+    /// `pplastic`: polarized plastic (unpolarized here), one-sided.
+    PPlastic(bsdf::PPlastic),
     /// `null`: invisible (removed at the intersection).
     Null(bsdf::Null),
     /// `mask`: opacity cut-out around a nested BSDF.

@@ -304,6 +304,7 @@ fn bsdf_name(b: &Bsdf) -> &'static str {
         Bsdf::ThinDielectric(_) => "thindielectric",
         Bsdf::Plastic(_) => "plastic",
         Bsdf::RoughPlastic(_) => "roughplastic",
+        Bsdf::PPlastic(_) => "pplastic",
         Bsdf::TwoSided(_) => "twosided",
         Bsdf::Null(_) => "null",
         Bsdf::Mask(_) => "mask",

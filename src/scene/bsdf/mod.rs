@@ -6,7 +6,7 @@
 //! [`diffuse`], [`conductor`], [`roughconductor`], [`dielectric`],
 //! [`plastic`], [`twosided`], [`roughdielectric`], [`thindielectric`],
 //! [`roughplastic`], [`null`], [`mask`], [`blendbsdf`], [`principled`],
-//! [`normalmap`], [`bumpmap`]. Shared maths: [`fresnel`] (Fresnel equations,
+//! [`normalmap`], [`bumpmap`], [`pplastic`]. Shared maths: [`fresnel`] (Fresnel equations,
 //! named IORs) and [`microfacet`] (Beckmann and GGX distributions, Smith
 //! masking, visible-normal sampling).
 //!
@@ -52,6 +52,7 @@ pub mod microfacet;
 pub mod normalmap;
 pub mod null;
 pub mod plastic;
+pub mod pplastic;
 pub mod principled;
 pub mod roughconductor;
 pub mod roughdielectric;
@@ -67,6 +68,8 @@ mod tests_energy;
 mod tests_layered;
 #[cfg(test)]
 mod tests_maps;
+#[cfg(test)]
+mod tests_pplastic;
 #[cfg(test)]
 mod tests_textured;
 #[cfg(test)]
@@ -90,6 +93,7 @@ pub use microfacet::{Microfacet, MicrofacetType};
 pub use normalmap::NormalMap;
 pub use null::Null;
 pub use plastic::Plastic;
+pub use pplastic::PPlastic;
 pub use principled::Principled;
 pub use roughconductor::RoughConductor;
 pub use roughdielectric::RoughDielectric;
@@ -153,7 +157,8 @@ impl Bsdf {
             | Bsdf::Conductor(_)
             | Bsdf::RoughConductor(_)
             | Bsdf::Plastic(_)
-            | Bsdf::RoughPlastic(_) => true,
+            | Bsdf::RoughPlastic(_)
+            | Bsdf::PPlastic(_) => true,
             Bsdf::Principled(p) => p.one_sided(),
             _ => false,
         }
@@ -173,6 +178,7 @@ impl Bsdf {
                     || r.alpha_texture.as_ref().is_some_and(|t| t.u != t.v)
             }
             Bsdf::Principled(p) => p.is_anisotropic(),
+            Bsdf::PPlastic(p) => p.is_anisotropic(),
             _ => false,
         };
         if aniso {
@@ -267,6 +273,7 @@ fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> Spectrum {
         Bsdf::Plastic(p) => p.eval(wo_l, wi_l, uv),
         Bsdf::RoughDielectric(r) => r.eval(wo_l, wi_l, uv),
         Bsdf::RoughPlastic(r) => r.eval(wo_l, wi_l, uv),
+        Bsdf::PPlastic(p) => p.eval(wo_l, wi_l, uv),
         Bsdf::Principled(p) => p.eval(wo_l, wi_l, uv),
         _ => Vec3::ZERO,
     }
@@ -281,6 +288,7 @@ fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> f32 {
         Bsdf::Plastic(p) => p.pdf(wo_l, wi_l),
         Bsdf::RoughDielectric(r) => r.pdf(wo_l, wi_l, uv),
         Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
+        Bsdf::PPlastic(p) => p.pdf(wo_l, wi_l, uv),
         Bsdf::Principled(p) => p.pdf(wo_l, wi_l, uv),
         _ => 0.0,
     }
@@ -392,6 +400,7 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
         Bsdf::RoughDielectric(r) => r.sample(wo_l, uv, u_lobe, u),
         Bsdf::ThinDielectric(t) => t.sample(wo_l, uv, u_lobe),
         Bsdf::RoughPlastic(r) => r.sample(wo_l, uv, u_lobe, u),
+        Bsdf::PPlastic(p) => p.sample(wo_l, uv, u_lobe, u),
         Bsdf::Null(n) => n.sample(wo_l),
         Bsdf::Principled(p) => p.sample(wo_l, uv, u_lobe, u),
         Bsdf::TwoSided(_)
@@ -472,6 +481,7 @@ pub fn has_delta(b: &Bsdf) -> bool {
         | Bsdf::RoughConductor(_)
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_)
+        | Bsdf::PPlastic(_)
         | Bsdf::Principled(_) => false,
         Bsdf::NormalMap(m) => has_delta(&m.nested),
         Bsdf::BumpMap(m) => has_delta(&m.nested),
@@ -511,6 +521,7 @@ pub fn has_smooth(b: &Bsdf) -> bool {
         | Bsdf::Plastic(_)
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_)
+        | Bsdf::PPlastic(_)
         | Bsdf::Principled(_) => true,
         Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Null(_) => false,
         _ => has_smooth_nested(b),
@@ -525,6 +536,7 @@ fn has_smooth_nested(b: &Bsdf) -> bool {
         | Bsdf::Plastic(_)
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_)
+        | Bsdf::PPlastic(_)
         | Bsdf::Principled(_) => true,
         Bsdf::NormalMap(m) => has_smooth(&m.nested),
         Bsdf::BumpMap(m) => has_smooth(&m.nested),
@@ -577,6 +589,7 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
         Bsdf::RoughDielectric(r) => r.albedo(wo_l, uv),
         Bsdf::ThinDielectric(t) => t.albedo(wo_l, uv),
         Bsdf::RoughPlastic(r) => r.albedo(wo_l, uv),
+        Bsdf::PPlastic(p) => p.albedo(wo_l, uv),
         Bsdf::Principled(p) => p.albedo(wo_l, uv),
         // Null: light passes unchanged (albedo 1 by transmission).
         Bsdf::Null(_) => Vec3::ONE,

@@ -263,6 +263,61 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     nonlinear,
                 ))
             }
+            "pplastic" => {
+                let eta = if pr.has("eta") {
+                    for n in ["int_ior", "ext_ior"] {
+                        if pr.has(n) {
+                            return Err(self.err(
+                                pr.node(n),
+                                format!("bsdf type 'pplastic': specify either 'eta' or 'int_ior'/'ext_ior', not both (found 'eta' and '{n}')"),
+                            ));
+                        }
+                    }
+                    let e = pr.float("eta")?.unwrap_or(0.0) as f32;
+                    if !(e > 0.0 && e.is_finite()) {
+                        return Err(self.err(
+                            pr.node("eta"),
+                            format!("parameter 'eta' of bsdf type 'pplastic' must be positive and finite, got {e}"),
+                        ));
+                    }
+                    e
+                } else {
+                    let int_ior = self.ior(&mut pr, o, "int_ior", "polypropylene")?;
+                    let ext_ior = self.ior(&mut pr, o, "ext_ior", "air")?;
+                    if int_ior == ext_ior {
+                        return Err(self.err(
+                            obj.node,
+                            "bsdf type 'pplastic': the interior and exterior indices of refraction must differ",
+                        ));
+                    }
+                    int_ior / ext_ior
+                };
+                let diffuse = self.color_texture(
+                    &mut pr,
+                    o,
+                    &mut used,
+                    "diffuse_reflectance",
+                    0.5,
+                    Some(1.0),
+                )?;
+                let specular = self.color_texture(
+                    &mut pr,
+                    o,
+                    &mut used,
+                    "specular_reflectance",
+                    1.0,
+                    Some(1.0),
+                )?;
+                let (distribution, alpha_texture) =
+                    self.microfacet_textured(&mut pr, o, &mut used)?;
+                Bsdf::PPlastic(bsdfs::PPlastic::new(
+                    distribution,
+                    alpha_texture,
+                    diffuse,
+                    specular,
+                    eta,
+                ))
+            }
             "null" => Bsdf::Null(bsdfs::Null),
             "mask" | "blendbsdf" => {
                 let blend = obj.kind == "blendbsdf";
@@ -327,7 +382,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"),
+                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"),
                 ))
             }
         };
