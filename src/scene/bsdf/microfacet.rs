@@ -220,6 +220,18 @@ impl Microfacet {
         }
     }
 
+    /// Density of the reflected direction `wi = reflect(wo, h)` per steradian
+    /// of `wi` (Walter et al. 2007, eq. 14: `p(m) / (4 |wi . h|)`); with
+    /// visible normals `p(m) = D G1(wo) (wo . h) / cos theta_o` and the `wo . h`
+    /// cancels (`wi . h = wo . h` for a reflection), leaving `D G1 / (4 cos theta_o)`.
+    pub fn reflection_pdf(&self, wo: Vec3, wi: Vec3, h: Vec3) -> f32 {
+        if self.sample_visible {
+            self.d(h) * self.smith_g1(wo, h) / (4.0 * wo.z)
+        } else {
+            self.pdf(wo, h) / (4.0 * wi.dot(h))
+        }
+    }
+
     /// A microfacet normal for viewing direction `wo` (`wo.z > 0`).
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Vec3 {
         if !self.sample_visible {

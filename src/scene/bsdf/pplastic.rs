@@ -145,10 +145,8 @@ impl PPlastic {
         let h = (wo + wi).normalize_or_zero();
         let spec = if h == Vec3::ZERO || wo.dot(h) <= 0.0 || wi.dot(h) <= 0.0 {
             0.0
-        } else if md.sample_visible {
-            md.d(h) * md.smith_g1(wo, h) / (4.0 * wo.z)
         } else {
-            md.pdf(wo, h) / (4.0 * wi.dot(h))
+            md.reflection_pdf(wo, wi, h)
         };
         let p = ps * spec + (1.0 - ps) * warp::cosine_hemisphere_pdf(wi.z);
         if p.is_finite() {

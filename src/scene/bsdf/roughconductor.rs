@@ -125,11 +125,7 @@ impl RoughConductor {
             return 0.0;
         };
         let md = &self.distribution_at(uv);
-        let p = if md.sample_visible {
-            md.d(h) * md.smith_g1(wo, h) / (4.0 * wo.z)
-        } else {
-            md.pdf(wo, h) / (4.0 * wi.dot(h))
-        };
+        let p = md.reflection_pdf(wo, wi, h);
         if p.is_finite() {
             p
         } else {
