@@ -16,20 +16,13 @@
 //! second of the map *made* (trace + build) are given beside those of the
 //! trace. Each speed-up is the median of the per-repetition ratios (1 and
 //! 2 threads back to back) with their range: the run-to-run noise.
-//!
-//! `TRACERS` lists the photon tracers to compare, interleaved within each
-//! repetition (default `scalar,batched:64`: the scalar tracer and
-//! wavefronts of 64 photon paths per thread through `intersect_batch`); one
-//! row per tracer, then each tracer's rate over the first's, the median of
-//! the per-repetition ratios. The tracers must store the same photons (the
-//! counts are checked).
 
 use std::time::Instant;
 
 use caustica::accel::{self, Backend};
 use caustica::integrators::Context;
 use caustica::photon::kdtree::PhotonMap;
-use caustica::photon::trace::{trace_photons_with, MapKind, PassOptions, Tracer};
+use caustica::photon::trace::{trace_photons_until, MapKind, PassOptions};
 use caustica::scene::light::Lights;
 
 struct Case {
@@ -89,7 +82,7 @@ struct Run {
     build_cpu: f64,
 }
 
-fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize, tracer: Tracer) -> Run {
+fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -103,7 +96,7 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize, tracer: Trac
     };
     let c = cpu_seconds();
     let t = Instant::now();
-    let pass = pool.install(|| trace_photons_with(ctx, &opts, None, tracer));
+    let pass = pool.install(|| trace_photons_until(ctx, &opts, None));
     let wall = t.elapsed().as_secs_f64();
     let cpu = (cpu_seconds() - c).max(1e-6);
     if std::env::var_os("NO_BUILD").is_some() {
@@ -154,17 +147,6 @@ fn main() {
         _ => Backend::default_available(),
     };
     let only = std::env::var("ONLY").ok();
-    let tracers: Vec<Tracer> = std::env::var("TRACERS")
-        .unwrap_or_else(|_| "scalar,batched:64".into())
-        .split(',')
-        .map(|t| match t.trim().split_once(':') {
-            Some(("batched", w)) => Tracer::Batched {
-                width: w.parse().expect("TRACERS: batched:<width>"),
-            },
-            _ if t.trim() == "scalar" => Tracer::Scalar,
-            _ => panic!("TRACERS: scalar or batched:<width>, not {t:?}"),
-        })
-        .collect();
     println!("photons emitted per second (M/s), median of {reps}, {backend:?}");
     println!();
     println!("| pass | stored / emitted | trace, 1 thread | 2 threads | trace speed-up | made (trace + build), 1 thread | 2 threads | made speed-up | trace per CPU-s, 1 / 2 threads | trace CPU efficiency | build ms, 1 / 2 threads | build CPU ms, 1 / 2 threads |");
@@ -191,12 +173,10 @@ fn main() {
                 .and_then(|t| t.parse().ok())
                 .unwrap_or(1);
             for _ in 0..reps {
-                for &tracer in &tracers {
-                    let r = run(&ctx, case.kind, case.target, threads, tracer);
-                    println!(
-                    "{} {}: {} stored / {} emitted in {:.3} s ({:.3} CPU-s): {:.3} M/s, {:.3} M per CPU-s; map build {:.1} ms",
+                let r = run(&ctx, case.kind, case.target, threads);
+                println!(
+                    "{}: {} stored / {} emitted in {:.3} s ({:.3} CPU-s): {:.3} M/s, {:.3} M per CPU-s; map build {:.1} ms",
                     case.label,
-                    tracer.describe(),
                     r.stored,
                     r.emitted,
                     r.wall,
@@ -205,31 +185,31 @@ fn main() {
                     r.emitted as f64 / r.cpu / 1e6,
                     r.build * 1e3
                 );
-                }
             }
             continue;
         }
-        let nt = tracers.len();
-        let mut rate = vec![[Vec::new(), Vec::new()]; nt];
-        let mut made = vec![[Vec::new(), Vec::new()]; nt];
-        let mut cpu = vec![[Vec::new(), Vec::new()]; nt];
-        let mut build = vec![[Vec::new(), Vec::new()]; nt];
-        let mut build_cpu = vec![[Vec::new(), Vec::new()]; nt];
+        let mut rate = [Vec::new(), Vec::new()];
+        let mut made = [Vec::new(), Vec::new()];
+        let mut cpu = [Vec::new(), Vec::new()];
+        let mut build = [Vec::new(), Vec::new()];
+        let mut build_cpu = [Vec::new(), Vec::new()];
         let mut counts = (0, 0);
         for _ in 0..reps {
             for (k, threads) in [1, 2].into_iter().enumerate() {
-                for (t, &tracer) in tracers.iter().enumerate() {
-                    let r = run(&ctx, case.kind, case.target, threads, tracer);
-                    rate[t][k].push(r.emitted as f64 / r.wall / 1e6);
-                    made[t][k].push(r.emitted as f64 / (r.wall + r.build) / 1e6);
-                    cpu[t][k].push(r.emitted as f64 / r.cpu / 1e6);
-                    build[t][k].push(r.build * 1e3);
-                    build_cpu[t][k].push(r.build_cpu * 1e3);
-                    if counts != (0, 0) {
-                        assert_eq!(counts, (r.stored, r.emitted), "{tracer:?}: other photons");
-                    }
-                    counts = (r.stored, r.emitted);
+                let r = run(&ctx, case.kind, case.target, threads);
+                rate[k].push(r.emitted as f64 / r.wall / 1e6);
+                made[k].push(r.emitted as f64 / (r.wall + r.build) / 1e6);
+                cpu[k].push(r.emitted as f64 / r.cpu / 1e6);
+                build[k].push(r.build * 1e3);
+                build_cpu[k].push(r.build_cpu * 1e3);
+                if counts != (0, 0) {
+                    assert_eq!(
+                        counts,
+                        (r.stored, r.emitted),
+                        "{threads} threads: other photons"
+                    );
                 }
+                counts = (r.stored, r.emitted);
             }
         }
         // The per-repetition ratios (both thread counts back to back), whose
@@ -239,44 +219,25 @@ fn main() {
             v[1].iter().zip(&v[0]).map(|(b, a)| b / a).collect()
         };
         let m = |v: &Vec<f64>| median(v.clone());
-        for (t, tracer) in tracers.iter().enumerate() {
-            // Per CPU second: 2-thread CPU efficiency (1.0 = no time lost to
-            // serial sections or idle spinning; speed-up = 2 x this on free cores).
-            let (c1, c2) = (m(&cpu[t][0]), m(&cpu[t][1]));
-            println!(
-                "| {} {} | {} / {} | {:.3} | {:.3} | {} | {:.3} | {:.3} | {} | {c1:.3} / {c2:.3} | {:.2} | {:.1} / {:.1} | {:.0} / {:.0} |",
-                case.label,
-                tracer.describe(),
-                counts.0,
-                counts.1,
-                m(&rate[t][0]),
-                m(&rate[t][1]),
-                spread(&ratios(&rate[t])),
-                m(&made[t][0]),
-                m(&made[t][1]),
-                spread(&ratios(&made[t])),
-                c2 / c1,
-                m(&build[t][0]),
-                m(&build[t][1]),
-                m(&build_cpu[t][0]),
-                m(&build_cpu[t][1]),
-            );
-        }
-        // Each tracer against the first, per repetition and thread count.
-        for (t, tracer) in tracers.iter().enumerate().skip(1) {
-            let over = |v: &Vec<[Vec<f64>; 2]>, k: usize| -> Vec<f64> {
-                v[t][k].iter().zip(&v[0][k]).map(|(b, a)| b / a).collect()
-            };
-            println!(
-                "{} {} / {}: trace {} (1 thread), {} (2 threads); per CPU-s {} / {}",
-                case.label,
-                tracer.describe(),
-                tracers[0].describe(),
-                spread(&over(&rate, 0)),
-                spread(&over(&rate, 1)),
-                spread(&over(&cpu, 0)),
-                spread(&over(&cpu, 1)),
-            );
-        }
+        // Per CPU second: 2-thread CPU efficiency (1.0 = no time lost to
+        // serial sections or idle spinning; speed-up = 2 x this on free cores).
+        let (c1, c2) = (m(&cpu[0]), m(&cpu[1]));
+        println!(
+            "| {} | {} / {} | {:.3} | {:.3} | {} | {:.3} | {:.3} | {} | {c1:.3} / {c2:.3} | {:.2} | {:.1} / {:.1} | {:.0} / {:.0} |",
+            case.label,
+            counts.0,
+            counts.1,
+            m(&rate[0]),
+            m(&rate[1]),
+            spread(&ratios(&rate)),
+            m(&made[0]),
+            m(&made[1]),
+            spread(&ratios(&made)),
+            c2 / c1,
+            m(&build[0]),
+            m(&build[1]),
+            m(&build_cpu[0]),
+            m(&build_cpu[1]),
+        );
     }
 }

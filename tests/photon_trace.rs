@@ -5,10 +5,72 @@ mod common;
 use common::*;
 use glam::Vec3;
 
+use caustica::accel::Backend;
 use caustica::integrators::Context;
-use caustica::photon::trace::{power_by_bounce, trace_photons, MapKind, PassOptions};
+use caustica::photon::kdtree::PhotonMap;
+use caustica::photon::trace::{power_by_bounce, trace_photons, MapKind, PassOptions, PhotonPass};
 use caustica::scene::light::Lights;
-use caustica::scene::{Bsdf, Emitter, Geometry, Shape, TriangleMesh};
+use caustica::scene::{Bsdf, Emitter, Geometry, Scene, Shape, TriangleMesh};
+
+/// The set-up every test here shares: `scene` on `backend`, its lights, and
+/// the context a photon pass reads, handed to `f`.
+fn with_ctx<T>(scene: &Scene, backend: Backend, f: impl FnOnce(&Context) -> T) -> T {
+    let acc = build(scene, backend);
+    let lights = Lights::new(scene);
+    let ctx = Context {
+        scene,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    f(&ctx)
+}
+
+/// A scene file of the repository.
+fn load(file: &str) -> Scene {
+    caustica::scene::load_scene(std::path::Path::new(file), &[])
+        .unwrap_or_else(|e| panic!("{file}: {e}"))
+}
+
+fn opts(kind: MapKind, target: usize, seed: u64, targeting: bool, max_depth: u32) -> PassOptions {
+    PassOptions {
+        kind,
+        target,
+        seed,
+        targeting,
+        max_depth,
+    }
+}
+
+/// Everything a pass hands on, as bits: counts, then per stored photon its
+/// position, power, direction, normal and bounce.
+fn pass_bits(p: &PhotonPass) -> (u64, u64, bool, Vec<[u32; 13]>) {
+    let photons = p
+        .photons
+        .iter()
+        .map(|r| {
+            let f = [
+                r.position.to_array(),
+                r.power.to_array(),
+                r.direction.to_array(),
+                r.normal.to_array(),
+            ]
+            .concat();
+            let mut w = [r.bounce; 13];
+            for (x, y) in w.iter_mut().zip(f) {
+                *x = y.to_bits();
+            }
+            w
+        })
+        .collect();
+    (p.emitted, p.guarded, p.capped, photons)
+}
+
+/// The packed, balanced map's bytes (what the renders read and
+/// `--save-preprocess` writes).
+fn map_bytes(p: &PhotonPass) -> Vec<u8> {
+    let map = PhotonMap::build_from_raw(&p.photons);
+    map.photons().iter().flat_map(|q| q.to_bytes()).collect()
+}
 
 /// A closed cube [-1,1]^3 wound inward (normals into the room).
 fn inward_cube() -> TriangleMesh {
@@ -67,23 +129,9 @@ fn closed_box_stores_phi_rho_to_the_k() {
         8,
         8,
     );
-    let acc = build(&sc, caustica::accel::Backend::default_available());
-    let lights = Lights::new(&sc);
-    let ctx = Context {
-        scene: &sc,
-        accel: acc.as_ref(),
-        lights: &lights,
-    };
-    let pass = trace_photons(
-        &ctx,
-        &PassOptions {
-            kind: MapKind::Global,
-            target: 200_000,
-            seed: 1,
-            targeting: false,
-            max_depth: 64,
-        },
-    );
+    let pass = with_ctx(&sc, Backend::default_available(), |ctx| {
+        trace_photons(ctx, &opts(MapKind::Global, 200_000, 1, false, 64))
+    });
     assert!(!pass.capped);
     let phi = 4.0 * std::f64::consts::PI * i as f64;
     let by = power_by_bounce(&pass.photons);
@@ -137,33 +185,103 @@ fn photon_pass_is_deterministic() {
     );
     let run = |threads| {
         with_threads(threads, || {
-            let acc = build(&sc, caustica::accel::Backend::Bvh);
-            let lights = Lights::new(&sc);
-            let ctx = Context {
-                scene: &sc,
-                accel: acc.as_ref(),
-                lights: &lights,
-            };
-            let p = trace_photons(
-                &ctx,
-                &PassOptions {
-                    kind: MapKind::Global,
-                    target: 40_000,
-                    seed: 9,
-                    targeting: false,
-                    max_depth: 64,
-                },
-            );
-            (
-                p.emitted,
-                p.photons
-                    .iter()
-                    .map(|p| (p.position.to_array().map(f32::to_bits), p.power.x.to_bits()))
-                    .collect::<Vec<_>>(),
-            )
+            with_ctx(&sc, Backend::Bvh, |ctx| {
+                pass_bits(&trace_photons(
+                    ctx,
+                    &opts(MapKind::Global, 40_000, 9, false, 64),
+                ))
+            })
         })
     };
     assert_eq!(run(1), run(2));
+}
+
+/// The photon passes the renders make, on the repository's scenes: 1 and 2
+/// threads store the same photons bit for bit (position, power, direction,
+/// normal, bounce; emitted, guarded and capped counts) in the same order,
+/// and the packed kd-trees are the same bytes. Exact equality is the right
+/// test: photon `i` draws only from its own stream and the chunks are
+/// concatenated in index order, so any difference is a bug. Short paths
+/// (`max_depth` 2 and 3: the last bounce stores and stops) on the Rust BVH.
+#[test]
+fn scene_photon_maps_are_the_same_on_1_and_2_threads() {
+    let cornell = load("scenes/cornell-box.xml");
+    let glass = load("scenes/glass-sphere-caustic.xml");
+    let default = Backend::default_available();
+    for (name, sc, backend, o) in [
+        (
+            "cornell global",
+            &cornell,
+            default,
+            opts(MapKind::Global, 30_000, 5, true, 64),
+        ),
+        (
+            "glass global",
+            &glass,
+            default,
+            opts(MapKind::Global, 30_000, 5, true, 64),
+        ),
+        (
+            "glass caustic",
+            &glass,
+            default,
+            opts(MapKind::Caustic, 20_000, 5, true, 64),
+        ),
+        (
+            "cornell depth 2, bvh",
+            &cornell,
+            Backend::Bvh,
+            opts(MapKind::Global, 20_000, 5, true, 2),
+        ),
+        (
+            "glass caustic depth 3, bvh",
+            &glass,
+            Backend::Bvh,
+            opts(MapKind::Caustic, 10_000, 5, true, 3),
+        ),
+    ] {
+        let pass = |threads| {
+            with_threads(threads, || {
+                with_ctx(sc, backend, |ctx| trace_photons(ctx, &o))
+            })
+        };
+        let (a, b) = (pass(1), pass(2));
+        assert!(
+            a.photons.len() >= o.target,
+            "{name}: {} stored",
+            a.photons.len()
+        );
+        let (wa, wb) = (pass_bits(&a), pass_bits(&b));
+        assert_eq!((wa.0, wa.1, wa.2), (wb.0, wb.1, wb.2), "{name}: counts");
+        assert_eq!(wa.3.len(), wb.3.len(), "{name}: stored");
+        if let Some(i) = (0..wa.3.len()).find(|&i| wa.3[i] != wb.3[i]) {
+            panic!(
+                "{name}: stored photon {i} differs: {:?} vs {:?}",
+                wa.3[i], wb.3[i]
+            );
+        }
+        assert!(map_bytes(&a) == map_bytes(&b), "{name}: maps differ");
+    }
+}
+
+/// Scenes with media trace their photons through free flights and null
+/// boundaries (`photon::media_trace`): the same photons for 1 and 2 threads
+/// there too.
+#[test]
+fn media_photon_pass_is_the_same_on_1_and_2_threads() {
+    let sc = load("scenes/volume-caustic.xml");
+    assert!(!sc.media.is_empty());
+    let o = opts(MapKind::Global, 2_000, 5, true, 64);
+    let pass = |threads| {
+        with_threads(threads, || {
+            with_ctx(&sc, Backend::default_available(), |ctx| {
+                trace_photons(ctx, &o)
+            })
+        })
+    };
+    let a = pass(1);
+    assert!(!a.photons.is_empty());
+    assert_eq!(pass_bits(&a), pass_bits(&pass(2)));
 }
 
 /// Aiming caustic photons at the glass sphere's bounding sphere changes the
@@ -175,32 +293,12 @@ fn photon_pass_is_deterministic() {
 /// difference. The targeted pass must also emit far fewer photons.
 #[test]
 fn caustic_targeting_is_unbiased_and_cheaper() {
-    let sc =
-        caustica::scene::load_scene(std::path::Path::new("scenes/glass-sphere-caustic.xml"), &[])
-            .unwrap();
-    let acc = build(&sc, caustica::accel::Backend::default_available());
-    let lights = Lights::new(&sc);
-    let ctx = Context {
-        scene: &sc,
-        accel: acc.as_ref(),
-        lights: &lights,
-    };
-    let run = |targeting| {
-        trace_photons(
-            &ctx,
-            &PassOptions {
-                kind: MapKind::Caustic,
-                target: 40_000,
-                seed: 3,
-                targeting,
-                max_depth: 64,
-            },
-        )
-    };
-    let (t, u) = (run(true), run(false));
-    let total = |p: &caustica::photon::trace::PhotonPass| {
-        p.photons.iter().map(|p| p.power.x as f64).sum::<f64>()
-    };
+    let sc = load("scenes/glass-sphere-caustic.xml");
+    let (t, u) = with_ctx(&sc, Backend::default_available(), |ctx| {
+        let run = |targeting| trace_photons(ctx, &opts(MapKind::Caustic, 40_000, 3, targeting, 64));
+        (run(true), run(false))
+    });
+    let total = |p: &PhotonPass| p.photons.iter().map(|p| p.power.x as f64).sum::<f64>();
     let (pt, pu) = (total(&t), total(&u));
     assert!(
         ((pt - pu) / pu).abs() < 0.03,

@@ -3,7 +3,6 @@
 //! compact 20-byte form ([`photon`]) in a left-balanced kd-tree ([`kdtree`]),
 //! and read back by radiance estimates ([`estimate`]).
 
-pub mod batch;
 pub mod estimate;
 pub mod kdtree;
 pub mod media_trace;

@@ -71,42 +71,6 @@ pub struct PhotonPass {
     /// Emitted photons whose power came out zero or not finite and were
     /// dropped at the source.
     pub guarded: u64,
-    /// Which tracer ran (the batched one falls back to the scalar one on
-    /// scenes with media): for the log.
-    pub tracer: Tracer,
-}
-
-/// How a pass traces its photons: the same photons either way, bit for bit
-/// (`photon::batch`'s tests).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Tracer {
-    /// One photon at a time, one `Accel::intersect` per ray ([`trace_one`]).
-    #[default]
-    Scalar,
-    /// Wavefronts of `width` live photon paths per thread, their rays through
-    /// `Accel::intersect_batch` ([`super::batch`]); not on scenes with media.
-    Batched { width: usize },
-}
-
-impl Tracer {
-    /// What [`trace_photons`] and [`trace_photons_until`] use.
-    pub const DEFAULT: Tracer = Tracer::Scalar;
-
-    /// The tracer that runs on `scene`: media keep the scalar one.
-    pub fn for_scene(self, scene: &Scene) -> Tracer {
-        match self {
-            Tracer::Batched { .. } if !scene.media.is_empty() => Tracer::Scalar,
-            t => t,
-        }
-    }
-
-    /// For the log: "batched (64 lanes)", "scalar".
-    pub fn describe(&self) -> String {
-        match self {
-            Tracer::Scalar => "scalar".into(),
-            Tracer::Batched { width } => format!("batched ({width} lanes)"),
-        }
-    }
 }
 
 /// How photons are shot.
@@ -377,19 +341,19 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
 
 /// A photon between two surface hits: its random stream, power, next ray,
 /// the bounce its next hit will be (1 = the first after the light) and
-/// whether every bounce so far was specular. [`trace_one`] carries one
-/// through its loop, the batched tracer ([`super::batch`]) one per lane.
+/// whether every bounce so far was specular; [`trace_one`] carries one
+/// through its loop.
 #[derive(Clone, Debug)]
-pub(crate) struct PhotonPath {
+struct PhotonPath {
     s: Sampler,
     power: Spectrum,
-    pub(crate) ray: Ray,
+    ray: Ray,
     bounce: u32,
     specular_only: bool,
 }
 
 /// What emitting photon `i` gave.
-pub(crate) enum Emitted {
+enum Emitted {
     /// The emission sample was dropped at the source (counted as guarded).
     Dead,
     /// Emitted, and nothing to trace (the caustic re-aim found no light, or
@@ -404,7 +368,7 @@ pub(crate) enum Emitted {
 /// Emit photon `i`: its emission sample from the stream keyed by (seed, i),
 /// re-aimed at the caustic targets `spheres` on a caustic pass.
 #[inline]
-pub(crate) fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> Emitted {
+fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> Emitted {
     let scene = ctx.scene;
     let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + opts.kind as u64);
     let u_choice = s.next_1d();
@@ -451,7 +415,7 @@ pub(crate) fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i
 /// the BSDF and Russian roulette. `true` if the photon goes on, with
 /// `p.ray` its next ray.
 #[inline]
-pub(crate) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
+fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     ctx: &Context,
     opts: &PassOptions,
     p: &mut PhotonPath,
@@ -562,22 +526,8 @@ pub fn trace_photons_until(
     opts: &PassOptions,
     deadline: Option<std::time::Instant>,
 ) -> PhotonPass {
-    trace_photons_with(ctx, opts, deadline, Tracer::DEFAULT)
-}
-
-/// [`trace_photons_until`] with the given tracer (on scenes with media the
-/// scalar one runs whatever is asked; `PhotonPass::tracer` says which ran).
-/// The photons are the same, bit for bit, for either tracer.
-pub fn trace_photons_with(
-    ctx: &Context,
-    opts: &PassOptions,
-    deadline: Option<std::time::Instant>,
-    tracer: Tracer,
-) -> PhotonPass {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
-
-    let tracer = tracer.for_scene(ctx.scene);
 
     let spheres = if opts.kind == MapKind::Caustic {
         bounding_spheres(ctx.scene, &specular_shapes(ctx.scene))
@@ -585,10 +535,7 @@ pub fn trace_photons_with(
         Vec::new()
     };
     if ctx.lights.is_empty() || opts.target == 0 || crate::cancel::cancelled() {
-        return PhotonPass {
-            tracer,
-            ..PhotonPass::default()
-        };
+        return PhotonPass::default();
     }
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
     let per_batch = (BATCH / CHUNK) as usize;
@@ -622,19 +569,8 @@ pub fn trace_photons_with(
     let next = AtomicUsize::new(0);
     let end = AtomicUsize::new(usize::MAX);
 
-    let exact = match tracer {
-        Tracer::Batched { .. } => super::batch::Exact::new(ctx.scene),
-        Tracer::Scalar => Default::default(),
-    };
-    let job = super::batch::Job {
-        ctx,
-        opts,
-        spheres: &spheres,
-        exact: &exact,
-    };
     let worker = || {
         let mut out = Vec::new();
-        let mut wavefront = super::batch::Wavefront::default();
         loop {
             if crate::cancel::cancelled() {
                 return;
@@ -647,24 +583,16 @@ pub fn trace_photons_with(
             let first = c as u64 * CHUNK;
             // Abandon a chunk past the end of the pass once it is known.
             let abandon = || c >= end.load(Ordering::Relaxed);
-            let dead = match tracer {
-                Tracer::Scalar => {
-                    let mut dead = Some(0u64);
-                    for k in 0..CHUNK {
-                        if k.is_multiple_of(64) && abandon() {
-                            dead = None;
-                            break;
-                        }
-                        if !trace_one(ctx, opts, &spheres, first + k, &mut out) {
-                            dead = dead.map(|d| d + 1);
-                        }
-                    }
-                    dead
+            let mut dead = Some(0u64);
+            for k in 0..CHUNK {
+                if k.is_multiple_of(64) && abandon() {
+                    dead = None;
+                    break;
                 }
-                Tracer::Batched { width } => {
-                    wavefront.trace_chunk(&job, (first, CHUNK as u32), width, &mut out, &abandon)
+                if !trace_one(ctx, opts, &spheres, first + k, &mut out) {
+                    dead = dead.map(|d| d + 1);
                 }
-            };
+            }
             let Some(dead) = dead else {
                 continue;
             };
@@ -732,7 +660,6 @@ pub fn trace_photons_with(
         pass.guarded = p.whole.1;
     }
     pass.emitted = n_chunks as u64 * CHUNK;
-    pass.tracer = tracer;
     let inv = 1.0 / pass.emitted as f32;
     pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     pass
