@@ -89,6 +89,11 @@ const BUCKET_MAX: usize = (1 << BUCKET_LEVELS) - 1;
 /// Subtrees of more photons than this are balanced with `rayon::join`.
 pub const PAR_THRESHOLD: usize = 8192;
 
+/// Subtrees of more photons than this take their extent with
+/// [`par_key_extent`] in [`balance`] (the root, and the next level or two,
+/// of a map of a few 100k photons).
+const PAR_EXTENT: usize = 1 << 17;
+
 /// Entries of the traversal stack: one per stem level at most (< 32).
 const STACK: usize = 64;
 
@@ -268,7 +273,15 @@ fn balance(s: &mut [Key], axes: &mut [u8]) {
         axes[0] = FLAG_LEAF as u8;
         return;
     }
-    let axis = widest_axis(key_extent(s));
+    // The top levels' extent in parallel: the root's is serial work on
+    // every photon otherwise (half of what the root costs). Min and max are
+    // exact, so the axis, and the tree, are the same.
+    let extent = if n > PAR_EXTENT {
+        par_key_extent(s)
+    } else {
+        key_extent(s)
+    };
+    let axis = widest_axis(extent);
     let m = left_size(n);
     match axis {
         0 => s.select_nth_unstable_by_key(m, |p| p.k[0]),

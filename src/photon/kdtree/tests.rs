@@ -628,3 +628,38 @@ fn build_from_raw_is_build_of_the_packed_photons() {
         |m: &PhotonMap| -> Vec<[u8; 20]> { m.photons().iter().map(|p| p.to_bytes()).collect() };
     assert!(bytes(&a) == bytes(&b));
 }
+
+/// The parallel extent the top levels of [`balance`] take above
+/// [`PAR_EXTENT`] is the serial one bit for bit (min and max are exact), so
+/// the split axes, and the tree, do not change: on uniform, clustered,
+/// planar and collinear photons (ties, zero extents), sizes around the
+/// threshold and the task size.
+#[test]
+fn parallel_extent_is_the_serial_extent() {
+    let keys = |v: &[Photon]| -> Vec<Key> {
+        v.iter()
+            .enumerate()
+            .map(|(i, p)| Key {
+                k: p.position.map(order_key),
+                i: i as u32,
+            })
+            .collect()
+    };
+    for (name, photons) in [
+        ("uniform", uniform(PAR_EXTENT + 3, 21)),
+        ("clustered", clustered(2 * PAR_EXTENT + 1, 22)),
+        ("planar", planar(PAR_EXTENT + SPLIT_CHUNK / 2, 23)),
+        ("collinear", collinear(3 * SPLIT_CHUNK + 7, 24)),
+        ("one", uniform(1, 25)),
+    ] {
+        let k = keys(&photons);
+        for n in [k.len(), k.len() / 2 + 1] {
+            let (a, b) = (key_extent(&k[..n]), par_key_extent(&k[..n]));
+            assert_eq!(
+                a.to_array().map(f32::to_bits),
+                b.to_array().map(f32::to_bits),
+                "{name}, {n} photons"
+            );
+        }
+    }
+}
