@@ -9,15 +9,23 @@
 //! instructions, several times the two rays). Here each record is listed
 //! in every cell its sphere's bounding box (radius `a R`, and `2 a R` in a
 //! second list for relaxed lookups) overlaps, so a query reads one cell.
-//! Records whose sphere spans more than [`BIG_CELLS`] cells go into a short
-//! list that every query scans, which bounds the lists' length whatever the
-//! spread of `R`. Lists are in record order, so sums over them do not
-//! depend on the thread count that built the cache.
+//! Records whose sphere spans more than [`BIG_CELLS`] cells go to a coarser
+//! level of cells `BIG_CELLS` times as wide (recursively; a level with at
+//! most [`MIN_COARSER`] of them keeps a short list that every query scans),
+//! which bounds the lists' length whatever the spread of `R`: with one flat
+//! list of them, the ~27 widest records of the plain Cornell box's cache
+//! were scanned by every lookup, 60% of its instructions. The relaxed (2x)
+//! list has a grid of its own, cells of its own median radius. Lists are in
+//! record order, level by level, so sums over them do not depend on the
+//! thread count that built the cache.
 
 use glam::{IVec3, Vec3};
 
-/// A record wider than this many cells (radius) is scanned by every query.
+/// A record wider than this many cells (radius) goes to the coarser level.
 const BIG_CELLS: f32 = 4.0;
+/// A level keeps its big spheres in a flat list (scanned by every query)
+/// when there are at most this many; more go to a coarser level.
+const MIN_COARSER: usize = 4;
 /// Most cells the grid may have.
 const MAX_CELLS: usize = 1 << 21;
 /// Most list entries (both lists) the grid may hold; beyond it the cells
@@ -32,33 +40,79 @@ struct Lists {
 }
 
 pub struct Grid {
+    strict: Sub,
+    relaxed: Sub,
+}
+
+/// One list of spheres (radius scaled by the list's factor) on a grid of
+/// its own, cells of the median scaled radius: the relaxed list (2x) has
+/// cells twice the strict list's, so that its spheres span as many cells
+/// and the same few records fall in its big list (with the strict list's
+/// cells, every sphere wider than 2 cells was scanned by every relaxed
+/// query: ~34k instructions a relaxed lookup, measured with callgrind on
+/// the plain Cornell box, 16x a strict one).
+struct Sub {
     min: Vec3,
     inv_cell: f32,
     dims: IVec3,
-    strict: Lists,
-    relaxed: Lists,
+    lists: Lists,
+    /// The spheres wider than [`BIG_CELLS`] of these cells, on cells
+    /// `BIG_CELLS` times as wide (their `big` list then holds only those
+    /// too wide for every level, or a few).
+    coarser: Option<Box<Sub>>,
 }
 
 impl Grid {
-    /// A grid over spheres `(centre, radius of influence)`; `None` if there
-    /// are none.
+    /// The grid over `spheres` (centre, radius `a R`), or `None` if empty.
     pub fn build(spheres: &[(Vec3, f32)]) -> Option<Grid> {
-        if spheres.is_empty() {
+        Some(Grid {
+            strict: Sub::build(spheres, 1.0)?,
+            relaxed: Sub::build(spheres, 2.0)?,
+        })
+    }
+
+    /// Every record whose sphere (grown 2x if `relaxed`) may contain `p`,
+    /// in record order within the cell and then the big records.
+    pub fn for_each_near(&self, p: Vec3, relaxed: bool, f: impl FnMut(u32)) {
+        if relaxed {
+            self.relaxed.for_each_near(p, f)
+        } else {
+            self.strict.for_each_near(p, f)
+        }
+    }
+
+    /// List entries held (for the report).
+    pub fn entries(&self) -> usize {
+        self.strict.lists.items.len() + self.relaxed.lists.items.len()
+    }
+}
+
+impl Sub {
+    /// The list of `spheres` (radius times `scale`), cells of their median
+    /// scaled radius (at least `min_cell`), the big ones on a coarser level.
+    fn build(spheres: &[(Vec3, f32)], scale: f32) -> Option<Sub> {
+        let ids: Vec<u32> = (0..spheres.len() as u32).collect();
+        Sub::level(spheres, &ids, scale, 0.0)
+    }
+
+    fn level(spheres: &[(Vec3, f32)], ids: &[u32], scale: f32, min_cell: f32) -> Option<Sub> {
+        if ids.is_empty() {
             return None;
         }
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        let mut radii: Vec<f32> = Vec::with_capacity(spheres.len());
-        for &(p, r) in spheres {
+        let mut radii: Vec<f32> = Vec::with_capacity(ids.len());
+        for &i in ids {
+            let (p, r) = spheres[i as usize];
             lo = lo.min(p);
             hi = hi.max(p);
-            radii.push(r);
+            radii.push(r * scale);
         }
         radii.sort_by(f32::total_cmp);
         let ext = (hi - lo).max(Vec3::splat(1e-6));
-        // Cells about the median radius: a typical record then spans 2-3
-        // cells a side, and a query's list holds few records that miss.
-        let mut cell = radii[radii.len() / 2].max(ext.max_element() * 1e-4);
+        let mut cell = radii[radii.len() / 2]
+            .max(min_cell)
+            .max(ext.max_element() * 1e-4);
         loop {
             let dims = (ext / cell).ceil().as_ivec3() + IVec3::ONE;
             let cells = dims.x as usize * dims.y as usize * dims.z as usize;
@@ -66,28 +120,36 @@ impl Grid {
                 cell *= 1.26;
                 continue;
             }
-            let g = Grid {
+            let g = Sub {
                 min: lo,
                 inv_cell: 1.0 / cell,
                 dims,
-                strict: Lists::empty(),
-                relaxed: Lists::empty(),
+                lists: Lists::empty(),
+                coarser: None,
             };
-            let entries = |scale: f32| -> usize {
-                spheres
-                    .iter()
-                    .map(|&(p, r)| g.span(p, r * scale).map_or(0, |(a, b)| volume(a, b)))
-                    .sum()
-            };
-            if entries(1.0) + entries(2.0) > MAX_ENTRIES {
+            let entries: usize = ids
+                .iter()
+                .map(|&i| {
+                    let (p, r) = spheres[i as usize];
+                    g.span(p, r * scale).map_or(0, |(a, b)| volume(a, b))
+                })
+                .sum();
+            if entries > MAX_ENTRIES / 4 {
                 cell *= 1.26;
                 continue;
             }
-            let strict = g.lists(spheres, 1.0);
-            let relaxed = g.lists(spheres, 2.0);
-            return Some(Grid {
-                strict,
-                relaxed,
+            let mut lists = g.lists(spheres, ids, scale);
+            // Spheres too wide for these cells go to a level of cells
+            // BIG_CELLS times as wide, unless so few that a scan is cheaper.
+            let coarser = if lists.big.len() > MIN_COARSER && cell.is_finite() {
+                let big = std::mem::take(&mut lists.big);
+                Sub::level(spheres, &big, scale, cell * BIG_CELLS).map(Box::new)
+            } else {
+                None
+            };
+            return Some(Sub {
+                lists,
+                coarser,
                 ..g
             });
         }
@@ -116,12 +178,14 @@ impl Grid {
         (c.x as usize) + self.dims.x as usize * (c.y as usize + self.dims.y as usize * c.z as usize)
     }
 
-    fn lists(&self, spheres: &[(Vec3, f32)], scale: f32) -> Lists {
+    fn lists(&self, spheres: &[(Vec3, f32)], ids: &[u32], scale: f32) -> Lists {
         let n = self.dims.x as usize * self.dims.y as usize * self.dims.z as usize;
         let mut counts = vec![0u32; n + 1];
         let mut big = Vec::new();
         let each = |f: &mut dyn FnMut(usize, Option<usize>)| {
-            for (i, &(p, r)) in spheres.iter().enumerate() {
+            for &i in ids {
+                let (p, r) = spheres[i as usize];
+                let i = i as usize;
                 match self.span(p, r * scale) {
                     None => f(i, None),
                     Some((a, b)) => {
@@ -158,24 +222,24 @@ impl Grid {
         }
     }
 
-    /// Every record whose sphere (grown 2x if `relaxed`) may contain `p`,
-    /// in record order within the cell and then the big records.
-    pub fn for_each_near(&self, p: Vec3, relaxed: bool, mut f: impl FnMut(u32)) {
-        let l = if relaxed { &self.relaxed } else { &self.strict };
-        let c = self.index(self.cell_of(p));
-        // A point outside the grid's box maps to the nearest border cell,
-        // whose lists hold every sphere reaching past the border there.
-        for &i in &l.items[l.starts[c] as usize..l.starts[c + 1] as usize] {
-            f(i);
+    /// Every sphere of this list that may contain `p`, in record order
+    /// within the cell and then the big records.
+    fn for_each_near(&self, p: Vec3, mut f: impl FnMut(u32)) {
+        let mut level = Some(self);
+        while let Some(g) = level {
+            let l = &g.lists;
+            let c = g.index(g.cell_of(p));
+            // A point outside the grid's box maps to the nearest border
+            // cell, whose lists hold every sphere reaching past the border
+            // there.
+            for &i in &l.items[l.starts[c] as usize..l.starts[c + 1] as usize] {
+                f(i);
+            }
+            for &i in &l.big {
+                f(i);
+            }
+            level = g.coarser.as_deref();
         }
-        for &i in &l.big {
-            f(i);
-        }
-    }
-
-    /// List entries held (for the report).
-    pub fn entries(&self) -> usize {
-        self.strict.items.len() + self.relaxed.items.len()
     }
 }
 
@@ -197,6 +261,41 @@ fn volume(a: IVec3, b: IVec3) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Wide spheres sit on coarser levels instead of a list every query
+    /// scans: 3000 spheres of radius 0.01 and 200 of 0.1-0.3 in the unit
+    /// cube; a query visits on average at most 50 spheres (measured 26.2,
+    /// for 6.1 containing it: a cube cell list over-counts a sphere by
+    /// about its bounding box's volume; the flat list of the 200 wide ones
+    /// alone was 200 visits a query).
+    #[test]
+    fn wide_spheres_are_not_scanned_by_every_query() {
+        let mut h = 5u64;
+        let mut rnd = || {
+            h = crate::sampling::mix64(h);
+            crate::sampling::u64_to_unit_f32(h)
+        };
+        let mut spheres: Vec<(Vec3, f32)> = (0..3000)
+            .map(|_| (Vec3::new(rnd(), rnd(), rnd()), 0.01))
+            .collect();
+        spheres.extend((0..200).map(|_| (Vec3::new(rnd(), rnd(), rnd()), 0.1 + 0.2 * rnd())));
+        let g = Grid::build(&spheres).unwrap();
+        let (mut visits, mut inside) = (0usize, 0usize);
+        let queries = 2000;
+        for _ in 0..queries {
+            let q = Vec3::new(rnd(), rnd(), rnd());
+            g.for_each_near(q, false, |i| {
+                visits += 1;
+                let (p, r) = spheres[i as usize];
+                inside += usize::from((q - p).length() <= r);
+            });
+        }
+        let (v, c) = (
+            visits as f64 / queries as f64,
+            inside as f64 / queries as f64,
+        );
+        assert!(v <= 50.0, "{v} visits a query for {c} containing spheres");
+    }
 
     /// Every sphere containing a query point is listed, for strict and
     /// relaxed queries, inside and outside the grid's box; checked against
