@@ -11,7 +11,7 @@
 //! [`Accel::intersect_batch`] / [`Accel::occluded_batch`] on the Cornell box:
 //! one `rtcIntersect1` per ray, `rtcIntersect1M` streams (with the default
 //! and the coherent context, and on a scene built with
-//! `RTC_SCENE_FLAG_ROBUST`), `rtcIntersect8` and `rtcIntersect16` packets
+//! `RTC_SCENE_FLAG_ROBUST`), `rtcIntersect8` packets
 //! (and the same for occlusion), interleaved repetitions, median. Scenes
 //! are built with `RTC_SCENE_FLAG_NONE` unless the row says otherwise.
 //! `ENTRY_ONLY=1` prints that table alone.
@@ -261,10 +261,6 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
             Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_packets8(r, h), r)),
         ),
         (
-            "intersect: rtcIntersect16",
-            Box::new(|r: &[Ray]| hits(&|r, h| e.intersect_packets16(r, h), r)),
-        ),
-        (
             "intersect: BVH batch",
             Box::new(|r: &[Ray]| hits(&|r, h| bvh.intersect_batch(r, h), r)),
         ),
@@ -283,10 +279,6 @@ fn entry_points(name: &str, geoms: &[&Geometry], cam: &Camera, n_rays: usize) {
         (
             "occluded: rtcOccluded8",
             Box::new(|r: &[Ray]| occ(&|r, o| e.occluded_packets8(r, o), r)),
-        ),
-        (
-            "occluded: rtcOccluded16",
-            Box::new(|r: &[Ray]| occ(&|r, o| e.occluded_packets16(r, o), r)),
         ),
         (
             "occluded: BVH batch",
@@ -358,6 +350,8 @@ enum BatchKind {
     Coherent,
     Closest,
     Shadow,
+    /// The shadow rays of the camera hits (the batch after the camera batch).
+    ShadowFirst,
 }
 
 #[cfg(feature = "embree")]
@@ -387,8 +381,17 @@ impl Accel for Recorder<'_> {
     }
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         self.rays.lock().unwrap().1.extend_from_slice(rays);
-        let b = (BatchKind::Shadow, rays.to_vec());
-        self.batches.lock().unwrap().push(b);
+        let mut batches = self.batches.lock().unwrap();
+        // The recording render runs on one thread: a shadow batch right
+        // after the camera batch holds the camera hits' shadow rays.
+        let first = matches!(batches.last(), Some((BatchKind::Coherent, _)));
+        let kind = if first {
+            BatchKind::ShadowFirst
+        } else {
+            BatchKind::Shadow
+        };
+        batches.push((kind, rays.to_vec()));
+        drop(batches);
         self.inner.occluded_batch(rays, out)
     }
 }
@@ -519,7 +522,7 @@ fn replay() {
     let batches = wf_rec.batches.into_inner().unwrap();
     let n_wf = batches.iter().map(|b| b.1.len()).sum::<usize>() as f64;
     let es = caustica::accel::embree::EmbreeScene::build(&scene.geometries()).expect("embree");
-    type Way<'a> = (&'a str, [Box<dyn Fn(&[Ray]) -> usize + Sync + 'a>; 3]);
+    type Way<'a> = (&'a str, [Box<dyn Fn(&[Ray]) -> usize + Sync + 'a>; 4]);
     type HitsFn<'a> = &'a dyn Fn(&[Ray], &mut [Option<caustica::geometry::Hit>]);
     let hits = |f: HitsFn, r: &[Ray]| {
         let mut h = vec![None; r.len()];
@@ -538,6 +541,7 @@ fn replay() {
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream_coherent(r, h), r)),
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
                 Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
             ],
         ),
         (
@@ -545,6 +549,7 @@ fn replay() {
             [
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
                 Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
             ],
         ),
@@ -554,6 +559,7 @@ fn replay() {
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_packets8(r, h), r)),
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_packets8(r, h), r)),
                 Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_packets8(r, o), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_packets8(r, o), r)),
             ],
         ),
         (
@@ -562,6 +568,25 @@ fn replay() {
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream_coherent(r, h), r)),
                 Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_packets8(r, h), r)),
                 Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_packets8(r, o), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_packets8(r, o), r)),
+            ],
+        ),
+        (
+            "rtcIntersect1M / rtcOccluded1M, camera batch and its shadow batch coherent",
+            [
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream_coherent(r, h), r)),
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream(r, o), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream_coherent(r, o), r)),
+            ],
+        ),
+        (
+            "rtcIntersect1M / rtcOccluded1M, camera batch and every shadow batch coherent",
+            [
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream_coherent(r, h), r)),
+                Box::new(|r: &[Ray]| hits(&|r, h| es.intersect_stream(r, h), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream_coherent(r, o), r)),
+                Box::new(|r: &[Ray]| occ(&|r, o| es.occluded_stream_coherent(r, o), r)),
             ],
         ),
     ];
@@ -572,6 +597,7 @@ fn replay() {
                 BatchKind::Coherent => w.1[0](r),
                 BatchKind::Closest => w.1[1](r),
                 BatchKind::Shadow => w.1[2](r),
+                BatchKind::ShadowFirst => w.1[3](r),
             })
             .sum::<usize>();
         std::hint::black_box(k);

@@ -480,3 +480,81 @@ fn coherent_camera_batch_answers_bit_for_bit() {
         assert_eq!(plain, coherent, "{}", a.name());
     }
 }
+
+/// `intersect_batch_raw_ng` (the wavefront's closest-hit batch): Embree
+/// leaves `ng` unnormalised, and `normalize_or_zero` of it gives the bits
+/// of `intersect_batch` / `intersect_batch_coherent` (the same primitives
+/// as the one-ray `intersect`), also through an instance
+/// (whose normal matrix the raw path applies too) and on a sphere; the BVH
+/// forwards and says its normals are unit.
+#[cfg(feature = "embree")]
+#[test]
+fn raw_normal_batch_normalises_to_the_unit_normal() {
+    use caustica::accel::embree::EmbreeScene;
+    use caustica::accel::Accel;
+    use caustica::geometry::Ray;
+    // A 2 x 2 grid scaled by 3 (so Embree's raw triangle normal is not
+    // unit), rotated and moved through an instance, and a sphere.
+    let child = std::sync::Arc::new(Geometry::Mesh(grid(2)));
+    let to_world = glam::DAffine3::from_scale_rotation_translation(
+        glam::DVec3::splat(3.0),
+        glam::DQuat::from_rotation_y(0.3),
+        glam::DVec3::new(-2.5, 0.0, -1.0),
+    );
+    let inst =
+        Geometry::Instance(caustica::scene::instance::Instance::new(child, to_world).unwrap());
+    let mesh = Geometry::Mesh({
+        let mut m = grid(2);
+        for p in &mut m.positions {
+            *p = *p * 3.0 + Vec3::new(0.0, 0.0, -5.0);
+        }
+        m
+    });
+    let ball = Geometry::Sphere {
+        center: Vec3::new(0.8, 0.7, 2.0),
+        radius: 0.3,
+    };
+    let shapes = [&inst, &mesh, &ball];
+    let rays: Vec<Ray> = (0..300)
+        .map(|i| {
+            let (x, y) = ((i % 20) as f32 / 10.0 - 1.0, (i / 20) as f32 / 7.5 - 1.0);
+            Ray::new(Vec3::new(0.0, 0.0, 6.0), Vec3::new(x, y, -4.0))
+        })
+        .collect();
+    let e = EmbreeScene::build(&shapes).unwrap();
+    let one: Vec<_> = rays.iter().map(|r| e.intersect(r)).collect();
+    let hit_ids: std::collections::BTreeSet<u32> =
+        one.iter().flatten().map(|h| h.geom_id).collect();
+    assert_eq!(hit_ids.len(), 3, "every shape hit: {hit_ids:?}");
+    for coherent in [false, true] {
+        // Against the same stream kernel (Embree's stream and one-ray
+        // kernels round spheres differently: the same hits, not the same
+        // bits, as the crosscheck's batch comparison allows).
+        let mut unit = vec![None; rays.len()];
+        if coherent {
+            e.intersect_batch_coherent(&rays, &mut unit);
+        } else {
+            e.intersect_batch(&rays, &mut unit);
+        }
+        let mut raw = vec![None; rays.len()];
+        assert!(e.intersect_batch_raw_ng(&rays, &mut raw, coherent));
+        let mut not_unit = 0;
+        for ((r, o), u) in raw.iter_mut().zip(&one).zip(&unit) {
+            assert_eq!(
+                r.map(|h| (h.geom_id, h.prim_id)),
+                o.map(|h| (h.geom_id, h.prim_id))
+            );
+            if let Some(h) = r {
+                not_unit += usize::from((h.ng.length() - 1.0).abs() > 1e-3);
+                h.ng = h.ng.normalize_or_zero();
+            }
+            assert_eq!(r, u, "coherent {coherent}");
+        }
+        assert!(not_unit > 0, "the raw normals were normalised already");
+    }
+    let bvh = caustica::accel::bvh::Bvh::build(&shapes);
+    let mut hits = vec![None; rays.len()];
+    assert!(!bvh.intersect_batch_raw_ng(&rays, &mut hits, false));
+    let bvh_one: Vec<_> = rays.iter().map(|r| bvh.intersect(r)).collect();
+    assert_eq!(hits, bvh_one);
+}

@@ -78,7 +78,8 @@ pub struct CrosscheckReport {
     pub mrays_a: f64,
     pub mrays_b: f64,
     /// Rays whose batch answer ([`Accel::intersect_batch`], and again
-    /// [`Accel::intersect_batch_coherent`]: a ray counts once per entry
+    /// [`Accel::intersect_batch_coherent`] and
+    /// [`Accel::intersect_batch_raw_ng`]: a ray counts once per entry
     /// point) disagrees with the same backend's one-ray answer, per backend, by the rules used
     /// across backends (another primitive at a distance that is not a tie,
     /// or a hit against a miss, neither explained by a boundary graze).
@@ -241,6 +242,9 @@ struct BatchAnswers {
     hits: Vec<Option<Hit>>,
     /// The same rays through [`Accel::intersect_batch_coherent`].
     hits_coherent: Vec<Option<Hit>>,
+    /// The same rays through [`Accel::intersect_batch_raw_ng`] (chunks
+    /// alternately coherent), `ng` normalised where it came raw.
+    hits_raw: Vec<Option<Hit>>,
     shadow_hits: Vec<Option<Hit>>,
     occ: Vec<bool>,
     occ_one: Vec<bool>,
@@ -258,6 +262,18 @@ fn trace_all_batch(a: &dyn Accel, rays: &[Ray], shadow: &[Ray]) -> BatchAnswers 
         .par_chunks_mut(CHUNK)
         .zip(rays.par_chunks(CHUNK))
         .for_each(|(h, r)| a.intersect_batch_coherent(r, h));
+    let mut hits_raw = vec![None; rays.len()];
+    hits_raw
+        .par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(CHUNK))
+        .enumerate()
+        .for_each(|(k, (h, r))| {
+            if a.intersect_batch_raw_ng(r, h, k % 2 == 1) {
+                for h in h.iter_mut().flatten() {
+                    h.ng = h.ng.normalize_or_zero();
+                }
+            }
+        });
     let mut occ = vec![false; shadow.len()];
     occ.par_chunks_mut(CHUNK)
         .zip(shadow.par_chunks(CHUNK))
@@ -265,6 +281,7 @@ fn trace_all_batch(a: &dyn Accel, rays: &[Ray], shadow: &[Ray]) -> BatchAnswers 
     BatchAnswers {
         hits,
         hits_coherent,
+        hits_raw,
         shadow_hits: shadow.par_iter().map(|r| a.intersect(r)).collect(),
         occ,
         occ_one: shadow.par_iter().map(|r| a.occluded(r)).collect(),
@@ -302,7 +319,7 @@ fn batch_disagreements(
 ) -> (u64, u64, f32) {
     let mut max_normal = 0f32;
     let mut hit_bad = 0;
-    let both = b.hits.iter().chain(&b.hits_coherent);
+    let both = b.hits.iter().chain(&b.hits_coherent).chain(&b.hits_raw);
     for ((x, y), r) in one.iter().cycle().zip(both).zip(rays.iter().cycle()) {
         let graze = |h: &Hit| grazes_boundary(scene, r, h.geom_id, h.prim_id);
         match (x, y) {

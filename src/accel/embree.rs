@@ -523,8 +523,13 @@ impl EmbreeScene {
     /// The crate's hit from Embree's: `inst_id` is `instID[0]` (the
     /// instance's shape index, or invalid), `geom_id` the geometry within
     /// the (child) scene.
+    ///
+    /// `UNIT`: `ng` normalised, as [`Hit`] promises; otherwise Embree's raw
+    /// normal (instance-transformed), whose `normalize_or_zero()` is the
+    /// unit one bit for bit ([`Accel::intersect_batch_raw_ng`]).
     #[allow(clippy::too_many_arguments)]
-    fn to_hit(
+    #[inline(always)]
+    fn to_hit<const UNIT: bool>(
         &self,
         t: f32,
         ng: Vec3,
@@ -558,7 +563,7 @@ impl EmbreeScene {
             // Embree's triangle Ng is (p1-p0) x (p2-p0) and its sphere Ng points
             // outward, the crate's conventions both (tested below); the
             // cylinder callback reports the outward normal.
-            ng: ng.normalize_or_zero(),
+            ng: if UNIT { ng.normalize_or_zero() } else { ng },
         }
     }
 }
@@ -695,10 +700,6 @@ unsafe extern "C" fn cylinder_occluded(args: *const sys::RTCOccludedFunctionNArg
     }
 }
 
-/// A 64-byte-aligned lane mask, as `rtcIntersect16` requires.
-#[repr(C, align(64))]
-struct Valid16([i32; 16]);
-
 impl Accel for EmbreeScene {
     /// "embree", or "embree-robust" for a scene built with
     /// `RTC_SCENE_FLAG_ROBUST` (so the render log says which was built).
@@ -724,7 +725,7 @@ impl Accel for EmbreeScene {
             return None;
         }
         let h = &rh.hit;
-        Some(self.to_hit(
+        Some(self.to_hit::<true>(
             rh.ray.tfar,
             Vec3::new(h.Ng_x, h.Ng_y, h.Ng_z),
             h.u,
@@ -755,6 +756,23 @@ impl Accel for EmbreeScene {
         self.intersect_stream_coherent(rays, hits)
     }
 
+    /// `rtcIntersect1M` (coherent context when `coherent`) without
+    /// normalising the hits' `ng`.
+    fn intersect_batch_raw_ng(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+        coherent: bool,
+    ) -> bool {
+        let flags = if coherent {
+            sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+        } else {
+            sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT
+        };
+        self.intersect_stream_with::<false>(rays, hits, flags);
+        true
+    }
+
     /// `rtcOccluded1M`, as `intersect_batch`.
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         self.occluded_stream(rays, out)
@@ -771,7 +789,7 @@ impl EmbreeScene {
     /// [`Accel::intersect_batch`] through `rtcIntersect1M`, [`STREAM`] rays
     /// per call, with Embree's default (incoherent) context.
     pub fn intersect_stream(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        self.intersect_stream_with(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT)
+        self.intersect_stream_with::<true>(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT)
     }
 
     /// [`Accel::intersect_batch_coherent`]: `rtcIntersect1M` with
@@ -779,7 +797,7 @@ impl EmbreeScene {
     /// travel together (camera rays of a tile). The answers are those of
     /// [`EmbreeScene::intersect_stream`] (tested).
     pub fn intersect_stream_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        self.intersect_stream_with(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT)
+        self.intersect_stream_with::<true>(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT)
     }
 
     /// `rtcIntersect1M` with context `flags`. Per ray only what Embree reads
@@ -787,8 +805,9 @@ impl EmbreeScene {
     /// hit's `geomID` / `instID[0]` reset to invalid (`mask`, `time`, `id`
     /// and `flags`, which Embree does not write, keep the values of the
     /// buffer's initialisation); misses convert to `None` without reading
-    /// the rest of the hit.
-    fn intersect_stream_with(
+    /// the rest of the hit. `UNIT`: normalise `ng` (else Embree's raw
+    /// normal, for [`Accel::intersect_batch_raw_ng`]).
+    fn intersect_stream_with<const UNIT: bool>(
         &self,
         rays: &[Ray],
         hits: &mut [Option<Hit>],
@@ -832,7 +851,7 @@ impl EmbreeScene {
                 *h = if b.hit.geomID == INVALID_ID {
                     None
                 } else {
-                    Some(self.to_hit(
+                    Some(self.to_hit::<UNIT>(
                         b.ray.tfar,
                         Vec3::new(b.hit.Ng_x, b.hit.Ng_y, b.hit.Ng_z),
                         b.hit.u,
@@ -848,8 +867,26 @@ impl EmbreeScene {
 
     /// [`Accel::occluded_batch`] through `rtcOccluded1M`.
     pub fn occluded_stream(&self, rays: &[Ray], out: &mut [bool]) {
+        self.occluded_stream_with(rays, out, sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT)
+    }
+
+    /// [`EmbreeScene::occluded_stream`] with
+    /// `RTC_INTERSECT_CONTEXT_FLAG_COHERENT` (for `examples/accel_study` to
+    /// time on shadow rays; the answers are the same, tested).
+    pub fn occluded_stream_coherent(&self, rays: &[Ray], out: &mut [bool]) {
+        self.occluded_stream_with(rays, out, sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT)
+    }
+
+    /// `rtcOccluded1M` with context `flags`.
+    fn occluded_stream_with(
+        &self,
+        rays: &[Ray],
+        out: &mut [bool],
+        flags: sys::RTCIntersectContextFlags,
+    ) {
         assert_eq!(rays.len(), out.len());
         let mut ctx = self.ctx;
+        ctx.flags = flags;
         let mut buf = [Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
         for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
             for (b, r) in buf.iter_mut().zip(rs) {
@@ -878,79 +915,6 @@ impl EmbreeScene {
             }
         }
     }
-
-    /// [`Accel::intersect_batch`] through `rtcIntersect16` with a 64-byte
-    /// aligned valid mask (the last packet partly filled).
-    pub fn intersect_packets16(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        assert_eq!(rays.len(), hits.len());
-        let mut ctx = self.ctx;
-        for (rs, hs) in rays.chunks(16).zip(hits.chunks_mut(16)) {
-            let mut valid = Valid16([0; 16]);
-            // SAFETY: RTCRayHit16 is plain old data (floats and integers), so
-            // the all-zero bit pattern is a valid value.
-            let mut p: sys::RTCRayHit16 = unsafe { std::mem::zeroed() };
-            for (i, r) in rs.iter().enumerate() {
-                valid.0[i] = -1;
-                p.ray.org_x[i] = r.o.x;
-                p.ray.org_y[i] = r.o.y;
-                p.ray.org_z[i] = r.o.z;
-                p.ray.dir_x[i] = r.d.x;
-                p.ray.dir_y[i] = r.d.y;
-                p.ray.dir_z[i] = r.d.z;
-                p.ray.tnear[i] = r.tmin;
-                p.ray.tfar[i] = r.tmax;
-                p.ray.mask[i] = u32::MAX;
-                p.hit.geomID[i] = INVALID_ID;
-                p.hit.instID[0][i] = INVALID_ID;
-            }
-            // SAFETY: `valid` is 64-byte aligned and marks only the lanes we
-            // filled; `p` is bindgen's align(64) packet, exclusively borrowed.
-            unsafe { sys::rtcIntersect16(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-            for (i, h) in hs.iter_mut().enumerate() {
-                *h = if p.hit.geomID[i] == INVALID_ID {
-                    None
-                } else {
-                    Some(self.to_hit(
-                        p.ray.tfar[i],
-                        Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
-                        p.hit.u[i],
-                        p.hit.v[i],
-                        p.hit.geomID[i],
-                        p.hit.primID[i],
-                        p.hit.instID[0][i],
-                    ))
-                };
-            }
-        }
-    }
-
-    /// [`Accel::occluded_batch`] through `rtcOccluded16`.
-    pub fn occluded_packets16(&self, rays: &[Ray], out: &mut [bool]) {
-        assert_eq!(rays.len(), out.len());
-        let mut ctx = self.ctx;
-        for (rs, os) in rays.chunks(16).zip(out.chunks_mut(16)) {
-            let mut valid = Valid16([0; 16]);
-            // SAFETY: RTCRay16 is plain old data; all-zero is a valid value.
-            let mut p: sys::RTCRay16 = unsafe { std::mem::zeroed() };
-            for (i, r) in rs.iter().enumerate() {
-                valid.0[i] = -1;
-                p.org_x[i] = r.o.x;
-                p.org_y[i] = r.o.y;
-                p.org_z[i] = r.o.z;
-                p.dir_x[i] = r.d.x;
-                p.dir_y[i] = r.d.y;
-                p.dir_z[i] = r.d.z;
-                p.tnear[i] = r.tmin;
-                p.tfar[i] = r.tmax;
-                p.mask[i] = u32::MAX;
-            }
-            // SAFETY: as in `intersect_packets16`.
-            unsafe { sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-            for (i, o) in os.iter_mut().enumerate() {
-                *o = p.tfar[i] == f32::NEG_INFINITY;
-            }
-        }
-    }
 }
 
 /// A 32-byte-aligned lane mask, as `rtcIntersect8` requires.
@@ -958,7 +922,10 @@ impl EmbreeScene {
 struct Valid8([i32; 8]);
 
 /// 8-wide packets (AVX2, the width Mitsuba 3's LLVM variant uses on this
-/// machine), for `examples/accel_study` to time against the streams.
+/// machine), for `examples/accel_study` to time against the streams. (The
+/// 16-wide packets that were here too measured no faster than these on the
+/// camera and incoherent sets and slower on the wavefront's batches,
+/// BENCHMARKS.md "Embree scene flags and entry points"; removed.)
 impl EmbreeScene {
     /// [`Accel::intersect_batch`] through `rtcIntersect8` with a 32-byte
     /// aligned valid mask (the last packet partly filled).
@@ -991,7 +958,7 @@ impl EmbreeScene {
                 *h = if p.hit.geomID[i] == INVALID_ID {
                     None
                 } else {
-                    Some(self.to_hit(
+                    Some(self.to_hit::<true>(
                         p.ray.tfar[i],
                         Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
                         p.hit.u[i],
@@ -1107,7 +1074,7 @@ mod tests {
             radius: 0.4,
         };
         let s = EmbreeScene::build(&[&tri, &ball]).unwrap();
-        // 37 and 100 rays: partly filled last packets (37 = 2 x 16 + 5) and
+        // 37 and 100 rays: partly filled last packets (37 = 4 x 8 + 5) and
         // streams (100 = 64 + 36); some hit the triangle, some pass it and
         // hit the sphere behind, some miss, some are cut short by tmax.
         for n in [1usize, 37, 100] {
@@ -1135,20 +1102,21 @@ mod tests {
             assert_eq!(occ, occ_one, "rtcOccluded1M, {n} rays");
             s.intersect_stream_coherent(&rays, &mut hits);
             assert_eq!(hits, one, "rtcIntersect1M coherent, {n} rays");
-            s.intersect_packets8(&rays, &mut hits);
-            s.occluded_packets8(&rays, &mut occ);
-            for (a, b) in hits.iter().zip(&one) {
-                match (a, b) {
-                    (Some(a), Some(b)) => {
-                        assert_eq!((a.geom_id, a.prim_id), (b.geom_id, b.prim_id));
-                        assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+            s.occluded_stream_coherent(&rays, &mut occ);
+            assert_eq!(occ, occ_one, "rtcOccluded1M coherent, {n} rays");
+            // Raw normals: the same hits, and `ng` normalises to the bits
+            // of the unit one.
+            for coherent in [false, true] {
+                assert!(s.intersect_batch_raw_ng(&rays, &mut hits, coherent));
+                for (a, b) in hits.iter_mut().zip(&one) {
+                    if let Some(a) = a {
+                        a.ng = a.ng.normalize_or_zero();
                     }
-                    (a, b) => assert_eq!(a.is_some(), b.is_some(), "{a:?} {b:?}"),
+                    assert_eq!(a, b, "raw ng, coherent {coherent}, {n} rays");
                 }
             }
-            assert_eq!(occ, occ_one, "rtcOccluded8, {n} rays");
-            s.intersect_packets16(&rays, &mut hits);
-            s.occluded_packets16(&rays, &mut occ);
+            s.intersect_packets8(&rays, &mut hits);
+            s.occluded_packets8(&rays, &mut occ);
             // Packets run other kernels: the same primitives, distances
             // within 4 ulps (as in the triangle test above).
             for (a, b) in hits.iter().zip(&one) {
@@ -1160,7 +1128,7 @@ mod tests {
                     (a, b) => assert_eq!(a.is_some(), b.is_some(), "{a:?} {b:?}"),
                 }
             }
-            assert_eq!(occ, occ_one, "rtcOccluded16, {n} rays");
+            assert_eq!(occ, occ_one, "rtcOccluded8, {n} rays");
             // Through the trait, too.
             s.intersect_batch(&rays, &mut hits);
             assert_eq!(hits, one);

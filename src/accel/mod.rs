@@ -52,6 +52,30 @@ pub trait Accel: Send + Sync {
         self.intersect_batch(rays, hits)
     }
 
+    /// [`Accel::intersect_batch`] (or, when `coherent`,
+    /// [`Accel::intersect_batch_coherent`]) for callers that seldom read
+    /// [`Hit::ng`]: the backend may leave `ng` as its raw geometric normal,
+    /// a positive multiple of the unit one, and then returns `true`; the
+    /// caller normalises it (`normalize_or_zero`) where it needs it, which
+    /// gives the bits the other batch entry points give. Returns `false`
+    /// when `ng` is already unit (the default, which forwards). The
+    /// wavefront `path` uses it: its SIMD kernel takes the normals from its
+    /// own triangle records (BENCHMARKS.md, "The wavefront's hits without
+    /// their normal").
+    fn intersect_batch_raw_ng(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+        coherent: bool,
+    ) -> bool {
+        if coherent {
+            self.intersect_batch_coherent(rays, hits)
+        } else {
+            self.intersect_batch(rays, hits)
+        }
+        false
+    }
+
     /// The batch entry point for shadow rays: `out[i] = occluded(&rays[i])`,
     /// as [`Accel::intersect_batch`] (Embree: `rtcOccluded1M`).
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {

@@ -205,11 +205,11 @@ impl WavefrontPath {
             hit_buf.clear();
             hit_buf.resize(live.len(), None);
             stats.rays += live.len() as u64;
-            if std::mem::take(&mut camera) {
-                ctx.accel.intersect_batch_coherent(ray_buf, hit_buf);
-            } else {
-                ctx.accel.intersect_batch(ray_buf, hit_buf);
-            }
+            // The kernel reads its own triangle normals, so the hits' `ng`
+            // may come unnormalised; the scalar lanes normalise theirs.
+            let raw_ng =
+                ctx.accel
+                    .intersect_batch_raw_ng(ray_buf, hit_buf, std::mem::take(&mut camera));
             // Misses end their paths (no environment in the subset). The
             // hits the SIMD kernel shades go first, the others after them.
             simd_idx.clear();
@@ -224,7 +224,11 @@ impl WavefrontPath {
                     }
                     Some(h) => {
                         scalar_idx.push(i);
-                        scalar_hits.push(*h);
+                        let mut h = *h;
+                        if raw_ng {
+                            h.ng = h.ng.normalize_or_zero();
+                        }
+                        scalar_hits.push(h);
                     }
                     None => {}
                 }
