@@ -384,6 +384,27 @@ fn reference_cycle() {
     assert_mentions(&e, &["reference cycle", "shape 's'"]);
 }
 
+/// `$param` defaults that refer to themselves (or a `-D` value that holds a
+/// `$`): substitution is one pass, so neither can loop; the message says
+/// which parameter and why, at the line of the use.
+#[test]
+fn self_referencing_parameters() {
+    let body = "<default name=\"r\" value=\"$r\"/>\n<shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>";
+    let e = err(&scene(body));
+    assert_eq!(e.line, Some(2));
+    assert_mentions(&e, &["<default name=\"r\"> refers to itself", "$r"]);
+    let defines = [("r".to_string(), "$r".to_string())];
+    let e = load_scene_str(&scene(body), Path::new("."), &defines).unwrap_err();
+    assert_eq!(e.line, Some(2));
+    assert_mentions(&e, &["parameter $r is set to \"$r\"", "substituted once"]);
+    // Two defaults naming each other: the first is undefined where it is used.
+    let e = err(&scene(
+        "<default name=\"a\" value=\"$b\"/>\n<default name=\"b\" value=\"$a\"/>",
+    ));
+    assert_eq!(e.line, Some(2));
+    assert_mentions(&e, &["undefined parameter $b", "before its use"]);
+}
+
 #[test]
 fn duplicate_id() {
     let e = err(&scene(

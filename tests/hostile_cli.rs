@@ -205,6 +205,45 @@ fn row5_unwritable_outputs_are_found_before_rendering() {
     assert_eq!(files_in(&d), ["a.exr", "sub.exr"]);
 }
 
+/// Row 5, continued: an output whose "folder" is a plain file, and an AOV
+/// whose file name is taken by a folder. Both used to be found late: the
+/// first said the folder "does not exist", the second was found only after
+/// rendering, once the main image had already been written.
+#[test]
+fn row5_file_as_folder_and_aov_onto_a_folder_are_refused_before_rendering() {
+    let d = tmpdir("row5b");
+    std::fs::write(d.join("plain"), b"x").unwrap();
+    let (code, err) = run(bin()
+        .args([
+            "render",
+            "scenes/cornell-box.xml",
+            "--spp",
+            "1",
+            "-D",
+            "res=4",
+            "-o",
+        ])
+        .arg(d.join("plain/img.exr")));
+    assert_eq!(code, 1, "{err}");
+    assert_says(&err, &["-o", "plain", "is a file, not a folder"]);
+    std::fs::create_dir(d.join("img.albedo.exr")).unwrap();
+    let (code, err) = run(bin()
+        .args([
+            "render",
+            "scenes/cornell-box.xml",
+            "--spp",
+            "1",
+            "-D",
+            "res=4",
+        ])
+        .args(["--aov", "albedo", "-o"])
+        .arg(d.join("img.exr")));
+    assert_eq!(code, 1, "{err}");
+    assert_says(&err, &["--aov", "img.albedo.exr", "is a folder"]);
+    assert!(!err.contains("Mrays/s"), "no render ran: {err}");
+    assert_eq!(files_in(&d), ["img.albedo.exr", "plain"], "nothing written");
+}
+
 /// Row 6: absurd thread and ray counts: the rule, at once.
 #[test]
 fn row6_thread_and_ray_counts_are_bounded() {

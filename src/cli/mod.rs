@@ -151,6 +151,13 @@ pub fn check_writable(path: &Path, what: &str) -> Result<(), String> {
         ));
     }
     let dir = parent_dir(path);
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!(
+            "{what} {}: {} is a file, not a folder",
+            path.display(),
+            dir.display()
+        ));
+    }
     if !dir.is_dir() {
         return Err(format!(
             "{what} {}: the folder {} does not exist",

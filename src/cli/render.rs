@@ -89,6 +89,9 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         super::check_writable(r, "--report")?;
     }
     let aovs = Aov::parse_list(&a.aov)?;
+    for aov in &aovs {
+        super::check_writable(&aov_path(&output, *aov), "--aov")?;
+    }
     let filter = a.filter.as_deref().map(filter::Method::parse).transpose()?;
     let part = a.parts.part.as_deref().map(parts::parse_part).transpose()?;
     let stateful = part.is_some() || a.parts.resume.is_some();

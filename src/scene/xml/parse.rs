@@ -327,11 +327,37 @@ impl<'a, 'i> Parser<'a, 'i> {
                         v = v.replace(&format!("${pn}"), pv);
                     }
                 }
-                if v.contains('$') {
+                if let Some(at) = v.find('$') {
+                    // The name after the first `$` left over: a parameter that
+                    // is not defined, or one whose value itself holds a `$`
+                    // (substitution is one pass, so a value never expands
+                    // again and a self-reference cannot loop).
+                    let left: String = v[at + 1..]
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
+                    let own = node.tag_name().name() == "default"
+                        && node.attribute("name") == Some(left.as_str());
+                    let why = if let Some((_, pv)) = params.iter().find(|(n, _)| *n == left) {
+                        format!(
+                            "parameter ${left} is set to \"{}\", which holds a '$': parameter values are substituted once and cannot refer to parameters",
+                            quote(pv)
+                        )
+                    } else if own {
+                        format!(
+                            "<default name=\"{}\"> refers to itself: a default's value cannot use ${left} (give it a literal value)",
+                            quote(&left)
+                        )
+                    } else {
+                        format!(
+                            "undefined parameter ${} (declare it with <default name=\"...\" value=\"...\"/> before its use, or pass -D name=value)",
+                            quote(&left)
+                        )
+                    };
                     return Err(self.err(
                         node,
                         format!(
-                            "undefined parameter in attribute {name}=\"{}\" of {} (declare it with <default name=\"...\" value=\"...\"/> or pass -D name=value)",
+                            "{why}, in attribute {name}=\"{}\" of {}",
                             quote(a.value()),
                             describe(node)
                         ),
