@@ -56,7 +56,7 @@ use super::camera::follow_delta;
 use super::params::{MAX_AUTO_LOOKUP, MAX_AUTO_PHOTONS};
 use super::{Component, MapPlan, PhotonMapper};
 use crate::accel::passthrough::MAX_CROSSINGS;
-use crate::geometry::Ray;
+use crate::geometry::{Hit, Ray};
 use crate::integrators::volpath::tracer::{medium_point, shadow_transmittance};
 use crate::integrators::{Context, Stats};
 use crate::media::Crossings;
@@ -67,7 +67,7 @@ use crate::photon::volume::{self, volume_estimate, Scattering, VolumeParams};
 use crate::sampling::Sampler;
 use crate::scene::light::{area_emission, NoSample};
 use crate::scene::shape::{surface_interaction, Interaction};
-use crate::scene::{bsdf, Bsdf, Emitter, Scene};
+use crate::scene::{bsdf, Bsdf, Emitter, Scene, Shape};
 
 /// Most ray-march steps along one segment (the step grows past it).
 pub const MAX_MARCH_STEPS: usize = 512;
@@ -503,19 +503,12 @@ impl PhotonMapper {
             let Some(hit) = hit else {
                 return Vec3::ZERO;
             };
-            let si = hit.geom_id as usize;
-            let sh = &scene.shapes[si];
-            let it = surface_interaction(sh, si, &ray, &hit);
-            let b = &scene.bsdfs[sh.bsdf];
-            if matches!(b, Bsdf::Null(_)) {
-                let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium)
-                else {
-                    stats.truncated += 1;
-                    return Vec3::ZERO;
+            let (it, b) =
+                match surface_or_cross(scene, &hit, &mut ray, &mut medium, &mut crossings, stats) {
+                    Step::Surface(_, it, b) => (it, b),
+                    Step::Crossed => continue,
+                    Step::Stop => return Vec3::ZERO,
                 };
-                (ray, medium) = (next, m);
-                continue;
-            }
             if bsdf::has_smooth(b) {
                 // Distance along the straight ray (null boundaries do not
                 // bend it), as `hit.t` is on scenes without media.
@@ -539,9 +532,7 @@ impl PhotonMapper {
                 return Vec3::ZERO;
             };
             beta *= bs.weight;
-            let wi = bs.wi.normalize_or_zero();
-            medium = start_medium(scene, &it, wi, medium);
-            ray = it.point.spawn_ray(wi);
+            (ray, medium) = leave(scene, &it, bs.wi, medium);
         }
     }
 
@@ -564,9 +555,7 @@ impl PhotonMapper {
         l += self.caustic_radiance(it, b, buf);
         if let Some(bs) = bsdf::sample(b, it, s.next_1d(), s.next_2d()) {
             if !bs.delta {
-                let wi = bs.wi.normalize_or_zero();
-                let start = start_medium(ctx.scene, it, wi, medium);
-                let r = it.point.spawn_ray(wi);
+                let (r, start) = leave(ctx.scene, it, bs.wi, medium);
                 l += bs.weight * self.gather_media(ctx, r, start, s, stats, buf, false);
             }
         }
@@ -622,19 +611,12 @@ impl PhotonMapper {
                 }
                 break;
             };
-            let si = hit.geom_id as usize;
-            let shape = &scene.shapes[si];
-            let it = surface_interaction(shape, si, &ray, &hit);
-            let b = &scene.bsdfs[shape.bsdf];
-            if matches!(b, Bsdf::Null(_)) {
-                let Some((next, m)) = crossings.step_null(media, si, &it.point, ray.d, medium)
-                else {
-                    stats.truncated += 1;
-                    break;
+            let (shape, it, b) =
+                match surface_or_cross(scene, &hit, &mut ray, &mut medium, &mut crossings, stats) {
+                    Step::Surface(shape, it, b) => (shape, it, b),
+                    Step::Crossed => continue,
+                    Step::Stop => break,
                 };
-                (ray, medium) = (next, m);
-                continue;
-            }
             depth += 1;
             if let Some(e) = shape.emitter {
                 if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
@@ -665,9 +647,7 @@ impl PhotonMapper {
                 }
                 if self.global.map.is_some() || self.volume.map.is_some() {
                     let g = self.final_gather(b, &it, sampler, |wi, s| {
-                        let wi = wi.normalize_or_zero();
-                        let start = start_medium(scene, &it, wi, medium);
-                        let r = it.point.spawn_ray(wi);
+                        let (r, start) = leave(scene, &it, wi, medium);
                         self.gather_media(ctx, r, start, s, stats, buf, self.corner_guard > 0.0)
                     });
                     if want(Component::Indirect, via_specular) {
@@ -679,12 +659,57 @@ impl PhotonMapper {
                 break;
             };
             via_specular = true;
-            let wi = wi.normalize_or_zero();
-            medium = start_medium(scene, &it, wi, medium);
-            ray = it.point.spawn_ray(wi);
+            (ray, medium) = leave(scene, &it, wi, medium);
         }
         l
     }
+}
+
+/// What a media loop's ray met at `hit`: a surface to shade (its shape,
+/// interaction and BSDF), a null boundary it crossed (`ray` and `medium`
+/// now continue beyond it), or one crossing too many (counted in
+/// `stats.truncated`), which ends the path.
+enum Step<'s> {
+    Surface(&'s Shape, Interaction, &'s Bsdf),
+    Crossed,
+    Stop,
+}
+
+/// The step both loops ([`PhotonMapper::gather_media`],
+/// [`PhotonMapper::li_media`]) take at a hit: shade it, or pass straight
+/// through a null-BSDF boundary into the medium beyond.
+fn surface_or_cross<'s>(
+    scene: &'s Scene,
+    hit: &Hit,
+    ray: &mut Ray,
+    medium: &mut Option<usize>,
+    crossings: &mut Crossings,
+    stats: &mut Stats,
+) -> Step<'s> {
+    let si = hit.geom_id as usize;
+    let shape = &scene.shapes[si];
+    let it = surface_interaction(shape, si, ray, hit);
+    let b = &scene.bsdfs[shape.bsdf];
+    if !matches!(b, Bsdf::Null(_)) {
+        return Step::Surface(shape, it, b);
+    }
+    match crossings.step_null(&scene.media, si, &it.point, ray.d, *medium) {
+        Some((next, m)) => {
+            (*ray, *medium) = (next, m);
+            Step::Crossed
+        }
+        None => {
+            stats.truncated += 1;
+            Step::Stop
+        }
+    }
+}
+
+/// The ray leaving surface `it` along `wi` (normalised here) and the
+/// medium it travels in ([`start_medium`]).
+fn leave(scene: &Scene, it: &Interaction, wi: Vec3, medium: Option<usize>) -> (Ray, Option<usize>) {
+    let wi = wi.normalize_or_zero();
+    (it.point.spawn_ray(wi), start_medium(scene, it, wi, medium))
 }
 
 /// The medium a ray leaving surface `it` along `wi` travels in, the
