@@ -8,6 +8,7 @@ use std::path::Path;
 
 use crate::film::input::{decode_image, InputFormat};
 use crate::scene::mesh_io::{parse_obj, parse_ply};
+use crate::scene::serialized::parse_serialized;
 use crate::scene::xml::load_scene_str;
 
 /// The directory relative file names in fuzzed scenes resolve against: the
@@ -70,6 +71,15 @@ pub fn obj(bytes: &[u8]) {
 /// The PLY reader.
 pub fn ply(bytes: &[u8]) {
     let _ = parse_ply(bytes, Path::new("fuzz.ply"));
+}
+
+/// The Mitsuba `serialized` reader: the first byte picks the shape index
+/// (0 to 3, or -1 for one past the dictionary's end), the rest is the file.
+pub fn serialized(bytes: &[u8]) {
+    if let Some((&k, file)) = bytes.split_first() {
+        let index = if k == 0xff { -1 } else { i64::from(k % 4) };
+        let _ = parse_serialized(file, Path::new("fuzz.serialized"), index);
+    }
 }
 
 /// The image readers: the bytes as OpenEXR, PNG and Radiance HDR.

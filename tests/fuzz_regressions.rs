@@ -72,3 +72,8 @@ fn ply_regressions() {
 fn image_regressions() {
     replay("image", caustica::fuzzing::image);
 }
+
+#[test]
+fn serialized_regressions() {
+    replay("serialized", caustica::fuzzing::serialized);
+}
