@@ -252,13 +252,17 @@ fn corner_guard_applies_on_the_media_path() {
     }
 }
 
-/// Under `--time`, `gather_rays` (not given) is chosen in [1, 4]: the
-/// equal-time sweep of BENCHMARKS.md (branch `pmfigures`) had 4 rays at
-/// 0.49-0.85x the relMSE of 16 on three of four scenes (the rule before
-/// chose 16 on a 32² image at 2 s). The report must say so, and a given
-/// value must be kept.
+/// Under `--time`, `gather_rays` (not given) is chosen by the pilot's
+/// variance-cost rule (`photonmapper/gather_choice.rs`): the report's
+/// `gather_choice` holds the evidence (fixed and per-ray cost, V0, V1), and
+/// the chosen count must be the integer minimiser of `(V0 + V1/g)(c0 + c1 g)`
+/// over [1, max], recomputed here from the reported numbers by brute force;
+/// on the Cornell box (gather noise several times the camera's, a ray a
+/// large part of a sample's cost) it must not be the cap. The log's
+/// `budget_choices` must say so, and a given value must be kept (and no
+/// pilot evidence reported).
 #[test]
-fn budget_chooses_at_most_four_gather_rays() {
+fn budget_chooses_gather_rays_from_the_pilot() {
     let d = std::env::temp_dir().join(format!("caustica-gather4-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let run = |extra: &[&str]| {
@@ -282,11 +286,21 @@ fn budget_chooses_at_most_four_gather_rays() {
     let given = run(&["-P", "gather_rays=16"]);
     let _ = std::fs::remove_dir_all(&d);
     let g = auto["gather_rays"].as_u64().unwrap();
-    assert!((1..=4).contains(&g), "{auto}");
+    let c = &auto["gather_choice"];
+    assert_eq!(c["chosen"].as_u64(), Some(g), "{auto}");
+    let f = |k: &str| c[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {c}"));
+    let (c0, c1, v0, v1) = (f("fixed_us"), f("per_ray_us"), f("v_camera"), f("v_ray"));
+    let max = c["max"].as_u64().unwrap();
+    assert!(c0 > 0.0 && c1 > 0.0 && v0 > 0.0 && v1 > 0.0, "{c}");
+    let cost = |g: u64| (v0 + v1 / g as f64) * (c0 + c1 * g as f64);
+    let best = (1..=max).map(cost).fold(f64::INFINITY, f64::min);
+    assert!(cost(g) <= best * (1.0 + 1e-9), "chose {g}: {c}");
+    assert!(g < max, "{c}");
     assert!(auto["budget_choices"]
         .to_string()
-        .contains(&format!("gather_rays = {g}")));
+        .contains(&format!("gather_rays = {g}:")));
     assert_eq!(given["gather_rays"].as_u64(), Some(16));
+    assert!(given["gather_choice"].is_null(), "{given}");
 }
 
 /// The white furnace (albedo 0.8, L = 5 everywhere) read from the global

@@ -31,7 +31,10 @@
 //!   it is 4x lower, at the cap), not by the scene's size. `max_radius`, the
 //!   older single parameter, is still accepted: it sets `global_radius`, and
 //!   `caustic_radius` to half of it, unless those are given;
-//! - `gather_rays` (default 64);
+//! - `gather_rays` (default 64; under `--time`, unless given, chosen by a
+//!   pilot that measures a camera sample's fixed cost, the cost per gather
+//!   ray, and the variance with and without the gather's noise, and takes
+//!   the count of least variance x time, `photonmapper/gather_choice.rs`);
 //! - `photon_share` (float in (0, 1), default 0.05): under `--time`, the
 //!   share of the time left that the global and caustic photon passes may
 //!   take (counts not given are what it traces; given counts are cut by it).
@@ -87,6 +90,7 @@ use glam::Vec3;
 mod camera;
 mod floor;
 mod gather;
+mod gather_choice;
 mod maps;
 mod params;
 mod plan;
@@ -183,6 +187,8 @@ pub struct PhotonMapper {
     pub(crate) pilot_gather: bool,
     /// What the budget chose, and from what evidence.
     choices: Vec<String>,
+    /// The gather-ray pilot's evidence (under a budget, without media).
+    gather_model: Option<gather_choice::GatherModel>,
     /// `--target-error`, and the error floor the pilot estimated for it.
     target_error: Option<f64>,
     floor: Option<(f64, String)>,
@@ -533,7 +539,7 @@ impl Integrator for PhotonMapper {
         if !ctx.scene.media.is_empty() {
             return self.with_nearest(|buf| self.li_media(ctx, ray, sampler, stats, buf));
         }
-        self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf))
+        self.with_nearest(|buf| self.li_with(ctx, ray, sampler, stats, buf, None))
     }
 
     fn set_deadline(&mut self, deadline: Option<Instant>) {

@@ -5,7 +5,7 @@
 
 use std::sync::atomic::Ordering::Relaxed;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use super::{Component, PhotonMapper};
 use crate::geometry::Ray;
@@ -25,6 +25,7 @@ impl PhotonMapper {
         sampler: &mut Sampler,
         stats: &mut Stats,
         buf: &mut Nearest,
+        mut probe: Option<&mut GatherProbe>,
     ) -> Vec3 {
         let scene = ctx.scene;
         let mut l = Vec3::ZERO;
@@ -87,10 +88,21 @@ impl PhotonMapper {
                         }
                     }
                     if self.global.map.is_some() {
-                        let g = self.final_gather(b, &it, sampler, |wi, s| {
-                            let r = it.point.spawn_ray(wi);
-                            self.gather_lookup(ctx, r, s, stats, buf)
-                        });
+                        let t0 = probe.as_ref().map(|_| std::time::Instant::now());
+                        let mut sums = probe.as_ref().map(|_| GatherSums::default());
+                        let g = self.final_gather_with(
+                            b,
+                            &it,
+                            sampler,
+                            |wi, s| {
+                                let r = it.point.spawn_ray(wi);
+                                self.gather_lookup(ctx, r, s, stats, buf)
+                            },
+                            sums.as_mut(),
+                        );
+                        if let (Some(p), Some(t0), Some(sums)) = (probe.as_deref_mut(), t0, sums) {
+                            p.record(beta, &sums, self.gather_rays, t0.elapsed().as_secs_f64());
+                        }
                         if want(Component::Indirect, via_specular) {
                             l += beta * g / self.gather_rays as f32;
                         }
@@ -117,7 +129,21 @@ impl PhotonMapper {
         b: &crate::scene::Bsdf,
         it: &Interaction,
         sampler: &mut Sampler,
+        read: impl FnMut(Vec3, &mut Sampler) -> Vec3,
+    ) -> Vec3 {
+        self.final_gather_with(b, it, sampler, read, None)
+    }
+
+    /// [`Self::final_gather`], also summing each ray's term and its square
+    /// into `sums` when given (the gather-ray pilot's evidence; the same
+    /// samples are drawn either way).
+    pub(super) fn final_gather_with(
+        &self,
+        b: &crate::scene::Bsdf,
+        it: &Interaction,
+        sampler: &mut Sampler,
         mut read: impl FnMut(Vec3, &mut Sampler) -> Vec3,
+        mut sums: Option<&mut GatherSums>,
     ) -> Vec3 {
         let mut g = Vec3::ZERO;
         let mut traced = 0u64;
@@ -129,7 +155,15 @@ impl PhotonMapper {
                 continue;
             }
             traced += 1;
-            g += bs.weight * read(bs.wi, sampler);
+            let c = bs.weight * read(bs.wi, sampler);
+            if let Some(s) = sums.as_deref_mut() {
+                let c64 = c.as_dvec3();
+                s.sum2 += c64 * c64;
+            }
+            g += c;
+        }
+        if let Some(s) = sums {
+            s.sum = g.as_dvec3();
         }
         self.gathers.fetch_add(traced, Relaxed);
         g
@@ -146,6 +180,47 @@ impl PhotonMapper {
             }
         }
         Vec3::ZERO
+    }
+}
+
+/// One final gather's per-ray terms (`weight x radiance`, delta and failed
+/// samples counting as zero): their sum and their sum of squares.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct GatherSums {
+    pub(super) sum: DVec3,
+    pub(super) sum2: DVec3,
+}
+
+/// What the gather-ray pilot ([`super::gather_choice`]) measures in one
+/// camera sample: the variance one gather ray adds to the sample's value
+/// (summed over the sample's gathers, each scaled by its path's throughput
+/// squared), and the time spent in the gathers.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct GatherProbe {
+    /// Per channel: `sum over gathers of beta² s²`, `s²` the sample
+    /// variance of that gather's per-ray terms; the sample's gather noise
+    /// with `G` rays is this over `G`.
+    pub(super) var_one_ray: DVec3,
+    /// Seconds inside the final gathers.
+    pub(super) secs: f64,
+    /// Gather rays drawn (delta and failed samples included).
+    pub(super) rays: u64,
+}
+
+impl GatherProbe {
+    fn record(&mut self, beta: Vec3, s: &GatherSums, rays: u32, secs: f64) {
+        self.secs += secs;
+        self.rays += rays as u64;
+        if rays < 2 {
+            return;
+        }
+        let n = rays as f64;
+        let var = (s.sum2 - s.sum * s.sum / n) / (n - 1.0);
+        let b = beta.as_dvec3();
+        let v = b * b * var.max(DVec3::ZERO);
+        if v.is_finite() {
+            self.var_one_ray += v;
+        }
     }
 }
 

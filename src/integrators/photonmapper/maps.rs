@@ -7,7 +7,7 @@ use std::sync::atomic::Ordering::Relaxed;
 
 use serde_json::json;
 
-use super::{plan_maps, plan_volume, volume, BuiltMap, MapPlan, PhotonMapper};
+use super::{gather_choice, plan_maps, plan_volume, volume, BuiltMap, MapPlan, PhotonMapper};
 use crate::integrators::Context;
 use crate::photon::kdtree::PhotonMap;
 use crate::photon::precomputed::RadianceMap;
@@ -200,6 +200,24 @@ impl PhotonMapper {
             })),
             "corner_guard": self.corner_guard,
             "budget_choices": self.choices,
+            // The gather-ray pilot's evidence (null unless it ran): the rule
+            // and its inputs, photonmapper/gather_choice.rs.
+            "gather_choice": self.gather_model.as_ref().map(|m| json!({
+                "rule": "argmin over integer g in [1, max] of (V0 + V1/g)(c0 + c1 g)",
+                "chosen": self.gather_rays,
+                "max": gather_choice::MAX_CHOSEN_RAYS,
+                "pilot_rays": gather_choice::PILOT_RAYS,
+                "pilot_samples": m.samples,
+                "fixed_us": m.fixed * 1e6,
+                "per_ray_us": m.per_ray * 1e6,
+                "v_camera": m.v_camera,
+                "v_ray": m.v_ray,
+                "v_pilot": m.v_pilot,
+                "v_camera_unclamped": m.v_camera_raw,
+                "continuous_optimum": m.continuous_optimum(),
+                "predicted_gain_vs_1": m.cost(1.0) / m.cost(self.gather_rays as f64),
+                "predicted_gain_vs_4": m.cost(4.0) / m.cost(self.gather_rays as f64),
+            })),
             "corner_guarded_hits": guarded,
             "gathers": gathers,
             // Share of the final-gather rays whose first hit lay closer than

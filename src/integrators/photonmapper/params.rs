@@ -231,18 +231,27 @@ impl PhotonMapper {
             },
             pilot_gather: true,
             choices: Vec::new(),
+            gather_model: None,
             target_error: None,
             floor: None,
         })
     }
 
-    /// Under a budget: time a pilot of 256 camera samples at random pixels
-    /// with the current `gather_rays`, and set `gather_rays` so that
-    /// [`AUTO_SPP`] samples per pixel fit in the time left (in
-    /// [[`MIN_AUTO_GATHER`], [`MAX_AUTO_GATHER`]]);
-    /// the cost of a sample is taken as proportional to its gather rays,
-    /// which overstates the camera ray's share and errs toward fewer rays).
+    /// Under a budget: choose `gather_rays`. On scenes without media, by
+    /// the variance-cost pilot of [`super::gather_choice`]; with media (whose
+    /// gathers that pilot does not probe), by time: a pilot of 256 camera
+    /// samples at random pixels with the current `gather_rays`, and
+    /// `gather_rays` set so that [`AUTO_SPP`] samples per pixel fit in the
+    /// time left (in [[`MIN_AUTO_GATHER`], [`MAX_AUTO_GATHER`]]). That rule
+    /// takes a sample's cost as proportional to its gather rays, which
+    /// leaves out the fixed part of a sample and so errs toward *more* rays
+    /// than fit.
     pub(super) fn choose_gather_rays(&mut self, ctx: &Context, deadline: Instant) {
+        self.gather_model = None;
+        if ctx.scene.media.is_empty() {
+            self.choose_gather_rays_by_variance(ctx);
+            return;
+        }
         let film = &ctx.scene.film;
         let npix = film.width as f64 * film.height as f64;
         let n = 256u64;
@@ -263,7 +272,7 @@ impl PhotonMapper {
         let g =
             (self.gather_rays as f64 * affordable).clamp(MIN_AUTO_GATHER, MAX_AUTO_GATHER) as u32;
         self.choices.push(format!(
-            "gather_rays = {g}: a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left (at most {MAX_AUTO_GATHER}: more camera samples beat more gather rays at equal time)",
+            "gather_rays = {g} (scene with media: by time): a pilot of {n} camera samples took {:.1} us each with {} gather rays; {AUTO_SPP} spp of {npix} pixels on {threads} threads in the {left:.2} s left (at most {MAX_AUTO_GATHER}: more camera samples beat more gather rays at equal time)",
             per_sample * 1e6,
             self.gather_rays
         ));
