@@ -58,6 +58,9 @@ const PILOT_PIXELS: u64 = 128;
 const PILOT_SPP: usize = 4;
 /// Most of the time left that the extra caustic pass may take.
 pub(super) const MAX_CAUSTIC_FRACTION: f64 = 0.5;
+/// Least predicted relative gain in relMSE for which the extra caustic
+/// pass runs.
+const MIN_GAIN: f64 = 0.05;
 /// Share of the time left kept for writing the image (the render's own
 /// reserve).
 const WRITE_RESERVE: f64 = 0.02;
@@ -186,91 +189,109 @@ impl PhotonMapper {
         let p = self.params(true);
         let mut half = p;
         half.k = (p.k / 2).max(2);
-        let mut stats = Stats::default();
-        let mut li_secs = 0.0f64;
-        let mut bias2 = 0.0f64;
-        let mut noise = Vec::new();
-        let mut sample_rel = 0.0f64;
-        for j in 0..PILOT_PIXELS {
-            let mut s = Sampler::new(0x9170_7003, j, 0);
-            let u = s.next_2d();
-            let px = (u.x as f64 * w).floor().min(w - 1.0);
-            let py = (u.y as f64 * h).floor().min(h - 1.0);
-            let mut ls = [Vec3::ZERO; PILOT_SPP];
-            // Per sample: (L_k, L_k/2, photons found, pi r² / footprint).
-            let mut reads: Vec<(Vec3, Vec3, f64, f64)> = Vec::new();
-            for (m, l) in ls.iter_mut().enumerate() {
-                let mut s = Sampler::new(0x9170_7004, j * PILOT_SPP as u64 + m as u64, 0);
-                let v = s.next_2d();
-                let ray = cam.generate_ray(
-                    ((px + v.x as f64) / w) as f32,
-                    ((py + v.y as f64) / h) as f32,
-                );
-                let t = Instant::now();
-                *l = self.li(ctx, &ray, &mut s, &mut stats);
-                li_secs += t.elapsed().as_secs_f64();
-                let Some(hit) = ctx.accel.intersect(&ray) else {
-                    continue;
-                };
-                let si = hit.geom_id as usize;
-                let shape = &scene.shapes[si];
-                let b = &scene.bsdfs[shape.bsdf];
-                if !bsdf::has_smooth(b) {
-                    continue;
-                }
-                let it = surface_interaction(shape, si, &ray, &hit);
-                let read = self.with_nearest(|buf| {
-                    let lk = radiance_estimate(map, &it, b, &p, buf);
-                    let n = buf.len();
-                    let r2 = if n >= p.k {
-                        buf.max_dist2()
-                    } else {
-                        p.max_dist2
+        // The pixels run in parallel on the render's threads and are timed
+        // by the wall clock, so the seconds one spp of the film takes are
+        // measured as the render will pay them, whatever the load (a
+        // single-threaded pilot's time divided by the threads was a third
+        // of the render's under load: BENCHMARKS.md, branch `pmgather`).
+        // Each pixel's sums are reduced in pixel order: the same result for
+        // any thread count.
+        use rayon::prelude::*;
+        let t_wall = Instant::now();
+        let per_pixel: Vec<(f64, f64, Vec<(f64, f64)>)> = (0..PILOT_PIXELS)
+            .into_par_iter()
+            .map(|j| {
+                let mut stats = Stats::default();
+                let mut sample_rel = 0.0f64;
+                let mut bias2 = 0.0f64;
+                let mut noise = Vec::new();
+                let mut s = Sampler::new(0x9170_7003, j, 0);
+                let u = s.next_2d();
+                let px = (u.x as f64 * w).floor().min(w - 1.0);
+                let py = (u.y as f64 * h).floor().min(h - 1.0);
+                let mut ls = [Vec3::ZERO; PILOT_SPP];
+                // Per sample: (L_k, L_k/2, photons found, pi r² / footprint).
+                let mut reads: Vec<(Vec3, Vec3, f64, f64)> = Vec::new();
+                for (m, l) in ls.iter_mut().enumerate() {
+                    let mut s = Sampler::new(0x9170_7004, j * PILOT_SPP as u64 + m as u64, 0);
+                    let v = s.next_2d();
+                    let ray = cam.generate_ray(
+                        ((px + v.x as f64) / w) as f32,
+                        ((py + v.y as f64) / h) as f32,
+                    );
+                    *l = self.li(ctx, &ray, &mut s, &mut stats);
+                    let Some(hit) = ctx.accel.intersect(&ray) else {
+                        continue;
                     };
-                    let lh = radiance_estimate(map, &it, b, &half, buf);
-                    (lk, lh, n, r2)
-                });
-                let (lk, lh, n, r2) = read;
-                if n == 0 {
-                    continue;
+                    let si = hit.geom_id as usize;
+                    let shape = &scene.shapes[si];
+                    let b = &scene.bsdfs[shape.bsdf];
+                    if !bsdf::has_smooth(b) {
+                        continue;
+                    }
+                    let it = surface_interaction(shape, si, &ray, &hit);
+                    let read = self.with_nearest(|buf| {
+                        let lk = radiance_estimate(map, &it, b, &p, buf);
+                        let n = buf.len();
+                        let r2 = if n >= p.k {
+                            buf.max_dist2()
+                        } else {
+                            p.max_dist2
+                        };
+                        let lh = radiance_estimate(map, &it, b, &half, buf);
+                        (lk, lh, n, r2)
+                    });
+                    let (lk, lh, n, r2) = read;
+                    if n == 0 {
+                        continue;
+                    }
+                    let d = ray.d.length() as f64;
+                    let cos = (it.point.n.dot(ray.d.normalize_or_zero()).abs() as f64).max(1e-3);
+                    let side = pixel_angle * hit.t as f64 * d;
+                    let footprint = side * side / cos;
+                    let q = std::f64::consts::PI * r2 as f64 / footprint.max(1e-30);
+                    reads.push((lk, lh, n as f64, q));
                 }
-                let d = ray.d.length() as f64;
-                let cos = (it.point.n.dot(ray.d.normalize_or_zero()).abs() as f64).max(1e-3);
-                let side = pixel_angle * hit.t as f64 * d;
-                let footprint = side * side / cos;
-                let q = std::f64::consts::PI * r2 as f64 / footprint.max(1e-30);
-                reads.push((lk, lh, n as f64, q));
-            }
-            let mut weight = [0.0f64; 3];
-            for (c, wc) in weight.iter_mut().enumerate() {
-                let mean = ls.iter().map(|l| l[c] as f64).sum::<f64>() / PILOT_SPP as f64;
-                let var = ls.iter().map(|l| (l[c] as f64 - mean).powi(2)).sum::<f64>()
-                    / (PILOT_SPP - 1) as f64;
-                *wc = 1.0 / (mean * mean + RELMSE_EPSILON);
-                if var.is_finite() {
-                    sample_rel += var * *wc / 3.0;
+                let mut weight = [0.0f64; 3];
+                for (c, wc) in weight.iter_mut().enumerate() {
+                    let mean = ls.iter().map(|l| l[c] as f64).sum::<f64>() / PILOT_SPP as f64;
+                    let var = ls.iter().map(|l| (l[c] as f64 - mean).powi(2)).sum::<f64>()
+                        / (PILOT_SPP - 1) as f64;
+                    *wc = 1.0 / (mean * mean + RELMSE_EPSILON);
+                    if var.is_finite() {
+                        sample_rel += var * *wc / 3.0;
+                    }
                 }
-            }
-            for (lk, lh, n, q) in reads {
-                let (mut b2, mut c2) = (0.0f64, 0.0f64);
-                for (c, wc) in weight.iter().enumerate() {
-                    let (a, hh) = (lk[c] as f64, lh[c] as f64);
-                    let nz = a * a / n;
-                    b2 += 4.0 * ((a - hh).powi(2) - nz).max(0.0) * wc / 3.0;
-                    c2 += nz * wc / 3.0;
+                for (lk, lh, n, q) in reads {
+                    let (mut b2, mut c2) = (0.0f64, 0.0f64);
+                    for (c, wc) in weight.iter().enumerate() {
+                        let (a, hh) = (lk[c] as f64, lh[c] as f64);
+                        let nz = a * a / n;
+                        b2 += 4.0 * ((a - hh).powi(2) - nz).max(0.0) * wc / 3.0;
+                        c2 += nz * wc / 3.0;
+                    }
+                    if b2.is_finite() && c2.is_finite() {
+                        bias2 += b2;
+                        noise.push((c2, q));
+                    }
                 }
-                if b2.is_finite() && c2.is_finite() {
-                    bias2 += b2;
-                    noise.push((c2, q));
-                }
-            }
+                (sample_rel, bias2, noise)
+            })
+            .collect();
+        let li_secs = t_wall.elapsed().as_secs_f64();
+        let (mut sample_rel, mut bias2, mut noise) = (0.0f64, 0.0f64, Vec::new());
+        for (a, b, mut n) in per_pixel {
+            sample_rel += a;
+            bias2 += b;
+            noise.append(&mut n);
         }
         let samples = (PILOT_PIXELS * PILOT_SPP as u64) as f64;
         for t in &mut noise {
             t.0 /= samples;
         }
         let film_pixels = w * h;
-        let threads = rayon::current_num_threads().max(1) as f64;
+        // Wall seconds per sample with all threads at work (the bias
+        // reads included: slightly more than a render's sample).
         let per_sample = li_secs / samples;
         Some(CausticModel {
             n0: map.len() as f64,
@@ -278,7 +299,7 @@ impl PhotonMapper {
             bias2: bias2 / samples,
             noise,
             // relMSE at 1 spp, times the seconds one spp of the film takes.
-            sample: sample_rel / PILOT_PIXELS as f64 * film_pixels * per_sample / threads,
+            sample: sample_rel / PILOT_PIXELS as f64 * film_pixels * per_sample,
         })
     }
 
@@ -315,10 +336,15 @@ impl PhotonMapper {
             model.map_error(0.0) - model.bias2,
             model.sample / left,
         );
-        // Below a tenth more photons the extra pass is not worth its setup.
-        if model.rate * extra < 0.1 * model.n0 {
+        // Below a tenth more photons the extra pass is not worth its setup;
+        // nor below a predicted gain of MIN_GAIN: the pass traces at least a
+        // batch and rebuilds the kd-tree, which the rate only averages (on
+        // the glass box at 32², 4 s, 0.08 s chosen took 0.14 s for a
+        // predicted 2%), and the model's error is not that exact.
+        if model.rate * extra < 0.1 * model.n0 || e1 > (1.0 - MIN_GAIN) * e0 {
             self.choices.push(format!(
-                "caustic share kept (the pilot pass's): {evidence}; predicted relMSE {e0:.2e}, and more caustic photons would not lower it"
+                "caustic share kept (the pilot pass's): {evidence}; predicted relMSE {e0:.2e}, and more caustic photons would not lower it by {:.0}% (best: {e1:.2e} with {extra:.2} s more)",
+                MIN_GAIN * 100.0
             ));
             return false;
         }
