@@ -58,6 +58,10 @@ const PILOT_PIXELS: u64 = 128;
 const PILOT_SPP: usize = 4;
 /// Most of the time left that the extra caustic pass may take.
 pub(super) const MAX_CAUSTIC_FRACTION: f64 = 0.5;
+/// One pilot pixel's sums: camera-sample noise, blur bias², and its frozen
+/// noise terms `(c, q)` (see [`CausticModel`]).
+type PixelSums = (f64, f64, Vec<(f64, f64)>);
+
 /// Least predicted relative gain in relMSE for which the extra caustic
 /// pass runs.
 const MIN_GAIN: f64 = 0.05;
@@ -198,7 +202,7 @@ impl PhotonMapper {
         // any thread count.
         use rayon::prelude::*;
         let t_wall = Instant::now();
-        let per_pixel: Vec<(f64, f64, Vec<(f64, f64)>)> = (0..PILOT_PIXELS)
+        let per_pixel: Vec<PixelSums> = (0..PILOT_PIXELS)
             .into_par_iter()
             .map(|j| {
                 let mut stats = Stats::default();
