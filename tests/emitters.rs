@@ -168,6 +168,7 @@ fn spot_light() {
         intensity: Vec3::splat(i),
         cutoff_angle: 20f32.to_radians(),
         beam_width: 15f32.to_radians(),
+        texture: None,
     };
     let sc = plane_scene(vec![], vec![spot(down)], "direct");
     // The camera sees a disc of radius 0.5 tan(0.5 deg) around the origin, where

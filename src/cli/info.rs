@@ -107,12 +107,26 @@ fn describe_emitter(e: &Emitter, scene: &Scene) -> String {
             intensity,
             cutoff_angle,
             beam_width,
+            texture,
         } => format!(
-            "spot at {}, intensity {}, cutoff {:.2} deg, beam {:.2} deg",
+            "spot at {}, intensity {}, cutoff {:.2} deg, beam {:.2} deg{}",
             rgb(to_world.w_axis.truncate()),
             rgb(*intensity),
             cutoff_angle.to_degrees(),
-            beam_width.to_degrees()
+            beam_width.to_degrees(),
+            if texture.is_some() { ", textured" } else { "" }
+        ),
+        Emitter::Projector(p) => format!(
+            "projector at {}, scale {}, fov {:.2} x {:.2} deg{}",
+            rgb(p.position()),
+            p.scale,
+            2.0 * p.tan_half.x.atan().to_degrees(),
+            2.0 * p.tan_half.y.atan().to_degrees(),
+            if p.irradiance.constant().is_some() {
+                ""
+            } else {
+                ", textured"
+            }
         ),
         Emitter::Directional {
             direction,

@@ -94,7 +94,9 @@ pub fn trace_in_media<S: PhotonSink>(
     let mut medium = match scene.emitters[e.emitter] {
         Emitter::Area { shape, .. } => media.boundary(shape).exterior,
         // A light at a point: in the medium around that point.
-        Emitter::Point { .. } | Emitter::Spot { .. } => medium_at(ctx, e.ray.o),
+        Emitter::Point { .. } | Emitter::Spot { .. } | Emitter::Projector(_) => {
+            medium_at(ctx, e.ray.o)
+        }
         _ => None,
     };
     let mut power = e.power;

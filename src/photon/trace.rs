@@ -268,16 +268,7 @@ fn retarget(
             *radiance * (cos * area / (pc * pdf))
         }
         Emitter::Point { intensity, .. } => *intensity / (pc * pdf),
-        Emitter::Spot {
-            to_world,
-            intensity,
-            cutoff_angle,
-            beam_width,
-        } => {
-            let local = to_world.inverse().transform_vector3(d).normalize_or_zero();
-            let f = crate::scene::light::spot_falloff(local.z, *cutoff_angle, *beam_width);
-            *intensity * (f / (pc * pdf))
-        }
+        s @ Emitter::Spot { .. } => crate::scene::light::spot_intensity(s, d) / (pc * pdf),
         _ => return None,
     };
     (power.max_element() > 0.0 && power.is_finite()).then(|| EmissionSample {

@@ -6,7 +6,9 @@
 //! - `area` on a mesh: uniform by area, converted to solid angle
 //!   (`p_w = p_A d^2 / cos_l`); on a sphere seen from outside: uniform in the
 //!   cone it subtends (pbrt-v4 §6.2.4), which wastes no samples on its far side;
-//! - `point`, `spot`, `directional`: deltas, sampled exactly;
+//! - `point`, `spot` (optionally textured), `directional`, `projector`:
+//!   deltas, sampled exactly; a projector's photons leave through image-plane
+//!   points drawn in proportion to its texture ([`super::projector::Projector::sampling_weights`]);
 //! - `constant`: uniform over the sphere of directions;
 //! - `envmap`: a 2D piecewise-constant distribution over the image in
 //!   proportion to luminance x sin(theta) (pbrt-v4 §12.5.2).
@@ -17,6 +19,7 @@ use std::path::Path;
 use glam::{Mat4, Vec2, Vec3};
 
 use super::shape::{Interaction, ShapeSampler};
+use super::texture::Texture;
 use super::{Emitter, Geometry, Scene, Spectrum};
 use crate::film::Image;
 use crate::geometry::{Frame, Ray, SurfacePoint};
@@ -201,6 +204,8 @@ enum EmitterSampler {
         dist: Option<Distribution2D>,
         to_local: Mat4,
     },
+    /// Image-plane sampling in proportion to the texture; `None`: uniform.
+    Projector(Option<Distribution2D>),
     Other,
 }
 
@@ -244,6 +249,10 @@ impl Lights {
                         to_local: to_world.inverse(),
                     }
                 }
+                Emitter::Projector(p) => EmitterSampler::Projector(
+                    p.sampling_weights()
+                        .and_then(|(w, h, ws)| Distribution2D::new(w, h, |x, y| ws[y * w + x])),
+                ),
                 _ => EmitterSampler::Other,
             })
             .collect();
@@ -270,7 +279,8 @@ impl Lights {
 
     /// Emitted power (luminance), the weight of an emitter in the choice.
     /// Area: `pi A L` (one-sided Lambertian); point: `4 pi I`; spot: `I`
-    /// times the solid angle of its cone at the mid falloff angle; distant
+    /// times the solid angle of its cone at the mid falloff angle (times its
+    /// texture's mean); projector: [`super::projector::Projector::power`]; distant
     /// lights: what crosses a disc of the scene's bounding radius `r`
     /// (directional `pi r^2 E`, constant and envmap `pi^2 r^2 L_avg`).
     fn power(e: &Emitter, s: &EmitterSampler, r: f32) -> f32 {
@@ -284,12 +294,17 @@ impl Lights {
                     intensity,
                     cutoff_angle,
                     beam_width,
+                    texture,
                     ..
                 },
                 _,
             ) => {
-                2.0 * PI * (1.0 - (0.5 * (cutoff_angle + beam_width)).cos()) * luminance(*intensity)
+                2.0 * PI
+                    * (1.0 - (0.5 * (cutoff_angle + beam_width)).cos())
+                    * luminance(*intensity)
+                    * texture.as_ref().map_or(1.0, |t| t.mean())
             }
+            (Emitter::Projector(p), _) => p.power(),
             (Emitter::Directional { irradiance, .. }, _) => PI * r * r * luminance(*irradiance),
             (Emitter::Constant { radiance }, _) => PI * PI * r * r * luminance(*radiance),
             (Emitter::Envmap { image, scale, .. }, _) => {
@@ -451,12 +466,7 @@ impl Lights {
                     x.spawn_ray_to(*position),
                 )
             }
-            Emitter::Spot {
-                to_world,
-                intensity,
-                cutoff_angle,
-                beam_width,
-            } => {
+            e @ Emitter::Spot { to_world, .. } => {
                 let pos = to_world.transform_point3(Vec3::ZERO);
                 let d = pos - x.p;
                 let dist2 = d.length_squared();
@@ -464,12 +474,11 @@ impl Lights {
                     return Err(NoSample::Guarded);
                 }
                 let wi = d / dist2.sqrt();
-                let local = to_world
-                    .inverse()
-                    .transform_vector3(-wi)
-                    .normalize_or_zero();
-                let f = spot_falloff(local.z, *cutoff_angle, *beam_width);
-                delta(wi, *intensity * (f / dist2), x.spawn_ray_to(pos))
+                delta(wi, spot_intensity(e, -wi) / dist2, x.spawn_ray_to(pos))
+            }
+            Emitter::Projector(p) => {
+                let (wi, _, e) = p.incident(x.p).ok_or(NoSample::Dark)?;
+                delta(wi, e, x.spawn_ray_to(p.position()))
             }
             Emitter::Directional {
                 direction,
@@ -696,11 +705,10 @@ impl Lights {
                 r.n = d;
                 out(r, d, *intensity * (4.0 * PI / pc))
             }
-            Emitter::Spot {
+            e @ Emitter::Spot {
                 to_world,
-                intensity,
                 cutoff_angle,
-                beam_width,
+                ..
             } => {
                 let cos_max = cutoff_angle.cos();
                 let cos_t = 1.0 - u_dir.x * (1.0 - cos_max);
@@ -709,10 +717,19 @@ impl Lights {
                 let local = Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
                 let d = to_world.transform_vector3(local).normalize_or_zero();
                 let pdf = 1.0 / (2.0 * PI * (1.0 - cos_max));
-                let f = spot_falloff(cos_t, *cutoff_angle, *beam_width);
                 let mut r = at(to_world.transform_point3(Vec3::ZERO));
                 r.n = d;
-                out(r, d, *intensity * (f / (pdf * pc)))
+                out(r, d, spot_intensity_local(e, local) / (pdf * pc))
+            }
+            Emitter::Projector(p) => {
+                let (uv, pdf) = match &self.samplers[idx] {
+                    EmitterSampler::Projector(Some(dist)) => dist.sample(u_dir),
+                    _ => (u_dir, 1.0),
+                };
+                let (d, power) = p.emit(uv, pdf)?;
+                let mut r = at(p.position());
+                r.n = d;
+                out(r, d, power / pc)
             }
             Emitter::Directional {
                 direction,
@@ -760,6 +777,48 @@ impl Lights {
             }
         }
     }
+}
+
+/// Radiant intensity of a `spot` emitter toward world direction `d` (any
+/// length): zero for other emitters. See [`spot_intensity_local`].
+pub fn spot_intensity(e: &Emitter, d: Vec3) -> Spectrum {
+    let Emitter::Spot { to_world, .. } = e else {
+        return Vec3::ZERO;
+    };
+    let local = to_world.inverse().transform_vector3(d).normalize_or_zero();
+    spot_intensity_local(e, local)
+}
+
+/// Radiant intensity of a `spot` emitter toward unit direction `local` in
+/// its own frame (Mitsuba 3 `spot.cpp`): `intensity` times the falloff
+/// ([`spot_falloff`]) and, if given, its `texture` at
+/// `uv = 1/2 + local.xy / (2 local.z tan(cutoff_angle))`, which spans the
+/// square around the cutoff cone. Zero for other emitters.
+pub fn spot_intensity_local(e: &Emitter, local: Vec3) -> Spectrum {
+    let Emitter::Spot {
+        intensity,
+        cutoff_angle,
+        beam_width,
+        texture,
+        ..
+    } = e
+    else {
+        return Vec3::ZERO;
+    };
+    let f = spot_falloff(local.z, *cutoff_angle, *beam_width);
+    if f <= 0.0 {
+        return Vec3::ZERO;
+    }
+    match texture {
+        None => *intensity * f,
+        Some(t) => *intensity * f * spot_texture(t, *cutoff_angle, local),
+    }
+}
+
+/// A spot's texture toward `local` (inside the cone, `local.z > 0`).
+fn spot_texture(t: &Texture, cutoff: f32, local: Vec3) -> Spectrum {
+    let k = 0.5 / (local.z * cutoff.tan());
+    t.eval_uv(Vec2::new(0.5 + local.x * k, 0.5 + local.y * k))
 }
 
 /// Mitsuba 3's spot falloff: 1 inside `beam_width`, 0 beyond `cutoff`, linear

@@ -10,6 +10,7 @@ pub mod instance;
 pub mod light;
 pub mod mesh_attribute;
 pub mod mesh_io;
+pub mod projector;
 pub mod serialized;
 pub mod shape;
 pub mod spectrum;
@@ -150,13 +151,19 @@ pub enum Emitter {
     Constant { radiance: Spectrum },
     /// Mitsuba's `spot`: a point light at `to_world`'s origin shining along its
     /// local +z, full intensity inside `beam_width`, falling off linearly in
-    /// angle to zero at `cutoff_angle` (both in radians here).
+    /// angle to zero at `cutoff_angle` (both in radians here), optionally
+    /// times a `texture` projected over the cone (see
+    /// [`light::spot_intensity`]).
     Spot {
         to_world: glam::Mat4,
         intensity: Spectrum,
         cutoff_angle: f32,
         beam_width: f32,
+        texture: Option<texture::Texture>,
     },
+    /// Mitsuba's `projector`: a texture projected from a pinhole (see
+    /// [`projector::Projector`]).
+    Projector(std::sync::Arc<projector::Projector>),
     /// Mitsuba's `directional`: light arriving from infinitely far along
     /// `direction` (the unit direction the light travels), with `irradiance`
     /// on a surface facing it.
@@ -185,7 +192,10 @@ impl Emitter {
     pub fn is_delta(&self) -> bool {
         matches!(
             self,
-            Emitter::Point { .. } | Emitter::Spot { .. } | Emitter::Directional { .. }
+            Emitter::Point { .. }
+                | Emitter::Spot { .. }
+                | Emitter::Directional { .. }
+                | Emitter::Projector(_)
         )
     }
 }

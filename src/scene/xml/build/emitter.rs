@@ -3,8 +3,12 @@
 
 use glam::{Mat4, Vec3};
 
+use super::super::super::camera::Camera;
+use super::super::super::projector::Projector;
+use super::super::super::texture::Texture;
 use super::super::super::{Emitter, SceneError};
 use super::super::params::Params;
+use super::super::parse::describe;
 use super::Builder;
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
@@ -13,6 +17,8 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let p = self.p;
         let obj = &p.objects[o];
         let mut pr = Params::new(p, o);
+        // Nested objects taken as parameters (textures).
+        let mut used = vec![false; obj.children.len()];
         let e = match obj.kind.as_str() {
             "point" => {
                 let position = pr.point("position")?;
@@ -42,6 +48,22 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 let intensity = pr.color("intensity", 1.0, None)?;
                 let cutoff = pr.float("cutoff_angle")?.unwrap_or(20.0);
                 let beam = pr.float("beam_width")?.unwrap_or(cutoff * 0.75);
+                let has_texture = pr.has("texture")
+                    || obj.children.iter().any(|c| c.name.as_deref() == Some("texture"));
+                let texture = if has_texture {
+                    let t = self.color_texture(&mut pr, o, &mut used, "texture", 1.0, None)?;
+                    // Mitsuba 3: "The parameter 'texture' must be spatially
+                    // varying (e.g. bitmap type)!"
+                    if !matches!(t, Texture::Bitmap(_) | Texture::Checkerboard(_)) {
+                        return Err(self.err(
+                            pr.node("texture"),
+                            "spot emitter: the parameter 'texture' must be spatially varying (a bitmap or checkerboard texture), as in Mitsuba 3",
+                        ));
+                    }
+                    Some(t)
+                } else {
+                    None
+                };
                 if !(cutoff > 0.0 && cutoff <= 90.0 && beam > 0.0 && beam <= cutoff) {
                     return Err(self.err(
                         obj.node,
@@ -58,7 +80,36 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     intensity,
                     cutoff_angle: (cutoff as f32).to_radians(),
                     beam_width: (beam as f32).to_radians(),
+                    texture,
                 }
+            }
+            "projector" => {
+                let irradiance =
+                    self.color_texture(&mut pr, o, &mut used, "irradiance", 1.0, None)?;
+                if matches!(irradiance, Texture::MeshAttribute(_)) {
+                    return Err(self.err(
+                        obj.node,
+                        "projector emitter: 'irradiance' must be a bitmap, checkerboard or constant (a mesh_attribute has no meaning on the image plane)",
+                    ));
+                }
+                let scale = pr.float("scale")?.unwrap_or(1.0);
+                if !(scale >= 0.0 && scale.is_finite()) {
+                    return Err(self.err(
+                        pr.node("scale"),
+                        format!("projector emitter: scale must be finite and >= 0, got {scale}"),
+                    ));
+                }
+                let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                let fov_node = pr.node("fov");
+                let (fov, axis) = self.field_of_view(&mut pr, obj.node)?;
+                // Mitsuba: the image plane has the texture's aspect.
+                let (w, h) = Projector::resolution(&irradiance);
+                let cam = Camera::new(to_world, fov as f32, axis, w, h, 1e-4, 1e4)
+                    .map_err(|e| self.err(fov_node, e.replace("perspective camera", "projector emitter")))?;
+                let tan_half = glam::Vec2::new(cam.tan_half_x, cam.tan_half_y);
+                let proj = Projector::new(to_world, irradiance, scale as f32, tan_half)
+                    .ok_or_else(|| self.err(obj.node, "projector emitter: to_world is singular or not finite"))?;
+                Emitter::Projector(std::sync::Arc::new(proj))
             }
             "directional" => {
                 let dir = pr.point("direction")?;
@@ -115,12 +166,26 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported emitter type '{other}'; supported: point, spot, directional, constant, envmap, area (inside a shape)"),
+                    format!("unsupported emitter type '{other}'; supported: point, spot, projector, directional, constant, envmap, area (inside a shape)"),
                 ))
             }
         };
         pr.finish()?;
-        self.no_children(o)?;
+        if let Some(i) = used.iter().position(|u| !u) {
+            let c = &obj.children[i];
+            let t = p.target(c)?;
+            let what = match &c.name {
+                Some(n) => format!("{} (name=\"{n}\")", describe(p.objects[t].node)),
+                None => describe(p.objects[t].node),
+            };
+            return Err(self.err(
+                c.node,
+                format!(
+                    "emitter type '{}' does not take the nested {what}",
+                    obj.kind
+                ),
+            ));
+        }
         Ok(e)
     }
 }

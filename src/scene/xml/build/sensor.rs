@@ -79,47 +79,10 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let ortho = obj.kind == "orthographic";
         let fov = if ortho { None } else { pr.float("fov")? };
         let fov_node = pr.node("fov");
-        let (fov_deg, axis) = match fov {
-            _ if ortho => (90.0, FovAxis::X),
-            Some(f) => {
-                if pr.has("focal_length") {
-                    return Err(self.err(
-                        obj.node,
-                        "please specify either a focal length ('focal_length') or a field of view ('fov'), not both",
-                    ));
-                }
-                let axis_s = pr.string("fov_axis")?.unwrap_or_else(|| "x".into());
-                let axis = FovAxis::parse(&axis_s.to_ascii_lowercase()).ok_or_else(|| {
-                    self.err(
-                        pr.node("fov_axis"),
-                        format!("fov_axis must be one of x, y, diagonal, smaller, larger; got '{axis_s}'"),
-                    )
-                })?;
-                (f, axis)
-            }
-            None => {
-                if pr.has("fov_axis") {
-                    return Err(self.err(
-                        pr.node("fov_axis"),
-                        "fov_axis is only meaningful together with fov (without fov, the focal_length, default 50mm, sets the diagonal field of view)",
-                    ));
-                }
-                // Mitsuba: a 35 mm-equivalent focal length (default 50mm)
-                // sets the diagonal field of view.
-                let s = pr.string("focal_length")?.unwrap_or_else(|| "50mm".into());
-                let num = s.trim().strip_suffix("mm").unwrap_or(s.trim());
-                let f: f64 = num.trim().parse().ok().filter(|f: &f64| *f > 0.0 && f.is_finite()).ok_or_else(|| {
-                    self.err(
-                        pr.node("focal_length"),
-                        format!("could not parse the focal length \"{s}\" (expected a positive number of millimetres, e.g. \"50mm\")"),
-                    )
-                })?;
-                let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
-                (
-                    2.0 * (diag / (2.0 * f)).atan().to_degrees(),
-                    FovAxis::Diagonal,
-                )
-            }
+        let (fov_deg, axis) = if ortho {
+            (90.0, FovAxis::X)
+        } else {
+            self.field_of_view(&mut pr, obj.node)?
         };
         pr.finish()?;
         // The camera sees the whole film; a crop window then picks its part.
@@ -150,6 +113,58 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             camera = camera.with_crop(c.offset_x, c.offset_y, film.width, film.height, fw, fh);
         }
         Ok((camera, film, sampler))
+    }
+
+    /// Mitsuba's `parse_fov` inputs, as the perspective camera and the
+    /// projector emitter read them: `fov` (degrees) with `fov_axis`
+    /// (default x), else a 35 mm-equivalent `focal_length` (default 50mm)
+    /// setting the diagonal field of view.
+    pub(super) fn field_of_view(
+        &self,
+        pr: &mut Params<'p, 'a, 'i>,
+        node: roxmltree::Node,
+    ) -> Result<(f64, FovAxis), SceneError> {
+        Ok(match pr.float("fov")? {
+            Some(f) => {
+                if pr.has("focal_length") {
+                    return Err(self.err(
+                    node,
+                    "please specify either a focal length ('focal_length') or a field of view ('fov'), not both",
+                ));
+                }
+                let axis_s = pr.string("fov_axis")?.unwrap_or_else(|| "x".into());
+                let axis = FovAxis::parse(&axis_s.to_ascii_lowercase()).ok_or_else(|| {
+                self.err(
+                    pr.node("fov_axis"),
+                    format!("fov_axis must be one of x, y, diagonal, smaller, larger; got '{axis_s}'"),
+                )
+            })?;
+                (f, axis)
+            }
+            None => {
+                if pr.has("fov_axis") {
+                    return Err(self.err(
+                    pr.node("fov_axis"),
+                    "fov_axis is only meaningful together with fov (without fov, the focal_length, default 50mm, sets the diagonal field of view)",
+                ));
+                }
+                // Mitsuba: a 35 mm-equivalent focal length (default 50mm)
+                // sets the diagonal field of view.
+                let s = pr.string("focal_length")?.unwrap_or_else(|| "50mm".into());
+                let num = s.trim().strip_suffix("mm").unwrap_or(s.trim());
+                let f: f64 = num.trim().parse().ok().filter(|f: &f64| *f > 0.0 && f.is_finite()).ok_or_else(|| {
+                self.err(
+                    pr.node("focal_length"),
+                    format!("could not parse the focal length \"{s}\" (expected a positive number of millimetres, e.g. \"50mm\")"),
+                )
+            })?;
+                let diag = (36.0f64 * 36.0 + 24.0 * 24.0).sqrt();
+                (
+                    2.0 * (diag / (2.0 * f)).atan().to_degrees(),
+                    FovAxis::Diagonal,
+                )
+            }
+        })
     }
 
     /// Mitsuba's camera for a scene without a sensor: 45 degrees about x,
