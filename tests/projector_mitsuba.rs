@@ -131,3 +131,22 @@ fn unsupported_parameters_are_named() {
     );
     assert!(e.contains("projector emitter") && e.contains("fov"), "{e}");
 }
+
+/// The two polarisation-only BSDFs stop with a reason, at their line.
+#[test]
+fn polarisation_only_bsdfs_are_refused_with_a_reason() {
+    let e = load_err(
+        "<scene version=\"3.0.0\">\n<shape type=\"rectangle\"><bsdf type=\"polarizer\"/></shape></scene>",
+    );
+    assert!(
+        e.contains(":2:") && e.contains("'polarizer'") && e.contains("polarization"),
+        "{e}"
+    );
+    let e = load_err(
+        "<scene version=\"3.0.0\">\n<shape type=\"rectangle\"><bsdf type=\"measured_polarized\"/></shape></scene>",
+    );
+    assert!(
+        e.contains(":2:") && e.contains("'measured_polarized'") && e.contains("polarized"),
+        "{e}"
+    );
+}

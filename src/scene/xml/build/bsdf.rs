@@ -379,6 +379,21 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             }
             "principled" => self.principled(&mut pr, o, &mut used)?,
             "normalmap" | "bumpmap" => self.perturbing(&mut pr, o, &mut used)?,
+            // Mitsuba 3 in an RGB (unpolarized) variant reduces `polarizer`
+            // to a 50% neutral filter, which draws crossed polarizers as
+            // passing a quarter of the light: not what these files show.
+            "polarizer" => {
+                return Err(self.err(
+                    obj.node,
+                    "unsupported bsdf type 'polarizer': it only changes polarization, which caustica does not track (Mitsuba 3 draws it in RGB variants as a 50% neutral filter, so crossed polarizers would still pass light); render this file with a polarized Mitsuba variant",
+                ))
+            }
+            "measured_polarized" => {
+                return Err(self.err(
+                    obj.node,
+                    "unsupported bsdf type 'measured_polarized': a measured polarized (pBRDF) table, which needs spectral, polarized transport (Mitsuba 3 refuses it too in RGB variants unless one 'wavelength' is chosen)",
+                ))
+            }
             other => {
                 return Err(self.err(
                     obj.node,
