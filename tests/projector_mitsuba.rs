@@ -150,3 +150,30 @@ fn polarisation_only_bsdfs_are_refused_with_a_reason() {
         "{e}"
     );
 }
+
+/// BMP bitmaps (Mitsuba's `docs/scenes/emitter_projector_textured.xml`
+/// projects `flower.bmp`) decode as 8-bit sRGB, as PNG does.
+#[test]
+fn bmp_bitmaps_load_as_srgb() {
+    use caustica::scene::texture::{srgb_to_linear, Bitmap, FilterType, WrapMode};
+    let dir = common::TempDir::new("projector", "bmp");
+    let path = dir.join("two.bmp");
+    let img = image::RgbImage::from_raw(2, 1, vec![255, 128, 0, 10, 20, 30]).unwrap();
+    img.save_with_format(&path, image::ImageFormat::Bmp)
+        .unwrap();
+    let b = Bitmap::load(&path, false, FilterType::Nearest, WrapMode::Clamp).unwrap();
+    assert_eq!((b.width, b.height), (2, 1));
+    let want = |v: u8| srgb_to_linear(v as f32 / 255.0);
+    let t0 = b.texels[0];
+    let t1 = b.texels[1];
+    for (got, v) in [
+        (t0.x, 255),
+        (t0.y, 128),
+        (t0.z, 0),
+        (t1.x, 10),
+        (t1.y, 20),
+        (t1.z, 30),
+    ] {
+        assert!((got - want(v)).abs() < 1e-3, "{got} vs {}", want(v));
+    }
+}

@@ -5,7 +5,7 @@
 //!
 //! | Parameter | Type | Default | Meaning |
 //! |---|---|---|---|
-//! | `filename` | string (required) | | PNG, JPEG, OpenEXR or Radiance HDR (RGBE) image, relative to the scene file's directory |
+//! | `filename` | string (required) | | PNG, JPEG, BMP, OpenEXR or Radiance HDR (RGBE) image, relative to the scene file's directory |
 //! | `filter_type` | string | `bilinear` | `bilinear`: bilinear interpolation of the four nearest texels; `nearest`: the texel under the point |
 //! | `wrap_mode` | string | `repeat` | what happens outside `[0, 1]^2`: `repeat` tiles, `mirror` tiles with every other copy mirrored, `clamp` repeats the edge texels |
 //! | `raw` | boolean | `false` | `true` leaves 8/16-bit data as stored; `false` decodes it from the sRGB transfer curve to linear |
@@ -323,7 +323,8 @@ impl Bitmap {
             .with_guessed_format()
             .map_err(|e| format!("cannot read image: {e}"))?;
         let format = reader.format().ok_or_else(|| {
-            "unrecognised image format (supported: PNG, JPEG, OpenEXR, Radiance HDR)".to_string()
+            "unrecognised image format (supported: PNG, JPEG, BMP, OpenEXR, Radiance HDR)"
+                .to_string()
         })?;
         if format == ImageFormat::OpenExr {
             if let Some(texels) = exr_one_channel(path)? {
@@ -333,11 +334,11 @@ impl Bitmap {
             }
         }
         let linear = match format {
-            ImageFormat::Png | ImageFormat::Jpeg => false,
+            ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::Bmp => false,
             ImageFormat::OpenExr | ImageFormat::Hdr => true,
             other => {
                 return Err(format!(
-                "unsupported image format {other:?} (supported: PNG, JPEG, OpenEXR, Radiance HDR)"
+                "unsupported image format {other:?} (supported: PNG, JPEG, BMP, OpenEXR, Radiance HDR)"
             ))
             }
         };
