@@ -678,3 +678,32 @@ fn vol_header_disagreeing_with_its_size() {
         assert!(e.to_string().contains("scene.xml"), "{e}");
     }
 }
+
+/// Geometry beyond the intersectors' range (`MAX_COORDINATE`, 1e16) is
+/// refused by the loader at the shape's own line, for a sphere, a mesh
+/// stretched by its transform, an instance placed far away and a camera
+/// (before, the accelerator's build and the CLI refused them as "shape 0"
+/// and "the camera" with no file or line).
+#[test]
+fn geometry_beyond_the_coordinate_range_names_its_line() {
+    let e = err(&scene(
+        "<shape type=\"sphere\">\n<float name=\"radius\" value=\"1e30\"/></shape>",
+    ));
+    assert_eq!(e.line, Some(2), "{e}");
+    assert_mentions(&e, &["sphere", "1e16"]);
+    let e = err(&scene(
+        "<shape type=\"rectangle\"/>\n<shape type=\"rectangle\" id=\"far\">\n<transform name=\"to_world\"><scale x=\"1e17\"/></transform></shape>",
+    ));
+    assert_eq!(e.line, Some(3), "{e}");
+    assert_mentions(&e, &["'far'", "1e16"]);
+    let e = err(&scene(
+        "<shape type=\"shapegroup\" id=\"g\"><shape type=\"sphere\"/></shape>\n<shape type=\"instance\" id=\"i\">\n<ref id=\"g\"/><transform name=\"to_world\"><translate x=\"1e18\"/></transform></shape>",
+    ));
+    assert_eq!(e.line, Some(3), "{e}");
+    assert_mentions(&e, &["instance 'i'", "1e16"]);
+    let e = err(&scene(
+        "<sensor type=\"perspective\">\n<transform name=\"to_world\"><translate x=\"1e30\"/></transform></sensor>",
+    ));
+    assert_eq!(e.line, Some(3), "{e}");
+    assert_mentions(&e, &["the camera", "1e16"]);
+}

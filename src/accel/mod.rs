@@ -148,54 +148,14 @@ pub fn build_with(
     }
 }
 
-/// Largest coordinate magnitude of the geometry (and of the camera) that
-/// the intersectors accept. Embree refuses rays whose origin or direction
-/// has a component beyond `FLT_LARGE` (1.844e18) with an assertion that
-/// aborts the process; rays start on surfaces and up to a scene diagonal
-/// beyond them, so the geometry keeps two orders of magnitude below that.
-/// Both backends refuse the same scenes with the same message.
-pub const MAX_COORDINATE: f32 = 1e16;
+pub use crate::scene::{check_point, MAX_COORDINATE};
 
-/// Refuse a point outside [`MAX_COORDINATE`] (or not finite); `what` names it.
-pub fn check_point(what: &str, p: glam::Vec3) -> Result<(), String> {
-    if p.is_finite() && p.abs().max_element() <= MAX_COORDINATE {
-        Ok(())
-    } else {
-        Err(format!(
-            "{what} reaches {p}; coordinates must be finite and at most {MAX_COORDINATE:e} in \
-             magnitude (scale the scene down)"
-        ))
-    }
-}
-
-/// [`check_point`] for every shape: mesh vertices, and sphere centres
-/// with their radius.
+/// [`crate::scene::Geometry::check_range`] for every shape (the loader
+/// already checked each at its file and line; this guards scenes built in
+/// code).
 pub fn check_range(shapes: &[&Geometry]) -> Result<(), String> {
     for (i, g) in shapes.iter().enumerate() {
-        match g {
-            Geometry::Mesh(m) => {
-                let mut lo = glam::Vec3::ZERO;
-                let mut hi = glam::Vec3::ZERO;
-                for p in &m.positions {
-                    if !p.is_finite() {
-                        return check_point(&format!("shape {i} (a mesh)"), *p);
-                    }
-                    lo = lo.min(*p);
-                    hi = hi.max(*p);
-                }
-                check_point(&format!("shape {i} (a mesh)"), lo.abs().max(hi.abs()))?;
-            }
-            Geometry::Sphere { center, radius } => {
-                let far = *center + center.signum() * radius.abs();
-                check_point(&format!("shape {i} (a sphere of radius {radius:e})"), far)?;
-            }
-            other => {
-                let b = other.bounds();
-                if !b.is_empty() {
-                    check_point(&format!("shape {i}"), b.min.abs().max(b.max.abs()))?;
-                }
-            }
-        }
+        g.check_range(&format!("shape {i}"))?;
     }
     Ok(())
 }

@@ -43,6 +43,26 @@ pub struct TriangleMesh {
     pub indices: Vec<[u32; 3]>,
 }
 
+/// Largest coordinate magnitude of the geometry (and of the camera) that
+/// the intersectors accept. Embree refuses rays whose origin or direction
+/// has a component beyond `FLT_LARGE` (1.844e18) with an assertion that
+/// aborts the process; rays start on surfaces and up to a scene diagonal
+/// beyond them, so the geometry keeps two orders of magnitude below that.
+/// Both backends refuse the same scenes with the same message.
+pub const MAX_COORDINATE: f32 = 1e16;
+
+/// Refuse a point outside [`MAX_COORDINATE`] (or not finite); `what` names it.
+pub fn check_point(what: &str, p: Vec3) -> Result<(), String> {
+    if p.is_finite() && p.abs().max_element() <= MAX_COORDINATE {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what} reaches {p}; coordinates must be finite and at most {MAX_COORDINATE:e} in \
+             magnitude (scale the scene down)"
+        ))
+    }
+}
+
 /// Geometry that both acceleration backends intersect.
 #[derive(Clone, Debug)]
 pub enum Geometry {
@@ -74,6 +94,38 @@ impl Geometry {
             },
             Geometry::Cylinder(c) => c.bounds(),
             Geometry::Instance(i) => i.bounds(),
+        }
+    }
+
+    /// Refuse geometry beyond [`MAX_COORDINATE`] (or not finite): mesh
+    /// vertices, a sphere's centre with its radius, other shapes' bounds.
+    /// `what` names the shape in the message.
+    pub fn check_range(&self, what: &str) -> Result<(), String> {
+        match self {
+            Geometry::Mesh(m) => {
+                let mut lo = Vec3::ZERO;
+                let mut hi = Vec3::ZERO;
+                for p in &m.positions {
+                    if !p.is_finite() {
+                        return check_point(&format!("{what} (a mesh)"), *p);
+                    }
+                    lo = lo.min(*p);
+                    hi = hi.max(*p);
+                }
+                check_point(&format!("{what} (a mesh)"), lo.abs().max(hi.abs()))
+            }
+            Geometry::Sphere { center, radius } => {
+                let far = *center + center.signum() * radius.abs();
+                check_point(&format!("{what} (a sphere of radius {radius:e})"), far)
+            }
+            other => {
+                let b = other.bounds();
+                if b.is_empty() {
+                    Ok(())
+                } else {
+                    check_point(what, b.min.abs().max(b.max.abs()))
+                }
+            }
         }
     }
 

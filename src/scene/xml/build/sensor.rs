@@ -62,6 +62,8 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
 
         let mut pr = Params::new(p, o);
         let to_world = pr.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        crate::scene::check_point("the camera", to_world.w_axis.truncate())
+            .map_err(|e| self.err(pr.node("to_world"), e))?;
         let near = pr.float("near_clip")?.unwrap_or(1e-2);
         let far = pr.float("far_clip")?.unwrap_or(1e4);
         // Read by all of Mitsuba's projective cameras (only thinlens uses it).

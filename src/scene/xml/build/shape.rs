@@ -128,8 +128,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     format!("instance '{name}': to_world must be invertible and finite"),
                 )
             })?;
+            let geometry = Geometry::Instance(inst);
+            geometry
+                .check_range(&format!("instance '{name}'"))
+                .map_err(|e| self.err(obj.node, e))?;
             self.shapes.push(Shape {
-                geometry: Geometry::Instance(inst),
+                geometry,
                 bsdf: mem.bsdf,
                 emitter: None,
                 flip_normals: mem.flip_normals,
@@ -508,6 +512,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             Some(b) => b,
             None => self.default_bsdf(radiance.is_some()),
         };
+        geometry
+            .check_range(&format!("shape '{name}'"))
+            .map_err(|e| self.err(obj.node, e))?;
         let index = self.shapes.len();
         if let (Some((attributes, kept)), Geometry::Mesh(m)) = (&file_attributes, &geometry) {
             self.bind_shape_attributes(index, &name, obj.node, bsdf, m, attributes, kept)?;
