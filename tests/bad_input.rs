@@ -707,3 +707,36 @@ fn geometry_beyond_the_coordinate_range_names_its_line() {
     assert_eq!(e.line, Some(3), "{e}");
     assert_mentions(&e, &["the camera", "1e16"]);
 }
+
+/// A nested object a plugin does not take is named, with the `name` it was
+/// given, at its own line: for an emitter and for a BSDF (one message,
+/// `Builder::describe_child`).
+#[test]
+fn nested_objects_a_plugin_does_not_take_are_named() {
+    let e = err(&scene(
+        "<emitter type=\"point\">\n<texture type=\"checkerboard\" name=\"intensity\"/></emitter>",
+    ));
+    assert_eq!(e.line, Some(3), "{e}");
+    assert_mentions(
+        &e,
+        &[
+            "emitter type 'point'",
+            "does not take",
+            "checkerboard",
+            "name=\"intensity\"",
+        ],
+    );
+    let e = err(&scene(
+        "<bsdf type=\"conductor\" id=\"m\">\n<texture type=\"checkerboard\" name=\"tint\"/></bsdf>",
+    ));
+    assert_eq!(e.line, Some(3), "{e}");
+    assert_mentions(
+        &e,
+        &[
+            "bsdf type 'conductor'",
+            "does not take",
+            "checkerboard",
+            "name=\"tint\"",
+        ],
+    );
+}

@@ -8,7 +8,7 @@ use super::super::super::bsdf::{self as bsdfs, fresnel, Microfacet, MicrofacetTy
 use super::super::super::texture::Texture;
 use super::super::super::{Bsdf, SceneError, Spectrum};
 use super::super::params::Params;
-use super::super::parse::{describe, PValue, Tag};
+use super::super::parse::{PValue, Tag};
 use super::Builder;
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
@@ -404,11 +404,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         pr.finish()?;
         if let Some(i) = used.iter().position(|u| !u) {
             let c = &obj.children[i];
-            let t = p.target(c)?;
-            let what = match &c.name {
-                Some(n) => format!("{} (name=\"{n}\")", describe(p.objects[t].node)),
-                None => describe(p.objects[t].node),
-            };
+            let what = self.describe_child(c)?;
             let hint = match (obj.kind.as_str(), c.name.as_deref()) {
                 ("roughplastic", Some("alpha" | "alpha_u" | "alpha_v")) => "; 'alpha' of bsdf type 'roughplastic' is a float in Mitsuba 3 (no texture): use <float name=\"alpha\" value=\"...\"/>, or a roughconductor/roughdielectric, whose roughness may be textured",
                 _ => "",

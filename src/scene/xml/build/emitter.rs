@@ -8,7 +8,6 @@ use super::super::super::projector::Projector;
 use super::super::super::texture::Texture;
 use super::super::super::{Emitter, SceneError};
 use super::super::params::Params;
-use super::super::parse::describe;
 use super::Builder;
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
@@ -173,11 +172,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         pr.finish()?;
         if let Some(i) = used.iter().position(|u| !u) {
             let c = &obj.children[i];
-            let t = p.target(c)?;
-            let what = match &c.name {
-                Some(n) => format!("{} (name=\"{n}\")", describe(p.objects[t].node)),
-                None => describe(p.objects[t].node),
-            };
+            let what = self.describe_child(c)?;
             return Err(self.err(
                 c.node,
                 format!(

@@ -25,7 +25,7 @@ use super::super::texture::Texture;
 use super::super::{Bsdf, Emitter, Scene, SceneError, Shape};
 use super::link::Parsed;
 use super::params::Params;
-use super::parse::{describe, ChildKind, Tag};
+use super::parse::{describe, Child, ChildKind, Tag};
 
 pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) p: &'p Parsed<'a, 'i>,
@@ -60,6 +60,17 @@ pub(super) struct Builder<'p, 'a, 'i> {
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     pub(super) fn err(&self, node: Node, msg: impl Into<String>) -> SceneError {
         self.p.err(node, msg)
+    }
+
+    /// How a message names nested object `c`: its element (as `describe`
+    /// gives it) and the `name` it was given, e.g. for a child a plugin
+    /// does not take.
+    pub(super) fn describe_child(&self, c: &Child) -> Result<String, SceneError> {
+        let what = describe(self.p.objects[self.p.target(c)?].node);
+        Ok(match &c.name {
+            Some(n) => format!("{what} (name=\"{n}\")"),
+            None => what,
+        })
     }
 
     /// Error unless the object has no nested objects or references.
