@@ -17,6 +17,7 @@ pub mod accel;
 pub mod cache;
 pub mod cancel;
 pub mod codec;
+pub mod context;
 pub mod film;
 pub mod filter;
 pub mod fuzzing;

@@ -93,7 +93,9 @@ pub const PROGRESS_LINE_INTERVAL: Duration = Duration::from_secs(5);
 /// [`RenderSettings`]).
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
+    /// Samples per pixel.
     pub spp: u32,
+    /// Seed of every sample (same seed, same image).
     pub seed: u64,
     /// Show a progress bar (only on a terminal).
     pub progress: bool,
@@ -112,7 +114,9 @@ pub struct RenderOptions {
 /// could (conservative).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Adaptive {
+    /// Relative standard error at which a pixel stops.
     pub threshold: f64,
+    /// Samples a pixel takes before it may stop.
     pub min_samples: u32,
 }
 
@@ -147,10 +151,12 @@ impl Adaptive {
 pub struct RenderSettings {
     /// Samples per pixel; with a time limit, the upper bound.
     pub spp: u32,
+    /// The sampler and its seed.
     pub sampler: SamplerConfig,
     /// Show progress: a bar on a terminal, else a plain line per completed
     /// pass, at most one per [`PROGRESS_LINE_INTERVAL`] (for logs).
     pub progress: bool,
+    /// Adaptive sampling; `None`: every pixel takes `spp`.
     pub adaptive: Option<Adaptive>,
     /// Stop at the end of the last pass that completes within this time.
     pub time_limit: Option<Duration>,
@@ -192,8 +198,11 @@ impl From<&RenderOptions> for RenderSettings {
 
 /// What a render produced.
 pub struct RenderResult {
+    /// The accumulated image (f64 sums and weights).
     pub film: Film,
+    /// Ray and sample counters, summed over the workers.
     pub stats: Stats,
+    /// Wall time from the start to the end of the render.
     pub elapsed: Duration,
     /// Time from the start to the end of the last completed pass (what the
     /// image cost; `elapsed` also counts a dropped pass).
@@ -222,12 +231,15 @@ pub struct RenderResult {
 /// The error a render with a target estimated for its image.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ErrorEstimate {
+    /// The relMSE asked for (`--target-error`).
     pub target: f64,
     /// relMSE from the variance of the half images (what more samples lower).
     pub variance: f64,
     /// The integrator's error floor (bias, estimated by its pilot) and how.
     pub floor: f64,
+    /// What the floor was estimated from.
     pub floor_source: String,
+    /// Whether `variance + floor` is at most `target`.
     pub reached: bool,
 }
 

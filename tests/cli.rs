@@ -1,6 +1,8 @@
 //! The `caustica` binary end to end: it renders, and bad input ends in a
 //! clear error with a non-zero exit, never a panic and never a partial file.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -171,11 +173,8 @@ fn info_and_crosscheck_json() {
 #[test]
 fn photonmapper_report_says_what_was_built_and_why() {
     let d = tmpdir("report");
-    let out = d.join("pm.exr");
-    let rep = d.join("pm.json");
-    let o = bin()
-        .args([
-            "render",
+    let (err, v) = common::render_with_report(
+        &[
             "scenes/cornell-box.xml",
             "-D",
             "res=16",
@@ -183,21 +182,15 @@ fn photonmapper_report_says_what_was_built_and_why() {
             "1",
             "--integrator",
             "photonmapper",
-            "-o",
-        ])
-        .arg(&out)
-        .arg("--report")
-        .arg(&rep)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+        ],
+        &d,
+        "pm",
+    );
     // The render log names both maps and why the caustic one was skipped.
     assert!(
         err.contains("global photon map:") && err.contains("caustic photon map: not built"),
         "{err}"
     );
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
     for m in ["global", "caustic"] {
         for k in ["built", "photons", "bytes", "reason"] {
             assert!(v["maps"][m].get(k).is_some(), "maps.{m}.{k} missing: {v}");
@@ -211,11 +204,8 @@ fn photonmapper_report_says_what_was_built_and_why() {
 #[test]
 fn irrcache_wraps_the_photon_mapper_and_reports_its_records() {
     let d = tmpdir("irrcache");
-    let out = d.join("ic.exr");
-    let rep = d.join("ic.json");
-    let o = bin()
-        .args([
-            "render",
+    let (err, v) = common::render_with_report(
+        &[
             "scenes/cornell-box.xml",
             "-D",
             "res=16",
@@ -227,20 +217,14 @@ fn irrcache_wraps_the_photon_mapper_and_reports_its_records() {
             "sample_rays=64",
             "-P",
             "inner.global_photons=20000",
-            "-o",
-        ])
-        .arg(&out)
-        .arg("--report")
-        .arg(&rep)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+        ],
+        &d,
+        "ic",
+    );
     assert!(
         err.contains("irradiance cache:") && err.contains("records"),
         "{err}"
     );
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
     assert_eq!(v["integrator"]["cache"]["built"], true, "{v}");
     assert!(v["integrator"]["cache"]["records"].as_u64().unwrap() > 0);
     assert_eq!(v["integrator"]["inner"]["integrator"], "photonmapper");

@@ -266,21 +266,10 @@ fn budget_chooses_gather_rays_from_the_pilot() {
     let d = std::env::temp_dir().join(format!("caustica-gather4-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let run = |extra: &[&str]| {
-        let rep = d.join("r.json");
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
-            .args(["render", "scenes/cornell-box.xml", "-D", "res=32"])
-            .args(["--integrator", "photonmapper", "--time", "2", "-q"])
-            .args(extra)
-            .arg("-o")
-            .arg(d.join("r.exr"))
-            .arg("--report")
-            .arg(&rep)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
-        v["integrator"].clone()
+        let mut args = vec!["scenes/cornell-box.xml", "-D", "res=32"];
+        args.extend(["--integrator", "photonmapper", "--time", "2", "-q"]);
+        args.extend(extra);
+        common::render_with_report(&args, &d, "r").1["integrator"].clone()
     };
     let auto = run(&[]);
     let given = run(&["-P", "gather_rays=16"]);
@@ -476,20 +465,10 @@ fn budget_report(scene: &str, secs: &str, extra: &[&str]) -> serde_json::Value {
         scene.replace(['/', '.'], "_")
     ));
     std::fs::create_dir_all(&d).unwrap();
-    let rep = d.join("r.json");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
-        .args(["render", scene, "-D", "res=32"])
-        .args(["--integrator", "photonmapper", "--time", secs, "-q"])
-        .args(extra)
-        .arg("-o")
-        .arg(d.join("r.exr"))
-        .arg("--report")
-        .arg(&rep)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    let mut args = vec![scene, "-D", "res=32"];
+    args.extend(["--integrator", "photonmapper", "--time", secs, "-q"]);
+    args.extend(extra);
+    let (_, v) = common::render_with_report(&args, &d, "r");
     let _ = std::fs::remove_dir_all(&d);
     v["integrator"].clone()
 }

@@ -186,19 +186,21 @@ fn volume_map_grows_with_the_time_budget() {
     std::fs::create_dir_all(&d).unwrap();
     let mut emitted = Vec::new();
     for t in [1.5f64, 6.0] {
-        let rep = d.join(format!("{t}.json"));
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
-            .args(["render", "scenes/volume-caustic.xml", "-D", "res=24"])
-            .args(["--time", &t.to_string(), "--threads", "2", "-q"])
-            .arg("-o")
-            .arg(d.join(format!("{t}.exr")))
-            .arg("--report")
-            .arg(&rep)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        let time = t.to_string();
+        let (_, v) = common::render_with_report(
+            &[
+                "scenes/volume-caustic.xml",
+                "-D",
+                "res=24",
+                "--time",
+                &time,
+                "--threads",
+                "2",
+                "-q",
+            ],
+            &d,
+            &time,
+        );
         let wall = v["wall_seconds"].as_f64().unwrap();
         let vol = &v["integrator"]["maps"]["volume"];
         eprintln!("--time {t}: wall {wall:.2} s, volume map {vol}");
@@ -225,20 +227,10 @@ fn volume_share_defaults_to_fifteen_percent() {
     let d = std::env::temp_dir().join(format!("caustica-volshare-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let run = |extra: &[&str]| {
-        let rep = d.join("r.json");
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
-            .args(["render", "scenes/volume-caustic.xml", "-D", "res=24"])
-            .args(["--time", "3", "--threads", "2", "-q"])
-            .args(extra)
-            .arg("-o")
-            .arg(d.join("r.exr"))
-            .arg("--report")
-            .arg(&rep)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        let mut args = vec!["scenes/volume-caustic.xml", "-D", "res=24"];
+        args.extend(["--time", "3", "--threads", "2", "-q"]);
+        args.extend(extra);
+        let (_, v) = common::render_with_report(&args, &d, "r");
         let vol = &v["integrator"]["maps"]["volume"];
         (
             vol["photons"].as_u64().unwrap(),

@@ -74,17 +74,7 @@ pub fn write_image(img: &Image, path: &Path, exposure: f32) -> Result<(), String
         ImageFormat::Exr => write_exr(img, &tmp),
         ImageFormat::Png => write_png(img, &tmp, exposure),
     };
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("{}: could not write image: {e}", path.display()));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!(
-            "{}: could not move the finished image into place: {e}",
-            path.display()
-        )
-    })
+    into_place(&tmp, path, result, "could not write image", "image")
 }
 
 /// Write `img` with extra named channels (each `width * height` values,
@@ -137,17 +127,7 @@ pub fn write_exr_channels(
         .write()
         .to_file(&tmp)
         .map_err(|e| e.to_string());
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("{}: could not write image: {e}", path.display()));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!(
-            "{}: could not move the finished image into place: {e}",
-            path.display()
-        )
-    })
+    into_place(&tmp, path, result, "could not write image", "image")
 }
 
 /// Every channel of the first layer of an EXR file, by name, as f32.
@@ -207,14 +187,29 @@ fn write_png(img: &Image, path: &Path, exposure: f32) -> Result<(), String> {
 /// renamed into place, so no reader ever sees a partial file.
 pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let tmp = temp_path(path);
-    if let Err(e) = std::fs::write(&tmp, bytes) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("{}: could not write: {e}", path.display()));
+    let result = std::fs::write(&tmp, bytes).map_err(|e| e.to_string());
+    into_place(&tmp, path, result, "could not write", "file")
+}
+
+/// The end of every atomic write: rename the temporary file `tmp`, which
+/// `written` says was written, over `path`; on either failure remove `tmp`
+/// and say `PATH: {failed}: ERROR` or that the finished `{noun}` could not
+/// be moved into place.
+fn into_place(
+    tmp: &Path,
+    path: &Path,
+    written: Result<(), String>,
+    failed: &str,
+    noun: &str,
+) -> Result<(), String> {
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(tmp);
+        return Err(format!("{}: {failed}: {e}", path.display()));
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
         format!(
-            "{}: could not move the finished file into place: {e}",
+            "{}: could not move the finished {noun} into place: {e}",
             path.display()
         )
     })

@@ -13,18 +13,11 @@ pub mod wavefront;
 
 use glam::Vec3;
 
-use crate::accel::Accel;
 use crate::geometry::Ray;
 use crate::sampling::Sampler;
-use crate::scene::light::Lights;
-use crate::scene::{IntegratorSpec, Scene};
+use crate::scene::IntegratorSpec;
 
-/// What an integrator reads while rendering.
-pub struct Context<'a> {
-    pub scene: &'a Scene,
-    pub accel: &'a dyn Accel,
-    pub lights: &'a Lights,
-}
+pub use crate::context::Context;
 
 /// Counters that a render reports; each worker keeps its own and they are
 /// summed at the end, so the totals do not depend on the thread count.

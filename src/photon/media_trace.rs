@@ -38,8 +38,8 @@ use glam::Vec3;
 
 use super::trace::{is_specular, MapKind, PassOptions, PhotonSink, RawPhoton};
 use crate::accel::passthrough::MAX_CROSSINGS;
+use crate::context::Context;
 use crate::geometry::Ray;
-use crate::integrators::Context;
 use crate::media::Crossings;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;

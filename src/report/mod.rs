@@ -34,14 +34,21 @@ pub const RELMSE_EPSILON: f64 = 0.01;
 /// The metrics of [`metrics`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Metrics {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
+    /// `sqrt(mean (x - r)^2)`.
     pub rmse: f64,
+    /// `mean (x - r)^2 / (r^2 + 0.01)` ([`RELMSE_EPSILON`]).
     pub relmse: f64,
+    /// `mean |x - r|`.
     pub mae: f64,
+    /// The largest `|x - r|`.
     pub max_abs_error: f64,
     /// Pixel (x, y) and channel (0 = r) of the largest absolute error.
     pub max_abs_error_at: (u32, u32, usize),
+    /// `10 log10(peak^2 / mse)` dB (see the module documentation).
     pub psnr: f64,
     /// The peak of PSNR: the largest finite channel value of the reference.
     pub peak: f64,

@@ -13,14 +13,18 @@ use plotters::prelude::*;
 /// One curve: points `(x, y)`, both positive (others are left out).
 #[derive(Clone, Debug)]
 pub struct Curve {
+    /// The legend entry.
     pub label: String,
+    /// Points `(x, y)` in data units.
     pub points: Vec<(f64, f64)>,
     /// Index into the palette; curves of one method share it.
     pub colour: usize,
+    /// How the line is drawn.
     pub style: LineKind,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How a [`Curve`] is drawn.
 pub enum LineKind {
     /// Solid line with a dot at each point.
     Solid,
@@ -33,11 +37,17 @@ pub enum LineKind {
 /// What to draw.
 #[derive(Clone, Debug)]
 pub struct LogLogPlot {
+    /// Drawn above the plot.
     pub title: String,
+    /// The x axis's name.
     pub x_label: String,
+    /// The y axis's name.
     pub y_label: String,
+    /// The curves, in legend order.
     pub curves: Vec<Curve>,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
 }
 

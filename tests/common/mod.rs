@@ -301,6 +301,30 @@ pub fn assert_tiles_match(name: &str, a: &Image, b: &Image, reference: &Image) -
     worst
 }
 
+/// Runs `caustica render ARGS -o DIR/STEM.exr --report DIR/STEM.json`,
+/// asserts that it succeeded (its stderr as the message otherwise) and
+/// returns its stderr and the parsed report.
+pub fn render_with_report(
+    args: &[&str],
+    dir: &std::path::Path,
+    stem: &str,
+) -> (String, serde_json::Value) {
+    let rep = dir.join(format!("{stem}.json"));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_caustica"))
+        .arg("render")
+        .args(args)
+        .arg("-o")
+        .arg(dir.join(format!("{stem}.exr")))
+        .arg("--report")
+        .arg(&rep)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    let v = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    (err, v)
+}
+
 /// Runs `cmd` to its end (as `Command::output` does) and measures how much
 /// the machine's load stretched the run: the sum over the child's threads of
 /// (time on a CPU + time runnable but waiting for one) / time on a CPU, from
