@@ -10,16 +10,24 @@ tutorials through `caustica render`, each classified as
 
 and, where Mitsuba 3 (`import mitsuba`, scalar_rgb) is installed, whether
 Mitsuba itself loads the file, and for the scenes both render a spot check of
-the image mean (caustica against Mitsuba at --spp on a WIDTH-pixel-wide film;
-`mean-off` flags a difference over 5% plus twice the seed-to-seed spread of
-Mitsuba's own means). Files under `include/` or `fragments/` folders are
-pieces other scenes include, not scenes, and are skipped.
+the image mean (caustica against Mitsuba at --compare-spp on a WIDTH-pixel-wide
+film, each renderer at seeds 1 and 2). `mean-off` flags a difference of the
+two-seed means over 5% of Mitsuba's plus 4.3 standard errors, the standard
+error of that difference estimated from both renderers' seed-to-seed
+differences, SE = sqrt((c1 - c2)^2 + (m1 - m2)^2) / 2 (two degrees of
+freedom; 4.3 is Student's t at 97.5% for two). Noise-dominated scenes (small
+bright emitters, a few pixels of a luminaire) are then not flagged for noise
+alone; the table gives z = difference / SE. (Until this session only
+Mitsuba's spread entered, as 5% + 2 |m1 - m2|: the noise of caustica's single
+render was left out, and a near-zero |m1 - m2| flagged noise.) Files under
+`include/` or `fragments/` folders are pieces other scenes include, not
+scenes, and are skipped. --only REGEX runs the files whose path matches.
 
     python3 bench/mitsuba_coverage.py \\
         --data /work/.mirror/mitsuba-renderer+mitsuba-data/repo \\
         --tutorials /work/.mirror/mitsuba-renderer+mitsuba-tutorials/repo \\
         [--width 32] [--spp 1] [--timeout 120] [--compare-spp 64] \\
-        [--markdown out.md]
+        [--only REGEX] [--markdown out.md]
 
 --data/--tutorials take a work tree or a bare git directory (the blobs are
 extracted one by one: a blob missing from a partial clone is skipped and
@@ -140,6 +148,7 @@ def main():
     ap.add_argument("--compare-spp", type=int, default=64,
                     help="spp of the mean spot check against Mitsuba (0: none)")
     ap.add_argument("--markdown", help="write the table to this file")
+    ap.add_argument("--only", help="only the scene files whose path matches this regex")
     a = ap.parse_args()
     try:
         import mitsuba as mi
@@ -165,6 +174,8 @@ def main():
             for f in sorted(files):
                 if f.endswith(".xml"):
                     rows.append({"file": os.path.join(name, os.path.relpath(os.path.join(d, f), dst))})
+    if a.only:
+        rows = [r for r in rows if re.search(a.only, r["file"])]
     out = os.path.join(tmp, "out.exr")
     for row in rows:
         path = os.path.join(tmp, row["file"])
@@ -198,17 +209,25 @@ def main():
                 ms = [float(np.mean(np.array(mi.render(sc, spp=a.compare_spp, seed=s))[:, :, :3]))
                       for s in (1, 2)]
                 c = [k for k in cmd if k != "--spp" and k != str(a.spp)]
-                rc2, err2 = run(c + ["--spp", str(a.compare_spp)], a.timeout * 4)
-                if rc2 == 0:
-                    cm = float(np.mean(np.array(mi.Bitmap(out))[:, :, :3]))
+                cs = []
+                for s in (1, 2):
+                    rc2, _ = run(c + ["--spp", str(a.compare_spp), "--seed", str(s)], a.timeout * 4)
+                    if rc2 != 0:
+                        break
+                    cs.append(float(np.mean(np.array(mi.Bitmap(out))[:, :, :3])))
+                if len(cs) == 2:
+                    cm = (cs[0] + cs[1]) / 2
                     mm = (ms[0] + ms[1]) / 2
-                    spread = abs(ms[0] - ms[1])
+                    se = ((cs[0] - cs[1]) ** 2 + (ms[0] - ms[1]) ** 2) ** 0.5 / 2
                     row["means"] = (cm, mm)
-                    if abs(cm - mm) > 0.05 * abs(mm) + 2 * spread + 1e-6:
+                    row["z"] = (cm - mm) / se if se > 0 else float("inf") * (cm - mm)
+                    if abs(cm - mm) > 0.05 * abs(mm) + 4.3 * se + 1e-6:
                         row["class"] = "mean-off"
             except Exception as e:  # noqa: BLE001
                 row["compare_error"] = str(e)[:120]
-        print(f"{row['class']:16} {row['file']} {row.get('error', '')}", flush=True)
+        extra = (f"means {row['means'][0]:.4g} vs {row['means'][1]:.4g} z {row['z']:+.1f}" if "means" in row
+                 else row.get("compare_error", ""))
+        print(f"{row['class']:16} {row['file']} {row.get('error', '')} {extra}", flush=True)
 
     counts = collections.Counter(r["class"] for r in rows)
     feats = collections.Counter(r["feature"] for r in rows if "feature" in r)
@@ -229,7 +248,7 @@ def main():
             continue
         detail = r.get("error", "")
         if "means" in r:
-            detail = f"means {r['means'][0]:.4g} vs {r['means'][1]:.4g}"
+            detail = f"means {r['means'][0]:.4g} vs {r['means'][1]:.4g} (z {r['z']:+.1f})"
         lines.append(f"| `{r['file']}` | {r['class']} | {detail.replace('|', '/')} | "
                      f"{r.get('mitsuba', '-')} |")
     if missing:
