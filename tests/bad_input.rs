@@ -120,7 +120,7 @@ fn unknown_plugin_type() {
     assert_eq!(e.line, Some(3));
     assert_eq!(
         e.message,
-        "unsupported bsdf type 'hair'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"
+        "unsupported bsdf type 'hair'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, principledthin, normalmap, bumpmap"
     );
     let e = err(&scene("<emitter type=\"sunsky\"/>"));
     assert_mentions(&e, &["unsupported emitter type 'sunsky'"]);

@@ -69,6 +69,7 @@ fn every_sampler_renders_and_non_squares_are_rounded_with_a_warning() {
         "stratified",
         "lhs",
         "multijitter",
+        "orthogonal",
         "halton",
         "sobol",
         "ldsampler",
@@ -86,10 +87,10 @@ fn every_sampler_renders_and_non_squares_are_rounded_with_a_warning() {
     );
     let mut a = vec!["render"];
     a.extend(SCENE);
-    a.extend(["--sampler", "orthogonal", "-o", "never.exr"]);
+    a.extend(["--sampler", "pmj02bn", "-o", "never.exr"]);
     fails(
         &a,
-        "unknown sampler 'orthogonal'; this build has: independent, stratified",
+        "unknown sampler 'pmj02bn'; this build has: independent, stratified",
     );
 }
 

@@ -7,6 +7,7 @@
 //!     <string name="filename" value="density.vol"/>
 //!     <boolean name="use_grid_bbox" value="false"/>  <!-- the file's bbox instead of [0,1]^3 -->
 //!     <string name="filter_type" value="trilinear"/> <!-- or "nearest" -->
+//!     <string name="wrap_mode" value="clamp"/>       <!-- or "repeat", "mirror" -->
 //!     <transform name="to_world"> ... </transform>
 //! </volume>
 //! ```
@@ -18,12 +19,26 @@
 //! the index `((z*yres + y)*xres + x)*channels + c`. The header is checked
 //! against the file's size before anything is allocated.
 //!
-//! Lookups follow Mitsuba 3's (Dr.Jit texture, clamp wrap mode): texel `i`
-//! is centred at `(i + 0.5) / res`; a point at `u` in [0,1] reads
-//! `u res - 0.5` and interpolates its two neighbours per axis, clamped to
-//! the edge texels.
+//! Lookups follow Mitsuba 3's (Dr.Jit texture): texel `i` is centred at
+//! `(i + 0.5) / res`; a point at `u` reads `u res - 0.5` and interpolates
+//! its two neighbours per axis, whose indices `wrap_mode` brings into
+//! `[0, res)`: clamped to the edge texels (`clamp`, the default), taken
+//! modulo `res` (`repeat`) or reflected, `-1 -> 0`, `res -> res - 1`
+//! (`mirror`). A medium is sampled inside the grid's box only, so the mode
+//! shows at the box's faces (interpolation across them) and wherever a
+//! volume is looked up outside its box (an `albedo` grid smaller than its
+//! homogeneous medium).
 
 use glam::{Mat4, Vec3};
+
+/// How [`Grid::lookup_local`] brings texel indices outside the grid back
+/// into it (Mitsuba's `wrap_mode`; see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WrapMode {
+    Clamp,
+    Repeat,
+    Mirror,
+}
 
 /// Size of a `.vol` header in bytes.
 pub const VOL_HEADER_BYTES: usize = 48;
@@ -43,6 +58,8 @@ pub struct Grid {
     pub file_bbox: (Vec3, Vec3),
     /// Trilinear (`true`) or nearest-neighbour lookups.
     pub trilinear: bool,
+    /// How texel indices outside the grid are brought back into it.
+    pub wrap: WrapMode,
     /// World space to the grid's unit cube.
     pub to_local: Mat4,
     /// Largest value of any channel.
@@ -79,6 +96,7 @@ impl Grid {
             data,
             file_bbox: (bmin, bmax),
             trilinear: true,
+            wrap: WrapMode::Clamp,
             to_local: Mat4::IDENTITY,
             max,
         })
@@ -170,23 +188,24 @@ impl Grid {
     pub fn lookup_local(&self, u: Vec3) -> Vec3 {
         let [rx, ry, rz] = self.res;
         let res = Vec3::new(rx as f32, ry as f32, rz as f32);
+        let wrap = self.wrap;
         if !self.trilinear {
             let i = (u * res).floor();
-            let ix = (i.x.max(0.0) as u32).min(rx - 1);
-            let iy = (i.y.max(0.0) as u32).min(ry - 1);
-            let iz = (i.z.max(0.0) as u32).min(rz - 1);
-            return self.voxel(ix, iy, iz);
+            return self.voxel(
+                wrap_index(wrap, i.x, rx),
+                wrap_index(wrap, i.y, ry),
+                wrap_index(wrap, i.z, rz),
+            );
         }
         let pos = u * res - Vec3::splat(0.5);
         let f = pos.floor();
         let w = pos - f;
-        let clampi = |v: f32, r: u32| (v.max(0.0) as u32).min(r - 1);
-        let x0 = clampi(f.x, rx);
-        let x1 = clampi(f.x + 1.0, rx);
-        let y0 = clampi(f.y, ry);
-        let y1 = clampi(f.y + 1.0, ry);
-        let z0 = clampi(f.z, rz);
-        let z1 = clampi(f.z + 1.0, rz);
+        let x0 = wrap_index(wrap, f.x, rx);
+        let x1 = wrap_index(wrap, f.x + 1.0, rx);
+        let y0 = wrap_index(wrap, f.y, ry);
+        let y1 = wrap_index(wrap, f.y + 1.0, ry);
+        let z0 = wrap_index(wrap, f.z, rz);
+        let z1 = wrap_index(wrap, f.z + 1.0, rz);
         let lerp = |a: Vec3, b: Vec3, t: f32| a + (b - a) * t;
         let c00 = lerp(self.voxel(x0, y0, z0), self.voxel(x1, y0, z0), w.x);
         let c10 = lerp(self.voxel(x0, y1, z0), self.voxel(x1, y1, z0), w.x);
@@ -245,6 +264,28 @@ impl Grid {
     }
 }
 
+/// Texel index `i` (an integer-valued float, possibly outside `[0, r)`)
+/// brought into `[0, r)` by `wrap` (Dr.Jit's texture wrap modes). Indices
+/// beyond 1e12 (a point far outside the grid) saturate first.
+#[inline]
+fn wrap_index(wrap: WrapMode, i: f32, r: u32) -> u32 {
+    let r = r as i64;
+    let i = i.clamp(-1e12, 1e12) as i64;
+    let k = match wrap {
+        WrapMode::Clamp => i.clamp(0, r - 1),
+        WrapMode::Repeat => i.rem_euclid(r),
+        WrapMode::Mirror => {
+            let m = i.rem_euclid(2 * r);
+            if m >= r {
+                2 * r - 1 - m
+            } else {
+                m
+            }
+        }
+    };
+    k as u32
+}
+
 /// The bytes of a `.vol` file holding `data` (for tests and tools).
 pub fn vol_bytes(res: [u32; 3], channels: u32, bbox: (Vec3, Vec3), data: &[f32]) -> Vec<u8> {
     let mut out = Vec::with_capacity(VOL_HEADER_BYTES + 4 * data.len());
@@ -286,6 +327,36 @@ mod tests {
         assert_eq!(g.lookup_local(Vec3::new(0.0, 0.25, 0.25)).x, 0.0);
         assert!((g.lookup_local(Vec3::splat(0.5)).x - 3.5).abs() < 1e-6);
         assert_eq!(g.max, 7.0);
+    }
+
+    #[test]
+    fn wrap_modes_bring_texels_back_into_the_grid() {
+        // One row of 4 texels (0, 1, 2, 3), centres at 1/8, 3/8, 5/8, 7/8.
+        let mut g = grid(&[0.0, 1.0, 2.0, 3.0], [4, 1, 1]);
+        let at = |g: &Grid, x: f32| g.lookup_local(Vec3::new(x, 0.5, 0.5)).x;
+        // Between the last centre and the next period's first: clamp holds
+        // 3, repeat blends 3 into 0, mirror blends 3 into 3.
+        assert_eq!(at(&g, 1.0), 3.0);
+        g.wrap = WrapMode::Repeat;
+        assert!((at(&g, 1.0) - 1.5).abs() < 1e-6);
+        assert!((at(&g, 1.0 + 3.0 / 8.0) - 1.0).abs() < 1e-6);
+        assert!((at(&g, -1.0 + 5.0 / 8.0) - 2.0).abs() < 1e-6);
+        g.wrap = WrapMode::Mirror;
+        assert_eq!(at(&g, 1.0), 3.0);
+        // 1 + 3/8 is the mirror image of 5/8 (texel 2); -1/8 of 1/8.
+        assert!((at(&g, 1.0 + 3.0 / 8.0) - 2.0).abs() < 1e-6);
+        assert!((at(&g, -1.0 / 8.0) - 0.0).abs() < 1e-6);
+        assert!((at(&g, -3.0 / 8.0) - 1.0).abs() < 1e-6);
+        // Nearest: the texel containing the point, wrapped.
+        g.trilinear = false;
+        g.wrap = WrapMode::Repeat;
+        assert_eq!(at(&g, 1.1), 0.0);
+        assert_eq!(at(&g, -0.1), 3.0);
+        g.wrap = WrapMode::Mirror;
+        assert_eq!(at(&g, 1.1), 3.0);
+        assert_eq!(at(&g, -0.3), 1.0);
+        // Far outside: no overflow.
+        assert!(at(&g, 1e30).is_finite());
     }
 
     #[test]

@@ -65,13 +65,19 @@
 //!   dimension, after Kollig and Keller) with a weaker (XOR) scramble; it is
 //!   accepted as this sampler with Mitsuba's rounding of the count (up to a
 //!   power of 4).
+//! - `orthogonal` (Mitsuba 3's; Jarosz et al. 2019): orthogonal-array Latin
+//!   hypercube sampling, Bose's construction: for `n = s^2`, `s` prime (the
+//!   count rounded up, as Mitsuba does), every dimension is `n` jittered 1D
+//!   strata and any two of the first `s + 1` dimensions one sample per
+//!   `s x s` cell (see [`orthogonal`]).
 //!
-//! The stratified kinds (`stratified`, `lhs`, `multijitter`) build their
+//! The stratified kinds (`stratified`, `lhs`, `multijitter`, `orthogonal`) build their
 //! pattern for the nominal spp `n`; sample `i` belongs to pattern `i / n`,
 //! each pattern permuted afresh, so a render that goes past `n` samples
 //! (`--time`) keeps every block of `n` samples stratified.
 
 pub mod distribution;
+pub mod orthogonal;
 pub mod sequences;
 pub mod warp;
 
@@ -118,6 +124,7 @@ pub enum SamplerKind {
     Stratified,
     Lhs,
     Multijitter,
+    Orthogonal,
     Halton,
     Sobol,
 }
@@ -128,6 +135,7 @@ pub const SAMPLERS: &[&str] = &[
     "stratified",
     "lhs",
     "multijitter",
+    "orthogonal",
     "halton",
     "sobol",
     "ldsampler",
@@ -141,6 +149,7 @@ impl SamplerKind {
             "stratified" => SamplerKind::Stratified,
             "lhs" => SamplerKind::Lhs,
             "multijitter" => SamplerKind::Multijitter,
+            "orthogonal" => SamplerKind::Orthogonal,
             "halton" => SamplerKind::Halton,
             "sobol" | "ldsampler" => SamplerKind::Sobol,
             other => {
@@ -158,6 +167,7 @@ impl SamplerKind {
             SamplerKind::Stratified => "stratified",
             SamplerKind::Lhs => "lhs",
             SamplerKind::Multijitter => "multijitter",
+            SamplerKind::Orthogonal => "orthogonal",
             SamplerKind::Halton => "halton",
             SamplerKind::Sobol => "sobol",
         }
@@ -167,7 +177,10 @@ impl SamplerKind {
     fn has_jitter(self) -> bool {
         matches!(
             self,
-            SamplerKind::Stratified | SamplerKind::Lhs | SamplerKind::Multijitter
+            SamplerKind::Stratified
+                | SamplerKind::Lhs
+                | SamplerKind::Multijitter
+                | SamplerKind::Orthogonal
         )
     }
 }
@@ -184,6 +197,7 @@ pub fn round_sample_count(name: &str, spp: u32) -> u32 {
         // Largest square (and m * k) below 2^32.
         match name {
             "multijitter" => 65535 * 65537,
+            "orthogonal" => 65521 * 65521,
             _ => 65535 * 65535,
         }
     } else {
@@ -202,6 +216,10 @@ fn rounded_count(name: &str, spp: u32) -> u64 {
         "multijitter" => {
             let m = floor_sqrt(spp);
             m * spp.div_ceil(m)
+        }
+        "orthogonal" => {
+            let r = orthogonal::resolution(spp);
+            r * r
         }
         "ldsampler" => {
             let mut r = 2u64;
@@ -224,6 +242,7 @@ pub fn check_sample_count(name: &str, spp: u32) -> Result<(), String> {
     let largest = match name {
         "ldsampler" => 32768u64 * 32768,
         "multijitter" => 65535 * 65537,
+        "orthogonal" => 65521 * 65521,
         _ => 65535 * 65535,
     };
     Err(format!(
@@ -333,6 +352,10 @@ impl SamplerConfig {
                     jitter: self.jitter,
                 }
             }
+            SamplerKind::Orthogonal => Mode::Orthogonal {
+                s: floor_sqrt(n as u64) as u32,
+                jitter: self.jitter,
+            },
             SamplerKind::Halton => Mode::Halton,
             SamplerKind::Sobol => Mode::Sobol,
         };
@@ -377,6 +400,9 @@ fn setup_unlocated(spec: &SamplerSpec, seed: u64, spp: u32) -> Result<SamplerSet
     if kind.has_jitter() {
         known.push("jitter");
     }
+    if kind == SamplerKind::Orthogonal {
+        known.push("strength");
+    }
     for k in spec.props.values.keys() {
         if !known.contains(&k.as_str()) {
             return Err(format!(
@@ -388,6 +414,12 @@ fn setup_unlocated(spec: &SamplerSpec, seed: u64, spp: u32) -> Result<SamplerSet
     let err = |e: String| format!("sampler '{name}': {e}");
     let offset = spec.props.integer("seed", 0).map_err(err)?;
     let jitter = spec.props.boolean("jitter", true).map_err(err)?;
+    let strength = spec.props.integer("strength", 2).map_err(err)?;
+    if strength != 2 {
+        return Err(format!(
+            "sampler 'orthogonal': only strength 2 (Bose's construction) is supported, got {strength}"
+        ));
+    }
     let adaptive_threshold = match spec.props.get("adaptive_threshold") {
         None => None,
         Some(_) => {
@@ -443,6 +475,11 @@ enum Mode {
         n: u32,
         m: u32,
         k: u32,
+        jitter: bool,
+    },
+    /// Bose's orthogonal array of index `s` (`s^2` samples).
+    Orthogonal {
+        s: u32,
         jitter: bool,
     },
     Halton,
@@ -521,6 +558,26 @@ impl Sampler {
         f64_to_unit_f32((s as f64 + self.jitter(d, jitter)) / n as f64)
     }
 
+    /// Dimension `d` of this sample of an orthogonal-array pattern of
+    /// index `s` (see [`orthogonal`]): the row shuffled once per pixel (the
+    /// hash of a dimension no call reaches), strata and sub-strata per
+    /// dimension.
+    #[inline]
+    fn orthogonal_1d(&self, s: u32, d: u32, jitter: bool) -> f32 {
+        let n = s * s;
+        let (j, h_row) = self.pattern(n, u32::MAX);
+        let i = permute(j, n, h_row);
+        let (_, h) = self.pattern(n, d);
+        let stratum = permute(orthogonal::bose_column(i, d, s), s, h);
+        let sub = permute(
+            orthogonal::bose_column(i, orthogonal::partner(d), s),
+            s,
+            hash32(h as u64, 1 << 40),
+        );
+        let sf = s as f64;
+        f64_to_unit_f32((stratum as f64 + (sub as f64 + self.jitter(d, jitter)) / sf) / sf)
+    }
+
     /// The shuffled Sobol index and the scramble seed of the call at `d`.
     #[inline]
     fn sobol_index(&self, d: u32) -> (u32, u64) {
@@ -554,6 +611,7 @@ impl Sampler {
             Mode::Stratified { n, jitter, .. }
             | Mode::Lhs { n, jitter }
             | Mode::Multijitter { n, jitter, .. } => self.stratum_1d(n, d, jitter),
+            Mode::Orthogonal { s, jitter } => self.orthogonal_1d(s, d, jitter),
             Mode::Halton => match PRIMES.get(d as usize) {
                 Some(&b) => owen_radical_inverse(b, self.index, self.key ^ d as u64),
                 None => self.uniform(d),
@@ -583,7 +641,7 @@ impl Sampler {
     fn next_2d_patterned(&mut self) -> Vec2 {
         let d = self.dim;
         match self.mode {
-            Mode::Independent | Mode::Lhs { .. } | Mode::Halton => {
+            Mode::Independent | Mode::Lhs { .. } | Mode::Orthogonal { .. } | Mode::Halton => {
                 let a = self.next_1d();
                 let b = self.next_1d();
                 Vec2::new(a, b)

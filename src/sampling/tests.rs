@@ -468,8 +468,8 @@ fn setup_reads_the_sampler_element() {
     .unwrap();
     assert_eq!(s.config.sample_count(), 12);
 
-    let e = setup_from_spec(&spec("orthogonal", &[]), 0, 4).unwrap_err();
-    assert!(e.contains("unknown sampler 'orthogonal'"), "{e}");
+    let e = setup_from_spec(&spec("pmj02bn", &[]), 0, 4).unwrap_err();
+    assert!(e.contains("unknown sampler 'pmj02bn'"), "{e}");
     for name in SAMPLERS {
         assert!(e.contains(name), "{e}");
     }

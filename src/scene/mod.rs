@@ -186,6 +186,8 @@ pub enum Bsdf {
     Blend(bsdf::BlendBsdf),
     /// `principled`: Disney's principled BSDF.
     Principled(bsdf::Principled),
+    /// `principledthin`: Disney's thin-sheet principled BSDF.
+    PrincipledThin(bsdf::PrincipledThin),
     /// `normalmap`: tangent-space normal map around a nested BSDF.
     NormalMap(bsdf::NormalMap),
     /// `bumpmap`: height-field bump map around a nested BSDF.

@@ -6,7 +6,7 @@
 //! [`diffuse`], [`conductor`], [`roughconductor`], [`dielectric`],
 //! [`plastic`], [`twosided`], [`roughdielectric`], [`thindielectric`],
 //! [`roughplastic`], [`null`], [`mask`], [`blendbsdf`], [`principled`],
-//! [`normalmap`], [`bumpmap`], [`pplastic`]. Shared maths: [`fresnel`] (Fresnel equations,
+//! [`principledthin`], [`normalmap`], [`bumpmap`], [`pplastic`]. Shared maths: [`fresnel`] (Fresnel equations,
 //! named IORs) and [`microfacet`] (Beckmann and GGX distributions, Smith
 //! masking, visible-normal sampling).
 //!
@@ -54,6 +54,7 @@ pub mod null;
 pub mod plastic;
 pub mod pplastic;
 pub mod principled;
+pub mod principledthin;
 pub mod roughconductor;
 pub mod roughdielectric;
 pub mod roughplastic;
@@ -70,6 +71,8 @@ mod tests_layered;
 mod tests_maps;
 #[cfg(test)]
 mod tests_pplastic;
+#[cfg(test)]
+mod tests_principledthin;
 #[cfg(test)]
 mod tests_textured;
 #[cfg(test)]
@@ -95,6 +98,7 @@ pub use null::Null;
 pub use plastic::Plastic;
 pub use pplastic::PPlastic;
 pub use principled::Principled;
+pub use principledthin::PrincipledThin;
 pub use roughconductor::RoughConductor;
 pub use roughdielectric::RoughDielectric;
 pub use roughplastic::RoughPlastic;
@@ -109,12 +113,17 @@ pub enum Lobe {
     SpecularReflection,
     SpecularTransmission,
     GlossyTransmission,
+    /// Cosine-weighted transmission (`principledthin`'s `diff_trans`).
+    DiffuseTransmission,
 }
 
 impl Lobe {
     /// Whether the lobe sends light to the other side of the surface.
     pub fn is_transmission(self) -> bool {
-        matches!(self, Lobe::SpecularTransmission | Lobe::GlossyTransmission)
+        matches!(
+            self,
+            Lobe::SpecularTransmission | Lobe::GlossyTransmission | Lobe::DiffuseTransmission
+        )
     }
 }
 
@@ -178,6 +187,7 @@ impl Bsdf {
                     || r.alpha_texture.as_ref().is_some_and(|t| t.u != t.v)
             }
             Bsdf::Principled(p) => p.is_anisotropic(),
+            Bsdf::PrincipledThin(p) => p.is_anisotropic(),
             Bsdf::PPlastic(p) => p.is_anisotropic(),
             _ => false,
         };
@@ -207,6 +217,7 @@ impl Bsdf {
             Bsdf::NormalMap(m) => m.nested.has_transmission(),
             Bsdf::BumpMap(m) => m.nested.has_transmission(),
             Bsdf::Principled(p) => !p.one_sided(),
+            Bsdf::PrincipledThin(p) => p.transmits(),
             Bsdf::Blend(b) => b.a.has_transmission() || b.b.has_transmission(),
             Bsdf::TwoSided(t) => {
                 t.front.has_transmission() || t.back.as_ref().is_some_and(|b| b.has_transmission())
@@ -275,6 +286,7 @@ fn eval_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> Spectrum {
         Bsdf::RoughPlastic(r) => r.eval(wo_l, wi_l, uv),
         Bsdf::PPlastic(p) => p.eval(wo_l, wi_l, uv),
         Bsdf::Principled(p) => p.eval(wo_l, wi_l, uv),
+        Bsdf::PrincipledThin(p) => p.eval(wo_l, wi_l, uv),
         _ => Vec3::ZERO,
     }
 }
@@ -290,6 +302,7 @@ fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> f32 {
         Bsdf::RoughPlastic(r) => r.pdf(wo_l, wi_l),
         Bsdf::PPlastic(p) => p.pdf(wo_l, wi_l, uv),
         Bsdf::Principled(p) => p.pdf(wo_l, wi_l, uv),
+        Bsdf::PrincipledThin(p) => p.pdf(wo_l, wi_l, uv),
         _ => 0.0,
     }
 }
@@ -403,6 +416,7 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
         Bsdf::PPlastic(p) => p.sample(wo_l, uv, u_lobe, u),
         Bsdf::Null(n) => n.sample(wo_l),
         Bsdf::Principled(p) => p.sample(wo_l, uv, u_lobe, u),
+        Bsdf::PrincipledThin(p) => p.sample(wo_l, uv, u_lobe, u),
         Bsdf::TwoSided(_)
         | Bsdf::Mask(_)
         | Bsdf::Blend(_)
@@ -482,7 +496,8 @@ pub fn has_delta(b: &Bsdf) -> bool {
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_)
         | Bsdf::PPlastic(_)
-        | Bsdf::Principled(_) => false,
+        | Bsdf::Principled(_)
+        | Bsdf::PrincipledThin(_) => false,
         Bsdf::NormalMap(m) => has_delta(&m.nested),
         Bsdf::BumpMap(m) => has_delta(&m.nested),
         Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::Plastic(_) | Bsdf::ThinDielectric(_) => {
@@ -522,7 +537,8 @@ pub fn has_smooth(b: &Bsdf) -> bool {
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_)
         | Bsdf::PPlastic(_)
-        | Bsdf::Principled(_) => true,
+        | Bsdf::Principled(_)
+        | Bsdf::PrincipledThin(_) => true,
         Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Null(_) => false,
         _ => has_smooth_nested(b),
     }
@@ -537,7 +553,8 @@ fn has_smooth_nested(b: &Bsdf) -> bool {
         | Bsdf::RoughDielectric(_)
         | Bsdf::RoughPlastic(_)
         | Bsdf::PPlastic(_)
-        | Bsdf::Principled(_) => true,
+        | Bsdf::Principled(_)
+        | Bsdf::PrincipledThin(_) => true,
         Bsdf::NormalMap(m) => has_smooth(&m.nested),
         Bsdf::BumpMap(m) => has_smooth(&m.nested),
         Bsdf::Conductor(_) | Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Null(_) => false,
@@ -591,6 +608,7 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
         Bsdf::RoughPlastic(r) => r.albedo(wo_l, uv),
         Bsdf::PPlastic(p) => p.albedo(wo_l, uv),
         Bsdf::Principled(p) => p.albedo(wo_l, uv),
+        Bsdf::PrincipledThin(p) => p.albedo(wo_l, uv),
         // Null: light passes unchanged (albedo 1 by transmission).
         Bsdf::Null(_) => Vec3::ONE,
         Bsdf::TwoSided(_)

@@ -114,19 +114,19 @@ pub struct Principled {
 
 /// A texture's scalar value (Mitsuba's `eval_1`): the float of a grey
 /// constant, else the luminance.
-fn scalar(t: &Texture, uv: TexPoint) -> f32 {
+pub(super) fn scalar(t: &Texture, uv: TexPoint) -> f32 {
     match t {
         Texture::Constant(c) if c.x == c.y && c.y == c.z => c.x,
         _ => luminance(t.eval(uv)),
     }
 }
 
-fn opt(t: &Option<Texture>, uv: TexPoint) -> f32 {
+pub(super) fn opt(t: &Option<Texture>, uv: TexPoint) -> f32 {
     t.as_ref().map_or(0.0, |t| scalar(t, uv))
 }
 
 /// `clip(1 - c, 0, 1)^5`.
-fn schlick_weight(c: f32) -> f32 {
+pub(super) fn schlick_weight(c: f32) -> f32 {
     let m = (1.0 - c).clamp(0.0, 1.0);
     let m2 = m * m;
     m2 * m2 * m
@@ -134,7 +134,7 @@ fn schlick_weight(c: f32) -> f32 {
 
 /// Mitsuba's `calc_schlick`: `R0 + (1 - R0) w`, with `w` at the
 /// transmitted angle when the ray goes into the lower index.
-fn schlick<T>(r0: T, cos_i: f32, eta: f32) -> T
+pub(super) fn schlick<T>(r0: T, cos_i: f32, eta: f32) -> T
 where
     T: std::ops::Mul<f32, Output = T> + std::ops::Add<f32, Output = T> + Copy,
 {
@@ -155,12 +155,12 @@ where
 }
 
 /// `((eta - 1) / (eta + 1))^2`.
-fn r0_of(eta: f32) -> f32 {
+pub(super) fn r0_of(eta: f32) -> f32 {
     ((eta - 1.0) / (eta + 1.0)).powi(2)
 }
 
 /// `m` with the sign of `c` (drjit's `mulsign`, by the sign bit).
-fn mulsign(m: Vec3, c: f32) -> Vec3 {
+pub(super) fn mulsign(m: Vec3, c: f32) -> Vec3 {
     if c.is_sign_negative() {
         -m
     } else {
@@ -170,7 +170,7 @@ fn mulsign(m: Vec3, c: f32) -> Vec3 {
 
 /// Mitsuba's `mac_mic_compatibility`: both directions on the sides of the
 /// microfacet that the lobe needs.
-fn compatible(m: Vec3, wo: Vec3, wi: Vec3, cos_o: f32, reflection: bool) -> bool {
+pub(super) fn compatible(m: Vec3, wo: Vec3, wi: Vec3, cos_o: f32, reflection: bool) -> bool {
     let ms = mulsign(m, cos_o);
     if reflection {
         wo.dot(ms) > 0.0 && wi.dot(ms) > 0.0

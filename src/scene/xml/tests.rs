@@ -402,7 +402,7 @@ fn errors_carry_positions() {
     let e = load(&scene(r#"<bsdf type="hair"/>"#)).unwrap_err();
     assert_eq!(
         e.message,
-        "unsupported bsdf type 'hair'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"
+        "unsupported bsdf type 'hair'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, principledthin, normalmap, bumpmap"
     );
     assert_eq!(e.line, Some(2));
     let e = load(&scene(

@@ -378,6 +378,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 }
             }
             "principled" => self.principled(&mut pr, o, &mut used)?,
+            "principledthin" => self.principled_thin(&mut pr, o, &mut used)?,
             "normalmap" | "bumpmap" => self.perturbing(&mut pr, o, &mut used)?,
             // Mitsuba 3 in an RGB (unpolarized) variant reduces `polarizer`
             // to a 50% neutral filter, which draws crossed polarizers as
@@ -397,7 +398,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, normalmap, bumpmap"),
+                    format!("unsupported bsdf type '{other}'; supported: diffuse, conductor, roughconductor, dielectric, plastic, twosided, roughdielectric, thindielectric, roughplastic, pplastic, null, mask, blendbsdf, principled, principledthin, normalmap, bumpmap"),
                 ))
             }
         };
@@ -418,110 +419,6 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             ));
         }
         Ok(bsdf)
-    }
-
-    /// A `principled` lobe parameter: `None` when absent or given as the
-    /// float 0 (Mitsuba's `get_flag`: the lobe is off), else its texture.
-    fn lobe_texture(
-        &mut self,
-        pr: &mut Params<'p, 'a, 'i>,
-        o: usize,
-        used: &mut [bool],
-        name: &'static str,
-    ) -> Result<Option<Texture>, SceneError> {
-        let child = self.p.objects[o]
-            .children
-            .iter()
-            .any(|c| c.name.as_deref() == Some(name));
-        let zero = matches!(pr.get(name).map(|p| &p.value), Some(PValue::Float(f)) if *f == 0.0);
-        let given = child || (pr.has(name) && !zero);
-        let t = self.color_texture(pr, o, used, name, 0.0, Some(1.0))?;
-        Ok(given.then_some(t))
-    }
-
-    /// `principled` (see [`bsdfs::principled`]).
-    fn principled(
-        &mut self,
-        pr: &mut Params<'p, 'a, 'i>,
-        o: usize,
-        used: &mut [bool],
-    ) -> Result<Bsdf, SceneError> {
-        let base_color = self.color_texture(pr, o, used, "base_color", 0.5, Some(1.0))?;
-        let roughness = self.color_texture(pr, o, used, "roughness", 0.5, Some(1.0))?;
-        let anisotropic = self.lobe_texture(pr, o, used, "anisotropic")?;
-        let metallic = self.lobe_texture(pr, o, used, "metallic")?;
-        let spec_trans = self.lobe_texture(pr, o, used, "spec_trans")?;
-        let spec_tint = self.lobe_texture(pr, o, used, "spec_tint")?;
-        let sheen = self.lobe_texture(pr, o, used, "sheen")?;
-        let sheen_tint = self.lobe_texture(pr, o, used, "sheen_tint")?;
-        let flatness = self.lobe_texture(pr, o, used, "flatness")?;
-        let clearcoat = self.lobe_texture(pr, o, used, "clearcoat")?;
-        let clearcoat_gloss = self.color_texture(pr, o, used, "clearcoat_gloss", 0.0, Some(1.0))?;
-        let rate = |pr: &mut Params<'p, 'a, 'i>, name: &'static str| -> Result<f32, SceneError> {
-            let v = pr.float(name)?.unwrap_or(1.0) as f32;
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(self.err(
-                    pr.node(name),
-                    format!("parameter '{name}' of bsdf type 'principled' must be finite and non-negative, got {v}"),
-                ));
-            }
-            Ok(v)
-        };
-        let diffuse_sampling_rate = rate(pr, "diffuse_reflectance_sampling_rate")?;
-        let specular_sampling_rate = rate(pr, "main_specular_sampling_rate")?;
-        let clearcoat_sampling_rate = rate(pr, "clearcoat_sampling_rate")?;
-        let has_eta = pr.has("eta");
-        let has_specular = pr.has("specular");
-        if has_eta && has_specular {
-            return Err(self.err(
-                pr.node("specular"),
-                "bsdf type 'principled': specify either 'eta' or 'specular', not both",
-            ));
-        }
-        let eta = if has_eta {
-            let e = pr.float("eta")?.unwrap_or(1.5) as f32;
-            if !(e > 0.0 && e.is_finite()) {
-                return Err(self.err(
-                    pr.node("eta"),
-                    format!("parameter 'eta' of bsdf type 'principled' must be positive and finite, got {e}"),
-                ));
-            }
-            // Mitsuba: eta = 1 is not plausible for transmission.
-            if spec_trans.is_some() && e == 1.0 {
-                1.001
-            } else {
-                e
-            }
-        } else {
-            let mut sp = pr.float("specular")?.unwrap_or(0.5) as f32;
-            if !(0.0..1.0).contains(&(0.08 * sp)) || !sp.is_finite() {
-                return Err(self.err(
-                    pr.node("specular"),
-                    format!("parameter 'specular' of bsdf type 'principled' must lie in [0, 12.5), got {sp}"),
-                ));
-            }
-            if spec_trans.is_some() && sp == 0.0 {
-                sp = 1e-3;
-            }
-            bsdfs::Principled::eta_from_specular(sp)
-        };
-        Ok(Bsdf::Principled(bsdfs::Principled {
-            base_color,
-            roughness,
-            anisotropic,
-            metallic,
-            spec_trans,
-            spec_tint,
-            sheen,
-            sheen_tint,
-            flatness,
-            clearcoat,
-            clearcoat_gloss,
-            eta,
-            diffuse_sampling_rate,
-            specular_sampling_rate,
-            clearcoat_sampling_rate,
-        }))
     }
 
     /// `normalmap` and `bumpmap` (see [`bsdfs::normalmap`],

@@ -13,6 +13,7 @@ use super::super::super::SceneError;
 use super::super::params::Params;
 use super::super::parse::{describe, position, Tag};
 use super::Builder;
+use crate::media::grid::WrapMode;
 use crate::media::{Boundary, Density, Grid, Medium, Phase, Volume};
 
 /// The medium types of the subset.
@@ -222,6 +223,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         match obj.kind.as_str() {
             "constvolume" => {
                 let c = pr.color("value", 0.75, max)?;
+                // Mitsuba's volumes all take `to_world`; a constant one
+                // reads the same value wherever it is placed.
+                let _ = pr.transform("to_world")?;
                 pr.finish()?;
                 self.no_children(t)?;
                 Ok(Volume::Constant(c))
@@ -244,15 +248,17 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                         ))
                     }
                 };
-                match pr.string("wrap_mode")?.as_deref() {
-                    None | Some("clamp") => {}
+                let wrap = match pr.string("wrap_mode")?.as_deref() {
+                    None | Some("clamp") => WrapMode::Clamp,
+                    Some("repeat") => WrapMode::Repeat,
+                    Some("mirror") => WrapMode::Mirror,
                     Some(s) => {
                         return Err(self.err(
                             pr.node("wrap_mode"),
-                            format!("volume type 'gridvolume': only wrap_mode 'clamp' is supported (a medium is looked up inside its box only), got '{s}'"),
+                            format!("volume type 'gridvolume': wrap_mode must be 'clamp', 'repeat' or 'mirror', got '{s}'"),
                         ))
                     }
-                }
+                };
                 let use_grid_bbox = pr.boolean("use_grid_bbox", false)?;
                 // No conversion of stored values happens in RGB mode.
                 let _ = pr.boolean("raw", false)?;
@@ -272,6 +278,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     )
                 })?;
                 g.trilinear = trilinear;
+                g.wrap = wrap;
                 let (lo, hi) = g.min_max();
                 if lo < 0.0 || max.is_some_and(|m| hi > m) {
                     let range = match max {

@@ -11,6 +11,7 @@ mod emitter;
 mod film;
 mod integrator;
 mod medium;
+mod principled;
 mod rfilter;
 mod sampler;
 mod sensor;

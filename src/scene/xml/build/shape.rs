@@ -254,7 +254,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported shape type '{other}'; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, shapegroup, instance"),
+                    format!("unsupported shape type '{other}'{}; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, shapegroup, instance", case_hint(other, SHAPE_TYPES)),
                 ))
             }
         };
@@ -537,5 +537,32 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             self.shape_media.insert(index, boundary);
         }
         Ok(())
+    }
+}
+
+/// The shape plugins, as Mitsuba 3 spells them.
+const SHAPE_TYPES: &[&str] = &[
+    "obj",
+    "ply",
+    "serialized",
+    "rectangle",
+    "cube",
+    "disk",
+    "sphere",
+    "cylinder",
+    "shapegroup",
+    "instance",
+];
+
+/// For a plugin name that differs from a known one only in case (the
+/// `Rectangle` of Mitsuba's `docs/scenes/principled_blend_creation`): the
+/// name meant, and that Mitsuba 3, whose plugin names are case-sensitive,
+/// refuses the file too ("Plugin not found").
+pub(super) fn case_hint(name: &str, known: &[&str]) -> String {
+    match known.iter().find(|k| k.eq_ignore_ascii_case(name)) {
+        Some(k) => format!(
+            " (plugin names are case-sensitive: did you mean '{k}'? Mitsuba 3 refuses '{name}' too)"
+        ),
+        None => String::new(),
     }
 }
