@@ -3,6 +3,8 @@
 //! compact 20-byte form ([`photon`]) in a left-balanced kd-tree ([`kdtree`]),
 //! and read back by radiance estimates ([`estimate`]).
 
+/// The specialised photon bounce (issue 11).
+mod bounce;
 pub mod estimate;
 pub mod kdtree;
 pub mod media_trace;

@@ -26,8 +26,9 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
+use super::bounce::PhotonTables;
+use crate::context::Context;
 use crate::geometry::{Hit, Ray};
-use crate::integrators::Context;
 use crate::sampling::Sampler;
 use crate::scene::bsdf::{self, Lobe};
 use crate::scene::light::EmissionSample;
@@ -297,15 +298,18 @@ pub fn trace_one<S: PhotonSink>(
     i: u64,
     out: &mut S,
 ) -> bool {
-    trace_one_with::<S, true>(ctx, opts, spheres, i, out)
+    trace_one_with::<S, true>(ctx, opts, &PhotonTables::default(), spheres, i, out)
 }
 
-/// [`trace_one`]; `LEAN` takes [`surface_interaction_untangented`] at hits
-/// whose BSDF does not read the tangents (`false` only for the test that
-/// shows it changes no photon).
+/// [`trace_one`]; `LEAN` takes the specialised bounce of
+/// [`super::bounce`] at diffuse mesh hits and
+/// [`surface_interaction_untangented`] at other hits whose BSDF does not
+/// read the tangents (`false` only for the tests that show this changes no
+/// photon).
 fn trace_one_with<S: PhotonSink, const LEAN: bool>(
     ctx: &Context,
     opts: &PassOptions,
+    tables: &PhotonTables,
     spheres: &[(Vec3, f32)],
     i: u64,
     out: &mut S,
@@ -321,7 +325,8 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
         Emitted::Path(mut p) => {
             loop {
                 let hit = ctx.accel.intersect(&p.ray);
-                if !scatter::<_, LEAN>(ctx, opts, &mut p, hit.as_ref(), |r| out.push(r)) {
+                let hit = hit.as_ref();
+                if !scatter::<_, LEAN>(ctx, opts, tables, &mut p, hit, |r| out.push(r)) {
                     break;
                 }
             }
@@ -335,12 +340,12 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
 /// whether every bounce so far was specular; [`trace_one`] carries one
 /// through its loop.
 #[derive(Clone, Debug)]
-struct PhotonPath {
-    s: Sampler,
-    power: Spectrum,
-    ray: Ray,
-    bounce: u32,
-    specular_only: bool,
+pub(super) struct PhotonPath {
+    pub(super) s: Sampler,
+    pub(super) power: Spectrum,
+    pub(super) ray: Ray,
+    pub(super) bounce: u32,
+    pub(super) specular_only: bool,
 }
 
 /// What emitting photon `i` gave.
@@ -409,6 +414,7 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
 fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     ctx: &Context,
     opts: &PassOptions,
+    tables: &PhotonTables,
     p: &mut PhotonPath,
     hit: Option<&Hit>,
     mut store: F,
@@ -422,6 +428,22 @@ fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     let si = hit.geom_id as usize;
     let shape = &scene.shapes[si];
     let b = &scene.bsdfs[shape.bsdf];
+    if LEAN {
+        // The common surface, specialised (same bits, [`super::bounce`]).
+        if let (Geometry::Mesh(m), Bsdf::Diffuse(df)) = (&shape.geometry, b) {
+            return super::bounce::scatter_diffuse_mesh(
+                opts,
+                tables,
+                p,
+                m,
+                shape.flip_normals,
+                df,
+                si,
+                hit,
+                store,
+            );
+        }
+    }
     let it = if LEAN && !uses_tangents(b) {
         surface_interaction_untangented(shape, si, ray, hit)
     } else {
@@ -528,6 +550,7 @@ pub fn trace_photons_until(
     if ctx.lights.is_empty() || opts.target == 0 || crate::cancel::cancelled() {
         return PhotonPass::default();
     }
+    let tables = PhotonTables::new(ctx.scene);
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
     let per_batch = (BATCH / CHUNK) as usize;
     // The batch loop ran batches while fewer than `cap` had been emitted.
@@ -580,7 +603,7 @@ pub fn trace_photons_until(
                     dead = None;
                     break;
                 }
-                if !trace_one(ctx, opts, &spheres, first + k, &mut out) {
+                if !trace_one_with::<_, true>(ctx, opts, &tables, &spheres, first + k, &mut out) {
                     dead = dead.map(|d| d + 1);
                 }
             }
@@ -677,7 +700,28 @@ mod tests {
     use crate::accel::{self, Backend};
     use crate::scene::light::Lights;
 
-    /// The untangented interaction changes no photon: the first 3 x 4096
+    /// Every field of each photon as bits (for exact comparisons).
+    fn photon_bits(v: &[RawPhoton]) -> Vec<[u32; 13]> {
+        v.iter()
+            .map(|p| {
+                let f = [
+                    p.position.to_array(),
+                    p.power.to_array(),
+                    p.direction.to_array(),
+                    p.normal.to_array(),
+                ]
+                .concat();
+                let mut w = [p.bounce; 13];
+                for (x, y) in w.iter_mut().zip(f) {
+                    *x = y.to_bits();
+                }
+                w
+            })
+            .collect()
+    }
+
+    /// The specialised diffuse-mesh bounce ([`super::bounce`]) and the
+    /// untangented interaction change no photon: the first 3 x 4096
     /// photons of a global and a caustic pass on the two photon scenes store
     /// the same positions, powers, directions, bounces and normals, bit for
     /// bit, with and without it (what the photons read of an interaction is
@@ -710,32 +754,142 @@ mod tests {
             } else {
                 Vec::new()
             };
+            let tables = PhotonTables::new(&scene);
             let (mut a, mut b) = (Vec::new(), Vec::new());
             for i in 0..3 * 4096 {
-                let ka = trace_one_with::<_, true>(&ctx, &opts, &spheres, i, &mut a);
-                let kb = trace_one_with::<_, false>(&ctx, &opts, &spheres, i, &mut b);
+                let ka = trace_one_with::<_, true>(&ctx, &opts, &tables, &spheres, i, &mut a);
+                let kb = trace_one_with::<_, false>(&ctx, &opts, &tables, &spheres, i, &mut b);
                 assert_eq!(ka, kb);
             }
             assert!(a.len() > 1000, "{file}: {} photons", a.len());
-            let bits = |v: &[RawPhoton]| -> Vec<[u32; 13]> {
-                v.iter()
-                    .map(|p| {
-                        let f = [
-                            p.position.to_array(),
-                            p.power.to_array(),
-                            p.direction.to_array(),
-                            p.normal.to_array(),
-                        ]
-                        .concat();
-                        let mut w = [p.bounce; 13];
-                        for (x, y) in w.iter_mut().zip(f) {
-                            *x = y.to_bits();
-                        }
-                        w
-                    })
-                    .collect()
-            };
-            assert!(bits(&a) == bits(&b), "{file} {kind:?}");
+            assert!(photon_bits(&a) == photon_bits(&b), "{file} {kind:?}");
         }
+    }
+
+    /// The specialised bounce is the general path bit for bit on the hits
+    /// the scenes' passes rarely give: flipped normals, meshes without
+    /// shading normals or without uvs, a textured (checkerboard) reflectance,
+    /// back-facing and grazing directions, the first and later bounces, both
+    /// map kinds, the depth limit. Each of 4,000 random hits on the Cornell
+    /// box's meshes (so altered) is scattered both ways from the same photon:
+    /// the same decision, stores, next ray, power and state, bit for bit.
+    #[test]
+    fn specialised_bounce_is_the_general_path() {
+        use crate::scene::texture::{Checkerboard, Texture};
+        let path = std::path::Path::new("scenes/cornell-box.xml");
+        let mut scene = crate::scene::load_scene(path, &[]).unwrap();
+        for (k, s) in scene.shapes.iter_mut().enumerate() {
+            s.flip_normals = k % 2 == 1;
+            if let Geometry::Mesh(m) = &mut s.geometry {
+                match k % 3 {
+                    0 => m.normals = None,
+                    1 => m.uvs = None,
+                    _ => {}
+                }
+            }
+        }
+        let checker = Texture::Checkerboard(std::sync::Arc::new(Checkerboard {
+            color0: Texture::Constant(Vec3::new(0.8, 0.1, 0.3)),
+            color1: Texture::Constant(Vec3::splat(0.4)),
+            to_uv: glam::Affine2::from_scale(Vec2::splat(4.0)),
+        }));
+        let mut textured = false;
+        for b in scene.bsdfs.iter_mut().take(1) {
+            if let Bsdf::Diffuse(d) = b {
+                d.reflectance = checker.clone();
+                textured = true;
+            }
+        }
+        assert!(textured, "the first BSDF of the Cornell box is diffuse");
+        let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+        let lights = Lights::new(&scene);
+        let ctx = Context {
+            scene: &scene,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let meshes: Vec<usize> = (0..scene.shapes.len())
+            .filter(|&i| {
+                matches!(scene.shapes[i].geometry, Geometry::Mesh(_))
+                    && matches!(scene.bsdfs[scene.shapes[i].bsdf], Bsdf::Diffuse(_))
+            })
+            .collect();
+        assert!(meshes.len() >= 5);
+        let (tables, none) = (PhotonTables::new(&scene), PhotonTables::default());
+        let mut rng = Sampler::new(5, 0, 0);
+        let (mut went_on, mut stored) = (0, 0);
+        for i in 0..4000u64 {
+            let si = meshes[i as usize % meshes.len()];
+            let Geometry::Mesh(m) = &scene.shapes[si].geometry else {
+                unreachable!()
+            };
+            let prim = (rng.next_1d() * m.indices.len() as f32) as u32;
+            let u = rng.next_2d();
+            let (b1, b2) = if u.x + u.y > 1.0 {
+                (1.0 - u.x, 1.0 - u.y)
+            } else {
+                (u.x, u.y)
+            };
+            let hit = Hit {
+                t: 1.0,
+                geom_id: si as u32,
+                prim_id: prim.min(m.indices.len() as u32 - 1),
+                u: b1,
+                v: b2,
+                ng: Vec3::Z,
+            };
+            let d = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d())
+                * (0.5 + 2.0 * rng.next_1d());
+            let ray = Ray::new(Vec3::new(0.1, 0.2, -0.3), d);
+            for kind in [MapKind::Global, MapKind::Caustic] {
+                let opts = PassOptions {
+                    kind,
+                    target: 1,
+                    seed: 3,
+                    targeting: true,
+                    max_depth: 3,
+                };
+                for (bounce, specular_only) in [(1, true), (2, true), (2, false), (3, false)] {
+                    let p0 = PhotonPath {
+                        s: Sampler::new(9, i, bounce as u64),
+                        power: Vec3::new(1.0, 0.5, 0.25),
+                        ray,
+                        bounce,
+                        specular_only,
+                    };
+                    let (mut a, mut b) = (p0.clone(), p0);
+                    let (mut sa, mut sb) = (Vec::new(), Vec::new());
+                    // With the tables, without (per hit), and the general path.
+                    let t = if i % 2 == 0 { &tables } else { &none };
+                    let ka = scatter::<_, true>(&ctx, &opts, t, &mut a, Some(&hit), |r| sa.push(r));
+                    let kb =
+                        scatter::<_, false>(&ctx, &opts, t, &mut b, Some(&hit), |r| sb.push(r));
+                    assert_eq!(ka, kb, "hit {i} {kind:?} bounce {bounce}");
+                    assert!(
+                        photon_bits(&sa) == photon_bits(&sb),
+                        "hit {i}: stores differ"
+                    );
+                    stored += sa.len();
+                    if ka {
+                        went_on += 1;
+                        let st = |p: &mut PhotonPath| {
+                            (
+                                [p.ray.o, p.ray.d, p.power].map(|v| v.to_array().map(f32::to_bits)),
+                                p.bounce,
+                                p.specular_only,
+                                p.s.next_1d().to_bits(),
+                            )
+                        };
+                        assert_eq!(st(&mut a.clone()), st(&mut b.clone()), "hit {i}");
+                    }
+                }
+            }
+        }
+        // Enough of every outcome to mean something (about half the hits
+        // face the photon; of those the roulette keeps about 0.6).
+        assert!(
+            went_on > 1000 && stored > 4000,
+            "{went_on} went on, {stored} stored"
+        );
     }
 }
