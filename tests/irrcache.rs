@@ -812,3 +812,106 @@ fn edges_of_a_furnace_room_are_not_dark() {
     assert!(n > 100);
     assert!((m - 1.0).abs() < 0.03, "interpolated E/pi {m}");
 }
+
+/// `file` rendered by `irrcache` around `photonmapper` (50k global
+/// photons) with `params` and `batch` set.
+fn irrcache_scene(file: &str, res: u32, params: &[(&str, Value)], batch: bool) -> Scene {
+    let defines = [("res".to_string(), res.to_string())];
+    let mut sc = load_scene(Path::new(file), &defines).unwrap();
+    let mut nested = IntegratorSpec {
+        kind: "photonmapper".into(),
+        ..Default::default()
+    };
+    for (k, v) in pm_params() {
+        nested.props.values.insert(k.to_string(), v);
+    }
+    sc.integrator = IntegratorSpec {
+        kind: "irrcache".into(),
+        nested: Some(Box::new(nested)),
+        ..Default::default()
+    };
+    for (k, v) in params.iter().chain(&[("batch", Value::Boolean(batch))]) {
+        sc.integrator.props.values.insert(k.to_string(), v.clone());
+    }
+    sc
+}
+
+/// The batched render (`batch`, the default: a tile's camera rays, then
+/// the shadow rays of its samples' first diffuse vertices, through the
+/// accelerator's batch entry points) is the one-sample-at-a-time render,
+/// and the same on 1 and 2 threads bit for bit. Each sample draws the same
+/// random numbers in the same order and adds the same values in the same
+/// order, so where the batch entry points answer as the one-ray calls do
+/// (the Rust BVH, whose batches are its one-ray calls in a loop; Embree's
+/// `rtcIntersect1M` on triangles) image and counters are the scalar ones
+/// bit for bit. Embree's stream intersects spheres with other rounding than
+/// `rtcIntersect1` (measured on the glass + mirror box at 32², 4 spp: 34 of
+/// 1024 pixels differ, by at most 2.3e-6), so there the images must agree
+/// to relMSE 1e-6 (the wavefront `path` test's bound, four orders below a
+/// 4-spp image's own noise, room for a rare glass branch flipped by the
+/// rounding) and the ray counters to 0.1%. Scenes: the plain box with 2
+/// stratified light samples, the glass + mirror box (delta chains continued
+/// one ray at a time, the caustic map at the first diffuse vertex) with 1,
+/// and the `records` view (whose red dots take no light sample).
+#[test]
+fn batched_render_is_the_scalar_render() {
+    type Case = (&'static str, Vec<(&'static str, Value)>, bool);
+    let cases: [Case; 4] = [
+        (
+            "scenes/cornell-box.xml",
+            vec![("light_samples", Value::Integer(2))],
+            false,
+        ),
+        // 256 light samples: a call's shadow rays go in several batches of
+        // at most 2^16 rays (256 samples each).
+        (
+            "scenes/cornell-box.xml",
+            vec![("light_samples", Value::Integer(256))],
+            false,
+        ),
+        ("scenes/cornell-both-maps.xml", vec![], true),
+        (
+            "scenes/cornell-box.xml",
+            vec![("component", Value::String("records".into()))],
+            false,
+        ),
+    ];
+    for backend in common::backends() {
+        for (file, params, spheres) in &cases {
+            let mut params = params.clone();
+            params.push(("sample_rays", Value::Integer(64)));
+            let run = |threads: usize, batch: bool| {
+                let sc = irrcache_scene(file, 32, &params, batch);
+                common::with_threads(threads, || common::render_run(&sc, backend, 4, 3))
+            };
+            let (scalar, batched, batched1) = (run(2, false), run(2, true), run(1, true));
+            let what = format!("{file} {params:?} on {backend:?}");
+            assert!(
+                batched.img.pixels.iter().flatten().any(|&v| v > 0.0),
+                "{what}: black image"
+            );
+            assert!(
+                batched.img.pixels == batched1.img.pixels,
+                "{what}: the batched image differs between 1 and 2 threads"
+            );
+            assert_eq!(batched.stats, batched1.stats, "{what}");
+            if *spheres && backend != caustica::accel::Backend::Bvh {
+                let e = relmse(&batched.img, &scalar.img);
+                assert!(e < 1e-6, "{what}: relMSE {e:e} against the scalar image");
+                for (a, b) in [
+                    (batched.stats.rays, scalar.stats.rays),
+                    (batched.stats.shadow_rays, scalar.stats.shadow_rays),
+                ] {
+                    let d = (a as f64 - b as f64).abs() / b as f64;
+                    assert!(d < 1e-3, "{what}: ray counts {a} vs {b}");
+                }
+            } else {
+                assert!(
+                    batched.img.pixels == scalar.img.pixels,
+                    "{what}: the batched image differs from the scalar one"
+                );
+                assert_eq!(batched.stats, scalar.stats, "{what}");
+            }
+        }
+    }
+}

@@ -329,25 +329,41 @@ pub(crate) fn direct_light_at(
     u_extra: f32,
     stats: &mut Stats,
 ) -> Vec3 {
+    match light_sample_at(ctx, it, b, u_choice, u, u_extra, stats) {
+        Some((shadow, c)) if !ctx.accel.occluded(&shadow) => c,
+        _ => Vec3::ZERO,
+    }
+}
+
+/// [`direct_light_at`] without its occlusion test, for callers that trace
+/// the shadow rays in a batch: the shadow ray and what it adds where
+/// unblocked (`f * weight`), or `None` where the sample adds nothing
+/// whatever the visibility (counted as [`direct_light_at`] counts it: a
+/// shadow ray in `stats.shadow_rays`, a guarded sample in `stats.guarded`).
+pub(crate) fn light_sample_at(
+    ctx: &Context,
+    it: &crate::scene::shape::Interaction,
+    b: &crate::scene::Bsdf,
+    u_choice: f32,
+    u: glam::Vec2,
+    u_extra: f32,
+    stats: &mut Stats,
+) -> Option<(Ray, Vec3)> {
     use crate::scene::light::NoSample;
     match ctx.lights.sample(ctx.scene, it, u_choice, u, u_extra) {
         Ok(ls) => {
             let f = crate::scene::bsdf::eval(b, it, ls.wi);
             if f == Vec3::ZERO {
-                return Vec3::ZERO;
+                return None;
             }
             stats.shadow_rays += 1;
-            if ctx.accel.occluded(&ls.shadow) {
-                Vec3::ZERO
-            } else {
-                f * ls.weight
-            }
+            Some((ls.shadow, f * ls.weight))
         }
         Err(NoSample::Guarded) => {
             stats.guarded += 1;
-            Vec3::ZERO
+            None
         }
-        Err(NoSample::Dark) => Vec3::ZERO,
+        Err(NoSample::Dark) => None,
     }
 }
 

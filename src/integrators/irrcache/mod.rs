@@ -69,6 +69,10 @@
 //!   its ray, one grid lookup and these shadow rays, and the direct light
 //!   is most of its noise: more light samples cost less than more camera
 //!   samples. Under `--time` it is 2 unless given.
+//! - `batch` [true]: render a tile's camera samples together, their camera
+//!   rays and then their shadow rays through the accelerator's batch entry
+//!   points (the same image bit for bit; `false` renders one sample at a
+//!   time, for tests and A/B timing).
 //!
 //! Under `--time`, the inner photon mapper's `corner_guard` is 3 unless
 //! given (record rays that land near an edge continue one bounce), and its
@@ -84,14 +88,15 @@ use std::time::Instant;
 use glam::Vec3;
 use serde_json::json;
 
+mod batch;
 mod fill;
 mod params;
 
 use super::path::Path;
 use super::photonmapper::PhotonMapper;
-use super::{direct_light, direct_light_at, Context, Integrator, Stats};
+use super::{light_sample_at, Context, Integrator, Stats};
 use crate::cache::{IrradianceCache, Record};
-use crate::geometry::Ray;
+use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::area_emission;
@@ -176,6 +181,9 @@ pub struct IrrCache {
     pub raw_radius_weights: bool,
     pub fill_share: f64,
     pub light_samples: u32,
+    /// Render the camera samples in batches (`batch.rs`); `false` one at a
+    /// time (for tests and A/B timing).
+    pub batch: bool,
     pub component: Component,
     inner: Inner,
     strata: (u32, u32),
@@ -215,6 +223,26 @@ enum First {
     Done(Vec3),
 }
 
+/// A camera ray's delta chain so far: the ray to trace next, the
+/// throughput and emission gathered, the path length from the camera.
+struct Chain {
+    ray: Ray,
+    beta: Vec3,
+    emitted: Vec3,
+    travelled: f32,
+}
+
+impl Chain {
+    fn new(ray: Ray) -> Chain {
+        Chain {
+            ray,
+            beta: Vec3::ONE,
+            emitted: Vec3::ZERO,
+            travelled: 0.0,
+        }
+    }
+}
+
 struct DiffusePoint {
     it: Interaction,
     /// The BSDF's Lambertian reflectance.
@@ -243,56 +271,89 @@ impl IrrCache {
         sampler: &mut Sampler,
         stats: &mut Stats,
     ) -> First {
-        let scene = ctx.scene;
-        let mut ray = *ray;
-        let mut beta = Vec3::ONE;
-        let mut emitted = Vec3::ZERO;
-        let mut travelled = 0.0f32;
-        for _ in 0..MAX_SPECULAR_CHAIN {
+        self.chain_from(ctx, Chain::new(*ray), MAX_SPECULAR_CHAIN, sampler, stats)
+    }
+
+    /// [`Self::first_vertex`] from `chain`, with at most `bounces` more rays.
+    fn chain_from(
+        &self,
+        ctx: &Context,
+        mut chain: Chain,
+        bounces: u32,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+    ) -> First {
+        for _ in 0..bounces {
             stats.rays += 1;
-            let Some(hit) = ctx.accel.intersect(&ray) else {
-                return First::Done(
-                    emitted + beta * ctx.lights.env_radiance(scene, ray.d.normalize()),
-                );
-            };
-            travelled += hit.t * ray.d.length();
-            let si = hit.geom_id as usize;
-            let shape = &scene.shapes[si];
-            let it = surface_interaction(shape, si, &ray, &hit);
-            let b = &scene.bsdfs[shape.bsdf];
-            if bsdf::lambertian_reflectance(b, &it).is_none() && bsdf::has_smooth(b) {
-                return First::Other { ray, beta, emitted };
+            let hit = ctx.accel.intersect(&chain.ray);
+            if let Some(f) = self.chain_step(ctx, &mut chain, hit.as_ref(), sampler) {
+                return f;
             }
-            if let Some(e) = shape.emitter {
-                if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
-                    emitted += beta * area_emission(*radiance, &it.point, it.wo);
-                }
-            }
-            if let Some(rho) = bsdf::lambertian_reflectance(b, &it) {
-                let n = if it.shading.n.dot(it.wo) >= 0.0 {
-                    it.shading.n
-                } else {
-                    -it.shading.n
-                };
-                return First::Diffuse(DiffusePoint {
-                    it,
-                    rho,
-                    n,
-                    travelled,
-                    beta,
-                    emitted,
-                });
-            }
-            let Some(bs) = bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d()) else {
-                return First::Done(emitted);
-            };
-            beta *= bs.weight;
-            if !(beta.max_element() > 0.0) {
-                return First::Done(emitted);
-            }
-            ray = it.point.spawn_ray(bs.wi);
         }
-        First::Done(emitted)
+        First::Done(chain.emitted)
+    }
+
+    /// One vertex of a camera ray's delta chain: where `chain.ray` found
+    /// `hit` (`None`: it escaped), the first non-specular vertex, or `None`
+    /// with `chain` now along the next ray.
+    fn chain_step(
+        &self,
+        ctx: &Context,
+        chain: &mut Chain,
+        hit: Option<&Hit>,
+        sampler: &mut Sampler,
+    ) -> Option<First> {
+        let scene = ctx.scene;
+        let Some(hit) = hit else {
+            return Some(First::Done(
+                chain.emitted
+                    + chain.beta * ctx.lights.env_radiance(scene, chain.ray.d.normalize()),
+            ));
+        };
+        let ray = chain.ray;
+        chain.travelled += hit.t * ray.d.length();
+        let si = hit.geom_id as usize;
+        let shape = &scene.shapes[si];
+        let it = surface_interaction(shape, si, &ray, hit);
+        let b = &scene.bsdfs[shape.bsdf];
+        // (Once: it evaluates the BSDF's texture.)
+        let rho = bsdf::lambertian_reflectance(b, &it);
+        if rho.is_none() && bsdf::has_smooth(b) {
+            return Some(First::Other {
+                ray,
+                beta: chain.beta,
+                emitted: chain.emitted,
+            });
+        }
+        if let Some(e) = shape.emitter {
+            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+                chain.emitted += chain.beta * area_emission(*radiance, &it.point, it.wo);
+            }
+        }
+        if let Some(rho) = rho {
+            let n = if it.shading.n.dot(it.wo) >= 0.0 {
+                it.shading.n
+            } else {
+                -it.shading.n
+            };
+            return Some(First::Diffuse(DiffusePoint {
+                it,
+                rho,
+                n,
+                travelled: chain.travelled,
+                beta: chain.beta,
+                emitted: chain.emitted,
+            }));
+        }
+        let Some(bs) = bsdf::sample(b, &it, sampler.next_1d(), sampler.next_2d()) else {
+            return Some(First::Done(chain.emitted));
+        };
+        chain.beta *= bs.weight;
+        if !(chain.beta.max_element() > 0.0) {
+            return Some(First::Done(chain.emitted));
+        }
+        chain.ray = it.point.spawn_ray(bs.wi);
+        None
     }
 
     /// Indirect irradiance at `dp` from the cache (see the module notes for
@@ -346,57 +407,138 @@ impl IrrCache {
         sampler: &mut Sampler,
         stats: &mut Stats,
     ) -> Vec3 {
+        let mut sum = Vec3::ZERO;
+        self.light_samples_at(ctx, it, b, sampler, stats, |s| {
+            if let Some((shadow, c)) = s {
+                if !ctx.accel.occluded(&shadow) {
+                    sum += c;
+                }
+            }
+        });
+        self.light_mean(sum)
+    }
+
+    /// The light samples of [`Self::direct`] before their occlusion test,
+    /// in order: `each` gets each sample's shadow ray and unblocked
+    /// contribution, or `None` where it adds nothing.
+    fn light_samples_at(
+        &self,
+        ctx: &Context,
+        it: &Interaction,
+        b: &crate::scene::Bsdf,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+        mut each: impl FnMut(Option<(Ray, Vec3)>),
+    ) {
         let n = self.light_samples;
         if n <= 1 {
-            return direct_light(ctx, it, b, sampler, stats);
+            let u_choice = sampler.next_1d();
+            let u = sampler.next_2d();
+            let u_extra = sampler.next_1d();
+            each(light_sample_at(ctx, it, b, u_choice, u, u_extra, stats));
+            return;
         }
         let k = (n as f64).sqrt().round() as u32;
         let (kx, ky) = if k * k == n { (k, k) } else { (n, 1) };
         let cell = |i: u32, u: f32, k: u32| {
             ((i as f32 + u) / k as f32).min(crate::sampling::sequences::ONE_MINUS_EPSILON)
         };
-        let mut sum = Vec3::ZERO;
         for i in 0..n {
             let u_choice = sampler.next_1d();
             let u = sampler.next_2d();
             let u_extra = sampler.next_1d();
             let u = glam::Vec2::new(cell(i % kx, u.x, kx), cell(i / kx, u.y, ky));
-            sum += direct_light_at(ctx, it, b, u_choice, u, u_extra, stats);
+            each(light_sample_at(ctx, it, b, u_choice, u, u_extra, stats));
         }
-        sum / n as f32
+    }
+
+    /// Light samples per camera sample as [`Self::light_samples_at`] draws
+    /// them.
+    fn light_sample_count(&self) -> usize {
+        self.light_samples.max(1) as usize
+    }
+
+    /// The mean of [`Self::direct`] from the sum of its unblocked samples.
+    fn light_mean(&self, sum: Vec3) -> Vec3 {
+        if self.light_samples <= 1 {
+            sum
+        } else {
+            sum / self.light_samples as f32
+        }
     }
 
     fn shade(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
-        let dp = match self.first_vertex(ctx, ray, sampler, stats) {
-            First::Done(l) => {
-                return match self.component {
-                    Component::All | Component::Direct | Component::Records => l,
-                    _ => Vec3::ZERO,
-                }
-            }
+        let first = self.first_vertex(ctx, ray, sampler, stats);
+        let dp = match self.shade_not_diffuse(ctx, first, sampler, stats) {
+            Ok(l) => return l,
+            Err(dp) => dp,
+        };
+        if let Some(l) = self.record_dot(&dp) {
+            return l;
+        }
+        let scene = ctx.scene;
+        let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
+        let direct = self.direct(ctx, &dp.it, b, sampler, stats);
+        self.shade_diffuse(ctx, &dp, direct, sampler, stats)
+    }
+
+    /// What a sample renders whose first vertex is not diffuse (`Ok`), or
+    /// that vertex (`Err`; moved once a sample, where a box would allocate
+    /// once a sample).
+    #[allow(clippy::result_large_err)]
+    fn shade_not_diffuse(
+        &self,
+        ctx: &Context,
+        first: First,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+    ) -> Result<Vec3, DiffusePoint> {
+        match first {
+            First::Done(l) => Ok(match self.component {
+                Component::All | Component::Direct | Component::Records => l,
+                _ => Vec3::ZERO,
+            }),
             // Not split into terms: counted in `all` (and `records`) only.
             First::Other { ray, beta, emitted } => {
                 let l = emitted + beta * self.inner.as_integrator().li(ctx, &ray, sampler, stats);
-                return match self.component {
+                Ok(match self.component {
                     Component::All | Component::Records => l,
                     _ => Vec3::ZERO,
-                };
+                })
             }
-            First::Diffuse(dp) => dp,
-        };
-        let scene = ctx.scene;
-        let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
+            First::Diffuse(dp) => Err(dp),
+        }
+    }
+
+    /// `component = records`: red where a record lies within a pixel of
+    /// `dp` (no light sample drawn).
+    fn record_dot(&self, dp: &DiffusePoint) -> Option<Vec3> {
         if self.component == Component::Records {
             if let Some(c) = &self.cache {
                 let r = self.pixel_angle * dp.travelled;
                 if c.record_within(dp.it.point.p, r) {
-                    return Vec3::new(1.0, 0.0, 0.0);
+                    return Some(Vec3::new(1.0, 0.0, 0.0));
                 }
             }
         }
+        None
+    }
+
+    /// The terms at a first diffuse vertex, given its direct light (the
+    /// mean of [`Self::direct`]'s light samples).
+    fn shade_diffuse(
+        &self,
+        ctx: &Context,
+        dp: &DiffusePoint,
+        direct_light: Vec3,
+        sampler: &mut Sampler,
+        stats: &mut Stats,
+    ) -> Vec3 {
+        let scene = ctx.scene;
+        let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
         // Every term is computed whatever the component, so the sample
         // streams, and the terms' sum, match `all` exactly.
-        let direct = dp.emitted + dp.beta * self.direct(ctx, &dp.it, b, sampler, stats);
+        let direct = dp.emitted + dp.beta * direct_light;
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
                 dp.beta * pm.with_nearest(|buf| pm.caustic_radiance(&dp.it, b, buf))
@@ -407,7 +549,7 @@ impl IrrCache {
             Some(cache)
                 if dp.rho.max_element() > 0.0 || self.component == Component::Irradiance =>
             {
-                self.indirect_irradiance(ctx, cache, &dp, sampler, stats)
+                self.indirect_irradiance(ctx, cache, dp, sampler, stats)
             }
             _ => Vec3::ZERO,
         };
@@ -559,6 +701,26 @@ impl Integrator for IrrCache {
 
     fn li(&self, ctx: &Context, ray: &Ray, sampler: &mut Sampler, stats: &mut Stats) -> Vec3 {
         self.shade(ctx, ray, sampler, stats)
+    }
+
+    /// With `batch` on, a tile's samples go to [`IrrCache::shade_batch`].
+    fn batches(&self) -> bool {
+        self.batch
+    }
+
+    fn li_batch(
+        &self,
+        ctx: &Context,
+        rays: &[Ray],
+        samplers: &[Sampler],
+        out: &mut [Vec3],
+        stats: &mut Stats,
+    ) -> bool {
+        if !self.batch {
+            return false;
+        }
+        self.shade_batch(ctx, rays, samplers, out, stats);
+        true
     }
 
     /// The inner photon maps (if any), the fill's figures and the cache with

@@ -69,6 +69,7 @@ impl IrrCache {
                 "fill_share",
                 "light_samples",
                 "raw_radius_weights",
+                "batch",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -161,6 +162,7 @@ impl IrrCache {
             raw_radius_weights: p.boolean("raw_radius_weights", true)?,
             fill_share,
             light_samples: light_samples as u32,
+            batch: p.boolean("batch", true)?,
             component,
             inner,
             strata: strata_for(rays as u32),
