@@ -105,7 +105,7 @@ pub fn triangle(m: &TriangleMesh, i: usize) -> [Vec3; 3] {
 /// than this may be reported hitting it at t = 0. Bounded by `gamma(3)` of the
 /// largest vertex coordinate, in every direction.
 #[inline]
-fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
+pub(crate) fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
     let m = p0.abs().max(p1.abs()).max(p2.abs()).max_element();
     Vec3::splat(gamma(3) * m)
 }

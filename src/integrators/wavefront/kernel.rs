@@ -16,7 +16,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::prepared::Prepared;
+use super::prepared::{Prepared, Tri};
 use super::simd::{self, bits, F, V3, W};
 use crate::geometry::{gamma, Hit, Ray, SHADOW_EPSILON};
 use crate::integrators::path::{PathVertex, Q_MAX, SAFETY_DEPTH};
@@ -126,31 +126,28 @@ fn shade_group(
     let m = idx.len();
     let live = (1u32 << m) - 1;
     // One pass over the lanes gathers everything the maths reads, straight
-    // into lanes. Lanes past `m` repeat the last lane (the same light
-    // sample, no sampler drawn); their results are dropped.
+    // into lanes; the triangles' and emitter triangles' records are rows of
+    // four floats, turned into lanes by 4x4 transposes after the pass.
+    // Lanes past `m` repeat the last lane (the same light sample, no sampler
+    // drawn); their results are dropped.
+    let tref: [&Tri; W] = std::array::from_fn(|k| {
+        let h = &hits[k.min(m - 1)];
+        &prep.tris[(prep.tri_base[h.geom_id as usize] + h.prim_id) as usize]
+    });
+    let no_light = [F::ZERO; 4];
+    let mut lref: [&[F; 4]; W] = [&no_light; W];
     let z3 = [[0.0f32; W]; 3];
-    let (mut p0, mut p1, mut p2, mut ng_a, mut alb) = (z3, z3, z3, z3, z3);
     let (mut d_a, mut beta_a) = (z3, z3);
-    let (mut lq0, mut lq1, mut lq2, mut ln_a, mut lrad_a) = (z3, z3, z3, z3, z3);
     let z = [0.0f32; W];
     let (mut b1_a, mut b2_a, mut eta_a) = (z, z, z);
     let (mut ulx, mut uly, mut lu1, mut lu2, mut ubx, mut uby, mut urr) = (z, z, z, z, z, z, z);
-    let (mut pch, mut lpdfa, mut perr, mut lerr_a) = (z, z, z, z);
-    let mut tri_ix = [0usize; W];
+    let (mut pch, mut lpdfa) = (z, z);
     let (mut flat, mut emitter, mut has_light) = (0u32, 0u32, 0u32);
     let (mut emit_off, mut cont, mut rr_apply) = (0u32, live, 0u32);
     for k in 0..W {
         let j = k.min(m - 1);
         let h = &hits[j];
-        let ti = (prep.tri_base[h.geom_id as usize] + h.prim_id) as usize;
-        tri_ix[k] = ti;
-        let t = &prep.tris[ti];
-        put3(&mut p0, k, t.p[0]);
-        put3(&mut p1, k, t.p[1]);
-        put3(&mut p2, k, t.p[2]);
-        perr[k] = t.err;
-        put3(&mut ng_a, k, t.ng);
-        put3(&mut alb, k, t.albedo);
+        let t = tref[k];
         flat |= (t.flat as u32) << k;
         emitter |= (t.emits as u32) << k;
         b1_a[k] = h.u;
@@ -204,39 +201,39 @@ fn shade_group(
             let (e, pc, ux) = c.sample(ul.x);
             let lm = &prep.lights[e];
             let (lt, _, uy) = lm.triangles.sample(ul.y);
-            let lt = &prep.light_tris[lm.first + lt];
+            lref[k] = &prep.light_tris[lm.first + lt].rows;
             lu1[k] = ux;
             lu2[k] = uy;
             pch[k] = pc as f32;
-            put3(&mut lq0, k, lt.p[0]);
-            put3(&mut lq1, k, lt.p[1]);
-            put3(&mut lq2, k, lt.p[2]);
-            put3(&mut ln_a, k, lt.n);
-            lerr_a[k] = lt.err;
-            put3(&mut lrad_a, k, lm.radiance);
             lpdfa[k] = lm.pdf_area;
             has_light |= 1 << k;
         }
     }
+    // The records' rows as lanes (see `Tri::rows`; the emitter triangles'
+    // `LightTri::rows` where the light sample reads them).
+    let [p0x, p0y, p0z, perr] = F::transpose(std::array::from_fn(|k| tref[k].rows[0]));
+    let [p1x, p1y, p1z, alb_x] = F::transpose(std::array::from_fn(|k| tref[k].rows[1]));
+    let [p2x, p2y, p2z, alb_y] = F::transpose(std::array::from_fn(|k| tref[k].rows[2]));
+    let [ngx, ngy, ngz, alb_z] = F::transpose(std::array::from_fn(|k| tref[k].rows[3]));
+    let v3l = |x, y, z| V3 { x, y, z };
     let all = (1u32 << W) - 1;
 
     // Surface interaction (`shape::mesh_interaction`).
-    let (p0, p1, p2) = (v3(&p0), v3(&p1), v3(&p2));
+    let (p0, p1, p2) = (v3l(p0x, p0y, p0z), v3l(p1x, p1y, p1z), v3l(p2x, p2y, p2z));
     let b1 = F::from_array(b1_a);
     let b2 = F::from_array(b2_a);
     let b0 = F::ONE - b1 - b2;
     let p = p0 * b0 + p1 * b1 + p2 * b2;
     let p_error = ((p0 * b0).abs() + (p1 * b1).abs() + (p2 * b2).abs()) * F::splat(gamma(7))
-        + V3::splat_f(F::from_array(perr));
-    let ng = v3(&ng_a);
+        + V3::splat_f(perr);
+    let ng = v3l(ngx, ngy, ngz);
     // The shading normal: the geometric one on meshes without normals (as
     // the scalar code takes it), else the interpolated normals normalised.
     let ns = if flat == all {
         ng
     } else {
         let (mut n0, mut n1, mut n2) = (z3, z3, z3);
-        for (k, &ti) in tri_ix.iter().enumerate() {
-            let t = &prep.tris[ti];
+        for (k, t) in tref.iter().enumerate() {
             put3(&mut n0, k, t.n[0]);
             put3(&mut n1, k, t.n[1]);
             put3(&mut n2, k, t.n[2]);
@@ -257,8 +254,7 @@ fn shade_group(
     if emits != 0 {
         let (mut emit_a, mut prevp_a) = (z3, z3);
         let (mut lpa_a, mut prevpdf_a) = (z, z);
-        for (k, &ti) in tri_ix.iter().enumerate() {
-            let t = &prep.tris[ti];
+        for (k, t) in tref.iter().enumerate() {
             put3(&mut emit_a, k, t.emit);
             lpa_a[k] = t.light_pdf_area;
             let v = &states[idx[k.min(m - 1)] as usize].v;
@@ -284,11 +280,15 @@ fn shade_group(
     let lb1 = F::ONE - lsu;
     let lb2 = F::from_array(lu2) * lsu;
     let lb0 = F::ONE - lb1 - lb2;
-    let (lq0, lq1, lq2) = (v3(&lq0), v3(&lq1), v3(&lq2));
+    let [q0x, q0y, q0z, lerr_l] = F::transpose(std::array::from_fn(|k| lref[k][0]));
+    let [q1x, q1y, q1z, lrad_x] = F::transpose(std::array::from_fn(|k| lref[k][1]));
+    let [q2x, q2y, q2z, lrad_y] = F::transpose(std::array::from_fn(|k| lref[k][2]));
+    let [lnx, lny, lnz, lrad_z] = F::transpose(std::array::from_fn(|k| lref[k][3]));
+    let (lq0, lq1, lq2) = (v3l(q0x, q0y, q0z), v3l(q1x, q1y, q1z), v3l(q2x, q2y, q2z));
     let lpos = lq0 * lb0 + lq1 * lb1 + lq2 * lb2;
     let lerr = ((lq0 * lb0).abs() + (lq1 * lb1).abs() + (lq2 * lb2).abs()) * F::splat(gamma(6))
-        + V3::splat_f(F::from_array(lerr_a));
-    let ln = v3(&ln_a);
+        + V3::splat_f(lerr_l);
+    let ln = v3l(lnx, lny, lnz);
     let dl = lpos - p;
     let dist2 = dl.length_squared();
     let dist = dist2.sqrt();
@@ -301,14 +301,14 @@ fn shade_group(
     let pdf_ok = pdf.simd_gt(F::ZERO) & pdf.is_finite();
     let guarded = cont & has_light & (!bits(dist_ok) | (bits(front) & !bits(pdf_ok)));
     stats.guarded += guarded.count_ones() as u64;
-    let lweight = v3(&lrad_a) / pdf;
+    let lweight = v3l(lrad_x, lrad_y, lrad_z) / pdf;
     // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
     // geometric tests.
     let wo_z = wo.dot(ns);
     let wi_z = wi.dot(ns);
     let geo_ok = go.simd_gt(F::ZERO) & (go * wi.dot(ng)).simd_gt(F::ZERO);
     let lobe_ok = wo_z.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
-    let albedo = v3(&alb);
+    let albedo = v3l(alb_x, alb_y, alb_z);
     let f = albedo * (F::splat(FRAC_1_PI) * wi_z);
     let bsdf_pdf = simd::cosine_hemisphere_pdf(wi_z);
     let f_nonzero = !(f.x.simd_eq(F::ZERO) & f.y.simd_eq(F::ZERO) & f.z.simd_eq(F::ZERO));
@@ -344,8 +344,10 @@ fn shade_group(
     let beta_rr = beta2 / q;
     let beta_next = V3::select(mask(rr_apply), beta_rr, beta2);
 
-    // Write the lanes back.
-    for (k, &slot) in idx.iter().enumerate() {
+    // Write the lanes back (a loop of constant length, unrolled: each
+    // lane's extraction is at a constant index).
+    for k in 0..W {
+        let Some(&slot) = idx.get(k) else { break };
         let bit = 1u32 << k;
         let v = &mut states[slot as usize].v;
         if emits & bit != 0 {

@@ -18,7 +18,7 @@ use std::f32::consts::PI;
 
 use glam::Vec3;
 
-use crate::geometry::gamma;
+use super::simd::F;
 use crate::sampling::Distribution1D;
 use crate::scene::light::luminance;
 use crate::scene::texture::Texture;
@@ -29,20 +29,21 @@ use crate::scene::{Bsdf, Emitter, Geometry, Scene};
 /// normalising the flipped normals gives the flipped result bit for bit).
 #[derive(Clone, Copy, Debug)]
 pub struct Tri {
-    pub p: [Vec3; 3],
+    /// What every hit reads, as four rows of four floats that the kernel
+    /// transposes four lanes at a time (one 4x4 transpose per row instead of
+    /// sixteen scalar stores and loads per lane): `[p0, err]`,
+    /// `[p1, albedo.x]`, `[p2, albedo.y]`, `[ng, albedo.z]`, with the
+    /// vertices `p0..p2`, the unit geometric normal `ng` on the front side,
+    /// the intersector's own rounding `err` (`shape::intersector_error`, the
+    /// same bound on every axis) and the diffuse reflectance. See
+    /// [`Tri::new`] and the accessors.
+    pub rows: [F; 4],
     /// Per-vertex shading normals (the geometric normal three times where
     /// the mesh has none).
     pub n: [Vec3; 3],
     /// The mesh has no normals: the shading normal is `ng` itself (as the
     /// scalar `mesh_interaction` takes it), not the interpolation of `n`.
     pub flat: bool,
-    /// Unit geometric normal on the front side.
-    pub ng: Vec3,
-    /// The intersector's own rounding (`shape::intersector_error`, the
-    /// same bound on every axis).
-    pub err: f32,
-    /// Diffuse reflectance.
-    pub albedo: Vec3,
     /// Emitted radiance on the front side (zero if not an emitter).
     pub emit: Vec3,
     /// `emit` is not zero (a hit gathers the emission only then).
@@ -52,14 +53,93 @@ pub struct Tri {
     pub light_pdf_area: f32,
 }
 
-/// An emitter triangle as light sampling needs it.
+/// Three coordinates and a fourth float as one row.
+fn row(v: Vec3, w: f32) -> F {
+    F::from_array([v.x, v.y, v.z, w])
+}
+
+/// The first three floats of a row.
+fn xyz(r: F) -> Vec3 {
+    let a = r.to_array();
+    Vec3::new(a[0], a[1], a[2])
+}
+
+impl Tri {
+    /// The record of triangle `p` (see the fields).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        p: [Vec3; 3],
+        n: [Vec3; 3],
+        flat: bool,
+        ng: Vec3,
+        err: f32,
+        albedo: Vec3,
+        emit: Vec3,
+        light_pdf_area: f32,
+    ) -> Tri {
+        Tri {
+            rows: [
+                row(p[0], err),
+                row(p[1], albedo.x),
+                row(p[2], albedo.y),
+                row(ng, albedo.z),
+            ],
+            n,
+            flat,
+            emit,
+            emits: emit != Vec3::ZERO,
+            light_pdf_area,
+        }
+    }
+
+    /// Vertex `i`.
+    pub fn p(&self, i: usize) -> Vec3 {
+        xyz(self.rows[i])
+    }
+
+    /// Unit geometric normal on the front side.
+    pub fn ng(&self) -> Vec3 {
+        xyz(self.rows[3])
+    }
+
+    /// `shape::intersector_error` of the triangle.
+    pub fn err(&self) -> f32 {
+        self.rows[0].to_array()[3]
+    }
+
+    /// Diffuse reflectance.
+    pub fn albedo(&self) -> Vec3 {
+        Vec3::new(
+            self.rows[1].to_array()[3],
+            self.rows[2].to_array()[3],
+            self.rows[3].to_array()[3],
+        )
+    }
+}
+
+/// An emitter triangle as light sampling needs it: four rows of four
+/// floats, transposed four lanes at a time as [`Tri::rows`] are:
+/// `[q0, err]`, `[q1, radiance.x]`, `[q2, radiance.y]`, `[n, radiance.z]`,
+/// with the vertices `q0..q2`, the unit normal `n` on the emitting side,
+/// `shape::intersector_error` `err` (the same on every axis) and the
+/// emitter's radiance.
 #[derive(Clone, Copy, Debug)]
 pub struct LightTri {
-    pub p: [Vec3; 3],
-    /// Unit normal on the emitting side.
-    pub n: Vec3,
-    /// `shape::intersector_error`, the same on every axis.
-    pub err: f32,
+    pub rows: [F; 4],
+}
+
+impl LightTri {
+    /// The record of emitter triangle `q` (see the type).
+    pub fn new(q: [Vec3; 3], n: Vec3, err: f32, radiance: Vec3) -> LightTri {
+        LightTri {
+            rows: [
+                row(q[0], err),
+                row(q[1], radiance.x),
+                row(q[2], radiance.y),
+                row(n, radiance.z),
+            ],
+        }
+    }
 }
 
 /// One area emitter: its triangles by area.
@@ -92,11 +172,10 @@ pub struct Prepared {
     pub summary: String,
 }
 
-/// `shape::intersector_error`: `gamma(3)` of the largest vertex coordinate
-/// (which that function splats over the three axes).
+/// [`crate::scene::shape::intersector_error`]'s bound (`gamma(3)` of the
+/// largest vertex coordinate), which that function splats over the axes.
 fn intersector_error(p0: Vec3, p1: Vec3, p2: Vec3) -> f32 {
-    let m = p0.abs().max(p1.abs()).max(p2.abs()).max_element();
-    gamma(3) * m
+    crate::scene::shape::intersector_error(p0, p1, p2).x
 }
 
 impl Prepared {
@@ -187,11 +266,12 @@ impl Prepared {
             for i in 0..m.indices.len() {
                 let [p0, p1, p2] = tri(i);
                 let n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
-                light_tris.push(LightTri {
-                    p: [p0, p1, p2],
-                    n: if sh.flip_normals { -n } else { n },
-                    err: intersector_error(p0, p1, p2),
-                });
+                light_tris.push(LightTri::new(
+                    [p0, p1, p2],
+                    if sh.flip_normals { -n } else { n },
+                    intersector_error(p0, p1, p2),
+                    *radiance,
+                ));
             }
             powers.push((PI * area * luminance(*radiance)) as f64);
             light_of_shape[*shape] = Some(ei);
@@ -240,17 +320,16 @@ impl Prepared {
                     Some(n) => [n[ia as usize], n[ib as usize], n[ic as usize]],
                     None => [ng; 3],
                 };
-                tris.push(Tri {
+                tris.push(Tri::new(
                     p,
-                    n: n.map(|v| v * sign),
-                    flat: m.normals.is_none(),
-                    ng: ng * sign,
-                    err: intersector_error(p[0], p[1], p[2]),
+                    n.map(|v| v * sign),
+                    m.normals.is_none(),
+                    ng * sign,
+                    intersector_error(p[0], p[1], p[2]),
                     albedo,
                     emit,
-                    emits: emit != Vec3::ZERO,
                     light_pdf_area,
-                });
+                ));
             }
         }
         if tris.len() > u32::MAX as usize {
@@ -310,7 +389,61 @@ fn bsdf_name(b: &Bsdf) -> &'static str {
         Bsdf::Mask(_) => "mask",
         Bsdf::Blend(_) => "blendbsdf",
         Bsdf::Principled(_) => "principled",
+        Bsdf::PrincipledThin(_) => "principledthin",
         Bsdf::NormalMap(_) => "normalmap",
         Bsdf::BumpMap(_) => "bumpmap",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rows hold each field where the accessors (and the kernel's
+    /// transposes) look for it: every value comes back bit for bit.
+    #[test]
+    fn tri_rows_hold_the_fields() {
+        let p = [
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(4.0, 5.0, 6.0),
+            Vec3::new(7.0, 8.0, 9.0),
+        ];
+        let ng = Vec3::new(0.0, 0.6, 0.8);
+        let albedo = Vec3::new(0.25, 0.5, 0.75);
+        let t = Tri::new(p, [ng; 3], true, ng, 1e-6, albedo, Vec3::ZERO, 0.0);
+        assert_eq!([t.p(0), t.p(1), t.p(2)], p);
+        assert_eq!(t.ng(), ng);
+        assert_eq!(t.err(), 1e-6);
+        assert_eq!(t.albedo(), albedo);
+        assert!(!t.emits);
+        // Four lanes of one row, transposed: lane k of the output holds
+        // component k of each triangle's row.
+        let ts = [0.0f32, 10.0, 20.0, 30.0].map(|o| {
+            Tri::new(
+                p.map(|v| v + o),
+                [ng; 3],
+                true,
+                ng,
+                o,
+                albedo * o,
+                Vec3::ONE,
+                o,
+            )
+        });
+        let [x, y, z, err] = F::transpose(std::array::from_fn(|k| ts[k].rows[0]));
+        for (k, t) in ts.iter().enumerate() {
+            assert_eq!(x.to_array()[k], t.p(0).x);
+            assert_eq!(y.to_array()[k], t.p(0).y);
+            assert_eq!(z.to_array()[k], t.p(0).z);
+            assert_eq!(err.to_array()[k], t.err());
+            assert!(t.emits);
+        }
+        let l = LightTri::new(p, ng, 2e-6, albedo);
+        assert_eq!(xyz(l.rows[3]), ng);
+        assert_eq!(l.rows[0].to_array()[3], 2e-6);
+        assert_eq!(
+            [1, 2, 3].map(|r| l.rows[r].to_array()[3]),
+            albedo.to_array()
+        );
     }
 }
