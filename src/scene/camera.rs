@@ -41,7 +41,9 @@ pub enum Projection {
     /// A thin lens of radius `aperture_radius` at the origin, focused on the
     /// plane at local depth `focus_distance`.
     ThinLens {
+        /// Radius of the lens disk, in local units.
         aperture_radius: f32,
+        /// Local depth of the plane in focus.
         focus_distance: f32,
     },
     /// Parallel rays along local +z from the plane z = near_clip.
@@ -51,14 +53,20 @@ pub enum Projection {
 /// Which image side `fov` spans (Mitsuba's `fov_axis`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FovAxis {
+    /// The image's width.
     X,
+    /// The image's height.
     Y,
+    /// The image's diagonal.
     Diagonal,
+    /// The shorter of width and height.
     Smaller,
+    /// The longer of width and height.
     Larger,
 }
 
 impl FovAxis {
+    /// The axis named by a `fov_axis` value, `None` for an unknown name.
     pub fn parse(s: &str) -> Option<FovAxis> {
         Some(match s {
             "x" => FovAxis::X,
@@ -82,8 +90,11 @@ pub struct Camera {
     /// Tangent of half the vertical field of view (orthographic: half the
     /// height, 1 / aspect).
     pub tan_half_y: f32,
+    /// Local depth at which rays start (Mitsuba's `near_clip`).
     pub near_clip: f32,
+    /// Local depth at which rays end (Mitsuba's `far_clip`).
     pub far_clip: f32,
+    /// Pinhole, thin lens or orthographic.
     pub projection: Projection,
     /// The rendered window within the whole film, in whole-film `[0,1]^2`
     /// units: offset x, offset y, width, height (`[0, 0, 1, 1]` uncropped).

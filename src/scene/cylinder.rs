@@ -52,6 +52,7 @@ pub struct Cylinder {
     pub to_object: DAffine3,
     /// World-space radius and length.
     pub radius: f32,
+    /// See `radius`.
     pub length: f32,
 }
 

@@ -61,6 +61,7 @@ use super::Spectrum;
 /// mesh, which shape and triangle was hit and where on it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TexPoint {
+    /// The surface's texture coordinates.
     pub uv: Vec2,
     /// Index of the shape in the scene ([`TexPoint::NO_SHAPE`] where the
     /// point is on no shape: an environment lookup, a test).
@@ -72,6 +73,7 @@ pub struct TexPoint {
 }
 
 impl TexPoint {
+    /// The [`TexPoint::shape`] of a point on no shape.
     pub const NO_SHAPE: u32 = u32::MAX;
 
     /// A lookup at `uv` on no shape (mesh attributes are 0 there).
@@ -148,8 +150,11 @@ pub type MeshAttributes = Vec<(String, AttrData)>;
 /// scene is built (`table`, indexed by shape, set once every shape is known).
 #[derive(Debug)]
 pub struct MeshAttribute {
+    /// The attribute's name (`vertex_*` or `face_*`, Mitsuba's `name`).
     pub name: String,
+    /// Factor on every value (Mitsuba's `scale`).
     pub scale: f32,
+    /// Per shape index, that shape's data for `name` (`None` where it has none).
     pub table: OnceLock<Vec<Option<AttrData>>>,
     /// Set with the table: the mean over the bound shapes' rows.
     pub mean: OnceLock<f32>,
@@ -162,6 +167,7 @@ impl PartialEq for MeshAttribute {
 }
 
 impl MeshAttribute {
+    /// The texture for attribute `name` times `scale`, not yet bound to shapes.
     pub fn new(name: String, scale: f32) -> MeshAttribute {
         MeshAttribute {
             name,

@@ -35,11 +35,13 @@ pub type Spectrum = Vec3;
 /// A triangle mesh in world space.
 #[derive(Clone, Debug, Default)]
 pub struct TriangleMesh {
+    /// World-space vertex positions.
     pub positions: Vec<Vec3>,
     /// Per-vertex shading normals, if the file had them.
     pub normals: Option<Vec<Vec3>>,
     /// Per-vertex texture coordinates, if the file had them.
     pub uvs: Option<Vec<Vec2>>,
+    /// Triangles, as triples of indices into `positions`.
     pub indices: Vec<[u32; 3]>,
 }
 
@@ -66,10 +68,13 @@ pub fn check_point(what: &str, p: Vec3) -> Result<(), String> {
 /// Geometry that both acceleration backends intersect.
 #[derive(Clone, Debug)]
 pub enum Geometry {
+    /// A triangle mesh in world space (`obj`, `ply`, `serialized`, `rectangle`, `cube`, ...).
     Mesh(TriangleMesh),
     /// Analytic sphere in world space.
     Sphere {
+        /// Centre in world space.
         center: Vec3,
+        /// Radius in world units.
         radius: f32,
     },
     /// Mitsuba's analytic open `cylinder`.
@@ -79,6 +84,7 @@ pub enum Geometry {
 }
 
 impl Geometry {
+    /// World-space bounding box (of the placed child for an instance).
     pub fn bounds(&self) -> Aabb {
         match self {
             Geometry::Mesh(m) => {
@@ -142,6 +148,7 @@ impl Geometry {
 /// A shape: geometry, its BSDF, and optionally the area emitter it carries.
 #[derive(Clone, Debug)]
 pub struct Shape {
+    /// What rays intersect.
     pub geometry: Geometry,
     /// Index into [`Scene::bsdfs`].
     pub bsdf: usize,
@@ -198,21 +205,39 @@ pub enum Bsdf {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Emitter {
     /// One-sided uniform emitter on the front side of shape `shape`.
-    Area { shape: usize, radiance: Spectrum },
+    Area {
+        /// Index into [`Scene::shapes`] of the emitting shape.
+        shape: usize,
+        /// Emitted radiance, the same at every point and direction.
+        radiance: Spectrum,
+    },
     /// Isotropic point light with radiant intensity `intensity` (W/sr).
-    Point { position: Vec3, intensity: Spectrum },
+    Point {
+        /// World-space position.
+        position: Vec3,
+        /// Radiant intensity (W/sr), the same in every direction.
+        intensity: Spectrum,
+    },
     /// Uniform environment radiance from every direction.
-    Constant { radiance: Spectrum },
+    Constant {
+        /// Radiance arriving from every direction.
+        radiance: Spectrum,
+    },
     /// Mitsuba's `spot`: a point light at `to_world`'s origin shining along its
     /// local +z, full intensity inside `beam_width`, falling off linearly in
     /// angle to zero at `cutoff_angle` (both in radians here), optionally
     /// times a `texture` projected over the cone (see
     /// [`light::spot_intensity`]).
     Spot {
+        /// Places the light: origin at its position, local +z the beam's axis.
         to_world: glam::Mat4,
+        /// Radiant intensity on the axis (W/sr).
         intensity: Spectrum,
+        /// Half-angle of the cone outside which nothing is emitted (radians).
         cutoff_angle: f32,
+        /// Half-angle of the cone of full intensity (radians).
         beam_width: f32,
+        /// Texture projected over the cone, multiplying `intensity`.
         texture: Option<texture::Texture>,
     },
     /// Mitsuba's `projector`: a texture projected from a pinhole (see
@@ -222,14 +247,19 @@ pub enum Emitter {
     /// `direction` (the unit direction the light travels), with `irradiance`
     /// on a surface facing it.
     Directional {
+        /// Unit direction the light travels (world space).
         direction: Vec3,
+        /// Irradiance on a surface facing the light.
         irradiance: Spectrum,
     },
     /// Mitsuba's `envmap`: a latitude-longitude image of radiance (scaled by
     /// `scale`) around the scene, +y up in its local frame placed by `to_world`.
     Envmap {
+        /// The latitude-longitude radiance image.
         image: std::sync::Arc<crate::film::Image>,
+        /// Factor on the image's radiance.
         scale: f32,
+        /// Places the map's local frame (+y up) in the world.
         to_world: glam::Mat4,
     },
 }
@@ -260,6 +290,7 @@ pub struct Film {
     /// The rendered image's size: the crop window's, or the whole film's
     /// when there is no crop.
     pub width: u32,
+    /// See `width`.
     pub height: u32,
     /// The reconstruction filter (`<rfilter>`; Mitsuba's default, a
     /// Gaussian of standard deviation 0.5, when the file names none).
@@ -273,9 +304,13 @@ pub struct Film {
 /// A crop window of a film: the whole film's size and the window's offset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Crop {
+    /// The whole film's width in pixels.
     pub full_width: u32,
+    /// The whole film's height in pixels.
     pub full_height: u32,
+    /// Column of the window's left edge in the whole film.
     pub offset_x: u32,
+    /// Row of the window's top edge in the whole film.
     pub offset_y: u32,
 }
 
@@ -294,18 +329,26 @@ impl Film {
 /// A parameter value from the XML file.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
+    /// `<integer>`.
     Integer(i64),
+    /// `<float>`.
     Float(f64),
+    /// `<boolean>`.
     Boolean(bool),
+    /// `<string>`.
     String(String),
+    /// `<rgb>`, a uniform `<spectrum>` or a spectrum converted to linear RGB.
     Rgb(Vec3),
+    /// `<point>`.
     Point(Vec3),
+    /// `<vector>`.
     Vector(Vec3),
 }
 
 /// Named parameters of a plugin (integrator, sampler), as read from the file.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Properties {
+    /// Parameter values by name.
     pub values: BTreeMap<String, Value>,
     /// The plugin element's `name` attribute, where it has one (a nested
     /// integrator's, which Mitsuba's `moment` and `aov` name channels after).
@@ -362,6 +405,7 @@ impl Properties {
             .map(|at| format!("{at}: {msg}"))
     }
 
+    /// The parameter `name` of any type, if present.
     pub fn get(&self, name: &str) -> Option<&Value> {
         self.values.get(name)
     }
@@ -407,8 +451,11 @@ impl Properties {
 /// `<sampler type=…>`: which sequence and how many samples per pixel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SamplerSpec {
+    /// The sampler plugin's name (`independent`, `stratified`, ...).
     pub kind: String,
+    /// Samples per pixel (`sample_count`).
     pub sample_count: u32,
+    /// The sampler's other parameters.
     pub props: Properties,
 }
 
@@ -425,7 +472,9 @@ impl Default for SamplerSpec {
 /// `<integrator type=…>` and its parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IntegratorSpec {
+    /// The integrator plugin's name (`path`, `photonmapper`, `irrcache`, ...).
     pub kind: String,
+    /// Its parameters, checked when the integrator is built.
     pub props: Properties,
     /// A nested `<integrator>` (for `irrcache`, the one it wraps).
     pub nested: Option<Box<IntegratorSpec>>,
@@ -444,12 +493,19 @@ impl Default for IntegratorSpec {
 /// A loaded scene.
 #[derive(Clone, Debug)]
 pub struct Scene {
+    /// Every shape, indexed by geometry id.
     pub shapes: Vec<Shape>,
+    /// Every BSDF, indexed by [`Shape::bsdf`].
     pub bsdfs: Vec<Bsdf>,
+    /// Every emitter; area emitters are indexed by [`Shape::emitter`].
     pub emitters: Vec<Emitter>,
+    /// The sensor.
     pub camera: Camera,
+    /// The sensor's film.
     pub film: Film,
+    /// The sensor's sampler.
     pub sampler: SamplerSpec,
+    /// The integrator to render with.
     pub integrator: IntegratorSpec,
     /// The file it came from (for messages), if any.
     pub source: Option<PathBuf>,
@@ -498,11 +554,14 @@ pub struct SceneError {
     pub file: Option<PathBuf>,
     /// 1-based line and column, where known.
     pub line: Option<u32>,
+    /// See `line`.
     pub column: Option<u32>,
+    /// What was wrong, and what was expected.
     pub message: String,
 }
 
 impl SceneError {
+    /// An error with `message` and no file or place in it.
     pub fn new(message: impl Into<String>) -> Self {
         SceneError {
             file: None,

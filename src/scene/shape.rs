@@ -26,6 +26,7 @@ pub struct Interaction {
     /// cylinder analytically. Only [`Interaction::tangent_frame`] and the
     /// bump map read them.
     pub dp_du: Vec3,
+    /// See `dp_du`.
     pub dp_dv: Vec3,
     /// Direction back toward the ray origin (unit).
     pub wo: Vec3,
@@ -35,6 +36,7 @@ pub struct Interaction {
     /// (the backend's `Hit::u`, `Hit::v`): where `mesh_attribute`
     /// textures look up vertex and face attributes.
     pub prim: u32,
+    /// See `prim`.
     pub bary: Vec2,
 }
 
@@ -468,7 +470,9 @@ struct SampledTriangle {
 /// A point sampled on a shape, with the density of choosing it per unit area.
 #[derive(Clone, Copy, Debug)]
 pub struct AreaSample {
+    /// The point, its error bound and its geometric normal.
     pub point: SurfacePoint,
+    /// Density of the point per unit area (world space).
     pub pdf_area: f32,
 }
 

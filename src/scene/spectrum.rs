@@ -31,6 +31,7 @@ use glam::Vec3;
 
 /// The matching functions' range, in nm.
 pub const CIE_MIN: f64 = 360.0;
+/// Upper end of [`CIE_MIN`]'s range, in nm.
 pub const CIE_MAX: f64 = 830.0;
 /// `1 / ∫ȳ(λ) dλ` over the table (nm⁻¹), Mitsuba's `MI_CIE_Y_NORMALIZATION`.
 pub const CIE_Y_NORMALIZATION: f64 = 1.0 / 106.750_259_399_414_06;

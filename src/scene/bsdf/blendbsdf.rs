@@ -33,8 +33,11 @@ use crate::scene::texture::{luminance, Texture};
 /// Blend of two BSDFs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BlendBsdf {
+    /// `weight`: `w` in `f = (1 - w) f_a + w f_b` (its luminance for RGB).
     pub weight: Texture,
+    /// The first nested BSDF (at weight 0).
     pub a: Box<Bsdf>,
+    /// The second nested BSDF (at weight 1).
     pub b: Box<Bsdf>,
 }
 

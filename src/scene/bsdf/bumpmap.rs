@@ -50,10 +50,16 @@ use crate::scene::texture::Bitmap;
 /// Bump map around a nested BSDF.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BumpMap {
+    /// The height field (its luminance is `h(uv)`).
     pub height: std::sync::Arc<Bitmap>,
+    /// `scale`: factor on the height's gradient.
     pub scale: f32,
+    /// The material whose shading frame is perturbed.
     pub nested: Box<Bsdf>,
+    /// `flip_invalid_normals`: turn a normal that hides the viewer half way round (see
+    /// [`super::normalmap`]).
     pub flip_invalid_normals: bool,
+    /// `use_shadowing_function`: apply Estevez et al.'s terminator term (see [`super::normalmap`]).
     pub use_shadowing_function: bool,
 }
 

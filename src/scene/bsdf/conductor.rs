@@ -42,8 +42,11 @@ use crate::scene::Spectrum;
 /// Ideal conductor mirror.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Conductor {
+    /// Real part of the relative index of refraction, per RGB channel.
     pub eta: Spectrum,
+    /// Extinction coefficient (imaginary part of the index), per RGB channel.
     pub k: Spectrum,
+    /// `specular_reflectance`: factor on the Fresnel reflectance.
     pub specular_reflectance: Texture,
 }
 

@@ -68,7 +68,9 @@ use crate::scene::Spectrum;
 pub struct Dielectric {
     /// `int_ior / ext_ior`.
     pub eta: f32,
+    /// `specular_reflectance`: factor on the reflected part.
     pub specular_reflectance: Texture,
+    /// `specular_transmittance`: factor on the transmitted part.
     pub specular_transmittance: Texture,
 }
 

@@ -36,10 +36,12 @@ use crate::scene::Spectrum;
 /// Lambertian reflection.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diffuse {
+    /// `reflectance`: the albedo `rho` in `f = rho / pi`.
     pub reflectance: Texture,
 }
 
 impl Diffuse {
+    /// A Lambertian BSDF of albedo `reflectance`.
     pub fn new(reflectance: impl Into<Texture>) -> Diffuse {
         Diffuse {
             reflectance: reflectance.into(),

@@ -41,7 +41,9 @@ use crate::scene::texture::{luminance, Texture};
 /// Opacity mask around a nested BSDF.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mask {
+    /// `opacity`: probability that a ray meets the nested BSDF rather than passes through.
     pub opacity: Texture,
+    /// The BSDF where the surface is opaque.
     pub nested: Box<Bsdf>,
 }
 

@@ -58,7 +58,9 @@ use std::f32::consts::PI;
 /// Microfacet normal distribution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MicrofacetType {
+    /// Beckmann (Walter et al. 2007, eq. 25).
     Beckmann,
+    /// GGX / Trowbridge-Reitz (Walter et al. 2007, eq. 33).
     Ggx,
 }
 
@@ -68,9 +70,13 @@ pub const MIN_ALPHA: f32 = 1e-4;
 /// A distribution with its roughness.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Microfacet {
+    /// Which normal distribution.
     pub kind: MicrofacetType,
+    /// Roughness along the tangent `s`.
     pub alpha_u: f32,
+    /// Roughness along the bitangent `t`.
     pub alpha_v: f32,
+    /// Sample visible normals (Heitz and d'Eon 2014) instead of `D(m) cos theta_m`.
     pub sample_visible: bool,
 }
 
@@ -83,7 +89,9 @@ pub struct Microfacet {
 /// Mitsuba's clamp to [`MIN_ALPHA`] applies per point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AlphaTexture {
+    /// `alpha_u` (or `alpha`) as a texture.
     pub u: Texture,
+    /// `alpha_v` (or `alpha`) as a texture.
     pub v: Texture,
 }
 
@@ -150,6 +158,7 @@ pub fn erfinv(x: f32) -> f32 {
 }
 
 impl Microfacet {
+    /// A distribution with both roughnesses clamped to at least [`MIN_ALPHA`].
     pub fn new(kind: MicrofacetType, alpha_u: f32, alpha_v: f32, sample_visible: bool) -> Self {
         Microfacet {
             kind,

@@ -108,10 +108,15 @@ pub use twosided::TwoSided;
 /// Which kind of lobe produced a sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Lobe {
+    /// Cosine-weighted reflection (`diffuse`, plastics' base).
     DiffuseReflection,
+    /// Microfacet reflection.
     GlossyReflection,
+    /// Mirror reflection (a Dirac lobe).
     SpecularReflection,
+    /// Smooth refraction or straight pass-through (a Dirac lobe).
     SpecularTransmission,
+    /// Microfacet refraction.
     GlossyTransmission,
     /// Cosine-weighted transmission (`principledthin`'s `diff_trans`).
     DiffuseTransmission,
@@ -141,6 +146,7 @@ pub struct BsdfSample {
     pub pdf: f32,
     /// `wi` came from a Dirac lobe.
     pub delta: bool,
+    /// Which kind of lobe produced it.
     pub lobe: Lobe,
     /// For transmission, the relative index crossed in the direction of
     /// travel (`n` on the side of `wi` over `n` on the side of `wo`), the

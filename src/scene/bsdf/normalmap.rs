@@ -48,9 +48,15 @@ use crate::scene::texture::Texture;
 /// Normal map around a nested BSDF.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NormalMap {
+    /// The tangent-space normals (`n = 2 rgb - 1`).
     pub normalmap: Texture,
+    /// The material whose shading frame is perturbed.
     pub nested: Box<Bsdf>,
+    /// `flip_invalid_normals`: turn a normal that hides the viewer half way round the shading
+    /// normal.
     pub flip_invalid_normals: bool,
+    /// `use_shadowing_function`: multiply by Estevez et al.'s terminator term (Ray Tracing Gems,
+    /// ch. 12).
     pub use_shadowing_function: bool,
 }
 

@@ -65,10 +65,13 @@ use crate::scene::Spectrum;
 /// Smooth plastic.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plastic {
+    /// `diffuse_reflectance`: albedo of the base.
     pub diffuse_reflectance: Texture,
+    /// `specular_reflectance`: factor on the coating's reflection.
     pub specular_reflectance: Texture,
     /// `int_ior / ext_ior`.
     pub eta: f32,
+    /// `nonlinear`: let internal scattering darken and saturate the base colour.
     pub nonlinear: bool,
     /// `F_dr(1 / eta)`.
     pub fdr_int: f32,
@@ -79,6 +82,8 @@ pub struct Plastic {
 }
 
 impl Plastic {
+    /// Build from Mitsuba's parameters, precomputing the diffuse Fresnel
+    /// reflectances and the specular sampling weight (Mitsuba's `plastic.cpp`).
     pub fn new(
         diffuse_reflectance: Texture,
         specular_reflectance: Texture,

@@ -64,10 +64,13 @@ use crate::scene::Spectrum;
 /// Polarized plastic (unpolarized evaluation).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PPlastic {
+    /// `distribution`, `alpha` (or `alpha_u`, `alpha_v`) and `sample_visible` of the coating.
     pub distribution: Microfacet,
     /// Textured roughness: replaces `distribution`'s roughness per point.
     pub alpha_texture: Option<AlphaTexture>,
+    /// `diffuse_reflectance`: albedo of the base.
     pub diffuse_reflectance: Texture,
+    /// `specular_reflectance`: factor on the coating's reflection.
     pub specular_reflectance: Texture,
     /// `int_ior / ext_ior`.
     pub eta: f32,
@@ -76,6 +79,7 @@ pub struct PPlastic {
 }
 
 impl PPlastic {
+    /// Build from Mitsuba's parameters, precomputing the specular sampling weight.
     pub fn new(
         distribution: Microfacet,
         alpha_texture: Option<AlphaTexture>,

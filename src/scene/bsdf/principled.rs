@@ -93,22 +93,36 @@ use crate::scene::Spectrum;
 /// `m_has_*` flags off: the value is 0 and the lobe is skipped).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Principled {
+    /// `base_color`: colour of the diffuse, metallic and transmission lobes.
     pub base_color: Texture,
+    /// `roughness`: GGX `alpha = max(1e-3, roughness^2)`.
     pub roughness: Texture,
+    /// `anisotropic`: stretches `alpha` along `dp/du` (`a = sqrt(1 - 0.9 anisotropic)`).
     pub anisotropic: Option<Texture>,
+    /// `metallic`: blend toward a Schlick conductor of `base_color`.
     pub metallic: Option<Texture>,
+    /// `spec_trans`: weight of the dielectric transmission lobe.
     pub spec_trans: Option<Texture>,
+    /// `spec_tint`: tints the dielectric specular toward `base_color`.
     pub spec_tint: Option<Texture>,
+    /// `sheen`: weight of the grazing sheen lobe.
     pub sheen: Option<Texture>,
+    /// `sheen_tint`: tints the sheen toward `base_color`.
     pub sheen_tint: Option<Texture>,
+    /// `flatness`: blend of the diffuse lobe toward the Hanrahan-Krueger fake subsurface term.
     pub flatness: Option<Texture>,
+    /// `clearcoat`: weight of the GTR1 clearcoat lobe.
     pub clearcoat: Option<Texture>,
+    /// `clearcoat_gloss`: GTR1 `alpha = lerp(0.1, 0.001, clearcoat_gloss)`.
     pub clearcoat_gloss: Texture,
     /// Interior over exterior index (from `eta`, or from `specular` as
     /// `2 / (1 - sqrt(0.08 specular)) - 1`).
     pub eta: f32,
+    /// `diffuse_reflectance_sampling_rate`: relative probability of sampling the diffuse lobe.
     pub diffuse_sampling_rate: f32,
+    /// `main_specular_sampling_rate`: relative probability of sampling the main specular lobe.
     pub specular_sampling_rate: f32,
+    /// `clearcoat_sampling_rate`: relative probability of sampling the clearcoat lobe.
     pub clearcoat_sampling_rate: f32,
 }
 

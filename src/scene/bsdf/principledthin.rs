@@ -81,21 +81,35 @@ use crate::scene::Spectrum;
 /// (Mitsuba's `m_has_*` flags off: the value is 0).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrincipledThin {
+    /// `base_color`: colour of the diffuse lobes and of the specular transmission.
     pub base_color: Texture,
+    /// `roughness`: GGX `alpha = max(1e-3, r^2)`; transmission scales `r` by `0.65 eta - 0.35`.
     pub roughness: Texture,
+    /// `anisotropic`: stretches the GGX `alpha` along `dp/du`.
     pub anisotropic: Option<Texture>,
+    /// `spec_trans`: weight of the specular transmission through the sheet.
     pub spec_trans: Option<Texture>,
+    /// `spec_tint`: tints the specular reflection toward `base_color`.
     pub spec_tint: Option<Texture>,
+    /// `sheen`: weight of the grazing sheen lobe.
     pub sheen: Option<Texture>,
+    /// `sheen_tint`: tints the sheen toward `base_color`.
     pub sheen_tint: Option<Texture>,
+    /// `flatness`: blend of the diffuse lobe toward the Hanrahan-Krueger fake subsurface term.
     pub flatness: Option<Texture>,
     /// In [0, 2] as given (Mitsuba halves it).
     pub diff_trans: Option<Texture>,
     /// Interior over exterior index (an unbounded scalar texture).
     pub eta: Texture,
+    /// `diffuse_reflectance_sampling_rate`: relative probability of the diffuse reflection lobe.
     pub diffuse_reflectance_sampling_rate: f32,
+    /// `specular_reflectance_sampling_rate`: relative probability of the specular reflection lobe.
     pub specular_reflectance_sampling_rate: f32,
+    /// `specular_transmittance_sampling_rate`: relative probability of the specular transmission
+    /// lobe.
     pub specular_transmittance_sampling_rate: f32,
+    /// `diffuse_transmittance_sampling_rate`: relative probability of the diffuse transmission
+    /// lobe.
     pub diffuse_transmittance_sampling_rate: f32,
 }
 

@@ -72,12 +72,16 @@ use crate::scene::Spectrum;
 /// Microfacet conductor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughConductor {
+    /// `distribution`, `alpha` (or `alpha_u`, `alpha_v`) and `sample_visible`.
     pub distribution: Microfacet,
     /// Textured roughness (`alpha`/`alpha_u`/`alpha_v` given as
     /// `<texture>`s): replaces `distribution`'s roughness at each point.
     pub alpha_texture: Option<AlphaTexture>,
+    /// Real part of the relative index of refraction, per RGB channel.
     pub eta: Spectrum,
+    /// Extinction coefficient (imaginary part of the index), per RGB channel.
     pub k: Spectrum,
+    /// `specular_reflectance`: factor on the Fresnel reflectance.
     pub specular_reflectance: Texture,
 }
 

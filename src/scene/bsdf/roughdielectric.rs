@@ -70,13 +70,16 @@ use crate::scene::Spectrum;
 /// Microfacet dielectric interface.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughDielectric {
+    /// `distribution`, `alpha` (or `alpha_u`, `alpha_v`) and `sample_visible`.
     pub distribution: Microfacet,
     /// Textured roughness (`alpha`/`alpha_u`/`alpha_v` given as
     /// `<texture>`s): replaces `distribution`'s roughness at each point.
     pub alpha_texture: Option<AlphaTexture>,
     /// `int_ior / ext_ior`.
     pub eta: f32,
+    /// `specular_reflectance`: factor on the reflected part.
     pub specular_reflectance: Texture,
+    /// `specular_transmittance`: factor on the transmitted part.
     pub specular_transmittance: Texture,
 }
 

@@ -72,11 +72,15 @@ pub const TRANSMITTANCE_RES: usize = 64;
 /// Rough plastic.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughPlastic {
+    /// `distribution`, `alpha` and `sample_visible` of the coating.
     pub distribution: Microfacet,
+    /// `diffuse_reflectance`: albedo of the base.
     pub diffuse_reflectance: Texture,
+    /// `specular_reflectance`: factor on the coating's reflection.
     pub specular_reflectance: Texture,
     /// `int_ior / ext_ior`.
     pub eta: f32,
+    /// `nonlinear`: let internal scattering darken and saturate the base colour.
     pub nonlinear: bool,
     /// `mean(R_s) / (mean(rho) + mean(R_s))`.
     pub specular_sampling_weight: f32,
@@ -151,6 +155,8 @@ pub fn interface_albedo(md: &Microfacet, wi: Vec3, eta: f32, transmit: bool) -> 
 }
 
 impl RoughPlastic {
+    /// Build from Mitsuba's parameters, precomputing the sampling weight and the
+    /// transmittance table `T(mu)` and `F_int` (Mitsuba's `roughplastic.cpp`).
     pub fn new(
         kind: MicrofacetType,
         alpha: f32,

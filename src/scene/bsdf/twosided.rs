@@ -38,7 +38,9 @@ use crate::scene::shape::Interaction;
 /// Front and (optional, else the front's) back BSDF.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TwoSided {
+    /// The BSDF of the front side.
     pub front: Box<Bsdf>,
+    /// The BSDF of the back side, if it differs from the front's.
     pub back: Option<Box<Bsdf>>,
 }
 

@@ -81,8 +81,11 @@ enum Format {
 /// Which PLY body encoding [`write_ply`] produces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlyFormat {
+    /// `format ascii 1.0`.
     Ascii,
+    /// `format binary_little_endian 1.0`.
     BinaryLittleEndian,
+    /// `format binary_big_endian 1.0`.
     BinaryBigEndian,
 }
 
@@ -297,8 +300,11 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<TriangleMesh, SceneError> 
 /// repeated over its fan), in the mesh's triangle order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlyAttribute {
+    /// The attribute's name with its `vertex_` or `face_` prefix.
     pub name: String,
+    /// Channels per vertex or triangle.
     pub dim: usize,
+    /// `dim` values per vertex or triangle, row after row.
     pub values: Vec<f32>,
 }
 
