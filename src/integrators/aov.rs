@@ -42,15 +42,24 @@ pub const AOV_TYPES: &[&str] = &[
     "prim_index",
 ];
 
+/// One AOV type of Mitsuba's `aov` integrator (its `aovs` names).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AovType {
+    /// `depth`: ray distance to the hit from the near-clip point (`.T`).
     Depth,
+    /// `position`: world-space hit point (`.X .Y .Z`).
     Position,
+    /// `uv`: texture coordinates at the hit (`.U .V`).
     Uv,
+    /// `geo_normal`: geometric normal (`.X .Y .Z`).
     GeoNormal,
+    /// `sh_normal`: shading normal (`.X .Y .Z`).
     ShNormal,
+    /// `albedo`: the BSDF's albedo (`.R .G .B`).
     Albedo,
+    /// `shape_index`: shape number from 1 in scene order, 0 on a miss (`.I`).
     ShapeIndex,
+    /// `prim_index`: primitive (triangle) index within the shape (`.I`).
     PrimIndex,
 }
 
@@ -101,6 +110,8 @@ pub fn parse_aovs(spec: &str) -> Result<Vec<(String, AovType)>, String> {
     Ok(out)
 }
 
+/// Mitsuba 3's `aov` integrator: the listed AOVs of the camera ray's hit as
+/// extra channels, after an optional nested integrator's image and channels.
 pub struct AovIntegrator {
     aovs: Vec<(String, AovType)>,
     inner: Option<Box<dyn Integrator>>,
@@ -109,6 +120,7 @@ pub struct AovIntegrator {
 }
 
 impl AovIntegrator {
+    /// Build from `<integrator type="aov">`: parses `aovs` and builds the nested integrator.
     pub fn from_spec(spec: &IntegratorSpec) -> Result<AovIntegrator, String> {
         check_params("aov", &spec.props, &["aovs"])?;
         let aovs = match spec.props.get("aovs") {

@@ -25,12 +25,16 @@ use crate::scene::{bsdf, Emitter, Properties};
 /// Direct illumination with MIS.
 #[derive(Clone, Debug)]
 pub struct Direct {
+    /// `emitter_samples`: light samples per shading point.
     pub emitter_samples: u32,
+    /// `bsdf_samples`: BSDF samples per shading point.
     pub bsdf_samples: u32,
+    /// `hide_emitters`: emitters seen directly by the camera render black.
     pub hide_emitters: bool,
 }
 
 impl Direct {
+    /// Build from Mitsuba's `direct` parameters.
     pub fn from_props(p: &Properties) -> Result<Direct, String> {
         check_params(
             "direct",

@@ -39,6 +39,7 @@ pub struct Stats {
 }
 
 impl Stats {
+    /// Add `o`'s counts to these.
     pub fn merge(&mut self, o: &Stats) {
         self.rays += o.rays;
         self.shadow_rays += o.shadow_rays;
@@ -189,12 +190,17 @@ pub struct PassJob<'a> {
 pub struct PassOutput {
     /// Each pixel's estimate times its pass count, with that count.
     pub film: crate::film::Film,
+    /// The first-hit AOV sums, when [`PassJob::hit_aovs`] asked for them.
     pub aovs: Option<crate::film::AovBuffers>,
+    /// Ray and guard counts of the completed passes.
     pub stats: Stats,
+    /// Passes completed (samples per pixel).
     pub passes: u32,
     /// From the call to the end of the last completed pass.
     pub elapsed_completed: std::time::Duration,
+    /// Whether [`PassJob::cancel`] stopped the render before `max_passes`.
     pub cancelled: bool,
+    /// Whether [`PassJob::deadline`] stopped the render before `max_passes`.
     pub timed_out: bool,
 }
 

@@ -44,6 +44,7 @@ pub fn srgb_to_xyz(c: Vec3) -> Vec3 {
 /// The name Mitsuba gives an unnamed nested integrator.
 pub const UNNAMED: &str = "_arg_0";
 
+/// Mitsuba 3's `moment` integrator: the nested integrator's image, its XYZ and their squares.
 pub struct Moment {
     inner: Box<dyn Integrator>,
     /// The nested integrator's own channel count.
@@ -52,6 +53,7 @@ pub struct Moment {
 }
 
 impl Moment {
+    /// Build from `<integrator type="moment">` and its one nested integrator.
     pub fn from_spec(spec: &IntegratorSpec) -> Result<Moment, String> {
         check_params("moment", &spec.props, &[])?;
         let nested = spec

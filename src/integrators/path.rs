@@ -58,11 +58,14 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 pub struct Path {
     /// Longest path in segments; `u32::MAX` for unbounded.
     pub max_depth: u32,
+    /// `rr_depth`: the depth from which Russian roulette may end a path.
     pub rr_depth: u32,
+    /// `hide_emitters`: emitters seen directly by the camera render black.
     pub hide_emitters: bool,
 }
 
 impl Path {
+    /// Build from Mitsuba's `path` parameters (`max_depth`, `rr_depth`, `hide_emitters`).
     pub fn from_props(p: &Properties) -> Result<Path, String> {
         check_params("path", p, &["max_depth", "rr_depth", "hide_emitters"])?;
         let md = p.integer("max_depth", -1)?;
@@ -115,6 +118,8 @@ pub(crate) fn emission_weight(prev: Option<&Prev>, light_pdf: impl FnOnce(&Prev)
 pub struct PathVertex {
     /// The ray to trace next.
     pub ray: Ray,
+    /// Path throughput: the product of the BSDF sample weights over the roulette survival
+    /// probabilities.
     pub beta: Vec3,
     /// Radiance gathered so far.
     pub l: Vec3,

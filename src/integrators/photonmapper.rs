@@ -129,29 +129,43 @@ struct BuiltMap {
 
 /// Two-pass photon mapping.
 pub struct PhotonMapper {
+    /// `global_photons`: photons stored in the global map (Jensen 2001, ch. 9).
     pub global_photons: usize,
+    /// `caustic_photons`: photons stored in the caustic map.
     pub caustic_photons: usize,
+    /// `global_lookup`: k of the global map's k-nearest radiance estimate.
     pub global_lookup: usize,
+    /// `caustic_lookup`: k of the caustic map's k-nearest radiance estimate.
     pub caustic_lookup: usize,
     /// `None`: derived from the photon density in `preprocess`.
     pub global_radius: Option<f32>,
     /// `None`: derived from the photon density in `preprocess`.
     pub caustic_radius: Option<f32>,
+    /// `gather_rays`: BSDF samples per final gather of the indirect diffuse light.
     pub gather_rays: u32,
+    /// `precomputed_fraction`: share of global photons carrying precomputed irradiance (Christensen
+    /// 1999).
     pub precomputed_fraction: f32,
+    /// `corner_guard`: a gather hit closer than this many global radii bounces once more (0: off).
     pub corner_guard: f32,
     /// Under a budget, the caustic pass's share of the photon time relative
     /// to the global pass's (1: equal halves). `irrcache` raises it: there
     /// the caustic map is read at every camera sample and its blur is most
     /// of the frozen error on a caustic scene.
     pub caustic_share_scale: f64,
+    /// `filter`: weighting of the radiance estimate (Jensen 2001, §7.1: none, cone, Gaussian).
     pub filter: Filter,
+    /// `fast_estimate`: read the global map at the first non-specular hit, no final gather.
     pub fast_estimate: bool,
+    /// `max_depth`: the longest specular chain followed from the camera.
     pub max_depth: u32,
+    /// `targeting`: aim caustic photons at specular objects.
     pub targeting: bool,
+    /// `component`: render one term of the rendering-equation split alone (default all).
     pub component: Component,
     /// Photons stored in the volume map (scenes with media only).
     pub volume_photons: usize,
+    /// `volume_lookup`: k of the volume map's radiance estimate (Jensen and Christensen 1998).
     pub volume_lookup: usize,
     /// `None`: derived from the volume photon density.
     pub volume_radius: Option<f32>,

@@ -135,9 +135,12 @@ pub struct Sppm {
     per_pass: u64,
     /// 0: automatic.
     pub initial_radius: f32,
+    /// `alpha`: the fraction of new photons kept per pass, `N' = N + alpha M` (Hachisuka et al.
+    /// 2008).
     pub alpha: f32,
     /// Longest path in segments; `u32::MAX` for unbounded.
     pub max_depth: u32,
+    /// `granularity`: photons per work unit.
     pub granularity: u64,
     seed: u64,
     radius0: f32,
@@ -194,6 +197,7 @@ struct CameraSample {
 }
 
 impl Sppm {
+    /// Build from the `<integrator type="sppm">` parameters (see the module's block).
     pub fn from_props(p: &Properties) -> Result<Sppm, String> {
         check_params(
             "sppm",

@@ -15,15 +15,23 @@ use crate::scene::Properties;
 /// Which term of the rendering-equation split to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Component {
+    /// `all`: the whole image, the sum of the four terms below.
     All,
+    /// `direct`: direct light by next-event estimation.
     Direct,
+    /// `specular`: everything seen through mirrors and glass.
     Specular,
+    /// `caustics`: the caustic map's radiance estimate.
     Caustics,
+    /// `indirect`: indirect diffuse light (final gathering of the global map).
     Indirect,
+    /// `photons`: white where a stored photon lies next to the first non-specular hit (the seed's
+    /// slide 53).
     Photons,
 }
 
 impl Component {
+    /// The component named by a `component` value, or an error listing the names.
     pub fn parse(s: &str) -> Result<Component, String> {
         Ok(match s {
             "all" => Component::All,
@@ -92,6 +100,7 @@ pub(super) const MAX_AUTO_GATHER: f64 = 4.0;
 pub(super) const MIN_AUTO_GATHER: f64 = 1.0;
 
 impl PhotonMapper {
+    /// Build from the `<integrator type="photonmapper">` parameters (see the module's block).
     pub fn from_props(p: &Properties) -> Result<PhotonMapper, String> {
         check_params(
             "photonmapper",

@@ -11,7 +11,9 @@ use crate::scene::{bsdf, Geometry, Scene};
 /// Whether a map is built, and why.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MapPlan {
+    /// Whether the map is built.
     pub build: bool,
+    /// Why, or why not, for the log and the report.
     pub reason: String,
 }
 

@@ -68,6 +68,7 @@ pub struct VolPath {
 pub type AsPath = VolPath;
 
 impl VolPath {
+    /// Build the integrator `kind` (one of [`ALIASES`]) from `path`'s parameters.
     pub fn from_props(kind: &str, props: &Properties) -> Result<VolPath, String> {
         let kind = ALIASES
             .iter()
