@@ -35,6 +35,7 @@ pub enum Filter {
 }
 
 impl Filter {
+    /// The filter named by `filter` (`none`/`box`, `cone` with `k = 1.1`, `gaussian`), or an error.
     pub fn parse(s: &str) -> Result<Filter, String> {
         match s {
             "none" | "box" => Ok(Filter::Box),
@@ -80,6 +81,7 @@ pub struct EstimateParams {
     pub k: usize,
     /// Largest search radius (squared).
     pub max_dist2: f32,
+    /// Weighting of the photons (Jensen 2001, §7.1).
     pub filter: Filter,
     /// Half-thickness of the search disc, as a fraction of the largest
     /// search radius.

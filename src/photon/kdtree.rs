@@ -695,6 +695,7 @@ impl PhotonMap {
         self.photons.len()
     }
 
+    /// Whether the map holds no photon.
     pub fn is_empty(&self) -> bool {
         self.photons.is_empty()
     }
@@ -882,6 +883,7 @@ impl Nearest {
         self.len
     }
 
+    /// Whether no photon was found.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }

@@ -78,6 +78,7 @@ pub const FLAG_USER_MASK: u16 = !FLAG_AXIS_MASK;
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct Photon {
+    /// Where the photon hit, in world space.
     pub position: [f32; 3],
     /// Shared-exponent RGBE power: mantissas r, g, b and the exponent + 128.
     power: [u8; 4],
@@ -108,6 +109,7 @@ impl Photon {
         }
     }
 
+    /// The `position` field as a vector.
     #[inline]
     pub fn position(&self) -> Vec3 {
         Vec3::from_array(self.position)

@@ -199,10 +199,12 @@ impl RadianceMap {
         t.elapsed().as_secs_f64() / done.max(1) as f64
     }
 
+    /// Number of radiance photons.
     pub fn len(&self) -> usize {
         self.map.len()
     }
 
+    /// Whether there are no radiance photons.
     pub fn is_empty(&self) -> bool {
         self.map.is_empty()
     }
