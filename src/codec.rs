@@ -8,30 +8,38 @@ use glam::Vec3;
 /// Appends little-endian values to a byte vector.
 #[derive(Default)]
 pub struct Writer {
+    /// The encoded bytes so far.
     pub bytes: Vec<u8>,
 }
 
 impl Writer {
+    /// One byte.
     pub fn u8(&mut self, v: u8) {
         self.bytes.push(v);
     }
+    /// A u32, 4 bytes little-endian.
     pub fn u32(&mut self, v: u32) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
+    /// A u64, 8 bytes little-endian.
     pub fn u64(&mut self, v: u64) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
+    /// An f32 by its bit pattern (NaN payloads kept).
     pub fn f32(&mut self, v: f32) {
         self.u32(v.to_bits());
     }
+    /// An f64 by its bit pattern.
     pub fn f64(&mut self, v: f64) {
         self.u64(v.to_bits());
     }
+    /// Three f32s, x, y, z.
     pub fn vec3(&mut self, v: Vec3) {
         self.f32(v.x);
         self.f32(v.y);
         self.f32(v.z);
     }
+    /// A byte, 0 or 1.
     pub fn bool(&mut self, v: bool) {
         self.u8(v as u8);
     }
@@ -40,6 +48,7 @@ impl Writer {
         self.u64(b.len() as u64);
         self.bytes.extend_from_slice(b);
     }
+    /// A UTF-8 string as a [`Writer::blob`].
     pub fn str(&mut self, s: &str) {
         self.blob(s.as_bytes());
     }
@@ -53,6 +62,7 @@ pub struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
+    /// A reader of `bytes`; `what` names the file or section in messages.
     pub fn new(bytes: &'a [u8], what: &'static str) -> Reader<'a> {
         Reader { bytes, what }
     }
@@ -62,6 +72,7 @@ impl<'a> Reader<'a> {
         self.bytes.len()
     }
 
+    /// The next `n` bytes, or an error if fewer are left.
     pub fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
         if n > self.bytes.len() {
             return Err(format!(
@@ -74,28 +85,35 @@ impl<'a> Reader<'a> {
         self.bytes = b;
         Ok(a)
     }
+    /// See [`Writer::u8`].
     pub fn u8(&mut self) -> Result<u8, String> {
         Ok(self.take(1)?[0])
     }
+    /// See [`Writer::u32`].
     pub fn u32(&mut self) -> Result<u32, String> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
+    /// See [`Writer::u64`].
     pub fn u64(&mut self) -> Result<u64, String> {
         Ok(u64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
     }
+    /// See [`Writer::f32`].
     pub fn f32(&mut self) -> Result<f32, String> {
         Ok(f32::from_bits(self.u32()?))
     }
+    /// See [`Writer::f64`].
     pub fn f64(&mut self) -> Result<f64, String> {
         Ok(f64::from_bits(self.u64()?))
     }
+    /// See [`Writer::vec3`].
     pub fn vec3(&mut self) -> Result<Vec3, String> {
         Ok(Vec3::new(self.f32()?, self.f32()?, self.f32()?))
     }
+    /// See [`Writer::bool`]; any byte but 0 or 1 is an error.
     pub fn bool(&mut self) -> Result<bool, String> {
         match self.u8()? {
             0 => Ok(false),
@@ -116,10 +134,12 @@ impl<'a> Reader<'a> {
         }
         Ok(n as usize)
     }
+    /// See [`Writer::blob`]; the length is checked against the bytes left.
     pub fn blob(&mut self) -> Result<&'a [u8], String> {
         let n = self.count(1)?;
         self.take(n)
     }
+    /// See [`Writer::str`]; invalid UTF-8 is an error.
     pub fn str(&mut self) -> Result<String, String> {
         String::from_utf8(self.blob()?.to_vec())
             .map_err(|_| format!("{}: damaged: a name is not UTF-8", self.what))

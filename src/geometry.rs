@@ -13,9 +13,13 @@ use glam::Vec3;
 /// A ray `o + t d` for `t` in `[tmin, tmax]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// Origin.
     pub o: Vec3,
+    /// Direction (not necessarily unit length; `t` is in its units).
     pub d: Vec3,
+    /// Smallest parameter of the segment searched.
     pub tmin: f32,
+    /// Largest parameter of the segment searched (`INFINITY` for unbounded).
     pub tmax: f32,
 }
 
@@ -49,6 +53,7 @@ pub struct Hit {
     pub prim_id: u32,
     /// Barycentrics: `p = (1-u-v) p0 + u p1 + v p2` for triangles; 0 for spheres.
     pub u: f32,
+    /// Second barycentric coordinate (see `u`).
     pub v: f32,
     /// Unit geometric normal: `normalize((p1-p0) x (p2-p0))` for triangles,
     /// outward for spheres (before `flip_normals`, which the scene applies).
@@ -113,7 +118,9 @@ pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {
 /// spawn rays from it robustly.
 #[derive(Clone, Copy, Debug)]
 pub struct SurfacePoint {
+    /// The point.
     pub p: Vec3,
+    /// Per-coordinate bound on the absolute rounding error of `p` (pbrt-v4 §6.8).
     pub p_error: Vec3,
     /// Unit geometric normal.
     pub n: Vec3,
@@ -165,12 +172,16 @@ impl SurfacePoint {
 /// Orthonormal Basis, Revisited", JCGT 6(1)).
 #[derive(Clone, Copy, Debug)]
 pub struct Frame {
+    /// First tangent.
     pub s: Vec3,
+    /// Second tangent (`n x s`).
     pub t: Vec3,
+    /// The unit normal (local +z).
     pub n: Vec3,
 }
 
 impl Frame {
+    /// The right-handed frame with `n` as z, branch-free for all unit `n` (Duff et al. 2017).
     #[inline]
     pub fn from_normal(n: Vec3) -> Self {
         let sign = 1.0f32.copysign(n.z);
@@ -197,7 +208,9 @@ impl Frame {
 /// Axis-aligned bounding box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
+    /// Lower corner.
     pub min: Vec3,
+    /// Upper corner.
     pub max: Vec3,
 }
 
@@ -208,20 +221,24 @@ impl Default for Aabb {
 }
 
 impl Aabb {
+    /// The empty box (`min = +inf`, `max = -inf`): the identity of [`Aabb::union`].
     pub const EMPTY: Aabb = Aabb {
         min: Vec3::splat(f32::INFINITY),
         max: Vec3::splat(f32::NEG_INFINITY),
     };
 
+    /// The degenerate box holding only `p`.
     pub fn from_point(p: Vec3) -> Self {
         Aabb { min: p, max: p }
     }
 
+    /// Enlarge the box to contain `p`.
     pub fn grow(&mut self, p: Vec3) {
         self.min = self.min.min(p);
         self.max = self.max.max(p);
     }
 
+    /// The smallest box containing both.
     pub fn union(&self, o: &Aabb) -> Aabb {
         Aabb {
             min: self.min.min(o.min),
@@ -229,10 +246,12 @@ impl Aabb {
         }
     }
 
+    /// Whether the box contains no point (some `min > max`, as for [`Aabb::EMPTY`]).
     pub fn is_empty(&self) -> bool {
         self.min.x > self.max.x || self.min.y > self.max.y || self.min.z > self.max.z
     }
 
+    /// `max - min`, or zero for an empty box.
     pub fn extent(&self) -> Vec3 {
         if self.is_empty() {
             Vec3::ZERO
@@ -241,6 +260,7 @@ impl Aabb {
         }
     }
 
+    /// The centre point.
     pub fn center(&self) -> Vec3 {
         (self.min + self.max) * 0.5
     }

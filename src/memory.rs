@@ -95,6 +95,7 @@ pub struct Need {
 }
 
 impl Need {
+    /// An empty need.
     pub fn new() -> Need {
         Need::default()
     }
@@ -106,6 +107,7 @@ impl Need {
         self
     }
 
+    /// The sum of the parts' bytes (saturating).
     pub fn total(&self) -> u64 {
         self.parts
             .iter()

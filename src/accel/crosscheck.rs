@@ -50,8 +50,11 @@ pub enum RayKind {
 /// The outcome of firing the same rays at two backends.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CrosscheckReport {
+    /// Rays fired at each backend.
     pub rays: u64,
+    /// Rays one backend hit and the other missed, not explained by a boundary graze.
     pub hit_mismatches: u64,
+    /// Rays both hit on different primitives at distances that are not a tie, not a boundary graze.
     pub id_mismatches: u64,
     /// Largest `|t_a - t_b| / max(t_a, t_b, |o|_inf / |d|)` over rays both hit
     /// the same primitive: relative to the distance, or to the origin's
@@ -74,8 +77,11 @@ pub struct CrosscheckReport {
     /// same shape again at once (t under 1e-4 of that shape's diagonal), per
     /// backend: a failure of the ray-origin offset.
     pub self_hits_a: u64,
+    /// See `self_hits_a`.
     pub self_hits_b: u64,
+    /// Backend `a`'s one-ray speed on these rays, in millions of rays per second.
     pub mrays_a: f64,
+    /// Backend `b`'s one-ray speed, as `mrays_a`.
     pub mrays_b: f64,
     /// Rays whose batch answer ([`Accel::intersect_batch`], and again
     /// [`Accel::intersect_batch_coherent`] and
@@ -86,12 +92,14 @@ pub struct CrosscheckReport {
     /// Embree's stream kernels round differently from its one-ray kernels
     /// (seen on spheres), so equality is not expected, agreement is.
     pub batch_mismatches_a: u64,
+    /// See `batch_mismatches_a`.
     pub batch_mismatches_b: u64,
     /// Rays whose occlusion answer, one at a time or in a batch
     /// ([`Accel::occluded_batch`]), disagrees with the same backend's closest
     /// hit (occluded = some hit), per backend; half the rays are cut at
     /// half their hit distance (or at 1) so that both answers are tested.
     pub occluded_mismatches_a: u64,
+    /// See `occluded_mismatches_a`.
     pub occluded_mismatches_b: u64,
     /// [`Self::max_rel_normal_diff`] between each backend's batch and one-ray
     /// answers (the larger of the two backends).
@@ -103,8 +111,12 @@ pub struct CrosscheckReport {
 /// A ray with the primitive it left, if it started on a surface.
 #[derive(Clone, Copy, Debug)]
 pub struct TestRay {
+    /// The ray.
     pub ray: Ray,
+    /// How it was generated.
     pub kind: RayKind,
+    /// The shape it leaves ([`crate::geometry::Hit::geom_id`]), for [`RayKind::FromSurface`] and
+    /// [`RayKind::Grazing`] rays.
     pub origin_shape: Option<u32>,
 }
 

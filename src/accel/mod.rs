@@ -89,7 +89,9 @@ pub trait Accel: Send + Sync {
 /// Which backend to build.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
+    /// Intel Embree 3 (the `embree` feature).
     Embree,
+    /// The pure-Rust BVH.
     Bvh,
 }
 
@@ -103,6 +105,7 @@ impl Backend {
         }
     }
 
+    /// The backend named `embree` or `bvh` on the command line.
     pub fn parse(s: &str) -> Result<Backend, String> {
         match s {
             "embree" => Ok(Backend::Embree),

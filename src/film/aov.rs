@@ -21,8 +21,10 @@ pub enum Aov {
 }
 
 impl Aov {
+    /// Every AOV, in sort order.
     pub const ALL: [Aov; 4] = [Aov::Albedo, Aov::Normal, Aov::Depth, Aov::Spp];
 
+    /// The name `--aov` takes and output files carry.
     pub fn name(self) -> &'static str {
         match self {
             Aov::Albedo => "albedo",
@@ -67,12 +69,16 @@ impl Aov {
 /// One pixel's sums of the hit AOVs over its samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AovSample {
+    /// Sum of [`Aov::Albedo`] values.
     pub albedo: DVec3,
+    /// Sum of [`Aov::Normal`] values.
     pub normal: DVec3,
+    /// Sum of [`Aov::Depth`] values.
     pub depth: f64,
 }
 
 impl AovSample {
+    /// Add another pixel's (or sample's) sums.
     pub fn add(&mut self, o: &AovSample) {
         self.albedo += o.albedo;
         self.normal += o.normal;
@@ -83,12 +89,15 @@ impl AovSample {
 /// Per-pixel sums of the hit AOVs, in f64.
 #[derive(Clone, Debug)]
 pub struct AovBuffers {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     sums: Vec<AovSample>,
 }
 
 impl AovBuffers {
+    /// Zeroed sums for a `width` x `height` film.
     pub fn new(width: u32, height: u32) -> AovBuffers {
         AovBuffers {
             width,
@@ -97,6 +106,7 @@ impl AovBuffers {
         }
     }
 
+    /// Add one sample's AOVs to pixel index `pixel` (row-major).
     pub fn add(&mut self, pixel: usize, s: &AovSample) {
         self.sums[pixel].add(s);
     }

@@ -22,8 +22,11 @@ const BYTES_PER_PIXEL: u64 = 16 + 12;
 /// An input image format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InputFormat {
+    /// OpenEXR (`.exr`).
     Exr,
+    /// PNG (`.png`), sRGB-encoded, decoded to linear.
     Png,
+    /// Radiance HDR (`.hdr`).
     Hdr,
 }
 

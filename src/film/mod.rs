@@ -26,7 +26,9 @@ pub fn luminance(c: DVec3) -> f64 {
 /// of the thread count.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Welford {
+    /// Number of samples.
     pub n: u64,
+    /// Their mean.
     pub mean: f64,
     /// Sum of squared deviations from the mean.
     pub m2: f64,
@@ -85,7 +87,9 @@ impl Welford {
 /// Mitsuba's `develop`).
 #[derive(Clone, Debug)]
 pub struct Film {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     /// Names of the channels after R, G, B (as the EXR writes them).
     extra: Vec<String>,
@@ -103,8 +107,11 @@ pub struct Film {
 pub struct Block {
     /// Film coordinates of the block's top-left pixel (may be negative).
     pub x0: i64,
+    /// See `x0`.
     pub y0: i64,
+    /// Width in pixels, border included.
     pub width: u32,
+    /// Height in pixels, border included.
     pub height: u32,
     channels: usize,
     sum: Vec<f64>,
@@ -179,12 +186,16 @@ impl Block {
 /// A linear RGB image in f32, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Linear RGB per pixel, row-major from the top-left.
     pub pixels: Vec<[f32; 3]>,
 }
 
 impl Image {
+    /// A black image of `width` x `height`.
     pub fn new(width: u32, height: u32) -> Image {
         Image {
             width,
@@ -193,6 +204,7 @@ impl Image {
         }
     }
 
+    /// The pixel at column `x`, row `y`.
     pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
         self.pixels[y as usize * self.width as usize + x as usize]
     }

@@ -13,11 +13,14 @@ pub use super::input::read_image;
 /// Output format, chosen by the file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageFormat {
+    /// OpenEXR, 32-bit float linear RGB (`.exr`).
     Exr,
+    /// PNG, 8-bit sRGB (`.png`).
     Png,
 }
 
 impl ImageFormat {
+    /// The format named by `path`'s extension (case-insensitive), or an error.
     pub fn from_path(path: &Path) -> Result<ImageFormat, String> {
         match path
             .extension()

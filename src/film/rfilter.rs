@@ -32,12 +32,32 @@ use crate::scene::{Properties, Value};
 /// A reconstruction filter and its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RFilter {
+    /// `box`: weight 1 in the sample's own pixel only.
     Box,
-    Tent { radius: f32 },
-    Gaussian { stddev: f32 },
-    Mitchell { b: f32, c: f32 },
+    /// `tent`: `max(0, 1 - |x| / radius)`.
+    Tent {
+        /// Half-width of the support, in pixels.
+        radius: f32,
+    },
+    /// `gaussian`: `exp(-x^2 / 2 stddev^2)` shifted to reach 0 at `4 stddev`.
+    Gaussian {
+        /// Standard deviation, in pixels.
+        stddev: f32,
+    },
+    /// `mitchell`: Mitchell and Netravali's cubic (radius 2).
+    Mitchell {
+        /// The cubic's `B`.
+        b: f32,
+        /// The cubic's `C`.
+        c: f32,
+    },
+    /// `catmullrom`: the Mitchell-Netravali cubic with `B = 0`, `C = 1/2`.
     CatmullRom,
-    Lanczos { lobes: u32 },
+    /// `lanczos`: windowed sinc over `lobes` lobes (radius `lobes`).
+    Lanczos {
+        /// Number of lobes of the sinc, also the radius in pixels.
+        lobes: u32,
+    },
 }
 
 /// The rfilter names this build knows.
@@ -163,6 +183,7 @@ impl RFilter {
         }
     }
 
+    /// Whether this is Mitsuba's special-cased box filter.
     pub fn is_box(&self) -> bool {
         matches!(self, RFilter::Box)
     }

@@ -11,8 +11,11 @@ use crate::film::{read_image, write_image, ImageFormat};
 /// The guide's files as given on the command line.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GuidePaths<'a> {
+    /// `--albedo`: the albedo AOV image.
     pub albedo: Option<&'a Path>,
+    /// `--normal`: the normal AOV image.
     pub normal: Option<&'a Path>,
+    /// `--depth`: the depth AOV image.
     pub depth: Option<&'a Path>,
 }
 

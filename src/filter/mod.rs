@@ -52,6 +52,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// Every method.
     pub const ALL: [Method; 6] = [
         Method::Lowpass,
         Method::Median,
@@ -61,6 +62,7 @@ impl Method {
         Method::Bilateral,
     ];
 
+    /// The method's name on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Method::Lowpass => "lowpass",
@@ -72,6 +74,7 @@ impl Method {
         }
     }
 
+    /// The method named `name`, or an error listing the names.
     pub fn parse(name: &str) -> Result<Method, String> {
         Method::ALL
             .into_iter()
@@ -105,8 +108,11 @@ impl Method {
 /// and `depth` AOVs of `caustica render --aov`), all of the image's size.
 #[derive(Clone, Debug)]
 pub struct Guide {
+    /// The `albedo` AOV.
     pub albedo: Image,
+    /// The `normal` AOV (world-space shading normal).
     pub normal: Image,
+    /// The `depth` AOV (distance to the first hit).
     pub depth: Image,
 }
 

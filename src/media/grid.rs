@@ -35,8 +35,11 @@ use glam::{Mat4, Vec3};
 /// into it (Mitsuba's `wrap_mode`; see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WrapMode {
+    /// `clamp`: the nearest texel on the border.
     Clamp,
+    /// `repeat`: the grid tiles space periodically.
     Repeat,
+    /// `mirror`: the grid tiles space, every other copy mirrored.
     Mirror,
 }
 

@@ -58,6 +58,7 @@ pub fn run_merge(
 /// What a render that writes or reads part state does: the identity of its
 /// samples, the ranges still to render, and the film of those already done.
 pub struct Plan {
+    /// The identity of the render (scene digest, integrator, sampler, seed, spp, ranges done).
     pub info: PartInfo,
     /// The sample range this run owes: `0..spp`, or the part's.
     pub target: (u32, u32),

@@ -65,14 +65,21 @@ pub const MAX_PIXELS: u64 = 1 << 28;
 /// What a part file says about itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PartInfo {
+    /// `caustica.version`: the version of caustica that wrote the part.
     pub version: String,
     /// The scene path, for messages (not compared).
     pub scene: String,
+    /// `caustica.digest`: the scene digest ([`digest::scene_digest`]).
     pub digest: String,
+    /// `caustica.integrator`: the integrator and its full parameter set.
     pub integrator: String,
+    /// `caustica.sampler`: the sampler and its full parameter set.
     pub sampler: String,
+    /// `caustica.seed`: the render's seed.
     pub seed: u64,
+    /// Film width in pixels.
     pub width: u32,
+    /// Film height in pixels.
     pub height: u32,
     /// Samples per pixel of the whole render.
     pub spp: u32,
@@ -84,7 +91,9 @@ pub struct PartInfo {
 
 /// A part: what it is and its film.
 pub struct Part {
+    /// The header.
     pub info: PartInfo,
+    /// The per-pixel f64 sums, weights and counts.
     pub film: Film,
 }
 
@@ -488,6 +497,7 @@ pub fn read_part(path: &Path) -> Result<Part, String> {
 
 /// The result of [`merge`].
 pub struct Merged {
+    /// The merged part: the films added, its ranges the union of the inputs'.
     pub part: Part,
     /// Sample ranges of `0..spp` no part covered.
     pub missing: Vec<(u32, u32)>,

@@ -27,6 +27,7 @@ use sha2::{Digest, Sha256};
 
 use crate::codec::{Reader, Writer};
 
+/// The first 20 bytes of a preprocess file.
 pub const MAGIC: &[u8; 20] = b"CAUSTICA-PREPROCESS\n";
 
 /// Format version of the container and of every payload in it: bump it when
@@ -39,8 +40,11 @@ pub const VERSION: u32 = 2;
 /// What a preprocess file is for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Key {
+    /// The scene digest ([`super::digest`]).
     pub digest: String,
+    /// The integrator's full parameter set.
     pub integrator: String,
+    /// The render's seed.
     pub seed: u64,
 }
 

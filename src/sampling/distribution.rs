@@ -27,10 +27,12 @@ impl Distribution1D {
         Some(Distribution1D { cdf, total })
     }
 
+    /// Number of items.
     pub fn len(&self) -> usize {
         self.cdf.len()
     }
 
+    /// Whether there are no items (never, for a distribution [`Distribution1D::new`] built).
     pub fn is_empty(&self) -> bool {
         self.cdf.is_empty()
     }

@@ -120,12 +120,19 @@ pub fn u64_low_to_unit_f32(x: u64) -> f32 {
 /// The sample generators (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SamplerKind {
+    /// `independent`: one hash per call, no stratification.
     Independent,
+    /// `stratified`: jittered `r x r` grids, count rounded up to a square.
     Stratified,
+    /// `lhs`: Latin hypercube, `n` permuted strata per dimension.
     Lhs,
+    /// `multijitter`: multi-jittered sampling (Chiu, Shirley and Wang 1994).
     Multijitter,
+    /// `orthogonal`: orthogonal-array Latin hypercubes (Jarosz et al. 2019).
     Orthogonal,
+    /// `halton`: Owen-scrambled Halton sequence.
     Halton,
+    /// `sobol` (and Mitsuba's `ldsampler`): Owen-scrambled Sobol pairs (Burley 2020).
     Sobol,
 }
 
@@ -161,6 +168,7 @@ impl SamplerKind {
         })
     }
 
+    /// The `<sampler type=…>` name of the kind.
     pub fn name(self) -> &'static str {
         match self {
             SamplerKind::Independent => "independent",
@@ -310,10 +318,12 @@ impl SamplerConfig {
         self
     }
 
+    /// The sequence behind the samples.
     pub fn kind(&self) -> SamplerKind {
         self.kind
     }
 
+    /// The seed every sample key starts from.
     pub fn seed(&self) -> u64 {
         self.seed
     }
@@ -370,6 +380,7 @@ impl SamplerConfig {
 /// sampling parameters it carries.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SamplerSetup {
+    /// The sampler as built (kind, seed, rounded count, jitter).
     pub config: SamplerConfig,
     /// The type name as written (`ldsampler` stays `ldsampler` here).
     pub name: String,
