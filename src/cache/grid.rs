@@ -39,6 +39,8 @@ struct Lists {
     big: Vec<u32>,
 }
 
+/// The uniform grid over the records' spheres: a strict list (radius `a R`) and a relaxed one (`2 a
+/// R`).
 pub struct Grid {
     strict: Sub,
     relaxed: Sub,

@@ -33,6 +33,7 @@ use octree::Octree;
 /// One irradiance record.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Record {
+    /// Position.
     pub p: Vec3,
     /// Unit normal of the side the record serves.
     pub n: Vec3,
@@ -45,8 +46,11 @@ pub struct Record {
     pub r: f32,
     /// Bounds on `r` from the spacing limits at this record.
     pub r_lo: f32,
+    /// See `r_lo`.
     pub r_hi: f32,
+    /// Translational gradient `dE/dx` per channel (Ward and Heckbert 1992, eq. 9).
     pub translational: [Vec3; 3],
+    /// Rotational gradient per channel (Ward and Heckbert 1992, eq. 6).
     pub rotational: [Vec3; 3],
 }
 
@@ -128,16 +132,20 @@ fn clamp_r(r: f32, lo: f32, hi: f32) -> f32 {
 /// Result of a lookup.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lookup {
+    /// The interpolated irradiance.
     pub irradiance: Vec3,
     /// Sum of the weights of the records used.
     pub weight: f32,
+    /// Number of records used.
     pub records: u32,
 }
 
 /// The cache: records, the octree over their spheres of influence, and the
 /// accuracy `a`.
 pub struct IrradianceCache {
+    /// `a`: records with `w > 1/a` are used.
     pub accuracy: f32,
+    /// Clamp each new record's `R` by its neighbours' (Křivánek et al. 2006).
     pub neighbour_clamp: bool,
     /// Interpolate with weights from each record's own `r_raw` where the
     /// spacing clamp stretched its `R` (see [`interpolation_weight`]); the
@@ -169,18 +177,22 @@ impl IrradianceCache {
         }
     }
 
+    /// The records, in insertion order.
     pub fn records(&self) -> &[Record] {
         &self.records
     }
 
+    /// Number of records.
     pub fn len(&self) -> usize {
         self.records.len()
     }
 
+    /// Whether the cache holds no record.
     pub fn is_empty(&self) -> bool {
         self.records.is_empty()
     }
 
+    /// Nodes of the octree (for the report).
     pub fn node_count(&self) -> usize {
         self.tree.node_count()
     }

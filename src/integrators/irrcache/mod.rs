@@ -107,11 +107,17 @@ use params::{BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPL
 /// Which term(s) of the split to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Component {
+    /// `all`: the whole image.
     All,
+    /// `direct`: direct light at the first diffuse surface.
     Direct,
+    /// `caustics`: the inner photon mapper's caustic map.
     Caustics,
+    /// `indirect`: the cached term `rho E / pi` alone.
     Indirect,
+    /// `irradiance`: `E / pi`, what a white surface would reflect (the seed's slide 34).
     Irradiance,
+    /// `records`: the image with a red dot at each record (the seed's slides 44-48).
     Records,
 }
 
@@ -170,20 +176,32 @@ struct FillReport {
 
 /// Irradiance caching around `path` or `photonmapper`.
 pub struct IrrCache {
+    /// `accuracy`: `a`; records with Ward's weight `w > 1/a` are used (Ward et al. 1988).
     pub accuracy: f32,
+    /// `sample_rays`: rays per record, over `T x P` hemisphere strata.
     pub sample_rays: u32,
+    /// `min_spacing`: lower bound on a record's radius `a R`, world units (`None`: from the scene).
     pub min_spacing: Option<f32>,
+    /// `max_spacing`: upper bound on a record's radius `a R`, world units (`None`: from the scene).
     pub max_spacing: Option<f32>,
+    /// `min_pixel_spacing`: lower bound on `a R` in pixels at the record.
     pub min_pixel_spacing: f32,
+    /// `max_pixel_spacing`: upper bound on `a R` in pixels at the record.
     pub max_pixel_spacing: f32,
+    /// `gradients`: interpolate with Ward and Heckbert's (1992) gradients.
     pub gradients: bool,
+    /// `neighbour_clamp`: Křivánek et al.'s (2006) neighbour clamping of `R`.
     pub neighbour_clamp: bool,
+    /// `raw_radius_weights`: weight stretched records by their own harmonic mean distance.
     pub raw_radius_weights: bool,
+    /// `fill_share`: under `--time`, the share of the time left that the fill may take.
     pub fill_share: f64,
+    /// `light_samples`: stratified shadow rays per camera sample for the direct term.
     pub light_samples: u32,
     /// Render the camera samples in batches (`batch.rs`); `false` one at a
     /// time (for tests and A/B timing).
     pub batch: bool,
+    /// `component`: which term of the split to render.
     pub component: Component,
     inner: Inner,
     strata: (u32, u32),

@@ -51,6 +51,7 @@ pub(super) const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
 const RECORDS_PER_PIXEL_AT_0_1: f64 = 0.35;
 
 impl IrrCache {
+    /// Build from `<integrator type="irrcache">` and its nested `path` or `photonmapper`.
     pub fn from_spec(spec: &IntegratorSpec) -> Result<IrrCache, String> {
         let p = &spec.props;
         check_params(
