@@ -38,7 +38,9 @@ use crate::scene::{Bsdf, Emitter, Geometry, Scene, Spectrum};
 /// Which map a pass fills.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MapKind {
+    /// Every non-specular hit of every path, L {S|D}* D (Jensen 2001).
     Global,
+    /// The first non-specular hit after specular bounces only, L S+ D.
     Caustic,
     /// Scattering events inside participating media
     /// ([`super::media_trace`]).
@@ -49,8 +51,11 @@ pub enum MapKind {
 /// by the number emitted), travel direction, and the bounce it was stored at.
 #[derive(Clone, Copy, Debug)]
 pub struct RawPhoton {
+    /// World-space hit point.
     pub position: Vec3,
+    /// Power carried (RGB flux, not yet divided by the photons emitted).
     pub power: Spectrum,
+    /// Direction of travel when it hit.
     pub direction: Vec3,
     /// 1 for the first surface hit after leaving the light.
     pub bounce: u32,
@@ -77,9 +82,11 @@ pub struct PhotonPass {
 /// How photons are shot.
 #[derive(Clone, Debug)]
 pub struct PassOptions {
+    /// Which map the pass fills.
     pub kind: MapKind,
     /// Photons to store (the pass stops at the first batch reaching it).
     pub target: usize,
+    /// Seed of the photon streams: photon `i` draws from the stream keyed by (seed, i).
     pub seed: u64,
     /// Aim caustic photons at the specular objects' bounding spheres.
     pub targeting: bool,
@@ -278,6 +285,7 @@ fn nested_uses_tangents(b: &Bsdf) -> bool {
 /// callback that deposits them at once (progressive photon mapping keeps
 /// no map).
 pub trait PhotonSink {
+    /// Take one stored photon.
     fn push(&mut self, p: RawPhoton);
 }
 

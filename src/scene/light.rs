@@ -222,6 +222,7 @@ pub struct Lights {
 }
 
 impl Lights {
+    /// The scene's emitters with their samplers and the power-proportional emitter choice.
     pub fn new(scene: &Scene) -> Lights {
         let b = scene.bounds();
         let scene_radius = if b.is_empty() {
@@ -634,8 +635,11 @@ impl Lights {
 /// emitted gives each photon's power (the seed, slide 76).
 #[derive(Clone, Copy, Debug)]
 pub struct EmissionSample {
+    /// The ray leaving the emitter.
     pub ray: Ray,
+    /// Flux over the sample's density (position, direction and emitter choice).
     pub power: Spectrum,
+    /// Index of the emitter in [`Scene::emitters`].
     pub emitter: usize,
     /// Front normal at the emission point (area lights; else the direction).
     pub normal: Vec3,

@@ -197,19 +197,25 @@ fn exr_one_channel(path: &Path) -> Result<Option<(usize, usize, Vec<Vec3>)>, Str
 /// How texels are interpolated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FilterType {
+    /// `bilinear`: weighted mean of the four nearest texels.
     Bilinear,
+    /// `nearest`: the texel the point falls in.
     Nearest,
 }
 
 /// What lies outside `[0, 1]^2`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WrapMode {
+    /// `repeat`: the image tiles the plane.
     Repeat,
+    /// `mirror`: the image tiles the plane, every other copy mirrored.
     Mirror,
+    /// `clamp`: the nearest texel on the border.
     Clamp,
 }
 
 impl FilterType {
+    /// The filter named by Mitsuba's `filter_type`, or an error.
     pub fn parse(s: &str) -> Result<FilterType, String> {
         match s {
             "bilinear" => Ok(FilterType::Bilinear),
@@ -222,6 +228,7 @@ impl FilterType {
 }
 
 impl WrapMode {
+    /// The mode named by Mitsuba's `wrap_mode`, or an error.
     pub fn parse(s: &str) -> Result<WrapMode, String> {
         match s {
             "repeat" => Ok(WrapMode::Repeat),
@@ -254,11 +261,15 @@ impl WrapMode {
 /// A decoded image with its lookup settings.
 #[derive(Clone, PartialEq)]
 pub struct Bitmap {
+    /// Width in texels.
     pub width: usize,
+    /// Height in texels.
     pub height: usize,
     /// Linear RGB texels, row-major, row 0 at the top of the image (`v = 0`).
     pub texels: Vec<Vec3>,
+    /// `filter_type`: how texels are interpolated.
     pub filter: FilterType,
+    /// `wrap_mode`: what lies outside `[0, 1]^2`.
     pub wrap: WrapMode,
     /// Mean luminance of the texels.
     pub mean: f32,
@@ -500,8 +511,12 @@ impl Bitmap {
 /// unit squares of `to_uv(uv)`, two squares per unit of `u` and `v`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Checkerboard {
+    /// `color0`: the value on the squares where both coordinates' fractions are on the same side of
+    /// 1/2.
     pub color0: Texture,
+    /// `color1`: the value on the other squares.
     pub color1: Texture,
+    /// `to_uv`: the transform applied to `uv` before the test.
     pub to_uv: Affine2,
 }
 
@@ -528,8 +543,11 @@ impl Checkerboard {
 /// A colour that may vary over the surface.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Texture {
+    /// The same value everywhere.
     Constant(Spectrum),
+    /// Mitsuba's `bitmap`: an image looked up at `uv`.
     Bitmap(Arc<Bitmap>),
+    /// Mitsuba's `checkerboard`.
     Checkerboard(Arc<Checkerboard>),
     /// `mesh_attribute`: a vertex or face attribute of the mesh hit.
     MeshAttribute(Arc<MeshAttribute>),
