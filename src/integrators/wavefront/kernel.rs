@@ -27,7 +27,9 @@ use std::f32::consts::FRAC_1_PI;
 /// One path in flight: the scalar loop's state and its own sampler.
 #[derive(Clone, Debug)]
 pub struct PathState {
+    /// The scalar loop's per-vertex state.
     pub v: PathVertex,
+    /// The path's own sample stream.
     pub sampler: Sampler,
 }
 
@@ -37,13 +39,18 @@ pub struct PathState {
 /// `ray` is the next one), in shading order.
 #[derive(Clone, Debug, Default)]
 pub struct Bounce {
+    /// Shadow rays to test.
     pub shadow: Vec<Ray>,
+    /// The slot each shadow ray belongs to.
     pub shadow_of: Vec<u32>,
+    /// What each shadow ray adds to its path's `l` where unblocked.
     pub contrib: Vec<Vec3>,
+    /// The slots still going, in shading order.
     pub live: Vec<u32>,
 }
 
 impl Bounce {
+    /// Empty every list, keeping the allocations.
     pub fn clear(&mut self) {
         self.shadow.clear();
         self.shadow_of.clear();
@@ -63,8 +70,11 @@ impl Bounce {
 /// The integrator's parameters the kernel needs.
 #[derive(Clone, Copy, Debug)]
 pub struct Params {
+    /// `path`'s `max_depth`.
     pub max_depth: u32,
+    /// `path`'s `rr_depth`.
     pub rr_depth: u32,
+    /// `path`'s `hide_emitters`.
     pub hide_emitters: bool,
 }
 

@@ -82,6 +82,7 @@ thread_local! {
 /// `path` with a wavefront for the scenes inside the subset.
 #[derive(Clone, Debug)]
 pub struct WavefrontPath {
+    /// The scalar `path` integrator and its parameters.
     pub path: Path,
     /// `wavefront = false` forces the scalar loop.
     pub enabled: bool,
@@ -90,6 +91,7 @@ pub struct WavefrontPath {
 }
 
 impl WavefrontPath {
+    /// Build from `path`'s parameters plus `wavefront` (default true).
     pub fn from_props(p: &Properties) -> Result<WavefrontPath, String> {
         let enabled = p.boolean("wavefront", true)?;
         let mut rest = p.clone();

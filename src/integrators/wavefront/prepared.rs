@@ -125,6 +125,7 @@ impl Tri {
 /// emitter's radiance.
 #[derive(Clone, Copy, Debug)]
 pub struct LightTri {
+    /// The four transposed rows (see the type).
     pub rows: [F; 4],
 }
 
@@ -145,9 +146,11 @@ impl LightTri {
 /// One area emitter: its triangles by area.
 #[derive(Clone, Debug)]
 pub struct LightMesh {
+    /// Choice of one of its triangles in proportion to area.
     pub triangles: Distribution1D,
     /// Index of its first triangle in [`Prepared::light_tris`].
     pub first: usize,
+    /// The emitter's radiance.
     pub radiance: Vec3,
     /// `1 / area`.
     pub pdf_area: f32,
@@ -156,10 +159,13 @@ pub struct LightMesh {
 /// The flattened scene (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct Prepared {
+    /// The triangles of the meshes with an untextured `diffuse` BSDF, shape after shape.
     pub tris: Vec<Tri>,
     /// Per shape (geometry id), the index of its first triangle in `tris`.
     pub tri_base: Vec<u32>,
+    /// Every area emitter's triangles, emitter after emitter.
     pub light_tris: Vec<LightTri>,
+    /// Per emitter (index into [`crate::scene::Scene::emitters`]), its triangles.
     pub lights: Vec<LightMesh>,
     /// Emitter choice by power (`Lights::new`'s weights); `None` when no
     /// emitter has power.

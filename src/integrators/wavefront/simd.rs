@@ -24,12 +24,16 @@ pub const W: usize = 4;
 /// `W` 3D vectors, one per lane.
 #[derive(Clone, Copy, Debug)]
 pub struct V3 {
+    /// The x components.
     pub x: F,
+    /// The y components.
     pub y: F,
+    /// The z components.
     pub z: F,
 }
 
 impl V3 {
+    /// `v` in every lane.
     #[inline(always)]
     pub fn splat(v: Vec3) -> V3 {
         V3 {
@@ -72,11 +76,13 @@ impl V3 {
         )
     }
 
+    /// Lane-wise dot product.
     #[inline(always)]
     pub fn dot(self, o: V3) -> F {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
 
+    /// Lane-wise cross product.
     #[inline(always)]
     pub fn cross(self, o: V3) -> V3 {
         V3 {
@@ -86,6 +92,7 @@ impl V3 {
         }
     }
 
+    /// Lane-wise absolute value of each component.
     #[inline(always)]
     pub fn abs(self) -> V3 {
         V3 {
@@ -95,11 +102,13 @@ impl V3 {
         }
     }
 
+    /// Lane-wise largest component.
     #[inline(always)]
     pub fn max_element(self) -> F {
         self.x.max(self.y).max(self.z)
     }
 
+    /// Lane-wise squared length.
     #[inline(always)]
     pub fn length_squared(self) -> F {
         self.dot(self)
