@@ -12,6 +12,8 @@
 // `!(x > 0.0)` is written on purpose throughout: unlike `x <= 0.0` it is also
 // true for NaN, which is how densities and distances are guarded at the source.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Every public item carries a doc comment (CI's clippy denies warnings).
+#![warn(missing_docs)]
 
 pub mod accel;
 pub mod cache;
