@@ -129,7 +129,7 @@ struct BuiltMap {
 
 /// Two-pass photon mapping.
 pub struct PhotonMapper {
-    /// `global_photons`: photons stored in the global map (Jensen 2001, ch. 9).
+    /// `global_photons`: photons stored in the global map (Jensen 2001).
     pub global_photons: usize,
     /// `caustic_photons`: photons stored in the caustic map.
     pub caustic_photons: usize,
