@@ -192,7 +192,7 @@ pub struct PassOutput {
     pub film: crate::film::Film,
     /// The first-hit AOV sums, when [`PassJob::hit_aovs`] asked for them.
     pub aovs: Option<crate::film::AovBuffers>,
-    /// Ray and guard counts of the completed passes.
+    /// Ray, guard and truncation counts.
     pub stats: Stats,
     /// Passes completed (samples per pixel).
     pub passes: u32,

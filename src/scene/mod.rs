@@ -337,7 +337,7 @@ pub enum Value {
     Boolean(bool),
     /// `<string>`.
     String(String),
-    /// `<rgb>`, a uniform `<spectrum>` or a spectrum converted to linear RGB.
+    /// `<rgb>`, or a `<spectrum>` (uniform, sampled or blackbody) converted to linear RGB.
     Rgb(Vec3),
     /// `<point>`.
     Point(Vec3),
