@@ -17,7 +17,9 @@
 //! the median nanoseconds per hit of each (interleaved repetitions), their
 //! ratio, and how many lanes agree with the scalar result. `ONLY=scalar` or
 //! `ONLY=simd` runs one side only (for instruction counts under
-//! cachegrind: subtract a `REPS=1` run from a `REPS=11` run).
+//! cachegrind: subtract a `REPS=1` run from a `REPS=11` run). `ISA=baseline`
+//! runs the kernel's baseline (SSE2) version instead of the one the CPU
+//! allows (`isa` of `path`).
 
 use std::time::Instant;
 
@@ -62,6 +64,7 @@ fn main() {
     let reps: usize = env("REPS", 300);
     let depth: u32 = env("DEPTH", 0);
     let only: String = env("ONLY", String::new());
+    let isa = kernel::Isa::parse(&env("ISA", "auto".to_string())).unwrap();
     let defines = [("res".to_string(), "128".to_string())];
     let scene =
         caustica::scene::load_scene(std::path::Path::new("scenes/cornell-box.xml"), &defines)
@@ -120,6 +123,7 @@ fn main() {
         let idx: Vec<u32> = (0..states.len() as u32).collect();
         bounce.clear();
         kernel::shade(
+            isa,
             &prep,
             &params,
             &mut states,
@@ -160,7 +164,16 @@ fn main() {
             let mut s = states.clone();
             bounce.clear();
             let t = Instant::now();
-            kernel::shade(&prep, &params, &mut s, &idx, &hits, &mut bounce, &mut st);
+            kernel::shade(
+                isa,
+                &prep,
+                &params,
+                &mut s,
+                &idx,
+                &hits,
+                &mut bounce,
+                &mut st,
+            );
             tv.push(t.elapsed().as_secs_f64() * 1e9 / m as f64);
             res_v = s;
         }

@@ -182,6 +182,76 @@ fn smooth_normals_wavefront_is_the_scalar_image() {
     assert!(e > 1e-4, "the bent normals change the image: {e:e}");
 }
 
+/// `scene` with the wavefront kernel's `isa` parameter set.
+fn with_isa(mut s: Scene, isa: &str) -> Scene {
+    s.integrator
+        .props
+        .values
+        .insert("isa".into(), Value::String(isa.into()));
+    s
+}
+
+/// The kernel's instruction-set versions (`isa = auto`: AVX2 where the CPU
+/// has it; `isa = baseline`: SSE2) give the same image and counters bit for
+/// bit, with no tolerance: they run the same operations in the same order,
+/// and the parts of one render may come from different machines. Shown on
+/// the Cornell box (flat diffuse lanes, the light hit by the lanes), the same
+/// box with the blocks' interpolated normals, and the glass box (SIMD and
+/// scalar lanes in the same bounces). On a CPU without AVX2 both runs take
+/// the baseline (the log says which version ran) and the test shows nothing.
+#[test]
+fn isa_versions_agree() {
+    let smooth = {
+        let mut s = cornell(24, true);
+        for sh in s.shapes.iter_mut() {
+            if let Geometry::Mesh(m) = &mut sh.geometry {
+                if sh.name.contains("box") {
+                    let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len() as f32;
+                    m.normals = Some(m.positions.iter().map(|p| (*p - c).normalize()).collect());
+                }
+            }
+        }
+        s
+    };
+    for (what, s) in [
+        ("Cornell box", cornell(24, true)),
+        ("smooth blocks", smooth),
+        ("glass box", glass_box(24, true)),
+    ] {
+        let auto = render_run(
+            &with_isa(s.clone(), "auto"),
+            Backend::default_available(),
+            8,
+            5,
+        );
+        let base = render_run(&with_isa(s, "baseline"), Backend::default_available(), 8, 5);
+        assert_log(&base, "path: wavefront");
+        assert!(
+            base.log.iter().any(|l| l.ends_with("; kernel baseline)")),
+            "{:?}",
+            base.log
+        );
+        let bits = |r: &Run| -> Vec<u32> {
+            r.img
+                .pixels
+                .iter()
+                .flat_map(|p| p.iter().map(|c| c.to_bits()))
+                .collect()
+        };
+        assert!(bits(&auto) == bits(&base), "{what}: the images differ");
+        assert_eq!(auto.stats, base.stats, "{what}");
+        eprintln!("{what}: {:?}", auto.log);
+    }
+}
+
+/// A wrong `isa` is a clear error, not a panic.
+#[test]
+fn isa_parameter_is_checked() {
+    let s = with_isa(cornell(8, true), "avx9");
+    let e = integrators::create(&s.integrator).err().unwrap();
+    assert!(e.contains("isa = 'avx9'"), "{e}");
+}
+
 /// Same seed, same image for 1 and 2 threads, bit for bit.
 #[test]
 fn wavefront_is_deterministic_over_threads() {

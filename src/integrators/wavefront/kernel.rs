@@ -68,11 +68,67 @@ pub struct Params {
     pub hide_emitters: bool,
 }
 
+/// The instruction set the kernel's code is compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// The best the CPU offers among the compiled versions, chosen at run
+    /// time (`multiversion`): AVX2 on x86-64 where present (VEX-encoded
+    /// three-operand SSE, wider shuffles and inserts), else the baseline.
+    Auto,
+    /// The build's baseline target only (SSE2 on x86-64).
+    Baseline,
+}
+
+impl Isa {
+    /// The `isa` parameter's value: `auto` or `baseline`.
+    pub fn parse(s: &str) -> Result<Isa, String> {
+        match s {
+            "auto" => Ok(Isa::Auto),
+            "baseline" => Ok(Isa::Baseline),
+            _ => Err(format!("isa = '{s}': expected 'auto' or 'baseline'")),
+        }
+    }
+
+    /// What [`shade`] runs for this choice on this CPU, for the render log.
+    pub fn resolved(self) -> &'static str {
+        if self == Isa::Auto && avx2_detected() {
+            "avx2"
+        } else {
+            "baseline"
+        }
+    }
+}
+
+/// The CPU runs the AVX2 version of the kernel (what `multiversion`'s
+/// dispatch detects for [`Isa::Auto`]).
+fn avx2_detected() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("bmi1")
+            && std::arch::is_x86_feature_detected!("bmi2")
+            && std::arch::is_x86_feature_detected!("lzcnt")
+            && std::arch::is_x86_feature_detected!("popcnt")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Shade `states[idx[i]]` at `hits[i]` (every one of those states' rays hit
 /// something inside the subset), pushing shadow rays and the live slots into
 /// `out` in the order of `idx`; counts shadow rays, guarded light samples
 /// and truncated paths into `stats`.
+///
+/// Every version computes the same bits: the same operations in the same
+/// order, compiled for another instruction set (no FMA: it is not enabled,
+/// and Rust never contracts a product and a sum into one), so images do not
+/// depend on the machine (parts of one render may run on several, and
+/// `merge` adds them); tested in `tests::isa_versions_agree`.
+#[allow(clippy::too_many_arguments)]
 pub fn shade(
+    isa: Isa,
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
@@ -82,6 +138,40 @@ pub fn shade(
     stats: &mut Stats,
 ) {
     assert_eq!(idx.len(), hits.len());
+    match isa {
+        Isa::Auto => shade_dispatched(prep, params, states, idx, hits, out, stats),
+        Isa::Baseline => shade_groups(prep, params, states, idx, hits, out, stats),
+    }
+}
+
+/// [`shade_groups`] compiled for the baseline and for AVX2 (with BMI1/2,
+/// LZCNT and POPCNT, the x86-64-v3 level without FMA), the version chosen
+/// at the first call from the CPU's features.
+#[multiversion::multiversion(targets("x86_64+avx2+bmi1+bmi2+lzcnt+popcnt"))]
+fn shade_dispatched(
+    prep: &Prepared,
+    params: &Params,
+    states: &mut [PathState],
+    idx: &[u32],
+    hits: &[Hit],
+    out: &mut Bounce,
+    stats: &mut Stats,
+) {
+    shade_groups(prep, params, states, idx, hits, out, stats)
+}
+
+/// The kernel over groups of `W` lanes; inlined into each version of
+/// [`shade_dispatched`] and into [`shade`]'s baseline arm.
+#[inline(always)]
+fn shade_groups(
+    prep: &Prepared,
+    params: &Params,
+    states: &mut [PathState],
+    idx: &[u32],
+    hits: &[Hit],
+    out: &mut Bounce,
+    stats: &mut Stats,
+) {
     for (ix, hs) in idx.chunks(W).zip(hits.chunks(W)) {
         shade_group(prep, params, states, ix, hs, out, stats);
     }

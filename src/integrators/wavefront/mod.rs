@@ -7,6 +7,11 @@
 //! - `wavefront` (boolean, default true): run the wavefront where the scene
 //!   is inside its subset; `false` forces the scalar loop (for tests and
 //!   A/B timing). `-P wavefront=false` on the command line.
+//! - `isa` (string, default `auto`): the instruction set of the SIMD
+//!   kernel. `auto` takes the AVX2 version where the CPU has AVX2, else the
+//!   baseline (SSE2 on x86-64); `baseline` forces the baseline. Both give
+//!   the same image bit for bit (the same operations in the same order), so
+//!   the parts of a render may come from different machines.
 //!
 //! The subset ([`prepared::Prepared::new`]): every emitter an `area`
 //! emitter on a triangle mesh, no media. Hits on triangle meshes with an
@@ -49,8 +54,8 @@ use super::path::{Path, PathVertex};
 use super::{Context, Integrator, Stats};
 use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
-use crate::scene::Properties;
-use kernel::{Bounce, Params, PathState};
+use crate::scene::{Properties, Value};
+use kernel::{Bounce, Isa, Params, PathState};
 use prepared::Prepared;
 
 /// A thread's wavefront buffers, kept between calls (a batch's state is
@@ -85,6 +90,8 @@ pub struct WavefrontPath {
     pub path: Path,
     /// `wavefront = false` forces the scalar loop.
     pub enabled: bool,
+    /// The SIMD kernel's instruction set (`isa`).
+    pub isa: Isa,
     /// Built by `preprocess` where the scene is inside the subset.
     prepared: Option<Prepared>,
 }
@@ -92,11 +99,18 @@ pub struct WavefrontPath {
 impl WavefrontPath {
     pub fn from_props(p: &Properties) -> Result<WavefrontPath, String> {
         let enabled = p.boolean("wavefront", true)?;
+        let isa = match p.get("isa") {
+            None => Isa::Auto,
+            Some(Value::String(s)) => Isa::parse(s)?,
+            Some(v) => return Err(format!("parameter 'isa' should be a string, found {v:?}")),
+        };
         let mut rest = p.clone();
         rest.values.remove("wavefront");
+        rest.values.remove("isa");
         Ok(WavefrontPath {
             path: Path::from_props(&rest)?,
             enabled,
+            isa,
             prepared: None,
         })
     }
@@ -107,6 +121,7 @@ impl WavefrontPath {
         WavefrontPath {
             path,
             enabled: true,
+            isa: Isa::Auto,
             prepared: None,
         }
     }
@@ -120,7 +135,11 @@ impl WavefrontPath {
         }
         match Prepared::new(ctx.scene) {
             Ok(p) => {
-                let line = format!("path: wavefront ({})", p.summary);
+                let line = format!(
+                    "path: wavefront ({}; kernel {})",
+                    p.summary,
+                    self.isa.resolved()
+                );
                 self.prepared = Some(p);
                 line
             }
@@ -234,7 +253,9 @@ impl WavefrontPath {
                 }
             }
             bounce.clear();
-            kernel::shade(prep, params, states, simd_idx, hits, bounce, stats);
+            kernel::shade(
+                self.isa, prep, params, states, simd_idx, hits, bounce, stats,
+            );
             for (&i, h) in scalar_idx.iter().zip(scalar_hits.iter()) {
                 let st = &mut states[i as usize];
                 let step = self
