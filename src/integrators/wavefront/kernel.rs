@@ -173,7 +173,13 @@ fn shade_groups(
     stats: &mut Stats,
 ) {
     for (ix, hs) in idx.chunks(W).zip(hits.chunks(W)) {
-        shade_group(prep, params, states, ix, hs, out, stats);
+        // Full groups (all but the last) in a version that knows `W` lanes
+        // are live: no padding lanes, no index clamps, fewer bounds checks.
+        if ix.len() == W {
+            shade_group::<true>(prep, params, states, ix, hs, out, stats);
+        } else {
+            shade_group::<false>(prep, params, states, ix, hs, out, stats);
+        }
     }
 }
 
@@ -204,7 +210,7 @@ fn mask(b: u32) -> F {
 }
 
 #[inline(always)]
-fn shade_group(
+fn shade_group<const FULL: bool>(
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
@@ -213,7 +219,12 @@ fn shade_group(
     out: &mut Bounce,
     stats: &mut Stats,
 ) {
-    let m = idx.len();
+    let m = if FULL {
+        assert!(idx.len() == W && hits.len() == W);
+        W
+    } else {
+        idx.len()
+    };
     let live = (1u32 << m) - 1;
     // One pass over the lanes gathers everything the maths reads, straight
     // into lanes; the triangles' and emitter triangles' records are rows of
