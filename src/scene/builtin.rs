@@ -35,39 +35,56 @@ pub fn rectangle() -> TriangleMesh {
 }
 
 /// `[-1,1]^3`: 6 faces of 4 vertices each (24 vertices, 12 triangles), with
-/// flat outward vertex normals and per-face uvs over `[0,1]^2`.
+/// flat outward vertex normals and per-face uvs over `[0,1]^2`: Mitsuba 3's
+/// own tables (`src/shapes/cube.cpp`, read back from Mitsuba 3.9.1 with
+/// `mi.traverse(mi.load_dict({"type": "cube"}))`), so that a texture on a
+/// cube lands on the same faces in the same orientation.
 pub fn cube() -> TriangleMesh {
-    let e = [Vec3::X, Vec3::Y, Vec3::Z];
-    let mut m = TriangleMesh {
-        positions: Vec::with_capacity(24),
-        normals: Some(Vec::with_capacity(24)),
-        uvs: Some(Vec::with_capacity(24)),
-        indices: Vec::with_capacity(12),
-    };
-    for a in 0..3 {
-        for sign in [1.0f32, -1.0] {
-            let n = e[a] * sign;
-            // cross(u, v) = n.
-            let (u, v) = if sign > 0.0 {
-                (e[(a + 1) % 3], e[(a + 2) % 3])
-            } else {
-                (e[(a + 2) % 3], e[(a + 1) % 3])
-            };
-            let base = m.positions.len() as u32;
-            for (du, dv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                m.positions.push(n + u * du + v * dv);
-                if let Some(ns) = &mut m.normals {
-                    ns.push(n);
-                }
-                if let Some(uv) = &mut m.uvs {
-                    uv.push(Vec2::new((du + 1.0) * 0.5, (dv + 1.0) * 0.5));
-                }
-            }
-            m.indices.push([base, base + 1, base + 2]);
-            m.indices.push([base, base + 2, base + 3]);
-        }
+    const P: [[f32; 3]; 24] = [
+        [1.0, -1.0, -1.0],
+        [1.0, -1.0, 1.0],
+        [-1.0, -1.0, 1.0],
+        [-1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, 1.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [1.0, 1.0, 1.0],
+        [1.0, -1.0, 1.0],
+        [1.0, -1.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [-1.0, 1.0, 1.0],
+        [-1.0, -1.0, 1.0],
+        [-1.0, -1.0, 1.0],
+        [-1.0, 1.0, 1.0],
+        [-1.0, 1.0, -1.0],
+        [-1.0, -1.0, -1.0],
+        [1.0, 1.0, -1.0],
+        [1.0, -1.0, -1.0],
+        [-1.0, -1.0, -1.0],
+        [-1.0, 1.0, -1.0],
+    ];
+    // Each face's four vertices take these uvs in order.
+    const UV: [[f32; 2]; 4] = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    let positions: Vec<Vec3> = P.iter().map(|p| Vec3::from(*p)).collect();
+    let mut indices = Vec::with_capacity(12);
+    let mut normals = Vec::with_capacity(24);
+    for f in 0..6u32 {
+        let b = 4 * f;
+        indices.push([b, b + 1, b + 2]);
+        indices.push([b + 3, b, b + 2]);
+        let [p0, p1, p2] = [0, 1, 2].map(|k| positions[(b + k) as usize]);
+        let n = (p1 - p0).cross(p2 - p0).normalize();
+        normals.extend([n; 4]);
     }
-    m
+    TriangleMesh {
+        positions,
+        normals: Some(normals),
+        uvs: Some((0..24).map(|i| Vec2::from(UV[i % 4])).collect()),
+        indices,
+    }
 }
 
 /// The unit disk in z = 0, normal +z, as a fan of [`DISK_SEGMENTS`]
@@ -146,5 +163,52 @@ mod tests {
             area += 0.5 * n.length();
         }
         assert!((area - std::f32::consts::PI).abs() < 1e-3, "{area}");
+    }
+
+    #[test]
+    fn cube_uvs_are_mitsubas() {
+        // Mitsuba 3.9.1: `mi.load_dict({"type": "scene", "c": {"type":
+        // "cube"}}).ray_intersect(ray)` for a ray along -n onto each face:
+        // the hit point and its uv.
+        let mitsuba = [
+            ([0.3, -1.0, 0.6], [0.8, 0.65]),
+            ([-0.2, 1.0, -0.7], [0.6, 0.85]),
+            ([1.0, 0.4, 0.1], [0.7, 0.45]),
+            ([-1.0, -0.5, 0.8], [0.25, 0.9]),
+            ([0.6, -0.1, 1.0], [0.45, 0.8]),
+            ([-0.4, 0.7, -1.0], [0.15, 0.3]),
+        ];
+        let m = cube();
+        let uvs = m.uvs.as_ref().unwrap();
+        for (p, uv) in mitsuba {
+            let p = Vec3::from(p);
+            let mut found = false;
+            for t in &m.indices {
+                let [a, b, c] = t.map(|i| m.positions[i as usize]);
+                let n = (b - a).cross(c - a);
+                if (p - a).dot(n).abs() > 1e-5 {
+                    continue;
+                }
+                // Barycentrics of p in the triangle.
+                let (v0, v1, v2) = (b - a, c - a, p - a);
+                let (d00, d01, d11) = (v0.dot(v0), v0.dot(v1), v1.dot(v1));
+                let (d20, d21) = (v2.dot(v0), v2.dot(v1));
+                let den = d00 * d11 - d01 * d01;
+                let b1 = (d11 * d20 - d01 * d21) / den;
+                let b2 = (d00 * d21 - d01 * d20) / den;
+                if b1 < -1e-6 || b2 < -1e-6 || b1 + b2 > 1.0 + 1e-6 {
+                    continue;
+                }
+                let [ua, ub, uc] = t.map(|i| uvs[i as usize]);
+                let got = (1.0 - b1 - b2) * ua + b1 * ub + b2 * uc;
+                // Mitsuba prints 6 decimals; f32 barycentrics: 1e-5.
+                assert!(
+                    (got - Vec2::from(uv)).abs().max_element() < 1e-5,
+                    "{p}: uv {got} vs Mitsuba's {uv:?}"
+                );
+                found = true;
+            }
+            assert!(found, "{p} is on no triangle");
+        }
     }
 }
