@@ -97,6 +97,7 @@ fn plane_under_square_area_light() {
             vec![Emitter::Area {
                 shape: 1,
                 radiance: Vec3::splat(le),
+                texture: None,
             }],
             cam.clone(),
             w,

@@ -416,6 +416,7 @@ fn sphere_light_scene(w: u32, h: u32) -> Scene {
         Emitter::Area {
             shape: 2,
             radiance: Vec3::splat(radiance as f32),
+            texture: None,
         },
         Some(LIGHT_RADIUS),
         w,

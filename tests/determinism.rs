@@ -32,6 +32,7 @@ fn test_scene() -> Scene {
             Emitter::Area {
                 shape: 2,
                 radiance: Vec3::splat(4.0),
+                texture: None,
             },
             Emitter::Point {
                 position: Vec3::new(1.0, 1.0, 1.5),

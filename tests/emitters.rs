@@ -209,6 +209,7 @@ fn sphere_light_uses_the_subtended_cone() {
             vec![Emitter::Area {
                 shape: 1,
                 radiance: Vec3::splat(le),
+                texture: None,
             }],
             integ,
         );

@@ -33,6 +33,7 @@ fn furnace(rho: f32, le: f32, mesh: bool) -> caustica::scene::Scene {
         vec![Emitter::Area {
             shape: 0,
             radiance: Vec3::splat(le),
+            texture: None,
         }],
         cam,
         32,

@@ -178,6 +178,7 @@ fn photon_pass_is_deterministic() {
         vec![Emitter::Area {
             shape: 1,
             radiance: Vec3::splat(3.0),
+            texture: None,
         }],
         cam,
         8,

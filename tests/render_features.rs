@@ -174,6 +174,7 @@ fn adaptive_sampling_puts_samples_where_the_noise_is() {
     sc.emitters = vec![Emitter::Area {
         shape: 1,
         radiance: Vec3::splat(50.0),
+        texture: None,
     }];
     let spp = 256;
     let mut s = RenderSettings::new(SamplerConfig::new(SamplerKind::Independent, 2, spp), spp);

@@ -72,6 +72,7 @@ fn furnace(rho: f32) -> Scene {
         vec![Emitter::Area {
             shape: 0,
             radiance: Vec3::ONE,
+            texture: None,
         }],
         cam,
         32,

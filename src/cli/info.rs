@@ -92,10 +92,15 @@ fn geometry_bytes(g: &Geometry) -> u64 {
 
 fn describe_emitter(e: &Emitter, scene: &Scene) -> String {
     match e {
-        Emitter::Area { shape, radiance } => format!(
-            "area on shape [{shape}] '{}', radiance {}",
+        Emitter::Area {
+            shape,
+            radiance,
+            texture,
+        } => format!(
+            "area on shape [{shape}] '{}', radiance {}{}",
             scene.shapes.get(*shape).map_or("?", |s| s.name.as_str()),
-            rgb(*radiance)
+            rgb(*radiance),
+            if texture.is_some() { " x texture" } else { "" }
         ),
         Emitter::Point {
             position,

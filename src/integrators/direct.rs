@@ -18,7 +18,7 @@ use glam::Vec3;
 use super::{check_params, Context, Integrator, Stats};
 use crate::geometry::Ray;
 use crate::sampling::Sampler;
-use crate::scene::light::{area_emission, NoSample};
+use crate::scene::light::{area_emission_at, NoSample};
 use crate::scene::shape::surface_interaction;
 use crate::scene::{bsdf, Emitter, Properties};
 
@@ -91,8 +91,8 @@ impl Integrator for Direct {
         let it = surface_interaction(shape, si, ray, &hit);
         let mut l = Vec3::ZERO;
         if let (Some(e), false) = (shape.emitter, self.hide_emitters) {
-            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
-                l += area_emission(*radiance, &it.point, it.wo);
+            if let em @ Emitter::Area { .. } = &scene.emitters[e] {
+                l += area_emission_at(em, &it);
             }
         }
         let b = &scene.bsdfs[shape.bsdf];
@@ -156,11 +156,11 @@ impl Integrator for Direct {
                     let s2 = h.geom_id as usize;
                     let sh2 = &scene.shapes[s2];
                     let Some(e) = sh2.emitter else { continue };
-                    let Emitter::Area { radiance, .. } = &scene.emitters[e] else {
+                    let em @ Emitter::Area { .. } = &scene.emitters[e] else {
                         continue;
                     };
                     let it2 = surface_interaction(sh2, s2, &r, &h);
-                    let le = area_emission(*radiance, &it2.point, it2.wo);
+                    let le = area_emission_at(em, &it2);
                     if le == Vec3::ZERO {
                         continue;
                     }

@@ -28,7 +28,7 @@ use crate::geometry::{Hit, Ray, SurfacePoint};
 use crate::photon::trace::uses_tangents;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
-use crate::scene::light::{area_emission, NoSample};
+use crate::scene::light::{area_emission_at, NoSample};
 use crate::scene::shape::surface_interaction_lean;
 use crate::scene::{Emitter, Properties};
 
@@ -265,9 +265,9 @@ impl Path {
         // The uv tangents only where the BSDF reads them.
         let it = surface_interaction_lean(shape, si, &v.ray, hit, uses_tangents(b));
         if let Some(e) = shape.emitter {
-            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+            if let em @ Emitter::Area { .. } = &scene.emitters[e] {
                 if !(skip_emission || v.depth == 0 && self.hide_emitters) {
-                    let le = area_emission(*radiance, &it.point, it.wo);
+                    let le = area_emission_at(em, &it);
                     if le != Vec3::ZERO {
                         // `Lights::pdf_area` reads only the position of `from`.
                         let from = SurfacePoint {

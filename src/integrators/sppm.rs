@@ -113,7 +113,7 @@ use crate::film::{AovBuffers, Film};
 use crate::geometry::Ray;
 use crate::photon::trace::{trace_one, MapKind, PassOptions, PhotonSink, RawPhoton};
 use crate::sampling::{mix64, Sampler};
-use crate::scene::light::area_emission;
+use crate::scene::light::area_emission_at;
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::{bsdf, Emitter, Properties};
 
@@ -289,8 +289,8 @@ impl Sppm {
                 out.aov.depth = hit.t as f64;
             }
             if let Some(e) = shape.emitter {
-                if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
-                    out.l += beta * area_emission(*radiance, &it.point, it.wo);
+                if let em @ Emitter::Area { .. } = &scene.emitters[e] {
+                    out.l += beta * area_emission_at(em, &it);
                 }
             }
             let smooth = bsdf::has_smooth(b);

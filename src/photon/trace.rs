@@ -222,15 +222,16 @@ fn retarget(
     }
     let pc = ctx.lights.choice_pmf(e.emitter);
     let power = match &scene.emitters[e.emitter] {
-        Emitter::Area { radiance, .. } => {
+        Emitter::Area { .. } => {
             // Position density 1/A as before; one-sided emission L cos over
-            // the new direction density.
+            // the new direction density (L at the emission point, textured
+            // or not).
             let cos = d.dot(e.normal);
             if cos <= 0.0 {
                 return None;
             }
             let area = ctx.lights.emitter_area(e.emitter)?;
-            *radiance * (cos * area / (pc * pdf))
+            e.radiance * (cos * area / (pc * pdf))
         }
         Emitter::Point { intensity, .. } => *intensity / (pc * pdf),
         s @ Emitter::Spot { .. } => crate::scene::light::spot_intensity(s, d) / (pc * pdf),
@@ -241,6 +242,7 @@ fn retarget(
         power,
         emitter: e.emitter,
         normal: e.normal,
+        radiance: e.radiance,
     })
 }
 

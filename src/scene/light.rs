@@ -2,6 +2,31 @@
 //! importance sampling needs: choose an emitter in proportion to its power,
 //! then a point or direction on it.
 //!
+//! # `<emitter type="area">` (nested in the `<shape>` that emits)
+//!
+//! | Parameter | Type | Default | Meaning |
+//! |---|---|---|---|
+//! | `radiance` | rgb, float or texture | 1 | radiance leaving the shape's front side; a `bitmap` or `checkerboard` texture is looked up at the surface's uv (`mesh_attribute` is refused) |
+//!
+//! One-sided (black seen from behind; `flip_normals` on the shape turns it
+//! round), as Mitsuba 3's `area.cpp`. A textured emitter sits on a mesh
+//! (including `rectangle`, `cube`, `disk`), an unrotated `sphere` or a
+//! `cylinder`; on a rotated sphere or an instance its uv would not be
+//! Mitsuba's, and the loader refuses it at the emitter's line.
+//!
+//! A textured emitter is sampled as an untextured one (uniform by area, or
+//! in the cone of a sphere), with the texture's value at the sampled point
+//! in the sample's weight, so every density below is unchanged. Mitsuba 3
+//! instead samples the texture in uv and maps the uv back to the shape
+//! (`area::sample_direction`, `Shape::eval_parameterization`), which is
+//! biased where several points share a uv: on a `cube`, whose six faces
+//! share the uv square, its `path` image of a textured cube emitter comes
+//! out 19% darker than its own BSDF-sampled `direct`
+//! (`tests/reference/textured_area/scene.xml`). The price here is variance
+//! where the texture is far from uniform. In the emitter choice a textured
+//! emitter weighs `pi A lum(radiance) mean(texture)`; photons leave it with
+//! power `pi A L(x) / p_choice` at the uniformly chosen point `x`.
+//!
 //! Emitters and their strategies:
 //! - `area` on a mesh: uniform by area, converted to solid angle
 //!   (`p_w = p_A d^2 / cos_l`); on a sphere seen from outside: uniform in the
@@ -18,11 +43,11 @@ use std::path::Path;
 
 use glam::{Mat4, Vec2, Vec3};
 
-use super::shape::{Interaction, ShapeSampler};
+use super::shape::{surface_interaction_untangented, Interaction, ShapeSampler};
 use super::texture::Texture;
 use super::{Emitter, Geometry, Scene, Spectrum};
 use crate::film::Image;
-use crate::geometry::{Frame, Ray, SurfacePoint};
+use crate::geometry::{Frame, Hit, Ray, SurfacePoint};
 use crate::sampling::{warp, Distribution1D};
 
 /// Luminance of linear sRGB / Rec. 709 primaries (ITU-R BT.709).
@@ -285,8 +310,15 @@ impl Lights {
     /// (directional `pi r^2 E`, constant and envmap `pi^2 r^2 L_avg`).
     fn power(e: &Emitter, s: &EmitterSampler, r: f32) -> f32 {
         match (e, s) {
-            (Emitter::Area { radiance, .. }, EmitterSampler::Area(sm)) => {
-                PI * sm.as_ref().map_or(0.0, |s| s.area()) * luminance(*radiance)
+            (
+                Emitter::Area {
+                    radiance, texture, ..
+                },
+                EmitterSampler::Area(sm),
+            ) => {
+                PI * sm.as_ref().map_or(0.0, |s| s.area())
+                    * luminance(*radiance)
+                    * texture.as_ref().map_or(1.0, |t| t.mean())
             }
             (Emitter::Point { intensity, .. }, _) => 4.0 * PI * luminance(*intensity),
             (
@@ -405,11 +437,16 @@ impl Lights {
             })
         };
         match &scene.emitters[idx] {
-            Emitter::Area { shape, radiance } => {
+            Emitter::Area {
+                shape,
+                radiance,
+                texture,
+            } => {
                 let EmitterSampler::Area(Some(sampler)) = &self.samplers[idx] else {
                     return Err(NoSample::Guarded);
                 };
                 let sh = &scene.shapes[*shape];
+                let mut at = (0, Vec2::ZERO);
                 let (point, pdf_w) = match &sh.geometry {
                     Geometry::Sphere { center, radius }
                         if (x.p - *center).length_squared() > radius * radius * 1.0001 =>
@@ -422,6 +459,7 @@ impl Lights {
                             Some(c) => sampler.sample(sh, c, u),
                             None => sampler.sample_reuse(sh, u),
                         };
+                        at = (s.prim, s.bary);
                         let d = s.point.p - x.p;
                         let dist2 = d.length_squared();
                         let cos_l = (d.dot(s.point.n) / dist2.sqrt()).abs();
@@ -442,9 +480,16 @@ impl Lights {
                 if !(pdf > 0.0 && pdf.is_finite()) {
                     return Err(NoSample::Guarded);
                 }
+                let le = match texture {
+                    None => *radiance,
+                    Some(t) => *radiance * texture_at(scene, *shape, t, &point, at.0, at.1),
+                };
+                if le == Vec3::ZERO {
+                    return Err(NoSample::Dark);
+                }
                 Ok(LightSample {
                     wi,
-                    weight: *radiance / pdf,
+                    weight: le / pdf,
                     pdf,
                     delta: false,
                     shadow: x.spawn_ray_to_surface(&point),
@@ -639,6 +684,10 @@ pub struct EmissionSample {
     pub emitter: usize,
     /// Front normal at the emission point (area lights; else the direction).
     pub normal: Vec3,
+    /// Area lights: the radiance leaving the emission point on its front
+    /// side (the texture's value there for a textured emitter); zero for
+    /// other emitters.
+    pub radiance: Spectrum,
 }
 
 impl Lights {
@@ -672,29 +721,39 @@ impl Lights {
         let choice = self.choice.as_ref()?;
         let (idx, p_choice, _) = choice.sample(u_choice);
         let pc = p_choice as f32;
-        let out = |o: SurfacePoint, d: Vec3, power: Spectrum| {
+        let out_le = |o: SurfacePoint, d: Vec3, power: Spectrum, radiance: Spectrum| {
             (power.max_element() > 0.0 && power.is_finite()).then(|| EmissionSample {
                 ray: o.spawn_ray(d),
                 power,
                 emitter: idx,
                 normal: o.n,
+                radiance,
             })
         };
+        let out = |o: SurfacePoint, d: Vec3, power: Spectrum| out_le(o, d, power, Vec3::ZERO);
         let at = |p: Vec3| SurfacePoint {
             p,
             p_error: Vec3::ZERO,
             n: Vec3::Z,
         };
         match &scene.emitters[idx] {
-            Emitter::Area { shape, radiance } => {
+            Emitter::Area {
+                shape,
+                radiance,
+                texture,
+            } => {
                 let EmitterSampler::Area(Some(sm)) = &self.samplers[idx] else {
                     return None;
                 };
                 let s = sm.sample(&scene.shapes[*shape], u_extra, u_pos);
+                let le = match texture {
+                    None => *radiance,
+                    Some(t) => *radiance * texture_at(scene, *shape, t, &s.point, s.prim, s.bary),
+                };
                 let local = warp::square_to_cosine_hemisphere(u_dir);
                 let d = Frame::from_normal(s.point.n).to_world(local);
                 // L cos / (p_A * cos/pi) = pi A L.
-                out(s.point, d, *radiance * (PI * sm.area() / pc))
+                out_le(s.point, d, le * (PI * sm.area() / pc), le)
             }
             Emitter::Point {
                 position,
@@ -887,8 +946,56 @@ fn sample_sphere_cone(
         .then_some((SurfacePoint { p, p_error: err, n }, pdf))
 }
 
+/// Radiance leaving area emitter `e` at the surface point of `it` toward
+/// `it.wo` (Mitsuba 3's `area::eval`): zero behind, else `radiance`, times
+/// the emitter's texture at the point's uv where it has one. Zero for
+/// emitters other than `area`.
+#[inline]
+pub fn area_emission_at(e: &Emitter, it: &Interaction) -> Spectrum {
+    let Emitter::Area {
+        radiance, texture, ..
+    } = e
+    else {
+        return Vec3::ZERO;
+    };
+    if it.wo.dot(it.point.n) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    match texture {
+        None => *radiance,
+        Some(t) => *radiance * t.eval(it.tex()),
+    }
+}
+
+/// Texture `t` of the area emitter on shape `shape` at a point sampled on
+/// it (`prim` and `bary` as [`super::shape::AreaSample`] reports them): the
+/// interaction a ray arriving along the normal would find there, so the uv
+/// is the one a hit computes. Textured area emitters sit on meshes,
+/// unrotated spheres and cylinders (the loader refuses instances).
+fn texture_at(
+    scene: &Scene,
+    shape: usize,
+    t: &Texture,
+    point: &SurfacePoint,
+    prim: u32,
+    bary: Vec2,
+) -> Spectrum {
+    let sh = &scene.shapes[shape];
+    let hit = Hit {
+        t: 1.0,
+        geom_id: shape as u32,
+        prim_id: prim,
+        u: bary.x,
+        v: bary.y,
+        ng: point.n,
+    };
+    let ray = Ray::new(point.p + point.n, -point.n);
+    t.eval(surface_interaction_untangented(sh, shape, &ray, &hit).tex())
+}
+
 /// Radiance leaving an area emitter at a surface point toward `w`: its
 /// radiance on the front side, zero behind (Mitsuba's one-sided `area`).
+/// Untextured; [`area_emission_at`] reads an emitter's texture too.
 pub fn area_emission(radiance: Spectrum, p: &SurfacePoint, w: Vec3) -> Spectrum {
     if w.dot(p.n) > 0.0 {
         radiance

@@ -197,8 +197,15 @@ pub enum Bsdf {
 /// Light sources (Mitsuba 3 names and parameters).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Emitter {
-    /// One-sided uniform emitter on the front side of shape `shape`.
-    Area { shape: usize, radiance: Spectrum },
+    /// One-sided emitter on the front side of shape `shape`: radiance
+    /// `radiance`, times `texture` at the surface's uv where Mitsuba's
+    /// `radiance` is a texture (then `radiance` is 1; see
+    /// [`light::area_emission_at`]).
+    Area {
+        shape: usize,
+        radiance: Spectrum,
+        texture: Option<texture::Texture>,
+    },
     /// Isotropic point light with radiant intensity `intensity` (W/sr).
     Point { position: Vec3, intensity: Spectrum },
     /// Uniform environment radiance from every direction.

@@ -470,7 +470,15 @@ struct SampledTriangle {
 pub struct AreaSample {
     pub point: SurfacePoint,
     pub pdf_area: f32,
+    /// On a mesh, the triangle and the barycentrics `(b1, b2)` of the
+    /// point (as a [`Hit`] reports them, for texture lookups); 0 elsewhere.
+    pub prim: u32,
+    pub bary: Vec2,
 }
+
+/// Position, error bound, normal (before `flip_normals`), triangle and
+/// barycentrics of a sampled point.
+type Sampled = (Vec3, Vec3, Vec3, u32, Vec2);
 
 impl ShapeSampler {
     /// `None` for a shape with no area.
@@ -544,7 +552,7 @@ impl ShapeSampler {
     /// `shape` (after `flip_normals`).
     #[inline]
     pub fn sample(&self, shape: &Shape, u_choice: f32, u: Vec2) -> AreaSample {
-        let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
+        let (p, err, mut n, prim, bary) = match (&shape.geometry, &self.triangles) {
             (Geometry::Mesh(_), Some(d)) => self.sample_triangle(d, u_choice, u),
             (g, _) => self.sample_geometry(g, Some(u_choice), u),
         };
@@ -554,6 +562,8 @@ impl ShapeSampler {
         AreaSample {
             point: SurfacePoint { p, p_error: err, n },
             pdf_area: 1.0 / self.area,
+            prim,
+            bary,
         }
     }
 
@@ -564,7 +574,7 @@ impl ShapeSampler {
     /// have the same distribution (uniform by area), so the same density.
     #[inline]
     pub fn sample_reuse(&self, shape: &Shape, u: Vec2) -> AreaSample {
-        let (p, err, mut n) = match (&shape.geometry, &self.triangles) {
+        let (p, err, mut n, prim, bary) = match (&shape.geometry, &self.triangles) {
             (Geometry::Mesh(_), Some(d)) => self.sample_triangle_reuse(d, u),
             (g, _) => self.sample_geometry(g, None, u),
         };
@@ -574,13 +584,15 @@ impl ShapeSampler {
         AreaSample {
             point: SurfacePoint { p, p_error: err, n },
             pdf_area: 1.0 / self.area,
+            prim,
+            bary,
         }
     }
 
     /// [`Self::sample_triangle`] with the triangle chosen by `u.y`, whose
     /// rescaled remainder then serves as the point's second coordinate.
     #[inline(always)]
-    fn sample_triangle_reuse(&self, d: &Distribution1D, u: Vec2) -> (Vec3, Vec3, Vec3) {
+    fn sample_triangle_reuse(&self, d: &Distribution1D, u: Vec2) -> Sampled {
         let (i, _, uy) = d.sample(u.y);
         self.triangle_point(i, Vec2::new(u.x, uy))
     }
@@ -589,33 +601,28 @@ impl ShapeSampler {
     /// area lights' common case): a triangle by area, then a uniform point
     /// on it.
     #[inline(always)]
-    fn sample_triangle(&self, d: &Distribution1D, u_choice: f32, u: Vec2) -> (Vec3, Vec3, Vec3) {
+    fn sample_triangle(&self, d: &Distribution1D, u_choice: f32, u: Vec2) -> Sampled {
         let (i, _, _) = d.sample(u_choice);
         self.triangle_point(i, u)
     }
 
     /// A uniform point on triangle `i` for `u`.
     #[inline(always)]
-    fn triangle_point(&self, i: usize, u: Vec2) -> (Vec3, Vec3, Vec3) {
+    fn triangle_point(&self, i: usize, u: Vec2) -> Sampled {
         let tri = &self.triangle_data[i];
         let [p0, p1, p2] = tri.p;
         let b = warp::square_to_triangle(u);
         let b0 = 1.0 - b.x - b.y;
         let p = b0 * p0 + b.x * p1 + b.y * p2;
         let err = gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs()) + tri.err;
-        (p, err, tri.n)
+        (p, err, tri.n, i as u32, b)
     }
 
     /// Position, error bound and normal (before `flip_normals`) of a
     /// uniformly distributed point on `geometry` (the one this sampler was
     /// made for). A mesh chooses its triangle by `u_choice`, or where that
     /// is `None` by `u.y` reused ([`Self::sample_reuse`]).
-    fn sample_geometry(
-        &self,
-        geometry: &Geometry,
-        u_choice: Option<f32>,
-        u: Vec2,
-    ) -> (Vec3, Vec3, Vec3) {
+    fn sample_geometry(&self, geometry: &Geometry, u_choice: Option<f32>, u: Vec2) -> Sampled {
         match (geometry, &self.triangles) {
             (Geometry::Mesh(_), Some(d)) => match u_choice {
                 Some(c) => self.sample_triangle(d, c, u),
@@ -625,9 +632,12 @@ impl ShapeSampler {
                 let dir = warp::square_to_uniform_sphere(u);
                 let p = *center + dir * *radius;
                 let err = gamma(5) * (dir * *radius).abs() + gamma(2) * (center.abs() + p.abs());
-                (p, err, dir)
+                (p, err, dir, 0, Vec2::ZERO)
             }
-            (Geometry::Cylinder(c), _) => c.sample(u),
+            (Geometry::Cylinder(c), _) => {
+                let (p, err, n) = c.sample(u);
+                (p, err, n, 0, Vec2::ZERO)
+            }
             (Geometry::Instance(inst), _) => {
                 let (child, _) = self
                     .child
@@ -635,7 +645,7 @@ impl ShapeSampler {
                     .expect("instance samplers always hold the child's");
                 let cs = child.sample_geometry(&inst.child, u_choice, u);
                 let (p, err) = inst.point_to_world(cs.0, cs.1);
-                (p, err, inst.normal_to_world(cs.2))
+                (p, err, inst.normal_to_world(cs.2), cs.3, cs.4)
             }
             (Geometry::Mesh(_), None) => unreachable!("mesh samplers always hold a distribution"),
         }

@@ -99,7 +99,7 @@ use crate::cache::{IrradianceCache, Record};
 use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
-use crate::scene::light::area_emission;
+use crate::scene::light::area_emission_at;
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::Emitter;
 use params::{BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES};
@@ -326,8 +326,8 @@ impl IrrCache {
             });
         }
         if let Some(e) = shape.emitter {
-            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
-                chain.emitted += chain.beta * area_emission(*radiance, &it.point, it.wo);
+            if let em @ Emitter::Area { .. } = &scene.emitters[e] {
+                chain.emitted += chain.beta * area_emission_at(em, &it);
             }
         }
         if let Some(rho) = rho {

@@ -13,7 +13,7 @@ use crate::integrators::{Context, Stats};
 use crate::photon::estimate::radiance_estimate;
 use crate::photon::kdtree::Nearest;
 use crate::sampling::Sampler;
-use crate::scene::light::area_emission;
+use crate::scene::light::area_emission_at;
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::{bsdf, Emitter};
 
@@ -51,9 +51,9 @@ impl PhotonMapper {
             let shape = &scene.shapes[si];
             let it = surface_interaction(shape, si, &ray, &hit);
             if let Some(e) = shape.emitter {
-                if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+                if let em @ Emitter::Area { .. } = &scene.emitters[e] {
                     if want(Component::Direct, via_specular) {
-                        l += beta * area_emission(*radiance, &it.point, it.wo);
+                        l += beta * area_emission_at(em, &it);
                     }
                 }
             }

@@ -65,7 +65,7 @@ use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::photon::trace::{trace_photons_until, MapKind, PassOptions};
 use crate::photon::volume::{self, volume_estimate, Scattering, VolumeParams};
 use crate::sampling::Sampler;
-use crate::scene::light::{area_emission, NoSample};
+use crate::scene::light::{area_emission_at, NoSample};
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::{bsdf, Bsdf, Emitter, Scene, Shape};
 
@@ -619,9 +619,9 @@ impl PhotonMapper {
                 };
             depth += 1;
             if let Some(e) = shape.emitter {
-                if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+                if let em @ Emitter::Area { .. } = &scene.emitters[e] {
                     if want(Component::Direct, via_specular) {
-                        l += beta * area_emission(*radiance, &it.point, it.wo);
+                        l += beta * area_emission_at(em, &it);
                     }
                 }
             }

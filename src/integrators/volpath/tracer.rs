@@ -29,7 +29,7 @@ use crate::geometry::{Frame, Ray, SurfacePoint};
 use crate::media::Crossings;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
-use crate::scene::light::{area_emission, NoSample};
+use crate::scene::light::{area_emission_at, NoSample};
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::{Bsdf, Emitter};
 
@@ -287,9 +287,9 @@ pub(crate) fn li(
             continue;
         }
         if let Some(e) = shape.emitter {
-            if let Emitter::Area { radiance, .. } = &scene.emitters[e] {
+            if let em @ Emitter::Area { .. } = &scene.emitters[e] {
                 if !(depth == 0 && params.hide_emitters) {
-                    let le = area_emission(*radiance, &it.point, it.wo);
+                    let le = area_emission_at(em, &it);
                     if le != Vec3::ZERO {
                         let w = emission_weight(prev.as_ref(), |p| {
                             ctx.lights.pdf_area(scene, e, &p.point, &it.point)

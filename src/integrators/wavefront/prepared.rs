@@ -219,9 +219,12 @@ impl Prepared {
             }
         }
         for e in &scene.emitters {
-            let Emitter::Area { shape, .. } = e else {
+            let Emitter::Area { shape, texture, .. } = e else {
                 return Err("an emitter other than 'area' (point, spot, environment...)".into());
             };
+            if texture.is_some() {
+                return Err(format!("the area emitter on shape {shape} is textured"));
+            }
             if !matches!(scene.shapes[*shape].geometry, Geometry::Mesh(_)) {
                 return Err(format!(
                     "the area emitter on shape {shape} ('{}') is not a triangle mesh",
@@ -236,7 +239,10 @@ impl Prepared {
         let mut light_of_shape = vec![None; scene.shapes.len()];
         let mut powers = Vec::new();
         for (ei, e) in scene.emitters.iter().enumerate() {
-            let Emitter::Area { shape, radiance } = e else {
+            let Emitter::Area {
+                shape, radiance, ..
+            } = e
+            else {
                 unreachable!("checked above")
             };
             let sh = &scene.shapes[*shape];

@@ -126,7 +126,9 @@ fn area_light_rectangle_faces_down_in_cornell_box() {
         .emitters
         .iter()
         .filter_map(|e| match e {
-            Emitter::Area { shape, radiance } => Some((*shape, *radiance)),
+            Emitter::Area {
+                shape, radiance, ..
+            } => Some((*shape, *radiance)),
             _ => None,
         })
         .collect();
@@ -337,7 +339,8 @@ fn emitters_and_integrator_props() {
         s.emitters[3],
         Emitter::Area {
             shape: 0,
-            radiance: Vec3::ONE
+            radiance: Vec3::ONE,
+            texture: None,
         }
     );
     assert_eq!(s.shapes[0].emitter, Some(3));
@@ -501,7 +504,9 @@ fn top_level_area_emitter_referenced_from_a_shape() {
     .unwrap();
     assert_eq!(s.emitters.len(), 1);
     match &s.emitters[0] {
-        Emitter::Area { shape, radiance } => {
+        Emitter::Area {
+            shape, radiance, ..
+        } => {
             assert_eq!(*shape, 0);
             assert_eq!(*radiance, Vec3::new(1.0, 2.0, 3.0));
         }

@@ -8,6 +8,7 @@ use glam::{DAffine3, Mat4, Vec3};
 
 use super::super::super::cylinder::Cylinder;
 use super::super::super::instance::Instance;
+use super::super::super::texture::Texture;
 use super::super::super::{
     builtin, mesh_io, serialized, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
 };
@@ -349,12 +350,33 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     ));
                 }
                 let mut er = Params::new(p, e);
-                let r = er.color("radiance", 1.0, None)?;
+                let mut used = vec![false; eobj.children.len()];
+                let r = self.color_texture(&mut er, e, &mut used, "radiance", 1.0, None)?;
                 er.finish()?;
-                self.no_children(e)?;
-                Some(r)
+                if let Some(i) = used.iter().position(|u| !u) {
+                    let c = &eobj.children[i];
+                    let what = self.describe_child(c)?;
+                    return Err(self.err(
+                        c.node,
+                        format!("emitter type 'area' does not take the nested {what}"),
+                    ));
+                }
+                if let Texture::MeshAttribute(m) = &r {
+                    return Err(self.err(
+                        eobj.node,
+                        format!("area emitter: a mesh_attribute radiance (\"{}\") is not supported; a bitmap or checkerboard texture is", m.name),
+                    ));
+                }
+                Some(match r {
+                    Texture::Constant(c) => (c, None, e),
+                    t => (Vec3::ONE, Some(t), e),
+                })
             }
         };
+        // Where a textured emitter's uv would not be Mitsuba's.
+        let textured_node = radiance
+            .as_ref()
+            .and_then(|r| r.1.as_ref().map(|_| p.objects[r.2].node));
 
         let geometry = match src {
             Src::Cylinder { p0, p1, radius } => {
@@ -420,9 +442,16 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 // emitter is placed as an instance of the object-space
                 // sphere, whose interaction is computed in that space; an
                 // emitting sphere stays analytic in world space (its
-                // sampling needs the centre; area emission is untextured).
+                // sampling needs the centre), so a textured one must be
+                // unrotated for its uv to be Mitsuba's.
                 let lin = glam::Mat3::from_mat4(to_world) * (1.0 / scale);
                 let rotated = !lin.abs_diff_eq(glam::Mat3::IDENTITY, 1e-6);
+                if let (true, Some(n)) = (rotated, textured_node) {
+                    return Err(self.err(
+                        n,
+                        format!("sphere '{name}': a textured area emitter on a rotated or mirrored sphere is not supported (its uv would be taken in world space, Mitsuba's in object space); rotate the texture with to_uv instead"),
+                    ));
+                }
                 if rotated && radiance.is_none() {
                     let child = std::sync::Arc::new(Geometry::Sphere {
                         center,
@@ -519,10 +548,17 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         if let (Some((attributes, kept)), Geometry::Mesh(m)) = (&file_attributes, &geometry) {
             self.bind_shape_attributes(index, &name, obj.node, bsdf, m, attributes, kept)?;
         }
-        let emitter = radiance.map(|radiance| {
+        if let (Geometry::Instance(_), Some(n)) = (&geometry, textured_node) {
+            return Err(self.err(
+                n,
+                format!("shape '{name}': a textured area emitter on an instance (a cylinder with a non-uniform scale or shear) is not supported; only on meshes, spheres and cylinders"),
+            ));
+        }
+        let emitter = radiance.map(|(radiance, texture, _)| {
             self.emitters.push(Emitter::Area {
                 shape: index,
                 radiance,
+                texture,
             });
             self.emitters.len() - 1
         });
