@@ -256,6 +256,7 @@ pub const INTEGRATORS: &[&str] = &[
     "volpath",
     "volpathmis",
     "prb",
+    "ptracer",
     "sppm",
 ];
 

@@ -37,6 +37,16 @@
 //!
 //! `prb` is Mitsuba's differentiable surface path tracer; its primal image
 //! is the path tracer's, and it ignores media as Mitsuba's does.
+//!
+//! `ptracer` is Mitsuba's particle (light) tracer, which traces paths from
+//! the emitters and splats them onto the film. It estimates the same image
+//! as the path tracer (Veach 1997, §10.2: the same measurement, from the
+//! other end), so a file asking for it renders with `path`'s estimator,
+//! and the render log says so; it takes `max_depth`, `rr_depth` and
+//! `hide_emitters` as `path` does. The images differ where the camera sees
+//! emitters through mirrors or glass: Mitsuba's light tracer cannot form
+//! those paths and draws them black (`/work/shared/notes/mitsuba3-parity.md`),
+//! `path` renders them. Surface-only, as Mitsuba's: media are ignored.
 
 pub mod tracer;
 
@@ -49,7 +59,7 @@ use crate::sampling::Sampler;
 use crate::scene::Properties;
 
 /// The names this file builds.
-pub const ALIASES: &[&str] = &["volpath", "volpathmis", "prb"];
+pub const ALIASES: &[&str] = &["volpath", "volpathmis", "prb", "ptracer"];
 
 /// `volpath`, `volpathmis` or `prb`.
 pub struct VolPath {
@@ -111,9 +121,15 @@ impl Integrator for VolPath {
         log: &mut Vec<String>,
     ) -> Result<(), String> {
         let media = &ctx.scene.media;
-        self.volumetric = !media.is_empty() && self.kind != "prb";
+        let surface_only = matches!(self.kind, "prb" | "ptracer");
+        self.volumetric = !media.is_empty() && !surface_only;
         self.media_lines = media.describe();
-        if media.is_empty() {
+        if self.kind == "ptracer" {
+            log.push(format!(
+                "integrator 'ptracer' (Mitsuba's light tracer) renders with 'path': the same image in expectation, except where the camera sees emitters through mirrors or glass, which Mitsuba's ptracer draws black{}",
+                if media.is_empty() { "" } else { "; the scene's participating media are ignored, as ptracer is surface-only" }
+            ));
+        } else if media.is_empty() {
             log.push(format!(
                 "integrator '{}': the scene has no participating media, so it renders as 'path' (the same estimator without media)",
                 self.kind
@@ -186,5 +202,28 @@ mod tests {
         p.values.insert("sigma".into(), Value::Float(1.0));
         let e = VolPath::from_props("prb", &p).err().unwrap();
         assert!(e.contains("'prb'") && e.contains("sigma"), "{e}");
+    }
+
+    #[test]
+    fn ptracer_is_created_by_name_and_takes_paths_parameters() {
+        // Mitsuba's light tracer (tests/scenes/various_emitters/
+        // test_various_emitters_ptracer.xml writes max_depth).
+        let mut p = Properties::default();
+        p.values.insert("max_depth".into(), Value::Integer(4));
+        p.values
+            .insert("hide_emitters".into(), Value::Boolean(true));
+        let spec = crate::scene::IntegratorSpec {
+            kind: "ptracer".into(),
+            props: p.clone(),
+            ..Default::default()
+        };
+        assert_eq!(crate::integrators::create(&spec).unwrap().name(), "ptracer");
+        p.values
+            .insert("samples_per_pass".into(), Value::Integer(1));
+        let e = VolPath::from_props("ptracer", &p).err().unwrap();
+        assert!(
+            e.contains("'ptracer'") && e.contains("samples_per_pass"),
+            "{e}"
+        );
     }
 }
