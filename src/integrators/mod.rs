@@ -262,6 +262,7 @@ pub const INTEGRATORS: &[&str] = &[
     "volpath",
     "volpathmis",
     "prb",
+    "ptracer",
     "sppm",
 ];
 

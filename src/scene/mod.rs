@@ -204,12 +204,17 @@ pub enum Bsdf {
 /// Light sources (Mitsuba 3 names and parameters).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Emitter {
-    /// One-sided uniform emitter on the front side of shape `shape`.
+    /// One-sided emitter on the front side of shape `shape`: radiance
+    /// `radiance`, times `texture` at the surface's uv where Mitsuba's
+    /// `radiance` is a texture (then `radiance` is 1; see
+    /// [`light::area_emission_at`]).
     Area {
         /// Index into [`Scene::shapes`] of the emitting shape.
         shape: usize,
-        /// Emitted radiance, the same at every point and direction.
+        /// Emitted radiance (1 where `texture` gives it).
         radiance: Spectrum,
+        /// Mitsuba's textured `radiance`, read at the hit's uv.
+        texture: Option<texture::Texture>,
     },
     /// Isotropic point light with radiant intensity `intensity` (W/sr).
     Point {
