@@ -474,9 +474,11 @@ pub struct AreaSample {
     pub point: SurfacePoint,
     /// Density of the point per unit area (world space).
     pub pdf_area: f32,
-    /// On a mesh, the triangle and the barycentrics `(b1, b2)` of the
-    /// point (as a [`Hit`] reports them, for texture lookups); 0 elsewhere.
+    /// On a mesh, the triangle of the point (as a [`Hit`] reports it, for
+    /// texture lookups); 0 elsewhere.
     pub prim: u32,
+    /// On a mesh, the barycentrics `(b1, b2)` of the point in triangle
+    /// `prim` (as a [`Hit`] reports them); zero elsewhere.
     pub bary: Vec2,
 }
 
