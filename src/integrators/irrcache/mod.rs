@@ -101,7 +101,7 @@ use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::area_emission;
 use crate::scene::shape::{surface_interaction, Interaction};
-use crate::scene::Emitter;
+use crate::scene::{Bsdf, Emitter};
 use params::{BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES};
 
 /// Which term(s) of the split to render.
@@ -541,7 +541,13 @@ impl IrrCache {
         let direct = dp.emitted + dp.beta * direct_light;
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
-                dp.beta * pm.with_nearest(|buf| pm.caustic_radiance(&dp.it, b, buf))
+                dp.beta
+                    * pm.with_nearest(|buf| match lambertian_side(b, &dp.it) {
+                        Some(normals) => {
+                            pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
+                        }
+                        None => pm.caustic_radiance(&dp.it, b, buf),
+                    })
             }
             Inner::Path(_) => Vec3::ZERO,
         };
@@ -857,6 +863,22 @@ impl Integrator for IrrCache {
                 "render_records_on_the_spot": self.on_the_spot.load(Ordering::Relaxed),
             },
         })
+    }
+}
+
+/// The shading and geometric normals a Lambertian BSDF `b` (one whose
+/// [`bsdf::lambertian_reflectance`] is `Some`) is evaluated with at `it`:
+/// negated where `twosided` shows its back ([`bsdf::TwoSided::resolve`]);
+/// `None` for any other BSDF (the caustic estimate then evaluates `b`).
+fn lambertian_side(b: &Bsdf, it: &Interaction) -> Option<(Vec3, Vec3)> {
+    match b {
+        Bsdf::Diffuse(_) => Some((it.shading.n, it.point.n)),
+        Bsdf::TwoSided(t) => match t.resolve(it) {
+            Some((Bsdf::Diffuse(_), it2)) => Some((it2.shading.n, it2.point.n)),
+            _ => None,
+        },
+        Bsdf::Mask(m) => lambertian_side(&m.nested, it),
+        _ => None,
     }
 }
 

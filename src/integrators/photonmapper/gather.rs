@@ -10,7 +10,7 @@ use glam::Vec3;
 use super::PhotonMapper;
 use crate::geometry::Ray;
 use crate::integrators::{Context, Stats};
-use crate::photon::estimate::radiance_estimate;
+use crate::photon::estimate::{lambertian_radiance_estimate, radiance_estimate};
 use crate::photon::kdtree::{Nearest, PhotonMap};
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
@@ -173,6 +173,25 @@ impl PhotonMapper {
     ) -> Vec3 {
         match &self.caustic.map {
             Some(c) => radiance_estimate(c, it, b, &self.params(true), buf),
+            None => Vec3::ZERO,
+        }
+    }
+
+    /// [`Self::caustic_radiance`] on a Lambertian surface of reflectance
+    /// `rho` seen from the side of `normals` (shading, geometric), without
+    /// a BSDF evaluation per photon
+    /// ([`crate::photon::estimate::lambertian_radiance_estimate`]; the
+    /// irradiance cache's first diffuse vertex, where the caustic lookup
+    /// is most of a camera sample's cost on caustic scenes).
+    pub(crate) fn caustic_radiance_lambertian(
+        &self,
+        it: &Interaction,
+        normals: (Vec3, Vec3),
+        rho: Vec3,
+        buf: &mut Nearest,
+    ) -> Vec3 {
+        match &self.caustic.map {
+            Some(c) => lambertian_radiance_estimate(c, it, normals, rho, &self.params(true), buf),
             None => Vec3::ZERO,
         }
     }
