@@ -609,6 +609,74 @@ fn budget_chooses_two_light_samples_unless_given() {
     assert_eq!(chosen(Some(1), true), 1);
 }
 
+/// Under a time budget `smoothing` is 2 unless the scene gives it (0 keeps
+/// it off); without a budget it stays off, so images rendered without
+/// `--time` do not change.
+#[test]
+fn budget_smooths_the_records_unless_given() {
+    let chosen = |given: Option<f64>, budget: bool| {
+        let mut params = vec![("sample_rays", Value::Integer(16))];
+        if let Some(s) = given {
+            params.push(("smoothing", Value::Float(s)));
+        }
+        let sc = cornell(8, "photonmapper", &params, &pm_params());
+        let acc = common::build(&sc, caustica::accel::Backend::default_available());
+        let lights = Lights::new(&sc);
+        let ctx = Context {
+            scene: &sc,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+        if budget {
+            ic.set_deadline(Some(
+                std::time::Instant::now() + std::time::Duration::from_secs(5),
+            ));
+        }
+        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        ic.report()["cache"]["smoothing"].as_f64().unwrap()
+    };
+    assert_eq!(chosen(None, false), 0.0);
+    assert_eq!(chosen(None, true), 2.0);
+    assert_eq!(chosen(Some(0.0), true), 0.0);
+    assert_eq!(chosen(Some(1.0), true), 1.0);
+    let sc = cornell(8, "photonmapper", &[("smoothing", Value::Float(2.5))], &[]);
+    assert!(integrators::irrcache::IrrCache::from_spec(&sc.integrator).is_err());
+}
+
+/// Smoothing at the budget's setting lowers the error of a cache of noisy
+/// records and does not blur the room: the Cornell box at 32², records of
+/// 24 rays (fewer than any budget chooses, so record noise dominates the
+/// cache's error, as it does at the budget's 128² and 250-350 rays), the
+/// same camera samples with and without smoothing, so the difference is
+/// the cache's alone. Against the path-traced reference the smoothed image
+/// must have at most the unsmoothed one's relMSE (measured 1.135e-3
+/// unsmoothed, 7.96e-4 smoothed: 0.70x; a smoothing that blurred across the
+/// room's edges or lost the gradients would raise it).
+#[test]
+fn smoothing_lowers_the_error_of_noisy_records() {
+    let reference = reference(4);
+    let err = |smoothing: f64| {
+        let sc = cornell(
+            32,
+            "photonmapper",
+            &[
+                ("sample_rays", Value::Integer(24)),
+                ("smoothing", Value::Float(smoothing)),
+                ("light_samples", Value::Integer(4)),
+            ],
+            &pm_params(),
+        );
+        let (img, report, _) = render_ic(&sc, 64);
+        (relmse(&img, &reference), report["cache"]["records"].clone())
+    };
+    let (plain, n0) = err(0.0);
+    let (smooth, n1) = err(2.0);
+    eprintln!("relMSE unsmoothed {plain:.4e}, smoothed {smooth:.4e} ({n0} / {n1} records)");
+    assert_eq!(n0, n1, "smoothing must not change the records' placement");
+    assert!(smooth <= plain, "smoothed {smooth} against {plain}");
+}
+
 /// Under a budget the inner photon mapper's caustic pass gets 4x the global
 /// pass's share of the photon time (`BUDGET_CAUSTIC_SHARE_SCALE`), and the
 /// report says so; without a budget (or without a caustic map) nothing is

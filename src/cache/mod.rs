@@ -326,6 +326,84 @@ impl IrradianceCache {
         self.grid = Grid::build(&spheres);
     }
 
+    /// Filter the records' irradiance over their neighbours: each record's
+    /// `e` becomes the mean of the records' values extrapolated (with their
+    /// gradients) to its own position and normal, over the records whose
+    /// Ward error there `eps_j = |x_i - x_j| / R_j + sqrt(1 - N_i . N_j)`
+    /// is below `a relax` (itself included, `eps = 0`), weighted by the
+    /// linear falloff `1 - eps_j / (a relax)`, so that a neighbour at the
+    /// edge of the reach adds nothing and the filtered irradiance is
+    /// continuous in the records' values. A record's estimate from `n`
+    /// hemisphere rays has a noise that does not average out over the
+    /// camera samples (it is frozen in the cache), and Ward's interpolation
+    /// with weights `1/eps` gives the nearest record nearly all the weight
+    /// near its position: this averages each record with the few it
+    /// overlaps, lowering that noise by about their number at the cost of
+    /// a blur no wider than `relax` times the records' reach (measured on
+    /// the plain Cornell box: BENCHMARKS.md, branch `irrfill`). `relax` in
+    /// (0, 2] (the lookup grid's relaxed list bounds the reach); the
+    /// positions, radii and gradients are unchanged, so the lookup grid
+    /// stays valid. Every new value is computed from the old values, so the
+    /// result does not depend on the record order or the thread count.
+    /// Builds the grid first if need be; returns the mean number of
+    /// records averaged per record.
+    pub fn smooth(&mut self, relax: f32) -> f64 {
+        use rayon::prelude::*;
+        let relax = relax.clamp(1e-3, 2.0);
+        if self.records.is_empty() {
+            return 0.0;
+        }
+        if self.grid.is_none() {
+            self.freeze();
+        }
+        let Some(grid) = &self.grid else {
+            return 0.0;
+        };
+        let reach = self.accuracy * relax;
+        let records = &self.records;
+        let out: Vec<(Vec3, u32)> = records
+            .par_iter()
+            .map(|ri| {
+                let mut sum = glam::DVec3::ZERO;
+                let mut wsum = 0.0f64;
+                let mut count = 0u32;
+                grid.for_each_near(ri.p, true, |j| {
+                    let rj = &records[j as usize];
+                    let ndot = ri.n.dot(rj.n);
+                    if !(ndot > 0.0) || !(rj.r > 0.0) {
+                        return;
+                    }
+                    let d = ri.p - rj.p;
+                    // Behind the other record's tangent plane, as in `weight`.
+                    if d.dot(ri.n + rj.n) * 0.5 < -BEHIND_TOLERANCE * self.accuracy * rj.r {
+                        return;
+                    }
+                    let eps = d.length() / rj.r + (1.0 - ndot).max(0.0).sqrt();
+                    if !(eps < reach) {
+                        return;
+                    }
+                    let k = (1.0 - eps / reach) as f64;
+                    sum += rj.extrapolate(ri.p, ri.n).as_dvec3() * k;
+                    wsum += k;
+                    count += 1;
+                });
+                if wsum > 0.0 {
+                    ((sum / wsum).as_vec3(), count)
+                } else {
+                    (ri.e, 1)
+                }
+            })
+            .collect();
+        let mut total = 0u64;
+        for (r, (e, c)) in self.records.iter_mut().zip(out) {
+            if e.is_finite() {
+                r.e = e;
+            }
+            total += c as u64;
+        }
+        total as f64 / self.records.len() as f64
+    }
+
     /// List entries of the lookup grid (0 before [`IrradianceCache::freeze`]).
     pub fn grid_entries(&self) -> usize {
         self.grid.as_ref().map_or(0, |g| g.entries())
@@ -419,6 +497,90 @@ mod tests {
             rotational: [Vec3::ZERO; 3],
         };
         Record::new(p, n, &s, 0.0, f32::INFINITY)
+    }
+
+    /// A jittered grid of records on the plane z = 0 (normal +z, R = 0.3,
+    /// `a` = 0.1, so each reaches 0.03, and 0.06 smoothed at 2, and the
+    /// grid's 0.05 spacing puts a few within reach of each other),
+    /// irradiance `value(p) + noise`.
+    fn plane_records(value: impl Fn(Vec3) -> f32, grad: Vec3, noise: f32) -> IrradianceCache {
+        let mut c = IrradianceCache::new(Vec3::splat(-1.0), Vec3::ONE, 0.1, false);
+        let mut st = 7u64;
+        let mut rnd = || {
+            st = crate::sampling::mix64(st);
+            crate::sampling::u64_to_unit_f32(st)
+        };
+        for i in 0..20 {
+            for j in 0..20 {
+                let p = Vec3::new(
+                    -0.5 + 0.05 * (i as f32 + 0.5 * rnd()),
+                    -0.5 + 0.05 * (j as f32 + 0.5 * rnd()),
+                    0.0,
+                );
+                let s = HemisphereSample {
+                    irradiance: Vec3::splat(value(p) + noise * (rnd() - 0.5)),
+                    harmonic_mean_distance: 0.3,
+                    translational: [grad; 3],
+                    rotational: [Vec3::ZERO; 3],
+                };
+                c.insert(Record::new(p, Vec3::Z, &s, 0.0, f32::INFINITY));
+            }
+        }
+        c
+    }
+
+    /// Smoothing keeps a field its gradients extrapolate exactly: records
+    /// of the linear irradiance `2 + x + 0.5 y` with that gradient are each
+    /// the mean of neighbours that all extrapolate to its own value, so they
+    /// must not move (tolerance 1e-5 of ~2: f32 rounding of a few terms).
+    #[test]
+    fn smoothing_keeps_a_linear_field() {
+        let f = |p: Vec3| 2.0 + p.x + 0.5 * p.y;
+        let mut c = plane_records(f, Vec3::new(1.0, 0.5, 0.0), 0.0);
+        let n = c.smooth(2.0);
+        assert!(n > 2.0, "each record averaged with {n} records");
+        for r in c.records() {
+            assert!(
+                (r.e.x - f(r.p)).abs() < 1e-5,
+                "{} against {}",
+                r.e.x,
+                f(r.p)
+            );
+        }
+    }
+
+    /// Smoothing lowers independent record noise: with a constant field and
+    /// noise uniform in +-0.5, each record averaged over its neighbours
+    /// (4.4 records each here, about the 5-6 of the Cornell box's budget
+    /// caches; with the linear falloff the effective count is ~2.3) keeps
+    /// about 1/sqrt(n_eff) of its error: measured 1.53x lower RMS. The bound,
+    /// 1.3x, fails if the neighbours are not found or not weighted in (1x).
+    #[test]
+    fn smoothing_lowers_record_noise() {
+        let rms = |c: &IrradianceCache| {
+            let s: f64 = c
+                .records()
+                .iter()
+                .map(|r| ((r.e.x - 1.0) as f64).powi(2))
+                .sum();
+            (s / c.len() as f64).sqrt()
+        };
+        let mut c = plane_records(|_| 1.0, Vec3::ZERO, 1.0);
+        let before = rms(&c);
+        let n = c.smooth(2.0);
+        let after = rms(&c);
+        assert!(n > 3.0, "each record averaged with {n} records");
+        assert!(after * 1.3 < before, "RMS error {before} -> {after}");
+        // The lookups read the smoothed values: at a record's own position
+        // its weight (1e7) outweighs the rest by 1e5 or more.
+        let r = c.records()[57];
+        let l = c.lookup(r.p, Vec3::Z, 1.0, false).unwrap();
+        assert!(
+            (l.irradiance.x - r.e.x).abs() < 1e-3,
+            "{} against {}",
+            l.irradiance.x,
+            r.e.x
+        );
     }
 
     #[test]

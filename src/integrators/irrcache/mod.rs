@@ -69,6 +69,15 @@
 //!   its ray, one grid lookup and these shadow rays, and the direct light
 //!   is most of its noise: more light samples cost less than more camera
 //!   samples. Under `--time` it is 2 unless given.
+//! - `smoothing` [0; under `--time` 2 unless given]: after the fill, each
+//!   record's irradiance becomes the mean of its neighbours' values
+//!   extrapolated to it, over those whose Ward error there is below
+//!   `smoothing a`, weighted by the linear falloff `1 - eps / (smoothing a)`
+//!   (`IrradianceCache::smooth`; at most 2). A record's hemisphere noise is
+//!   frozen in the cache, and Ward's weights `1/eps` give the nearest
+//!   record nearly all the weight around it; the few rays a budget affords
+//!   leave that noise most of the cache's error. 0 keeps the records as
+//!   sampled.
 //! - `batch` [true]: render a tile's camera samples together, their camera
 //!   rays and then their shadow rays through the accelerator's batch entry
 //!   points (the same image bit for bit; `false` renders one sample at a
@@ -102,7 +111,9 @@ use crate::scene::bsdf;
 use crate::scene::light::area_emission;
 use crate::scene::shape::{surface_interaction, Interaction};
 use crate::scene::{Bsdf, Emitter};
-use params::{BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES};
+use params::{
+    BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES, BUDGET_SMOOTHING,
+};
 
 /// Which term(s) of the split to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -181,6 +192,9 @@ pub struct IrrCache {
     pub raw_radius_weights: bool,
     pub fill_share: f64,
     pub light_samples: u32,
+    /// Relative reach of the records' smoothing after the fill (0: none;
+    /// [`IrradianceCache::smooth`]).
+    pub smoothing: f32,
     /// Render the camera samples in batches (`batch.rs`); `false` one at a
     /// time (for tests and A/B timing).
     pub batch: bool,
@@ -204,6 +218,7 @@ pub struct IrrCache {
     given_accuracy: bool,
     given_corner_guard: bool,
     given_light_samples: bool,
+    given_smoothing: bool,
     choices: Vec<String>,
 }
 
@@ -666,6 +681,19 @@ impl Integrator for IrrCache {
         let mut cache = self.fill(ctx, fill_deadline);
         cache.raw_radius_weights = self.raw_radius_weights;
         cache.freeze();
+        if self.deadline.is_some() && !self.given_smoothing {
+            self.smoothing = BUDGET_SMOOTHING;
+            self.choices.push(format!(
+                "smoothing {BUDGET_SMOOTHING} (the records' irradiance averaged over their neighbours within {BUDGET_SMOOTHING}x their reach: the budget's few rays a record leave record noise most of the cache's error)"
+            ));
+        }
+        if self.smoothing > 0.0 {
+            let n = cache.smooth(self.smoothing);
+            log.push(format!(
+                "irradiance cache: records smoothed over their neighbours within {}x their reach ({n:.1} records each on average)",
+                self.smoothing
+            ));
+        }
         crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
@@ -856,6 +884,7 @@ impl Integrator for IrrCache {
                 "neighbour_clamp": self.neighbour_clamp,
                 "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
+                "smoothing": self.smoothing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
                 "render_relaxed_lookups": self.relaxed.load(Ordering::Relaxed),

@@ -36,6 +36,15 @@ pub(super) const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// and 0.98x on the box with two spheres, 4 and 9 more than 2
 /// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
 pub(super) const BUDGET_LIGHT_SAMPLES: u32 = 2;
+/// `smoothing` under a budget unless given: the relative reach over which
+/// each record is averaged with its neighbours after the fill. On the
+/// plain Cornell box at 128² (record rays a 3.6 s budget affords, 279; two
+/// 256-spp halves from one saved cache) it took the frozen error of a full
+/// fill at a = 0.195 from 6.6e-5 to 6.0e-5 at 1.5 and 5.4e-5 at 2, and of
+/// the budget's own cut fill from 8.3e-5 to 7.0e-5 at 2; two passes at 2
+/// gave 6.3e-5 and three 8.0e-5 (the blur's bias), so one pass at the
+/// largest reach the lookup grid holds (BENCHMARKS.md, branch `irrfill`).
+pub(super) const BUDGET_SMOOTHING: f32 = 2.0;
 /// Under a budget, the inner photon mapper's caustic pass gets this many
 /// times the global pass's share of the photon time (the share is what
 /// bounds a count, given or not): here the caustic map is read at every
@@ -70,6 +79,7 @@ impl IrrCache {
                 "light_samples",
                 "raw_radius_weights",
                 "batch",
+                "smoothing",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -119,6 +129,12 @@ impl IrrCache {
                 "integrator 'irrcache': light_samples must be in 1..=1024, got {light_samples}"
             ));
         }
+        let smoothing = p.float("smoothing", 0.0)? as f32;
+        if !(0.0..=2.0).contains(&smoothing) {
+            return Err(format!(
+                "integrator 'irrcache': smoothing must be in [0, 2], got {smoothing}"
+            ));
+        }
         let component = match p.get("component") {
             None => Component::All,
             Some(Value::String(s)) => Component::parse(s)?,
@@ -162,6 +178,7 @@ impl IrrCache {
             raw_radius_weights: p.boolean("raw_radius_weights", true)?,
             fill_share,
             light_samples: light_samples as u32,
+            smoothing,
             batch: p.boolean("batch", true)?,
             component,
             inner,
@@ -178,6 +195,7 @@ impl IrrCache {
             given_rays: p.get("sample_rays").is_some(),
             given_accuracy: p.get("accuracy").is_some(),
             given_light_samples: p.get("light_samples").is_some(),
+            given_smoothing: p.get("smoothing").is_some(),
             given_corner_guard: spec
                 .nested
                 .as_ref()
