@@ -60,7 +60,7 @@
 //!   weight from its own harmonic mean distance, so that the edge's value
 //!   does not bleed a pixel outward (the stretched `R` still decides which
 //!   records qualify; `IrradianceCache::lookup`).
-//! - `fill_share` [0.4]: under `--time`, the share of the time left after
+//! - `fill_share` [0.25]: under `--time`, the share of the time left after
 //!   the photon pass that the fill may take (the rest renders).
 //! - `light_samples` [1]: light samples (shadow rays) per camera sample for
 //!   the direct term at the first diffuse surface, stratified over the

@@ -18,12 +18,17 @@ use crate::scene::{IntegratorSpec, Properties, Value};
 
 /// Share of the time left after the photon pass that the fill may take
 /// under a budget; the rest renders (and every pass there is cheap).
-/// 0.4 measured best of 0.3 / 0.4 / 0.6 / 0.75 on the plain Cornell box at
-/// Mitsuba's 256-spp time (BENCHMARKS.md, irrcache section of issue 12's
-/// third session): after the fill a render sample is two rays and a grid
-/// lookup, so time moved from the fill to the render lowers the direct
-/// light's noise faster than the coarser cache raises its error.
-const FILL_SHARE: f64 = 0.4;
+/// 0.25, from paired runs at Mitsuba's 256-spp time on the 128² boxes
+/// after the records' smoothing and the Lambertian caustic estimate
+/// (BENCHMARKS.md, branch `irrfill`): against 0.4 it had the lower relMSE
+/// in 5 of 6 pairs on the plain Cornell box (median 0.256x -> 0.239x
+/// Mitsuba's) and 3 of 3 on the box with a mirror and a glass sphere
+/// (0.118x -> 0.104x), where the render's noise is ~85% of the error;
+/// 0.15 was worse on the plain box in 3 of 3 pairs (the coarser cache's
+/// frozen error outgrew the render noise it saved). The third session had
+/// measured 0.4 best of 0.3 / 0.4 / 0.6 / 0.75 in separate runs, with a
+/// fill whose records were neither smoothed nor as cheap.
+const FILL_SHARE: f64 = 0.25;
 /// The inner photon mapper's `corner_guard` under a budget unless given:
 /// on the plain Cornell box the cache's error is mostly the photon map's
 /// darkening along the room's edges (the estimate's disc there half off the
