@@ -60,7 +60,7 @@
 //!   weight from its own harmonic mean distance, so that the edge's value
 //!   does not bleed a pixel outward (the stretched `R` still decides which
 //!   records qualify; `IrradianceCache::lookup`).
-//! - `fill_share` [0.4]: under `--time`, the share of the time left after
+//! - `fill_share` [0.25]: under `--time`, the share of the time left after
 //!   the photon pass that the fill may take (the rest renders).
 //! - `light_samples` [1]: light samples (shadow rays) per camera sample for
 //!   the direct term at the first diffuse surface, stratified over the
@@ -69,6 +69,15 @@
 //!   its ray, one grid lookup and these shadow rays, and the direct light
 //!   is most of its noise: more light samples cost less than more camera
 //!   samples. Under `--time` it is 2 unless given.
+//! - `smoothing` [0; under `--time` 2 unless given]: after the fill, each
+//!   record's irradiance becomes the mean of its neighbours' values
+//!   extrapolated to it, over those whose Ward error there is below
+//!   `smoothing a`, weighted by the linear falloff `1 - eps / (smoothing a)`
+//!   (`IrradianceCache::smooth`; at most 2). A record's hemisphere noise is
+//!   frozen in the cache, and Ward's weights `1/eps` give the nearest
+//!   record nearly all the weight around it; the few rays a budget affords
+//!   leave that noise most of the cache's error. 0 keeps the records as
+//!   sampled.
 //! - `batch` [true]: render a tile's camera samples together, their camera
 //!   rays and then their shadow rays through the accelerator's batch entry
 //!   points (the same image bit for bit; `false` renders one sample at a
@@ -101,8 +110,10 @@ use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::area_emission_at;
 use crate::scene::shape::{surface_interaction, Interaction};
-use crate::scene::Emitter;
-use params::{BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES};
+use crate::scene::{Bsdf, Emitter};
+use params::{
+    BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES, BUDGET_SMOOTHING,
+};
 
 /// Which term(s) of the split to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,6 +209,9 @@ pub struct IrrCache {
     pub fill_share: f64,
     /// `light_samples`: stratified shadow rays per camera sample for the direct term.
     pub light_samples: u32,
+    /// Relative reach of the records' smoothing after the fill (0: none;
+    /// [`IrradianceCache::smooth`]).
+    pub smoothing: f32,
     /// Render the camera samples in batches (`batch.rs`); `false` one at a
     /// time (for tests and A/B timing).
     pub batch: bool,
@@ -222,6 +236,7 @@ pub struct IrrCache {
     given_accuracy: bool,
     given_corner_guard: bool,
     given_light_samples: bool,
+    given_smoothing: bool,
     choices: Vec<String>,
 }
 
@@ -559,7 +574,13 @@ impl IrrCache {
         let direct = dp.emitted + dp.beta * direct_light;
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
-                dp.beta * pm.with_nearest(|buf| pm.caustic_radiance(&dp.it, b, buf))
+                dp.beta
+                    * pm.with_nearest(|buf| match lambertian_side(b, &dp.it) {
+                        Some(normals) => {
+                            pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
+                        }
+                        None => pm.caustic_radiance(&dp.it, b, buf),
+                    })
             }
             Inner::Path(_) => Vec3::ZERO,
         };
@@ -678,6 +699,19 @@ impl Integrator for IrrCache {
         let mut cache = self.fill(ctx, fill_deadline);
         cache.raw_radius_weights = self.raw_radius_weights;
         cache.freeze();
+        if self.deadline.is_some() && !self.given_smoothing {
+            self.smoothing = BUDGET_SMOOTHING;
+            self.choices.push(format!(
+                "smoothing {BUDGET_SMOOTHING} (the records' irradiance averaged over their neighbours within {BUDGET_SMOOTHING}x their reach: the budget's few rays a record leave record noise most of the cache's error)"
+            ));
+        }
+        if self.smoothing > 0.0 {
+            let n = cache.smooth(self.smoothing);
+            log.push(format!(
+                "irradiance cache: records smoothed over their neighbours within {}x their reach ({n:.1} records each on average)",
+                self.smoothing
+            ));
+        }
         crate::cancel::check()?;
         self.fill.millis = t0.elapsed().as_secs_f64() * 1e3;
         self.fill.built = true;
@@ -868,6 +902,7 @@ impl Integrator for IrrCache {
                 "neighbour_clamp": self.neighbour_clamp,
                 "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
+                "smoothing": self.smoothing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
                 "render_relaxed_lookups": self.relaxed.load(Ordering::Relaxed),
@@ -875,6 +910,22 @@ impl Integrator for IrrCache {
                 "render_records_on_the_spot": self.on_the_spot.load(Ordering::Relaxed),
             },
         })
+    }
+}
+
+/// The shading and geometric normals a Lambertian BSDF `b` (one whose
+/// [`bsdf::lambertian_reflectance`] is `Some`) is evaluated with at `it`:
+/// negated where `twosided` shows its back ([`bsdf::TwoSided::resolve`]);
+/// `None` for any other BSDF (the caustic estimate then evaluates `b`).
+fn lambertian_side(b: &Bsdf, it: &Interaction) -> Option<(Vec3, Vec3)> {
+    match b {
+        Bsdf::Diffuse(_) => Some((it.shading.n, it.point.n)),
+        Bsdf::TwoSided(t) => match t.resolve(it) {
+            Some((Bsdf::Diffuse(_), it2)) => Some((it2.shading.n, it2.point.n)),
+            _ => None,
+        },
+        Bsdf::Mask(m) => lambertian_side(&m.nested, it),
+        _ => None,
     }
 }
 
