@@ -159,6 +159,74 @@ fn closed_box_stores_phi_rho_to_the_k() {
     );
 }
 
+/// The closed box of [`closed_box_stores_phi_rho_to_the_k`] at small
+/// counts, where a pass now ends inside its first 16384 photons: every
+/// emitted photon stores once at bounce 1, so the bounce-1 power is exactly
+/// Phi whatever the count — if and only if the pass divides by the photons
+/// whose paths it kept (one more or fewer in N = m + 1 is off by 1/N, over
+/// 0.1% at 2000 stores; the f32 sums are good to 1e-5). The total stored
+/// power of 64 passes of 2000 photons (seeds 1..64) averages to Phi / (1 -
+/// rho) within 4 standard errors of their mean (the stopping bias is
+/// sigma^2 / (mu T) = 3.75 / (2.5 x 2000) = 0.075%, a fifth of one standard
+/// error of the mean: one pass's relative noise is sqrt(0.075%) = 2.7%, so
+/// 4 se = 1.4%). And each pass holds 2000 photons plus less than the last
+/// path's stores (the box keeps paths to bounce 64: under 64 over).
+#[test]
+fn closed_box_flux_is_right_at_small_counts() {
+    let rho = 0.6f32;
+    let i = 2.0f32;
+    let cam = camera(Vec3::new(0.0, 0.0, 0.5), Vec3::ZERO, Vec3::Y, 60.0, 8, 8);
+    let sc = scene(
+        vec![Shape {
+            geometry: Geometry::Mesh(inward_cube()),
+            bsdf: 0,
+            emitter: None,
+            flip_normals: false,
+            name: "box".into(),
+        }],
+        vec![Bsdf::diffuse(Vec3::splat(rho))],
+        vec![Emitter::Point {
+            position: Vec3::new(0.1, -0.2, 0.3),
+            intensity: Vec3::splat(i),
+        }],
+        cam,
+        8,
+        8,
+    );
+    let phi = 4.0 * std::f64::consts::PI * i as f64;
+    let target = 2000;
+    let totals: Vec<f64> = with_ctx(&sc, Backend::default_available(), |ctx| {
+        (1..=64)
+            .map(|seed| {
+                let pass = trace_photons(ctx, &opts(MapKind::Global, target, seed, false, 64));
+                let n = pass.photons.len();
+                assert!((target..target + 64).contains(&n), "seed {seed}: {n}");
+                assert!(pass.emitted < 16384 && !pass.capped, "seed {seed}");
+                let by = power_by_bounce(&pass.photons);
+                assert!(
+                    (by[0][0] / phi - 1.0).abs() < 1e-5,
+                    "seed {seed}: bounce 1 {} vs {phi} from {} emitted",
+                    by[0][0],
+                    pass.emitted
+                );
+                by.iter().map(|b| b[0]).sum()
+            })
+            .collect()
+    });
+    let expect = phi / (1.0 - rho as f64);
+    let k = totals.len() as f64;
+    let mean = totals.iter().sum::<f64>() / k;
+    let sd = (totals.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (k - 1.0)).sqrt();
+    let se = sd / k.sqrt();
+    assert!(
+        (mean - expect).abs() < 4.0 * se,
+        "mean {mean} vs {expect} (4 se = {})",
+        4.0 * se
+    );
+    // The spread is a pass's noise, not zero (the test can fail).
+    assert!(sd / expect > 0.01 && sd / expect < 0.06, "sd {sd}");
+}
+
 /// Same seed, same photons, for 1 and 2 threads.
 #[test]
 fn photon_pass_is_deterministic() {

@@ -20,9 +20,10 @@
 //! Parameters (defaults derived from the scene when absent; the render log
 //! prints the values used):
 //! - `global_photons` (integer, default 200000), `caustic_photons` (default
-//!   50000): photons *stored* in each map (a pass emits whole batches of
-//!   16384 photons and stops at the first that reaches the count, so a
-//!   count below one batch's stores gets that batch; the log says so);
+//!   50000): photons *stored* in each map (a pass stops with the first
+//!   photon path whose stores reach the count, so a map holds the count
+//!   plus at most that path's other stores; the photons emitted are those
+//!   paths, for any thread count);
 //! - `global_lookup` (default 50), `caustic_lookup` (default 50): k of the
 //!   radiance estimates;
 //! - `global_radius`, `caustic_radius` (float): the largest search radius of

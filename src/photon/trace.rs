@@ -19,9 +19,10 @@
 //! mixture density of all the cones, so no photon is wasted on directions
 //! that cannot start a caustic path and the estimate stays unbiased.
 //!
-//! Photon `i` draws only from the stream keyed by (seed, i), batches are
-//! fixed in size and concatenated in order: the maps are bit-identical for
-//! any thread count.
+//! Photon `i` draws only from the stream keyed by (seed, i), and a pass keeps
+//! the stores of photons 0, 1, ... in index order up to the first path that
+//! brings them to the count asked for: the maps are bit-identical for any
+//! thread count.
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -78,7 +79,8 @@ pub struct PhotonPass {
 #[derive(Clone, Debug)]
 pub struct PassOptions {
     pub kind: MapKind,
-    /// Photons to store (the pass stops at the first batch reaching it).
+    /// Photons to store (the pass stops with the first photon path whose
+    /// stores reach it).
     pub target: usize,
     pub seed: u64,
     /// Aim caustic photons at the specular objects' bounding spheres.
@@ -87,10 +89,11 @@ pub struct PassOptions {
     pub max_depth: u32,
 }
 
-/// Photons emitted per batch: a pass emits a whole number of batches.
-pub const BATCH: u64 = 1 << 14;
+/// Photons a pass emits at least before its deadline may end it (a pass cut
+/// by `--time` still holds a map a budget's pilot can measure).
+pub const MIN_EMITTED: u64 = 1 << 14;
 
-/// Photon indices a thread traces at a time (a batch is 64 chunks).
+/// Photon indices a thread traces at a time.
 const CHUNK: u64 = 256;
 
 /// Emission cap: a pass never emits more than this many photons per photon
@@ -513,27 +516,64 @@ fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
 }
 
 /// Trace photons until `opts.target` are stored (or the emission cap), in
-/// parallel batches; powers are divided by the number emitted.
+/// parallel chunks; powers are divided by the number emitted. The map holds
+/// exactly the photons of paths `0..=m`, `m` the first photon index whose
+/// path brings the stores to the target (see [`trace_photons_until`]).
 pub fn trace_photons(ctx: &Context, opts: &PassOptions) -> PhotonPass {
     trace_photons_until(ctx, opts, None)
 }
 
-/// [`trace_photons`] that also stops after the first batch to end past
-/// `deadline` (at least one batch is traced, so a map exists); the powers
-/// are divided by the photons actually emitted, so a pass cut short is as
-/// unbiased as a full one, only noisier. A cut pass depends on the machine's
-/// speed (the thread count does not change which photons a batch holds).
+/// What one chunk of photon indices stored: the stores in index order,
+/// where each photon's stores end in them, and which photons were dropped
+/// at the source (offsets in the chunk).
+#[derive(Default)]
+struct ChunkOut {
+    photons: Vec<RawPhoton>,
+    /// `ends[k]`: stores of the chunk's photons `0..=k`.
+    ends: Vec<u32>,
+    /// Offsets of the photons whose emission sample was dropped.
+    dead: Vec<u16>,
+}
+
+impl ChunkOut {
+    fn clear(&mut self) {
+        self.photons.clear();
+        self.ends.clear();
+        self.dead.clear();
+    }
+}
+
+/// [`trace_photons`] that also stops at the first chunk boundary past
+/// `deadline`, once at least [`MIN_EMITTED`] photons are emitted (so a map
+/// exists and a budget's pilot measures something); the powers are divided
+/// by the photons actually emitted, so a pass cut short is as unbiased as a
+/// full one, only noisier. A cut pass depends on the machine's speed (the
+/// thread count does not change which photons it holds).
 ///
-/// The batches are a bookkeeping unit, not a barrier: every thread takes the
+/// **Exact counts.** Photon `i`'s path depends only on (seed, `i`), and the
+/// pass keeps, in index order, the stores of photons `0..=m` where `m` is
+/// the first index at which they reach `opts.target`; it counts `emitted =
+/// m + 1` (Phi / N, slide 76). A path is emitted whole or not at all — its
+/// stores are never split, which would leave photons that were emitted
+/// without some of their stores — so the map holds the target plus at most
+/// the last path's stores less one. The same photons for any thread count.
+///
+/// **Stopping bias.** Ending at a store count makes `N = m + 1` random; the
+/// stored power `Phi S_N / N` then has a relative bias of about `Var(N) /
+/// E[N]^2 = sigma^2 / (mu T)` (renewal theory; `mu`, `sigma^2` the mean and
+/// variance of one path's stores, `T` the target), which is the square of
+/// the pass's own relative noise: 0.075% at `T` = 2000 in a closed box of
+/// albedo 0.6 (`mu` = 2.5, `sigma^2` = 3.75), vanishing as `1/T` (the photon
+/// map's estimate is consistent, not unbiased). Passes over one batch of
+/// 16384 had it before too, at batch granularity.
+///
+/// The chunks are a bookkeeping unit, not a barrier: every thread takes the
 /// next chunk of [`CHUNK`] photon indices from one counter and traces it,
-/// and the pass ends at the first batch boundary, in index order, where the
-/// chunks before it have stored `opts.target` photons (or the cap, the
-/// deadline or a cancel is met). Chunks a thread started past that boundary
-/// are abandoned. So the photons are those of the batch loop (the same
-/// indices, concatenated in index order, the same for any thread count),
-/// without the idle tail and serial copy that a barrier per batch costs
-/// two threads. Whichever thread completes the in-order prefix appends it to
-/// the pass (a copy far faster than the tracing, which goes on meanwhile).
+/// and whichever thread completes the in-order prefix of chunks appends it
+/// to the pass (a copy far faster than the tracing, which goes on
+/// meanwhile). The pass ends inside the first chunk where the prefix reaches
+/// the target (or at the cap, the deadline or a cancel); chunks a thread
+/// started past it are abandoned.
 pub fn trace_photons_until(
     ctx: &Context,
     opts: &PassOptions,
@@ -551,12 +591,11 @@ pub fn trace_photons_until(
         return PhotonPass::default();
     }
     let tables = PhotonTables::new(ctx.scene);
+    // At most `cap` photons are emitted; the last chunk may be short.
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
-    let per_batch = (BATCH / CHUNK) as usize;
-    // The batch loop ran batches while fewer than `cap` had been emitted.
-    let limit = usize::try_from(cap.div_ceil(BATCH))
-        .unwrap_or(usize::MAX)
-        .saturating_mul(per_batch);
+    let limit = usize::try_from(cap.div_ceil(CHUNK)).unwrap_or(usize::MAX);
+    // Chunks of the first MIN_EMITTED photons (the deadline waits for them).
+    let min_chunks = (MIN_EMITTED / CHUNK) as usize;
 
     /// The in-order prefix of the chunks that is done, already appended to
     /// the pass, and the chunks done out of order.
@@ -564,18 +603,15 @@ pub fn trace_photons_until(
         /// Chunks 0..prefix are in `pass`.
         prefix: usize,
         pass: PhotonPass,
-        /// Photons and dropped samples of the whole batches in `pass`.
-        whole: (usize, u64),
-        /// Chunks done past the prefix, by index: stores and dropped samples.
-        pending: Vec<(usize, Vec<RawPhoton>, u64)>,
+        /// Chunks done past the prefix, by index.
+        pending: Vec<(usize, ChunkOut)>,
         /// Buffers of appended or abandoned chunks, for reuse (no memory is
         /// freshly mapped, and faulted in, per chunk).
-        free: Vec<Vec<RawPhoton>>,
+        free: Vec<ChunkOut>,
     }
     let progress = Mutex::new(Progress {
         prefix: 0,
         pass: PhotonPass::default(),
-        whole: (0, 0),
         pending: Vec::new(),
         free: Vec::new(),
     });
@@ -584,7 +620,7 @@ pub fn trace_photons_until(
     let end = AtomicUsize::new(usize::MAX);
 
     let worker = || {
-        let mut out = Vec::new();
+        let mut out = ChunkOut::default();
         loop {
             if crate::cancel::cancelled() {
                 return;
@@ -595,59 +631,69 @@ pub fn trace_photons_until(
             }
             out.clear();
             let first = c as u64 * CHUNK;
+            let n = CHUNK.min(cap - first);
             // Abandon a chunk past the end of the pass once it is known.
             let abandon = || c >= end.load(Ordering::Relaxed);
-            let mut dead = Some(0u64);
-            for k in 0..CHUNK {
+            let mut abandoned = false;
+            for k in 0..n {
                 if k.is_multiple_of(64) && abandon() {
-                    dead = None;
+                    abandoned = true;
                     break;
                 }
-                if !trace_one_with::<_, true>(ctx, opts, &tables, &spheres, first + k, &mut out) {
-                    dead = dead.map(|d| d + 1);
+                let i = first + k;
+                if !trace_one_with::<_, true>(ctx, opts, &tables, &spheres, i, &mut out.photons) {
+                    out.dead.push(k as u16);
                 }
+                out.ends.push(out.photons.len() as u32);
             }
-            let Some(dead) = dead else {
+            if abandoned {
                 continue;
-            };
+            }
             let mut guard = progress.lock().expect("photon pass lock");
             let p = &mut *guard;
             let spare = p.free.pop().unwrap_or_default();
-            p.pending
-                .push((c, std::mem::replace(&mut out, spare), dead));
+            p.pending.push((c, std::mem::replace(&mut out, spare)));
             // Append the chunks that extend the prefix, in index order.
             while end.load(Ordering::Relaxed) == usize::MAX {
                 let Some(j) = p.pending.iter().position(|q| q.0 == p.prefix) else {
                     break;
                 };
-                let (_, buf, dead) = p.pending.swap_remove(j);
-                p.pass.photons.extend_from_slice(&buf);
-                p.pass.guarded += dead;
+                let (_, buf) = p.pending.swap_remove(j);
+                let before = p.pass.photons.len();
+                let first = p.prefix as u64 * CHUNK;
+                // The first photon of the chunk whose stores reach the
+                // target, if one does: the pass ends with its path.
+                let need = opts.target.saturating_sub(before);
+                let cut = if buf.photons.len() >= need {
+                    Some(buf.ends.partition_point(|&e| (e as usize) < need))
+                } else {
+                    None
+                };
+                let taken = cut.map_or(buf.ends.len(), |k| k + 1);
+                let stores = buf.ends[..taken].last().map_or(0, |&e| e as usize);
+                p.pass.photons.extend_from_slice(&buf.photons[..stores]);
+                p.pass.guarded += buf.dead.iter().filter(|&&d| (d as usize) < taken).count() as u64;
+                p.pass.emitted = first + taken as u64;
                 p.free.push(buf);
                 p.prefix += 1;
-                if !p.prefix.is_multiple_of(per_batch) {
-                    continue;
-                }
-                let stored = p.pass.photons.len();
-                p.whole = (stored, p.pass.guarded);
-                if p.prefix == per_batch {
-                    // Room for the batches to the target plus one (the pass
-                    // stops at the first batch reaching it), estimated from
-                    // the first batch and capped by the memory a target of
-                    // this size allows.
-                    let batches = opts.target.div_ceil(stored.max(1)) + 1;
-                    let room = stored
-                        .saturating_mul(batches)
-                        .min(opts.target.saturating_mul(2));
+                if p.prefix == min_chunks && cut.is_none() {
+                    // Room for the target (and the last path's stores) or,
+                    // for a target the cap or deadline may cut, what the
+                    // rate so far predicts to the cap.
+                    let stored = p.pass.photons.len();
+                    let predicted = (stored as u64)
+                        .saturating_mul(cap / p.pass.emitted.max(1))
+                        .min(usize::MAX as u64) as usize;
+                    let room = predicted.min(opts.target.saturating_add(CHUNK as usize));
                     p.pass.photons.reserve(room.saturating_sub(stored));
                 }
-                let reached = stored >= opts.target;
-                if !reached && p.prefix >= limit {
+                if cut.is_some() {
+                    end.store(p.prefix, Ordering::Relaxed);
+                } else if p.prefix >= limit {
                     p.pass.capped = true;
-                }
-                if reached
-                    || p.prefix >= limit
-                    || deadline.is_some_and(|d| std::time::Instant::now() >= d)
+                    end.store(p.prefix, Ordering::Relaxed);
+                } else if p.prefix >= min_chunks
+                    && deadline.is_some_and(|d| std::time::Instant::now() >= d)
                 {
                     end.store(p.prefix, Ordering::Relaxed);
                 }
@@ -661,21 +707,12 @@ pub fn trace_photons_until(
         }
     });
 
-    let p = progress.into_inner().expect("photon pass lock");
-    let mut pass = p.pass;
-    // A cancelled pass ends at the last whole batch it appended.
-    let n_chunks = match end.load(Ordering::Relaxed) {
-        usize::MAX => p.prefix / per_batch * per_batch,
-        e => e,
-    };
-    if n_chunks < p.prefix {
-        // Only after a cancel: keep the whole batches.
-        pass.photons.truncate(p.whole.0);
-        pass.guarded = p.whole.1;
+    // After a cancel the pass holds the whole chunks it appended.
+    let mut pass = progress.into_inner().expect("photon pass lock").pass;
+    if pass.emitted > 0 {
+        let inv = 1.0 / pass.emitted as f32;
+        pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     }
-    pass.emitted = n_chunks as u64 * CHUNK;
-    let inv = 1.0 / pass.emitted as f32;
-    pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     pass
 }
 
@@ -718,6 +755,142 @@ mod tests {
                 w
             })
             .collect()
+    }
+
+    /// `scenes/FILE` loaded, its accelerator and lights, handed to `f`.
+    fn with_scene<T>(file: &str, f: impl FnOnce(&Context) -> T) -> T {
+        let scene = crate::scene::load_scene(std::path::Path::new(file), &[]).unwrap();
+        let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+        let lights = Lights::new(&scene);
+        f(&Context {
+            scene: &scene,
+            accel: acc.as_ref(),
+            lights: &lights,
+        })
+    }
+
+    /// What the pass must hold, by brute force: photons 0, 1, ... traced
+    /// one after another on this thread until their stores reach the target
+    /// (or the emission cap), powers divided by the count traced.
+    fn serial_pass(ctx: &Context, opts: &PassOptions) -> (PhotonPass, usize) {
+        let spheres = if opts.kind == MapKind::Caustic {
+            bounding_spheres(ctx.scene, &specular_shapes(ctx.scene))
+        } else {
+            Vec::new()
+        };
+        let tables = PhotonTables::new(ctx.scene);
+        let cap = opts.target as u64 * MAX_EMITTED_PER_TARGET;
+        let mut pass = PhotonPass::default();
+        let mut last = 0;
+        while pass.photons.len() < opts.target && pass.emitted < cap {
+            let before = pass.photons.len();
+            let i = pass.emitted;
+            if !trace_one_with::<_, true>(ctx, opts, &tables, &spheres, i, &mut pass.photons) {
+                pass.guarded += 1;
+            }
+            pass.emitted += 1;
+            last = pass.photons.len() - before;
+        }
+        pass.capped = pass.photons.len() < opts.target;
+        let inv = 1.0 / pass.emitted as f32;
+        for p in &mut pass.photons {
+            p.power *= inv;
+        }
+        (pass, last)
+    }
+
+    /// A pass holds exactly the photon paths 0..=m, `m` the first index
+    /// whose path brings the stores to the target, and counts m + 1
+    /// emitted: the same photons bit for bit (powers divided by m + 1), the
+    /// same emitted and guarded counts as tracing them one by one, on 1 and
+    /// 2 threads, for targets of 1 photon, below one chunk's and one
+    /// 16384-photon batch's stores (Cornell's first batch stored 30,322),
+    /// between batches and above two; for the global, caustic and volume
+    /// maps. The map holds the target plus less than the last path's stores.
+    #[test]
+    fn pass_keeps_the_paths_up_to_the_one_reaching_the_target() {
+        let run = |threads: usize, ctx: &Context, o: &PassOptions| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| trace_photons(ctx, o))
+        };
+        for (file, kind, targets) in [
+            (
+                "scenes/cornell-box.xml",
+                MapKind::Global,
+                &[1, 100, 2000, 8000, 40_000, 70_000][..],
+            ),
+            (
+                "scenes/glass-sphere-caustic.xml",
+                MapKind::Caustic,
+                &[1, 500, 5000, 30_000][..],
+            ),
+            (
+                "scenes/volume-caustic.xml",
+                MapKind::Volume,
+                &[1, 300, 3000][..],
+            ),
+        ] {
+            with_scene(file, |ctx| {
+                for &target in targets {
+                    let o = PassOptions {
+                        kind,
+                        target,
+                        seed: 7,
+                        targeting: true,
+                        max_depth: 64,
+                    };
+                    let (want, last) = serial_pass(ctx, &o);
+                    let n = want.photons.len();
+                    assert!(!want.capped, "{file} {target}");
+                    assert!(
+                        n >= target && n - target < last.max(1),
+                        "{file} {target}: {n} stored, the last path {last}"
+                    );
+                    for threads in [1, 2] {
+                        let got = run(threads, ctx, &o);
+                        let what = format!("{file} {kind:?} target {target}, {threads} threads");
+                        assert_eq!(
+                            (got.emitted, got.guarded, got.capped, got.photons.len()),
+                            (want.emitted, want.guarded, want.capped, n),
+                            "{what}"
+                        );
+                        assert!(
+                            photon_bits(&got.photons) == photon_bits(&want.photons),
+                            "{what}: photons differ"
+                        );
+                    }
+                }
+            });
+        }
+    }
+
+    /// A pass where nothing sticks (caustic photons in the Cornell box,
+    /// which has no specular object) stops at exactly the emission cap,
+    /// `MAX_EMITTED_PER_TARGET` per photon asked (one chunk, several, and
+    /// past the 16384 photons a deadline waits for), stores nothing and says
+    /// it was capped.
+    #[test]
+    fn a_pass_that_stores_nothing_stops_at_the_cap() {
+        with_scene("scenes/cornell-box.xml", |ctx| {
+            for target in [1, 3, 70] {
+                let o = PassOptions {
+                    kind: MapKind::Caustic,
+                    target,
+                    seed: 1,
+                    targeting: true,
+                    max_depth: 64,
+                };
+                let p = trace_photons(ctx, &o);
+                assert_eq!(
+                    (p.emitted, p.photons.len(), p.capped),
+                    (target as u64 * MAX_EMITTED_PER_TARGET, 0, true),
+                    "target {target}"
+                );
+            }
+        });
     }
 
     /// The specialised diffuse-mesh bounce ([`super::bounce`]) and the

@@ -11,7 +11,6 @@ use super::{gather_choice, plan_maps, plan_volume, volume, BuiltMap, MapPlan, Ph
 use crate::integrators::Context;
 use crate::photon::kdtree::PhotonMap;
 use crate::photon::precomputed::RadianceMap;
-use crate::photon::trace::BATCH;
 
 impl PhotonMapper {
     /// Append both maps (and what their report says) to `w`, for saved
@@ -106,15 +105,10 @@ impl PhotonMapper {
     }
 
     pub(super) fn log_maps(&self, gp: &MapPlan, cp: &MapPlan, log: &mut Vec<String>) {
-        let asked = [self.global_photons, self.caustic_photons];
-        for ((name, plan, m), asked) in
-            [("global", gp, &self.global), ("caustic", cp, &self.caustic)]
-                .into_iter()
-                .zip(asked)
-        {
+        for (name, plan, m) in [("global", gp, &self.global), ("caustic", cp, &self.caustic)] {
             match &m.map {
                 Some(map) => log.push(format!(
-                    "{name} photon map: {} photons from {} emitted, {:.1} MiB, {:.0} ms{}{} ({})",
+                    "{name} photon map: {} photons from {} emitted, {:.1} MiB, {:.0} ms{} ({})",
                     map.len(),
                     m.emitted,
                     map.bytes() as f64 / (1 << 20) as f64,
@@ -124,7 +118,6 @@ impl PhotonMapper {
                     } else {
                         ""
                     },
-                    overshoot_note(name, asked, map.len(), m.emitted),
                     plan.reason
                 )),
                 None => log.push(format!("{name} photon map: not built: {}", plan.reason)),
@@ -236,38 +229,5 @@ impl PhotonMapper {
             "gather_rays": self.gather_rays,
             "fast_estimate": self.fast_estimate,
         })
-    }
-}
-
-/// Why a map holds far more photons than its `*_photons` parameter asked
-/// for: a pass emits whole batches of [`BATCH`] photons and stops at the
-/// first batch whose photons reach the target (so that the map is the same
-/// for any thread count), so a target below one batch's stores gets the
-/// whole first batch. Empty unless the pass was that one batch and the map
-/// holds over twice the target.
-fn overshoot_note(name: &str, asked: usize, stored: usize, emitted: u64) -> String {
-    if asked == 0 || emitted != BATCH || stored <= asked.saturating_mul(2) {
-        return String::new();
-    }
-    format!(
-        "; {name}_photons asked {asked}: a pass emits whole batches of {BATCH} photons and the first batch stored {stored}"
-    )
-}
-
-#[cfg(test)]
-mod overshoot_tests {
-    use super::overshoot_note;
-
-    #[test]
-    fn a_map_far_above_its_target_says_why() {
-        assert_eq!(overshoot_note("global", 200000, 210000, 1 << 14), "");
-        assert_eq!(overshoot_note("global", 0, 30000, 1 << 14), "");
-        // Several batches: the target was not reached by the first.
-        assert_eq!(overshoot_note("global", 2000, 30322, 3 << 14), "");
-        let n = overshoot_note("global", 2000, 30322, 1 << 14);
-        assert!(
-            n.contains("global_photons asked 2000") && n.contains("16384"),
-            "{n}"
-        );
     }
 }
