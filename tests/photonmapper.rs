@@ -195,15 +195,17 @@ fn report_counts_guarded_gathers() {
 /// path applied the guard it was 0 for all three. The furnace's radiance,
 /// 5 (the medium absorbs at most 2e-4 of it per bounce), must hold with the
 /// guard on as off: the image mean within 3% of 5 (at 1 spp x 16 gather
-/// rays of a 10k-photon map, k = 50, the mean over 1024 pixels; measured
-/// when written: see the eprintln).
+/// rays of an 82k-photon map, k = 50, the mean over 1024 pixels; measured
+/// when written: see the eprintln). 82k is the map the tolerance was set
+/// against: the test asked for 10k when a pass emitted whole batches of
+/// 16384 photons, and the first batch stored 82,391 in this furnace.
 #[test]
 fn corner_guard_applies_on_the_media_path() {
     for (guard, want) in [(0.0, 0.0), (10.0, 0.25), (1000.0, 1.0)] {
         let xml = format!(
             r#"<scene version="3.0.0">
     <integrator type="photonmapper">
-        <integer name="global_photons" value="10000"/>
+        <integer name="global_photons" value="82000"/>
         <integer name="gather_rays" value="16"/>
         <float name="global_radius" value="0.1"/>
         <float name="corner_guard" value="{guard}"/>
