@@ -149,7 +149,7 @@ impl PhotonMapper {
         if plan.build {
             let t = Instant::now();
             // Under a budget, as the surface maps: a count the scene did not
-            // give is what the share traces (batches go on while it lasts).
+            // give is what the share traces (chunks go on while it lasts).
             let target = if deadline.is_some() && !self.given.volume_photons {
                 MAX_AUTO_PHOTONS
             } else {
