@@ -8,8 +8,12 @@
 //! to carry them. [`scatter_diffuse_mesh`] computes exactly the expressions
 //! of `mesh_interaction` and `sample_diffuse` that a photon reads, in the
 //! same order, so the photons are the same bits (tested against the general
-//! path in `trace`'s tests and here); every other shape or BSDF takes the
-//! general path of [`super::trace`].
+//! path in `trace`'s tests and here). Likewise [`scatter_smooth_sphere`] at
+//! a sphere with a smooth `dielectric` or `conductor` of constant
+//! reflectances (the caustic pass's glass and mirror balls): the sphere arm
+//! of `local_geometry` without the uv (two inverse trigonometric calls) and
+//! the tangents, then the lobe's sample of `bsdf::sample_plain`. Every other
+//! shape or BSDF takes the general path of [`super::trace`].
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -17,10 +21,10 @@ use rayon::prelude::*;
 use super::trace::{MapKind, PassOptions, PhotonPath, RawPhoton};
 use crate::geometry::{gamma, Frame, Hit, SurfacePoint};
 use crate::sampling::warp;
-use crate::scene::bsdf::Diffuse;
+use crate::scene::bsdf::{fresnel, Diffuse};
 use crate::scene::shape::intersector_error;
 use crate::scene::texture::{TexPoint, Texture};
-use crate::scene::{Bsdf, Geometry, Scene, TriangleMesh};
+use crate::scene::{Bsdf, Geometry, Scene, Spectrum, TriangleMesh};
 
 /// Per triangle of a diffuse mesh: the unit geometric normal (before
 /// `flip_normals`) and the intersector's error bound of its vertices,
@@ -219,5 +223,307 @@ fn tex_point(m: &TriangleMesh, si: usize, hit: &Hit, b0: f32, b1: f32, b2: f32) 
         shape: si as u32,
         prim: hit.prim_id,
         bary: Vec2::new(hit.u, hit.v),
+    }
+}
+
+/// The delta lobes [`scatter_smooth_sphere`] samples, with their constant
+/// reflectances (a textured one takes the general path).
+#[derive(Clone, Copy, Debug)]
+pub(super) enum SmoothLobe {
+    /// `dielectric`: relative index, `specular_reflectance`,
+    /// `specular_transmittance`.
+    Dielectric { eta: f32, r: Spectrum, t: Spectrum },
+    /// `conductor`: complex index `eta + i k`, `specular_reflectance`.
+    Conductor {
+        eta: Spectrum,
+        k: Spectrum,
+        r: Spectrum,
+    },
+}
+
+impl SmoothLobe {
+    /// The lobe of `b` if it is a smooth dielectric or conductor whose
+    /// reflectances are constants.
+    #[inline]
+    pub(super) fn of(b: &Bsdf) -> Option<SmoothLobe> {
+        match b {
+            Bsdf::Dielectric(d) => match (&d.specular_reflectance, &d.specular_transmittance) {
+                (Texture::Constant(r), Texture::Constant(t)) => Some(SmoothLobe::Dielectric {
+                    eta: d.eta,
+                    r: *r,
+                    t: *t,
+                }),
+                _ => None,
+            },
+            Bsdf::Conductor(c) => match &c.specular_reflectance {
+                Texture::Constant(r) => Some(SmoothLobe::Conductor {
+                    eta: c.eta,
+                    k: c.k,
+                    r: *r,
+                }),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+}
+
+/// The bounce of photon `p` at `hit` on the sphere (`center`, `radius`,
+/// `flip_normals` in `flip`) whose BSDF is the delta `lobe`: nothing is
+/// stored (a purely specular surface, [`crate::scene::bsdf::has_smooth`]
+/// false), the lobe is sampled and the photon goes on by Russian roulette
+/// on its weight. `true` if the photon goes on with `p.ray` its next ray;
+/// the same decisions, draws and bits as `trace::scatter` on the general
+/// path (`local_geometry`'s sphere arm, `Frame::from_normal` of the
+/// normal, `sample_plain` with `Dielectric::sample` or `Conductor::sample`,
+/// `geometry_ok`).
+#[inline]
+pub(super) fn scatter_smooth_sphere(
+    opts: &PassOptions,
+    p: &mut PhotonPath,
+    center: Vec3,
+    radius: f32,
+    flip: bool,
+    lobe: &SmoothLobe,
+    hit: &Hit,
+) -> bool {
+    // `local_geometry`'s sphere arm without the uv: the hit reprojected
+    // onto the sphere and its error bound (pbrt-v4 §6.8.5).
+    let raw = p.ray.at(hit.t);
+    let dir = (raw - center).normalize_or_zero();
+    let dir = if dir == Vec3::ZERO { Vec3::Z } else { dir };
+    let pos = center + dir * radius;
+    let p_error = gamma(5) * (dir * radius).abs() + gamma(2) * (center.abs() + pos.abs());
+    let n = if flip { -dir } else { dir };
+    let wo = (-p.ray.d).normalize_or_zero();
+    let s = &mut p.s;
+    let u_lobe = s.next_1d();
+    let _u = s.next_2d();
+    let u_rr = s.next_1d();
+    // `bsdf::sample_plain`: the lobe in the shading frame (the geometric
+    // normal's, a sphere has no other).
+    let fr = Frame::from_normal(n);
+    let wo_l = fr.to_local(wo);
+    let (wi_l, weight, pdf, transmission, eta) = match *lobe {
+        SmoothLobe::Dielectric { eta, r, t } => {
+            let (f, cos_t, eta_it, eta_ti) = fresnel::dielectric(wo_l.z, eta);
+            let tr = 1.0 - f;
+            if u_lobe < f {
+                (fresnel::reflect(wo_l), r, f, false, 1.0)
+            } else if tr > 0.0 {
+                let wi = fresnel::refract(wo_l, cos_t, eta_ti);
+                (wi, t * (eta_ti * eta_ti), tr, true, eta_it)
+            } else {
+                return false;
+            }
+        }
+        SmoothLobe::Conductor { eta, k, r } => {
+            // One-sided: seen from the front only.
+            if !(wo.dot(n) > 0.0) || wo_l.z <= 0.0 {
+                return false;
+            }
+            let w = r * fresnel::conductor_rgb(wo_l.z, eta, k);
+            (fresnel::reflect(wo_l), w, 1.0, false, 1.0)
+        }
+    };
+    let wi = fr.to_world(wi_l).normalize_or_zero();
+    // `geometry_ok`: refraction crosses the geometric surface, reflection
+    // does not.
+    let g = wo.dot(n) * wi.dot(n);
+    if wi == Vec3::ZERO || !(if transmission { g < 0.0 } else { g > 0.0 }) {
+        return false;
+    }
+    if !(weight.is_finite() && pdf > 0.0 && pdf.is_finite()) {
+        return false;
+    }
+    // Radiance-mode weights of refraction carry 1/eta^2; flux does not.
+    let w = if transmission {
+        weight * (eta * eta)
+    } else {
+        weight
+    };
+    if !w.is_finite() {
+        return false;
+    }
+    // A delta lobe keeps `specular_only` as it is.
+    let q = w.max_element().min(1.0);
+    if !(q > 0.0) || u_rr >= q {
+        return false;
+    }
+    if p.bounce >= opts.max_depth {
+        return false;
+    }
+    p.power *= w / q;
+    p.ray = SurfacePoint { p: pos, p_error, n }.spawn_ray(wi);
+    p.bounce += 1;
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::super::trace::{scatter, MapKind, PassOptions, PhotonPath, RawPhoton};
+    use super::*;
+    use crate::accel::{self, Backend};
+    use crate::context::Context;
+    use crate::geometry::Ray;
+    use crate::sampling::Sampler;
+    use crate::scene::bsdf::{Conductor, Dielectric};
+    use crate::scene::light::Lights;
+
+    /// Position, power, direction and normal of each store, as bits.
+    fn store_bits(v: &[RawPhoton]) -> Vec<[u32; 13]> {
+        v.iter()
+            .map(|p| {
+                let f = [p.position, p.power, p.direction, p.normal].map(|v| v.to_array());
+                let mut w = [p.bounce; 13];
+                for (x, y) in w.iter_mut().zip(f.concat()) {
+                    *x = y.to_bits();
+                }
+                w
+            })
+            .collect()
+    }
+
+    /// The state a bounce leaves: next ray, power, bounce, `specular_only`
+    /// and the stream's next draw, as bits.
+    fn state(p: &PhotonPath) -> ([[u32; 3]; 3], u32, bool, u32) {
+        let mut s = p.s.clone();
+        (
+            [p.ray.o, p.ray.d, p.power].map(|v| v.to_array().map(f32::to_bits)),
+            p.bounce,
+            p.specular_only,
+            s.next_1d().to_bits(),
+        )
+    }
+
+    /// The specialised sphere bounce is the general path bit for bit: the
+    /// glass scene's ball made each of a set of smooth dielectrics (index
+    /// above, below and equal to 1, tinted) and conductors (the ideal
+    /// mirror, a gold-like complex index, tinted), with and without
+    /// `flip_normals`, hit from outside and inside by unnormalised rays at
+    /// 3,000 random points, for both map kinds and four photon states: the
+    /// same decision, stores, next ray, power, state and next draw.
+    #[test]
+    fn smooth_sphere_bounce_is_the_general_path() {
+        let path = std::path::Path::new("scenes/glass-sphere-caustic.xml");
+        let mut scene = crate::scene::load_scene(path, &[]).unwrap();
+        let ball = scene
+            .shapes
+            .iter()
+            .position(|s| s.name == "glass")
+            .expect("the scene's glass ball");
+        let Geometry::Sphere { center, radius } = scene.shapes[ball].geometry else {
+            panic!("the glass ball is a sphere")
+        };
+        let tint = Vec3::new(0.9, 0.6, 0.3);
+        let dielectric = |eta: f32, r: Vec3, t: Vec3| {
+            Bsdf::Dielectric(Dielectric {
+                eta,
+                specular_reflectance: Texture::Constant(r),
+                specular_transmittance: Texture::Constant(t),
+            })
+        };
+        let variants = [
+            dielectric(1.5046, Vec3::ONE, Vec3::ONE),
+            dielectric(1.0 / 1.333, Vec3::ONE, Vec3::ONE),
+            dielectric(1.0, Vec3::ONE, Vec3::ONE),
+            dielectric(2.4, tint, Vec3::splat(0.7)),
+            Bsdf::Conductor(Conductor::mirror()),
+            Bsdf::Conductor(Conductor {
+                eta: Vec3::new(0.143, 0.374, 1.442),
+                k: Vec3::new(3.983, 2.385, 1.603),
+                specular_reflectance: Texture::Constant(tint),
+            }),
+        ];
+        let mut rng = Sampler::new(11, 0, 0);
+        let (mut went_on, mut reflected, mut refracted) = (0, 0, 0);
+        for (v, bsdf) in variants.iter().enumerate() {
+            for flip in [false, true] {
+                let bi = scene.shapes[ball].bsdf;
+                scene.bsdfs[bi] = bsdf.clone();
+                scene.shapes[ball].flip_normals = flip;
+                assert!(SmoothLobe::of(&scene.bsdfs[bi]).is_some());
+                let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+                let lights = Lights::new(&scene);
+                let ctx = Context {
+                    scene: &scene,
+                    accel: acc.as_ref(),
+                    lights: &lights,
+                };
+                for i in 0..250u64 {
+                    // A point on the ball, and an origin outside or inside.
+                    let q = center
+                        + crate::sampling::warp::square_to_uniform_sphere(rng.next_2d()) * radius;
+                    let w = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                    let o = if i % 2 == 0 {
+                        q + w * (radius * (0.1 + 3.0 * rng.next_1d()))
+                    } else {
+                        center + w * (radius * 0.9 * rng.next_1d())
+                    };
+                    let scale = 0.25 + 2.0 * rng.next_1d();
+                    let ray = Ray::new(o, (q - o) * scale);
+                    let hit = Hit {
+                        t: 1.0 / scale,
+                        geom_id: ball as u32,
+                        prim_id: 0,
+                        u: 0.0,
+                        v: 0.0,
+                        ng: Vec3::Z,
+                    };
+                    for kind in [MapKind::Global, MapKind::Caustic] {
+                        let opts = PassOptions {
+                            kind,
+                            target: 1,
+                            seed: 3,
+                            targeting: true,
+                            max_depth: 3,
+                        };
+                        for (bounce, specular_only) in
+                            [(1, true), (2, true), (2, false), (3, false)]
+                        {
+                            let p0 = PhotonPath {
+                                s: Sampler::new(9, i, v as u64),
+                                power: Vec3::new(1.0, 0.5, 0.25),
+                                ray,
+                                bounce,
+                                specular_only,
+                            };
+                            let (mut a, mut b) = (p0.clone(), p0);
+                            let (mut sa, mut sb) = (Vec::new(), Vec::new());
+                            let none = PhotonTables::default();
+                            let ka =
+                                scatter::<_, true>(&ctx, &opts, &none, &mut a, Some(&hit), |r| {
+                                    sa.push(r)
+                                });
+                            let kb =
+                                scatter::<_, false>(&ctx, &opts, &none, &mut b, Some(&hit), |r| {
+                                    sb.push(r)
+                                });
+                            assert_eq!(ka, kb, "variant {v} flip {flip} hit {i} {kind:?}");
+                            assert!(store_bits(&sa) == store_bits(&sb));
+                            assert!(sa.is_empty(), "a delta surface stores nothing");
+                            if ka {
+                                assert_eq!(state(&a), state(&b), "variant {v} hit {i}");
+                                went_on += 1;
+                                let n = a.ray.o - center;
+                                if (n.length() < radius) == (o - center).length().lt(&radius) {
+                                    reflected += 1;
+                                } else {
+                                    refracted += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Enough of each outcome to mean something: every variant
+        // reflects, the dielectrics also refract.
+        assert!(
+            went_on > 10_000 && reflected > 2_000 && refracted > 2_000,
+            "{went_on} went on, {reflected} reflected, {refracted} refracted"
+        );
     }
 }

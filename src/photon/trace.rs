@@ -26,7 +26,7 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use super::bounce::PhotonTables;
+use super::bounce::{PhotonTables, SmoothLobe};
 use crate::context::Context;
 use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
@@ -411,7 +411,7 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
 /// the BSDF and Russian roulette. `true` if the photon goes on, with
 /// `p.ray` its next ray.
 #[inline]
-fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
+pub(super) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     ctx: &Context,
     opts: &PassOptions,
     tables: &PhotonTables,
@@ -430,18 +430,34 @@ fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     let b = &scene.bsdfs[shape.bsdf];
     if LEAN {
         // The common surface, specialised (same bits, [`super::bounce`]).
-        if let (Geometry::Mesh(m), Bsdf::Diffuse(df)) = (&shape.geometry, b) {
-            return super::bounce::scatter_diffuse_mesh(
-                opts,
-                tables,
-                p,
-                m,
-                shape.flip_normals,
-                df,
-                si,
-                hit,
-                store,
-            );
+        match (&shape.geometry, b) {
+            (Geometry::Mesh(m), Bsdf::Diffuse(df)) => {
+                return super::bounce::scatter_diffuse_mesh(
+                    opts,
+                    tables,
+                    p,
+                    m,
+                    shape.flip_normals,
+                    df,
+                    si,
+                    hit,
+                    store,
+                );
+            }
+            (Geometry::Sphere { center, radius }, _) => {
+                if let Some(lobe) = SmoothLobe::of(b) {
+                    return super::bounce::scatter_smooth_sphere(
+                        opts,
+                        p,
+                        *center,
+                        *radius,
+                        shape.flip_normals,
+                        &lobe,
+                        hit,
+                    );
+                }
+            }
+            _ => {}
         }
     }
     let it = if LEAN && !uses_tangents(b) {
