@@ -164,15 +164,17 @@ const STACK_CONES: usize = 16;
 /// emitter's own direction density; `None` if the emitter is not a point,
 /// spot or area light (distant lights keep their own sampling) or the new
 /// direction carries no light.
+///
+/// Only the emission sample's origin `o`, its surface normal `normal` and
+/// its `emitter` are read (the emitter's own direction is replaced).
 fn retarget(
     ctx: &Context,
-    e: &EmissionSample,
+    (o, normal, emitter): (Vec3, Vec3, usize),
     spheres: &[(Vec3, f32)],
     u_pick: f32,
     u_dir: Vec2,
 ) -> Option<EmissionSample> {
     let scene = ctx.scene;
-    let o = e.ray.o;
     // The cones, on the stack where they fit (this runs once per caustic
     // photon); the sums run in the same order either way.
     let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); STACK_CONES];
@@ -220,16 +222,16 @@ fn retarget(
     if !(pdf > 0.0) {
         return None;
     }
-    let pc = ctx.lights.choice_pmf(e.emitter);
-    let power = match &scene.emitters[e.emitter] {
+    let pc = ctx.lights.choice_pmf(emitter);
+    let power = match &scene.emitters[emitter] {
         Emitter::Area { radiance, .. } => {
             // Position density 1/A as before; one-sided emission L cos over
             // the new direction density.
-            let cos = d.dot(e.normal);
+            let cos = d.dot(normal);
             if cos <= 0.0 {
                 return None;
             }
-            let area = ctx.lights.emitter_area(e.emitter)?;
+            let area = ctx.lights.emitter_area(emitter)?;
             *radiance * (cos * area / (pc * pdf))
         }
         Emitter::Point { intensity, .. } => *intensity / (pc * pdf),
@@ -239,8 +241,8 @@ fn retarget(
     (power.max_element() > 0.0 && power.is_finite()).then(|| EmissionSample {
         ray: crate::geometry::Ray::new(o, d),
         power,
-        emitter: e.emitter,
-        normal: e.normal,
+        emitter,
+        normal,
     })
 }
 
@@ -371,13 +373,27 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
     let u_pos = s.next_2d();
     let u_dir = s.next_2d();
     let u_extra = s.next_1d();
+    let aim = opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty();
+    if aim {
+        if let Some(origin) = aimed_area_origin(ctx, u_choice, u_pos, u_dir, u_extra) {
+            let Some(origin) = origin else {
+                return Emitted::Dead;
+            };
+            let u_pick = s.next_1d();
+            let u2 = s.next_2d();
+            return match retarget(ctx, origin, spheres, u_pick, u2) {
+                Some(e) => emitted(scene, opts, e, s),
+                None => Emitted::Done,
+            };
+        }
+    }
     let Some(mut e) = ctx
         .lights
         .sample_emission(scene, u_choice, u_pos, u_dir, u_extra)
     else {
         return Emitted::Dead;
     };
-    if opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty() {
+    if aim {
         let is_local = matches!(
             scene.emitters[e.emitter],
             Emitter::Point { .. } | Emitter::Spot { .. } | Emitter::Area { .. }
@@ -385,12 +401,19 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
         if is_local {
             let u_pick = s.next_1d();
             let u2 = s.next_2d();
-            match retarget(ctx, &e, spheres, u_pick, u2) {
+            match retarget(ctx, (e.ray.o, e.normal, e.emitter), spheres, u_pick, u2) {
                 Some(r) => e = r,
                 None => return Emitted::Done,
             }
         }
     }
+    emitted(scene, opts, e, s)
+}
+
+/// What an emitted photon traces from its (final) emission sample `e` and
+/// its stream `s`.
+#[inline]
+fn emitted(scene: &Scene, opts: &PassOptions, e: EmissionSample, s: Sampler) -> Emitted {
     if !scene.media.is_empty() {
         return Emitted::Media(e, s);
     }
@@ -404,6 +427,49 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
         bounce: 1,
         specular_only: true,
     })
+}
+
+/// The part of an area light's emission sample
+/// ([`Lights::sample_emission`](crate::scene::light::Lights::sample_emission))
+/// that [`retarget`] reads — the ray's origin, the surface normal and the
+/// emitter — for a photon about to be re-aimed, without the cosine-weighted
+/// direction it replaces. That direction enters the origin only through the
+/// side of the surface it leaves from (`offset_ray_origin` tests `d . n <
+/// 0`), and where the concentric map's radius is at most 0.999 (`u_dir`'s
+/// coordinates `2u - 1` within [-0.999, 0.999]) its local `z` is at least
+/// `sqrt(1 - 0.999^2 (1 + 1e-6)) > 0.04`, so `d . n >= 0.04 - 1e-5 > 0` for a
+/// unit normal and the offset goes along `+n`, as `spawn_ray(n)` offsets it:
+/// the same origin bit for bit. `None`: not this case (another emitter, a
+/// radius past 0.999, a normal that is not unit within 1e-3): the caller
+/// takes the general sample. `Some(None)`: the sample is dropped at the
+/// source, as the general one would be (zero or non-finite power).
+#[inline]
+fn aimed_area_origin(
+    ctx: &Context,
+    u_choice: f32,
+    u_pos: Vec2,
+    u_dir: Vec2,
+    u_extra: f32,
+) -> Option<Option<(Vec3, Vec3, usize)>> {
+    let o = 2.0 * u_dir - Vec2::ONE;
+    if !(o.x.abs().max(o.y.abs()) <= 0.999) {
+        return None;
+    }
+    let (idx, pc) = ctx.lights.choose_emitter(u_choice)?;
+    let Emitter::Area { shape, radiance } = &ctx.scene.emitters[idx] else {
+        return None;
+    };
+    let sm = ctx.lights.area_sampler(idx)?;
+    let point = sm.sample(&ctx.scene.shapes[*shape], u_extra, u_pos).point;
+    if !((point.n.length_squared() - 1.0).abs() <= 1e-3) {
+        return None;
+    }
+    // `sample_emission`'s power and its test (its `out`).
+    let power = *radiance * (std::f32::consts::PI * sm.area() / pc);
+    if !(power.max_element() > 0.0 && power.is_finite()) {
+        return Some(None);
+    }
+    Some(Some((point.spawn_ray(point.n).o, point.n, idx)))
 }
 
 /// One bounce of photon `p` at its next hit `hit` (`None`: it left the
@@ -779,6 +845,81 @@ mod tests {
             }
             assert!(a.len() > 1000, "{file}: {} photons", a.len());
             assert!(photon_bits(&a) == photon_bits(&b), "{file} {kind:?}");
+        }
+    }
+
+    /// The aimed emission's shortcut is the general emission sample where
+    /// it applies: on an area light on a mesh (the two-sphere Cornell box),
+    /// on a sphere (the glass scene) and on each flipped, for 20,000 draws
+    /// of which half put `u_dir` within 1e-3 of the concentric map's rim
+    /// (where the cosine direction's `z` is smallest, and the bound of
+    /// `aimed_area_origin` is tightest), [`aimed_area_origin`] gives the same
+    /// origin, normal and emitter as `Lights::sample_emission`, bit for
+    /// bit, or drops the sample where it does; and it applies to all but
+    /// the rim's draws.
+    #[test]
+    fn aimed_emission_is_the_general_sample() {
+        for (file, flip) in [
+            ("scenes/cornell-both-maps.xml", false),
+            ("scenes/cornell-both-maps.xml", true),
+            ("scenes/glass-sphere-caustic.xml", false),
+            ("scenes/glass-sphere-caustic.xml", true),
+        ] {
+            let path = std::path::Path::new(file);
+            let mut scene = crate::scene::load_scene(path, &[]).unwrap();
+            for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
+                s.flip_normals = flip;
+            }
+            let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+            let lights = Lights::new(&scene);
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let mut rng = Sampler::new(7, 1, 2);
+            let (mut fast, mut dead) = (0, 0);
+            for i in 0..20_000 {
+                let u_choice = rng.next_1d();
+                let u_pos = rng.next_2d();
+                let mut u_dir = rng.next_2d();
+                if i % 2 == 1 {
+                    // Near the rim: one coordinate within 1e-3 of 0 or 1.
+                    let rim = 1e-3 * rng.next_1d();
+                    let v = if rng.next_1d() < 0.5 { rim } else { 1.0 - rim };
+                    if rng.next_1d() < 0.5 {
+                        u_dir.x = v;
+                    } else {
+                        u_dir.y = v;
+                    }
+                }
+                let u_extra = rng.next_1d();
+                let Some(got) = aimed_area_origin(&ctx, u_choice, u_pos, u_dir, u_extra) else {
+                    continue;
+                };
+                fast += 1;
+                let want = lights.sample_emission(&scene, u_choice, u_pos, u_dir, u_extra);
+                let bits = |(o, n, e): (Vec3, Vec3, usize)| {
+                    (
+                        o.to_array().map(f32::to_bits),
+                        n.to_array().map(f32::to_bits),
+                        e,
+                    )
+                };
+                match (got, want) {
+                    (Some(g), Some(w)) => {
+                        assert_eq!(bits(g), bits((w.ray.o, w.normal, w.emitter)), "{file} {i}")
+                    }
+                    (None, None) => dead += 1,
+                    (g, w) => panic!("{file} {i}: {g:?} against {:?}", w.map(|w| w.ray)),
+                }
+            }
+            // All of the interior draws, and the rim's draws inside 0.999.
+            assert!(
+                fast > 10_000 && fast < 20_000,
+                "{file}: {fast} on the shortcut"
+            );
+            assert_eq!(dead, 0, "{file}: these lights emit");
         }
     }
 

@@ -333,6 +333,26 @@ impl Lights {
         }
     }
 
+    /// The emitter [`Self::sample_emission`] chooses for `u_choice`, with
+    /// the probability of choosing it (as that function computes it): for
+    /// callers that take an emitter's sample apart (the photon pass's aimed
+    /// emission, `photon::trace`).
+    #[inline]
+    pub fn choose_emitter(&self, u_choice: f32) -> Option<(usize, f32)> {
+        let (idx, p_choice, _) = self.choice.as_ref()?.sample(u_choice);
+        Some((idx, p_choice as f32))
+    }
+
+    /// The area sampler of an area emitter's shape (`None` for other
+    /// emitters and shapes without area).
+    #[inline]
+    pub fn area_sampler(&self, emitter: usize) -> Option<&ShapeSampler> {
+        match self.samplers.get(emitter) {
+            Some(EmitterSampler::Area(Some(s))) => Some(s),
+            _ => None,
+        }
+    }
+
     /// Whether any emitter can be sampled.
     pub fn is_empty(&self) -> bool {
         self.choice.is_none()
