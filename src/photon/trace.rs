@@ -169,6 +169,23 @@ const STACK_CONES: usize = 16;
 /// its `emitter` are read (the emitter's own direction is replaced).
 fn retarget(
     ctx: &Context,
+    origin: (Vec3, Vec3, usize),
+    spheres: &[(Vec3, f32)],
+    u_pick: f32,
+    u_dir: Vec2,
+) -> Option<EmissionSample> {
+    // A stack of two cones for the common one or two targets: clearing
+    // sixteen costs a photon ~45 instructions.
+    if spheres.len() <= 2 {
+        retarget_in::<2>(ctx, origin, spheres, u_pick, u_dir)
+    } else {
+        retarget_in::<STACK_CONES>(ctx, origin, spheres, u_pick, u_dir)
+    }
+}
+
+/// [`retarget`] with room for `K` cones on the stack.
+fn retarget_in<const K: usize>(
+    ctx: &Context,
     (o, normal, emitter): (Vec3, Vec3, usize),
     spheres: &[(Vec3, f32)],
     u_pick: f32,
@@ -177,8 +194,8 @@ fn retarget(
     let scene = ctx.scene;
     // The cones, on the stack where they fit (this runs once per caustic
     // photon); the sums run in the same order either way.
-    let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); STACK_CONES];
-    let on_stack = spheres.len() <= STACK_CONES;
+    let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); K];
+    let on_stack = spheres.len() <= K;
     if on_stack {
         for (c, &s) in stack.iter_mut().zip(spheres) {
             *c = cone(o, s);
