@@ -177,14 +177,17 @@ fn retarget(
     // A stack of two cones for the common one or two targets: clearing
     // sixteen costs a photon ~45 instructions.
     if spheres.len() <= 2 {
-        retarget_in::<2>(ctx, origin, spheres, u_pick, u_dir)
+        retarget_in::<2, true>(ctx, origin, spheres, u_pick, u_dir)
     } else {
-        retarget_in::<STACK_CONES>(ctx, origin, spheres, u_pick, u_dir)
+        retarget_in::<STACK_CONES, true>(ctx, origin, spheres, u_pick, u_dir)
     }
 }
 
-/// [`retarget`] with room for `K` cones on the stack.
-fn retarget_in<const K: usize>(
+/// [`retarget`] with room for `K` cones on the stack; `EARLY` gives up on
+/// an area light's photon as soon as its cone is seen to lie wholly behind
+/// the emitting side (`false` only for the test that shows this changes no
+/// result).
+fn retarget_in<const K: usize, const EARLY: bool>(
     ctx: &Context,
     (o, normal, emitter): (Vec3, Vec3, usize),
     spheres: &[(Vec3, f32)],
@@ -224,6 +227,21 @@ fn retarget_in<const K: usize>(
         }
     }
     let (axis, cos_max, _) = cone_at(pick);
+    if EARLY && matches!(scene.emitters[emitter], Emitter::Area { .. }) {
+        // Every direction `d` of the cone (half angle `b`, `cos b =
+        // cos_max`) around the unit `axis` has `d . n <= cos(a - b)` with
+        // `cos a = axis . n`: `cos_max c + sin b sqrt(1 - c^2)` for `c < 0`.
+        // Below -1e-3 (the rounding of `d`, its frame and its
+        // normalisation is ~1e-6) the area light's `cos <= 0` test below
+        // fails whatever `d` is drawn: the same `None`, without drawing it.
+        let c = axis.dot(normal);
+        let sin_b = (1.0 - cos_max * cos_max).max(0.0).sqrt();
+        let bound = cos_max * c + sin_b * (1.0 - c * c).max(0.0).sqrt();
+        let unit = (normal.length_squared() - 1.0).abs() <= 1e-3;
+        if unit && c < 0.0 && bound < -1e-3 {
+            return None;
+        }
+    }
     let cos_t = 1.0 - u_dir.x * (1.0 - cos_max);
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
     let phi = 2.0 * std::f32::consts::PI * u_dir.y;
@@ -937,6 +955,59 @@ mod tests {
                 "{file}: {fast} on the shortcut"
             );
             assert_eq!(dead, 0, "{file}: these lights emit");
+        }
+    }
+
+    /// `retarget`'s early exit changes no result: for 20,000 random
+    /// origins and unit normals (normals half the time facing away from
+    /// the targets) around the two-sphere Cornell box's mirror and glass
+    /// balls and the glass scene's ball, re-aiming with and without it
+    /// gives the same `None`s and the same samples bit for bit (over 5,000
+    /// of each).
+    #[test]
+    fn retarget_early_exit_changes_nothing() {
+        for file in [
+            "scenes/cornell-both-maps.xml",
+            "scenes/glass-sphere-caustic.xml",
+        ] {
+            let path = std::path::Path::new(file);
+            let scene = crate::scene::load_scene(path, &[]).unwrap();
+            let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+            let lights = Lights::new(&scene);
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let emitter = (0..scene.emitters.len())
+                .find(|&e| matches!(scene.emitters[e], Emitter::Area { .. }))
+                .expect("an area light");
+            let spheres = bounding_spheres(&scene, &specular_shapes(&scene));
+            assert!(!spheres.is_empty());
+            let (c, r) = spheres[0];
+            let mut rng = Sampler::new(13, 0, 0);
+            let (mut none, mut some) = (0, 0);
+            for _ in 0..20_000 {
+                let dir = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                let o = c + dir * (r * (1.2 + 6.0 * rng.next_1d()));
+                let n = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                let (u_pick, u_dir) = (rng.next_1d(), rng.next_2d());
+                let a = retarget_in::<2, true>(&ctx, (o, n, emitter), &spheres, u_pick, u_dir);
+                let b = retarget_in::<2, false>(&ctx, (o, n, emitter), &spheres, u_pick, u_dir);
+                let bits = |e: &EmissionSample| {
+                    [e.ray.o, e.ray.d, e.power, e.normal].map(|v| v.to_array().map(f32::to_bits))
+                };
+                assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{file}");
+                if a.is_some() {
+                    some += 1;
+                } else {
+                    none += 1;
+                }
+            }
+            assert!(
+                some > 5_000 && none > 5_000,
+                "{file}: {some} aimed, {none} not"
+            );
         }
     }
 
