@@ -27,7 +27,7 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use super::bounce::PhotonTables;
+use super::bounce::{PhotonTables, SmoothLobe};
 use crate::context::Context;
 use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
@@ -169,24 +169,52 @@ fn cone(x: Vec3, (c, r): (Vec3, f32)) -> (Vec3, f32, f32) {
 /// photon; more are recomputed on each pass over them (no allocation).
 const STACK_CONES: usize = 16;
 
+/// What [`retarget`] reads of an emission sample: the ray's origin, the
+/// surface normal at it (area lights), the emitter and, for an area light,
+/// the radiance at the point (unused for point and spot lights).
+type AimOrigin = (Vec3, Vec3, usize, Spectrum);
+
 /// Re-aim an emission sample into the cones toward the specular objects.
 /// The power becomes `Le(d) cos / (p_pos p_choice p_mix(d))` in place of the
 /// emitter's own direction density; `None` if the emitter is not a point,
 /// spot or area light (distant lights keep their own sampling) or the new
 /// direction carries no light.
+///
+/// Only the emission sample's origin `o`, its surface normal `normal`, its
+/// `emitter` and its radiance are read ([`AimOrigin`]; the emitter's own
+/// direction is replaced).
 fn retarget(
     ctx: &Context,
-    e: &EmissionSample,
+    origin: AimOrigin,
+    spheres: &[(Vec3, f32)],
+    u_pick: f32,
+    u_dir: Vec2,
+) -> Option<EmissionSample> {
+    // A stack of two cones for the common one or two targets: clearing
+    // sixteen costs a photon ~45 instructions.
+    if spheres.len() <= 2 {
+        retarget_in::<2, true>(ctx, origin, spheres, u_pick, u_dir)
+    } else {
+        retarget_in::<STACK_CONES, true>(ctx, origin, spheres, u_pick, u_dir)
+    }
+}
+
+/// [`retarget`] with room for `K` cones on the stack; `EARLY` gives up on
+/// an area light's photon as soon as its cone is seen to lie wholly behind
+/// the emitting side (`false` only for the test that shows this changes no
+/// result).
+fn retarget_in<const K: usize, const EARLY: bool>(
+    ctx: &Context,
+    (o, normal, emitter, radiance): AimOrigin,
     spheres: &[(Vec3, f32)],
     u_pick: f32,
     u_dir: Vec2,
 ) -> Option<EmissionSample> {
     let scene = ctx.scene;
-    let o = e.ray.o;
     // The cones, on the stack where they fit (this runs once per caustic
     // photon); the sums run in the same order either way.
-    let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); STACK_CONES];
-    let on_stack = spheres.len() <= STACK_CONES;
+    let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); K];
+    let on_stack = spheres.len() <= K;
     if on_stack {
         for (c, &s) in stack.iter_mut().zip(spheres) {
             *c = cone(o, s);
@@ -215,6 +243,21 @@ fn retarget(
         }
     }
     let (axis, cos_max, _) = cone_at(pick);
+    if EARLY && matches!(scene.emitters[emitter], Emitter::Area { .. }) {
+        // Every direction `d` of the cone (half angle `b`, `cos b =
+        // cos_max`) around the unit `axis` has `d . n <= cos(a - b)` with
+        // `cos a = axis . n`: `cos_max c + sin b sqrt(1 - c^2)` for `c < 0`.
+        // Below -1e-3 (the rounding of `d`, its frame and its
+        // normalisation is ~1e-6) the area light's `cos <= 0` test below
+        // fails whatever `d` is drawn: the same `None`, without drawing it.
+        let c = axis.dot(normal);
+        let sin_b = (1.0 - cos_max * cos_max).max(0.0).sqrt();
+        let bound = cos_max * c + sin_b * (1.0 - c * c).max(0.0).sqrt();
+        let unit = (normal.length_squared() - 1.0).abs() <= 1e-3;
+        if unit && c < 0.0 && bound < -1e-3 {
+            return None;
+        }
+    }
     let cos_t = 1.0 - u_dir.x * (1.0 - cos_max);
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
     let phi = 2.0 * std::f32::consts::PI * u_dir.y;
@@ -230,18 +273,18 @@ fn retarget(
     if !(pdf > 0.0) {
         return None;
     }
-    let pc = ctx.lights.choice_pmf(e.emitter);
-    let power = match &scene.emitters[e.emitter] {
+    let pc = ctx.lights.choice_pmf(emitter);
+    let power = match &scene.emitters[emitter] {
         Emitter::Area { .. } => {
             // Position density 1/A as before; one-sided emission L cos over
             // the new direction density (L at the emission point, textured
             // or not).
-            let cos = d.dot(e.normal);
+            let cos = d.dot(normal);
             if cos <= 0.0 {
                 return None;
             }
-            let area = ctx.lights.emitter_area(e.emitter)?;
-            e.radiance * (cos * area / (pc * pdf))
+            let area = ctx.lights.emitter_area(emitter)?;
+            radiance * (cos * area / (pc * pdf))
         }
         Emitter::Point { intensity, .. } => *intensity / (pc * pdf),
         s @ Emitter::Spot { .. } => crate::scene::light::spot_intensity(s, d) / (pc * pdf),
@@ -250,9 +293,9 @@ fn retarget(
     (power.max_element() > 0.0 && power.is_finite()).then(|| EmissionSample {
         ray: crate::geometry::Ray::new(o, d),
         power,
-        emitter: e.emitter,
-        normal: e.normal,
-        radiance: e.radiance,
+        emitter,
+        normal,
+        radiance,
     })
 }
 
@@ -384,13 +427,27 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
     let u_pos = s.next_2d();
     let u_dir = s.next_2d();
     let u_extra = s.next_1d();
+    let aim = opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty();
+    if aim {
+        if let Some(origin) = aimed_area_origin(ctx, u_choice, u_pos, u_dir, u_extra) {
+            let Some(origin) = origin else {
+                return Emitted::Dead;
+            };
+            let u_pick = s.next_1d();
+            let u2 = s.next_2d();
+            return match retarget(ctx, origin, spheres, u_pick, u2) {
+                Some(e) => emitted(scene, opts, e, s),
+                None => Emitted::Done,
+            };
+        }
+    }
     let Some(mut e) = ctx
         .lights
         .sample_emission(scene, u_choice, u_pos, u_dir, u_extra)
     else {
         return Emitted::Dead;
     };
-    if opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty() {
+    if aim {
         let is_local = matches!(
             scene.emitters[e.emitter],
             Emitter::Point { .. } | Emitter::Spot { .. } | Emitter::Area { .. }
@@ -398,12 +455,25 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
         if is_local {
             let u_pick = s.next_1d();
             let u2 = s.next_2d();
-            match retarget(ctx, &e, spheres, u_pick, u2) {
+            match retarget(
+                ctx,
+                (e.ray.o, e.normal, e.emitter, e.radiance),
+                spheres,
+                u_pick,
+                u2,
+            ) {
                 Some(r) => e = r,
                 None => return Emitted::Done,
             }
         }
     }
+    emitted(scene, opts, e, s)
+}
+
+/// What an emitted photon traces from its (final) emission sample `e` and
+/// its stream `s`.
+#[inline]
+fn emitted(scene: &Scene, opts: &PassOptions, e: EmissionSample, s: Sampler) -> Emitted {
     if !scene.media.is_empty() {
         return Emitted::Media(e, s);
     }
@@ -419,12 +489,62 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
     })
 }
 
+/// The part of an area light's emission sample
+/// ([`Lights::sample_emission`](crate::scene::light::Lights::sample_emission))
+/// that [`retarget`] reads — the ray's origin, the surface normal and the
+/// emitter — for a photon about to be re-aimed, without the cosine-weighted
+/// direction it replaces. That direction enters the origin only through the
+/// side of the surface it leaves from (`offset_ray_origin` tests `d . n <
+/// 0`), and where the concentric map's radius is at most 0.999 (`u_dir`'s
+/// coordinates `2u - 1` within [-0.999, 0.999]) its local `z` is at least
+/// `sqrt(1 - 0.999^2 (1 + 1e-6)) > 0.04`, so `d . n >= 0.04 - 1e-5 > 0` for a
+/// unit normal and the offset goes along `+n`, as `spawn_ray(n)` offsets it:
+/// the same origin bit for bit. `None`: not this case (another emitter, a
+/// radius past 0.999, a normal that is not unit within 1e-3): the caller
+/// takes the general sample. `Some(None)`: the sample is dropped at the
+/// source, as the general one would be (zero or non-finite power).
+#[inline]
+fn aimed_area_origin(
+    ctx: &Context,
+    u_choice: f32,
+    u_pos: Vec2,
+    u_dir: Vec2,
+    u_extra: f32,
+) -> Option<Option<AimOrigin>> {
+    let o = 2.0 * u_dir - Vec2::ONE;
+    if !(o.x.abs().max(o.y.abs()) <= 0.999) {
+        return None;
+    }
+    let (idx, pc) = ctx.lights.choose_emitter(u_choice)?;
+    // A textured emitter's radiance depends on the point: the general
+    // sample reads it there.
+    let Emitter::Area {
+        shape,
+        radiance,
+        texture: None,
+    } = &ctx.scene.emitters[idx]
+    else {
+        return None;
+    };
+    let sm = ctx.lights.area_sampler(idx)?;
+    let point = sm.sample(&ctx.scene.shapes[*shape], u_extra, u_pos).point;
+    if !((point.n.length_squared() - 1.0).abs() <= 1e-3) {
+        return None;
+    }
+    // `sample_emission`'s power and its test (its `out`).
+    let power = *radiance * (std::f32::consts::PI * sm.area() / pc);
+    if !(power.max_element() > 0.0 && power.is_finite()) {
+        return Some(None);
+    }
+    Some(Some((point.spawn_ray(point.n).o, point.n, idx, *radiance)))
+}
+
 /// One bounce of photon `p` at its next hit `hit` (`None`: it left the
 /// scene): store it where the map keeps it (through `store`), then sample
 /// the BSDF and Russian roulette. `true` if the photon goes on, with
 /// `p.ray` its next ray.
 #[inline]
-fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
+pub(super) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     ctx: &Context,
     opts: &PassOptions,
     tables: &PhotonTables,
@@ -443,18 +563,34 @@ fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     let b = &scene.bsdfs[shape.bsdf];
     if LEAN {
         // The common surface, specialised (same bits, [`super::bounce`]).
-        if let (Geometry::Mesh(m), Bsdf::Diffuse(df)) = (&shape.geometry, b) {
-            return super::bounce::scatter_diffuse_mesh(
-                opts,
-                tables,
-                p,
-                m,
-                shape.flip_normals,
-                df,
-                si,
-                hit,
-                store,
-            );
+        match (&shape.geometry, b) {
+            (Geometry::Mesh(m), Bsdf::Diffuse(df)) => {
+                return super::bounce::scatter_diffuse_mesh(
+                    opts,
+                    tables,
+                    p,
+                    m,
+                    shape.flip_normals,
+                    df,
+                    si,
+                    hit,
+                    store,
+                );
+            }
+            (Geometry::Sphere { center, radius }, _) => {
+                if let Some(lobe) = SmoothLobe::of(b) {
+                    return super::bounce::scatter_smooth_sphere(
+                        opts,
+                        p,
+                        *center,
+                        *radius,
+                        shape.flip_normals,
+                        &lobe,
+                        hit,
+                    );
+                }
+            }
+            _ => {}
         }
     }
     let it = if LEAN && !uses_tangents(b) {
@@ -946,6 +1082,139 @@ mod tests {
             }
             assert!(a.len() > 1000, "{file}: {} photons", a.len());
             assert!(photon_bits(&a) == photon_bits(&b), "{file} {kind:?}");
+        }
+    }
+
+    /// The aimed emission's shortcut is the general emission sample where
+    /// it applies: on an area light on a mesh (the two-sphere Cornell box),
+    /// on a sphere (the glass scene) and on each flipped, for 20,000 draws
+    /// of which half put `u_dir` within 1e-3 of the concentric map's rim
+    /// (where the cosine direction's `z` is smallest, and the bound of
+    /// `aimed_area_origin` is tightest), [`aimed_area_origin`] gives the same
+    /// origin, normal and emitter as `Lights::sample_emission`, bit for
+    /// bit, or drops the sample where it does; and it applies to all but
+    /// the rim's draws.
+    #[test]
+    fn aimed_emission_is_the_general_sample() {
+        for (file, flip) in [
+            ("scenes/cornell-both-maps.xml", false),
+            ("scenes/cornell-both-maps.xml", true),
+            ("scenes/glass-sphere-caustic.xml", false),
+            ("scenes/glass-sphere-caustic.xml", true),
+        ] {
+            let path = std::path::Path::new(file);
+            let mut scene = crate::scene::load_scene(path, &[]).unwrap();
+            for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
+                s.flip_normals = flip;
+            }
+            let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+            let lights = Lights::new(&scene);
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let mut rng = Sampler::new(7, 1, 2);
+            let (mut fast, mut dead) = (0, 0);
+            for i in 0..20_000 {
+                let u_choice = rng.next_1d();
+                let u_pos = rng.next_2d();
+                let mut u_dir = rng.next_2d();
+                if i % 2 == 1 {
+                    // Near the rim: one coordinate within 1e-3 of 0 or 1.
+                    let rim = 1e-3 * rng.next_1d();
+                    let v = if rng.next_1d() < 0.5 { rim } else { 1.0 - rim };
+                    if rng.next_1d() < 0.5 {
+                        u_dir.x = v;
+                    } else {
+                        u_dir.y = v;
+                    }
+                }
+                let u_extra = rng.next_1d();
+                let Some(got) = aimed_area_origin(&ctx, u_choice, u_pos, u_dir, u_extra) else {
+                    continue;
+                };
+                fast += 1;
+                let want = lights.sample_emission(&scene, u_choice, u_pos, u_dir, u_extra);
+                let bits = |(o, n, e, l): AimOrigin| {
+                    (
+                        o.to_array().map(f32::to_bits),
+                        n.to_array().map(f32::to_bits),
+                        e,
+                        l.to_array().map(f32::to_bits),
+                    )
+                };
+                match (got, want) {
+                    (Some(g), Some(w)) => assert_eq!(
+                        bits(g),
+                        bits((w.ray.o, w.normal, w.emitter, w.radiance)),
+                        "{file} {i}"
+                    ),
+                    (None, None) => dead += 1,
+                    (g, w) => panic!("{file} {i}: {g:?} against {:?}", w.map(|w| w.ray)),
+                }
+            }
+            // All of the interior draws, and the rim's draws inside 0.999.
+            assert!(
+                fast > 10_000 && fast < 20_000,
+                "{file}: {fast} on the shortcut"
+            );
+            assert_eq!(dead, 0, "{file}: these lights emit");
+        }
+    }
+
+    /// `retarget`'s early exit changes no result: for 20,000 random
+    /// origins and unit normals (normals half the time facing away from
+    /// the targets) around the two-sphere Cornell box's mirror and glass
+    /// balls and the glass scene's ball, re-aiming with and without it
+    /// gives the same `None`s and the same samples bit for bit (over 5,000
+    /// of each).
+    #[test]
+    fn retarget_early_exit_changes_nothing() {
+        for file in [
+            "scenes/cornell-both-maps.xml",
+            "scenes/glass-sphere-caustic.xml",
+        ] {
+            let path = std::path::Path::new(file);
+            let scene = crate::scene::load_scene(path, &[]).unwrap();
+            let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+            let lights = Lights::new(&scene);
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let emitter = (0..scene.emitters.len())
+                .find(|&e| matches!(scene.emitters[e], Emitter::Area { .. }))
+                .expect("an area light");
+            let spheres = bounding_spheres(&scene, &specular_shapes(&scene));
+            assert!(!spheres.is_empty());
+            let (c, r) = spheres[0];
+            let mut rng = Sampler::new(13, 0, 0);
+            let (mut none, mut some) = (0, 0);
+            for _ in 0..20_000 {
+                let dir = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                let o = c + dir * (r * (1.2 + 6.0 * rng.next_1d()));
+                let n = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                let (u_pick, u_dir) = (rng.next_1d(), rng.next_2d());
+                let le = Spectrum::splat(1.0);
+                let origin = (o, n, emitter, le);
+                let a = retarget_in::<2, true>(&ctx, origin, &spheres, u_pick, u_dir);
+                let b = retarget_in::<2, false>(&ctx, origin, &spheres, u_pick, u_dir);
+                let bits = |e: &EmissionSample| {
+                    [e.ray.o, e.ray.d, e.power, e.normal].map(|v| v.to_array().map(f32::to_bits))
+                };
+                assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{file}");
+                if a.is_some() {
+                    some += 1;
+                } else {
+                    none += 1;
+                }
+            }
+            assert!(
+                some > 5_000 && none > 5_000,
+                "{file}: {some} aimed, {none} not"
+            );
         }
     }
 
