@@ -35,10 +35,15 @@ pub fn rectangle() -> TriangleMesh {
 }
 
 /// `[-1,1]^3`: 6 faces of 4 vertices each (24 vertices, 12 triangles), with
-/// flat outward vertex normals and per-face uvs over `[0,1]^2`: Mitsuba 3's
-/// own tables (`src/shapes/cube.cpp`, read back from Mitsuba 3.9.1 with
+/// flat outward vertex normals and per-face uvs over `[0,1]^2` as Mitsuba 3
+/// lays them (`src/shapes/cube.cpp`, read back from Mitsuba 3.9.1 with
 /// `mi.traverse(mi.load_dict({"type": "cube"}))`), so that a texture on a
-/// cube lands on the same faces in the same orientation.
+/// cube lands on the same faces in the same orientation. The triangles are
+/// caustica's own split of each face (uv is affine over a face, so either
+/// diagonal interpolates Mitsuba's uvs exactly); Mitsuba's split measured
+/// 7% more Embree work a ray on the Cornell box's two boxes (BENCHMARKS.md,
+/// the ninth session's idle figures), and keeping ours leaves every cube's
+/// geometry and acceleration structure as it was.
 pub fn cube() -> TriangleMesh {
     const P: [[f32; 3]; 24] = [
         [1.0, -1.0, -1.0],
@@ -68,23 +73,50 @@ pub fn cube() -> TriangleMesh {
     ];
     // Each face's four vertices take these uvs in order.
     const UV: [[f32; 2]; 4] = [[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
-    let positions: Vec<Vec3> = P.iter().map(|p| Vec3::from(*p)).collect();
-    let mut indices = Vec::with_capacity(12);
-    let mut normals = Vec::with_capacity(24);
-    for f in 0..6u32 {
-        let b = 4 * f;
-        indices.push([b, b + 1, b + 2]);
-        indices.push([b + 3, b, b + 2]);
-        let [p0, p1, p2] = [0, 1, 2].map(|k| positions[(b + k) as usize]);
-        let n = (p1 - p0).cross(p2 - p0).normalize();
-        normals.extend([n; 4]);
+    // Mitsuba's vertex `k` lies on face `k / 4`, whose outward normal its
+    // winding gives.
+    let mitsuba_normal = |f: usize| {
+        let [p0, p1, p2] = [0, 1, 2].map(|k| Vec3::from(P[4 * f + k]));
+        (p1 - p0).cross(p2 - p0).normalize()
+    };
+    let mitsuba_uv = |p: Vec3, n: Vec3| {
+        (0..24)
+            .find(|&k| Vec3::from(P[k]) == p && mitsuba_normal(k / 4).dot(n) > 0.5)
+            .map(|k| Vec2::from(UV[k % 4]))
+            .expect("every corner of every face is in Mitsuba's table")
+    };
+    let e = [Vec3::X, Vec3::Y, Vec3::Z];
+    let mut m = TriangleMesh {
+        positions: Vec::with_capacity(24),
+        normals: Some(Vec::with_capacity(24)),
+        uvs: Some(Vec::with_capacity(24)),
+        indices: Vec::with_capacity(12),
+    };
+    for a in 0..3 {
+        for sign in [1.0f32, -1.0] {
+            let n = e[a] * sign;
+            // cross(u, v) = n.
+            let (u, v) = if sign > 0.0 {
+                (e[(a + 1) % 3], e[(a + 2) % 3])
+            } else {
+                (e[(a + 2) % 3], e[(a + 1) % 3])
+            };
+            let base = m.positions.len() as u32;
+            for (du, dv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let p = n + u * du + v * dv;
+                m.positions.push(p);
+                if let Some(ns) = &mut m.normals {
+                    ns.push(n);
+                }
+                if let Some(uv) = &mut m.uvs {
+                    uv.push(mitsuba_uv(p, n));
+                }
+            }
+            m.indices.push([base, base + 1, base + 2]);
+            m.indices.push([base, base + 2, base + 3]);
+        }
     }
-    TriangleMesh {
-        positions,
-        normals: Some(normals),
-        uvs: Some((0..24).map(|i| Vec2::from(UV[i % 4])).collect()),
-        indices,
-    }
+    m
 }
 
 /// The unit disk in z = 0, normal +z, as a fan of [`DISK_SEGMENTS`]
