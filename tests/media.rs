@@ -86,6 +86,46 @@ fn transmittance_through_a_slab() {
 }
 
 #[test]
+fn heterogeneous_constant_sigma_t_is_bounded_by_its_box() {
+    // Mitsuba 3's `heterogeneous` medium exists only inside its sigma_t
+    // volume's box (`intersect_aabb` is `m_sigmat->bbox()`, checked with
+    // Mitsuba 3.9.1), and a constant sigma_t is a `constvolume` whose box
+    // is `to_world` of [0, 1]^3 (a plain value: [0, 1]^3). The slab below
+    // is z in [-1, 1]; the camera sees x, y in [-0.5, 0.5] straight down at
+    // an emitter of radiance 1, through an absorbing medium of sigma_t 0.7.
+    // Box [-0.5, 0.5]^3: every ray crosses 1 unit, T = exp(-0.7). Box
+    // [0, 1]^3: a quarter of the rays cross 1 unit, the rest none,
+    // T = 0.75 + 0.25 exp(-0.7). (Unbounded, as before: exp(-1.4), 0.25
+    // below the first.) 16384 Bernoulli(T) paths: 4 sigma < 0.016.
+    let dir = std::env::temp_dir();
+    let emitter = r#"<shape type="rectangle"><transform name="to_world"><scale value="5"/><translate z="-2"/></transform>
+        <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>"#;
+    let t = (-0.7f64).exp();
+    let cases = [
+        (
+            r#"<volume type="constvolume" name="sigma_t"><float name="value" value="0.7"/>
+            <transform name="to_world"><translate value="-0.5, -0.5, -0.5"/></transform></volume>"#,
+            t,
+        ),
+        (r#"<float name="sigma_t" value="0.7"/>"#, 0.75 + 0.25 * t),
+    ];
+    for (sigma_t, want) in cases {
+        let xml = format!(
+            r#"<scene version="3.0.0">{}
+            <medium type="heterogeneous" id="m"><float name="albedo" value="0"/>{sigma_t}</medium>
+            {}{emitter}</scene>"#,
+            ortho(64, 16, "volpath", -1),
+            slab("m", -1.0, 2.0)
+        );
+        let scene = load_xml(&xml, &dir);
+        let got = image_mean(&render_run(&scene, backends()[0], 64, 2).img);
+        for c in got {
+            assert!((c - want).abs() < 0.016, "{sigma_t}: {got:?} vs {want}");
+        }
+    }
+}
+
+#[test]
 fn shadow_rays_carry_the_transmittance() {
     // A white diffuse plane at z = 0 under a directional light of
     // irradiance 1 along -z, seen from above, with an absorbing slab of

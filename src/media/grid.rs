@@ -70,6 +70,22 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// A one-voxel grid of value `c` over `to_world` applied to the unit
+    /// cube: Mitsuba 3's `constvolume`, whose box bounds a `heterogeneous`
+    /// medium. `to_world` must be invertible (the loader checks it).
+    pub fn constant(c: Vec3, to_world: Mat4) -> Grid {
+        Grid {
+            res: [1, 1, 1],
+            channels: 3,
+            data: c.to_array().to_vec(),
+            file_bbox: (Vec3::ZERO, Vec3::ONE),
+            trilinear: false,
+            wrap: WrapMode::Clamp,
+            to_local: to_world.inverse(),
+            max: c.max_element().max(0.0),
+        }
+    }
+
     /// Parse a `.vol` file's bytes. Values must be finite and, where
     /// `non_negative`, at least 0; errors say what was expected.
     pub fn from_vol_bytes(bytes: &[u8]) -> Result<Grid, String> {

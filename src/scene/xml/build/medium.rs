@@ -123,6 +123,19 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             phase = Some(self.make_phase(t)?);
         }
         let phase = phase.unwrap_or(Phase::Isotropic);
+        // Mitsuba 3's `heterogeneous` medium exists only inside its
+        // sigma_t volume's box (`intersect_aabb` is `m_sigmat->bbox()`), and
+        // a constant sigma_t is a `constvolume` whose box is its `to_world`
+        // applied to [0, 1]^3 (a plain value: [0, 1]^3 itself). So a
+        // constant sigma_t becomes a one-voxel grid over that box, which
+        // bounds the medium as a gridvolume's box does.
+        let sigma_t = match sigma_t {
+            Volume::Constant(c) if obj.kind == "heterogeneous" => {
+                let to_world = self.volume_to_world(o, "sigma_t")?;
+                Volume::Grid(Arc::new(Grid::constant(c, to_world)))
+            }
+            v => v,
+        };
         let density = match (sigma_t, albedo) {
             (Volume::Constant(s), Volume::Constant(a)) => Density::Homogeneous {
                 sigma_t: s * scale as f32,
@@ -160,6 +173,24 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             sample_emitters,
             emission,
         })
+    }
+
+    /// The `to_world` of medium `o`'s nested or referenced `<volume
+    /// name="NAME">` (the identity where `NAME` is a plain value or the
+    /// volume has none; already checked by [`Self::make_volume`]).
+    fn volume_to_world(&self, o: usize, name: &str) -> Result<Mat4, SceneError> {
+        let p = self.p;
+        let Some(child) = p.objects[o]
+            .children
+            .iter()
+            .find(|c| c.name.as_deref() == Some(name))
+        else {
+            return Ok(Mat4::IDENTITY);
+        };
+        let t = p.target(child)?;
+        Ok(Params::new(p, t)
+            .transform("to_world")?
+            .unwrap_or(Mat4::IDENTITY))
     }
 
     /// A coefficient of medium `o`: a value (`<float>`, `<rgb>`,
@@ -224,8 +255,17 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             "constvolume" => {
                 let c = pr.color("value", 0.75, max)?;
                 // Mitsuba's volumes all take `to_world`; a constant one
-                // reads the same value wherever it is placed.
-                let _ = pr.transform("to_world")?;
+                // reads the same value wherever it is placed, but its box
+                // bounds a `heterogeneous` medium ([`Self::volume_to_world`]).
+                if let Some(m) = pr.transform("to_world")? {
+                    let det = m.determinant();
+                    if !(det.is_finite() && det.abs() > 0.0) {
+                        return Err(self.err(
+                            pr.node("to_world"),
+                            "volume type 'constvolume': to_world must be invertible",
+                        ));
+                    }
+                }
                 pr.finish()?;
                 self.no_children(t)?;
                 Ok(Volume::Constant(c))
