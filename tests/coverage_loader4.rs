@@ -98,6 +98,23 @@ fn constvolume_takes_to_world() {
 }
 
 #[test]
+fn constvolume_to_world_must_be_invertible() {
+    // Its box bounds a heterogeneous medium, so a singular to_world (no
+    // box, no inverse) is refused at its line, not rendered as NaN.
+    let xml = medium_scene(
+        r#"<volume name="sigma_t" type="constvolume"><float name="value" value="0.5"/>
+        <transform name="to_world"><scale x="1" y="0" z="1"/></transform></volume>"#,
+    );
+    let e = load_scene_str(&xml, Path::new("."), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(":4:") && e.contains("to_world must be invertible"),
+        "{e}"
+    );
+}
+
+#[test]
 fn capitalised_plugin_names_are_refused_as_mitsuba_does() {
     // docs/scenes/principled_blend_creation/*.xml write type="Rectangle";
     // Mitsuba 3.9.1 stops there too ("Plugin \"Rectangle\" not found").
