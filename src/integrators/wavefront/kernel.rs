@@ -82,8 +82,9 @@ pub struct Params {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// The best the CPU offers among the compiled versions, chosen at run
-    /// time (`multiversion`): AVX2 on x86-64 where present (VEX-encoded
-    /// three-operand SSE, wider shuffles and inserts), else the baseline.
+    /// time (`multiversion`): on x86-64 AVX-512 (EVEX-encoded, 32 vector
+    /// registers) where present, else AVX2 (VEX-encoded three-operand SSE,
+    /// wider shuffles and inserts), else the baseline.
     Auto,
     /// The build's baseline target only (SSE2 on x86-64).
     Baseline,
@@ -101,7 +102,11 @@ impl Isa {
 
     /// What [`shade`] runs for this choice on this CPU, for the render log.
     pub fn resolved(self) -> &'static str {
-        if self == Isa::Auto && avx2_detected() {
+        if self != Isa::Auto {
+            "baseline"
+        } else if detected(AVX512) {
+            "avx512"
+        } else if detected(AVX2) {
             "avx2"
         } else {
             "baseline"
@@ -109,19 +114,41 @@ impl Isa {
     }
 }
 
-/// The CPU runs the AVX2 version of the kernel (what `multiversion`'s
-/// dispatch detects for [`Isa::Auto`]).
-fn avx2_detected() -> bool {
+/// The features of [`shade_dispatched`]'s AVX2 version (x86-64-v3 without
+/// FMA).
+#[cfg(target_arch = "x86_64")]
+const AVX2: &[&str] = &["avx2", "bmi1", "bmi2", "lzcnt", "popcnt"];
+/// The features of its AVX-512 version (x86-64-v4 without FMA).
+#[cfg(target_arch = "x86_64")]
+const AVX512: &[&str] = &[
+    "avx512f", "avx512bw", "avx512dq", "avx512vl", "avx2", "bmi1", "bmi2", "lzcnt", "popcnt",
+];
+#[cfg(not(target_arch = "x86_64"))]
+const AVX2: &[&str] = &[];
+#[cfg(not(target_arch = "x86_64"))]
+const AVX512: &[&str] = &[];
+
+/// The CPU has every feature of `set` (what `multiversion`'s dispatch
+/// detects for [`Isa::Auto`]); never on other architectures.
+fn detected(set: &[&str]) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("bmi1")
-            && std::arch::is_x86_feature_detected!("bmi2")
-            && std::arch::is_x86_feature_detected!("lzcnt")
-            && std::arch::is_x86_feature_detected!("popcnt")
+        set.iter().all(|f| match *f {
+            "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
+            "avx512bw" => std::arch::is_x86_feature_detected!("avx512bw"),
+            "avx512dq" => std::arch::is_x86_feature_detected!("avx512dq"),
+            "avx512vl" => std::arch::is_x86_feature_detected!("avx512vl"),
+            "avx2" => std::arch::is_x86_feature_detected!("avx2"),
+            "bmi1" => std::arch::is_x86_feature_detected!("bmi1"),
+            "bmi2" => std::arch::is_x86_feature_detected!("bmi2"),
+            "lzcnt" => std::arch::is_x86_feature_detected!("lzcnt"),
+            "popcnt" => std::arch::is_x86_feature_detected!("popcnt"),
+            _ => false,
+        })
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
+        let _ = set;
         false
     }
 }
@@ -154,10 +181,15 @@ pub fn shade(
     }
 }
 
-/// [`shade_groups`] compiled for the baseline and for AVX2 (with BMI1/2,
-/// LZCNT and POPCNT, the x86-64-v3 level without FMA), the version chosen
-/// at the first call from the CPU's features.
-#[multiversion::multiversion(targets("x86_64+avx2+bmi1+bmi2+lzcnt+popcnt"))]
+/// [`shade_groups`] compiled for the baseline, for AVX2 (with BMI1/2,
+/// LZCNT and POPCNT, the x86-64-v3 level without FMA) and for AVX-512
+/// (F, BW, DQ, VL: x86-64-v4 without FMA; 2% less wall time than AVX2 on the
+/// Cornell box, BENCHMARKS.md), the version chosen at the first call from
+/// the CPU's features.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx512bw+avx512dq+avx512vl+avx2+bmi1+bmi2+lzcnt+popcnt",
+    "x86_64+avx2+bmi1+bmi2+lzcnt+popcnt"
+))]
 fn shade_dispatched(
     prep: &Prepared,
     params: &Params,
