@@ -115,6 +115,30 @@ fn constvolume_to_world_must_be_invertible() {
 }
 
 #[test]
+fn homogeneous_medium_with_an_albedo_grid_names_what_is_missing() {
+    let dir = common::TempDir::new("loader4", "albedo");
+    std::fs::write(
+        dir.join("a.vol"),
+        vol_bytes([1, 1, 1], 1, (Vec3::ZERO, Vec3::ONE), &[0.5]),
+    )
+    .unwrap();
+    let xml = medium_scene(
+        r#"<volume name="albedo" type="gridvolume"><string name="filename" value="a.vol"/></volume>"#,
+    )
+    .replace("heterogeneous", "homogeneous");
+    let e = load_scene_str(&xml, &dir.0, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains(":2:") && e.contains("'homogeneous' medium takes a constant albedo"),
+        "{e}"
+    );
+    // The same grid in a heterogeneous medium with a constant sigma_t loads.
+    let xml = medium_scene(
+        r#"<volume name="albedo" type="gridvolume"><string name="filename" value="a.vol"/></volume>"#,
+    );
+    load_scene_str(&xml, &dir.0, &[]).unwrap();
+}
+
+#[test]
 fn capitalised_plugin_names_are_refused_as_mitsuba_does() {
     // docs/scenes/principled_blend_creation/*.xml write type="Rectangle";
     // Mitsuba 3.9.1 stops there too ("Plugin \"Rectangle\" not found").

@@ -156,7 +156,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             (Volume::Constant(_), Volume::Grid(_)) => {
                 return Err(self.err(
                     obj.node,
-                    format!("medium '{name}': an albedo grid needs a sigma_t gridvolume too (its box bounds the medium); caustica has no heterogeneous medium with constant sigma_t and a gridded albedo"),
+                    format!("medium '{name}': caustica's 'homogeneous' medium takes a constant albedo, not a gridvolume (Mitsuba 3 evaluates it per point); a 'heterogeneous' medium takes one"),
                 ))
             }
         };
