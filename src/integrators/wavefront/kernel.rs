@@ -100,56 +100,24 @@ impl Isa {
         }
     }
 
-    /// What [`shade`] runs for this choice on this CPU, for the render log.
+    /// What [`shade`] runs for this choice on this CPU, for the render log:
+    /// the first of [`shade_dispatched`]'s versions whose features the CPU
+    /// has, as `multiversion`'s dispatch picks it.
     pub fn resolved(self) -> &'static str {
-        if self != Isa::Auto {
-            "baseline"
-        } else if detected(AVX512) {
-            "avx512"
-        } else if detected(AVX2) {
-            "avx2"
-        } else {
-            "baseline"
+        #[cfg(target_arch = "x86_64")]
+        if self == Isa::Auto {
+            use std::arch::is_x86_feature_detected as has;
+            let v3 =
+                has!("avx2") && has!("bmi1") && has!("bmi2") && has!("lzcnt") && has!("popcnt");
+            let v4 = has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl");
+            if v3 && v4 {
+                return "avx512";
+            }
+            if v3 {
+                return "avx2";
+            }
         }
-    }
-}
-
-/// The features of [`shade_dispatched`]'s AVX2 version (x86-64-v3 without
-/// FMA).
-#[cfg(target_arch = "x86_64")]
-const AVX2: &[&str] = &["avx2", "bmi1", "bmi2", "lzcnt", "popcnt"];
-/// The features of its AVX-512 version (x86-64-v4 without FMA).
-#[cfg(target_arch = "x86_64")]
-const AVX512: &[&str] = &[
-    "avx512f", "avx512bw", "avx512dq", "avx512vl", "avx2", "bmi1", "bmi2", "lzcnt", "popcnt",
-];
-#[cfg(not(target_arch = "x86_64"))]
-const AVX2: &[&str] = &[];
-#[cfg(not(target_arch = "x86_64"))]
-const AVX512: &[&str] = &[];
-
-/// The CPU has every feature of `set` (what `multiversion`'s dispatch
-/// detects for [`Isa::Auto`]); never on other architectures.
-fn detected(set: &[&str]) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        set.iter().all(|f| match *f {
-            "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
-            "avx512bw" => std::arch::is_x86_feature_detected!("avx512bw"),
-            "avx512dq" => std::arch::is_x86_feature_detected!("avx512dq"),
-            "avx512vl" => std::arch::is_x86_feature_detected!("avx512vl"),
-            "avx2" => std::arch::is_x86_feature_detected!("avx2"),
-            "bmi1" => std::arch::is_x86_feature_detected!("bmi1"),
-            "bmi2" => std::arch::is_x86_feature_detected!("bmi2"),
-            "lzcnt" => std::arch::is_x86_feature_detected!("lzcnt"),
-            "popcnt" => std::arch::is_x86_feature_detected!("popcnt"),
-            _ => false,
-        })
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = set;
-        false
+        "baseline"
     }
 }
 
