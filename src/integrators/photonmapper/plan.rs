@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use crate::photon::trace::specular_shapes;
+use crate::photon::aim::specular_shapes;
 use crate::scene::{bsdf, Geometry, Scene};
 
 /// Whether a map is built, and why.
