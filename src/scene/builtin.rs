@@ -120,22 +120,31 @@ pub fn cube() -> TriangleMesh {
 }
 
 /// The unit disk in z = 0, normal +z, as a fan of [`DISK_SEGMENTS`]
-/// triangles around a centre vertex. No uvs (Mitsuba's polar
-/// parameterisation does not survive a fan), no shading normals (flat).
+/// triangles, with Mitsuba 3's polar uv `(r, phi / 2 pi)` (`disk.cpp`) at
+/// the vertices: each triangle has its own centre vertex at `v` midway
+/// between its rim vertices' (and the rim's first vertex a copy at `v` =
+/// 1), so the interpolated uv is Mitsuba's to `1 - cos(pi / n)` in `u` and
+/// half a segment's `1 / 2n` in `v` (only toward the centre, where that is
+/// a short arc). No shading normals (flat).
 pub fn disk() -> TriangleMesh {
     let n = DISK_SEGMENTS;
-    let mut positions = Vec::with_capacity(n as usize + 1);
-    positions.push(Vec3::ZERO);
-    for i in 0..n {
-        let phi = TAU * i as f32 / n as f32;
+    let mut positions = Vec::with_capacity(2 * n as usize + 1);
+    let mut uvs = Vec::with_capacity(2 * n as usize + 1);
+    for i in 0..=n {
+        let phi = TAU * (i % n) as f32 / n as f32;
         let (s, c) = phi.sin_cos();
         positions.push(Vec3::new(c, s, 0.0));
+        uvs.push(Vec2::new(1.0, i as f32 / n as f32));
     }
-    let indices = (0..n).map(|i| [0, i + 1, (i + 1) % n + 1]).collect();
+    for i in 0..n {
+        positions.push(Vec3::ZERO);
+        uvs.push(Vec2::new(0.0, (i as f32 + 0.5) / n as f32));
+    }
+    let indices = (0..n).map(|i| [n + 1 + i, i, i + 1]).collect();
     TriangleMesh {
         positions,
         normals: None,
-        uvs: None,
+        uvs: Some(uvs),
         indices,
     }
 }
