@@ -48,13 +48,14 @@ fn disk_uvs_are_mitsubas() {
 
 /// The same for a placed disk (scaled, turned over, rotated, moved: the
 /// uv is the local point's) and for the analytic cylinder given by `p0`,
-/// `p1`, `radius` (uv `(phi / 2 pi, z)` in the frame Mitsuba builds from
-/// the axis), from Mitsuba 3.9.1's `ray_intersect` on the same rays.
+/// `p1`, `radius` or placed by `to_world` (uv `(phi / 2 pi, z)` in the
+/// frame Mitsuba builds from the axis), from Mitsuba 3.9.1's `ray_intersect` on the same rays.
 /// Tolerance 2e-3 as above (the cylinder is analytic: f32 rounding only).
 #[test]
 fn placed_disk_and_cylinder_uvs_are_mitsubas() {
-    let cases: [(&str, [f32; 3], [f32; 3], [f32; 2]); 7] = {
+    let cases: [(&str, [f32; 3], [f32; 3], [f32; 2]); 10] = {
         let disk = r#"<shape type="disk"><transform name="to_world"><scale value="1.5"/><rotate y="1" angle="160"/><rotate z="1" angle="35"/><translate value="0, 0, 2"/></transform></shape>"#;
+        let placed = r#"<shape type="cylinder"><transform name="to_world"><scale value="0.7"/><rotate y="1" angle="50"/><translate value="0.2, 0, -0.5"/></transform></shape>"#;
         let cyl = r#"<shape type="cylinder"><point name="p0" value="0, 0, -1"/><point name="p1" value="0.2, 0.1, 1"/><float name="radius" value="0.5"/></shape>"#;
         [
             (
@@ -70,6 +71,24 @@ fn placed_disk_and_cylinder_uvs_are_mitsubas() {
                 [0.05, -2.0, -0.8],
                 [0.0, 1.0, 0.0],
                 [0.759902, 0.0891462],
+            ),
+            (
+                placed,
+                [0.468, -2.0, -0.275],
+                [0.0, 1.0, 0.0],
+                [0.749979, 0.499896],
+            ),
+            (
+                placed,
+                [0.3, 2.0, -0.1],
+                [0.0, -1.0, 0.0],
+                [0.306215, 0.476742],
+            ),
+            (
+                placed,
+                [0.6, -2.0, -0.4],
+                [0.0, 1.0, 0.0],
+                [0.791511, 0.529566],
             ),
             (
                 disk,
