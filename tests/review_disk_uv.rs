@@ -23,7 +23,7 @@ fn disk_uvs_are_mitsubas() {
         ([0.0, 0.5], [0.5, 0.25]),
         ([-0.3, -0.4], [0.5, 0.647584]),
         ([0.2, 0.1], [0.223607, 0.0737918]),
-        ([0.7, -0.1], [0.707107, 0.977416]),
+        ([0.7, -0.1], [std::f32::consts::FRAC_1_SQRT_2, 0.977416]),
     ];
     let sc = load_scene_str(
         r#"<scene version="3.0.0"><shape type="disk"/></scene>"#,
@@ -51,9 +51,12 @@ fn disk_uvs_are_mitsubas() {
 /// `p1`, `radius` or placed by `to_world` (uv `(phi / 2 pi, z)` in the
 /// frame Mitsuba builds from the axis), from Mitsuba 3.9.1's `ray_intersect` on the same rays.
 /// Tolerance 2e-3 as above (the cylinder is analytic: f32 rounding only).
+/// A shape, a ray's origin and direction, and Mitsuba's uv where it hits.
+type Case = (&'static str, [f32; 3], [f32; 3], [f32; 2]);
+
 #[test]
 fn placed_disk_and_cylinder_uvs_are_mitsubas() {
-    let cases: [(&str, [f32; 3], [f32; 3], [f32; 2]); 10] = {
+    let cases: [Case; 10] = {
         let disk = r#"<shape type="disk"><transform name="to_world"><scale value="1.5"/><rotate y="1" angle="160"/><rotate z="1" angle="35"/><translate value="0, 0, 2"/></transform></shape>"#;
         let placed = r#"<shape type="cylinder"><transform name="to_world"><scale value="0.7"/><rotate y="1" angle="50"/><translate value="0.2, 0, -0.5"/></transform></shape>"#;
         let cyl = r#"<shape type="cylinder"><point name="p0" value="0, 0, -1"/><point name="p1" value="0.2, 0.1, 1"/><float name="radius" value="0.5"/></shape>"#;
