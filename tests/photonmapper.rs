@@ -559,3 +559,39 @@ fn caustic_share_rises_on_the_glass_sphere() {
     assert!(choices.contains("caustic share raised"), "{choices}");
     assert!(stored > pilot, "stored {stored}, pilot {pilot}: {choices}");
 }
+
+/// `max_depth` -1 is Mitsuba's "unbounded": scenes written for Mitsuba's
+/// `path` (Bitterli's, through a shared `$max_depth`) hand it to whichever
+/// integrator `-D integrator=` picks. The photon mapper takes it as its
+/// longest accepted chain (65536), so the image is that of `max_depth`
+/// 65536 bit for bit (same streams, same chains: the glass sphere's
+/// camera chains end long before either cap); 0 and -2 are refused with
+/// the parameter's name.
+#[test]
+fn max_depth_minus_one_is_unbounded() {
+    let sc = |md: i64| {
+        let mut sc = load_scene(
+            Path::new("scenes/glass-sphere-caustic.xml"),
+            &[("res".into(), "16".into())],
+        )
+        .unwrap();
+        sc.integrator.kind = "photonmapper".into();
+        let p = &mut sc.integrator.props.values;
+        p.insert("global_photons".into(), Value::Integer(2000));
+        p.insert("caustic_photons".into(), Value::Integer(2000));
+        p.insert("gather_rays".into(), Value::Integer(4));
+        p.insert("max_depth".into(), Value::Integer(md));
+        sc
+    };
+    let a = render_pm(&sc(-1), 1);
+    let b = render_pm(&sc(1 << 16), 1);
+    let c = render_pm(&sc(1), 1);
+    assert_eq!(a.pixels, b.pixels);
+    // A chain of one vertex cannot see the caustic through the sphere: the
+    // cap is really applied (the test would not tell -1 from 1 otherwise).
+    assert_ne!(a.pixels, c.pixels);
+    for bad in [0, -2] {
+        let e = integrators::create(&sc(bad).integrator).err().unwrap();
+        assert!(e.contains("max_depth"), "{e}");
+    }
+}

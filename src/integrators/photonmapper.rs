@@ -59,6 +59,7 @@
 //! - `filter`: `none` (default), `cone` or `gaussian`;
 //! - `fast_estimate` (boolean, default false);
 //! - `max_depth` (default 16): the longest specular chain from the camera;
+//!   -1 (Mitsuba's unbounded) takes the longest accepted, 65536;
 //! - `targeting` (boolean, default true): aim caustic photons at specular
 //!   objects;
 //! - `component` (string, default `all`): render one term of the split

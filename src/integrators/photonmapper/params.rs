@@ -201,7 +201,15 @@ impl PhotonMapper {
             caustic_share_scale: 1.0,
             filter,
             fast_estimate: p.boolean("fast_estimate", false)?,
-            max_depth: count("max_depth", 16, 1, 1 << 16)? as u32,
+            // -1 is Mitsuba's "unbounded" (scenes written for its `path`
+            // set `max_depth` -1 or 65 through a shared `$max_depth`): the
+            // longest chain accepted, which the chain's own end (a miss, a
+            // non-specular hit, a zero weight) cuts first in any real scene.
+            max_depth: if p.integer("max_depth", 16)? == -1 {
+                1 << 16
+            } else {
+                count("max_depth", 16, 1, 1 << 16)? as u32
+            },
             targeting: p.boolean("targeting", true)?,
             component: match p.get("component") {
                 None => Component::All,
