@@ -241,10 +241,14 @@ fn shade_group<const FULL: bool>(
     // four floats, turned into lanes by 4x4 transposes after the pass.
     // Lanes past `m` repeat the last lane (the same light sample, no sampler
     // drawn); their results are dropped.
-    let tref: [&Tri; W] = std::array::from_fn(|k| {
-        let h = &hits[k.min(m - 1)];
-        &prep.tris[(prep.tri_base[h.geom_id as usize] + h.prim_id) as usize]
-    });
+    // (A loop over a filled array rather than `std::array::from_fn`, whose
+    // closure LLVM left out of line here after unrelated changes: +4% of
+    // the kernel's instructions.)
+    let tri = |h: &Hit| &prep.tris[(prep.tri_base[h.geom_id as usize] + h.prim_id) as usize];
+    let mut tref: [&Tri; W] = [tri(&hits[0]); W];
+    for (k, t) in tref.iter_mut().enumerate().skip(1) {
+        *t = tri(&hits[k.min(m - 1)]);
+    }
     let no_light = [F::ZERO; 4];
     let mut lref: [&[F; 4]; W] = [&no_light; W];
     let z3 = [[0.0f32; W]; 3];
