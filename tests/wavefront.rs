@@ -37,7 +37,7 @@ fn scene(file: &str, res: u32, wavefront: bool) -> Scene {
 }
 
 /// The glass + mirror box: diffuse rectangles (SIMD) and two spheres, a
-/// smooth conductor and a smooth dielectric (scalar per vertex).
+/// smooth conductor and a smooth dielectric (the specular sphere vertex).
 fn glass_box(res: u32, wavefront: bool) -> Scene {
     scene("scenes/cornell-both-maps.xml", res, wavefront)
 }
@@ -291,11 +291,12 @@ fn outside_the_subset_is_scalar_with_a_reason() {
 }
 
 /// The glass + mirror box takes the wavefront, the spheres' hits through
-/// the scalar per-vertex code (`Path::vertex`), and its image is
+/// the lean specular vertex (`wavefront::specular`, the same bits as
+/// `Path::vertex`), and its image is
 /// the scalar loop's: the same argument and tolerances as for the Cornell
 /// box (every path draws the same dimensions for the same decisions; the
-/// scalar lanes are the scalar code, the SIMD lanes differ in rounding
-/// only). 16 spp at 32 x 32 sends some 10^4 paths through the spheres,
+/// sphere lanes compute the scalar code's expressions, the SIMD lanes differ
+/// in rounding only). 16 spp at 32 x 32 sends some 10^4 paths through the spheres,
 /// refracting and reflecting, so a wrong MIS state after a delta bounce
 /// (weight 1 for the light seen in the mirror) or a wrong `eta^2` in the
 /// roulette would move the image by far more than 1e-6.
@@ -305,7 +306,7 @@ fn glass_box_wavefront_is_the_scalar_image() {
         let (wf, sc) = both_ways(|w| glass_box(32, w), backend, 16, 3);
         assert_log(
             &wf,
-            "path: wavefront (6 of 8 shapes SIMD (diffuse meshes), hits on the others scalar per vertex (5 'mirror_sphere': not a mesh, conductor; 6 'glass_sphere': not a mesh, dielectric)",
+            "path: wavefront (6 of 8 shapes SIMD (diffuse meshes), smooth specular spheres per lane (5 'mirror_sphere': conductor; 6 'glass_sphere': dielectric), 1 area emitters",
         );
         assert_same_as_scalar(&wf, &sc, &format!("{backend:?} glass box"));
     }

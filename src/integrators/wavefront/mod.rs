@@ -16,11 +16,14 @@
 //! The subset ([`prepared::Prepared::new`]): every emitter an `area`
 //! emitter on a triangle mesh, no media. Hits on triangle meshes with an
 //! untextured `diffuse` BSDF are shaded four lanes at a time in SIMD
-//! ([`kernel::shade`]); hits on anything else (spheres, disks, smooth
-//! `dielectric`/`conductor`, rough or textured BSDFs) are shaded one lane at
-//! a time by the scalar loop's own per-vertex code (`Path::vertex`, the body
+//! ([`kernel::shade`]); hits on spheres with a smooth `dielectric` or
+//! `conductor` of constant reflectances (glass and mirror balls) one lane
+//! at a time by a lean delta vertex ([`specular::SmoothSphere::vertex`]: no
+//! uv, tangents or light sample, the same bits as the scalar vertex); hits
+//! on anything else (other shapes, rough or textured BSDFs) one lane at a
+//! time by the scalar loop's own per-vertex code (`Path::vertex`, the body
 //! of `Path::trace`'s loop, called by both),
-//! and both kinds of lanes share the ray and shadow-ray batches. Any
+//! and all kinds of lanes share the ray and shadow-ray batches. Any
 //! sampler: each path draws from its own [`Sampler`] (its
 //! pixel and sample index), the same dimensions in the same order as the
 //! scalar loop, so the lanes' random numbers do not depend on the lane
@@ -37,8 +40,9 @@
 //!
 //! Per bounce: trace the live paths' rays in one batch; end the paths that
 //! missed (the subset has no environment light); shade the rest
-//! ([`kernel::shade`] for the SIMD lanes, gathered first, then
-//! `Path::vertex` for the others, whose shadow ray goes into the batch
+//! ([`kernel::shade`] for the SIMD lanes, gathered first, then the
+//! specular sphere lanes, then `Path::vertex` for the others, whose shadow
+//! ray goes into the batch
 //! instead of being traced at once); test their shadow rays in one batch
 //! and add the unblocked contributions; keep the indices of the paths still
 //! going (the states themselves stay where they are, so a bounce moves 4
@@ -47,6 +51,7 @@
 pub mod kernel;
 pub mod prepared;
 pub mod simd;
+pub mod specular;
 
 use glam::Vec3;
 
@@ -73,6 +78,10 @@ struct Scratch {
     /// The paths whose hits the SIMD kernel shades, and those hits.
     simd_idx: Vec<u32>,
     hits: Vec<Hit>,
+    /// The paths whose hits take the lean specular sphere vertex, and those
+    /// hits.
+    sphere_idx: Vec<u32>,
+    sphere_hits: Vec<Hit>,
     /// The paths whose hits take the scalar per-vertex code.
     scalar_idx: Vec<u32>,
     scalar_hits: Vec<Hit>,
@@ -206,6 +215,8 @@ impl WavefrontPath {
             hit_buf,
             simd_idx,
             hits,
+            sphere_idx,
+            sphere_hits,
             scalar_idx,
             scalar_hits,
             bounce,
@@ -232,9 +243,12 @@ impl WavefrontPath {
                 ctx.accel
                     .intersect_batch_raw_ng(ray_buf, hit_buf, std::mem::take(&mut camera));
             // Misses end their paths (no environment in the subset). The
-            // hits the SIMD kernel shades go first, the others after them.
+            // hits the SIMD kernel shades go first, then those on smooth
+            // specular spheres, the others after them.
             simd_idx.clear();
             hits.clear();
+            sphere_idx.clear();
+            sphere_hits.clear();
             scalar_idx.clear();
             scalar_hits.clear();
             for (&i, h) in live.iter().zip(hit_buf.iter()) {
@@ -242,6 +256,11 @@ impl WavefrontPath {
                     Some(h) if prep.simd[h.geom_id as usize] => {
                         simd_idx.push(i);
                         hits.push(*h);
+                    }
+                    // The sphere vertex recomputes the normal: no `ng`.
+                    Some(h) if prep.spheres[h.geom_id as usize].is_some() => {
+                        sphere_idx.push(i);
+                        sphere_hits.push(*h);
                     }
                     Some(h) => {
                         scalar_idx.push(i);
@@ -258,6 +277,15 @@ impl WavefrontPath {
             kernel::shade(
                 self.isa, prep, params, states, simd_idx, hits, bounce, stats,
             );
+            for (&i, h) in sphere_idx.iter().zip(sphere_hits.iter()) {
+                let sp = prep.spheres[h.geom_id as usize]
+                    .as_ref()
+                    .expect("sorted above");
+                let st = &mut states[i as usize];
+                if sp.vertex(params, &mut st.v, h, &mut st.sampler, stats) {
+                    bounce.live.push(i);
+                }
+            }
             for (&i, h) in scalar_idx.iter().zip(scalar_hits.iter()) {
                 let st = &mut states[i as usize];
                 let step = self

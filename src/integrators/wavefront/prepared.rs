@@ -2,7 +2,8 @@
 //! triangle (vertices, shading normals, geometric normal, error bound,
 //! reflectance, emission) of the shapes the SIMD kernel shades (diffuse
 //! meshes), one per emitter triangle, the emitter choice, and per shape
-//! whether its hits take the SIMD kernel or the scalar per-vertex code.
+//! whether its hits take the SIMD kernel, the lean specular sphere vertex
+//! ([`super::specular`]) or the scalar per-vertex code.
 //! Built once per render from the [`Scene`], for the scenes inside the
 //! subset that [`Prepared::new`] checks; anything outside it gets a reason
 //! and the scalar loop.
@@ -19,6 +20,7 @@ use std::f32::consts::PI;
 use glam::Vec3;
 
 use super::simd::F;
+use super::specular::SmoothSphere;
 use crate::sampling::Distribution1D;
 use crate::scene::light::luminance;
 use crate::scene::texture::Texture;
@@ -174,6 +176,10 @@ pub struct Prepared {
     /// with an untextured `diffuse` BSDF); hits on the others take the
     /// scalar per-vertex code.
     pub simd: Vec<bool>,
+    /// Per shape, the sphere whose hits take the lean specular vertex
+    /// ([`SmoothSphere::vertex`]: a sphere with a smooth `dielectric` or
+    /// `conductor` of constant reflectances); `None` for the others.
+    pub spheres: Vec<Option<SmoothSphere>>,
     /// What the subset check found, for the render log.
     pub summary: String,
 }
@@ -197,7 +203,9 @@ impl Prepared {
         // Which shapes the SIMD kernel shades; hits on the others take the
         // scalar per-vertex code (`super::fallback`).
         let mut simd = Vec::with_capacity(scene.shapes.len());
+        let mut spheres = Vec::with_capacity(scene.shapes.len());
         let mut scalar_why = Vec::new();
+        let mut sphere_names = Vec::new();
         for (i, s) in scene.shapes.iter().enumerate() {
             let why = match (&s.geometry, scene.bsdfs.get(s.bsdf)) {
                 (_, None) => return Err(format!("shape {i} has no BSDF")),
@@ -220,8 +228,16 @@ impl Prepared {
                 (_, Some(b)) => Some(format!("not a mesh, {}", bsdf_name(b))),
             };
             simd.push(why.is_none());
-            if let Some(w) = why {
-                scalar_why.push(format!("{i} '{}': {w}", s.name));
+            let sphere = scene.bsdfs.get(s.bsdf).and_then(|b| SmoothSphere::of(s, b));
+            spheres.push(sphere);
+            match (why, sphere) {
+                (Some(_), Some(_)) => sphere_names.push(format!(
+                    "{i} '{}': {}",
+                    s.name,
+                    bsdf_name(&scene.bsdfs[s.bsdf])
+                )),
+                (Some(w), None) => scalar_why.push(format!("{i} '{}': {w}", s.name)),
+                (None, _) => {}
             }
         }
         for e in &scene.emitters {
@@ -347,21 +363,28 @@ impl Prepared {
         if tris.len() > u32::MAX as usize {
             return Err("more than 2^32 triangles".into());
         }
-        let summary = if scalar_why.is_empty() {
-            format!(
-                "all {} shapes meshes, all BSDFs diffuse, {} area emitters",
-                scene.shapes.len(),
-                scene.emitters.len()
-            )
+        let n_simd = simd.iter().filter(|&&b| b).count();
+        let mut summary = if n_simd == scene.shapes.len() {
+            format!("all {n_simd} shapes meshes, all BSDFs diffuse")
         } else {
             format!(
-                "{} of {} shapes SIMD (diffuse meshes), hits on the others scalar per vertex ({}), {} area emitters",
-                scene.shapes.len() - scalar_why.len(),
-                scene.shapes.len(),
-                scalar_why.join("; "),
-                scene.emitters.len()
+                "{n_simd} of {} shapes SIMD (diffuse meshes)",
+                scene.shapes.len()
             )
         };
+        if !sphere_names.is_empty() {
+            summary += &format!(
+                ", smooth specular spheres per lane ({})",
+                sphere_names.join("; ")
+            );
+        }
+        if !scalar_why.is_empty() {
+            summary += &format!(
+                ", hits on the others scalar per vertex ({})",
+                scalar_why.join("; ")
+            );
+        }
+        summary += &format!(", {} area emitters", scene.emitters.len());
         Ok(Prepared {
             tris,
             tri_base,
@@ -379,6 +402,7 @@ impl Prepared {
                 .collect(),
             choice,
             simd,
+            spheres,
             summary,
         })
     }
