@@ -52,6 +52,14 @@ pub enum SmoothLobe {
         /// `specular_transmittance`.
         t: Spectrum,
     },
+    /// `conductor` with `eta = 0, k = 1` (Mitsuba's `material = "none"`):
+    /// [`fresnel::conductor`] is exactly 1 at every angle there (`a = 0`,
+    /// so `R_s` and `R_p` are a sum over itself), so the weight is
+    /// `specular_reflectance` itself, bit for bit, without the call.
+    Mirror {
+        /// `specular_reflectance`.
+        r: Spectrum,
+    },
     /// `conductor`: complex index `eta + i k`, `specular_reflectance`.
     Conductor {
         /// Real part of the index.
@@ -96,6 +104,9 @@ impl SmoothSphere {
                 _ => return None,
             },
             Bsdf::Conductor(c) => match &c.specular_reflectance {
+                Texture::Constant(r) if c.eta == Vec3::ZERO && c.k == Vec3::ONE => {
+                    SmoothLobe::Mirror { r: *r }
+                }
                 Texture::Constant(r) => SmoothLobe::Conductor {
                     eta: c.eta,
                     k: c.k,
@@ -168,8 +179,14 @@ impl SmoothSphere {
                     return false;
                 }
             }
-            SmoothLobe::Conductor { eta, k, r } => {
+            SmoothLobe::Mirror { r } => {
                 // One-sided: seen from the front only.
+                if !(wo.dot(n) > 0.0) || wo_l.z <= 0.0 {
+                    return false;
+                }
+                (fresnel::reflect(wo_l), r, 1.0, false, 1.0)
+            }
+            SmoothLobe::Conductor { eta, k, r } => {
                 if !(wo.dot(n) > 0.0) || wo_l.z <= 0.0 {
                     return false;
                 }
@@ -242,8 +259,9 @@ mod tests {
 
     /// The specialised vertex is `Path::vertex` bit for bit: the glass box's
     /// glass ball made each of a set of smooth dielectrics (index above,
-    /// below and equal to 1, tinted) and conductors (the ideal mirror, a
-    /// gold-like complex index, tinted), with and without `flip_normals`,
+    /// below and equal to 1, tinted) and conductors (the ideal mirror,
+    /// white and tinted, which skip the Fresnel call; a gold-like complex
+    /// index, tinted), with and without `flip_normals`,
     /// hit from outside and inside by unnormalised rays at random points,
     /// for path states before, at and past `rr_depth`, at `max_depth - 1`
     /// and with `eta_scale` other than 1: the same decision (alive), no
@@ -277,6 +295,10 @@ mod tests {
             dielectric(2.4, tint, Vec3::splat(0.7)),
             Bsdf::Conductor(Conductor::mirror()),
             Bsdf::Conductor(Conductor {
+                specular_reflectance: Texture::Constant(tint),
+                ..Conductor::mirror()
+            }),
+            Bsdf::Conductor(Conductor {
                 eta: Vec3::new(0.143, 0.374, 1.442),
                 k: Vec3::new(3.983, 2.385, 1.603),
                 specular_reflectance: Texture::Constant(tint),
@@ -301,6 +323,10 @@ mod tests {
                 scene.shapes[ball].flip_normals = flip;
                 let sphere = SmoothSphere::of(&scene.shapes[ball], &scene.bsdfs[bi])
                     .expect("a smooth sphere");
+                if let Bsdf::Conductor(c) = bsdf {
+                    let ideal = c.eta == Vec3::ZERO && c.k == Vec3::ONE;
+                    assert_eq!(matches!(sphere.lobe, SmoothLobe::Mirror { .. }), ideal);
+                }
                 let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
                 let lights = Lights::new(&scene);
                 let ctx = Context {
