@@ -63,6 +63,61 @@ pub(super) const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
 const RECORDS_PER_PIXEL_AT_0_1: f64 = 0.35;
+/// Under a budget a record gets this share of the rays that would let the
+/// prior's full fill ([`RECORDS_PER_PIXEL_AT_0_1`]) end at the fill's
+/// deadline. The prior undercounts a full fill about 3x at `a` ~ 0.2, so
+/// the fill is cut short anyway (at Mitsuba's 256-spp time on the 128²
+/// Cornell box, after the 2-pixel level: 1377 records of ~4900); with
+/// fewer rays a record it reaches further into the 1-pixel level, where
+/// the records the coarse levels miss (slivers, the light's edge) lie.
+/// Measured at equal fill instructions (callgrind, the budget's photon map
+/// and a = 0.195, the fill cut at a fixed position count; frozen error from
+/// two 128-spp halves of the saved cache, BENCHMARKS.md, branch
+/// `irrbudget`): 256 rays cut at 5568 positions against 160 rays cut at
+/// 11000: frozen relMSE 1.36e-4 -> 1.15e-4 (seed 2) and 1.26e-4 -> 1.18e-4
+/// (seed 3); a full fill at 64 rays (1.85e-4) and 96 rays cut at 22000
+/// (1.67e-4) were worse than both, so the share is not smaller. At three
+/// times the fill (a = 0.156, Mitsuba's 768-spp time): 382 rays cut at
+/// 11000 8.5e-5 against 229 rays cut at 22000 9.1e-5 with 10% fewer
+/// instructions (even).
+const BUDGET_RAY_SHARE: f64 = 0.625;
+/// Rays a record is given under a budget, at least (the pilot's
+/// coarsening of `accuracy` keeps a record above this many where it can)
+/// and at most.
+const BUDGET_RAYS: (f64, f64) = (64.0, 1008.0);
+/// Below this many rays a record (the prior's full fill at the current
+/// `accuracy`), the budget coarsens `accuracy` (up to [`BUDGET_MAX_ACCURACY`]).
+const COARSEN_BELOW_RAYS: f64 = 256.0;
+/// The coarsest `accuracy` the budget chooses (interpolation bias appears
+/// from 0.3 on the plain Cornell box: BENCHMARKS.md, branch `irrfill`).
+const BUDGET_MAX_ACCURACY: f64 = 0.25;
+
+/// The budget's choice of `accuracy` and rays a record from the pilot's
+/// wall seconds per record ray `per_ray`, the fill's seconds `left` and
+/// the film's `pixels`: starting at `a`, `accuracy` is coarsened by 1.25x
+/// (unless `given_accuracy`) while the prior's full fill
+/// ([`RECORDS_PER_PIXEL_AT_0_1`] `(0.1/a)^2` records a pixel) would get
+/// fewer than [`COARSEN_BELOW_RAYS`] rays a record; the rays are then
+/// [`BUDGET_RAY_SHARE`] of what that fill would get, within
+/// [`BUDGET_RAYS`]. Returns `(a, rays, predicted records)`.
+pub(super) fn budget_choice(
+    per_ray: f64,
+    left: f64,
+    pixels: f64,
+    a: f64,
+    given_accuracy: bool,
+) -> (f64, u32, f64) {
+    let predict = |a: f64| RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2);
+    let rays_for = |a: f64| left / (predict(a) * per_ray);
+    let mut a = a;
+    if !given_accuracy {
+        while rays_for(a) < COARSEN_BELOW_RAYS && a < BUDGET_MAX_ACCURACY {
+            a = (a * 1.25).min(BUDGET_MAX_ACCURACY);
+        }
+    }
+    let r = (BUDGET_RAY_SHARE * rays_for(a)).clamp(BUDGET_RAYS.0, BUDGET_RAYS.1);
+    (a, r as u32, predict(a))
+}
 
 impl IrrCache {
     /// Build from `<integrator type="irrcache">` and its nested `path` or `photonmapper`.
@@ -211,11 +266,9 @@ impl IrrCache {
     }
 
     /// Under a budget: time a pilot of records (the fill's first batches,
-    /// at the current `sample_rays`), predict the records a full fill makes
-    /// ([`RECORDS_PER_PIXEL_AT_0_1`] `(0.1/a)^2` per pixel) and choose
-    /// `sample_rays` (in [64, 1008]) and, if fewer than 256 rays would fit,
-    /// a coarser `accuracy` (up to 0.25, fewer records) so the fill ends
-    /// by `fill_deadline`. The choice and its evidence go to the log.
+    /// at the current `sample_rays`, at most 128) and choose `accuracy` and
+    /// `sample_rays` from its cost per ray and the time to `fill_deadline`
+    /// ([`budget_choice`]). The choice and its evidence go to the log.
     pub(super) fn choose_from_pilot(&mut self, ctx: &Context, fill_deadline: Instant) {
         let film = &ctx.scene.film;
         let npix = film.width as f64 * film.height as f64;
@@ -284,29 +337,91 @@ impl IrrCache {
         // Wall seconds per record per ray on this machine's threads.
         let per_ray = secs / (records as f64 * rays0 as f64);
         let left = (budget - secs).max(0.0);
-        let predict = |a: f64| RECORDS_PER_PIXEL_AT_0_1 * npix * (0.1 / a).powi(2);
-        let mut a = self.accuracy as f64;
-        let rays_for = |a: f64| left / (predict(a) * per_ray);
-        if !self.given_accuracy {
-            while rays_for(a) < 256.0 && a < 0.25 {
-                a = (a * 1.25).min(0.25);
-            }
-            self.accuracy = a as f32;
-        }
+        let (a, r, predicted) = budget_choice(
+            per_ray,
+            left,
+            npix,
+            self.accuracy as f64,
+            self.given_accuracy,
+        );
+        self.accuracy = a as f32;
         if !self.given_rays {
-            let r = rays_for(a).clamp(64.0, 1008.0) as u32;
             self.sample_rays = r;
             self.strata = strata_for(r);
         }
         self.choices.push(format!(
-            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
+            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left), {BUDGET_RAY_SHARE} of the rays it would allow a record (the fill is cut short, and reaches further with fewer): accuracy {}{}, sample_rays {}{}",
             per_ray * 1e6,
-            predict(a),
+            predicted,
             self.fill_share * 100.0,
             self.accuracy,
             if self.given_accuracy { " (given)" } else { "" },
             self.strata.0 * self.strata.1,
             if self.given_rays { " (given)" } else { "" },
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rays the prior's full fill would give a record at `a`.
+    fn full_fill_rays(per_ray: f64, left: f64, pixels: f64, a: f64) -> f64 {
+        left / (RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2) * per_ray)
+    }
+
+    #[test]
+    fn rays_are_the_measured_share_of_a_full_fills() {
+        // The 0.7 s budget of the 128² Cornell box: the old rule's 256 rays
+        // at a = 0.195 become the 160 that had the lower frozen error at
+        // equal fill instructions (BUDGET_RAY_SHARE's evidence).
+        let (pixels, a): (f64, f64) = (128.0 * 128.0, 0.195);
+        let per_ray = 1e-6;
+        let left = 256.0 * RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2) * per_ray;
+        let (a2, r, predicted) = budget_choice(per_ray, left, pixels, a, true);
+        assert_eq!(a2, a);
+        assert_eq!(r, 160);
+        assert!((predicted - RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2)).abs() < 1e-9);
+        // Any cost: rays scale as 1 / cost within the bounds (the rounding
+        // down to whole rays is the only difference, < 1 ray).
+        for per_ray in [2e-7, 5e-7, 1e-6, 3e-6] {
+            let (_, r, _) = budget_choice(per_ray, 0.2, pixels, 0.1, true);
+            let want = (BUDGET_RAY_SHARE * full_fill_rays(per_ray, 0.2, pixels, 0.1))
+                .clamp(BUDGET_RAYS.0, BUDGET_RAYS.1);
+            assert!(
+                (r as f64 - want).abs() < 1.0,
+                "{per_ray}: {r} against {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn accuracy_coarsens_only_while_a_full_fill_gets_too_few_rays() {
+        let pixels = 128.0 * 128.0;
+        let per_ray = 1e-6;
+        for left in [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 5.0] {
+            let (a, r, _) = budget_choice(per_ray, left, pixels, 0.1, false);
+            assert!(
+                (0.1..=BUDGET_MAX_ACCURACY + 1e-12).contains(&a),
+                "{left}: a {a}"
+            );
+            // Stopped at the first accuracy with enough rays, or at the cap.
+            let full = full_fill_rays(per_ray, left, pixels, a);
+            assert!(
+                full >= COARSEN_BELOW_RAYS || a == BUDGET_MAX_ACCURACY,
+                "{left}: {full}"
+            );
+            if a > 0.1 {
+                let finer = full_fill_rays(per_ray, left, pixels, a / 1.25);
+                assert!(finer < COARSEN_BELOW_RAYS, "{left}: coarsened past need");
+            }
+            assert!((BUDGET_RAYS.0 as u32..=BUDGET_RAYS.1 as u32).contains(&r));
+            // A given accuracy is kept whatever the time.
+            assert_eq!(budget_choice(per_ray, left, pixels, 0.1, true).0, 0.1);
+        }
+        // More time never coarsens.
+        let a = |left: f64| budget_choice(per_ray, left, pixels, 0.1, false).0;
+        assert!(a(0.05) >= a(0.5) && a(0.5) >= a(5.0));
     }
 }
