@@ -63,24 +63,6 @@ pub(super) const BUDGET_CAUSTIC_SHARE_SCALE: f64 = 4.0;
 /// 0.28 on the 256² and 0.43 on the 128² Cornell box with two spheres);
 /// the prior of the budget's choice, which scales it as `(0.1 / a)^2`.
 const RECORDS_PER_PIXEL_AT_0_1: f64 = 0.35;
-/// Under a budget a record gets this share of the rays that would let the
-/// prior's full fill ([`RECORDS_PER_PIXEL_AT_0_1`]) end at the fill's
-/// deadline. The prior undercounts a full fill about 3x at `a` ~ 0.2, so
-/// the fill is cut short anyway (at Mitsuba's 256-spp time on the 128²
-/// Cornell box, after the 2-pixel level: 1377 records of ~4900); with
-/// fewer rays a record it reaches further into the 1-pixel level, where
-/// the records the coarse levels miss (slivers, the light's edge) lie.
-/// Measured at equal fill instructions (callgrind, the budget's photon map
-/// and a = 0.195, the fill cut at a fixed position count; frozen error from
-/// two 128-spp halves of the saved cache, BENCHMARKS.md, branch
-/// `irrbudget`): 256 rays cut at 5568 positions against 160 rays cut at
-/// 11000: frozen relMSE 1.36e-4 -> 1.15e-4 (seed 2) and 1.26e-4 -> 1.18e-4
-/// (seed 3); a full fill at 64 rays (1.85e-4) and 96 rays cut at 22000
-/// (1.67e-4) were worse than both, so the share is not smaller. At three
-/// times the fill (a = 0.156, Mitsuba's 768-spp time): 382 rays cut at
-/// 11000 8.5e-5 against 229 rays cut at 22000 9.1e-5 with 10% fewer
-/// instructions (even).
-const BUDGET_RAY_SHARE: f64 = 0.625;
 /// Rays a record is given under a budget, at least (the pilot's
 /// coarsening of `accuracy` keeps a record above this many where it can)
 /// and at most.
@@ -98,8 +80,13 @@ const BUDGET_MAX_ACCURACY: f64 = 0.25;
 /// (unless `given_accuracy`) while the prior's full fill
 /// ([`RECORDS_PER_PIXEL_AT_0_1`] `(0.1/a)^2` records a pixel) would get
 /// fewer than [`COARSEN_BELOW_RAYS`] rays a record; the rays are then
-/// [`BUDGET_RAY_SHARE`] of what that fill would get, within
-/// [`BUDGET_RAYS`]. Returns `(a, rays, predicted records)`.
+/// what that fill would get, within [`BUDGET_RAYS`]. The prior undercounts
+/// a full fill about 3x at `a` ~ 0.2, so the fill is cut short (at
+/// Mitsuba's 256-spp time on the 128² Cornell box, after the 2-pixel
+/// level); fewer rays a record reaching further lowered the plain box's
+/// frozen error at equal fill instructions but raised the glass box's
+/// (BENCHMARKS.md, branch `irrbudget`), so the rule stays. Returns `(a,
+/// rays, predicted records)`.
 pub(super) fn budget_choice(
     per_ray: f64,
     left: f64,
@@ -115,7 +102,7 @@ pub(super) fn budget_choice(
             a = (a * 1.25).min(BUDGET_MAX_ACCURACY);
         }
     }
-    let r = (BUDGET_RAY_SHARE * rays_for(a)).clamp(BUDGET_RAYS.0, BUDGET_RAYS.1);
+    let r = rays_for(a).clamp(BUDGET_RAYS.0, BUDGET_RAYS.1);
     (a, r as u32, predict(a))
 }
 
@@ -350,7 +337,7 @@ impl IrrCache {
             self.strata = strata_for(r);
         }
         self.choices.push(format!(
-            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left), {BUDGET_RAY_SHARE} of the rays it would allow a record (the fill is cut short, and reaches further with fewer): accuracy {}{}, sample_rays {}{}",
+            "pilot of {records} records at {rays0} rays: {:.1} us per ray (wall); a full fill predicted at {:.0} records ({RECORDS_PER_PIXEL_AT_0_1} per pixel x (0.1/a)^2) in the {left:.2} s share ({:.0}% of the time left): accuracy {}{}, sample_rays {}{}",
             per_ray * 1e6,
             predicted,
             self.fill_share * 100.0,
@@ -372,27 +359,24 @@ mod tests {
     }
 
     #[test]
-    fn rays_are_the_measured_share_of_a_full_fills() {
-        // The 0.7 s budget of the 128² Cornell box: the old rule's 256 rays
-        // at a = 0.195 become the 160 that had the lower frozen error at
-        // equal fill instructions (BUDGET_RAY_SHARE's evidence).
-        let (pixels, a): (f64, f64) = (128.0 * 128.0, 0.195);
-        let per_ray = 1e-6;
-        let left = 256.0 * RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2) * per_ray;
-        let (a2, r, predicted) = budget_choice(per_ray, left, pixels, a, true);
-        assert_eq!(a2, a);
-        assert_eq!(r, 160);
-        assert!((predicted - RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2)).abs() < 1e-9);
-        // Any cost: rays scale as 1 / cost within the bounds (the rounding
-        // down to whole rays is the only difference, < 1 ray).
+    fn rays_are_what_the_priors_full_fill_allows() {
+        // Any cost and time: the rays scale as 1 / cost and with the time,
+        // within the bounds (rounding down to whole rays is the only
+        // difference, < 1 ray); the predicted records are the prior's.
+        let (pixels, a): (f64, f64) = (128.0 * 128.0, 0.1);
         for per_ray in [2e-7, 5e-7, 1e-6, 3e-6] {
-            let (_, r, _) = budget_choice(per_ray, 0.2, pixels, 0.1, true);
-            let want = (BUDGET_RAY_SHARE * full_fill_rays(per_ray, 0.2, pixels, 0.1))
-                .clamp(BUDGET_RAYS.0, BUDGET_RAYS.1);
-            assert!(
-                (r as f64 - want).abs() < 1.0,
-                "{per_ray}: {r} against {want}"
-            );
+            for left in [0.05, 0.2, 1.0] {
+                let (a2, r, predicted) = budget_choice(per_ray, left, pixels, a, true);
+                assert_eq!(a2, a);
+                let want =
+                    full_fill_rays(per_ray, left, pixels, a).clamp(BUDGET_RAYS.0, BUDGET_RAYS.1);
+                assert!(
+                    (r as f64 - want).abs() < 1.0,
+                    "{per_ray} {left}: {r} against {want}"
+                );
+                let prior = RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2);
+                assert!((predicted - prior).abs() < 1e-9 * prior);
+            }
         }
     }
 
