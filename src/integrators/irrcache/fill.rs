@@ -45,6 +45,53 @@ fn fill_position(q: usize, key: u64) -> (f32, f32) {
     (ox + j(h), oy + j(h.rotate_left(32)))
 }
 
+/// Levels of the fill's order: pixel centres every 32, 16, 8, 4, 2 and 1
+/// pixels, then the quarter-pixel positions.
+const FILL_LEVELS: usize = 7;
+
+/// The positions `(pixel index y w + x, q)` (`q` as in [`fill_position`])
+/// of fill level `level` on a `w x h` film, in the fill's order. Levels 0-5 are the pixel
+/// centres every `32 >> level` pixels not in a coarser level; level 6 the
+/// centres of every pixel's four quarters (camera samples land anywhere in
+/// the pixel, and a sliver of surface that no centre sees, the edge of a
+/// box against the floor behind it, would otherwise need records made
+/// while rendering). Within a level a fixed pseudo-random order spreads
+/// each batch over the image, so that its records (computed against the
+/// cache before the batch) seldom cover each other: sorted by `mix64` of
+/// the pixel index (xor the stride) or of the position index, keys that
+/// are distinct within a level (`mix64` is a bijection), so the unstable
+/// parallel sort gives the one order a stable sort would.
+fn fill_level(level: usize, w: usize, h: usize) -> Vec<(u32, u8)> {
+    // (key, position index: the pixel, or 5 x the pixel + q).
+    let mut keyed: Vec<(u64, u64)> = if level + 1 < FILL_LEVELS {
+        let stride = 32usize >> level;
+        let mut v = Vec::new();
+        for y in (0..h).step_by(stride) {
+            for x in (0..w).step_by(stride) {
+                let coarser = stride < 32 && x % (2 * stride) == 0 && y % (2 * stride) == 0;
+                if !coarser {
+                    let p = (y * w + x) as u64;
+                    v.push((mix64(p ^ stride as u64), 5 * p));
+                }
+            }
+        }
+        v
+    } else {
+        let mut v = Vec::with_capacity(4 * w * h);
+        for p in 0..(w * h) as u64 {
+            for q in 1..=4 {
+                v.push((mix64(p * 5 + q), p * 5 + q));
+            }
+        }
+        v
+    };
+    keyed.par_sort_unstable_by_key(|e| e.0);
+    keyed
+        .into_iter()
+        .map(|(_, i)| ((i / 5) as u32, (i % 5) as u8))
+        .collect()
+}
+
 impl IrrCache {
     /// The minimum record spacing in pixels at this accuracy:
     /// `min_pixel_spacing` at `a >= 0.1`, scaled by `a / 0.1` below. With a
@@ -110,50 +157,35 @@ impl IrrCache {
         let mut cache = IrradianceCache::new(b.min, b.max, self.accuracy, self.neighbour_clamp);
         let mut stopped = false;
         let (w, h) = (scene.film.width as usize, scene.film.height as usize);
-        // (x, y, position in the pixel): 0 the centre, 1-4 the centres of its
-        // quarters.
-        let mut order: Vec<(usize, usize, usize)> = Vec::with_capacity(w * h * 5);
-        let mut stride = 32usize;
-        loop {
-            let start = order.len();
-            for y in (0..h).step_by(stride) {
-                for x in (0..w).step_by(stride) {
-                    let coarser = stride < 32 && x % (2 * stride) == 0 && y % (2 * stride) == 0;
-                    if !coarser {
-                        order.push((x, y, 0));
-                    }
-                }
-            }
-            // Within a level, a fixed pseudo-random order spreads each batch
-            // over the image, so that its records (computed against the
-            // cache before the batch) seldom cover each other.
-            order[start..].sort_by_key(|&(x, y, _)| mix64((y * w + x) as u64 ^ stride as u64));
-            if stride == 1 {
-                break;
-            }
-            stride /= 2;
-        }
-        // Last, the quarter-pixel positions: camera samples land anywhere in
-        // the pixel, and a sliver of surface that no centre sees (the edge
-        // of a box against the floor behind it) would otherwise need
-        // records made while rendering.
-        let start = order.len();
-        for y in 0..h {
-            for x in 0..w {
-                for q in 1..=4 {
-                    order.push((x, y, q));
-                }
-            }
-        }
-        order[start..].sort_by_key(|&(x, y, q)| mix64(((y * w + x) * 5 + q) as u64));
+        // The positions, level by level (`fill_level`), each level built
+        // when the fill reaches it: a fill that a budget cuts after the
+        // 2-pixel level never builds or sorts the 4 w h quarter positions
+        // (72 M instructions of serial sorting on the 128² Cornell box).
+        // The batches are the same `FILL_BATCH` chunks of the whole order
+        // as if it were built at once.
+        let mut levels = 0..FILL_LEVELS;
+        let mut order: Vec<(u32, u8)> = Vec::new();
+        let mut at = 0usize;
         let seed = mix64(self.seed ^ TAG_FILL);
         let jitter_seed = mix64(self.seed ^ TAG_JITTER);
         let this = &*self;
         let mut report = FillReport {
-            points: order.len() as u64,
+            points: 5 * (w * h) as u64,
             ..FillReport::default()
         };
-        for batch in order.chunks(FILL_BATCH) {
+        loop {
+            while order.len() - at < FILL_BATCH {
+                let Some(level) = levels.next() else { break };
+                order.drain(..at);
+                at = 0;
+                order.extend(fill_level(level, w, h));
+            }
+            if at == order.len() {
+                break;
+            }
+            let end = (at + FILL_BATCH).min(order.len());
+            let batch = &order[at..end];
+            at = end;
             if crate::cancel::cancelled() {
                 break;
             }
@@ -168,7 +200,9 @@ impl IrrCache {
             let cache_ref = &cache;
             let made: Vec<(Option<Record>, Stats)> = batch
                 .par_iter()
-                .map(|&(x, y, q)| {
+                .map(|&(p, q)| {
+                    let (p, q) = (p as usize, q as usize);
+                    let (x, y) = (p % w, p / w);
                     let mut st = Stats::default();
                     if crate::cancel::cancelled() {
                         return (None, st);

@@ -657,11 +657,12 @@ impl Integrator for IrrCache {
             log.push(format!("irradiance cache: not built: {r}"));
             return Ok(());
         }
-        // The fill's positions (5 a pixel, 24 B each) and, as a bound, one
-        // record a pixel with its octree entry.
+        // The fill's positions (at most its last level's, 4 a pixel: 16 B
+        // of sort key and 8 B of position each) and, as a bound, one record
+        // a pixel with its octree entry.
         let pixels = scene.film.width as u64 * scene.film.height as u64;
         crate::memory::Need::new()
-            .add("fill positions", 5 * pixels, 24)
+            .add("fill positions", 4 * pixels, 24)
             .add("records", pixels, std::mem::size_of::<Record>() as u64 + 16)
             .check("the irradiance cache", "lower the resolution")?;
         let t0 = Instant::now();
