@@ -242,3 +242,61 @@ impl IrrCache {
         cache
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The order as the fill built it before it went level by level: all
+    /// levels at once, each sorted stably by its key.
+    fn whole_order(w: usize, h: usize) -> Vec<(u32, u8)> {
+        let mut order: Vec<(usize, usize, usize)> = Vec::new();
+        let mut stride = 32usize;
+        loop {
+            let start = order.len();
+            for y in (0..h).step_by(stride) {
+                for x in (0..w).step_by(stride) {
+                    let coarser = stride < 32 && x % (2 * stride) == 0 && y % (2 * stride) == 0;
+                    if !coarser {
+                        order.push((x, y, 0));
+                    }
+                }
+            }
+            order[start..].sort_by_key(|&(x, y, _)| mix64((y * w + x) as u64 ^ stride as u64));
+            if stride == 1 {
+                break;
+            }
+            stride /= 2;
+        }
+        let start = order.len();
+        for y in 0..h {
+            for x in 0..w {
+                for q in 1..=4 {
+                    order.push((x, y, q));
+                }
+            }
+        }
+        order[start..].sort_by_key(|&(x, y, q)| mix64(((y * w + x) * 5 + q) as u64));
+        order
+            .into_iter()
+            .map(|(x, y, q)| ((y * w + x) as u32, q as u8))
+            .collect()
+    }
+
+    /// Exact: the levels, one after the other, are that order entry for
+    /// entry (so the batches, the records and the image are the same), and
+    /// every pixel centre and quarter appears once.
+    #[test]
+    fn levels_make_the_whole_order() {
+        for (w, h) in [(1, 1), (7, 3), (33, 65), (128, 128), (100, 37)] {
+            let levels: Vec<(u32, u8)> =
+                (0..FILL_LEVELS).flat_map(|l| fill_level(l, w, h)).collect();
+            assert_eq!(levels, whole_order(w, h), "{w}x{h}");
+            let mut seen = vec![0u8; 5 * w * h];
+            for &(p, q) in &levels {
+                seen[p as usize * 5 + q as usize] += 1;
+            }
+            assert!(seen.iter().all(|&c| c == 1), "{w}x{h}");
+        }
+    }
+}
