@@ -983,3 +983,43 @@ fn batched_render_is_the_scalar_render() {
         }
     }
 }
+
+/// `max_depth` on `irrcache` (scenes written for Mitsuba's `path` pass a
+/// shared `$max_depth` to whichever integrator is chosen): the longest
+/// delta chain a camera ray follows, -1 unbounded. On the glass-sphere
+/// scene every camera chain ends within a few bounces, so -1, 65536 and the
+/// default give the same image bit for bit, while 1 (the sphere's first
+/// refraction is the chain's last ray) changes it: the cap is applied. 0
+/// and -2 are refused, naming the parameter.
+#[test]
+fn max_depth_bounds_the_camera_chain() {
+    let sc = |md: Option<i64>| {
+        let mut sc = load_scene(
+            Path::new("scenes/glass-sphere-caustic.xml"),
+            &[("res".into(), "16".into())],
+        )
+        .unwrap();
+        sc.integrator = IntegratorSpec {
+            kind: "irrcache".into(),
+            ..Default::default()
+        };
+        let p = &mut sc.integrator.props.values;
+        p.insert("sample_rays".into(), Value::Integer(16));
+        p.insert("accuracy".into(), Value::Float(0.5));
+        if let Some(md) = md {
+            p.insert("max_depth".into(), Value::Integer(md));
+        }
+        sc
+    };
+    let img = |md| render_ic(&sc(md), 1).0.pixels;
+    let unbounded = img(Some(-1));
+    assert_eq!(unbounded, img(Some(1 << 16)));
+    assert_eq!(unbounded, img(None));
+    assert_ne!(unbounded, img(Some(1)));
+    for bad in [0, -2] {
+        let e = integrators::irrcache::IrrCache::from_spec(&sc(Some(bad)).integrator)
+            .err()
+            .unwrap();
+        assert!(e.contains("max_depth"), "{e}");
+    }
+}

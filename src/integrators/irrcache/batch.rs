@@ -24,7 +24,7 @@ use std::cell::RefCell;
 
 use glam::Vec3;
 
-use super::{Chain, DiffusePoint, IrrCache, MAX_SPECULAR_CHAIN};
+use super::{Chain, DiffusePoint, IrrCache};
 use crate::geometry::{Hit, Ray};
 use crate::integrators::{Context, Stats};
 use crate::sampling::Sampler;
@@ -110,7 +110,7 @@ impl IrrCache {
             let mut chain = Chain::new(*ray);
             let first = match self.chain_step(ctx, &mut chain, hit.as_ref(), sampler) {
                 Some(f) => f,
-                None => self.chain_from(ctx, chain, MAX_SPECULAR_CHAIN - 1, sampler, stats),
+                None => self.chain_from(ctx, chain, self.max_chain - 1, sampler, stats),
             };
             match self.shade_not_diffuse(ctx, first, sampler, stats) {
                 Ok(l) => out[i] = l,

@@ -78,6 +78,11 @@
 //!   record nearly all the weight around it; the few rays a budget affords
 //!   leave that noise most of the cache's error. 0 keeps the records as
 //!   sampled.
+//! - `max_depth` [16]: the longest chain of mirror and glass bounces a
+//!   camera ray follows to its first non-specular surface (as
+//!   `photonmapper`'s `max_depth`, and handed to the default inner photon
+//!   mapper); -1 (Mitsuba's unbounded, which scenes written for its `path`
+//!   pass through a shared `$max_depth`) takes the longest accepted, 65536.
 //! - `batch` [true]: render a tile's camera samples together, their camera
 //!   rays and then their shadow rays through the accelerator's batch entry
 //!   points (the same image bit for bit; `false` renders one sample at a
@@ -218,6 +223,9 @@ pub struct IrrCache {
     /// `component`: which term of the split to render.
     pub component: Component,
     inner: Inner,
+    /// `max_depth`: the longest delta chain a camera ray follows to its
+    /// first non-specular vertex.
+    max_chain: u32,
     strata: (u32, u32),
     cache: Option<IrradianceCache>,
     /// Radians per pixel at the image centre.
@@ -240,7 +248,8 @@ pub struct IrrCache {
     choices: Vec<String>,
 }
 
-/// Longest chain of mirror and glass bounces followed to a diffuse surface.
+/// Longest chain of mirror and glass bounces followed to a diffuse surface
+/// unless `max_depth` says otherwise (photonmapper's default too).
 const MAX_SPECULAR_CHAIN: u32 = 16;
 
 /// Where a camera ray's first non-specular vertex is.
@@ -304,7 +313,7 @@ impl IrrCache {
         sampler: &mut Sampler,
         stats: &mut Stats,
     ) -> First {
-        self.chain_from(ctx, Chain::new(*ray), MAX_SPECULAR_CHAIN, sampler, stats)
+        self.chain_from(ctx, Chain::new(*ray), self.max_chain, sampler, stats)
     }
 
     /// [`Self::first_vertex`] from `chain`, with at most `bounces` more rays.

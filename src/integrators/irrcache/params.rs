@@ -8,7 +8,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::fill::FILL_BATCH;
-use super::{Component, FillReport, First, Inner, IrrCache};
+use super::{Component, FillReport, First, Inner, IrrCache, MAX_SPECULAR_CHAIN};
 use crate::cache::strata_for;
 use crate::integrators::path::Path;
 use crate::integrators::photonmapper::PhotonMapper;
@@ -128,6 +128,7 @@ impl IrrCache {
                 "raw_radius_weights",
                 "batch",
                 "smoothing",
+                "max_depth",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -192,9 +193,21 @@ impl IrrCache {
                 ))
             }
         };
+        // -1: Mitsuba's unbounded (see `max_depth` in the module's list).
+        let max_chain = match p.integer("max_depth", MAX_SPECULAR_CHAIN as i64)? {
+            -1 => 1 << 16,
+            d if (1..=1 << 16).contains(&d) => d as u32,
+            d => return Err(format!(
+                "integrator 'irrcache': max_depth must be -1 (unbounded) or in 1..=65536, got {d}"
+            )),
+        };
         let inner = match &spec.nested {
             None => {
-                let mut pm = PhotonMapper::from_props(&Properties::default())?;
+                let mut inner_props = Properties::default();
+                if let Some(v) = p.get("max_depth") {
+                    inner_props.values.insert("max_depth".into(), v.clone());
+                }
+                let mut pm = PhotonMapper::from_props(&inner_props)?;
                 pm.volume_photons = 0;
                 Inner::PhotonMapper(Box::new(pm))
             }
@@ -230,6 +243,7 @@ impl IrrCache {
             batch: p.boolean("batch", true)?,
             component,
             inner,
+            max_chain,
             strata: strata_for(rays as u32),
             cache: None,
             pixel_angle: 0.0,
