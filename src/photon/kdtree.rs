@@ -1007,5 +1007,8 @@ fn sift_down(buf: &mut [(f32, u32)], mut i: usize, d2: f32, id: u32) {
     buf[i] = (d2, id);
 }
 
+mod nearest;
+mod scan;
+
 #[cfg(test)]
 mod tests;

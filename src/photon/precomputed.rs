@@ -217,26 +217,21 @@ impl RadianceMap {
     /// The precomputed irradiance of the nearest radiance photon within
     /// `max_dist2` of `x` whose normal agrees with `n` (unit, on the side
     /// the query looks from) and which lies within `half` of the tangent
-    /// plane; `None` if there is none.
+    /// plane; `None` if there is none. Of several at the same distance, the
+    /// one [`PhotonMap::nearest_filtered`] documents. `_buf` is not used
+    /// (the nearest-one search needs no result buffer); it stays so that
+    /// the gather's callers keep one signature for both lookups.
     pub fn lookup(
         &self,
         x: Vec3,
         n: Vec3,
         max_dist2: f32,
         half: f32,
-        buf: &mut Nearest,
+        _buf: &mut Nearest,
     ) -> Option<Vec3> {
-        if self.map.is_empty() {
-            return None;
-        }
-        self.map.k_nearest_filtered(
-            x,
-            1,
-            max_dist2,
-            |ph| (ph.position() - x).dot(n).abs() <= half && ph.direction().dot(n) >= NORMAL_COS,
-            buf,
-        );
-        let (i, _) = buf.iter().next()?;
+        let (i, _) = self.map.nearest_filtered(x, max_dist2, |ph| {
+            (ph.position() - x).dot(n).abs() <= half && ph.direction().dot(n) >= NORMAL_COS
+        })?;
         Some(self.map.photon(i).power())
     }
 
