@@ -40,7 +40,11 @@
 //! plus one byte of axis, in heap order; each subtree below it is a
 //! *bucket*, stored as one contiguous block of 32-bit words: its `len` x,
 //! then `len` y, then `len` z (structure of arrays, so the distances of a
-//! bucket vectorise) and the `len` heap indices. A query descends the stem
+//! bucket vectorise) and the `len` heap indices, `len` padded to a multiple
+//! of [`BUCKET_LANES`] with photons at `+inf` (whole vectors, no scalar
+//! remainder), and a tight bounding box per bucket, so that a query skips
+//! a bucket whose box is outside its radius (`scan::box_d2`, a bound no
+//! photon inside is below, so skipping changes no result). A query descends the stem
 //! near side first, testing each stem photon on the way and pushing the far
 //! child with the squared distance to its split plane on a fixed stack (the
 //! stem is at most 32 deep), scans a whole bucket at the bottom (distances
@@ -57,9 +61,10 @@
 //! # Memory
 //!
 //! [`PhotonMap::bytes`] counts everything: 20 bytes per photon in the heap,
-//! 16 per bucket photon (coordinates and index), and per stem node 17 bytes
-//! plus 4 of bucket offset. For 1M photons (16,383 stem nodes) that is
-//! 36.1 bytes per photon in all.
+//! 16 per bucket photon (coordinates and index, padding included), and per
+//! stem node 17 bytes plus 4 of bucket offset and 24 of bucket box. For 1M
+//! photons (16,383 stem nodes, buckets of 60 photons padded to 64) that is
+//! about 37.5 bytes per photon in all (36.1 before the padding and boxes).
 //!
 //! # Degenerate input
 //!
@@ -77,6 +82,7 @@ use rayon::prelude::*;
 
 use super::photon::{Photon, FLAG_LEAF};
 use crate::geometry::Aabb;
+use scan::{box_d2, bucket_d2};
 
 /// Levels of a bucket (a subtree below the stem): at most `2^6 - 1 = 63`
 /// photons per bucket. (Measured on 1M photons: 5 levels, 16-31 photons,
@@ -85,6 +91,13 @@ pub const BUCKET_LEVELS: u32 = 6;
 
 /// Most photons in a bucket.
 const BUCKET_MAX: usize = (1 << BUCKET_LEVELS) - 1;
+
+/// A bucket's arrays are padded to a multiple of this many photons, so
+/// that its distances are whole vectors (8 lanes of AVX2, half of AVX-512's).
+const BUCKET_LANES: usize = 8;
+
+/// Most entries of a padded bucket.
+const BUCKET_CAP: usize = BUCKET_MAX.next_multiple_of(BUCKET_LANES);
 
 /// Subtrees of more photons than this are balanced with `rayon::join`.
 pub const PAR_THRESHOLD: usize = 8192;
@@ -120,8 +133,12 @@ pub struct PhotonMap {
     /// Split axis (0, 1, 2) of each stem node.
     stem_axis: Vec<u8>,
     /// Start of each bucket, in photons (a quarter of its offset in
-    /// `buckets`), and the number of bucket photons after the last.
+    /// `buckets`), and the number of bucket photons after the last; a
+    /// bucket is padded to a multiple of [`BUCKET_LANES`] with photons at
+    /// `+inf` (index `u32::MAX`), which no query finds.
     bucket_start: Vec<u32>,
+    /// Tight bounding box of each bucket's photons: min x, y, z, max x, y, z.
+    bucket_box: Vec<[f32; 6]>,
     bounds: Aabb,
 }
 
@@ -615,8 +632,8 @@ impl PhotonMap {
             stem_axis.push(axis as u8);
         }
         // In in-order the buckets are separated by one stem photon each:
-        // bucket b starts at in-order position start + b.
-        let mut bucket_start = Vec::with_capacity(n_buckets + 1);
+        // bucket b starts at in-order position first[b] + b.
+        let mut first = Vec::with_capacity(n_buckets + 1);
         for b in 0..n_buckets {
             // The first node in in-order of a subtree is its leftmost one.
             let mut j = n_stem + b;
@@ -624,10 +641,18 @@ impl PhotonMap {
                 j = 2 * j + 1;
             }
             let s = if n == 0 { 0 } else { inorder_index(j, n) };
-            bucket_start.push((s - b) as u32);
+            first.push(s - b);
         }
-        bucket_start.push((n - n_stem) as u32);
-        let mut buckets = vec![0u32; 4 * (n - n_stem)];
+        first.push(n - n_stem);
+        // Each bucket padded to a multiple of BUCKET_LANES.
+        let mut bucket_start = Vec::with_capacity(n_buckets + 1);
+        let mut at = 0usize;
+        for b in 0..n_buckets {
+            bucket_start.push(at as u32);
+            at += (first[b + 1] - first[b]).next_multiple_of(BUCKET_LANES);
+        }
+        bucket_start.push(at as u32);
+        let mut buckets = vec![0u32; 4 * at];
         let mut blocks = Vec::with_capacity(n_buckets);
         let mut rest = &mut buckets[..];
         for b in 0..n_buckets {
@@ -636,18 +661,36 @@ impl PhotonMap {
             blocks.push(block);
             rest = r;
         }
-        blocks.into_par_iter().enumerate().for_each(|(b, block)| {
-            let len = block.len() / 4;
-            // In-order position of the bucket's first photon.
-            let first = bucket_start[b] as usize + b;
-            for j in 0..len {
-                let p = inorder[first + j].position;
-                block[j] = p[0].to_bits();
-                block[len + j] = p[1].to_bits();
-                block[2 * len + j] = p[2].to_bits();
-                block[3 * len + j] = heap_index(first + j, n) as u32;
-            }
-        });
+        let mut bucket_box = vec![[0f32; 6]; n_buckets];
+        blocks
+            .into_par_iter()
+            .zip(bucket_box.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (block, bb))| {
+                let len = block.len() / 4;
+                // In-order position of the bucket's first photon.
+                let start = first[b] + b;
+                let real = first[b + 1] - first[b];
+                let mut lo = [f32::INFINITY; 3];
+                let mut hi = [f32::NEG_INFINITY; 3];
+                for j in 0..len {
+                    let (p, id) = if j < real {
+                        let p = inorder[start + j].position;
+                        for a in 0..3 {
+                            lo[a] = lo[a].min(p[a]);
+                            hi[a] = hi[a].max(p[a]);
+                        }
+                        (p, heap_index(start + j, n) as u32)
+                    } else {
+                        ([f32::INFINITY; 3], u32::MAX)
+                    };
+                    block[j] = p[0].to_bits();
+                    block[len + j] = p[1].to_bits();
+                    block[2 * len + j] = p[2].to_bits();
+                    block[3 * len + j] = id;
+                }
+                *bb = [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]];
+            });
         drop(inorder);
 
         PhotonMap {
@@ -656,6 +699,7 @@ impl PhotonMap {
             stem,
             stem_axis,
             bucket_start,
+            bucket_box,
             bounds,
         }
     }
@@ -709,6 +753,7 @@ impl PhotonMap {
             + self.stem.len() * size_of::<StemNode>()
             + self.stem_axis.len()
             + self.bucket_start.len() * size_of::<u32>()
+            + self.bucket_box.len() * size_of::<[f32; 6]>()
     }
 
     /// Bounding box of the photons kept ([`Aabb::EMPTY`] if none).
@@ -728,6 +773,20 @@ impl PhotonMap {
     /// The photons in heap order (children of `i` at `2i + 1`, `2i + 2`).
     pub fn photons(&self) -> &[Photon] {
         &self.photons
+    }
+
+    /// Bucket `b`'s x, y, z (f32 bits) and heap indices, padded (see
+    /// `bucket_start`).
+    #[inline(always)]
+    fn bucket(&self, b: usize) -> (&[u32], &[u32], &[u32], &[u32]) {
+        let lo = self.bucket_start[b] as usize;
+        let hi = self.bucket_start[b + 1] as usize;
+        let len = hi - lo;
+        let block = &self.buckets[4 * lo..4 * hi];
+        let (xs, rest) = block.split_at(len);
+        let (ys, rest) = rest.split_at(len);
+        let (zs, ids) = rest.split_at(len);
+        (xs, ys, zs, ids)
     }
 
     /// The `k` nearest photons to `p` with squared distance `<= max_dist2`,
@@ -780,6 +839,7 @@ impl PhotonMap {
             f32::INFINITY
         };
         let mut heap = Heap::new(out, cap, k, r2_init);
+        let mut d2s = [0u32; BUCKET_CAP];
         let q = [p.x, p.y, p.z];
         let n_stem = self.stem.len();
         let mut stack = [(0u32, 0f32); STACK];
@@ -813,26 +873,21 @@ impl PhotonMap {
                 }
                 node = near;
             }
-            // Scan the bucket: distances first (vectorisable), then the
-            // candidates.
+            // Scan the bucket unless its box is outside the radius (then
+            // none of its photons is inside: `box_d2`): distances first
+            // (vectorised), then the candidates, unless none is inside.
             let b = node - n_stem;
-            let lo = self.bucket_start[b] as usize;
-            let hi = self.bucket_start[b + 1] as usize;
-            let len = hi - lo;
-            let block = &self.buckets[4 * lo..4 * hi];
-            let (xs, rest) = block.split_at(len);
-            let (ys, rest) = rest.split_at(len);
-            let (zs, ids) = rest.split_at(len);
-            let mut d2s = [0f32; BUCKET_MAX];
-            for (((d, &x), &y), &z) in d2s.iter_mut().zip(xs).zip(ys).zip(zs) {
-                let dx = q[0] - f32::from_bits(x);
-                let dy = q[1] - f32::from_bits(y);
-                let dz = q[2] - f32::from_bits(z);
-                *d = dx * dx + dy * dy + dz * dz;
-            }
-            for (&d2, &id) in d2s.iter().zip(ids) {
-                if d2 < heap.r2 && (!FILTER || accept(&self.photons[id as usize])) {
-                    heap.insert(d2, id);
+            let bb = &self.bucket_box[b];
+            if box_d2(q, bb) < heap.r2 {
+                let (xs, ys, zs, ids) = self.bucket(b);
+                let least = bucket_d2(q, xs, ys, zs, &mut d2s);
+                if f32::from_bits(least) < heap.r2 {
+                    for (&d2, &id) in d2s.iter().zip(ids) {
+                        let d2 = f32::from_bits(d2);
+                        if d2 < heap.r2 && (!FILTER || accept(&self.photons[id as usize])) {
+                            heap.insert(d2, id);
+                        }
+                    }
                 }
             }
             // Pop the latest (deepest) far side still within the radius.

@@ -34,8 +34,8 @@
 
 use glam::Vec3;
 
-use super::scan::bucket_d2;
-use super::{PhotonMap, BUCKET_MAX, STACK};
+use super::scan::{box_d2, bucket_d2};
+use super::{PhotonMap, BUCKET_CAP, STACK};
 use crate::photon::photon::Photon;
 
 impl PhotonMap {
@@ -66,7 +66,7 @@ impl PhotonMap {
         let q = [p.x, p.y, p.z];
         let n_stem = self.stem.len();
         let mut stack = [(0u32, 0f32); STACK];
-        let mut d2s = [0u32; BUCKET_MAX];
+        let mut d2s = [0u32; BUCKET_CAP];
         let mut sp = 0usize;
         let mut node = 0usize;
         loop {
@@ -95,32 +95,30 @@ impl PhotonMap {
                 }
                 node = near;
             }
+            // The bucket, unless its box is outside the radius: its
+            // distances at once (vectorised), then its candidates nearest
+            // first: the first accepted one is the bucket's answer (of
+            // equal distances, the first in storage order: the one the scan
+            // in order would keep).
             let b = node - n_stem;
-            let lo = self.bucket_start[b] as usize;
-            let hi = self.bucket_start[b + 1] as usize;
-            let len = hi - lo;
-            let block = &self.buckets[4 * lo..4 * hi];
-            let (xs, rest) = block.split_at(len);
-            let (ys, rest) = rest.split_at(len);
-            let (zs, ids) = rest.split_at(len);
-            // The bucket's distances at once (vectorised), then its
-            // candidates nearest first: the first accepted one is the
-            // bucket's answer (of equal distances, the first in storage
-            // order: the one the scan in order would keep).
-            let mut least = bucket_d2(q, xs, ys, zs, &mut d2s);
-            while f32::from_bits(least) < r2 {
-                let Some(j) = d2s[..len].iter().position(|&d| d == least) else {
-                    break;
-                };
-                if accept(&self.photons[ids[j] as usize]) {
-                    r2 = f32::from_bits(least);
-                    best = ids[j];
-                    break;
+            if box_d2(q, &self.bucket_box[b]) < r2 {
+                let (xs, ys, zs, ids) = self.bucket(b);
+                let len = ids.len();
+                let mut least = bucket_d2(q, xs, ys, zs, &mut d2s);
+                while f32::from_bits(least) < r2 {
+                    let Some(j) = d2s[..len].iter().position(|&d| d == least) else {
+                        break;
+                    };
+                    if accept(&self.photons[ids[j] as usize]) {
+                        r2 = f32::from_bits(least);
+                        best = ids[j];
+                        break;
+                    }
+                    // Rejected: the next nearest (u32::MAX is a NaN: never
+                    // below the radius).
+                    d2s[j] = u32::MAX;
+                    least = d2s[..len].iter().copied().min().unwrap_or(u32::MAX);
                 }
-                // Rejected: the next nearest (u32::MAX is a NaN: never
-                // below the radius).
-                d2s[j] = u32::MAX;
-                least = d2s[..len].iter().copied().min().unwrap_or(u32::MAX);
             }
             loop {
                 if sp == 0 {

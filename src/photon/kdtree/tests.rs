@@ -479,9 +479,34 @@ fn check_structure(n: usize, photons: Vec<Photon>, split: usize) {
             let lo = map.bucket_start[b] as usize;
             let hi = map.bucket_start[b + 1] as usize;
             let len = hi - lo;
-            assert!(len > 0 && len <= BUCKET_MAX, "n={n} b={b}");
             let c = &map.buckets[4 * lo..4 * hi];
-            for j in 0..len {
+            // Padding: a whole number of lanes, the photons first, then
+            // fewer than a lane's worth at +inf.
+            assert_eq!(len % BUCKET_LANES, 0, "n={n} b={b}");
+            let real = c[3 * len..].iter().filter(|&&i| i != u32::MAX).count();
+            assert!(
+                real > 0 && real <= BUCKET_MAX && len - real < BUCKET_LANES,
+                "n={n} b={b}"
+            );
+            for j in real..len {
+                assert_eq!(c[3 * len + j], u32::MAX, "n={n} b={b}");
+                for a in 0..3 {
+                    assert_eq!(f32::from_bits(c[a * len + j]), f32::INFINITY);
+                }
+            }
+            let bb = map.bucket_box[b];
+            for j in 0..real {
+                let pos = [c[j], c[len + j], c[2 * len + j]].map(f32::from_bits);
+                for a in 0..3 {
+                    assert!(bb[a] <= pos[a] && pos[a] <= bb[3 + a], "n={n} b={b}: box");
+                }
+            }
+            for a in 0..6 {
+                // Tight: every face touches a photon.
+                let touches = (0..real).any(|j| f32::from_bits(c[(a % 3) * len + j]) == bb[a]);
+                assert!(touches, "n={n} b={b}: box not tight");
+            }
+            for j in 0..real {
                 let id = c[3 * len + j] as usize;
                 assert!(!seen[id]);
                 seen[id] = true;
@@ -521,8 +546,9 @@ fn bytes_and_bounds() {
     let b = map.bounds();
     assert!(b.min.cmpge(Vec3::splat(-1.0)).all() && b.max.cmple(Vec3::ONE).all());
     assert!(b.extent().min_element() > 1.99);
-    // An empty map holds only its bucket-offset sentinels.
-    assert_eq!(PhotonMap::build(Vec::new()).bytes(), 8);
+    // An empty map holds only its bucket-offset sentinels and the one
+    // (empty) bucket's box.
+    assert_eq!(PhotonMap::build(Vec::new()).bytes(), 8 + 24);
 }
 
 #[test]
