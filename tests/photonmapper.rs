@@ -414,7 +414,7 @@ fn precomputed_irradiance_matches_the_full_estimate() {
     let half = params.disc * params.max_dist2.sqrt();
     let mut buf = Nearest::new(64);
     for (i, (p, e, n)) in rm.photons().enumerate().step_by(37) {
-        let got = rm.lookup(p, n, params.max_dist2, half, &mut buf).unwrap();
+        let got = rm.lookup(p, n, params.max_dist2, half).unwrap();
         let full = irradiance_estimate(global, p, n, &params, &mut buf);
         let tol = full.max_element() / 256.0 * 1.01 + 1e-6 * full.max_element();
         assert!(
@@ -439,7 +439,7 @@ fn precomputed_irradiance_matches_the_full_estimate() {
             -it.point.n
         };
         let full = irradiance_estimate(global, it.point.p, n, &params, &mut buf);
-        let Some(pre) = rm.lookup(it.point.p, n, params.max_dist2, half, &mut buf) else {
+        let Some(pre) = rm.lookup(it.point.p, n, params.max_dist2, half) else {
             continue;
         };
         let (a, b) = (pre.x as f64 + pre.y as f64, full.x as f64 + full.y as f64);

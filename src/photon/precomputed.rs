@@ -218,17 +218,8 @@ impl RadianceMap {
     /// `max_dist2` of `x` whose normal agrees with `n` (unit, on the side
     /// the query looks from) and which lies within `half` of the tangent
     /// plane; `None` if there is none. Of several at the same distance, the
-    /// one [`PhotonMap::nearest_filtered`] documents. `_buf` is not used
-    /// (the nearest-one search needs no result buffer); it stays so that
-    /// the gather's callers keep one signature for both lookups.
-    pub fn lookup(
-        &self,
-        x: Vec3,
-        n: Vec3,
-        max_dist2: f32,
-        half: f32,
-        _buf: &mut Nearest,
-    ) -> Option<Vec3> {
+    /// one [`PhotonMap::nearest_filtered`] documents.
+    pub fn lookup(&self, x: Vec3, n: Vec3, max_dist2: f32, half: f32) -> Option<Vec3> {
         let (i, _) = self.map.nearest_filtered(x, max_dist2, |ph| {
             (ph.position() - x).dot(n).abs() <= half && ph.direction().dot(n) >= NORMAL_COS
         })?;

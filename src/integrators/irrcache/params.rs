@@ -197,9 +197,11 @@ impl IrrCache {
         let max_chain = match p.integer("max_depth", MAX_SPECULAR_CHAIN as i64)? {
             -1 => 1 << 16,
             d if (1..=1 << 16).contains(&d) => d as u32,
-            d => return Err(format!(
+            d => {
+                return Err(format!(
                 "integrator 'irrcache': max_depth must be -1 (unbounded) or in 1..=65536, got {d}"
-            )),
+            ))
+            }
         };
         let inner = match &spec.nested {
             None => {

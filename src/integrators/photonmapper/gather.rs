@@ -85,7 +85,7 @@ impl PhotonMapper {
                 };
                 let p = self.params(false);
                 let half = p.disc * self.radius;
-                if let Some(e) = rm.lookup(it.point.p, n, p.max_dist2, half, buf) {
+                if let Some(e) = rm.lookup(it.point.p, n, p.max_dist2, half) {
                     return rho * e * std::f32::consts::FRAC_1_PI;
                 }
                 self.fallbacks.fetch_add(1, Relaxed);
