@@ -323,6 +323,13 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
                 ));
             }
             Texture::Checkerboard(_) => checkers += 1,
+            Texture::Volume(g) => {
+                tex_bytes += g.data.len() as u64 * 4;
+                bitmaps.push(format!(
+                    "volume grid ({} x {} x {})",
+                    g.res[0], g.res[1], g.res[2]
+                ));
+            }
             Texture::MeshAttribute(m) => attrs.push(m.name.clone()),
             Texture::Constant(_) => {}
         }

@@ -218,11 +218,15 @@ fn tex_point(m: &TriangleMesh, si: usize, hit: &Hit, b0: f32, b1: f32, b2: f32) 
         Some(t) => b0 * t[ia as usize] + b1 * t[ib as usize] + b2 * t[ic as usize],
         None => Vec2::new(b1, b2),
     };
+    let p = b0 * m.positions[ia as usize]
+        + b1 * m.positions[ib as usize]
+        + b2 * m.positions[ic as usize];
     TexPoint {
         uv,
         shape: si as u32,
         prim: hit.prim_id,
         bary: Vec2::new(hit.u, hit.v),
+        p,
     }
 }
 

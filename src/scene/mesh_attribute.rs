@@ -70,6 +70,10 @@ pub struct TexPoint {
     pub prim: u32,
     /// Barycentrics `(b1, b2)` of the hit: `p = (1-b1-b2) p0 + b1 p1 + b2 p2`.
     pub bary: Vec2,
+    /// The world-space position of the point (what Mitsuba's `volume`
+    /// texture looks its grid up at; the origin where the point is on no
+    /// shape).
+    pub p: Vec3,
 }
 
 impl TexPoint {
@@ -84,6 +88,7 @@ impl TexPoint {
             shape: Self::NO_SHAPE,
             prim: 0,
             bary: Vec2::ZERO,
+            p: Vec3::ZERO,
         }
     }
 }
@@ -347,6 +352,7 @@ mod tests {
             shape: 1,
             prim,
             bary: Vec2::new(b1, b2),
+            p: Vec3::ZERO,
         };
         // Exact: products of binary fractions.
         assert_eq!(v.eval(&p(0, 0.25, 0.5)), Vec3::new(0.5, 0.5, 1.0));

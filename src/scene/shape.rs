@@ -81,6 +81,7 @@ impl Interaction {
             shape: self.shape as u32,
             prim: self.prim,
             bary: self.bary,
+            p: self.point.p,
         }
     }
 

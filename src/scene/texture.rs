@@ -31,6 +31,27 @@
 //! (Mitsuba 3's `src/textures/checkerboard.cpp`; checked against Mitsuba 3.9.1
 //! at sample points). Its mean is the mean of the two colours' means.
 //!
+//! # `<texture type="volume">`
+//!
+//! | Parameter | Type | Default | Meaning |
+//! |---|---|---|---|
+//! | `volume` | nested or referenced `<volume>` (`gridvolume` or `constvolume`) | `constvolume` of 0.75 | the grid looked up at the shading point |
+//!
+//! Mitsuba 3's `src/textures/volume.cpp`: the value at a surface point is
+//! the volume's at the point's **world position** (the grid's `to_world`,
+//! with `use_grid_bbox`, maps the unit cube to world space; outside it the
+//! grid's `wrap_mode` applies, as `Grid::lookup`), not at its uv. A
+//! one-channel grid gives grey; `eval_1` of a three-channel grid is its
+//! luminance (checked against Mitsuba 3.9.1 `scalar_rgb` at sample points).
+//! Mitsuba 3.9.1 refuses a plain `<float>`/`<rgb>` named `volume` (its
+//! documentation allows one), and so does caustica. Mitsuba's `mean()` of
+//! this texture throws ("not implemented", so its `plastic` cannot take
+//! one); caustica's is the mean luminance of the voxels. The texture needs
+//! a surface point: the `spot`, `projector` and `area` emitters, which look
+//! their textures up by uv alone, refuse it. The grid is looked up through
+//! the true inverse of `to_world`; Mitsuba uses its stored inverse, which
+//! for a `rotate` about a non-unit axis is not one (`scenes/README.md`).
+//!
 //! # `to_uv`
 //!
 //! Mitsuba reads a 4 x 4 `<transform>` and keeps the 2-D affine part acting on
@@ -94,6 +115,7 @@ use glam::{Affine2, Mat2, Mat4, Vec2, Vec3};
 
 pub use super::mesh_attribute::{MeshAttribute, TexPoint};
 use super::Spectrum;
+use crate::media::Grid;
 
 /// Mitsuba's `to_uv`: the 2-D affine map in a 4 x 4 transform (rows 0 and 1,
 /// columns 0, 1 and 3; see the module documentation).
@@ -551,6 +573,9 @@ pub enum Texture {
     Checkerboard(Arc<Checkerboard>),
     /// `mesh_attribute`: a vertex or face attribute of the mesh hit.
     MeshAttribute(Arc<MeshAttribute>),
+    /// Mitsuba's `volume`: a grid looked up at the point's world position
+    /// (see the module documentation).
+    Volume(Arc<Grid>),
 }
 
 impl Texture {
@@ -562,6 +587,18 @@ impl Texture {
             Texture::Bitmap(b) => b.eval(p.uv),
             Texture::Checkerboard(c) => c.eval(p),
             Texture::MeshAttribute(m) => m.eval(&p),
+            Texture::Volume(g) => g.lookup(p.p),
+        }
+    }
+
+    /// Whether the value depends on more than the uv (a `volume` texture,
+    /// also inside a checkerboard): what the emitters that look textures up
+    /// by uv alone refuse.
+    pub fn needs_position(&self) -> bool {
+        match self {
+            Texture::Volume(_) => true,
+            Texture::Checkerboard(c) => c.color0.needs_position() || c.color1.needs_position(),
+            _ => false,
         }
     }
 
@@ -613,6 +650,7 @@ impl Texture {
             Texture::Bitmap(b) => b.mean,
             Texture::Checkerboard(c) => 0.5 * (c.color0.mean() + c.color1.mean()),
             Texture::MeshAttribute(m) => m.mean(),
+            Texture::Volume(g) => grid_mean_luminance(g),
         }
     }
 
@@ -620,9 +658,32 @@ impl Texture {
     pub fn constant(&self) -> Option<Spectrum> {
         match self {
             Texture::Constant(c) => Some(*c),
-            Texture::Bitmap(_) | Texture::Checkerboard(_) | Texture::MeshAttribute(_) => None,
+            Texture::Bitmap(_)
+            | Texture::Checkerboard(_)
+            | Texture::MeshAttribute(_)
+            | Texture::Volume(_) => None,
         }
     }
+}
+
+/// The mean over a grid's voxels of their luminance (of the value itself
+/// for one channel), summed in f64.
+fn grid_mean_luminance(g: &Grid) -> f32 {
+    let c = g.channels as usize;
+    let n = g.data.len() / c.max(1);
+    if n == 0 {
+        return 0.0;
+    }
+    let sum: f64 = g
+        .data
+        .chunks_exact(c)
+        .map(|v| match v {
+            [a] => *a as f64,
+            [r, gr, b] => luminance(Vec3::new(*r, *gr, *b)) as f64,
+            _ => 0.0,
+        })
+        .sum();
+    (sum / n as f64) as f32
 }
 
 impl From<Spectrum> for Texture {

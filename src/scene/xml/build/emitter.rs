@@ -53,7 +53,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     let t = self.color_texture(&mut pr, o, &mut used, "texture", 1.0, None)?;
                     // Mitsuba 3: "The parameter 'texture' must be spatially
                     // varying (e.g. bitmap type)!"
-                    if !matches!(t, Texture::Bitmap(_) | Texture::Checkerboard(_)) {
+                    if !matches!(t, Texture::Bitmap(_) | Texture::Checkerboard(_))
+                        || t.needs_position()
+                    {
                         return Err(self.err(
                             pr.node("texture"),
                             "spot emitter: the parameter 'texture' must be spatially varying (a bitmap or checkerboard texture), as in Mitsuba 3",
@@ -89,6 +91,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     return Err(self.err(
                         obj.node,
                         "projector emitter: 'irradiance' must be a bitmap, checkerboard or constant (a mesh_attribute has no meaning on the image plane)",
+                    ));
+                }
+                if irradiance.needs_position() {
+                    return Err(self.err(
+                        obj.node,
+                        "projector emitter: 'irradiance' must be a bitmap, checkerboard or constant (a 'volume' texture needs a surface point, which the image plane does not have)",
                     ));
                 }
                 let scale = pr.float("scale")?.unwrap_or(1.0);

@@ -242,7 +242,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
 
     /// `<volume type="gridvolume">` or `"constvolume"`; values must be
     /// non-negative and at most `max`.
-    fn make_volume(
+    pub(super) fn make_volume(
         &mut self,
         t: usize,
         what: &str,

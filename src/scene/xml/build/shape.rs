@@ -361,6 +361,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                         format!("emitter type 'area' does not take the nested {what}"),
                     ));
                 }
+                if r.needs_position() {
+                    return Err(self.err(
+                        eobj.node,
+                        "area emitter: a 'volume' radiance texture is not supported; a bitmap or checkerboard texture is",
+                    ));
+                }
                 if let Texture::MeshAttribute(m) = &r {
                     return Err(self.err(
                         eobj.node,

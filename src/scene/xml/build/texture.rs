@@ -8,6 +8,7 @@ use super::super::super::SceneError;
 use super::super::params::Params;
 use super::super::parse::{describe, position, Tag};
 use super::Builder;
+use crate::media::Volume;
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     /// A colour parameter of object `o`: an `<rgb>`/`<float>`/`<spectrum>`
@@ -87,11 +88,16 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             self.textures.insert(t, tex.clone());
             return Ok(tex);
         }
+        if obj.kind == "volume" {
+            let tex = self.volume_texture(t)?;
+            self.textures.insert(t, tex.clone());
+            return Ok(tex);
+        }
         if obj.kind != "bitmap" {
             return Err(self.err(
                 obj.node,
                 format!(
-                    "unsupported texture type '{}'; supported: bitmap, checkerboard, rawconstant, mesh_attribute",
+                    "unsupported texture type '{}'; supported: bitmap, checkerboard, rawconstant, mesh_attribute, volume",
                     obj.kind
                 ),
             ));
@@ -188,6 +194,50 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         self.attrs.all.push((m.clone(), obj.node));
         self.attrs.log.push(m.clone());
         Ok(Texture::MeshAttribute(m))
+    }
+
+    /// `<texture type="volume">` (Mitsuba 3's `textures/volume.cpp`): one
+    /// nested or referenced `<volume name="volume">`, a `gridvolume` looked
+    /// up at the shading point's world position or a `constvolume` (the
+    /// default, 0.75); see `crate::scene::texture`.
+    fn volume_texture(&mut self, t: usize) -> Result<Texture, SceneError> {
+        let p = self.p;
+        let obj = &p.objects[t];
+        let pr = Params::new(p, t);
+        if pr.has("volume") {
+            return Err(self.err(
+                pr.node("volume"),
+                "texture type 'volume': parameter 'volume' must be a nested or referenced <volume> (gridvolume or constvolume); Mitsuba 3.9.1 refuses a plain value too",
+            ));
+        }
+        pr.finish()?;
+        let mut volume = None;
+        for child in &obj.children {
+            let v = p.target(child)?;
+            if p.objects[v].tag != Tag::Volume || child.name.as_deref() != Some("volume") {
+                let what = self.describe_child(child)?;
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "texture type 'volume' takes only a <volume name=\"volume\">, found {what}"
+                    ),
+                ));
+            }
+            if volume.is_some() {
+                return Err(self.err(
+                    child.node,
+                    "texture type 'volume' takes one <volume name=\"volume\">; this is the second",
+                ));
+            }
+            volume = Some(v);
+        }
+        Ok(match volume {
+            None => Texture::Constant(glam::Vec3::splat(0.75)),
+            Some(v) => match self.make_volume(v, "volume", None)? {
+                Volume::Constant(c) => Texture::Constant(c),
+                Volume::Grid(g) => Texture::Volume(g),
+            },
+        })
     }
 
     /// `<texture type="rawconstant">`: `value`, a `<float>`, `<vector>`,
