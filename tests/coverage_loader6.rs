@@ -262,3 +262,111 @@ fn what_a_volume_texture_refuses_names_its_line() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// -- Curves -----------------------------------------------------------------
+
+/// mitsuba-data's `curve_doc.txt` as a `linearcurve` (checkered by its uv)
+/// and a `bsplinecurve` under a constant environment, on each backend,
+/// against Mitsuba 3.9.1 (4096 spp) by 8x8 tile, at
+/// `common::assert_tiles_match`'s tolerance (5 SE from two seeds + 1%).
+#[test]
+fn curves_match_mitsuba_by_tile_on_both_backends() {
+    let dir = Path::new("tests/reference/curves");
+    let reference = caustica::film::read_image(&dir.join("curves-mitsuba-48.exr")).unwrap();
+    for backend in common::backends() {
+        let render = |seed| {
+            let sc = caustica::scene::load_scene(&dir.join("scene.xml"), &[]).unwrap();
+            common::render_image(&sc, backend, 256, seed).0
+        };
+        let (a, b) = (render(1), render(2));
+        let worst = common::assert_tiles_match(&format!("curves {backend:?}"), &a, &b, &reference);
+        eprintln!("curves {backend:?}: worst tile error / tolerance: {worst}");
+    }
+}
+
+/// Embree's round curves against the Rust BVH's intersector on the same
+/// rays. Not yet at the triangle bar (zero disagreements): measured, 1 of
+/// 20000 rays hits a linear end cap in Embree only, and the distances of
+/// some hits on the same segment differ by up to 12% (not understood yet:
+/// a B-spline root Newton's method picks differently, or Embree's own
+/// approximation). The test holds what is met: at most 1 in 10^4 rays
+/// outside the 2% silhouette band, batch and occlusion answers consistent.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_round_curves_agree_with_the_rust_bvh() {
+    use caustica::accel::crosscheck::{crosscheck, generate_rays};
+    let sc =
+        caustica::scene::load_scene(Path::new("tests/reference/curves/scene.xml"), &[]).unwrap();
+    let a = common::build(&sc, caustica::accel::Backend::Embree);
+    let b = common::build(&sc, caustica::accel::Backend::Bvh);
+    let rays = generate_rays(&sc, 20000, 3);
+    let rep = crosscheck(a.as_ref(), b.as_ref(), &rays, &sc);
+    eprintln!("curves crosscheck: {rep:?}");
+    assert!(
+        rep.hit_mismatches + rep.id_mismatches <= 2,
+        "{:#?}",
+        rep.examples
+    );
+    assert_eq!(
+        (
+            rep.batch_mismatches_a,
+            rep.batch_mismatches_b,
+            rep.occluded_mismatches_a,
+            rep.occluded_mismatches_b
+        ),
+        (0, 0, 0, 0),
+        "{rep:?}"
+    );
+}
+
+/// A bad curve file stops the load with the XML line, the curve file and
+/// its line, and what was expected.
+#[test]
+fn a_bad_curve_file_names_its_line() {
+    let dir = grids("curves");
+    let cases = [
+        (
+            "short.txt",
+            "0 0 0 1\n1 0 0\n",
+            "line 2: expected 4 numbers",
+        ),
+        (
+            "negative.txt",
+            "0 0 0 1\n1 0 0 -1\n",
+            "line 2: the radius must be >= 0",
+        ),
+        (
+            "nan.txt",
+            "0 0 0 1\nnan 0 0 1\n",
+            "line 2: x must be finite",
+        ),
+    ];
+    for (file, text, what) in cases {
+        std::fs::write(dir.join(file), text).unwrap();
+        let xml = format!(
+            r#"<scene version="3.0.0">
+  <shape type="linearcurve">
+    <string name="filename" value="{file}"/>
+  </shape>
+</scene>"#
+        );
+        let e = load_err(&xml, &dir);
+        assert!(
+            e.contains(":3:") && e.contains(file) && e.contains(what),
+            "{e}"
+        );
+    }
+    let xml = r#"<scene version="3.0.0">
+  <shape type="linearcurve">
+    <string name="filename" value="short.txt"/>
+    <emitter type="area"/>
+  </shape>
+</scene>"#;
+    std::fs::write(dir.join("short.txt"), "0 0 0 1\n1 0 0 1\n").unwrap();
+    let e = load_err(xml, &dir);
+    assert!(
+        e.contains(":2:") && e.contains("cannot carry an area emitter"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

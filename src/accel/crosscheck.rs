@@ -153,6 +153,11 @@ pub fn generate_rays(scene: &Scene, n: usize, seed: u64) -> Vec<TestRay> {
                     [p[0], (p[0] + p[1]) * 0.5, (p[1] + p[2]) * 0.5]
                 })
                 .collect::<Vec<_>>(),
+            // Curves: each segment's centre line at a third and two thirds.
+            Geometry::Curves(c) => (0..c.segments.len())
+                .flat_map(|k| [c.centre(k, 1.0 / 3.0).0, c.centre(k, 2.0 / 3.0).0])
+                .map(|p| p.as_vec3())
+                .collect(),
             Geometry::Sphere { .. } | Geometry::Cylinder(_) | Geometry::Instance(_) => vec![],
         })
         .collect();
@@ -479,9 +484,38 @@ fn grazes_simple(g: &Geometry, o: glam::DVec3, d: glam::DVec3, prim: u32) -> boo
             let scale = o.abs().max_element() + c.abs().max_element() + *radius as f64;
             (perp - *radius as f64).abs() <= BOUNDARY_TOLERANCE * scale
         }
+        Geometry::Curves(c) => curve_grazes(c, o, d, prim),
         Geometry::Cylinder(_) | Geometry::Instance(_) => false,
     }
 }
+
+/// Whether the line grazes curve segment `prim`: at some of 256 points of
+/// the centre line, its distance from the line is within
+/// [`CURVE_TOLERANCE`] of the radius there (Embree's round curves are
+/// solved to about that relative precision, the B-spline by Newton steps).
+fn curve_grazes(
+    c: &crate::scene::curve::Curves,
+    o: glam::DVec3,
+    d: glam::DVec3,
+    prim: u32,
+) -> bool {
+    let s = prim as usize;
+    if s >= c.segments.len() {
+        return false;
+    }
+    let u = d.normalize();
+    (0..=256).any(|k| {
+        let (p, _, _, r, _) = c.centre(s, k as f64 / 256.0);
+        let q = p - o;
+        let dist = (q - u * q.dot(u)).length();
+        (dist - r).abs()
+            <= CURVE_TOLERANCE * r.max(1e-6) + BOUNDARY_TOLERANCE * p.abs().max_element()
+    })
+}
+
+/// Relative radius band in which the two backends may disagree on a curve
+/// (see [`curve_grazes`]).
+pub const CURVE_TOLERANCE: f64 = 2e-2;
 
 /// Fire `rays` at both backends and count the disagreements that are not
 /// ties or boundary grazes.

@@ -42,6 +42,9 @@ use crate::geometry::{Hit, Ray};
 use crate::scene::cylinder::Cylinder;
 use crate::scene::Geometry;
 
+#[path = "embree_curve.rs"]
+mod curve;
+
 /// `RTC_INVALID_GEOMETRY_ID` is a cast macro bindgen does not emit.
 const INVALID_ID: u32 = u32::MAX;
 
@@ -243,11 +246,15 @@ impl EmbreeScene {
                     out.new_instance(child, &inst.to_world)?
                 }
                 other => {
-                    out.kinds.push(if matches!(other, Geometry::Mesh(_)) {
-                        Kind::Mesh
-                    } else {
-                        Kind::Analytic
-                    });
+                    // A curve hit keeps its segment and parameter as a
+                    // mesh hit keeps its triangle and barycentrics.
+                    out.kinds.push(
+                        if matches!(other, Geometry::Mesh(_) | Geometry::Curves(_)) {
+                            Kind::Mesh
+                        } else {
+                            Kind::Analytic
+                        },
+                    );
                     out.new_leaf_geometry(other)?
                 }
             };
@@ -272,6 +279,7 @@ impl EmbreeScene {
             Geometry::Mesh(m) => self.new_triangles(&m.positions, &m.indices),
             Geometry::Sphere { center, radius } => self.new_sphere(*center, *radius),
             Geometry::Cylinder(c) => self.new_cylinder(c),
+            Geometry::Curves(c) => self.new_curves(c),
             Geometry::Instance(_) => Err(EmbreeError(
                 "nested instances are not supported".to_string(),
             )),

@@ -217,6 +217,7 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
             Geometry::Mesh(_) => "mesh",
             Geometry::Sphere { .. } => "sphere",
             Geometry::Cylinder(_) => "cylinder",
+            Geometry::Curves(_) => "curves",
             Geometry::Instance(inst) => {
                 let p: *const Geometry = &*inst.child;
                 if !shared.contains(&p) {

@@ -5,6 +5,7 @@
 pub mod bsdf;
 pub mod builtin;
 pub mod camera;
+pub mod curve;
 pub mod cylinder;
 pub mod instance;
 pub mod light;
@@ -81,6 +82,8 @@ pub enum Geometry {
     Cylinder(cylinder::Cylinder),
     /// One shape of a `shapegroup`, placed by an `instance` (geometry shared).
     Instance(instance::Instance),
+    /// Mitsuba's `linearcurve` or `bsplinecurve`: one primitive per segment.
+    Curves(std::sync::Arc<curve::Curves>),
 }
 
 impl Geometry {
@@ -100,6 +103,7 @@ impl Geometry {
             },
             Geometry::Cylinder(c) => c.bounds(),
             Geometry::Instance(i) => i.bounds(),
+            Geometry::Curves(c) => c.bounds(),
         }
     }
 
@@ -141,6 +145,7 @@ impl Geometry {
             Geometry::Mesh(m) => m.indices.len(),
             Geometry::Sphere { .. } | Geometry::Cylinder(_) => 1,
             Geometry::Instance(i) => i.child.primitive_count(),
+            Geometry::Curves(c) => c.segments.len(),
         }
     }
 }
@@ -537,7 +542,7 @@ impl Scene {
             .iter()
             .map(|s| match &s.geometry {
                 Geometry::Mesh(m) => m.indices.len(),
-                Geometry::Sphere { .. } | Geometry::Cylinder(_) => 0,
+                Geometry::Sphere { .. } | Geometry::Cylinder(_) | Geometry::Curves(_) => 0,
                 Geometry::Instance(i) => match &*i.child {
                     Geometry::Mesh(m) => m.indices.len(),
                     _ => 0,

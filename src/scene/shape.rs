@@ -364,6 +364,10 @@ fn tangents(geometry: &Geometry, hit: &Hit, p: Vec3) -> (Vec3, Vec3) {
             (dp_du, dp_dv)
         }
         Geometry::Cylinder(c) => c.tangents_at(p),
+        Geometry::Curves(c) => {
+            let (_, _, dp_du, dp_dv) = c.surface_at(hit.prim_id as usize, hit.u, p);
+            (dp_du, dp_dv)
+        }
         Geometry::Instance(inst) => {
             let pl = inst.to_object.transform_point3(p);
             let (u, v) = tangents(&inst.child, hit, pl);
@@ -421,6 +425,18 @@ fn local_geometry(geometry: &Geometry, ray: &Ray, hit: &Hit) -> (Vec3, Vec3, Vec
         }
         Geometry::Cylinder(c) => {
             let (p, err, n, uv) = c.surface_at(ray.at(hit.t));
+            (p, err, n, n, uv)
+        }
+        Geometry::Curves(c) => {
+            // The point on the ray, as Mitsuba takes it; the backends solve
+            // for t in f64 (the Rust BVH) or to Embree's curve precision,
+            // so the bound is a few ulps of the point and the radius plus
+            // 1e-5 of the radius for the solve.
+            let p = ray.at(hit.t);
+            let s = hit.prim_id as usize;
+            let (n, uv, _, _) = c.surface_at(s, hit.u, p);
+            let r = c.centre(s, hit.u as f64).3 as f32;
+            let err = (p.abs() + Vec3::splat(r)) * (16.0 * f32::EPSILON) + Vec3::splat(1e-5 * r);
             (p, err, n, n, uv)
         }
         Geometry::Instance(inst) => {
@@ -523,6 +539,8 @@ impl ShapeSampler {
                     child: None,
                 })
             }
+            // Curves carry no emitter (the loader refuses one).
+            Geometry::Curves(_) => None,
             Geometry::Cylinder(c) => {
                 let area = c.area();
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
@@ -655,6 +673,7 @@ impl ShapeSampler {
                 (p, err, inst.normal_to_world(cs.2), cs.3, cs.4)
             }
             (Geometry::Mesh(_), None) => unreachable!("mesh samplers always hold a distribution"),
+            (Geometry::Curves(_), _) => unreachable!("curves have no sampler"),
         }
     }
 }

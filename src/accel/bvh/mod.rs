@@ -21,8 +21,8 @@
 //!   so rays through shared edges and vertices never leak.
 //!
 //! * **Cylinders and instances** are primitives of the tree like the others:
-//!   a cylinder record points into a table of [`Cylinder`]s (tested by
-//!   [`Cylinder::intersect`], the function Embree's user geometry calls too);
+//!   a cylinder record points into a table of [`crate::scene::cylinder::Cylinder`]s and curve segments (tested by
+//!   [`crate::scene::cylinder::Cylinder::intersect`] and `Curves::intersect`, the function Embree's user geometry calls too);
 //!   an instance record points into a table of `(world-to-group transform,
 //!   child tree)`, so the tree is two-level: the ray is transformed into the
 //!   group's space (the same `t` applies there) and the child's tree, built
@@ -34,6 +34,7 @@
 //! bounds traversal speed on scenes larger than the caches.
 
 mod build;
+mod curve;
 mod primitives;
 #[cfg(test)]
 mod tests;
@@ -48,7 +49,6 @@ use rayon::prelude::*;
 
 use super::Accel;
 use crate::geometry::{gamma, Aabb, Hit, Ray};
-use crate::scene::cylinder::Cylinder;
 use crate::scene::instance::transform_bounds;
 use crate::scene::Geometry;
 use build::BuildPrim;
@@ -235,7 +235,7 @@ pub struct Bvh {
     bounds: Aabb,
     prims: Vec<Prim>,
     max_depth: u32,
-    cylinders: Vec<Cylinder>,
+    cylinders: Vec<curve::UserPrim>,
     instances: Vec<BvhInstance>,
 }
 
@@ -300,8 +300,18 @@ impl Bvh {
                     let b = c.bounds();
                     if b.min.is_finite() && b.max.is_finite() {
                         let i = cylinders.len() as u32;
-                        cylinders.push(*c);
+                        cylinders.push(curve::UserPrim::Cylinder(*c));
                         push_prim(&mut refs, &mut bprims, g as u32 | CYLINDER_BIT, i, b);
+                    }
+                }
+                Geometry::Curves(c) => {
+                    for seg in 0..c.segments.len() {
+                        let b = c.segment_bounds(seg);
+                        if b.min.is_finite() && b.max.is_finite() {
+                            let i = cylinders.len() as u32;
+                            cylinders.push(curve::UserPrim::Curve(c.clone(), seg as u32));
+                            push_prim(&mut refs, &mut bprims, g as u32 | CYLINDER_BIT, i, b);
+                        }
                     }
                 }
                 Geometry::Instance(inst) => {
@@ -432,12 +442,12 @@ impl Bvh {
                 ..h
             }
         } else if p.geom & CYLINDER_BIT != 0 {
-            let (_, _, n, _) = self.cylinders[p.prim as usize].surface_at(ray.at(t));
+            let (prim_id, n) = self.cylinders[p.prim as usize].hit_at(ray.at(t), u);
             Hit {
                 t,
                 geom_id: p.geom & !KIND_MASK,
-                prim_id: 0,
-                u: 0.0,
+                prim_id,
+                u,
                 v: 0.0,
                 ng: n,
             }

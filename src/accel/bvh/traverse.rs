@@ -126,7 +126,7 @@ impl Bvh {
         if p.geom & CYLINDER_BIT != 0 {
             self.cylinders[p.prim as usize]
                 .intersect(ray.o, ray.d, tmin, tmax)
-                .map(|t| (t, 0.0, 0.0, 0))
+                .map(|(t, u)| (t, u, 0.0, 0))
         } else {
             debug_assert!(p.geom & INSTANCE_BIT != 0);
             let inst = &self.instances[p.prim as usize];

@@ -134,8 +134,8 @@ fn prim_hit(shapes: &[&Geometry], g: usize, i: usize, ray: &Ray, tmax: f32) -> O
                 ng: (ray.at(t) - *center).normalize(),
             })
         }
-        // Tested in tests/shapes.rs.
-        Geometry::Cylinder(_) | Geometry::Instance(_) => None,
+        // Tested in tests/shapes.rs and tests/coverage_loader6.rs.
+        Geometry::Cylinder(_) | Geometry::Instance(_) | Geometry::Curves(_) => None,
     }
 }
 

@@ -49,6 +49,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     ),
                 ));
             }
+            if matches!(tobj.kind.as_str(), "linearcurve" | "bsplinecurve") {
+                return Err(self.err(
+                    child.node,
+                    format!("a shapegroup cannot contain a '{}' in caustica (instanced curves are not supported)", tobj.kind),
+                ));
+            }
             if matches!(tobj.kind.as_str(), "shapegroup" | "instance") {
                 return Err(self.err(
                     child.node,
@@ -196,6 +202,10 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 center: Vec3,
                 radius: f64,
             },
+            Curves {
+                path: PathBuf,
+                basis: crate::scene::curve::CurveBasis,
+            },
         }
         let mut face_normals = false;
         let src = match obj.kind.as_str() {
@@ -252,10 +262,28 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 center: pr.point("center")?.unwrap_or(Vec3::ZERO),
                 radius: pr.float("radius")?.unwrap_or(1.0),
             },
+            "linearcurve" | "bsplinecurve" => {
+                let filename = pr.string("filename")?.ok_or_else(|| {
+                    self.err(
+                        obj.node,
+                        format!("shape type '{}' needs <string name=\"filename\" value=\"...\"/>", obj.kind),
+                    )
+                })?;
+                // Mitsuba's Shape parameter, without effect on a curve.
+                let _ = pr.float("silhouette_sampling_weight")?;
+                Src::Curves {
+                    path: p.resolve(&filename),
+                    basis: if obj.kind == "linearcurve" {
+                        crate::scene::curve::CurveBasis::Linear
+                    } else {
+                        crate::scene::curve::CurveBasis::BSpline
+                    },
+                }
+            }
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported shape type '{other}'{}; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, shapegroup, instance", case_hint(other, SHAPE_TYPES)),
+                    format!("unsupported shape type '{other}'{}; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, linearcurve, bsplinecurve, shapegroup, instance", case_hint(other, SHAPE_TYPES)),
                 ))
             }
         };
@@ -385,6 +413,36 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             .and_then(|r| r.1.as_ref().map(|_| p.objects[r.2].node));
 
         let geometry = match src {
+            Src::Curves { path, basis } => {
+                if radiance.is_some() {
+                    return Err(self.err(
+                        obj.node,
+                        format!("shape '{name}': a {} cannot carry an area emitter in caustica (it cannot be sampled by area)", basis.name()),
+                    ));
+                }
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    self.err(
+                        filename_node,
+                        format!(
+                            "{} '{name}': cannot read the curve file '{}': {e}",
+                            basis.name(),
+                            path.display()
+                        ),
+                    )
+                })?;
+                let c =
+                    crate::scene::curve::Curves::parse(&text, basis, &to_world).map_err(|e| {
+                        self.err(
+                            filename_node,
+                            format!(
+                                "{} '{name}': curve file '{}', {e}",
+                                basis.name(),
+                                path.display()
+                            ),
+                        )
+                    })?;
+                Geometry::Curves(std::sync::Arc::new(c))
+            }
             Src::Cylinder { p0, p1, radius } => {
                 let similar = transform::uniform_scale(&to_world).is_some();
                 if !similar && radiance.is_some() {
@@ -592,6 +650,8 @@ const SHAPE_TYPES: &[&str] = &[
     "disk",
     "sphere",
     "cylinder",
+    "linearcurve",
+    "bsplinecurve",
     "shapegroup",
     "instance",
 ];
