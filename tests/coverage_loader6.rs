@@ -285,12 +285,14 @@ fn curves_match_mitsuba_by_tile_on_both_backends() {
 }
 
 /// Embree's round curves against the Rust BVH's intersector on the same
-/// rays. Not yet at the triangle bar (zero disagreements): measured, 1 of
-/// 20000 rays hits a linear end cap in Embree only, and the distances of
-/// some hits on the same segment differ by up to 12% (not understood yet:
-/// a B-spline root Newton's method picks differently, or Embree's own
-/// approximation). The test holds what is met: at most 1 in 10^4 rays
-/// outside the 2% silhouette band, batch and occlusion answers consistent.
+/// 20000 rays (camera, random, from the surfaces, grazing, aimed at the
+/// centre lines): no disagreement that is not a tie or within the 2%
+/// silhouette band (`CURVE_TOLERANCE`), and where both hit the same
+/// segment, distances within 1e-4 relative (Embree solves curves in f32,
+/// the B-spline by subdivision; measured 6.9e-6) and points within 1e-5 of
+/// the coordinates (measured 7.5e-7). Without the back-face filter of
+/// `embree_curve.rs` this failed: Embree reported the inside of a curve to
+/// rays starting in it (68 rays off by up to 99% in distance, 1 hit/miss).
 #[cfg(feature = "embree")]
 #[test]
 fn embree_round_curves_agree_with_the_rust_bvh() {
@@ -302,11 +304,14 @@ fn embree_round_curves_agree_with_the_rust_bvh() {
     let rays = generate_rays(&sc, 20000, 3);
     let rep = crosscheck(a.as_ref(), b.as_ref(), &rays, &sc);
     eprintln!("curves crosscheck: {rep:?}");
-    assert!(
-        rep.hit_mismatches + rep.id_mismatches <= 2,
+    assert_eq!(
+        (rep.hit_mismatches, rep.id_mismatches),
+        (0, 0),
         "{:#?}",
         rep.examples
     );
+    assert!(rep.max_rel_distance_diff < 1e-4, "{rep:?}");
+    assert!(rep.max_rel_normal_diff < 1e-5, "{rep:?}");
     assert_eq!(
         (
             rep.batch_mismatches_a,

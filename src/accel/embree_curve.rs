@@ -6,8 +6,14 @@
 //! segment's first control point. Embree reports a hit's curve parameter
 //! in `u` and its segment in `primID`, which the crate keeps as a mesh
 //! hit's (`Kind::Mesh`); `crate::scene::curve` computes the rest.
+//!
+//! Embree 3.13 reports the inside (back face) of a round curve to a ray
+//! that starts in it (measured: rays from random points, `Ng . d > 0`);
+//! Mitsuba drops such a hit afterwards (`cull_backface`). An intersection
+//! and occlusion filter here rejects it so that Embree goes on to the next
+//! hit, as the Rust BVH's curve test does (only the outside is hit).
 
-use super::{sys, EmbreeError, EmbreeScene};
+use super::{sys, EmbreeError, EmbreeScene, W_DIR};
 use crate::scene::curve::{CurveBasis, Curves};
 
 impl EmbreeScene {
@@ -61,12 +67,46 @@ impl EmbreeScene {
             if !c.segments.is_empty() {
                 std::slice::from_raw_parts_mut(ib, c.segments.len()).copy_from_slice(&c.segments);
             }
+            sys::rtcSetGeometryIntersectFilterFunction(geom, Some(cull_back_faces));
+            sys::rtcSetGeometryOccludedFilterFunction(geom, Some(cull_back_faces));
             sys::rtcCommitGeometry(geom);
             if let Err(e) = self.device.check("rtcCommitGeometry(curve)") {
                 sys::rtcReleaseGeometry(geom);
                 return Err(e);
             }
             Ok(geom)
+        }
+    }
+}
+
+/// Embree filter: reject the lanes whose hit faces along the ray
+/// (`Ng . d > 0`, the curve's inside).
+///
+/// # Safety
+///
+/// Called by Embree with `args` pointing to live arguments of `N` lanes:
+/// `valid` holds `N` ints, `ray` an `RTCRayN` and `hit` an `RTCHitN` of
+/// width `N` (structures of arrays of 4-byte words, see `lane` in the
+/// parent module).
+unsafe extern "C" fn cull_back_faces(args: *const sys::RTCFilterFunctionNArguments) {
+    // SAFETY: see the function's contract; only lanes below N are touched.
+    unsafe {
+        let a = &*args;
+        let n = a.N as usize;
+        let ray = a.ray as *const u32;
+        let hit = a.hit as *const u32;
+        for i in 0..n {
+            let valid = a.valid.add(i);
+            if *valid == 0 {
+                continue;
+            }
+            let f = |base: *const u32, field: usize| f32::from_bits(*base.add(field * n + i));
+            let dot = f(ray, W_DIR) * f(hit, 0)
+                + f(ray, W_DIR + 1) * f(hit, 1)
+                + f(ray, W_DIR + 2) * f(hit, 2);
+            if dot > 0.0 {
+                *valid = 0;
+            }
         }
     }
 }

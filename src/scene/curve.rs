@@ -36,8 +36,12 @@
 //!   method on the two conditions `(p - c(v)) . c'(v) = 0` and
 //!   `|p - c(v)| = r(v)`; converged to `1e-6` of the segment's size.
 //! - Only the outside is hit: a hit where the surface faces along the ray is
-//!   dropped (Embree culls the back faces of round curves; Mitsuba's
-//!   `cull_backface` too), so a ray starting inside a curve does not see it.
+//!   dropped, so a ray starting inside a curve sees what lies beyond it.
+//!   (Mitsuba documents back faces as culled; Embree 3.13 reports them and
+//!   Mitsuba's `cull_backface` then turns the ray into a miss; caustica's
+//!   Embree geometry filters them out during traversal, as the Rust BVH
+//!   never reports them. Only rays starting inside a curve differ from
+//!   Mitsuba, which renders never make unless a curve is transmissive.)
 //!
 //! # At a hit (Mitsuba's `compute_surface_interaction`)
 //!
