@@ -143,12 +143,16 @@ fn unknown_plugin_type() {
     assert_eq!(e.line, Some(3));
     assert_mentions(&e, &["texture type 'mesh_attribute'", "vertex_"]);
     let e = err(&scene(
-        "<bsdf type=\"diffuse\">\n<texture type=\"volume\" name=\"reflectance\"/>\n</bsdf>",
+        "<bsdf type=\"diffuse\">\n<texture type=\"marble\" name=\"reflectance\"/>\n</bsdf>",
     ));
     assert_eq!(e.line, Some(3));
     assert_mentions(
         &e,
-        &["unsupported texture type 'volume'", "bitmap, checkerboard"],
+        &[
+            "unsupported texture type 'marble'",
+            "bitmap, checkerboard",
+            "volume",
+        ],
     );
 }
 
