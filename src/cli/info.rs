@@ -217,6 +217,7 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
             Geometry::Mesh(_) => "mesh",
             Geometry::Sphere { .. } => "sphere",
             Geometry::Cylinder(_) => "cylinder",
+            Geometry::Curves(_) => "curves",
             Geometry::Instance(inst) => {
                 let p: *const Geometry = &*inst.child;
                 if !shared.contains(&p) {
@@ -323,6 +324,13 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
                 ));
             }
             Texture::Checkerboard(_) => checkers += 1,
+            Texture::Volume(g) => {
+                tex_bytes += g.data.len() as u64 * 4;
+                bitmaps.push(format!(
+                    "volume grid ({} x {} x {})",
+                    g.res[0], g.res[1], g.res[2]
+                ));
+            }
             Texture::MeshAttribute(m) => attrs.push(m.name.clone()),
             Texture::Constant(_) => {}
         }
