@@ -12,8 +12,9 @@ use caustica::accel::Backend;
 use caustica::film::Image;
 use caustica::integrators::{self, Context, Stats};
 use caustica::render::{render, RenderOptions};
+use caustica::scene::bsdf::TwoSided;
 use caustica::scene::light::Lights;
-use caustica::scene::{Emitter, Geometry, Scene, Value};
+use caustica::scene::{Bsdf, Emitter, Geometry, Scene, Value};
 
 fn cornell(res: u32, wavefront: bool) -> Scene {
     scene("scenes/cornell-box.xml", res, wavefront)
@@ -44,6 +45,64 @@ fn glass_box(res: u32, wavefront: bool) -> Scene {
 
 fn shape_index(s: &Scene, name: &str) -> usize {
     s.shapes.iter().position(|sh| sh.name == name).unwrap()
+}
+
+/// The Cornell box of `twosided` diffuse surfaces, hit from both sides (the
+/// way Bitterli's scenes wrap their diffuse BSDFs): the back wall, the left
+/// wall, the floor and both blocks with `flip_normals`, so that every hit on
+/// them from inside the room is on the back; the ceiling, the right wall
+/// and the light on their front; and a panel standing in the room (the back
+/// wall scaled to 0.35, turned 50 degrees about y), which the camera sees
+/// from the front and the bounces from both sides. The floor is `twosided`
+/// of a red front and a white back, the panel of a white front and a green
+/// back (a kernel taking the front reflectance on the back would turn the
+/// floor red); the others `twosided` of their one diffuse BSDF. With
+/// `two_sided = false` the same scene with the plain one-sided BSDFs.
+fn twosided_box(res: u32, wavefront: bool, two_sided: bool) -> Scene {
+    let mut s = cornell(res, wavefront);
+    let mut panel = s.shapes[shape_index(&s, "back")].clone();
+    panel.name = "panel".into();
+    let Geometry::Mesh(m) = &mut panel.geometry else {
+        panic!("the back wall is a rectangle");
+    };
+    let (sn, cs) = 50f32.to_radians().sin_cos();
+    for p in m.positions.iter_mut() {
+        let (x, y) = (0.35 * p.x, 0.35 * p.y);
+        *p = Vec3::new(cs * x + 0.1, y - 0.3, -sn * x + 0.2);
+    }
+    m.normals = None;
+    s.shapes.push(panel);
+    let diffuse = |name: &str, s: &Scene| {
+        let b = s.bsdfs[s.shapes[shape_index(s, name)].bsdf].clone();
+        assert!(matches!(b, Bsdf::Diffuse(_)), "{name}: {b:?}");
+        Box::new(b)
+    };
+    let (white, red, green) = (
+        diffuse("back", &s),
+        diffuse("left", &s),
+        diffuse("right", &s),
+    );
+    for i in 0..s.shapes.len() {
+        let name = s.shapes[i].name.clone();
+        let flip = ["back", "left", "floor", "tall_box", "short_box"].contains(&name.as_str());
+        s.shapes[i].flip_normals = flip;
+        let front = match name.as_str() {
+            "floor" => red.clone(),
+            _ => diffuse(&name, &s),
+        };
+        let back = match name.as_str() {
+            "floor" => Some(white.clone()),
+            "panel" => Some(green.clone()),
+            _ => None,
+        };
+        s.bsdfs.push(if two_sided {
+            Bsdf::TwoSided(TwoSided { front, back })
+        } else {
+            *front
+        });
+        s.shapes[i].bsdf = s.bsdfs.len() - 1;
+    }
+    s
 }
 
 /// `make(wavefront)` rendered twice, the wavefront on and off, with the
@@ -182,6 +241,45 @@ fn smooth_normals_wavefront_is_the_scalar_image() {
     assert!(e > 1e-4, "the bent normals change the image: {e:e}");
 }
 
+/// The box of two-sided diffuse surfaces seen from both sides
+/// ([`twosided_box`]) takes the SIMD kernel on every shape (the log says
+/// so), and its image is the scalar loop's: the same argument and
+/// tolerances as [`wavefront_image_is_the_scalar_image`] (the back-side
+/// lanes mirror the frame exactly as `twosided::flipped` does, by exact
+/// negations, so they too differ from the scalar code only in the SIMD sine
+/// and cosine). Most hits are on back sides: a lane shading them one-sided
+/// (black), in the unflipped frame (its BSDF samples go into the wall) or
+/// with the front reflectance (the red floor) moves the image far beyond
+/// 1e-6, as the one-sided scene shows (relMSE above 1e-2 from the
+/// two-sided one: the flipped walls and blocks go black).
+#[test]
+fn twosided_wavefront_is_the_scalar_image() {
+    for backend in backends() {
+        let (wf, sc) = both_ways(|w| twosided_box(32, w, true), backend, 16, 6);
+        assert_log(
+            &wf,
+            "path: wavefront (all 9 shapes meshes, all BSDFs diffuse (9 twosided)",
+        );
+        assert_same_as_scalar(&wf, &sc, &format!("{backend:?} two-sided box"));
+        if backend == Backend::default_available() {
+            let one = render_run(&twosided_box(32, true, false), backend, 16, 6);
+            assert_log(
+                &one,
+                "path: wavefront (all 9 shapes meshes, all BSDFs diffuse (0 twosided)",
+            );
+            let e = relmse(&one.img, &wf.img);
+            assert!(e > 1e-2, "the back sides change the image: {e:e}");
+        }
+    }
+}
+
+/// Same seed, same image for 1 and 2 threads, bit for bit, on the
+/// two-sided box.
+#[test]
+fn twosided_wavefront_is_deterministic_over_threads() {
+    assert_same_over_threads(&twosided_box(32, true, true));
+}
+
 /// `scene` with the wavefront kernel's `isa` parameter set.
 fn with_isa(mut s: Scene, isa: &str) -> Scene {
     s.integrator
@@ -196,8 +294,9 @@ fn with_isa(mut s: Scene, isa: &str) -> Scene {
 /// bit, with no tolerance: they run the same operations in the same order,
 /// and the parts of one render may come from different machines. Shown on
 /// the Cornell box (flat diffuse lanes, the light hit by the lanes), the same
-/// box with the blocks' interpolated normals, and the glass box (SIMD and
-/// scalar lanes in the same bounces). On a CPU without AVX2 both runs take
+/// box with the blocks' interpolated normals, the glass box (SIMD and
+/// scalar lanes in the same bounces) and the two-sided box (back-side lanes
+/// next to front-side ones). On a CPU without AVX2 both runs take
 /// the baseline (the log says which version ran) and the test shows nothing.
 #[test]
 fn isa_versions_agree() {
@@ -217,6 +316,7 @@ fn isa_versions_agree() {
         ("Cornell box", cornell(24, true)),
         ("smooth blocks", smooth),
         ("glass box", glass_box(24, true)),
+        ("two-sided box", twosided_box(24, true, true)),
     ] {
         let auto = render_run(
             &with_isa(s.clone(), "auto"),

@@ -1,6 +1,6 @@
 //! One bounce of many paths at once: the SIMD twin of one iteration of
 //! `Path::trace`'s loop, for hits inside the wavefront's subset (diffuse
-//! triangle meshes, area emitters).
+//! triangle meshes, one- or two-sided, area emitters).
 //!
 //! For a group of `W` paths (four) at a time the kernel gathers, in one pass over the
 //! lanes, what each lane's state, hit and light sample read from the
@@ -16,7 +16,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::prepared::{Prepared, Tri};
+use super::prepared::{Prepared, Sides, Tri};
 use super::simd::{self, bits, F, V3, W};
 use crate::geometry::{gamma, Hit, Ray, SHADOW_EPSILON};
 use crate::integrators::path::{PathVertex, Q_MAX, SAFETY_DEPTH};
@@ -254,6 +254,9 @@ fn shade_group<const FULL: bool>(
     let (mut ulx, mut uly, mut lu1, mut lu2, mut ubx, mut uby, mut urr) = (z, z, z, z, z, z, z);
     let (mut pch, mut lpdfa) = (z, z);
     let (mut flat, mut emitter, mut has_light) = (0u32, 0u32, 0u32);
+    // Lanes on `twosided` triangles, and those with a back reflectance of
+    // their own.
+    let (mut two, mut two_back) = (0u32, 0u32);
     let (mut emit_off, mut cont, mut rr_apply) = (0u32, live, 0u32);
     for k in 0..W {
         let j = k.min(m - 1);
@@ -261,6 +264,8 @@ fn shade_group<const FULL: bool>(
         let t = tref[k];
         flat |= (t.flat as u32) << k;
         emitter |= (t.emits as u32) << k;
+        two |= ((t.sides != Sides::Front) as u32) << k;
+        two_back |= ((t.sides == Sides::BothBack) as u32) << k;
         b1_a[k] = h.u;
         b2_a[k] = h.v;
         let s = &mut states[idx[j] as usize];
@@ -357,6 +362,37 @@ fn shade_group<const FULL: bool>(
     let beta = v3(&beta_a);
     let eta_scale = F::from_array(eta_a);
     let go = wo.dot(ng);
+    let wo_z = wo.dot(ns);
+    let albedo = v3l(alb_x, alb_y, alb_z);
+    // `twosided` (`TwoSided::resolve`): seen from the back of the shading
+    // frame, the diffuse BSDF is evaluated and sampled with `ns` and `ng`
+    // negated (`twosided::flipped`; the tangents kept, so `simd::frame(ns)`
+    // below is the scalar frame's `s`, `t`). Negation is exact, so `go`
+    // and `wo_z` negated are the scalar code's dot products with the
+    // negated normals bit for bit. Emission and the ray offsets keep the
+    // unflipped `ng`, as the scalar code's `it.point` does.
+    let (ns_b, ng_b, go_b, wo_z_b, albedo) = if two == 0 {
+        (ns, ng, go, wo_z, albedo)
+    } else {
+        let back_bits = two & bits(wo_z.simd_lt(F::ZERO));
+        let back = mask(back_bits);
+        let albedo = if back_bits & two_back == 0 {
+            albedo
+        } else {
+            let mut ba = z3;
+            for (k, h) in hits.iter().enumerate().take(m) {
+                put3(&mut ba, k, prep.back_albedo[h.geom_id as usize]);
+            }
+            V3::select(mask(back_bits & two_back), v3(&ba), albedo)
+        };
+        (
+            V3::select(back, -ns, ns),
+            V3::select(back, -ng, ng),
+            back.select(-go, go),
+            back.select(-wo_z, wo_z),
+            albedo,
+        )
+    };
 
     // Emission found by the ray (`area_emission`, `Lights::pdf_area`),
     // gathered only where a lane hit an emitter.
@@ -414,12 +450,10 @@ fn shade_group<const FULL: bool>(
     stats.guarded += guarded.count_ones() as u64;
     let lweight = v3l(lrad_x, lrad_y, lrad_z) / pdf;
     // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
-    // geometric tests.
-    let wo_z = wo.dot(ns);
-    let wi_z = wi.dot(ns);
-    let geo_ok = go.simd_gt(F::ZERO) & (go * wi.dot(ng)).simd_gt(F::ZERO);
-    let lobe_ok = wo_z.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
-    let albedo = v3l(alb_x, alb_y, alb_z);
+    // geometric tests (in the frame of the side `wo` is on).
+    let wi_z = wi.dot(ns_b);
+    let geo_ok = go_b.simd_gt(F::ZERO) & (go_b * wi.dot(ng_b)).simd_gt(F::ZERO);
+    let lobe_ok = wo_z_b.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
     let f = albedo * (F::splat(FRAC_1_PI) * wi_z);
     let bsdf_pdf = simd::cosine_hemisphere_pdf(wi_z);
     let f_nonzero = !(f.x.simd_eq(F::ZERO) & f.y.simd_eq(F::ZERO) & f.z.simd_eq(F::ZERO));
@@ -434,14 +468,14 @@ fn shade_group<const FULL: bool>(
     let (fs, ft) = simd::frame(ns);
     let wl = simd::square_to_cosine_hemisphere(F::from_array(ubx), F::from_array(uby));
     let spdf = simd::cosine_hemisphere_pdf(wl.z);
-    let wi_s = (fs * wl.x + ft * wl.y + ns * wl.z).normalize_or_zero();
+    let wi_s = (fs * wl.x + ft * wl.y + ns_b * wl.z).normalize_or_zero();
     let wi_zero = wi_s.x.simd_eq(F::ZERO) & wi_s.y.simd_eq(F::ZERO) & wi_s.z.simd_eq(F::ZERO);
-    let s_ok = go.simd_gt(F::ZERO)
-        & wo_z.simd_gt(F::ZERO)
+    let s_ok = go_b.simd_gt(F::ZERO)
+        & wo_z_b.simd_gt(F::ZERO)
         & spdf.simd_gt(F::ZERO)
         & spdf.is_finite()
         & !wi_zero
-        & (go * wi_s.dot(ng)).simd_gt(F::ZERO)
+        & (go_b * wi_s.dot(ng_b)).simd_gt(F::ZERO)
         & albedo.is_finite();
     let beta2 = beta.mul_v(albedo);
     let ro = simd::offset_ray_origin(p, p_error, ng, wi_s);

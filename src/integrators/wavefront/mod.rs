@@ -15,7 +15,8 @@
 //!
 //! The subset ([`prepared::Prepared::new`]): every emitter an `area`
 //! emitter on a triangle mesh, no media. Hits on triangle meshes with an
-//! untextured `diffuse` BSDF are shaded four lanes at a time in SIMD
+//! untextured `diffuse` BSDF, or `twosided` of one or two such
+//! ([`prepared::simd_diffuse`]), are shaded four lanes at a time in SIMD
 //! ([`kernel::shade`]); hits on anything else (spheres, disks, smooth
 //! `dielectric`/`conductor`, rough or textured BSDFs) are shaded one lane at
 //! a time by the scalar loop's own per-vertex code (`Path::vertex`, the body

@@ -1,7 +1,7 @@
 //! The scene as the wavefront's SIMD shading reads it: one flat record per
 //! triangle (vertices, shading normals, geometric normal, error bound,
-//! reflectance, emission) of the shapes the SIMD kernel shades (diffuse
-//! meshes), one per emitter triangle, the emitter choice, and per shape
+//! reflectance, emission, sides) of the shapes the SIMD kernel shades
+//! (meshes with a diffuse or two-sided diffuse BSDF), one per emitter triangle, the emitter choice, and per shape
 //! whether its hits take the SIMD kernel or the scalar per-vertex code.
 //! Built once per render from the [`Scene`], for the scenes inside the
 //! subset that [`Prepared::new`] checks; anything outside it gets a reason
@@ -48,9 +48,60 @@ pub struct Tri {
     pub emit: Vec3,
     /// `emit` is not zero (a hit gathers the emission only then).
     pub emits: bool,
+    /// How the shape's BSDF treats the back side (see [`Sides`]).
+    pub sides: Sides,
     /// Area density of light sampling on this triangle's emitter: the
     /// emitter's choice probability over its area (0 if not an emitter).
     pub light_pdf_area: f32,
+}
+
+/// How the BSDF of a triangle the SIMD kernel shades treats a hit from
+/// the back of the shading frame (`wo . ns < 0`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sides {
+    /// A plain `diffuse`: one-sided, black from the back.
+    Front,
+    /// `twosided` of one `diffuse` (or of two with the same reflectance):
+    /// from the back, the frame mirrored (`ns`, `ng` negated, as
+    /// `bsdf::twosided::flipped` does) and the same reflectance.
+    Both,
+    /// `twosided` of two `diffuse` BSDFs that differ: from the back, the
+    /// frame mirrored and the back's reflectance ([`Prepared::back_albedo`]).
+    BothBack,
+}
+
+/// The untextured `diffuse` the SIMD kernel shades `b` as: the front and
+/// back reflectances and the [`Sides`]; `None` for every other BSDF.
+///
+/// A `twosided` with two nested BSDFs gives nothing where `wo` lies in the
+/// tangent plane (`TwoSided::resolve`), where the front `diffuse` gives
+/// nothing too (`cos theta_o = 0`), so the kernel takes the back side where
+/// `wo . ns < 0` in both twosided cases.
+pub fn simd_diffuse(b: &Bsdf) -> Option<(Vec3, Vec3, Sides)> {
+    let constant = |b: &Bsdf| match b {
+        Bsdf::Diffuse(d) => match d.reflectance {
+            Texture::Constant(a) => Some(a),
+            _ => None,
+        },
+        _ => None,
+    };
+    match b {
+        Bsdf::TwoSided(t) => {
+            let front = constant(&t.front)?;
+            let back = match &t.back {
+                None => front,
+                Some(b) => constant(b)?,
+            };
+            // Bitwise, so that a back of -0 keeps its sign.
+            let same = front.to_array().map(f32::to_bits) == back.to_array().map(f32::to_bits);
+            Some((
+                front,
+                back,
+                if same { Sides::Both } else { Sides::BothBack },
+            ))
+        }
+        _ => constant(b).map(|a| (a, a, Sides::Front)),
+    }
 }
 
 /// Three coordinates and a fourth float as one row.
@@ -76,6 +127,7 @@ impl Tri {
         albedo: Vec3,
         emit: Vec3,
         light_pdf_area: f32,
+        sides: Sides,
     ) -> Tri {
         Tri {
             rows: [
@@ -89,6 +141,7 @@ impl Tri {
             emit,
             emits: emit != Vec3::ZERO,
             light_pdf_area,
+            sides,
         }
     }
 
@@ -171,9 +224,12 @@ pub struct Prepared {
     /// emitter has power.
     pub choice: Option<Distribution1D>,
     /// Per shape, whether the SIMD kernel shades hits on it (a triangle mesh
-    /// with an untextured `diffuse` BSDF); hits on the others take the
-    /// scalar per-vertex code.
+    /// with an untextured `diffuse` BSDF, or `twosided` of those:
+    /// [`simd_diffuse`]); hits on the others take the scalar per-vertex code.
     pub simd: Vec<bool>,
+    /// Per shape, the reflectance of its back side where it is
+    /// [`Sides::BothBack`] (zero for the others).
+    pub back_albedo: Vec<Vec3>,
     /// What the subset check found, for the render log.
     pub summary: String,
 }
@@ -189,7 +245,8 @@ impl Prepared {
     /// emitter an `area` emitter on a triangle mesh (rectangles, cubes,
     /// OBJ/PLY/serialized meshes), no media. Shapes may be of any kind with
     /// any BSDF: those that are not a mesh with an untextured `diffuse` BSDF
-    /// are shaded by the scalar per-vertex code.
+    /// (or `twosided` of such, [`simd_diffuse`]) are shaded by the scalar
+    /// per-vertex code.
     pub fn new(scene: &Scene) -> Result<Prepared, String> {
         if !scene.media.is_empty() {
             return Err("the scene has participating media".into());
@@ -210,12 +267,11 @@ impl Prepared {
                         bsdf_name(b)
                     ))
                 }
-                (Geometry::Mesh(_), Some(Bsdf::Diffuse(d)))
-                    if matches!(d.reflectance, Texture::Constant(_)) =>
-                {
-                    None
-                }
+                (Geometry::Mesh(_), Some(b)) if simd_diffuse(b).is_some() => None,
                 (Geometry::Mesh(_), Some(Bsdf::Diffuse(_))) => Some("textured diffuse".to_string()),
+                (Geometry::Mesh(_), Some(Bsdf::TwoSided(_))) => {
+                    Some("twosided, not of untextured diffuse".to_string())
+                }
                 (Geometry::Mesh(_), Some(b)) => Some(bsdf_name(b).to_string()),
                 (_, Some(b)) => Some(format!("not a mesh, {}", bsdf_name(b))),
             };
@@ -297,14 +353,22 @@ impl Prepared {
         let choice = Distribution1D::new(powers);
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut tri_base = Vec::with_capacity(scene.shapes.len());
+        let mut back_albedo = vec![Vec3::ZERO; scene.shapes.len()];
+        let mut two_sided = 0;
         for (si, s) in scene.shapes.iter().enumerate() {
             tri_base.push(tris.len() as u32);
-            let (Geometry::Mesh(m), Bsdf::Diffuse(d)) = (&s.geometry, &scene.bsdfs[s.bsdf]) else {
+            let Geometry::Mesh(m) = &s.geometry else {
                 continue;
             };
-            let Texture::Constant(albedo) = d.reflectance else {
+            let Some((albedo, back, sides)) = simd_diffuse(&scene.bsdfs[s.bsdf]) else {
                 continue;
             };
+            if sides == Sides::BothBack {
+                back_albedo[si] = back;
+            }
+            if sides != Sides::Front {
+                two_sided += 1;
+            }
             let (emit, light_pdf_area) = match (s.emitter, light_of_shape[si]) {
                 (Some(e), Some(le)) if e == le => {
                     let lm = lights[le].as_ref().expect("emitters with area are kept");
@@ -341,6 +405,7 @@ impl Prepared {
                     albedo,
                     emit,
                     light_pdf_area,
+                    sides,
                 ));
             }
         }
@@ -349,7 +414,7 @@ impl Prepared {
         }
         let summary = if scalar_why.is_empty() {
             format!(
-                "all {} shapes meshes, all BSDFs diffuse, {} area emitters",
+                "all {} shapes meshes, all BSDFs diffuse ({two_sided} twosided), {} area emitters",
                 scene.shapes.len(),
                 scene.emitters.len()
             )
@@ -379,6 +444,7 @@ impl Prepared {
                 .collect(),
             choice,
             simd,
+            back_albedo,
             summary,
         })
     }
@@ -422,7 +488,17 @@ mod tests {
         ];
         let ng = Vec3::new(0.0, 0.6, 0.8);
         let albedo = Vec3::new(0.25, 0.5, 0.75);
-        let t = Tri::new(p, [ng; 3], true, ng, 1e-6, albedo, Vec3::ZERO, 0.0);
+        let t = Tri::new(
+            p,
+            [ng; 3],
+            true,
+            ng,
+            1e-6,
+            albedo,
+            Vec3::ZERO,
+            0.0,
+            Sides::Both,
+        );
         assert_eq!([t.p(0), t.p(1), t.p(2)], p);
         assert_eq!(t.ng(), ng);
         assert_eq!(t.err(), 1e-6);
@@ -440,6 +516,7 @@ mod tests {
                 albedo * o,
                 Vec3::ONE,
                 o,
+                Sides::Front,
             )
         });
         let [x, y, z, err] = F::transpose(std::array::from_fn(|k| ts[k].rows[0]));
