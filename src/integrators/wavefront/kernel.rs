@@ -184,11 +184,18 @@ fn shade_groups(
 ) {
     for (ix, hs) in idx.chunks(W).zip(hits.chunks(W)) {
         // Full groups (all but the last) in a version that knows `W` lanes
-        // are live: no padding lanes, no index clamps, fewer bounds checks.
-        if ix.len() == W {
-            shade_group::<true>(prep, params, states, ix, hs, out, stats);
-        } else {
-            shade_group::<false>(prep, params, states, ix, hs, out, stats);
+        // are live: no padding lanes, no index clamps, fewer bounds checks;
+        // groups with a lane on a `twosided` shape in a version that tests
+        // the side (the others run the one-sided code unchanged).
+        let two = prep.two_sided
+            && hs
+                .iter()
+                .any(|h| prep.sides[h.geom_id as usize] != Sides::Front);
+        match (ix.len() == W, two) {
+            (true, false) => shade_group::<true, false>(prep, params, states, ix, hs, out, stats),
+            (true, true) => shade_group::<true, true>(prep, params, states, ix, hs, out, stats),
+            (false, false) => shade_group::<false, false>(prep, params, states, ix, hs, out, stats),
+            (false, true) => shade_group::<false, true>(prep, params, states, ix, hs, out, stats),
         }
     }
 }
@@ -220,7 +227,7 @@ fn mask(b: u32) -> F {
 }
 
 #[inline(always)]
-fn shade_group<const FULL: bool>(
+fn shade_group<const FULL: bool, const TWO: bool>(
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
@@ -254,9 +261,6 @@ fn shade_group<const FULL: bool>(
     let (mut ulx, mut uly, mut lu1, mut lu2, mut ubx, mut uby, mut urr) = (z, z, z, z, z, z, z);
     let (mut pch, mut lpdfa) = (z, z);
     let (mut flat, mut emitter, mut has_light) = (0u32, 0u32, 0u32);
-    // Lanes on `twosided` triangles, and those with a back reflectance of
-    // their own.
-    let (mut two, mut two_back) = (0u32, 0u32);
     let (mut emit_off, mut cont, mut rr_apply) = (0u32, live, 0u32);
     for k in 0..W {
         let j = k.min(m - 1);
@@ -264,8 +268,6 @@ fn shade_group<const FULL: bool>(
         let t = tref[k];
         flat |= (t.flat as u32) << k;
         emitter |= (t.emits as u32) << k;
-        two |= ((t.sides != Sides::Front) as u32) << k;
-        two_back |= ((t.sides == Sides::BothBack) as u32) << k;
         b1_a[k] = h.u;
         b2_a[k] = h.v;
         let s = &mut states[idx[j] as usize];
@@ -362,37 +364,6 @@ fn shade_group<const FULL: bool>(
     let beta = v3(&beta_a);
     let eta_scale = F::from_array(eta_a);
     let go = wo.dot(ng);
-    let wo_z = wo.dot(ns);
-    let albedo = v3l(alb_x, alb_y, alb_z);
-    // `twosided` (`TwoSided::resolve`): seen from the back of the shading
-    // frame, the diffuse BSDF is evaluated and sampled with `ns` and `ng`
-    // negated (`twosided::flipped`; the tangents kept, so `simd::frame(ns)`
-    // below is the scalar frame's `s`, `t`). Negation is exact, so `go`
-    // and `wo_z` negated are the scalar code's dot products with the
-    // negated normals bit for bit. Emission and the ray offsets keep the
-    // unflipped `ng`, as the scalar code's `it.point` does.
-    let (ns_b, ng_b, go_b, wo_z_b, albedo) = if two == 0 {
-        (ns, ng, go, wo_z, albedo)
-    } else {
-        let back_bits = two & bits(wo_z.simd_lt(F::ZERO));
-        let back = mask(back_bits);
-        let albedo = if back_bits & two_back == 0 {
-            albedo
-        } else {
-            let mut ba = z3;
-            for (k, h) in hits.iter().enumerate().take(m) {
-                put3(&mut ba, k, prep.back_albedo[h.geom_id as usize]);
-            }
-            V3::select(mask(back_bits & two_back), v3(&ba), albedo)
-        };
-        (
-            V3::select(back, -ns, ns),
-            V3::select(back, -ng, ng),
-            back.select(-go, go),
-            back.select(-wo_z, wo_z),
-            albedo,
-        )
-    };
 
     // Emission found by the ray (`area_emission`, `Lights::pdf_area`),
     // gathered only where a lane hit an emitter.
@@ -449,6 +420,47 @@ fn shade_group<const FULL: bool>(
     let guarded = cont & has_light & (!bits(dist_ok) | (bits(front) & !bits(pdf_ok)));
     stats.guarded += guarded.count_ones() as u64;
     let lweight = v3l(lrad_x, lrad_y, lrad_z) / pdf;
+    let wo_z = wo.dot(ns);
+    let albedo = v3l(alb_x, alb_y, alb_z);
+    // `twosided` (`TwoSided::resolve`): seen from the back of the shading
+    // frame, the diffuse BSDF is evaluated and sampled with `ns` and `ng`
+    // negated (`twosided::flipped`; the tangents kept, so `simd::frame(ns)`
+    // below is the scalar frame's `s`, `t`). Negation is exact, so `go`
+    // and `wo_z` negated are the scalar code's dot products with the
+    // negated normals bit for bit. Emission and the ray offsets keep the
+    // unflipped `ng`, as the scalar code's `it.point` does. `two`: the
+    // lanes on `twosided` shapes, `two_back` those with a back reflectance
+    // of their own (only in groups with such a lane: `TWO`).
+    let (mut two, mut two_back) = (0u32, 0u32);
+    if TWO {
+        for k in 0..W {
+            let sides = prep.sides[hits[k.min(m - 1)].geom_id as usize];
+            two |= ((sides != Sides::Front) as u32) << k;
+            two_back |= ((sides == Sides::BothBack) as u32) << k;
+        }
+    }
+    let (ns_b, ng_b, go_b, wo_z_b, albedo) = if !TWO {
+        (ns, ng, go, wo_z, albedo)
+    } else {
+        let back_bits = two & bits(wo_z.simd_lt(F::ZERO));
+        let back = mask(back_bits);
+        let albedo = if back_bits & two_back == 0 {
+            albedo
+        } else {
+            let mut ba = z3;
+            for (k, h) in hits.iter().enumerate().take(m) {
+                put3(&mut ba, k, prep.back_albedo[h.geom_id as usize]);
+            }
+            V3::select(mask(back_bits & two_back), v3(&ba), albedo)
+        };
+        (
+            V3::select(back, -ns, ns),
+            V3::select(back, -ng, ng),
+            back.select(-go, go),
+            back.select(-wo_z, wo_z),
+            albedo,
+        )
+    };
     // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
     // geometric tests (in the frame of the side `wo` is on).
     let wi_z = wi.dot(ns_b);

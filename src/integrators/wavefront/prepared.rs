@@ -1,8 +1,9 @@
 //! The scene as the wavefront's SIMD shading reads it: one flat record per
 //! triangle (vertices, shading normals, geometric normal, error bound,
-//! reflectance, emission, sides) of the shapes the SIMD kernel shades
-//! (meshes with a diffuse or two-sided diffuse BSDF), one per emitter triangle, the emitter choice, and per shape
-//! whether its hits take the SIMD kernel or the scalar per-vertex code.
+//! reflectance, emission) of the shapes the SIMD kernel shades (meshes
+//! with a diffuse or two-sided diffuse BSDF), one per emitter triangle, the
+//! emitter choice, and per shape whether its hits take the SIMD kernel or
+//! the scalar per-vertex code (and how its BSDF treats the back side).
 //! Built once per render from the [`Scene`], for the scenes inside the
 //! subset that [`Prepared::new`] checks; anything outside it gets a reason
 //! and the scalar loop.
@@ -48,8 +49,6 @@ pub struct Tri {
     pub emit: Vec3,
     /// `emit` is not zero (a hit gathers the emission only then).
     pub emits: bool,
-    /// How the shape's BSDF treats the back side (see [`Sides`]).
-    pub sides: Sides,
     /// Area density of light sampling on this triangle's emitter: the
     /// emitter's choice probability over its area (0 if not an emitter).
     pub light_pdf_area: f32,
@@ -127,7 +126,6 @@ impl Tri {
         albedo: Vec3,
         emit: Vec3,
         light_pdf_area: f32,
-        sides: Sides,
     ) -> Tri {
         Tri {
             rows: [
@@ -141,7 +139,6 @@ impl Tri {
             emit,
             emits: emit != Vec3::ZERO,
             light_pdf_area,
-            sides,
         }
     }
 
@@ -227,6 +224,11 @@ pub struct Prepared {
     /// with an untextured `diffuse` BSDF, or `twosided` of those:
     /// [`simd_diffuse`]); hits on the others take the scalar per-vertex code.
     pub simd: Vec<bool>,
+    /// Per shape, how its BSDF treats the back side ([`Sides::Front`] for
+    /// the shapes the SIMD kernel does not shade).
+    pub sides: Vec<Sides>,
+    /// Any shape is not [`Sides::Front`] (else the kernel skips the test).
+    pub two_sided: bool,
     /// Per shape, the reflectance of its back side where it is
     /// [`Sides::BothBack`] (zero for the others).
     pub back_albedo: Vec<Vec3>,
@@ -354,6 +356,7 @@ impl Prepared {
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut tri_base = Vec::with_capacity(scene.shapes.len());
         let mut back_albedo = vec![Vec3::ZERO; scene.shapes.len()];
+        let mut sides_of = vec![Sides::Front; scene.shapes.len()];
         let mut two_sided = 0;
         for (si, s) in scene.shapes.iter().enumerate() {
             tri_base.push(tris.len() as u32);
@@ -369,6 +372,7 @@ impl Prepared {
             if sides != Sides::Front {
                 two_sided += 1;
             }
+            sides_of[si] = sides;
             let (emit, light_pdf_area) = match (s.emitter, light_of_shape[si]) {
                 (Some(e), Some(le)) if e == le => {
                     let lm = lights[le].as_ref().expect("emitters with area are kept");
@@ -405,7 +409,6 @@ impl Prepared {
                     albedo,
                     emit,
                     light_pdf_area,
-                    sides,
                 ));
             }
         }
@@ -444,6 +447,8 @@ impl Prepared {
                 .collect(),
             choice,
             simd,
+            sides: sides_of,
+            two_sided: two_sided > 0,
             back_albedo,
             summary,
         })
@@ -488,17 +493,7 @@ mod tests {
         ];
         let ng = Vec3::new(0.0, 0.6, 0.8);
         let albedo = Vec3::new(0.25, 0.5, 0.75);
-        let t = Tri::new(
-            p,
-            [ng; 3],
-            true,
-            ng,
-            1e-6,
-            albedo,
-            Vec3::ZERO,
-            0.0,
-            Sides::Both,
-        );
+        let t = Tri::new(p, [ng; 3], true, ng, 1e-6, albedo, Vec3::ZERO, 0.0);
         assert_eq!([t.p(0), t.p(1), t.p(2)], p);
         assert_eq!(t.ng(), ng);
         assert_eq!(t.err(), 1e-6);
@@ -516,7 +511,6 @@ mod tests {
                 albedo * o,
                 Vec3::ONE,
                 o,
-                Sides::Front,
             )
         });
         let [x, y, z, err] = F::transpose(std::array::from_fn(|k| ts[k].rows[0]));
