@@ -1,6 +1,6 @@
 //! One bounce of many paths at once: the SIMD twin of one iteration of
 //! `Path::trace`'s loop, for hits inside the wavefront's subset (diffuse
-//! triangle meshes, area emitters).
+//! triangle meshes, one- or two-sided, area emitters).
 //!
 //! For a group of `W` paths (four) at a time the kernel gathers, in one pass over the
 //! lanes, what each lane's state, hit and light sample read from the
@@ -16,7 +16,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::prepared::{Prepared, Tri};
+use super::prepared::{Prepared, Sides, Tri};
 use super::simd::{self, bits, F, V3, W};
 use crate::geometry::{gamma, Hit, Ray, SHADOW_EPSILON};
 use crate::integrators::path::{PathVertex, Q_MAX, SAFETY_DEPTH};
@@ -184,11 +184,18 @@ fn shade_groups(
 ) {
     for (ix, hs) in idx.chunks(W).zip(hits.chunks(W)) {
         // Full groups (all but the last) in a version that knows `W` lanes
-        // are live: no padding lanes, no index clamps, fewer bounds checks.
-        if ix.len() == W {
-            shade_group::<true>(prep, params, states, ix, hs, out, stats);
-        } else {
-            shade_group::<false>(prep, params, states, ix, hs, out, stats);
+        // are live: no padding lanes, no index clamps, fewer bounds checks;
+        // groups with a lane on a `twosided` shape in a version that tests
+        // the side (the others run the one-sided code unchanged).
+        let two = prep.two_sided
+            && hs
+                .iter()
+                .any(|h| prep.sides[h.geom_id as usize] != Sides::Front);
+        match (ix.len() == W, two) {
+            (true, false) => shade_group::<true, false>(prep, params, states, ix, hs, out, stats),
+            (true, true) => shade_group::<true, true>(prep, params, states, ix, hs, out, stats),
+            (false, false) => shade_group::<false, false>(prep, params, states, ix, hs, out, stats),
+            (false, true) => shade_group::<false, true>(prep, params, states, ix, hs, out, stats),
         }
     }
 }
@@ -220,7 +227,7 @@ fn mask(b: u32) -> F {
 }
 
 #[inline(always)]
-fn shade_group<const FULL: bool>(
+fn shade_group<const FULL: bool, const TWO: bool>(
     prep: &Prepared,
     params: &Params,
     states: &mut [PathState],
@@ -417,13 +424,52 @@ fn shade_group<const FULL: bool>(
     let guarded = cont & has_light & (!bits(dist_ok) | (bits(front) & !bits(pdf_ok)));
     stats.guarded += guarded.count_ones() as u64;
     let lweight = v3l(lrad_x, lrad_y, lrad_z) / pdf;
-    // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
-    // geometric tests.
     let wo_z = wo.dot(ns);
-    let wi_z = wi.dot(ns);
-    let geo_ok = go.simd_gt(F::ZERO) & (go * wi.dot(ng)).simd_gt(F::ZERO);
-    let lobe_ok = wo_z.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
     let albedo = v3l(alb_x, alb_y, alb_z);
+    // `twosided` (`TwoSided::resolve`): seen from the back of the shading
+    // frame, the diffuse BSDF is evaluated and sampled with `ns` and `ng`
+    // negated (`twosided::flipped`; the tangents kept, so `simd::frame(ns)`
+    // below is the scalar frame's `s`, `t`). Negation is exact, so `go`
+    // and `wo_z` negated are the scalar code's dot products with the
+    // negated normals bit for bit. Emission and the ray offsets keep the
+    // unflipped `ng`, as the scalar code's `it.point` does. `two`: the
+    // lanes on `twosided` shapes, `two_back` those with a back reflectance
+    // of their own (only in groups with such a lane: `TWO`).
+    let (mut two, mut two_back) = (0u32, 0u32);
+    if TWO {
+        for k in 0..W {
+            let sides = prep.sides[hits[k.min(m - 1)].geom_id as usize];
+            two |= ((sides != Sides::Front) as u32) << k;
+            two_back |= ((sides == Sides::BothBack) as u32) << k;
+        }
+    }
+    let (ns_b, ng_b, go_b, wo_z_b, albedo) = if !TWO {
+        (ns, ng, go, wo_z, albedo)
+    } else {
+        let back_bits = two & bits(wo_z.simd_lt(F::ZERO));
+        let back = mask(back_bits);
+        let albedo = if back_bits & two_back == 0 {
+            albedo
+        } else {
+            let mut ba = z3;
+            for (k, h) in hits.iter().enumerate().take(m) {
+                put3(&mut ba, k, prep.back_albedo[h.geom_id as usize]);
+            }
+            V3::select(mask(back_bits & two_back), v3(&ba), albedo)
+        };
+        (
+            V3::select(back, -ns, ns),
+            V3::select(back, -ng, ng),
+            back.select(-go, go),
+            back.select(-wo_z, wo_z),
+            albedo,
+        )
+    };
+    // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
+    // geometric tests (in the frame of the side `wo` is on).
+    let wi_z = wi.dot(ns_b);
+    let geo_ok = go_b.simd_gt(F::ZERO) & (go_b * wi.dot(ng_b)).simd_gt(F::ZERO);
+    let lobe_ok = wo_z_b.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
     let f = albedo * (F::splat(FRAC_1_PI) * wi_z);
     let bsdf_pdf = simd::cosine_hemisphere_pdf(wi_z);
     let f_nonzero = !(f.x.simd_eq(F::ZERO) & f.y.simd_eq(F::ZERO) & f.z.simd_eq(F::ZERO));
@@ -438,14 +484,14 @@ fn shade_group<const FULL: bool>(
     let (fs, ft) = simd::frame(ns);
     let wl = simd::square_to_cosine_hemisphere(F::from_array(ubx), F::from_array(uby));
     let spdf = simd::cosine_hemisphere_pdf(wl.z);
-    let wi_s = (fs * wl.x + ft * wl.y + ns * wl.z).normalize_or_zero();
+    let wi_s = (fs * wl.x + ft * wl.y + ns_b * wl.z).normalize_or_zero();
     let wi_zero = wi_s.x.simd_eq(F::ZERO) & wi_s.y.simd_eq(F::ZERO) & wi_s.z.simd_eq(F::ZERO);
-    let s_ok = go.simd_gt(F::ZERO)
-        & wo_z.simd_gt(F::ZERO)
+    let s_ok = go_b.simd_gt(F::ZERO)
+        & wo_z_b.simd_gt(F::ZERO)
         & spdf.simd_gt(F::ZERO)
         & spdf.is_finite()
         & !wi_zero
-        & (go * wi_s.dot(ng)).simd_gt(F::ZERO)
+        & (go_b * wi_s.dot(ng_b)).simd_gt(F::ZERO)
         & albedo.is_finite();
     let beta2 = beta.mul_v(albedo);
     let ro = simd::offset_ray_origin(p, p_error, ng, wi_s);

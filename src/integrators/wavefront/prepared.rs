@@ -1,9 +1,10 @@
 //! The scene as the wavefront's SIMD shading reads it: one flat record per
 //! triangle (vertices, shading normals, geometric normal, error bound,
-//! reflectance, emission) of the shapes the SIMD kernel shades (diffuse
-//! meshes), one per emitter triangle, the emitter choice, and per shape
-//! whether its hits take the SIMD kernel, the lean specular sphere vertex
-//! ([`super::specular`]) or the scalar per-vertex code.
+//! reflectance, emission) of the shapes the SIMD kernel shades (meshes
+//! with a diffuse or two-sided diffuse BSDF), one per emitter triangle, the
+//! emitter choice, and per shape whether its hits take the SIMD kernel, the
+//! lean specular sphere vertex ([`super::specular`]) or the scalar
+//! per-vertex code (and how its BSDF treats the back side).
 //! Built once per render from the [`Scene`], for the scenes inside the
 //! subset that [`Prepared::new`] checks; anything outside it gets a reason
 //! and the scalar loop.
@@ -53,6 +54,55 @@ pub struct Tri {
     /// Area density of light sampling on this triangle's emitter: the
     /// emitter's choice probability over its area (0 if not an emitter).
     pub light_pdf_area: f32,
+}
+
+/// How the BSDF of a triangle the SIMD kernel shades treats a hit from
+/// the back of the shading frame (`wo . ns < 0`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sides {
+    /// A plain `diffuse`: one-sided, black from the back.
+    Front,
+    /// `twosided` of one `diffuse` (or of two with the same reflectance):
+    /// from the back, the frame mirrored (`ns`, `ng` negated, as
+    /// `bsdf::twosided::flipped` does) and the same reflectance.
+    Both,
+    /// `twosided` of two `diffuse` BSDFs that differ: from the back, the
+    /// frame mirrored and the back's reflectance ([`Prepared::back_albedo`]).
+    BothBack,
+}
+
+/// The untextured `diffuse` the SIMD kernel shades `b` as: the front and
+/// back reflectances and the [`Sides`]; `None` for every other BSDF.
+///
+/// A `twosided` with two nested BSDFs gives nothing where `wo` lies in the
+/// tangent plane (`TwoSided::resolve`), where the front `diffuse` gives
+/// nothing too (`cos theta_o = 0`), so the kernel takes the back side where
+/// `wo . ns < 0` in both twosided cases.
+pub fn simd_diffuse(b: &Bsdf) -> Option<(Vec3, Vec3, Sides)> {
+    let constant = |b: &Bsdf| match b {
+        Bsdf::Diffuse(d) => match d.reflectance {
+            Texture::Constant(a) => Some(a),
+            _ => None,
+        },
+        _ => None,
+    };
+    match b {
+        Bsdf::TwoSided(t) => {
+            let front = constant(&t.front)?;
+            let back = match &t.back {
+                None => front,
+                Some(b) => constant(b)?,
+            };
+            // Bitwise, so that a back of -0 keeps its sign.
+            let same = front.to_array().map(f32::to_bits) == back.to_array().map(f32::to_bits);
+            Some((
+                front,
+                back,
+                if same { Sides::Both } else { Sides::BothBack },
+            ))
+        }
+        _ => constant(b).map(|a| (a, a, Sides::Front)),
+    }
 }
 
 /// Three coordinates and a fourth float as one row.
@@ -173,13 +223,21 @@ pub struct Prepared {
     /// emitter has power.
     pub choice: Option<Distribution1D>,
     /// Per shape, whether the SIMD kernel shades hits on it (a triangle mesh
-    /// with an untextured `diffuse` BSDF); hits on the others take the
-    /// scalar per-vertex code.
+    /// with an untextured `diffuse` BSDF, or `twosided` of those:
+    /// [`simd_diffuse`]); hits on the others take the scalar per-vertex code.
     pub simd: Vec<bool>,
     /// Per shape, the sphere whose hits take the lean specular vertex
     /// ([`SmoothSphere::vertex`]: a sphere with a smooth `dielectric` or
     /// `conductor` of constant reflectances); `None` for the others.
     pub spheres: Vec<Option<SmoothSphere>>,
+    /// Per shape, how its BSDF treats the back side ([`Sides::Front`] for
+    /// the shapes the SIMD kernel does not shade).
+    pub sides: Vec<Sides>,
+    /// Any shape is not [`Sides::Front`] (else the kernel skips the test).
+    pub two_sided: bool,
+    /// Per shape, the reflectance of its back side where it is
+    /// [`Sides::BothBack`] (zero for the others).
+    pub back_albedo: Vec<Vec3>,
     /// What the subset check found, for the render log.
     pub summary: String,
 }
@@ -195,7 +253,8 @@ impl Prepared {
     /// emitter an `area` emitter on a triangle mesh (rectangles, cubes,
     /// OBJ/PLY/serialized meshes), no media. Shapes may be of any kind with
     /// any BSDF: those that are not a mesh with an untextured `diffuse` BSDF
-    /// are shaded by the scalar per-vertex code.
+    /// (or `twosided` of such, [`simd_diffuse`]) are shaded by the scalar
+    /// per-vertex code.
     pub fn new(scene: &Scene) -> Result<Prepared, String> {
         if !scene.media.is_empty() {
             return Err("the scene has participating media".into());
@@ -218,12 +277,11 @@ impl Prepared {
                         bsdf_name(b)
                     ))
                 }
-                (Geometry::Mesh(_), Some(Bsdf::Diffuse(d)))
-                    if matches!(d.reflectance, Texture::Constant(_)) =>
-                {
-                    None
-                }
+                (Geometry::Mesh(_), Some(b)) if simd_diffuse(b).is_some() => None,
                 (Geometry::Mesh(_), Some(Bsdf::Diffuse(_))) => Some("textured diffuse".to_string()),
+                (Geometry::Mesh(_), Some(Bsdf::TwoSided(_))) => {
+                    Some("twosided, not of untextured diffuse".to_string())
+                }
                 (Geometry::Mesh(_), Some(b)) => Some(bsdf_name(b).to_string()),
                 (_, Some(b)) => Some(format!("not a mesh, {}", bsdf_name(b))),
             };
@@ -313,14 +371,24 @@ impl Prepared {
         let choice = Distribution1D::new(powers);
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut tri_base = Vec::with_capacity(scene.shapes.len());
+        let mut back_albedo = vec![Vec3::ZERO; scene.shapes.len()];
+        let mut sides_of = vec![Sides::Front; scene.shapes.len()];
+        let mut two_sided = 0;
         for (si, s) in scene.shapes.iter().enumerate() {
             tri_base.push(tris.len() as u32);
-            let (Geometry::Mesh(m), Bsdf::Diffuse(d)) = (&s.geometry, &scene.bsdfs[s.bsdf]) else {
+            let Geometry::Mesh(m) = &s.geometry else {
                 continue;
             };
-            let Texture::Constant(albedo) = d.reflectance else {
+            let Some((albedo, back, sides)) = simd_diffuse(&scene.bsdfs[s.bsdf]) else {
                 continue;
             };
+            if sides == Sides::BothBack {
+                back_albedo[si] = back;
+            }
+            if sides != Sides::Front {
+                two_sided += 1;
+            }
+            sides_of[si] = sides;
             let (emit, light_pdf_area) = match (s.emitter, light_of_shape[si]) {
                 (Some(e), Some(le)) if e == le => {
                     let lm = lights[le].as_ref().expect("emitters with area are kept");
@@ -365,7 +433,7 @@ impl Prepared {
         }
         let n_simd = simd.iter().filter(|&&b| b).count();
         let mut summary = if n_simd == scene.shapes.len() {
-            format!("all {n_simd} shapes meshes, all BSDFs diffuse")
+            format!("all {n_simd} shapes meshes, all BSDFs diffuse ({two_sided} twosided)")
         } else {
             format!(
                 "{n_simd} of {} shapes SIMD (diffuse meshes)",
@@ -403,6 +471,9 @@ impl Prepared {
             choice,
             simd,
             spheres,
+            sides: sides_of,
+            two_sided: two_sided > 0,
+            back_albedo,
             summary,
         })
     }
