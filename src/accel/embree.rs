@@ -88,9 +88,20 @@ struct Device {
 }
 
 impl Device {
-    fn new() -> Result<Device, EmbreeError> {
-        // SAFETY: a null config string asks for the default configuration.
-        let raw = unsafe { sys::rtcNewDevice(std::ptr::null()) };
+    /// A device with Embree's configuration string `config` (empty: the
+    /// default, which picks the widest ISA the CPU has).
+    fn new(config: &str) -> Result<Device, EmbreeError> {
+        let cfg = std::ffi::CString::new(config)
+            .map_err(|_| EmbreeError("device config contains a NUL byte".to_string()))?;
+        // SAFETY: a null config string asks for the default configuration;
+        // otherwise `cfg` is a NUL-terminated string alive for the call.
+        let raw = unsafe {
+            sys::rtcNewDevice(if config.is_empty() {
+                std::ptr::null()
+            } else {
+                cfg.as_ptr()
+            })
+        };
         if raw.is_null() {
             // SAFETY: with a null device, rtcGetDeviceError reports the error
             // of the last rtcNewDevice on this thread.
@@ -151,6 +162,45 @@ enum Kind {
     Instance { normal_matrix: Mat3A, mesh: bool },
 }
 
+/// Embree's BVH build quality (`RTCBuildQuality`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BuildQuality {
+    /// `RTC_BUILD_QUALITY_LOW`: a Morton-code build.
+    Low = 0,
+    /// `RTC_BUILD_QUALITY_MEDIUM`: Embree's SAH build.
+    Medium = 1,
+    /// `RTC_BUILD_QUALITY_HIGH`: SAH with spatial splits (the default here).
+    High = 2,
+}
+
+/// How an [`EmbreeScene`] is built: the device configuration string
+/// (Embree's `rtcNewDevice`, e.g. `isa=avx2`, `verbose=1`), the BVH build
+/// quality and the scene flags `RTC_SCENE_FLAG_ROBUST` and
+/// `RTC_SCENE_FLAG_COMPACT`. The default is what [`EmbreeScene::build`]
+/// uses: Embree's default device, high quality, neither flag.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EmbreeTuning {
+    /// `rtcNewDevice`'s configuration string; empty for the default.
+    pub device_config: String,
+    /// The build quality of the top-level scene and of every child scene.
+    pub quality: BuildQuality,
+    /// `RTC_SCENE_FLAG_ROBUST` (no accuracy-reducing shortcuts).
+    pub robust: bool,
+    /// `RTC_SCENE_FLAG_COMPACT` (a smaller BVH, maybe slower to traverse).
+    pub compact: bool,
+}
+
+impl Default for EmbreeTuning {
+    fn default() -> Self {
+        EmbreeTuning {
+            device_config: String::new(),
+            quality: BuildQuality::High,
+            robust: false,
+            compact: false,
+        }
+    }
+}
+
 /// A committed Embree scene over the crate's shapes: one Embree geometry per
 /// shape, attached in order, so Embree's geomID is the shape index.
 pub struct EmbreeScene {
@@ -173,6 +223,11 @@ pub struct EmbreeScene {
     /// The flags every scene of this one (top level and children) is
     /// built with: `RTC_SCENE_FLAG_NONE` or `RTC_SCENE_FLAG_ROBUST`.
     flags: sys::RTCSceneFlags,
+    /// The build quality of every scene of this one.
+    quality: sys::RTCBuildQuality,
+    /// Whether the batch entry points take Embree's 16-wide packets (see
+    /// [`embree_runs_avx512`]).
+    packets16: bool,
     device: Device,
 }
 
@@ -197,7 +252,22 @@ impl EmbreeScene {
     /// `embree_use_robust_intersections`), with `RTC_SCENE_FLAG_ROBUST` (no
     /// accuracy-reducing shortcuts) when `robust`, else `RTC_SCENE_FLAG_NONE`.
     pub fn build_with(shapes: &[&Geometry], robust: bool) -> Result<EmbreeScene, EmbreeError> {
-        let device = Device::new()?;
+        Self::build_tuned(
+            shapes,
+            &EmbreeTuning {
+                robust,
+                ..EmbreeTuning::default()
+            },
+        )
+    }
+
+    /// [`EmbreeScene::build_with`] with every setting of [`EmbreeTuning`]
+    /// (for `examples/accel_study` to time them against each other).
+    pub fn build_tuned(
+        shapes: &[&Geometry],
+        tuning: &EmbreeTuning,
+    ) -> Result<EmbreeScene, EmbreeError> {
+        let device = Device::new(&tuning.device_config)?;
         // SAFETY: `device.raw` is live; every handle created below is checked
         // for null and for device errors before use.
         let scene = unsafe { sys::rtcNewScene(device.raw) };
@@ -211,17 +281,23 @@ impl EmbreeScene {
             child_scenes: Vec::new(),
             cylinders: Vec::new(),
             ctx: Self::context(),
-            flags: if robust {
+            flags: if tuning.robust {
                 sys::RTC_SCENE_FLAG_ROBUST
             } else {
                 sys::RTC_SCENE_FLAG_NONE
+            } | if tuning.compact {
+                sys::RTC_SCENE_FLAG_COMPACT
+            } else {
+                sys::RTC_SCENE_FLAG_NONE
             },
+            quality: tuning.quality as sys::RTCBuildQuality,
+            packets16: embree_runs_avx512(&tuning.device_config),
             device,
         };
         // SAFETY: `scene` is a live scene of this device.
         unsafe {
             sys::rtcSetSceneFlags(scene, out.flags);
-            sys::rtcSetSceneBuildQuality(scene, sys::RTC_BUILD_QUALITY_HIGH);
+            sys::rtcSetSceneBuildQuality(scene, out.quality);
         }
         let mut children: HashMap<*const Geometry, sys::RTCScene> = HashMap::new();
         for (id, g) in shapes.iter().enumerate() {
@@ -251,6 +327,7 @@ impl EmbreeScene {
                     out.new_leaf_geometry(other)?
                 }
             };
+
             // SAFETY: `geom` is a live, committed geometry of this device;
             // attaching by id keeps geomID equal to the shape index, and the
             // scene holds its own reference, so ours is released right away.
@@ -292,7 +369,7 @@ impl EmbreeScene {
             }
             self.child_scenes.push(scene);
             sys::rtcSetSceneFlags(scene, self.flags);
-            sys::rtcSetSceneBuildQuality(scene, sys::RTC_BUILD_QUALITY_HIGH);
+            sys::rtcSetSceneBuildQuality(scene, self.quality);
             let geom = self.new_leaf_geometry(g)?;
             sys::rtcAttachGeometryByID(scene, geom, 0);
             sys::rtcReleaseGeometry(geom);
@@ -745,37 +822,60 @@ impl Accel for EmbreeScene {
         r.tfar == f32::NEG_INFINITY
     }
 
-    /// `rtcIntersect1M` (a stream of single rays; measured faster than
-    /// 16-wide packets on incoherent and camera rays, BENCHMARKS.md).
+    /// Where Embree runs AVX-512 ([`embree_runs_avx512`]) and the batch
+    /// holds more than one ray, `rtcIntersect16` (16-wide packets, the
+    /// last partly filled); else `rtcIntersect1M` (a stream of single rays,
+    /// which Embree traces as packets of its native width when it holds
+    /// more than one ray and with its one-ray kernel when it holds one: so
+    /// both routes give the same bits, tested). BENCHMARKS.md measures the
+    /// entry points against each other.
     fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        self.intersect_stream(rays, hits)
+        if self.packets16 && rays.len() > 1 {
+            self.intersect_packets16_with::<true>(rays, hits)
+        } else {
+            self.intersect_stream(rays, hits)
+        }
     }
 
-    /// `rtcIntersect1M` with `RTC_INTERSECT_CONTEXT_FLAG_COHERENT`.
+    /// `rtcIntersect1M` with `RTC_INTERSECT_CONTEXT_FLAG_COHERENT` (faster
+    /// than 16-wide packets on camera rays, BENCHMARKS.md).
     fn intersect_batch_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         self.intersect_stream_coherent(rays, hits)
     }
 
-    /// `rtcIntersect1M` (coherent context when `coherent`) without
-    /// normalising the hits' `ng`.
+    /// [`Accel::intersect_batch`] or [`Accel::intersect_batch_coherent`]'s
+    /// entry point without normalising the hits' `ng`.
     fn intersect_batch_raw_ng(
         &self,
         rays: &[Ray],
         hits: &mut [Option<Hit>],
         coherent: bool,
     ) -> bool {
-        let flags = if coherent {
-            sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+        if coherent {
+            self.intersect_stream_with::<false>(
+                rays,
+                hits,
+                sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT,
+            );
+        } else if self.packets16 && rays.len() > 1 {
+            self.intersect_packets16_with::<false>(rays, hits);
         } else {
-            sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT
-        };
-        self.intersect_stream_with::<false>(rays, hits, flags);
+            self.intersect_stream_with::<false>(
+                rays,
+                hits,
+                sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT,
+            );
+        }
         true
     }
 
-    /// `rtcOccluded1M`, as `intersect_batch`.
+    /// `rtcOccluded16` or `rtcOccluded1M`, chosen as in `intersect_batch`.
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
-        self.occluded_stream(rays, out)
+        if self.packets16 && rays.len() > 1 {
+            self.occluded_packets16(rays, out)
+        } else {
+            self.occluded_stream(rays, out)
+        }
     }
 }
 
@@ -917,89 +1017,169 @@ impl EmbreeScene {
     }
 }
 
-/// A 32-byte-aligned lane mask, as `rtcIntersect8` requires.
+/// Whether Embree runs its AVX-512 kernels on a device made with `config`:
+/// the CPU has the five extensions of Embree's `AVX512` target (F, CD, DQ,
+/// BW, VL, besides AVX2) and `config` does not pin another ISA. There the
+/// batch entry points use `rtcIntersect16` / `rtcOccluded16`, faster than
+/// the `1M` streams on the wavefront's batches; elsewhere (AVX2 kernels,
+/// where 8-wide packets measured slower than the streams) the streams
+/// (BENCHMARKS.md, "Embree's entry points on an AVX-512 machine").
+pub fn embree_runs_avx512(config: &str) -> bool {
+    let pinned = config
+        .split(',')
+        .filter_map(|kv| kv.trim().strip_prefix("isa="))
+        .last();
+    if pinned.is_some_and(|isa| isa.trim() != "avx512") {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512cd")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// Lane masks aligned to their packet's width, as `rtcIntersect4/8/16`
+/// require (an aligned vector load inside libembree3; pitfall 2 of the
+/// Embree notes).
+#[repr(C, align(16))]
+struct Valid4([i32; 4]);
+/// See [`Valid4`].
 #[repr(C, align(32))]
 struct Valid8([i32; 8]);
+/// See [`Valid4`].
+#[repr(C, align(64))]
+struct Valid16([i32; 16]);
 
-/// 8-wide packets (AVX2, the width Mitsuba 3's LLVM variant uses on this
-/// machine), for `examples/accel_study` to time against the streams. (The
-/// 16-wide packets that were here too measured no faster than these on the
-/// camera and incoherent sets and slower on the wavefront's batches,
-/// BENCHMARKS.md "Embree scene flags and entry points"; removed.)
-impl EmbreeScene {
-    /// [`Accel::intersect_batch`] through `rtcIntersect8` with a 32-byte
-    /// aligned valid mask (the last packet partly filled).
-    pub fn intersect_packets8(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        assert_eq!(rays.len(), hits.len());
-        let mut ctx = self.ctx;
-        for (rs, hs) in rays.chunks(8).zip(hits.chunks_mut(8)) {
-            let mut valid = Valid8([0; 8]);
-            // SAFETY: RTCRayHit8 is plain old data (floats and integers), so
-            // the all-zero bit pattern is a valid value.
-            let mut p: sys::RTCRayHit8 = unsafe { std::mem::zeroed() };
-            for (i, r) in rs.iter().enumerate() {
-                valid.0[i] = -1;
-                p.ray.org_x[i] = r.o.x;
-                p.ray.org_y[i] = r.o.y;
-                p.ray.org_z[i] = r.o.z;
-                p.ray.dir_x[i] = r.d.x;
-                p.ray.dir_y[i] = r.d.y;
-                p.ray.dir_z[i] = r.d.z;
-                p.ray.tnear[i] = r.tmin;
-                p.ray.tfar[i] = r.tmax;
-                p.ray.mask[i] = u32::MAX;
-                p.hit.geomID[i] = INVALID_ID;
-                p.hit.instID[0][i] = INVALID_ID;
+/// `intersect_packetsN` / `occluded_packetsN` over Embree's `N`-wide packet
+/// entry points: rays taken `N` at a time into bindgen's aligned packet
+/// structure, the last packet partly filled under its valid mask.
+macro_rules! packet_entry_points {
+    ($n:literal, $valid:ident, $rayhit:ident, $ray:ident, $isect:ident, $occ:ident,
+     $fi:ident, $fiw:ident, $fo:ident) => {
+        impl EmbreeScene {
+            #[doc = concat!("[`Accel::intersect_batch`] through `", stringify!($isect),
+                        "` (", stringify!($n), "-wide packets, an aligned valid mask).")]
+            pub fn $fi(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+                self.$fiw::<true>(rays, hits)
             }
-            // SAFETY: `valid` is 32-byte aligned and marks only the lanes we
-            // filled; `p` is bindgen's align(32) packet, exclusively borrowed.
-            unsafe { sys::rtcIntersect8(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-            for (i, h) in hs.iter_mut().enumerate() {
-                *h = if p.hit.geomID[i] == INVALID_ID {
-                    None
-                } else {
-                    Some(self.to_hit::<true>(
-                        p.ray.tfar[i],
-                        Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
-                        p.hit.u[i],
-                        p.hit.v[i],
-                        p.hit.geomID[i],
-                        p.hit.primID[i],
-                        p.hit.instID[0][i],
-                    ))
-                };
+
+            /// The packets; `UNIT` as in `to_hit`.
+            fn $fiw<const UNIT: bool>(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+                assert_eq!(rays.len(), hits.len());
+                let mut ctx = self.ctx;
+                for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
+                    let mut valid = $valid([0; $n]);
+                    // SAFETY: the packet is plain old data (floats and
+                    // integers), so the all-zero bit pattern is a valid value.
+                    let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
+                    for (i, r) in rs.iter().enumerate() {
+                        valid.0[i] = -1;
+                        p.ray.org_x[i] = r.o.x;
+                        p.ray.org_y[i] = r.o.y;
+                        p.ray.org_z[i] = r.o.z;
+                        p.ray.dir_x[i] = r.d.x;
+                        p.ray.dir_y[i] = r.d.y;
+                        p.ray.dir_z[i] = r.d.z;
+                        p.ray.tnear[i] = r.tmin;
+                        p.ray.tfar[i] = r.tmax;
+                        p.ray.mask[i] = u32::MAX;
+                        p.hit.geomID[i] = INVALID_ID;
+                        p.hit.instID[0][i] = INVALID_ID;
+                    }
+                    // SAFETY: `valid` is aligned to the packet width and marks
+                    // only the lanes filled; `p` is bindgen's aligned packet,
+                    // exclusively borrowed, as is the context copy.
+                    unsafe { sys::$isect(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+                    for (i, h) in hs.iter_mut().enumerate() {
+                        *h = if p.hit.geomID[i] == INVALID_ID {
+                            None
+                        } else {
+                            Some(self.to_hit::<UNIT>(
+                                p.ray.tfar[i],
+                                Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
+                                p.hit.u[i],
+                                p.hit.v[i],
+                                p.hit.geomID[i],
+                                p.hit.primID[i],
+                                p.hit.instID[0][i],
+                            ))
+                        };
+                    }
+                }
+            }
+
+            #[doc = concat!("[`Accel::occluded_batch`] through `", stringify!($occ), "`.")]
+            pub fn $fo(&self, rays: &[Ray], out: &mut [bool]) {
+                assert_eq!(rays.len(), out.len());
+                let mut ctx = self.ctx;
+                for (rs, os) in rays.chunks($n).zip(out.chunks_mut($n)) {
+                    let mut valid = $valid([0; $n]);
+                    // SAFETY: plain old data; all-zero is a valid value.
+                    let mut p: sys::$ray = unsafe { std::mem::zeroed() };
+                    for (i, r) in rs.iter().enumerate() {
+                        valid.0[i] = -1;
+                        p.org_x[i] = r.o.x;
+                        p.org_y[i] = r.o.y;
+                        p.org_z[i] = r.o.z;
+                        p.dir_x[i] = r.d.x;
+                        p.dir_y[i] = r.d.y;
+                        p.dir_z[i] = r.d.z;
+                        p.tnear[i] = r.tmin;
+                        p.tfar[i] = r.tmax;
+                        p.mask[i] = u32::MAX;
+                    }
+                    // SAFETY: as in the closest-hit packets; a hit sets the
+                    // lane's tfar to -inf.
+                    unsafe { sys::$occ(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+                    for (i, o) in os.iter_mut().enumerate() {
+                        *o = p.tfar[i] == f32::NEG_INFINITY;
+                    }
+                }
             }
         }
-    }
-
-    /// [`Accel::occluded_batch`] through `rtcOccluded8`.
-    pub fn occluded_packets8(&self, rays: &[Ray], out: &mut [bool]) {
-        assert_eq!(rays.len(), out.len());
-        let mut ctx = self.ctx;
-        for (rs, os) in rays.chunks(8).zip(out.chunks_mut(8)) {
-            let mut valid = Valid8([0; 8]);
-            // SAFETY: RTCRay8 is plain old data; all-zero is a valid value.
-            let mut p: sys::RTCRay8 = unsafe { std::mem::zeroed() };
-            for (i, r) in rs.iter().enumerate() {
-                valid.0[i] = -1;
-                p.org_x[i] = r.o.x;
-                p.org_y[i] = r.o.y;
-                p.org_z[i] = r.o.z;
-                p.dir_x[i] = r.d.x;
-                p.dir_y[i] = r.d.y;
-                p.dir_z[i] = r.d.z;
-                p.tnear[i] = r.tmin;
-                p.tfar[i] = r.tmax;
-                p.mask[i] = u32::MAX;
-            }
-            // SAFETY: as in `intersect_packets8`.
-            unsafe { sys::rtcOccluded8(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-            for (i, o) in os.iter_mut().enumerate() {
-                *o = p.tfar[i] == f32::NEG_INFINITY;
-            }
-        }
-    }
+    };
 }
+
+packet_entry_points!(
+    4,
+    Valid4,
+    RTCRayHit4,
+    RTCRay4,
+    rtcIntersect4,
+    rtcOccluded4,
+    intersect_packets4,
+    intersect_packets4_with,
+    occluded_packets4
+);
+packet_entry_points!(
+    8,
+    Valid8,
+    RTCRayHit8,
+    RTCRay8,
+    rtcIntersect8,
+    rtcOccluded8,
+    intersect_packets8,
+    intersect_packets8_with,
+    occluded_packets8
+);
+packet_entry_points!(
+    16,
+    Valid16,
+    RTCRayHit16,
+    RTCRay16,
+    rtcIntersect16,
+    rtcOccluded16,
+    intersect_packets16,
+    intersect_packets16_with,
+    occluded_packets16
+);
 
 #[cfg(test)]
 mod tests {
@@ -1135,6 +1315,214 @@ mod tests {
             s.occluded_batch(&rays, &mut occ);
             assert_eq!(occ, occ_one);
         }
+    }
+
+    /// Every bit of a hit (`t`, `u`, `v`, `ng`, the ids).
+    fn bits(h: &Option<Hit>) -> Option<(u32, u32, u32, [u32; 3], u32, u32)> {
+        h.map(|h| {
+            (
+                h.t.to_bits(),
+                h.u.to_bits(),
+                h.v.to_bits(),
+                h.ng.to_array().map(f32::to_bits),
+                h.geom_id,
+                h.prim_id,
+            )
+        })
+    }
+
+    #[test]
+    fn batch_methods_give_the_streams_bits() {
+        use crate::sampling::{warp, Sampler};
+        // A 6 x 6 grid of quads (72 triangles sharing edges) at z = 0,
+        // a second mesh across it, and a sphere: rays from a box around
+        // them in uniform directions, many hitting edges' neighbourhoods,
+        // some meshes behind others, some misses, some cut by tmax.
+        let mut grid = TriangleMesh::default();
+        for j in 0..7 {
+            for i in 0..7 {
+                grid.positions
+                    .push(Vec3::new(i as f32 / 6.0, j as f32 / 6.0, 0.0));
+            }
+        }
+        for j in 0..6u32 {
+            for i in 0..6u32 {
+                let a = j * 7 + i;
+                grid.indices.push([a, a + 1, a + 8]);
+                grid.indices.push([a, a + 8, a + 7]);
+            }
+        }
+        let grid = Geometry::Mesh(grid);
+        let wall = Geometry::Mesh(TriangleMesh {
+            positions: vec![
+                Vec3::new(0.5, -0.2, -0.5),
+                Vec3::new(0.5, 1.2, -0.5),
+                Vec3::new(0.5, 0.5, 0.8),
+            ],
+            indices: vec![[0, 1, 2]],
+            ..Default::default()
+        });
+        let ball = Geometry::Sphere {
+            center: Vec3::new(0.3, 0.6, 0.4),
+            radius: 0.25,
+        };
+        let s = EmbreeScene::build(&[&grid, &wall, &ball]).unwrap();
+        let rays: Vec<Ray> = (0..3000u64)
+            .map(|i| {
+                let mut sm = Sampler::new(3, i, 0);
+                let o =
+                    Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 2.0 - Vec3::splat(0.5);
+                let mut r = Ray::new(o, warp::square_to_uniform_sphere(sm.next_2d()));
+                if i % 5 == 2 {
+                    r.tmax = 0.4;
+                }
+                r
+            })
+            .collect();
+        let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
+        let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+        let kinds = |g: u32| {
+            one.iter()
+                .filter(|h| h.is_some_and(|h| h.geom_id == g))
+                .count()
+        };
+        assert!(
+            kinds(0) > 100 && kinds(1) > 50 && kinds(2) > 30,
+            "{} {} {}",
+            kinds(0),
+            kinds(1),
+            kinds(2)
+        );
+        // Batch lengths around the packet width and the stream buffer:
+        // whole packets, partly filled last packets, one-ray batches.
+        for len in [1usize, 2, 15, 16, 17, 64, 100, 256] {
+            for (k, (rs, ones)) in rays.chunks(len).zip(one.chunks(len)).enumerate() {
+                let n = rs.len();
+                let mut stream = vec![None; n];
+                let mut batch = vec![None; n];
+                s.intersect_stream(rs, &mut stream);
+                s.intersect_batch(rs, &mut batch);
+                // What the batch methods answer is the stream's, bit for
+                // bit (so images do not change with the route taken).
+                assert_eq!(
+                    batch.iter().map(bits).collect::<Vec<_>>(),
+                    stream.iter().map(bits).collect::<Vec<_>>(),
+                    "intersect_batch, batches of {len}, #{k}"
+                );
+                // And rtcIntersect1's on triangles, bit for bit. Embree's
+                // sphere kernels for one ray and for packets round `t`
+                // (and so `ng`) differently by an ulp or so: the same
+                // sphere, `t` within 4 ulps.
+                for (a, b) in stream.iter().zip(ones) {
+                    match (a, b) {
+                        (Some(a), Some(b)) if b.geom_id == 2 => {
+                            assert_eq!(a.geom_id, 2);
+                            assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                        }
+                        _ => assert_eq!(
+                            bits(a),
+                            bits(b),
+                            "stream vs rtcIntersect1, batches of {len}"
+                        ),
+                    }
+                }
+                for coherent in [false, true] {
+                    assert!(s.intersect_batch_raw_ng(rs, &mut batch, coherent));
+                    let mut want = vec![None; n];
+                    if coherent {
+                        s.intersect_batch_coherent(rs, &mut want);
+                    } else {
+                        want.clone_from(&stream);
+                    }
+                    for (a, b) in batch.iter_mut().zip(&want) {
+                        if let Some(a) = a {
+                            a.ng = a.ng.normalize_or_zero();
+                        }
+                        assert_eq!(
+                            bits(a),
+                            bits(b),
+                            "raw ng, coherent {coherent}, batches of {len}"
+                        );
+                    }
+                }
+                let mut occ = vec![false; n];
+                s.occluded_batch(rs, &mut occ);
+                assert_eq!(
+                    occ,
+                    occ_one[k * len..k * len + n],
+                    "occluded_batch, batches of {len}"
+                );
+                s.occluded_stream(rs, &mut occ);
+                assert_eq!(
+                    occ,
+                    occ_one[k * len..k * len + n],
+                    "occluded_stream, batches of {len}"
+                );
+                // The 16-wide packets themselves: the batch methods' route
+                // where Embree runs AVX-512 (there, the streams' bits for
+                // more than one ray); elsewhere emulated, within 4 ulps.
+                let mut p16 = vec![None; n];
+                s.intersect_packets16(rs, &mut p16);
+                for (a, b) in p16.iter().zip(&stream) {
+                    if s.packets16 && n > 1 {
+                        assert_eq!(bits(a), bits(b), "rtcIntersect16, batches of {len}");
+                    } else {
+                        assert_eq!(
+                            a.map(|h| (h.geom_id, h.prim_id)),
+                            b.map(|h| (h.geom_id, h.prim_id))
+                        );
+                        if let (Some(a), Some(b)) = (a, b) {
+                            assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                        }
+                    }
+                }
+                s.occluded_packets16(rs, &mut occ);
+                assert_eq!(
+                    occ,
+                    occ_one[k * len..k * len + n],
+                    "rtcOccluded16, batches of {len}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn packets16_follow_the_cpu_and_the_device_config() {
+        let g = triangle();
+        let avx2 = EmbreeScene::build_tuned(
+            &[&g],
+            &EmbreeTuning {
+                device_config: "isa=avx2".into(),
+                ..EmbreeTuning::default()
+            },
+        )
+        .unwrap();
+        assert!(!avx2.packets16, "isa=avx2 pins the AVX2 kernels");
+        assert!(!embree_runs_avx512("threads=1,isa=sse4.2"));
+        let default = EmbreeScene::build(&[&g]).unwrap();
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            default.packets16,
+            ["avx2", "avx512f", "avx512cd", "avx512dq", "avx512bw", "avx512vl"]
+                .iter()
+                .all(|f| match *f {
+                    "avx2" => std::arch::is_x86_feature_detected!("avx2"),
+                    "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
+                    "avx512cd" => std::arch::is_x86_feature_detected!("avx512cd"),
+                    "avx512dq" => std::arch::is_x86_feature_detected!("avx512dq"),
+                    "avx512bw" => std::arch::is_x86_feature_detected!("avx512bw"),
+                    _ => std::arch::is_x86_feature_detected!("avx512vl"),
+                })
+        );
+        // Both route their batches to the same answers.
+        let r = [Ray::new(Vec3::new(0.25, 0.5, 1.0), -Vec3::Z); 3];
+        let (mut a, mut b) = ([None; 3], [None; 3]);
+        avx2.intersect_batch(&r, &mut a);
+        default.intersect_batch(&r, &mut b);
+        assert_eq!(
+            a.map(|h| h.map(|h| (h.geom_id, h.prim_id))),
+            b.map(|h| h.map(|h| (h.geom_id, h.prim_id)))
+        );
     }
 
     #[test]
