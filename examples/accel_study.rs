@@ -680,7 +680,8 @@ fn replay() {
 /// `rtcOccluded1`, the `1M` streams (incoherent context, and the coherent
 /// one for the camera batch), the 4-, 8- and 16-wide packets, and the
 /// streams on scenes built with other device configurations (`isa=`),
-/// build qualities and scene flags. `REPS` interleaved repetitions
+/// build qualities and scene flags. Rows name main's entry points on
+/// main's high-quality scene unless they say otherwise. `REPS` interleaved repetitions
 /// (default 7) on 1 and 2 threads; wall Mrays/s, median and range; and per
 /// way the number of rays whose answer differs from `rtcIntersect1`'s in
 /// any bit.
@@ -701,7 +702,15 @@ fn entry16() {
     let defines = [("res".to_string(), "128".to_string())];
     let scene = caustica::scene::load_scene(std::path::Path::new(&file), &defines).expect(&file);
     let geoms = scene.geometries();
-    let e = EmbreeScene::build(&geoms).expect("embree");
+    // Main's scene: high build quality (this branch's default is low).
+    let e = EmbreeScene::build_tuned(
+        &geoms,
+        &EmbreeTuning {
+            quality: BuildQuality::High,
+            ..EmbreeTuning::default()
+        },
+    )
+    .expect("embree");
     let lights = Lights::new(&scene);
     let path = Path {
         max_depth: u32::MAX,
@@ -891,7 +900,7 @@ fn entry16() {
         )
     };
     ways.push(via_trait("this branch, high quality", e));
-    ways.push(via_trait("this branch, low quality", low));
+    ways.push(via_trait("this branch, low quality (its default)", low));
     ways.push((
         "build quality low, 1M coherent camera, then rtcIntersect16 / rtcOccluded16".into(),
         Box::new(|r: &[Ray], h: &mut [Option<Hit>]| low.intersect_stream_coherent(r, h)),

@@ -165,11 +165,13 @@ enum Kind {
 /// Embree's BVH build quality (`RTCBuildQuality`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BuildQuality {
-    /// `RTC_BUILD_QUALITY_LOW`: a Morton-code build.
+    /// `RTC_BUILD_QUALITY_LOW`: Embree's two-level build (one BVH per
+    /// geometry, built at the geometry's own quality, Embree's default
+    /// medium SAH, under a top-level BVH over them).
     Low = 0,
-    /// `RTC_BUILD_QUALITY_MEDIUM`: Embree's SAH build.
+    /// `RTC_BUILD_QUALITY_MEDIUM`: Embree's SAH build over all triangles.
     Medium = 1,
-    /// `RTC_BUILD_QUALITY_HIGH`: SAH with spatial splits (the default here).
+    /// `RTC_BUILD_QUALITY_HIGH`: SAH with spatial splits over all triangles.
     High = 2,
 }
 
@@ -177,7 +179,7 @@ pub enum BuildQuality {
 /// (Embree's `rtcNewDevice`, e.g. `isa=avx2`, `verbose=1`), the BVH build
 /// quality and the scene flags `RTC_SCENE_FLAG_ROBUST` and
 /// `RTC_SCENE_FLAG_COMPACT`. The default is what [`EmbreeScene::build`]
-/// uses: Embree's default device, high quality, neither flag.
+/// uses: Embree's default device, [`BuildQuality::High`], neither flag.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EmbreeTuning {
     /// `rtcNewDevice`'s configuration string; empty for the default.
@@ -228,6 +230,14 @@ pub struct EmbreeScene {
     /// Whether the batch entry points take Embree's 16-wide packets (see
     /// [`embree_runs_avx512`]).
     packets16: bool,
+    /// Whether `occluded_batch` takes `rtcOccluded16`: `packets16` and
+    /// every geometry a triangle mesh. On the spheres of
+    /// `scenes/sphereflake.xml` Embree 3.13.5's `rtcOccluded16` (AVX-512)
+    /// reports 25 of 50,000 rays that hit nothing as occluded when they
+    /// share a full packet with other rays (each alone, and through
+    /// `rtcOccluded1M`, it answers right), so scenes with analytic shapes
+    /// or instances keep the stream for shadow rays.
+    occluded16: bool,
     device: Device,
 }
 
@@ -247,7 +257,7 @@ impl EmbreeScene {
     /// Build and commit a scene over `shapes` (geometry id = index). Triangle
     /// meshes become `RTC_GEOMETRY_TYPE_TRIANGLE`, spheres
     /// `RTC_GEOMETRY_TYPE_SPHERE_POINT`. The scene and the child scenes of
-    /// instances are built with high quality and, as Mitsuba 3 does
+    /// instances are built with [`EmbreeTuning`]'s default quality and, as Mitsuba 3 does
     /// (`scene_embree.inl`, the scene property
     /// `embree_use_robust_intersections`), with `RTC_SCENE_FLAG_ROBUST` (no
     /// accuracy-reducing shortcuts) when `robust`, else `RTC_SCENE_FLAG_NONE`.
@@ -292,6 +302,7 @@ impl EmbreeScene {
             },
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
+            occluded16: false,
             device,
         };
         // SAFETY: `scene` is a live scene of this device.
@@ -337,6 +348,7 @@ impl EmbreeScene {
             }
             out.device.check("attaching geometry")?;
         }
+        out.occluded16 = out.packets16 && out.kinds.iter().all(|k| matches!(k, Kind::Mesh));
         // SAFETY: all geometries are committed and attached.
         unsafe { sys::rtcCommitScene(scene) };
         out.device.check("rtcCommitScene")?;
@@ -869,9 +881,11 @@ impl Accel for EmbreeScene {
         true
     }
 
-    /// `rtcOccluded16` or `rtcOccluded1M`, chosen as in `intersect_batch`.
+    /// `rtcOccluded16` or `rtcOccluded1M`, chosen as in `intersect_batch`
+    /// on scenes of triangle meshes alone; `rtcOccluded1M` on others (see
+    /// the `occluded16` field: a wrong answer of `rtcOccluded16` on spheres).
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
-        if self.packets16 && rays.len() > 1 {
+        if self.occluded16 && rays.len() > 1 {
             self.occluded_packets16(rays, out)
         } else {
             self.occluded_stream(rays, out)
@@ -1065,7 +1079,7 @@ macro_rules! packet_entry_points {
      $fi:ident, $fiw:ident, $fo:ident) => {
         impl EmbreeScene {
             #[doc = concat!("[`Accel::intersect_batch`] through `", stringify!($isect),
-                        "` (", stringify!($n), "-wide packets, an aligned valid mask).")]
+                                "` (", stringify!($n), "-wide packets, an aligned valid mask).")]
             pub fn $fi(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
                 self.$fiw::<true>(rays, hits)
             }
@@ -1367,6 +1381,8 @@ mod tests {
             radius: 0.25,
         };
         let s = EmbreeScene::build(&[&grid, &wall, &ball]).unwrap();
+        // The meshes alone: there `occluded_batch` takes `rtcOccluded16`.
+        let meshes = EmbreeScene::build(&[&grid, &wall]).unwrap();
         let rays: Vec<Ray> = (0..3000u64)
             .map(|i| {
                 let mut sm = Sampler::new(3, i, 0);
@@ -1381,6 +1397,7 @@ mod tests {
             .collect();
         let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
         let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+        let occ_meshes: Vec<bool> = rays.iter().map(|r| meshes.occluded(r)).collect();
         let kinds = |g: u32| {
             one.iter()
                 .filter(|h| h.is_some_and(|h| h.geom_id == g))
@@ -1458,6 +1475,12 @@ mod tests {
                     occ_one[k * len..k * len + n],
                     "occluded_stream, batches of {len}"
                 );
+                meshes.occluded_batch(rs, &mut occ);
+                assert_eq!(
+                    occ,
+                    occ_meshes[k * len..k * len + n],
+                    "occluded_batch on meshes alone, batches of {len}"
+                );
                 // The 16-wide packets themselves: the batch methods' route
                 // where Embree runs AVX-512 (there, the streams' bits for
                 // more than one ray); elsewhere emulated, within 4 ulps.
@@ -1498,6 +1521,14 @@ mod tests {
         )
         .unwrap();
         assert!(!avx2.packets16, "isa=avx2 pins the AVX2 kernels");
+        // Shadow rays take the packets on scenes of meshes alone.
+        let mesh_only = EmbreeScene::build(&[&g]).unwrap();
+        assert_eq!(mesh_only.occluded16, mesh_only.packets16);
+        let ball = Geometry::Sphere {
+            center: Vec3::ZERO,
+            radius: 1.0,
+        };
+        assert!(!EmbreeScene::build(&[&g, &ball]).unwrap().occluded16);
         assert!(!embree_runs_avx512("threads=1,isa=sse4.2"));
         let default = EmbreeScene::build(&[&g]).unwrap();
         #[cfg(target_arch = "x86_64")]
