@@ -167,7 +167,11 @@ enum Kind {
 pub enum BuildQuality {
     /// `RTC_BUILD_QUALITY_LOW`: Embree's two-level build (one BVH per
     /// geometry, built at the geometry's own quality, Embree's default
-    /// medium SAH, under a top-level BVH over them).
+    /// medium SAH, under a top-level BVH over them); the default here:
+    /// 1.2-1.4x the rays per second of `High` on the Cornell boxes (-11%
+    /// instructions a `path` render under callgrind), the same on scenes of
+    /// one large mesh, the same hits (BENCHMARKS.md, "Embree's entry points
+    /// on an AVX-512 machine").
     Low = 0,
     /// `RTC_BUILD_QUALITY_MEDIUM`: Embree's SAH build over all triangles.
     Medium = 1,
@@ -179,7 +183,7 @@ pub enum BuildQuality {
 /// (Embree's `rtcNewDevice`, e.g. `isa=avx2`, `verbose=1`), the BVH build
 /// quality and the scene flags `RTC_SCENE_FLAG_ROBUST` and
 /// `RTC_SCENE_FLAG_COMPACT`. The default is what [`EmbreeScene::build`]
-/// uses: Embree's default device, [`BuildQuality::High`], neither flag.
+/// uses: Embree's default device, [`BuildQuality::Low`], neither flag.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EmbreeTuning {
     /// `rtcNewDevice`'s configuration string; empty for the default.
@@ -196,7 +200,7 @@ impl Default for EmbreeTuning {
     fn default() -> Self {
         EmbreeTuning {
             device_config: String::new(),
-            quality: BuildQuality::High,
+            quality: BuildQuality::Low,
             robust: false,
             compact: false,
         }
