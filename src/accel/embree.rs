@@ -1046,7 +1046,7 @@ pub fn embree_runs_avx512(config: &str) -> bool {
     let pinned = config
         .split(',')
         .filter_map(|kv| kv.trim().strip_prefix("isa="))
-        .last();
+        .next_back();
     if pinned.is_some_and(|isa| isa.trim() != "avx512") {
         return false;
     }
