@@ -1,0 +1,171 @@
+//! Embree's packet entry points (`rtcIntersect4/8/16`, `rtcOccluded4/8/16`)
+//! behind the batch methods of [`EmbreeScene`] (a child module of the Embree
+//! wrapper, whose `unsafe` rules it follows), and the test of whether
+//! Embree runs its AVX-512 kernels, where 16-wide packets beat the `1M`
+//! streams (BENCHMARKS.md, "Embree's entry points on an AVX-512 machine").
+
+use super::*;
+
+/// Whether Embree runs its AVX-512 kernels on a device made with `config`:
+/// the CPU has the five extensions of Embree's `AVX512` target (F, CD, DQ,
+/// BW, VL, besides AVX2) and `config` does not pin another ISA. There the
+/// batch entry points use `rtcIntersect16` / `rtcOccluded16`, faster than
+/// the `1M` streams on the wavefront's batches; elsewhere (AVX2 kernels,
+/// where 8-wide packets measured slower than the streams) the streams
+/// (BENCHMARKS.md, "Embree's entry points on an AVX-512 machine").
+pub fn embree_runs_avx512(config: &str) -> bool {
+    let pinned = config
+        .split(',')
+        .filter_map(|kv| kv.trim().strip_prefix("isa="))
+        .next_back();
+    if pinned.is_some_and(|isa| isa.trim() != "avx512") {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512cd")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// Lane masks aligned to their packet's width, as `rtcIntersect4/8/16`
+/// require (an aligned vector load inside libembree3; pitfall 2 of the
+/// Embree notes).
+#[repr(C, align(16))]
+struct Valid4([i32; 4]);
+/// See [`Valid4`].
+#[repr(C, align(32))]
+struct Valid8([i32; 8]);
+/// See [`Valid4`].
+#[repr(C, align(64))]
+struct Valid16([i32; 16]);
+
+/// `intersect_packetsN` / `occluded_packetsN` over Embree's `N`-wide packet
+/// entry points: rays taken `N` at a time into bindgen's aligned packet
+/// structure, the last packet partly filled under its valid mask.
+macro_rules! packet_entry_points {
+    ($n:literal, $valid:ident, $rayhit:ident, $ray:ident, $isect:ident, $occ:ident,
+     $fi:ident, $fiw:ident, $fo:ident) => {
+        impl EmbreeScene {
+            #[doc = concat!("[`Accel::intersect_batch`] through `", stringify!($isect),
+                                "` (", stringify!($n), "-wide packets, an aligned valid mask).")]
+            pub fn $fi(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+                self.$fiw::<true>(rays, hits)
+            }
+
+            /// The packets; `UNIT` as in `to_hit`.
+            pub(super) fn $fiw<const UNIT: bool>(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+                assert_eq!(rays.len(), hits.len());
+                let mut ctx = self.ctx;
+                for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
+                    let mut valid = $valid([0; $n]);
+                    // SAFETY: the packet is plain old data (floats and
+                    // integers), so the all-zero bit pattern is a valid value.
+                    let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
+                    for (i, r) in rs.iter().enumerate() {
+                        valid.0[i] = -1;
+                        p.ray.org_x[i] = r.o.x;
+                        p.ray.org_y[i] = r.o.y;
+                        p.ray.org_z[i] = r.o.z;
+                        p.ray.dir_x[i] = r.d.x;
+                        p.ray.dir_y[i] = r.d.y;
+                        p.ray.dir_z[i] = r.d.z;
+                        p.ray.tnear[i] = r.tmin;
+                        p.ray.tfar[i] = r.tmax;
+                        p.ray.mask[i] = u32::MAX;
+                        p.hit.geomID[i] = INVALID_ID;
+                        p.hit.instID[0][i] = INVALID_ID;
+                    }
+                    // SAFETY: `valid` is aligned to the packet width and marks
+                    // only the lanes filled; `p` is bindgen's aligned packet,
+                    // exclusively borrowed, as is the context copy.
+                    unsafe { sys::$isect(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+                    for (i, h) in hs.iter_mut().enumerate() {
+                        *h = if p.hit.geomID[i] == INVALID_ID {
+                            None
+                        } else {
+                            Some(self.to_hit::<UNIT>(
+                                p.ray.tfar[i],
+                                Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
+                                p.hit.u[i],
+                                p.hit.v[i],
+                                p.hit.geomID[i],
+                                p.hit.primID[i],
+                                p.hit.instID[0][i],
+                            ))
+                        };
+                    }
+                }
+            }
+
+            #[doc = concat!("[`Accel::occluded_batch`] through `", stringify!($occ), "`.")]
+            pub fn $fo(&self, rays: &[Ray], out: &mut [bool]) {
+                assert_eq!(rays.len(), out.len());
+                let mut ctx = self.ctx;
+                for (rs, os) in rays.chunks($n).zip(out.chunks_mut($n)) {
+                    let mut valid = $valid([0; $n]);
+                    // SAFETY: plain old data; all-zero is a valid value.
+                    let mut p: sys::$ray = unsafe { std::mem::zeroed() };
+                    for (i, r) in rs.iter().enumerate() {
+                        valid.0[i] = -1;
+                        p.org_x[i] = r.o.x;
+                        p.org_y[i] = r.o.y;
+                        p.org_z[i] = r.o.z;
+                        p.dir_x[i] = r.d.x;
+                        p.dir_y[i] = r.d.y;
+                        p.dir_z[i] = r.d.z;
+                        p.tnear[i] = r.tmin;
+                        p.tfar[i] = r.tmax;
+                        p.mask[i] = u32::MAX;
+                    }
+                    // SAFETY: as in the closest-hit packets; a hit sets the
+                    // lane's tfar to -inf.
+                    unsafe { sys::$occ(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+                    for (i, o) in os.iter_mut().enumerate() {
+                        *o = p.tfar[i] == f32::NEG_INFINITY;
+                    }
+                }
+            }
+        }
+    };
+}
+
+packet_entry_points!(
+    4,
+    Valid4,
+    RTCRayHit4,
+    RTCRay4,
+    rtcIntersect4,
+    rtcOccluded4,
+    intersect_packets4,
+    intersect_packets4_with,
+    occluded_packets4
+);
+packet_entry_points!(
+    8,
+    Valid8,
+    RTCRayHit8,
+    RTCRay8,
+    rtcIntersect8,
+    rtcOccluded8,
+    intersect_packets8,
+    intersect_packets8_with,
+    occluded_packets8
+);
+packet_entry_points!(
+    16,
+    Valid16,
+    RTCRayHit16,
+    RTCRay16,
+    rtcIntersect16,
+    rtcOccluded16,
+    intersect_packets16,
+    intersect_packets16_with,
+    occluded_packets16
+);

@@ -1,0 +1,380 @@
+//! Tests of the Embree wrapper against the crate's conventions, the batch
+//! and packet entry points against one-ray calls, bit for bit.
+
+use super::*;
+use crate::scene::TriangleMesh;
+
+fn triangle() -> Geometry {
+    Geometry::Mesh(TriangleMesh {
+        positions: vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ],
+        indices: vec![[0, 1, 2]],
+        ..Default::default()
+    })
+}
+
+#[test]
+fn triangle_hit_matches_crate_conventions() {
+    let g = triangle();
+    let s = EmbreeScene::build(&[&g]).unwrap();
+    let r = Ray::new(Vec3::new(0.25, 0.5, 1.0), Vec3::new(0.0, 0.0, -1.0));
+    let h = s.intersect(&r).expect("hit");
+    assert_eq!((h.geom_id, h.prim_id), (0, 0));
+    // t = 1 for this axis-aligned case, up to Embree's division: on
+    // some ISAs (seen with AVX-512 kernels) it multiplies by a refined
+    // reciprocal, which can land one f32 ulp (6e-8) off. 4 ulps allowed.
+    assert!((h.t - 1.0).abs() <= 4.0 * f32::EPSILON, "t = {}", h.t);
+    // p = (1-u-v) p0 + u p1 + v p2 = (u, v, 0).
+    assert!((h.u - 0.25).abs() < 1e-6 && (h.v - 0.5).abs() < 1e-6);
+    // (p1-p0) x (p2-p0) = +z.
+    assert!((h.ng - Vec3::Z).length() < 1e-6, "ng = {:?}", h.ng);
+    assert!(s.occluded(&r));
+    let miss = Ray::new(Vec3::new(0.8, 0.8, 1.0), Vec3::new(0.0, 0.0, -1.0));
+    assert!(s.intersect(&miss).is_none());
+    assert!(!s.occluded(&miss));
+}
+
+#[test]
+fn sphere_hit_from_outside_and_inside() {
+    let g = Geometry::Sphere {
+        center: Vec3::new(0.0, 0.0, 5.0),
+        radius: 2.0,
+    };
+    let s = EmbreeScene::build(&[&g]).unwrap();
+    let h = s
+        .intersect(&Ray::new(Vec3::ZERO, Vec3::Z))
+        .expect("outside hit");
+    assert!((h.t - 3.0).abs() < 1e-5);
+    assert!(
+        (h.ng + Vec3::Z).length() < 1e-5,
+        "outward normal, got {:?}",
+        h.ng
+    );
+    let h = s
+        .intersect(&Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::Z))
+        .expect("a ray from inside must hit the far side");
+    assert!((h.t - 2.0).abs() < 1e-5);
+    assert!(
+        (h.ng - Vec3::Z).length() < 1e-5,
+        "outward normal, got {:?}",
+        h.ng
+    );
+}
+
+#[test]
+fn packets_and_streams_agree_with_single_rays() {
+    let tri = triangle();
+    let ball = Geometry::Sphere {
+        center: Vec3::new(0.5, 0.5, -2.0),
+        radius: 0.4,
+    };
+    let s = EmbreeScene::build(&[&tri, &ball]).unwrap();
+    // 37 and 100 rays: partly filled last packets (37 = 4 x 8 + 5) and
+    // streams (100 = 64 + 36); some hit the triangle, some pass it and
+    // hit the sphere behind, some miss, some are cut short by tmax.
+    for n in [1usize, 37, 100] {
+        let rays: Vec<Ray> = (0..n)
+            .map(|i| {
+                let x = (i as f32 + 0.5) / n as f32 * 1.2 - 0.1;
+                let mut r = Ray::new(Vec3::new(x, 0.45, 1.0), Vec3::new(0.0, 0.0, -1.0));
+                if i % 7 == 3 {
+                    r.tmax = 0.5;
+                }
+                r
+            })
+            .collect();
+        let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
+        let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+        if n > 1 {
+            assert!(one.iter().any(|h| h.is_some_and(|h| h.geom_id == 1)));
+            assert!(one.iter().any(|h| h.is_none()));
+        }
+        let mut hits = vec![None; n];
+        let mut occ = vec![false; n];
+        s.intersect_stream(&rays, &mut hits);
+        s.occluded_stream(&rays, &mut occ);
+        assert_eq!(hits, one, "rtcIntersect1M, {n} rays");
+        assert_eq!(occ, occ_one, "rtcOccluded1M, {n} rays");
+        s.intersect_stream_coherent(&rays, &mut hits);
+        assert_eq!(hits, one, "rtcIntersect1M coherent, {n} rays");
+        s.occluded_stream_coherent(&rays, &mut occ);
+        assert_eq!(occ, occ_one, "rtcOccluded1M coherent, {n} rays");
+        // Raw normals: the same hits, and `ng` normalises to the bits
+        // of the unit one.
+        for coherent in [false, true] {
+            assert!(s.intersect_batch_raw_ng(&rays, &mut hits, coherent));
+            for (a, b) in hits.iter_mut().zip(&one) {
+                if let Some(a) = a {
+                    a.ng = a.ng.normalize_or_zero();
+                }
+                assert_eq!(a, b, "raw ng, coherent {coherent}, {n} rays");
+            }
+        }
+        s.intersect_packets8(&rays, &mut hits);
+        s.occluded_packets8(&rays, &mut occ);
+        // Packets run other kernels: the same primitives, distances
+        // within 4 ulps (as in the triangle test above).
+        for (a, b) in hits.iter().zip(&one) {
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    assert_eq!((a.geom_id, a.prim_id), (b.geom_id, b.prim_id));
+                    assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                }
+                (a, b) => assert_eq!(a.is_some(), b.is_some(), "{a:?} {b:?}"),
+            }
+        }
+        assert_eq!(occ, occ_one, "rtcOccluded8, {n} rays");
+        // Through the trait, too.
+        s.intersect_batch(&rays, &mut hits);
+        assert_eq!(hits, one);
+        s.occluded_batch(&rays, &mut occ);
+        assert_eq!(occ, occ_one);
+    }
+}
+
+/// Every bit of a hit (`t`, `u`, `v`, `ng`, the ids).
+fn bits(h: &Option<Hit>) -> Option<(u32, u32, u32, [u32; 3], u32, u32)> {
+    h.map(|h| {
+        (
+            h.t.to_bits(),
+            h.u.to_bits(),
+            h.v.to_bits(),
+            h.ng.to_array().map(f32::to_bits),
+            h.geom_id,
+            h.prim_id,
+        )
+    })
+}
+
+#[test]
+fn batch_methods_give_the_streams_bits() {
+    use crate::sampling::{warp, Sampler};
+    // A 6 x 6 grid of quads (72 triangles sharing edges) at z = 0,
+    // a second mesh across it, and a sphere: rays from a box around
+    // them in uniform directions, many hitting edges' neighbourhoods,
+    // some meshes behind others, some misses, some cut by tmax.
+    let mut grid = TriangleMesh::default();
+    for j in 0..7 {
+        for i in 0..7 {
+            grid.positions
+                .push(Vec3::new(i as f32 / 6.0, j as f32 / 6.0, 0.0));
+        }
+    }
+    for j in 0..6u32 {
+        for i in 0..6u32 {
+            let a = j * 7 + i;
+            grid.indices.push([a, a + 1, a + 8]);
+            grid.indices.push([a, a + 8, a + 7]);
+        }
+    }
+    let grid = Geometry::Mesh(grid);
+    let wall = Geometry::Mesh(TriangleMesh {
+        positions: vec![
+            Vec3::new(0.5, -0.2, -0.5),
+            Vec3::new(0.5, 1.2, -0.5),
+            Vec3::new(0.5, 0.5, 0.8),
+        ],
+        indices: vec![[0, 1, 2]],
+        ..Default::default()
+    });
+    let ball = Geometry::Sphere {
+        center: Vec3::new(0.3, 0.6, 0.4),
+        radius: 0.25,
+    };
+    let s = EmbreeScene::build(&[&grid, &wall, &ball]).unwrap();
+    // The meshes alone: there `occluded_batch` takes `rtcOccluded16`.
+    let meshes = EmbreeScene::build(&[&grid, &wall]).unwrap();
+    let rays: Vec<Ray> = (0..3000u64)
+        .map(|i| {
+            let mut sm = Sampler::new(3, i, 0);
+            let o = Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 2.0 - Vec3::splat(0.5);
+            let mut r = Ray::new(o, warp::square_to_uniform_sphere(sm.next_2d()));
+            if i % 5 == 2 {
+                r.tmax = 0.4;
+            }
+            r
+        })
+        .collect();
+    let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
+    let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+    let occ_meshes: Vec<bool> = rays.iter().map(|r| meshes.occluded(r)).collect();
+    let kinds = |g: u32| {
+        one.iter()
+            .filter(|h| h.is_some_and(|h| h.geom_id == g))
+            .count()
+    };
+    assert!(
+        kinds(0) > 100 && kinds(1) > 50 && kinds(2) > 30,
+        "{} {} {}",
+        kinds(0),
+        kinds(1),
+        kinds(2)
+    );
+    // Batch lengths around the packet width and the stream buffer:
+    // whole packets, partly filled last packets, one-ray batches.
+    for len in [1usize, 2, 15, 16, 17, 64, 100, 256] {
+        for (k, (rs, ones)) in rays.chunks(len).zip(one.chunks(len)).enumerate() {
+            let n = rs.len();
+            let mut stream = vec![None; n];
+            let mut batch = vec![None; n];
+            s.intersect_stream(rs, &mut stream);
+            s.intersect_batch(rs, &mut batch);
+            // What the batch methods answer is the stream's, bit for
+            // bit (so images do not change with the route taken).
+            assert_eq!(
+                batch.iter().map(bits).collect::<Vec<_>>(),
+                stream.iter().map(bits).collect::<Vec<_>>(),
+                "intersect_batch, batches of {len}, #{k}"
+            );
+            // And rtcIntersect1's on triangles, bit for bit. Embree's
+            // sphere kernels for one ray and for packets round `t`
+            // (and so `ng`) differently by an ulp or so: the same
+            // sphere, `t` within 4 ulps.
+            for (a, b) in stream.iter().zip(ones) {
+                match (a, b) {
+                    (Some(a), Some(b)) if b.geom_id == 2 => {
+                        assert_eq!(a.geom_id, 2);
+                        assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                    }
+                    _ => assert_eq!(
+                        bits(a),
+                        bits(b),
+                        "stream vs rtcIntersect1, batches of {len}"
+                    ),
+                }
+            }
+            for coherent in [false, true] {
+                assert!(s.intersect_batch_raw_ng(rs, &mut batch, coherent));
+                let mut want = vec![None; n];
+                if coherent {
+                    s.intersect_batch_coherent(rs, &mut want);
+                } else {
+                    want.clone_from(&stream);
+                }
+                for (a, b) in batch.iter_mut().zip(&want) {
+                    if let Some(a) = a {
+                        a.ng = a.ng.normalize_or_zero();
+                    }
+                    assert_eq!(
+                        bits(a),
+                        bits(b),
+                        "raw ng, coherent {coherent}, batches of {len}"
+                    );
+                }
+            }
+            let mut occ = vec![false; n];
+            s.occluded_batch(rs, &mut occ);
+            assert_eq!(
+                occ,
+                occ_one[k * len..k * len + n],
+                "occluded_batch, batches of {len}"
+            );
+            s.occluded_stream(rs, &mut occ);
+            assert_eq!(
+                occ,
+                occ_one[k * len..k * len + n],
+                "occluded_stream, batches of {len}"
+            );
+            meshes.occluded_batch(rs, &mut occ);
+            assert_eq!(
+                occ,
+                occ_meshes[k * len..k * len + n],
+                "occluded_batch on meshes alone, batches of {len}"
+            );
+            // The 16-wide packets themselves: the batch methods' route
+            // where Embree runs AVX-512 (there, the streams' bits for
+            // more than one ray); elsewhere emulated, within 4 ulps.
+            let mut p16 = vec![None; n];
+            s.intersect_packets16(rs, &mut p16);
+            for (a, b) in p16.iter().zip(&stream) {
+                if s.packets16 && n > 1 {
+                    assert_eq!(bits(a), bits(b), "rtcIntersect16, batches of {len}");
+                } else {
+                    assert_eq!(
+                        a.map(|h| (h.geom_id, h.prim_id)),
+                        b.map(|h| (h.geom_id, h.prim_id))
+                    );
+                    if let (Some(a), Some(b)) = (a, b) {
+                        assert!((a.t - b.t).abs() <= 4.0 * f32::EPSILON * b.t, "{a:?} {b:?}");
+                    }
+                }
+            }
+            s.occluded_packets16(rs, &mut occ);
+            assert_eq!(
+                occ,
+                occ_one[k * len..k * len + n],
+                "rtcOccluded16, batches of {len}"
+            );
+        }
+    }
+}
+
+#[test]
+fn packets16_follow_the_cpu_and_the_device_config() {
+    let g = triangle();
+    let avx2 = EmbreeScene::build_tuned(
+        &[&g],
+        &EmbreeTuning {
+            device_config: "isa=avx2".into(),
+            ..EmbreeTuning::default()
+        },
+    )
+    .unwrap();
+    assert!(!avx2.packets16, "isa=avx2 pins the AVX2 kernels");
+    // Shadow rays take the packets on scenes of meshes alone.
+    let mesh_only = EmbreeScene::build(&[&g]).unwrap();
+    assert_eq!(mesh_only.occluded16, mesh_only.packets16);
+    let ball = Geometry::Sphere {
+        center: Vec3::ZERO,
+        radius: 1.0,
+    };
+    assert!(!EmbreeScene::build(&[&g, &ball]).unwrap().occluded16);
+    assert!(!embree_runs_avx512("threads=1,isa=sse4.2"));
+    let default = EmbreeScene::build(&[&g]).unwrap();
+    #[cfg(target_arch = "x86_64")]
+    assert_eq!(
+        default.packets16,
+        ["avx2", "avx512f", "avx512cd", "avx512dq", "avx512bw", "avx512vl"]
+            .iter()
+            .all(|f| match *f {
+                "avx2" => std::arch::is_x86_feature_detected!("avx2"),
+                "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
+                "avx512cd" => std::arch::is_x86_feature_detected!("avx512cd"),
+                "avx512dq" => std::arch::is_x86_feature_detected!("avx512dq"),
+                "avx512bw" => std::arch::is_x86_feature_detected!("avx512bw"),
+                _ => std::arch::is_x86_feature_detected!("avx512vl"),
+            })
+    );
+    // Both route their batches to the same answers.
+    let r = [Ray::new(Vec3::new(0.25, 0.5, 1.0), -Vec3::Z); 3];
+    let (mut a, mut b) = ([None; 3], [None; 3]);
+    avx2.intersect_batch(&r, &mut a);
+    default.intersect_batch(&r, &mut b);
+    assert_eq!(
+        a.map(|h| h.map(|h| (h.geom_id, h.prim_id))),
+        b.map(|h| h.map(|h| (h.geom_id, h.prim_id)))
+    );
+}
+
+#[test]
+fn empty_scene_misses() {
+    let s = EmbreeScene::build(&[]).unwrap();
+    assert!(s.intersect(&Ray::new(Vec3::ZERO, Vec3::Z)).is_none());
+}
+
+#[test]
+fn degenerate_triangle_never_hits() {
+    let g = Geometry::Mesh(TriangleMesh {
+        positions: vec![Vec3::ZERO; 3],
+        indices: vec![[0, 1, 2]],
+        ..Default::default()
+    });
+    // Degenerate but valid: Embree must accept it and never hit it.
+    let s = EmbreeScene::build(&[&g]).unwrap();
+    assert!(s
+        .intersect(&Ray::new(Vec3::new(0.0, 0.0, 1.0), -Vec3::Z))
+        .is_none());
+}
