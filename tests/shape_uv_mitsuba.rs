@@ -38,8 +38,15 @@ fn disk_uvs_are_mitsubas() {
         let hit = acc.intersect(&ray).expect("the ray hits the disk");
         let it = surface_interaction(&sc.shapes[0], 0, &ray, &hit);
         let want = Vec2::from(uv);
+        // v = phi / 2 pi is periodic: on the seam phi = 0 (the first point)
+        // the ray lands on the edge the fan's first and last triangles
+        // share, and which of the two the accelerator reports (v = 0 or
+        // v = 1, the same point of the parameter, the same texel of a
+        // wrapped texture) depends on its BVH. So v is compared modulo 1.
+        let dv = (it.uv.y - want.y).rem_euclid(1.0);
+        let err = (it.uv.x - want.x).abs().max(dv.min(1.0 - dv));
         assert!(
-            (it.uv - want).abs().max_element() < 2e-3,
+            err < 2e-3,
             "at {p:?}: uv {} against Mitsuba's {want}",
             it.uv
         );
