@@ -171,11 +171,13 @@ enum Kind {
 pub enum BuildQuality {
     /// `RTC_BUILD_QUALITY_LOW`: Embree's two-level build (one BVH per
     /// geometry, built at the geometry's own quality, Embree's default
-    /// medium SAH, under a top-level BVH over them); the default here:
-    /// 1.2-1.4x the rays per second of `High` on the Cornell boxes (-11%
-    /// instructions a `path` render under callgrind), the same on scenes of
-    /// one large mesh, the same hits (BENCHMARKS.md, "Embree's entry points
-    /// on an AVX-512 machine").
+    /// medium SAH, under a top-level BVH over them); the default here below
+    /// [`LOW_QUALITY_MAX_PRIMITIVES`]: 1.2-1.4x the rays per second of
+    /// `High` on the Cornell boxes (-11% instructions a `path` render under
+    /// callgrind), the same on a 19k-triangle mesh, the same hits
+    /// (BENCHMARKS.md, "Embree's entry points on an AVX-512 machine"); on
+    /// a 1M-triangle mesh 9-15% slower for incoherent rays than `High`
+    /// (BENCHMARKS.md, "Build quality low on one large mesh").
     Low = 0,
     /// `RTC_BUILD_QUALITY_MEDIUM`: Embree's SAH build over all triangles.
     Medium = 1,
@@ -183,11 +185,33 @@ pub enum BuildQuality {
     High = 2,
 }
 
+/// Scenes of fewer primitives than this (triangles, spheres, curve
+/// segments, instances counted by their group's) are built at
+/// [`BuildQuality::Low`], larger ones at [`BuildQuality::High`] (Mitsuba 3's
+/// setting): low measured 1.2-1.6x faster on scenes of tens of triangles
+/// and even on a 19k-triangle mesh, 9-15% slower for incoherent rays on a
+/// 1M-triangle one (BENCHMARKS.md, "Build quality low on one large mesh").
+/// Between the two no scene was measured; 100k sits well below the mesh
+/// where low lost.
+pub const LOW_QUALITY_MAX_PRIMITIVES: usize = 100_000;
+
+/// The build quality [`EmbreeScene::build_with`] gives a scene of `shapes`
+/// ([`LOW_QUALITY_MAX_PRIMITIVES`]).
+pub fn default_quality(shapes: &[&Geometry]) -> BuildQuality {
+    let prims: usize = shapes.iter().map(|g| g.primitive_count()).sum();
+    if prims < LOW_QUALITY_MAX_PRIMITIVES {
+        BuildQuality::Low
+    } else {
+        BuildQuality::High
+    }
+}
+
 /// How an [`EmbreeScene`] is built: the device configuration string
 /// (Embree's `rtcNewDevice`, e.g. `isa=avx2`, `verbose=1`), the BVH build
 /// quality and the scene flags `RTC_SCENE_FLAG_ROBUST` and
-/// `RTC_SCENE_FLAG_COMPACT`. The default is what [`EmbreeScene::build`]
-/// uses: Embree's default device, [`BuildQuality::Low`], neither flag.
+/// `RTC_SCENE_FLAG_COMPACT`. The default: Embree's default device,
+/// [`BuildQuality::Low`], neither flag ([`EmbreeScene::build`] takes the
+/// quality from [`default_quality`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EmbreeTuning {
     /// `rtcNewDevice`'s configuration string; empty for the default.
@@ -265,7 +289,7 @@ impl EmbreeScene {
     /// Build and commit a scene over `shapes` (geometry id = index). Triangle
     /// meshes become `RTC_GEOMETRY_TYPE_TRIANGLE`, spheres
     /// `RTC_GEOMETRY_TYPE_SPHERE_POINT`. The scene and the child scenes of
-    /// instances are built with [`EmbreeTuning`]'s default quality and, as Mitsuba 3 does
+    /// instances are built at [`default_quality`] and, as Mitsuba 3 does
     /// (`scene_embree.inl`, the scene property
     /// `embree_use_robust_intersections`), with `RTC_SCENE_FLAG_ROBUST` (no
     /// accuracy-reducing shortcuts) when `robust`, else `RTC_SCENE_FLAG_NONE`.
@@ -274,6 +298,7 @@ impl EmbreeScene {
             shapes,
             &EmbreeTuning {
                 robust,
+                quality: default_quality(shapes),
                 ..EmbreeTuning::default()
             },
         )

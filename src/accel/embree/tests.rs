@@ -378,3 +378,37 @@ fn degenerate_triangle_never_hits() {
         .intersect(&Ray::new(Vec3::new(0.0, 0.0, 1.0), -Vec3::Z))
         .is_none());
 }
+
+/// The build quality follows the scene's size: low below
+/// `LOW_QUALITY_MAX_PRIMITIVES` (one triangle), high from it (a strip of
+/// that many triangles; one fewer stays low, and high again with one more
+/// shape beside it: the count is the scene's), and the scene `build` makes
+/// carries it.
+#[test]
+fn build_quality_follows_the_primitive_count() {
+    let small = triangle();
+    assert_eq!(default_quality(&[&small]), BuildQuality::Low);
+    let n = LOW_QUALITY_MAX_PRIMITIVES;
+    let big = Geometry::Mesh(TriangleMesh {
+        positions: (0..n + 2)
+            .map(|i| Vec3::new(i as f32 * 1e-3, (i % 2) as f32, 0.0))
+            .collect(),
+        indices: (0..n as u32).map(|i| [i, i + 1, i + 2]).collect(),
+        ..Default::default()
+    });
+    assert_eq!(default_quality(&[&big]), BuildQuality::High);
+    // One primitive fewer stays low.
+    let Geometry::Mesh(m) = &big else {
+        unreachable!()
+    };
+    let below = Geometry::Mesh(TriangleMesh {
+        indices: m.indices[1..].to_vec(),
+        ..m.clone()
+    });
+    assert_eq!(default_quality(&[&below]), BuildQuality::Low);
+    assert_eq!(default_quality(&[&below, &small]), BuildQuality::High);
+    let s = EmbreeScene::build(&[&big]).unwrap();
+    assert_eq!(s.quality, BuildQuality::High as sys::RTCBuildQuality);
+    let s = EmbreeScene::build(&[&small]).unwrap();
+    assert_eq!(s.quality, BuildQuality::Low as sys::RTCBuildQuality);
+}
