@@ -187,9 +187,9 @@ pub enum BuildQuality {
 
 /// Scenes of fewer primitives than this (triangles, spheres, curve
 /// segments, instances counted by their group's) are built at
-/// [`BuildQuality::Low`], larger ones at [`BuildQuality::High`] (Mitsuba 3's
-/// setting): low measured 1.2-1.6x faster on scenes of tens of triangles
-/// and even on a 19k-triangle mesh, 9-15% slower for incoherent rays on a
+/// [`BuildQuality::Low`], larger ones at [`BuildQuality::High`]: low
+/// measured 1.2-1.6x faster on scenes of tens of triangles and even on a
+/// 19k-triangle mesh, 9-15% slower for incoherent rays on a
 /// 1M-triangle one (BENCHMARKS.md, "Build quality low on one large mesh").
 /// Between the two no scene was measured; 100k sits well below the mesh
 /// where low lost.
