@@ -577,6 +577,27 @@ fn finer_accuracy_refines_below_the_pixel_spacing() {
     assert!(fine >= 3 * coarse, "{fine} vs {coarse}");
 }
 
+/// Preprocess `irrcache` around `photonmapper` on the 8-pixel Cornell box
+/// with `params`, under a 5 s budget when `budget`; the report after it.
+fn preprocess_report(params: &[(&str, Value)], budget: bool) -> serde_json::Value {
+    let sc = cornell(8, "photonmapper", params, &pm_params());
+    let acc = common::build(&sc, caustica::accel::Backend::default_available());
+    let lights = Lights::new(&sc);
+    let ctx = Context {
+        scene: &sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+    if budget {
+        ic.set_deadline(Some(
+            std::time::Instant::now() + std::time::Duration::from_secs(5),
+        ));
+    }
+    ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+    ic.report()
+}
+
 /// Under a time budget `light_samples` is 2 unless the scene gives it;
 /// without a budget it stays at its default 1.
 #[test]
@@ -586,22 +607,9 @@ fn budget_chooses_two_light_samples_unless_given() {
         if let Some(n) = given {
             params.push(("light_samples", Value::Integer(n)));
         }
-        let sc = cornell(8, "photonmapper", &params, &pm_params());
-        let acc = common::build(&sc, caustica::accel::Backend::default_available());
-        let lights = Lights::new(&sc);
-        let ctx = Context {
-            scene: &sc,
-            accel: acc.as_ref(),
-            lights: &lights,
-        };
-        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
-        if budget {
-            ic.set_deadline(Some(
-                std::time::Instant::now() + std::time::Duration::from_secs(5),
-            ));
-        }
-        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
-        ic.report()["cache"]["light_samples"].as_u64().unwrap()
+        preprocess_report(&params, budget)["cache"]["light_samples"]
+            .as_u64()
+            .unwrap()
     };
     assert_eq!(chosen(None, false), 1);
     assert_eq!(chosen(None, true), 2);
@@ -619,22 +627,9 @@ fn budget_smooths_the_records_unless_given() {
         if let Some(s) = given {
             params.push(("smoothing", Value::Float(s)));
         }
-        let sc = cornell(8, "photonmapper", &params, &pm_params());
-        let acc = common::build(&sc, caustica::accel::Backend::default_available());
-        let lights = Lights::new(&sc);
-        let ctx = Context {
-            scene: &sc,
-            accel: acc.as_ref(),
-            lights: &lights,
-        };
-        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
-        if budget {
-            ic.set_deadline(Some(
-                std::time::Instant::now() + std::time::Duration::from_secs(5),
-            ));
-        }
-        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
-        ic.report()["cache"]["smoothing"].as_f64().unwrap()
+        preprocess_report(&params, budget)["cache"]["smoothing"]
+            .as_f64()
+            .unwrap()
     };
     assert_eq!(chosen(None, false), 0.0);
     assert_eq!(chosen(None, true), 2.0);
