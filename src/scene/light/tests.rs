@@ -1,0 +1,143 @@
+use super::*;
+use crate::sampling::Sampler;
+
+#[test]
+fn envmap_uv_round_trip() {
+    for i in 0..1000 {
+        let mut s = Sampler::new(1, i, 0);
+        let uv = Vec2::new(s.next_1d(), 0.01 + 0.98 * s.next_1d());
+        let (d, _) = envmap_direction(uv);
+        let back = envmap_uv(d);
+        // Angles in f32: a few 1e-6 of a turn.
+        assert!(
+            (back - uv).length() < 1e-5 || (back.x - uv.x).abs() > 0.99,
+            "{uv} {back}"
+        );
+    }
+    // Mitsuba: +y is v = 0 (top row), -z is u = 0.
+    assert!(envmap_uv(Vec3::Y).y < 1e-6);
+    assert!(envmap_uv(-Vec3::Z).x.abs() < 1e-6);
+}
+
+#[test]
+fn sphere_cone_samples_hit_the_visible_cap_with_the_right_density() {
+    let (c, r) = (Vec3::new(0.0, 0.0, 5.0), 1.5);
+    let x = Vec3::ZERO;
+    let mut mean_inv_pdf = 0.0f64;
+    let n = 20_000;
+    for i in 0..n {
+        let mut s = Sampler::new(2, i, 0);
+        let (p, pdf) = sample_sphere_cone(x, c, r, false, s.next_2d()).unwrap();
+        assert!(((p.p - c).length() - r).abs() < 1e-5);
+        // Visible from x: the outward normal faces x.
+        assert!((x - p.p).dot(p.n) >= -1e-4);
+        mean_inv_pdf += 1.0 / pdf as f64;
+    }
+    // E[1/pdf] = the cone's solid angle, exactly (constant pdf).
+    let omega = 2.0 * std::f64::consts::PI * (1.0 - (1.0 - (r as f64 / 5.0).powi(2)).sqrt());
+    assert!((mean_inv_pdf / n as f64 - omega).abs() < 1e-4 * omega);
+}
+
+#[test]
+fn one_2d_sample_gives_the_same_light_estimate() {
+    // `sample_reuse` (emitter, triangle and point from one 2D sample)
+    // against `sample` (four dimensions), as estimators of the same
+    // integrals at a point: the irradiance E = int L cos, per channel,
+    // and the luminance-weighted first moments of the direction, int
+    // lum(L) cos wi.x and .y. Two emitters of different power (choice
+    // by power), one a box scaled so its triangles differ in area
+    // (choice by area), with faces toward and away from the point.
+    // Each estimate has n = 400k independent samples; the two must
+    // agree within 5 standard errors of their difference (a false
+    // alarm once in ~1.7 million runs per quantity); both sample
+    // streams are fixed, so the test is deterministic.
+    let scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0">
+        <shape type="rectangle">
+            <transform name="to_world"><rotate x="1" angle="180"/><translate value="0 0 3"/></transform>
+            <emitter type="area"><rgb name="radiance" value="1, 2, 3"/></emitter>
+        </shape>
+        <shape type="cube">
+            <transform name="to_world"><scale value="0.5, 1, 1.5"/><translate value="2 0.5 4"/></transform>
+            <emitter type="area"><rgb name="radiance" value="4, 1, 0.5"/></emitter>
+        </shape>
+        </scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let lights = Lights::new(&scene);
+    let n = Vec3::Z;
+    let it = Interaction {
+        point: SurfacePoint {
+            p: Vec3::ZERO,
+            p_error: Vec3::ZERO,
+            n,
+        },
+        shading: Frame::from_normal(n),
+        uv: Vec2::ZERO,
+        dp_du: Vec3::X,
+        dp_dv: Vec3::Y,
+        wo: n,
+        shape: 0,
+        prim: 0,
+        bary: Vec2::ZERO,
+    };
+    let count = 400_000u64;
+    let estimate = |reuse: bool| {
+        let (mut sum, mut sum2) = ([0.0f64; 5], [0.0f64; 5]);
+        let mut dark = 0u64;
+        for i in 0..count {
+            let mut s = Sampler::new(if reuse { 11 } else { 12 }, i, 0);
+            let ls = if reuse {
+                lights.sample_reuse(&scene, &it, s.next_2d())
+            } else {
+                let (c, u, e) = (s.next_1d(), s.next_2d(), s.next_1d());
+                lights.sample(&scene, &it, c, u, e)
+            };
+            let v = match ls {
+                Ok(ls) => {
+                    let c = ls.weight * ls.wi.z.max(0.0);
+                    let lum = luminance(c);
+                    [c.x, c.y, c.z, lum * ls.wi.x, lum * ls.wi.y].map(|x| x as f64)
+                }
+                Err(NoSample::Dark) => {
+                    dark += 1;
+                    [0.0; 5]
+                }
+                Err(NoSample::Guarded) => panic!("guarded sample"),
+            };
+            for k in 0..5 {
+                sum[k] += v[k];
+                sum2[k] += v[k] * v[k];
+            }
+        }
+        let m = count as f64;
+        let mean = sum.map(|s| s / m);
+        let var = std::array::from_fn::<f64, 5, _>(|k| (sum2[k] / m - mean[k] * mean[k]) / m);
+        (mean, var, dark)
+    };
+    let (a, va, dark_a) = estimate(true);
+    let (b, vb, dark_b) = estimate(false);
+    // Both see dark samples (the box's far faces), in the same share.
+    assert!(
+        dark_a > count / 20 && dark_b > count / 20,
+        "{dark_a} {dark_b}"
+    );
+    for k in 0..5 {
+        let se = (va[k] + vb[k]).sqrt();
+        assert!(a[k].abs() > 10.0 * se, "quantity {k} not resolved: {a:?}");
+        assert!(
+            (a[k] - b[k]).abs() <= 5.0 * se,
+            "quantity {k}: {a:?} vs {b:?}, se {se}"
+        );
+    }
+}
+
+#[test]
+fn spot_falloff_is_mitsubas() {
+    let (c, b) = (20f32.to_radians(), 15f32.to_radians());
+    assert_eq!(spot_falloff(1.0, c, b), 1.0);
+    assert_eq!(spot_falloff(25f32.to_radians().cos(), c, b), 0.0);
+    assert!((spot_falloff(17.5f32.to_radians().cos(), c, b) - 0.5).abs() < 1e-4);
+}
