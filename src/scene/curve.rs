@@ -26,7 +26,9 @@
 //! - **Linear**: each segment between points `(a, ra)` and `(b, rb)` is the
 //!   convex hull of the spheres at its ends (a cone tangent to both, capped
 //!   by the spheres), so consecutive segments meet at a spherical joint and a
-//!   curve ends in a spherical cap. [`round_cone`] intersects it exactly.
+//!   curve ends in a spherical cap. [`round_cone`] intersects it exactly; an
+//!   entry into a segment inside a connected neighbour's hull is dropped
+//!   (inside the curve: Embree subtracts the neighbours' cones).
 //! - **B-spline**: segment `i` uses points `i..i+4` with the uniform cubic
 //!   B-spline basis for both the centre `c(v)` and the radius `r(v)`, `v` in
 //!   `[0, 1]`; the surface is the sweep of the circle of radius `r(v)`
@@ -272,7 +274,7 @@ impl Curves {
             CurveBasis::Linear => {
                 let i = self.segments[s] as usize;
                 let (a, b) = (self.points[i], self.points[i + 1]);
-                round_cone(
+                let hit = round_cone(
                     o,
                     d,
                     a.truncate().as_dvec3(),
@@ -281,12 +283,50 @@ impl Curves {
                     b.w as f64,
                     tmin,
                     tmax,
-                )
+                )?;
+                // Embree's joint (`roundline_intersector.h`: a segment less
+                // its connected neighbours' cones): an entry into this
+                // segment's hull inside a neighbour's is inside the curve.
+                let p = o + hit.0 * d;
+                let linked = |n: usize| {
+                    let j = self.segments[n] as usize;
+                    (j + 1 == i || j == i + 1).then(|| self.inside_linear(j, p))
+                };
+                let left = s.checked_sub(1).and_then(&linked);
+                let right = (s + 1 < self.segments.len())
+                    .then(|| linked(s + 1))
+                    .flatten();
+                (left != Some(true) && right != Some(true)).then_some(hit)
             }
             CurveBasis::BSpline => self.intersect_bspline(s, o, d, tmin, tmax),
         }?;
         let t = hit.0 as f32;
         (t >= tmin as f32 && t <= tmax as f32).then_some((t, hit.1 as f32))
+    }
+
+    /// Whether `p` lies inside the hull of the linear segment starting at
+    /// point `j` by more than rounding: in the plane of the axis, inside
+    /// either end disk, or below the tangent line and between the normals
+    /// through its tangent points (the hull is convex).
+    fn inside_linear(&self, j: usize, p: DVec3) -> bool {
+        let (a, b) = (self.points[j], self.points[j + 1]);
+        let (ca, cb) = (a.truncate().as_dvec3(), b.truncate().as_dvec3());
+        let (ra, rb) = (a.w as f64, b.w as f64);
+        let eps = 1e-7 * (p.abs().max_element() + ra.max(rb));
+        if (p - ca).length() < ra - eps || (p - cb).length() < rb - eps {
+            return true;
+        }
+        let axis = cb - ca;
+        let len = axis.length();
+        let sin = (ra - rb) / len;
+        if !(len > 0.0 && sin.abs() < 1.0) {
+            return false;
+        }
+        let cos = (1.0 - sin * sin).sqrt();
+        let x = (p - ca).dot(axis) / len;
+        let y = (p - ca - x * axis / len).length();
+        let along = x * cos - y * sin;
+        x * sin + y * cos < ra - eps && along > 0.0 && along < len * cos
     }
 
     fn intersect_bspline(
