@@ -4,9 +4,12 @@
 
 #![cfg(feature = "embree")]
 
+use std::path::Path;
+
+use caustica::accel::crosscheck::generate_rays;
 use caustica::accel::embree::EmbreeScene;
 use caustica::accel::Accel;
-use caustica::geometry::Ray;
+use caustica::geometry::{Hit, Ray};
 
 /// Both backends over one shape.
 fn both(g: &caustica::scene::Geometry) -> (EmbreeScene, caustica::accel::bvh::Bvh) {
@@ -118,4 +121,158 @@ fn curve_caps_and_joints_agree_on_both_backends() {
             );
         }
     }
+}
+
+/// `rtcIntersect16` on the sphereflake's spheres (where `rtcOccluded16`
+/// reports false occlusions: 176 of 200,000 `generate_rays` rays measured
+/// here, so the wrapper keeps the stream for shadow rays there), in full
+/// packets, against the one-ray kernel: the same hit or miss and primitive
+/// on every ray, `t` within 1e-6 of the scene's extent (the two kernels
+/// round the quadric differently: up to ~1e-8 absolute on rays leaving a
+/// surface, many ulps of their small `t`); and `occluded_batch` the
+/// one-ray answers. Coverage that was missing: the existing packet tests
+/// hold one sphere and 3,000 rays.
+#[test]
+fn packets16_on_spheres_hit_what_single_rays_hit() {
+    packets16_hit_what_single_rays_hit("scenes/sphereflake.xml", 1e-6);
+}
+
+/// As [`packets16_on_spheres_hit_what_single_rays_hit`] on the round
+/// curves of `tests/reference/curves`, which the wrapper counts as meshes
+/// (`Kind::Mesh`), so that their shadow rays take `rtcOccluded16` (no
+/// false occlusion on 200,000 rays measured here, unlike the spheres).
+#[test]
+fn packets16_on_curves_hit_what_single_rays_hit() {
+    packets16_hit_what_single_rays_hit("tests/reference/curves/scene.xml", 1e-6);
+}
+
+fn packets16_hit_what_single_rays_hit(scene: &str, tol: f32) {
+    let sc = caustica::scene::load_scene(Path::new(scene), &[]).unwrap();
+    let shapes: Vec<&caustica::scene::Geometry> = sc.shapes.iter().map(|s| &s.geometry).collect();
+    let s = EmbreeScene::build(&shapes).unwrap();
+    let rays: Vec<Ray> = generate_rays(&sc, 50_000, 5)
+        .into_iter()
+        .map(|t| t.ray)
+        .collect();
+    let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
+    let mut p16 = vec![None; rays.len()];
+    s.intersect_packets16(&rays, &mut p16);
+    let mut batch = vec![None; rays.len()];
+    s.intersect_batch(&rays, &mut batch);
+    // Hit or miss and the primitive exactly; `t` within `tol` of the
+    // scene's extent (the one-ray and packet kernels solve the quadric in
+    // other orders: on rays leaving a surface, t ~ 1e-2, they differ by
+    // ~1e-8 absolute, many ulps of t but f32 rounding of the scene scale).
+    let scale = sc.bounds().extent().max_element();
+    let mut bad = Vec::new();
+    let mut worst = 0f32;
+    for (i, (a, b)) in p16.iter().zip(&one).enumerate() {
+        let ok = match (a, b) {
+            (Some(a), Some(b)) => {
+                worst = worst.max((a.t - b.t).abs() / scale);
+                (a.geom_id, a.prim_id) == (b.geom_id, b.prim_id) && (a.t - b.t).abs() <= tol * scale
+            }
+            (None, None) => true,
+            _ => false,
+        };
+        if !ok {
+            bad.push((i, *a, *b));
+        }
+    }
+    eprintln!("{scene}: worst |dt| / extent {worst:e}");
+    assert!(
+        bad.is_empty(),
+        "{} of {} rays differ, e.g. {:?}",
+        bad.len(),
+        rays.len(),
+        &bad[..bad.len().min(4)]
+    );
+    assert_eq!(
+        batch
+            .iter()
+            .map(|h| h.map(|h| (h.geom_id, h.prim_id)))
+            .collect::<Vec<_>>(),
+        p16.iter()
+            .map(|h| h.map(|h| (h.geom_id, h.prim_id)))
+            .collect::<Vec<_>>()
+    );
+    let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+    let mut occ = vec![false; rays.len()];
+    s.occluded_batch(&rays, &mut occ);
+    assert_eq!(occ, occ_one);
+}
+
+/// The packets' handling of the ray interval against the one-ray kernel's,
+/// on a triangle mesh (where `rtcIntersect16` and `rtcOccluded16` give the
+/// streams' bits): in one full packet, rays whose `tmin` is above `tmax`,
+/// equal to it at the hit, the surface behind the origin,
+/// `tmax` 0, `tmax` just below and at the hit's `t`, `tmin` just below it,
+/// a ray with a zero direction beside ordinary ones. (Not negative `tmin`
+/// nor non-finite directions: Debian's libembree3 is built with its
+/// assertions, and `rtcIntersect1` aborts the process on either.) Exact: every answer the one-ray
+/// kernel's, bit for bit (a lane's interval leaking into another's, or a
+/// clamp of `tnear` that the one-ray path does not make, would show).
+#[test]
+fn packets16_keep_each_lanes_interval() {
+    use caustica::scene::{Geometry, TriangleMesh};
+    use glam::Vec3;
+    let quad = Geometry::Mesh(TriangleMesh {
+        positions: vec![
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+        ],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    });
+    let s = EmbreeScene::build(&[&quad]).unwrap();
+    let down = |x: f32, y: f32, tmin: f32, tmax: f32| {
+        let mut r = Ray::new(Vec3::new(x, y, 1.0), -Vec3::Z);
+        r.tmin = tmin;
+        r.tmax = tmax;
+        r
+    };
+    // The hit's t from the one-ray kernel, for rays cut at it.
+    let t_hit = s.intersect(&down(0.3, 0.2, 0.0, f32::INFINITY)).unwrap().t;
+    let below = f32::from_bits(t_hit.to_bits() - 1);
+    // Behind the origin: never hit (t < 0 is outside any interval).
+    let from_below = Ray::new(Vec3::new(0.1, 0.1, -1.0), -Vec3::Z);
+    let lanes = vec![
+        down(0.3, 0.2, 0.0, f32::INFINITY),
+        down(0.3, 0.2, 2.0, 1.0),
+        down(0.3, 0.2, t_hit, t_hit),
+        down(0.3, 0.2, 0.0, t_hit),
+        down(0.3, 0.2, 0.0, below),
+        down(0.3, 0.2, 0.0, 0.0),
+        from_below,
+        down(0.2, 0.2, 0.0, f32::INFINITY),
+        Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::ZERO),
+        down(-0.5, 0.5, 0.0, f32::INFINITY),
+        down(0.5, -0.5, 0.5, 0.999),
+        down(0.9, 0.9, 1.5, f32::INFINITY),
+        down(1.5, 0.0, 0.0, f32::INFINITY),
+        down(0.0, 0.0, 0.0, f32::INFINITY),
+        down(-0.2, -0.7, 0.0, 5.0),
+        down(0.7, 0.1, below, f32::INFINITY),
+    ];
+    assert_eq!(lanes.len(), 16);
+    let bits =
+        |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.u.to_bits(), h.v.to_bits(), h.prim_id));
+    let one: Vec<_> = lanes.iter().map(|r| bits(&s.intersect(r))).collect();
+    let occ_one: Vec<bool> = lanes.iter().map(|r| s.occluded(r)).collect();
+    // The cases mean something: hits, misses by the interval, a hit at
+    // tmin = tmax = t.
+    assert!(one[0].is_some() && one[1].is_none() && one[4].is_none() && one[3].is_some());
+    let mut hits = vec![None; 16];
+    s.intersect_packets16(&lanes, &mut hits);
+    let got: Vec<_> = hits.iter().map(bits).collect();
+    let mut occ = vec![false; 16];
+    s.occluded_packets16(&lanes, &mut occ);
+    for k in 0..16 {
+        assert_eq!(got[k], one[k], "lane {k}: {:?}", lanes[k]);
+        assert_eq!(occ[k], occ_one[k], "lane {k} occluded: {:?}", lanes[k]);
+    }
+    s.intersect_batch(&lanes, &mut hits);
+    assert_eq!(hits.iter().map(bits).collect::<Vec<_>>(), one);
 }
