@@ -276,3 +276,57 @@ fn packets16_keep_each_lanes_interval() {
     s.intersect_batch(&lanes, &mut hits);
     assert_eq!(hits.iter().map(bits).collect::<Vec<_>>(), one);
 }
+
+/// Embree's round B-spline against the Rust BVH's (Newton on the circle
+/// sweep) on two bent curves of two segments, one of constant radius and
+/// one whose radius varies eightfold (0.05 to 0.4: where a sweep of
+/// spheres and the sweep of circles normal to the curve would part;
+/// `tests/reference/curves` has constant radii only): 20,000 rays through
+/// random points near the centre line from 3 away, in uniform directions.
+/// The same hit or miss on every ray and `t` within 3e-4 (1e-4 of the
+/// rays' 3-unit reach, `embree_round_curves_agree_with_the_rust_bvh`'s
+/// bound: Embree's f32 solve, worst at grazing hits; measured 4.5e-6 on
+/// the B-splines, 8.3e-5 on the linear curves). The same
+/// points as linear curves (four segments, joints dropped inside a
+/// neighbour's hull by the Rust BVH as by Embree), from outside.
+#[test]
+fn varying_radius_curves_agree_on_both_backends() {
+    use caustica::sampling::{warp, Sampler};
+    use caustica::scene::curve::{CurveBasis, Curves};
+    use caustica::scene::Geometry;
+    use glam::{Mat4, Vec3};
+    let texts = [
+        "0 0 0 0.1\n1 0 0 0.1\n2 0.5 0 0.1\n3 0.5 0.5 0.1\n4 0 0 0.1\n",
+        "0 0 0 0.05\n1 0 0 0.4\n2 0.5 0 0.1\n3 0.5 0.5 0.3\n4 0 0 0.05\n",
+    ];
+    for (basis, text) in [CurveBasis::BSpline, CurveBasis::Linear]
+        .into_iter()
+        .flat_map(|b| texts.map(|t| (b, t)))
+    {
+        let c = Curves::parse(text, basis, &Mat4::IDENTITY).unwrap();
+        let g = Geometry::Curves(std::sync::Arc::new(c.clone()));
+        let (e, b) = both(&g);
+        let (mut worst, mut hits, mut misses) = (0f32, 0, 0);
+        let mut s = Sampler::new(1, 0, 0);
+        for k in 0..20_000u64 {
+            let seg = k as usize % c.segments.len();
+            let p = c.centre(seg, s.next_1d() as f64).0.as_vec3();
+            let d = warp::square_to_uniform_sphere(s.next_2d());
+            let off = Vec3::new(s.next_1d() - 0.5, s.next_1d() - 0.5, s.next_1d() - 0.5) * 0.3;
+            let r = Ray::new(p + off - 3.0 * d, d);
+            match (e.intersect(&r), b.intersect(&r)) {
+                (Some(x), Some(y)) => {
+                    hits += 1;
+                    worst = worst.max((x.t - y.t).abs());
+                }
+                (None, None) => misses += 1,
+                (x, y) => panic!("{text:?} ray {k}: embree {x:?} bvh {y:?}"),
+            }
+        }
+        assert!(worst <= 3e-4, "{basis:?} {text:?}: |dt| up to {worst:e}");
+        assert!(
+            hits > 5_000 && misses > 1_000,
+            "{hits} hits, {misses} misses"
+        );
+    }
+}
