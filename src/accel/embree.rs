@@ -263,7 +263,8 @@ pub struct EmbreeScene {
     /// [`embree_runs_avx512`]).
     packets16: bool,
     /// Whether `occluded_batch` takes `rtcOccluded16`: `packets16` and
-    /// every geometry a triangle mesh. On the spheres of
+    /// every geometry a triangle mesh or a curve (`Kind::Mesh`; curves
+    /// answer right there, `tests/review10.rs`). On the spheres of
     /// `scenes/sphereflake.xml` Embree 3.13.5's `rtcOccluded16` (AVX-512)
     /// reports 25 of 50,000 rays that hit nothing as occluded when they
     /// share a full packet with other rays (each alone, and through
@@ -920,7 +921,7 @@ impl Accel for EmbreeScene {
     }
 
     /// `rtcOccluded16` or `rtcOccluded1M`, chosen as in `intersect_batch`
-    /// on scenes of triangle meshes alone; `rtcOccluded1M` on others (see
+    /// on scenes of triangle meshes and curves alone; `rtcOccluded1M` on others (see
     /// the `occluded16` field: a wrong answer of `rtcOccluded16` on spheres).
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         if self.occluded16 && rays.len() > 1 {

@@ -31,9 +31,11 @@ pub trait Accel: Send + Sync {
     /// every `i`. Any length; `rays` and `hits` must have the same length
     /// (panics otherwise). No allocation: call it with buffers the caller
     /// reuses (a wavefront of independent rays, e.g. one bounce of many
-    /// photons or paths). Embree answers through `rtcIntersect1M` over
-    /// stack buffers of 64 rays; the answers are those of [`Accel::intersect`]
-    /// (tested). The default, used by the Rust BVH and the pass-through
+    /// photons or paths). Embree answers through `rtcIntersect16` where it
+    /// runs AVX-512, else `rtcIntersect1M` over stack buffers of 64 rays;
+    /// the answers are those of [`Accel::intersect`] (tested). Rays must
+    /// have `tmin >= 0` and a finite origin and direction, for every entry
+    /// point: Debian's libembree3 checks them by `assert` and aborts. The default, used by the Rust BVH and the pass-through
     /// wrapper, is the scalar loop (BENCHMARKS.md, "Ray batches", compares
     /// the entry points).
     fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
