@@ -6,6 +6,10 @@
 /// sums over millions of triangles stay exact enough).
 #[derive(Clone, Debug)]
 pub struct Distribution1D {
+    /// The cumulative sums with a leading zero: item `i` spans
+    /// `(cdf[i], cdf[i + 1]]`, so its lower end needs no test for `i == 0`
+    /// (a branch that a two-triangle emitter takes at random, half the
+    /// time: mispredicted, it was a fifth of the wavefront kernel's time).
     cdf: Vec<f64>,
     total: f64,
 }
@@ -14,7 +18,7 @@ impl Distribution1D {
     /// Build from weights; negative or non-finite weights count as zero.
     /// Returns `None` when no weight is positive.
     pub fn new(weights: impl IntoIterator<Item = f64>) -> Option<Distribution1D> {
-        let mut cdf = Vec::new();
+        let mut cdf = vec![0.0];
         let mut total = 0.0f64;
         for w in weights {
             let w = if w.is_finite() && w > 0.0 { w } else { 0.0 };
@@ -29,12 +33,12 @@ impl Distribution1D {
 
     /// Number of items.
     pub fn len(&self) -> usize {
-        self.cdf.len()
+        self.cdf.len() - 1
     }
 
     /// Whether there are no items (never, for a distribution [`Distribution1D::new`] built).
     pub fn is_empty(&self) -> bool {
-        self.cdf.is_empty()
+        self.len() == 0
     }
 
     /// Sum of the weights.
@@ -44,34 +48,35 @@ impl Distribution1D {
 
     /// Probability of item `i`.
     pub fn pmf(&self, i: usize) -> f64 {
-        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
-        (self.cdf[i] - lo) / self.total
+        (self.cdf[i + 1] - self.cdf[i]) / self.total
     }
 
     /// Pick an item for `u` in `[0,1)`: returns the item, its probability, and
     /// `u` rescaled to `[0,1)` within the item (for reuse as a fresh sample).
     #[inline]
     pub fn sample(&self, u: f32) -> (usize, f64, f32) {
-        if self.cdf.len() == 1 {
+        let n = self.len();
+        if n == 1 {
             // One item (one emitter, a one-triangle shape): `(u t) / t`
             // rounds back to `u` exactly (an f32 through f64), so this is
             // what the general case returns, without the search.
             return (0, 1.0, u.clamp(0.0, 1.0 - f32::EPSILON * 0.5));
         }
         let target = u as f64 * self.total;
-        // First index whose cumulative weight exceeds the target; zero-weight
-        // items are never chosen.
-        let mut i = self.cdf.partition_point(|&c| c <= target);
-        if i >= self.cdf.len() {
-            i = self.cdf.len() - 1;
+        // First item whose cumulative weight exceeds the target; zero-weight
+        // items are never chosen: the item found has `cdf[i] <= target <
+        // cdf[i + 1]`, so a positive weight.
+        let mut i = self.cdf[1..].partition_point(|&c| c <= target);
+        if i >= n {
+            // Only for a target at or past the total (`u >= 1`): the last
+            // item, stepped back over trailing zero-weight items.
+            i = n - 1;
+            while i > 0 && self.cdf[i + 1] == self.cdf[i] {
+                i -= 1;
+            }
         }
-        // Skip back over trailing zero-weight items if rounding landed there.
-        // (`pmf(i) == 0` exactly where the cumulative sum does not grow.)
-        while i > 0 && self.cdf[i] == self.cdf[i - 1] {
-            i -= 1;
-        }
-        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
-        let w = self.cdf[i] - lo;
+        let lo = self.cdf[i];
+        let w = self.cdf[i + 1] - lo;
         let remapped = if w > 0.0 {
             (((target - lo) / w) as f32).clamp(0.0, 1.0 - f32::EPSILON * 0.5)
         } else {
@@ -132,5 +137,67 @@ mod tests {
     fn all_zero_weights_give_none() {
         assert!(Distribution1D::new([0.0, -1.0, f64::NAN]).is_none());
         assert!(Distribution1D::new(std::iter::empty()).is_none());
+    }
+
+    /// The sampling rule as it stood before the leading zero (an explicit
+    /// `i == 0` test for the lower end, the zero-weight walk after every
+    /// search): the same items, probabilities and remapped values bit for
+    /// bit, on weights with zeros at the ends and inside, over a spread of
+    /// `u` including 0, the largest f32 below 1, 1 itself, past it and below 0
+    /// (where the first item is taken, whatever its weight).
+    #[test]
+    fn sample_is_the_previous_rule_bit_for_bit() {
+        fn previous(w: &[f64], u: f32) -> (usize, f64, f32) {
+            let mut cdf = Vec::new();
+            let mut total = 0.0f64;
+            for &x in w {
+                total += if x.is_finite() && x > 0.0 { x } else { 0.0 };
+                cdf.push(total);
+            }
+            let target = u as f64 * total;
+            let mut i = cdf.partition_point(|&c| c <= target);
+            if i >= cdf.len() {
+                i = cdf.len() - 1;
+            }
+            while i > 0 && cdf[i] == cdf[i - 1] {
+                i -= 1;
+            }
+            let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+            let wi = cdf[i] - lo;
+            let r = if wi > 0.0 {
+                (((target - lo) / wi) as f32).clamp(0.0, 1.0 - f32::EPSILON * 0.5)
+            } else {
+                0.0
+            };
+            (i, wi / total, r)
+        }
+        let sets: [&[f64]; 7] = [
+            &[1.0, 1.0],
+            &[0.3, 0.7],
+            &[0.0, 2.0, 0.0],
+            &[0.0, 0.0, 1.0, 3.0, 0.0, 0.0],
+            &[1.0, 0.0, 0.0, 4.0, 0.5, 0.0],
+            &[1e-30, 1.0, 1e30],
+            &[5.0, 0.0, 0.0, 0.0],
+        ];
+        let mut us: Vec<f32> = (0..=4096).map(|k| k as f32 / 4096.0).collect();
+        us.extend([1.0 - f32::EPSILON * 0.5, 1.5, -0.25, f32::MIN_POSITIVE]);
+        for w in sets {
+            let d = Distribution1D::new(w.iter().copied()).unwrap();
+            assert_eq!(d.len(), w.len());
+            for &u in &us {
+                let (i, p, r) = d.sample(u);
+                let (pi, pp, pr) = previous(w, u);
+                assert_eq!(
+                    (i, p.to_bits(), r.to_bits()),
+                    (pi, pp.to_bits(), pr.to_bits()),
+                    "weights {w:?} u {u}"
+                );
+                if u >= 0.0 {
+                    assert!(p > 0.0, "a zero-weight item chosen: {w:?} u {u}");
+                }
+                assert_eq!(d.pmf(i).to_bits(), p.to_bits());
+            }
+        }
     }
 }
