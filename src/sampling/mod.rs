@@ -700,6 +700,33 @@ impl Sampler {
         }
     }
 
+    /// The dimensions a diffuse path vertex draws, in the order the scalar
+    /// `path` loop draws them: a 2D sample (the light), one dimension
+    /// stepped over (the BSDF's lobe choice, which a one-lobe BSDF does not
+    /// draw), a 2D sample (the BSDF direction) and a 1D sample (Russian
+    /// roulette). The values, and the dimension after, of
+    /// [`Sampler::next_2d`], [`Sampler::skip`]`(1)`, [`Sampler::next_2d`],
+    /// [`Sampler::next_1d`] bit for bit, with the kind tested once.
+    #[inline(always)]
+    pub fn next_diffuse_vertex(&mut self) -> (Vec2, Vec2, f32) {
+        if self.mode == Mode::Independent {
+            let d = self.dim;
+            self.dim = d.wrapping_add(6);
+            let hl = self.hash_at(d);
+            let hb = self.hash_at(d.wrapping_add(3));
+            let hr = self.hash_at(d.wrapping_add(5));
+            return (
+                Vec2::new(u64_to_unit_f32(hl), u64_low_to_unit_f32(hl)),
+                Vec2::new(u64_to_unit_f32(hb), u64_low_to_unit_f32(hb)),
+                u64_to_unit_f32(hr),
+            );
+        }
+        let ul = self.next_2d_patterned();
+        self.skip(1);
+        let ub = self.next_2d_patterned();
+        (ul, ub, self.next_1d_patterned())
+    }
+
     /// Step over `n` dimensions without drawing them: what `n` calls of
     /// [`Sampler::next_1d`] whose values are not used leave (every kind's
     /// value at a dimension depends only on the dimension, not on what was

@@ -69,6 +69,43 @@ fn skip_is_an_unused_draw() {
     }
 }
 
+/// `next_diffuse_vertex` is `next_2d`, `skip(1)`, `next_2d`, `next_1d`
+/// bit for bit (values and the dimension left), for every kind (the
+/// orthogonal arrays too: 9 and 49 samples) and keys far apart, over
+/// vertices in a row and after an odd dimension (a 1D camera draw).
+#[test]
+fn the_diffuse_vertex_draw_is_the_four_calls() {
+    let mut cfgs: Vec<SamplerConfig> = ALL.map(|k| SamplerConfig::new(k, 3, 16)).to_vec();
+    cfgs.push(SamplerConfig::new(SamplerKind::Orthogonal, 5, 9));
+    cfgs.push(SamplerConfig::new(SamplerKind::Orthogonal, 5, 49));
+    for cfg in &cfgs {
+        for (pixel, index) in [(0, 0), (5, 3), (77, 15), (1 << 20, 1 << 33)] {
+            for lead in [0, 1, 2] {
+                let (mut a, mut b) = (cfg.sampler(pixel, index), cfg.sampler(pixel, index));
+                for _ in 0..lead {
+                    a.next_1d();
+                    b.next_1d();
+                }
+                for _ in 0..8 {
+                    let ul = a.next_2d();
+                    a.skip(1);
+                    let ub = a.next_2d();
+                    let ur = a.next_1d();
+                    let (vl, vb, vr) = b.next_diffuse_vertex();
+                    let bits = |v: Vec2| (v.x.to_bits(), v.y.to_bits());
+                    assert_eq!(
+                        (bits(ul), bits(ub), ur.to_bits()),
+                        (bits(vl), bits(vb), vr.to_bits()),
+                        "{:?}",
+                        cfg.kind()
+                    );
+                    assert_eq!(a.dimension(), b.dimension());
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn the_independent_config_is_the_old_sampler() {
     let cfg = SamplerConfig::independent(42);

@@ -298,11 +298,7 @@ fn shade_group<const FULL: bool, const TWO: bool>(
             // light (emitter, triangle and point, `Lights::sample_reuse`),
             // 1d for the lobe (diffuse has one: not drawn), 2d for the
             // BSDF, 1d for the roulette.
-            let sm = &mut s.sampler;
-            let ul = sm.next_2d();
-            sm.skip(1);
-            let ub = sm.next_2d();
-            (ul, ub, sm.next_1d())
+            s.sampler.next_diffuse_vertex()
         } else {
             (
                 Vec2::new(ulx[m - 1], uly[m - 1]),
