@@ -317,6 +317,7 @@ fn isa_versions_agree() {
         ("smooth blocks", smooth),
         ("glass box", glass_box(24, true)),
         ("two-sided box", twosided_box(24, true, true)),
+        ("split light", split_light_box(24, true)),
     ] {
         let auto = render_run(
             &with_isa(s.clone(), "auto"),
@@ -438,6 +439,78 @@ fn mixed_meshes_wavefront_is_the_scalar_image() {
         wf.log
     );
     assert_same_as_scalar(&wf, &sc, "mixed meshes");
+}
+
+/// The Cornell box with both of the light sample's choices through the
+/// general search of `Distribution1D` (the plain box has one emitter, the
+/// one-item shortcut, and a light of two equal triangles): the light cut into six triangles of unequal area (each
+/// of its two split at an off-centre point, in proportion 0.1 : 0.6 : 0.3)
+/// with four zero-area triangles among them (first, one after each split
+/// light triangle's second part, last: zero weights the choice must step
+/// over), and the short box's top
+/// emitting too, dimmer (an emitter choice by power between two). A lane
+/// that chose another triangle than the scalar code, or rescaled `u.y`
+/// differently, puts its light sample elsewhere and changes the image far
+/// beyond the 1e-6 of [`assert_same_as_scalar`].
+fn split_light_box(res: u32, wavefront: bool) -> Scene {
+    let mut s = cornell(res, wavefront);
+    let light = shape_index(&s, "light");
+    let Geometry::Mesh(m) = &mut s.shapes[light].geometry else {
+        panic!("the light is a mesh")
+    };
+    let tris = std::mem::take(&mut m.indices);
+    let degenerate = |m: &caustica::scene::TriangleMesh| {
+        let [a, b, _] = m.indices.last().copied().unwrap_or(tris[0]);
+        [a, a, b]
+    };
+    for (n, &[a, b, c]) in tris.iter().enumerate() {
+        if n == 0 {
+            m.indices.push([a, a, b]);
+        }
+        let q = m.positions[a as usize] * 0.6
+            + m.positions[b as usize] * 0.3
+            + m.positions[c as usize] * 0.1;
+        m.positions.push(q);
+        let qi = m.positions.len() as u32 - 1;
+        if let Some(ns) = m.normals.as_mut() {
+            ns.push(ns[a as usize]);
+        }
+        if let Some(uv) = m.uvs.as_mut() {
+            uv.push(uv[a as usize]);
+        }
+        m.indices.extend([[a, b, qi], [b, c, qi]]);
+        let d = degenerate(m);
+        m.indices.push(d);
+        m.indices.push([c, a, qi]);
+    }
+    let d = degenerate(m);
+    m.indices.push(d);
+    let short = shape_index(&s, "short_box");
+    s.emitters.push(Emitter::Area {
+        shape: short,
+        radiance: Vec3::new(0.5, 0.4, 0.3),
+        texture: None,
+    });
+    s.shapes[short].emitter = Some(s.emitters.len() - 1);
+    s
+}
+
+/// The split light and the second emitter ([`split_light_box`]) on the
+/// wavefront: the scalar loop's image (its own `Lights`, the same
+/// `Distribution1D`) to the tolerance of [`assert_same_as_scalar`], on
+/// every backend.
+#[test]
+fn split_light_wavefront_is_the_scalar_image() {
+    for backend in backends() {
+        let (wf, sc) = both_ways(|w| split_light_box(32, w), backend, 16, 7);
+        assert_log(&wf, "path: wavefront (all 8 shapes meshes");
+        assert!(
+            wf.log.iter().any(|l| l.contains(", 2 area emitters")),
+            "{:?}",
+            wf.log
+        );
+        assert_same_as_scalar(&wf, &sc, &format!("{backend:?} split light"));
+    }
 }
 
 /// Same seed, same image for 1 and 2 threads, bit for bit, with lanes on
