@@ -7,7 +7,9 @@
 //! counts interleaved, and the median reported, so the 1- vs 2-thread ratio
 //! comes from one run on a shared machine. `ONLY=<scene>:<kind>:<threads>`
 //! (e.g. `ONLY=cornell:global:1`) runs one configuration alone, for
-//! `perf stat` / `perf record`; `ACCEL=bvh` picks the Rust BVH. Rates are
+//! `perf stat` / `perf record`; `ACCEL=bvh` picks the Rust BVH;
+//! `TRACER=one-ray|wave16|wave32|wave64` picks the photon tracer (default:
+//! the pass's own choice, `PhotonTracer::for_context`). Rates are
 //! given per wall-clock second and per CPU second (`/proc/self/stat`, all
 //! threads summed), the steadier figure on a loaded machine. The map build
 //! that follows a pass (packing and kd-tree balance,
@@ -22,7 +24,7 @@ use std::time::Instant;
 use caustica::accel::{self, Backend};
 use caustica::integrators::Context;
 use caustica::photon::kdtree::PhotonMap;
-use caustica::photon::trace::{trace_photons_until, MapKind, PassOptions};
+use caustica::photon::trace::{trace_photons_with, MapKind, PassOptions, PhotonTracer};
 use caustica::scene::light::Lights;
 
 struct Case {
@@ -96,7 +98,11 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
     };
     let c = cpu_seconds();
     let t = Instant::now();
-    let pass = pool.install(|| trace_photons_until(ctx, &opts, None));
+    let tracer = match std::env::var("TRACER") {
+        Ok(t) => PhotonTracer::parse(&t).unwrap_or_else(|e| panic!("TRACER: {e}")),
+        Err(_) => PhotonTracer::for_context(ctx),
+    };
+    let pass = pool.install(|| trace_photons_with(ctx, &opts, None, tracer));
     let wall = t.elapsed().as_secs_f64();
     let cpu = (cpu_seconds() - c).max(1e-6);
     if std::env::var_os("NO_BUILD").is_some() {
@@ -147,7 +153,10 @@ fn main() {
         _ => Backend::default_available(),
     };
     let only = std::env::var("ONLY").ok();
-    println!("photons emitted per second (M/s), median of {reps}, {backend:?}");
+    println!(
+        "photons emitted per second (M/s), median of {reps}, {backend:?}, tracer {}",
+        std::env::var("TRACER").unwrap_or_else(|_| "default".into())
+    );
     println!();
     println!("| pass | stored / emitted | trace, 1 thread | 2 threads | trace speed-up | made (trace + build), 1 thread | 2 threads | made speed-up | trace per CPU-s, 1 / 2 threads | trace CPU efficiency | build ms, 1 / 2 threads | build CPU ms, 1 / 2 threads |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");

@@ -380,3 +380,76 @@ fn caustic_targeting_is_unbiased_and_cheaper() {
         u.emitted
     );
 }
+
+/// The glass scene with its spheres (the glass ball and the light) made
+/// icospheres (5,120 triangles each, smooth normals), on the default
+/// backend: the pass picks the wavefront exactly where Embree runs its
+/// AVX-512 kernels (on the scene of spheres it keeps the one-ray tracer),
+/// and every width, on 1 and 2 threads, stores the one-ray tracer's
+/// photons in its order, bit for bit, with its emitted, guarded and capped
+/// counts, on the global and caustic passes (specular mesh bounces
+/// through the packets; targets cut inside a chunk). Exact equality is
+/// the right test: a photon draws only from its own stream and the batch
+/// entry points give `intersect`'s hits on triangles.
+#[test]
+fn wavefront_photon_maps_are_the_one_ray_maps() {
+    use caustica::photon::trace::{trace_photons_with, PhotonTracer};
+    let glass = load("scenes/glass-sphere-caustic.xml");
+    let mut meshed = glass.clone();
+    for s in &mut meshed.shapes {
+        if let Geometry::Sphere { center, radius } = s.geometry {
+            let mut m = icosphere(4, radius);
+            m.normals = Some(m.positions.iter().map(|p| p.normalize()).collect());
+            for p in &mut m.positions {
+                *p += center;
+            }
+            s.geometry = Geometry::Mesh(m);
+        }
+    }
+    #[cfg(feature = "embree")]
+    let avx512 = caustica::accel::embree::embree_runs_avx512("");
+    #[cfg(not(feature = "embree"))]
+    let avx512 = false;
+    let default = Backend::default_available();
+    with_ctx(&glass, default, |ctx| {
+        assert_eq!(PhotonTracer::for_context(ctx), PhotonTracer::OneRay);
+    });
+    for o in [
+        opts(MapKind::Global, 30_001, 9, true, 64),
+        opts(MapKind::Caustic, 20_003, 9, true, 64),
+    ] {
+        with_ctx(&meshed, default, |ctx| {
+            let picked = PhotonTracer::for_context(ctx);
+            let want = if avx512 && default == Backend::Embree {
+                PhotonTracer::Wavefront16
+            } else {
+                PhotonTracer::OneRay
+            };
+            assert_eq!(picked, want);
+            let pass = |threads, t| with_threads(threads, || trace_photons_with(ctx, &o, None, t));
+            let a = pass_bits(&pass(1, PhotonTracer::OneRay));
+            assert!(
+                a.3.len() >= o.target && !a.2,
+                "{:?}: {} stored",
+                o.kind,
+                a.3.len()
+            );
+            for t in [
+                PhotonTracer::Wavefront16,
+                PhotonTracer::Wavefront32,
+                PhotonTracer::Wavefront64,
+            ] {
+                for threads in [1, 2] {
+                    let b = pass_bits(&pass(threads, t));
+                    let what = format!("{:?} {t:?} {threads} threads", o.kind);
+                    assert_eq!((a.0, a.1, a.2), (b.0, b.1, b.2), "{what}: counts");
+                    let differ = a.3.iter().zip(&b.3).filter(|(x, y)| x != y).count();
+                    assert!(
+                        a.3.len() == b.3.len() && differ == 0,
+                        "{what}: {differ} differ"
+                    );
+                }
+            }
+        });
+    }
+}

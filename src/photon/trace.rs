@@ -104,6 +104,60 @@ pub const MIN_EMITTED: u64 = 1 << 14;
 /// Photon indices a thread traces at a time.
 const CHUNK: u64 = 256;
 
+/// How a pass traces its photons' rays: one photon at a time with
+/// [`crate::accel::Accel::intersect`], or a wavefront of 16, 32 or 64
+/// photons per worker whose rays go to the accelerator as one batch
+/// ([`crate::accel::Accel::intersect_batch_raw_ng`], `trace/wave.rs`). The
+/// same photons, bit for bit, either way (tested); only the speed differs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhotonTracer {
+    /// One photon, one ray at a time.
+    OneRay,
+    /// 16 photons in flight per worker.
+    Wavefront16,
+    /// 32 photons in flight per worker.
+    Wavefront32,
+    /// 64 photons in flight per worker.
+    Wavefront64,
+}
+
+impl PhotonTracer {
+    /// The tracer a pass takes on `ctx` (BENCHMARKS.md, "Photon pass: a
+    /// wavefront of photons on AVX-512"): [`PhotonTracer::Wavefront16`]
+    /// where the accelerator is Embree running its AVX-512 kernels
+    /// (its batches are then 16-wide packets) and every shape is a
+    /// triangle mesh, else [`PhotonTracer::OneRay`]. Meshes only, because
+    /// Embree's packet kernels round sphere (and curve) hits an ulp apart
+    /// from `rtcIntersect1`'s (embree16's section), which would change the
+    /// photons; on AVX2 kernels (the `1M` streams) and on the Rust BVH
+    /// (a scalar loop) the batches did not pay.
+    pub fn for_context(ctx: &Context) -> PhotonTracer {
+        let meshes_only = ctx
+            .scene
+            .shapes
+            .iter()
+            .all(|s| matches!(s.geometry, Geometry::Mesh(_)));
+        if meshes_only && ctx.scene.media.is_empty() && embree_packets16(ctx) {
+            PhotonTracer::Wavefront16
+        } else {
+            PhotonTracer::OneRay
+        }
+    }
+
+    /// Parse `one-ray`, `wave16`, `wave32` or `wave64`.
+    pub fn parse(s: &str) -> Result<PhotonTracer, String> {
+        match s {
+            "one-ray" => Ok(PhotonTracer::OneRay),
+            "wave16" => Ok(PhotonTracer::Wavefront16),
+            "wave32" => Ok(PhotonTracer::Wavefront32),
+            "wave64" => Ok(PhotonTracer::Wavefront64),
+            _ => Err(format!(
+                "unknown photon tracer '{s}' (expected one-ray, wave16, wave32 or wave64)"
+            )),
+        }
+    }
+}
+
 /// Emission cap: a pass never emits more than this many photons per photon
 /// asked for (a scene where almost nothing sticks must still end).
 pub const MAX_EMITTED_PER_TARGET: u64 = 256;
@@ -490,6 +544,17 @@ pub fn trace_photons_until(
     opts: &PassOptions,
     deadline: Option<std::time::Instant>,
 ) -> PhotonPass {
+    trace_photons_with(ctx, opts, deadline, PhotonTracer::for_context(ctx))
+}
+
+/// [`trace_photons_until`] with the tracer `tracer` (the same photons
+/// with any).
+pub fn trace_photons_with(
+    ctx: &Context,
+    opts: &PassOptions,
+    deadline: Option<std::time::Instant>,
+    tracer: PhotonTracer,
+) -> PhotonPass {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
 
@@ -532,6 +597,7 @@ pub fn trace_photons_until(
 
     let worker = || {
         let mut out = ChunkOut::default();
+        let mut lanes = wave::Lanes::default();
         loop {
             if crate::cancel::cancelled() {
                 return;
@@ -545,19 +611,22 @@ pub fn trace_photons_until(
             let n = CHUNK.min(cap - first);
             // Abandon a chunk past the end of the pass once it is known.
             let abandon = || c >= end.load(Ordering::Relaxed);
-            let mut abandoned = false;
-            for k in 0..n {
-                if k.is_multiple_of(64) && abandon() {
-                    abandoned = true;
-                    break;
+            let (tb, sp, o) = (&tables, &spheres[..], &mut out);
+            let done = match tracer {
+                PhotonTracer::OneRay => {
+                    trace_chunk_one_ray(ctx, opts, tb, sp, first, n as u32, o, abandon)
                 }
-                let i = first + k;
-                if !trace_one_with::<_, true>(ctx, opts, &tables, &spheres, i, &mut out.photons) {
-                    out.dead.push(k as u16);
-                }
-                out.ends.push(out.photons.len() as u32);
-            }
-            if abandoned {
+                PhotonTracer::Wavefront16 => wave::trace_chunk::<16>(
+                    ctx, opts, tb, sp, first, n as u32, &mut lanes, o, abandon,
+                ),
+                PhotonTracer::Wavefront32 => wave::trace_chunk::<32>(
+                    ctx, opts, tb, sp, first, n as u32, &mut lanes, o, abandon,
+                ),
+                PhotonTracer::Wavefront64 => wave::trace_chunk::<64>(
+                    ctx, opts, tb, sp, first, n as u32, &mut lanes, o, abandon,
+                ),
+            };
+            if !done {
                 continue;
             }
             let mut guard = progress.lock().expect("photon pass lock");
@@ -627,6 +696,49 @@ pub fn trace_photons_until(
     pass
 }
 
+/// Whether `ctx`'s accelerator is Embree with its 16-wide packets behind
+/// the batch entry points (its default device on an AVX-512 CPU,
+/// [`crate::accel::embree::embree_runs_avx512`]).
+fn embree_packets16(ctx: &Context) -> bool {
+    #[cfg(feature = "embree")]
+    {
+        ctx.accel.name().starts_with("embree") && crate::accel::embree::embree_runs_avx512("")
+    }
+    #[cfg(not(feature = "embree"))]
+    {
+        let _ = ctx;
+        false
+    }
+}
+
+/// The one-ray tracer's chunk: photons `first..first + n` one after
+/// another into `out` (cleared by the caller), `out.ends[k]` the stores of
+/// photons `0..=k`, `out.dead` the offsets dropped at the source. `false`
+/// if `abandon` (asked every 64 photons) said to stop.
+#[allow(clippy::too_many_arguments)]
+fn trace_chunk_one_ray(
+    ctx: &Context,
+    opts: &PassOptions,
+    tables: &PhotonTables,
+    spheres: &[(Vec3, f32)],
+    first: u64,
+    n: u32,
+    out: &mut ChunkOut,
+    abandon: impl Fn() -> bool,
+) -> bool {
+    for k in 0..n {
+        if k.is_multiple_of(64) && abandon() {
+            return false;
+        }
+        let i = first + k as u64;
+        if !trace_one_with::<_, true>(ctx, opts, tables, spheres, i, &mut out.photons) {
+            out.dead.push(k as u16);
+        }
+        out.ends.push(out.photons.len() as u32);
+    }
+    true
+}
+
 /// Total stored power per bounce (index 0 = first hit), in f64.
 pub fn power_by_bounce(photons: &[RawPhoton]) -> Vec<[f64; 3]> {
     let mut v: Vec<[f64; 3]> = Vec::new();
@@ -644,3 +756,4 @@ pub fn power_by_bounce(photons: &[RawPhoton]) -> Vec<[f64; 3]> {
 
 #[cfg(test)]
 mod tests;
+mod wave;

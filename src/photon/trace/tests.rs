@@ -469,3 +469,85 @@ fn specialised_bounce_is_the_general_path() {
         "{went_on} went on, {stored} stored"
     );
 }
+
+/// The wavefront tracer (`trace/wave.rs`) makes the one-ray tracer's
+/// maps: each width on 1 and 2 threads stores the same photons in the
+/// same order, bit for bit, with the same emitted, guarded and capped
+/// counts, for the Cornell box's global pass on Embree (its 16-wide
+/// packets on an AVX-512 CPU, else its streams) and on the Rust BVH, the
+/// glass scene's global and caustic passes on the BVH (on Embree its
+/// sphere hits round apart between the packet and one-ray kernels, so
+/// the pass keeps the one-ray tracer there: asserted; the same scene
+/// with meshes for spheres is `tests/photon_trace.rs`'s
+/// `wavefront_photon_maps_are_the_one_ray_maps`) and the volume scene's
+/// (its photons walk the media one at a time) on both. Targets cut inside
+/// a chunk, so the cut at the path reaching the target is tested too.
+#[test]
+fn wavefront_maps_are_the_one_ray_maps() {
+    let run = |threads: usize, ctx: &Context, o: &PassOptions, t: PhotonTracer| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| trace_photons_with(ctx, o, None, t))
+    };
+    for (file, kind, target) in [
+        ("scenes/cornell-box.xml", MapKind::Global, 60_001),
+        ("scenes/glass-sphere-caustic.xml", MapKind::Global, 40_003),
+        ("scenes/glass-sphere-caustic.xml", MapKind::Caustic, 20_005),
+        ("scenes/volume-caustic.xml", MapKind::Volume, 3_001),
+    ] {
+        let scene = crate::scene::load_scene(std::path::Path::new(file), &[]).unwrap();
+        let lights = Lights::new(&scene);
+        for backend in [Backend::default_available(), Backend::Bvh] {
+            let acc = accel::build_for_scene(backend, &scene).unwrap();
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let spheres = scene
+                .shapes
+                .iter()
+                .any(|s| matches!(s.geometry, Geometry::Sphere { .. }));
+            if spheres {
+                assert_eq!(
+                    PhotonTracer::for_context(&ctx),
+                    PhotonTracer::OneRay,
+                    "{file}"
+                );
+                if backend != Backend::Bvh && scene.media.is_empty() {
+                    continue;
+                }
+            }
+            let o = PassOptions {
+                kind,
+                target,
+                seed: 11,
+                targeting: true,
+                max_depth: 64,
+            };
+            let want = run(1, &ctx, &o, PhotonTracer::OneRay);
+            assert!(want.photons.len() >= target && !want.capped, "{file}");
+            let wb = photon_bits(&want.photons);
+            for t in [
+                PhotonTracer::Wavefront16,
+                PhotonTracer::Wavefront32,
+                PhotonTracer::Wavefront64,
+            ] {
+                for threads in [1, 2] {
+                    let got = run(threads, &ctx, &o, t);
+                    let what = format!("{file} {kind:?} {backend:?} {t:?}, {threads} threads");
+                    assert_eq!(
+                        (got.emitted, got.guarded, got.capped, got.photons.len()),
+                        (want.emitted, want.guarded, want.capped, want.photons.len()),
+                        "{what}"
+                    );
+                    let gb = photon_bits(&got.photons);
+                    let differ = gb.iter().zip(&wb).filter(|(a, b)| a != b).count();
+                    assert!(differ == 0, "{what}: {differ} photons differ");
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,158 @@
+//! The photon pass's wavefront tracer: a worker keeps `W` photons of its
+//! chunk in flight and traces their next rays as one
+//! [`Accel::intersect_batch_raw_ng`] (Embree's 16-wide packets where it
+//! runs AVX-512), then scatters each with the one-ray tracer's own bounce
+//! ([`super::scatter`]) and refills the lanes whose photons ended with the
+//! chunk's next photons, in index order.
+//!
+//! Every photon draws only from its own stream (keyed by the seed and its
+//! index, [`super::emit`]) and meets the same hits (the batch entry points
+//! give [`Accel::intersect`]'s answers; the bounce reads no `Hit::ng`), so it
+//! makes the same stores as on the one-ray tracer; they are put back in
+//! photon index order before the chunk is handed on, so the chunk is the
+//! one-ray tracer's to the bit (tested against it:
+//! `wavefront_maps_are_the_one_ray_maps`).
+//!
+//! [`Accel::intersect_batch_raw_ng`]: crate::accel::Accel::intersect_batch_raw_ng
+//! [`Accel::intersect`]: crate::accel::Accel::intersect
+
+use glam::Vec3;
+
+use super::{emit, scatter, ChunkOut, Emitted, PassOptions, PhotonPath, PhotonSink, RawPhoton};
+use crate::context::Context;
+use crate::geometry::{Hit, Ray};
+use crate::photon::bounce::PhotonTables;
+
+/// The wavefront's working buffers, kept by a worker across its chunks
+/// (nothing is allocated per chunk once they have grown).
+#[derive(Default)]
+pub(super) struct Lanes {
+    /// The photons in flight and their offsets in the chunk.
+    paths: Vec<(u32, PhotonPath)>,
+    /// Their next rays, and the hits the batch gives them.
+    rays: Vec<Ray>,
+    hits: Vec<Option<Hit>>,
+    /// The chunk's stores in the order they were made, and whose (offset).
+    staged: Vec<RawPhoton>,
+    tags: Vec<u32>,
+    /// Stores per photon of the chunk, then where the next one goes.
+    count: Vec<u32>,
+}
+
+/// Trace the `n` photons `first..first + n` with `W` of them in flight
+/// into `out` (cleared by the caller): their stores in photon index
+/// order, `out.ends` and `out.dead` as the one-ray tracer fills them.
+/// `false` if `abandon` (asked every 64 photons emitted) said to stop.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn trace_chunk<const W: usize>(
+    ctx: &Context,
+    opts: &PassOptions,
+    tables: &PhotonTables,
+    spheres: &[(Vec3, f32)],
+    first: u64,
+    n: u32,
+    lanes: &mut Lanes,
+    out: &mut ChunkOut,
+    abandon: impl Fn() -> bool,
+) -> bool {
+    let l = lanes;
+    l.paths.clear();
+    l.staged.clear();
+    l.tags.clear();
+    l.count.clear();
+    l.count.resize(n as usize, 0);
+    let mut next = 0u32;
+    // Whether the stores came in index order (then no reordering).
+    let mut in_order = true;
+    let mut last_tag = 0u32;
+    loop {
+        // Refill: the chunk's next photons, in index order.
+        while l.paths.len() < W && next < n {
+            if next.is_multiple_of(64) && abandon() {
+                return false;
+            }
+            let k = next;
+            next += 1;
+            match emit(ctx, opts, spheres, first + k as u64) {
+                Emitted::Dead => out.dead.push(k as u16),
+                Emitted::Done => {}
+                Emitted::Path(p) => l.paths.push((k, p)),
+                Emitted::Media(e, mut s) => {
+                    // Media: the photon's whole walk at once (the pass
+                    // takes the one-ray tracer there; this keeps the
+                    // wavefront complete).
+                    let mut sink = Tagged { lanes: l, k };
+                    crate::photon::media_trace::trace_in_media(ctx, opts, e, &mut s, &mut sink);
+                    in_order &= k >= last_tag;
+                    last_tag = k;
+                }
+            }
+        }
+        if l.paths.is_empty() {
+            break;
+        }
+        let m = l.paths.len();
+        l.rays.clear();
+        l.rays.extend(l.paths.iter().map(|(_, p)| p.ray));
+        l.hits.resize(m, None);
+        // The bounce reads no `Hit::ng`, so its normalisation is skipped.
+        ctx.accel
+            .intersect_batch_raw_ng(&l.rays, &mut l.hits[..m], false);
+        // Scatter each lane; a photon that ends leaves its lane to the
+        // last one (its hit moved with it).
+        let mut j = 0;
+        let mut m = m;
+        while j < m {
+            let (k, p) = &mut l.paths[j];
+            let k = *k;
+            let (staged, tags, count) = (&mut l.staged, &mut l.tags, &mut l.count);
+            let goes_on = scatter::<_, true>(ctx, opts, tables, p, l.hits[j].as_ref(), |r| {
+                staged.push(r);
+                tags.push(k);
+                count[k as usize] += 1;
+                in_order &= k >= last_tag;
+                last_tag = k;
+            });
+            if goes_on {
+                j += 1;
+            } else {
+                m -= 1;
+                l.paths.swap_remove(j);
+                l.hits[j] = l.hits[m];
+            }
+        }
+    }
+    // `ends`, and the stores in photon index order.
+    let mut total = 0u32;
+    for c in l.count.iter_mut() {
+        let start = total;
+        total += *c;
+        out.ends.push(total);
+        *c = start;
+    }
+    if in_order {
+        std::mem::swap(&mut out.photons, &mut l.staged);
+    } else {
+        out.photons.extend_from_slice(&l.staged);
+        for (r, &k) in l.staged.iter().zip(&l.tags) {
+            let at = &mut l.count[k as usize];
+            out.photons[*at as usize] = *r;
+            *at += 1;
+        }
+    }
+    true
+}
+
+/// Stores of photon `k` (offset in the chunk) into the lanes' staging.
+struct Tagged<'a> {
+    lanes: &'a mut Lanes,
+    k: u32,
+}
+
+impl PhotonSink for Tagged<'_> {
+    fn push(&mut self, p: RawPhoton) {
+        self.lanes.staged.push(p);
+        self.lanes.tags.push(self.k);
+        self.lanes.count[self.k as usize] += 1;
+    }
+}
