@@ -639,6 +639,62 @@ fn budget_smooths_the_records_unless_given() {
     assert!(integrators::irrcache::IrrCache::from_spec(&sc.integrator).is_err());
 }
 
+/// Under a time budget `min_pixel_spacing` follows the accuracy the budget
+/// chose, `(a / 0.1)^1.65` within [1, 4], unless the scene gives it; without
+/// a budget it stays at its default 1, so images rendered without `--time`
+/// do not change. (The 8-pixel film's 5 s budget keeps the finest accuracy
+/// the pilot starts from, so `accuracy` is given here to exercise the rule.)
+#[test]
+fn budget_sets_the_minimum_pixel_spacing_from_the_accuracy_unless_given() {
+    let chosen = |accuracy: f64, given: Option<f64>, budget: bool| {
+        let mut params = vec![
+            ("sample_rays", Value::Integer(16)),
+            ("accuracy", Value::Float(accuracy)),
+        ];
+        if let Some(m) = given {
+            params.push(("min_pixel_spacing", Value::Float(m)));
+        }
+        let r = preprocess_report(&params, budget);
+        (
+            r["cache"]["min_pixel_spacing"].as_f64().unwrap(),
+            r["cache"]["accuracy"].as_f64().unwrap(),
+        )
+    };
+    for a in [0.1, 0.15, 0.195, 0.25] {
+        let (m, a2) = chosen(a, None, true);
+        let want = (a2 / 0.1).powf(1.65).clamp(1.0, 4.0);
+        assert!((m - want).abs() < 1e-5, "a {a}: {m} against {want}");
+        assert_eq!(chosen(a, None, false).0, 1.0);
+        assert_eq!(chosen(a, Some(1.5), true).0, 1.5);
+    }
+}
+
+/// The budget's wider minimum spacing keeps the fill deterministic: the
+/// same bits on 1 and 2 threads, and fewer records than at 1 pixel (the
+/// spacing is what it changes).
+#[test]
+fn wider_minimum_spacing_same_image_for_any_thread_count() {
+    let records = |m: f64| {
+        let sc = cornell(
+            24,
+            "photonmapper",
+            &[
+                ("sample_rays", Value::Integer(32)),
+                ("accuracy", Value::Float(0.25)),
+                ("min_pixel_spacing", Value::Float(m)),
+            ],
+            &pm_params(),
+        );
+        let (a, ra, _) = common::with_threads(1, || render_ic(&sc, 2));
+        let (b, rb, _) = common::with_threads(2, || render_ic(&sc, 2));
+        assert_eq!(ra["cache"]["records"], rb["cache"]["records"]);
+        assert!(a.pixels == b.pixels, "min_pixel_spacing {m}: images differ");
+        ra["cache"]["records"].as_u64().unwrap()
+    };
+    let (n1, n4) = (records(1.0), records(3.95));
+    assert!(n4 < n1, "{n4} records at 3.95 pixels against {n1} at 1");
+}
+
 /// Smoothing at the budget's setting lowers the error of a cache of noisy
 /// records and does not blur the room: the Cornell box at 32², records of
 /// 24 rays (fewer than any budget chooses, so record noise dominates the

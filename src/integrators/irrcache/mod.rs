@@ -51,7 +51,10 @@
 //!   above; below 0.1 it shrinks with `a` (`min_pixel_spacing a / 0.1`), so
 //!   that a finer accuracy keeps refining the cache where the pixel bound
 //!   would otherwise fix the record spacing and the interpolation error
-//!   with it (the bias floor `converge` showed on the Cornell box).
+//!   with it (the bias floor `converge` showed on the Cornell box). Under
+//!   `--time` the minimum is `(a / 0.1)^1.65` pixels within [1, 4] at the
+//!   accuracy the budget chose, unless given (a fill the budget cuts short
+//!   then spends fewer records along edges).
 //! - `gradients` [true]: interpolate with the rotational and translational
 //!   gradients of Ward and Heckbert (1992).
 //! - `neighbour_clamp` [true]: Křivánek et al.'s neighbour clamping of `R`.
@@ -245,6 +248,7 @@ pub struct IrrCache {
     given_corner_guard: bool,
     given_light_samples: bool,
     given_smoothing: bool,
+    given_min_pixel_spacing: bool,
     choices: Vec<String>,
 }
 
@@ -706,6 +710,16 @@ impl Integrator for IrrCache {
                 self.choose_from_pilot(ctx, fd);
             }
         }
+        if self.deadline.is_some() && !self.given_min_pixel_spacing {
+            // (Never above the maximum: a scene's `max_pixel_spacing` holds.)
+            self.min_pixel_spacing = (params::budget_min_pixel_spacing(self.accuracy as f64)
+                as f32)
+                .min(self.max_pixel_spacing);
+            self.choices.push(format!(
+                "min_pixel_spacing {:.2} ((a / 0.1)^1.65 within [1, 4] at a = {}: a fill cut short spends fewer records along edges and corners and reaches more of the open surfaces)",
+                self.min_pixel_spacing, self.accuracy
+            ));
+        }
         let mut cache = self.fill(ctx, fill_deadline);
         cache.raw_radius_weights = self.raw_radius_weights;
         cache.freeze();
@@ -913,6 +927,7 @@ impl Integrator for IrrCache {
                 "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
                 "smoothing": self.smoothing,
+                "min_pixel_spacing": self.min_pixel_spacing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
                 "render_relaxed_lookups": self.relaxed.load(Ordering::Relaxed),

@@ -50,6 +50,25 @@ pub(super) const BUDGET_LIGHT_SAMPLES: u32 = 2;
 /// gave 6.3e-5 and three 8.0e-5 (the blur's bias), so one pass at the
 /// largest reach the lookup grid holds (BENCHMARKS.md, branch `irrfill`).
 pub(super) const BUDGET_SMOOTHING: f32 = 2.0;
+/// `min_pixel_spacing` under a budget unless given, at the budget's
+/// `accuracy` `a`: `(a / 0.1)^1.65` pixels, within [1, 4] (3 at a = 0.195)
+/// ([`budget_min_pixel_spacing`]). The minimum reach is what stops records
+/// piling up along edges and corners, where `R -> 0`: at 1 pixel a fill
+/// the budget cuts short spends its records on every edge pixel before it
+/// reaches the open surfaces. Frozen error of fills cut at the same record
+/// rays (128² boxes, two seeds, BENCHMARKS.md, branch `irrorder`): plain
+/// Cornell box at a = 0.195, 256 rays, minimum 1 / 1.5 / 2 / 3 / 4 / 6
+/// pixels: 1.36 / 1.45 / 1.30 / 1.11 / 1.10 / 1.63e-4 and 1.28 / 1.17 /
+/// 1.03 / 0.90 / 1.02 / 1.47e-4; the box with a mirror and a glass sphere
+/// at a = 0.25, 200 rays, 1 / 2 / 3 / 4 / 6: 5.39 / 4.65 / 4.43 / 4.36 /
+/// 4.58e-4 and 5.86 / 5.33 / 4.70 / 4.69 / 4.92e-4. A fill that completes
+/// loses by it (a = 0.125, 374 rays: 3.2e-5 at 1, 3.8e-5 at 1.25, for 18%
+/// fewer record rays), so the minimum grows only as the budget coarsens
+/// `a` (which it does when a full fill would get too few rays), and stays
+/// 1 at the finest `a` the budget starts from.
+pub(super) fn budget_min_pixel_spacing(a: f64) -> f64 {
+    (a / 0.1).powf(1.65).clamp(1.0, 4.0)
+}
 /// Under a budget, the inner photon mapper's caustic pass gets this many
 /// times the global pass's share of the photon time (the share is what
 /// bounds a count, given or not): here the caustic map is read at every
@@ -260,6 +279,7 @@ impl IrrCache {
             given_accuracy: p.get("accuracy").is_some(),
             given_light_samples: p.get("light_samples").is_some(),
             given_smoothing: p.get("smoothing").is_some(),
+            given_min_pixel_spacing: p.get("min_pixel_spacing").is_some(),
             given_corner_guard: spec
                 .nested
                 .as_ref()
@@ -393,6 +413,24 @@ mod tests {
                 let prior = RECORDS_PER_PIXEL_AT_0_1 * pixels * (0.1 / a).powi(2);
                 assert!((predicted - prior).abs() < 1e-9 * prior);
             }
+        }
+    }
+
+    /// The rule's points: 1 pixel at and below the budget's starting
+    /// accuracy 0.1, 3 at 0.195 and 4 at the coarsest 0.25 (the measured
+    /// optima: 3 at 0.195, 3-4 at 0.25), rising with `a` between.
+    #[test]
+    fn min_pixel_spacing_grows_with_the_coarsened_accuracy() {
+        assert_eq!(budget_min_pixel_spacing(0.05), 1.0);
+        assert_eq!(budget_min_pixel_spacing(0.1), 1.0);
+        assert!((budget_min_pixel_spacing(0.195) - 3.0).abs() < 0.01);
+        assert_eq!(budget_min_pixel_spacing(BUDGET_MAX_ACCURACY), 4.0);
+        assert_eq!(budget_min_pixel_spacing(1.0), 4.0);
+        let mut last = 0.0;
+        for i in 0..=40 {
+            let m = budget_min_pixel_spacing(0.05 + 0.01 * i as f64);
+            assert!(m >= last && (1.0..=4.0).contains(&m), "{i}: {m}");
+            last = m;
         }
     }
 
