@@ -37,6 +37,7 @@ use std::sync::{Arc, Mutex};
 
 use glam::{Mat3A, Vec3, Vec3A};
 
+use super::sphere::SphereSet;
 use super::Accel;
 use crate::geometry::{Hit, Ray};
 use crate::scene::cylinder::Cylinder;
@@ -206,12 +207,22 @@ pub fn default_quality(shapes: &[&Geometry]) -> BuildQuality {
     }
 }
 
+/// Scenes with at least one and at most this many top-level spheres test
+/// them analytically beside a triangle-only Embree scene ([`SphereSet`],
+/// every query: one ray, packets, streams, occlusion), larger counts go to
+/// Embree's `RTC_GEOMETRY_TYPE_SPHERE_POINT`, whose own BVH over the points
+/// costs ~250 instructions a ray on the glass box's two spheres
+/// (BENCHMARKS.md, "Analytic spheres beside Embree's triangles", measures
+/// the crossing point).
+pub const ANALYTIC_SPHERES_MAX: usize = 16;
+
 /// How an [`EmbreeScene`] is built: the device configuration string
 /// (Embree's `rtcNewDevice`, e.g. `isa=avx2`, `verbose=1`), the BVH build
-/// quality and the scene flags `RTC_SCENE_FLAG_ROBUST` and
-/// `RTC_SCENE_FLAG_COMPACT`. The default: Embree's default device,
-/// [`BuildQuality::Low`], neither flag ([`EmbreeScene::build`] takes the
-/// quality from [`default_quality`]).
+/// quality, the scene flags `RTC_SCENE_FLAG_ROBUST` and
+/// `RTC_SCENE_FLAG_COMPACT`, and the most top-level spheres tested
+/// analytically. The default: Embree's default device,
+/// [`BuildQuality::Low`], neither flag, [`ANALYTIC_SPHERES_MAX`]
+/// ([`EmbreeScene::build`] takes the quality from [`default_quality`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EmbreeTuning {
     /// `rtcNewDevice`'s configuration string; empty for the default.
@@ -222,6 +233,9 @@ pub struct EmbreeTuning {
     pub robust: bool,
     /// `RTC_SCENE_FLAG_COMPACT` (a smaller BVH, maybe slower to traverse).
     pub compact: bool,
+    /// Top-level spheres are tested analytically ([`SphereSet`]) when
+    /// there are at least one and at most this many; 0: always Embree's.
+    pub analytic_spheres_max: usize,
 }
 
 impl Default for EmbreeTuning {
@@ -231,6 +245,7 @@ impl Default for EmbreeTuning {
             quality: BuildQuality::Low,
             robust: false,
             compact: false,
+            analytic_spheres_max: ANALYTIC_SPHERES_MAX,
         }
     }
 }
@@ -263,13 +278,18 @@ pub struct EmbreeScene {
     /// [`embree_runs_avx512`]).
     packets16: bool,
     /// Whether `occluded_batch` takes `rtcOccluded16`: `packets16` and
-    /// every geometry a triangle mesh. On the spheres of
+    /// every geometry Embree holds a triangle mesh (spheres tested in
+    /// `spheres` do not count). On the spheres of
     /// `scenes/sphereflake.xml` Embree 3.13.5's `rtcOccluded16` (AVX-512)
     /// reports 25 of 50,000 rays that hit nothing as occluded when they
     /// share a full packet with other rays (each alone, and through
-    /// `rtcOccluded1M`, it answers right), so scenes with analytic shapes
-    /// or instances keep the stream for shadow rays.
+    /// `rtcOccluded1M`, it answers right), so scenes with Embree spheres,
+    /// cylinders or instances keep the stream for shadow rays.
     occluded16: bool,
+    /// The top-level spheres tested analytically beside Embree's scene
+    /// (empty unless there are at most `analytic_spheres_max`); their
+    /// geometry ids are left unattached in Embree's scene.
+    spheres: SphereSet,
     device: Device,
 }
 
@@ -336,8 +356,18 @@ impl EmbreeScene {
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
             occluded16: false,
+            spheres: SphereSet::default(),
             device,
         };
+        let sphere_count = shapes
+            .iter()
+            .filter(|g| matches!(g, Geometry::Sphere { .. }))
+            .count();
+        let analytic = sphere_count > 0 && sphere_count <= tuning.analytic_spheres_max;
+        if analytic {
+            out.spheres = SphereSet::new(shapes);
+        }
+        let mut embree_meshes_only = true;
         // SAFETY: `scene` is a live scene of this device.
         unsafe {
             sys::rtcSetSceneFlags(scene, out.flags);
@@ -362,6 +392,12 @@ impl EmbreeScene {
                     });
                     out.new_instance(child, &inst.to_world)?
                 }
+                Geometry::Sphere { .. } if analytic => {
+                    // Tested in `spheres`; the id stays free in Embree's
+                    // scene, so its ids remain the shape indices.
+                    out.kinds.push(Kind::Analytic);
+                    continue;
+                }
                 other => {
                     // A curve hit keeps its segment and parameter as a
                     // mesh hit keeps its triangle and barycentrics.
@@ -375,6 +411,7 @@ impl EmbreeScene {
                     out.new_leaf_geometry(other)?
                 }
             };
+            embree_meshes_only &= matches!(out.kinds.last(), Some(Kind::Mesh));
 
             // SAFETY: `geom` is a live, committed geometry of this device;
             // attaching by id keeps geomID equal to the shape index, and the
@@ -385,7 +422,7 @@ impl EmbreeScene {
             }
             out.device.check("attaching geometry")?;
         }
-        out.occluded16 = out.packets16 && out.kinds.iter().all(|k| matches!(k, Kind::Mesh));
+        out.occluded16 = out.packets16 && embree_meshes_only;
         // SAFETY: all geometries are committed and attached.
         unsafe { sys::rtcCommitScene(scene) };
         out.device.check("rtcCommitScene")?;
@@ -838,18 +875,24 @@ impl Accel for EmbreeScene {
         }
     }
 
+    /// The analytic spheres first ([`SphereSet::closest`]), then Embree
+    /// with `tfar` cut to their hit (Embree's triangles win a tie).
     #[inline]
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let mut ctx = self.ctx;
+        let sphere = self.spheres.closest(ray);
         let mut rh = sys::RTCRayHit {
             ray: Self::to_rtc_ray(ray),
             hit: Self::empty_hit(),
         };
+        if let Some((t, _)) = sphere {
+            rh.ray.tfar = t;
+        }
         // SAFETY: the scene is committed; `ctx` and `rh` are valid, properly
         // aligned (bindgen's align(16)) and exclusively borrowed for the call.
         unsafe { sys::rtcIntersect1(self.scene, &mut ctx, &mut rh) };
         if rh.hit.geomID == INVALID_ID {
-            return None;
+            return sphere.map(|s| self.spheres.hit::<true>(ray, s));
         }
         let h = &rh.hit;
         Some(self.to_hit::<true>(
@@ -863,8 +906,12 @@ impl Accel for EmbreeScene {
         ))
     }
 
+    /// The analytic spheres first; Embree only when none blocks.
     #[inline]
     fn occluded(&self, ray: &Ray) -> bool {
+        if self.spheres.occluded(ray) {
+            return true;
+        }
         let mut ctx = self.ctx;
         let mut r = Self::to_rtc_ray(ray);
         // SAFETY: as in `intersect`; rtcOccluded1 sets tfar = -inf on a hit.
@@ -973,8 +1020,9 @@ impl EmbreeScene {
             hit: Self::empty_hit(),
         };
         let mut buf = [blank; STREAM];
+        let mut spheres = [None; STREAM];
         for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
-            for (b, r) in buf.iter_mut().zip(rs) {
+            for ((b, r), s) in buf.iter_mut().zip(rs).zip(&mut spheres) {
                 b.ray.org_x = r.o.x;
                 b.ray.org_y = r.o.y;
                 b.ray.org_z = r.o.z;
@@ -982,7 +1030,9 @@ impl EmbreeScene {
                 b.ray.dir_x = r.d.x;
                 b.ray.dir_y = r.d.y;
                 b.ray.dir_z = r.d.z;
-                b.ray.tfar = r.tmax;
+                // The analytic spheres first, as in `intersect`.
+                *s = self.spheres.closest(r);
+                b.ray.tfar = s.map_or(r.tmax, |(t, _)| t);
                 b.hit.geomID = INVALID_ID;
                 b.hit.instID[0] = INVALID_ID;
             }
@@ -999,9 +1049,9 @@ impl EmbreeScene {
                     std::mem::size_of::<sys::RTCRayHit>(),
                 )
             };
-            for (h, b) in hs.iter_mut().zip(&buf) {
+            for (((h, b), r), s) in hs.iter_mut().zip(&buf).zip(rs).zip(&spheres) {
                 *h = if b.hit.geomID == INVALID_ID {
-                    None
+                    s.map(|s| self.spheres.hit::<UNIT>(r, s))
                 } else {
                     Some(self.to_hit::<UNIT>(
                         b.ray.tfar,
@@ -1049,7 +1099,14 @@ impl EmbreeScene {
                 b.dir_x = r.d.x;
                 b.dir_y = r.d.y;
                 b.dir_z = r.d.z;
-                b.tfar = r.tmax;
+                // A ray an analytic sphere blocks enters Embree's stream
+                // already answered (tfar = -inf: an empty segment, which
+                // Embree leaves as it is).
+                b.tfar = if self.spheres.occluded(r) {
+                    f32::NEG_INFINITY
+                } else {
+                    r.tmax
+                };
             }
             // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
             // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.

@@ -12,6 +12,7 @@ pub mod crosscheck;
 #[cfg(feature = "embree")]
 pub mod embree;
 pub mod passthrough;
+pub mod sphere;
 
 use crate::geometry::{Hit, Ray};
 use crate::scene::Geometry;

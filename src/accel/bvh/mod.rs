@@ -48,6 +48,7 @@ use glam::{Affine3A, Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::Accel;
+use crate::accel::sphere::{sphere_hit, sphere_is_valid};
 use crate::geometry::{gamma, Aabb, Hit, Ray};
 use crate::scene::instance::transform_bounds;
 use crate::scene::Geometry;
@@ -452,15 +453,7 @@ impl Bvh {
                 ng: n,
             }
         } else if p.geom & SPHERE_BIT != 0 {
-            let n = (ray.at(t) - p.p0).normalize_or_zero();
-            Hit {
-                t,
-                geom_id: p.geom & !KIND_MASK,
-                prim_id: 0,
-                u: 0.0,
-                v: 0.0,
-                ng: if n == Vec3::ZERO { Vec3::Z } else { n },
-            }
+            sphere_hit::<true>(ray, t, p.p0, p.geom & !KIND_MASK)
         } else {
             Hit {
                 t,
@@ -516,7 +509,7 @@ fn mesh_triangle(g: &Geometry, i: u32) -> Option<[Vec3; 3]> {
 /// Bounds of a sphere, rounded outward by a few ulps so that the rounding of
 /// `c ± r` (and of the sphere test itself) cannot push a hit outside the box.
 fn sphere_bounds(c: Vec3, r: f32) -> Option<Aabb> {
-    if !(r > 0.0 && r.is_finite() && c.is_finite()) {
+    if !sphere_is_valid(c, r) {
         return None;
     }
     let pad = Vec3::splat(r) + (c.abs() + Vec3::splat(r)) * (8.0 * f32::EPSILON);

@@ -1,7 +1,8 @@
-//! Ray/primitive intersection: the watertight ray/triangle test of Woop,
-//! Benthin and Wald (2013) and a numerically careful analytic sphere after
-//! Haines et al. (2019). Both are plain functions so that the traversal and
-//! the brute-force reference in the tests run exactly the same arithmetic.
+//! Ray/triangle intersection: the watertight test of Woop, Benthin and Wald
+//! (2013), a plain function so that the traversal and the brute-force
+//! reference in the tests run exactly the same arithmetic. The analytic
+//! sphere after Haines et al. (2019), shared with the Embree wrapper, is
+//! [`crate::accel::sphere::intersect_sphere`].
 
 use glam::{DVec3, Vec3};
 
@@ -205,65 +206,6 @@ pub(super) fn triangle_normal(p0: Vec3, p1: Vec3, p2: Vec3) -> Option<Vec3> {
     let len = n.length();
     if len > 0.0 && len.is_finite() {
         Some((n / len).as_vec3())
-    } else {
-        None
-    }
-}
-
-/// Ray/sphere intersection following Haines, Günther, Akenine-Möller,
-/// "Precision Improvements for Ray/Sphere Intersection", *Ray Tracing Gems*
-/// (2019), ch. 7.
-///
-/// With `f = o - c` the roots of `|f + t d|^2 = r^2` are
-/// `t = (b ± sqrt(b^2 - a c)) / a` for `a = d·d`, `b = -f·d`, `c = f·f - r^2`.
-/// Two changes make this accurate:
-///
-/// * the discriminant is computed as `b^2 - a c = a (r^2 - |l|^2)` with
-///   `l = f - (f·d / a) d` the vector from the centre to the point of the ray
-///   closest to it, which avoids the cancellation in `b^2 - a c` for rays far
-///   from the sphere (eq. 7.5);
-/// * the roots use the stable pair `q = b + sign(b) sqrt(a Δ)`,
-///   `t0 = c / q`, `t1 = q / a`, which never subtracts nearly equal numbers
-///   (eq. 7.6, after Press et al., *Numerical Recipes*).
-///
-/// Directions need not be unit length. Returns the nearest root in
-/// `[tmin, tmax]`, so a ray starting inside the sphere hits the far side.
-#[inline]
-pub(super) fn intersect_sphere(
-    o: Vec3,
-    d: Vec3,
-    center: Vec3,
-    radius: f32,
-    tmin: f32,
-    tmax: f32,
-) -> Option<f32> {
-    let f = o - center;
-    let a = d.dot(d);
-    let b = -f.dot(d);
-    let l = f + (b / a) * d;
-    let r2 = radius * radius;
-    let disc = r2 - l.dot(l);
-    // Written so that NaN (a zero direction) misses too.
-    if !(disc >= 0.0) {
-        return None;
-    }
-    let c = f.dot(f) - r2;
-    let q = b + (a * disc).sqrt().copysign(b);
-    let (t0, t1) = if q == 0.0 {
-        // b = 0 and a tangent ray: the single root is t = 0.
-        (0.0, 0.0)
-    } else {
-        let (x, y) = (c / q, q / a);
-        if x <= y {
-            (x, y)
-        } else {
-            (y, x)
-        }
-    };
-    if t0 >= tmin && t0 <= tmax {
-        Some(t0)
-    } else if t1 >= tmin && t1 <= tmax {
-        Some(t1)
     } else {
         None
     }

@@ -3,11 +3,12 @@
 
 use glam::{Vec3, Vec4};
 
-use super::primitives::{intersect_sphere, intersect_triangle, TriRay};
+use super::primitives::{intersect_triangle, TriRay};
 use super::{
     robust_slack, Bvh, Node4, Prim, CYLINDER_BIT, INSTANCE_BIT, INTERIOR_BIT, KIND_MASK,
     SPHERE_BIT, STACK_SIZE,
 };
+use crate::accel::sphere::intersect_sphere;
 use crate::geometry::Ray;
 
 /// A hit before it becomes a [`crate::geometry::Hit`]: index of the

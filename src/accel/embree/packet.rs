@@ -63,12 +63,15 @@ macro_rules! packet_entry_points {
             pub(super) fn $fiw<const UNIT: bool>(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
                 assert_eq!(rays.len(), hits.len());
                 let mut ctx = self.ctx;
+                let mut spheres = [None; $n];
                 for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
                     let mut valid = $valid([0; $n]);
                     // SAFETY: the packet is plain old data (floats and
                     // integers), so the all-zero bit pattern is a valid value.
                     let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
                     for (i, r) in rs.iter().enumerate() {
+                        // The analytic spheres first, as in `intersect`.
+                        spheres[i] = self.spheres.closest(r);
                         valid.0[i] = -1;
                         p.ray.org_x[i] = r.o.x;
                         p.ray.org_y[i] = r.o.y;
@@ -77,7 +80,7 @@ macro_rules! packet_entry_points {
                         p.ray.dir_y[i] = r.d.y;
                         p.ray.dir_z[i] = r.d.z;
                         p.ray.tnear[i] = r.tmin;
-                        p.ray.tfar[i] = r.tmax;
+                        p.ray.tfar[i] = spheres[i].map_or(r.tmax, |(t, _)| t);
                         p.ray.mask[i] = u32::MAX;
                         p.hit.geomID[i] = INVALID_ID;
                         p.hit.instID[0][i] = INVALID_ID;
@@ -86,9 +89,9 @@ macro_rules! packet_entry_points {
                     // only the lanes filled; `p` is bindgen's aligned packet,
                     // exclusively borrowed, as is the context copy.
                     unsafe { sys::$isect(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-                    for (i, h) in hs.iter_mut().enumerate() {
+                    for (i, (h, r)) in hs.iter_mut().zip(rs).enumerate() {
                         *h = if p.hit.geomID[i] == INVALID_ID {
-                            None
+                            spheres[i].map(|s| self.spheres.hit::<UNIT>(r, s))
                         } else {
                             Some(self.to_hit::<UNIT>(
                                 p.ray.tfar[i],
@@ -112,7 +115,16 @@ macro_rules! packet_entry_points {
                     let mut valid = $valid([0; $n]);
                     // SAFETY: plain old data; all-zero is a valid value.
                     let mut p: sys::$ray = unsafe { std::mem::zeroed() };
+                    let mut live = false;
                     for (i, r) in rs.iter().enumerate() {
+                        // A ray an analytic sphere blocks is answered
+                        // (tfar = -inf, as Embree marks a hit) and left
+                        // out of the packet's valid mask.
+                        if self.spheres.occluded(r) {
+                            p.tfar[i] = f32::NEG_INFINITY;
+                            continue;
+                        }
+                        live = true;
                         valid.0[i] = -1;
                         p.org_x[i] = r.o.x;
                         p.org_y[i] = r.o.y;
@@ -124,9 +136,11 @@ macro_rules! packet_entry_points {
                         p.tfar[i] = r.tmax;
                         p.mask[i] = u32::MAX;
                     }
-                    // SAFETY: as in the closest-hit packets; a hit sets the
-                    // lane's tfar to -inf.
-                    unsafe { sys::$occ(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+                    if live {
+                        // SAFETY: as in the closest-hit packets; a hit sets
+                        // the lane's tfar to -inf.
+                        unsafe { sys::$occ(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
+                    }
                     for (i, o) in os.iter_mut().enumerate() {
                         *o = p.tfar[i] == f32::NEG_INFINITY;
                     }

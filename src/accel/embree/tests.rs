@@ -149,13 +149,9 @@ fn bits(h: &Option<Hit>) -> Option<(u32, u32, u32, [u32; 3], u32, u32)> {
     })
 }
 
-#[test]
-fn batch_methods_give_the_streams_bits() {
-    use crate::sampling::{warp, Sampler};
-    // A 6 x 6 grid of quads (72 triangles sharing edges) at z = 0,
-    // a second mesh across it, and a sphere: rays from a box around
-    // them in uniform directions, many hitting edges' neighbourhoods,
-    // some meshes behind others, some misses, some cut by tmax.
+/// A 6 x 6 grid of quads (72 triangles sharing edges) on `[0, 1]^2` at
+/// z = 0.
+fn grid() -> Geometry {
     let mut grid = TriangleMesh::default();
     for j in 0..7 {
         for i in 0..7 {
@@ -170,7 +166,16 @@ fn batch_methods_give_the_streams_bits() {
             grid.indices.push([a, a + 8, a + 7]);
         }
     }
-    let grid = Geometry::Mesh(grid);
+    Geometry::Mesh(grid)
+}
+
+#[test]
+fn batch_methods_give_the_streams_bits() {
+    // A 6 x 6 grid of quads (72 triangles sharing edges) at z = 0,
+    // a second mesh across it, and a sphere: rays from a box around
+    // them in uniform directions, many hitting edges' neighbourhoods,
+    // some meshes behind others, some misses, some cut by tmax.
+    let grid = grid();
     let wall = Geometry::Mesh(TriangleMesh {
         positions: vec![
             Vec3::new(0.5, -0.2, -0.5),
@@ -184,9 +189,27 @@ fn batch_methods_give_the_streams_bits() {
         center: Vec3::new(0.3, 0.6, 0.4),
         radius: 0.25,
     };
-    let s = EmbreeScene::build(&[&grid, &wall, &ball]).unwrap();
     // The meshes alone: there `occluded_batch` takes `rtcOccluded16`.
     let meshes = EmbreeScene::build(&[&grid, &wall]).unwrap();
+    // The sphere tested analytically (the default) and in Embree.
+    for analytic_spheres_max in [ANALYTIC_SPHERES_MAX, 0] {
+        let s = EmbreeScene::build_tuned(
+            &[&grid, &wall, &ball],
+            &EmbreeTuning {
+                analytic_spheres_max,
+                ..EmbreeTuning::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(s.spheres.is_empty(), analytic_spheres_max == 0);
+        batch_methods_give_the_streams_bits_on(&s, &meshes);
+    }
+}
+
+/// [`batch_methods_give_the_streams_bits`] on one scene `s` (the grid, the
+/// wall and the sphere) beside `meshes` (the grid and the wall).
+fn batch_methods_give_the_streams_bits_on(s: &EmbreeScene, meshes: &EmbreeScene) {
+    use crate::sampling::{warp, Sampler};
     let rays: Vec<Ray> = (0..3000u64)
         .map(|i| {
             let mut sm = Sampler::new(3, i, 0);
@@ -331,7 +354,21 @@ fn packets16_follow_the_cpu_and_the_device_config() {
         center: Vec3::ZERO,
         radius: 1.0,
     };
-    assert!(!EmbreeScene::build(&[&g, &ball]).unwrap().occluded16);
+    // A sphere tested analytically leaves Embree's scene of meshes alone
+    // (the packets); a sphere in Embree keeps shadow rays off
+    // `rtcOccluded16` (its wrong answers on spheres, the field's doc).
+    let analytic = EmbreeScene::build(&[&g, &ball]).unwrap();
+    assert_eq!(analytic.spheres.len(), 1);
+    assert_eq!(analytic.occluded16, analytic.packets16);
+    let in_embree = EmbreeScene::build_tuned(
+        &[&g, &ball],
+        &EmbreeTuning {
+            analytic_spheres_max: 0,
+            ..EmbreeTuning::default()
+        },
+    )
+    .unwrap();
+    assert!(in_embree.spheres.is_empty() && !in_embree.occluded16);
     assert!(!embree_runs_avx512("threads=1,isa=sse4.2"));
     let default = EmbreeScene::build(&[&g]).unwrap();
     #[cfg(target_arch = "x86_64")]
@@ -411,4 +448,137 @@ fn build_quality_follows_the_primitive_count() {
     assert_eq!(s.quality, BuildQuality::High as sys::RTCBuildQuality);
     let s = EmbreeScene::build(&[&small]).unwrap();
     assert_eq!(s.quality, BuildQuality::Low as sys::RTCBuildQuality);
+}
+
+/// Analytic spheres beside Embree's triangles: the Rust BVH's answers
+/// (both run [`crate::accel::sphere::intersect_sphere`]), on every entry
+/// point. The grid, a small ball, a shell of radius 1 around the grid (so
+/// a third of the rays start inside it) and a ball across the shell's
+/// surface; rays from a box around them, some cut by `tmax`, some starting
+/// at `tmin = 0.3`. A sphere hit is the BVH's bit for bit (the same
+/// function on the same ray), unless the BVH's answer is a triangle at a
+/// distance tied within 1e-5 (Embree's triangle test rounds its own way);
+/// every batch route gives each sphere hit the one-ray call's bits (the
+/// same function again), each triangle hit the same triangle within
+/// 4 ulps (Embree's kernels, `packets_and_streams_agree_with_single_rays`),
+/// and the one-ray occlusion answer.
+#[test]
+fn analytic_spheres_are_the_bvh_s_on_every_route() {
+    use crate::accel::bvh::Bvh;
+    use crate::sampling::{warp, Sampler};
+    let grid = grid();
+    let ball = Geometry::Sphere {
+        center: Vec3::new(0.3, 0.6, 0.4),
+        radius: 0.25,
+    };
+    let shell = Geometry::Sphere {
+        center: Vec3::new(0.5, 0.5, 0.0),
+        radius: 1.0,
+    };
+    let across = Geometry::Sphere {
+        center: Vec3::new(1.4, 0.5, 0.2),
+        radius: 0.3,
+    };
+    let shapes = [&grid, &ball, &shell, &across];
+    let s = EmbreeScene::build(&shapes).unwrap();
+    assert_eq!(s.spheres.len(), 3);
+    let bvh = Bvh::build(&shapes);
+    let rays: Vec<Ray> = (0..4000u64)
+        .map(|i| {
+            let mut sm = Sampler::new(5, i, 0);
+            let o = Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 3.0 - Vec3::splat(1.0);
+            let mut r = Ray::new(o, warp::square_to_uniform_sphere(sm.next_2d()));
+            match i % 7 {
+                2 => r.tmax = 0.4,
+                5 => r.tmin = 0.3,
+                _ => {}
+            }
+            r
+        })
+        .collect();
+    let one: Vec<Option<Hit>> = rays.iter().map(|r| s.intersect(r)).collect();
+    let occ_one: Vec<bool> = rays.iter().map(|r| s.occluded(r)).collect();
+    let (mut from_inside, mut spheres, mut ties) = (0, 0, 0);
+    for ((r, a), &o) in rays.iter().zip(&one).zip(&occ_one) {
+        assert_eq!(o, a.is_some(), "occluded vs closest hit, {r:?}");
+        let b = bvh.intersect(r);
+        match (a, b) {
+            (Some(a), Some(b)) if a.geom_id > 0 || b.geom_id > 0 => {
+                if a.geom_id != b.geom_id {
+                    assert!(
+                        (a.t - b.t).abs() <= 1e-5 * a.t.max(b.t),
+                        "{r:?}: {a:?} vs BVH {b:?}"
+                    );
+                    ties += 1;
+                    continue;
+                }
+                assert_eq!(bits(&Some(*a)), bits(&Some(b)), "{r:?}");
+                spheres += 1;
+                if a.geom_id == 2 && (r.o - Vec3::new(0.5, 0.5, 0.0)).length() < 1.0 {
+                    from_inside += 1;
+                }
+            }
+            (a, b) => assert_eq!(
+                a.map(|h| (h.geom_id, h.prim_id)),
+                b.map(|h| (h.geom_id, h.prim_id)),
+                "{r:?}"
+            ),
+        }
+    }
+    assert!(
+        spheres > 600 && from_inside > 300 && ties < 10,
+        "{spheres} sphere hits, {from_inside} from inside the shell, {ties} ties"
+    );
+    let same = |a: &Option<Hit>, b: &Option<Hit>, what: &str| match (a, b) {
+        (Some(_), Some(y)) if y.geom_id > 0 => assert_eq!(bits(a), bits(b), "{what}"),
+        (Some(x), Some(y)) => {
+            assert_eq!((x.geom_id, x.prim_id), (y.geom_id, y.prim_id), "{what}");
+            assert!(
+                (x.t - y.t).abs() <= 4.0 * f32::EPSILON * y.t,
+                "{what}: {x:?} {y:?}"
+            );
+        }
+        _ => assert_eq!(a.is_some(), b.is_some(), "{what}: {a:?} {b:?}"),
+    };
+    type Route = fn(&EmbreeScene, &[Ray], &mut [Option<Hit>]);
+    let routes: [(&str, Route); 7] = [
+        ("intersect_batch", |s, r, h| s.intersect_batch(r, h)),
+        ("coherent", |s, r, h| s.intersect_batch_coherent(r, h)),
+        ("stream", |s, r, h| s.intersect_stream(r, h)),
+        ("packets4", |s, r, h| s.intersect_packets4(r, h)),
+        ("packets8", |s, r, h| s.intersect_packets8(r, h)),
+        ("packets16", |s, r, h| s.intersect_packets16(r, h)),
+        ("raw ng", |s, r, h| {
+            s.intersect_batch_raw_ng(r, h, false);
+            for x in h.iter_mut().flatten() {
+                x.ng = x.ng.normalize_or_zero();
+            }
+        }),
+    ];
+    type OccRoute = fn(&EmbreeScene, &[Ray], &mut [bool]);
+    let occ_routes: [(&str, OccRoute); 5] = [
+        ("occluded_batch", |s, r, o| s.occluded_batch(r, o)),
+        ("occluded_stream", |s, r, o| s.occluded_stream(r, o)),
+        ("occluded4", |s, r, o| s.occluded_packets4(r, o)),
+        ("occluded8", |s, r, o| s.occluded_packets8(r, o)),
+        ("occluded16", |s, r, o| s.occluded_packets16(r, o)),
+    ];
+    for len in [1usize, 7, 16, 33, 64, 100] {
+        for (k, rs) in rays.chunks(len).enumerate() {
+            let n = rs.len();
+            let base = k * len;
+            for (name, route) in routes {
+                let mut hits = vec![None; n];
+                route(&s, rs, &mut hits);
+                for (i, h) in hits.iter().enumerate() {
+                    same(h, &one[base + i], &format!("{name}, batches of {len}"));
+                }
+            }
+            for (name, route) in occ_routes {
+                let mut occ = vec![false; n];
+                route(&s, rs, &mut occ);
+                assert_eq!(occ, occ_one[base..base + n], "{name}, batches of {len}");
+            }
+        }
+    }
 }

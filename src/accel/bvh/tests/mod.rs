@@ -2,8 +2,9 @@
 //! the same triangle and sphere functions, plus watertightness, robustness
 //! and degenerate-input cases.
 
-use super::primitives::{intersect_sphere, intersect_triangle_dyn, triangle_normal, TriRay};
+use super::primitives::{intersect_triangle_dyn, triangle_normal, TriRay};
 use super::*;
+use crate::accel::sphere::intersect_sphere;
 use crate::scene::TriangleMesh;
 
 mod edge_cases;

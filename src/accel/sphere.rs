@@ -1,0 +1,239 @@
+//! The analytic sphere both backends test: the ray/sphere intersection of
+//! Haines et al. (2019) and the hit record of a sphere, shared by the Rust
+//! BVH (which stores spheres as leaves) and the Embree wrapper (which, on
+//! scenes of a few top-level spheres, tests them here beside a
+//! triangle-only Embree scene instead of handing them to Embree's
+//! `RTC_GEOMETRY_TYPE_SPHERE_POINT`: [`SphereSet`]).
+
+use glam::Vec3;
+
+use crate::geometry::{Hit, Ray};
+use crate::scene::Geometry;
+
+/// Ray/sphere intersection following Haines, Günther, Akenine-Möller,
+/// "Precision Improvements for Ray/Sphere Intersection", *Ray Tracing Gems*
+/// (2019), ch. 7.
+///
+/// With `f = o - c` the roots of `|f + t d|^2 = r^2` are
+/// `t = (b ± sqrt(b^2 - a c)) / a` for `a = d·d`, `b = -f·d`, `c = f·f - r^2`.
+/// Two changes make this accurate:
+///
+/// * the discriminant is computed as `b^2 - a c = a (r^2 - |l|^2)` with
+///   `l = f - (f·d / a) d` the vector from the centre to the point of the ray
+///   closest to it, which avoids the cancellation in `b^2 - a c` for rays far
+///   from the sphere (eq. 7.5);
+/// * the roots use the stable pair `q = b + sign(b) sqrt(a Δ)`,
+///   `t0 = c / q`, `t1 = q / a`, which never subtracts nearly equal numbers
+///   (eq. 7.6, after Press et al., *Numerical Recipes*).
+///
+/// Directions need not be unit length. Returns the nearest root in
+/// `[tmin, tmax]`, so a ray starting inside the sphere hits the far side.
+#[inline]
+pub(crate) fn intersect_sphere(
+    o: Vec3,
+    d: Vec3,
+    center: Vec3,
+    radius: f32,
+    tmin: f32,
+    tmax: f32,
+) -> Option<f32> {
+    let f = o - center;
+    let a = d.dot(d);
+    let b = -f.dot(d);
+    let l = f + (b / a) * d;
+    let r2 = radius * radius;
+    let disc = r2 - l.dot(l);
+    // Written so that NaN (a zero direction) misses too.
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let c = f.dot(f) - r2;
+    let q = b + (a * disc).sqrt().copysign(b);
+    let (t0, t1) = if q == 0.0 {
+        // b = 0 and a tangent ray: the single root is t = 0.
+        (0.0, 0.0)
+    } else {
+        let (x, y) = (c / q, q / a);
+        if x <= y {
+            (x, y)
+        } else {
+            (y, x)
+        }
+    };
+    if t0 >= tmin && t0 <= tmax {
+        Some(t0)
+    } else if t1 >= tmin && t1 <= tmax {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// Whether a sphere can be hit at all: a positive, finite radius and a
+/// finite centre (both backends drop the others).
+#[inline]
+pub(crate) fn sphere_is_valid(center: Vec3, radius: f32) -> bool {
+    radius > 0.0 && radius.is_finite() && center.is_finite()
+}
+
+/// The crate's hit on sphere `geom_id` (centre `center`) at distance `t`
+/// of `ray`: no primitive index or barycentrics, and the outward normal
+/// `ray.at(t) - center` ([`Hit::ng`]'s convention for spheres, Embree's
+/// too), normalised when `UNIT` (`+z` where it has no direction), else left
+/// as that vector, a positive multiple of the unit one whose
+/// `normalize_or_zero()` gives the unit one's bits
+/// ([`super::Accel::intersect_batch_raw_ng`]).
+#[inline]
+pub(crate) fn sphere_hit<const UNIT: bool>(ray: &Ray, t: f32, center: Vec3, geom_id: u32) -> Hit {
+    let n = ray.at(t) - center;
+    Hit {
+        t,
+        geom_id,
+        prim_id: 0,
+        u: 0.0,
+        v: 0.0,
+        ng: if UNIT {
+            let n = n.normalize_or_zero();
+            if n == Vec3::ZERO {
+                Vec3::Z
+            } else {
+                n
+            }
+        } else {
+            n
+        },
+    }
+}
+
+/// A sphere of a [`SphereSet`]: its centre, radius and shape index.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SetSphere {
+    center: Vec3,
+    radius: f32,
+    geom_id: u32,
+}
+
+/// The top-level spheres of a scene tested one by one with
+/// [`intersect_sphere`], beside an accelerator that holds the rest.
+///
+/// glasswave's profile (BENCHMARKS.md, "Specular sphere hits on the
+/// wavefront") found Embree's `RTC_GEOMETRY_TYPE_SPHERE_POINT` costing
+/// ~250 instructions per ray for the glass box's two spheres (the points'
+/// own BVH, traversed by every ray beside the triangles'); two analytic
+/// tests cost a fraction of that. A loop over every sphere grows with
+/// their number, so the Embree wrapper uses it only for scenes of at most
+/// [`super::embree::ANALYTIC_SPHERES_MAX`] top-level spheres (spheres
+/// inside instances stay in Embree).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SphereSet {
+    spheres: Vec<SetSphere>,
+}
+
+impl SphereSet {
+    /// The valid ([`sphere_is_valid`]) top-level spheres of `shapes`
+    /// (geometry id = index); invalid ones are dropped, as the BVH drops
+    /// them.
+    pub fn new(shapes: &[&Geometry]) -> SphereSet {
+        SphereSet {
+            spheres: shapes
+                .iter()
+                .enumerate()
+                .filter_map(|(i, g)| match g {
+                    Geometry::Sphere { center, radius } if sphere_is_valid(*center, *radius) => {
+                        Some(SetSphere {
+                            center: *center,
+                            radius: *radius,
+                            geom_id: i as u32,
+                        })
+                    }
+                    _ => None,
+                })
+                .collect(),
+        }
+    }
+
+    /// The number of spheres held.
+    pub fn len(&self) -> usize {
+        self.spheres.len()
+    }
+
+    /// Whether the set holds no sphere.
+    pub fn is_empty(&self) -> bool {
+        self.spheres.is_empty()
+    }
+
+    /// The closest sphere hit of `ray` with `ray.tmin <= t <= ray.tmax`:
+    /// `(t, k)` for the set's `k`-th sphere. At equal `t` the first wins.
+    #[inline]
+    pub fn closest(&self, ray: &Ray) -> Option<(f32, usize)> {
+        let mut best = None;
+        let mut tmax = ray.tmax;
+        for (k, s) in self.spheres.iter().enumerate() {
+            if let Some(t) = intersect_sphere(ray.o, ray.d, s.center, s.radius, ray.tmin, tmax) {
+                if best.is_none() || t < tmax {
+                    best = Some((t, k));
+                    tmax = t;
+                }
+            }
+        }
+        best
+    }
+
+    /// Whether some sphere lies on `ray` with `ray.tmin <= t <= ray.tmax`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.spheres.iter().any(|s| {
+            intersect_sphere(ray.o, ray.d, s.center, s.radius, ray.tmin, ray.tmax).is_some()
+        })
+    }
+
+    /// The crate's hit for `(t, k)` of [`SphereSet::closest`] on `ray`
+    /// ([`sphere_hit`], `UNIT` as there).
+    #[inline]
+    pub fn hit<const UNIT: bool>(&self, ray: &Ray, (t, k): (f32, usize)) -> Hit {
+        let s = &self.spheres[k];
+        sphere_hit::<UNIT>(ray, t, s.center, s.geom_id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closest_takes_the_nearest_sphere_and_the_far_side_from_inside() {
+        let a = Geometry::Sphere {
+            center: Vec3::new(0.0, 0.0, 5.0),
+            radius: 1.0,
+        };
+        let b = Geometry::Sphere {
+            center: Vec3::new(0.0, 0.0, 10.0),
+            radius: 2.0,
+        };
+        let bad = Geometry::Sphere {
+            center: Vec3::ZERO,
+            radius: 0.0,
+        };
+        let set = SphereSet::new(&[&b, &bad, &a]);
+        assert_eq!(set.len(), 2, "the zero-radius sphere is dropped");
+        let r = Ray::new(Vec3::ZERO, Vec3::Z);
+        // Exact in f32: t = 4 on the nearer sphere (shape 2), +z normal
+        // reversed.
+        let h = set.hit::<true>(&r, set.closest(&r).unwrap());
+        assert_eq!((h.t, h.geom_id, h.ng), (4.0, 2, -Vec3::Z));
+        // From the centre of shape 2: its far side at t = 1, before shape 0.
+        let inside = Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::Z);
+        let h = set.hit::<true>(&inside, set.closest(&inside).unwrap());
+        assert_eq!((h.t, h.geom_id, h.ng), (1.0, 2, Vec3::Z));
+        // tmax cuts: nothing before t = 3.9, shape 0 (t = 8) reached past
+        // shape 2 when tmin skips it.
+        let mut short = r;
+        short.tmax = 3.9;
+        assert!(set.closest(&short).is_none() && !set.occluded(&short));
+        let mut late = r;
+        late.tmin = 6.5;
+        let h = set.hit::<false>(&late, set.closest(&late).unwrap());
+        assert_eq!((h.t, h.geom_id, h.ng), (8.0, 0, Vec3::new(0.0, 0.0, -2.0)));
+        assert!(set.occluded(&late));
+    }
+}
