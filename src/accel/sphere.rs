@@ -5,7 +5,7 @@
 //! triangle-only Embree scene instead of handing them to Embree's
 //! `RTC_GEOMETRY_TYPE_SPHERE_POINT`: [`SphereSet`]).
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use crate::geometry::{Hit, Ray};
 use crate::scene::Geometry;
@@ -113,8 +113,28 @@ struct SetSphere {
     geom_id: u32,
 }
 
-/// The top-level spheres of a scene tested one by one with
-/// [`intersect_sphere`], beside an accelerator that holds the rest.
+/// Four spheres of a [`SphereSet`] as lanes: centre coordinates and
+/// squared radius (`radius * radius`, rounded as [`intersect_sphere`]
+/// rounds it); unused lanes have `r2 = -1`, which no ray reaches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Group {
+    cx: Vec4,
+    cy: Vec4,
+    cz: Vec4,
+    r2: Vec4,
+}
+
+/// The top-level spheres of a scene tested with [`intersect_sphere`],
+/// beside an accelerator that holds the rest.
+///
+/// Most rays miss every sphere, so a ray first meets four spheres at a
+/// time in [`SphereSet::candidates`]: the discriminant `r^2 - |l|^2` of
+/// [`intersect_sphere`] with the same operations in the same order, lane
+/// by lane (SSE lanes round as the scalar code does, and Rust contracts
+/// nothing into FMAs), so its sign is that function's bit for bit; only
+/// spheres with a non-negative one go on to [`intersect_sphere`] itself,
+/// which decides the hit and computes `t` (tested against the plain loop
+/// over every sphere, near-tangent rays included).
 ///
 /// glasswave's profile (BENCHMARKS.md, "Specular sphere hits on the
 /// wavefront") found Embree's `RTC_GEOMETRY_TYPE_SPHERE_POINT` costing
@@ -127,6 +147,8 @@ struct SetSphere {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SphereSet {
     spheres: Vec<SetSphere>,
+    /// `spheres` four at a time, the last group padded.
+    groups: Vec<Group>,
 }
 
 impl SphereSet {
@@ -134,21 +156,62 @@ impl SphereSet {
     /// (geometry id = index); invalid ones are dropped, as the BVH drops
     /// them.
     pub fn new(shapes: &[&Geometry]) -> SphereSet {
-        SphereSet {
-            spheres: shapes
-                .iter()
-                .enumerate()
-                .filter_map(|(i, g)| match g {
-                    Geometry::Sphere { center, radius } if sphere_is_valid(*center, *radius) => {
-                        Some(SetSphere {
-                            center: *center,
-                            radius: *radius,
-                            geom_id: i as u32,
-                        })
-                    }
-                    _ => None,
-                })
-                .collect(),
+        let spheres: Vec<SetSphere> = shapes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, g)| match g {
+                Geometry::Sphere { center, radius } if sphere_is_valid(*center, *radius) => {
+                    Some(SetSphere {
+                        center: *center,
+                        radius: *radius,
+                        geom_id: i as u32,
+                    })
+                }
+                _ => None,
+            })
+            .collect();
+        let groups = spheres
+            .chunks(4)
+            .map(|c| {
+                let lane = |f: &dyn Fn(&SetSphere) -> f32, pad: f32| {
+                    Vec4::from_array(std::array::from_fn(|k| c.get(k).map_or(pad, f)))
+                };
+                Group {
+                    cx: lane(&|s| s.center.x, 0.0),
+                    cy: lane(&|s| s.center.y, 0.0),
+                    cz: lane(&|s| s.center.z, 0.0),
+                    r2: lane(&|s| s.radius * s.radius, -1.0),
+                }
+            })
+            .collect();
+        SphereSet { spheres, groups }
+    }
+
+    /// Calls `f(k)` for every sphere `k` whose discriminant for `ray` is
+    /// non-negative (the line of the ray meets it), in order, until `f`
+    /// returns `false`; the others [`intersect_sphere`] would reject.
+    /// The lanes repeat that function's first lines: `f = o - c`,
+    /// `a = d·d`, `b = -f·d`, `l = f + (b / a) d`, `r^2 - l·l`.
+    #[inline(always)]
+    fn candidates(&self, ray: &Ray, mut f: impl FnMut(usize) -> bool) {
+        let (o, d) = (ray.o, ray.d);
+        let a = Vec4::splat(d.dot(d));
+        let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
+        for (g, grp) in self.groups.iter().enumerate() {
+            let fx = Vec4::splat(o.x) - grp.cx;
+            let fy = Vec4::splat(o.y) - grp.cy;
+            let fz = Vec4::splat(o.z) - grp.cz;
+            let b = -(fx * dx + fy * dy + fz * dz);
+            let s = b / a;
+            let (lx, ly, lz) = (fx + s * dx, fy + s * dy, fz + s * dz);
+            let disc = grp.r2 - (lx * lx + ly * ly + lz * lz);
+            let mut mask = disc.cmpge(Vec4::ZERO).bitmask();
+            while mask != 0 {
+                if !f(4 * g + mask.trailing_zeros() as usize) {
+                    return;
+                }
+                mask &= mask - 1;
+            }
         }
     }
 
@@ -168,23 +231,30 @@ impl SphereSet {
     pub fn closest(&self, ray: &Ray) -> Option<(f32, usize)> {
         let mut best = None;
         let mut tmax = ray.tmax;
-        for (k, s) in self.spheres.iter().enumerate() {
+        self.candidates(ray, |k| {
+            let s = &self.spheres[k];
             if let Some(t) = intersect_sphere(ray.o, ray.d, s.center, s.radius, ray.tmin, tmax) {
                 if best.is_none() || t < tmax {
                     best = Some((t, k));
                     tmax = t;
                 }
             }
-        }
+            true
+        });
         best
     }
 
     /// Whether some sphere lies on `ray` with `ray.tmin <= t <= ray.tmax`.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.spheres.iter().any(|s| {
-            intersect_sphere(ray.o, ray.d, s.center, s.radius, ray.tmin, ray.tmax).is_some()
-        })
+        let mut blocked = false;
+        self.candidates(ray, |k| {
+            let s = &self.spheres[k];
+            blocked =
+                intersect_sphere(ray.o, ray.d, s.center, s.radius, ray.tmin, ray.tmax).is_some();
+            !blocked
+        });
+        blocked
     }
 
     /// The crate's hit for `(t, k)` of [`SphereSet::closest`] on `ray`
@@ -235,5 +305,84 @@ mod tests {
         let h = set.hit::<false>(&late, set.closest(&late).unwrap());
         assert_eq!((h.t, h.geom_id, h.ng), (8.0, 0, Vec3::new(0.0, 0.0, -2.0)));
         assert!(set.occluded(&late));
+    }
+}
+
+#[cfg(test)]
+mod lane_tests {
+    use super::*;
+    use crate::sampling::{warp, Sampler};
+
+    /// The 4-wide pre-filter changes no answer: [`SphereSet::closest`] and
+    /// [`SphereSet::occluded`] against the plain loop of
+    /// [`intersect_sphere`] over every sphere, bit for bit, on 11 spheres
+    /// (three groups, the last padded) and rays of four kinds: random,
+    /// aimed at a sphere's silhouette (a point at distance `r (1 ± 1e-7)`
+    /// from the centre across the ray, so the discriminant sits at its
+    /// rounding), from inside, and unnormalised. An exactly equal sign
+    /// is what makes the filter safe: a lane that rounded the other way
+    /// would drop a hit here (summing `l·l` in another order fails it).
+    #[test]
+    fn the_lanes_keep_every_hit_of_the_plain_loop() {
+        let mut sm = Sampler::new(9, 0, 0);
+        let shapes: Vec<Geometry> = (0..11)
+            .map(|_| Geometry::Sphere {
+                center: Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 4.0 - 2.0,
+                radius: 0.05 + 0.5 * sm.next_1d(),
+            })
+            .collect();
+        let refs: Vec<&Geometry> = shapes.iter().collect();
+        let set = SphereSet::new(&refs);
+        assert_eq!((set.len(), set.groups.len()), (11, 3));
+        let plain = |r: &Ray| {
+            let mut best: Option<(f32, usize)> = None;
+            for (k, s) in set.spheres.iter().enumerate() {
+                let tmax = best.map_or(r.tmax, |b| b.0);
+                if let Some(t) = intersect_sphere(r.o, r.d, s.center, s.radius, r.tmin, tmax) {
+                    if best.is_none_or(|b| t < b.0) {
+                        best = Some((t, k));
+                    }
+                }
+            }
+            best
+        };
+        let (mut hits, mut grazing_hits) = (0, 0);
+        for i in 0..40_000u64 {
+            let mut sm = Sampler::new(10, i, 0);
+            let s = set.spheres[(i % 11) as usize];
+            let d = warp::square_to_uniform_sphere(sm.next_2d());
+            let r = match i % 4 {
+                0 => Ray::new(
+                    Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 6.0 - 3.0,
+                    d,
+                ),
+                1 => {
+                    // Through a point beside the centre at the radius.
+                    let side = d.any_orthonormal_vector();
+                    let scale = 1.0 + (sm.next_1d() - 0.5) * 2e-7;
+                    let p = s.center + side * s.radius * scale;
+                    Ray::new(p - d * (1.0 + 4.0 * sm.next_1d()), d)
+                }
+                2 => Ray::new(s.center + d * s.radius * sm.next_1d(), -d),
+                _ => Ray::new(
+                    Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 6.0 - 3.0,
+                    d * 37.0,
+                ),
+            };
+            let want = plain(&r);
+            assert_eq!(
+                set.closest(&r).map(|(t, k)| (t.to_bits(), k)),
+                want.map(|(t, k)| (t.to_bits(), k)),
+                "{r:?}"
+            );
+            assert_eq!(set.occluded(&r), want.is_some(), "{r:?}");
+            hits += want.is_some() as u32;
+            grazing_hits += (i % 4 == 1 && want.is_some()) as u32;
+        }
+        // Enough of each for the comparison to mean something.
+        assert!(
+            hits > 15_000 && grazing_hits > 2_000,
+            "{hits} {grazing_hits}"
+        );
     }
 }
