@@ -1012,58 +1012,80 @@ impl EmbreeScene {
         hits: &mut [Option<Hit>],
         flags: sys::RTCIntersectContextFlags,
     ) {
-        assert_eq!(rays.len(), hits.len());
-        let mut ctx = self.ctx;
-        ctx.flags = flags;
-        let blank = sys::RTCRayHit {
-            ray: Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)),
-            hit: Self::empty_hit(),
-        };
-        let mut buf = [blank; STREAM];
-        let mut spheres = [None; STREAM];
-        for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
-            for ((b, r), s) in buf.iter_mut().zip(rs).zip(&mut spheres) {
-                b.ray.org_x = r.o.x;
-                b.ray.org_y = r.o.y;
-                b.ray.org_z = r.o.z;
-                b.ray.tnear = r.tmin;
-                b.ray.dir_x = r.d.x;
-                b.ray.dir_y = r.d.y;
-                b.ray.dir_z = r.d.z;
-                // The analytic spheres first, as in `intersect`.
-                *s = self.spheres.closest(r);
-                b.ray.tfar = s.map_or(r.tmax, |(t, _)| t);
-                b.hit.geomID = INVALID_ID;
-                b.hit.instID[0] = INVALID_ID;
-            }
-            // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
-            // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
-            // stride of their size, exclusively borrowed for the call, as is
-            // the context copy.
-            unsafe {
-                sys::rtcIntersect1M(
-                    self.scene,
-                    &mut ctx,
-                    buf.as_mut_ptr(),
-                    rs.len() as u32,
-                    std::mem::size_of::<sys::RTCRayHit>(),
-                )
+        /// The body, without the spheres' code where there are none.
+        #[inline(always)]
+        fn with<const UNIT: bool, const SPHERES: bool>(
+            this: &EmbreeScene,
+            rays: &[Ray],
+            hits: &mut [Option<Hit>],
+            flags: sys::RTCIntersectContextFlags,
+        ) {
+            assert_eq!(rays.len(), hits.len());
+            let mut ctx = this.ctx;
+            ctx.flags = flags;
+            let blank = sys::RTCRayHit {
+                ray: EmbreeScene::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)),
+                hit: EmbreeScene::empty_hit(),
             };
-            for (((h, b), r), s) in hs.iter_mut().zip(&buf).zip(rs).zip(&spheres) {
-                *h = if b.hit.geomID == INVALID_ID {
-                    s.map(|s| self.spheres.hit::<UNIT>(r, s))
-                } else {
-                    Some(self.to_hit::<UNIT>(
-                        b.ray.tfar,
-                        Vec3::new(b.hit.Ng_x, b.hit.Ng_y, b.hit.Ng_z),
-                        b.hit.u,
-                        b.hit.v,
-                        b.hit.geomID,
-                        b.hit.primID,
-                        b.hit.instID[0],
-                    ))
+            let mut buf = [blank; STREAM];
+            let mut spheres = [None; STREAM];
+            for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
+                for ((b, r), s) in buf.iter_mut().zip(rs).zip(&mut spheres) {
+                    b.ray.org_x = r.o.x;
+                    b.ray.org_y = r.o.y;
+                    b.ray.org_z = r.o.z;
+                    b.ray.tnear = r.tmin;
+                    b.ray.dir_x = r.d.x;
+                    b.ray.dir_y = r.d.y;
+                    b.ray.dir_z = r.d.z;
+                    // The analytic spheres first, as in `intersect`.
+                    *s = if SPHERES {
+                        this.spheres.closest(r)
+                    } else {
+                        None
+                    };
+                    b.ray.tfar = s.map_or(r.tmax, |(t, _)| t);
+                    b.hit.geomID = INVALID_ID;
+                    b.hit.instID[0] = INVALID_ID;
+                }
+                // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
+                // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
+                // stride of their size, exclusively borrowed for the call, as is
+                // the context copy.
+                unsafe {
+                    sys::rtcIntersect1M(
+                        this.scene,
+                        &mut ctx,
+                        buf.as_mut_ptr(),
+                        rs.len() as u32,
+                        std::mem::size_of::<sys::RTCRayHit>(),
+                    )
                 };
+                for (((h, b), r), s) in hs.iter_mut().zip(&buf).zip(rs).zip(&spheres) {
+                    *h = if b.hit.geomID == INVALID_ID {
+                        if SPHERES {
+                            s.map(|s| this.spheres.hit::<UNIT>(r, s))
+                        } else {
+                            None
+                        }
+                    } else {
+                        Some(this.to_hit::<UNIT>(
+                            b.ray.tfar,
+                            Vec3::new(b.hit.Ng_x, b.hit.Ng_y, b.hit.Ng_z),
+                            b.hit.u,
+                            b.hit.v,
+                            b.hit.geomID,
+                            b.hit.primID,
+                            b.hit.instID[0],
+                        ))
+                    };
+                }
             }
+        }
+        if self.spheres.is_empty() {
+            with::<UNIT, false>(self, rays, hits, flags)
+        } else {
+            with::<UNIT, true>(self, rays, hits, flags)
         }
     }
 
@@ -1086,42 +1108,56 @@ impl EmbreeScene {
         out: &mut [bool],
         flags: sys::RTCIntersectContextFlags,
     ) {
-        assert_eq!(rays.len(), out.len());
-        let mut ctx = self.ctx;
-        ctx.flags = flags;
-        let mut buf = [Self::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
-        for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
-            for (b, r) in buf.iter_mut().zip(rs) {
-                b.org_x = r.o.x;
-                b.org_y = r.o.y;
-                b.org_z = r.o.z;
-                b.tnear = r.tmin;
-                b.dir_x = r.d.x;
-                b.dir_y = r.d.y;
-                b.dir_z = r.d.z;
-                // A ray an analytic sphere blocks enters Embree's stream
-                // already answered (tfar = -inf: an empty segment, which
-                // Embree leaves as it is).
-                b.tfar = if self.spheres.occluded(r) {
-                    f32::NEG_INFINITY
-                } else {
-                    r.tmax
+        /// The body, without the spheres' code where there are none.
+        #[inline(always)]
+        fn with<const SPHERES: bool>(
+            this: &EmbreeScene,
+            rays: &[Ray],
+            out: &mut [bool],
+            flags: sys::RTCIntersectContextFlags,
+        ) {
+            assert_eq!(rays.len(), out.len());
+            let mut ctx = this.ctx;
+            ctx.flags = flags;
+            let mut buf = [EmbreeScene::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
+            for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
+                for (b, r) in buf.iter_mut().zip(rs) {
+                    b.org_x = r.o.x;
+                    b.org_y = r.o.y;
+                    b.org_z = r.o.z;
+                    b.tnear = r.tmin;
+                    b.dir_x = r.d.x;
+                    b.dir_y = r.d.y;
+                    b.dir_z = r.d.z;
+                    // A ray an analytic sphere blocks enters Embree's stream
+                    // already answered (tfar = -inf: an empty segment, which
+                    // Embree leaves as it is).
+                    b.tfar = if SPHERES && this.spheres.occluded(r) {
+                        f32::NEG_INFINITY
+                    } else {
+                        r.tmax
+                    };
+                }
+                // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
+                // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.
+                unsafe {
+                    sys::rtcOccluded1M(
+                        this.scene,
+                        &mut ctx,
+                        buf.as_mut_ptr(),
+                        rs.len() as u32,
+                        std::mem::size_of::<sys::RTCRay>(),
+                    )
                 };
+                for (o, b) in os.iter_mut().zip(&buf) {
+                    *o = b.tfar == f32::NEG_INFINITY;
+                }
             }
-            // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
-            // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.
-            unsafe {
-                sys::rtcOccluded1M(
-                    self.scene,
-                    &mut ctx,
-                    buf.as_mut_ptr(),
-                    rs.len() as u32,
-                    std::mem::size_of::<sys::RTCRay>(),
-                )
-            };
-            for (o, b) in os.iter_mut().zip(&buf) {
-                *o = b.tfar == f32::NEG_INFINITY;
-            }
+        }
+        if self.spheres.is_empty() {
+            with::<false>(self, rays, out, flags)
+        } else {
+            with::<true>(self, rays, out, flags)
         }
     }
 }

@@ -61,89 +61,115 @@ macro_rules! packet_entry_points {
 
             /// The packets; `UNIT` as in `to_hit`.
             pub(super) fn $fiw<const UNIT: bool>(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-                assert_eq!(rays.len(), hits.len());
-                let mut ctx = self.ctx;
-                let mut spheres = [None; $n];
-                for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
-                    let mut valid = $valid([0; $n]);
-                    // SAFETY: the packet is plain old data (floats and
-                    // integers), so the all-zero bit pattern is a valid value.
-                    let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
-                    for (i, r) in rs.iter().enumerate() {
-                        // The analytic spheres first, as in `intersect`.
-                        spheres[i] = self.spheres.closest(r);
-                        valid.0[i] = -1;
-                        p.ray.org_x[i] = r.o.x;
-                        p.ray.org_y[i] = r.o.y;
-                        p.ray.org_z[i] = r.o.z;
-                        p.ray.dir_x[i] = r.d.x;
-                        p.ray.dir_y[i] = r.d.y;
-                        p.ray.dir_z[i] = r.d.z;
-                        p.ray.tnear[i] = r.tmin;
-                        p.ray.tfar[i] = spheres[i].map_or(r.tmax, |(t, _)| t);
-                        p.ray.mask[i] = u32::MAX;
-                        p.hit.geomID[i] = INVALID_ID;
-                        p.hit.instID[0][i] = INVALID_ID;
+                /// The body, without the spheres' code where there are none.
+                #[inline(always)]
+                fn with<const UNIT: bool, const SPHERES: bool>(
+                    this: &EmbreeScene,
+                    rays: &[Ray],
+                    hits: &mut [Option<Hit>],
+                ) {
+                    assert_eq!(rays.len(), hits.len());
+                    let mut ctx = this.ctx;
+                    let mut spheres = [None; $n];
+                    for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
+                        let mut valid = $valid([0; $n]);
+                        // SAFETY: the packet is plain old data (floats and
+                        // integers), so the all-zero bit pattern is a valid value.
+                        let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
+                        for (i, r) in rs.iter().enumerate() {
+                            // The analytic spheres first, as in `intersect`.
+                            spheres[i] = if SPHERES { this.spheres.closest(r) } else { None };
+                            valid.0[i] = -1;
+                            p.ray.org_x[i] = r.o.x;
+                            p.ray.org_y[i] = r.o.y;
+                            p.ray.org_z[i] = r.o.z;
+                            p.ray.dir_x[i] = r.d.x;
+                            p.ray.dir_y[i] = r.d.y;
+                            p.ray.dir_z[i] = r.d.z;
+                            p.ray.tnear[i] = r.tmin;
+                            p.ray.tfar[i] = spheres[i].map_or(r.tmax, |(t, _)| t);
+                            p.ray.mask[i] = u32::MAX;
+                            p.hit.geomID[i] = INVALID_ID;
+                            p.hit.instID[0][i] = INVALID_ID;
+                        }
+                        // SAFETY: `valid` is aligned to the packet width and marks
+                        // only the lanes filled; `p` is bindgen's aligned packet,
+                        // exclusively borrowed, as is the context copy.
+                        unsafe { sys::$isect(valid.0.as_ptr(), this.scene, &mut ctx, &mut p) };
+                        for (i, (h, r)) in hs.iter_mut().zip(rs).enumerate() {
+                            *h = if p.hit.geomID[i] == INVALID_ID {
+                                if SPHERES {
+                                    spheres[i].map(|s| this.spheres.hit::<UNIT>(r, s))
+                                } else {
+                                    None
+                                }
+                            } else {
+                                Some(this.to_hit::<UNIT>(
+                                    p.ray.tfar[i],
+                                    Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
+                                    p.hit.u[i],
+                                    p.hit.v[i],
+                                    p.hit.geomID[i],
+                                    p.hit.primID[i],
+                                    p.hit.instID[0][i],
+                                ))
+                            };
+                        }
                     }
-                    // SAFETY: `valid` is aligned to the packet width and marks
-                    // only the lanes filled; `p` is bindgen's aligned packet,
-                    // exclusively borrowed, as is the context copy.
-                    unsafe { sys::$isect(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-                    for (i, (h, r)) in hs.iter_mut().zip(rs).enumerate() {
-                        *h = if p.hit.geomID[i] == INVALID_ID {
-                            spheres[i].map(|s| self.spheres.hit::<UNIT>(r, s))
-                        } else {
-                            Some(self.to_hit::<UNIT>(
-                                p.ray.tfar[i],
-                                Vec3::new(p.hit.Ng_x[i], p.hit.Ng_y[i], p.hit.Ng_z[i]),
-                                p.hit.u[i],
-                                p.hit.v[i],
-                                p.hit.geomID[i],
-                                p.hit.primID[i],
-                                p.hit.instID[0][i],
-                            ))
-                        };
-                    }
+                }
+                if self.spheres.is_empty() {
+                    with::<UNIT, false>(self, rays, hits)
+                } else {
+                    with::<UNIT, true>(self, rays, hits)
                 }
             }
 
             #[doc = concat!("[`Accel::occluded_batch`] through `", stringify!($occ), "`.")]
             pub fn $fo(&self, rays: &[Ray], out: &mut [bool]) {
-                assert_eq!(rays.len(), out.len());
-                let mut ctx = self.ctx;
-                for (rs, os) in rays.chunks($n).zip(out.chunks_mut($n)) {
-                    let mut valid = $valid([0; $n]);
-                    // SAFETY: plain old data; all-zero is a valid value.
-                    let mut p: sys::$ray = unsafe { std::mem::zeroed() };
-                    let mut live = false;
-                    for (i, r) in rs.iter().enumerate() {
-                        // A ray an analytic sphere blocks is answered
-                        // (tfar = -inf, as Embree marks a hit) and left
-                        // out of the packet's valid mask.
-                        if self.spheres.occluded(r) {
-                            p.tfar[i] = f32::NEG_INFINITY;
-                            continue;
+                /// The body, without the spheres' code where there are none.
+                #[inline(always)]
+                fn with<const SPHERES: bool>(this: &EmbreeScene, rays: &[Ray], out: &mut [bool]) {
+                    assert_eq!(rays.len(), out.len());
+                    let mut ctx = this.ctx;
+                    for (rs, os) in rays.chunks($n).zip(out.chunks_mut($n)) {
+                        let mut valid = $valid([0; $n]);
+                        // SAFETY: plain old data; all-zero is a valid value.
+                        let mut p: sys::$ray = unsafe { std::mem::zeroed() };
+                        let mut live = false;
+                        for (i, r) in rs.iter().enumerate() {
+                            // A ray an analytic sphere blocks is answered
+                            // (tfar = -inf, as Embree marks a hit) and left
+                            // out of the packet's valid mask.
+                            if SPHERES && this.spheres.occluded(r) {
+                                p.tfar[i] = f32::NEG_INFINITY;
+                                continue;
+                            }
+                            live = true;
+                            valid.0[i] = -1;
+                            p.org_x[i] = r.o.x;
+                            p.org_y[i] = r.o.y;
+                            p.org_z[i] = r.o.z;
+                            p.dir_x[i] = r.d.x;
+                            p.dir_y[i] = r.d.y;
+                            p.dir_z[i] = r.d.z;
+                            p.tnear[i] = r.tmin;
+                            p.tfar[i] = r.tmax;
+                            p.mask[i] = u32::MAX;
                         }
-                        live = true;
-                        valid.0[i] = -1;
-                        p.org_x[i] = r.o.x;
-                        p.org_y[i] = r.o.y;
-                        p.org_z[i] = r.o.z;
-                        p.dir_x[i] = r.d.x;
-                        p.dir_y[i] = r.d.y;
-                        p.dir_z[i] = r.d.z;
-                        p.tnear[i] = r.tmin;
-                        p.tfar[i] = r.tmax;
-                        p.mask[i] = u32::MAX;
+                        if live {
+                            // SAFETY: as in the closest-hit packets; a hit sets
+                            // the lane's tfar to -inf.
+                            unsafe { sys::$occ(valid.0.as_ptr(), this.scene, &mut ctx, &mut p) };
+                        }
+                        for (i, o) in os.iter_mut().enumerate() {
+                            *o = p.tfar[i] == f32::NEG_INFINITY;
+                        }
                     }
-                    if live {
-                        // SAFETY: as in the closest-hit packets; a hit sets
-                        // the lane's tfar to -inf.
-                        unsafe { sys::$occ(valid.0.as_ptr(), self.scene, &mut ctx, &mut p) };
-                    }
-                    for (i, o) in os.iter_mut().enumerate() {
-                        *o = p.tfar[i] == f32::NEG_INFINITY;
-                    }
+                }
+                if self.spheres.is_empty() {
+                    with::<false>(self, rays, out)
+                } else {
+                    with::<true>(self, rays, out)
                 }
             }
         }
