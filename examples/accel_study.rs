@@ -1049,6 +1049,7 @@ fn entry16() {
         let mine = run(&ways[analytic_way], true);
         let (mut hits, mut ids, mut hit_miss, mut occ) = (0usize, 0usize, 0usize, 0usize);
         let (mut sphere_dt, mut tri_dt, mut spheres) = (0f32, 0f32, 0usize);
+        let (mut worst_t, mut over) = (0f32, 0usize);
         for (a, b) in mine.iter().zip(&main_ref) {
             for (x, y) in a.0.iter().zip(&b.0) {
                 match (x, y) {
@@ -1064,7 +1065,10 @@ fn entry16() {
                             Geometry::Sphere { .. }
                         ) {
                             spheres += 1;
-                            sphere_dt = sphere_dt.max(dt);
+                            over += (dt > 1e-5) as usize;
+                            if dt > sphere_dt {
+                                (sphere_dt, worst_t) = (dt, y.t);
+                            }
                         } else {
                             tri_dt = tri_dt.max(dt);
                         }
@@ -1077,7 +1081,8 @@ fn entry16() {
         println!(
             "analytic spheres vs main's Embree spheres: {hits} hits both ({spheres} on spheres), \
              {ids} on other primitives, {hit_miss} hit/miss, {occ} shadow answers differing; \
-             max relative t difference on spheres {sphere_dt:.3e}, on triangles {tri_dt:.3e}"
+             max relative t difference on spheres {sphere_dt:.3e} (at t = {worst_t:.3e}; \
+             {over} above 1e-5), on triangles {tri_dt:.3e}"
         );
     }
     // rate[way][threads - 1][rep], wall Mrays/s, interleaved.
