@@ -411,8 +411,17 @@ fn wavefront_photon_maps_are_the_one_ray_maps() {
     #[cfg(not(feature = "embree"))]
     let avx512 = false;
     let default = Backend::default_available();
+    // The glass scene's sphere is tested in Rust beside Embree's triangles,
+    // so the scene as loaded takes the wavefront too where packets are 16
+    // wide (its photons against the one-ray tracer's: the library test
+    // `wavefront_maps_are_the_one_ray_maps`).
     with_ctx(&glass, default, |ctx| {
-        assert_eq!(PhotonTracer::for_context(ctx), PhotonTracer::OneRay);
+        let want = if avx512 && default == Backend::Embree {
+            PhotonTracer::Wavefront16
+        } else {
+            PhotonTracer::OneRay
+        };
+        assert_eq!(PhotonTracer::for_context(ctx), want);
     });
     for o in [
         opts(MapKind::Global, 30_001, 9, true, 64),

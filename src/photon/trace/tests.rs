@@ -506,20 +506,10 @@ fn wavefront_maps_are_the_one_ray_maps() {
                 accel: acc.as_ref(),
                 lights: &lights,
             };
-            let spheres = scene
-                .shapes
-                .iter()
-                .any(|s| matches!(s.geometry, Geometry::Sphere { .. }));
-            if spheres {
-                assert_eq!(
-                    PhotonTracer::for_context(&ctx),
-                    PhotonTracer::OneRay,
-                    "{file}"
-                );
-                if backend != Backend::Bvh && scene.media.is_empty() {
-                    continue;
-                }
-            }
+            // The glass scene's sphere is tested in Rust beside Embree's
+            // triangles (`accel/sphere.rs`), so every scene here takes the
+            // wavefront on Embree's AVX-512 kernels; on every backend its
+            // photons must be the one-ray tracer's.
             let o = PassOptions {
                 kind,
                 target,
