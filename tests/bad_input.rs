@@ -289,12 +289,17 @@ fn all_zero_area_mesh() {
         uvs: None,
         indices: vec![[0, 1, 2], [1, 1, 0]],
     };
-    let e = load_with_mesh(
-        "zero-area",
-        "flat.ply",
-        &mesh_io::write_ply(&m, PlyFormat::Ascii),
-        "ply",
+    // Without an emitter Mitsuba 3 loads such a mesh and never hits it, and
+    // so does caustica (tests/bitterli_loader7.rs); an emitting one has
+    // nothing to sample and is refused.
+    let dir = TempDir::new("zero-area");
+    dir.write("flat.ply", &mesh_io::write_ply(&m, PlyFormat::Ascii));
+    let s = load_scene_str(&mesh_scene("ply", "flat.ply"), &dir.0, &[]).unwrap();
+    assert_eq!(s.shapes.len(), 0);
+    let emitting = scene(
+        "<shape type=\"ply\">\n    <string name=\"filename\" value=\"flat.ply\"/>\n    <emitter type=\"area\"/>\n</shape>",
     );
+    let e = load_scene_str(&emitting, &dir.0, &[]).unwrap_err();
     assert_mentions(&e, &["flat.ply", "no triangle with non-zero area"]);
     // A degenerate triangle among good ones is dropped silently.
     let dir = TempDir::new("some-zero-area");

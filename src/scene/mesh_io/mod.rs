@@ -105,6 +105,32 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
         .collect()
 }
 
+/// Whether triangle `t` of `positions` has a non-zero, finite area (its
+/// edge cross product's squared length is positive and finite). Indices must
+/// be in range.
+fn has_area(positions: &[Vec3], t: &[u32; 3]) -> bool {
+    let [a, b, c] = t.map(|i| positions[i as usize]);
+    let l2 = (b - a).cross(c - a).length_squared();
+    l2 > 0.0 && l2.is_finite()
+}
+
+/// Whether a mesh has triangles, all indices in range and all positions
+/// finite, but no triangle of non-zero area: Mitsuba 3 loads such a mesh and
+/// no ray ever hits it, so a scene may carry one (the staircase of Bitterli's
+/// resources has a 2-triangle mesh of repeated vertices). Meshes with bad
+/// indices or positions are left to [`finish_mesh`]'s errors. Checked in world
+/// space, where [`finish_mesh`] drops degenerate triangles.
+pub fn zero_area(mesh: &TriangleMesh) -> bool {
+    let nv = mesh.positions.len();
+    !mesh.indices.is_empty()
+        && mesh.positions.iter().all(|p| p.is_finite())
+        && mesh
+            .indices
+            .iter()
+            .all(|t| t.iter().all(|&i| (i as usize) < nv))
+        && !mesh.indices.iter().any(|t| has_area(&mesh.positions, t))
+}
+
 /// Final clean-up of a world-space mesh: checks indices, drops zero-area
 /// triangles (returning how many), and fills in vertex normals — all of them
 /// when `compute_normals` and the mesh has none, and any zero-length ones a
@@ -154,11 +180,7 @@ pub fn finish_mesh_kept(
     }
     let total = mesh.indices.len();
     let positions = &mesh.positions;
-    let keep = |t: &[u32; 3]| {
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let l2 = (b - a).cross(c - a).length_squared();
-        l2 > 0.0 && l2.is_finite()
-    };
+    let keep = |t: &[u32; 3]| has_area(positions, t);
     let kept: Vec<u32> = (0..total as u32)
         .filter(|&i| keep(&mesh.indices[i as usize]))
         .collect();

@@ -65,7 +65,12 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 ));
             }
             let before = self.emitters.len();
+            let shapes_before = self.shapes.len();
             self.build_shape(t)?;
+            if self.shapes.len() == shapes_before {
+                // A mesh of zero-area triangles: nothing to instance.
+                continue;
+            }
             let s = self.shapes.pop().expect("build_shape pushed a shape");
             if self.shape_media.remove(&self.shapes.len()).is_some() {
                 return Err(self.err(
@@ -589,6 +594,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 }
                 transform::transform_mesh(&mut mesh, &to_world)
                     .map_err(|e| self.err(to_world_node, format!("shape '{name}': {e}")))?;
+                if radiance.is_none() && mesh_io::zero_area(&mesh) {
+                    // Mitsuba 3 loads a mesh of zero-area triangles and
+                    // never hits it: the shape adds nothing to the scene.
+                    // (With an area emitter Mitsuba refuses it, "no
+                    // probability mass", as finish_mesh_kept does below.)
+                    return Ok(());
+                }
                 let (mesh, kept) =
                     mesh_io::finish_mesh_kept(mesh, !face_normals).map_err(|e| SceneError {
                         file: Some(path.clone()),
