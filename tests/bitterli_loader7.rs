@@ -6,6 +6,9 @@
 //!   `models/Mesh432.obj`: 2 triangles of repeated vertices) loads as
 //!   nothing, as Mitsuba 3.9.1 loads it and never hits it; with an area
 //!   emitter it is refused, as Mitsuba refuses it ("no probability mass").
+//! - A `spot` wider than a hemisphere (`cutoff_angle` up to 180 degrees; a
+//!   user's classroom has 135 / 180): against Mitsuba 3.9.1 by 8x8 tile
+//!   (`tests/reference/wide_spot/`, 4096-spp reference).
 
 mod common;
 
@@ -87,4 +90,54 @@ fn an_emitting_zero_area_mesh_is_refused_by_name() {
     assert!(e.contains("flat.obj"), "{e}");
     assert!(e.contains("no triangle with non-zero area"), "{e}");
     assert!(e.contains("shape 'Lamp' at line 8"), "{e}");
+}
+
+/// A spot of `cutoff_angle` 150 and `beam_width` 100 degrees pointing up
+/// over a floor (lit only beyond 90 degrees from the axis) and before a
+/// wall, against Mitsuba 3.9.1 (4096 spp, `make_reference.py`) by 8x8 tile
+/// at `common::assert_tiles_match`'s tolerance (5 standard errors from two
+/// 256-spp seeds + 1% of the value). Before this branch caustica refused
+/// any cutoff over 90 degrees.
+#[test]
+fn a_spot_wider_than_a_hemisphere_matches_mitsuba() {
+    let dir = Path::new("tests/reference/wide_spot");
+    let reference = caustica::film::read_image(&dir.join("wide-spot-mitsuba-48.exr")).unwrap();
+    for backend in common::backends() {
+        let render = |seed| {
+            let sc = caustica::scene::load_scene(&dir.join("scene.xml"), &[]).unwrap();
+            common::render_image(&sc, backend, 256, seed).0
+        };
+        let (a, b) = (render(1), render(2));
+        let worst =
+            common::assert_tiles_match(&format!("wide spot {backend:?}"), &a, &b, &reference);
+        eprintln!("wide spot {backend:?}: worst tile error / tolerance: {worst}");
+    }
+}
+
+/// What a spot still refuses names its line: a cutoff over 180 degrees, a
+/// beam wider than the cutoff, and a texture on a cone wider than a
+/// hemisphere (projected through tan(cutoff_angle)).
+#[test]
+fn what_a_spot_refuses_names_its_line() {
+    let dir = Path::new(".");
+    let spot = |params: &str| {
+        scene(&format!(
+            "{CAMERA}\n<emitter type=\"spot\">\n{params}\n</emitter>"
+        ))
+    };
+    let e = load_err(&spot(r#"<float name="cutoff_angle" value="190"/>"#), dir);
+    assert!(e.contains(":8:") && e.contains("<= 180 degrees"), "{e}");
+    let e = load_err(
+        &spot(r#"<float name="cutoff_angle" value="120"/><float name="beam_width" value="130"/>"#),
+        dir,
+    );
+    assert!(e.contains(":8:") && e.contains("beam_width=130"), "{e}");
+    let e = load_err(
+        &spot(
+            r#"<float name="cutoff_angle" value="120"/>
+<texture type="checkerboard" name="texture"/>"#,
+        ),
+        dir,
+    );
+    assert!(e.contains(":8:") && e.contains("<= 90 degrees"), "{e}");
 }

@@ -65,11 +65,18 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 } else {
                     None
                 };
-                if !(cutoff > 0.0 && cutoff <= 90.0 && beam > 0.0 && beam <= cutoff) {
+                // Mitsuba 3 asserts only beam_width <= cutoff_angle: a cone
+                // wider than a hemisphere (up to 180 degrees, the whole
+                // sphere) is sampled and falls off as a narrow one does. A
+                // texture is projected through tan(cutoff_angle), which needs
+                // a cone no wider than a hemisphere.
+                let max_cutoff = if texture.is_some() { 90.0 } else { 180.0 };
+                if !(cutoff > 0.0 && cutoff <= max_cutoff && beam > 0.0 && beam <= cutoff) {
                     return Err(self.err(
                         obj.node,
                         format!(
-                            "spot emitter: need 0 < beam_width <= cutoff_angle <= 90 degrees, got beam_width={beam}, cutoff_angle={cutoff}"
+                            "spot emitter: need 0 < beam_width <= cutoff_angle <= {max_cutoff} degrees{}, got beam_width={beam}, cutoff_angle={cutoff}",
+                            if texture.is_some() { " (90 with a texture, which is projected through tan(cutoff_angle))" } else { "" }
                         ),
                     ));
                 }
