@@ -82,9 +82,14 @@ pub fn serialized(bytes: &[u8]) {
     }
 }
 
-/// The image readers: the bytes as OpenEXR, PNG and Radiance HDR.
+/// The image readers: the bytes as OpenEXR, PNG, Radiance HDR and PFM.
 pub fn image(bytes: &[u8]) {
-    for f in [InputFormat::Exr, InputFormat::Png, InputFormat::Hdr] {
+    for f in [
+        InputFormat::Exr,
+        InputFormat::Png,
+        InputFormat::Hdr,
+        InputFormat::Pfm,
+    ] {
         let _ = decode_image(bytes, f);
     }
 }

@@ -9,6 +9,9 @@
 //! - A `spot` wider than a hemisphere (`cutoff_angle` up to 180 degrees; a
 //!   user's classroom has 135 / 180): against Mitsuba 3.9.1 by 8x8 tile
 //!   (`tests/reference/wide_spot/`, 4096-spp reference).
+//! - PFM images (the `textures/envmap.pfm` of Bitterli's car and others), as
+//!   environment maps and bitmap textures: read as Mitsuba 3.9.1's
+//!   `Bitmap::read_pfm` reads them (`tests/reference/pfm/`, exact).
 
 mod common;
 
@@ -140,4 +143,88 @@ fn what_a_spot_refuses_names_its_line() {
         dir,
     );
     assert!(e.contains(":8:") && e.contains("<= 90 degrees"), "{e}");
+}
+
+/// Mitsuba 3.9.1's PFM (written by its `Bitmap`, little-endian, scale -1)
+/// reads to exactly the pixels Mitsuba reads from it (its read-back, saved
+/// as f32 OpenEXR by `tests/reference/pfm/make_reference.py`), row 0 at the
+/// top. Exact: both are the same f32 values.
+#[test]
+fn a_pfm_reads_as_mitsuba_reads_it() {
+    let dir = Path::new("tests/reference/pfm");
+    let pfm = caustica::film::read_image(&dir.join("ramp.pfm")).unwrap();
+    let exr = caustica::film::read_image(&dir.join("ramp-as-mitsuba-reads-it.exr")).unwrap();
+    assert_eq!((pfm.width, pfm.height), (6, 4));
+    assert_eq!(pfm.pixels, exr.pixels);
+    assert_eq!(pfm.get(0, 3), [0.0625, 1.25, 33.0]);
+}
+
+/// The other PFM forms Mitsuba's reader takes, written here byte by byte: a
+/// big-endian file (positive scale) whose scale 2 multiplies every value,
+/// and a one-channel `Pf` file (grey, copied to R, G and B); bottom row
+/// first in the file. Truncated data and a bad header are errors that say
+/// what is wrong.
+#[test]
+fn pfm_byte_orders_scales_and_grey() {
+    let dir = common::TempDir::new("loader7", "pfm");
+    // 2 x 2 RGB, big-endian, scale 2: file rows bottom-up.
+    let mut be = b"PF\n2 2\n2.0\n".to_vec();
+    for v in [
+        1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0,
+    ] {
+        be.extend_from_slice(&v.to_be_bytes());
+    }
+    std::fs::write(dir.join("be.pfm"), &be).unwrap();
+    let img = caustica::film::read_image(&dir.join("be.pfm")).unwrap();
+    // Bottom row (y = 1) is the file's first: (1,2,3) (4,5,6), doubled.
+    assert_eq!(img.get(0, 1), [2.0, 4.0, 6.0]);
+    assert_eq!(img.get(1, 1), [8.0, 10.0, 12.0]);
+    assert_eq!(img.get(0, 0), [14.0, 16.0, 18.0]);
+    // 3 x 1 grey, little-endian.
+    let mut grey = b"Pf\n3 1\n-1.0\n".to_vec();
+    for v in [0.25f32, 0.5, 0.75] {
+        grey.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(dir.join("grey.pfm"), &grey).unwrap();
+    let img = caustica::film::read_image(&dir.join("grey.pfm")).unwrap();
+    assert_eq!(img.pixels, vec![[0.25; 3], [0.5; 3], [0.75; 3]]);
+    // Truncated: 3 floats of 12.
+    std::fs::write(dir.join("short.pfm"), &be[..be.len() - 36]).unwrap();
+    let e = caustica::film::read_image(&dir.join("short.pfm")).unwrap_err();
+    assert!(e.contains("short.pfm") && e.contains("truncated"), "{e}");
+    std::fs::write(dir.join("bad.pfm"), b"PF\n2 x\n-1\n").unwrap();
+    let e = caustica::film::read_image(&dir.join("bad.pfm")).unwrap_err();
+    assert!(e.contains("bad size 'x'"), "{e}");
+}
+
+/// An environment map and a bitmap texture given as `.pfm` render the same
+/// image as the same pixels given as OpenEXR (`cmp`-exact: the same f32
+/// values reach the same code). The envmap path is the one the car's
+/// `<emitter type="envmap"><string name="filename" value="textures/envmap.pfm"/>`
+/// takes; before this branch it was refused.
+#[test]
+fn pfm_envmap_and_texture_render_as_their_exr() {
+    let dir = Path::new("tests/reference/pfm");
+    let xml = |ext: &str| {
+        scene(&format!(
+            r#"{CAMERA}
+        <shape type="sphere"><float name="radius" value="0.8"/>
+            <bsdf type="diffuse"><texture type="bitmap" name="reflectance">
+                <string name="filename" value="{0}"/><boolean name="raw" value="true"/>
+            </texture></bsdf></shape>
+        <emitter type="envmap"><string name="filename" value="{0}"/></emitter>"#,
+            if ext == "pfm" {
+                "ramp.pfm"
+            } else {
+                "ramp-as-mitsuba-reads-it.exr"
+            }
+        ))
+    };
+    let a = common::load_xml(&xml("pfm"), dir);
+    let b = common::load_xml(&xml("exr"), dir);
+    let backend = common::backends()[0];
+    let (ia, _) = common::render_image(&a, backend, 8, 3);
+    let (ib, _) = common::render_image(&b, backend, 8, 3);
+    assert_eq!(ia.pixels, ib.pixels);
+    assert!(common::image_mean(&ia)[2] > 0.0);
 }

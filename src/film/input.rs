@@ -1,5 +1,5 @@
-//! Image input: OpenEXR (linear), PNG (sRGB, decoded to linear) and Radiance
-//! HDR (linear), for `compare`, `filter`, `converge --reference` and
+//! Image input: OpenEXR (linear), PNG (sRGB, decoded to linear), Radiance
+//! HDR and PFM (linear), for `compare`, `filter`, `converge --reference` and
 //! environment maps. The header is read first and its size checked, against
 //! [`MAX_INPUT_PIXELS`] and against the machine's memory
 //! ([`crate::memory`]), before any pixel buffer is allocated: a file that
@@ -28,6 +28,10 @@ pub enum InputFormat {
     Png,
     /// Radiance HDR (`.hdr`).
     Hdr,
+    /// Portable float map (`.pfm`): `PF` (RGB) or `Pf` (grey) f32 rows,
+    /// bottom row first, as Mitsuba 3's `Bitmap::read_pfm` reads them (the
+    /// environment maps of Bitterli's Mitsuba scenes are `.pfm`).
+    Pfm,
 }
 
 impl InputFormat {
@@ -43,8 +47,9 @@ impl InputFormat {
             Some("exr") => Ok(InputFormat::Exr),
             Some("png") => Ok(InputFormat::Png),
             Some("hdr") => Ok(InputFormat::Hdr),
+            Some("pfm") => Ok(InputFormat::Pfm),
             _ => Err(format!(
-                "{}: cannot read this kind of image; an input image must be .exr, .png or .hdr",
+                "{}: cannot read this kind of image; an input image must be .exr, .png, .hdr or .pfm",
                 path.display()
             )),
         }
@@ -55,6 +60,7 @@ impl InputFormat {
             InputFormat::Exr => "OpenEXR",
             InputFormat::Png => "PNG",
             InputFormat::Hdr => "Radiance HDR",
+            InputFormat::Pfm => "PFM",
         }
     }
 }
@@ -89,7 +95,101 @@ pub fn decode_image(bytes: &[u8], format: InputFormat) -> Result<Image, String> 
     match format {
         InputFormat::Exr => decode_exr(bytes),
         InputFormat::Png | InputFormat::Hdr => decode_with_image_crate(bytes, format),
+        InputFormat::Pfm => decode_pfm(bytes),
     }
+}
+
+/// A portable float map, read as Mitsuba 3's `Bitmap::read_pfm` reads it: a
+/// `PF` (three channels) or `Pf` (one, copied to all three) header, width
+/// and height, and a scale whose sign gives the byte order (negative:
+/// little-endian) and whose magnitude, if not 1, multiplies every value;
+/// then f32 rows from the bottom of the image up. Errors name what is wrong
+/// with the header or how many bytes are missing.
+fn decode_pfm(bytes: &[u8]) -> Result<Image, String> {
+    let channels = match bytes.get(..2) {
+        Some(b"PF") => 3usize,
+        Some(b"Pf") => 1,
+        _ => return Err("not a PFM file (expected the header \"PF\" or \"Pf\")".into()),
+    };
+    // Three whitespace-separated tokens, then one whitespace byte.
+    let mut pos = 2;
+    let mut token = || -> Result<String, String> {
+        while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() && pos - start < 32 {
+            pos += 1;
+        }
+        if start == pos {
+            return Err("the PFM header is truncated (expected width, height and scale)".into());
+        }
+        Ok(String::from_utf8_lossy(&bytes[start..pos]).into_owned())
+    };
+    let (w, h, s) = (token()?, token()?, token()?);
+    let parse_size = |v: &str| {
+        v.parse::<u32>()
+            .map_err(|_| format!("the PFM header has a bad size '{v}' (expected a whole number)"))
+    };
+    let (w, h) = (parse_size(&w)?, parse_size(&h)?);
+    let scale: f32 = match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v != 0.0 => v,
+        _ => {
+            return Err(format!(
+                "the PFM header has a bad scale '{s}' (expected a non-zero number)"
+            ))
+        }
+    };
+    check_size(w as u64, h as u64)?;
+    pos += 1; // the single whitespace byte after the scale
+    let n = w as usize * h as usize * channels;
+    let data = bytes.get(pos..).unwrap_or(&[]);
+    if data.len() < n * 4 {
+        return Err(format!(
+            "the PFM file is truncated: {w} x {h} x {channels} floats need {} bytes after the header, found {}",
+            n * 4,
+            data.len()
+        ));
+    }
+    let little = scale < 0.0;
+    let k = scale.abs();
+    let value = |i: usize| {
+        let b = [
+            data[4 * i],
+            data[4 * i + 1],
+            data[4 * i + 2],
+            data[4 * i + 3],
+        ];
+        let v = if little {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        };
+        if k != 1.0 {
+            v * k
+        } else {
+            v
+        }
+    };
+    let (wu, hu) = (w as usize, h as usize);
+    let mut pixels = vec![[0.0f32; 3]; wu * hu];
+    for y in 0..hu {
+        // File row y is image row h - 1 - y (Mitsuba's vflip).
+        let row = &mut pixels[(hu - 1 - y) * wu..(hu - y) * wu];
+        for (x, p) in row.iter_mut().enumerate() {
+            let i = (y * wu + x) * channels;
+            *p = if channels == 3 {
+                [value(i), value(i + 1), value(i + 2)]
+            } else {
+                [value(i); 3]
+            };
+        }
+    }
+    Ok(Image {
+        width: w,
+        height: h,
+        pixels,
+    })
 }
 
 fn exr_error(e: exr::error::Error) -> String {
@@ -227,7 +327,12 @@ mod tests {
 
     #[test]
     fn garbage_is_an_error_naming_the_format() {
-        for f in [InputFormat::Exr, InputFormat::Png, InputFormat::Hdr] {
+        for f in [
+            InputFormat::Exr,
+            InputFormat::Png,
+            InputFormat::Hdr,
+            InputFormat::Pfm,
+        ] {
             let e = decode_image(b"not an image at all", f).unwrap_err();
             assert!(e.contains(f.name()), "{e}");
         }

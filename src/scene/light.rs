@@ -190,7 +190,7 @@ pub fn envmap_lookup(img: &Image, uv: Vec2) -> Spectrum {
         + px(x0 + 1, y0 + 1) * fx * fy
 }
 
-/// Read a lat-long environment image: OpenEXR or Radiance HDR (linear), or
+/// Read a lat-long environment image: OpenEXR, Radiance HDR or PFM (linear), or
 /// an 8-bit image (sRGB, decoded to linear). Refuses empty, huge or
 /// non-finite images with a message naming the file.
 pub fn load_envmap(path: &Path) -> Result<Image, String> {
@@ -198,7 +198,7 @@ pub fn load_envmap(path: &Path) -> Result<Image, String> {
         Ok(_) => crate::film::read_image(path)?,
         Err(_) => {
             return Err(format!(
-                "{}: unsupported environment image; expected .exr, .hdr or .png",
+                "{}: unsupported environment image; expected .exr, .hdr, .pfm or .png",
                 path.display()
             ))
         }

@@ -351,12 +351,40 @@ impl Bitmap {
         wrap: WrapMode,
     ) -> Result<Bitmap, String> {
         use image::{DynamicImage, ImageFormat};
+        let is_pfm = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("pfm"));
+        if is_pfm {
+            // Linear f32 (Mitsuba 3 reads a PFM as linear whatever `raw`
+            // says); the decoder checks the size against the memory.
+            let img = crate::film::read_image(path).map_err(|e| {
+                // read_image names the path; the caller adds it again.
+                e.strip_prefix(&format!("{}: ", path.display()))
+                    .unwrap_or(&e)
+                    .to_string()
+            })?;
+            let texels: Vec<Vec3> = img.pixels.iter().map(|&p| Vec3::from(p)).collect();
+            if let Some(i) = texels.iter().position(|t| !t.is_finite()) {
+                let w = img.width as usize;
+                return Err(format!("texel ({}, {}) is not finite", i % w, i / w));
+            }
+            return Bitmap::from_texels(
+                img.width as usize,
+                img.height as usize,
+                texels,
+                filter,
+                wrap,
+                file_name(path),
+            )
+            .ok_or_else(|| "image has no pixels".to_string());
+        }
         let reader = image::ImageReader::open(path)
             .map_err(|e| format!("cannot open image: {e}"))?
             .with_guessed_format()
             .map_err(|e| format!("cannot read image: {e}"))?;
         let format = reader.format().ok_or_else(|| {
-            "unrecognised image format (supported: PNG, JPEG, BMP, OpenEXR, Radiance HDR)"
+            "unrecognised image format (supported: PNG, JPEG, BMP, OpenEXR, Radiance HDR, PFM)"
                 .to_string()
         })?;
         if format == ImageFormat::OpenExr {
@@ -371,7 +399,7 @@ impl Bitmap {
             ImageFormat::OpenExr | ImageFormat::Hdr => true,
             other => {
                 return Err(format!(
-                "unsupported image format {other:?} (supported: PNG, JPEG, BMP, OpenEXR, Radiance HDR)"
+                "unsupported image format {other:?} (supported: PNG, JPEG, BMP, OpenEXR, Radiance HDR, PFM)"
             ))
             }
         };
