@@ -415,7 +415,7 @@ fn row13_messages_name_the_right_thing() {
     assert_eq!(code, 1, "{err}");
     assert_says(
         &err,
-        &["photo.jpg", "input image must be .exr, .png or .hdr"],
+        &["photo.jpg", "input image must be .exr, .png, .hdr or .pfm"],
     );
     assert!(!err.contains("output"), "{err}");
     let (code, err) = run(bin().args(["render", "scenes/cornell-box.xml", "-P", "x"]));

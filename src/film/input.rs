@@ -320,7 +320,7 @@ mod tests {
     fn input_names_say_what_is_accepted() {
         let e = InputFormat::from_path(Path::new("photo.jpg")).unwrap_err();
         assert!(
-            e.contains(".exr, .png or .hdr") && !e.contains("output"),
+            e.contains(".exr, .png, .hdr or .pfm") && !e.contains("output"),
             "{e}"
         );
     }
