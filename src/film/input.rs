@@ -290,7 +290,12 @@ mod tests {
     /// A valid 1 x 1 EXR from our own writer with its data window patched
     /// to claim `w` x `h` pixels.
     fn exr_claiming(w: i32, h: i32) -> Vec<u8> {
-        let dir = std::env::temp_dir().join(format!("caustica-input-{}", std::process::id()));
+        // One directory per call: the tests run in parallel threads of one
+        // process, and one call's `remove_dir_all` must not take another's file.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir =
+            std::env::temp_dir().join(format!("caustica-input-{}-{call}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("one.exr");
         super::super::write_image(&Image::new(1, 1), &p, 0.0).unwrap();
