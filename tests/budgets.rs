@@ -6,7 +6,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
@@ -21,10 +21,8 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_caustica"))
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-budgets-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> common::TempDir {
+    common::TempDir::new("budgets", name)
 }
 
 fn box_scene(res: u32, kind: &str, params: &[(&str, Value)]) -> Scene {

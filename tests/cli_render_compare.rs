@@ -74,7 +74,7 @@ fn every_sampler_renders_and_non_squares_are_rounded_with_a_warning() {
         "sobol",
         "ldsampler",
     ] {
-        let out = d.join(&format!("{name}.exr"));
+        let out = d.join(format!("{name}.exr"));
         let log = render(&["--sampler", name, "--spp", "4"], &out);
         assert!(log.contains(&format!("at 4 spp ({name} sampler)")), "{log}");
         let img = caustica::film::read_image(&out).unwrap();
@@ -115,7 +115,7 @@ fn adaptive_time_and_aov_flags() {
     );
     assert!(log.contains("adaptive: mean"), "{log}");
     for aov in ["albedo", "depth", "normal", "spp"] {
-        let p = d.join(&format!("cb.{aov}.exr"));
+        let p = d.join(format!("cb.{aov}.exr"));
         let img = caustica::film::read_image(&p).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((img.width, img.height), (48, 48));
     }

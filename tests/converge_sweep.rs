@@ -2,14 +2,12 @@
 //! budgets (the consistency studies of the photon methods), its outputs and
 //! its bad input.
 
-use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-sweep-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+mod common;
+
+fn dir(name: &str) -> common::TempDir {
+    common::TempDir::new("sweep", name)
 }
 
 fn converge(extra: &[&str]) -> Output {

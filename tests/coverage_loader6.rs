@@ -12,7 +12,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use caustica::media::grid::vol_bytes;
 use caustica::scene::load_scene_str;
@@ -23,9 +23,8 @@ use glam::{Vec2, Vec3};
 /// A folder of this test process holding `g1.vol` (2 x 2 x 2, one channel,
 /// voxel `i` holds `i / 8`) and `g3.vol` (2 x 1 x 1, RGB).
 /// `test` names the folder, so tests running at once do not share one.
-fn grids(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("caustica-loader6-{test}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+fn grids(test: &str) -> common::TempDir {
+    let dir = common::TempDir::new("loader6", test);
     let unit = (Vec3::ZERO, Vec3::ONE);
     let g1: Vec<f32> = (0..8).map(|i| i as f32 / 8.0).collect();
     std::fs::write(dir.join("g1.vol"), vol_bytes([2, 2, 2], 1, unit, &g1)).unwrap();
@@ -117,7 +116,6 @@ fn a_one_channel_grid_is_looked_up_at_the_world_position() {
     assert_eq!(t.eval(at(Vec3::new(1.2, 0.2, 0.2))), Vec3::ZERO);
     assert_eq!(t.eval(at(Vec3::new(3.5, 0.2, 0.2))), Vec3::ZERO);
     assert_eq!(t.eval(at(Vec3::new(0.9, 0.2, 1.2))), Vec3::splat(5.0 / 8.0));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// An RGB grid gives its colour; `eval_1` (what a roughness reads) is the
@@ -151,7 +149,6 @@ fn an_rgb_grid_gives_colours_and_their_luminance() {
     );
     let mean = 0.5 * (luminance(first) + luminance(second));
     assert!((t.mean() - mean).abs() < 1e-6, "{} vs {mean}", t.mean());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Without a `<volume>`, Mitsuba's default `constvolume` of 0.75; a
@@ -260,7 +257,6 @@ fn what_a_volume_texture_refuses_names_its_line() {
         e.contains(":3:") && e.contains("'volume' radiance texture is not supported"),
         "{e}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 // -- Curves -----------------------------------------------------------------
@@ -373,5 +369,4 @@ fn a_bad_curve_file_names_its_line() {
         e.contains(":2:") && e.contains("cannot carry an area emitter"),
         "{e}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

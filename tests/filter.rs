@@ -9,15 +9,14 @@ use std::process::{Command, Output};
 use caustica::film::{read_image, write_image, Image};
 use caustica::filter::{energy, Method};
 
+mod common;
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_caustica"))
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-filter-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> common::TempDir {
+    common::TempDir::new("filter", name)
 }
 
 /// A 24x20 noisy image with three fireflies, and flat AOVs of its size.

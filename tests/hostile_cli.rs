@@ -10,17 +10,16 @@ use std::process::{Command, Output};
 
 use caustica::film::{write_image, Image};
 
+mod common;
+
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_caustica"));
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
     c
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-hostile-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> common::TempDir {
+    common::TempDir::new("hostile", name)
 }
 
 fn run(c: &mut Command) -> (i32, String) {

@@ -13,17 +13,16 @@ use std::process::{Command, Output};
 
 use caustica::film::read_image;
 
+mod common;
+
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cornell-box.xml");
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_caustica"))
 }
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-parts-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn dir(name: &str) -> common::TempDir {
+    common::TempDir::new("parts", name)
 }
 
 fn run(args: &[&str]) -> Output {

@@ -22,11 +22,8 @@ const PROMPT: Duration = Duration::from_secs(2);
 
 mod common;
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-signals-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn dir(name: &str) -> common::TempDir {
+    common::TempDir::new("signals", name)
 }
 
 fn cornell() -> PathBuf {

@@ -8,6 +8,8 @@ use caustica::scene::texture::Texture;
 use caustica::scene::{load_scene_str, Bsdf, Emitter, Scene};
 use glam::Vec3;
 
+mod common;
+
 fn load(body: &str) -> Scene {
     load_scene_str(
         &format!("<scene version=\"3.0.0\">{body}</scene>"),
@@ -96,8 +98,7 @@ fn blackbody_matches_mitsuba_spectral() {
 /// A `.spd` file gives the same as the same list inline.
 #[test]
 fn spd_file_equals_the_inline_list() {
-    let dir = std::env::temp_dir().join(format!("caustica-spd-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::TempDir::new("spd", "inline");
     std::fs::write(
         dir.join("r.spd"),
         "# wavelength value\n400 0.1\n500 0.3\n\n600 0.6\n700 0.8\n",

@@ -6,12 +6,11 @@ use std::path::{Path, PathBuf};
 
 use caustica::scene::{load_scene, Scene, SceneError};
 
+mod common;
+
 /// A fresh folder under the system's temporary folder.
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("caustica-xml-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn temp_dir(name: &str) -> common::TempDir {
+    common::TempDir::new("xml", name)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

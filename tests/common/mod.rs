@@ -430,9 +430,18 @@ impl TempDir {
         std::fs::create_dir_all(&d).unwrap();
         TempDir(d)
     }
+}
 
-    pub fn join(&self, f: &str) -> std::path::PathBuf {
-        self.0.join(f)
+impl std::ops::Deref for TempDir {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for TempDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
     }
 }
 
@@ -449,9 +458,9 @@ pub fn load_xml(xml: &str, dir: &std::path::Path) -> Scene {
 }
 
 /// A `.vol` file of `n^3` voxels over the unit cube with values `f(x, y, z)`
-/// at the voxel centres, written as `name` in a temp folder of this test
-/// process.
-pub fn write_vol(name: &str, n: u32, f: impl Fn(f32, f32, f32) -> f32) -> std::path::PathBuf {
+/// at the voxel centres, written as `name` in a temp folder of its own
+/// (removed when the returned file is dropped).
+pub fn write_vol(name: &str, n: u32, f: impl Fn(f32, f32, f32) -> f32) -> TempFile {
     let mut data = Vec::new();
     for z in 0..n {
         for y in 0..n {
@@ -462,11 +471,24 @@ pub fn write_vol(name: &str, n: u32, f: impl Fn(f32, f32, f32) -> f32) -> std::p
         }
     }
     let bytes = caustica::media::grid::vol_bytes([n; 3], 1, (Vec3::ZERO, Vec3::ONE), &data);
-    let dir = std::env::temp_dir().join(format!("caustica-vol-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
+    let dir = TempDir::new("vol", name);
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    TempFile { path, _dir: dir }
+}
+
+/// A file in a [`TempDir`] of its own, removed with it on drop; derefs to
+/// the file's path.
+pub struct TempFile {
+    path: std::path::PathBuf,
+    _dir: TempDir,
+}
+
+impl std::ops::Deref for TempFile {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.path
+    }
 }
 
 /// relMSE (the project's weights) over rows `y0..y1` only (a crop of
