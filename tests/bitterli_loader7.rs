@@ -228,3 +228,33 @@ fn pfm_envmap_and_texture_render_as_their_exr() {
     assert_eq!(ia.pixels, ib.pixels);
     assert!(common::image_mean(&ia)[2] > 0.0);
 }
+
+/// A header field longer than 32 characters (a scale written with many
+/// digits, `-1.000…0`) is read whole, as Mitsuba 3's `read_token` reads it
+/// (up to the next whitespace byte): the reader once cut a field at 32
+/// bytes and took the rest as pixel data, a few bytes off, so every value
+/// was garbage and no error said so. Exact: the same f32 values as the
+/// short header's.
+#[test]
+fn a_long_pfm_header_field_is_read_whole() {
+    let dir = common::TempDir::new("loader7", "pfm-long");
+    let values = [0.25f32, 0.5, 0.75, 1.0, 2.0, 4.0];
+    let file = |scale: &str| {
+        let mut b = format!("PF\n2 1\n{scale}\n").into_bytes();
+        for v in values {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b
+    };
+    std::fs::write(dir.join("short.pfm"), file("-1.0")).unwrap();
+    let long = format!("-1.{}", "0".repeat(40));
+    std::fs::write(dir.join("long.pfm"), file(&long)).unwrap();
+    let want = caustica::film::read_image(&dir.join("short.pfm")).unwrap();
+    assert_eq!(want.pixels, vec![[0.25, 0.5, 0.75], [1.0, 2.0, 4.0]]);
+    let got = caustica::film::read_image(&dir.join("long.pfm"));
+    assert_eq!(got.map(|i| i.pixels), Ok(want.pixels));
+    // A field that is not a number still names itself, shortened.
+    std::fs::write(dir.join("bad.pfm"), file(&"x".repeat(100))).unwrap();
+    let e = caustica::film::read_image(&dir.join("bad.pfm")).unwrap_err();
+    assert!(e.contains("bad scale 'xxxx") && e.len() < 200, "{e}");
+}

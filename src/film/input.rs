@@ -111,14 +111,17 @@ fn decode_pfm(bytes: &[u8]) -> Result<Image, String> {
         Some(b"Pf") => 1,
         _ => return Err("not a PFM file (expected the header \"PF\" or \"Pf\")".into()),
     };
-    // Three whitespace-separated tokens, then one whitespace byte.
+    // Three whitespace-separated tokens, each read whole up to the next
+    // whitespace byte (Mitsuba's `Stream::read_token`: a field cut short
+    // would leave its tail to be read as pixels), then one whitespace byte.
+    // Messages quote a field's first 32 bytes.
     let mut pos = 2;
     let mut token = || -> Result<String, String> {
         while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
             pos += 1;
         }
         let start = pos;
-        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() && pos - start < 32 {
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() {
             pos += 1;
         }
         if start == pos {
@@ -126,17 +129,21 @@ fn decode_pfm(bytes: &[u8]) -> Result<Image, String> {
         }
         Ok(String::from_utf8_lossy(&bytes[start..pos]).into_owned())
     };
+    let quote = |v: &str| -> String { v.chars().take(32).collect() };
     let (w, h, s) = (token()?, token()?, token()?);
     let parse_size = |v: &str| {
-        v.parse::<u32>()
-            .map_err(|_| format!("the PFM header has a bad size '{v}' (expected a whole number)"))
+        v.parse::<u32>().map_err(|_| {
+            let v = quote(v);
+            format!("the PFM header has a bad size '{v}' (expected a whole number)")
+        })
     };
     let (w, h) = (parse_size(&w)?, parse_size(&h)?);
     let scale: f32 = match s.parse::<f32>() {
         Ok(v) if v.is_finite() && v != 0.0 => v,
         _ => {
             return Err(format!(
-                "the PFM header has a bad scale '{s}' (expected a non-zero number)"
+                "the PFM header has a bad scale '{}' (expected a non-zero number)",
+                quote(&s)
             ))
         }
     };
