@@ -384,7 +384,8 @@ fn caustic_targeting_is_unbiased_and_cheaper() {
 /// The glass scene with its spheres (the glass ball and the light) made
 /// icospheres (5,120 triangles each, smooth normals), on the default
 /// backend: the pass picks the wavefront exactly where Embree runs its
-/// AVX-512 kernels (on the scene of spheres it keeps the one-ray tracer),
+/// AVX-512 kernels (on the scene as loaded too: its spheres are tested in
+/// Rust beside Embree's triangles),
 /// and every width, on 1 and 2 threads, stores the one-ray tracer's
 /// photons in its order, bit for bit, with its emitted, guarded and capped
 /// counts, on the global and caustic passes (specular mesh bounces

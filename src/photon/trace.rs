@@ -709,9 +709,6 @@ pub fn trace_photons_with(
     pass
 }
 
-/// Whether `ctx`'s accelerator is Embree with its 16-wide packets behind
-/// the batch entry points (its default device on an AVX-512 CPU,
-/// [`crate::accel::embree::embree_runs_avx512`]).
 /// How many top-level spheres the Embree wrapper tests in Rust beside its
 /// scene (`accel/sphere.rs`); 0 without Embree.
 fn analytic_spheres_max() -> usize {
@@ -725,6 +722,10 @@ fn analytic_spheres_max() -> usize {
     }
 }
 
+/// Whether `ctx`'s accelerator is Embree with its 16-wide packets behind
+/// the batch entry points: Embree's default device (the only one the
+/// crate builds scenes on) on an AVX-512 CPU,
+/// [`crate::accel::embree::embree_runs_avx512`].
 fn embree_packets16(ctx: &Context) -> bool {
     #[cfg(feature = "embree")]
     {

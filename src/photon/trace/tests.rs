@@ -473,15 +473,14 @@ fn specialised_bounce_is_the_general_path() {
 /// The wavefront tracer (`trace/wave.rs`) makes the one-ray tracer's
 /// maps: each width on 1 and 2 threads stores the same photons in the
 /// same order, bit for bit, with the same emitted, guarded and capped
-/// counts, for the Cornell box's global pass on Embree (its 16-wide
-/// packets on an AVX-512 CPU, else its streams) and on the Rust BVH, the
-/// glass scene's global and caustic passes on the BVH (on Embree its
-/// sphere hits round apart between the packet and one-ray kernels, so
-/// the pass keeps the one-ray tracer there: asserted; the same scene
+/// counts, on Embree (its 16-wide packets on an AVX-512 CPU, else its
+/// streams) and on the Rust BVH: the Cornell box's global pass, the glass
+/// scene's global and caustic passes (its sphere tested in Rust beside
+/// Embree's triangles, the same function on every route; the same scene
 /// with meshes for spheres is `tests/photon_trace.rs`'s
 /// `wavefront_photon_maps_are_the_one_ray_maps`) and the volume scene's
-/// (its photons walk the media one at a time) on both. Targets cut inside
-/// a chunk, so the cut at the path reaching the target is tested too.
+/// (its photons walk the media one at a time). Targets cut inside a
+/// chunk, so the cut at the path reaching the target is tested too.
 #[test]
 fn wavefront_maps_are_the_one_ray_maps() {
     let run = |threads: usize, ctx: &Context, o: &PassOptions, t: PhotonTracer| {
