@@ -208,8 +208,10 @@ pub fn default_quality(shapes: &[&Geometry]) -> BuildQuality {
 }
 
 /// Scenes with at least one and at most this many top-level spheres test
-/// them analytically beside a triangle-only Embree scene ([`SphereSet`],
-/// every query: one ray, packets, streams, occlusion), larger counts go to
+/// them analytically ([`SphereSet`], every query: one ray, packets,
+/// streams, occlusion) beside an Embree scene of the other shapes (meshes,
+/// curves, cylinders, instances: spheres inside instances stay in Embree);
+/// larger counts go to
 /// Embree's `RTC_GEOMETRY_TYPE_SPHERE_POINT`, whose own BVH over the points
 /// costs ~250 instructions a ray on the glass box's two spheres
 /// (BENCHMARKS.md, "Analytic spheres beside Embree's triangles", measures
@@ -968,7 +970,8 @@ impl Accel for EmbreeScene {
     }
 
     /// `rtcOccluded16` or `rtcOccluded1M`, chosen as in `intersect_batch`
-    /// on scenes of triangle meshes and curves alone; `rtcOccluded1M` on others (see
+    /// where Embree holds triangle meshes and curves alone (spheres tested in
+    /// Rust beside it do not count); `rtcOccluded1M` on others (see
     /// the `occluded16` field: a wrong answer of `rtcOccluded16` on spheres).
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         if self.occluded16 && rays.len() > 1 {

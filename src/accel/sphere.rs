@@ -1,8 +1,8 @@
 //! The analytic sphere both backends test: the ray/sphere intersection of
 //! Haines et al. (2019) and the hit record of a sphere, shared by the Rust
 //! BVH (which stores spheres as leaves) and the Embree wrapper (which, on
-//! scenes of a few top-level spheres, tests them here beside a
-//! triangle-only Embree scene instead of handing them to Embree's
+//! scenes of a few top-level spheres, tests them here beside an Embree
+//! scene of the other shapes instead of handing them to Embree's
 //! `RTC_GEOMETRY_TYPE_SPHERE_POINT`: [`SphereSet`]).
 
 use glam::{Vec3, Vec4};
