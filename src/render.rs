@@ -445,18 +445,21 @@ fn batched_tile(
 ) -> Option<u64> {
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
     let rfilter = &ctx.scene.film.rfilter;
-    let px: Vec<(u32, u32, u64, u32)> = (t.y0..t.y1)
-        .flat_map(|y| (t.x0..t.x1).map(move |x| (x, y)))
-        .map(|(x, y)| {
+    let npx = ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize;
+    let mut px: Vec<(u32, u32, u64, u32)> = Vec::with_capacity(npx);
+    for y in t.y0..t.y1 {
+        for x in t.x0..t.x1 {
             let pixel = y as u64 * w as u64 + x as u64;
             let count = if active[pixel as usize] { t.count } else { 0 };
-            (x, y, pixel, count)
-        })
-        .collect();
-    let mut jobs: Vec<(u32, u32, f32, f32)> = Vec::with_capacity(BATCH);
-    let mut rays: Vec<Ray> = Vec::with_capacity(BATCH);
-    let mut samplers: Vec<Sampler> = Vec::with_capacity(BATCH);
-    let mut ls: Vec<Vec3> = Vec::with_capacity(BATCH);
+            px.push((x, y, pixel, count));
+        }
+    }
+    // A batch holds at most the tile's samples (a 1-spp pass: 256).
+    let cap = (npx * t.count as usize).min(BATCH);
+    let mut jobs: Vec<(u32, u32, f32, f32)> = Vec::with_capacity(cap);
+    let mut rays: Vec<Ray> = Vec::with_capacity(cap);
+    let mut samplers: Vec<Sampler> = Vec::with_capacity(cap);
+    let mut ls: Vec<Vec3> = Vec::with_capacity(cap);
     let (mut pi, mut si) = (0usize, 0u32);
     let mut flushed = 0usize;
     let mut wl = Welford::default();
@@ -488,15 +491,19 @@ fn batched_tile(
         samplers.clear();
         while jobs.len() < BATCH && pi < px.len() {
             let (x, y, pixel, count) = px[pi];
-            if si < count {
-                let i = t.s0 + si;
-                let mut sampler = s.sampler.sampler(pixel, i as u64);
+            // The pixel's samples that fit in this batch, from one
+            // per-pixel stream set (the same streams as `sampler(pixel, i)`).
+            let take = (count - si).min((BATCH - jobs.len()) as u32);
+            let streams = s.sampler.pixel(pixel);
+            for i in t.s0 + si..t.s0 + si + take {
+                let mut sampler = streams.sampler(i as u64);
                 let (sx, sy, ray) = camera_ray(ctx, &mut sampler, x, y, w, h);
                 jobs.push((pi as u32, i, sx, sy));
                 rays.push(ray);
                 samplers.push(sampler);
-                si += 1;
-            } else {
+            }
+            si += take;
+            if si >= count {
                 pi += 1;
                 si = 0;
             }
@@ -781,8 +788,9 @@ pub fn render_range(
                         } else {
                             0
                         };
+                        let streams = s.sampler.pixel(pixel);
                         for i in s0..s0 + count {
-                            let mut sampler = s.sampler.sampler(pixel, i as u64);
+                            let mut sampler = streams.sampler(i as u64);
                             let (sx, sy, ray) = camera_sample(
                                 ctx,
                                 integrator,

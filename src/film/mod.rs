@@ -143,6 +143,7 @@ impl Block {
     /// Add a sample taken in film pixel `(px, py)` at raster position
     /// `(sx, sy)` (inside that pixel) with `values` (one per channel) to
     /// every pixel the filter reaches, weighted.
+    #[inline]
     pub fn put(&mut self, filter: &RFilter, px: u32, py: u32, sx: f32, sy: f32, values: &[f32]) {
         debug_assert_eq!(values.len(), self.channels);
         if filter.is_box() {
@@ -156,6 +157,13 @@ impl Block {
             }
             return;
         }
+        self.put_filtered(filter, sx, sy, values);
+    }
+
+    /// [`Block::put`] of a filter wider than the box: every pixel its
+    /// weights reach (out of line, so the box's few instructions inline).
+    #[inline(never)]
+    fn put_filtered(&mut self, filter: &RFilter, sx: f32, sy: f32, values: &[f32]) {
         let lx = filter.weights_1d(sx, &mut self.wx);
         let ly = filter.weights_1d(sy, &mut self.wy);
         for (j, &wy) in self.wy.iter().enumerate() {
@@ -268,6 +276,29 @@ impl Film {
     pub fn add_block(&mut self, b: &Block) {
         debug_assert_eq!(b.channels, self.channels());
         let c = self.channels();
+        if b.x0 >= 0
+            && b.y0 >= 0
+            && b.x0 + b.width as i64 <= self.width as i64
+            && b.y0 + b.height as i64 <= self.height as i64
+        {
+            // Inside the film (a box filter's blocks): row by row, the same
+            // additions, each pixel's in the same order.
+            let (bw, fw) = (b.width as usize, self.width as usize);
+            for by in 0..b.height as usize {
+                let p = (b.y0 as usize + by) * fw + b.x0 as usize;
+                let k = by * bw;
+                for (a, v) in self.weight[p..p + bw].iter_mut().zip(&b.weight[k..k + bw]) {
+                    *a += *v;
+                }
+                for (a, v) in self.sum[p * c..(p + bw) * c]
+                    .iter_mut()
+                    .zip(&b.sum[k * c..(k + bw) * c])
+                {
+                    *a += *v;
+                }
+            }
+            return;
+        }
         for by in 0..b.height as i64 {
             let y = b.y0 + by;
             if y < 0 || y >= self.height as i64 {

@@ -336,9 +336,17 @@ impl SamplerConfig {
     /// The sample stream of sample `index` of pixel `pixel` (a linear index).
     #[inline]
     pub fn sampler(&self, pixel: u64, index: u64) -> Sampler {
-        let mut s = Sampler::new(self.seed, pixel, index);
+        self.pixel(pixel).sampler(index)
+    }
+
+    /// The streams of every sample of pixel `pixel`: [`SamplerConfig::sampler`]
+    /// with what depends on the pixel alone (its hashes, the pattern's
+    /// sizes) computed once, for a caller that takes many samples of one
+    /// pixel.
+    #[inline]
+    pub fn pixel(&self, pixel: u64) -> PixelSamplers {
         let n = self.pattern.max(1);
-        s.mode = match self.kind {
+        let mode = match self.kind {
             SamplerKind::Independent => Mode::Independent,
             SamplerKind::Stratified => {
                 let res = floor_sqrt(n as u64) as u32;
@@ -369,10 +377,42 @@ impl SamplerConfig {
             SamplerKind::Halton => Mode::Halton,
             SamplerKind::Sobol => Mode::Sobol,
         };
-        if s.mode != Mode::Independent {
-            s.key = mix64(mix64(self.seed ^ 0x5851_f42d_4c95_7f2d) ^ pixel);
+        let key = if mode != Mode::Independent {
+            mix64(mix64(self.seed ^ 0x5851_f42d_4c95_7f2d) ^ pixel)
+        } else {
+            0
+        };
+        PixelSamplers {
+            mode,
+            prefix: Sampler::pixel_prefix(self.seed, pixel),
+            key,
         }
-        s
+    }
+}
+
+/// The sample streams of one pixel ([`SamplerConfig::pixel`]): sample
+/// `index`'s [`Sampler`] is the one [`SamplerConfig::sampler`] gives, bit
+/// for bit, for one hash instead of three.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelSamplers {
+    mode: Mode,
+    /// The first two hashes of the independent stream's key (seed, pixel).
+    prefix: u64,
+    /// Hash of (seed, pixel) of the patterned kinds; 0 for `independent`.
+    key: u64,
+}
+
+impl PixelSamplers {
+    /// The stream of sample `index` of this pixel.
+    #[inline]
+    pub fn sampler(&self, index: u64) -> Sampler {
+        Sampler {
+            mode: self.mode,
+            base: mix64(self.prefix ^ index),
+            key: self.key,
+            index,
+            dim: 0,
+        }
     }
 }
 
@@ -515,7 +555,7 @@ impl Sampler {
     /// The independent sampler's stream of sample `index` of pixel `pixel`
     /// (a linear index): the seed's "fixed (random) sequence".
     pub fn new(seed: u64, pixel: u64, index: u64) -> Sampler {
-        let base = mix64(mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15) ^ pixel) ^ index);
+        let base = mix64(Sampler::pixel_prefix(seed, pixel) ^ index);
         Sampler {
             mode: Mode::Independent,
             base,
@@ -523,6 +563,13 @@ impl Sampler {
             index,
             dim: 0,
         }
+    }
+
+    /// What the independent stream's key hashes before the sample index:
+    /// `mix64(mix64(seed ^ C) ^ pixel)` (one pixel's samples share it).
+    #[inline(always)]
+    fn pixel_prefix(seed: u64, pixel: u64) -> u64 {
+        mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15) ^ pixel)
     }
 
     /// The hash of the independent stream's call at dimension `d`.

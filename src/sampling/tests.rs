@@ -648,3 +648,93 @@ fn rmse_slopes_on_a_smooth_integrand() {
         }
     }
 }
+
+/// The construction [`SamplerConfig::sampler`] had before
+/// [`SamplerConfig::pixel`] split it (three hashes a sample), kept as the
+/// reference the split must equal.
+fn sampler_before_the_pixel_split(cfg: &SamplerConfig, pixel: u64, index: u64) -> Sampler {
+    let mut s = Sampler::new(cfg.seed, pixel, index);
+    let n = cfg.pattern.max(1);
+    s.mode = match cfg.kind {
+        SamplerKind::Independent => Mode::Independent,
+        SamplerKind::Stratified => {
+            let res = floor_sqrt(n as u64) as u32;
+            Mode::Stratified {
+                n: res * res,
+                res,
+                jitter: cfg.jitter,
+            }
+        }
+        SamplerKind::Lhs => Mode::Lhs {
+            n,
+            jitter: cfg.jitter,
+        },
+        SamplerKind::Multijitter => {
+            let m = floor_sqrt(n as u64) as u32;
+            let k = n.div_ceil(m);
+            Mode::Multijitter {
+                n: m * k,
+                m,
+                k,
+                jitter: cfg.jitter,
+            }
+        }
+        SamplerKind::Orthogonal => Mode::Orthogonal {
+            s: floor_sqrt(n as u64) as u32,
+            jitter: cfg.jitter,
+        },
+        SamplerKind::Halton => Mode::Halton,
+        SamplerKind::Sobol => Mode::Sobol,
+    };
+    if s.mode != Mode::Independent {
+        s.key = mix64(mix64(cfg.seed ^ 0x5851_f42d_4c95_7f2d) ^ pixel);
+    }
+    s
+}
+
+/// One pixel's streams ([`SamplerConfig::pixel`], what the render driver
+/// calls once a pixel) are the previous per-sample construction bit for
+/// bit: the same state, and the same 1D, 2D and diffuse-vertex draws, for
+/// every kind (jittered and not, orthogonal arrays of 9 and 49), seeds and
+/// pixels far apart, and a pixel's indices in a row as the driver takes them.
+#[test]
+fn pixel_samplers_are_the_per_sample_construction() {
+    let mut cfgs: Vec<SamplerConfig> = Vec::new();
+    for seed in [0u64, 3, u64::MAX] {
+        for k in ALL {
+            for spp in [1, 16, 100] {
+                cfgs.push(SamplerConfig::new(k, seed, spp));
+                cfgs.push(SamplerConfig::new(k, seed, spp).with_jitter(false));
+            }
+        }
+        cfgs.push(SamplerConfig::new(SamplerKind::Orthogonal, seed, 9));
+        cfgs.push(SamplerConfig::new(SamplerKind::Orthogonal, seed, 49));
+        cfgs.push(SamplerConfig::independent(seed));
+    }
+    for cfg in &cfgs {
+        for pixel in [0u64, 1, 77, 16_383, 1 << 40] {
+            let px = cfg.pixel(pixel);
+            for index in (0u64..20).chain([255, 1 << 33]) {
+                let (mut a, mut b) = (
+                    sampler_before_the_pixel_split(cfg, pixel, index),
+                    px.sampler(index),
+                );
+                assert_eq!(
+                    (a.mode, a.base, a.key, a.index, a.dim),
+                    (b.mode, b.base, b.key, b.index, b.dim),
+                    "{cfg:?} pixel {pixel} index {index}"
+                );
+                for _ in 0..6 {
+                    assert_eq!(a.next_1d().to_bits(), b.next_1d().to_bits());
+                    let (u, v) = (a.next_2d(), b.next_2d());
+                    assert_eq!(
+                        (u.x.to_bits(), u.y.to_bits()),
+                        (v.x.to_bits(), v.y.to_bits())
+                    );
+                    let (u, v) = (a.next_diffuse_vertex(), b.next_diffuse_vertex());
+                    assert_eq!(format!("{u:?}"), format!("{v:?}"));
+                }
+            }
+        }
+    }
+}
