@@ -256,6 +256,7 @@ impl Camera {
     /// The primary ray through film position `(sx, sy)` in `[0,1]^2`
     /// (top-left origin). The ray starts at the near clip plane and ends at the
     /// far one, as in Mitsuba; its direction is unit length.
+    #[inline]
     pub fn generate_ray(&self, sx: f32, sy: f32) -> Ray {
         self.sample_ray(sx, sy, Vec2::splat(0.5))
     }
@@ -263,6 +264,7 @@ impl Camera {
     /// The primary ray through film position `(sx, sy)` with aperture
     /// sample `u` in `[0,1)^2` (used by the thin lens only; `(0.5, 0.5)` is
     /// the lens centre, which makes it a pinhole).
+    #[inline]
     pub fn sample_ray(&self, sx: f32, sy: f32, u: Vec2) -> Ray {
         let [wx, wy, ww, wh] = self.window;
         let (sx, sy) = (wx + sx * ww, wy + sy * wh);

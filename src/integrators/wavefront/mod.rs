@@ -223,11 +223,25 @@ impl WavefrontPath {
             bounce,
             blocked,
         } = sc;
-        states.clear();
-        states.extend(rays.iter().zip(samplers).map(|(r, s)| PathState {
-            v: PathVertex::new(*r, 0),
-            sampler: s.clone(),
-        }));
+        // The states of the previous call are overwritten field by field
+        // (a `PathState` built whole and moved in went through the stack:
+        // its narrow stores, read back wide, stalled store forwarding); the
+        // rest are pushed. Both are `PathVertex::new(ray, 0)` with the
+        // path's sampler.
+        states.truncate(rays.len());
+        let reused = states.len();
+        for ((st, r), s) in states.iter_mut().zip(rays).zip(samplers) {
+            start_path(st, r, s);
+        }
+        states.extend(
+            rays[reused..]
+                .iter()
+                .zip(&samplers[reused..])
+                .map(|(r, s)| PathState {
+                    v: PathVertex::new(*r, 0),
+                    sampler: s.clone(),
+                }),
+        );
         live.clear();
         live.extend(0..states.len() as u32);
         // The first batch holds the camera rays (coherent: a tile's pixels).
@@ -320,6 +334,31 @@ impl WavefrontPath {
     }
 }
 
+/// Make `st` the start of a path along `ray` drawing from `sampler`: the
+/// state `PathState { v: PathVertex::new(*ray, 0), sampler: sampler.clone() }`,
+/// written in place (the pattern names every field, so a field added to
+/// `PathVertex` fails to compile here until it is set).
+#[inline(always)]
+fn start_path(st: &mut PathState, ray: &Ray, sampler: &Sampler) {
+    let PathVertex {
+        ray: r,
+        beta,
+        l,
+        prev_p,
+        prev_pdf,
+        eta_scale,
+        depth,
+    } = &mut st.v;
+    *r = *ray;
+    *beta = Vec3::ONE;
+    *l = Vec3::ZERO;
+    *prev_p = Vec3::ZERO;
+    *prev_pdf = f32::INFINITY;
+    *eta_scale = 1.0;
+    *depth = 0;
+    st.sampler = sampler.clone();
+}
+
 impl Integrator for WavefrontPath {
     fn name(&self) -> &'static str {
         "path"
@@ -357,5 +396,42 @@ impl Integrator for WavefrontPath {
 
     fn batches(&self) -> bool {
         self.prepared.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::SamplerConfig;
+
+    /// A reused state that [`start_path`] overwrites is the state built
+    /// whole (`PathVertex::new`, the sampler cloned), every field: from a
+    /// state left in the middle of a path (another ray, throughput,
+    /// radiance, depth, a sampler of another pixel drawn from).
+    #[test]
+    fn a_reused_state_starts_as_a_new_one() {
+        let ray = Ray::new(Vec3::new(0.5, -1.0, 4.0), Vec3::new(0.0, 0.6, -0.8));
+        let cfg = SamplerConfig::independent(9);
+        let fresh = cfg.sampler(12, 3);
+        let mut used = cfg.sampler(40, 7);
+        used.next_2d();
+        let mut st = PathState {
+            v: PathVertex {
+                ray: Ray::new(Vec3::ONE, Vec3::X),
+                beta: Vec3::splat(0.25),
+                l: Vec3::new(1.0, 2.0, 3.0),
+                prev_p: Vec3::splat(-7.0),
+                prev_pdf: 0.5,
+                eta_scale: 2.25,
+                depth: 11,
+            },
+            sampler: used,
+        };
+        start_path(&mut st, &ray, &fresh);
+        let new = PathState {
+            v: PathVertex::new(ray, 0),
+            sampler: fresh.clone(),
+        };
+        assert_eq!(format!("{st:?}"), format!("{new:?}"));
     }
 }
