@@ -267,25 +267,25 @@ impl WavefrontPath {
             scalar_idx.clear();
             scalar_hits.clear();
             for (&i, h) in live.iter().zip(hit_buf.iter()) {
-                match h {
-                    Some(h) if prep.simd[h.geom_id as usize] => {
-                        simd_idx.push(i);
-                        hits.push(*h);
-                    }
+                let Some(h) = h.as_ref() else {
+                    continue;
+                };
+                let g = h.geom_id as usize;
+                if prep.simd[g] {
+                    simd_idx.push(i);
+                    // Copied from the hit buffer straight into the list.
+                    hits.extend_from_slice(std::slice::from_ref(h));
+                } else if prep.spheres[g].is_some() {
                     // The sphere vertex recomputes the normal: no `ng`.
-                    Some(h) if prep.spheres[h.geom_id as usize].is_some() => {
-                        sphere_idx.push(i);
-                        sphere_hits.push(*h);
+                    sphere_idx.push(i);
+                    sphere_hits.push(*h);
+                } else {
+                    scalar_idx.push(i);
+                    let mut h = *h;
+                    if raw_ng {
+                        h.ng = h.ng.normalize_or_zero();
                     }
-                    Some(h) => {
-                        scalar_idx.push(i);
-                        let mut h = *h;
-                        if raw_ng {
-                            h.ng = h.ng.normalize_or_zero();
-                        }
-                        scalar_hits.push(h);
-                    }
-                    None => {}
+                    scalar_hits.push(h);
                 }
             }
             bounce.clear();
