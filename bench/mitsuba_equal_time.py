@@ -15,12 +15,14 @@ as bench/mitsuba_reference.py does; caustica renders it with
 each renderer, alternating (Mitsuba, caustica, Mitsuba, ...), and the
 medians are reported. `--threads N` is passed to caustica; Mitsuba's LLVM
 variant uses every core (on the project's 2-core machine, N = 2 is equal).
+caustica's seconds are its render's (from `--report`: no process start,
+scene load or image write, as Mitsuba's exclude its scene load).
 CAUSTICA names the binary (default target/release/caustica); several
 separated by ':' are all run in each repetition (before/after a change).
 INTEGRATOR=volpath in the environment renders caustica with that integrator
 instead of path; Mitsuba renders the scene file's own.
 """
-import os, subprocess, sys, time, re, tempfile
+import os, subprocess, sys, time, re, tempfile, json
 import numpy as np
 
 os.environ.setdefault("DRJIT_LIBLLVM_PATH", "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1")
@@ -90,15 +92,18 @@ for spp in spps:
         for exe in exes:
             # caustica: wall time of the render itself, from its summary line.
             out = "/tmp/caustica-equal-time.exr"
+            report = "/tmp/caustica-equal-time.json"
             cmd = [exe, "render", scene_path, "--integrator", os.environ.get("INTEGRATOR", "path"),
                    "--spp", str(spp),
-                   "--seed", str(2 + rep), "-o", out]
+                   "--seed", str(2 + rep), "-o", out, "--report", report]
             if threads:
                 cmd += ["--threads", str(threads)]
             for k, v in defines.items():
                 cmd += ["-D", f"{k}={v}"]
             r = subprocess.run(cmd, capture_output=True, text=True, check=True)
-            ct = float(re.search(r" in ([0-9.]+) s:", r.stderr).group(1))
+            # The render's seconds at full precision from the report (the
+            # summary line's "in X s" has two decimals: +-8% on a 0.06 s render).
+            ct = float(json.load(open(report))["seconds"])
             rays = re.search(r"\(([0-9]+) rays, ([0-9]+) shadow rays\)", r.stderr)
             nrays = int(rays.group(1)) + int(rays.group(2))
             ce = relmse(np.array(mi.Bitmap(out))[..., :3].astype(np.float64))
