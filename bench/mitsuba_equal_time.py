@@ -91,8 +91,8 @@ for spp in spps:
         ms.append((mt, relmse(img)))
         for exe in exes:
             # caustica: wall time of the render itself, from its summary line.
-            out = "/tmp/caustica-equal-time.exr"
-            report = "/tmp/caustica-equal-time.json"
+            out = f"/tmp/caustica-equal-time-{os.getpid()}.exr"
+            report = f"/tmp/caustica-equal-time-{os.getpid()}.json"
             cmd = [exe, "render", scene_path, "--integrator", os.environ.get("INTEGRATOR", "path"),
                    "--spp", str(spp),
                    "--seed", str(2 + rep), "-o", out, "--report", report]
