@@ -124,14 +124,17 @@ fn writes_csv_markdown_and_plot_and_path_error_falls() {
     let spp: Vec<f64> = path.iter().map(|r| num(r, 4)).collect();
     assert!(spp[2] >= spp[0], "fewer samples with more time: {spp:?}");
     // Path tracing's noise falls as 1/spp: variance x spp is the same at
-    // every rung, measured 0.19-0.25 (1 to 80 spp, loads 0-13); allowed
-    // a spread of 1.6x. Rungs that shared or dropped samples, or a variance
-    // column not the seeds' spread, break the law.
+    // every rung, measured 0.19-0.25 (1 to 80 spp, loads 0-13), and once
+    // 1.77x apart at a load of 17-21 (a rung of 1-2 spp, where a few
+    // fireflies among 32² pixels carry a two-seed variance estimate);
+    // allowed a spread of 2.2x. Rungs that shared or dropped samples, or a
+    // variance column not the seeds' spread, break the law by the rungs'
+    // spp ratio (4x on a quiet machine).
     let vn: Vec<f64> = path.iter().map(|r| num(r, 9) * num(r, 4)).collect();
     let (lo, hi) = vn
         .iter()
         .fold((f64::MAX, 0f64), |(a, b), &v| (a.min(v), b.max(v)));
-    assert!(hi < 1.6 * lo, "variance x spp by rung: {vn:?}\n{csv}");
+    assert!(hi < 2.2 * lo, "variance x spp by rung: {vn:?}\n{csv}");
     // And the error falls: with at least twice the samples (4x on a quiet
     // machine, where relMSE is near 1/4 plus the reference's noise) by at
     // least 20%; with fewer (a loaded machine) it does not rise.
