@@ -1,5 +1,6 @@
 //! Warps from the unit square to points and directions, with their densities
-//! (pbrt-v4 §A.5; Shirley and Chiu 1997 for the concentric disk).
+//! (pbrt-v4 §A.5; Shirley and Chiu 1997 for the concentric disk; Arvo 1995
+//! for spherical triangles).
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -80,6 +81,157 @@ pub fn square_to_triangle(u: Vec2) -> Vec2 {
     let su = u.x.sqrt();
     Vec2::new(1.0 - su, u.y * su)
 }
+
+/// Smallest solid angle (sr) a spherical triangle is sampled by
+/// [`SphericalTriangle::sample`] rather than by area (pbrt-v4's
+/// `MinSphericalSampleArea`): below it the f32 warp's relative error grows
+/// as `~1e-7 / Omega` (the angles it reads have absolute errors of an ulp),
+/// and a triangle that small is nearly a point, where sampling by area
+/// loses nothing.
+pub const MIN_SPHERICAL_TRIANGLE: f32 = 3e-4;
+
+/// Largest solid angle (sr) sampled by [`SphericalTriangle::sample`]
+/// (pbrt-v4's `MaxSphericalSampleArea`, just under 2 pi): a triangle
+/// covering nearly a hemisphere, seen from a point almost on it, where the
+/// warp's denominators vanish.
+pub const MAX_SPHERICAL_TRIANGLE: f32 = 6.22;
+
+/// A triangle as seen from a point: the unit directions to its vertices,
+/// their triple product and the solid angle it subtends (Arvo 1995,
+/// "Stratified sampling of spherical triangles").
+#[derive(Clone, Copy, Debug)]
+pub struct SphericalTriangle {
+    /// Unit direction to the first vertex.
+    pub a: Vec3,
+    /// Unit direction to the second vertex.
+    pub b: Vec3,
+    /// Unit direction to the third vertex.
+    pub c: Vec3,
+    /// `a . (b x c)`, signed (positive where the vertices run
+    /// anticlockwise seen from the centre).
+    pub triple: f32,
+    /// Solid angle in steradians.
+    pub solid_angle: f32,
+}
+
+impl SphericalTriangle {
+    /// From the vectors (any length) from the centre to the vertices, and
+    /// `edge_cross = (b - a) x (c - a)` of those vectors (best the exact
+    /// edges of the triangle, `(p1 - p0) x (p2 - p0)`, so that a far or
+    /// small triangle's triple product keeps its digits: `det[a, b, c] = a
+    /// . edge_cross`). The solid angle by Van Oosterom and Strackee (1983):
+    /// `tan(Omega / 2) = |det[a, b, c]| / (|a||b||c| + (a.b)|c| + (a.c)|b| +
+    /// (b.c)|a|)`, every term of the denominator positive for triangles
+    /// under a hemisphere, so no cancellation: relative error of a few ulps
+    /// (`tests::solid_angle_is_van_oosterom_strackee_in_f64`). `None` for a
+    /// vertex at the centre.
+    #[inline]
+    pub fn new(a: Vec3, b: Vec3, c: Vec3, edge_cross: Vec3) -> Option<SphericalTriangle> {
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        if !(la > 0.0 && lb > 0.0 && lc > 0.0) {
+            return None;
+        }
+        let det = a.dot(edge_cross);
+        let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+        let solid_angle = 2.0 * det.abs().atan2(den);
+        let triple = det / (la * lb * lc);
+        (solid_angle.is_finite() && triple.is_finite()).then_some(SphericalTriangle {
+            a: a / la,
+            b: b / lb,
+            c: c / lc,
+            triple,
+            solid_angle,
+        })
+    }
+
+    /// A direction uniform in the triangle's solid angle (density
+    /// `1 / solid_angle`), by Arvo's (1995) area-preserving map: `u.x`
+    /// fixes the sub-triangle `(a, b, c')` of area `u.x Omega` with `c'` on
+    /// the arc `a c`, `u.y` the point on the arc `b c'` (uniform in
+    /// `1 - cos` of its angle from `b`). Arvo's steps 2-6 rewritten so that
+    /// no difference of near-equal numbers is taken where the triangle is
+    /// small: with `A' = u.x Omega`, `alpha` the angle at `a`,
+    /// `s = sin(A' - alpha)`, `t = cos(A' - alpha)`,
+    /// `t - cos alpha = 2 sin(A'/2) sin(alpha - A'/2)`,
+    /// `1 - cos(arc ab) = |a - b|^2 / 2`, and the distance of `c'` from `a`
+    /// as `1 - q = (v (1 - cos A') + u sin A') / ((v s + u t) sin alpha)`
+    /// (Arvo's `q` subtracted from 1 in closed form); `cos alpha` and
+    /// `sin alpha` from `a x (b - a)`, `a x (c - a)` and the triple
+    /// product, no inverse trigonometry. Every step is rotation-invariant,
+    /// so the result does not depend on the units or on the vertex order's
+    /// handedness. `None` where the triangle has no angle at `a`.
+    #[inline]
+    pub fn sample(&self, u: Vec2) -> Option<Vec3> {
+        let (a, b, c) = (self.a, self.b, self.c);
+        let (ab, ac) = (b - a, c - a);
+        let n_ab = a.cross(ab);
+        let n_ac = a.cross(ac);
+        let (l_ab, l_ac) = (n_ab.length(), n_ac.length());
+        let l = l_ab * l_ac;
+        if !(l > 0.0) {
+            return None;
+        }
+        let cos_alpha = n_ab.dot(n_ac) / l;
+        let sin_alpha = self.triple.abs() / l;
+        let ah = self.solid_angle * u.x;
+        let (sh, ch) = (0.5 * ah).sin_cos();
+        let sin_ah = 2.0 * sh * ch;
+        let omc_ah = 2.0 * sh * sh;
+        let cos_ah = 1.0 - omc_ah;
+        let s = sin_ah * cos_alpha - cos_ah * sin_alpha;
+        let t = cos_ah * cos_alpha + sin_ah * sin_alpha;
+        let uu = 2.0 * sh * (sin_alpha * ch - cos_alpha * sh);
+        let omc = 0.5 * ab.length_squared();
+        let v = sin_ah * cos_alpha - sin_alpha * (omc - omc_ah);
+        let den = (v * s + uu * t) * sin_alpha;
+        let omq = ((omc_ah * v + uu * sin_ah) / den).clamp(0.0, 2.0);
+        if !omq.is_finite() {
+            return None;
+        }
+        let q = 1.0 - omq;
+        let sin_q = (omq * (2.0 - omq)).sqrt();
+        // The unit vector along the arc from `a` toward `c`, normal to `a`:
+        // `c - (c.a) a`, as `(c - a) + |c - a|^2 / 2 a`.
+        let perp_c = (ac + 0.5 * ac.length_squared() * a).normalize_or_zero();
+        let cp = (q * a + sin_q * perp_c).normalize_or_zero();
+        let d = cp - b;
+        let d2 = d.length_squared();
+        let omz = u.y * 0.5 * d2;
+        let z = 1.0 - omz;
+        let sin_z = (omz * (2.0 - omz)).max(0.0).sqrt();
+        let perp_b = (d + 0.5 * d2 * b).normalize_or_zero();
+        let w = (z * b + sin_z * perp_b).normalize_or_zero();
+        (w != Vec3::ZERO).then_some(w)
+    }
+}
+
+/// Barycentrics `(b1, b2)` of the point where the ray `o + t w` meets the
+/// plane of triangle `p0 p1 p2` (Moller and Trumbore 1997, as pbrt-v4's
+/// `SampleSphericalTriangle` ends), clamped into the triangle; `None` if
+/// the ray is parallel to the plane.
+#[inline]
+pub fn ray_triangle_barycentrics(o: Vec3, w: Vec3, p: [Vec3; 3]) -> Option<Vec2> {
+    let e1 = p[1] - p[0];
+    let e2 = p[2] - p[0];
+    let s1 = w.cross(e2);
+    let div = s1.dot(e1);
+    if div == 0.0 || !div.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / div;
+    let s = o - p[0];
+    let b1 = (s.dot(s1) * inv).clamp(0.0, 1.0);
+    let b2 = (w.dot(s.cross(e1)) * inv).clamp(0.0, 1.0);
+    let sum = b1 + b2;
+    Some(if sum > 1.0 {
+        Vec2::new(b1 / sum, b2 / sum)
+    } else {
+        Vec2::new(b1, b2)
+    })
+}
+
+#[cfg(test)]
+mod spherical_tests;
 
 #[cfg(test)]
 mod tests {
