@@ -28,8 +28,27 @@
 //! power `pi A L(x) / p_choice` at the uniformly chosen point `x`.
 //!
 //! Emitters and their strategies:
-//! - `area` on a mesh: uniform by area, converted to solid angle
-//!   (`p_w = p_A d^2 / cos_l`); on a sphere seen from outside: uniform in the
+//! - `area` on a mesh of at most 16 triangles (`rectangle`, `cube`, a
+//!   loaded quad light), with `CAUSTICA_LIGHT_SAMPLING=solid_angle` in the
+//!   environment ([`LightSampling`]; off by default: on the Cornell boxes
+//!   it lowers `path`'s error per path by 5% and costs 40% more
+//!   instructions, BENCHMARKS.md): uniform in the solid angle its front faces
+//!   subtend from the shading point, a triangle chosen in proportion to its
+//!   solid angle, then Arvo's (1995) spherical-triangle warp
+//!   ([`solid_angle`]; density `1 / Omega`). Area sampling leaves the
+//!   `d^2 / cos_l` of the conversion to solid angle in the estimate, which
+//!   varies across a light close to the point (near the ceiling of a
+//!   Cornell box, the walls beside its light); this removes it. Where a
+//!   front face subtends less than 3e-4 sr (a far or grazing light, where
+//!   `d^2 / cos_l` hardly varies and the f32 warp loses digits) or more
+//!   than 6.22 sr (a point almost on the light), the emitter is sampled by
+//!   area from that point, as pbrt-v4 does; the rule depends on the point
+//!   and the emitter alone, so [`Lights::pdf_area`] applies the same one;
+//! - `area` on a mesh otherwise (by default, or larger), an instance or a
+//!   cylinder: uniform by area,
+//!   converted to solid angle (`p_w = p_A d^2 / cos_l`; a solid-angle
+//!   choice among many triangles would cost a solid angle per triangle per
+//!   sample); on a sphere seen from outside: uniform in the
 //!   cone it subtends (pbrt-v4 §6.2.4), which wastes no samples on its far side;
 //! - `point`, `spot` (optionally textured), `directional`, `projector`:
 //!   deltas, sampled exactly; a projector's photons leave through image-plane
@@ -52,6 +71,8 @@ use crate::sampling::{warp, Distribution1D};
 
 mod emission;
 pub use emission::EmissionSample;
+pub mod solid_angle;
+use solid_angle::{LightSampling, SolidAngleMesh};
 
 /// Luminance of linear sRGB / Rec. 709 primaries (ITU-R BT.709).
 pub fn luminance(c: Spectrum) -> f32 {
@@ -241,6 +262,8 @@ enum EmitterSampler {
 #[derive(Clone, Debug)]
 pub struct Lights {
     samplers: Vec<EmitterSampler>,
+    /// Per emitter, its solid-angle sampler (small meshes only, [`solid_angle`]).
+    solid: Vec<Option<SolidAngleMesh>>,
     /// Emitter choice in proportion to power; `None` with no emitting power.
     choice: Option<Distribution1D>,
     /// Indices of the environment emitters (constant, envmap).
@@ -250,8 +273,14 @@ pub struct Lights {
 }
 
 impl Lights {
-    /// The scene's emitters with their samplers and the power-proportional emitter choice.
+    /// The scene's emitters with their samplers and the power-proportional
+    /// emitter choice, sampled as [`LightSampling::from_env`] says.
     pub fn new(scene: &Scene) -> Lights {
+        Lights::with_sampling(scene, LightSampling::from_env())
+    }
+
+    /// [`Lights::new`] with the area emitters' sampling given.
+    pub fn with_sampling(scene: &Scene, sampling: LightSampling) -> Lights {
         let b = scene.bounds();
         let scene_radius = if b.is_empty() {
             1.0
@@ -298,9 +327,26 @@ impl Lights {
             .filter(|(_, e)| e.is_environment())
             .map(|(i, _)| i)
             .collect();
+        let solid = scene
+            .emitters
+            .iter()
+            .zip(&samplers)
+            .map(|(e, s)| match (e, s) {
+                _ if sampling == LightSampling::Area => None,
+                (Emitter::Area { shape, .. }, EmitterSampler::Area(Some(_))) => {
+                    let sh = &scene.shapes[*shape];
+                    match &sh.geometry {
+                        Geometry::Mesh(m) => SolidAngleMesh::new(m, sh.flip_normals),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            })
+            .collect();
         Lights {
             choice: Distribution1D::new(powers),
             samplers,
+            solid,
             env,
             scene_radius,
         }
@@ -387,6 +433,13 @@ impl Lights {
             Some(EmitterSampler::Area(Some(s))) => Some(s),
             _ => None,
         }
+    }
+
+    /// The solid-angle sampler of area emitter `emitter` (`None` where it
+    /// is sampled by area everywhere), for the wavefront's light records.
+    #[inline]
+    pub fn solid_angle_mesh(&self, emitter: usize) -> Option<&SolidAngleMesh> {
+        self.solid.get(emitter).and_then(|s| s.as_ref())
     }
 
     /// Whether any emitter can be sampled.
@@ -478,17 +531,26 @@ impl Lights {
                         sample_sphere_cone(x.p, *center, *radius, sh.flip_normals, u)
                             .ok_or(NoSample::Guarded)?
                     }
-                    _ => {
-                        let s = match u_extra {
-                            Some(c) => sampler.sample(sh, c, u),
-                            None => sampler.sample_reuse(sh, u),
-                        };
-                        at = (s.prim, s.bary);
-                        let d = s.point.p - x.p;
-                        let dist2 = d.length_squared();
-                        let cos_l = (d.dot(s.point.n) / dist2.sqrt()).abs();
-                        (s.point, s.pdf_area * dist2 / cos_l)
-                    }
+                    _ => match self.solid[idx]
+                        .as_ref()
+                        .map_or(Ok(None), |m| m.sample(x.p, u_extra, u))?
+                    {
+                        Some(s) => {
+                            at = (s.prim, s.bary);
+                            (s.point, s.pdf_w)
+                        }
+                        None => {
+                            let s = match u_extra {
+                                Some(c) => sampler.sample(sh, c, u),
+                                None => sampler.sample_reuse(sh, u),
+                            };
+                            at = (s.prim, s.bary);
+                            let d = s.point.p - x.p;
+                            let dist2 = d.length_squared();
+                            let cos_l = (d.dot(s.point.n) / dist2.sqrt()).abs();
+                            (s.point, s.pdf_area * dist2 / cos_l)
+                        }
+                    },
                 };
                 let d = point.p - x.p;
                 let dist2 = d.length_squared();
@@ -610,7 +672,10 @@ impl Lights {
 
     /// Solid-angle density, including the emitter choice, with which
     /// [`Lights::sample`] would produce direction `wi` from `from` toward
-    /// `on`, a point on area emitter `emitter` (for MIS of BSDF samples).
+    /// `on`, a point on area emitter `emitter` (for MIS of BSDF samples):
+    /// on a small mesh `1 / Omega` of its front faces seen from `from`
+    /// ([`solid_angle`]) where `from` takes solid-angle sampling, else by
+    /// area. Reads only the position of `from`.
     pub fn pdf_area(
         &self,
         scene: &Scene,
@@ -630,6 +695,12 @@ impl Lights {
             if dc2 > radius * radius * 1.0001 {
                 return sphere_cone_pdf(dc2, *radius) * p_choice;
             }
+        }
+        if let Some(omega) = self.solid[emitter]
+            .as_ref()
+            .and_then(|m| m.solid_angle(from.p))
+        {
+            return if omega > 0.0 { p_choice / omega } else { 0.0 };
         }
         let d = on.p - from.p;
         let dist2 = d.length_squared();

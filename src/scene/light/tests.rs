@@ -141,3 +141,235 @@ fn spot_falloff_is_mitsubas() {
     assert_eq!(spot_falloff(25f32.to_radians().cos(), c, b), 0.0);
     assert!((spot_falloff(17.5f32.to_radians().cos(), c, b) - 0.5).abs() < 1e-4);
 }
+
+/// Irradiance at `x` (normal `n`) from a Lambertian polygon of radiance 1
+/// whose vertices `v` run anticlockwise seen from its emitting side
+/// (Lambert's formula: `E = 1/2 sum_i Theta_i n . normalize(v_i x
+/// v_{i+1})`, vertices relative to `x`, in f64; the polygon wholly above
+/// the receiver's plane).
+fn lambert_polygon(x: Vec3, n: Vec3, v: &[Vec3]) -> f64 {
+    let n = n.as_dvec3();
+    let mut e = 0.0;
+    for i in 0..v.len() {
+        let a = (v[i] - x).as_dvec3().normalize();
+        let b = (v[(i + 1) % v.len()] - x).as_dvec3().normalize();
+        let theta = a.dot(b).clamp(-1.0, 1.0).acos();
+        e += theta * n.dot(a.cross(b).normalize());
+    }
+    0.5 * e.abs()
+}
+
+/// Solid-angle sampling of a `rectangle` emitter (two triangles) is
+/// unbiased: the irradiance it estimates at receivers far from, near and
+/// beside the light, facing it or tilted, matches Lambert's exact polygon
+/// formula within 5 standard errors (n = 200k samples each, a fixed
+/// stream; a false alarm once in ~1.7 million); area sampling (the
+/// default) matches it too; the density `pdf_area` reports for each
+/// sampled point is the sample's own (the MIS weights' consistency): to two
+/// ulps by solid angle (`p / Omega` against `(1 / Omega) p`), to 1e-3 by
+/// area (recomputed here from the shadow ray's end, which is offset by the
+/// point's error bound: measured 1.2e-4 relative where `cos_l` is 0.01);
+/// and near the light solid-angle sampling has the smaller
+/// variance (the reason for it).
+#[test]
+fn solid_angle_sampling_gives_lamberts_irradiance() {
+    use solid_angle::LightSampling;
+    let scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0">
+        <shape type="rectangle">
+            <transform name="to_world"><scale value="0.4, 0.3, 1"/><rotate x="1" angle="180"/><translate value="0.1 0 1"/></transform>
+            <emitter type="area"><rgb name="radiance" value="1, 1, 1"/></emitter>
+        </shape>
+        </scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    // The rectangle's corners, anticlockwise seen from below (its emitting
+    // side after the 180-degree turn).
+    let corners = [
+        Vec3::new(-0.3, 0.3, 1.0),
+        Vec3::new(0.5, 0.3, 1.0),
+        Vec3::new(0.5, -0.3, 1.0),
+        Vec3::new(-0.3, -0.3, 1.0),
+    ];
+    let sa = Lights::with_sampling(&scene, LightSampling::SolidAngle);
+    let area = Lights::with_sampling(&scene, LightSampling::Area);
+    assert!(sa.solid_angle_mesh(0).is_some() && area.solid_angle_mesh(0).is_none());
+    let receivers = [
+        ("below, far", Vec3::new(0.0, 0.0, -3.0), Vec3::Z),
+        ("below, near", Vec3::new(0.2, 0.1, 0.9), Vec3::Z),
+        (
+            "beside, tilted",
+            Vec3::new(1.0, 0.2, 0.8),
+            Vec3::new(-0.6, 0.0, 0.8),
+        ),
+        (
+            "almost in its plane",
+            Vec3::new(0.9, 0.0, 0.995),
+            Vec3::new(-1.0, 0.0, 0.0),
+        ),
+    ];
+    for (name, x, n) in receivers {
+        let n = n.normalize();
+        let it = Interaction {
+            point: SurfacePoint {
+                p: x,
+                p_error: Vec3::ZERO,
+                n,
+            },
+            shading: Frame::from_normal(n),
+            uv: Vec2::ZERO,
+            dp_du: Vec3::X,
+            dp_dv: Vec3::Y,
+            wo: n,
+            shape: 0,
+            prim: 0,
+            bary: Vec2::ZERO,
+        };
+        let exact = lambert_polygon(x, n, &corners);
+        let by_solid_angle = |l: &Lights| {
+            l.solid_angle_mesh(0)
+                .and_then(|m| m.solid_angle(x))
+                .is_some()
+        };
+        let count = 200_000u64;
+        let estimate = |lights: &Lights| {
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for i in 0..count {
+                let mut s = Sampler::new(31, i, 0);
+                let v = match lights.sample_reuse(&scene, &it, s.next_2d()) {
+                    Ok(ls) => {
+                        let on = SurfacePoint {
+                            p: ls.shadow.o + ls.shadow.d,
+                            p_error: Vec3::ZERO,
+                            n: -Vec3::Z,
+                        };
+                        let pdf = lights.pdf_area(&scene, 0, &it.point, &on);
+                        let tol = if by_solid_angle(lights) { 2.4e-7 } else { 1e-3 };
+                        assert!(
+                            (pdf / ls.pdf - 1.0).abs() <= tol,
+                            "{name}: {pdf} vs {}",
+                            ls.pdf
+                        );
+                        (ls.weight.x * ls.wi.dot(n).max(0.0)) as f64
+                    }
+                    Err(NoSample::Dark) => 0.0,
+                    Err(NoSample::Guarded) => panic!("{name}: guarded sample"),
+                };
+                sum += v;
+                sum2 += v * v;
+            }
+            let m = count as f64;
+            let mean = sum / m;
+            (mean, (sum2 / m - mean * mean) / m)
+        };
+        let (e_sa, v_sa) = estimate(&sa);
+        let (e_area, v_area) = estimate(&area);
+        for (what, e, v) in [("solid angle", e_sa, v_sa), ("area", e_area, v_area)] {
+            assert!(
+                (e - exact).abs() <= 5.0 * v.sqrt() + 1e-6 * exact,
+                "{name}, {what}: {e} vs exact {exact} (se {})",
+                v.sqrt()
+            );
+        }
+        if name == "below, near" {
+            assert!(
+                v_sa < 0.5 * v_area,
+                "{name}: variance {v_sa:e} vs {v_area:e}"
+            );
+        }
+    }
+}
+
+/// Solid-angle sampling of a `cube` emitter (12 triangles, some facing
+/// away) estimates the same integrals as area sampling (the quantities
+/// and tolerance of [`one_2d_sample_gives_the_same_light_estimate`]), and
+/// a far point takes the area fallback (the same samples, bit for bit).
+#[test]
+fn solid_angle_sampling_of_a_cube_agrees_with_area_sampling() {
+    use solid_angle::LightSampling;
+    let scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0">
+        <shape type="cube">
+            <transform name="to_world"><scale value="0.5, 1, 1.5"/><translate value="1 0.5 2"/></transform>
+            <emitter type="area"><rgb name="radiance" value="4, 1, 0.5"/></emitter>
+        </shape>
+        </scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let sa = Lights::with_sampling(&scene, LightSampling::SolidAngle);
+    let area = Lights::with_sampling(&scene, LightSampling::Area);
+    let at = |p: Vec3| Interaction {
+        point: SurfacePoint {
+            p,
+            p_error: Vec3::ZERO,
+            n: Vec3::Z,
+        },
+        shading: Frame::from_normal(Vec3::Z),
+        uv: Vec2::ZERO,
+        dp_du: Vec3::X,
+        dp_dv: Vec3::Y,
+        wo: Vec3::Z,
+        shape: 0,
+        prim: 0,
+        bary: Vec2::ZERO,
+    };
+    let it = at(Vec3::ZERO);
+    let count = 400_000u64;
+    let estimate = |lights: &Lights| {
+        let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
+        for i in 0..count {
+            let mut s = Sampler::new(32, i, 0);
+            let v = match lights.sample_reuse(&scene, &it, s.next_2d()) {
+                Ok(ls) => {
+                    let c = ls.weight * ls.wi.z.max(0.0);
+                    let lum = luminance(c);
+                    [c.x, lum * ls.wi.x, lum * ls.wi.y].map(|x| x as f64)
+                }
+                Err(NoSample::Dark) => [0.0; 3],
+                Err(NoSample::Guarded) => panic!("guarded sample"),
+            };
+            for k in 0..3 {
+                sum[k] += v[k];
+                sum2[k] += v[k] * v[k];
+            }
+        }
+        let m = count as f64;
+        let mean = sum.map(|s| s / m);
+        let var = std::array::from_fn::<f64, 3, _>(|k| (sum2[k] / m - mean[k] * mean[k]) / m);
+        (mean, var)
+    };
+    let (a, va) = estimate(&sa);
+    let (b, vb) = estimate(&area);
+    for k in 0..3 {
+        let se = (va[k] + vb[k]).sqrt();
+        assert!(a[k].abs() > 10.0 * se, "quantity {k} not resolved: {a:?}");
+        assert!(
+            (a[k] - b[k]).abs() <= 5.0 * se,
+            "quantity {k}: {a:?} vs {b:?}, se {se}"
+        );
+    }
+    // 1e4 units away every face subtends < 3e-4 sr: area sampling, the
+    // same bits as the area sampler's.
+    let far = at(Vec3::new(0.0, 0.0, -1e4));
+    assert_eq!(
+        sa.solid_angle_mesh(0).unwrap().solid_angle(far.point.p),
+        None
+    );
+    for i in 0..100 {
+        let mut s = Sampler::new(33, i, 0);
+        let u = s.next_2d();
+        let (x, y) = (
+            sa.sample_reuse(&scene, &far, u),
+            area.sample_reuse(&scene, &far, u),
+        );
+        match (x, y) {
+            (Ok(x), Ok(y)) => assert!(x.wi == y.wi && x.pdf == y.pdf && x.weight == y.weight),
+            (Err(x), Err(y)) => assert_eq!(x, y),
+            _ => panic!("one sampled, one not"),
+        }
+    }
+}
