@@ -22,6 +22,7 @@ use crate::geometry::{gamma, Hit, Ray, SHADOW_EPSILON};
 use crate::integrators::path::{PathVertex, Q_MAX, SAFETY_DEPTH};
 use crate::integrators::Stats;
 use crate::sampling::Sampler;
+use crate::scene::light::NoSample;
 use std::f32::consts::FRAC_1_PI;
 
 /// One path in flight: the scalar loop's state and its own sampler.
@@ -264,6 +265,7 @@ fn shade_group<const FULL: bool, const TWO: bool>(
     let (mut b1_a, mut b2_a, mut eta_a) = (z, z, z);
     let (mut ulx, mut uly, mut lu1, mut lu2, mut ubx, mut uby, mut urr) = (z, z, z, z, z, z, z);
     let (mut pch, mut lpdfa) = (z, z);
+    let mut lem = [0u32; W];
     let (mut flat, mut emitter, mut has_light) = (0u32, 0u32, 0u32);
     let (mut emit_off, mut cont, mut rr_apply) = (0u32, live, 0u32);
     for k in 0..W {
@@ -324,6 +326,7 @@ fn shade_group<const FULL: bool, const TWO: bool>(
             lu2[k] = uy;
             pch[k] = pc as f32;
             lpdfa[k] = lm.pdf_area;
+            lem[k] = e as u32;
             has_light |= 1 << k;
         }
     }
@@ -372,12 +375,26 @@ fn shade_group<const FULL: bool, const TWO: bool>(
     if emits != 0 {
         let (mut emit_a, mut prevp_a) = (z3, z3);
         let (mut lpa_a, mut prevpdf_a) = (z, z);
+        // Emitters sampled by solid angle: `Lights::pdf_area`'s density
+        // from the point the ray left, by the scalar code per lane.
+        let (mut sa_pdf, mut sa_emit) = (z, 0u32);
         for (k, t) in tref.iter().enumerate() {
             put3(&mut emit_a, k, t.emit);
             lpa_a[k] = t.light_pdf_area;
             let v = &states[idx[k.min(m - 1)] as usize].v;
             put3(&mut prevp_a, k, v.prev_p);
             prevpdf_a[k] = v.prev_pdf;
+            if prep.solid_lights && emits >> k & 1 != 0 && t.solid_emitter != u32::MAX {
+                let lm = &prep.lights[t.solid_emitter as usize];
+                if let Some(omega) = lm.solid.as_ref().and_then(|s| s.solid_angle(v.prev_p)) {
+                    sa_pdf[k] = if omega > 0.0 {
+                        lm.p_choice / omega
+                    } else {
+                        0.0
+                    };
+                    sa_emit |= 1 << k;
+                }
+            }
         }
         let emit = v3(&emit_a);
         let prev_p = v3(&prevp_a);
@@ -387,13 +404,48 @@ fn shade_group<const FULL: bool, const TWO: bool>(
         let cos_l = (dv.dot(ng) / dist2.sqrt()).abs();
         let ok = cos_l.simd_gt(F::ZERO) & dist2.simd_gt(F::ZERO);
         let lpa = F::from_array(lpa_a);
-        let light_pdf = ok.select(lpa * dist2 / cos_l, F::ZERO);
+        let light_pdf = mask(sa_emit).select(
+            F::from_array(sa_pdf),
+            ok.select(lpa * dist2 / cos_l, F::ZERO),
+        );
         let w = simd::power_heuristic(prev_pdf, light_pdf);
         l_add = beta.mul_v(emit) * w;
     }
 
     // Next-event estimation (`Lights::sample` on a mesh emitter, then
-    // `bsdf::eval_pdf` of diffuse).
+    // `bsdf::eval_pdf` of diffuse). Lanes whose emitter is sampled by
+    // solid angle (`light::solid_angle`) call the scalar sampler, with the
+    // scalar loop's arguments (the shading point, `u.x` rescaled by the
+    // emitter choice and `u.y` whole), and their point, error bound,
+    // normal and density replace the area sample's below; where that
+    // sampler falls back to area sampling, the lane keeps the area sample.
+    let (mut sa_pos, mut sa_err, mut sa_n, mut sa_pdfw) = (z3, z3, z3, z);
+    let mut sa_nee = 0u32;
+    for k in 0..if prep.solid_lights { m } else { 0 } {
+        let bit = 1u32 << k;
+        if has_light & cont & bit == 0 {
+            continue;
+        }
+        let Some(sm) = &prep.lights[lem[k] as usize].solid else {
+            continue;
+        };
+        match sm.sample(p.lane(k), None, Vec2::new(lu1[k], uly[k])) {
+            Ok(Some(s)) => {
+                put3(&mut sa_pos, k, s.point.p);
+                put3(&mut sa_err, k, s.point.p_error);
+                put3(&mut sa_n, k, s.point.n);
+                sa_pdfw[k] = s.pdf_w;
+                sa_nee |= bit;
+            }
+            Ok(None) => {}
+            Err(NoSample::Dark) => has_light &= !bit,
+            Err(NoSample::Guarded) => {
+                has_light &= !bit;
+                stats.guarded += 1;
+            }
+        }
+    }
+    let sa = mask(sa_nee);
     let lsu = F::from_array(lu1).sqrt();
     let lb1 = F::ONE - lsu;
     let lb2 = F::from_array(lu2) * lsu;
@@ -407,11 +459,20 @@ fn shade_group<const FULL: bool, const TWO: bool>(
     let lerr = ((lq0 * lb0).abs() + (lq1 * lb1).abs() + (lq2 * lb2).abs()) * F::splat(gamma(6))
         + V3::splat_f(lerr_l);
     let ln = v3l(lnx, lny, lnz);
+    let (lpos, lerr, ln) = if sa_nee == 0 {
+        (lpos, lerr, ln)
+    } else {
+        (
+            V3::select(sa, v3(&sa_pos), lpos),
+            V3::select(sa, v3(&sa_err), lerr),
+            V3::select(sa, v3(&sa_n), ln),
+        )
+    };
     let dl = lpos - p;
     let dist2 = dl.length_squared();
     let dist = dist2.sqrt();
     let cos_l = (dl.dot(ln) / dist).abs();
-    let pdf_w = F::from_array(lpdfa) * dist2 / cos_l;
+    let pdf_w = sa.select(F::from_array(sa_pdfw), F::from_array(lpdfa) * dist2 / cos_l);
     let dist_ok = dist2.simd_gt(F::ZERO) & dist2.is_finite();
     let wi = dl / dist;
     let front = (-wi.dot(ln)).simd_gt(F::ZERO);

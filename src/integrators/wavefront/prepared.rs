@@ -24,6 +24,7 @@ use super::simd::F;
 use super::specular::SmoothSphere;
 use crate::sampling::Distribution1D;
 use crate::scene::light::luminance;
+use crate::scene::light::solid_angle::{LightSampling, SolidAngleMesh};
 use crate::scene::texture::Texture;
 use crate::scene::{Bsdf, Emitter, Geometry, Scene};
 
@@ -54,6 +55,10 @@ pub struct Tri {
     /// Area density of light sampling on this triangle's emitter: the
     /// emitter's choice probability over its area (0 if not an emitter).
     pub light_pdf_area: f32,
+    /// Index of this triangle's emitter where it is sampled by solid angle
+    /// from some points ([`LightMesh::solid`]: the emission's MIS density
+    /// then depends on the point the ray left), else `u32::MAX`.
+    pub solid_emitter: u32,
 }
 
 /// How the BSDF of a triangle the SIMD kernel shades treats a hit from
@@ -141,6 +146,7 @@ impl Tri {
             emit,
             emits: emit != Vec3::ZERO,
             light_pdf_area,
+            solid_emitter: u32::MAX,
         }
     }
 
@@ -206,6 +212,12 @@ pub struct LightMesh {
     pub radiance: Vec3,
     /// `1 / area`.
     pub pdf_area: f32,
+    /// The emitter's solid-angle sampler where `Lights` has one
+    /// (`light::solid_angle`): the kernel calls it per lane, so a lane's
+    /// light sample and emission density are the scalar loop's bits.
+    pub solid: Option<SolidAngleMesh>,
+    /// The emitter's choice probability.
+    pub p_choice: f32,
 }
 
 /// The flattened scene (see the module documentation).
@@ -222,6 +234,9 @@ pub struct Prepared {
     /// Emitter choice by power (`Lights::new`'s weights); `None` when no
     /// emitter has power.
     pub choice: Option<Distribution1D>,
+    /// Some emitter has a [`LightMesh::solid`] sampler (else the kernel
+    /// skips its per-lane solid-angle pass).
+    pub solid_lights: bool,
     /// Per shape, whether the SIMD kernel shades hits on it (a triangle mesh
     /// with an untextured `diffuse` BSDF, or `twosided` of those:
     /// [`simd_diffuse`]); hits on the others take the scalar per-vertex code.
@@ -318,6 +333,9 @@ impl Prepared {
         let mut light_tris = Vec::new();
         let mut light_of_shape = vec![None; scene.shapes.len()];
         let mut powers = Vec::new();
+        // As `Lights::new` decides it, so that a lane's light sample is the
+        // scalar loop's.
+        let solid_angle = LightSampling::from_env() == LightSampling::SolidAngle;
         for (ei, e) in scene.emitters.iter().enumerate() {
             let Emitter::Area {
                 shape, radiance, ..
@@ -366,9 +384,20 @@ impl Prepared {
                 first,
                 radiance: *radiance,
                 pdf_area: 1.0 / area,
+                solid: if solid_angle {
+                    SolidAngleMesh::new(m, sh.flip_normals)
+                } else {
+                    None
+                },
+                p_choice: 0.0,
             }));
         }
         let choice = Distribution1D::new(powers);
+        for (ei, l) in lights.iter_mut().enumerate() {
+            if let Some(l) = l {
+                l.p_choice = choice.as_ref().map_or(0.0, |c| c.pmf(ei) as f32);
+            }
+        }
         let mut tris = Vec::with_capacity(scene.triangle_count());
         let mut tri_base = Vec::with_capacity(scene.shapes.len());
         let mut back_albedo = vec![Vec3::ZERO; scene.shapes.len()];
@@ -389,10 +418,14 @@ impl Prepared {
                 two_sided += 1;
             }
             sides_of[si] = sides;
+            let mut solid_emitter = u32::MAX;
             let (emit, light_pdf_area) = match (s.emitter, light_of_shape[si]) {
                 (Some(e), Some(le)) if e == le => {
                     let lm = lights[le].as_ref().expect("emitters with area are kept");
                     let pc = choice.as_ref().map_or(0.0, |c| c.pmf(le) as f32);
+                    if lm.solid.is_some() {
+                        solid_emitter = le as u32;
+                    }
                     (lm.radiance, pc * lm.pdf_area)
                 }
                 (Some(e), _) => match &scene.emitters[e] {
@@ -416,7 +449,7 @@ impl Prepared {
                     Some(n) => [n[ia as usize], n[ib as usize], n[ic as usize]],
                     None => [ng; 3],
                 };
-                tris.push(Tri::new(
+                let mut t = Tri::new(
                     p,
                     n.map(|v| v * sign),
                     m.normals.is_none(),
@@ -425,7 +458,9 @@ impl Prepared {
                     albedo,
                     emit,
                     light_pdf_area,
-                ));
+                );
+                t.solid_emitter = solid_emitter;
+                tris.push(t);
             }
         }
         if tris.len() > u32::MAX as usize {
@@ -453,10 +488,12 @@ impl Prepared {
             );
         }
         summary += &format!(", {} area emitters", scene.emitters.len());
+        let solid_lights = lights.iter().flatten().any(|l| l.solid.is_some());
         Ok(Prepared {
             tris,
             tri_base,
             light_tris,
+            solid_lights,
             lights: lights
                 .into_iter()
                 .map(|l| {
@@ -465,6 +502,8 @@ impl Prepared {
                         first: 0,
                         radiance: Vec3::ZERO,
                         pdf_area: 0.0,
+                        solid: None,
+                        p_choice: 0.0,
                     })
                 })
                 .collect(),
