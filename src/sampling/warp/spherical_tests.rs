@@ -134,7 +134,10 @@ fn samples_lie_in_the_triangle() {
             let b = bary64(st.sample(u).unwrap().as_dvec3(), p64);
             worst = worst.min(b[0].min(b[1]).min(b[2]));
         }
-        eprintln!("inside {name}: {:e} sr, lowest barycentric {worst:e}", st.solid_angle);
+        eprintln!(
+            "inside {name}: {:e} sr, lowest barycentric {worst:e}",
+            st.solid_angle
+        );
         assert!(worst > -1e-5, "{name}: barycentric {worst:e}");
     }
 }
@@ -156,7 +159,10 @@ fn first_coordinate_sets_the_sub_triangle_area() {
             let o = omega64(a, b, cp);
             worst = worst.max((o / st.solid_angle as f64 - ux as f64).abs());
         }
-        eprintln!("sub-triangle {name}: {:e} sr, error {worst:e}", st.solid_angle);
+        eprintln!(
+            "sub-triangle {name}: {:e} sr, error {worst:e}",
+            st.solid_angle
+        );
         assert!(worst < 1e-4, "{name}: {worst:e}");
     }
 }
