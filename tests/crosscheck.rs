@@ -49,9 +49,11 @@ fn check_with(scene: &Scene, n: usize, what: &str, normal_tol: f32) -> Crosschec
             rep.batch_mismatches_a,
             rep.batch_mismatches_b,
             rep.occluded_mismatches_a,
-            rep.occluded_mismatches_b
+            rep.occluded_mismatches_b,
+            rep.invalid_answers_a,
+            rep.invalid_answers_b
         ),
-        (0, 0, 0, 0),
+        (0, 0, 0, 0, 0, 0),
         "{what}: batch/occlusion disagreements: {rep:?}"
     );
     assert!(

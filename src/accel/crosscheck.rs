@@ -104,6 +104,16 @@ pub struct CrosscheckReport {
     /// [`Self::max_rel_normal_diff`] between each backend's batch and one-ray
     /// answers (the larger of the two backends).
     pub max_rel_normal_diff_batch: f32,
+    /// Wrong answers to rays [`super::ray_is_valid`] rejects, per backend:
+    /// every third test ray spoiled in one of the ways it refuses
+    /// ([`spoil_ray`]), in the batches beside the valid ones, at every
+    /// entry point (one ray, occlusion, the three closest-hit batches,
+    /// the occlusion batch): each spoiled ray that is not a miss / not
+    /// occluded, plus the difference between the spoiled rays fired and
+    /// those the backend counted ([`Accel::invalid_rays`]). 0 is right.
+    pub invalid_answers_a: u64,
+    /// See `invalid_answers_a`.
+    pub invalid_answers_b: u64,
     /// Disagreeing rays (up to 20), for diagnosis.
     pub examples: Vec<String>,
 }
@@ -303,6 +313,81 @@ fn trace_all_batch(a: &dyn Accel, rays: &[Ray], shadow: &[Ray]) -> BatchAnswers 
         occ,
         occ_one: shadow.par_iter().map(|r| a.occluded(r)).collect(),
     }
+}
+
+/// How many ways [`spoil_ray`] has.
+pub const SPOIL_KINDS: usize = 8;
+
+/// `ray` spoiled in way `k` (modulo [`SPOIL_KINDS`]) so that
+/// [`super::ray_is_valid`] refuses it: `tmin < 0`, `tmin > tmax`, a NaN
+/// `tmax`, a NaN or infinite origin, a NaN direction, a zero direction, an
+/// origin beyond [`super::RAY_COORDINATE_MAX`].
+pub fn spoil_ray(ray: &Ray, k: usize) -> Ray {
+    let mut r = *ray;
+    match k % SPOIL_KINDS {
+        0 => r.tmin = -1.0,
+        1 => {
+            r.tmin = 2.0;
+            r.tmax = 1.0;
+        }
+        2 => r.tmax = f32::NAN,
+        3 => r.o.x = f32::NAN,
+        4 => r.o.y = f32::INFINITY,
+        5 => r.d.z = f32::NAN,
+        6 => r.d = Vec3::ZERO,
+        _ => r.o.z = -2.0 * super::RAY_COORDINATE_MAX,
+    }
+    r
+}
+
+/// [`CrosscheckReport::invalid_answers_a`] for `a` on `rays`.
+fn invalid_answers(a: &dyn Accel, rays: &[Ray]) -> u64 {
+    const CHUNK: usize = 4093;
+    let spoiled = |i: usize| i % 3 == 0;
+    let mixed: Vec<Ray> = rays
+        .iter()
+        .enumerate()
+        .map(|(i, r)| if spoiled(i) { spoil_ray(r, i / 3) } else { *r })
+        .collect();
+    let fired = (0..mixed.len()).filter(|&i| spoiled(i)).count() as u64;
+    let before = a.invalid_rays();
+    let wrong_hits = |h: &[Option<Hit>]| {
+        h.iter()
+            .enumerate()
+            .filter(|(i, h)| spoiled(*i) && h.is_some())
+            .count() as u64
+    };
+    let wrong_occ = |o: &[bool]| {
+        o.iter()
+            .enumerate()
+            .filter(|(i, o)| spoiled(*i) && **o)
+            .count() as u64
+    };
+    let mut bad = 0;
+    let one: Vec<Option<Hit>> = mixed.par_iter().map(|r| a.intersect(r)).collect();
+    bad += wrong_hits(&one);
+    let occ_one: Vec<bool> = mixed.par_iter().map(|r| a.occluded(r)).collect();
+    bad += wrong_occ(&occ_one);
+    for entry in 0..3 {
+        let mut hits = vec![None; mixed.len()];
+        hits.par_chunks_mut(CHUNK)
+            .zip(mixed.par_chunks(CHUNK))
+            .enumerate()
+            .for_each(|(k, (h, r))| match entry {
+                0 => a.intersect_batch(r, h),
+                1 => a.intersect_batch_coherent(r, h),
+                _ => {
+                    a.intersect_batch_raw_ng(r, h, k % 2 == 1);
+                }
+            });
+        bad += wrong_hits(&hits);
+    }
+    let mut occ = vec![false; mixed.len()];
+    occ.par_chunks_mut(CHUNK)
+        .zip(mixed.par_chunks(CHUNK))
+        .for_each(|(o, r)| a.occluded_batch(r, o));
+    bad += wrong_occ(&occ);
+    bad + (a.invalid_rays() - before).abs_diff(6 * fired)
 }
 
 /// Shadow-ray versions of the test rays: every second ray ends at half its
@@ -548,6 +633,8 @@ pub fn crosscheck(
     rep.occluded_mismatches_a = oa;
     rep.occluded_mismatches_b = ob;
     rep.max_rel_normal_diff_batch = na.max(nb);
+    rep.invalid_answers_a = invalid_answers(a, &plain);
+    rep.invalid_answers_b = invalid_answers(b, &plain);
     let diag: Vec<f32> = scene
         .shapes
         .iter()

@@ -33,12 +33,13 @@ mod sys {
 use std::collections::HashMap;
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_void};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use glam::{Mat3A, Vec3, Vec3A};
 
 use super::sphere::SphereSet;
-use super::Accel;
+use super::{ray_is_valid, Accel};
 use crate::geometry::{Hit, Ray};
 use crate::scene::cylinder::Cylinder;
 use crate::scene::Geometry;
@@ -287,6 +288,9 @@ pub struct EmbreeScene {
     /// `rtcOccluded1M`, it answers right), so scenes with Embree spheres,
     /// cylinders or instances keep the stream for shadow rays.
     occluded16: bool,
+    /// Rays [`ray_is_valid`] rejected, over every entry point
+    /// ([`Accel::invalid_rays`]); added to only when a ray is rejected.
+    invalid: AtomicU64,
     /// The top-level spheres tested analytically beside Embree's scene
     /// (empty unless there are at most `analytic_spheres_max`); their
     /// geometry ids are left unattached in Embree's scene.
@@ -357,6 +361,7 @@ impl EmbreeScene {
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
             occluded16: false,
+            invalid: AtomicU64::new(0),
             spheres: SphereSet::default(),
             device,
         };
@@ -651,6 +656,15 @@ impl EmbreeScene {
         f & sys::RTC_SCENE_FLAG_ROBUST != 0
     }
 
+    /// Add `n` rejected rays to [`Accel::invalid_rays`] (an atomic add only
+    /// when there are some).
+    #[inline(always)]
+    fn count_invalid(&self, n: u64) {
+        if n != 0 {
+            self.invalid.fetch_add(n, Ordering::Relaxed);
+        }
+    }
+
     fn context() -> sys::RTCIntersectContext {
         let mut ctx = sys::RTCIntersectContext::default();
         // SAFETY: the shim calls Embree's inline rtcInitIntersectContext on a
@@ -877,9 +891,14 @@ impl Accel for EmbreeScene {
     }
 
     /// The analytic spheres first ([`SphereSet::closest`]), then Embree
-    /// with `tfar` cut to their hit (Embree's triangles win a tie).
+    /// with `tfar` cut to their hit (Embree's triangles win a tie); a miss
+    /// for a ray [`ray_is_valid`] rejects (counted), which Embree never sees.
     #[inline]
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        if !ray_is_valid(ray) {
+            self.count_invalid(1);
+            return None;
+        }
         let mut ctx = self.ctx;
         let sphere = self.spheres.closest(ray);
         let mut rh = sys::RTCRayHit {
@@ -907,9 +926,14 @@ impl Accel for EmbreeScene {
         ))
     }
 
-    /// The analytic spheres first; Embree only when none blocks.
+    /// The analytic spheres first; Embree only when none blocks. Not
+    /// occluded for a ray [`ray_is_valid`] rejects (counted).
     #[inline]
     fn occluded(&self, ray: &Ray) -> bool {
+        if !ray_is_valid(ray) {
+            self.count_invalid(1);
+            return false;
+        }
         if self.spheres.occluded(ray) {
             return true;
         }
@@ -977,7 +1001,55 @@ impl Accel for EmbreeScene {
             self.occluded_stream(rays, out)
         }
     }
+
+    fn invalid_rays(&self) -> u64 {
+        self.invalid.load(Ordering::Relaxed)
+    }
 }
+
+/// The rare second pass of a batch whose rays were not all valid (the first
+/// pass only folds [`ray_is_valid`] over them, so that valid batches pay
+/// that alone): for each ray of `rs` it rejects, clear its entry of
+/// `spheres` (if there is one) and call `patch` with its index; returns
+/// how many.
+#[cold]
+#[inline(never)]
+fn patch_invalid<S: Default>(rs: &[Ray], spheres: &mut [S], mut patch: impl FnMut(usize)) -> u64 {
+    let mut n = 0;
+    for (i, r) in rs.iter().enumerate() {
+        if !ray_is_valid(r) {
+            n += 1;
+            if let Some(s) = spheres.get_mut(i) {
+                *s = S::default();
+            }
+            patch(i);
+        }
+    }
+    n
+}
+
+/// Write `r`'s origin, direction and segment into Embree's ray `b`.
+fn set_rtc_ray(b: &mut sys::RTCRay, r: &Ray) {
+    b.org_x = r.o.x;
+    b.org_y = r.o.y;
+    b.org_z = r.o.z;
+    b.tnear = r.tmin;
+    b.dir_x = r.d.x;
+    b.dir_y = r.d.y;
+    b.dir_z = r.d.z;
+    b.tfar = r.tmax;
+}
+
+/// The ray an entry point without a valid mask (`rtcIntersect1M`,
+/// `rtcOccluded1M`) passes in place of one [`ray_is_valid`] rejects: an
+/// empty segment (`tnear = 1 > tfar = 0`, which Embree skips without a hit
+/// and leaves as it is: not `-inf`, so not occluded) on a harmless line.
+const EMPTY_RAY: Ray = Ray {
+    o: Vec3::ZERO,
+    d: Vec3::Z,
+    tmin: 1.0,
+    tmax: 0.0,
+};
 
 /// Rays per `rtcIntersect1M` / `rtcOccluded1M` call: the stream buffer lives
 /// on the stack (64 x 80 bytes), so batches allocate nothing.
@@ -1030,8 +1102,11 @@ impl EmbreeScene {
             };
             let mut buf = [blank; STREAM];
             let mut spheres = [None; STREAM];
+            let mut invalid = 0;
             for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
+                let mut all_valid = true;
                 for ((b, r), s) in buf.iter_mut().zip(rs).zip(&mut spheres) {
+                    all_valid &= ray_is_valid(r);
                     b.ray.org_x = r.o.x;
                     b.ray.org_y = r.o.y;
                     b.ray.org_z = r.o.z;
@@ -1049,6 +1124,12 @@ impl EmbreeScene {
                     b.hit.geomID = INVALID_ID;
                     b.hit.instID[0] = INVALID_ID;
                 }
+                if !all_valid {
+                    invalid += patch_invalid(rs, &mut spheres, |i| {
+                        let b = &mut buf[i].ray;
+                        set_rtc_ray(b, &EMPTY_RAY);
+                    });
+                }
                 // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
                 // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
                 // stride of their size, exclusively borrowed for the call, as is
@@ -1063,6 +1144,8 @@ impl EmbreeScene {
                     )
                 };
                 for (((h, b), r), s) in hs.iter_mut().zip(&buf).zip(rs).zip(&spheres) {
+                    // A rejected ray's lane is the empty ray's: no Embree
+                    // hit, and no sphere (none lies on an empty segment).
                     *h = if b.hit.geomID == INVALID_ID {
                         if SPHERES {
                             s.map(|s| this.spheres.hit::<UNIT>(r, s))
@@ -1082,6 +1165,7 @@ impl EmbreeScene {
                     };
                 }
             }
+            this.count_invalid(invalid);
         }
         if self.spheres.is_empty() {
             with::<UNIT, false>(self, rays, hits, flags)
@@ -1121,8 +1205,11 @@ impl EmbreeScene {
             let mut ctx = this.ctx;
             ctx.flags = flags;
             let mut buf = [EmbreeScene::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
+            let mut invalid = 0;
             for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
+                let mut all_valid = true;
                 for (b, r) in buf.iter_mut().zip(rs) {
+                    all_valid &= ray_is_valid(r);
                     b.org_x = r.o.x;
                     b.org_y = r.o.y;
                     b.org_z = r.o.z;
@@ -1139,6 +1226,11 @@ impl EmbreeScene {
                         r.tmax
                     };
                 }
+                if !all_valid {
+                    // Not occluded: the empty ray's tfar stays 0.
+                    invalid +=
+                        patch_invalid(rs, &mut [(); 0], |i| set_rtc_ray(&mut buf[i], &EMPTY_RAY));
+                }
                 // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
                 // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.
                 unsafe {
@@ -1154,6 +1246,7 @@ impl EmbreeScene {
                     *o = b.tfar == f32::NEG_INFINITY;
                 }
             }
+            this.count_invalid(invalid);
         }
         if self.spheres.is_empty() {
             with::<false>(self, rays, out, flags)

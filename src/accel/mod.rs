@@ -14,6 +14,8 @@ pub mod embree;
 pub mod passthrough;
 pub mod sphere;
 
+use glam::Vec3A;
+
 use crate::geometry::{Hit, Ray};
 use crate::scene::Geometry;
 
@@ -34,11 +36,12 @@ pub trait Accel: Send + Sync {
     /// reuses (a wavefront of independent rays, e.g. one bounce of many
     /// photons or paths). Embree answers through `rtcIntersect16` where it
     /// runs AVX-512, else `rtcIntersect1M` over stack buffers of 64 rays;
-    /// the answers are those of [`Accel::intersect`] (tested). Rays must
-    /// have `tmin >= 0` and a finite origin and direction, for every entry
-    /// point: Debian's libembree3 checks them by `assert` and aborts. The default, used by the Rust BVH and the pass-through
-    /// wrapper, is the scalar loop (BENCHMARKS.md, "Ray batches", compares
-    /// the entry points).
+    /// the answers are those of [`Accel::intersect`] (tested). A ray that
+    /// [`ray_is_valid`] rejects is a miss (and counted,
+    /// [`Accel::invalid_rays`]) at every entry point of every backend. The
+    /// default, used by the Rust BVH and the pass-through wrapper, is the
+    /// scalar loop (BENCHMARKS.md, "Ray batches", compares the entry
+    /// points).
     fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), hits.len());
         for (r, h) in rays.iter().zip(hits.iter_mut()) {
@@ -87,6 +90,43 @@ pub trait Accel: Send + Sync {
             *o = self.occluded(r);
         }
     }
+
+    /// Rays that [`ray_is_valid`] rejected since the backend was built, over
+    /// every entry point (each such ray answered a miss / not occluded).
+    /// Nonzero means a bug upstream; the render reports it as
+    /// "invalid rays", as it reports non-finite samples.
+    fn invalid_rays(&self) -> u64 {
+        0
+    }
+}
+
+/// The largest magnitude of an origin or direction coordinate a ray may
+/// have: Embree's `FLT_LARGE` (`1.844e18`, `common/math/constants.h`),
+/// beyond which its `Ray::valid()` fails.
+pub const RAY_COORDINATE_MAX: f32 = 1.844e18;
+
+/// Whether the backends trace `ray`: every coordinate of its origin and
+/// direction of magnitude at most [`RAY_COORDINATE_MAX`] (so finite, not
+/// NaN), a direction that is not zero, `tmin >= 0` and `tmin <= tmax`
+/// (neither NaN; `tmax` may be `+inf`). Debian's libembree3 is built with
+/// its assertions on and aborts the process on a ray with `tmin < 0`, a NaN
+/// bound or a NaN, infinite or huge coordinate (`assert(ray.valid())`,
+/// `assert(ray.tnear() >= 0.0f)` in its traversal kernels), and a zero
+/// direction in a coherent `rtcIntersect1M` stream changes the answers of
+/// the other rays of the stream (`tests/accel_hostile.rs` reproduces
+/// each). Every entry point of both backends answers such a ray a miss /
+/// not occluded and counts it ([`Accel::invalid_rays`]). An empty segment
+/// (`tmin > tmax`) is refused too: no backend could hit anything on it.
+#[inline(always)]
+pub fn ray_is_valid(ray: &Ray) -> bool {
+    let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
+    let big = Vec3A::splat(RAY_COORDINATE_MAX);
+    // `cmple` is false for NaN, so a NaN coordinate fails too. Without
+    // branches (`&`, not `&&`): the batch loops fold it over their rays.
+    (o.abs().cmple(big) & d.abs().cmple(big)).all()
+        & d.cmpne(Vec3A::ZERO).any()
+        & (ray.tmin >= 0.0)
+        & (ray.tmin <= ray.tmax)
 }
 
 /// Which backend to build.

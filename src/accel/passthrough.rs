@@ -136,4 +136,9 @@ impl Accel for PassThrough<'_> {
     fn occluded(&self, ray: &Ray) -> bool {
         self.first_stop(ray).is_some()
     }
+
+    /// The inner backend's count (a rejected ray stops at its first query).
+    fn invalid_rays(&self) -> u64 {
+        self.inner.invalid_rays()
+    }
 }

@@ -50,6 +50,8 @@ pub fn run(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Result<(), S
                 "batch_mismatches_bvh": rep.batch_mismatches_b,
                 "occluded_mismatches_embree": rep.occluded_mismatches_a,
                 "occluded_mismatches_bvh": rep.occluded_mismatches_b,
+                "invalid_answers_embree": rep.invalid_answers_a,
+                "invalid_answers_bvh": rep.invalid_answers_b,
                 "embree_build_ms": ta.as_secs_f64() * 1e3,
                 "bvh_build_ms": tb.as_secs_f64() * 1e3,
             });
@@ -78,6 +80,10 @@ pub fn run(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Result<(), S
                 rep.batch_mismatches_b,
                 rep.occluded_mismatches_a,
                 rep.occluded_mismatches_b
+            );
+            println!(
+                "invalid-ray answers      {} / {} (embree / bvh; spoiled rays not a miss, or not counted)",
+                rep.invalid_answers_a, rep.invalid_answers_b
             );
             println!(
                 "self-hits embree / bvh   {} / {}",

@@ -399,6 +399,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
                 "shadow_rays": r.stats.shadow_rays,
                 "guarded": r.stats.guarded,
                 "nonfinite": r.stats.nonfinite,
+                "invalid_rays": acc.invalid_rays(),
                 "truncated_paths": r.stats.truncated,
                 "log": log,
                 "integrator": integ.report(),
@@ -456,7 +457,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
             eprintln!(
                 "{}: {}x{} at {} spp ({} sampler) with {} on {} ({} threads, build {:.1} ms) in {:.2} s: \
                  {:.2} Msamples/s, {:.2} Mrays/s ({} rays, {} shadow rays); \
-                 {} light samples guarded, {} non-finite samples dropped, {} paths truncated{extra}{}",
+                 {} light samples guarded, {} non-finite samples dropped, {} invalid rays, {} paths truncated{extra}{}",
                 output.display(),
                 scene.film.width,
                 scene.film.height,
@@ -473,6 +474,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
                 r.stats.shadow_rays,
                 r.stats.guarded,
                 r.stats.nonfinite,
+                acc.invalid_rays(),
                 r.stats.truncated,
                 if r.cancelled {
                     " — stopped early; the image holds the completed passes"

@@ -42,6 +42,7 @@ mod traverse;
 
 use std::collections::HashMap;
 use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use glam::{Affine3A, Vec3, Vec4};
@@ -238,6 +239,8 @@ pub struct Bvh {
     max_depth: u32,
     cylinders: Vec<curve::UserPrim>,
     instances: Vec<BvhInstance>,
+    /// Rays [`crate::accel::ray_is_valid`] rejected ([`Accel::invalid_rays`]).
+    invalid: AtomicU64,
 }
 
 /// An instance in the top-level tree: world to group space and the group
@@ -385,6 +388,7 @@ impl Bvh {
             max_depth: built.max_depth,
             cylinders,
             instances,
+            invalid: AtomicU64::new(0),
         }
     }
 
@@ -545,11 +549,26 @@ impl Accel for Bvh {
         "bvh"
     }
 
+    /// A miss for a ray [`crate::accel::ray_is_valid`] rejects (counted),
+    /// as Embree's wrapper answers it.
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        if !crate::accel::ray_is_valid(ray) {
+            self.invalid.fetch_add(1, Ordering::Relaxed);
+            return None;
+        }
         self.find::<false>(ray).map(|h| self.hit_record(ray, h))
     }
 
+    /// Not occluded for a ray [`crate::accel::ray_is_valid`] rejects.
     fn occluded(&self, ray: &Ray) -> bool {
+        if !crate::accel::ray_is_valid(ray) {
+            self.invalid.fetch_add(1, Ordering::Relaxed);
+            return false;
+        }
         self.find::<true>(ray).is_some()
+    }
+
+    fn invalid_rays(&self) -> u64 {
+        self.invalid.load(Ordering::Relaxed)
     }
 }

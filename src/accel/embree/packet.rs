@@ -46,6 +46,22 @@ struct Valid8([i32; 8]);
 #[repr(C, align(64))]
 struct Valid16([i32; 16]);
 
+/// Lane `$i` of the packet rays `$r` set to [`EMPTY_RAY`] (for a rejected
+/// ray, out of the valid mask).
+macro_rules! empty_lane {
+    ($r:expr, $i:expr) => {{
+        let (r, i) = (&mut $r, $i);
+        r.org_x[i] = EMPTY_RAY.o.x;
+        r.org_y[i] = EMPTY_RAY.o.y;
+        r.org_z[i] = EMPTY_RAY.o.z;
+        r.dir_x[i] = EMPTY_RAY.d.x;
+        r.dir_y[i] = EMPTY_RAY.d.y;
+        r.dir_z[i] = EMPTY_RAY.d.z;
+        r.tnear[i] = EMPTY_RAY.tmin;
+        r.tfar[i] = EMPTY_RAY.tmax;
+    }};
+}
+
 /// `intersect_packetsN` / `occluded_packetsN` over Embree's `N`-wide packet
 /// entry points: rays taken `N` at a time into bindgen's aligned packet
 /// structure, the last packet partly filled under its valid mask.
@@ -71,12 +87,15 @@ macro_rules! packet_entry_points {
                     assert_eq!(rays.len(), hits.len());
                     let mut ctx = this.ctx;
                     let mut spheres = [None; $n];
+                    let mut invalid = 0;
                     for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
                         let mut valid = $valid([0; $n]);
                         // SAFETY: the packet is plain old data (floats and
                         // integers), so the all-zero bit pattern is a valid value.
                         let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
+                        let mut all_valid = true;
                         for (i, r) in rs.iter().enumerate() {
+                            all_valid &= ray_is_valid(r);
                             // The analytic spheres first, as in `intersect`.
                             spheres[i] = if SPHERES { this.spheres.closest(r) } else { None };
                             valid.0[i] = -1;
@@ -92,10 +111,22 @@ macro_rules! packet_entry_points {
                             p.hit.geomID[i] = INVALID_ID;
                             p.hit.instID[0][i] = INVALID_ID;
                         }
-                        // SAFETY: `valid` is aligned to the packet width and marks
-                        // only the lanes filled; `p` is bindgen's aligned packet,
-                        // exclusively borrowed, as is the context copy.
-                        unsafe { sys::$isect(valid.0.as_ptr(), this.scene, &mut ctx, &mut p) };
+                        // A rejected ray leaves the valid mask (its lane the
+                        // empty ray's): a miss, which Embree never sees.
+                        if !all_valid {
+                            invalid += patch_invalid(rs, &mut spheres, |i| {
+                                valid.0[i] = 0;
+                                p.hit.geomID[i] = INVALID_ID;
+                                empty_lane!(p.ray, i);
+                            });
+                        }
+                        if all_valid || valid.0.iter().any(|&v| v != 0) {
+                            // SAFETY: `valid` is aligned to the packet width and
+                            // marks only the lanes filled with valid rays; `p` is
+                            // bindgen's aligned packet, exclusively borrowed, as
+                            // is the context copy.
+                            unsafe { sys::$isect(valid.0.as_ptr(), this.scene, &mut ctx, &mut p) };
+                        }
                         for (i, (h, r)) in hs.iter_mut().zip(rs).enumerate() {
                             *h = if p.hit.geomID[i] == INVALID_ID {
                                 if SPHERES {
@@ -116,6 +147,7 @@ macro_rules! packet_entry_points {
                             };
                         }
                     }
+                    this.count_invalid(invalid);
                 }
                 if self.spheres.is_empty() {
                     with::<UNIT, false>(self, rays, hits)
@@ -131,12 +163,15 @@ macro_rules! packet_entry_points {
                 fn with<const SPHERES: bool>(this: &EmbreeScene, rays: &[Ray], out: &mut [bool]) {
                     assert_eq!(rays.len(), out.len());
                     let mut ctx = this.ctx;
+                    let mut invalid = 0;
                     for (rs, os) in rays.chunks($n).zip(out.chunks_mut($n)) {
                         let mut valid = $valid([0; $n]);
                         // SAFETY: plain old data; all-zero is a valid value.
                         let mut p: sys::$ray = unsafe { std::mem::zeroed() };
                         let mut live = false;
+                        let mut all_valid = true;
                         for (i, r) in rs.iter().enumerate() {
+                            all_valid &= ray_is_valid(r);
                             // A ray an analytic sphere blocks is answered
                             // (tfar = -inf, as Embree marks a hit) and left
                             // out of the packet's valid mask.
@@ -156,6 +191,15 @@ macro_rules! packet_entry_points {
                             p.tfar[i] = r.tmax;
                             p.mask[i] = u32::MAX;
                         }
+                        // A rejected ray leaves the valid mask with the
+                        // empty ray's tfar = 0: not occluded.
+                        if !all_valid {
+                            invalid += patch_invalid(rs, &mut [(); 0], |i| {
+                                valid.0[i] = 0;
+                                empty_lane!(p, i);
+                            });
+                            live = valid.0.iter().any(|&v| v != 0);
+                        }
                         if live {
                             // SAFETY: as in the closest-hit packets; a hit sets
                             // the lane's tfar to -inf.
@@ -165,6 +209,7 @@ macro_rules! packet_entry_points {
                             *o = p.tfar[i] == f32::NEG_INFINITY;
                         }
                     }
+                    this.count_invalid(invalid);
                 }
                 if self.spheres.is_empty() {
                     with::<false>(self, rays, out)
