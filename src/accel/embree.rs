@@ -288,6 +288,10 @@ pub struct EmbreeScene {
     /// `rtcOccluded1M`, it answers right), so scenes with Embree spheres,
     /// cylinders or instances keep the stream for shadow rays.
     occluded16: bool,
+    /// Whether every geometry Embree holds is a triangle mesh (spheres
+    /// tested in `spheres` do not count): then the batch entry points give
+    /// the one-ray bits ([`Accel::batches_are_one_ray_bits`]).
+    triangles_only: bool,
     /// Rays [`ray_is_valid`] rejected, over every entry point
     /// ([`Accel::invalid_rays`]); added to only when a ray is rejected.
     invalid: AtomicU64,
@@ -361,6 +365,7 @@ impl EmbreeScene {
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
             occluded16: false,
+            triangles_only: false,
             invalid: AtomicU64::new(0),
             spheres: SphereSet::default(),
             device,
@@ -374,6 +379,7 @@ impl EmbreeScene {
             out.spheres = SphereSet::new(shapes);
         }
         let mut embree_meshes_only = true;
+        let mut triangles_only = true;
         // SAFETY: `scene` is a live scene of this device.
         unsafe {
             sys::rtcSetSceneFlags(scene, out.flags);
@@ -418,6 +424,7 @@ impl EmbreeScene {
                 }
             };
             embree_meshes_only &= matches!(out.kinds.last(), Some(Kind::Mesh));
+            triangles_only &= matches!(g, Geometry::Mesh(_));
 
             // SAFETY: `geom` is a live, committed geometry of this device;
             // attaching by id keeps geomID equal to the shape index, and the
@@ -429,6 +436,7 @@ impl EmbreeScene {
             out.device.check("attaching geometry")?;
         }
         out.occluded16 = out.packets16 && embree_meshes_only;
+        out.triangles_only = triangles_only;
         // SAFETY: all geometries are committed and attached.
         unsafe { sys::rtcCommitScene(scene) };
         out.device.check("rtcCommitScene")?;
@@ -1000,6 +1008,23 @@ impl Accel for EmbreeScene {
         } else {
             self.occluded_stream(rays, out)
         }
+    }
+
+    /// Where Embree's own scene holds triangle meshes alone: its packet and
+    /// stream kernels give them `rtcIntersect1`'s bits (tested, and the
+    /// photon wavefront's maps are the one-ray maps on them), and spheres
+    /// tested in Rust are the same function on every route. Embree's
+    /// spheres and curves round apart between its kernels (embree16's
+    /// section of BENCHMARKS.md); cylinders and instances were never
+    /// compared bit for bit, so they say `false` too.
+    fn batches_are_one_ray_bits(&self) -> bool {
+        self.triangles_only
+    }
+
+    /// Where the batches take 16-wide packets (`embree_runs_avx512` on this
+    /// scene's own device configuration).
+    fn batches_are_wide(&self) -> bool {
+        self.packets16
     }
 
     fn invalid_rays(&self) -> u64 {

@@ -91,6 +91,35 @@ pub trait Accel: Send + Sync {
         }
     }
 
+    /// Whether every batch entry point ([`Accel::intersect_batch`],
+    /// [`Accel::intersect_batch_coherent`], [`Accel::intersect_batch_raw_ng`]
+    /// once its `ng` is normalised, [`Accel::occluded_batch`]) gives each
+    /// ray the bits of [`Accel::intersect`] / [`Accel::occluded`] on it,
+    /// whatever rays share its batch. A caller whose result must not depend
+    /// on how its rays are grouped (the photon wavefront,
+    /// `PhotonTracer::for_context`) batches only where this holds. `true`
+    /// for the scalar loops (the Rust BVH, the pass-through wrapper) and
+    /// for Embree scenes whose own geometry is triangle meshes alone
+    /// (spheres tested in Rust beside them count as triangles do: the same
+    /// function on every route); `false` where Embree holds spheres, curves,
+    /// cylinders or instances, whose packet kernels round hits apart from
+    /// the one-ray kernel's or were never compared (BENCHMARKS.md,
+    /// embree16's section). The default says `false`: a backend must know.
+    fn batches_are_one_ray_bits(&self) -> bool {
+        false
+    }
+
+    /// Whether the batch entry points trace several rays at once (Embree's
+    /// 16-wide packets where it runs AVX-512,
+    /// `embree::embree_runs_avx512` on the scene's own device), so that a
+    /// caller gains by batching; `false` where a batch is a loop of one-ray
+    /// calls or Embree's `1M` streams of the AVX2 kernels, which measured no
+    /// gain for the photon wavefront (BENCHMARKS.md, "Photon pass: a
+    /// wavefront of photons on AVX-512").
+    fn batches_are_wide(&self) -> bool {
+        false
+    }
+
     /// Rays that [`ray_is_valid`] rejected since the backend was built, over
     /// every entry point (each such ray answered a miss / not occluded).
     /// Nonzero means a bug upstream; the render reports it as

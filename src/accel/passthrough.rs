@@ -137,6 +137,12 @@ impl Accel for PassThrough<'_> {
         self.first_stop(ray).is_some()
     }
 
+    /// The batches are the default loops over [`PassThrough::first_stop`]
+    /// (not the inner backend's batches), so its bits.
+    fn batches_are_one_ray_bits(&self) -> bool {
+        true
+    }
+
     /// The inner backend's count (a rejected ray stops at its first query).
     fn invalid_rays(&self) -> u64 {
         self.inner.invalid_rays()

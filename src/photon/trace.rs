@@ -124,32 +124,23 @@ pub enum PhotonTracer {
 impl PhotonTracer {
     /// The tracer a pass takes on `ctx` (BENCHMARKS.md, "Photon pass: a
     /// wavefront of photons on AVX-512"): [`PhotonTracer::Wavefront16`]
-    /// where the accelerator is Embree running its AVX-512 kernels
-    /// (its batches are then 16-wide packets) and every shape is a
-    /// triangle mesh or one of at most
-    /// [`crate::accel::embree::ANALYTIC_SPHERES_MAX`] spheres (which the
-    /// wrapper tests in Rust, the same function on every route), else
-    /// [`PhotonTracer::OneRay`]. Embree's own packet kernels round sphere
-    /// (and curve) hits an ulp apart from `rtcIntersect1`'s (embree16's
-    /// section), which would change the photons; on AVX2 kernels (the `1M`
-    /// streams) and on the Rust BVH (a scalar loop) the batches did not
-    /// pay. On the glass box's passes with its two spheres in Rust the
+    /// where the accelerator says its batches give the one-ray bits
+    /// ([`crate::accel::Accel::batches_are_one_ray_bits`]: on Embree, a
+    /// scene whose own geometry is triangles, spheres tested in Rust
+    /// beside them; Embree's own sphere and curve kernels round hits an
+    /// ulp apart between packets and `rtcIntersect1`, which would change
+    /// the photons) and are wide enough to pay
+    /// ([`crate::accel::Accel::batches_are_wide`]: Embree's 16-wide
+    /// packets; on AVX2 kernels, the `1M` streams, and on the Rust BVH, a
+    /// scalar loop, the batches did not pay) and the scene has no medium
+    /// (photons walk media one at a time); else [`PhotonTracer::OneRay`].
+    /// On the glass box's passes with its two spheres in Rust the
     /// wavefront is 3-8% faster than one ray at a time (BENCHMARKS.md, the
     /// eleventh session's idle section).
     pub fn for_context(ctx: &Context) -> PhotonTracer {
-        let mut spheres = 0;
-        let embree_meshes_only = ctx.scene.shapes.iter().all(|s| match s.geometry {
-            Geometry::Mesh(_) => true,
-            Geometry::Sphere { .. } => {
-                spheres += 1;
-                true
-            }
-            _ => false,
-        });
-        if embree_meshes_only
-            && spheres <= analytic_spheres_max()
+        if ctx.accel.batches_are_one_ray_bits()
+            && ctx.accel.batches_are_wide()
             && ctx.scene.media.is_empty()
-            && embree_packets16(ctx)
         {
             PhotonTracer::Wavefront16
         } else {
@@ -707,34 +698,6 @@ pub fn trace_photons_with(
         pass.photons.par_iter_mut().for_each(|p| p.power *= inv);
     }
     pass
-}
-
-/// Whether `ctx`'s accelerator is Embree with its 16-wide packets behind
-/// the batch entry points (its default device on an AVX-512 CPU,
-/// [`crate::accel::embree::embree_runs_avx512`]).
-/// How many top-level spheres the Embree wrapper tests in Rust beside its
-/// scene (`accel/sphere.rs`); 0 without Embree.
-fn analytic_spheres_max() -> usize {
-    #[cfg(feature = "embree")]
-    {
-        crate::accel::embree::ANALYTIC_SPHERES_MAX
-    }
-    #[cfg(not(feature = "embree"))]
-    {
-        0
-    }
-}
-
-fn embree_packets16(ctx: &Context) -> bool {
-    #[cfg(feature = "embree")]
-    {
-        ctx.accel.name().starts_with("embree") && crate::accel::embree::embree_runs_avx512("")
-    }
-    #[cfg(not(feature = "embree"))]
-    {
-        let _ = ctx;
-        false
-    }
 }
 
 /// The one-ray tracer's chunk: photons `first..first + n` one after

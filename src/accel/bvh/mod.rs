@@ -568,6 +568,11 @@ impl Accel for Bvh {
         self.find::<true>(ray).is_some()
     }
 
+    /// The batches are the default loops over the one-ray calls.
+    fn batches_are_one_ray_bits(&self) -> bool {
+        true
+    }
+
     fn invalid_rays(&self) -> u64 {
         self.invalid.load(Ordering::Relaxed)
     }
