@@ -17,8 +17,11 @@ use caustica::geometry::{Hit, Ray};
 use caustica::scene::{Geometry, TriangleMesh};
 use glam::Vec3;
 
+/// How a kind spoils a valid ray.
+type Spoil = fn(&mut Ray);
+
 /// The hostile kinds: a name and how it spoils a valid ray.
-const KINDS: &[(&str, fn(&mut Ray))] = &[
+const KINDS: &[(&str, Spoil)] = &[
     ("tmin<0", |r| r.tmin = -1.0),
     ("tmin>tmax", |r| {
         r.tmin = 2.0;

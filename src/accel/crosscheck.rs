@@ -343,7 +343,7 @@ pub fn spoil_ray(ray: &Ray, k: usize) -> Ray {
 /// [`CrosscheckReport::invalid_answers_a`] for `a` on `rays`.
 fn invalid_answers(a: &dyn Accel, rays: &[Ray]) -> u64 {
     const CHUNK: usize = 4093;
-    let spoiled = |i: usize| i % 3 == 0;
+    let spoiled = |i: usize| i.is_multiple_of(3);
     let mixed: Vec<Ray> = rays
         .iter()
         .enumerate()
