@@ -33,12 +33,13 @@ mod sys {
 use std::collections::HashMap;
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_void};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use glam::{Mat3A, Vec3, Vec3A};
 
 use super::sphere::SphereSet;
-use super::Accel;
+use super::{ray_is_valid, Accel};
 use crate::geometry::{Hit, Ray};
 use crate::scene::cylinder::Cylinder;
 use crate::scene::Geometry;
@@ -289,6 +290,13 @@ pub struct EmbreeScene {
     /// `rtcOccluded1M`, it answers right), so scenes with Embree spheres,
     /// cylinders or instances keep the stream for shadow rays.
     occluded16: bool,
+    /// Whether every geometry Embree holds is a triangle mesh (spheres
+    /// tested in `spheres` do not count): then the batch entry points give
+    /// the one-ray bits ([`Accel::batches_are_one_ray_bits`]).
+    triangles_only: bool,
+    /// Rays [`ray_is_valid`] rejected, over every entry point
+    /// ([`Accel::invalid_rays`]); added to only when a ray is rejected.
+    invalid: AtomicU64,
     /// The top-level spheres tested analytically beside Embree's scene
     /// (empty unless there are at most `analytic_spheres_max`); their
     /// geometry ids are left unattached in Embree's scene.
@@ -359,6 +367,8 @@ impl EmbreeScene {
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
             occluded16: false,
+            triangles_only: false,
+            invalid: AtomicU64::new(0),
             spheres: SphereSet::default(),
             device,
         };
@@ -371,6 +381,7 @@ impl EmbreeScene {
             out.spheres = SphereSet::new(shapes);
         }
         let mut embree_meshes_only = true;
+        let mut triangles_only = true;
         // SAFETY: `scene` is a live scene of this device.
         unsafe {
             sys::rtcSetSceneFlags(scene, out.flags);
@@ -415,6 +426,7 @@ impl EmbreeScene {
                 }
             };
             embree_meshes_only &= matches!(out.kinds.last(), Some(Kind::Mesh));
+            triangles_only &= matches!(g, Geometry::Mesh(_));
 
             // SAFETY: `geom` is a live, committed geometry of this device;
             // attaching by id keeps geomID equal to the shape index, and the
@@ -426,6 +438,7 @@ impl EmbreeScene {
             out.device.check("attaching geometry")?;
         }
         out.occluded16 = out.packets16 && embree_meshes_only;
+        out.triangles_only = triangles_only;
         // SAFETY: all geometries are committed and attached.
         unsafe { sys::rtcCommitScene(scene) };
         out.device.check("rtcCommitScene")?;
@@ -651,6 +664,15 @@ impl EmbreeScene {
         // SAFETY: the scene is live.
         let f = unsafe { sys::rtcGetSceneFlags(self.scene) };
         f & sys::RTC_SCENE_FLAG_ROBUST != 0
+    }
+
+    /// Add `n` rejected rays to [`Accel::invalid_rays`] (an atomic add only
+    /// when there are some).
+    #[inline(always)]
+    fn count_invalid(&self, n: u64) {
+        if n != 0 {
+            self.invalid.fetch_add(n, Ordering::Relaxed);
+        }
     }
 
     fn context() -> sys::RTCIntersectContext {
@@ -879,9 +901,14 @@ impl Accel for EmbreeScene {
     }
 
     /// The analytic spheres first ([`SphereSet::closest`]), then Embree
-    /// with `tfar` cut to their hit (Embree's triangles win a tie).
+    /// with `tfar` cut to their hit (Embree's triangles win a tie); a miss
+    /// for a ray [`ray_is_valid`] rejects (counted), which Embree never sees.
     #[inline]
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        if !ray_is_valid(ray) {
+            self.count_invalid(1);
+            return None;
+        }
         let mut ctx = self.ctx;
         let sphere = self.spheres.closest(ray);
         let mut rh = sys::RTCRayHit {
@@ -909,9 +936,14 @@ impl Accel for EmbreeScene {
         ))
     }
 
-    /// The analytic spheres first; Embree only when none blocks.
+    /// The analytic spheres first; Embree only when none blocks. Not
+    /// occluded for a ray [`ray_is_valid`] rejects (counted).
     #[inline]
     fn occluded(&self, ray: &Ray) -> bool {
+        if !ray_is_valid(ray) {
+            self.count_invalid(1);
+            return false;
+        }
         if self.spheres.occluded(ray) {
             return true;
         }
@@ -980,7 +1012,72 @@ impl Accel for EmbreeScene {
             self.occluded_stream(rays, out)
         }
     }
+
+    /// Where Embree's own scene holds triangle meshes alone: its packet and
+    /// stream kernels give them `rtcIntersect1`'s bits (tested, and the
+    /// photon wavefront's maps are the one-ray maps on them), and spheres
+    /// tested in Rust are the same function on every route. Embree's
+    /// spheres and curves round apart between its kernels (embree16's
+    /// section of BENCHMARKS.md); cylinders and instances were never
+    /// compared bit for bit, so they say `false` too.
+    fn batches_are_one_ray_bits(&self) -> bool {
+        self.triangles_only
+    }
+
+    /// Where the batches take 16-wide packets (`embree_runs_avx512` on this
+    /// scene's own device configuration).
+    fn batches_are_wide(&self) -> bool {
+        self.packets16
+    }
+
+    fn invalid_rays(&self) -> u64 {
+        self.invalid.load(Ordering::Relaxed)
+    }
 }
+
+/// The rare second pass of a batch whose rays were not all valid (the first
+/// pass only folds [`ray_is_valid`] over them, so that valid batches pay
+/// that alone): for each ray of `rs` it rejects, clear its entry of
+/// `spheres` (if there is one) and call `patch` with its index; returns
+/// how many.
+#[cold]
+#[inline(never)]
+fn patch_invalid<S: Default>(rs: &[Ray], spheres: &mut [S], mut patch: impl FnMut(usize)) -> u64 {
+    let mut n = 0;
+    for (i, r) in rs.iter().enumerate() {
+        if !ray_is_valid(r) {
+            n += 1;
+            if let Some(s) = spheres.get_mut(i) {
+                *s = S::default();
+            }
+            patch(i);
+        }
+    }
+    n
+}
+
+/// Write `r`'s origin, direction and segment into Embree's ray `b`.
+fn set_rtc_ray(b: &mut sys::RTCRay, r: &Ray) {
+    b.org_x = r.o.x;
+    b.org_y = r.o.y;
+    b.org_z = r.o.z;
+    b.tnear = r.tmin;
+    b.dir_x = r.d.x;
+    b.dir_y = r.d.y;
+    b.dir_z = r.d.z;
+    b.tfar = r.tmax;
+}
+
+/// The ray an entry point without a valid mask (`rtcIntersect1M`,
+/// `rtcOccluded1M`) passes in place of one [`ray_is_valid`] rejects: an
+/// empty segment (`tnear = 1 > tfar = 0`, which Embree skips without a hit
+/// and leaves as it is: not `-inf`, so not occluded) on a harmless line.
+const EMPTY_RAY: Ray = Ray {
+    o: Vec3::ZERO,
+    d: Vec3::Z,
+    tmin: 1.0,
+    tmax: 0.0,
+};
 
 /// Rays per `rtcIntersect1M` / `rtcOccluded1M` call: the stream buffer lives
 /// on the stack (64 x 80 bytes), so batches allocate nothing.
@@ -1033,8 +1130,11 @@ impl EmbreeScene {
             };
             let mut buf = [blank; STREAM];
             let mut spheres = [None; STREAM];
+            let mut invalid = 0;
             for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
+                let mut all_valid = true;
                 for ((b, r), s) in buf.iter_mut().zip(rs).zip(&mut spheres) {
+                    all_valid &= ray_is_valid(r);
                     b.ray.org_x = r.o.x;
                     b.ray.org_y = r.o.y;
                     b.ray.org_z = r.o.z;
@@ -1052,6 +1152,12 @@ impl EmbreeScene {
                     b.hit.geomID = INVALID_ID;
                     b.hit.instID[0] = INVALID_ID;
                 }
+                if !all_valid {
+                    invalid += patch_invalid(rs, &mut spheres, |i| {
+                        let b = &mut buf[i].ray;
+                        set_rtc_ray(b, &EMPTY_RAY);
+                    });
+                }
                 // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
                 // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
                 // stride of their size, exclusively borrowed for the call, as is
@@ -1066,6 +1172,8 @@ impl EmbreeScene {
                     )
                 };
                 for (((h, b), r), s) in hs.iter_mut().zip(&buf).zip(rs).zip(&spheres) {
+                    // A rejected ray's lane is the empty ray's: no Embree
+                    // hit, and no sphere (none lies on an empty segment).
                     *h = if b.hit.geomID == INVALID_ID {
                         if SPHERES {
                             s.map(|s| this.spheres.hit::<UNIT>(r, s))
@@ -1085,6 +1193,7 @@ impl EmbreeScene {
                     };
                 }
             }
+            this.count_invalid(invalid);
         }
         if self.spheres.is_empty() {
             with::<UNIT, false>(self, rays, hits, flags)
@@ -1124,8 +1233,11 @@ impl EmbreeScene {
             let mut ctx = this.ctx;
             ctx.flags = flags;
             let mut buf = [EmbreeScene::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)); STREAM];
+            let mut invalid = 0;
             for (rs, os) in rays.chunks(STREAM).zip(out.chunks_mut(STREAM)) {
+                let mut all_valid = true;
                 for (b, r) in buf.iter_mut().zip(rs) {
+                    all_valid &= ray_is_valid(r);
                     b.org_x = r.o.x;
                     b.org_y = r.o.y;
                     b.org_z = r.o.z;
@@ -1142,6 +1254,11 @@ impl EmbreeScene {
                         r.tmax
                     };
                 }
+                if !all_valid {
+                    // Not occluded: the empty ray's tfar stays 0.
+                    invalid +=
+                        patch_invalid(rs, &mut [(); 0], |i| set_rtc_ray(&mut buf[i], &EMPTY_RAY));
+                }
                 // SAFETY: as in `intersect_stream`, for RTCRay (16-byte aligned,
                 // 48 bytes); rtcOccluded1M sets tfar = -inf on a hit.
                 unsafe {
@@ -1157,6 +1274,7 @@ impl EmbreeScene {
                     *o = b.tfar == f32::NEG_INFINITY;
                 }
             }
+            this.count_invalid(invalid);
         }
         if self.spheres.is_empty() {
             with::<false>(self, rays, out, flags)
