@@ -135,7 +135,7 @@ impl IrrCache {
             light.clear();
             for (i, dp) in part.iter() {
                 let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
-                self.light_samples_at(ctx, &dp.it, b, &mut smp[*i as usize], stats, |s| {
+                self.light_samples_at(ctx, dp, b, &mut smp[*i as usize], stats, |s| {
                     if let Some((r, c)) = s {
                         shadow.push(r);
                         shadow_of.push(light.len() as u32);

@@ -114,10 +114,11 @@ use super::photonmapper::PhotonMapper;
 use super::{light_sample_at, Context, Integrator, Stats};
 use crate::cache::{IrradianceCache, Record};
 use crate::geometry::{Hit, Ray};
+use crate::photon::trace::uses_tangents;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::area_emission_at;
-use crate::scene::shape::{surface_interaction, Interaction};
+use crate::scene::shape::{surface_interaction_lean, Interaction};
 use crate::scene::{Bsdf, Emitter};
 use params::{
     BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES, BUDGET_SMOOTHING,
@@ -295,6 +296,10 @@ struct DiffusePoint {
     rho: Vec3,
     /// Shading normal on the side the ray arrived from.
     n: Vec3,
+    /// The shading and geometric normals the Lambertian BSDF is evaluated
+    /// with ([`lambertian_side`]; `None` where that is not known, and the
+    /// general BSDF evaluation is used).
+    side: Option<(Vec3, Vec3)>,
     /// Path length from the camera (for the pixel footprint).
     travelled: f32,
     beta: Vec3,
@@ -360,8 +365,13 @@ impl IrrCache {
         chain.travelled += hit.t * ray.d.length();
         let si = hit.geom_id as usize;
         let shape = &scene.shapes[si];
-        let it = surface_interaction(shape, si, &ray, hit);
         let b = &scene.bsdfs[shape.bsdf];
+        // Without the uv solve for the tangents where neither this vertex's
+        // BSDF nor anything after reads them (the light samples, the
+        // caustic estimate and the records read the point, the normals and
+        // the uv; a vertex continued by the inner integrator is recomputed
+        // there): the same bits otherwise (`surface_interaction_lean`).
+        let it = surface_interaction_lean(shape, si, &ray, hit, uses_tangents(b));
         // (Once: it evaluates the BSDF's texture.)
         let rho = bsdf::lambertian_reflectance(b, &it);
         if rho.is_none() && bsdf::has_smooth(b) {
@@ -382,10 +392,12 @@ impl IrrCache {
             } else {
                 -it.shading.n
             };
+            let side = lambertian_side(b, &it);
             return Some(First::Diffuse(DiffusePoint {
                 it,
                 rho,
                 n,
+                side,
                 travelled: chain.travelled,
                 beta: chain.beta,
                 emitted: chain.emitted,
@@ -448,13 +460,13 @@ impl IrrCache {
     fn direct(
         &self,
         ctx: &Context,
-        it: &Interaction,
+        dp: &DiffusePoint,
         b: &crate::scene::Bsdf,
         sampler: &mut Sampler,
         stats: &mut Stats,
     ) -> Vec3 {
         let mut sum = Vec3::ZERO;
-        self.light_samples_at(ctx, it, b, sampler, stats, |s| {
+        self.light_samples_at(ctx, dp, b, sampler, stats, |s| {
             if let Some((shadow, c)) = s {
                 if !ctx.accel.occluded(&shadow) {
                     sum += c;
@@ -466,22 +478,31 @@ impl IrrCache {
 
     /// The light samples of [`Self::direct`] before their occlusion test,
     /// in order: `each` gets each sample's shadow ray and unblocked
-    /// contribution, or `None` where it adds nothing.
+    /// contribution, or `None` where it adds nothing. Where the point's
+    /// Lambertian side is known the BSDF is not evaluated per sample
+    /// ([`lambertian_light_sample_at`]: the same values).
     fn light_samples_at(
         &self,
         ctx: &Context,
-        it: &Interaction,
+        dp: &DiffusePoint,
         b: &crate::scene::Bsdf,
         sampler: &mut Sampler,
         stats: &mut Stats,
         mut each: impl FnMut(Option<(Ray, Vec3)>),
     ) {
+        let it = &dp.it;
+        let one = |u_choice: f32, u: glam::Vec2, u_extra: f32, stats: &mut Stats| match dp.side {
+            Some(side) => {
+                lambertian_light_sample_at(ctx, it, side, dp.rho, u_choice, u, u_extra, stats)
+            }
+            None => light_sample_at(ctx, it, b, u_choice, u, u_extra, stats),
+        };
         let n = self.light_samples;
         if n <= 1 {
             let u_choice = sampler.next_1d();
             let u = sampler.next_2d();
             let u_extra = sampler.next_1d();
-            each(light_sample_at(ctx, it, b, u_choice, u, u_extra, stats));
+            each(one(u_choice, u, u_extra, stats));
             return;
         }
         let k = (n as f64).sqrt().round() as u32;
@@ -494,7 +515,7 @@ impl IrrCache {
             let u = sampler.next_2d();
             let u_extra = sampler.next_1d();
             let u = glam::Vec2::new(cell(i % kx, u.x, kx), cell(i / kx, u.y, ky));
-            each(light_sample_at(ctx, it, b, u_choice, u, u_extra, stats));
+            each(one(u_choice, u, u_extra, stats));
         }
     }
 
@@ -524,7 +545,7 @@ impl IrrCache {
         }
         let scene = ctx.scene;
         let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
-        let direct = self.direct(ctx, &dp.it, b, sampler, stats);
+        let direct = self.direct(ctx, &dp, b, sampler, stats);
         self.shade_diffuse(ctx, &dp, direct, sampler, stats)
     }
 
@@ -588,7 +609,7 @@ impl IrrCache {
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
                 dp.beta
-                    * pm.with_nearest(|buf| match lambertian_side(b, &dp.it) {
+                    * pm.with_nearest(|buf| match dp.side {
                         Some(normals) => {
                             pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
                         }
@@ -954,6 +975,60 @@ fn lambertian_side(b: &Bsdf, it: &Interaction) -> Option<(Vec3, Vec3)> {
     }
 }
 
+/// [`light_sample_at`] at a point of a Lambertian BSDF of reflectance `rho`
+/// ([`bsdf::lambertian_reflectance`]) seen from the side `(n_s, n_g)`
+/// ([`lambertian_side`]), without evaluating the BSDF: `bsdf::eval` of
+/// `diffuse` there is `rho / pi cos(theta_i)`, `cos(theta_i) = wi . n_s`,
+/// where `wo` and `wi` are above both the shading and the geometric plane
+/// on that side, else zero; the same operations on the same values, so the
+/// same bits (test `lambertian_light_sample_is_the_general_one`; the
+/// reflectance was evaluated once for the vertex instead of once a light
+/// sample).
+#[allow(clippy::too_many_arguments)]
+fn lambertian_light_sample_at(
+    ctx: &Context,
+    it: &Interaction,
+    (n_s, n_g): (Vec3, Vec3),
+    rho: Vec3,
+    u_choice: f32,
+    u: glam::Vec2,
+    u_extra: f32,
+    stats: &mut Stats,
+) -> Option<(Ray, Vec3)> {
+    use crate::scene::light::NoSample;
+    match ctx.lights.sample(ctx.scene, it, u_choice, u, u_extra) {
+        Ok(ls) => {
+            let f = lambertian_f(it.wo, (n_s, n_g), rho, ls.wi);
+            if f == Vec3::ZERO {
+                return None;
+            }
+            stats.shadow_rays += 1;
+            Some((ls.shadow, f * ls.weight))
+        }
+        Err(NoSample::Guarded) => {
+            stats.guarded += 1;
+            None
+        }
+        Err(NoSample::Dark) => None,
+    }
+}
+
+/// `bsdf::eval` of a `diffuse` BSDF of reflectance `rho` seen from the side
+/// `(n_s, n_g)`: its one-sided geometric test (`wo . n_g > 0` and `wi` on
+/// the same side of `n_g`), the local cosines' signs, then `rho (1/pi
+/// wi.n_s)` (as `Diffuse::eval` computes it).
+#[inline]
+fn lambertian_f(wo: Vec3, (n_s, n_g): (Vec3, Vec3), rho: Vec3, wi: Vec3) -> Vec3 {
+    let go = wo.dot(n_g);
+    let wo_z = wo.dot(n_s);
+    let wi_z = wi.dot(n_s);
+    if go > 0.0 && go * wi.dot(n_g) > 0.0 && wo_z > 0.0 && wi_z > 0.0 {
+        rho * (std::f32::consts::FRAC_1_PI * wi_z)
+    } else {
+        Vec3::ZERO
+    }
+}
+
 /// Minimum, quartiles and maximum of `v` (empty for no values).
 fn quartiles(v: impl Iterator<Item = f32>) -> Vec<f32> {
     let mut v: Vec<f32> = v.collect();
@@ -966,4 +1041,86 @@ fn quartiles(v: impl Iterator<Item = f32>) -> Vec<f32> {
         .iter()
         .map(|&i| v[i])
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Frame, SurfacePoint};
+    use crate::sampling::mix64;
+    use crate::scene::bsdf::TwoSided;
+    use glam::Vec2;
+
+    /// A unit vector from two hashes (uniform enough for a test).
+    fn unit(h: u64) -> Vec3 {
+        let u = |b: u64| (b >> 40) as f32 / (1u64 << 24) as f32;
+        let z = 2.0 * u(h) - 1.0;
+        let phi = std::f32::consts::TAU * u(mix64(h));
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
+    /// Exact (bits): `lambertian_f` with the side and reflectance of
+    /// `lambertian_side` / `lambertian_reflectance` is `bsdf::eval` for
+    /// `diffuse` and `twosided` of one and of two `diffuse`s, over 20k
+    /// random interactions (shading normal tilted
+    /// off the geometric one, `wo` and `wi` anywhere on the sphere, so
+    /// every branch of the sign tests is taken), so
+    /// `lambertian_light_sample_at` is `light_sample_at`.
+    #[test]
+    fn lambertian_light_sample_is_the_general_one() {
+        let front = Bsdf::diffuse(Vec3::new(0.7, 0.4, 0.2));
+        let back = Bsdf::diffuse(Vec3::new(0.1, 0.5, 0.9));
+        let bsdfs = [
+            front.clone(),
+            Bsdf::TwoSided(TwoSided {
+                front: Box::new(front.clone()),
+                back: None,
+            }),
+            Bsdf::TwoSided(TwoSided {
+                front: Box::new(front.clone()),
+                back: Some(Box::new(back)),
+            }),
+        ];
+        let (mut nonzero, mut zero) = (0, 0);
+        for i in 0..20_000u64 {
+            let h = mix64(i);
+            let ng = unit(h);
+            let ns = (ng + 0.3 * unit(mix64(h ^ 1))).normalize();
+            let it = Interaction {
+                point: SurfacePoint {
+                    p: Vec3::ZERO,
+                    p_error: Vec3::ZERO,
+                    n: ng,
+                },
+                shading: Frame::from_normal(ns),
+                uv: Vec2::new(0.25, 0.75),
+                dp_du: Vec3::X,
+                dp_dv: Vec3::Y,
+                wo: unit(mix64(h ^ 2)),
+                shape: 0,
+                prim: 0,
+                bary: Vec2::ZERO,
+            };
+            let wi = unit(mix64(h ^ 3));
+            for b in &bsdfs {
+                let side = lambertian_side(b, &it).expect("a Lambertian BSDF");
+                let rho = bsdf::lambertian_reflectance(b, &it).expect("a Lambertian BSDF");
+                let f = lambertian_f(it.wo, side, rho, wi);
+                let g = bsdf::eval(b, &it, wi);
+                assert_eq!(
+                    f.to_array().map(f32::to_bits),
+                    g.to_array().map(f32::to_bits),
+                    "{b:?} at {it:?}, wi {wi}"
+                );
+                if g == Vec3::ZERO {
+                    zero += 1;
+                } else {
+                    nonzero += 1;
+                }
+            }
+        }
+        // Both outcomes are exercised (about a quarter of the pairs are lit).
+        assert!(nonzero > 5000 && zero > 5000, "{nonzero} {zero}");
+    }
 }
