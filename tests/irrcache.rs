@@ -617,6 +617,42 @@ fn budget_chooses_two_light_samples_unless_given() {
     assert_eq!(chosen(Some(1), true), 1);
 }
 
+/// Under a time budget `caustic_lookups` is 0.5 unless the scene gives it,
+/// where the inner photon mapper has a caustic map (the glass + mirror
+/// box); without a budget, or without a caustic map (the plain box), it
+/// stays 1, so images rendered without `--time` do not change.
+#[test]
+fn budget_halves_the_caustic_reads_unless_given() {
+    let chosen = |file: &str, given: Option<f64>, budget: bool| {
+        let mut params = vec![("sample_rays", Value::Integer(16))];
+        if let Some(q) = given {
+            params.push(("caustic_lookups", Value::Float(q)));
+        }
+        let sc = irrcache_scene(file, 8, &params, true);
+        let acc = common::build(&sc, caustica::accel::Backend::default_available());
+        let lights = Lights::new(&sc);
+        let ctx = Context {
+            scene: &sc,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+        if budget {
+            ic.set_deadline(Some(
+                std::time::Instant::now() + std::time::Duration::from_secs(5),
+            ));
+        }
+        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        ic.report()["cache"]["caustic_lookups"].as_f64().unwrap()
+    };
+    let glass = "scenes/cornell-both-maps.xml";
+    assert_eq!(chosen(glass, None, false), 1.0);
+    assert_eq!(chosen(glass, None, true), 0.5);
+    assert_eq!(chosen(glass, Some(0.75), true), 0.75);
+    assert_eq!(chosen(glass, Some(1.0), true), 1.0);
+    assert_eq!(chosen("scenes/cornell-box.xml", None, true), 1.0);
+}
+
 /// Under a time budget `smoothing` is 2 unless the scene gives it (0 keeps
 /// it off); without a budget it stays off, so images rendered without
 /// `--time` do not change.
@@ -975,7 +1011,7 @@ fn irrcache_scene(file: &str, res: u32, params: &[(&str, Value)], batch: bool) -
 #[test]
 fn batched_render_is_the_scalar_render() {
     type Case = (&'static str, Vec<(&'static str, Value)>, bool);
-    let cases: [Case; 4] = [
+    let cases: [Case; 5] = [
         (
             "scenes/cornell-box.xml",
             vec![("light_samples", Value::Integer(2))],
@@ -989,6 +1025,13 @@ fn batched_render_is_the_scalar_render() {
             false,
         ),
         ("scenes/cornell-both-maps.xml", vec![], true),
+        // The caustic read's roulette: one more number drawn per sample,
+        // in the same place of both paths.
+        (
+            "scenes/cornell-both-maps.xml",
+            vec![("caustic_lookups", Value::Float(0.5))],
+            true,
+        ),
         (
             "scenes/cornell-box.xml",
             vec![("component", Value::String("records".into()))],
@@ -1073,4 +1116,61 @@ fn max_depth_bounds_the_camera_chain() {
             .unwrap();
         assert!(e.contains("max_depth"), "{e}");
     }
+}
+
+/// `caustic_lookups` (Russian roulette on the caustic map's read at the
+/// first diffuse vertex, a read weighted by 1/q) keeps the caustic term's
+/// expectation: glass + mirror box at 32², `component = caustics`, the same
+/// cache and photon maps (fill seed 1), every read (q = 1) against q = 0.5
+/// and q = 0.25, 512 spp each, three seeds. The image means (sum over
+/// pixels and channels) agree within 5 standard deviations of the
+/// roulette's noise, `sigma^2 = sum_p (1/q - 1) x_p^2 / spp` from the q = 1
+/// image's pixel sums `x_p` (a lower bound: it leaves out the read's spread
+/// within a pixel, and q = 1's own pixel-footprint noise, 4% at 64 spp,
+/// so 5 of them; the caustic is a few bright pixels, so sigma is 1-2% of
+/// the mean, while a read left unweighted would be 50-75% low; measured
+/// -0.97% at 0.5, -0.62% at 0.25). And the roulette is applied: at q =
+/// 0.25 the image differs from q = 1's at the same samples (relMSE above
+/// 1e-4, measured 8.4e-4; the same samples at q = 1 give 0).
+#[test]
+fn caustic_roulette_keeps_the_caustic_term() {
+    let render = |q: f64, spp: u32, seed: u64| {
+        let sc = irrcache_scene(
+            "scenes/cornell-both-maps.xml",
+            32,
+            &[
+                ("sample_rays", Value::Integer(16)),
+                ("component", Value::String("caustics".into())),
+                ("caustic_lookups", Value::Float(q)),
+            ],
+            true,
+        );
+        render_ic_seed(&sc, spp, seed).0
+    };
+    let pixel_sums = |img: &Image| -> Vec<f64> {
+        img.pixels
+            .iter()
+            .map(|p| p.iter().map(|&v| v as f64).sum())
+            .collect()
+    };
+    let spp = 512;
+    let every = render(1.0, spp, 3);
+    let x = pixel_sums(&every);
+    let m1: f64 = x.iter().sum();
+    assert!(m1 > 0.0, "no caustic light");
+    for (q, seed) in [(0.5, 4), (0.25, 5)] {
+        let m: f64 = pixel_sums(&render(q, spp, seed)).iter().sum();
+        let sigma = (x.iter().map(|v| (1.0 / q - 1.0) * v * v).sum::<f64>() / spp as f64).sqrt();
+        let z = (m - m1) / sigma;
+        eprintln!(
+            "caustic image sum: q = 1 {m1:.3}, q = {q} {m:.3} ({:+.2}%, sigma {:.2}%, z {z:+.2})",
+            (m / m1 - 1.0) * 100.0,
+            sigma / m1 * 100.0
+        );
+        assert!(z.abs() < 5.0, "q = {q}: {m} vs {m1}, sigma {sigma}");
+        assert!(sigma < 0.2 * m1, "sigma {sigma} too wide to tell a bias");
+    }
+    let differs = relmse(&render(0.25, 64, 3), &render(1.0, 64, 3));
+    eprintln!("q = 0.25 against q = 1 at the same 64 samples: relMSE {differs:.3e}");
+    assert!(differs > 1e-4, "{differs}");
 }

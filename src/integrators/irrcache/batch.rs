@@ -10,7 +10,8 @@
 //!
 //! Each sample draws from its own [`Sampler`] the same dimensions in the
 //! same order as [`IrrCache::shade`] (the delta chain's BSDF samples, the
-//! light samples, then an on-the-spot record's key), and adds the same
+//! light samples, the caustic read's roulette where `caustic_lookups` < 1,
+//! then an on-the-spot record's key), and adds the same
 //! values in the same order, so the image is the scalar one bit for bit
 //! (tested), for any thread count and on either backend (the Rust BVH's
 //! batch entry points are its one-ray calls in a loop). Samples whose

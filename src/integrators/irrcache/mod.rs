@@ -72,6 +72,16 @@
 //!   its ray, one grid lookup and these shadow rays, and the direct light
 //!   is most of its noise: more light samples cost less than more camera
 //!   samples. Under `--time` it is 2 unless given.
+//! - `caustic_lookups` [1]: the probability that a camera sample reads the
+//!   inner photon mapper's caustic map, a read weighted by its inverse
+//!   (Russian roulette on the term, Arvo and Kirk 1990: the same
+//!   expectation, more noise per sample). On caustic scenes the map's
+//!   k-nearest search is most of a render sample's instructions (61% on
+//!   the Cornell box with a mirror and a glass sphere: BENCHMARKS.md,
+//!   branch `irrrender`), while the caustic term is a small part of its
+//!   noise, so fewer reads buy more camera samples. 1 reads at every
+//!   sample (and draws no random number for it). Under `--time` 0.5
+//!   unless given, where the inner photon mapper built a caustic map.
 //! - `smoothing` [0; under `--time` 2 unless given]: after the fill, each
 //!   record's irradiance becomes the mean of its neighbours' values
 //!   extrapolated to it, over those whose Ward error there is below
@@ -121,7 +131,8 @@ use crate::scene::light::area_emission_at;
 use crate::scene::shape::{surface_interaction_lean, Interaction};
 use crate::scene::{Bsdf, Emitter};
 use params::{
-    BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES, BUDGET_SMOOTHING,
+    BUDGET_CAUSTIC_LOOKUPS, BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES,
+    BUDGET_SMOOTHING,
 };
 
 /// Which term(s) of the split to render.
@@ -218,6 +229,9 @@ pub struct IrrCache {
     pub fill_share: f64,
     /// `light_samples`: stratified shadow rays per camera sample for the direct term.
     pub light_samples: u32,
+    /// `caustic_lookups`: the probability that a camera sample reads the
+    /// caustic map (Russian roulette, the read weighted by its inverse).
+    pub caustic_lookups: f32,
     /// Relative reach of the records' smoothing after the fill (0: none;
     /// [`IrradianceCache::smooth`]).
     pub smoothing: f32,
@@ -248,6 +262,7 @@ pub struct IrrCache {
     given_accuracy: bool,
     given_corner_guard: bool,
     given_light_samples: bool,
+    given_caustic_lookups: bool,
     given_smoothing: bool,
     given_min_pixel_spacing: bool,
     choices: Vec<String>,
@@ -608,13 +623,26 @@ impl IrrCache {
         let direct = dp.emitted + dp.beta * direct_light;
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
-                dp.beta
-                    * pm.with_nearest(|buf| match dp.side {
-                        Some(normals) => {
-                            pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
-                        }
-                        None => pm.caustic_radiance(&dp.it, b, buf),
-                    })
+                // Russian roulette on the read (`caustic_lookups`): the
+                // number is drawn only where it may skip one.
+                let q = self.caustic_lookups;
+                let rr = q < 1.0 && pm.has_caustic_map();
+                if rr && sampler.next_1d() >= q {
+                    Vec3::ZERO
+                } else {
+                    let l = dp.beta
+                        * pm.with_nearest(|buf| match dp.side {
+                            Some(normals) => {
+                                pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
+                            }
+                            None => pm.caustic_radiance(&dp.it, b, buf),
+                        });
+                    if rr {
+                        l / q
+                    } else {
+                        l
+                    }
+                }
             }
             Inner::Path(_) => Vec3::ZERO,
         };
@@ -720,6 +748,15 @@ impl Integrator for IrrCache {
             self.light_samples = BUDGET_LIGHT_SAMPLES;
             self.choices.push(format!(
                 "light_samples {BUDGET_LIGHT_SAMPLES} (shadow rays per camera sample: after the fill the direct light is most of a sample's noise)"
+            ));
+        }
+        if self.deadline.is_some()
+            && !self.given_caustic_lookups
+            && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
+        {
+            self.caustic_lookups = BUDGET_CAUSTIC_LOOKUPS;
+            self.choices.push(format!(
+                "caustic_lookups {BUDGET_CAUSTIC_LOOKUPS} (a camera sample reads the caustic map with this probability, the read weighted by its inverse: the map's search is most of a render sample's cost, the caustic term a small part of its noise)"
             ));
         }
         let fill_deadline = self.deadline.map(|d| {
@@ -947,6 +984,7 @@ impl Integrator for IrrCache {
                 "neighbour_clamp": self.neighbour_clamp,
                 "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
+                "caustic_lookups": self.caustic_lookups,
                 "smoothing": self.smoothing,
                 "min_pixel_spacing": self.min_pixel_spacing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),

@@ -41,6 +41,16 @@ pub(super) const BUDGET_CORNER_GUARD: f32 = 3.0;
 /// and 0.98x on the box with two spheres, 4 and 9 more than 2
 /// (BENCHMARKS.md, "Irradiance cache against Mitsuba, second pass").
 pub(super) const BUDGET_LIGHT_SAMPLES: u32 = 2;
+/// `caustic_lookups` under a budget unless given, where there is a caustic
+/// map: on the 128² Cornell box with a mirror and a glass sphere (two
+/// 32-spp halves from one full fill) a render sample cost 13.9k / 9.3k /
+/// 7.9k instructions at 1 / 0.5 / 0.35 (the caustic map's search 9.1k of
+/// the 13.9k) and its noise per spp was 3.77e-2 / 4.05e-2 / 4.66e-2
+/// (5.34e-2 at 0.25): noise times cost 523 / 376 / 368 (374 at 0.25), so
+/// 0.35-0.5 render 1.4x the samples' worth; 0.5 adds the least noise where
+/// the caustic is a larger share of it (BENCHMARKS.md, branch
+/// `irrrender`).
+pub(super) const BUDGET_CAUSTIC_LOOKUPS: f32 = 0.5;
 /// `smoothing` under a budget unless given: the relative reach over which
 /// each record is averaged with its neighbours after the fill. On the
 /// plain Cornell box at 128² (record rays a 3.6 s budget affords, 279; two
@@ -144,6 +154,7 @@ impl IrrCache {
                 "component",
                 "fill_share",
                 "light_samples",
+                "caustic_lookups",
                 "raw_radius_weights",
                 "batch",
                 "smoothing",
@@ -195,6 +206,12 @@ impl IrrCache {
         if !(1..=1024).contains(&light_samples) {
             return Err(format!(
                 "integrator 'irrcache': light_samples must be in 1..=1024, got {light_samples}"
+            ));
+        }
+        let caustic_lookups = p.float("caustic_lookups", 1.0)? as f32;
+        if !(caustic_lookups > 0.0 && caustic_lookups <= 1.0) {
+            return Err(format!(
+                "integrator 'irrcache': caustic_lookups must be in (0, 1], got {caustic_lookups}"
             ));
         }
         let smoothing = p.float("smoothing", 0.0)? as f32;
@@ -260,6 +277,7 @@ impl IrrCache {
             raw_radius_weights: p.boolean("raw_radius_weights", true)?,
             fill_share,
             light_samples: light_samples as u32,
+            caustic_lookups,
             smoothing,
             batch: p.boolean("batch", true)?,
             component,
@@ -278,6 +296,7 @@ impl IrrCache {
             given_rays: p.get("sample_rays").is_some(),
             given_accuracy: p.get("accuracy").is_some(),
             given_light_samples: p.get("light_samples").is_some(),
+            given_caustic_lookups: p.get("caustic_lookups").is_some(),
             given_smoothing: p.get("smoothing").is_some(),
             given_min_pixel_spacing: p.get("min_pixel_spacing").is_some(),
             given_corner_guard: spec
