@@ -10,7 +10,8 @@
 //!
 //! Each sample draws from its own [`Sampler`] the same dimensions in the
 //! same order as [`IrrCache::shade`] (the delta chain's BSDF samples, the
-//! light samples, then an on-the-spot record's key), and adds the same
+//! light samples, the caustic read's roulette where `caustic_lookups` < 1,
+//! then an on-the-spot record's key), and adds the same
 //! values in the same order, so the image is the scalar one bit for bit
 //! (tested), for any thread count and on either backend (the Rust BVH's
 //! batch entry points are its one-ray calls in a loop). Samples whose
@@ -135,7 +136,7 @@ impl IrrCache {
             light.clear();
             for (i, dp) in part.iter() {
                 let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
-                self.light_samples_at(ctx, &dp.it, b, &mut smp[*i as usize], stats, |s| {
+                self.light_samples_at(ctx, dp, b, &mut smp[*i as usize], stats, |s| {
                     if let Some((r, c)) = s {
                         shadow.push(r);
                         shadow_of.push(light.len() as u32);

@@ -72,6 +72,16 @@
 //!   its ray, one grid lookup and these shadow rays, and the direct light
 //!   is most of its noise: more light samples cost less than more camera
 //!   samples. Under `--time` it is 2 unless given.
+//! - `caustic_lookups` [1]: the probability that a camera sample reads the
+//!   inner photon mapper's caustic map, a read weighted by its inverse
+//!   (Russian roulette on the term, Arvo and Kirk 1990: the same
+//!   expectation, more noise per sample). On caustic scenes the map's
+//!   k-nearest search is most of a render sample's instructions (61% on
+//!   the Cornell box with a mirror and a glass sphere: BENCHMARKS.md,
+//!   branch `irrrender`), while the caustic term is a small part of its
+//!   noise, so fewer reads buy more camera samples. 1 reads at every
+//!   sample (and draws no random number for it). Under `--time` 0.5
+//!   unless given, where the inner photon mapper built a caustic map.
 //! - `smoothing` [0; under `--time` 2 unless given]: after the fill, each
 //!   record's irradiance becomes the mean of its neighbours' values
 //!   extrapolated to it, over those whose Ward error there is below
@@ -114,13 +124,15 @@ use super::photonmapper::PhotonMapper;
 use super::{light_sample_at, Context, Integrator, Stats};
 use crate::cache::{IrradianceCache, Record};
 use crate::geometry::{Hit, Ray};
+use crate::photon::trace::uses_tangents;
 use crate::sampling::Sampler;
 use crate::scene::bsdf;
 use crate::scene::light::area_emission_at;
-use crate::scene::shape::{surface_interaction, Interaction};
+use crate::scene::shape::{surface_interaction_lean, Interaction};
 use crate::scene::{Bsdf, Emitter};
 use params::{
-    BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES, BUDGET_SMOOTHING,
+    BUDGET_CAUSTIC_LOOKUPS, BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES,
+    BUDGET_SMOOTHING,
 };
 
 /// Which term(s) of the split to render.
@@ -217,6 +229,9 @@ pub struct IrrCache {
     pub fill_share: f64,
     /// `light_samples`: stratified shadow rays per camera sample for the direct term.
     pub light_samples: u32,
+    /// `caustic_lookups`: the probability that a camera sample reads the
+    /// caustic map (Russian roulette, the read weighted by its inverse).
+    pub caustic_lookups: f32,
     /// Relative reach of the records' smoothing after the fill (0: none;
     /// [`IrradianceCache::smooth`]).
     pub smoothing: f32,
@@ -247,6 +262,7 @@ pub struct IrrCache {
     given_accuracy: bool,
     given_corner_guard: bool,
     given_light_samples: bool,
+    given_caustic_lookups: bool,
     given_smoothing: bool,
     given_min_pixel_spacing: bool,
     choices: Vec<String>,
@@ -295,6 +311,10 @@ struct DiffusePoint {
     rho: Vec3,
     /// Shading normal on the side the ray arrived from.
     n: Vec3,
+    /// The shading and geometric normals the Lambertian BSDF is evaluated
+    /// with ([`lambertian_side`]; `None` where that is not known, and the
+    /// general BSDF evaluation is used).
+    side: Option<(Vec3, Vec3)>,
     /// Path length from the camera (for the pixel footprint).
     travelled: f32,
     beta: Vec3,
@@ -360,8 +380,13 @@ impl IrrCache {
         chain.travelled += hit.t * ray.d.length();
         let si = hit.geom_id as usize;
         let shape = &scene.shapes[si];
-        let it = surface_interaction(shape, si, &ray, hit);
         let b = &scene.bsdfs[shape.bsdf];
+        // Without the uv solve for the tangents where neither this vertex's
+        // BSDF nor anything after reads them (the light samples, the
+        // caustic estimate and the records read the point, the normals and
+        // the uv; a vertex continued by the inner integrator is recomputed
+        // there): the same bits otherwise (`surface_interaction_lean`).
+        let it = surface_interaction_lean(shape, si, &ray, hit, uses_tangents(b));
         // (Once: it evaluates the BSDF's texture.)
         let rho = bsdf::lambertian_reflectance(b, &it);
         if rho.is_none() && bsdf::has_smooth(b) {
@@ -382,10 +407,12 @@ impl IrrCache {
             } else {
                 -it.shading.n
             };
+            let side = lambertian_side(b, &it);
             return Some(First::Diffuse(DiffusePoint {
                 it,
                 rho,
                 n,
+                side,
                 travelled: chain.travelled,
                 beta: chain.beta,
                 emitted: chain.emitted,
@@ -448,13 +475,13 @@ impl IrrCache {
     fn direct(
         &self,
         ctx: &Context,
-        it: &Interaction,
+        dp: &DiffusePoint,
         b: &crate::scene::Bsdf,
         sampler: &mut Sampler,
         stats: &mut Stats,
     ) -> Vec3 {
         let mut sum = Vec3::ZERO;
-        self.light_samples_at(ctx, it, b, sampler, stats, |s| {
+        self.light_samples_at(ctx, dp, b, sampler, stats, |s| {
             if let Some((shadow, c)) = s {
                 if !ctx.accel.occluded(&shadow) {
                     sum += c;
@@ -466,22 +493,31 @@ impl IrrCache {
 
     /// The light samples of [`Self::direct`] before their occlusion test,
     /// in order: `each` gets each sample's shadow ray and unblocked
-    /// contribution, or `None` where it adds nothing.
+    /// contribution, or `None` where it adds nothing. Where the point's
+    /// Lambertian side is known the BSDF is not evaluated per sample
+    /// ([`lambertian_light_sample_at`]: the same values).
     fn light_samples_at(
         &self,
         ctx: &Context,
-        it: &Interaction,
+        dp: &DiffusePoint,
         b: &crate::scene::Bsdf,
         sampler: &mut Sampler,
         stats: &mut Stats,
         mut each: impl FnMut(Option<(Ray, Vec3)>),
     ) {
+        let it = &dp.it;
+        let one = |u_choice: f32, u: glam::Vec2, u_extra: f32, stats: &mut Stats| match dp.side {
+            Some(side) => {
+                lambertian_light_sample_at(ctx, it, side, dp.rho, u_choice, u, u_extra, stats)
+            }
+            None => light_sample_at(ctx, it, b, u_choice, u, u_extra, stats),
+        };
         let n = self.light_samples;
         if n <= 1 {
             let u_choice = sampler.next_1d();
             let u = sampler.next_2d();
             let u_extra = sampler.next_1d();
-            each(light_sample_at(ctx, it, b, u_choice, u, u_extra, stats));
+            each(one(u_choice, u, u_extra, stats));
             return;
         }
         let k = (n as f64).sqrt().round() as u32;
@@ -494,7 +530,7 @@ impl IrrCache {
             let u = sampler.next_2d();
             let u_extra = sampler.next_1d();
             let u = glam::Vec2::new(cell(i % kx, u.x, kx), cell(i / kx, u.y, ky));
-            each(light_sample_at(ctx, it, b, u_choice, u, u_extra, stats));
+            each(one(u_choice, u, u_extra, stats));
         }
     }
 
@@ -524,7 +560,7 @@ impl IrrCache {
         }
         let scene = ctx.scene;
         let b = &scene.bsdfs[scene.shapes[dp.it.shape].bsdf];
-        let direct = self.direct(ctx, &dp.it, b, sampler, stats);
+        let direct = self.direct(ctx, &dp, b, sampler, stats);
         self.shade_diffuse(ctx, &dp, direct, sampler, stats)
     }
 
@@ -587,13 +623,26 @@ impl IrrCache {
         let direct = dp.emitted + dp.beta * direct_light;
         let caustics = match &self.inner {
             Inner::PhotonMapper(pm) => {
-                dp.beta
-                    * pm.with_nearest(|buf| match lambertian_side(b, &dp.it) {
-                        Some(normals) => {
-                            pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
-                        }
-                        None => pm.caustic_radiance(&dp.it, b, buf),
-                    })
+                // Russian roulette on the read (`caustic_lookups`): the
+                // number is drawn only where it may skip one.
+                let q = self.caustic_lookups;
+                let rr = q < 1.0 && pm.has_caustic_map();
+                if rr && sampler.next_1d() >= q {
+                    Vec3::ZERO
+                } else {
+                    let l = dp.beta
+                        * pm.with_nearest(|buf| match dp.side {
+                            Some(normals) => {
+                                pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
+                            }
+                            None => pm.caustic_radiance(&dp.it, b, buf),
+                        });
+                    if rr {
+                        l / q
+                    } else {
+                        l
+                    }
+                }
             }
             Inner::Path(_) => Vec3::ZERO,
         };
@@ -699,6 +748,15 @@ impl Integrator for IrrCache {
             self.light_samples = BUDGET_LIGHT_SAMPLES;
             self.choices.push(format!(
                 "light_samples {BUDGET_LIGHT_SAMPLES} (shadow rays per camera sample: after the fill the direct light is most of a sample's noise)"
+            ));
+        }
+        if self.deadline.is_some()
+            && !self.given_caustic_lookups
+            && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
+        {
+            self.caustic_lookups = BUDGET_CAUSTIC_LOOKUPS;
+            self.choices.push(format!(
+                "caustic_lookups {BUDGET_CAUSTIC_LOOKUPS} (a camera sample reads the caustic map with this probability, the read weighted by its inverse: the map's search is most of a render sample's cost, the caustic term a small part of its noise)"
             ));
         }
         let fill_deadline = self.deadline.map(|d| {
@@ -926,6 +984,7 @@ impl Integrator for IrrCache {
                 "neighbour_clamp": self.neighbour_clamp,
                 "raw_radius_weights": self.raw_radius_weights,
                 "light_samples": self.light_samples,
+                "caustic_lookups": self.caustic_lookups,
                 "smoothing": self.smoothing,
                 "min_pixel_spacing": self.min_pixel_spacing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
@@ -954,6 +1013,60 @@ fn lambertian_side(b: &Bsdf, it: &Interaction) -> Option<(Vec3, Vec3)> {
     }
 }
 
+/// [`light_sample_at`] at a point of a Lambertian BSDF of reflectance `rho`
+/// ([`bsdf::lambertian_reflectance`]) seen from the side `(n_s, n_g)`
+/// ([`lambertian_side`]), without evaluating the BSDF: `bsdf::eval` of
+/// `diffuse` there is `rho / pi cos(theta_i)`, `cos(theta_i) = wi . n_s`,
+/// where `wo` and `wi` are above both the shading and the geometric plane
+/// on that side, else zero; the same operations on the same values, so the
+/// same bits (test `lambertian_light_sample_is_the_general_one`; the
+/// reflectance was evaluated once for the vertex instead of once a light
+/// sample).
+#[allow(clippy::too_many_arguments)]
+fn lambertian_light_sample_at(
+    ctx: &Context,
+    it: &Interaction,
+    (n_s, n_g): (Vec3, Vec3),
+    rho: Vec3,
+    u_choice: f32,
+    u: glam::Vec2,
+    u_extra: f32,
+    stats: &mut Stats,
+) -> Option<(Ray, Vec3)> {
+    use crate::scene::light::NoSample;
+    match ctx.lights.sample(ctx.scene, it, u_choice, u, u_extra) {
+        Ok(ls) => {
+            let f = lambertian_f(it.wo, (n_s, n_g), rho, ls.wi);
+            if f == Vec3::ZERO {
+                return None;
+            }
+            stats.shadow_rays += 1;
+            Some((ls.shadow, f * ls.weight))
+        }
+        Err(NoSample::Guarded) => {
+            stats.guarded += 1;
+            None
+        }
+        Err(NoSample::Dark) => None,
+    }
+}
+
+/// `bsdf::eval` of a `diffuse` BSDF of reflectance `rho` seen from the side
+/// `(n_s, n_g)`: its one-sided geometric test (`wo . n_g > 0` and `wi` on
+/// the same side of `n_g`), the local cosines' signs, then `rho (1/pi
+/// wi.n_s)` (as `Diffuse::eval` computes it).
+#[inline]
+fn lambertian_f(wo: Vec3, (n_s, n_g): (Vec3, Vec3), rho: Vec3, wi: Vec3) -> Vec3 {
+    let go = wo.dot(n_g);
+    let wo_z = wo.dot(n_s);
+    let wi_z = wi.dot(n_s);
+    if go > 0.0 && go * wi.dot(n_g) > 0.0 && wo_z > 0.0 && wi_z > 0.0 {
+        rho * (std::f32::consts::FRAC_1_PI * wi_z)
+    } else {
+        Vec3::ZERO
+    }
+}
+
 /// Minimum, quartiles and maximum of `v` (empty for no values).
 fn quartiles(v: impl Iterator<Item = f32>) -> Vec<f32> {
     let mut v: Vec<f32> = v.collect();
@@ -966,4 +1079,86 @@ fn quartiles(v: impl Iterator<Item = f32>) -> Vec<f32> {
         .iter()
         .map(|&i| v[i])
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Frame, SurfacePoint};
+    use crate::sampling::mix64;
+    use crate::scene::bsdf::TwoSided;
+    use glam::Vec2;
+
+    /// A unit vector from two hashes (uniform enough for a test).
+    fn unit(h: u64) -> Vec3 {
+        let u = |b: u64| (b >> 40) as f32 / (1u64 << 24) as f32;
+        let z = 2.0 * u(h) - 1.0;
+        let phi = std::f32::consts::TAU * u(mix64(h));
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
+    /// Exact (bits): `lambertian_f` with the side and reflectance of
+    /// `lambertian_side` / `lambertian_reflectance` is `bsdf::eval` for
+    /// `diffuse` and `twosided` of one and of two `diffuse`s, over 20k
+    /// random interactions (shading normal tilted
+    /// off the geometric one, `wo` and `wi` anywhere on the sphere, so
+    /// every branch of the sign tests is taken), so
+    /// `lambertian_light_sample_at` is `light_sample_at`.
+    #[test]
+    fn lambertian_light_sample_is_the_general_one() {
+        let front = Bsdf::diffuse(Vec3::new(0.7, 0.4, 0.2));
+        let back = Bsdf::diffuse(Vec3::new(0.1, 0.5, 0.9));
+        let bsdfs = [
+            front.clone(),
+            Bsdf::TwoSided(TwoSided {
+                front: Box::new(front.clone()),
+                back: None,
+            }),
+            Bsdf::TwoSided(TwoSided {
+                front: Box::new(front.clone()),
+                back: Some(Box::new(back)),
+            }),
+        ];
+        let (mut nonzero, mut zero) = (0, 0);
+        for i in 0..20_000u64 {
+            let h = mix64(i);
+            let ng = unit(h);
+            let ns = (ng + 0.3 * unit(mix64(h ^ 1))).normalize();
+            let it = Interaction {
+                point: SurfacePoint {
+                    p: Vec3::ZERO,
+                    p_error: Vec3::ZERO,
+                    n: ng,
+                },
+                shading: Frame::from_normal(ns),
+                uv: Vec2::new(0.25, 0.75),
+                dp_du: Vec3::X,
+                dp_dv: Vec3::Y,
+                wo: unit(mix64(h ^ 2)),
+                shape: 0,
+                prim: 0,
+                bary: Vec2::ZERO,
+            };
+            let wi = unit(mix64(h ^ 3));
+            for b in &bsdfs {
+                let side = lambertian_side(b, &it).expect("a Lambertian BSDF");
+                let rho = bsdf::lambertian_reflectance(b, &it).expect("a Lambertian BSDF");
+                let f = lambertian_f(it.wo, side, rho, wi);
+                let g = bsdf::eval(b, &it, wi);
+                assert_eq!(
+                    f.to_array().map(f32::to_bits),
+                    g.to_array().map(f32::to_bits),
+                    "{b:?} at {it:?}, wi {wi}"
+                );
+                if g == Vec3::ZERO {
+                    zero += 1;
+                } else {
+                    nonzero += 1;
+                }
+            }
+        }
+        // Both outcomes are exercised (about a quarter of the pairs are lit).
+        assert!(nonzero > 5000 && zero > 5000, "{nonzero} {zero}");
+    }
 }
