@@ -7,10 +7,18 @@
 //! returns the backend itself, at no cost. The wrapper answers a query by
 //! asking the backend for the closest hit, and while that hit is on a
 //! pass-through shape and the surface lets the ray through, asks again with
-//! the same origin and direction and `tmin` just past the hit (the backends
-//! compute the same `t` for the same ray and triangle, so the surface is not
-//! found again; a triangle edge shared by two triangles at the same `t` is
-//! crossed once). Hit distances stay relative to the caller's ray.
+//! the same origin and direction and `tmin` past the slab that Mitsuba 3
+//! leaves out when it continues a path past a `null` or `mask` surface
+//! (`si.spawn_ray`: the hit point moved along the normal by `mag = (1 +
+//! max |p_i|) RayEpsilon`, `RayEpsilon = 1500 * 2^-24`,
+//! `Interaction::offset_p` in `include/mitsuba/render/interaction.h`), that
+//! is `mag / |n . d|` of ray parameter. So surfaces closer than `mag` behind
+//! the one crossed are not seen, as in Mitsuba: the two faces of a thin
+//! masked sheet (Bitterli's kitchen's blinds: 0.26 mm apart) let light
+//! through once, with probability `1 - a`, not `(1 - a)^2`. Beyond the
+//! slab the backend answers the same ray as before, so the hits behind a
+//! pass-through surface are those without it, bit for bit. Hit distances
+//! stay relative to the caller's ray.
 //!
 //! The decision: a `null` surface always lets the ray through (unless it
 //! bounds a participating medium: then it is kept, see [`wrap`]); a `mask`
@@ -33,6 +41,11 @@ use crate::scene::Scene;
 
 /// The most pass-through surfaces one ray crosses.
 pub const MAX_CROSSINGS: usize = 1024;
+
+/// Mitsuba 3's `math::RayEpsilon<float>` (`1500 * dr::Epsilon<float>`, with
+/// `dr::Epsilon<float> = 2^-24`): the relative offset of a ray spawned from
+/// a surface (`include/mitsuba/core/math.h`).
+pub const MITSUBA_RAY_EPSILON: f32 = 1500.0 / 16_777_216.0;
 
 /// A backend with pass-through surfaces removed.
 pub struct PassThrough<'a> {
@@ -112,9 +125,21 @@ impl PassThrough<'_> {
             if self.stops(ray, &h) {
                 return Some(h);
             }
-            // Just past the hit: a few ulps, so the same surface is not
-            // reported again.
-            let next = h.t + h.t.abs() * 4.0 * f32::EPSILON + f32::MIN_POSITIVE;
+            // Past the slab that Mitsuba's `spawn_ray` leaves out: its new
+            // origin is the hit point moved along the normal by
+            // mag = (1 + max |p_i|) RayEpsilon, so what lies within mag of
+            // the surface's plane is not seen; along this ray that is
+            // mag / |n . d| of parameter. At least a few ulps past the hit,
+            // so the same surface is never reported again.
+            let p = ray.o + ray.d * h.t;
+            let mag = (1.0 + p.abs().max_element()) * MITSUBA_RAY_EPSILON;
+            let nd = h.ng.dot(ray.d).abs();
+            let ulps = h.t + h.t.abs() * 4.0 * f32::EPSILON + f32::MIN_POSITIVE;
+            let next = if nd > 0.0 {
+                ulps.max(h.t + mag / nd)
+            } else {
+                ulps
+            };
             if !(next <= r.tmax) {
                 return None;
             }
