@@ -32,6 +32,17 @@
 //! of the same model. A surface that was met scatters with the nested BSDF
 //! alone, which is what [`super::eval`], [`super::pdf`] and
 //! [`super::sample`] then return for a `mask`.
+//!
+//! After a crossing the ray leaves out the slab that Mitsuba's
+//! `spawn_ray` leaves out (`(1 + max |p_i|) 8.9e-5` along the normal), so
+//! a thin sheet whose two faces both carry the mask passes `1 - a` once, as
+//! in Mitsuba (Bitterli's kitchen's blinds; `tests/mask_window.rs`).
+//!
+//! Where Mitsuba 3.9.1 is not the reference: its `path` zeroes a sample
+//! whose only interaction was a pass-through (`valid_ray` in `path.cpp`),
+//! the light gathered at the mask before it included, so a directly lit
+//! mask with nothing behind it renders at `a^2` of its opaque value; the
+//! exact value, which caustica gives (and Mitsuba's `direct`), is `a`.
 
 use crate::scene::texture::TexPoint;
 
