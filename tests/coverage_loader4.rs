@@ -114,8 +114,11 @@ fn constvolume_to_world_must_be_invertible() {
     );
 }
 
+/// Mitsuba's `homogeneous` medium with a gridvolume albedo loads (as a
+/// heterogeneous medium whose constant sigma_t spans all of space; its
+/// image against Mitsuba: `tests/homogeneous_albedo.rs`).
 #[test]
-fn homogeneous_medium_with_an_albedo_grid_names_what_is_missing() {
+fn homogeneous_medium_with_an_albedo_grid_loads() {
     let dir = common::TempDir::new("loader4", "albedo");
     std::fs::write(
         dir.join("a.vol"),
@@ -126,11 +129,15 @@ fn homogeneous_medium_with_an_albedo_grid_names_what_is_missing() {
         r#"<volume name="albedo" type="gridvolume"><string name="filename" value="a.vol"/></volume>"#,
     )
     .replace("heterogeneous", "homogeneous");
-    let e = load_scene_str(&xml, &dir.0, &[]).unwrap_err().to_string();
-    assert!(
-        e.contains(":2:") && e.contains("'homogeneous' medium takes a constant albedo"),
-        "{e}"
-    );
+    let sc = load_scene_str(&xml, &dir.0, &[]).unwrap();
+    let m = &sc.media.media[0];
+    // sigma_t (1, times the scale 2) everywhere, far outside the grid's
+    // box too; the albedo from the grid.
+    for p in [Vec3::ZERO, Vec3::splat(0.5), Vec3::new(-40.0, 7.0, 1e3)] {
+        let c = m.coefficients(p);
+        assert_eq!(c.sigma_t, Vec3::splat(2.0), "{p}");
+        assert_eq!(c.albedo, Vec3::splat(0.5), "{p}");
+    }
     // The same grid in a heterogeneous medium with a constant sigma_t loads.
     let xml = medium_scene(
         r#"<volume name="albedo" type="gridvolume"><string name="filename" value="a.vol"/></volume>"#,

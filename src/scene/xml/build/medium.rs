@@ -153,11 +153,26 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     format!("medium '{name}': a 'homogeneous' medium takes constant coefficients; use type=\"heterogeneous\" for a gridvolume"),
                 ))
             }
-            (Volume::Constant(_), Volume::Grid(_)) => {
-                return Err(self.err(
-                    obj.node,
-                    format!("medium '{name}': caustica's 'homogeneous' medium takes a constant albedo, not a gridvolume (Mitsuba 3 evaluates it per point); a 'heterogeneous' medium takes one"),
-                ))
+            // Mitsuba 3's `homogeneous` medium with a volume albedo: the
+            // constant sigma_t everywhere inside its shape, the albedo
+            // evaluated per point (`homogeneous.cpp`). A heterogeneous
+            // medium whose constant sigma_t grid spans all of space (a box
+            // of half-width 1e9) has the same coefficients everywhere, and
+            // its tracking, with the majorant equal to sigma_t, meets only
+            // real collisions where sigma_t is grey.
+            (Volume::Constant(s), albedo @ Volume::Grid(_)) => {
+                // (The inverse of its to_world must stay finite in f32:
+                // the determinant is (2 r)^3.)
+                let r = 1e9f32;
+                let everywhere = Mat4::from_translation(glam::Vec3::splat(-r))
+                    * Mat4::from_scale(glam::Vec3::splat(2.0 * r));
+                let g = Arc::new(Grid::constant(s, everywhere));
+                Density::Heterogeneous {
+                    majorant: g.max * scale as f32,
+                    sigma_t: g,
+                    albedo,
+                    scale: scale as f32,
+                }
             }
         };
         if !density_finite(&density) {
