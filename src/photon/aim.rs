@@ -91,9 +91,11 @@ pub(super) fn retarget(
     u_pick: f32,
     u_dir: Vec2,
 ) -> Option<EmissionSample> {
-    // A stack of two cones for the common one or two targets: clearing
-    // sixteen costs a photon ~45 instructions.
-    if spheres.len() <= 2 {
+    // One target without the sums over cones; a stack of two cones for
+    // two targets: clearing sixteen costs a photon ~45 instructions.
+    if let [one] = spheres {
+        retarget_one::<true>(ctx, origin, *one, u_dir)
+    } else if spheres.len() <= 2 {
         retarget_in::<2, true>(ctx, origin, spheres, u_pick, u_dir)
     } else {
         retarget_in::<STACK_CONES, true>(ctx, origin, spheres, u_pick, u_dir)
@@ -111,7 +113,6 @@ pub(super) fn retarget_in<const K: usize, const EARLY: bool>(
     u_pick: f32,
     u_dir: Vec2,
 ) -> Option<EmissionSample> {
-    let scene = ctx.scene;
     // The cones, on the stack where they fit (this runs once per caustic
     // photon); the sums run in the same order either way.
     let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); K];
@@ -144,6 +145,70 @@ pub(super) fn retarget_in<const K: usize, const EARLY: bool>(
         }
     }
     let (axis, cos_max, _) = cone_at(pick);
+    // Mixture density over all cones containing d.
+    let mixture = |d: Vec3| -> f32 {
+        (0..n)
+            .map(cone_at)
+            .filter(|c| d.dot(c.0) >= c.1)
+            .map(|c| (c.2 / total) / c.2)
+            .sum()
+    };
+    aim_in_cone::<EARLY>(
+        ctx,
+        (o, normal, emitter, radiance),
+        (axis, cos_max),
+        u_dir,
+        mixture,
+    )
+}
+
+/// [`retarget_in`] for one target (the common case: one glass or mirror
+/// object): the same result bit for bit without the sums over the cones.
+/// With one cone of solid angle `omega`, `total` is `omega` (a sum of one
+/// term), the pick is that cone whatever `u_pick` (`omega / omega` is
+/// exactly 1), and the mixture density is `(omega / omega) / omega`, i.e.
+/// `1 / omega`, where `d` lies in the cone and 0 elsewhere (tested against
+/// [`retarget_in`]: `single_target_retarget_is_the_general_one`).
+pub(super) fn retarget_one<const EARLY: bool>(
+    ctx: &Context,
+    (o, normal, emitter, radiance): AimOrigin,
+    sphere: (Vec3, f32),
+    u_dir: Vec2,
+) -> Option<EmissionSample> {
+    let (axis, cos_max, omega) = cone(o, sphere);
+    if !(omega > 0.0) {
+        return None;
+    }
+    let pdf = 1.0 / omega;
+    let in_cone = move |d: Vec3| -> f32 {
+        if d.dot(axis) >= cos_max {
+            pdf
+        } else {
+            0.0
+        }
+    };
+    aim_in_cone::<EARLY>(
+        ctx,
+        (o, normal, emitter, radiance),
+        (axis, cos_max),
+        u_dir,
+        in_cone,
+    )
+}
+
+/// The rest of a re-aim once the cone (`axis`, `cos_max`) is picked: the
+/// early exit of an area light's photon (`EARLY`), a direction uniform in
+/// the cone from `u_dir`, its density over all cones `mixture(d)`, and the
+/// photon's power.
+#[inline(always)]
+fn aim_in_cone<const EARLY: bool>(
+    ctx: &Context,
+    (o, normal, emitter, radiance): AimOrigin,
+    (axis, cos_max): (Vec3, f32),
+    u_dir: Vec2,
+    mixture: impl Fn(Vec3) -> f32,
+) -> Option<EmissionSample> {
+    let scene = ctx.scene;
     if EARLY && matches!(scene.emitters[emitter], Emitter::Area { .. }) {
         // Every direction `d` of the cone (half angle `b`, `cos b =
         // cos_max`) around the unit `axis` has `d . n <= cos(a - b)` with
@@ -165,12 +230,7 @@ pub(super) fn retarget_in<const K: usize, const EARLY: bool>(
     let d = crate::geometry::Frame::from_normal(axis)
         .to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t))
         .normalize_or_zero();
-    // Mixture density over all cones containing d.
-    let pdf: f32 = (0..n)
-        .map(cone_at)
-        .filter(|c| d.dot(c.0) >= c.1)
-        .map(|c| (c.2 / total) / c.2)
-        .sum();
+    let pdf = mixture(d);
     if !(pdf > 0.0) {
         return None;
     }

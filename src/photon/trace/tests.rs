@@ -4,7 +4,7 @@
 use super::*;
 use crate::accel::{self, Backend};
 use crate::photon::aim::{
-    aimed_area_origin, bounding_spheres, retarget_in, specular_shapes, AimOrigin,
+    aimed_area_origin, bounding_spheres, retarget_in, retarget_one, specular_shapes, AimOrigin,
 };
 use crate::scene::light::Lights;
 use glam::Vec2;
@@ -341,6 +341,66 @@ fn retarget_early_exit_changes_nothing() {
             some > 5_000 && none > 5_000,
             "{file}: {some} aimed, {none} not"
         );
+    }
+}
+
+/// The one-target re-aim is the general one bit for bit: for each
+/// specular ball of the two-sphere Cornell box and the glass scene's ball
+/// alone as the target, 20,000 random origins (one in ten inside the ball,
+/// where the cone is the whole sphere) and unit normals, with and without
+/// the early exit: the same `None`s and the same samples (origin,
+/// direction, power, normal) as [`retarget_in`] over a one-element list,
+/// over 5,000 of each.
+#[test]
+fn single_target_retarget_is_the_general_one() {
+    for file in [
+        "scenes/cornell-both-maps.xml",
+        "scenes/glass-sphere-caustic.xml",
+    ] {
+        let path = std::path::Path::new(file);
+        let scene = crate::scene::load_scene(path, &[]).unwrap();
+        let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+        let lights = Lights::new(&scene);
+        let ctx = Context {
+            scene: &scene,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let emitter = (0..scene.emitters.len())
+            .find(|&e| matches!(scene.emitters[e], Emitter::Area { .. }))
+            .expect("an area light");
+        let bits = |e: &EmissionSample| {
+            [e.ray.o, e.ray.d, e.power, e.normal].map(|v| v.to_array().map(f32::to_bits))
+        };
+        for target in bounding_spheres(&scene, &specular_shapes(&scene)) {
+            let (c, r) = target;
+            let mut rng = Sampler::new(17, 0, 0);
+            let (mut none, mut some) = (0, 0);
+            for i in 0..20_000 {
+                let dir = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                let u = rng.next_1d();
+                let scale = if i % 10 == 0 { 0.9 * u } else { 1.2 + 6.0 * u };
+                let o = c + dir * (r * scale);
+                let n = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+                let (u_pick, u_dir) = (rng.next_1d(), rng.next_2d());
+                let origin = (o, n, emitter, Spectrum::splat(1.0));
+                let a = retarget_one::<true>(&ctx, origin, target, u_dir);
+                let b = retarget_in::<2, true>(&ctx, origin, &[target], u_pick, u_dir);
+                assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{file}");
+                let a = retarget_one::<false>(&ctx, origin, target, u_dir);
+                let b = retarget_in::<2, false>(&ctx, origin, &[target], u_pick, u_dir);
+                assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{file}");
+                if a.is_some() {
+                    some += 1;
+                } else {
+                    none += 1;
+                }
+            }
+            assert!(
+                some > 5_000 && none > 5_000,
+                "{file}: {some} aimed, {none} not"
+            );
+        }
     }
 }
 
