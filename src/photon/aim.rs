@@ -10,8 +10,11 @@
 use glam::{Vec2, Vec3};
 
 use crate::context::Context;
+use crate::geometry::{gamma, Frame, SurfacePoint};
+use crate::sampling::warp;
 use crate::scene::bsdf;
 use crate::scene::light::EmissionSample;
+use crate::scene::shape::ShapeSampler;
 use crate::scene::{Emitter, Geometry, Scene, Spectrum};
 
 /// Shapes that can start a caustic path: those a caustic photon passes
@@ -298,7 +301,7 @@ pub(super) fn aimed_area_origin(
         return None;
     };
     let sm = ctx.lights.area_sampler(idx)?;
-    let point = sm.sample(&ctx.scene.shapes[*shape], u_extra, u_pos).point;
+    let point = area_point(ctx, sm, *shape, u_pos, u_extra);
     if !((point.n.length_squared() - 1.0).abs() <= 1e-3) {
         return None;
     }
@@ -308,4 +311,77 @@ pub(super) fn aimed_area_origin(
         return Some(None);
     }
     Some(Some((point.spawn_ray(point.n).o, point.n, idx, *radiance)))
+}
+
+/// A uniform point on the area light `shape` whose sampler is `sm`:
+/// `ShapeSampler::sample`'s point, with its sphere arm (`sample_geometry`)
+/// inline and without the sample's area density and triangle fields, which
+/// the photon pass does not read: the same point, error bound and normal
+/// (after `flip_normals`).
+#[inline(always)]
+fn area_point(
+    ctx: &Context,
+    sm: &ShapeSampler,
+    shape: usize,
+    u_pos: Vec2,
+    u_extra: f32,
+) -> SurfacePoint {
+    let sh = &ctx.scene.shapes[shape];
+    match sh.geometry {
+        Geometry::Sphere { center, radius } => {
+            let dir = warp::square_to_uniform_sphere(u_pos);
+            let p = center + dir * radius;
+            let p_error = gamma(5) * (dir * radius).abs() + gamma(2) * (center.abs() + p.abs());
+            SurfacePoint {
+                p,
+                p_error,
+                n: if sh.flip_normals { -dir } else { dir },
+            }
+        }
+        _ => sm.sample(sh, u_extra, u_pos).point,
+    }
+}
+
+/// [`Lights::sample_emission`](crate::scene::light::Lights::sample_emission)
+/// of an area light without a radiance texture (the photon pass's common
+/// emitter), inline: a uniform point ([`area_point`]), a cosine-weighted
+/// direction about its normal (the seed, slide 79) and the power `pi A L /
+/// p_choice`, the same sample bit for bit (tested:
+/// `area_emission_is_the_general_sample`). `None`: not this case (another
+/// emitter, a textured one, no light); the caller takes the general sample.
+/// `Some(None)`: the sample is dropped at the source, as the general one
+/// would be (zero or non-finite power).
+#[inline]
+pub(super) fn area_emission(
+    ctx: &Context,
+    u_choice: f32,
+    u_pos: Vec2,
+    u_dir: Vec2,
+    u_extra: f32,
+) -> Option<Option<EmissionSample>> {
+    let (idx, pc) = ctx.lights.choose_emitter(u_choice)?;
+    let Emitter::Area {
+        shape,
+        radiance,
+        texture: None,
+    } = &ctx.scene.emitters[idx]
+    else {
+        return None;
+    };
+    let sm = ctx.lights.area_sampler(idx)?;
+    let point = area_point(ctx, sm, *shape, u_pos, u_extra);
+    let local = warp::square_to_cosine_hemisphere(u_dir);
+    let d = Frame::from_normal(point.n).to_world(local);
+    // L cos / (p_A * cos/pi) = pi A L, as `sample_emission` has it.
+    let power = *radiance * (std::f32::consts::PI * sm.area() / pc);
+    if !(power.max_element() > 0.0 && power.is_finite()) {
+        return Some(None);
+    }
+    Some(Some(EmissionSample {
+        ray: point.spawn_ray(d),
+        power,
+        emitter: idx,
+        normal: point.n,
+        radiance: *radiance,
+    }))
 }

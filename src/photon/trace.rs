@@ -27,7 +27,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::aim::{aimed_area_origin, bounding_spheres, retarget, specular_shapes};
+use super::aim::{aimed_area_origin, area_emission, bounding_spheres, retarget, specular_shapes};
 use super::bounce::{PhotonTables, SmoothLobe};
 use crate::context::Context;
 use crate::geometry::{Hit, Ray};
@@ -323,10 +323,15 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
             };
         }
     }
-    let Some(mut e) = ctx
-        .lights
-        .sample_emission(scene, u_choice, u_pos, u_dir, u_extra)
-    else {
+    // An untextured area light's sample inline (the same bits), else the
+    // general one.
+    let e = match area_emission(ctx, u_choice, u_pos, u_dir, u_extra) {
+        Some(e) => e,
+        None => ctx
+            .lights
+            .sample_emission(scene, u_choice, u_pos, u_dir, u_extra),
+    };
+    let Some(mut e) = e else {
         return Emitted::Dead;
     };
     if aim {

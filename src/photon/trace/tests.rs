@@ -4,7 +4,8 @@
 use super::*;
 use crate::accel::{self, Backend};
 use crate::photon::aim::{
-    aimed_area_origin, bounding_spheres, retarget_in, retarget_one, specular_shapes, AimOrigin,
+    aimed_area_origin, area_emission, bounding_spheres, retarget_in, retarget_one, specular_shapes,
+    AimOrigin,
 };
 use crate::scene::light::Lights;
 use glam::Vec2;
@@ -286,6 +287,58 @@ fn aimed_emission_is_the_general_sample() {
             "{file}: {fast} on the shortcut"
         );
         assert_eq!(dead, 0, "{file}: these lights emit");
+    }
+}
+
+/// The inline area-light emission is the general sample bit for bit: on
+/// a mesh light (the two-sphere Cornell box) and a sphere light (the glass
+/// scene), each also flipped, for 20,000 draws, [`area_emission`] applies
+/// to every draw and gives `Lights::sample_emission`'s ray (origin and
+/// direction), power, normal, emitter and radiance, or drops the sample
+/// where it does.
+#[test]
+fn area_emission_is_the_general_sample() {
+    for (file, flip) in [
+        ("scenes/cornell-both-maps.xml", false),
+        ("scenes/cornell-both-maps.xml", true),
+        ("scenes/glass-sphere-caustic.xml", false),
+        ("scenes/glass-sphere-caustic.xml", true),
+    ] {
+        let path = std::path::Path::new(file);
+        let mut scene = crate::scene::load_scene(path, &[]).unwrap();
+        for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
+            s.flip_normals = flip;
+        }
+        let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+        let lights = Lights::new(&scene);
+        let ctx = Context {
+            scene: &scene,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let bits = |e: &EmissionSample| {
+            (
+                [e.ray.o, e.ray.d, e.power, e.normal, e.radiance]
+                    .map(|v| v.to_array().map(f32::to_bits)),
+                e.emitter,
+            )
+        };
+        let mut rng = Sampler::new(19, 1, 2);
+        let mut emitted = 0;
+        for i in 0..20_000 {
+            let (u_choice, u_pos, u_dir, u_extra) =
+                (rng.next_1d(), rng.next_2d(), rng.next_2d(), rng.next_1d());
+            let got = area_emission(&ctx, u_choice, u_pos, u_dir, u_extra)
+                .unwrap_or_else(|| panic!("{file} {i}: an untextured area light"));
+            let want = lights.sample_emission(&scene, u_choice, u_pos, u_dir, u_extra);
+            assert_eq!(
+                got.as_ref().map(bits),
+                want.as_ref().map(bits),
+                "{file} {i}"
+            );
+            emitted += usize::from(got.is_some());
+        }
+        assert_eq!(emitted, 20_000, "{file}: these lights emit");
     }
 }
 
