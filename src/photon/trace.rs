@@ -252,7 +252,8 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
     i: u64,
     out: &mut S,
 ) -> bool {
-    match emit(ctx, opts, spheres, i) {
+    let mut p = PhotonPath::idle();
+    match emit(ctx, opts, spheres, i, &mut p) {
         Emitted::Dead => false,
         Emitted::Done => true,
         Emitted::Media(e, mut s) => {
@@ -260,7 +261,7 @@ fn trace_one_with<S: PhotonSink, const LEAN: bool>(
             super::media_trace::trace_in_media(ctx, opts, e, &mut s, out);
             true
         }
-        Emitted::Path(mut p) => {
+        Emitted::Path => {
             loop {
                 let hit = ctx.accel.intersect(&p.ray);
                 let hit = hit.as_ref();
@@ -286,6 +287,21 @@ pub(super) struct PhotonPath {
     pub(super) specular_only: bool,
 }
 
+impl PhotonPath {
+    /// A slot for [`emit`] to write a photon into (its values are never
+    /// read: `emit` overwrites every field before it says
+    /// [`Emitted::Path`]).
+    pub(super) fn idle() -> PhotonPath {
+        PhotonPath {
+            s: Sampler::new(0, 0, 0),
+            power: Spectrum::ZERO,
+            ray: Ray::new(Vec3::ZERO, Vec3::Z),
+            bounce: 0,
+            specular_only: false,
+        }
+    }
+}
+
 /// What emitting photon `i` gave.
 enum Emitted {
     /// The emission sample was dropped at the source (counted as guarded).
@@ -295,14 +311,24 @@ enum Emitted {
     Done,
     /// A scene with media: the photon goes to [`super::media_trace`].
     Media(EmissionSample, Sampler),
-    /// A surface path to trace, starting with `ray`.
-    Path(PhotonPath),
+    /// A surface path to trace, written into the caller's slot (in place:
+    /// a photon built in one place and copied as a whole to another stalls
+    /// the wavefront's refill on store forwarding, BENCHMARKS.md,
+    /// photonrate8's section).
+    Path,
 }
 
 /// Emit photon `i`: its emission sample from the stream keyed by (seed, i),
-/// re-aimed at the caustic targets `spheres` on a caustic pass.
+/// re-aimed at the caustic targets `spheres` on a caustic pass; a surface
+/// path goes into `slot` ([`Emitted::Path`]).
 #[inline]
-fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> Emitted {
+fn emit(
+    ctx: &Context,
+    opts: &PassOptions,
+    spheres: &[(Vec3, f32)],
+    i: u64,
+    slot: &mut PhotonPath,
+) -> Emitted {
     let scene = ctx.scene;
     let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + opts.kind as u64);
     let u_choice = s.next_1d();
@@ -318,7 +344,7 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
             let u_pick = s.next_1d();
             let u2 = s.next_2d();
             return match retarget(ctx, origin, spheres, u_pick, u2) {
-                Some(e) => emitted(scene, opts, e, s),
+                Some(e) => emitted(scene, opts, e, s, slot),
                 None => Emitted::Done,
             };
         }
@@ -354,26 +380,31 @@ fn emit(ctx: &Context, opts: &PassOptions, spheres: &[(Vec3, f32)], i: u64) -> E
             }
         }
     }
-    emitted(scene, opts, e, s)
+    emitted(scene, opts, e, s, slot)
 }
 
 /// What an emitted photon traces from its (final) emission sample `e` and
-/// its stream `s`.
+/// its stream `s` (a surface path written into `slot`).
 #[inline]
-fn emitted(scene: &Scene, opts: &PassOptions, e: EmissionSample, s: Sampler) -> Emitted {
+fn emitted(
+    scene: &Scene,
+    opts: &PassOptions,
+    e: EmissionSample,
+    s: Sampler,
+    slot: &mut PhotonPath,
+) -> Emitted {
     if !scene.media.is_empty() {
         return Emitted::Media(e, s);
     }
     if opts.max_depth == 0 {
         return Emitted::Done;
     }
-    Emitted::Path(PhotonPath {
-        s,
-        power: e.power,
-        ray: e.ray,
-        bounce: 1,
-        specular_only: true,
-    })
+    slot.s = s;
+    slot.power = e.power;
+    slot.ray = e.ray;
+    slot.bounce = 1;
+    slot.specular_only = true;
+    Emitted::Path
 }
 
 /// One bounce of photon `p` at its next hit `hit` (`None`: it left the

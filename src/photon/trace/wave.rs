@@ -3,7 +3,9 @@
 //! [`Accel::intersect_batch_raw_ng`] (Embree's 16-wide packets where it
 //! runs AVX-512), then scatters each with the one-ray tracer's own bounce
 //! ([`super::scatter`]) and refills the lanes whose photons ended with the
-//! chunk's next photons, in index order.
+//! chunk's next photons, in index order, each emitted into its lane's slot
+//! in place (not built apart and copied in: that copy stalled the refill on
+//! store forwarding).
 //!
 //! Every photon draws only from its own stream (keyed by the seed and its
 //! index, [`super::emit`]) and meets the same hits (the batch entry points
@@ -27,8 +29,10 @@ use crate::photon::bounce::PhotonTables;
 /// (nothing is allocated per chunk once they have grown).
 #[derive(Default)]
 pub(super) struct Lanes {
-    /// The photons in flight and their offsets in the chunk.
-    paths: Vec<(u32, PhotonPath)>,
+    /// `W` photon slots, the first `active` of them in flight (written in
+    /// place by `emit`), and their offsets in the chunk.
+    paths: Vec<PhotonPath>,
+    ids: Vec<u32>,
     /// Their next rays, and the hits the batch gives them.
     rays: Vec<Ray>,
     hits: Vec<Option<Hit>>,
@@ -56,7 +60,11 @@ pub(super) fn trace_chunk<const W: usize>(
     abandon: impl Fn() -> bool,
 ) -> bool {
     let l = lanes;
-    l.paths.clear();
+    if l.paths.len() < W {
+        l.paths.resize_with(W, PhotonPath::idle);
+        l.ids.resize(W, 0);
+    }
+    let mut active = 0;
     l.staged.clear();
     l.tags.clear();
     l.count.clear();
@@ -67,16 +75,19 @@ pub(super) fn trace_chunk<const W: usize>(
     let mut last_tag = 0u32;
     loop {
         // Refill: the chunk's next photons, in index order.
-        while l.paths.len() < W && next < n {
+        while active < W && next < n {
             if next.is_multiple_of(64) && abandon() {
                 return false;
             }
             let k = next;
             next += 1;
-            match emit(ctx, opts, spheres, first + k as u64) {
+            match emit(ctx, opts, spheres, first + k as u64, &mut l.paths[active]) {
                 Emitted::Dead => out.dead.push(k as u16),
                 Emitted::Done => {}
-                Emitted::Path(p) => l.paths.push((k, p)),
+                Emitted::Path => {
+                    l.ids[active] = k;
+                    active += 1;
+                }
                 Emitted::Media(e, mut s) => {
                     // Media: the photon's whole walk at once (the pass
                     // takes the one-ray tracer there; this keeps the
@@ -88,12 +99,12 @@ pub(super) fn trace_chunk<const W: usize>(
                 }
             }
         }
-        if l.paths.is_empty() {
+        if active == 0 {
             break;
         }
-        let m = l.paths.len();
+        let m = active;
         l.rays.clear();
-        l.rays.extend(l.paths.iter().map(|(_, p)| p.ray));
+        l.rays.extend(l.paths[..m].iter().map(|p| p.ray));
         l.hits.resize(m, None);
         // The bounce reads no `Hit::ng`, so its normalisation is skipped.
         ctx.accel
@@ -103,8 +114,8 @@ pub(super) fn trace_chunk<const W: usize>(
         let mut j = 0;
         let mut m = m;
         while j < m {
-            let (k, p) = &mut l.paths[j];
-            let k = *k;
+            let k = l.ids[j];
+            let p = &mut l.paths[j];
             let (staged, tags, count) = (&mut l.staged, &mut l.tags, &mut l.count);
             let goes_on = scatter::<_, true>(ctx, opts, tables, p, l.hits[j].as_ref(), |r| {
                 staged.push(r);
@@ -117,10 +128,12 @@ pub(super) fn trace_chunk<const W: usize>(
                 j += 1;
             } else {
                 m -= 1;
-                l.paths.swap_remove(j);
+                l.paths.swap(j, m);
+                l.ids[j] = l.ids[m];
                 l.hits[j] = l.hits[m];
             }
         }
+        active = m;
     }
     // `ends`, and the stores in photon index order.
     let mut total = 0u32;
