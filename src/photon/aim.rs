@@ -10,8 +10,11 @@
 use glam::{Vec2, Vec3};
 
 use crate::context::Context;
+use crate::geometry::{gamma, Frame, SurfacePoint};
+use crate::sampling::warp;
 use crate::scene::bsdf;
 use crate::scene::light::EmissionSample;
+use crate::scene::shape::ShapeSampler;
 use crate::scene::{Emitter, Geometry, Scene, Spectrum};
 
 /// Shapes that can start a caustic path: those a caustic photon passes
@@ -91,9 +94,11 @@ pub(super) fn retarget(
     u_pick: f32,
     u_dir: Vec2,
 ) -> Option<EmissionSample> {
-    // A stack of two cones for the common one or two targets: clearing
-    // sixteen costs a photon ~45 instructions.
-    if spheres.len() <= 2 {
+    // One target without the sums over cones; a stack of two cones for
+    // two targets: clearing sixteen costs a photon ~45 instructions.
+    if let [one] = spheres {
+        retarget_one::<true>(ctx, origin, *one, u_dir)
+    } else if spheres.len() <= 2 {
         retarget_in::<2, true>(ctx, origin, spheres, u_pick, u_dir)
     } else {
         retarget_in::<STACK_CONES, true>(ctx, origin, spheres, u_pick, u_dir)
@@ -111,7 +116,6 @@ pub(super) fn retarget_in<const K: usize, const EARLY: bool>(
     u_pick: f32,
     u_dir: Vec2,
 ) -> Option<EmissionSample> {
-    let scene = ctx.scene;
     // The cones, on the stack where they fit (this runs once per caustic
     // photon); the sums run in the same order either way.
     let mut stack = [(Vec3::Z, 0.0f32, 0.0f32); K];
@@ -144,6 +148,70 @@ pub(super) fn retarget_in<const K: usize, const EARLY: bool>(
         }
     }
     let (axis, cos_max, _) = cone_at(pick);
+    // Mixture density over all cones containing d.
+    let mixture = |d: Vec3| -> f32 {
+        (0..n)
+            .map(cone_at)
+            .filter(|c| d.dot(c.0) >= c.1)
+            .map(|c| (c.2 / total) / c.2)
+            .sum()
+    };
+    aim_in_cone::<EARLY>(
+        ctx,
+        (o, normal, emitter, radiance),
+        (axis, cos_max),
+        u_dir,
+        mixture,
+    )
+}
+
+/// [`retarget_in`] for one target (the common case: one glass or mirror
+/// object): the same result bit for bit without the sums over the cones.
+/// With one cone of solid angle `omega`, `total` is `omega` (a sum of one
+/// term), the pick is that cone whatever `u_pick` (`omega / omega` is
+/// exactly 1), and the mixture density is `(omega / omega) / omega`, i.e.
+/// `1 / omega`, where `d` lies in the cone and 0 elsewhere (tested against
+/// [`retarget_in`]: `single_target_retarget_is_the_general_one`).
+pub(super) fn retarget_one<const EARLY: bool>(
+    ctx: &Context,
+    (o, normal, emitter, radiance): AimOrigin,
+    sphere: (Vec3, f32),
+    u_dir: Vec2,
+) -> Option<EmissionSample> {
+    let (axis, cos_max, omega) = cone(o, sphere);
+    if !(omega > 0.0) {
+        return None;
+    }
+    let pdf = 1.0 / omega;
+    let in_cone = move |d: Vec3| -> f32 {
+        if d.dot(axis) >= cos_max {
+            pdf
+        } else {
+            0.0
+        }
+    };
+    aim_in_cone::<EARLY>(
+        ctx,
+        (o, normal, emitter, radiance),
+        (axis, cos_max),
+        u_dir,
+        in_cone,
+    )
+}
+
+/// The rest of a re-aim once the cone (`axis`, `cos_max`) is picked: the
+/// early exit of an area light's photon (`EARLY`), a direction uniform in
+/// the cone from `u_dir`, its density over all cones `mixture(d)`, and the
+/// photon's power.
+#[inline(always)]
+fn aim_in_cone<const EARLY: bool>(
+    ctx: &Context,
+    (o, normal, emitter, radiance): AimOrigin,
+    (axis, cos_max): (Vec3, f32),
+    u_dir: Vec2,
+    mixture: impl Fn(Vec3) -> f32,
+) -> Option<EmissionSample> {
+    let scene = ctx.scene;
     if EARLY && matches!(scene.emitters[emitter], Emitter::Area { .. }) {
         // Every direction `d` of the cone (half angle `b`, `cos b =
         // cos_max`) around the unit `axis` has `d . n <= cos(a - b)` with
@@ -165,12 +233,7 @@ pub(super) fn retarget_in<const K: usize, const EARLY: bool>(
     let d = crate::geometry::Frame::from_normal(axis)
         .to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t))
         .normalize_or_zero();
-    // Mixture density over all cones containing d.
-    let pdf: f32 = (0..n)
-        .map(cone_at)
-        .filter(|c| d.dot(c.0) >= c.1)
-        .map(|c| (c.2 / total) / c.2)
-        .sum();
+    let pdf = mixture(d);
     if !(pdf > 0.0) {
         return None;
     }
@@ -238,7 +301,7 @@ pub(super) fn aimed_area_origin(
         return None;
     };
     let sm = ctx.lights.area_sampler(idx)?;
-    let point = sm.sample(&ctx.scene.shapes[*shape], u_extra, u_pos).point;
+    let point = area_point(ctx, sm, *shape, u_pos, u_extra);
     if !((point.n.length_squared() - 1.0).abs() <= 1e-3) {
         return None;
     }
@@ -248,4 +311,77 @@ pub(super) fn aimed_area_origin(
         return Some(None);
     }
     Some(Some((point.spawn_ray(point.n).o, point.n, idx, *radiance)))
+}
+
+/// A uniform point on the area light `shape` whose sampler is `sm`:
+/// `ShapeSampler::sample`'s point, with its sphere arm (`sample_geometry`)
+/// inline and without the sample's area density and triangle fields, which
+/// the photon pass does not read: the same point, error bound and normal
+/// (after `flip_normals`).
+#[inline(always)]
+fn area_point(
+    ctx: &Context,
+    sm: &ShapeSampler,
+    shape: usize,
+    u_pos: Vec2,
+    u_extra: f32,
+) -> SurfacePoint {
+    let sh = &ctx.scene.shapes[shape];
+    match sh.geometry {
+        Geometry::Sphere { center, radius } => {
+            let dir = warp::square_to_uniform_sphere(u_pos);
+            let p = center + dir * radius;
+            let p_error = gamma(5) * (dir * radius).abs() + gamma(2) * (center.abs() + p.abs());
+            SurfacePoint {
+                p,
+                p_error,
+                n: if sh.flip_normals { -dir } else { dir },
+            }
+        }
+        _ => sm.sample(sh, u_extra, u_pos).point,
+    }
+}
+
+/// [`Lights::sample_emission`](crate::scene::light::Lights::sample_emission)
+/// of an area light without a radiance texture (the photon pass's common
+/// emitter), inline: a uniform point ([`area_point`]), a cosine-weighted
+/// direction about its normal (the seed, slide 79) and the power `pi A L /
+/// p_choice`, the same sample bit for bit (tested:
+/// `area_emission_is_the_general_sample`). `None`: not this case (another
+/// emitter, a textured one, no light); the caller takes the general sample.
+/// `Some(None)`: the sample is dropped at the source, as the general one
+/// would be (zero or non-finite power).
+#[inline]
+pub(super) fn area_emission(
+    ctx: &Context,
+    u_choice: f32,
+    u_pos: Vec2,
+    u_dir: Vec2,
+    u_extra: f32,
+) -> Option<Option<EmissionSample>> {
+    let (idx, pc) = ctx.lights.choose_emitter(u_choice)?;
+    let Emitter::Area {
+        shape,
+        radiance,
+        texture: None,
+    } = &ctx.scene.emitters[idx]
+    else {
+        return None;
+    };
+    let sm = ctx.lights.area_sampler(idx)?;
+    let point = area_point(ctx, sm, *shape, u_pos, u_extra);
+    let local = warp::square_to_cosine_hemisphere(u_dir);
+    let d = Frame::from_normal(point.n).to_world(local);
+    // L cos / (p_A * cos/pi) = pi A L, as `sample_emission` has it.
+    let power = *radiance * (std::f32::consts::PI * sm.area() / pc);
+    if !(power.max_element() > 0.0 && power.is_finite()) {
+        return Some(None);
+    }
+    Some(Some(EmissionSample {
+        ray: point.spawn_ray(d),
+        power,
+        emitter: idx,
+        normal: point.n,
+        radiance: *radiance,
+    }))
 }
