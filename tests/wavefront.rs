@@ -447,7 +447,7 @@ fn mixed_meshes_wavefront_is_the_scalar_image() {
 /// of its two split at an off-centre point, in proportion 0.1 : 0.6 : 0.3)
 /// with four zero-area triangles among them (first, one after each split
 /// light triangle's second part, last: zero weights the choice must step
-/// over), and the short box's top
+/// over), and the short box (every face of it)
 /// emitting too, dimmer (an emitter choice by power between two). A lane
 /// that chose another triangle than the scalar code, or rescaled `u.y`
 /// differently, puts its light sample elsewhere and changes the image far

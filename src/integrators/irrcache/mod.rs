@@ -770,11 +770,18 @@ impl Integrator for IrrCache {
         }
         if self.deadline.is_some() && !self.given_min_pixel_spacing {
             // (Never above the maximum: a scene's `max_pixel_spacing` holds.)
-            self.min_pixel_spacing = (params::budget_min_pixel_spacing(self.accuracy as f64)
-                as f32)
-                .min(self.max_pixel_spacing);
+            let rule = params::budget_min_pixel_spacing(self.accuracy as f64) as f32;
+            self.min_pixel_spacing = rule.min(self.max_pixel_spacing);
+            let capped = if rule > self.max_pixel_spacing {
+                format!(
+                    ", capped by the scene's max_pixel_spacing {}",
+                    self.max_pixel_spacing
+                )
+            } else {
+                String::new()
+            };
             self.choices.push(format!(
-                "min_pixel_spacing {:.2} ((a / 0.1)^1.65 within [1, 4] at a = {}: a fill cut short spends fewer records along edges and corners and reaches more of the open surfaces)",
+                "min_pixel_spacing {:.2} ((a / 0.1)^1.65 within [1, 4] at a = {}{capped}: a fill cut short spends fewer records along edges and corners and reaches more of the open surfaces)",
                 self.min_pixel_spacing, self.accuracy
             ));
         }
