@@ -86,6 +86,28 @@ fn random_triangles(n: u32) -> TriangleMesh {
     m
 }
 
+/// The camera rays of every sample of `pixels` (`spp` each, on a `w x h`
+/// film) and their samplers, drawn as the render driver draws them (seed
+/// 0, the camera jitter first): what `WavefrontPath::trace` takes.
+fn pixel_samples(
+    cam: &Camera,
+    (w, h): (u32, u32),
+    pixels: &[u32],
+    spp: u32,
+) -> (Vec<Ray>, Vec<Sampler>) {
+    let (mut rays, mut samplers) = (Vec::new(), Vec::new());
+    for &p in pixels {
+        let (x, y) = (p % w, p / w);
+        for i in 0..spp {
+            let mut sampler = Sampler::new(0, p as u64, i as u64);
+            let j = sampler.next_2d();
+            rays.push(cam.generate_ray((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32));
+            samplers.push(sampler);
+        }
+    }
+    (rays, samplers)
+}
+
 fn camera_rays(cam: &Camera, n: usize) -> Vec<Ray> {
     let side = (n as f32).sqrt() as usize;
     (0..side * side)
@@ -496,20 +518,7 @@ fn replay() {
             lights: &lights,
         };
         let mut st = Stats::default();
-        let (mut rays, mut samplers) = (Vec::new(), Vec::new());
-        for &p in chunk {
-            let (x, y) = (p % w, p / w);
-            for i in 0..spp {
-                let mut sampler = Sampler::new(0, p as u64, i as u64);
-                let j = sampler.next_2d();
-                rays.push(
-                    scene
-                        .camera
-                        .generate_ray((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32),
-                );
-                samplers.push(sampler);
-            }
-        }
+        let (rays, samplers) = pixel_samples(&scene.camera, (w, h), chunk, spp);
         let mut out = vec![Vec3::ZERO; rays.len()];
         wf.trace(&ctx, &rays, &samplers, &mut out, &mut st);
         (out.iter().map(|v| v.x).sum(), st)

@@ -67,20 +67,7 @@ pub(super) fn entry16() {
     // hands them over.
     let pixels: Vec<u32> = (0..w * h).collect();
     for chunk in pixels.chunks(256) {
-        let (mut rays, mut samplers) = (Vec::new(), Vec::new());
-        for &p in chunk {
-            let (x, y) = (p % w, p / w);
-            for i in 0..spp {
-                let mut sampler = Sampler::new(0, p as u64, i as u64);
-                let j = sampler.next_2d();
-                rays.push(
-                    scene
-                        .camera
-                        .generate_ray((x as f32 + j.x) / w as f32, (y as f32 + j.y) / h as f32),
-                );
-                samplers.push(sampler);
-            }
-        }
+        let (rays, samplers) = pixel_samples(&scene.camera, (w, h), chunk, spp);
         let mut out = vec![Vec3::ZERO; rays.len()];
         wf.trace(&ctx, &rays, &samplers, &mut out, &mut st);
     }
