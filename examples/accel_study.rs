@@ -89,6 +89,7 @@ fn random_triangles(n: u32) -> TriangleMesh {
 /// The camera rays of every sample of `pixels` (`spp` each, on a `w x h`
 /// film) and their samplers, drawn as the render driver draws them (seed
 /// 0, the camera jitter first): what `WavefrontPath::trace` takes.
+#[cfg(feature = "embree")]
 fn pixel_samples(
     cam: &Camera,
     (w, h): (u32, u32),
