@@ -7,17 +7,20 @@
 //! returns the backend itself, at no cost. The wrapper answers a query by
 //! asking the backend for the closest hit, and while that hit is on a
 //! pass-through shape and the surface lets the ray through, asks again with
-//! the same origin and direction and `tmin` past the slab that Mitsuba 3
-//! leaves out when it continues a path past a `null` or `mask` surface
-//! (`si.spawn_ray`: the hit point moved along the normal by `mag = (1 +
-//! max |p_i|) RayEpsilon`, `RayEpsilon = 1500 * 2^-24`,
-//! `Interaction::offset_p` in `include/mitsuba/render/interaction.h`), that
-//! is `mag / |n . d|` of ray parameter. So surfaces closer than `mag` behind
-//! the one crossed are not seen, as in Mitsuba: the two faces of a thin
-//! masked sheet (Bitterli's kitchen's blinds: 0.26 mm apart) let light
-//! through once, with probability `1 - a`, not `(1 - a)^2`. Beyond the
-//! slab the backend answers the same ray as before, so the hits behind a
-//! pass-through surface are those without it, bit for bit. Hit distances
+//! the same origin and direction and `tmin` just past the hit, leaving out
+//! the surfaces that Mitsuba 3 does not see when it continues a path past
+//! a `null` or `mask` surface (`si.spawn_ray`: the hit point moved along
+//! the normal by `mag = (1 + max |p_i|) RayEpsilon`, `RayEpsilon = 1500 *
+//! 2^-24`, `Interaction::offset_p` in
+//! `include/mitsuba/render/interaction.h`, the direction kept): those the
+//! moved ray starts beyond, such as a face parallel to the one crossed and
+//! closer than `mag` behind it ([`in_spawn_slab`]). So the two faces of a
+//! thin masked sheet (Bitterli's kitchen's blinds: 0.26 mm apart) let
+//! light through once, with probability `1 - a`, not `(1 - a)^2`, while a
+//! wall across the slab, met by a ray at grazing incidence, is seen, as in
+//! Mitsuba. The backend answers the same ray as before with a larger
+//! `tmin`, so the hits behind a pass-through surface are those without it,
+//! bit for bit. Hit distances
 //! stay relative to the caller's ray.
 //!
 //! The decision: a `null` surface always lets the ray through (unless it
@@ -31,6 +34,8 @@
 //! independent answers. At most [`MAX_CROSSINGS`] pass-through surfaces are
 //! crossed by one ray; past that the ray is treated as escaping (a bound
 //! against pathological stacks, never reached by real scenes).
+
+use glam::Vec3;
 
 use super::Accel;
 use crate::geometry::{Hit, Ray};
@@ -120,26 +125,25 @@ impl PassThrough<'_> {
 
     fn first_stop(&self, ray: &Ray) -> Option<Hit> {
         let mut r = *ray;
+        // The last surface crossed: its ray parameter, its unit normal on
+        // the side the ray leaves toward, and Mitsuba's offset there.
+        let mut crossed: Option<(f32, Vec3, f32)> = None;
         for _ in 0..=MAX_CROSSINGS {
             let h = self.inner.intersect(&r)?;
-            if self.stops(ray, &h) {
-                return Some(h);
+            let in_slab = crossed.is_some_and(|c| in_spawn_slab(ray, c, &h));
+            if !in_slab {
+                if self.stops(ray, &h) {
+                    return Some(h);
+                }
+                let p = ray.o + ray.d * h.t;
+                let mag = (1.0 + p.abs().max_element()) * MITSUBA_RAY_EPSILON;
+                let n = h.ng.normalize_or_zero();
+                let n = if n.dot(ray.d) >= 0.0 { n } else { -n };
+                crossed = Some((h.t, n, mag));
             }
-            // Past the slab that Mitsuba's `spawn_ray` leaves out: its new
-            // origin is the hit point moved along the normal by
-            // mag = (1 + max |p_i|) RayEpsilon, so what lies within mag of
-            // the surface's plane is not seen; along this ray that is
-            // mag / |n . d| of parameter. At least a few ulps past the hit,
-            // so the same surface is never reported again.
-            let p = ray.o + ray.d * h.t;
-            let mag = (1.0 + p.abs().max_element()) * MITSUBA_RAY_EPSILON;
-            let nd = h.ng.dot(ray.d).abs();
-            let ulps = h.t + h.t.abs() * 4.0 * f32::EPSILON + f32::MIN_POSITIVE;
-            let next = if nd > 0.0 {
-                ulps.max(h.t + mag / nd)
-            } else {
-                ulps
-            };
+            // A few ulps past the hit, so the same surface is never
+            // reported again.
+            let next = h.t + h.t.abs() * 4.0 * f32::EPSILON + f32::MIN_POSITIVE;
             if !(next <= r.tmax) {
                 return None;
             }
@@ -147,6 +151,21 @@ impl PassThrough<'_> {
         }
         None
     }
+}
+
+/// Whether hit `h` of `ray`, past the pass-through surface crossed at ray
+/// parameter `t1` with unit normal `n` (turned toward `ray.d`) and offset
+/// `mag`, lies in the slab Mitsuba's `spawn_ray` leaves out: that ray
+/// starts at `p + mag n` with the same direction, and meets the plane of
+/// `h` (normal `n2`) at parameter `(t - t1) - mag (n . n2) / (d . n2)` of
+/// its own, which must be positive for the surface to be seen. A second
+/// face parallel to the crossed one (a thin sheet) within `mag` of it is
+/// left out (parameter window `mag / |n . d|`), a surface across the slab
+/// (a wall behind a mask met at grazing incidence) is not.
+#[inline]
+fn in_spawn_slab(ray: &Ray, (t1, n, mag): (f32, Vec3, f32), h: &Hit) -> bool {
+    let x = n.dot(h.ng) / ray.d.dot(h.ng);
+    h.t - t1 < mag * x
 }
 
 impl Accel for PassThrough<'_> {
