@@ -88,3 +88,67 @@ fn a_grazing_ray_past_a_mask_leaves_out_a_parallel_face_within_the_slab() {
         assert!((h.t - 1.5).abs() < 1e-4, "{backend:?}: t {}", h.t);
     }
 }
+
+/// The glass + mirror box with `irrcache` over a `photonmapper` (50k
+/// global photons, as `tests/irrcache.rs` has it) at 8².
+fn irrcache_both_maps() -> caustica::scene::Scene {
+    use caustica::scene::{IntegratorSpec, Value};
+    let defines = [("res".to_string(), "8".to_string())];
+    let mut sc =
+        caustica::scene::load_scene(Path::new("scenes/cornell-both-maps.xml"), &defines).unwrap();
+    let mut nested = IntegratorSpec {
+        kind: "photonmapper".into(),
+        ..Default::default()
+    };
+    nested
+        .props
+        .values
+        .insert("global_photons".into(), Value::Integer(50_000));
+    sc.integrator = IntegratorSpec {
+        kind: "irrcache".into(),
+        nested: Some(Box::new(nested)),
+        ..Default::default()
+    };
+    sc.integrator
+        .props
+        .values
+        .insert("sample_rays".into(), Value::Integer(16));
+    sc
+}
+
+/// Under `--time`, irrcache's render-time choices (`light_samples` 2,
+/// `caustic_lookups` 0.5, "unless given", as its parameter block says) are
+/// the same whether the preprocess is run or loaded (`--save-preprocess`,
+/// then `--load-preprocess` with `--time`): they were made in `preprocess`
+/// alone, so a loaded cache rendered with one light sample and every
+/// caustic read under a budget. Exact: the values are constants.
+#[test]
+fn budget_render_choices_hold_for_a_loaded_preprocess() {
+    use caustica::integrators::{irrcache::IrrCache, Context, Integrator};
+    let sc = irrcache_both_maps();
+    let acc = common::build(&sc, caustica::accel::Backend::default_available());
+    let lights = caustica::scene::light::Lights::new(&sc);
+    let ctx = Context {
+        scene: &sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let deadline = || Some(std::time::Instant::now() + std::time::Duration::from_secs(20));
+    let mut built = IrrCache::from_spec(&sc.integrator).unwrap();
+    built.set_deadline(deadline());
+    built.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+    let saved = built.save_preprocess().unwrap();
+    let mut loaded = IrrCache::from_spec(&sc.integrator).unwrap();
+    loaded.set_deadline(deadline());
+    loaded
+        .load_preprocess(&ctx, &saved, &mut Vec::new())
+        .unwrap();
+    for k in ["light_samples", "caustic_lookups"] {
+        let (b, l) = (&built.report()["cache"][k], &loaded.report()["cache"][k]);
+        assert_eq!(b, l, "{k}: built {b}, loaded {l}");
+    }
+    assert_eq!(
+        loaded.report()["cache"]["caustic_lookups"].as_f64(),
+        Some(0.5)
+    );
+}

@@ -323,6 +323,28 @@ struct DiffusePoint {
 }
 
 impl IrrCache {
+    /// The budget's render-time choices (`light_samples`,
+    /// `caustic_lookups`), made where the preprocess is built and where it
+    /// is loaded, so that `--load-preprocess` under `--time` renders as
+    /// the run that saved it.
+    fn budget_render_choices(&mut self) {
+        if self.deadline.is_some() && !self.given_light_samples {
+            self.light_samples = BUDGET_LIGHT_SAMPLES;
+            self.choices.push(format!(
+                "light_samples {BUDGET_LIGHT_SAMPLES} (shadow rays per camera sample: after the fill the direct light is most of a sample's noise)"
+            ));
+        }
+        if self.deadline.is_some()
+            && !self.given_caustic_lookups
+            && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
+        {
+            self.caustic_lookups = BUDGET_CAUSTIC_LOOKUPS;
+            self.choices.push(format!(
+                "caustic_lookups {BUDGET_CAUSTIC_LOOKUPS} (a camera sample reads the caustic map with this probability, the read weighted by its inverse: the map's search is most of a render sample's cost, the caustic term a small part of its noise)"
+            ));
+        }
+    }
+
     /// The cache built by `preprocess` (for tests and studies).
     pub fn cache(&self) -> Option<&IrradianceCache> {
         self.cache.as_ref()
@@ -744,21 +766,7 @@ impl Integrator for IrrCache {
                 "inner caustic pass {BUDGET_CAUSTIC_SHARE_SCALE}x the global pass's share of the photon time (the caustic map is read at every camera sample: its blur is the frozen error on caustic scenes)"
             ));
         }
-        if self.deadline.is_some() && !self.given_light_samples {
-            self.light_samples = BUDGET_LIGHT_SAMPLES;
-            self.choices.push(format!(
-                "light_samples {BUDGET_LIGHT_SAMPLES} (shadow rays per camera sample: after the fill the direct light is most of a sample's noise)"
-            ));
-        }
-        if self.deadline.is_some()
-            && !self.given_caustic_lookups
-            && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
-        {
-            self.caustic_lookups = BUDGET_CAUSTIC_LOOKUPS;
-            self.choices.push(format!(
-                "caustic_lookups {BUDGET_CAUSTIC_LOOKUPS} (a camera sample reads the caustic map with this probability, the read weighted by its inverse: the map's search is most of a render sample's cost, the caustic term a small part of its noise)"
-            ));
-        }
+        self.budget_render_choices();
         let fill_deadline = self.deadline.map(|d| {
             let left = d.saturating_duration_since(t0);
             t0 + left.mul_f64(self.fill_share)
@@ -928,6 +936,12 @@ impl Integrator for IrrCache {
             None
         };
         r.finish()?;
+        // (Where the saved run built a cache: its preprocess stopped
+        // before its choices otherwise.)
+        if self.fill.built {
+            self.choices.clear();
+            self.budget_render_choices();
+        }
         log.push(format!(
             "irradiance cache: {} records loaded (filled in {} ms when saved)",
             self.cache.as_ref().map_or(0, |c| c.len()),
