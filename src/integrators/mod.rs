@@ -356,10 +356,27 @@ pub(crate) fn light_sample_at(
     u_extra: f32,
     stats: &mut Stats,
 ) -> Option<(Ray, Vec3)> {
+    light_sample_with(ctx, it, u_choice, u, u_extra, stats, |wi| {
+        crate::scene::bsdf::eval(b, it, wi)
+    })
+}
+
+/// [`light_sample_at`] with the BSDF's value toward the light's direction
+/// `wi` given by `f` (for a caller that evaluates it in a cheaper way with
+/// the same bits, as irrcache's Lambertian first vertex does).
+pub(crate) fn light_sample_with(
+    ctx: &Context,
+    it: &crate::scene::shape::Interaction,
+    u_choice: f32,
+    u: glam::Vec2,
+    u_extra: f32,
+    stats: &mut Stats,
+    f: impl FnOnce(Vec3) -> Vec3,
+) -> Option<(Ray, Vec3)> {
     use crate::scene::light::NoSample;
     match ctx.lights.sample(ctx.scene, it, u_choice, u, u_extra) {
         Ok(ls) => {
-            let f = crate::scene::bsdf::eval(b, it, ls.wi);
+            let f = f(ls.wi);
             if f == Vec3::ZERO {
                 return None;
             }

@@ -121,7 +121,7 @@ mod params;
 
 use super::path::Path;
 use super::photonmapper::PhotonMapper;
-use super::{light_sample_at, Context, Integrator, Stats};
+use super::{light_sample_at, light_sample_with, Context, Integrator, Stats};
 use crate::cache::{IrradianceCache, Record};
 use crate::geometry::{Hit, Ray};
 use crate::photon::trace::uses_tangents;
@@ -517,7 +517,7 @@ impl IrrCache {
     /// in order: `each` gets each sample's shadow ray and unblocked
     /// contribution, or `None` where it adds nothing. Where the point's
     /// Lambertian side is known the BSDF is not evaluated per sample
-    /// ([`lambertian_light_sample_at`]: the same values).
+    /// ([`lambertian_f`] in place of `bsdf::eval`: the same values).
     fn light_samples_at(
         &self,
         ctx: &Context,
@@ -529,9 +529,9 @@ impl IrrCache {
     ) {
         let it = &dp.it;
         let one = |u_choice: f32, u: glam::Vec2, u_extra: f32, stats: &mut Stats| match dp.side {
-            Some(side) => {
-                lambertian_light_sample_at(ctx, it, side, dp.rho, u_choice, u, u_extra, stats)
-            }
+            Some(side) => light_sample_with(ctx, it, u_choice, u, u_extra, stats, |wi| {
+                lambertian_f(it.wo, side, dp.rho, wi)
+            }),
             None => light_sample_at(ctx, it, b, u_choice, u, u_extra, stats),
         };
         let n = self.light_samples;
@@ -1034,44 +1034,6 @@ fn lambertian_side(b: &Bsdf, it: &Interaction) -> Option<(Vec3, Vec3)> {
     }
 }
 
-/// [`light_sample_at`] at a point of a Lambertian BSDF of reflectance `rho`
-/// ([`bsdf::lambertian_reflectance`]) seen from the side `(n_s, n_g)`
-/// ([`lambertian_side`]), without evaluating the BSDF: `bsdf::eval` of
-/// `diffuse` there is `rho / pi cos(theta_i)`, `cos(theta_i) = wi . n_s`,
-/// where `wo` and `wi` are above both the shading and the geometric plane
-/// on that side, else zero; the same operations on the same values, so the
-/// same bits (test `lambertian_light_sample_is_the_general_one`; the
-/// reflectance was evaluated once for the vertex instead of once a light
-/// sample).
-#[allow(clippy::too_many_arguments)]
-fn lambertian_light_sample_at(
-    ctx: &Context,
-    it: &Interaction,
-    (n_s, n_g): (Vec3, Vec3),
-    rho: Vec3,
-    u_choice: f32,
-    u: glam::Vec2,
-    u_extra: f32,
-    stats: &mut Stats,
-) -> Option<(Ray, Vec3)> {
-    use crate::scene::light::NoSample;
-    match ctx.lights.sample(ctx.scene, it, u_choice, u, u_extra) {
-        Ok(ls) => {
-            let f = lambertian_f(it.wo, (n_s, n_g), rho, ls.wi);
-            if f == Vec3::ZERO {
-                return None;
-            }
-            stats.shadow_rays += 1;
-            Some((ls.shadow, f * ls.weight))
-        }
-        Err(NoSample::Guarded) => {
-            stats.guarded += 1;
-            None
-        }
-        Err(NoSample::Dark) => None,
-    }
-}
-
 /// `bsdf::eval` of a `diffuse` BSDF of reflectance `rho` seen from the side
 /// `(n_s, n_g)`: its one-sided geometric test (`wo . n_g > 0` and `wi` on
 /// the same side of `n_g`), the local cosines' signs, then `rho (1/pi
@@ -1125,7 +1087,7 @@ mod tests {
     /// random interactions (shading normal tilted
     /// off the geometric one, `wo` and `wi` anywhere on the sphere, so
     /// every branch of the sign tests is taken), so
-    /// `lambertian_light_sample_at` is `light_sample_at`.
+    /// `light_sample_with` of it is `light_sample_at`.
     #[test]
     fn lambertian_light_sample_is_the_general_one() {
         let front = Bsdf::diffuse(Vec3::new(0.7, 0.4, 0.2));
