@@ -336,10 +336,11 @@ impl WavefrontPath {
 
 /// Make `st` the start of a path along `ray` drawing from `sampler`: the
 /// state `PathState { v: PathVertex::new(*ray, 0), sampler: sampler.clone() }`,
-/// written in place (the pattern names every field, so a field added to
-/// `PathVertex` fails to compile here until it is set).
+/// written in place (the patterns name every field, so a field added to
+/// `PathState` or `PathVertex` fails to compile here until it is set).
 #[inline(always)]
 fn start_path(st: &mut PathState, ray: &Ray, sampler: &Sampler) {
+    let PathState { v, sampler: smp } = st;
     let PathVertex {
         ray: r,
         beta,
@@ -348,7 +349,7 @@ fn start_path(st: &mut PathState, ray: &Ray, sampler: &Sampler) {
         prev_pdf,
         eta_scale,
         depth,
-    } = &mut st.v;
+    } = v;
     *r = *ray;
     *beta = Vec3::ONE;
     *l = Vec3::ZERO;
@@ -356,7 +357,7 @@ fn start_path(st: &mut PathState, ray: &Ray, sampler: &Sampler) {
     *prev_pdf = f32::INFINITY;
     *eta_scale = 1.0;
     *depth = 0;
-    st.sampler = sampler.clone();
+    *smp = sampler.clone();
 }
 
 impl Integrator for WavefrontPath {
