@@ -96,7 +96,11 @@ pub fn next_float_down(v: f32) -> f32 {
 /// Offset a surface point `p` with absolute error bound `p_error` along the
 /// geometric normal `n` to the side that `w` points into, far enough that a ray
 /// leaving it cannot re-hit the surface it left (pbrt-v4 `OffsetRayOrigin`).
-#[inline]
+///
+/// Always inlined: out of line its arguments went through memory and its
+/// chain of dependent operations could not overlap the caller's, 6-11% of
+/// the photon passes' CPU time (BENCHMARKS.md, photonlane's section).
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     // pbrt-v4's distance along n that clears the error box of p. Where p was
     // computed exactly (an axis-aligned plane) that distance is zero, but the
