@@ -607,6 +607,9 @@ pub fn trace_photons_with(
         return PhotonPass::default();
     }
     let tables = PhotonTables::new(ctx.scene);
+    // The refill's emission across the lanes, where it applies.
+    let sphere_lights = lanes::sphere_lights(ctx);
+    let lights = lanes::applies(ctx, opts, &spheres, &sphere_lights).then_some(&sphere_lights[..]);
     // At most `cap` photons are emitted; the last chunk may be short.
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
     let limit = usize::try_from(cap.div_ceil(CHUNK)).unwrap_or(usize::MAX);
@@ -657,13 +660,13 @@ pub fn trace_photons_with(
                     trace_chunk_one_ray(ctx, opts, tb, sp, first, n as u32, o, abandon)
                 }
                 PhotonTracer::Wavefront16 => wave::trace_chunk::<16>(
-                    ctx, opts, tb, sp, first, n as u32, &mut lanes, o, abandon,
+                    ctx, opts, tb, sp, lights, first, n as u32, &mut lanes, o, abandon,
                 ),
                 PhotonTracer::Wavefront32 => wave::trace_chunk::<32>(
-                    ctx, opts, tb, sp, first, n as u32, &mut lanes, o, abandon,
+                    ctx, opts, tb, sp, lights, first, n as u32, &mut lanes, o, abandon,
                 ),
                 PhotonTracer::Wavefront64 => wave::trace_chunk::<64>(
-                    ctx, opts, tb, sp, first, n as u32, &mut lanes, o, abandon,
+                    ctx, opts, tb, sp, lights, first, n as u32, &mut lanes, o, abandon,
                 ),
             };
             if !done {
@@ -779,6 +782,7 @@ pub fn power_by_bounce(photons: &[RawPhoton]) -> Vec<[f64; 3]> {
     v
 }
 
+mod lanes;
 #[cfg(test)]
 mod tests;
 mod wave;

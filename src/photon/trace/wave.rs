@@ -20,6 +20,7 @@
 
 use glam::Vec3;
 
+use super::lanes::{emit_lanes, Emissions, LaneEmit, SphereLight};
 use super::{emit, scatter, ChunkOut, Emitted, PassOptions, PhotonPath, PhotonSink, RawPhoton};
 use crate::context::Context;
 use crate::geometry::{Hit, Ray};
@@ -47,12 +48,15 @@ pub(super) struct Lanes {
 /// into `out` (cleared by the caller): their stores in photon index
 /// order, `out.ends` and `out.dead` as the one-ray tracer fills them.
 /// `false` if `abandon` (asked every 64 photons emitted) said to stop.
+/// `lights` is `Some` (the pass's [`super::lanes::sphere_lights`]) where
+/// the refill emits across the lanes ([`super::lanes::applies`]).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn trace_chunk<const W: usize>(
     ctx: &Context,
     opts: &PassOptions,
     tables: &PhotonTables,
     spheres: &[(Vec3, f32)],
+    lights: Option<&[Option<SphereLight>]>,
     first: u64,
     n: u32,
     lanes: &mut Lanes,
@@ -73,31 +77,62 @@ pub(super) fn trace_chunk<const W: usize>(
     // Whether the stores came in index order (then no reordering).
     let mut in_order = true;
     let mut last_tag = 0u32;
+    // The lanes' emission scratch, where the refill takes it.
+    let mut em = lights.map(|_| Emissions::<W>::default());
     loop {
-        // Refill: the chunk's next photons, in index order.
+        // Refill: the chunk's next photons, in index order (where the pass
+        // allows, their emission samples computed across the free lanes
+        // first).
         while active < W && next < n {
-            if next.is_multiple_of(64) && abandon() {
+            let batch = (W - active).min((n - next) as usize) as u32;
+            // `abandon` is asked before each multiple of 64 emitted.
+            if next.div_ceil(64) != (next + batch).div_ceil(64) && abandon() {
                 return false;
             }
-            let k = next;
-            next += 1;
-            match emit(ctx, opts, spheres, first + k as u64, &mut l.paths[active]) {
-                Emitted::Dead => out.dead.push(k as u16),
-                Emitted::Done => {}
-                Emitted::Path => {
-                    l.ids[active] = k;
-                    active += 1;
+            if let (Some(lights), Some(em)) = (lights, em.as_mut()) {
+                emit_lanes::<W>(ctx, opts, lights, first + next as u64, batch as usize, em);
+            }
+            for j in 0..batch as usize {
+                let k = next + j as u32;
+                let state = em.as_ref().map_or(LaneEmit::Other, |em| em.state[j]);
+                match (state, em.as_ref()) {
+                    (LaneEmit::Dead, _) => {
+                        out.dead.push(k as u16);
+                        continue;
+                    }
+                    (LaneEmit::Path, Some(em)) => {
+                        // `emitted`'s surface path, written in place.
+                        let p = &mut l.paths[active];
+                        p.s = em.samplers[j].clone();
+                        p.power = em.power[j];
+                        p.ray = Ray::new(em.origin[j], em.dir[j]);
+                        p.bounce = 1;
+                        p.specular_only = true;
+                        l.ids[active] = k;
+                        active += 1;
+                        continue;
+                    }
+                    _ => {}
                 }
-                Emitted::Media(e, mut s) => {
-                    // Media: the photon's whole walk at once (the pass
-                    // takes the one-ray tracer there; this keeps the
-                    // wavefront complete).
-                    let mut sink = Tagged { lanes: l, k };
-                    crate::photon::media_trace::trace_in_media(ctx, opts, e, &mut s, &mut sink);
-                    in_order &= k >= last_tag;
-                    last_tag = k;
+                match emit(ctx, opts, spheres, first + k as u64, &mut l.paths[active]) {
+                    Emitted::Dead => out.dead.push(k as u16),
+                    Emitted::Done => {}
+                    Emitted::Path => {
+                        l.ids[active] = k;
+                        active += 1;
+                    }
+                    Emitted::Media(e, mut s) => {
+                        // Media: the photon's whole walk at once (the pass
+                        // takes the one-ray tracer there; this keeps the
+                        // wavefront complete).
+                        let mut sink = Tagged { lanes: l, k };
+                        crate::photon::media_trace::trace_in_media(ctx, opts, e, &mut s, &mut sink);
+                        in_order &= k >= last_tag;
+                        last_tag = k;
+                    }
                 }
             }
+            next += batch;
         }
         if active == 0 {
             break;

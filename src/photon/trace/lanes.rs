@@ -1,0 +1,327 @@
+//! The wavefront's refill emitted across its lanes: the emission samples of
+//! the next photons of a chunk computed together, stage by stage over
+//! arrays of the lanes (structure of arrays), where [`super::emit`] would
+//! compute them one photon after another. The case taken is the photon
+//! pass's common emitter, an untextured area light on a sphere without
+//! aiming ([`super::super::aim::area_emission`]'s sphere arm): a uniform
+//! point on the sphere, a cosine-weighted direction about its normal (the
+//! seed, slide 79), the power `pi A L / p_choice` and the ray's offset
+//! origin. Each stage runs the same IEEE operations in the same order as
+//! the one-photon code, so every photon keeps its bits (the maps are the
+//! one-ray tracer's: `wavefront_maps_are_the_one_ray_maps`); the arithmetic
+//! stages have no calls and no branches (the concentric map's two octant
+//! pairs and its centre are selects), so the compiler runs them over
+//! several lanes at once, and the one libm call, the sphere point's
+//! `sincosf`, runs in a loop of its own. A lane whose emitter is not this
+//! case is left to [`super::emit`].
+
+use glam::{Vec2, Vec3};
+
+use super::{MapKind, PassOptions};
+use crate::context::Context;
+use crate::geometry::{gamma, offset_ray_origin, Frame};
+use crate::sampling::warp::sin_cos_quarter;
+use crate::sampling::Sampler;
+use crate::scene::{Emitter, Geometry, Spectrum};
+
+/// An untextured area light on a sphere, what its emission sample reads
+/// (the shape's centre, radius and `flip_normals`, the radiance and the
+/// area of its sampler).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct SphereLight {
+    center: Vec3,
+    radius: f32,
+    flip: bool,
+    radiance: Spectrum,
+    area: f32,
+}
+
+/// Per emitter of `ctx`'s scene, its [`SphereLight`] where it is one (the
+/// case [`emit_lanes`] computes), else `None`.
+pub(super) fn sphere_lights(ctx: &Context) -> Vec<Option<SphereLight>> {
+    (0..ctx.scene.emitters.len())
+        .map(|idx| {
+            let Emitter::Area {
+                shape,
+                radiance,
+                texture: None,
+            } = &ctx.scene.emitters[idx]
+            else {
+                return None;
+            };
+            let sm = ctx.lights.area_sampler(idx)?;
+            let sh = &ctx.scene.shapes[*shape];
+            match sh.geometry {
+                Geometry::Sphere { center, radius } => Some(SphereLight {
+                    center,
+                    radius,
+                    flip: sh.flip_normals,
+                    radiance: *radiance,
+                    area: sm.area(),
+                }),
+                _ => None,
+            }
+        })
+        .collect()
+}
+
+/// Whether a pass's refill takes [`emit_lanes`]: photons not aimed at
+/// targets, a scene without media, a path to trace (`max_depth > 0`), and
+/// some emitter of the case.
+pub(super) fn applies(
+    ctx: &Context,
+    opts: &PassOptions,
+    spheres: &[(Vec3, f32)],
+    lights: &[Option<SphereLight>],
+) -> bool {
+    let aim = opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty();
+    !aim && ctx.scene.media.is_empty() && opts.max_depth > 0 && lights.iter().any(Option::is_some)
+}
+
+/// What [`emit_lanes`] made of a lane's photon.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) enum LaneEmit {
+    /// Not the case: the caller emits it with [`super::emit`].
+    #[default]
+    Other,
+    /// Dropped at the source (zero or non-finite power): counted as guarded.
+    Dead,
+    /// A surface path from the lane's `origin`, `dir`, `power` and sampler.
+    Path,
+}
+
+/// The emission samples of up to `W` photons, by lane.
+pub(super) struct Emissions<const W: usize> {
+    /// What each lane's photon came to.
+    pub(super) state: [LaneEmit; W],
+    /// Their streams after the emission's draws.
+    pub(super) samplers: [Sampler; W],
+    /// The rays' origins, directions and the powers.
+    pub(super) origin: [Vec3; W],
+    pub(super) dir: [Vec3; W],
+    pub(super) power: [Spectrum; W],
+}
+
+impl<const W: usize> Default for Emissions<W> {
+    fn default() -> Self {
+        Emissions {
+            state: [LaneEmit::Other; W],
+            samplers: std::array::from_fn(|_| Sampler::new(0, 0, 0)),
+            origin: [Vec3::ZERO; W],
+            dir: [Vec3::ZERO; W],
+            power: [Vec3::ZERO; W],
+        }
+    }
+}
+
+/// Emit photons `first..first + m` (`m <= W`) into `e`, lane `j` holding
+/// photon `first + j`: its stream keyed by (seed, index) as [`super::emit`]
+/// keys it, the same four draws, and for a [`SphereLight`] emitter the
+/// sample of `aim::area_emission` bit for bit ([`LaneEmit::Path`] or
+/// [`LaneEmit::Dead`]); other emitters are left as [`LaneEmit::Other`].
+/// Only for a pass where [`applies`] holds.
+#[inline(never)]
+pub(super) fn emit_lanes<const W: usize>(
+    ctx: &Context,
+    opts: &PassOptions,
+    lights: &[Option<SphereLight>],
+    first: u64,
+    m: usize,
+    e: &mut Emissions<W>,
+) {
+    // Stage 1, per lane: the stream, its draws, the emitter and its light.
+    let mut u_pos = [Vec2::ZERO; W];
+    let mut u_dir = [Vec2::ZERO; W];
+    let mut center = [Vec3::ZERO; W];
+    let mut radius = [0.0f32; W];
+    let mut flip = [false; W];
+    for j in 0..W {
+        e.state[j] = LaneEmit::Other;
+        if j >= m {
+            continue;
+        }
+        let mut s = Sampler::new(opts.seed, first + j as u64, 0x9407_0000 + opts.kind as u64);
+        let u_choice = s.next_1d();
+        u_pos[j] = s.next_2d();
+        u_dir[j] = s.next_2d();
+        let _u_extra = s.next_1d();
+        e.samplers[j] = s;
+        let Some((idx, pc)) = ctx.lights.choose_emitter(u_choice) else {
+            continue;
+        };
+        let Some(Some(l)) = lights.get(idx) else {
+            continue;
+        };
+        // `area_emission`'s power and its test.
+        let power = l.radiance * (std::f32::consts::PI * l.area / pc);
+        e.state[j] = if power.max_element() > 0.0 && power.is_finite() {
+            LaneEmit::Path
+        } else {
+            LaneEmit::Dead
+        };
+        e.power[j] = power;
+        center[j] = l.center;
+        radius[j] = l.radius;
+        flip[j] = l.flip;
+    }
+    // Stage 2: `square_to_uniform_sphere` up to its angle.
+    let mut z = [0.0f32; W];
+    let mut r = [0.0f32; W];
+    let mut phi = [0.0f32; W];
+    for j in 0..W {
+        z[j] = 1.0 - 2.0 * u_pos[j].x;
+        r[j] = (1.0 - z[j] * z[j]).max(0.0).sqrt();
+        phi[j] = 2.0 * std::f32::consts::PI * u_pos[j].y;
+    }
+    // Stage 3: its cosine and sine (libm, one lane at a time).
+    let mut cos = [0.0f32; W];
+    let mut sin = [0.0f32; W];
+    for j in 0..m {
+        cos[j] = phi[j].cos();
+        sin[j] = phi[j].sin();
+    }
+    // Stage 4: the point (`aim::area_point`'s sphere arm), the direction
+    // (`square_to_cosine_hemisphere` about the normal) and the offset
+    // origin (`SurfacePoint::spawn_ray`).
+    for j in 0..W {
+        let dir = Vec3::new(r[j] * cos[j], r[j] * sin[j], z[j]);
+        let (c, rad) = (center[j], radius[j]);
+        let p = c + dir * rad;
+        let p_error = gamma(5) * (dir * rad).abs() + gamma(2) * (c.abs() + p.abs());
+        let n = if flip[j] { -dir } else { dir };
+        let local = cosine_hemisphere_selects(u_dir[j]);
+        let d = Frame::from_normal(n).to_world(local);
+        e.origin[j] = offset_ray_origin(p, p_error, n, d);
+        e.dir[j] = d;
+    }
+}
+
+/// `warp::square_to_cosine_hemisphere` with the concentric map's octant
+/// pairs and its centre as selects (both quotients' operations are the
+/// branches' own; the one not taken is discarded, so the same bits).
+#[inline(always)]
+fn cosine_hemisphere_selects(u: Vec2) -> Vec3 {
+    let o = 2.0 * u - Vec2::ONE;
+    let wide = o.x.abs() > o.y.abs();
+    let (num, den) = if wide { (o.y, o.x) } else { (o.x, o.y) };
+    let (s, c) = sin_cos_quarter((std::f32::consts::PI / 4.0) * (num / den));
+    let (a, b) = if wide { (c, s) } else { (s, c) };
+    let centre = o.x == 0.0 && o.y == 0.0;
+    let d = if centre {
+        Vec2::ZERO
+    } else {
+        Vec2::new(den * a, den * b)
+    };
+    let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::{self, Backend};
+    use crate::photon::aim::area_emission;
+    use crate::scene::light::Lights;
+
+    /// The lanes' emission is `aim::area_emission` bit for bit: on the
+    /// glass scene's sphere light, as it is and flipped, for 20,000 photons
+    /// of each map kind in batches of 1 to 16 lanes, every lane is
+    /// [`LaneEmit::Path`] with the ray's origin and direction and the power
+    /// of `area_emission` for the same draws (a [`LaneEmit::Dead`] lane
+    /// would have to be its dropped sample), and its stream's next draw is
+    /// the one-photon stream's. A mesh light (the Cornell box) is not the
+    /// case, nor a light of no radiance (no emitter to choose): every lane
+    /// is [`LaneEmit::Other`], left to `emit`, and for the mesh light
+    /// [`applies`] says no.
+    #[test]
+    fn lane_emission_is_the_area_emission() {
+        for (file, flip, dark) in [
+            ("scenes/glass-sphere-caustic.xml", false, false),
+            ("scenes/glass-sphere-caustic.xml", true, false),
+            ("scenes/glass-sphere-caustic.xml", false, true),
+            ("scenes/cornell-box.xml", false, false),
+        ] {
+            let path = std::path::Path::new(file);
+            let mut scene = crate::scene::load_scene(path, &[]).unwrap();
+            for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
+                s.flip_normals = flip;
+            }
+            if dark {
+                for e in scene.emitters.iter_mut() {
+                    if let Emitter::Area { radiance, .. } = e {
+                        *radiance = Vec3::ZERO;
+                    }
+                }
+            }
+            let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+            let lights = Lights::new(&scene);
+            let ctx = Context {
+                scene: &scene,
+                accel: acc.as_ref(),
+                lights: &lights,
+            };
+            let sphere = file.contains("glass");
+            let table = sphere_lights(&ctx);
+            let (mut paths, mut dead, mut other) = (0, 0, 0);
+            for kind in [MapKind::Global, MapKind::Caustic] {
+                let opts = PassOptions {
+                    kind,
+                    target: 1,
+                    seed: 23,
+                    targeting: false,
+                    max_depth: 8,
+                };
+                if !dark {
+                    assert_eq!(applies(&ctx, &opts, &[], &table), sphere, "{file}");
+                }
+                let mut em = Emissions::<16>::default();
+                let (mut first, mut batch) = (0u64, 1usize);
+                while first < 20_000 {
+                    let m = batch.min((20_000 - first) as usize);
+                    emit_lanes::<16>(&ctx, &opts, &table, first, m, &mut em);
+                    for j in 0..m {
+                        let i = first + j as u64;
+                        let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + kind as u64);
+                        let (u_choice, u_pos, u_dir, u_extra) =
+                            (s.next_1d(), s.next_2d(), s.next_2d(), s.next_1d());
+                        let what = format!("{file} flip {flip} dark {dark} {kind:?} photon {i}");
+                        match em.state[j] {
+                            LaneEmit::Other => {
+                                other += 1;
+                                continue;
+                            }
+                            LaneEmit::Dead => {
+                                dead += 1;
+                                let want = area_emission(&ctx, u_choice, u_pos, u_dir, u_extra);
+                                assert!(matches!(want, Some(None)), "{what}");
+                            }
+                            LaneEmit::Path => {
+                                paths += 1;
+                                let want = area_emission(&ctx, u_choice, u_pos, u_dir, u_extra)
+                                    .flatten()
+                                    .unwrap_or_else(|| panic!("{what}: a sample"));
+                                let bits = |v: [Vec3; 3]| v.map(|v| v.to_array().map(f32::to_bits));
+                                assert_eq!(
+                                    bits([em.origin[j], em.dir[j], em.power[j]]),
+                                    bits([want.ray.o, want.ray.d, want.power]),
+                                    "{what}"
+                                );
+                            }
+                        }
+                        let mut got = em.samplers[j].clone();
+                        assert_eq!(got.next_1d().to_bits(), s.next_1d().to_bits(), "{what}");
+                    }
+                    first += m as u64;
+                    batch = batch % 16 + 1;
+                }
+            }
+            if !sphere {
+                assert_eq!((paths, dead, other), (0, 0, 40_000), "{file}");
+            } else if dark {
+                assert_eq!((paths, dead, other), (0, 0, 40_000), "{file}");
+            } else {
+                assert_eq!((paths, dead, other), (40_000, 0, 0), "{file}");
+            }
+        }
+    }
+}
