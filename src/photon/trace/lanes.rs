@@ -315,9 +315,7 @@ mod tests {
                     batch = batch % 16 + 1;
                 }
             }
-            if !sphere {
-                assert_eq!((paths, dead, other), (0, 0, 40_000), "{file}");
-            } else if dark {
+            if !sphere || dark {
                 assert_eq!((paths, dead, other), (0, 0, 40_000), "{file}");
             } else {
                 assert_eq!((paths, dead, other), (40_000, 0, 0), "{file}");
