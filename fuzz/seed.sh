@@ -4,8 +4,14 @@
 # from fuzz/. The corpora (fuzz/corpus/) are generated, not committed.
 set -euo pipefail
 cd "$(dirname "$0")"
-mkdir -p corpus/xml corpus/value corpus/obj corpus/ply corpus/image corpus/serialized
+mkdir -p corpus/xml corpus/value corpus/obj corpus/ply corpus/image corpus/serialized \
+    corpus/pfm corpus/vol corpus/curves corpus/spd corpus/preprocess
 cp ../scenes/*.xml ../scenes/stress/*.xml corpus/xml/
+# The test scenes of the newer plugins (curves, grid volumes, PFM maps...):
+# their files do not resolve against scenes/, but their structure seeds.
+for f in ../tests/reference/*/scene.xml; do
+    cp "$f" "corpus/xml/$(basename "$(dirname "$f")").xml"
+done
 for v in "0.5" "0.2 0.4 0.6" "1e-3, 2, 3" "true" "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1" "400:0.5 500:1" "-7" "nan" "1e39"; do
     printf '%s' "$v" > "corpus/value/$(printf '%s' "$v" | md5sum | cut -c1-12)"
 done
@@ -26,3 +32,24 @@ python3 - <<'PY'
 hdr = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2 +X 2\n" + bytes([128, 64, 32, 129] * 4)
 open("corpus/image/tiny.hdr", "wb").write(hdr)
 PY
+# PFM: the repository's test ramp (also an image seed), and a 2x1 grey map
+# (little-endian, scale -1).
+cp ../tests/reference/pfm/ramp.pfm corpus/pfm/
+cp ../tests/reference/pfm/ramp.pfm corpus/image/
+python3 - <<'PY'
+import struct
+open("corpus/pfm/grey.pfm", "wb").write(b"Pf\n2 1\n-1.0\n" + struct.pack("<2f", 0.25, 4.0))
+PY
+# .vol grids of the media tests (the largest, blob.vol, is 2 KB).
+cp ../tests/media/blob.vol ../tests/reference/homogeneous_albedo/albedo.vol corpus/vol/
+cp ../tests/reference/volume_texture/grey.vol ../tests/reference/volume_texture/colours.vol corpus/vol/
+# Curves: the first byte picks the basis (even: linear, odd: B-spline).
+for k in 00 01; do
+    { printf "\\x$k"; cat ../tests/reference/curves/curve_doc.txt; } > "corpus/curves/curve_doc-$k"
+    { printf "\\x$k"; printf '0 0 0 0.1\n1 0 0 0.2\n1 1 0 0.1\n0 1 1 0\n\n-1 -1 -1 0.5\n2 2 2 0.5\n'; } > "corpus/curves/two-$k"
+done
+# .spd: no file in the repository; a comment, blank lines and pairs.
+printf '# wavelength value\n\n400 0.1\n 500  0.5 \n600\t1e-1\n700 2\n' > corpus/spd/pairs.spd
+# Preprocess payloads and containers saved from the target's own scene.
+CAUSTICA_FUZZ_SEEDS="$PWD/corpus/preprocess" cargo test --release --manifest-path ../Cargo.toml -q \
+    --test fuzz_regressions preprocess_seeds >/dev/null

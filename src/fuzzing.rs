@@ -5,8 +5,13 @@
 //! panic, an abort or a hang.
 
 use std::path::Path;
+use std::sync::OnceLock;
+
+use glam::{Mat4, Vec3};
 
 use crate::film::input::{decode_image, InputFormat};
+use crate::media::grid::{Grid, WrapMode};
+use crate::scene::curve::{CurveBasis, Curves};
 use crate::scene::mesh_io::{parse_obj, parse_ply};
 use crate::scene::serialized::parse_serialized;
 use crate::scene::xml::load_scene_str;
@@ -80,6 +85,169 @@ pub fn serialized(bytes: &[u8]) {
         let index = if k == 0xff { -1 } else { i64::from(k % 4) };
         let _ = parse_serialized(file, Path::new("fuzz.serialized"), index);
     }
+}
+
+/// The PFM reader alone (the `image` target reaches it too, behind three
+/// slower decoders): environment maps, bitmaps and `compare`'s inputs.
+pub fn pfm(bytes: &[u8]) {
+    let _ = decode_image(bytes, InputFormat::Pfm);
+}
+
+/// The `.vol` grid reader, then what a medium does with a grid it read:
+/// its range and lookups (nearest and trilinear, every wrap mode) at
+/// points inside, on and outside the unit cube, and a clip of a ray.
+pub fn vol(bytes: &[u8]) {
+    let Ok(mut g) = Grid::from_vol_bytes(bytes) else {
+        return;
+    };
+    let _ = g.min_max();
+    let points = [
+        Vec3::splat(0.5),
+        Vec3::ZERO,
+        Vec3::ONE,
+        Vec3::new(-0.3, 1.7, 0.99),
+        Vec3::splat(-1e30),
+        Vec3::splat(f32::NAN),
+    ];
+    for wrap in [WrapMode::Clamp, WrapMode::Repeat, WrapMode::Mirror] {
+        for trilinear in [false, true] {
+            g.wrap = wrap;
+            g.trilinear = trilinear;
+            for p in points {
+                let _ = g.lookup_local(p);
+            }
+        }
+    }
+    let _ = g.clip(Vec3::splat(-1.0), Vec3::new(1.0, 0.9, 1.1), 10.0);
+}
+
+/// The curve-file reader (`linearcurve`, `bsplinecurve`): the first byte
+/// picks the basis, the rest is the file. A file that reads is then
+/// bounded and intersected by a few rays, as a render would.
+pub fn curves(bytes: &[u8]) {
+    let Some((&k, file)) = bytes.split_first() else {
+        return;
+    };
+    let Ok(text) = std::str::from_utf8(file) else {
+        return;
+    };
+    let basis = if k & 1 == 0 {
+        CurveBasis::Linear
+    } else {
+        CurveBasis::BSpline
+    };
+    let Ok(c) = Curves::parse(text, basis, &Mat4::IDENTITY) else {
+        return;
+    };
+    let b = c.bounds();
+    let centre = (b.min + b.max) * 0.5;
+    // At most 64 segments, so that a large seed does not slow every run.
+    for s in 0..c.segments.len().min(64) {
+        let _ = c.segment_bounds(s);
+        for d in [Vec3::X, Vec3::new(0.3, -1.0, 0.2).normalize()] {
+            let o = centre - d * 10.0;
+            let _ = c.intersect(s, o, d, 0.0, f32::INFINITY);
+            let _ = c.intersect(s, centre, d, 1e-4, 1e30);
+        }
+    }
+}
+
+/// The `.spd` spectrum-file reader.
+pub fn spd(text: &str) {
+    let _ = crate::scene::spectrum::parse_spd(text);
+}
+
+/// The scene whose saved preprocess the `preprocess` target reads: a glass
+/// sphere over a floor under an area light, small photon counts, with
+/// `integrator` as its integrator block (see `fuzz/seed.sh`, which saves
+/// the seeds from this scene).
+pub fn preprocess_scene(integrator: &str) -> String {
+    format!(
+        r#"<scene version="3.0.0">
+    {integrator}
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 1, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><rotate x="1" angle="-90"/><scale value="2"/><translate y="-1"/></transform>
+        <bsdf type="diffuse"/>
+    </shape>
+    <shape type="sphere"><float name="radius" value="0.5"/><bsdf type="dielectric"/></shape>
+    <shape type="rectangle">
+        <transform name="to_world"><rotate x="1" angle="90"/><scale value="0.3"/><translate y="1.5"/></transform>
+        <emitter type="area"><rgb name="radiance" value="10"/></emitter>
+    </shape>
+</scene>"#
+    )
+}
+
+/// The integrator blocks of the `preprocess` target, by the input's first
+/// byte (modulo their number).
+pub const PREPROCESS_INTEGRATORS: [&str; 3] = [
+    r#"<integrator type="photonmapper"><integer name="global_photons" value="60"/><integer name="caustic_photons" value="30"/></integrator>"#,
+    r#"<integrator type="irrcache"><integer name="sample_rays" value="16"/><integrator type="photonmapper"><integer name="global_photons" value="60"/><integer name="caustic_photons" value="30"/></integrator></integrator>"#,
+    r#"<integrator type="irrcache"><integer name="sample_rays" value="16"/><integrator type="path"/></integrator>"#,
+];
+
+/// The key the `preprocess` target's containers are checked against.
+pub fn preprocess_key() -> crate::parts::preprocess::Key {
+    crate::parts::preprocess::Key {
+        digest: "ab".repeat(32),
+        integrator: "photonmapper".into(),
+        seed: 0,
+    }
+}
+
+/// A saved preprocess (`--load-preprocess`). A first byte below 128: the
+/// rest is a payload (photon maps, irradiance cache) read back by the
+/// integrator it names, one of [`PREPROCESS_INTEGRATORS`] by that byte.
+/// Otherwise the rest is a whole file but its last 32 bytes, the SHA-256
+/// that this appends (a hostile file can carry a valid checksum), checked
+/// against [`preprocess_key`].
+pub fn preprocess(bytes: &[u8]) {
+    use sha2::{Digest, Sha256};
+    if let Some((&k, body)) = bytes.split_first() {
+        if k >= 128 {
+            let mut file = body.to_vec();
+            file.extend_from_slice(&Sha256::digest(body));
+            let _ = crate::parts::preprocess::decode(&file, &preprocess_key());
+            return;
+        }
+    }
+    type Loaded = (
+        &'static crate::scene::Scene,
+        crate::scene::light::Lights,
+        Box<dyn crate::accel::Accel>,
+    );
+    static SCENES: OnceLock<Vec<Loaded>> = OnceLock::new();
+    let Some((&k, payload)) = bytes.split_first() else {
+        return;
+    };
+    let scenes = SCENES.get_or_init(|| {
+        PREPROCESS_INTEGRATORS
+            .iter()
+            .map(|i| {
+                let s: &'static _ = Box::leak(Box::new(
+                    load_scene_str(&preprocess_scene(i), scenes_dir(), &[])
+                        .expect("the preprocess target's scene loads"),
+                ));
+                let l = crate::scene::light::Lights::new(s);
+                let a = crate::accel::build_for_scene(crate::accel::Backend::Bvh, s)
+                    .expect("the BVH builds");
+                (s, l, a)
+            })
+            .collect()
+    });
+    let (scene, lights, accel) = &scenes[k as usize % scenes.len()];
+    let ctx = crate::context::Context {
+        scene,
+        accel: accel.as_ref(),
+        lights,
+    };
+    let mut integ = crate::integrators::create(&scene.integrator).expect("the integrator is valid");
+    let _ = integ.load_preprocess(&ctx, payload, &mut Vec::new());
 }
 
 /// The image readers: the bytes as OpenEXR, PNG, Radiance HDR and PFM.

@@ -77,3 +77,80 @@ fn image_regressions() {
 fn serialized_regressions() {
     replay("serialized", caustica::fuzzing::serialized);
 }
+
+#[test]
+fn pfm_regressions() {
+    replay("pfm", caustica::fuzzing::pfm);
+}
+
+#[test]
+fn vol_regressions() {
+    replay("vol", caustica::fuzzing::vol);
+}
+
+#[test]
+fn curves_regressions() {
+    replay("curves", caustica::fuzzing::curves);
+}
+
+#[test]
+fn spd_regressions() {
+    replay("spd", |b| text(caustica::fuzzing::spd)(b));
+}
+
+#[test]
+fn preprocess_regressions() {
+    replay("preprocess", caustica::fuzzing::preprocess);
+}
+
+/// The `preprocess` target's seeds: each of its integrators' payload, as
+/// `--save-preprocess` writes it for the target's scene, reads back
+/// (so the target reaches the payload parsers), and every truncation of it
+/// and of its container is refused, not a panic. With
+/// `CAUSTICA_FUZZ_SEEDS=DIR` (`fuzz/seed.sh`) the seeds are written there.
+#[test]
+fn preprocess_seeds_load_and_truncations_are_errors() {
+    use caustica::fuzzing::{preprocess_key, preprocess_scene, PREPROCESS_INTEGRATORS};
+    use caustica::parts::preprocess::{decode, encode};
+    let out = std::env::var_os("CAUSTICA_FUZZ_SEEDS").map(std::path::PathBuf::from);
+    for (k, block) in PREPROCESS_INTEGRATORS.iter().enumerate() {
+        let scene =
+            caustica::scene::xml::load_scene_str(&preprocess_scene(block), Path::new("."), &[])
+                .unwrap();
+        let accel =
+            caustica::accel::build_for_scene(caustica::accel::Backend::Bvh, &scene).unwrap();
+        let lights = caustica::scene::light::Lights::new(&scene);
+        let ctx = caustica::context::Context {
+            scene: &scene,
+            accel: accel.as_ref(),
+            lights: &lights,
+        };
+        let mut integ = caustica::integrators::create(&scene.integrator).unwrap();
+        integ.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        let payload = integ.save_preprocess().expect("a payload");
+        let fresh = || caustica::integrators::create(&scene.integrator).unwrap();
+        fresh()
+            .load_preprocess(&ctx, &payload, &mut Vec::new())
+            .unwrap_or_else(|e| panic!("{block}: {e}"));
+        for n in 0..payload.len() {
+            assert!(
+                fresh()
+                    .load_preprocess(&ctx, &payload[..n], &mut Vec::new())
+                    .is_err(),
+                "{block}: {n} of {} bytes read as a whole payload",
+                payload.len()
+            );
+        }
+        let file = encode(&preprocess_key(), &payload);
+        assert_eq!(decode(&file, &preprocess_key()).unwrap(), &payload[..]);
+        if let Some(dir) = &out {
+            std::fs::create_dir_all(dir).unwrap();
+            let mut seed = vec![k as u8];
+            seed.extend_from_slice(&payload);
+            std::fs::write(dir.join(format!("payload-{k}")), seed).unwrap();
+            let mut seed = vec![128u8];
+            seed.extend_from_slice(&file[..file.len() - 32]);
+            std::fs::write(dir.join(format!("file-{k}")), seed).unwrap();
+        }
+    }
+}
