@@ -147,17 +147,21 @@ fn decode_pfm(bytes: &[u8]) -> Result<Image, String> {
             ))
         }
     };
-    check_size(w as u64, h as u64)?;
     pos += 1; // the single whitespace byte after the scale
-    let n = w as usize * h as usize * channels;
     let data = bytes.get(pos..).unwrap_or(&[]);
-    if data.len() < n * 4 {
+    // The size against the file before the memory: a truncated file is
+    // named as such, whatever memory is free (up to 2^28 pixels `n`
+    // cannot overflow; above, `check_size` refuses the header).
+    let pixels = w as u64 * h as u64;
+    let n = pixels.min(MAX_INPUT_PIXELS) as usize * channels;
+    if pixels <= MAX_INPUT_PIXELS && data.len() < n * 4 {
         return Err(format!(
             "the PFM file is truncated: {w} x {h} x {channels} floats need {} bytes after the header, found {}",
             n * 4,
             data.len()
         ));
     }
+    check_size(w as u64, h as u64)?;
     let little = scale < 0.0;
     let k = scale.abs();
     let value = |i: usize| {
