@@ -272,6 +272,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A write past the file-size limit (`ulimit -f`) fails with EFBIG, which
+    // the writers report and clean up after (no half-written temporary
+    // file), instead of SIGXFSZ's default action ending the process
+    // mid-write. Any handler does that; this one only sets a flag no one
+    // reads.
+    #[cfg(unix)]
+    let _ = signal_hook::flag::register(
+        signal_hook::consts::SIGXFSZ,
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    );
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => cli::render::run(*args),
