@@ -166,32 +166,39 @@ fn sigterm_in_the_cache_fill_writes_nothing() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// SIGTERM and SIGINT (Ctrl-C) mid-render: the image of the completed
+/// passes is written, replacing the old file.
 #[test]
-fn sigterm_while_rendering_writes_the_completed_passes() {
-    let d = dir("render");
-    let out = d.join("img.exr");
-    std::fs::write(&out, b"the previous render").unwrap();
-    let scene = cornell();
-    let child = spawn(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-D",
-        "res=32",
-        "--integrator",
-        "path",
-        "--spp",
-        "1000000",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(1500), "TERM");
-    prompt(secs, stretch, "render");
-    assert_eq!(code, 143, "{err}");
-    assert!(err.contains("interrupted by SIGTERM: wrote"), "{err}");
-    let img = caustica::film::read_image(&out).unwrap();
-    assert_eq!((img.width, img.height), (32, 32));
-    assert!(img.mean()[0] > 0.0, "the completed passes are in the image");
-    std::fs::remove_dir_all(&d).ok();
+fn sigterm_and_sigint_while_rendering_write_the_completed_passes() {
+    for (sig, name, code_expected) in [("TERM", "SIGTERM", 143), ("INT", "SIGINT", 130)] {
+        let d = dir(&format!("render-{sig}"));
+        let out = d.join("img.exr");
+        std::fs::write(&out, b"the previous render").unwrap();
+        let scene = cornell();
+        let child = spawn(&[
+            "render",
+            scene.to_str().unwrap(),
+            "-D",
+            "res=32",
+            "--integrator",
+            "path",
+            "--spp",
+            "1000000",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let (code, err, secs, stretch) = interrupt(child, Duration::from_millis(1500), sig);
+        prompt(secs, stretch, "render");
+        assert_eq!(code, code_expected, "{err}");
+        assert!(
+            err.contains(&format!("interrupted by {name}: wrote")),
+            "{err}"
+        );
+        let img = caustica::film::read_image(&out).unwrap();
+        assert_eq!((img.width, img.height), (32, 32));
+        assert!(img.mean()[0] > 0.0, "the completed passes are in the image");
+        std::fs::remove_dir_all(&d).ok();
+    }
 }
 
 #[test]
