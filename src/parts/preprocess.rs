@@ -99,8 +99,9 @@ pub fn decode<'a>(bytes: &'a [u8], key: &Key) -> Result<&'a [u8], String> {
     if digest != key.digest {
         return Err(format!(
             "made for another scene (or the scene or a file it reads changed): digest {}, this scene's is {}",
-            &digest[..digest.len().min(16)],
-            &key.digest[..key.digest.len().min(16)]
+            // By characters: a hostile file's digest need not be hex.
+            digest.chars().take(16).collect::<String>(),
+            key.digest.chars().take(16).collect::<String>()
         ));
     }
     if integrator != key.integrator {
