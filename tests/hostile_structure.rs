@@ -53,7 +53,10 @@ fn run_limited(limits: &str, args: &[&str]) -> (i32, String) {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     let code = o.status.code().unwrap_or(-1);
-    assert!(code < 128 && code >= 0, "ended by a signal ({code}): {err}");
+    assert!(
+        (0..128).contains(&code),
+        "ended by a signal ({code}): {err}"
+    );
     (code, err)
 }
 
