@@ -620,11 +620,16 @@ fn budget_chooses_two_light_samples_unless_given() {
 /// Under a time budget `caustic_lookups` is 0.5 unless the scene gives it,
 /// where the inner photon mapper has a caustic map (the glass + mirror
 /// box); without a budget, or without a caustic map (the plain box), it
-/// stays 1, so images rendered without `--time` do not change.
+/// stays 1, so images rendered without `--time` do not change. (With the
+/// caustic irradiance precomputed, the budget's default, every sample reads
+/// it: `tests/irrcache_caustic.rs`; here it is off.)
 #[test]
 fn budget_halves_the_caustic_reads_unless_given() {
     let chosen = |file: &str, given: Option<f64>, budget: bool| {
-        let mut params = vec![("sample_rays", Value::Integer(16))];
+        let mut params = vec![
+            ("sample_rays", Value::Integer(16)),
+            ("caustic_precomputed_fraction", Value::Float(0.0)),
+        ];
         if let Some(q) = given {
             params.push(("caustic_lookups", Value::Float(q)));
         }
@@ -1011,7 +1016,7 @@ fn irrcache_scene(file: &str, res: u32, params: &[(&str, Value)], batch: bool) -
 #[test]
 fn batched_render_is_the_scalar_render() {
     type Case = (&'static str, Vec<(&'static str, Value)>, bool);
-    let cases: [Case; 5] = [
+    let cases: [Case; 6] = [
         (
             "scenes/cornell-box.xml",
             vec![("light_samples", Value::Integer(2))],
@@ -1030,6 +1035,12 @@ fn batched_render_is_the_scalar_render() {
         (
             "scenes/cornell-both-maps.xml",
             vec![("caustic_lookups", Value::Float(0.5))],
+            true,
+        ),
+        // The precomputed caustic irradiance read in both paths.
+        (
+            "scenes/cornell-both-maps.xml",
+            vec![("caustic_precomputed_fraction", Value::Float(0.25))],
             true,
         ),
         (

@@ -203,6 +203,12 @@ pub struct PhotonMapper {
     /// Whether the per-pixel gather's cost decides `gather_rays` (off inside
     /// `irrcache`, which gathers per record).
     pub(crate) pilot_gather: bool,
+    /// Keep the caustic pass's photons (in tracing order, with their
+    /// surface normals) after `preprocess` in `kept_caustic_photons`, for a
+    /// caller that precomputes caustic radiance at them (`irrcache`).
+    pub(crate) keep_caustic_photons: bool,
+    /// The caustic photons `keep_caustic_photons` kept (taken by the caller).
+    pub(crate) kept_caustic_photons: Vec<crate::photon::trace::RawPhoton>,
     /// What the budget chose, and from what evidence.
     choices: Vec<String>,
     /// The gather-ray pilot's evidence (under a budget, without media).
@@ -246,6 +252,11 @@ impl PhotonMapper {
     /// The global photon map built by `preprocess`.
     pub fn global_map(&self) -> Option<&PhotonMap> {
         self.global.map.as_ref()
+    }
+
+    /// The caustic photon map built by `preprocess`.
+    pub fn caustic_map(&self) -> Option<&PhotonMap> {
+        self.caustic.map.as_ref()
     }
 
     /// The estimate parameters of the global map (or, with `caustic`, the
@@ -522,7 +533,11 @@ impl Integrator for PhotonMapper {
                 self.radius_source.1 = sc;
             }
         }
-        drop(raw_caustic);
+        if self.keep_caustic_photons && self.caustic.map.is_some() {
+            self.kept_caustic_photons = raw_caustic;
+        } else {
+            drop(raw_caustic);
+        }
         self.floor = None;
         if let Some(e) = self.target_error {
             self.estimate_floor(ctx, e);

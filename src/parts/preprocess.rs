@@ -34,8 +34,9 @@ pub const MAGIC: &[u8; 20] = b"CAUSTICA-PREPROCESS\n";
 /// a payload's layout changes (a photon map gains a field), so that old
 /// files are refused as stale instead of misread. 2: the irradiance
 /// cache's payload records whether its fill stopped at the deadline and how
-/// many film positions it visited.
-pub const VERSION: u32 = 2;
+/// many film positions it visited. 3: the irradiance cache's payload ends
+/// with its precomputed caustic irradiance, if any.
+pub const VERSION: u32 = 3;
 
 /// What a preprocess file is for.
 #[derive(Clone, Debug, PartialEq)]

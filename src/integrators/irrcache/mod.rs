@@ -81,7 +81,13 @@
 //!   branch `irrrender`), while the caustic term is a small part of its
 //!   noise, so fewer reads buy more camera samples. 1 reads at every
 //!   sample (and draws no random number for it). Under `--time` 0.5
-//!   unless given, where the inner photon mapper built a caustic map.
+//!   unless given, where the inner photon mapper built a caustic map and
+//!   `caustic_precomputed_fraction` is 0.
+//! - `caustic_precomputed_fraction` [0; under `--time` 0.25 unless given]:
+//!   the share of the caustic photons at which the caustic map's irradiance
+//!   is precomputed; a camera sample then reads the nearest precomputed
+//!   value whose own estimate covers it instead of the k-nearest search
+//!   (`caustic.rs`).
 //! - `smoothing` [0; under `--time` 2 unless given]: after the fill, each
 //!   record's irradiance becomes the mean of its neighbours' values
 //!   extrapolated to it, over those whose Ward error there is below
@@ -116,6 +122,7 @@ use glam::Vec3;
 use serde_json::json;
 
 mod batch;
+mod caustic;
 mod fill;
 mod params;
 
@@ -232,6 +239,9 @@ pub struct IrrCache {
     /// `caustic_lookups`: the probability that a camera sample reads the
     /// caustic map (Russian roulette, the read weighted by its inverse).
     pub caustic_lookups: f32,
+    /// `caustic_precomputed_fraction` and the precomputed caustic
+    /// irradiance (`caustic.rs`).
+    caustic: caustic::CausticRead,
     /// Relative reach of the records' smoothing after the fill (0: none;
     /// [`IrradianceCache::smooth`]).
     pub smoothing: f32,
@@ -630,13 +640,7 @@ impl IrrCache {
                 if rr && sampler.next_1d() >= q {
                     Vec3::ZERO
                 } else {
-                    let l = dp.beta
-                        * pm.with_nearest(|buf| match dp.side {
-                            Some(normals) => {
-                                pm.caustic_radiance_lambertian(&dp.it, normals, dp.rho, buf)
-                            }
-                            None => pm.caustic_radiance(&dp.it, b, buf),
-                        });
+                    let l = dp.beta * self.caustic.radiance(pm, dp, b);
                     if rr {
                         l / q
                     } else {
@@ -677,6 +681,7 @@ impl Integrator for IrrCache {
         log: &mut Vec<String>,
     ) -> Result<(), String> {
         self.seed = seed;
+        let mut caustic_choices = Vec::new();
         match &mut self.inner {
             Inner::Path(p) => p.preprocess(ctx, seed, log)?,
             Inner::PhotonMapper(p) => {
@@ -688,7 +693,10 @@ impl Integrator for IrrCache {
                     p.caustic_share_scale = BUDGET_CAUSTIC_SHARE_SCALE;
                 }
                 p.set_deadline(self.deadline);
-                p.preprocess(ctx, seed, log)?
+                self.caustic.before_photons(p, self.deadline.is_some());
+                p.preprocess(ctx, seed, log)?;
+                self.caustic
+                    .build(p, self.deadline, &mut caustic_choices, log);
             }
         }
         let scene = ctx.scene;
@@ -729,6 +737,7 @@ impl Integrator for IrrCache {
             .check("the irradiance cache", "lower the resolution")?;
         let t0 = Instant::now();
         self.choices.clear();
+        self.choices.append(&mut caustic_choices);
         if matches!(self.inner, Inner::PhotonMapper(_))
             && self.deadline.is_some()
             && !self.given_corner_guard
@@ -752,6 +761,7 @@ impl Integrator for IrrCache {
         }
         if self.deadline.is_some()
             && !self.given_caustic_lookups
+            && !self.caustic.precomputed()
             && matches!(&self.inner, Inner::PhotonMapper(pm) if pm.has_caustic_map())
         {
             self.caustic_lookups = BUDGET_CAUSTIC_LOOKUPS;
@@ -894,6 +904,7 @@ impl Integrator for IrrCache {
         if let Some(c) = &self.cache {
             c.write(&mut w);
         }
+        self.caustic.write(&mut w);
         Some(w.bytes)
     }
 
@@ -927,6 +938,7 @@ impl Integrator for IrrCache {
         } else {
             None
         };
+        self.caustic.read(&mut r)?;
         r.finish()?;
         log.push(format!(
             "irradiance cache: {} records loaded (filled in {} ms when saved)",
@@ -1000,6 +1012,7 @@ impl Integrator for IrrCache {
                 "render_nearest_record_lookups": self.nearest.load(Ordering::Relaxed),
                 "render_records_on_the_spot": self.on_the_spot.load(Ordering::Relaxed),
             },
+            "caustic_read": self.caustic.report(),
         })
     }
 }
