@@ -39,7 +39,7 @@ use std::sync::{Arc, Mutex};
 use glam::{Mat3A, Vec3, Vec3A};
 
 use super::sphere::SphereSet;
-use super::{ray_is_valid, Accel};
+use super::{lanes_are_valid, ray_is_valid, Accel};
 use crate::geometry::{Hit, Ray};
 use crate::scene::cylinder::Cylinder;
 use crate::scene::Geometry;

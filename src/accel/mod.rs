@@ -158,6 +158,38 @@ pub fn ray_is_valid(ray: &Ray) -> bool {
         & (ray.tmin <= ray.tmax)
 }
 
+/// Whether lanes `0..n` of a structure-of-arrays packet of `N` rays (origin
+/// and direction coordinates, `tmin`, `tmax`: Embree's `RTCRayN` layout)
+/// all pass [`ray_is_valid`], each lane tested as that function tests one
+/// ray (the same comparisons), lanes `n..N` ignored. A loop over the lanes
+/// that the compiler turns into vector compares: a few instructions a ray
+/// where the packet is already filled (the Embree wrapper's 16-wide
+/// packets). Tested against [`ray_is_valid`] lane by lane.
+#[inline(always)]
+pub fn lanes_are_valid<const N: usize>(
+    o: [&[f32; N]; 3],
+    d: [&[f32; N]; 3],
+    tmin: &[f32; N],
+    tmax: &[f32; N],
+    n: usize,
+) -> bool {
+    let m = RAY_COORDINATE_MAX;
+    let mut all = true;
+    for i in 0..N {
+        let ok = (o[0][i].abs() <= m)
+            & (o[1][i].abs() <= m)
+            & (o[2][i].abs() <= m)
+            & (d[0][i].abs() <= m)
+            & (d[1][i].abs() <= m)
+            & (d[2][i].abs() <= m)
+            & ((d[0][i] != 0.0) | (d[1][i] != 0.0) | (d[2][i] != 0.0))
+            & (tmin[i] >= 0.0)
+            & (tmin[i] <= tmax[i]);
+        all &= ok | (i >= n);
+    }
+    all
+}
+
 /// Which backend to build.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
@@ -233,4 +265,170 @@ pub fn check_range(shapes: &[&Geometry]) -> Result<(), String> {
         g.check_range(&format!("shape {i}"))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// The one-ray test the lane form must match.
+    fn reference(ray: &Ray) -> bool {
+        ray_is_valid(ray)
+    }
+
+    /// splitmix64: the test's own bit patterns (no dependency).
+    fn next(state: &mut u64) -> u64 {
+        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Words at the edges of every test: zeros of both signs, the
+    /// coordinate bound and its neighbours, infinities, NaNs with other
+    /// payloads and signs, subnormals, ordinary values.
+    fn specials() -> Vec<f32> {
+        let m = RAY_COORDINATE_MAX;
+        let up = |x: f32| f32::from_bits(x.to_bits() + 1);
+        let down = |x: f32| f32::from_bits(x.to_bits() - 1);
+        let mut v = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            m,
+            -m,
+            up(m),
+            -up(m),
+            down(m),
+            -down(m),
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            f32::from_bits(0x7f80_0001),
+            f32::from_bits(0xffc0_1234),
+            f32::from_bits(1),
+            f32::from_bits(0x8000_0001),
+            f32::MIN_POSITIVE,
+            1e19,
+            -1e19,
+        ];
+        v.extend(v.clone().iter().map(|x| x * 3.0));
+        v
+    }
+
+    /// A ray from eight words: origin, direction, `tmin`, `tmax`.
+    fn ray(w: [f32; 8]) -> Ray {
+        Ray {
+            o: Vec3::new(w[0], w[1], w[2]),
+            d: Vec3::new(w[3], w[4], w[5]),
+            tmin: w[6],
+            tmax: w[7],
+        }
+    }
+
+    /// Rays of three kinds: a valid ray with one word (or the whole
+    /// direction) replaced by each special value; words drawn from the
+    /// specials at random; words of random bits (mostly finite, some NaN
+    /// or infinite, some beyond the bound). Both answers must be common,
+    /// or the comparison below could not fail.
+    fn cases() -> Vec<Ray> {
+        let sp = specials();
+        let base = [0.25, -3.0, 7.5, 0.0, -1.0, 0.5, 0.0, f32::INFINITY];
+        let mut out = vec![ray(base)];
+        for &x in &sp {
+            for k in 0..8 {
+                let mut w = base;
+                w[k] = x;
+                out.push(ray(w));
+            }
+            let mut w = base;
+            w[3..6].copy_from_slice(&[x, x, x]);
+            out.push(ray(w));
+            w[3..6].copy_from_slice(&[0.0, -0.0, x]);
+            out.push(ray(w));
+        }
+        let mut s = 11u64;
+        for _ in 0..200_000 {
+            let mut w = base;
+            for x in &mut w {
+                let r = next(&mut s);
+                *x = match r % 4 {
+                    0 => sp[(r >> 8) as usize % sp.len()],
+                    1 => f32::from_bits((r >> 32) as u32),
+                    _ => *x,
+                };
+            }
+            out.push(ray(w));
+        }
+        for _ in 0..200_000 {
+            let w = std::array::from_fn(|_| f32::from_bits(next(&mut s) as u32));
+            out.push(ray(w));
+        }
+        out
+    }
+
+    /// The cases hold plenty of rays [`ray_is_valid`] takes and plenty it
+    /// rejects, for each of its conditions, or the lane test below could
+    /// not fail.
+    #[test]
+    fn the_cases_hold_both_answers() {
+        let cases = cases();
+        let valid = cases.iter().filter(|r| ray_is_valid(r)).count();
+        assert!(valid > 50_000 && cases.len() - valid > 50_000, "{valid}");
+        let count = |f: fn(&Ray) -> bool| cases.iter().filter(|r| f(r)).count();
+        assert!(count(|r| r.tmin < 0.0) > 1000);
+        assert!(count(|r| r.tmin > r.tmax) > 1000);
+        assert!(count(|r| r.tmin.is_nan() || r.tmax.is_nan()) > 1000);
+        assert!(count(|r| r.o.abs().max_element() > RAY_COORDINATE_MAX) > 1000);
+        assert!(count(|r| r.o.is_nan()) > 1000);
+        assert!(count(|r| r.d.abs().max_element() > RAY_COORDINATE_MAX) > 1000);
+        assert!(count(|r| r.d == Vec3::ZERO) > 10);
+    }
+
+    /// [`lanes_are_valid`] over packets of 16 and 4 lanes of the cases
+    /// (most packets all valid but one lane, so that one rejected lane
+    /// decides) is the reference folded over the first `n` lanes, for
+    /// every `n`; lanes past `n` are ignored (filled with rejected rays).
+    #[test]
+    fn lanes_are_valid_is_the_reference_per_lane() {
+        fn check<const N: usize>(cases: &[Ray]) {
+            let good: Vec<&Ray> = cases.iter().filter(|r| reference(r)).collect();
+            let bad: Vec<&Ray> = cases.iter().filter(|r| !reference(r)).collect();
+            let mut s = 5u64;
+            let (mut yes, mut no) = (0, 0);
+            for j in 0..20_000 {
+                let mut lane: [Ray; N] =
+                    std::array::from_fn(|_| *good[next(&mut s) as usize % good.len()]);
+                // One lane of most packets rejected, at a random place.
+                if j % 8 != 0 {
+                    lane[next(&mut s) as usize % N] = *bad[next(&mut s) as usize % bad.len()];
+                }
+                let f = |g: fn(&Ray) -> f32| -> [f32; N] { std::array::from_fn(|i| g(&lane[i])) };
+                let (ox, oy, oz) = (f(|r| r.o.x), f(|r| r.o.y), f(|r| r.o.z));
+                let (dx, dy, dz) = (f(|r| r.d.x), f(|r| r.d.y), f(|r| r.d.z));
+                let (t0, t1) = (f(|r| r.tmin), f(|r| r.tmax));
+                for n in 0..=N {
+                    let want = lane[..n].iter().all(reference);
+                    let got = lanes_are_valid([&ox, &oy, &oz], [&dx, &dy, &dz], &t0, &t1, n);
+                    assert_eq!(got, want, "n = {n}: {:?}", &lane[..n]);
+                    if want {
+                        yes += 1
+                    } else {
+                        no += 1
+                    }
+                }
+            }
+            assert!(yes > 10_000 && no > 10_000, "{yes} {no}");
+        }
+        let cases = cases();
+        check::<16>(&cases);
+        check::<4>(&cases);
+    }
 }

@@ -88,14 +88,20 @@ macro_rules! packet_entry_points {
                     let mut ctx = this.ctx;
                     let mut spheres = [None; $n];
                     let mut invalid = 0;
+                    // One packet for the whole batch: zeroed once, every
+                    // lane's mask set once (Embree does not write it); per
+                    // packet only what Embree reads or answers in is
+                    // written. Lanes past the last packet's rays keep the
+                    // previous packet's rays (valid ones, or the empty
+                    // ray) outside the valid mask.
+                    // SAFETY: the packet is plain old data (floats and
+                    // integers), so the all-zero bit pattern is a valid value.
+                    let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
+                    p.ray.mask = [u32::MAX; $n];
                     for (rs, hs) in rays.chunks($n).zip(hits.chunks_mut($n)) {
+                        let len = rs.len();
                         let mut valid = $valid([0; $n]);
-                        // SAFETY: the packet is plain old data (floats and
-                        // integers), so the all-zero bit pattern is a valid value.
-                        let mut p: sys::$rayhit = unsafe { std::mem::zeroed() };
-                        let mut all_valid = true;
                         for (i, r) in rs.iter().enumerate() {
-                            all_valid &= ray_is_valid(r);
                             // The analytic spheres first, as in `intersect`.
                             spheres[i] = if SPHERES { this.spheres.closest(r) } else { None };
                             valid.0[i] = -1;
@@ -106,17 +112,31 @@ macro_rules! packet_entry_points {
                             p.ray.dir_y[i] = r.d.y;
                             p.ray.dir_z[i] = r.d.z;
                             p.ray.tnear[i] = r.tmin;
-                            p.ray.tfar[i] = spheres[i].map_or(r.tmax, |(t, _)| t);
-                            p.ray.mask[i] = u32::MAX;
-                            p.hit.geomID[i] = INVALID_ID;
-                            p.hit.instID[0][i] = INVALID_ID;
+                            p.ray.tfar[i] = r.tmax;
                         }
+                        // `ray_is_valid` on the filled lanes (the rays' own
+                        // `tmax`, before the spheres cut it).
+                        let all_valid = lanes_are_valid(
+                            [&p.ray.org_x, &p.ray.org_y, &p.ray.org_z],
+                            [&p.ray.dir_x, &p.ray.dir_y, &p.ray.dir_z],
+                            &p.ray.tnear,
+                            &p.ray.tfar,
+                            len,
+                        );
+                        if SPHERES {
+                            for (t, s) in p.ray.tfar.iter_mut().zip(&spheres).take(len) {
+                                if let Some((ts, _)) = s {
+                                    *t = *ts;
+                                }
+                            }
+                        }
+                        p.hit.geomID = [INVALID_ID; $n];
+                        p.hit.instID[0] = [INVALID_ID; $n];
                         // A rejected ray leaves the valid mask (its lane the
                         // empty ray's): a miss, which Embree never sees.
                         if !all_valid {
                             invalid += patch_invalid(rs, &mut spheres, |i| {
                                 valid.0[i] = 0;
-                                p.hit.geomID[i] = INVALID_ID;
                                 empty_lane!(p.ray, i);
                             });
                         }
@@ -164,22 +184,15 @@ macro_rules! packet_entry_points {
                     assert_eq!(rays.len(), out.len());
                     let mut ctx = this.ctx;
                     let mut invalid = 0;
+                    // One packet for the batch, its masks set once, as in
+                    // the closest-hit packets.
+                    // SAFETY: plain old data; all-zero is a valid value.
+                    let mut p: sys::$ray = unsafe { std::mem::zeroed() };
+                    p.mask = [u32::MAX; $n];
                     for (rs, os) in rays.chunks($n).zip(out.chunks_mut($n)) {
+                        let len = rs.len();
                         let mut valid = $valid([0; $n]);
-                        // SAFETY: plain old data; all-zero is a valid value.
-                        let mut p: sys::$ray = unsafe { std::mem::zeroed() };
-                        let mut live = false;
-                        let mut all_valid = true;
                         for (i, r) in rs.iter().enumerate() {
-                            all_valid &= ray_is_valid(r);
-                            // A ray an analytic sphere blocks is answered
-                            // (tfar = -inf, as Embree marks a hit) and left
-                            // out of the packet's valid mask.
-                            if SPHERES && this.spheres.occluded(r) {
-                                p.tfar[i] = f32::NEG_INFINITY;
-                                continue;
-                            }
-                            live = true;
                             valid.0[i] = -1;
                             p.org_x[i] = r.o.x;
                             p.org_y[i] = r.o.y;
@@ -189,7 +202,24 @@ macro_rules! packet_entry_points {
                             p.dir_z[i] = r.d.z;
                             p.tnear[i] = r.tmin;
                             p.tfar[i] = r.tmax;
-                            p.mask[i] = u32::MAX;
+                        }
+                        let all_valid = lanes_are_valid(
+                            [&p.org_x, &p.org_y, &p.org_z],
+                            [&p.dir_x, &p.dir_y, &p.dir_z],
+                            &p.tnear,
+                            &p.tfar,
+                            len,
+                        );
+                        // A ray an analytic sphere blocks is answered
+                        // (tfar = -inf, as Embree marks a hit) and left out
+                        // of the packet's valid mask.
+                        if SPHERES {
+                            for (i, r) in rs.iter().enumerate() {
+                                if this.spheres.occluded(r) {
+                                    p.tfar[i] = f32::NEG_INFINITY;
+                                    valid.0[i] = 0;
+                                }
+                            }
                         }
                         // A rejected ray leaves the valid mask with the
                         // empty ray's tfar = 0: not occluded.
@@ -198,15 +228,14 @@ macro_rules! packet_entry_points {
                                 valid.0[i] = 0;
                                 empty_lane!(p, i);
                             });
-                            live = valid.0.iter().any(|&v| v != 0);
                         }
-                        if live {
+                        if valid.0.iter().any(|&v| v != 0) {
                             // SAFETY: as in the closest-hit packets; a hit sets
                             // the lane's tfar to -inf.
                             unsafe { sys::$occ(valid.0.as_ptr(), this.scene, &mut ctx, &mut p) };
                         }
-                        for (i, o) in os.iter_mut().enumerate() {
-                            *o = p.tfar[i] == f32::NEG_INFINITY;
+                        for (o, t) in os.iter_mut().zip(&p.tfar) {
+                            *o = *t == f32::NEG_INFINITY;
                         }
                     }
                     this.count_invalid(invalid);
