@@ -295,6 +295,11 @@ pub struct EmbreeScene {
     /// tested in `spheres` do not count): then the batch entry points give
     /// the one-ray bits ([`Accel::batches_are_one_ray_bits`]).
     triangles_only: bool,
+    /// Whether every geometry Embree holds is a triangle mesh or a curve
+    /// (`Kind::Mesh`; no instances, spheres tested in `spheres` aside):
+    /// then a hit's shape index is Embree's `geomID` and its fields are
+    /// Embree's as they come, and `to_hit` skips the lookup of its kind.
+    meshes_only: bool,
     /// Rays [`ray_is_valid`] rejected, over every entry point
     /// ([`Accel::invalid_rays`]); added to only when a ray is rejected.
     invalid: AtomicU64,
@@ -369,6 +374,7 @@ impl EmbreeScene {
             packets16: embree_runs_avx512(&tuning.device_config),
             occluded16: false,
             triangles_only: false,
+            meshes_only: false,
             invalid: AtomicU64::new(0),
             spheres: SphereSet::default(),
             device,
@@ -440,6 +446,7 @@ impl EmbreeScene {
         }
         out.occluded16 = out.packets16 && embree_meshes_only;
         out.triangles_only = triangles_only;
+        out.meshes_only = embree_meshes_only;
         // SAFETY: all geometries are committed and attached.
         unsafe { sys::rtcCommitScene(scene) };
         out.device.check("rtcCommitScene")?;
@@ -729,6 +736,18 @@ impl EmbreeScene {
         prim_id: u32,
         inst_id: u32,
     ) -> Hit {
+        if self.meshes_only {
+            // No instances: `inst_id` is invalid, the shape is `geom_id`,
+            // a mesh (or curve), as the general code below finds.
+            return Hit {
+                t,
+                geom_id,
+                prim_id,
+                u,
+                v,
+                ng: if UNIT { ng.normalize_or_zero() } else { ng },
+            };
+        }
         let id = if inst_id != INVALID_ID {
             inst_id
         } else {
