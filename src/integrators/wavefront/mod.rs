@@ -244,19 +244,23 @@ impl WavefrontPath {
         );
         live.clear();
         live.extend(0..states.len() as u32);
-        // The first batch holds the camera rays (coherent: a tile's pixels).
+        // The first batch holds the camera rays (coherent: a tile's pixels),
+        // the caller's own slice; each later one the live paths' rays.
         let mut camera = true;
         while !live.is_empty() {
-            ray_buf.clear();
-            ray_buf.extend(live.iter().map(|&i| states[i as usize].v.ray));
-            hit_buf.clear();
+            if !camera {
+                ray_buf.clear();
+                ray_buf.extend(live.iter().map(|&i| states[i as usize].v.ray));
+            }
+            let batch: &[Ray] = if camera { rays } else { ray_buf };
+            // Every entry is written by the batch call: no fill.
             hit_buf.resize(live.len(), None);
             stats.rays += live.len() as u64;
             // The kernel reads its own triangle normals, so the hits' `ng`
             // may come unnormalised; the scalar lanes normalise theirs.
             let raw_ng =
                 ctx.accel
-                    .intersect_batch_raw_ng(ray_buf, hit_buf, std::mem::take(&mut camera));
+                    .intersect_batch_raw_ng(batch, hit_buf, std::mem::take(&mut camera));
             // Misses end their paths (no environment in the subset). The
             // hits the SIMD kernel shades go first, then those on smooth
             // specular spheres, the others after them.
