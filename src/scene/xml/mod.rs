@@ -117,6 +117,7 @@ fn load(
         base_dir: base_dir.to_path_buf(),
         dir: base_dir.to_path_buf(),
         cursor: (0, 1, 1),
+        upgrade: false,
     };
     let root = parser.parse_root()?;
     let parsed = Parsed {

@@ -56,8 +56,9 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
         self.p.err(
             prop.node,
             format!(
-                "parameter '{}' of {} must be {expected}, found {}",
+                "parameter '{}'{} of {} must be {expected}, found {}",
                 prop.name,
+                written(prop),
                 self.what(),
                 prop.value.tag()
             ),
@@ -201,8 +202,9 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
             return Err(self.p.err(
                 prop.node,
                 format!(
-                    "unknown parameter '{}' ({}) for {}; {expected}",
+                    "unknown parameter '{}'{} ({}) for {}; {expected}",
                     prop.name,
+                    written(prop),
                     prop.value.tag(),
                     self.what()
                 ),
@@ -245,6 +247,17 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
         }
         out.origins.object = Some(self.p.at(self.obj.node));
         Ok(out)
+    }
+}
+
+/// " (written 'toWorld'; ...)" for a parameter the upgrade of a file older
+/// than 2.0 renamed, else nothing.
+pub(super) fn written(prop: &Prop) -> String {
+    match &prop.written {
+        Some(w) => {
+            format!(" (written '{w}' in this file older than 2.0, renamed as Mitsuba 3 renames it)")
+        }
+        None => String::new(),
     }
 }
 

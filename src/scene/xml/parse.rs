@@ -14,6 +14,7 @@ use typed_arena::Arena;
 use super::super::SceneError;
 use super::MAX_DEPTH;
 
+mod upgrade;
 mod values;
 
 /// The object tags of the subset.
@@ -118,6 +119,9 @@ pub(super) struct Prop<'a, 'i> {
     pub(super) name: String,
     pub(super) value: PValue,
     pub(super) node: Node<'a, 'i>,
+    /// The name as written, where the upgrade of a file older than 2.0
+    /// changed it (`toWorld` for `to_world`), for messages.
+    pub(super) written: Option<String>,
 }
 
 pub(super) enum ChildKind {
@@ -263,6 +267,9 @@ pub(super) struct Parser<'a, 'i> {
     /// Byte offset, line and column of the last position asked of
     /// [`Parser::pos`] in the current document.
     pub(super) cursor: (usize, u32, u32),
+    /// The current document is older than version 2.0: names are upgraded
+    /// as Mitsuba 3 upgrades them (`parse/upgrade.rs`).
+    pub(super) upgrade: bool,
 }
 
 impl<'a, 'i> Parser<'a, 'i> {
@@ -390,20 +397,21 @@ impl<'a, 'i> Parser<'a, 'i> {
         }
         let a = self.attrs(root, &["version"], &["version"])?;
         let version = a.get("version").unwrap_or_default().to_string();
-        self.check_version(root, &version)?;
+        self.upgrade = self.check_version(root, &version)?;
         self.parse_body(root, Tag::Scene, "scene".into(), None, 0)
     }
 
-    /// A scene's `version` attribute: 2.x.y or 3.x.y.
-    fn check_version(&self, root: Node, version: &str) -> Result<(), SceneError> {
+    /// A scene's `version` attribute: 0.x.y and 1.x.y (read with Mitsuba
+    /// 3's upgrade rules: the returned `true`), 2.x.y or 3.x.y.
+    fn check_version(&self, root: Node, version: &str) -> Result<bool, SceneError> {
         let parts: Vec<&str> = version.split('.').map(str::trim).collect();
         let nums: Option<Vec<u32>> = parts.iter().map(|p| p.parse().ok()).collect();
         match nums.as_deref() {
-            Some([2 | 3, _, _]) => {}
+            Some([0..=3, _, _]) => {}
             Some([_, _, _]) => {
                 return Err(self.err(
                     root,
-                    format!("unsupported scene version \"{}\"; this reader accepts versions 2.x.y and 3.x.y", quote(version)),
+                    format!("unsupported scene version \"{}\"; this reader accepts versions 0.x.y to 3.x.y (files older than 2.0 are upgraded as Mitsuba 3 upgrades them)", quote(version)),
                 ))
             }
             _ => {
@@ -413,7 +421,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                 ))
             }
         }
-        Ok(())
+        Ok(nums.is_some_and(|n| upgrade::needs_upgrade(n[0])))
     }
 
     /// The files a relative name may stand for, in search order: the
@@ -571,6 +579,7 @@ impl<'a, 'i> Parser<'a, 'i> {
             std::mem::replace(&mut self.included_from, included_from),
             std::mem::replace(&mut self.dir, new_dir),
             std::mem::replace(&mut self.cursor, (0, 1, 1)),
+            self.upgrade,
         );
         self.include_stack.push(canon);
         let result = self.include_body(parent, depth);
@@ -581,6 +590,7 @@ impl<'a, 'i> Parser<'a, 'i> {
             self.included_from,
             self.dir,
             self.cursor,
+            self.upgrade,
         ) = saved;
         result
     }
@@ -591,9 +601,12 @@ impl<'a, 'i> Parser<'a, 'i> {
             return self.parse_child(parent, root, depth);
         }
         let a = self.attrs(root, &["version"], &[])?;
+        // A file without a version is read as of the current version, as
+        // before (Mitsuba 3 requires the attribute).
+        self.upgrade = false;
         if let Some(v) = a.get("version") {
             let v = v.to_string();
-            self.check_version(root, &v)?;
+            self.upgrade = self.check_version(root, &v)?;
         }
         for child in root.children() {
             match child.node_type() {
@@ -631,14 +644,16 @@ impl<'a, 'i> Parser<'a, 'i> {
         }
         let id = match a.get("id") {
             None => None,
-            Some(id) if id.is_empty() || id.starts_with('_') => {
+            // Mitsuba 3.9.1 takes ids starting with '_' (3ds Max exports
+            // such as "_02-Default" in Bitterli's pool): so does this reader.
+            Some(id) if id.is_empty() => {
                 return Err(self.err(
                     node,
                     format!(
-                    "invalid id \"{}\" in {}: ids must be non-empty and must not start with '_'",
-                    quote(id),
-                    describe(node)
-                ),
+                        "invalid id \"{}\" in {}: ids must be non-empty",
+                        quote(id),
+                        describe(node)
+                    ),
                 ))
             }
             Some(id) => Some(id.to_string()),
@@ -693,6 +708,7 @@ impl<'a, 'i> Parser<'a, 'i> {
                 _ => {}
             }
         }
+        self.upgrade_object(idx)?;
         Ok(idx)
     }
 
@@ -703,6 +719,7 @@ impl<'a, 'i> Parser<'a, 'i> {
         value: PValue,
         node: Node<'a, 'i>,
     ) -> Result<(), SceneError> {
+        let (name, written) = self.upgraded_name(name);
         if name.is_empty() || name.starts_with('_') {
             return Err(self.err(
                 node,
@@ -715,15 +732,25 @@ impl<'a, 'i> Parser<'a, 'i> {
         }
         if let Some(prev) = self.objects[parent].props.iter().find(|p| p.name == name) {
             let (l, c) = position(self.doc, prev.node);
+            let renamed = if written.is_some() || prev.written.is_some() {
+                " (a file older than 2.0: Mitsuba 3 turns camelCase names into snake_case)"
+            } else {
+                ""
+            };
             return Err(self.err(
                 node,
                 format!(
-                    "parameter \"{}\" is specified twice (first at line {l}, col {c})",
+                    "parameter \"{}\" is specified twice (first at line {l}, col {c}){renamed}",
                     quote(&name)
                 ),
             ));
         }
-        self.objects[parent].props.push(Prop { name, value, node });
+        self.objects[parent].props.push(Prop {
+            name,
+            value,
+            node,
+            written,
+        });
         Ok(())
     }
 
@@ -736,7 +763,7 @@ impl<'a, 'i> Parser<'a, 'i> {
         let tag = node.tag_name().name();
         match tag {
             "integer" | "float" | "boolean" | "string" | "rgb" | "spectrum" | "point" | "vector" => {
-                let (name, value) = self.parse_value(node)?;
+                let (name, value) = self.parse_value(node).map_err(|e| self.v1_hint(e, node))?;
                 self.add_prop(parent, name, value, node)
             }
             "blackbody" => {
@@ -746,13 +773,17 @@ impl<'a, 'i> Parser<'a, 'i> {
             "transform" => {
                 let a = self.attrs(node, &["name"], &["name"])?;
                 let name = a.get("name").unwrap_or_default().to_string();
-                let m = self.parse_transform(node)?;
+                let m = self
+                    .parse_transform(node)
+                    .map_err(|e| self.v1_hint(e, node))?;
                 self.add_prop(parent, name, PValue::Transform(m), node)
             }
             "ref" => {
                 let a = self.attrs(node, &["id", "name"], &["id"])?;
                 let id = a.get("id").unwrap_or_default().to_string();
-                let name = a.get("name").map(str::to_string);
+                let name = a
+                    .get("name")
+                    .map(|n| self.upgraded_name(n.to_string()).0);
                 self.objects[parent].children.push(Child {
                     kind: ChildKind::Ref(id),
                     node,
@@ -787,6 +818,7 @@ impl<'a, 'i> Parser<'a, 'i> {
             _ => match Tag::from_name(tag) {
                 Some(t) => {
                     let (c, name) = self.parse_object(node, t, depth)?;
+                    let name = name.map(|n| self.upgraded_name(n).0);
                     self.objects[parent].children.push(Child {
                         kind: ChildKind::Nested(c),
                         node,
@@ -794,12 +826,15 @@ impl<'a, 'i> Parser<'a, 'i> {
                     });
                     Ok(())
                 }
-                None => Err(self.err(
-                    node,
-                    format!(
-                        "unknown element <{}>; expected one of: shape, bsdf, texture, medium, phase, volume, emitter, sensor, film, sampler, rfilter, integrator, ref, default, include, path, integer, float, boolean, string, rgb, spectrum, point, vector, transform",
-                        quote(tag)
+                None => Err(self.v1_hint(
+                    self.err(
+                        node,
+                        format!(
+                            "unknown element <{}>; expected one of: shape, bsdf, texture, medium, phase, volume, emitter, sensor, film, sampler, rfilter, integrator, ref, default, include, path, integer, float, boolean, string, rgb, spectrum, point, vector, transform",
+                            quote(tag)
+                        ),
                     ),
+                    node,
                 )),
             },
         }

@@ -420,7 +420,9 @@ fn errors_carry_positions() {
     assert!(e.message.contains("[0, 1]"), "{e}");
     let e = load("<scene><shape type=\"cube\"/></scene>").unwrap_err();
     assert!(e.message.contains("version"), "{e}");
-    let e = load("<scene version=\"1.0.0\"/>").unwrap_err();
+    // Versions 0.x and 1.x are read with Mitsuba 3's upgrade rules
+    // (tests/upgrade_v06.rs); one past 3.x is refused.
+    let e = load("<scene version=\"4.0.0\"/>").unwrap_err();
     assert!(e.message.contains("unsupported scene version"), "{e}");
     let e = load(&scene(r#"<emitter type="area"/>"#)).unwrap_err();
     assert!(e.message.contains("inside the <shape>"), "{e}");
