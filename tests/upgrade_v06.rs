@@ -200,3 +200,36 @@ fn an_id_may_start_with_an_underscore() {
     .unwrap();
     assert_eq!(s.shapes.len(), 1);
 }
+
+/// `samplingWeight` (`sampling_weight`, Mitsuba 3's `Emitter` parameter;
+/// NPPM's 0.6 box, Bitterli's veach-lamp copies) is taken on area and
+/// top-level emitters: a positive weight changes only Mitsuba's choice of
+/// emitter for light sampling (the noise), so the image is the one without
+/// it, bit for bit here; 0 and negative weights are refused at their line.
+#[test]
+fn an_emitter_sampling_weight_is_taken() {
+    let body = |w: &str| {
+        v06(&format!(
+            "<sensor type=\"perspective\"><transform name=\"toWorld\"><lookat origin=\"0,0,3\" target=\"0,0,0\" up=\"0,1,0\"/></transform>\n<film type=\"hdrfilm\"><integer name=\"width\" value=\"8\"/><integer name=\"height\" value=\"8\"/></film></sensor>\n<shape type=\"rectangle\"><bsdf type=\"diffuse\"/></shape>\n<shape type=\"sphere\"><point name=\"center\" x=\"0\" y=\"1\" z=\"1\"/><float name=\"radius\" value=\"0.2\"/>\n<emitter type=\"area\"><rgb name=\"radiance\" value=\"4, 4, 4\"/>{w}</emitter></shape>\n<emitter type=\"point\"><point name=\"position\" x=\"0\" y=\"-1\" z=\"1\"/>{w}</emitter>"
+        ))
+    };
+    let plain = common::load_xml(&body(""), Path::new("."));
+    let weighted = common::load_xml(
+        &body("<float name=\"samplingWeight\" value=\"2.5\"/>"),
+        Path::new("."),
+    );
+    let backend = common::backends()[0];
+    let (a, _) = common::render_image(&plain, backend, 8, 1);
+    let (b, _) = common::render_image(&weighted, backend, 8, 1);
+    assert_eq!(a.pixels, b.pixels);
+    assert!(common::image_mean(&a)[0] > 0.0);
+    for w in ["0", "-1"] {
+        let e = load_err(&body(&format!(
+            "\n<float name=\"samplingWeight\" value=\"{w}\"/>"
+        )));
+        assert!(
+            at(&e, 7) && e.contains("'sampling_weight'") && e.contains("positive"),
+            "{e}"
+        );
+    }
+}

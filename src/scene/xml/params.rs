@@ -187,6 +187,30 @@ impl<'p, 'a, 'i> Params<'p, 'a, 'i> {
         Ok(c)
     }
 
+    /// An emitter's `sampling_weight` (Mitsuba 3's `Emitter` base class,
+    /// default 1): Mitsuba picks emitters for light sampling in proportion
+    /// to it, which changes the noise and not the expected image while it
+    /// is positive (the pick's probability is divided out). caustica picks
+    /// emitters by its own rule, so a positive finite weight is taken and
+    /// has no effect; 0 (Mitsuba would never light-sample the emitter, so a
+    /// point or spot light would add nothing), negative or non-finite
+    /// weights are refused.
+    pub(super) fn sampling_weight(&mut self) -> Result<(), SceneError> {
+        let Some(w) = self.float("sampling_weight")? else {
+            return Ok(());
+        };
+        if !(w.is_finite() && w > 0.0) {
+            return Err(self.p.err(
+                self.node("sampling_weight"),
+                format!(
+                    "parameter 'sampling_weight' of {} must be a positive finite number, got {w} (caustica does not leave an emitter out of light sampling)",
+                    self.what()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Error on the first parameter that no query asked for.
     pub(super) fn finish(self) -> Result<(), SceneError> {
         if let Some(i) = self.used.iter().position(|u| !u) {

@@ -184,6 +184,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 ))
             }
         };
+        pr.sampling_weight()?;
         pr.finish()?;
         if let Some(i) = used.iter().position(|u| !u) {
             let c = &obj.children[i];

@@ -385,6 +385,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 let mut er = Params::new(p, e);
                 let mut used = vec![false; eobj.children.len()];
                 let r = self.color_texture(&mut er, e, &mut used, "radiance", 1.0, None)?;
+                er.sampling_weight()?;
                 er.finish()?;
                 if let Some(i) = used.iter().position(|u| !u) {
                     let c = &eobj.children[i];
