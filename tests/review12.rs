@@ -124,8 +124,24 @@ fn irrcache_both_maps() -> caustica::scene::Scene {
 /// caustic read under a budget. Exact: the values are constants.
 #[test]
 fn budget_render_choices_hold_for_a_loaded_preprocess() {
+    // With the caustic map's irradiance precomputed (the budget's default,
+    // `caustic_precomputed_fraction`) every sample reads it and the roulette
+    // is not chosen (q = 1); without it the budget's roulette is q = 0.5.
+    for (fraction, q) in [(None, 1.0), (Some(0.0), 0.5)] {
+        budget_render_choices_hold_with(fraction, q);
+    }
+}
+
+fn budget_render_choices_hold_with(fraction: Option<f64>, q: f64) {
     use caustica::integrators::{irrcache::IrrCache, Context, Integrator};
-    let sc = irrcache_both_maps();
+    use caustica::scene::Value;
+    let mut sc = irrcache_both_maps();
+    if let Some(f) = fraction {
+        sc.integrator
+            .props
+            .values
+            .insert("caustic_precomputed_fraction".into(), Value::Float(f));
+    }
     let acc = common::build(&sc, caustica::accel::Backend::default_available());
     let lights = caustica::scene::light::Lights::new(&sc);
     let ctx = Context {
@@ -149,6 +165,6 @@ fn budget_render_choices_hold_for_a_loaded_preprocess() {
     }
     assert_eq!(
         loaded.report()["cache"]["caustic_lookups"].as_f64(),
-        Some(0.5)
+        Some(q)
     );
 }
