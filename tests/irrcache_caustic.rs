@@ -132,8 +132,8 @@ fn precomputed_caustics_are_the_full_estimate_resampled() {
 }
 
 /// Under a time budget the caustic irradiance is precomputed (at most a
-/// quarter of the caustic photons, at least 1/32 where the pilot finds it
-/// too slow) unless the scene gives the fraction, and then every camera
+/// quarter of the caustic photons, a plan of at least 1/32 where the pilot
+/// finds it too slow, cut by its deadline) unless the scene gives the fraction, and then every camera
 /// sample reads it (`caustic_lookups` stays 1: the roulette's saving was
 /// the search this removes); without a budget nothing is precomputed, so
 /// images rendered without `--time` do not change; on the plain box (no
@@ -150,7 +150,12 @@ fn budget_precomputes_the_caustics_unless_given() {
         )
     };
     let (f, q) = chosen(&[], true);
-    assert!((1.0 / 32.0 - 1e-6..=0.25 + 1e-6).contains(&f), "{f}");
+    // The plan is in [1/32, 1/4]; the build then stops at its share's
+    // deadline, so the fraction reached (what the report gives) may fall
+    // below the plan's floor on a slow or loaded machine (CI saw 0.029), but
+    // not to 0: the share (5% of this 5 s budget, ~0.2 s) is many 1024-photon
+    // chunks' time, and a chunk checks the clock only before it starts.
+    assert!(f > 0.0 && f <= 0.25 + 1e-6, "{f}");
     assert_eq!(q, 1.0);
     assert_eq!(chosen(&[], false), (0.0, 1.0));
     let off = [("caustic_precomputed_fraction", Value::Float(0.0))];
