@@ -618,8 +618,8 @@ fn bad_media() {
             &["strictly between -1 and 1"],
         ),
         (
-            "<phase type=\"rayleigh\"/>",
-            &["unsupported phase type 'rayleigh'", "isotropic, hg"],
+            "<phase type=\"sggx\"/>",
+            &["unsupported phase type 'sggx'", "isotropic, hg, rayleigh"],
         ),
         (
             "<float name=\"density\" value=\"1\"/>",

@@ -186,19 +186,22 @@ fn single_scattering_in_a_thin_slab() {
     // Directional light (irradiance E = 1, along -z) on a slab of
     // thickness d, seen from straight above, single scattering only
     // (max_depth 2): L = a E p(back) (1 - exp(-2 sigma d)) / 2, with
-    // p(back) = (1 - g^2) / (4 pi (1 + g)^3) for HG (1/(4 pi) isotropic).
-    // For sigma 1, d 0.3, a 0.8: L ~ 0.0288 (g 0) and 0.0097 (g 0.3). The
+    // p(back) = (1 - g^2) / (4 pi (1 + g)^3) for HG (1/(4 pi) isotropic)
+    // and 3 (1 + 1) / (16 pi) for Rayleigh.
+    // For sigma 1, d 0.3, a 0.8: L ~ 0.0288 (g 0), 0.0097 (g 0.3) and
+    // 0.0432 (Rayleigh). The
     // per-path estimate is bounded by a E p_max / ... ; at 16 x 16 x 256 =
     // 65536 paths its relative standard error measured below 1%; 4% is the
     // tolerance.
     let dir = std::env::temp_dir();
     let (sigma, d, a) = (1.0f64, 0.3f64, 0.8f64);
-    for (phase, g) in [
-        (r#"<phase type="isotropic"/>"#.to_string(), 0.0f64),
+    for (phase, p_back) in [
+        (r#"<phase type="isotropic"/>"#.to_string(), 1.0 / (4.0 * PI)),
         (
             r#"<phase type="hg"><float name="g" value="0.3"/></phase>"#.to_string(),
-            0.3,
+            (1.0 - 0.09) / (4.0 * PI * 1.3f64.powi(3)),
         ),
+        (r#"<phase type="rayleigh"/>"#.to_string(), 3.0 / (8.0 * PI)),
     ] {
         for integ in ["volpath", "volpathmis"] {
             let xml = format!(
@@ -212,12 +215,11 @@ fn single_scattering_in_a_thin_slab() {
             );
             let scene = load_xml(&xml, &dir);
             let got = image_mean(&render_run(&scene, backends()[0], 256, 3).img);
-            let p = (1.0 - g * g) / (4.0 * PI * (1.0 + g).powi(3));
-            let want = a * p * (1.0 - (-2.0 * sigma * d).exp()) / 2.0;
+            let want = a * p_back * (1.0 - (-2.0 * sigma * d).exp()) / 2.0;
             for c in got {
                 assert!(
                     ((c - want) / want).abs() < 0.04,
-                    "{integ} g {g}: {got:?} vs {want}"
+                    "{integ} {phase}: {got:?} vs {want}"
                 );
             }
         }

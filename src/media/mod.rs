@@ -574,6 +574,7 @@ impl SceneMedia {
                 let phase = match m.phase {
                     Phase::Isotropic => "isotropic".to_string(),
                     Phase::HenyeyGreenstein { g } => format!("hg g={g}"),
+                    Phase::Rayleigh => "rayleigh".to_string(),
                 };
                 let emits = if m.is_emissive() {
                     format!(

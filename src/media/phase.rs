@@ -1,11 +1,14 @@
-//! Phase functions: Mitsuba 3's `isotropic` and `hg` (Henyey and Greenstein
-//! 1941, *Diffuse radiation in the galaxy*, ApJ 93; pbrt-v4 §11.3.1).
+//! Phase functions: Mitsuba 3's `isotropic`, `hg` (Henyey and Greenstein
+//! 1941, *Diffuse radiation in the galaxy*, ApJ 93; pbrt-v4 §11.3.1) and
+//! `rayleigh` (unpolarised Rayleigh scattering, Chandrasekhar 1960,
+//! *Radiative Transfer*, §I.17; Mitsuba 3's `rayleigh.cpp`).
 //!
 //! ```xml
 //! <phase type="isotropic"/>
 //! <phase type="hg">
 //!     <float name="g" value="0.8"/>   <!-- mean cosine, in (-1, 1); Mitsuba's default 0.8 -->
 //! </phase>
+//! <phase type="rayleigh"/>            <!-- no parameters -->
 //! ```
 //!
 //! Directions follow the surface convention of [`crate::scene::shape::Interaction`]:
@@ -13,9 +16,10 @@
 //! the camera side), `wi` toward where the light comes from. The deflection
 //! angle of the light is then `cos theta = -dot(wo, wi)`, and
 //! `p(wo, wi) = (1 - g^2) / (4 pi (1 + g^2 + 2 g dot(wo, wi))^(3/2))`, as in
-//! Mitsuba 3's `hg.cpp` and pbrt-v4: `g > 0` scatters forward. Both are
-//! normalised over the sphere and sampled exactly, so the sample weight
-//! `p / pdf` is 1.
+//! Mitsuba 3's `hg.cpp` and pbrt-v4: `g > 0` scatters forward. Rayleigh's
+//! `p = 3 (1 + cos^2 theta) / (16 pi)` is symmetric in `cos theta`, so the
+//! sign convention does not matter for it. All three are normalised over the
+//! sphere and sampled exactly, so the sample weight `p / pdf` is 1.
 
 use std::f32::consts::PI;
 
@@ -35,6 +39,8 @@ pub enum Phase {
         /// Mean cosine of the deflection angle.
         g: f32,
     },
+    /// Unpolarised Rayleigh scattering: `3 (1 + cos^2 theta) / (16 pi)`.
+    Rayleigh,
 }
 
 /// A direction drawn from a phase function.
@@ -53,6 +59,25 @@ pub struct PhaseSample {
 fn hg(g: f32, c: f32) -> f32 {
     let denom = (1.0 + g * g + 2.0 * g * c).max(f32::MIN_POSITIVE);
     (1.0 - g * g) / (4.0 * PI * denom * denom.sqrt())
+}
+
+/// `3 (1 + c^2) / (16 pi)`: Rayleigh's phase function at `c = cos theta`.
+#[inline]
+fn rayleigh(c: f32) -> f32 {
+    3.0 / (16.0 * PI) * (1.0 + c * c)
+}
+
+/// The cosine whose Rayleigh CDF is `u`. The CDF over `c` in [-1, 1] is
+/// `(3 c + c^3) / 8 + 1/2`, so `c` is the one real root of
+/// `c^3 + 3 c - z = 0` with `z = 4 (2 u - 1)`; Cardano's formula gives it
+/// as `cbrt(z/2 + sqrt(z^2/4 + 1)) + cbrt(z/2 - sqrt(z^2/4 + 1))` (the
+/// discriminant is positive for every `z`, so there is no complex branch),
+/// as Mitsuba 3's `rayleigh.cpp` samples it.
+#[inline]
+fn rayleigh_cos(u: f32) -> f32 {
+    let h = 2.0 * (2.0 * u - 1.0);
+    let r = (h * h + 1.0).sqrt();
+    ((h + r).cbrt() + (h - r).cbrt()).clamp(-1.0, 1.0)
 }
 
 impl Phase {
@@ -74,6 +99,7 @@ impl Phase {
         match *self {
             Phase::Isotropic => warp::UNIFORM_SPHERE_PDF,
             Phase::HenyeyGreenstein { g } => hg(g, wo.dot(wi).clamp(-1.0, 1.0)),
+            Phase::Rayleigh => rayleigh(wo.dot(wi).clamp(-1.0, 1.0)),
         }
     }
 
@@ -101,15 +127,17 @@ impl Phase {
                     (1.0 + g * g - s * s) / (2.0 * g)
                 }
                 .clamp(-1.0, 1.0);
-                let sin = (1.0 - cos * cos).max(0.0).sqrt();
-                let phi = 2.0 * PI * u.y;
-                let frame = Frame::from_normal(-wo);
-                let wi = frame
-                    .to_world(Vec3::new(sin * phi.cos(), sin * phi.sin(), cos))
-                    .normalize();
                 PhaseSample {
-                    wi,
+                    wi: deflected(wo, cos, u.y),
                     pdf: hg(g, -cos),
+                    weight: 1.0,
+                }
+            }
+            Phase::Rayleigh => {
+                let cos = rayleigh_cos(u.x);
+                PhaseSample {
+                    wi: deflected(wo, cos, u.y),
+                    pdf: rayleigh(cos),
                     weight: 1.0,
                 }
             }
@@ -121,8 +149,20 @@ impl Phase {
         match *self {
             Phase::Isotropic => 0.0,
             Phase::HenyeyGreenstein { g } => g,
+            Phase::Rayleigh => 0.0,
         }
     }
+}
+
+/// The unit direction at deflection cosine `cos` from the propagation
+/// direction `-wo`, at azimuth `2 pi v` around it.
+#[inline]
+fn deflected(wo: Vec3, cos: f32, v: f32) -> Vec3 {
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    let phi = 2.0 * PI * v;
+    Frame::from_normal(-wo)
+        .to_world(Vec3::new(sin * phi.cos(), sin * phi.sin(), cos))
+        .normalize()
 }
 
 #[cfg(test)]
@@ -185,6 +225,46 @@ mod tests {
             mean /= n as f64;
             assert!((mean - g as f64).abs() < 0.036, "g={g}: {mean}");
         }
+    }
+
+    #[test]
+    fn rayleigh_is_normalised_and_sampled_by_its_cdf() {
+        // Normalisation and mean cosine 0 by the same midpoint rule (the
+        // integrand is a quadratic in c: the rule's error is ~1/n^2 = 6e-8).
+        let (s0, s1) = moments(&Phase::Rayleigh);
+        assert!((s0 - 1.0).abs() < 1e-5, "integral {s0}");
+        assert!(s1.abs() < 1e-5, "mean cosine {s1}");
+        // The inverted CDF against the exact CDF (3c + c^3)/8 + 1/2 at 2001
+        // points: f32 cube roots of arguments in [0.24, 4.3] are good to a
+        // few ulp, and the cancellation in A + B near c = 0 costs at most
+        // |A| ulp(1) ~ 2e-7 in c, so 1e-5 leaves a margin of 50.
+        for i in 0..=2000 {
+            let u = i as f32 / 2000.0;
+            let c = rayleigh_cos(u) as f64;
+            let cdf = (3.0 * c + c * c * c) / 8.0 + 0.5;
+            assert!((cdf - u as f64).abs() < 1e-5, "u={u}: c={c}, cdf {cdf}");
+        }
+        // Sampled directions: pdf equals eval, and E[cos^2] = 2/5 (the
+        // density's second moment: (3/8) int (c^2 + c^4) dc = 2/5); the
+        // stratified u makes the error of the mean far below the i.i.d.
+        // bound 5 sqrt(Var(c^2) / n) = 5 * 0.32 / 141 = 0.011.
+        let wo = Vec3::new(0.6, 0.0, -0.8);
+        let p = Phase::Rayleigh;
+        let n = 20000;
+        let mut m2 = 0.0f64;
+        for i in 0..n {
+            let u = Vec2::new(
+                (i as f32 + 0.5) / n as f32,
+                ((i as u64 * 7919) % n as u64) as f32 / n as f32,
+            );
+            let s = p.sample(wo, u);
+            assert!((s.wi.length() - 1.0).abs() < 1e-5);
+            assert!((s.pdf - p.eval(wo, s.wi)).abs() <= 1e-4 * s.pdf);
+            let c = -wo.dot(s.wi) as f64;
+            m2 += c * c;
+        }
+        m2 /= n as f64;
+        assert!((m2 - 0.4).abs() < 0.011, "E[cos^2] {m2}");
     }
 
     #[test]

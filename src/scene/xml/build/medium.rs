@@ -372,13 +372,15 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         }
     }
 
-    /// `<phase type="isotropic">` or `"hg"` (with `g`, default 0.8).
+    /// `<phase type="isotropic">`, `"hg"` (with `g`, default 0.8) or
+    /// `"rayleigh"` (no parameters).
     fn make_phase(&mut self, t: usize) -> Result<Phase, SceneError> {
         let p = self.p;
         let obj = &p.objects[t];
         let mut pr = Params::new(p, t);
         let phase = match obj.kind.as_str() {
             "isotropic" => Phase::Isotropic,
+            "rayleigh" => Phase::Rayleigh,
             "hg" => {
                 let g = pr.float("g")?.unwrap_or(0.8);
                 Phase::hg(g).map_err(|e| self.err(pr.node("g"), format!("phase type 'hg': {e}")))?
@@ -386,7 +388,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported phase type '{other}'; supported: isotropic, hg"),
+                    format!("unsupported phase type '{other}'; supported: isotropic, hg, rayleigh"),
                 ))
             }
         };
