@@ -81,11 +81,13 @@ fn load(
     defines: &[(String, String)],
     file: Option<&Path>,
 ) -> Result<(Scene, Vec<Texture>), SceneError> {
+    // What Mitsuba's pugixml skips outside the root, blanked in place.
+    let text = parse::pugixml_prolog(text);
     // Included files' texts and documents live here until loading ends;
     // `docs` is declared last so that it is dropped first.
     let texts: Arena<String> = Arena::new();
     let docs: Arena<Document> = Arena::new();
-    let doc = Document::parse(text).map_err(|e| {
+    let doc = Document::parse(&text).map_err(|e| {
         let pos = e.pos();
         SceneError {
             file: file.map(Path::to_path_buf),

@@ -14,8 +14,11 @@ use typed_arena::Arena;
 use super::super::SceneError;
 use super::MAX_DEPTH;
 
+mod prolog;
 mod upgrade;
 mod values;
+
+pub(super) use prolog::pugixml_prolog;
 
 /// The object tags of the subset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -546,6 +549,11 @@ impl<'a, 'i> Parser<'a, 'i> {
             ));
         }
         let text = std::fs::read_to_string(&path).map_err(io_err)?;
+        let blanked = match pugixml_prolog(&text) {
+            std::borrow::Cow::Owned(s) => Some(s),
+            std::borrow::Cow::Borrowed(_) => None,
+        };
+        let text = blanked.unwrap_or(text);
         let (line, col) = position(self.doc, node);
         let here = match &self.file {
             Some(f) => format!("{}:{line}:{col}", f.display()),

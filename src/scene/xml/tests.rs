@@ -603,3 +603,31 @@ fn named_conductor_materials_take_mitsubas_rgb_index() {
         e.message
     );
 }
+
+#[test]
+fn stray_bytes_outside_the_root_load_as_in_mitsuba_with_positions_kept() {
+    // NPPM's `box_low_res.xml` begins with `512<?xml`; Mitsuba 3 (pugixml)
+    // loads it, and a blank line before the declaration or text after
+    // `</scene>` as well. The scene read must be the clean file's, and an
+    // error further down must keep its line and column.
+    let body = "<shape type=\"sphere\"><float name=\"radius\" value=\"2\"/></shape>";
+    let clean = load(&format!("<?xml version=\"1.0\"?>\n{}", scene(body))).unwrap();
+    for text in [
+        format!("512<?xml version=\"1.0\"?>\n{}", scene(body)),
+        format!("\n  <?xml version=\"1.0\"?>\n{}", scene(body)),
+        format!("<?xml version=\"1.0\"?>\n{}\ntrailing words\n", scene(body)),
+    ] {
+        let s = load(&text).unwrap_or_else(|e| panic!("{text:?}: {e}"));
+        assert_eq!(s.shapes.len(), clean.shapes.len());
+        assert_eq!(
+            format!("{:?}", s.shapes[0].geometry),
+            format!("{:?}", clean.shapes[0].geometry)
+        );
+    }
+    let bad = "512<?xml version=\"1.0\"?>\n<scene version=\"3.0.0\">\n  <shape type=\"nosuch\"/>\n</scene>";
+    let e = load(bad).unwrap_err();
+    assert_eq!((e.line, e.column), (Some(3), Some(3)), "{e}");
+    // Text inside an element is still an error at its place.
+    let e = load("<scene version=\"3.0.0\">\nhello\n</scene>").unwrap_err();
+    assert!(e.message.contains("unexpected text"), "{e}");
+}
