@@ -11,7 +11,7 @@ use glam::Mat4;
 
 use super::super::super::SceneError;
 use super::super::params::Params;
-use super::super::parse::{describe, position, Tag};
+use super::super::parse::{describe, Tag};
 use super::Builder;
 use crate::media::grid::WrapMode;
 use crate::media::{Boundary, Density, Grid, Medium, Phase, Volume};
@@ -220,39 +220,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         default: f32,
         max: Option<f32>,
     ) -> Result<Volume, SceneError> {
-        let p = self.p;
-        let obj = &p.objects[o];
-        let child = obj
-            .children
-            .iter()
-            .enumerate()
-            .find(|(_, c)| c.name.as_deref() == Some(name));
-        let Some((k, child)) = child else {
-            return Ok(Volume::Constant(pr.color(name, default, max)?));
-        };
-        if pr.has(name) {
-            let (l, c) = position(p.doc, pr.node(name));
-            return Err(self.err(
-                child.node,
-                format!("parameter \"{name}\" is specified twice (first at line {l}, col {c})"),
-            ));
+        match self.named_object(pr, o, name, Tag::Volume, "a value or a <volume>")? {
+            None => Ok(Volume::Constant(pr.color(name, default, max)?)),
+            Some((k, t)) => {
+                used[k] = true;
+                self.make_volume(t, name, max)
+            }
         }
-        pr.known.push(name);
-        let t = p.target(child)?;
-        let tobj = &p.objects[t];
-        if tobj.tag != Tag::Volume {
-            return Err(self.err(
-                child.node,
-                format!(
-                    "parameter '{name}' of {} must be a value or a <volume>, found {}",
-                    pr.what(),
-                    describe(tobj.node)
-                ),
-            ));
-        }
-        used[k] = true;
-        let v = self.make_volume(t, name, max)?;
-        Ok(v)
     }
 
     /// `<volume type="gridvolume">` or `"constvolume"`; values must be

@@ -11,6 +11,52 @@ use super::Builder;
 use crate::media::Volume;
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
+    /// The child of object `o` that parameter `name` nests or references
+    /// (`<texture name="...">`, `<volume name="...">`, `<ref name="...">`):
+    /// its index among `o`'s children and its target object, or `None` when
+    /// there is none. An error if `name` is also given as a value, or if the
+    /// target is not a `tag` (`allowed` says what the parameter may be, as
+    /// "a colour or a <texture>").
+    pub(super) fn named_object(
+        &self,
+        pr: &mut Params<'p, 'a, 'i>,
+        o: usize,
+        name: &'static str,
+        tag: Tag,
+        allowed: &str,
+    ) -> Result<Option<(usize, usize)>, SceneError> {
+        let p = self.p;
+        let Some((i, child)) = p.objects[o]
+            .children
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+        else {
+            return Ok(None);
+        };
+        if pr.has(name) {
+            let (l, c) = position(p.doc, pr.node(name));
+            return Err(self.err(
+                child.node,
+                format!("parameter \"{name}\" is specified twice (first at line {l}, col {c})"),
+            ));
+        }
+        pr.known.push(name);
+        let t = p.target(child)?;
+        let tobj = &p.objects[t];
+        if tobj.tag != tag {
+            return Err(self.err(
+                child.node,
+                format!(
+                    "parameter '{name}' of {} must be {allowed}, found {}",
+                    pr.what(),
+                    describe(tobj.node)
+                ),
+            ));
+        }
+        Ok(Some((i, t)))
+    }
+
     /// A colour parameter of object `o`: an `<rgb>`/`<float>`/`<spectrum>`
     /// value (range-checked as [`Params::color`] does), or a nested or
     /// referenced `<texture>` whose `name` is the parameter's, or `default`.
@@ -23,38 +69,13 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         default: f32,
         max: Option<f32>,
     ) -> Result<Texture, SceneError> {
-        let p = self.p;
-        let obj = &p.objects[o];
-        let child = obj
-            .children
-            .iter()
-            .enumerate()
-            .find(|(_, c)| c.name.as_deref() == Some(name));
-        let Some((i, child)) = child else {
-            return Ok(Texture::Constant(pr.color(name, default, max)?));
-        };
-        if pr.has(name) {
-            let (l, c) = position(p.doc, pr.node(name));
-            return Err(self.err(
-                child.node,
-                format!("parameter \"{name}\" is specified twice (first at line {l}, col {c})"),
-            ));
+        match self.named_object(pr, o, name, Tag::Texture, "a colour or a <texture>")? {
+            None => Ok(Texture::Constant(pr.color(name, default, max)?)),
+            Some((i, t)) => {
+                used[i] = true;
+                self.texture(t)
+            }
         }
-        pr.known.push(name);
-        let t = p.target(child)?;
-        let tobj = &p.objects[t];
-        if tobj.tag != Tag::Texture {
-            return Err(self.err(
-                child.node,
-                format!(
-                    "parameter '{name}' of {} must be a colour or a <texture>, found {}",
-                    pr.what(),
-                    describe(tobj.node)
-                ),
-            ));
-        }
-        used[i] = true;
-        self.texture(t)
     }
 
     /// A `<texture>` object, decoded once however often it is referenced.
