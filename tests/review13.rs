@@ -91,3 +91,91 @@ fn the_mask_slab_is_mitsubas_at_scene_scales_1e_minus_4_to_1e5() {
         }
     }
 }
+
+/// The glass + mirror box at 16² under `irrcache` around `photonmapper`
+/// (50k global photons), caustics only, with `caustic_precomputed_fraction`
+/// given as `fraction`.
+fn caustic_box(fraction: f64) -> caustica::scene::Scene {
+    use caustica::scene::{IntegratorSpec, Value};
+    let defines = [("res".to_string(), "16".to_string())];
+    let mut sc =
+        caustica::scene::load_scene(Path::new("scenes/cornell-both-maps.xml"), &defines).unwrap();
+    let mut nested = IntegratorSpec {
+        kind: "photonmapper".into(),
+        ..Default::default()
+    };
+    nested
+        .props
+        .values
+        .insert("global_photons".into(), Value::Integer(50_000));
+    sc.integrator = IntegratorSpec {
+        kind: "irrcache".into(),
+        nested: Some(Box::new(nested)),
+        ..Default::default()
+    };
+    for (k, v) in [
+        ("sample_rays", Value::Integer(16)),
+        ("component", Value::String("caustics".into())),
+        ("caustic_precomputed_fraction", Value::Float(fraction)),
+    ] {
+        sc.integrator.props.values.insert(k.into(), v);
+    }
+    sc
+}
+
+/// `caustic_precomputed_fraction` 0 given where the preprocess is loaded
+/// (`-P caustic_precomputed_fraction=0 --load-preprocess FILE`, FILE saved
+/// with 0.25: the key holds the scene, the integrator's name and the seed,
+/// not its parameters) reads the full estimate at every sample, as its
+/// parameter block says 0 does: the loaded precomputed values were read
+/// instead. Exact: the photon maps and the cache do not depend on the
+/// fraction (it only keeps the caustic photons for the precomputation), so
+/// the image is the one preprocessed with 0, bit for bit, and no sample
+/// reads a precomputed value.
+#[test]
+fn a_fraction_of_0_given_at_load_reads_the_full_caustic_estimate() {
+    use caustica::integrators::{irrcache::IrrCache, Context, Integrator};
+    let run = |save: f64, load: Option<f64>| {
+        let sc = caustic_box(save);
+        let acc = common::build(&sc, caustica::accel::Backend::default_available());
+        let lights = caustica::scene::light::Lights::new(&sc);
+        let ctx = Context {
+            scene: &sc,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let mut ic = IrrCache::from_spec(&sc.integrator).unwrap();
+        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        if let Some(f) = load {
+            let bytes = ic.save_preprocess().unwrap();
+            ic = IrrCache::from_spec(&caustic_box(f).integrator).unwrap();
+            ic.load_preprocess(&ctx, &bytes, &mut Vec::new()).unwrap();
+        }
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let r = caustica::render::render(
+            &ctx,
+            &ic as &dyn Integrator,
+            &caustica::render::RenderOptions {
+                spp: 4,
+                seed: 3,
+                progress: false,
+            },
+            &cancel,
+        );
+        let reads = ic.report()["caustic_read"]["caustic_precomputed_reads"]
+            .as_u64()
+            .unwrap();
+        (r.film.image(), reads)
+    };
+    let (full, full_reads) = run(0.0, None);
+    let (kept, kept_reads) = run(0.25, Some(0.25));
+    let (off, off_reads) = run(0.25, Some(0.0));
+    assert_eq!(full_reads, 0);
+    // The case can fail: the saved file's map is read where 0.25 is given.
+    assert!(kept_reads > 0 && kept.pixels != full.pixels);
+    assert_eq!(off_reads, 0, "loaded with 0: precomputed values read");
+    assert!(
+        off.pixels == full.pixels,
+        "loaded with 0: not the full estimate's image"
+    );
+}

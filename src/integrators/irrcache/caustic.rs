@@ -207,13 +207,19 @@ impl CausticRead {
         }
     }
 
-    /// Read what [`Self::write`] wrote.
+    /// Read what [`Self::write`] wrote. A fraction of 0 given to this run
+    /// (`-P caustic_precomputed_fraction=0` with `--load-preprocess`; the
+    /// file's key does not hold the integrator's parameters) drops the
+    /// loaded values: 0 reads the full estimate at every sample.
     pub(super) fn read(&mut self, r: &mut crate::codec::Reader) -> Result<(), String> {
         self.map = if r.bool()? {
             Some(RadianceMap::read(r)?)
         } else {
             None
         };
+        if self.given && self.fraction == 0.0 {
+            self.map = None;
+        }
         Ok(())
     }
 
