@@ -179,3 +179,101 @@ fn a_fraction_of_0_given_at_load_reads_the_full_caustic_estimate() {
         "loaded with 0: not the full estimate's image"
     );
 }
+
+/// The refill's lane emission (`photon/trace/lanes.rs`) on the lanes it
+/// drops and the lanes it leaves to `emit`. Three sphere lights over a
+/// floor: a blue one (radiance (0, 0, 7e36), radius 1) and a red one
+/// ((9.5e36, 0, 0), radius 0.5) of equal luminance power 2e37, so each is
+/// chosen with p = 1/2 (the choice weighs luminance, 0.0722 B against
+/// 0.2126 R), and a textured one (not the lanes' case). A blue photon's
+/// power `pi A L / p` is 5.5e38 in its blue channel, past f32's 3.4e38:
+/// infinite, dropped at the source and counted as guarded; a red one's
+/// 1.9e38 is finite and traced. The wavefront's
+/// passes (16, 32 and 64 lanes, 1 and 2 threads, both backends) are the
+/// one-ray tracer's: the same emitted and guarded counts and the same
+/// photons bit for bit. `lane_emission_is_the_area_emission` draws no
+/// dropped lane (its dark light is never chosen), so this is the test of
+/// that arm (passes: a guard). Exact: the lanes run the one-photon code's
+/// IEEE operations.
+#[test]
+fn lane_emission_drops_overflowing_photons_as_the_one_ray_tracer() {
+    use caustica::photon::trace::{trace_photons_with, MapKind, PassOptions, PhotonTracer};
+    let sc = common::load_xml(
+        r#"<scene version="3.0.0">
+        <shape type="rectangle">
+            <transform name="to_world"><scale value="5"/><translate z="-2"/></transform>
+            <bsdf type="diffuse"/>
+        </shape>
+        <shape type="sphere">
+            <point name="center" x="-2" y="0" z="1"/><float name="radius" value="1"/>
+            <emitter type="area"><rgb name="radiance" value="0, 0, 7e36"/></emitter>
+        </shape>
+        <shape type="sphere">
+            <point name="center" x="0" y="0" z="1"/><float name="radius" value="0.5"/>
+            <emitter type="area"><texture type="checkerboard" name="radiance"/></emitter>
+        </shape>
+        <shape type="sphere">
+            <point name="center" x="2" y="0" z="1"/><float name="radius" value="0.5"/>
+            <emitter type="area"><rgb name="radiance" value="9.5e36, 0, 0"/></emitter>
+        </shape>
+        </scene>"#,
+        Path::new("."),
+    );
+    let lights = caustica::scene::light::Lights::new(&sc);
+    let bits = |p: &[caustica::photon::trace::RawPhoton]| -> Vec<[u32; 9]> {
+        p.iter()
+            .map(|p| {
+                let mut w = [0; 9];
+                for (i, v) in [p.position, p.power, p.direction].iter().enumerate() {
+                    for (j, x) in v.to_array().iter().enumerate() {
+                        w[3 * i + j] = x.to_bits();
+                    }
+                }
+                w
+            })
+            .collect()
+    };
+    for backend in common::backends() {
+        let acc = common::build(&sc, backend);
+        let ctx = caustica::integrators::Context {
+            scene: &sc,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let o = PassOptions {
+            kind: MapKind::Global,
+            target: 20_000,
+            seed: 5,
+            targeting: false,
+            max_depth: 8,
+        };
+        let want = common::with_threads(1, || {
+            trace_photons_with(&ctx, &o, None, PhotonTracer::OneRay)
+        });
+        // Both arms are taken: a share of the photons dropped, most stored.
+        assert!(
+            want.guarded > 10_000 && want.photons.len() >= 20_000,
+            "{} guarded",
+            want.guarded
+        );
+        for t in [
+            PhotonTracer::Wavefront16,
+            PhotonTracer::Wavefront32,
+            PhotonTracer::Wavefront64,
+        ] {
+            for threads in [1, 2] {
+                let got = common::with_threads(threads, || trace_photons_with(&ctx, &o, None, t));
+                let what = format!("{backend:?} {t:?} {threads} threads");
+                assert_eq!(
+                    (got.emitted, got.guarded, got.photons.len()),
+                    (want.emitted, want.guarded, want.photons.len()),
+                    "{what}"
+                );
+                assert!(
+                    bits(&got.photons) == bits(&want.photons),
+                    "{what}: photons differ"
+                );
+            }
+        }
+    }
+}
