@@ -35,7 +35,9 @@ pub const MAGIC: &[u8; 20] = b"CAUSTICA-PREPROCESS\n";
 /// files are refused as stale instead of misread. 2: the irradiance
 /// cache's payload records whether its fill stopped at the deadline and how
 /// many film positions it visited. 3: the irradiance cache's payload ends
-/// with its precomputed caustic irradiance, if any.
+/// with its precomputed caustic irradiance, if any, and every set of
+/// radiance photons (the photon mapper's too) stores its estimates' search
+/// limit, of which each photon's radius is a fraction.
 pub const VERSION: u32 = 3;
 
 /// What a preprocess file is for.

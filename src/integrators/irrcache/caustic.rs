@@ -13,8 +13,10 @@
 //!   after the photon pass, the caustic map's k-nearest irradiance estimate
 //!   is computed once at every `1/fraction`-th caustic photon (in tracing
 //!   order), and a camera sample on a Lambertian surface reads the **one**
-//!   nearest of these within the caustic radius whose normal agrees
-//!   ([`RadianceMap`], Christensen 1999's precomputed irradiance applied to
+//!   nearest of these within the caustic radius whose normal agrees and
+//!   whose own estimate's disc holds the query
+//!   ([`RadianceMap::lookup_in_own_disc`], [`OWN_DISC_REACH`];
+//!   [`RadianceMap`], Christensen 1999's precomputed irradiance applied to
 //!   the caustic map instead of the global one), `L = rho/pi E`, instead
 //!   of searching the k nearest caustic photons itself. Where none agrees
 //!   (sparse caustic photons, a corner) the full estimate is read (counted

@@ -82,7 +82,8 @@
 //!   noise, so fewer reads buy more camera samples. 1 reads at every
 //!   sample (and draws no random number for it). Under `--time` 0.5
 //!   unless given, where the inner photon mapper built a caustic map and
-//!   `caustic_precomputed_fraction` is 0.
+//!   no caustic irradiance was precomputed (`caustic_precomputed_fraction`
+//!   0, or its build cut to nothing by its share of the budget).
 //! - `caustic_precomputed_fraction` [0; under `--time` 0.25 unless given]:
 //!   the share of the caustic photons at which the caustic map's irradiance
 //!   is precomputed; a camera sample then reads the nearest precomputed
