@@ -277,3 +277,70 @@ fn lane_emission_drops_overflowing_photons_as_the_one_ray_tracer() {
         }
     }
 }
+
+/// The precomputed caustic irradiance's edge cases (`RadianceMap`, read by
+/// `irrcache/caustic.rs`): a caustic map of 10 photons, fewer than k = 50,
+/// all within 0.1 of the origin on the plane z = 0, under a search limit of
+/// 0.3.
+/// - fraction 1: every photon gets a value; with fewer than k photons the
+///   estimate's radius is the limit (`disc_search`), so each stored radius
+///   is the limit (to one step, 0.3 / 16383) and each value the box
+///   estimate over all ten, `sum / (pi 0.3^2)`, which
+///   `irradiance_estimate` gives at the photon; both within RGBE's
+///   precision (a map photon's power is stored as RGBE, 2^-8 of its
+///   largest channel, and the radiance photon's value again: 2^-7 in all);
+/// - a query 0.25 from the origin lies within every photon's own disc
+///   that is within 0.3 of it, so the lookup finds one; a query 0.45 from
+///   the origin is beyond the limit of all, and the caller falls back to
+///   the full estimate (`None`);
+/// - a fraction of 1e-30 (its stride saturating) keeps one photon; 0 none.
+#[test]
+fn radiance_photons_of_a_map_with_fewer_photons_than_k() {
+    use caustica::photon::estimate::{EstimateParams, Filter};
+    use caustica::photon::kdtree::{Nearest, PhotonMap};
+    use caustica::photon::precomputed::{irradiance_estimate, RadianceMap};
+    use caustica::photon::trace::RawPhoton;
+    let raw: Vec<RawPhoton> = (0..10)
+        .map(|i| {
+            let a = i as f32 * 0.7;
+            RawPhoton {
+                position: Vec3::new(0.1 * a.cos(), 0.1 * a.sin(), 0.0) * (i as f32 / 10.0),
+                power: Vec3::new(1.0, 0.5, 0.25) * (1.0 + i as f32),
+                direction: Vec3::new(0.1, 0.0, -1.0).normalize(),
+                bounce: 2,
+                normal: Vec3::Z,
+            }
+        })
+        .collect();
+    let map = PhotonMap::build_from_raw(&raw);
+    let params = EstimateParams {
+        k: 50,
+        max_dist2: 0.09,
+        filter: Filter::Box,
+        disc: 0.1,
+    };
+    let rm = RadianceMap::build(&map, &raw, 1.0, &params);
+    assert_eq!(rm.len(), 10);
+    let sum: Vec3 = raw.iter().map(|p| p.power).sum();
+    let want = sum / (std::f32::consts::PI * 0.09);
+    let mut buf = Nearest::new(50);
+    for ((p, e, n), r) in rm.photons().zip(rm.radii()) {
+        assert!((r - 0.3).abs() <= 0.3 / 16383.0 * 1.01, "radius {r}");
+        let direct = irradiance_estimate(&map, p, n, &params, &mut buf);
+        assert!(
+            (direct - want).abs().max_element() <= want.max_element() / 256.0,
+            "{direct}"
+        );
+        assert!(
+            (e - want).abs().max_element() <= want.max_element() / 128.0,
+            "{e} {want}"
+        );
+    }
+    let half = params.disc * 0.3;
+    let near = rm.lookup_in_own_disc(Vec3::new(0.25, 0.0, 0.0), Vec3::Z, 0.09, half, 1.0);
+    assert!(near.is_some_and(|e| (e - want).abs().max_element() <= want.max_element() / 128.0));
+    let far = rm.lookup_in_own_disc(Vec3::new(0.45, 0.0, 0.0), Vec3::Z, 0.09, half, 1.0);
+    assert_eq!(far, None);
+    assert_eq!(RadianceMap::build(&map, &raw, 1e-30, &params).len(), 1);
+    assert_eq!(RadianceMap::build(&map, &raw, 0.0, &params).len(), 0);
+}
