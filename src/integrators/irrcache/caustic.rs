@@ -13,8 +13,10 @@
 //!   after the photon pass, the caustic map's k-nearest irradiance estimate
 //!   is computed once at every `1/fraction`-th caustic photon (in tracing
 //!   order), and a camera sample on a Lambertian surface reads the **one**
-//!   nearest of these within the caustic radius whose normal agrees
-//!   ([`RadianceMap`], Christensen 1999's precomputed irradiance applied to
+//!   nearest of these within the caustic radius whose normal agrees and
+//!   whose own estimate's disc holds the query
+//!   ([`RadianceMap::lookup_in_own_disc`], [`OWN_DISC_REACH`];
+//!   [`RadianceMap`], Christensen 1999's precomputed irradiance applied to
 //!   the caustic map instead of the global one), `L = rho/pi E`, instead
 //!   of searching the k nearest caustic photons itself. Where none agrees
 //!   (sparse caustic photons, a corner) the full estimate is read (counted
@@ -207,13 +209,19 @@ impl CausticRead {
         }
     }
 
-    /// Read what [`Self::write`] wrote.
+    /// Read what [`Self::write`] wrote. A fraction of 0 given to this run
+    /// (`-P caustic_precomputed_fraction=0` with `--load-preprocess`; the
+    /// file's key does not hold the integrator's parameters) drops the
+    /// loaded values: 0 reads the full estimate at every sample.
     pub(super) fn read(&mut self, r: &mut crate::codec::Reader) -> Result<(), String> {
         self.map = if r.bool()? {
             Some(RadianceMap::read(r)?)
         } else {
             None
         };
+        if self.given && self.fraction == 0.0 {
+            self.map = None;
+        }
         Ok(())
     }
 
