@@ -500,9 +500,9 @@ impl Integrator for PhotonMapper {
                 }
                 let rm = RadianceMap::build_until(g, &raw_global, fraction, &params, until);
                 log.push(format!(
-                    "precomputed irradiance (Christensen 1999): {} radiance photons (1 in {} of the global map), {:.1} MiB, {:.0} ms",
+                    "precomputed irradiance (Christensen 1999): {} radiance photons ({} of the global map), {:.1} MiB, {:.0} ms",
                     rm.len(),
-                    (1.0 / rm.fraction).round(),
+                    rm.share_text(),
                     rm.bytes() as f64 / (1 << 20) as f64,
                     rm.millis
                 ));

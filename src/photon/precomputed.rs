@@ -245,6 +245,17 @@ impl RadianceMap {
         t.elapsed().as_secs_f64() / done.max(1) as f64
     }
 
+    /// The share of the source map's photons that got a radiance photon, for
+    /// the log: `1 in N`, or what happened when none did (a deadline that
+    /// came before the first chunk of estimates, or no photons at all).
+    pub fn share_text(&self) -> String {
+        if self.is_empty() {
+            "none: the precomputation's deadline came before its first estimate".into()
+        } else {
+            format!("1 in {}", (1.0 / self.fraction).round())
+        }
+    }
+
     /// Number of radiance photons.
     pub fn len(&self) -> usize {
         self.map.len()
@@ -373,6 +384,17 @@ mod tests {
         };
         let rm = RadianceMap::build(&map, &raw, 0.25, &params);
         assert_eq!(rm.len(), 5_100);
+        assert_eq!(rm.share_text(), "1 in 4");
+        // A deadline already past: no chunk starts, no radiance photon, and
+        // the log says so (not "1 in 8.5e37" from the fraction's floor).
+        let none =
+            RadianceMap::build_until(&map, &raw, 0.25, &params, Some(std::time::Instant::now()));
+        assert!(none.is_empty());
+        assert!(
+            none.share_text().starts_with("none"),
+            "{}",
+            none.share_text()
+        );
         let step = params.max_dist2.sqrt() / RADIUS_STEPS;
         let mut buf = Nearest::new(64);
         let pr: Vec<_> = rm.photons().zip(rm.radii()).collect();

@@ -156,9 +156,9 @@ impl CausticRead {
         }
         let rm = RadianceMap::build_until(cmap, &raw, fraction, &params, until);
         log.push(format!(
-            "precomputed caustic irradiance: {} caustic radiance photons (1 in {} of the caustic map), {:.1} MiB, {:.0} ms",
+            "precomputed caustic irradiance: {} caustic radiance photons ({} of the caustic map), {:.1} MiB, {:.0} ms",
             rm.len(),
-            (1.0 / rm.fraction).round(),
+            rm.share_text(),
             rm.bytes() as f64 / (1 << 20) as f64,
             rm.millis
         ));
