@@ -79,6 +79,13 @@ struct RenderArgs {
     /// whichever comes first; --spp, if given, is the upper bound.
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
     target_error: Option<f64>,
+    /// How a pass's camera samples are spread over the pixels: `uniform`
+    /// (every pixel the same) or `variance` (after 16 spp, in proportion to
+    /// each pixel's estimated sqrt(weighted variance); box filter only).
+    /// Default: variance for irrcache and photonmapper under --time or
+    /// --target-error, else uniform.
+    #[arg(long, value_name = "uniform|variance")]
+    allocation: Option<String>,
     /// Debug outputs beside the image as <stem>.<aov>.exr: albedo, normal,
     /// depth, spp (repeat the flag or separate names by commas).
     #[arg(long, value_name = "AOV")]

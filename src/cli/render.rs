@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use caustica::accel::{self, Backend};
 use caustica::film::{write_image, Aov};
 use caustica::integrators::{self, Context};
-use caustica::render::{render_with, Adaptive, RenderSettings};
+use caustica::render::{render_with, Adaptive, Allocation, RenderSettings};
 use caustica::scene::light::Lights;
 use caustica::{cancel, filter, parts, sampling};
 
@@ -194,6 +194,13 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
                 .into(),
         );
     }
+    let allocation = allocation_choice(
+        a.allocation.as_deref(),
+        a.time.is_some() || a.target_error.is_some(),
+        &scene.integrator.kind,
+        stateful,
+        adaptive.is_some(),
+    )?;
     let defines = super::parse_defines(&args.defines)?;
     let digest = std::sync::OnceLock::new();
     let digest = || {
@@ -309,6 +316,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
             aovs: render_aovs,
             pass_cap: None,
             target_error: a.target_error,
+            allocation,
         };
         let (r, state) = if stateful {
             let plan = parts::cli::plan(part_info(), part, a.parts.resume.as_deref())?;
@@ -348,6 +356,12 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
                 let p = parts::cli::partial_path(&output);
                 parts::cli::write_state(&p, info, r.film.clone())?;
                 eprintln!("{}: the state of the completed passes; continue with --resume {}", p.display(), p.display());
+            }
+        }
+        if let Some(rep) = &r.allocation {
+            log.push(rep.line());
+            if !quiet {
+                eprintln!("{}", rep.line());
             }
         }
         let mut image = r.film.image();
@@ -402,6 +416,18 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
                 "invalid_rays": acc.invalid_rays(),
                 "truncated_paths": r.stats.truncated,
                 "log": log,
+                "allocation": r.allocation.as_ref().map(|x| serde_json::json!({
+                    "used": x.used,
+                    "note": x.note,
+                    "uniform_spp": x.uniform_spp,
+                    "passes": x.passes,
+                    "spp_min": x.min,
+                    "spp_median": x.median,
+                    "spp_mean": x.mean,
+                    "spp_max": x.max,
+                    "pixels_at_cap": x.at_cap,
+                    "pixels_at_floor": x.at_floor,
+                })),
                 "integrator": integ.report(),
                 "maps": integ.report().get("maps").cloned().unwrap_or(serde_json::Value::Null),
             });
@@ -493,6 +519,39 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         }
         Ok(())
     })
+}
+
+/// Integrators whose render under `--time` / `--target-error` allocates
+/// camera samples by variance unless `--allocation` says otherwise: the
+/// photon methods, whose parameters already choose themselves from the
+/// budget (see BENCHMARKS.md, branch `budgetspp`, for the numbers behind
+/// this list).
+const ALLOCATED_BY_DEFAULT: &[&str] = &["irrcache", "photonmapper"];
+
+/// `--allocation`, or its default (see [`ALLOCATED_BY_DEFAULT`]).
+fn allocation_choice(
+    flag: Option<&str>,
+    budget: bool,
+    kind: &str,
+    stateful: bool,
+    adaptive: bool,
+) -> Result<Allocation, String> {
+    match flag {
+        Some(x) => {
+            let al = Allocation::parse(x)?;
+            if al == Allocation::Variance && stateful {
+                return Err("--allocation variance cannot be split into parts or resumed (pixels take different counts, so sample ranges do not add up)".into());
+            }
+            if al == Allocation::Variance && adaptive {
+                return Err("--allocation variance and adaptive sampling both choose the samples per pixel: drop one (--adaptive, the sampler's adaptive_threshold)".into());
+            }
+            Ok(al)
+        }
+        None if budget && !stateful && !adaptive && ALLOCATED_BY_DEFAULT.contains(&kind) => {
+            Ok(Allocation::Variance)
+        }
+        None => Ok(Allocation::Uniform),
+    }
 }
 
 /// The error of a render stopped by a signal before anything was written.

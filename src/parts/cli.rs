@@ -198,6 +198,7 @@ pub fn render_plan(
             timed_out,
             aovs: Vec::new(),
             error_estimate: None,
+            allocation: None,
         },
         info,
     )

@@ -51,6 +51,15 @@
 //! (a pass is dropped only if the rate falls 3x), not in 1, 1, 2, 4, 4, ...;
 //! and no pass is more than 3x the samples done before it, so a rate taken
 //! from a tiny first pass cannot size one pass to take the whole budget.
+//!
+//! **Allocation** ([`RenderSettings::allocation`], [`allocate`]): with
+//! [`Allocation::Variance`] (and the box filter, without adaptive sampling),
+//! once every pixel has [`allocate::UNIFORM_SAMPLES`], a pass's samples
+//! (its nominal spp times the pixels) are spread in proportion to each
+//! pixel's estimated `sqrt(w v)`, read from the completed passes only; pixel
+//! `p`'s samples keep the indices `done_p, done_p + 1, ...` of its own
+//! stream, so the image depends on the passes alone, never on the thread
+//! count. `spp` and `spp_done` are then the nominal mean per pixel.
 
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -66,6 +75,9 @@ use crate::integrators::{Context, Integrator, Stats};
 use crate::sampling::{Sampler, SamplerConfig};
 use crate::scene::bsdf;
 use crate::scene::shape::surface_interaction;
+
+pub mod allocate;
+pub use allocate::{Allocation, AllocationReport};
 
 /// Tile edge in pixels. A tile is the unit of work a thread takes (rayon
 /// steals whole tiles), so a pass ends with at most one tile's work on one
@@ -169,6 +181,9 @@ pub struct RenderSettings {
     /// Stop once the estimated relMSE (variance from the half images plus
     /// the integrator's error floor) is at most this (see the module notes).
     pub target_error: Option<f64>,
+    /// How each pass's samples are spread over the pixels (module notes);
+    /// [`Allocation::Uniform`] is the image of a render without the field.
+    pub allocation: Allocation,
 }
 
 impl RenderSettings {
@@ -183,6 +198,7 @@ impl RenderSettings {
             aovs: Vec::new(),
             pass_cap: None,
             target_error: None,
+            allocation: Allocation::Uniform,
         }
     }
 }
@@ -226,6 +242,9 @@ pub struct RenderResult {
     /// (variance from the half images plus the error floor), and whether
     /// it reached the target.
     pub error_estimate: Option<ErrorEstimate>,
+    /// With [`Allocation::Variance`] asked for: what the allocation did (or
+    /// why it stayed uniform).
+    pub allocation: Option<AllocationReport>,
 }
 
 /// The error a render with a target estimated for its image.
@@ -350,6 +369,8 @@ struct TileOut {
     aov: Vec<AovSample>,
     /// Even- and odd-index sample sums and counts (target error only).
     halves: Vec<([f64; 6], [u32; 2])>,
+    /// Per-channel statistics of the pass's samples (allocation only).
+    moments: Vec<[Welford; 3]>,
     stats: Stats,
 }
 
@@ -416,8 +437,6 @@ struct BatchTile {
     y0: u32,
     x1: u32,
     y1: u32,
-    s0: u32,
-    count: u32,
 }
 
 /// The per-pixel statistics a pass keeps.
@@ -426,19 +445,21 @@ struct BatchFlags {
     lum: bool,
     hit: bool,
     halves: bool,
+    moments: bool,
 }
 
 /// One tile's pass through [`Integrator::li_batch`]: the same samples, the
 /// same sums in the same order as the per-sample loop of [`render_range`]
 /// (so the film does not depend on the batching), `None` if `stop` said so
-/// between batches. Returns the samples taken.
+/// between batches. Pixel `p` takes `pass.counts[p]` samples from index
+/// `pass.starts[p]`. Returns the samples taken.
 #[allow(clippy::too_many_arguments)]
 fn batched_tile(
     ctx: &Context,
     integrator: &dyn Integrator,
     s: &RenderSettings,
     t: &BatchTile,
-    active: &[bool],
+    pass: &PassCounts,
     f: BatchFlags,
     out: &mut TileOut,
     stop: &dyn Fn() -> bool,
@@ -446,16 +467,18 @@ fn batched_tile(
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
     let rfilter = &ctx.scene.film.rfilter;
     let npx = ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize;
-    let mut px: Vec<(u32, u32, u64, u32)> = Vec::with_capacity(npx);
+    let mut px: Vec<(u32, u32, u64, u32, u32)> = Vec::with_capacity(npx);
+    let mut tile_samples = 0usize;
     for y in t.y0..t.y1 {
         for x in t.x0..t.x1 {
             let pixel = y as u64 * w as u64 + x as u64;
-            let count = if active[pixel as usize] { t.count } else { 0 };
-            px.push((x, y, pixel, count));
+            let (count, first) = (pass.counts[pixel as usize], pass.starts[pixel as usize]);
+            tile_samples += count as usize;
+            px.push((x, y, pixel, count, first));
         }
     }
     // A batch holds at most the tile's samples (a 1-spp pass: 256).
-    let cap = (npx * t.count as usize).min(BATCH);
+    let cap = tile_samples.min(BATCH);
     let mut jobs: Vec<(u32, u32, f32, f32)> = Vec::with_capacity(cap);
     let mut rays: Vec<Ray> = Vec::with_capacity(cap);
     let mut samplers: Vec<Sampler> = Vec::with_capacity(cap);
@@ -465,13 +488,18 @@ fn batched_tile(
     let mut wl = Welford::default();
     let mut av = AovSample::default();
     let mut half = ([0.0f64; 6], [0u32; 2]);
+    let mut mo = [Welford::default(); 3];
     let mut taken = 0u64;
     let flush = |out: &mut TileOut,
                  k: usize,
                  wl: &mut Welford,
                  av: &mut AovSample,
-                 half: &mut ([f64; 6], [u32; 2])| {
+                 half: &mut ([f64; 6], [u32; 2]),
+                 mo: &mut [Welford; 3]| {
         out.counts.push(px[k].3);
+        if f.moments {
+            out.moments.push(std::mem::take(mo));
+        }
         if f.lum {
             out.lum.push(std::mem::take(wl));
         }
@@ -490,12 +518,12 @@ fn batched_tile(
         rays.clear();
         samplers.clear();
         while jobs.len() < BATCH && pi < px.len() {
-            let (x, y, pixel, count) = px[pi];
+            let (x, y, pixel, count, first) = px[pi];
             // The pixel's samples that fit in this batch, from one
             // per-pixel stream set (the same streams as `sampler(pixel, i)`).
             let take = (count - si).min((BATCH - jobs.len()) as u32);
             let streams = s.sampler.pixel(pixel);
-            for i in t.s0 + si..t.s0 + si + take {
+            for i in first + si..first + si + take {
                 let mut sampler = streams.sampler(i as u64);
                 let (sx, sy, ray) = camera_ray(ctx, &mut sampler, x, y, w, h);
                 jobs.push((pi as u32, i, sx, sy));
@@ -520,7 +548,7 @@ fn batched_tile(
         for (j, &(k, i, sx, sy)) in jobs.iter().enumerate() {
             let k = k as usize;
             while flushed < k {
-                flush(out, flushed, &mut wl, &mut av, &mut half);
+                flush(out, flushed, &mut wl, &mut av, &mut half, &mut mo);
                 flushed += 1;
             }
             let l = if ls[j].is_finite() {
@@ -542,6 +570,11 @@ fn batched_tile(
             if f.hit {
                 first_hit(ctx, &rays[j], &mut av);
             }
+            if f.moments {
+                for (c, v) in mo.iter_mut().zip(&values) {
+                    c.push(*v as f64);
+                }
+            }
             if f.halves {
                 let o = 3 * (i % 2) as usize;
                 for (h, v) in half.0[o..o + 3].iter_mut().zip(&values) {
@@ -553,10 +586,17 @@ fn batched_tile(
         }
     }
     while flushed < px.len() {
-        flush(out, flushed, &mut wl, &mut av, &mut half);
+        flush(out, flushed, &mut wl, &mut av, &mut half, &mut mo);
         flushed += 1;
     }
     Some(taken)
+}
+
+/// The samples each pixel takes in one pass: `counts[p]` samples from
+/// index `starts[p]` of its own stream.
+struct PassCounts {
+    starts: Vec<u32>,
+    counts: Vec<u32>,
 }
 
 /// Add the first hit of the camera ray to the AOV sums.
@@ -662,6 +702,31 @@ pub fn render_range(
     // Passes sized from the measured rate (module notes).
     let rate_sized = s.time_limit.is_some() && s.pass_cap.is_none() && s.adaptive.is_none();
     let want_halves = s.target_error.is_some();
+    // Allocation by variance (module notes): the box filter only, and not
+    // with adaptive sampling (which has its own stopping rule).
+    let mut alloc_report = (s.allocation == Allocation::Variance).then(|| AllocationReport {
+        uniform_spp: allocate::UNIFORM_SAMPLES,
+        note: if s.adaptive.is_some() {
+            "adaptive sampling chooses the counts".into()
+        } else if !rfilter.is_box() {
+            format!(
+                "the '{}' filter averages neighbouring pixels, whose different sample densities would bias it; the box filter allocates",
+                rfilter.name()
+            )
+        } else {
+            "box filter, uniform cost per sample".into()
+        },
+        ..AllocationReport::default()
+    });
+    let allocating =
+        s.allocation == Allocation::Variance && s.adaptive.is_none() && rfilter.is_box();
+    let mut moments: Vec<[Welford; 3]> = if allocating {
+        vec![[Welford::default(); 3]; npix]
+    } else {
+        Vec::new()
+    };
+    // Samples each pixel has (the next one's index in its stream).
+    let mut done = vec![first; npix];
     let mut halves: Vec<([f64; 6], [u32; 2])> = if want_halves {
         vec![([0.0; 6], [0, 0]); npix]
     } else {
@@ -702,6 +767,11 @@ pub fn render_range(
                 .min(cap.max(1))
         };
         let mut s1 = s0.saturating_add(size).min(s.spp);
+        let uniform_end = first.saturating_add(allocate::UNIFORM_SAMPLES);
+        if allocating && s0 < uniform_end {
+            // The uniform phase ends at its count exactly.
+            s1 = s1.min(uniform_end);
+        }
         if let Some(n) = needed {
             // No more than the target predicts (at least one sample).
             s1 = s1.min(s0.saturating_add(n.clamp(1, u32::MAX as u64) as u32));
@@ -717,7 +787,36 @@ pub fn render_range(
             (_, Some(_)) => format!("(spp {s1}, {remaining} pixels sampling)"),
         };
         bar.set_message(msg);
-        let active_ref = &active;
+        // This pass's samples per pixel: the same count for every sampling
+        // pixel, or (after the uniform phase) the allocation's.
+        let pass_counts = if allocating && s0 >= uniform_end {
+            let scores: Vec<f64> = moments.iter().map(allocate::score).collect();
+            let (scores, raised) = allocate::floored(&scores);
+            let (counts, at_cap) = allocate::allocate(
+                &scores,
+                &done,
+                (s1 - s0) as u64 * npix as u64,
+                allocate::COUNT_CAP,
+            );
+            if let Some(r) = alloc_report.as_mut() {
+                r.at_cap = at_cap;
+                r.at_floor = raised;
+            }
+            PassCounts {
+                starts: done.clone(),
+                counts,
+            }
+        } else {
+            PassCounts {
+                starts: done.clone(),
+                counts: active
+                    .iter()
+                    .map(|&on| if on { s1 - s0 } else { 0 })
+                    .collect(),
+            }
+        };
+        let allocated_pass = allocating && s0 >= uniform_end;
+        let pass_ref = &pass_counts;
         // A wavefront integrator takes a tile's samples together (only
         // with the three colour channels: no integrator AOVs).
         let batched = integrator.batches() && nch == 3;
@@ -738,28 +837,23 @@ pub fn render_range(
                     lum: Vec::with_capacity(if want_lum { n } else { 0 }),
                     aov: Vec::with_capacity(if want_hit { n } else { 0 }),
                     halves: Vec::with_capacity(if want_halves { n } else { 0 }),
+                    moments: Vec::with_capacity(if allocating { n } else { 0 }),
                     stats: Stats::default(),
                 };
                 if batched {
-                    let tile = BatchTile {
-                        x0,
-                        y0,
-                        x1,
-                        y1,
-                        s0,
-                        count: s1 - s0,
-                    };
+                    let tile = BatchTile { x0, y0, x1, y1 };
                     let f = BatchFlags {
                         lum: want_lum,
                         hit: want_hit,
                         halves: want_halves,
+                        moments: allocating,
                     };
                     let stop = || {
                         cancel.load(Ordering::Relaxed)
                             || (pass > 0 && deadline.is_some_and(|d| Instant::now() >= d))
                     };
                     let taken =
-                        batched_tile(ctx, integrator, s, &tile, active_ref, f, &mut out, &stop)?;
+                        batched_tile(ctx, integrator, s, &tile, pass_ref, f, &mut out, &stop)?;
                     match s.time_limit {
                         Some(_) => bar.set_position(start.elapsed().as_millis() as u64),
                         None => bar.inc(taken),
@@ -783,13 +877,11 @@ pub fn render_range(
                         let mut wl = Welford::default();
                         let mut av = AovSample::default();
                         let mut half = ([0.0f64; 6], [0u32; 2]);
-                        let count = if active_ref[pixel as usize] {
-                            s1 - s0
-                        } else {
-                            0
-                        };
+                        let count = pass_ref.counts[pixel as usize];
+                        let first_index = pass_ref.starts[pixel as usize];
+                        let mut mo = [Welford::default(); 3];
                         let streams = s.sampler.pixel(pixel);
-                        for i in s0..s0 + count {
+                        for i in first_index..first_index + count {
                             let mut sampler = streams.sampler(i as u64);
                             let (sx, sy, ray) = camera_sample(
                                 ctx,
@@ -813,6 +905,11 @@ pub fn render_range(
                             if want_hit {
                                 first_hit(ctx, &ray, &mut av);
                             }
+                            if allocating {
+                                for (c, v) in mo.iter_mut().zip(&values[..3]) {
+                                    c.push(*v as f64);
+                                }
+                            }
                             if want_halves {
                                 let o = 3 * (i % 2) as usize;
                                 for (h, v) in half.0[o..o + 3].iter_mut().zip(&values[..3]) {
@@ -831,6 +928,9 @@ pub fn render_range(
                         }
                         if want_halves {
                             out.halves.push(half);
+                        }
+                        if allocating {
+                            out.moments.push(mo);
                         }
                     }
                 }
@@ -860,6 +960,12 @@ pub fn render_range(
                     let p = y as usize * w as usize + x as usize;
                     film.add_count(p, out.counts[k]);
                     samples += out.counts[k] as u64;
+                    done[p] += out.counts[k];
+                    if allocating {
+                        for (m, o) in moments[p].iter_mut().zip(&out.moments[k]) {
+                            m.merge(o);
+                        }
+                    }
                     if want_lum {
                         lum[p].merge(&out.lum[k]);
                     }
@@ -879,6 +985,12 @@ pub fn render_range(
             }
         }
         spp_done = s1;
+        if allocated_pass {
+            if let Some(r) = alloc_report.as_mut() {
+                r.used = true;
+                r.passes += 1;
+            }
+        }
         elapsed_completed = start.elapsed();
         last_pass = (pass_start.elapsed(), s1 - s0);
         if let (Some(target), true) = (s.target_error, s1 - first >= 2) {
@@ -935,6 +1047,15 @@ pub fn render_range(
         pass += 1;
     }
     bar.finish_and_clear();
+    if let Some(r) = alloc_report.as_mut() {
+        r.set_counts(film.counts());
+        if allocating && !r.used {
+            r.note = format!(
+                "the render ended within the {} uniform samples per pixel that come first",
+                allocate::UNIFORM_SAMPLES
+            );
+        }
+    }
     let aovs = s
         .aovs
         .iter()
@@ -962,6 +1083,7 @@ pub fn render_range(
         timed_out,
         aovs,
         error_estimate,
+        allocation: alloc_report,
     }
 }
 
@@ -1010,6 +1132,7 @@ fn render_self_driven(
         timed_out: out.timed_out,
         aovs,
         error_estimate: None,
+        allocation: None,
     })
 }
 
