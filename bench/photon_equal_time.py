@@ -93,7 +93,8 @@ try:
         print(f"{m}: wall {wall:.2f} s ({wall / mt * 100:.0f}% of the budget), {v['spp']} spp, "
               f"relMSE {e:.4e} = {e / me:.3f} x Mitsuba's; phases: {ph}", flush=True)
         for line in v["log"]:
-            if "budget" in line or "precomputed" in line or "irradiance cache:" in line:
+            if ("budget" in line or "precomputed" in line or "irradiance cache:" in line
+                    or line.startswith("allocation:")):
                 print("   ", line)
         rows.append((m, wall, e))
 finally:

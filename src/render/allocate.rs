@@ -16,9 +16,10 @@
 //!
 //! - **Uniform phase**: [`UNIFORM_SAMPLES`] per pixel first (the driver's
 //!   usual passes), so the variance read is not itself noise.
-//! - **Score** `a_i = sqrt(sum_ch w_ch v_ch)`, from the pixel's own samples
-//!   of all completed passes (Welford per channel, merged in pass order), `w`
-//!   from the pixel's own mean. The cost is taken as **uniform**: a per-pixel
+//! - **Score** `a_i = sqrt(sum_ch w_ch v_ch)`, read from the 8 pixels
+//!   around pixel `i` ([`ring_scores`]: each from its own samples of all
+//!   completed passes, Welford per channel merged in pass order, `w` from its
+//!   own mean), not from pixel `i`'s samples, which would bias it. The cost is taken as **uniform**: a per-pixel
 //!   clock would make the allocation depend on the timing (and so on the
 //!   thread count and the load), and the near-optimum is flat: samples off by
 //!   a factor `r` cost `(r + 1/r) / 2` in variance, 1.06 at `r = sqrt(2)`
@@ -35,10 +36,10 @@
 //! filter is the box (each sample lands in its pixel): a wider filter
 //! averages neighbours sampled at different densities, which weights a
 //! pixel's filter towards its densely sampled side (a bias at edges), so
-//! with any other filter the driver stays uniform and says so. Deciding a
-//! pixel's count from its own samples makes the count depend on them (a
-//! sequential estimate): the bias that leaves is measured in the tests
-//! (`tests/allocation.rs`) and BENCHMARKS.md.
+//! with any other filter the driver stays uniform and says so. The count
+//! of a pixel is read from its neighbours' samples, not its own (see
+//! [`ring_scores`] for the bias that avoids); what is left is measured in
+//! the tests (`tests/allocation.rs`) and BENCHMARKS.md.
 
 use crate::film::Welford;
 
@@ -102,6 +103,41 @@ pub fn score(ch: &[Welford; 3]) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The scores of a `w` x `h` image read from the **neighbours**: pixel
+/// `p`'s score is `sqrt` of the mean of `sum_ch w_ch v_ch` over the up to 8
+/// pixels around it (each `w` from that pixel's own mean), never from `p`'s
+/// own samples. A count decided from the pixel's own samples is a
+/// sequential estimate and biased for heavy-tailed pixels: one whose first
+/// samples missed a rare bright path reads a low variance, stops early and
+/// keeps the miss, one that caught it takes many more and dilutes it, so
+/// the image loses the tail's energy (measured: -1.6% of the glass box's
+/// mean under `path`, BENCHMARKS.md). The neighbours' samples are
+/// independent of the pixel's, so its count says nothing about its own
+/// samples (to the second order: the neighbours' counts depend on it), and
+/// the variance of the pixels seen through a sphere, contiguous regions, is
+/// read as well from the ring as from the pixel.
+pub fn ring_scores(ch: &[[Welford; 3]], w: u32, h: u32) -> Vec<f64> {
+    let e: Vec<f64> = ch.iter().map(|c| score(c).powi(2)).collect();
+    let (w, h) = (w as i64, h as i64);
+    let mut out = Vec::with_capacity(e.len());
+    for y in 0..h {
+        for x in 0..w {
+            let (mut sum, mut n) = (0.0f64, 0u32);
+            for dy in -1..=1i64 {
+                for dx in -1..=1i64 {
+                    let (qx, qy) = (x + dx, y + dy);
+                    if (dx, dy) != (0, 0) && (0..w).contains(&qx) && (0..h).contains(&qy) {
+                        sum += e[(qy * w + qx) as usize];
+                        n += 1;
+                    }
+                }
+            }
+            out.push(if n > 0 { (sum / n as f64).sqrt() } else { 0.0 });
+        }
+    }
+    out
 }
 
 /// The scores with the floor applied: `max(a_i, SCORE_FLOOR * mean(a))`
@@ -311,6 +347,29 @@ mod tests {
         assert_eq!(at_cap, 1);
         assert_eq!(n[0], 200);
         assert!(n[1..].iter().all(|&x| x == 67 || x == 66), "{n:?}");
+    }
+
+    #[test]
+    fn ring_reads_the_neighbours_only() {
+        // A 3 x 3 image, noise in the centre pixel only: the centre reads 0
+        // (its neighbours are constant), the others read a ring holding it.
+        let mut ch = vec![[Welford::default(); 3]; 9];
+        for x in [0.0, 2.0, 0.0, 2.0] {
+            for c in ch[4].iter_mut() {
+                c.push(x);
+            }
+            for p in [0, 1, 2, 3, 5, 6, 7, 8] {
+                for c in ch[p].iter_mut() {
+                    c.push(1.0);
+                }
+            }
+        }
+        let s = ring_scores(&ch, 3, 3);
+        let e = score(&ch[4]).powi(2);
+        assert_eq!(s[4], 0.0);
+        // A corner has 3 neighbours, an edge pixel 5.
+        assert!((s[0] - (e / 3.0).sqrt()).abs() < 1e-12);
+        assert!((s[1] - (e / 5.0).sqrt()).abs() < 1e-12);
     }
 
     #[test]

@@ -790,7 +790,7 @@ pub fn render_range(
         // This pass's samples per pixel: the same count for every sampling
         // pixel, or (after the uniform phase) the allocation's.
         let pass_counts = if allocating && s0 >= uniform_end {
-            let scores: Vec<f64> = moments.iter().map(allocate::score).collect();
+            let scores = allocate::ring_scores(&moments, w, h);
             let (scores, raised) = allocate::floored(&scores);
             let (counts, at_cap) = allocate::allocate(
                 &scores,
