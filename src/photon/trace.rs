@@ -607,9 +607,23 @@ pub fn trace_photons_with(
         return PhotonPass::default();
     }
     let tables = PhotonTables::new(ctx.scene);
-    // The refill's emission across the lanes, where it applies.
+    // The refill's emission across the lanes, where it applies (aimed at
+    // the one target, or not aimed).
     let sphere_lights = lanes::sphere_lights(ctx);
-    let lights = lanes::applies(ctx, opts, &spheres, &sphere_lights).then_some(&sphere_lights[..]);
+    let lane_emitter = if lanes::applies(ctx, opts, &spheres, &sphere_lights) {
+        Some(lanes::LaneEmitter {
+            lights: &sphere_lights,
+            aim: None,
+        })
+    } else if aimed::applies(ctx, opts, &spheres, &sphere_lights) {
+        Some(lanes::LaneEmitter {
+            lights: &sphere_lights,
+            aim: Some(spheres[0]),
+        })
+    } else {
+        None
+    };
+    let lights = lane_emitter.as_ref();
     // At most `cap` photons are emitted; the last chunk may be short.
     let cap = (opts.target as u64).saturating_mul(MAX_EMITTED_PER_TARGET);
     let limit = usize::try_from(cap.div_ceil(CHUNK)).unwrap_or(usize::MAX);
@@ -782,6 +796,7 @@ pub fn power_by_bounce(photons: &[RawPhoton]) -> Vec<[f64; 3]> {
     v
 }
 
+mod aimed;
 mod lanes;
 #[cfg(test)]
 mod tests;

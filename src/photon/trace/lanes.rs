@@ -26,14 +26,17 @@ use crate::scene::{Emitter, Geometry, Spectrum};
 
 /// An untextured area light on a sphere, what its emission sample reads
 /// (the shape's centre, radius and `flip_normals`, the radiance and the
-/// area of its sampler).
+/// area of its sampler) and, for the aimed emission
+/// ([`super::aimed`]), the probability of choosing it
+/// (`Lights::choice_pmf`, which `aim_in_cone` reads).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct SphereLight {
-    center: Vec3,
-    radius: f32,
-    flip: bool,
-    radiance: Spectrum,
-    area: f32,
+    pub(super) center: Vec3,
+    pub(super) radius: f32,
+    pub(super) flip: bool,
+    pub(super) radiance: Spectrum,
+    pub(super) area: f32,
+    pub(super) pmf: f32,
 }
 
 /// Per emitter of `ctx`'s scene, its [`SphereLight`] where it is one (the
@@ -58,11 +61,41 @@ pub(super) fn sphere_lights(ctx: &Context) -> Vec<Option<SphereLight>> {
                     flip: sh.flip_normals,
                     radiance: *radiance,
                     area: sm.area(),
+                    pmf: ctx.lights.choice_pmf(idx),
                 }),
                 _ => None,
             }
         })
         .collect()
+}
+
+/// How a pass's refill emits across its lanes: the pass's
+/// [`sphere_lights`], and the one target its photons are aimed at
+/// ([`super::aimed::emit_lanes_aimed`]) or `None` ([`emit_lanes`]).
+pub(super) struct LaneEmitter<'a> {
+    /// [`sphere_lights`] of the pass's context.
+    pub(super) lights: &'a [Option<SphereLight>],
+    /// The caustic target, where the photons are aimed.
+    pub(super) aim: Option<(Vec3, f32)>,
+}
+
+impl LaneEmitter<'_> {
+    /// Emit photons `first..first + m` (`m <= W`) into `e`, as
+    /// [`emit_lanes`] or [`super::aimed::emit_lanes_aimed`].
+    #[inline]
+    pub(super) fn emit<const W: usize>(
+        &self,
+        ctx: &Context,
+        opts: &PassOptions,
+        first: u64,
+        m: usize,
+        e: &mut Emissions<W>,
+    ) {
+        match self.aim {
+            None => emit_lanes(ctx, opts, self.lights, first, m, e),
+            Some(s) => super::aimed::emit_lanes_aimed(ctx, opts, self.lights, s, first, m, e),
+        }
+    }
 }
 
 /// Whether a pass's refill takes [`emit_lanes`]: photons not aimed at
@@ -86,6 +119,9 @@ pub(super) enum LaneEmit {
     Other,
     /// Dropped at the source (zero or non-finite power): counted as guarded.
     Dead,
+    /// Emitted with nothing to trace (an aimed photon whose re-aim found
+    /// no light: `Emitted::Done`).
+    Done,
     /// A surface path from the lane's `origin`, `dir`, `power` and sampler.
     Path,
 }
@@ -164,11 +200,15 @@ pub(super) fn emit_lanes<const W: usize>(
         radius[j] = l.radius;
         flip[j] = l.flip;
     }
+    // The arithmetic stages run over the first `m` lanes rounded up to a
+    // multiple of 4 (the vector width; the lanes past `m` compute on
+    // zeros and are never read).
+    let mv = m.next_multiple_of(4).min(W);
     // Stage 2: `square_to_uniform_sphere` up to its angle.
     let mut z = [0.0f32; W];
     let mut r = [0.0f32; W];
     let mut phi = [0.0f32; W];
-    for j in 0..W {
+    for j in 0..mv {
         z[j] = 1.0 - 2.0 * u_pos[j].x;
         r[j] = (1.0 - z[j] * z[j]).max(0.0).sqrt();
         phi[j] = 2.0 * std::f32::consts::PI * u_pos[j].y;
@@ -183,7 +223,7 @@ pub(super) fn emit_lanes<const W: usize>(
     // Stage 4: the point (`aim::area_point`'s sphere arm), the direction
     // (`square_to_cosine_hemisphere` about the normal) and the offset
     // origin (`SurfacePoint::spawn_ray`).
-    for j in 0..W {
+    for j in 0..mv {
         let dir = Vec3::new(r[j] * cos[j], r[j] * sin[j], z[j]);
         let (c, rad) = (center[j], radius[j]);
         let p = c + dir * rad;
@@ -290,6 +330,7 @@ mod tests {
                                 other += 1;
                                 continue;
                             }
+                            LaneEmit::Done => panic!("{what}: un-aimed emission says done"),
                             LaneEmit::Dead => {
                                 dead += 1;
                                 let want = area_emission(&ctx, u_choice, u_pos, u_dir, u_extra);

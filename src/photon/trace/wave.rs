@@ -20,7 +20,7 @@
 
 use glam::Vec3;
 
-use super::lanes::{emit_lanes, Emissions, LaneEmit, SphereLight};
+use super::lanes::{Emissions, LaneEmit, LaneEmitter};
 use super::{emit, scatter, ChunkOut, Emitted, PassOptions, PhotonPath, PhotonSink, RawPhoton};
 use crate::context::Context;
 use crate::geometry::{Hit, Ray};
@@ -48,15 +48,15 @@ pub(super) struct Lanes {
 /// into `out` (cleared by the caller): their stores in photon index
 /// order, `out.ends` and `out.dead` as the one-ray tracer fills them.
 /// `false` if `abandon` (asked every 64 photons emitted) said to stop.
-/// `lights` is `Some` (the pass's [`super::lanes::sphere_lights`]) where
-/// the refill emits across the lanes ([`super::lanes::applies`]).
+/// `lights` is `Some` where the refill emits across the lanes
+/// ([`super::lanes::applies`], [`super::aimed::applies`]).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn trace_chunk<const W: usize>(
     ctx: &Context,
     opts: &PassOptions,
     tables: &PhotonTables,
     spheres: &[(Vec3, f32)],
-    lights: Option<&[Option<SphereLight>]>,
+    lights: Option<&LaneEmitter>,
     first: u64,
     n: u32,
     lanes: &mut Lanes,
@@ -90,7 +90,7 @@ pub(super) fn trace_chunk<const W: usize>(
                 return false;
             }
             if let (Some(lights), Some(em)) = (lights, em.as_mut()) {
-                emit_lanes::<W>(ctx, opts, lights, first + next as u64, batch as usize, em);
+                lights.emit::<W>(ctx, opts, first + next as u64, batch as usize, em);
             }
             for j in 0..batch as usize {
                 let k = next + j as u32;
@@ -100,6 +100,7 @@ pub(super) fn trace_chunk<const W: usize>(
                         out.dead.push(k as u16);
                         continue;
                     }
+                    (LaneEmit::Done, _) => continue,
                     (LaneEmit::Path, Some(em)) => {
                         // `emitted`'s surface path, written in place.
                         let p = &mut l.paths[active];
