@@ -42,6 +42,8 @@ pub(super) struct TriangleGeometry {
 #[derive(Clone, Debug, Default)]
 pub(super) struct PhotonTables {
     triangles: Vec<Vec<TriangleGeometry>>,
+    /// Per shape, [`SmoothLobe::of`] its BSDF (empty: computed per hit).
+    lobes: Vec<Option<SmoothLobe>>,
 }
 
 /// Triangles tabulated per pass at most (24 bytes each, 24 MB); meshes past
@@ -76,7 +78,23 @@ impl PhotonTables {
                 _ => Vec::new(),
             })
             .collect();
-        PhotonTables { triangles }
+        let lobes = scene
+            .shapes
+            .iter()
+            .map(|s| SmoothLobe::of(&scene.bsdfs[s.bsdf]))
+            .collect();
+        PhotonTables { triangles, lobes }
+    }
+
+    /// [`SmoothLobe::of`] the BSDF `b` of shape `shape`: from the table
+    /// where the tables were made for the scene, else computed (the same
+    /// lobe either way).
+    #[inline]
+    pub(super) fn smooth_lobe(&self, shape: usize, b: &Bsdf) -> Option<SmoothLobe> {
+        match self.lobes.get(shape) {
+            Some(l) => *l,
+            None => SmoothLobe::of(b),
+        }
     }
 
     /// The tabulated triangle `prim` of shape `shape`, if any.
@@ -234,9 +252,15 @@ fn tex_point(m: &TriangleMesh, si: usize, hit: &Hit, b0: f32, b1: f32, b2: f32) 
 /// reflectances (a textured one takes the general path).
 #[derive(Clone, Copy, Debug)]
 pub(super) enum SmoothLobe {
-    /// `dielectric`: relative index, `specular_reflectance`,
+    /// `dielectric`: relative index and its inverse (`1.0 / eta`, which
+    /// `fresnel::dielectric` would divide per hit), `specular_reflectance`,
     /// `specular_transmittance`.
-    Dielectric { eta: f32, r: Spectrum, t: Spectrum },
+    Dielectric {
+        eta: f32,
+        inv_eta: f32,
+        r: Spectrum,
+        t: Spectrum,
+    },
     /// `conductor`: complex index `eta + i k`, `specular_reflectance`.
     Conductor {
         eta: Spectrum,
@@ -254,6 +278,7 @@ impl SmoothLobe {
             Bsdf::Dielectric(d) => match (&d.specular_reflectance, &d.specular_transmittance) {
                 (Texture::Constant(r), Texture::Constant(t)) => Some(SmoothLobe::Dielectric {
                     eta: d.eta,
+                    inv_eta: 1.0 / d.eta,
                     r: *r,
                     t: *t,
                 }),
@@ -309,8 +334,8 @@ pub(super) fn scatter_smooth_sphere(
     let fr = Frame::from_normal(n);
     let wo_l = fr.to_local(wo);
     let (wi_l, weight, pdf, transmission, eta) = match *lobe {
-        SmoothLobe::Dielectric { eta, r, t } => {
-            let (f, cos_t, eta_it, eta_ti) = fresnel::dielectric(wo_l.z, eta);
+        SmoothLobe::Dielectric { eta, inv_eta, r, t } => {
+            let (f, cos_t, eta_it, eta_ti) = fresnel::dielectric_inv(wo_l.z, eta, inv_eta);
             let tr = 1.0 - f;
             if u_lobe < f {
                 (fresnel::reflect(wo_l), r, f, false, 1.0)

@@ -28,7 +28,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::aim::{aimed_area_origin, area_emission, bounding_spheres, retarget, specular_shapes};
-use super::bounce::{PhotonTables, SmoothLobe};
+use super::bounce::PhotonTables;
 use crate::context::Context;
 use crate::geometry::{Hit, Ray};
 use crate::sampling::Sampler;
@@ -437,7 +437,7 @@ pub(super) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
                 );
             }
             (Geometry::Sphere { center, radius }, _) => {
-                if let Some(lobe) = SmoothLobe::of(b) {
+                if let Some(lobe) = tables.smooth_lobe(si, b) {
                     return super::bounce::scatter_smooth_sphere(
                         opts,
                         p,

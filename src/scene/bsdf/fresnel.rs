@@ -25,11 +25,20 @@ use glam::Vec3;
 /// Special cases, as in Mitsuba: `eta == 1` gives `F = 0` (index matched: the
 /// interface is invisible), and `cos_theta_i == 0` gives `F = 1`.
 pub fn dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
+    dielectric_inv(cos_theta_i, eta, 1.0 / eta)
+}
+
+/// [`dielectric`] with `inv_eta = 1 / eta` computed by the caller (once
+/// per surface rather than per sample: the photon pass's sphere bounce,
+/// `photon::trace`): the same result bit for bit when `inv_eta` is `1.0 /
+/// eta`.
+#[inline(always)]
+pub fn dielectric_inv(cos_theta_i: f32, eta: f32, inv_eta: f32) -> (f32, f32, f32, f32) {
     let outside = cos_theta_i >= 0.0;
     let (eta_it, eta_ti) = if outside {
-        (eta, 1.0 / eta)
+        (eta, inv_eta)
     } else {
-        (1.0 / eta, eta)
+        (inv_eta, eta)
     };
     let cos_t_sqr = 1.0 - eta_ti * eta_ti * (1.0 - cos_theta_i * cos_theta_i);
     let cos_i = cos_theta_i.abs();
