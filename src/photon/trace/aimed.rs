@@ -218,7 +218,6 @@ mod tests {
     use crate::accel::{self, Backend};
     use crate::photon::aim::{bounding_spheres, specular_shapes};
     use crate::scene::light::Lights;
-    use crate::scene::Emitter;
 
     /// The lanes' aimed emission is `emit`'s aimed branch bit for bit: on
     /// the glass scene's sphere light aimed at its glass ball, as it is,
@@ -244,18 +243,8 @@ mod tests {
             ("light inside the target's sphere", false, false, true),
             ("dark", false, true, false),
         ] {
-            let path = std::path::Path::new("scenes/glass-sphere-caustic.xml");
-            let mut scene = crate::scene::load_scene(path, &[]).unwrap();
-            for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
-                s.flip_normals = flip;
-            }
-            if dark {
-                for e in scene.emitters.iter_mut() {
-                    if let Emitter::Area { radiance, .. } = e {
-                        *radiance = Vec3::ZERO;
-                    }
-                }
-            }
+            let scene =
+                super::super::tests::emission_scene("scenes/glass-sphere-caustic.xml", flip, dark);
             let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
             let lights = Lights::new(&scene);
             let ctx = Context {

@@ -281,18 +281,7 @@ mod tests {
             ("scenes/glass-sphere-caustic.xml", false, true),
             ("scenes/cornell-box.xml", false, false),
         ] {
-            let path = std::path::Path::new(file);
-            let mut scene = crate::scene::load_scene(path, &[]).unwrap();
-            for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
-                s.flip_normals = flip;
-            }
-            if dark {
-                for e in scene.emitters.iter_mut() {
-                    if let Emitter::Area { radiance, .. } = e {
-                        *radiance = Vec3::ZERO;
-                    }
-                }
-            }
+            let scene = super::super::tests::emission_scene(file, flip, dark);
             let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
             let lights = Lights::new(&scene);
             let ctx = Context {

@@ -30,6 +30,23 @@ fn photon_bits(v: &[RawPhoton]) -> Vec<[u32; 13]> {
         .collect()
 }
 
+/// `file` loaded for the emission tests, its emitters' normals flipped if
+/// `flip` and its area emitters' radiance zeroed if `dark`.
+pub(super) fn emission_scene(file: &str, flip: bool, dark: bool) -> crate::scene::Scene {
+    let mut scene = crate::scene::load_scene(std::path::Path::new(file), &[]).unwrap();
+    for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
+        s.flip_normals = flip;
+    }
+    if dark {
+        for e in scene.emitters.iter_mut() {
+            if let crate::scene::Emitter::Area { radiance, .. } = e {
+                *radiance = glam::Vec3::ZERO;
+            }
+        }
+    }
+    scene
+}
+
 /// `scenes/FILE` loaded, its accelerator and lights, handed to `f`.
 fn with_scene<T>(file: &str, f: impl FnOnce(&Context) -> T) -> T {
     let scene = crate::scene::load_scene(std::path::Path::new(file), &[]).unwrap();
@@ -229,11 +246,7 @@ fn aimed_emission_is_the_general_sample() {
         ("scenes/glass-sphere-caustic.xml", false),
         ("scenes/glass-sphere-caustic.xml", true),
     ] {
-        let path = std::path::Path::new(file);
-        let mut scene = crate::scene::load_scene(path, &[]).unwrap();
-        for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
-            s.flip_normals = flip;
-        }
+        let scene = emission_scene(file, flip, false);
         let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
         let lights = Lights::new(&scene);
         let ctx = Context {
@@ -304,11 +317,7 @@ fn area_emission_is_the_general_sample() {
         ("scenes/glass-sphere-caustic.xml", false),
         ("scenes/glass-sphere-caustic.xml", true),
     ] {
-        let path = std::path::Path::new(file);
-        let mut scene = crate::scene::load_scene(path, &[]).unwrap();
-        for s in scene.shapes.iter_mut().filter(|s| s.emitter.is_some()) {
-            s.flip_normals = flip;
-        }
+        let scene = emission_scene(file, flip, false);
         let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
         let lights = Lights::new(&scene);
         let ctx = Context {
