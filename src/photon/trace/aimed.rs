@@ -19,7 +19,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::lanes::{Emissions, LaneEmit, SphereLight};
+use super::lanes::{uniform_sphere_lanes, Emissions, LaneEmit, SphereLight, UniformSphereLanes};
 use super::{MapKind, PassOptions};
 use crate::context::Context;
 use crate::geometry::{gamma, offset_ray_origin, Frame};
@@ -93,22 +93,14 @@ pub(super) fn emit_lanes_aimed<const W: usize>(
     // zeros and are never read): a refill of the caustic pass has ~5 free
     // lanes of 16.
     let mv = m.next_multiple_of(4).min(W);
-    // Stage 2: `square_to_uniform_sphere` up to its angle.
-    let mut z = [0.0f32; W];
-    let mut r = [0.0f32; W];
-    let mut phi = [0.0f32; W];
-    for j in 0..mv {
-        z[j] = 1.0 - 2.0 * u_pos[j].x;
-        r[j] = (1.0 - z[j] * z[j]).max(0.0).sqrt();
-        phi[j] = 2.0 * std::f32::consts::PI * u_pos[j].y;
-    }
-    // Stage 3: its cosine and sine (libm, one lane at a time).
-    let mut cos = [0.0f32; W];
-    let mut sin = [0.0f32; W];
-    for j in 0..m {
-        cos[j] = phi[j].cos();
-        sin[j] = phi[j].sin();
-    }
+    // Stages 2 and 3: `square_to_uniform_sphere` across the lanes.
+    let UniformSphereLanes {
+        z,
+        r,
+        mut cos,
+        mut sin,
+    } = uniform_sphere_lanes(&u_pos, m, mv);
+    // (`cos` and `sin` are reused for the direction's azimuth in stage 5.)
     // Stage 4: the point and its normal (`area_point`), the origin
     // (`spawn_ray(n)`), the cone toward the target (`aim::cone`), the
     // early exit's bound and the direction's polar angle (`aim_in_cone`).

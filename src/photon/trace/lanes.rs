@@ -204,22 +204,8 @@ pub(super) fn emit_lanes<const W: usize>(
     // multiple of 4 (the vector width; the lanes past `m` compute on
     // zeros and are never read).
     let mv = m.next_multiple_of(4).min(W);
-    // Stage 2: `square_to_uniform_sphere` up to its angle.
-    let mut z = [0.0f32; W];
-    let mut r = [0.0f32; W];
-    let mut phi = [0.0f32; W];
-    for j in 0..mv {
-        z[j] = 1.0 - 2.0 * u_pos[j].x;
-        r[j] = (1.0 - z[j] * z[j]).max(0.0).sqrt();
-        phi[j] = 2.0 * std::f32::consts::PI * u_pos[j].y;
-    }
-    // Stage 3: its cosine and sine (libm, one lane at a time).
-    let mut cos = [0.0f32; W];
-    let mut sin = [0.0f32; W];
-    for j in 0..m {
-        cos[j] = phi[j].cos();
-        sin[j] = phi[j].sin();
-    }
+    // Stages 2 and 3: `square_to_uniform_sphere` across the lanes.
+    let UniformSphereLanes { z, r, cos, sin } = uniform_sphere_lanes(&u_pos, m, mv);
     // Stage 4: the point (`aim::area_point`'s sphere arm), the direction
     // (`square_to_cosine_hemisphere` about the normal) and the offset
     // origin (`SurfacePoint::spawn_ray`).
@@ -254,6 +240,47 @@ fn cosine_hemisphere_selects(u: Vec2) -> Vec3 {
     };
     let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
     Vec3::new(d.x, d.y, z)
+}
+
+/// `square_to_uniform_sphere` of `u_pos` in the first `m` lanes, with the
+/// one-photon code's IEEE operations in its order: `z = 1 - 2 u.x`,
+/// `r = sqrt(max(1 - z^2, 0))` and the cosine and sine of `phi = 2 pi u.y`.
+/// The arithmetic runs over the first `mv` lanes (`m` rounded up to the
+/// vector width; lanes past `m` compute on zeros and are never read), the
+/// libm `cos`/`sin` over the `m` lanes only.
+pub(super) struct UniformSphereLanes<const W: usize> {
+    /// `1 - 2 u.x`: the point's height.
+    pub z: [f32; W],
+    /// `sqrt(1 - z^2)`: its distance from the axis.
+    pub r: [f32; W],
+    /// Cosine of the azimuth.
+    pub cos: [f32; W],
+    /// Sine of the azimuth.
+    pub sin: [f32; W],
+}
+
+/// See [`UniformSphereLanes`].
+#[inline(always)]
+pub(super) fn uniform_sphere_lanes<const W: usize>(
+    u_pos: &[Vec2; W],
+    m: usize,
+    mv: usize,
+) -> UniformSphereLanes<W> {
+    let mut z = [0.0f32; W];
+    let mut r = [0.0f32; W];
+    let mut phi = [0.0f32; W];
+    for j in 0..mv {
+        z[j] = 1.0 - 2.0 * u_pos[j].x;
+        r[j] = (1.0 - z[j] * z[j]).max(0.0).sqrt();
+        phi[j] = 2.0 * std::f32::consts::PI * u_pos[j].y;
+    }
+    let mut cos = [0.0f32; W];
+    let mut sin = [0.0f32; W];
+    for j in 0..m {
+        cos[j] = phi[j].cos();
+        sin[j] = phi[j].sin();
+    }
+    UniformSphereLanes { z, r, cos, sin }
 }
 
 #[cfg(test)]
