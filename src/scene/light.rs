@@ -318,7 +318,7 @@ impl Lights {
             .emitters
             .iter()
             .zip(&samplers)
-            .map(|(e, s)| Self::power(e, s, scene_radius) as f64)
+            .map(|(e, s)| Self::power(e, s, scene_radius))
             .collect();
         let env = scene
             .emitters
@@ -358,7 +358,15 @@ impl Lights {
     /// texture's mean); projector: [`super::projector::Projector::power`]; distant
     /// lights: what crosses a disc of the scene's bounding radius `r`
     /// (directional `pi r^2 E`, constant and envmap `pi^2 r^2 L_avg`).
-    fn power(e: &Emitter, s: &EmitterSampler, r: f32) -> f32 {
+    fn power(e: &Emitter, s: &EmitterSampler, r: f32) -> f64 {
+        // In f64: an f32 product overflows for radiances near f32::MAX over
+        // a large area, and an infinite weight is a zero one to
+        // `Distribution1D::new`, so the brightest light would never be
+        // chosen. In f64 it is chosen, and what its samples carry is guarded
+        // (and counted) where it is used.
+        use std::f64::consts::PI;
+        let lum = |v: Vec3| luminance(v) as f64;
+        let r = r as f64;
         match (e, s) {
             (
                 Emitter::Area {
@@ -366,11 +374,11 @@ impl Lights {
                 },
                 EmitterSampler::Area(sm),
             ) => {
-                PI * sm.as_ref().map_or(0.0, |s| s.area())
-                    * luminance(*radiance)
-                    * texture.as_ref().map_or(1.0, |t| t.mean())
+                PI * sm.as_ref().map_or(0.0, |s| s.area() as f64)
+                    * lum(*radiance)
+                    * texture.as_ref().map_or(1.0, |t| t.mean() as f64)
             }
-            (Emitter::Point { intensity, .. }, _) => 4.0 * PI * luminance(*intensity),
+            (Emitter::Point { intensity, .. }, _) => 4.0 * PI * lum(*intensity),
             (
                 Emitter::Spot {
                     intensity,
@@ -382,26 +390,26 @@ impl Lights {
                 _,
             ) => {
                 2.0 * PI
-                    * (1.0 - (0.5 * (cutoff_angle + beam_width)).cos())
-                    * luminance(*intensity)
-                    * texture.as_ref().map_or(1.0, |t| t.mean())
+                    * (1.0 - (0.5 * (*cutoff_angle as f64 + *beam_width as f64)).cos())
+                    * lum(*intensity)
+                    * texture.as_ref().map_or(1.0, |t| t.mean() as f64)
             }
-            (Emitter::Projector(p), _) => p.power(),
-            (Emitter::Directional { irradiance, .. }, _) => PI * r * r * luminance(*irradiance),
-            (Emitter::Constant { radiance }, _) => PI * PI * r * r * luminance(*radiance),
+            (Emitter::Projector(p), _) => p.power() as f64,
+            (Emitter::Directional { irradiance, .. }, _) => PI * r * r * lum(*irradiance),
+            (Emitter::Constant { radiance }, _) => PI * PI * r * r * lum(*radiance),
             (Emitter::Envmap { image, scale, .. }, _) => {
                 let h = image.height as usize;
                 let w = image.width as usize;
                 let (mut num, mut den) = (0.0f64, 0.0f64);
                 for y in 0..h {
-                    let st = (PI * (y as f32 + 0.5) / h as f32).sin() as f64;
+                    let st = (PI * (y as f64 + 0.5) / h as f64).sin();
                     for x in 0..w {
-                        num += luminance(Vec3::from(image.pixels[y * w + x])) as f64 * st;
+                        num += lum(Vec3::from(image.pixels[y * w + x])) * st;
                         den += st;
                     }
                 }
-                let avg = if den > 0.0 { (num / den) as f32 } else { 0.0 };
-                PI * PI * r * r * avg * scale
+                let avg = if den > 0.0 { num / den } else { 0.0 };
+                PI * PI * r * r * avg * *scale as f64
             }
             _ => 0.0,
         }

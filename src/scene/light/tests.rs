@@ -373,3 +373,32 @@ fn solid_angle_sampling_of_a_cube_agrees_with_area_sampling() {
         }
     }
 }
+
+#[test]
+fn an_emitter_whose_power_overflows_f32_is_still_chosen_by_its_power() {
+    // Sphere light 0: radiance 3e37 over a radius-10 sphere, so
+    // pi A L = pi * 4 pi 100 * 3e37 ~ 1.2e41, beyond f32::MAX (3.4e38);
+    // light 1: radiance 1 over a unit sphere (power pi * 4 pi ~ 39.5).
+    // By power, light 0's probability is 1 - 3.3e-40 (1 in f32), light 1's
+    // ~3.3e-40; a power computed in f32 was infinite, taken as 0, and the
+    // brighter light was never chosen (probability 0, light 1 always).
+    let scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0">
+        <shape type="sphere">
+            <point name="center" x="0" y="0" z="30"/><float name="radius" value="10"/>
+            <emitter type="area"><rgb name="radiance" value="3e37"/></emitter>
+        </shape>
+        <shape type="sphere">
+            <point name="center" x="0" y="0" z="-5"/><float name="radius" value="1"/>
+            <emitter type="area"><rgb name="radiance" value="1"/></emitter>
+        </shape>
+        </scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let lights = Lights::new(&scene);
+    assert_eq!(lights.choice_pmf(0), 1.0);
+    assert!(lights.choice_pmf(1) < 1e-30, "{}", lights.choice_pmf(1));
+    assert_eq!(lights.choose_emitter(0.5).map(|c| c.0), Some(0));
+}
