@@ -136,6 +136,7 @@ fn caustic_box(fraction: f64) -> caustica::scene::Scene {
 fn a_fraction_of_0_given_at_load_reads_the_full_caustic_estimate() {
     use caustica::integrators::{irrcache::IrrCache, Context, Integrator};
     let run = |save: f64, load: Option<f64>| {
+        let mut load_log = Vec::new();
         let sc = caustic_box(save);
         let acc = common::build(&sc, caustica::accel::Backend::default_available());
         let lights = caustica::scene::light::Lights::new(&sc);
@@ -149,7 +150,7 @@ fn a_fraction_of_0_given_at_load_reads_the_full_caustic_estimate() {
         if let Some(f) = load {
             let bytes = ic.save_preprocess().unwrap();
             ic = IrrCache::from_spec(&caustic_box(f).integrator).unwrap();
-            ic.load_preprocess(&ctx, &bytes, &mut Vec::new()).unwrap();
+            ic.load_preprocess(&ctx, &bytes, &mut load_log).unwrap();
         }
         let cancel = std::sync::atomic::AtomicBool::new(false);
         let r = caustica::render::render(
@@ -165,11 +166,11 @@ fn a_fraction_of_0_given_at_load_reads_the_full_caustic_estimate() {
         let reads = ic.report()["caustic_read"]["caustic_precomputed_reads"]
             .as_u64()
             .unwrap();
-        (r.film.image(), reads)
+        (r.film.image(), reads, load_log)
     };
-    let (full, full_reads) = run(0.0, None);
-    let (kept, kept_reads) = run(0.25, Some(0.25));
-    let (off, off_reads) = run(0.25, Some(0.0));
+    let (full, full_reads, _) = run(0.0, None);
+    let (kept, kept_reads, _) = run(0.25, Some(0.25));
+    let (off, off_reads, _) = run(0.25, Some(0.0));
     assert_eq!(full_reads, 0);
     // The case can fail: the saved file's map is read where 0.25 is given.
     assert!(kept_reads > 0 && kept.pixels != full.pixels);
@@ -177,6 +178,18 @@ fn a_fraction_of_0_given_at_load_reads_the_full_caustic_estimate() {
     assert!(
         off.pixels == full.pixels,
         "loaded with 0: not the full estimate's image"
+    );
+    // Saved with 0, loaded with 0.25: nothing to read (the loaded caustic
+    // map cannot give the values), the full estimate's image, and the log
+    // says why the given fraction is not honoured.
+    let (up, up_reads, up_log) = run(0.0, Some(0.25));
+    assert_eq!(up_reads, 0);
+    assert!(up.pixels == full.pixels);
+    assert!(
+        up_log
+            .iter()
+            .any(|l| l.contains("holds no precomputed caustic irradiance")),
+        "{up_log:?}"
     );
 }
 

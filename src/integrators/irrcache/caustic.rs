@@ -212,8 +212,16 @@ impl CausticRead {
     /// Read what [`Self::write`] wrote. A fraction of 0 given to this run
     /// (`-P caustic_precomputed_fraction=0` with `--load-preprocess`; the
     /// file's key does not hold the integrator's parameters) drops the
-    /// loaded values: 0 reads the full estimate at every sample.
-    pub(super) fn read(&mut self, r: &mut crate::codec::Reader) -> Result<(), String> {
+    /// loaded values: 0 reads the full estimate at every sample. A fraction
+    /// above 0 given to a run whose loaded file holds no precomputed values
+    /// (saved with 0) cannot build them (the loaded caustic map keeps no
+    /// surface normals): every sample reads the full estimate, and `log`
+    /// says so.
+    pub(super) fn read(
+        &mut self,
+        r: &mut crate::codec::Reader,
+        log: &mut Vec<String>,
+    ) -> Result<(), String> {
         self.map = if r.bool()? {
             Some(RadianceMap::read(r)?)
         } else {
@@ -221,6 +229,12 @@ impl CausticRead {
         };
         if self.given && self.fraction == 0.0 {
             self.map = None;
+        }
+        if self.given && self.fraction > 0.0 && self.map.is_none() {
+            log.push(format!(
+                "warning: caustic_precomputed_fraction {} given, but the loaded preprocess holds no precomputed caustic irradiance (saved with 0): every camera sample reads the caustic map's k-nearest estimate; save the preprocess with this fraction to read precomputed values",
+                self.fraction
+            ));
         }
         Ok(())
     }

@@ -947,7 +947,7 @@ impl Integrator for IrrCache {
         } else {
             None
         };
-        self.caustic.read(&mut r)?;
+        self.caustic.read(&mut r, log)?;
         r.finish()?;
         // (Where the saved run built a cache: its preprocess stopped
         // before its choices otherwise.)
