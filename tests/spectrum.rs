@@ -132,8 +132,36 @@ fn bad_spectra_are_errors_with_positions() {
             "not found",
         ),
         (
-            r#"<spectrum type="d65" name="radiance"/>"#,
-            "supported: blackbody",
+            r#"<spectrum type="sunsky" name="radiance"/>"#,
+            "supported: blackbody, uniform, d65, regular, irregular",
+        ),
+        (
+            r#"<spectrum type="uniform" name="radiance"/>"#,
+            "needs <float name=\"value\"",
+        ),
+        (
+            r#"<spectrum type="uniform" name="radiance"><float name="valeu" value="1"/></spectrum>"#,
+            "takes one each of value",
+        ),
+        (
+            r#"<spectrum type="irregular" name="radiance"><string name="wavelengths" value="400, 500"/><string name="values" value="1, 2, 3"/></spectrum>"#,
+            "2 wavelengths but 3 values",
+        ),
+        (
+            r#"<spectrum type="irregular" name="radiance"><string name="wavelengths" value="500, 400"/><string name="values" value="1, 2"/></spectrum>"#,
+            "increasing",
+        ),
+        (
+            r#"<spectrum type="regular" name="radiance"><float name="wavelength_min" value="700"/><float name="wavelength_max" value="400"/><string name="values" value="1, 2"/></spectrum>"#,
+            "wavelength_min < wavelength_max",
+        ),
+        (
+            r#"<spectrum type="regular" name="radiance"><float name="wavelength_min" value="400"/><string name="values" value="1, 2"/></spectrum>"#,
+            "needs <float name=\"wavelength_max\"",
+        ),
+        (
+            r#"<spectrum type="d65" name="radiance"><float name="color" value="1"/></spectrum>"#,
+            "'color' must be an <rgb>",
         ),
         (
             r#"<spectrum type="blackbody" name="radiance"><float name="temperature" value="-3"/></spectrum>"#,
@@ -147,4 +175,69 @@ fn bad_spectra_are_errors_with_positions() {
         assert_eq!(e.line, Some(3), "{e}");
         assert!(e.message.contains(what), "{e}");
     }
+}
+
+/// Mitsuba 3's spectrum plugins by type. `uniform` and `d65` as Mitsuba
+/// 3.9.1's scalar_rgb renders a constant emitter of them (1x1, exact in
+/// f32): `uniform` value 2 gives [2, 2, 2]; `d65` gives [1, 1, 1], with
+/// scale 3 and color (0.2, 0.5, 0.9) [0.6000003, 1.5, 2.7000072] (float
+/// rounding: 1e-5 relative). `regular` and `irregular` are the
+/// piecewise-linear spectra of their samples: exactly the same RGB as the
+/// inline `wavelength:value` list of those samples (checked against
+/// Mitsuba's RGB conversion above). Mitsuba's RGB variants load them but
+/// cannot evaluate them; its scalar_spectral renders (16 pixels x 256 spp,
+/// a Monte Carlo estimate over wavelengths) of these two emitters gave
+/// [0.7521, 0.7924, 0.2971] and [0.5625, 0.7132, 0.4492] against
+/// caustica's [0.7475, 0.7920, 0.2937] and [0.5566, 0.7135, 0.4450]: within
+/// 1.2%, the spectral estimate's own noise level.
+#[test]
+fn spectrum_plugins_by_type() {
+    let radiance = |spectrum: &str| {
+        constant_radiance(&load(&format!(
+            r#"<emitter type="constant">{spectrum}</emitter>"#
+        )))
+    };
+    close(
+        radiance(
+            r#"<spectrum type="uniform" name="radiance"><float name="value" value="2"/></spectrum>"#,
+        ),
+        [2.0, 2.0, 2.0],
+        1e-6,
+    );
+    close(
+        radiance(r#"<spectrum type="d65" name="radiance"/>"#),
+        [1.0, 1.0, 1.0],
+        1e-6,
+    );
+    close(
+        radiance(
+            r#"<spectrum type="d65" name="radiance"><float name="scale" value="3"/><rgb name="color" value="0.2, 0.5, 0.9"/></spectrum>"#,
+        ),
+        [0.600_000_3, 1.5, 2.700_007_2],
+        1e-5,
+    );
+    let regular = radiance(
+        r#"<spectrum type="regular" name="radiance"><float name="wavelength_min" value="400"/><float name="wavelength_max" value="700"/><string name="values" value="0.1, 0.9, 0.3"/></spectrum>"#,
+    );
+    let listed = radiance(r#"<spectrum name="radiance" value="400:0.1, 550:0.9, 700:0.3"/>"#);
+    assert_eq!(regular, listed);
+    close(regular, [0.7521, 0.7924, 0.2971], 0.02);
+    let irregular = radiance(
+        r#"<spectrum type="irregular" name="radiance"><string name="wavelengths" value="400, 500, 650"/><string name="values" value="0.2, 0.8, 0.5"/></spectrum>"#,
+    );
+    let listed = radiance(r#"<spectrum name="radiance" value="400:0.2, 500:0.8, 650:0.5"/>"#);
+    assert_eq!(irregular, listed);
+    close(irregular, [0.5625, 0.7132, 0.4492], 0.02);
+    // As a reflectance: the list's reflectance conversion (D65-weighted,
+    // clamped), as for the inline list.
+    let s = load(
+        r#"<bsdf type="diffuse"><spectrum type="irregular" name="reflectance"><string name="wavelengths" value="400, 500, 600, 700"/><string name="values" value="0.1, 0.3, 0.6, 0.8"/></spectrum></bsdf>"#,
+    );
+    let Bsdf::Diffuse(d) = &s.bsdfs[0] else {
+        panic!()
+    };
+    let Texture::Constant(c) = &d.reflectance else {
+        panic!()
+    };
+    close(*c, [0.705_605_27, 0.426_537_63, 0.174_197_52], 1e-4);
 }

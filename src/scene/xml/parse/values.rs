@@ -230,24 +230,42 @@ impl<'a, 'i> Parser<'a, 'i> {
         Ok((name, PValue::Spectrum(pairs)))
     }
 
-    /// `<spectrum type="blackbody" name="..."><float name="temperature"
-    /// value="5000"/></spectrum>` (Mitsuba 3), the only spectrum plugin of
-    /// the subset.
+    /// `<spectrum type="..." name="...">` (Mitsuba 3's spectrum plugins),
+    /// as Mitsuba 3.9.1 reads them:
+    /// - `blackbody` (`temperature`, kelvin): see `spectrum::blackbody_to_srgb`;
+    /// - `uniform` (`value`, required): grey `value` (`uniform.cpp`);
+    /// - `d65` (`scale`, default 1; optional `<rgb name="color">`): in
+    ///   Mitsuba's RGB variants the illuminant is white, so grey `scale`, or
+    ///   `color * scale` unclamped (`d65.cpp` turns itself into `uniform` or
+    ///   an unbounded `srgb`); a nested texture child is refused;
+    /// - `regular` (`wavelength_min`, `wavelength_max`, `values`: evenly
+    ///   spaced samples) and `irregular` (`wavelengths`, `values`): the
+    ///   piecewise-linear spectrum of those samples, converted to RGB as a
+    ///   `value="400:0.1, ..."` list is (`spectrum::list_to_srgb_lit`), which
+    ///   is what Mitsuba's spectral variants render; its RGB variants load
+    ///   them but stop at the first evaluation ("eval(): not implemented").
     fn spectrum_plugin(&mut self, node: Node<'a, 'i>) -> Result<(String, PValue), SceneError> {
         let a = self.attrs(node, &["name", "type"], &["name", "type"])?;
         let name = a.get("name").unwrap_or_default().to_string();
         let kind = a.get("type").unwrap_or_default().to_string();
-        if kind != "blackbody" {
-            return Err(self.err(
-                node,
-                format!(
-                    "unsupported spectrum type \"{}\" in {}; supported: blackbody (or a value, a wavelength:value list or a .spd file without a type)",
-                    quote(&kind),
-                    describe(node)
-                ),
-            ));
-        }
-        let mut temperature = None;
+        let allowed: &[&str] = match kind.as_str() {
+            "blackbody" => &["temperature"],
+            "uniform" => &["value", "wavelength_min", "wavelength_max"],
+            "d65" => &["scale", "color"],
+            "regular" => &["wavelength_min", "wavelength_max", "values"],
+            "irregular" => &["wavelengths", "values"],
+            _ => {
+                return Err(self.err(
+                    node,
+                    format!(
+                        "unsupported spectrum type \"{}\" in {}; supported: blackbody, uniform, d65, regular, irregular (or a value, a wavelength:value list or a .spd file without a type)",
+                        quote(&kind),
+                        describe(node)
+                    ),
+                ));
+            }
+        };
+        let mut props: Vec<(String, PValue, Node<'a, 'i>)> = Vec::new();
         for c in node.children() {
             match c.node_type() {
                 NodeType::Element => {}
@@ -256,32 +274,139 @@ impl<'a, 'i> Parser<'a, 'i> {
                 }
                 _ => continue,
             }
-            let (n, v) = match c.tag_name().name() {
-                "float" | "integer" => self.parse_value(c)?,
-                _ => (String::new(), PValue::Boolean(false)),
-            };
-            match (n.as_str(), v) {
-                ("temperature", PValue::Float(t)) if temperature.is_none() => temperature = Some(t),
-                ("temperature", PValue::Integer(t)) if temperature.is_none() => {
-                    temperature = Some(t as f64)
+            let tag = c.tag_name().name();
+            if !matches!(tag, "float" | "integer" | "string" | "rgb") {
+                return Err(self.err(
+                    c,
+                    format!(
+                        "spectrum type '{kind}' takes {} as <float>, <integer>, <string> or <rgb>, found {}",
+                        allowed.join(", "),
+                        describe(c)
+                    ),
+                ));
+            }
+            let (n, v) = self.parse_value(c)?;
+            if !allowed.contains(&n.as_str()) || props.iter().any(|(m, ..)| *m == n) {
+                return Err(self.err(
+                    c,
+                    format!(
+                        "spectrum type '{kind}' takes one each of {}, found {}",
+                        allowed.join(", "),
+                        describe(c)
+                    ),
+                ));
+            }
+            props.push((n, v, c));
+        }
+        let get = |n: &str| props.iter().find(|(m, ..)| m == n);
+        // A number (float or integer) property; `None` where absent.
+        let number = |this: &Self, n: &str| -> Result<Option<f64>, SceneError> {
+            match get(n) {
+                None => Ok(None),
+                Some((_, PValue::Float(v), _)) => Ok(Some(*v)),
+                Some((_, PValue::Integer(v), _)) => Ok(Some(*v as f64)),
+                Some((_, _, c)) => Err(this.err(
+                    *c,
+                    format!(
+                        "spectrum type '{kind}': '{n}' must be a number, found {}",
+                        describe(*c)
+                    ),
+                )),
+            }
+        };
+        let required = |this: &Self, n: &str, v: Option<f64>| -> Result<f64, SceneError> {
+            v.ok_or_else(|| {
+                this.err(
+                    node,
+                    format!("spectrum type '{kind}' needs <float name=\"{n}\" value=\"...\"/>"),
+                )
+            })
+        };
+        // A comma or space separated list of numbers given as a <string>.
+        let list = |this: &Self, n: &str| -> Result<Vec<f64>, SceneError> {
+            match get(n) {
+                Some((_, PValue::Str(s), c)) => {
+                    tokenize(s).into_iter().map(|t| this.float(*c, t)).collect()
                 }
-                _ => {
-                    return Err(self.err(
-                        c,
-                        format!(
-                            "spectrum type 'blackbody' takes one <float name=\"temperature\">, found {}",
-                            describe(c)
-                        ),
-                    ))
+                Some((_, _, c)) => Err(this.err(
+                    *c,
+                    format!(
+                        "spectrum type '{kind}': '{n}' must be a <string> of numbers, found {}",
+                        describe(*c)
+                    ),
+                )),
+                None => Err(this.err(
+                    node,
+                    format!(
+                        "spectrum type '{kind}' needs <string name=\"{n}\" value=\"v1, v2, ...\"/>"
+                    ),
+                )),
+            }
+        };
+        let value = match kind.as_str() {
+            "blackbody" => {
+                let t = required(self, "temperature", number(self, "temperature")?)?;
+                crate::scene::spectrum::blackbody_to_srgb(t)
+                    .map_err(|e| self.err(node, format!("spectrum type 'blackbody': {e}")))?;
+                PValue::Blackbody(t)
+            }
+            "uniform" => {
+                let v = required(self, "value", number(self, "value")?)?;
+                PValue::Uniform(v)
+            }
+            "d65" => {
+                let scale = number(self, "scale")?.unwrap_or(1.0);
+                match get("color") {
+                    None => PValue::Uniform(scale),
+                    Some((_, PValue::Rgb(c), _)) => PValue::Rgb(*c * scale as f32),
+                    Some((_, _, c)) => {
+                        return Err(self.err(
+                            *c,
+                            format!(
+                                "spectrum type 'd65': 'color' must be an <rgb>, found {}",
+                                describe(*c)
+                            ),
+                        ))
+                    }
                 }
             }
-        }
-        let Some(t) = temperature else {
-            return Err(self.err(node, "spectrum type 'blackbody' needs <float name=\"temperature\" value=\"...\"/> (kelvin)"));
+            _ => {
+                let values = list(self, "values")?;
+                let wavelengths = if kind == "regular" {
+                    let lo = required(self, "wavelength_min", number(self, "wavelength_min")?)?;
+                    let hi = required(self, "wavelength_max", number(self, "wavelength_max")?)?;
+                    if !(lo < hi) || values.len() < 2 {
+                        return Err(self.err(
+                            node,
+                            format!(
+                                "spectrum type 'regular' needs wavelength_min < wavelength_max and at least 2 values, got {lo}, {hi} and {} values",
+                                values.len()
+                            ),
+                        ));
+                    }
+                    let n = values.len() - 1;
+                    (0..=n)
+                        .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+                        .collect()
+                } else {
+                    list(self, "wavelengths")?
+                };
+                if wavelengths.len() != values.len() {
+                    return Err(self.err(
+                        node,
+                        format!(
+                            "spectrum type '{kind}': {} wavelengths but {} values",
+                            wavelengths.len(),
+                            values.len()
+                        ),
+                    ));
+                }
+                let pairs: Vec<(f64, f64)> = wavelengths.into_iter().zip(values).collect();
+                self.check_pairs(node, &pairs)?;
+                PValue::Spectrum(pairs)
+            }
         };
-        crate::scene::spectrum::blackbody_to_srgb(t)
-            .map_err(|e| self.err(node, format!("spectrum type 'blackbody': {e}")))?;
-        Ok((name, PValue::Blackbody(t)))
+        Ok((name, value))
     }
 
     /// `<blackbody name="..." temperature="5000K"/>` (the Mitsuba 0.6 form;
