@@ -59,3 +59,58 @@ fn cylinder_instances_and_textures_match_mitsuba() {
         }
     }
 }
+
+/// `<shape type="merge">` (Mitsuba 3's `merge.cpp`, which collapses its
+/// meshes into one per BSDF for its BVH) renders as its child shapes placed
+/// at the top level: the same image bit for bit, nested merges and
+/// referenced BSDFs included. Its errors name their line: a non-shape child,
+/// and a property (Mitsuba's merge takes none).
+#[test]
+fn a_merge_shape_is_its_child_shapes() {
+    let shapes = r#"<shape type="rectangle"><transform name="to_world"><rotate x="1" angle="180"/><translate z="2"/></transform><ref id="red"/></shape>
+        <shape type="sphere"><point name="center" x="0.3" y="0" z="1.5"/><float name="radius" value="0.2"/><bsdf type="diffuse"/></shape>
+        <shape type="cube"><transform name="to_world"><scale value="0.1"/><translate x="-0.3" z="1.5"/></transform><ref id="red"/></shape>"#;
+    let scene = |body: &str| {
+        format!(
+            r#"<scene version="3.0.0">
+        <bsdf type="diffuse" id="red"><rgb name="reflectance" value="0.8, 0.2, 0.1"/></bsdf>
+        {body}
+        <emitter type="constant"/>
+        <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+        <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/></film></sensor>
+        </scene>"#
+        )
+    };
+    let flat = load_xml(&scene(shapes), Path::new("."));
+    let (a, b) = shapes.split_at(shapes.find("<shape type=\"cube\"").unwrap());
+    let merged = load_xml(
+        &scene(&format!(
+            r#"<shape type="merge">{a}<shape type="merge">{b}</shape></shape>"#
+        )),
+        Path::new("."),
+    );
+    assert_eq!(merged.shapes.len(), 3);
+    for backend in backends() {
+        let (x, _) = render_image(&flat, backend, 4, 7);
+        let (y, _) = render_image(&merged, backend, 4, 7);
+        assert!(
+            x.pixels == y.pixels,
+            "{backend:?}: the merge's image differs"
+        );
+    }
+    for (body, what) in [
+        (
+            "<shape type=\"merge\">\n<bsdf type=\"diffuse\"/></shape>",
+            "holds only <shape>s",
+        ),
+        (
+            "<shape type=\"merge\">\n<transform name=\"to_world\"><translate x=\"1\"/></transform></shape>",
+            "to_world",
+        ),
+    ] {
+        let xml = format!("<scene version=\"3.0.0\">\n{body}</scene>");
+        let e = caustica::scene::load_scene_str(&xml, Path::new("."), &[]).unwrap_err();
+        assert!(e.message.contains(what), "{e}");
+        assert!(e.line.is_some(), "{e}");
+    }
+}

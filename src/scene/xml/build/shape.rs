@@ -155,6 +155,32 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         Ok(())
     }
 
+    /// `<shape type="merge">` (Mitsuba 3's `merge.cpp`): its child shapes,
+    /// which Mitsuba collapses into one mesh per (BSDF, media, emitter)
+    /// for its acceleration structure, are built as the scene's own
+    /// shapes. The image is the same; it takes no properties (Mitsuba's
+    /// refuses `to_world` and the rest as unqueried).
+    fn build_merge(&mut self, o: usize) -> Result<(), SceneError> {
+        let p = self.p;
+        let obj = &p.objects[o];
+        Params::new(p, o).finish()?;
+        for child in &obj.children {
+            let t = p.target(child)?;
+            let tobj = &p.objects[t];
+            if tobj.tag != Tag::Shape {
+                return Err(self.err(
+                    child.node,
+                    format!(
+                        "a merge shape holds only <shape>s, found <{}>",
+                        tobj.tag.name()
+                    ),
+                ));
+            }
+            self.build_shape(t)?;
+        }
+        Ok(())
+    }
+
     pub(super) fn build_shape(&mut self, o: usize) -> Result<(), SceneError> {
         let p = self.p;
         let obj = &p.objects[o];
@@ -168,6 +194,9 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             }
             self.group(o)?;
             return Ok(());
+        }
+        if obj.kind == "merge" {
+            return self.build_merge(o);
         }
         if obj.kind == "instance" {
             let (line, _) = obj.pos;
@@ -667,6 +696,7 @@ const SHAPE_TYPES: &[&str] = &[
     "bsplinecurve",
     "shapegroup",
     "instance",
+    "merge",
 ];
 
 /// For a plugin name that differs from a known one only in case (the
