@@ -2,6 +2,7 @@
 //! file per method. Each is built from the scene's `<integrator>` element.
 
 pub mod aov;
+pub mod depth;
 pub mod direct;
 pub mod irrcache;
 pub mod moment;
@@ -259,6 +260,7 @@ pub const INTEGRATORS: &[&str] = &[
     "irrcache",
     "moment",
     "aov",
+    "depth",
     "volpath",
     "volpathmis",
     "prb",
@@ -295,6 +297,7 @@ fn create_here(spec: &IntegratorSpec) -> Result<Box<dyn Integrator>, String> {
         "irrcache" => Ok(Box::new(irrcache::IrrCache::from_spec(spec)?)),
         "moment" => Ok(Box::new(moment::Moment::from_spec(spec)?)),
         "aov" => Ok(Box::new(aov::AovIntegrator::from_spec(spec)?)),
+        "depth" => Ok(Box::new(depth::DepthIntegrator::from_spec(spec)?)),
         k if volpath::ALIASES.contains(&k) => {
             Ok(Box::new(volpath::VolPath::from_props(k, &spec.props)?))
         }
