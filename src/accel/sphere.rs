@@ -124,6 +124,33 @@ struct Group {
     r2: Vec4,
 }
 
+/// The lanes (a bitmask, as `Vec4::bitmask` numbers them) where
+/// [`intersect_sphere`] with `tmin >= 0` surely returns `None` because both
+/// roots are negative: the origin outside the sphere (`c = f·f - r^2 > 0`)
+/// and the ray moving away from its centre (`b = -f·d < 0`), for the
+/// values `a = d·d`, `b`, `c` and the discriminant `disc >= 0` as that
+/// function rounds them. There `q = b - sqrt(a disc) <= b < 0`, so `c / q`
+/// and `q / a` are negative, and strictly so — not `-0.0`, which would pass
+/// `t >= 0` — because the magnitude windows keep every quotient normal and
+/// finite: `2^-30 <= a <= 2^30`, `2^-60 <= |b| <= 2^60`, `c >= 2^-60`, `disc
+/// <= 2^60` give `|q| < 2^61`, `|c / q| >= 2^-121` and `2^-90 <= |q / a| <=
+/// 2^91`. Rays outside the windows take the full test. This spares the
+/// square root and two divisions for a ray leaving a sphere it starts on
+/// (every photon from a sphere light, every ray leaving the glass ball).
+#[inline(always)]
+fn behind(a: Vec4, b: Vec4, c: Vec4, disc: Vec4) -> u32 {
+    let (lo30, hi30) = (Vec4::splat(2f32.powi(-30)), Vec4::splat(2f32.powi(30)));
+    let (lo60, hi60) = (Vec4::splat(2f32.powi(-60)), Vec4::splat(2f32.powi(60)));
+    let nb = -b;
+    let ok = a.cmpge(lo30)
+        & a.cmple(hi30)
+        & nb.cmpge(lo60)
+        & nb.cmple(hi60)
+        & c.cmpge(lo60)
+        & disc.cmple(hi60);
+    ok.bitmask()
+}
+
 /// The top-level spheres of a scene tested with [`intersect_sphere`],
 /// beside an accelerator that holds the rest.
 ///
@@ -188,15 +215,18 @@ impl SphereSet {
     }
 
     /// Calls `f(k)` for every sphere `k` whose discriminant for `ray` is
-    /// non-negative (the line of the ray meets it), in order, until `f`
-    /// returns `false`; the others [`intersect_sphere`] would reject.
-    /// The lanes repeat that function's first lines: `f = o - c`,
-    /// `a = d·d`, `b = -f·d`, `l = f + (b / a) d`, `r^2 - l·l`.
+    /// non-negative (the line of the ray meets it) and that is not wholly
+    /// behind the ray's origin ([`behind`]), in order, until `f` returns
+    /// `false`; the others [`intersect_sphere`] would reject. The lanes
+    /// repeat that function's first lines: `f = o - c`, `a = d·d`, `b =
+    /// -f·d`, `l = f + (b / a) d`, `r^2 - l·l`, and its `c = f·f - r^2`.
     #[inline(always)]
     fn candidates(&self, ray: &Ray, mut f: impl FnMut(usize) -> bool) {
         let (o, d) = (ray.o, ray.d);
         let a = Vec4::splat(d.dot(d));
         let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
+        // The behind test needs `t >= tmin` to fail for negative roots.
+        let forward = ray.tmin >= 0.0;
         for (g, grp) in self.groups.iter().enumerate() {
             let fx = Vec4::splat(o.x) - grp.cx;
             let fy = Vec4::splat(o.y) - grp.cy;
@@ -206,6 +236,10 @@ impl SphereSet {
             let (lx, ly, lz) = (fx + s * dx, fy + s * dy, fz + s * dz);
             let disc = grp.r2 - (lx * lx + ly * ly + lz * lz);
             let mut mask = disc.cmpge(Vec4::ZERO).bitmask();
+            if forward && mask != 0 {
+                let c = (fx * fx + fy * fy + fz * fz) - grp.r2;
+                mask &= !behind(a, b, c, disc);
+            }
             while mask != 0 {
                 if !f(4 * g + mask.trailing_zeros() as usize) {
                     return;
@@ -384,5 +418,56 @@ mod lane_tests {
             hits > 15_000 && grazing_hits > 2_000,
             "{hits} {grazing_hits}"
         );
+    }
+
+    /// [`behind`] drops only spheres [`intersect_sphere`] misses: rays from
+    /// points on, just outside and just inside a sphere (its surface point
+    /// moved by `±1e-6` of the radius along the normal, or not at all), in
+    /// uniform directions, their lengths scaled by `2^k` for `k` in
+    /// `-20..20` (so `a`'s window, `2^-30..2^30`, is crossed both ways), `tmin =
+    /// 0`: wherever a lane says behind, the full test finds no root in
+    /// `[0, inf]`; and `closest` / `occluded` stay the plain test's bit for
+    /// bit. Exact: no tolerance (a dropped hit is a wrong answer).
+    #[test]
+    fn behind_lanes_drop_no_hit() {
+        let (center, radius) = (Vec3::new(0.6, 4.0, -0.4), 0.15f32);
+        let g = Geometry::Sphere { center, radius };
+        let set = SphereSet::new(&[&g]);
+        let (mut fired, mut checked) = (0u32, 0u32);
+        for i in 0..60_000u64 {
+            let mut sm = Sampler::new(12, i, 0);
+            let n = warp::square_to_uniform_sphere(sm.next_2d());
+            let d = warp::square_to_uniform_sphere(sm.next_2d());
+            let lift = [0.0, 1e-6, -1e-6][(i % 3) as usize];
+            let o = center + n * (radius * (1.0 + lift));
+            let k = (i % 40) as i32 - 20;
+            let r = Ray::new(o, d * 2f32.powi(k));
+            // `candidates`' values for this ray and sphere, one lane.
+            let f = r.o - center;
+            let a = r.d.dot(r.d);
+            let b = -f.dot(r.d);
+            let l = f + (b / a) * r.d;
+            let r2 = radius * radius;
+            let disc = r2 - l.dot(l);
+            let c = f.dot(f) - r2;
+            let full = intersect_sphere(r.o, r.d, center, radius, r.tmin, r.tmax);
+            if disc >= 0.0 {
+                checked += 1;
+                let s = Vec4::splat;
+                if behind(s(a), s(b), s(c), s(disc)) & 1 != 0 {
+                    fired += 1;
+                    assert!(full.is_none(), "{r:?}: behind, but {full:?}");
+                }
+            }
+            assert_eq!(
+                set.closest(&r).map(|(t, _)| t.to_bits()),
+                full.map(f32::to_bits),
+                "{r:?}"
+            );
+            assert_eq!(set.occluded(&r), full.is_some(), "{r:?}");
+        }
+        // About half the rays from outside leave the sphere, less those the
+        // windows send to the full test.
+        assert!(fired > 5_000 && checked > fired, "{fired} of {checked}");
     }
 }
