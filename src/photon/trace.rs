@@ -610,14 +610,17 @@ pub fn trace_photons_with(
     // The refill's emission across the lanes, where it applies (aimed at
     // the one target, or not aimed).
     let sphere_lights = lanes::sphere_lights(ctx);
-    let lane_emitter = if lanes::applies(ctx, opts, &spheres, &sphere_lights) {
+    let mesh_lights = lanes::mesh_lights(ctx);
+    let lane_emitter = if lanes::applies(ctx, opts, &spheres, &sphere_lights, &mesh_lights) {
         Some(lanes::LaneEmitter {
             lights: &sphere_lights,
+            meshes: &mesh_lights,
             aim: None,
         })
     } else if aimed::applies(ctx, opts, &spheres, &sphere_lights) {
         Some(lanes::LaneEmitter {
             lights: &sphere_lights,
+            meshes: &[],
             aim: Some(spheres[0]),
         })
     } else {

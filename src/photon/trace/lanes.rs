@@ -8,7 +8,11 @@
 //! seed, slide 79), the power `pi A L / p_choice` and the ray's offset
 //! origin. Each stage runs the same IEEE operations in the same order as
 //! the one-photon code, so every photon keeps its bits (the maps are the
-//! one-ray tracer's: `wavefront_maps_are_the_one_ray_maps`); the arithmetic
+//! one-ray tracer's: `wavefront_maps_are_the_one_ray_maps`). An untextured
+//! area light on a triangle mesh (the Cornell box's) is the other case
+//! ([`MeshLight`]): its triangle chosen by area per lane, then a uniform
+//! point on it (`ShapeSampler::sample`'s triangle arm) in the same stage as
+//! the sphere's point, each lane taking its own by a select. The arithmetic
 //! stages have no calls and no branches (the concentric map's two octant
 //! pairs and its centre are selects), so the compiler runs them over
 //! several lanes at once, and the one libm call, the sphere point's
@@ -20,8 +24,9 @@ use glam::{Vec2, Vec3};
 use super::{MapKind, PassOptions};
 use crate::context::Context;
 use crate::geometry::{gamma, offset_ray_origin, Frame};
-use crate::sampling::warp::sin_cos_quarter;
-use crate::sampling::Sampler;
+use crate::sampling::warp::{sin_cos_quarter, square_to_triangle};
+use crate::sampling::{Distribution1D, Sampler};
+use crate::scene::shape::{intersector_error, triangle};
 use crate::scene::{Emitter, Geometry, Spectrum};
 
 /// An untextured area light on a sphere, what its emission sample reads
@@ -69,12 +74,90 @@ pub(super) fn sphere_lights(ctx: &Context) -> Vec<Option<SphereLight>> {
         .collect()
 }
 
+/// A triangle of a [`MeshLight`]: its vertices, unit geometric normal
+/// (before `flip_normals`) and the intersector's error bound of its
+/// vertices, computed as `ShapeSampler::new` computes them (the same bits).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct LightTriangle {
+    p: [Vec3; 3],
+    n: Vec3,
+    err: Vec3,
+}
+
+/// An untextured area light on a triangle mesh, what its emission sample
+/// reads: the triangles' choice by area (the distribution
+/// `ShapeSampler::new` builds, the same weights in the same order, so the
+/// same choice for every `u`), the triangles, `flip_normals`, the radiance
+/// and the area of its sampler.
+#[derive(Clone, Debug)]
+pub(super) struct MeshLight {
+    choice: Distribution1D,
+    triangles: Vec<LightTriangle>,
+    flip: bool,
+    radiance: Spectrum,
+    area: f32,
+}
+
+/// Triangles a [`MeshLight`] holds at most (60 bytes each); a larger
+/// emitter mesh is left to [`super::emit`].
+const MAX_LIGHT_TRIANGLES: usize = 1 << 16;
+
+/// Per emitter of `ctx`'s scene, its [`MeshLight`] where it is one (an
+/// untextured area light on a mesh of at most [`MAX_LIGHT_TRIANGLES`]
+/// triangles), else `None`.
+pub(super) fn mesh_lights(ctx: &Context) -> Vec<Option<MeshLight>> {
+    (0..ctx.scene.emitters.len())
+        .map(|idx| {
+            let Emitter::Area {
+                shape,
+                radiance,
+                texture: None,
+            } = &ctx.scene.emitters[idx]
+            else {
+                return None;
+            };
+            let sm = ctx.lights.area_sampler(idx)?;
+            let sh = &ctx.scene.shapes[*shape];
+            let Geometry::Mesh(m) = &sh.geometry else {
+                return None;
+            };
+            if m.indices.len() > MAX_LIGHT_TRIANGLES {
+                return None;
+            }
+            let choice = Distribution1D::new((0..m.indices.len()).map(|i| {
+                let [a, b, c] = triangle(m, i);
+                0.5 * (b - a).cross(c - a).length() as f64
+            }))?;
+            let triangles = (0..m.indices.len())
+                .map(|i| {
+                    let [p0, p1, p2] = triangle(m, i);
+                    LightTriangle {
+                        p: [p0, p1, p2],
+                        n: (p1 - p0).cross(p2 - p0).normalize_or_zero(),
+                        err: intersector_error(p0, p1, p2),
+                    }
+                })
+                .collect();
+            Some(MeshLight {
+                choice,
+                triangles,
+                flip: sh.flip_normals,
+                radiance: *radiance,
+                area: sm.area(),
+            })
+        })
+        .collect()
+}
+
 /// How a pass's refill emits across its lanes: the pass's
-/// [`sphere_lights`], and the one target its photons are aimed at
-/// ([`super::aimed::emit_lanes_aimed`]) or `None` ([`emit_lanes`]).
+/// [`sphere_lights`] and [`mesh_lights`], and the one target its photons
+/// are aimed at ([`super::aimed::emit_lanes_aimed`], sphere lights only)
+/// or `None` ([`emit_lanes`]).
 pub(super) struct LaneEmitter<'a> {
     /// [`sphere_lights`] of the pass's context.
     pub(super) lights: &'a [Option<SphereLight>],
+    /// [`mesh_lights`] of the pass's context.
+    pub(super) meshes: &'a [Option<MeshLight>],
     /// The caustic target, where the photons are aimed.
     pub(super) aim: Option<(Vec3, f32)>,
 }
@@ -92,7 +175,7 @@ impl LaneEmitter<'_> {
         e: &mut Emissions<W>,
     ) {
         match self.aim {
-            None => emit_lanes(ctx, opts, self.lights, first, m, e),
+            None => emit_lanes(ctx, opts, self.lights, self.meshes, first, m, e),
             Some(s) => super::aimed::emit_lanes_aimed(ctx, opts, self.lights, s, first, m, e),
         }
     }
@@ -100,15 +183,17 @@ impl LaneEmitter<'_> {
 
 /// Whether a pass's refill takes [`emit_lanes`]: photons not aimed at
 /// targets, a scene without media, a path to trace (`max_depth > 0`), and
-/// some emitter of the case.
+/// some emitter of either case.
 pub(super) fn applies(
     ctx: &Context,
     opts: &PassOptions,
     spheres: &[(Vec3, f32)],
     lights: &[Option<SphereLight>],
+    meshes: &[Option<MeshLight>],
 ) -> bool {
     let aim = opts.kind == MapKind::Caustic && opts.targeting && !spheres.is_empty();
-    !aim && ctx.scene.media.is_empty() && opts.max_depth > 0 && lights.iter().any(Option::is_some)
+    let some = lights.iter().any(Option::is_some) || meshes.iter().any(Option::is_some);
+    !aim && ctx.scene.media.is_empty() && opts.max_depth > 0 && some
 }
 
 /// What [`emit_lanes`] made of a lane's photon.
@@ -152,25 +237,31 @@ impl<const W: usize> Default for Emissions<W> {
 
 /// Emit photons `first..first + m` (`m <= W`) into `e`, lane `j` holding
 /// photon `first + j`: its stream keyed by (seed, index) as [`super::emit`]
-/// keys it, the same four draws, and for a [`SphereLight`] emitter the
-/// sample of `aim::area_emission` bit for bit ([`LaneEmit::Path`] or
-/// [`LaneEmit::Dead`]); other emitters are left as [`LaneEmit::Other`].
-/// Only for a pass where [`applies`] holds.
+/// keys it, the same four draws, and for a [`SphereLight`] or
+/// [`MeshLight`] emitter the sample of `aim::area_emission` bit for bit
+/// ([`LaneEmit::Path`] or [`LaneEmit::Dead`]); other emitters are left as
+/// [`LaneEmit::Other`]. Only for a pass where [`applies`] holds.
 #[inline(never)]
 pub(super) fn emit_lanes<const W: usize>(
     ctx: &Context,
     opts: &PassOptions,
     lights: &[Option<SphereLight>],
+    meshes: &[Option<MeshLight>],
     first: u64,
     m: usize,
     e: &mut Emissions<W>,
 ) {
-    // Stage 1, per lane: the stream, its draws, the emitter and its light.
+    // Stage 1, per lane: the stream, its draws, the emitter and its light
+    // (on a mesh light, its triangle chosen by `u_extra`, as
+    // `ShapeSampler::sample` chooses it).
     let mut u_pos = [Vec2::ZERO; W];
     let mut u_dir = [Vec2::ZERO; W];
     let mut center = [Vec3::ZERO; W];
     let mut radius = [0.0f32; W];
     let mut flip = [false; W];
+    let mut on_mesh = [false; W];
+    let mut tri = [LightTriangle::default(); W];
+    let mut any_sphere = false;
     for j in 0..W {
         e.state[j] = LaneEmit::Other;
         if j >= m {
@@ -180,41 +271,72 @@ pub(super) fn emit_lanes<const W: usize>(
         let u_choice = s.next_1d();
         u_pos[j] = s.next_2d();
         u_dir[j] = s.next_2d();
-        let _u_extra = s.next_1d();
+        let u_extra = s.next_1d();
         e.samplers[j] = s;
         let Some((idx, pc)) = ctx.lights.choose_emitter(u_choice) else {
             continue;
         };
-        let Some(Some(l)) = lights.get(idx) else {
+        let (radiance, area) = if let Some(Some(l)) = lights.get(idx) {
+            center[j] = l.center;
+            radius[j] = l.radius;
+            flip[j] = l.flip;
+            any_sphere = true;
+            (l.radiance, l.area)
+        } else if let Some(Some(ml)) = meshes.get(idx) {
+            let (i, _, _) = ml.choice.sample(u_extra);
+            tri[j] = ml.triangles[i];
+            flip[j] = ml.flip;
+            on_mesh[j] = true;
+            (ml.radiance, ml.area)
+        } else {
             continue;
         };
         // `area_emission`'s power and its test.
-        let power = l.radiance * (std::f32::consts::PI * l.area / pc);
+        let power = radiance * (std::f32::consts::PI * area / pc);
         e.state[j] = if power.max_element() > 0.0 && power.is_finite() {
             LaneEmit::Path
         } else {
             LaneEmit::Dead
         };
         e.power[j] = power;
-        center[j] = l.center;
-        radius[j] = l.radius;
-        flip[j] = l.flip;
     }
     // The arithmetic stages run over the first `m` lanes rounded up to a
     // multiple of 4 (the vector width; the lanes past `m` compute on
     // zeros and are never read).
     let mv = m.next_multiple_of(4).min(W);
-    // Stages 2 and 3: `square_to_uniform_sphere` across the lanes.
-    let UniformSphereLanes { z, r, cos, sin } = uniform_sphere_lanes(&u_pos, m, mv);
-    // Stage 4: the point (`aim::area_point`'s sphere arm), the direction
-    // (`square_to_cosine_hemisphere` about the normal) and the offset
-    // origin (`SurfacePoint::spawn_ray`).
+    // Stages 2 and 3: `square_to_uniform_sphere` across the lanes (its
+    // `sincosf` skipped where no lane is on a sphere).
+    let UniformSphereLanes { z, r, cos, sin } = if any_sphere {
+        uniform_sphere_lanes(&u_pos, m, mv)
+    } else {
+        UniformSphereLanes {
+            z: [0.0; W],
+            r: [0.0; W],
+            cos: [0.0; W],
+            sin: [0.0; W],
+        }
+    };
+    // Stage 4: the point (`aim::area_point`'s sphere arm, or
+    // `ShapeSampler::sample`'s triangle arm: both computed, the lane's
+    // taken by a select), the direction (`square_to_cosine_hemisphere`
+    // about the normal) and the offset origin (`SurfacePoint::spawn_ray`).
     for j in 0..mv {
         let dir = Vec3::new(r[j] * cos[j], r[j] * sin[j], z[j]);
         let (c, rad) = (center[j], radius[j]);
-        let p = c + dir * rad;
-        let p_error = gamma(5) * (dir * rad).abs() + gamma(2) * (c.abs() + p.abs());
-        let n = if flip[j] { -dir } else { dir };
+        let ps = c + dir * rad;
+        let es = gamma(5) * (dir * rad).abs() + gamma(2) * (c.abs() + ps.abs());
+        let t = &tri[j];
+        let [p0, p1, p2] = t.p;
+        let b = square_to_triangle(u_pos[j]);
+        let b0 = 1.0 - b.x - b.y;
+        let pt = b0 * p0 + b.x * p1 + b.y * p2;
+        let et = gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs()) + t.err;
+        let (p, p_error, nn) = if on_mesh[j] {
+            (pt, et, t.n)
+        } else {
+            (ps, es, dir)
+        };
+        let n = if flip[j] { -nn } else { nn };
         let local = cosine_hemisphere_selects(u_dir[j]);
         let d = Frame::from_normal(n).to_world(local);
         e.origin[j] = offset_ray_origin(p, p_error, n, d);
@@ -296,10 +418,10 @@ mod tests {
     /// [`LaneEmit::Path`] with the ray's origin and direction and the power
     /// of `area_emission` for the same draws (a [`LaneEmit::Dead`] lane
     /// would have to be its dropped sample), and its stream's next draw is
-    /// the one-photon stream's. A mesh light (the Cornell box) is not the
-    /// case, nor a light of no radiance (no emitter to choose): every lane
-    /// is [`LaneEmit::Other`], left to `emit`, and for the mesh light
-    /// [`applies`] says no.
+    /// the one-photon stream's. The Cornell box's mesh light, as it is and
+    /// flipped, likewise (its two triangles chosen per lane). A light of
+    /// no radiance is not the case (no emitter to choose): every lane is
+    /// [`LaneEmit::Other`], left to `emit`.
     #[test]
     fn lane_emission_is_the_area_emission() {
         for (file, flip, dark) in [
@@ -307,6 +429,8 @@ mod tests {
             ("scenes/glass-sphere-caustic.xml", true, false),
             ("scenes/glass-sphere-caustic.xml", false, true),
             ("scenes/cornell-box.xml", false, false),
+            ("scenes/cornell-box.xml", true, false),
+            ("scenes/cornell-box.xml", false, true),
         ] {
             let scene = super::super::tests::emission_scene(file, flip, dark);
             let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
@@ -316,8 +440,20 @@ mod tests {
                 accel: acc.as_ref(),
                 lights: &lights,
             };
-            let sphere = file.contains("glass");
             let table = sphere_lights(&ctx);
+            let meshes = mesh_lights(&ctx);
+            assert_eq!(
+                (
+                    table.iter().flatten().count(),
+                    meshes.iter().flatten().count()
+                ),
+                if file.contains("glass") {
+                    (1, 0)
+                } else {
+                    (0, 1)
+                },
+                "{file}"
+            );
             let (mut paths, mut dead, mut other) = (0, 0, 0);
             for kind in [MapKind::Global, MapKind::Caustic] {
                 let opts = PassOptions {
@@ -328,13 +464,13 @@ mod tests {
                     max_depth: 8,
                 };
                 if !dark {
-                    assert_eq!(applies(&ctx, &opts, &[], &table), sphere, "{file}");
+                    assert!(applies(&ctx, &opts, &[], &table, &meshes), "{file}");
                 }
                 let mut em = Emissions::<16>::default();
                 let (mut first, mut batch) = (0u64, 1usize);
                 while first < 20_000 {
                     let m = batch.min((20_000 - first) as usize);
-                    emit_lanes::<16>(&ctx, &opts, &table, first, m, &mut em);
+                    emit_lanes::<16>(&ctx, &opts, &table, &meshes, first, m, &mut em);
                     for j in 0..m {
                         let i = first + j as u64;
                         let mut s = Sampler::new(opts.seed, i, 0x9407_0000 + kind as u64);
@@ -372,7 +508,7 @@ mod tests {
                     batch = batch % 16 + 1;
                 }
             }
-            if !sphere || dark {
+            if dark {
                 assert_eq!((paths, dead, other), (0, 0, 40_000), "{file}");
             } else {
                 assert_eq!((paths, dead, other), (40_000, 0, 0), "{file}");
