@@ -317,30 +317,84 @@ pub(super) fn emit_lanes<const W: usize>(
         }
     };
     // Stage 4: the point (`aim::area_point`'s sphere arm, or
-    // `ShapeSampler::sample`'s triangle arm: both computed, the lane's
-    // taken by a select), the direction (`square_to_cosine_hemisphere`
-    // about the normal) and the offset origin (`SurfacePoint::spawn_ray`).
-    for j in 0..mv {
-        let dir = Vec3::new(r[j] * cos[j], r[j] * sin[j], z[j]);
-        let (c, rad) = (center[j], radius[j]);
-        let ps = c + dir * rad;
-        let es = gamma(5) * (dir * rad).abs() + gamma(2) * (c.abs() + ps.abs());
-        let t = &tri[j];
-        let [p0, p1, p2] = t.p;
-        let b = square_to_triangle(u_pos[j]);
-        let b0 = 1.0 - b.x - b.y;
-        let pt = b0 * p0 + b.x * p1 + b.y * p2;
-        let et = gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs()) + t.err;
-        let (p, p_error, nn) = if on_mesh[j] {
-            (pt, et, t.n)
-        } else {
-            (ps, es, dir)
-        };
-        let n = if flip[j] { -nn } else { nn };
-        let local = cosine_hemisphere_selects(u_dir[j]);
-        let d = Frame::from_normal(n).to_world(local);
-        e.origin[j] = offset_ray_origin(p, p_error, n, d);
-        e.dir[j] = d;
+    // `ShapeSampler::sample`'s triangle arm; where the lanes hold both
+    // kinds, both computed and the lane's taken by a select), the
+    // direction (`square_to_cosine_hemisphere` about the normal) and the
+    // offset origin (`SurfacePoint::spawn_ray`).
+    let any_mesh = on_mesh[..m].iter().any(|&b| b);
+    let lanes = StageFour {
+        u_pos: &u_pos,
+        u_dir: &u_dir,
+        center: &center,
+        radius: &radius,
+        flip: &flip,
+        on_mesh: &on_mesh,
+        tri: &tri,
+        sphere: UniformSphereLanes { z, r, cos, sin },
+    };
+    match (any_sphere, any_mesh) {
+        (true, false) => lanes.run::<true, false>(mv, e),
+        (false, true) => lanes.run::<false, true>(mv, e),
+        _ => lanes.run::<true, true>(mv, e),
+    }
+}
+
+/// What [`emit_lanes`]'s last stage reads, by lane.
+struct StageFour<'a, const W: usize> {
+    u_pos: &'a [Vec2; W],
+    u_dir: &'a [Vec2; W],
+    center: &'a [Vec3; W],
+    radius: &'a [f32; W],
+    flip: &'a [bool; W],
+    on_mesh: &'a [bool; W],
+    tri: &'a [LightTriangle; W],
+    sphere: UniformSphereLanes<W>,
+}
+
+impl<const W: usize> StageFour<'_, W> {
+    /// The point, direction and origin of the first `mv` lanes into `e`;
+    /// `SPHERE` / `MESH`: whether some lane is on a sphere / mesh light
+    /// (the other kind's arithmetic is left out where none is).
+    #[inline(always)]
+    fn run<const SPHERE: bool, const MESH: bool>(&self, mv: usize, e: &mut Emissions<W>) {
+        let UniformSphereLanes { z, r, cos, sin } = &self.sphere;
+        for j in 0..mv {
+            let dir = Vec3::new(r[j] * cos[j], r[j] * sin[j], z[j]);
+            let sphere_point = || {
+                let (c, rad) = (self.center[j], self.radius[j]);
+                let p = c + dir * rad;
+                let err = gamma(5) * (dir * rad).abs() + gamma(2) * (c.abs() + p.abs());
+                (p, err, dir)
+            };
+            let mesh_point = || {
+                let t = &self.tri[j];
+                let [p0, p1, p2] = t.p;
+                let b = square_to_triangle(self.u_pos[j]);
+                let b0 = 1.0 - b.x - b.y;
+                let p = b0 * p0 + b.x * p1 + b.y * p2;
+                let err =
+                    gamma(6) * ((b0 * p0).abs() + (b.x * p1).abs() + (b.y * p2).abs()) + t.err;
+                (p, err, t.n)
+            };
+            let (p, p_error, nn) = match (SPHERE, MESH) {
+                (true, false) => sphere_point(),
+                (false, true) => mesh_point(),
+                _ => {
+                    let (s, t) = (sphere_point(), mesh_point());
+                    if self.on_mesh[j] {
+                        t
+                    } else {
+                        s
+                    }
+                }
+            };
+            let n = if self.flip[j] { -nn } else { nn };
+            let u_dir = self.u_dir[j];
+            let local = cosine_hemisphere_selects(u_dir);
+            let d = Frame::from_normal(n).to_world(local);
+            e.origin[j] = offset_ray_origin(p, p_error, n, d);
+            e.dir[j] = d;
+        }
     }
 }
 
