@@ -176,9 +176,11 @@ fn uniform_phase_and_other_filters_are_the_uniform_render() {
 /// allocated and uniform. The image mean of the allocated renders must
 /// agree with the reference's within 5 standard errors, the standard error
 /// measured from the spread of the seeds' means (the allocated ones' over
-/// 8, the reference's as the uniform ones' over 32 = 2048 / 64); a pixel
-/// biased by its count decision (the pixel's samples choose how many more
-/// it gets) would show as a shift of the mean. And the allocation must
+/// 8, the reference's as the uniform ones' over 32 = 2048 / 64). This
+/// scene's direct lighting has no heavy tail, so a count decided from the
+/// pixel's own samples passes here too (0.7054 against 0.7035, 2.9
+/// standard errors, checked by swapping the rule): the bias test is
+/// `tests/review14.rs`'s heavy-tailed integrand. And the allocation must
 /// lower the relMSE against the reference at equal samples (the
 /// constant square's pixels need none beyond the floor).
 #[test]

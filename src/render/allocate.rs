@@ -17,9 +17,12 @@
 //! - **Uniform phase**: [`UNIFORM_SAMPLES`] per pixel first (the driver's
 //!   usual passes), so the variance read is not itself noise.
 //! - **Score** `a_i = sqrt(sum_ch w_ch v_ch)`, read from the 8 pixels
-//!   around pixel `i` ([`ring_scores`]: each from its own samples of all
-//!   completed passes, Welford per channel merged in pass order, `w` from its
-//!   own mean), not from pixel `i`'s samples, which would bias it. The cost is taken as **uniform**: a per-pixel
+//!   around pixel `i` ([`ring_scores`]: each from its own samples of the
+//!   uniform phase, Welford per channel merged in pass order, `w` from its
+//!   own mean), once, when the uniform phase ends: not from pixel `i`'s
+//!   samples, which would bias it, and not from samples taken after the
+//!   uniform phase, whose number the allocation chose from scores that
+//!   read pixel `i` (see [`ring_scores`]). The cost is taken as **uniform**: a per-pixel
 //!   clock would make the allocation depend on the timing (and so on the
 //!   thread count and the load), and the near-optimum is flat: samples off by
 //!   a factor `r` cost `(r + 1/r) / 2` in variance, 1.06 at `r = sqrt(2)`
@@ -114,10 +117,14 @@ pub fn score(ch: &[Welford; 3]) -> f64 {
 /// keeps the miss, one that caught it takes many more and dilutes it, so
 /// the image loses the tail's energy (measured: -1.6% of the glass box's
 /// mean under `path`, BENCHMARKS.md). The neighbours' samples are
-/// independent of the pixel's, so its count says nothing about its own
-/// samples (to the second order: the neighbours' counts depend on it), and
-/// the variance of the pixels seen through a sphere, contiguous regions, is
-/// read as well from the ring as from the pixel.
+/// independent of the pixel's only where their number does not depend on
+/// it: the driver passes the uniform phase's statistics only. Read from
+/// every completed pass, a pixel that caught a rare bright path raised its
+/// neighbours' counts, and their `v / m^2` (one hit in `N` samples reads
+/// about `N`) raised its own next count, which diluted the hit: -11% of a
+/// heavy-tailed integrand's mean (`tests/review14.rs`). The variance of
+/// the pixels seen through a sphere, contiguous regions, is read as well
+/// from the ring as from the pixel.
 pub fn ring_scores(ch: &[[Welford; 3]], w: u32, h: u32) -> Vec<f64> {
     let e: Vec<f64> = ch.iter().map(|c| score(c).powi(2)).collect();
     let (w, h) = (w as i64, h as i64);
@@ -215,9 +222,9 @@ pub struct AllocationReport {
     pub max: u32,
     /// Mean samples of a pixel.
     pub mean: f64,
-    /// Pixels that the last allocated pass put at the cap.
+    /// Pixels that the last completed allocated pass put at the cap.
     pub at_cap: u64,
-    /// Pixels whose score the last allocated pass raised to the floor.
+    /// Pixels whose score the last completed allocated pass raised to the floor.
     pub at_floor: u64,
 }
 

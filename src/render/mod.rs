@@ -56,7 +56,8 @@
 //! [`Allocation::Variance`] (and the box filter, without adaptive sampling),
 //! once every pixel has [`allocate::UNIFORM_SAMPLES`], a pass's samples
 //! (its nominal spp times the pixels) are spread in proportion to each
-//! pixel's estimated `sqrt(w v)`, read from the completed passes only; pixel
+//! pixel's estimated `sqrt(w v)`, read once from the uniform phase's samples
+//! of its 8 neighbours (so no pixel's count depends on its own samples); pixel
 //! `p`'s samples keep the indices `done_p, done_p + 1, ...` of its own
 //! stream, so the image depends on the passes alone, never on the thread
 //! count. `spp` and `spp_done` are then the nominal mean per pixel.
@@ -725,6 +726,10 @@ pub fn render_range(
     } else {
         Vec::new()
     };
+    // The floored scores of the allocated passes (read once) and the last
+    // allocated pass's (pixels at the cap, at the floor) until it completes.
+    let mut frozen_scores: Option<(Vec<f64>, u64)> = None;
+    let mut pending_report = (0u64, 0u64);
     // Samples each pixel has (the next one's index in its stream).
     let mut done = vec![first; npix];
     let mut halves: Vec<([f64; 6], [u32; 2])> = if want_halves {
@@ -790,18 +795,20 @@ pub fn render_range(
         // This pass's samples per pixel: the same count for every sampling
         // pixel, or (after the uniform phase) the allocation's.
         let pass_counts = if allocating && s0 >= uniform_end {
-            let scores = allocate::ring_scores(&moments, w, h);
-            let (scores, raised) = allocate::floored(&scores);
+            // The scores are read once, from the uniform phase's samples
+            // (module notes of `allocate`: no pixel's count may depend on
+            // samples whose number depended on it).
+            let (scores, raised) = frozen_scores
+                .get_or_insert_with(|| allocate::floored(&allocate::ring_scores(&moments, w, h)));
             let (counts, at_cap) = allocate::allocate(
-                &scores,
+                scores,
                 &done,
                 (s1 - s0) as u64 * npix as u64,
                 allocate::COUNT_CAP,
             );
-            if let Some(r) = alloc_report.as_mut() {
-                r.at_cap = at_cap;
-                r.at_floor = raised;
-            }
+            // Reported once the pass is complete (a dropped pass is not in
+            // the image).
+            pending_report = (at_cap, *raised);
             PassCounts {
                 starts: done.clone(),
                 counts,
@@ -816,6 +823,8 @@ pub fn render_range(
             }
         };
         let allocated_pass = allocating && s0 >= uniform_end;
+        // The per-pixel statistics the allocation reads: the uniform phase's.
+        let collect = allocating && !allocated_pass;
         let pass_ref = &pass_counts;
         // A wavefront integrator takes a tile's samples together (only
         // with the three colour channels: no integrator AOVs).
@@ -837,7 +846,7 @@ pub fn render_range(
                     lum: Vec::with_capacity(if want_lum { n } else { 0 }),
                     aov: Vec::with_capacity(if want_hit { n } else { 0 }),
                     halves: Vec::with_capacity(if want_halves { n } else { 0 }),
-                    moments: Vec::with_capacity(if allocating { n } else { 0 }),
+                    moments: Vec::with_capacity(if collect { n } else { 0 }),
                     stats: Stats::default(),
                 };
                 if batched {
@@ -846,7 +855,7 @@ pub fn render_range(
                         lum: want_lum,
                         hit: want_hit,
                         halves: want_halves,
-                        moments: allocating,
+                        moments: collect,
                     };
                     let stop = || {
                         cancel.load(Ordering::Relaxed)
@@ -905,7 +914,7 @@ pub fn render_range(
                             if want_hit {
                                 first_hit(ctx, &ray, &mut av);
                             }
-                            if allocating {
+                            if collect {
                                 for (c, v) in mo.iter_mut().zip(&values[..3]) {
                                     c.push(*v as f64);
                                 }
@@ -929,7 +938,7 @@ pub fn render_range(
                         if want_halves {
                             out.halves.push(half);
                         }
-                        if allocating {
+                        if collect {
                             out.moments.push(mo);
                         }
                     }
@@ -961,7 +970,7 @@ pub fn render_range(
                     film.add_count(p, out.counts[k]);
                     samples += out.counts[k] as u64;
                     done[p] += out.counts[k];
-                    if allocating {
+                    if collect {
                         for (m, o) in moments[p].iter_mut().zip(&out.moments[k]) {
                             m.merge(o);
                         }
@@ -989,6 +998,7 @@ pub fn render_range(
             if let Some(r) = alloc_report.as_mut() {
                 r.used = true;
                 r.passes += 1;
+                (r.at_cap, r.at_floor) = pending_report;
             }
         }
         elapsed_completed = start.elapsed();
