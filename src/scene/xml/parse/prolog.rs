@@ -15,9 +15,13 @@
 use std::borrow::Cow;
 
 /// `text` with document-level character data before the first and after
-/// the last markup, and an XML declaration that does not open the file,
-/// replaced by spaces (newlines kept). Unchanged (borrowed) when the file
-/// has none of them.
+/// the last markup, and an XML declaration that follows such data or
+/// blank lines, replaced by spaces (newlines kept). Unchanged (borrowed)
+/// when the file has none of them. Not blanked, so still refused with
+/// their line (Mitsuba 3.9.1 loads them): text between two markups outside
+/// the root (after the declaration, after a comment), a declaration after
+/// a comment or a second one, CDATA outside the root, and trailing text
+/// holding a `>`.
 pub(crate) fn pugixml_prolog(text: &str) -> Cow<'_, str> {
     let body = text.strip_prefix('\u{feff}').unwrap_or(text);
     let bom = text.len() - body.len();
