@@ -83,7 +83,8 @@ struct RenderArgs {
     /// (every pixel the same) or `variance` (after 16 spp, in proportion to
     /// each pixel's estimated sqrt(weighted variance); box filter only).
     /// Default: variance for irrcache and photonmapper under --time or
-    /// --target-error, else uniform.
+    /// --target-error, else uniform. With variance, --spp bounds the mean
+    /// samples per pixel (a pixel may take up to 32x the mean).
     #[arg(long, value_name = "uniform|variance")]
     allocation: Option<String>,
     /// Debug outputs beside the image as <stem>.<aov>.exr: albedo, normal,
