@@ -194,12 +194,15 @@ pub fn envmap_direction(uv: Vec2) -> (Vec3, f32) {
     (Vec3::new(st * phi.sin(), ct, -st * phi.cos()), st)
 }
 
-/// Bilinear lookup in a lat-long image at `uv` (u wraps, v clamps), pixel
-/// centres at `(i + 0.5) / width`.
+/// Bilinear lookup in a lat-long image at `uv` (u wraps, v clamps), Mitsuba
+/// 3's `envmap` convention (`eval_spectrum` in `src/emitters/envmap.cpp`):
+/// column `i` is centred at `u = (i + 0.5) / width` (texel-centred phi), row
+/// `j` at `v = j / (height - 1)` (align-corners theta: the first and last
+/// rows sit on the poles).
 pub fn envmap_lookup(img: &Image, uv: Vec2) -> Spectrum {
     let (w, h) = (img.width as i64, img.height as i64);
     let x = uv.x * w as f32 - 0.5;
-    let y = uv.y * h as f32 - 0.5;
+    let y = uv.y.clamp(0.0, 1.0) * (h - 1) as f32;
     let (x0, y0) = (x.floor(), y.floor());
     let (fx, fy) = (x - x0, y - y0);
     let px = |xi: i64, yi: i64| {

@@ -19,6 +19,44 @@ fn envmap_uv_round_trip() {
     assert!(envmap_uv(-Vec3::Z).x.abs() < 1e-6);
 }
 
+/// `envmap_lookup` against Mitsuba 3.9.1's `envmap` (scalar_rgb) on a 4x3
+/// ramp image (R = column, G = row): `emitter.eval` along the direction of
+/// (u, v) returned these values (`bench/mitsuba_refs.py`'s envmap failures
+/// came from the row convention: texel-centred v put row 0 at v = 1/6).
+/// Bilinear interpolation of a linear ramp is exact, so the tolerance is f32
+/// rounding only.
+#[test]
+fn envmap_lookup_matches_mitsuba_texel_convention() {
+    let (w, h) = (4, 3);
+    let img = Image {
+        width: w,
+        height: h,
+        pixels: (0..h)
+            .flat_map(|y| (0..w).map(move |x| [x as f32, y as f32, 1.0]))
+            .collect(),
+    };
+    // (u, v, R, G) from Mitsuba: u texel-centred and wrapping, v align-corners.
+    let cases = [
+        (0.125, 0.5, 0.0, 1.0),
+        (0.0625, 0.5, 0.75, 1.0),
+        (0.25, 0.5, 0.5, 1.0),
+        (0.375, 0.5, 1.0, 1.0),
+        (0.5, 0.5, 1.5, 1.0),
+        (0.125, 0.1, 0.0, 0.2),
+        (0.125, 1.0 / 6.0, 0.0, 1.0 / 3.0),
+        (0.125, 0.75, 0.0, 1.5),
+        (0.125, 1.0, 0.0, 2.0),
+        (0.125, 0.0, 0.0, 0.0),
+    ];
+    for (u, v, r, g) in cases {
+        let c = envmap_lookup(&img, Vec2::new(u, v));
+        assert!(
+            (c.x - r).abs() < 1e-5 && (c.y - g).abs() < 1e-5 && (c.z - 1.0).abs() < 1e-5,
+            "uv ({u}, {v}): {c}, Mitsuba ({r}, {g}, 1)"
+        );
+    }
+}
+
 #[test]
 fn sphere_cone_samples_hit_the_visible_cap_with_the_right_density() {
     let (c, r) = (Vec3::new(0.0, 0.0, 5.0), 1.5);
