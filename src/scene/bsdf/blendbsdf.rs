@@ -28,7 +28,7 @@
 use crate::scene::texture::TexPoint;
 
 use super::Bsdf;
-use crate::scene::texture::{luminance, Texture};
+use crate::scene::texture::Texture;
 
 /// Blend of two BSDFs.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,7 +44,7 @@ pub struct BlendBsdf {
 impl BlendBsdf {
     /// The weight of the second BSDF at `uv`, in [0, 1].
     pub fn weight_at(&self, uv: TexPoint) -> f32 {
-        let w = luminance(self.weight.eval(uv));
+        let w = self.weight.eval_1(uv);
         if w.is_nan() {
             0.0
         } else {

@@ -47,7 +47,7 @@
 use crate::scene::texture::TexPoint;
 
 use super::Bsdf;
-use crate::scene::texture::{luminance, Texture};
+use crate::scene::texture::Texture;
 
 /// Opacity mask around a nested BSDF.
 #[derive(Clone, Debug, PartialEq)]
@@ -61,7 +61,7 @@ pub struct Mask {
 impl Mask {
     /// The opacity at `uv`, in [0, 1].
     pub fn opacity_at(&self, uv: TexPoint) -> f32 {
-        let a = luminance(self.opacity.eval(uv));
+        let a = self.opacity.eval_1(uv);
         if a.is_nan() {
             0.0
         } else {

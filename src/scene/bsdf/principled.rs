@@ -126,13 +126,11 @@ pub struct Principled {
     pub clearcoat_sampling_rate: f32,
 }
 
-/// A texture's scalar value (Mitsuba's `eval_1`): the float of a grey
-/// constant, else the luminance.
+/// A texture's scalar value: Mitsuba's `eval_1` ([`Texture::eval_1`]: the
+/// float of a grey colour, else the luminance; a checkerboard's squares
+/// swapped as Mitsuba's `checkerboard::eval_1` has them).
 pub(super) fn scalar(t: &Texture, uv: TexPoint) -> f32 {
-    match t {
-        Texture::Constant(c) if c.x == c.y && c.y == c.z => c.x,
-        _ => luminance(t.eval(uv)),
-    }
+    t.eval_1(uv)
 }
 
 pub(super) fn opt(t: &Option<Texture>, uv: TexPoint) -> f32 {

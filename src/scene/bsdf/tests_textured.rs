@@ -245,3 +245,60 @@ fn textured_roughness_from_xml() {
         assert!(e.contains(want) && e.contains(":2:"), "{body}: {e}");
     }
 }
+
+/// Scalar parameters read a checkerboard through Mitsuba's `eval_1`, whose
+/// squares are the opposite of its colour `eval` ([`Texture::eval_1`]):
+/// `principled`'s `metallic`, `blendbsdf`'s `weight` and `mask`'s
+/// `opacity` with a checkerboard of (0.05, 0.8) must, on a square where the
+/// colour lookup is `color0`, be the BSDF with the constant 0.8 there, bit
+/// for bit (the same arithmetic on the same f32). Mitsuba 3.9.1 renders
+/// `tests/scenes/bsdf_spheres/test_texturedprincipled*` this way
+/// (`bench/mitsuba_refs.py`: 42% of the pixels failed its z-test with
+/// `color0` there).
+#[test]
+fn scalar_parameters_read_the_checkerboard_as_mitsuba_eval_1() {
+    use super::tests_xml::only_bsdf;
+    let checker = r#"<texture name="NAME" type="checkerboard"><transform name="to_uv"><scale x="4" y="4"/></transform><float name="color0" value="0.05"/><float name="color1" value="0.8"/></texture>"#;
+    let cases = [
+        (
+            r#"<bsdf type="principled"><float name="roughness" value="0.3"/>X</bsdf>"#,
+            "metallic",
+        ),
+        (
+            r#"<bsdf type="blendbsdf">X<bsdf type="diffuse"/><bsdf type="roughconductor"/></bsdf>"#,
+            "weight",
+        ),
+        (
+            r#"<bsdf type="mask">X<bsdf type="roughconductor"/></bsdf>"#,
+            "opacity",
+        ),
+    ];
+    let it = interaction(Vec3::new(0.3, -0.2, 0.8));
+    // uv (0.25, 0.75) * 4 = (1, 3): both fractions 0, on a color0 square.
+    let Texture::Checkerboard(c) = checker_of(checker) else {
+        unreachable!()
+    };
+    assert!(c.is_color0(it.uv));
+    for (body, name) in cases {
+        let tex = only_bsdf(&body.replace('X', &checker.replace("NAME", name)));
+        let flat = only_bsdf(&body.replace('X', &format!(r#"<float name="{name}" value="0.8"/>"#)));
+        assert_ne!(tex, flat, "{name}");
+        for (ti, ph) in [(10.0f32, 0.5f32), (45.0, 2.0), (70.0, 4.0)] {
+            let wi = it.shading.to_world(dir(ti, ph));
+            assert_eq!(eval(&tex, &it, wi), eval(&flat, &it, wi), "{name}: eval");
+            assert_eq!(pdf(&tex, &it, wi), pdf(&flat, &it, wi), "{name}: pdf");
+        }
+    }
+}
+
+fn checker_of(xml: &str) -> Texture {
+    use super::tests_xml::only_bsdf;
+    let s = format!(
+        r#"<bsdf type="diffuse">{}</bsdf>"#,
+        xml.replace("NAME", "reflectance")
+    );
+    match only_bsdf(&s) {
+        Bsdf::Diffuse(d) => d.reflectance,
+        b => panic!("{b:?}"),
+    }
+}
