@@ -28,7 +28,8 @@ Besides: "own-var", the same z-test and level with caustica's own
 per-sample variance (its `moment` AOV, where the integrator has one; not
 for `ptracer`) and caustica's real sample count, plus the reference's noise
 taken at 32000 spp (test_renders.py's default reference spp): a bias test at
-caustica's own noise, z = |img - ref| / sqrt(var_c / n_c + var_ref / 32000).
+caustica's own noise, z = |img - ref| / sqrt(var_c / n_c + var_ref / 32000),
+each per-sample variance clamped to at least 1e-4 as Mitsuba's test does.
 The image mean over the reference's (RGB), relMSE = mean of
 (x - ref)^2 / (ref^2 + 1e-2), the failing share, the bounding box and centre
 of the failing pixels, and per scene OUT/<scene>_{img,ref,fail}.exr (fail:
@@ -106,9 +107,10 @@ def read_rgb(path):
     return a[:, :, :3]
 
 
-def z_test(img, spp, ref, var):
-    """Mitsuba's per-pixel-channel p-values (test_renders.py z_test)."""
-    var = np.maximum(var, 1e-4)
+def z_test(img, spp, ref, var, floor=1e-4):
+    """Mitsuba's per-pixel-channel p-values (test_renders.py z_test; the
+    variance clamped to at least `floor`)."""
+    var = np.maximum(var, floor)
     z = np.abs(img - ref) * np.sqrt(spp / var)
     return np.array([math.erfc(v / math.sqrt(2.0)) for v in z.ravel()]).reshape(z.shape)
 
@@ -122,8 +124,8 @@ def verdict(img_rgb, spp, ref_rgb, var_rgb, own=None):
         p = z_test(to_xyz(img_rgb), spp, to_xyz(ref_rgb), to_xyz(var_rgb))
     else:
         var_c, n_c = own
-        var = np.maximum(var_c, 0.0) / n_c + np.maximum(to_xyz(var_rgb), 1e-4) / 32000
-        p = z_test(to_xyz(img_rgb), 1.0, to_xyz(ref_rgb), var)
+        var = np.maximum(var_c, 1e-4) / n_c + np.maximum(to_xyz(var_rgb), 1e-4) / 32000
+        p = z_test(to_xyz(img_rgb), 1.0, to_xyz(ref_rgb), var, floor=0.0)
     alpha = 1.0 - (1.0 - SIGNIFICANCE) ** (1.0 / pixels)
     ok = p > alpha
     passes = np.count_nonzero(ok) / 3 >= 0.9975 * pixels
