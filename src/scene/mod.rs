@@ -7,6 +7,7 @@ pub mod builtin;
 pub mod camera;
 pub mod curve;
 pub mod cylinder;
+pub mod image_decode;
 pub mod instance;
 pub mod light;
 pub mod mesh_attribute;

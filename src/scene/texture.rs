@@ -350,7 +350,7 @@ impl Bitmap {
         filter: FilterType,
         wrap: WrapMode,
     ) -> Result<Bitmap, String> {
-        use image::{DynamicImage, ImageFormat};
+        use image::ImageFormat;
         let is_pfm = path
             .extension()
             .and_then(|e| e.to_str())
@@ -429,32 +429,9 @@ impl Bitmap {
         let img = reader
             .decode()
             .map_err(|e| format!("cannot decode image: {e}"))?;
-        let grey = matches!(
-            img,
-            DynamicImage::ImageLuma8(_)
-                | DynamicImage::ImageLumaA8(_)
-                | DynamicImage::ImageLuma16(_)
-                | DynamicImage::ImageLumaA16(_)
-        );
         let (width, height) = (img.width() as usize, img.height() as usize);
-        let decode = |c: f32| {
-            if linear || raw {
-                c
-            } else {
-                srgb_to_linear(c)
-            }
-        };
-        let texels: Vec<Vec3> = if grey {
-            img.to_luma32f()
-                .pixels()
-                .map(|p| Vec3::splat(decode(p.0[0])))
-                .collect()
-        } else {
-            img.to_rgb32f()
-                .pixels()
-                .map(|p| Vec3::new(decode(p.0[0]), decode(p.0[1]), decode(p.0[2])))
-                .collect()
-        };
+        // 8-bit data through a 256-entry table (bit-identical; see the module).
+        let texels = super::image_decode::linear_texels(&img, linear || raw);
         if let Some(i) = texels.iter().position(|t| !t.is_finite()) {
             return Err(format!(
                 "texel ({}, {}) is not finite",
