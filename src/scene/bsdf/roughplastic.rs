@@ -58,7 +58,10 @@
 
 use crate::scene::texture::TexPoint;
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::collections::HashMap;
 use std::f32::consts::FRAC_1_PI;
+use std::sync::{Mutex, OnceLock};
 
 use super::microfacet::{Microfacet, MicrofacetType};
 use super::{fresnel, BsdfSample, Lobe};
@@ -118,15 +121,60 @@ pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// Gauss-Legendre rules of [`interface_albedo`], computed once per process.
+static GL32: OnceLock<Vec<(f64, f64)>> = OnceLock::new();
+static GL128: OnceLock<Vec<(f64, f64)>> = OnceLock::new();
+
+/// The tables `(T(mu), F_int)` already computed, by (distribution, alpha
+/// bits, eta bits): scenes repeat the same coat on many BSDFs (the kitchen's
+/// 22 `roughplastic`s), and each table costs 1.1M microfacet samples.
+type TableKey = (u8, u32, u32);
+static TABLES: OnceLock<Mutex<HashMap<TableKey, (Vec<f32>, f32)>>> = OnceLock::new();
+
+/// `T(mu)` at `mu = i / (RES - 1)` and `F_int` for a coat (see the module):
+/// rows computed in parallel and summed in order, so the result is the same
+/// bits whatever the thread count; memoised in [`TABLES`].
+fn coat_tables(kind: MicrofacetType, alpha: f32, eta: f32) -> (Vec<f32>, f32) {
+    let key = (kind as u8, alpha.to_bits(), eta.to_bits());
+    let tables = TABLES.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(t) = tables.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return t.clone();
+    }
+    // The tables always use visible normals (Mitsuba's precomputation).
+    let table_md = Microfacet::new(kind, alpha, alpha, true);
+    let rows: Vec<(f32, f64)> = (0..TRANSMITTANCE_RES)
+        .into_par_iter()
+        .map(|i| {
+            let mu = (i as f32 / (TRANSMITTANCE_RES - 1) as f32).max(1e-6);
+            let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+            (
+                interface_albedo(&table_md, wi, eta, true) as f32,
+                interface_albedo(&table_md, wi, 1.0 / eta, false) * mu as f64,
+            )
+        })
+        .collect();
+    let ext: Vec<f32> = rows.iter().map(|r| r.0).collect();
+    let mut int_sum = 0.0f64;
+    for r in &rows {
+        int_sum += r.1;
+    }
+    let t = (ext, (2.0 * int_sum / TRANSMITTANCE_RES as f64) as f32);
+    tables
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(key, t.clone());
+    t
+}
+
 /// `E_{m ~ D_wi}[...]` over the visible-normal sampler's unit square for
 /// direction `wi` (`wi.z > 0`): reflection (`transmit = false`, returns
 /// `R`) or transmission (`T`) through an interface of relative index `eta`.
 pub fn interface_albedo(md: &Microfacet, wi: Vec3, eta: f32, transmit: bool) -> f64 {
-    let n = if eta > 1.0 { 32 } else { 128 };
-    let gl = gauss_legendre(n);
+    let gl = if eta > 1.0 { &GL32 } else { &GL128 };
+    let gl: &[(f64, f64)] = gl.get_or_init(|| gauss_legendre(if eta > 1.0 { 32 } else { 128 }));
     let mut s = 0.0f64;
-    for &(x, wx) in &gl {
-        for &(y, wy) in &gl {
+    for &(x, wx) in gl {
+        for &(y, wy) in gl {
             let u = Vec2::new((0.5 * x + 0.5) as f32, (0.5 * y + 0.5) as f32);
             let m = md.sample(wi, u);
             if m == Vec3::ZERO {
@@ -169,16 +217,7 @@ impl RoughPlastic {
         let d = diffuse_reflectance.mean();
         let s = specular_reflectance.mean();
         let w = if d + s > 0.0 { s / (d + s) } else { 0.5 };
-        // The tables always use visible normals (Mitsuba's precomputation).
-        let table_md = Microfacet::new(kind, alpha, alpha, true);
-        let mut ext = Vec::with_capacity(TRANSMITTANCE_RES);
-        let mut int_sum = 0.0f64;
-        for i in 0..TRANSMITTANCE_RES {
-            let mu = (i as f32 / (TRANSMITTANCE_RES - 1) as f32).max(1e-6);
-            let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-            ext.push(interface_albedo(&table_md, wi, eta, true) as f32);
-            int_sum += interface_albedo(&table_md, wi, 1.0 / eta, false) * mu as f64;
-        }
+        let (ext, internal_reflectance) = coat_tables(kind, alpha, eta);
         RoughPlastic {
             distribution: Microfacet::new(kind, alpha, alpha, sample_visible),
             diffuse_reflectance,
@@ -187,7 +226,7 @@ impl RoughPlastic {
             nonlinear,
             specular_sampling_weight: w,
             external_transmittance: ext,
-            internal_reflectance: (2.0 * int_sum / TRANSMITTANCE_RES as f64) as f32,
+            internal_reflectance,
         }
     }
 
