@@ -1,7 +1,6 @@
 //! Wavefront OBJ reader (text checked line by line here, then handed to
 //! `tobj`). See the parent module for the rules both readers follow.
 
-use std::fmt::Write as _;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
@@ -19,10 +18,19 @@ pub fn load_obj(path: &Path, flip_tex_coords: bool) -> Result<TriangleMesh, Scen
     parse_obj(&bytes, path, flip_tex_coords)
 }
 
-fn parse_floats<const N: usize>(words: &mut std::str::SplitWhitespace<'_>) -> Option<[f32; N]> {
+/// The first `N` words as numbers, each also copied (as written, after a
+/// space) to `text`: `tobj` parses the same words with the same `f32`
+/// parser, so it reads exactly these values (no re-formatting needed).
+fn parse_floats<const N: usize>(
+    words: &mut std::str::SplitWhitespace<'_>,
+    text: &mut String,
+) -> Option<[f32; N]> {
     let mut out = [0.0f32; N];
     for o in out.iter_mut() {
-        *o = words.next()?.parse::<f32>().ok()?;
+        let w = words.next()?;
+        *o = w.parse::<f32>().ok()?;
+        text.push(' ');
+        text.push_str(w);
     }
     Some(out)
 }
@@ -50,7 +58,8 @@ pub fn parse_obj(
         let Some(kw) = words.next() else { continue };
         match kw {
             "v" => {
-                let p = parse_floats::<3>(&mut words).ok_or_else(|| {
+                clean.push('v');
+                let p = parse_floats::<3>(&mut words, &mut clean).ok_or_else(|| {
                     mesh_err(
                         path,
                         Some(lineno),
@@ -71,10 +80,11 @@ pub fn parse_obj(
                     ));
                 }
                 nv += 1;
-                let _ = writeln!(clean, "v {} {} {}", p[0], p[1], p[2]);
+                clean.push('\n');
             }
             "vt" => {
-                let t = parse_floats::<2>(&mut words).ok_or_else(|| {
+                clean.push_str("vt");
+                let t = parse_floats::<2>(&mut words, &mut clean).ok_or_else(|| {
                     mesh_err(
                         path,
                         Some(lineno),
@@ -89,10 +99,11 @@ pub fn parse_obj(
                     ));
                 }
                 nvt += 1;
-                let _ = writeln!(clean, "vt {} {}", t[0], t[1]);
+                clean.push('\n');
             }
             "vn" => {
-                let n = parse_floats::<3>(&mut words).ok_or_else(|| {
+                clean.push_str("vn");
+                let n = parse_floats::<3>(&mut words, &mut clean).ok_or_else(|| {
                     mesh_err(
                         path,
                         Some(lineno),
@@ -107,7 +118,7 @@ pub fn parse_obj(
                     ));
                 }
                 nvn += 1;
-                let _ = writeln!(clean, "vn {} {} {}", n[0], n[1], n[2]);
+                clean.push('\n');
             }
             "f" => {
                 let mut out = String::from("f");
