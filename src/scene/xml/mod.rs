@@ -141,6 +141,8 @@ fn load(
         default_bsdf: None,
         default_emitter_bsdf: None,
         textures: HashMap::new(),
+        decoded: build::decode_bitmaps(&parsed),
+        meshes: build::decode_meshes(&parsed),
         groups: HashMap::new(),
         attached: HashMap::new(),
         media: Vec::new(),

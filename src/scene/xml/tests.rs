@@ -631,3 +631,103 @@ fn stray_bytes_outside_the_root_load_as_in_mitsuba_with_positions_kept() {
     let e = load("<scene version=\"3.0.0\">\nhello\n</scene>").unwrap_err();
     assert!(e.message.contains("unexpected text"), "{e}");
 }
+
+/// Images and meshes decoded in parallel before the build land on their own
+/// objects: a file named by several objects gives each its own filter, wrap
+/// and `raw` (texels as `Bitmap::load` gives them, exactly), an OBJ read with
+/// and without `flip_tex_coords` gives each shape its own uvs, and a missing
+/// file is still reported at its line.
+#[test]
+fn prefetched_files_match_their_objects() {
+    use crate::scene::texture::{Bitmap, FilterType, Texture, WrapMode};
+    let dir = std::env::temp_dir().join(format!("caustica-prefetch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let img = image::RgbImage::from_raw(2, 1, vec![188, 0, 255, 0, 255, 7]).unwrap();
+    img.save(dir.join("a.png")).unwrap();
+    std::fs::write(
+        dir.join("m.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0.25\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+    )
+    .unwrap();
+    let tex = |extra: &str| {
+        format!(
+            r#"<texture type="bitmap" id="t{extra}"><string name="filename" value="a.png"/>{extra}</texture>"#
+        )
+    };
+    let body = [
+        tex(r#"<string name="filter_type" value="nearest"/>"#),
+        tex(r#"<boolean name="raw" value="true"/>"#),
+        tex(r#"<string name="wrap_mode" value="clamp"/>"#),
+        r#"<shape type="obj"><string name="filename" value="m.obj"/></shape>"#.into(),
+        r#"<shape type="obj"><string name="filename" value="m.obj"/><boolean name="flip_tex_coords" value="false"/></shape>"#.into(),
+    ]
+    .join("\n");
+    let path = dir.join("s.xml");
+    std::fs::write(&path, scene(&body)).unwrap();
+    let (s, textures) = load_scene_with_textures(&path, &[]).unwrap();
+    let bitmaps: Vec<&Bitmap> = textures
+        .iter()
+        .map(|t| match t {
+            Texture::Bitmap(b) => &**b,
+            _ => panic!("not a bitmap"),
+        })
+        .collect();
+    let srgb = Bitmap::load(
+        &dir.join("a.png"),
+        false,
+        FilterType::Bilinear,
+        WrapMode::Repeat,
+    )
+    .unwrap();
+    let raw = Bitmap::load(
+        &dir.join("a.png"),
+        true,
+        FilterType::Bilinear,
+        WrapMode::Repeat,
+    )
+    .unwrap();
+    assert_eq!(bitmaps.len(), 3);
+    assert_eq!(
+        (bitmaps[0].filter, bitmaps[0].wrap),
+        (FilterType::Nearest, WrapMode::Repeat)
+    );
+    assert_eq!(
+        (bitmaps[1].filter, bitmaps[1].wrap),
+        (FilterType::Bilinear, WrapMode::Repeat)
+    );
+    assert_eq!(
+        (bitmaps[2].filter, bitmaps[2].wrap),
+        (FilterType::Bilinear, WrapMode::Clamp)
+    );
+    assert_eq!(bitmaps[0].texels, srgb.texels);
+    assert_eq!(bitmaps[1].texels, raw.texels);
+    assert_eq!(bitmaps[2].texels, srgb.texels);
+    let flipped = mesh_io::load_obj(&dir.join("m.obj"), true).unwrap();
+    let kept = mesh_io::load_obj(&dir.join("m.obj"), false).unwrap();
+    assert_eq!(mesh(&s, 0).uvs, flipped.uvs);
+    assert_eq!(mesh(&s, 1).uvs, kept.uvs);
+    assert_ne!(flipped.uvs, kept.uvs);
+    // A missing image and a missing mesh: the build's messages, at their lines.
+    std::fs::write(
+        &path,
+        scene(&format!("\n{}", tex("").replace("a.png", "no.png"))),
+    )
+    .unwrap();
+    let e = load_scene_with_textures(&path, &[]).unwrap_err();
+    assert_eq!(e.line, Some(3), "{e}");
+    assert!(
+        e.message.contains("cannot load image") && e.message.contains("no.png"),
+        "{e}"
+    );
+    std::fs::write(
+        &path,
+        scene(r#"<shape type="obj"><string name="filename" value="no.obj"/></shape>"#),
+    )
+    .unwrap();
+    let e = load_scene_with_textures(&path, &[]).unwrap_err();
+    assert!(
+        e.message.contains("cannot open mesh file") && e.message.contains("no.obj"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

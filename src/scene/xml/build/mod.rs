@@ -11,12 +11,15 @@ mod emitter;
 mod film;
 mod integrator;
 mod medium;
+mod meshes;
+pub(super) use meshes::decode_meshes;
 mod principled;
 mod rfilter;
 mod sampler;
 mod sensor;
 mod shape;
 mod texture;
+pub(super) use texture::decode_bitmaps;
 
 use std::collections::HashMap;
 
@@ -39,6 +42,10 @@ pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) default_emitter_bsdf: Option<usize>,
     /// Object index -> texture, so a referenced image is decoded once.
     pub(super) textures: HashMap<usize, Texture>,
+    /// Images decoded in parallel before the build ([`texture::decode_bitmaps`]).
+    pub(super) decoded: texture::Decoded,
+    /// Mesh files parsed in parallel before the build ([`meshes::decode_meshes`]).
+    pub(super) meshes: meshes::Meshes,
     /// Object index of a `shapegroup` -> its shapes, built once.
     pub(super) groups: HashMap<usize, std::sync::Arc<Vec<shape::GroupMember>>>,
     /// Area emitter object -> the shape it is attached to (a referenced

@@ -10,10 +10,11 @@ use super::super::super::cylinder::Cylinder;
 use super::super::super::instance::Instance;
 use super::super::super::texture::Texture;
 use super::super::super::{
-    builtin, mesh_io, serialized, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
+    builtin, mesh_io, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
 };
 use super::super::params::Params;
 use super::super::parse::{ChildKind, Tag};
+use super::meshes::{parse_mesh, MeshRead};
 use super::Builder;
 
 /// One shape of a `shapegroup`: its geometry (shared by every instance),
@@ -569,22 +570,32 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 flip_tex_coords,
                 serialized: shape_index,
             } => {
-                let bytes = std::fs::read(&path).map_err(|e| {
-                    self.err(
-                        filename_node,
-                        format!(
-                            "shape '{name}': cannot open mesh file '{}': {e}",
-                            path.display()
-                        ),
-                    )
-                })?;
+                let how = match (shape_index, ply) {
+                    (Some(k), _) => MeshRead::Serialized(k),
+                    (None, true) => MeshRead::Ply,
+                    (None, false) => MeshRead::Obj(flip_tex_coords),
+                };
                 let context = format!(" (mesh of shape '{name}' at {})", p.place(o));
-                let parsed = if let Some(k) = shape_index {
-                    serialized::parse_serialized(&bytes, &path, k).map(|m| (m, Vec::new()))
-                } else if ply {
-                    mesh_io::parse_ply_attributes(&bytes, &path)
-                } else {
-                    mesh_io::parse_obj(&bytes, &path, flip_tex_coords).map(|m| (m, Vec::new()))
+                let key = (path.clone(), how);
+                let parsed = match self.meshes.remove(&key) {
+                    Some((m, n)) if n > 1 => {
+                        let copy = m.clone();
+                        self.meshes.insert(key, (m, n - 1));
+                        copy
+                    }
+                    Some((m, _)) => m,
+                    None => {
+                        let bytes = std::fs::read(&path).map_err(|e| {
+                            self.err(
+                                filename_node,
+                                format!(
+                                    "shape '{name}': cannot open mesh file '{}': {e}",
+                                    path.display()
+                                ),
+                            )
+                        })?;
+                        parse_mesh(&bytes, &path, how)
+                    }
                 };
                 let (mut mesh, attributes) = parsed.map_err(|mut e| {
                     e.message += &context;

@@ -5,10 +5,50 @@ use super::super::super::texture::{
     uv_transform, Bitmap, Checkerboard, FilterType, MeshAttribute, Texture, WrapMode,
 };
 use super::super::super::SceneError;
+use super::super::link::Parsed;
 use super::super::params::Params;
-use super::super::parse::{describe, position, Tag};
+use super::super::parse::{describe, position, PValue, Tag};
 use super::Builder;
 use crate::media::Volume;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// Images decoded before the build: (resolved path, `raw`) -> the decoded
+/// bitmap (or the decoder's message) and how many `bitmap` objects name it.
+pub(in crate::scene::xml) type Decoded = HashMap<(PathBuf, bool), (Result<Bitmap, String>, usize)>;
+
+/// Decodes, in parallel (one image per rayon task), the image of every
+/// `<texture type="bitmap">` whose `filename` and `raw` are plain values;
+/// the build then takes them from [`Builder::decoded`] in document order,
+/// checking every parameter as before (a texture whose parameters are
+/// wrong is still refused by the build with its own message, the decoder's
+/// messages are kept word for word). Each file is decoded once per `raw`.
+pub(in crate::scene::xml) fn decode_bitmaps(p: &Parsed) -> Decoded {
+    let mut wanted: HashMap<(PathBuf, bool), usize> = HashMap::new();
+    for obj in &p.objects {
+        if obj.tag != Tag::Texture || obj.kind != "bitmap" {
+            continue;
+        }
+        let prop = |name: &str| obj.props.iter().find(|q| q.name == name);
+        let Some(PValue::Str(filename)) = prop("filename").map(|q| &q.value) else {
+            continue;
+        };
+        let raw = match prop("raw").map(|q| &q.value) {
+            None => false,
+            Some(PValue::Boolean(b)) => *b,
+            Some(_) => continue,
+        };
+        *wanted.entry((p.resolve(filename), raw)).or_default() += 1;
+    }
+    let keys: Vec<((PathBuf, bool), usize)> = wanted.into_iter().collect();
+    keys.into_par_iter()
+        .map(|((path, raw), n)| {
+            let b = Bitmap::load(&path, raw, FilterType::Bilinear, WrapMode::Repeat);
+            ((path, raw), (b, n))
+        })
+        .collect()
+}
 
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     /// The child of object `o` that parameter `name` nests or references
@@ -168,7 +208,17 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         pr.finish()?;
         self.no_children(t)?;
         let path = p.resolve(&filename);
-        let bitmap = Bitmap::load(&path, raw, filter, wrap).map_err(|e| {
+        let key = (path.clone(), raw);
+        let decoded = match self.decoded.remove(&key) {
+            Some((b, n)) if n > 1 => {
+                let copy = b.clone();
+                self.decoded.insert(key, (b, n - 1));
+                copy
+            }
+            Some((b, _)) => b,
+            None => Bitmap::load(&path, raw, filter, wrap),
+        };
+        let bitmap = decoded.map_err(|e| {
             self.err(
                 filename_node,
                 format!(
@@ -178,6 +228,8 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             )
         })?;
         let mut bitmap = bitmap;
+        bitmap.filter = filter;
+        bitmap.wrap = wrap;
         if half {
             bitmap.round_to_half();
         }
