@@ -18,6 +18,7 @@ use crate::SceneArgs;
 /// `caustica info`.
 pub fn run(args: &SceneArgs) -> Result<(), String> {
     let defines = super::parse_defines(&args.defines)?;
+    let load_start = std::time::Instant::now();
     let (scene, textures) = caustica::scene::xml::load_scene_with_textures(&args.scene, &defines)
         .map_err(|e| e.to_string())?;
     accel::check_point("the camera", scene.camera.to_world.w_axis.truncate())
@@ -27,7 +28,9 @@ pub fn run(args: &SceneArgs) -> Result<(), String> {
     integrators::create(&scene.integrator)?;
     // And the sampler, for the same reason (seed and spp do not matter here).
     caustica::sampling::setup_from_spec(&scene.sampler, 0, scene.sampler.sample_count)?;
+    let load_time = load_start.elapsed().as_secs_f64();
     print!("{}", summary(&args.scene, &scene, &textures));
+    println!("load       {load_time:.2} s (XML, meshes, images, BSDF tables)");
     Ok(())
 }
 

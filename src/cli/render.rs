@@ -127,7 +127,10 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
             return Err("--target-error cannot be split into parts or resumed (each part would stop on its own estimate)".into());
         }
     }
+    let load_start = Instant::now();
     let mut scene = super::load(args)?;
+    // Reading the scene: XML, meshes, images, BSDF tables (a phase of its own).
+    let load_time = load_start.elapsed().as_secs_f64();
     if let Some(name) = a.integrator {
         if name != scene.integrator.kind {
             scene.integrator.kind = name;
@@ -376,9 +379,10 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         }
         let write_time = tw.elapsed();
         let total = run_start.elapsed().as_secs_f64().max(1e-9);
-        let setup_time = (tp - run_start).as_secs_f64();
+        let setup_time = (tp - run_start).as_secs_f64() - load_time;
         let phases = [
-            ("setup", setup_time),
+            ("load", load_time),
+            ("setup", setup_time.max(0.0)),
             ("preprocess", preprocess_time.as_secs_f64()),
             ("render", r.elapsed.as_secs_f64()),
             ("filter", filter_ms / 1e3),
