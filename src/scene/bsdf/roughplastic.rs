@@ -129,7 +129,9 @@ static GL128: OnceLock<Vec<(f64, f64)>> = OnceLock::new();
 /// bits, eta bits): scenes repeat the same coat on many BSDFs (the kitchen's
 /// 22 `roughplastic`s), and each table costs 1.1M microfacet samples.
 type TableKey = (u8, u32, u32);
-static TABLES: OnceLock<Mutex<HashMap<TableKey, (Vec<f32>, f32)>>> = OnceLock::new();
+/// A coat's `(T(mu), F_int)`.
+type CoatTable = (Vec<f32>, f32);
+static TABLES: OnceLock<Mutex<HashMap<TableKey, CoatTable>>> = OnceLock::new();
 
 /// `T(mu)` at `mu = i / (RES - 1)` and `F_int` for a coat (see the module):
 /// rows computed in parallel and summed in order, so the result is the same
