@@ -182,8 +182,17 @@ fn write_png(img: &Image, path: &Path, exposure: f32) -> Result<(), String> {
             px[c] = (linear_to_srgb(v) * 255.0 + 0.5) as u8;
         }
     }
-    buf.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| e.to_string())
+    // Encoded in memory and written with `std::fs::write`, whose errors all
+    // surface: `save_with_format` writes through a `BufWriter` whose final
+    // flush on drop discards its error, so a write past `ulimit -f` or onto a
+    // full disk left a truncated PNG and reported success.
+    let mut bytes = Vec::new();
+    buf.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| e.to_string())?;
+    std::fs::write(path, &bytes).map_err(|e| e.to_string())
 }
 
 /// Write `bytes` to `path` through a temporary file in the same directory
