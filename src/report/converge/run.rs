@@ -17,12 +17,17 @@ use super::methods::{describe, method_specs, set_param, sweep_rungs, Rung};
 use super::output::write_outputs;
 use super::{Config, ReferenceInfo, Row, Study, REFERENCE_SEEDS};
 
+/// Longest budget accepted, in seconds (about 31 years; `render --time`
+/// caps at the same): beyond it `Duration::from_secs_f64` of the reference
+/// budget (8 x `--budget`) or a deadline could overflow and panic.
+const MAX_BUDGET_SECONDS: f64 = 1e9;
+
 fn positive(flag: &str, v: f64) -> Result<f64, String> {
-    if v.is_finite() && v > 0.0 {
+    if v.is_finite() && v > 0.0 && v <= MAX_BUDGET_SECONDS {
         Ok(v)
     } else {
         Err(format!(
-            "{flag} must be a positive number of seconds, got {v}"
+            "{flag} must be a positive number of seconds, at most {MAX_BUDGET_SECONDS:e}, got {v}"
         ))
     }
 }
