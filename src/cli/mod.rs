@@ -140,6 +140,31 @@ fn parent_dir(path: &Path) -> PathBuf {
     }
 }
 
+/// Refuse two outputs of one run that name the same file (`-o` and
+/// `--report`, an `--aov` image, `--save-preprocess`): the later write would
+/// replace the earlier one, and the image would be lost to a JSON report.
+/// Each path's folder must exist ([`check_writable`] first); the folders are
+/// compared canonically, so `./a.exr` and `a.exr` are the same file.
+pub fn check_distinct(outputs: &[(&str, &Path)]) -> Result<(), String> {
+    let key = |p: &Path| {
+        let dir = parent_dir(p);
+        let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
+        p.file_name().map(|n| dir.join(n))
+    };
+    for (i, (what_a, a)) in outputs.iter().enumerate() {
+        for (what_b, b) in &outputs[i + 1..] {
+            if key(a).is_some() && key(a) == key(b) {
+                return Err(format!(
+                    "{what_a} {} and {what_b} {} name the same file: the second write would replace the first; give each its own name",
+                    a.display(),
+                    b.display()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Refuse an output path that cannot be written, before the work starts:
 /// its folder must exist and take a new file, and the path must not be a
 /// folder. `what` names the flag ("-o", "--report").

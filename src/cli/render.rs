@@ -82,16 +82,31 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         .output
         .clone()
         .unwrap_or_else(|| default_output(&args.scene));
-    // Fail on bad flags and a bad output name before any work is done.
-    caustica::film::ImageFormat::from_path(&output)?;
+    // Fail on bad flags and a bad output name before any work is done (a
+    // folder first: "is a folder" says more than "unknown image format").
     super::check_writable(&output, "-o")?;
+    caustica::film::ImageFormat::from_path(&output)?;
+    let mut outputs = vec![("-o", output.clone())];
     if let Some(r) = &a.report {
         super::check_writable(r, "--report")?;
+        outputs.push(("--report", r.clone()));
     }
     let aovs = Aov::parse_list(&a.aov)?;
     for aov in &aovs {
-        super::check_writable(&aov_path(&output, *aov), "--aov")?;
+        let p = aov_path(&output, *aov);
+        super::check_writable(&p, "--aov")?;
+        outputs.push(("--aov", p));
     }
+    if let Some(f) = &a.parts.save_preprocess {
+        super::check_writable(f, "--save-preprocess")?;
+        outputs.push(("--save-preprocess", f.clone()));
+    }
+    super::check_distinct(
+        &outputs
+            .iter()
+            .map(|(w, p)| (*w, p.as_path()))
+            .collect::<Vec<_>>(),
+    )?;
     let filter = a.filter.as_deref().map(filter::Method::parse).transpose()?;
     let part = a.parts.part.as_deref().map(parts::parse_part).transpose()?;
     let stateful = part.is_some() || a.parts.resume.is_some();
