@@ -112,8 +112,14 @@ pub fn normal_matrix(m: &Mat4) -> Result<Mat3, String> {
     }
     let l = Mat3::from_mat4(*m);
     let det = l.determinant();
-    if det == 0.0 || !det.is_finite() {
+    if det == 0.0 {
         return Err("the transform is singular (determinant 0)".into());
+    }
+    if !det.is_finite() {
+        // A scale of 1e13 or more: the entries are finite, their product not.
+        return Err(format!(
+            "the transform's determinant overflows ({det}): its scale is too large"
+        ));
     }
     let n = l.inverse().transpose();
     if !n.is_finite() {
