@@ -53,17 +53,113 @@ pub fn load_scene_with_textures(
     path: &Path,
     defines: &[(String, String)],
 ) -> Result<(Scene, Vec<Texture>), SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+    let bytes = std::fs::read(path).map_err(|e| SceneError {
         file: Some(path.to_path_buf()),
         line: None,
         column: None,
         message: format!("cannot read scene file: {e}"),
+    })?;
+    let text = scene_text(bytes).map_err(|(line, column, message)| SceneError {
+        file: Some(path.to_path_buf()),
+        line: Some(line),
+        column: Some(column),
+        message,
     })?;
     let base = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     load(&text, base, defines, Some(path))
+}
+
+/// A scene file's bytes as text: UTF-8 (a byte-order mark is left for the
+/// XML parser), or UTF-16 with a byte-order mark, which Mitsuba's pugixml
+/// also reads. Refused, with the line and column (1-based) of the first bad
+/// byte: bytes that are not UTF-8, an unpaired UTF-16 surrogate, and a NUL,
+/// which no XML document holds (UTF-16 without a byte-order mark, or a
+/// binary file).
+pub(super) fn scene_text(bytes: Vec<u8>) -> Result<String, (u32, u32, String)> {
+    let utf16 = |big: bool| {
+        let units: Vec<u16> = bytes[2..]
+            .chunks_exact(2)
+            .map(|c| {
+                let pair = [c[0], c[1]];
+                if big {
+                    u16::from_be_bytes(pair)
+                } else {
+                    u16::from_le_bytes(pair)
+                }
+            })
+            .collect();
+        let mut text = String::with_capacity(units.len());
+        for (i, c) in char::decode_utf16(units.iter().copied()).enumerate() {
+            match c {
+                Ok(c) => text.push(c),
+                Err(e) => {
+                    let (line, col) = line_col(&text, text.len());
+                    return Err((
+                        line,
+                        col,
+                        format!(
+                            "not valid UTF-16: an unpaired surrogate 0x{:04X} (unit {i} after the byte-order mark)",
+                            e.unpaired_surrogate()
+                        ),
+                    ));
+                }
+            }
+        }
+        if bytes.len() % 2 != 0 {
+            let (line, col) = line_col(&text, text.len());
+            return Err((
+                line,
+                col,
+                "not valid UTF-16: the file ends in half a code unit (an odd number of bytes)"
+                    .into(),
+            ));
+        }
+        Ok(text)
+    };
+    let text = if bytes.starts_with(&[0xFF, 0xFE]) {
+        utf16(false)?
+    } else if bytes.starts_with(&[0xFE, 0xFF]) {
+        utf16(true)?
+    } else {
+        match String::from_utf8(bytes) {
+            Ok(t) => t,
+            Err(e) => {
+                let at = e.utf8_error().valid_up_to();
+                let b = e.as_bytes()[at];
+                let good = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or_default();
+                let (line, col) = line_col(good, at);
+                return Err((
+                    line,
+                    col,
+                    format!(
+                        "not UTF-8: byte 0x{b:02X} at byte offset {at}; a scene file must be UTF-8 (or UTF-16 with a byte-order mark)"
+                    ),
+                ));
+            }
+        }
+    };
+    if let Some(at) = text.find('\0') {
+        let (line, col) = line_col(&text, at);
+        return Err((
+            line,
+            col,
+            "a NUL character: a scene file is XML text (UTF-16 without a byte-order mark, or a binary file?)".into(),
+        ));
+    }
+    Ok(text)
+}
+
+/// The 1-based line and column (in characters) of byte `at` of `text`.
+fn line_col(text: &str, at: usize) -> (u32, u32) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col = before[start..].chars().count() + 1;
+    let clamp = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+    (clamp(line), clamp(col))
 }
 
 /// Read a scene from a string; relative mesh paths resolve against `base_dir`.

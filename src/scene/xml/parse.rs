@@ -548,18 +548,24 @@ impl<'a, 'i> Parser<'a, 'i> {
                 ),
             ));
         }
-        let text = std::fs::read_to_string(&path).map_err(io_err)?;
-        let blanked = match pugixml_prolog(&text) {
-            std::borrow::Cow::Owned(s) => Some(s),
-            std::borrow::Cow::Borrowed(_) => None,
-        };
-        let text = blanked.unwrap_or(text);
         let (line, col) = position(self.doc, node);
         let here = match &self.file {
             Some(f) => format!("{}:{line}:{col}", f.display()),
             None => format!("line {line}, col {col}"),
         };
         let included_from = format!(" (included from {here}){}", self.included_from);
+        let text = std::fs::read(&path).map_err(io_err)?;
+        let text = super::scene_text(text).map_err(|(line, column, message)| SceneError {
+            file: Some(path.clone()),
+            line: Some(line),
+            column: Some(column),
+            message: format!("{message}{included_from}"),
+        })?;
+        let blanked = match pugixml_prolog(&text) {
+            std::borrow::Cow::Owned(s) => Some(s),
+            std::borrow::Cow::Borrowed(_) => None,
+        };
+        let text = blanked.unwrap_or(text);
         let text: &'i String = self.texts.alloc(text);
         let doc = Document::parse(text).map_err(|e| {
             let p = e.pos();
