@@ -97,9 +97,55 @@ pub fn pfm(bytes: &[u8]) {
 /// its range and lookups (nearest and trilinear, every wrap mode) at
 /// points inside, on and outside the unit cube, and a clip of a ray.
 pub fn vol(bytes: &[u8]) {
-    let Ok(mut g) = Grid::from_vol_bytes(bytes) else {
-        return;
+    match Grid::from_vol_bytes(bytes) {
+        Ok(g) => vol_lookups(g),
+        // A header whose size disagrees with the file stops at that check;
+        // the same file with its resolution refitted to its length reaches
+        // the values and the lookups too (most mutations change the length).
+        Err(_) => {
+            if let Some(fitted) = vol_fitted(bytes) {
+                if let Ok(g) = Grid::from_vol_bytes(&fitted) {
+                    vol_lookups(g);
+                }
+            }
+        }
+    }
+}
+
+/// `bytes` (at least a header) with the tail cut to whole values and a
+/// resolution x, y, z (and 1 or 3 channels) that the values fill exactly,
+/// x and y the largest common divisors with the header's own.
+fn vol_fitted(bytes: &[u8]) -> Option<Vec<u8>> {
+    const HEADER: usize = crate::media::grid::VOL_HEADER_BYTES;
+    if bytes.len() <= HEADER {
+        return None;
+    }
+    let i32_at = |o: usize| i32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+    let values = (bytes.len() - HEADER) / 4;
+    let c = if i32_at(20) == 3 && values % 3 == 0 {
+        3
+    } else {
+        1
     };
+    let voxels = values / c;
+    fn gcd(a: usize, b: usize) -> usize {
+        if b == 0 {
+            a
+        } else {
+            gcd(b, a % b)
+        }
+    }
+    let x = gcd(voxels, i32_at(8).unsigned_abs().max(1) as usize);
+    let y = gcd(voxels / x, i32_at(12).unsigned_abs().max(1) as usize);
+    let z = voxels / (x * y);
+    let mut out = bytes[..HEADER + 4 * values].to_vec();
+    for (o, v) in [(8, x), (12, y), (16, z), (20, c)] {
+        out[o..o + 4].copy_from_slice(&i32::try_from(v).ok()?.to_le_bytes());
+    }
+    Some(out)
+}
+
+fn vol_lookups(mut g: Grid) {
     let _ = g.min_max();
     let points = [
         Vec3::splat(0.5),
@@ -259,5 +305,32 @@ pub fn image(bytes: &[u8]) {
         InputFormat::Pfm,
     ] {
         let _ = decode_image(bytes, f);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A header claiming 4 x 9 x 4 voxels over 6 values is refused as it
+    /// stands; refitted it reads as 2 x 3 x 1 (gcd(6, 4) = 2, then
+    /// gcd(6 / 2, 9) = 3), so the fuzzer's mutations of the length reach the
+    /// lookups.
+    #[test]
+    fn a_lying_vol_header_is_refitted_to_its_values() {
+        let mut v = b"VOL\x03".to_vec();
+        for x in [1i32, 4, 9, 4, 1] {
+            v.extend(x.to_le_bytes());
+        }
+        v.extend([0u8; 24]);
+        for x in 0..6 {
+            v.extend((x as f32).to_le_bytes());
+        }
+        v.push(7); // half a value, cut
+        assert!(Grid::from_vol_bytes(&v).is_err());
+        let g = Grid::from_vol_bytes(&vol_fitted(&v).unwrap()).unwrap();
+        assert_eq!((g.res, g.channels), ([2, 3, 1], 1));
+        assert_eq!(g.min_max(), (0.0, 5.0));
+        assert!(vol_fitted(&v[..48]).is_none());
     }
 }
