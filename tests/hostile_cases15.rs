@@ -925,7 +925,7 @@ fn outputs_are_never_half_written_or_clobbered() {
 
 /// `converge --budget` (and `--reference-budget`) beyond 1e9 seconds: an
 /// error with the bound. Before, `Duration::from_secs_f64` panicked on
-/// 1e30 (and exited 0 after the panic in a worker thread).
+/// 1e30 (exit 101).
 #[test]
 fn converge_budgets_beyond_1e9_seconds_are_refused() {
     let d = tmpdir("converge");
