@@ -649,15 +649,15 @@ fn prefetched_files_match_their_objects() {
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0.25\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
     )
     .unwrap();
-    let tex = |extra: &str| {
+    let tex = |id: usize, extra: &str| {
         format!(
-            r#"<texture type="bitmap" id="t{extra}"><string name="filename" value="a.png"/>{extra}</texture>"#
+            r#"<texture type="bitmap" id="t{id}"><string name="filename" value="a.png"/>{extra}</texture>"#
         )
     };
     let body = [
-        tex(r#"<string name="filter_type" value="nearest"/>"#),
-        tex(r#"<boolean name="raw" value="true"/>"#),
-        tex(r#"<string name="wrap_mode" value="clamp"/>"#),
+        tex(0, r#"<string name="filter_type" value="nearest"/>"#),
+        tex(1, r#"<boolean name="raw" value="true"/>"#),
+        tex(2, r#"<string name="wrap_mode" value="clamp"/>"#),
         r#"<shape type="obj"><string name="filename" value="m.obj"/></shape>"#.into(),
         r#"<shape type="obj"><string name="filename" value="m.obj"/><boolean name="flip_tex_coords" value="false"/></shape>"#.into(),
     ]
@@ -710,7 +710,7 @@ fn prefetched_files_match_their_objects() {
     // A missing image and a missing mesh: the build's messages, at their lines.
     std::fs::write(
         &path,
-        scene(&format!("\n{}", tex("").replace("a.png", "no.png"))),
+        scene(&format!("\n{}", tex(9, "").replace("a.png", "no.png"))),
     )
     .unwrap();
     let e = load_scene_with_textures(&path, &[]).unwrap_err();
