@@ -122,7 +122,7 @@ fn vol_fitted(bytes: &[u8]) -> Option<Vec<u8>> {
     }
     let i32_at = |o: usize| i32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
     let values = (bytes.len() - HEADER) / 4;
-    let c = if i32_at(20) == 3 && values % 3 == 0 {
+    let c = if i32_at(20) == 3 && values.is_multiple_of(3) {
         3
     } else {
         1

@@ -811,7 +811,7 @@ fn scene_encodings_bom_utf16_nul_and_bad_utf8() {
     put(
         &d,
         "inc.xml",
-        format!("<scene version=\"3.0.0\">\n<include filename=\"nul.xml\"/>\n</scene>\n"),
+        "<scene version=\"3.0.0\">\n<include filename=\"nul.xml\"/>\n</scene>\n",
     );
     let (code, err) = render_file(&d, &d.join("inc.xml"), &[]);
     assert_eq!(code, 1, "{err}");

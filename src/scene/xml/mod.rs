@@ -108,7 +108,7 @@ pub(super) fn scene_text(bytes: Vec<u8>) -> Result<String, (u32, u32, String)> {
                 }
             }
         }
-        if bytes.len() % 2 != 0 {
+        if !bytes.len().is_multiple_of(2) {
             let (line, col) = line_col(&text, text.len());
             return Err((
                 line,
