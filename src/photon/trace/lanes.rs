@@ -26,7 +26,7 @@ use crate::context::Context;
 use crate::geometry::{gamma, offset_ray_origin, Frame};
 use crate::sampling::warp::{sin_cos_quarter, square_to_triangle};
 use crate::sampling::{Distribution1D, Sampler};
-use crate::scene::shape::{intersector_error, triangle};
+use crate::scene::shape::{intersector_error, triangle, ShapeSampler};
 use crate::scene::{Emitter, Geometry, Spectrum};
 
 /// An untextured area light on a sphere, what its emission sample reads
@@ -44,21 +44,31 @@ pub(super) struct SphereLight {
     pub(super) pmf: f32,
 }
 
+/// Emitter `idx` of `ctx`'s scene where it is an untextured area light
+/// with an area sampler (what both lane-wise light kinds start from): its
+/// shape, radiance and sampler.
+fn untextured_area_light<'c>(
+    ctx: &'c Context,
+    idx: usize,
+) -> Option<(&'c crate::scene::Shape, &'c Spectrum, &'c ShapeSampler)> {
+    let Emitter::Area {
+        shape,
+        radiance,
+        texture: None,
+    } = &ctx.scene.emitters[idx]
+    else {
+        return None;
+    };
+    let sm = ctx.lights.area_sampler(idx)?;
+    Some((&ctx.scene.shapes[*shape], radiance, sm))
+}
+
 /// Per emitter of `ctx`'s scene, its [`SphereLight`] where it is one (the
 /// case [`emit_lanes`] computes), else `None`.
 pub(super) fn sphere_lights(ctx: &Context) -> Vec<Option<SphereLight>> {
     (0..ctx.scene.emitters.len())
         .map(|idx| {
-            let Emitter::Area {
-                shape,
-                radiance,
-                texture: None,
-            } = &ctx.scene.emitters[idx]
-            else {
-                return None;
-            };
-            let sm = ctx.lights.area_sampler(idx)?;
-            let sh = &ctx.scene.shapes[*shape];
+            let (sh, radiance, sm) = untextured_area_light(ctx, idx)?;
             match sh.geometry {
                 Geometry::Sphere { center, radius } => Some(SphereLight {
                     center,
@@ -108,16 +118,7 @@ const MAX_LIGHT_TRIANGLES: usize = 1 << 16;
 pub(super) fn mesh_lights(ctx: &Context) -> Vec<Option<MeshLight>> {
     (0..ctx.scene.emitters.len())
         .map(|idx| {
-            let Emitter::Area {
-                shape,
-                radiance,
-                texture: None,
-            } = &ctx.scene.emitters[idx]
-            else {
-                return None;
-            };
-            let sm = ctx.lights.area_sampler(idx)?;
-            let sh = &ctx.scene.shapes[*shape];
+            let (sh, radiance, sm) = untextured_area_light(ctx, idx)?;
             let Geometry::Mesh(m) = &sh.geometry else {
                 return None;
             };
