@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
+use common::{assert_says, files_in};
 
 fn tmpdir(name: &str) -> common::TempDir {
     common::TempDir::new("hostile-cases15", name)
@@ -51,21 +52,6 @@ fn run_with(limits: &str, args: &[&str]) -> (i32, String) {
 
 fn run(args: &[&str]) -> (i32, String) {
     run_with("", args)
-}
-
-fn assert_says(err: &str, words: &[&str]) {
-    for w in words {
-        assert!(err.contains(w), "the message should name {w:?}: {err}");
-    }
-}
-
-fn files_in(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn put(d: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {

@@ -11,6 +11,7 @@ use std::process::{Command, Output};
 use caustica::film::{write_image, Image};
 
 mod common;
+use common::{assert_says, files_in};
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_caustica"));
@@ -32,12 +33,6 @@ fn run(c: &mut Command) -> (i32, String) {
     (code, err)
 }
 
-fn assert_says(err: &str, words: &[&str]) {
-    for w in words {
-        assert!(err.contains(w), "the message should name {w:?}: {err}");
-    }
-}
-
 /// A 1 x 1 EXR whose header is patched to claim `w` x `h` pixels.
 fn exr_claiming(dir: &Path, w: i32, h: i32) -> PathBuf {
     let p = dir.join("huge.exr");
@@ -50,15 +45,6 @@ fn exr_claiming(dir: &Path, w: i32, h: i32) -> PathBuf {
     }
     std::fs::write(&p, b).unwrap();
     p
-}
-
-fn files_in(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn small_exr(dir: &Path, name: &str, value: f32) -> PathBuf {

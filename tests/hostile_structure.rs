@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
+use common::{assert_says, files_in};
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_caustica"));
@@ -58,21 +59,6 @@ fn run_limited(limits: &str, args: &[&str]) -> (i32, String) {
         "ended by a signal ({code}): {err}"
     );
     (code, err)
-}
-
-fn assert_says(err: &str, words: &[&str]) {
-    for w in words {
-        assert!(err.contains(w), "the message should name {w:?}: {err}");
-    }
-}
-
-fn files_in(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn write(d: &Path, name: &str, text: &str) -> PathBuf {

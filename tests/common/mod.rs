@@ -518,3 +518,22 @@ pub fn image_mean(img: &caustica::film::Image) -> [f64; 3] {
     }
     s.map(|v| v / img.pixels.len() as f64)
 }
+
+/// `err` names each of `words` (an error message's file, line and what was
+/// expected), else the test fails showing the message.
+pub fn assert_says(err: &str, words: &[&str]) {
+    for w in words {
+        assert!(err.contains(w), "the message should name {w:?}: {err}");
+    }
+}
+
+/// The names of the entries of folder `d`, sorted (to show that a failed
+/// run left no file behind).
+pub fn files_in(d: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
