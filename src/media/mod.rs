@@ -34,7 +34,16 @@
 //! transport simulation*, §3-5; pbrt-v4 §14.2): a homogeneous medium draws
 //! the free-flight distance exactly from `sigma_t` of one colour channel;
 //! a heterogeneous one by delta tracking (Woodcock et al. 1965) against the
-//! grid's global majorant `scale * max(sigma_t)`. Transmittance along a
+//! grid's global majorant `scale * max(sigma_t)`, the same in every channel,
+//! each tentative collision being real with probability `mean_c(sigma_t,c)
+//! / mu`, the same whichever channel samples (the history-free form of the
+//! average-probability spectral tracking of Kutz et al. 2017, *Spectral and
+//! decomposition tracking*, §4): null collisions then stay possible wherever
+//! any channel has `sigma_t < mu`. The sampling channel's own `sigma_t / mu`
+//! cannot make a null collision where that channel reaches the majorant, and
+//! `volpath`'s per-channel weight `f_c / p_ch` then lost the other channels'
+//! light there (mitsuba-data's `test_hetero_spectral_sigmat_no_scattering`
+//! was 0.53% dark, 5 standard errors). Transmittance along a
 //! shadow ray is `exp(-sigma_t d)` for a homogeneous medium and ratio
 //! tracking (Novák et al. 2014) for a heterogeneous one. The free-flight
 //! sample returns, per channel, the path throughput factor `f / p_ch` and
@@ -172,7 +181,8 @@ pub struct FreeFlight {
     /// `T(t) sigma_s(t) / p_ch`, at the end `T(d) / P_ch`.
     pub weight: Vec3,
     /// Per channel, that channel's density of the same decisions over the
-    /// sampling channel's (all ones in a grey medium).
+    /// sampling channel's (all ones in a grey medium and in a heterogeneous
+    /// one, whose decisions do not depend on the channel).
     pub ratio: Vec3,
     /// The walk was cut at [`MAX_TRACKING_STEPS`] (weight set to zero).
     pub truncated: bool,
@@ -373,7 +383,13 @@ impl Medium {
                     }
                     let c = self.coefficients(o + d * t);
                     let st = c.sigma_t.min(Vec3::splat(mu));
-                    let sc = st[channel];
+                    // The real/null decision takes the mean over the
+                    // channels of sigma_t / mu, not the sampling channel's:
+                    // where that channel's sigma_t reaches the majorant its
+                    // null probability is zero, and the null collisions the
+                    // other channels need would never be drawn (a bias of
+                    // volpath's f_c / p_ch; see the module doc).
+                    let sc = (st.x + st.y + st.z) / 3.0;
                     if emissive {
                         // Collected at every tentative collision, real or
                         // null, before its decision (see the module doc).
@@ -393,17 +409,16 @@ impl Medium {
                             out.weight * st * (Vec3::ONE - c.albedo) * self.emission * (s / mu);
                     }
                     if rng() * mu < sc {
-                        // Real collision: probability sigma_t[ch] / mu.
+                        // Real collision: probability mean(sigma_t) / mu,
+                        // the same for every channel (ratio unchanged).
                         out.weight *= c.albedo * st / sc;
-                        out.ratio *= st / sc;
                         out.t = Some(t);
                         return out;
                     }
-                    // Null collision: probability (mu - sigma_t[ch]) / mu.
+                    // Null collision: probability mean(mu - sigma_t) / mu.
                     let sn = Vec3::splat(mu) - st;
                     let snc = mu - sc;
                     out.weight *= sn / snc;
-                    out.ratio *= sn / snc;
                 }
                 out.weight = Vec3::ZERO;
                 out.truncated = true;
