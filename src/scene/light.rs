@@ -55,7 +55,9 @@
 //!   points drawn in proportion to its texture ([`super::projector::Projector::sampling_weights`]);
 //! - `constant`: uniform over the sphere of directions;
 //! - `envmap`: a 2D piecewise-constant distribution over the image in
-//!   proportion to luminance x sin(theta) (pbrt-v4 §12.5.2).
+//!   proportion to luminance x sin(theta) (pbrt-v4 §12.5.2), its cells
+//!   between the rows where [`envmap_lookup`] places them (Mitsuba's
+//!   `v = j / (height - 1)`), each weighted by the lookup's mean over it.
 
 use std::f32::consts::PI;
 use std::path::Path;
@@ -217,6 +219,32 @@ pub fn envmap_lookup(img: &Image, uv: Vec2) -> Spectrum {
         + px(x0 + 1, y0 + 1) * fx * fy
 }
 
+/// Rows of an envmap's sampling grid: the `height - 1` bands between the
+/// image's rows, which [`envmap_lookup`] places at `v = j / (height - 1)`
+/// (one band for a one-row image, constant in `v`). Its columns are the
+/// image's, `u` in `[x / width, (x + 1) / width]` centred on column `x`.
+fn envmap_bands(img: &Image) -> usize {
+    (img.height as usize).saturating_sub(1).max(1)
+}
+
+/// Sampling weight of the envmap grid's cell `(x, j)` ([`envmap_bands`]):
+/// the mean luminance of [`envmap_lookup`] over the cell, exactly (the
+/// bilinear hat integrated: columns `x - 1, x, x + 1` weigh `1/8, 3/4, 1/8`,
+/// rows `j, j + 1` a half each), times `sin(theta)` at the band's centre
+/// (pbrt-v4 §12.5.2's `L sin(theta)`). Positive wherever the lookup is
+/// positive somewhere in the cell, so light sampling alone misses no light.
+fn envmap_cell_weight(img: &Image, x: usize, j: usize) -> f64 {
+    let (w, h) = (img.width as usize, img.height as usize);
+    let lum =
+        |xi: usize, yi: usize| luminance(Vec3::from(img.pixels[yi.min(h - 1) * w + xi])) as f64;
+    let row = |yi: usize| {
+        0.125 * lum((x + w - 1) % w, yi) + 0.75 * lum(x, yi) + 0.125 * lum((x + 1) % w, yi)
+    };
+    let bands = envmap_bands(img);
+    let st = (std::f64::consts::PI * (j as f64 + 0.5) / bands as f64).sin();
+    0.5 * (row(j) + row(j + 1)) * st
+}
+
 /// Read a lat-long environment image: OpenEXR, Radiance HDR or PFM (linear), or
 /// an 8-bit image (sRGB, decoded to linear). Refuses empty, huge or
 /// non-finite images with a message naming the file.
@@ -300,11 +328,10 @@ impl Lights {
                 Emitter::Envmap {
                     image, to_world, ..
                 } => {
-                    let (w, h) = (image.width as usize, image.height as usize);
-                    let dist = Distribution2D::new(w, h, |x, y| {
-                        let st = (PI * (y as f32 + 0.5) / h as f32).sin();
-                        (luminance(Vec3::from(image.pixels[y * w + x])) * st) as f64
-                    });
+                    let dist =
+                        Distribution2D::new(image.width as usize, envmap_bands(image), |x, j| {
+                            envmap_cell_weight(image, x, j)
+                        });
                     EmitterSampler::Envmap {
                         dist,
                         to_local: to_world.inverse(),
@@ -401,14 +428,14 @@ impl Lights {
             (Emitter::Directional { irradiance, .. }, _) => PI * r * r * lum(*irradiance),
             (Emitter::Constant { radiance }, _) => PI * PI * r * r * lum(*radiance),
             (Emitter::Envmap { image, scale, .. }, _) => {
-                let h = image.height as usize;
-                let w = image.width as usize;
+                // The sin-weighted mean of the sampling grid's cells, each
+                // the mean of the lookup over it ([`envmap_cell_weight`]).
+                let bands = envmap_bands(image);
                 let (mut num, mut den) = (0.0f64, 0.0f64);
-                for y in 0..h {
-                    let st = (PI * (y as f64 + 0.5) / h as f64).sin();
-                    for x in 0..w {
-                        num += lum(Vec3::from(image.pixels[y * w + x])) * st;
-                        den += st;
+                for j in 0..bands {
+                    den += (PI * (j as f64 + 0.5) / bands as f64).sin() * image.width as f64;
+                    for x in 0..image.width as usize {
+                        num += envmap_cell_weight(image, x, j);
                     }
                 }
                 let avg = if den > 0.0 { num / den } else { 0.0 };
@@ -756,7 +783,10 @@ impl Lights {
                 ) => {
                     let local = to_local.transform_vector3(wi).normalize_or_zero();
                     let uv = envmap_uv(local);
-                    let st = (1.0 - local.y * local.y).max(0.0).sqrt();
+                    // sin(theta) from x and z: `1 - y^2` cancels near
+                    // the poles (relative error ~1e-7 / theta^2, 1e-3 at
+                    // theta = 0.01, against `sample`'s sin(pi v)).
+                    let st = (local.x * local.x + local.z * local.z).sqrt();
                     if st > 0.0 {
                         pdf += pc * d.pdf(uv) / (2.0 * PI * PI * st);
                     }

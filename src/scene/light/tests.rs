@@ -440,3 +440,124 @@ fn an_emitter_whose_power_overflows_f32_is_still_chosen_by_its_power() {
     assert!(lights.choice_pmf(1) < 1e-30, "{}", lights.choice_pmf(1));
     assert_eq!(lights.choose_emitter(0.5).map(|c| c.0), Some(0));
 }
+
+/// A shading point at the origin, normal +z.
+fn receiver_at_origin() -> Interaction {
+    let n = Vec3::Z;
+    Interaction {
+        point: SurfacePoint {
+            p: Vec3::ZERO,
+            p_error: Vec3::ZERO,
+            n,
+        },
+        shading: Frame::from_normal(n),
+        uv: Vec2::ZERO,
+        dp_du: Vec3::X,
+        dp_dv: Vec3::Y,
+        wo: n,
+        shape: 0,
+        prim: 0,
+        bary: Vec2::ZERO,
+    }
+}
+
+/// An 8 x 5 lat-long image, black but for pixel (3, 2) = (1, 2, 3) and
+/// pixel (6, 0) = 4 (on the pole row), as a scene's only emitter.
+fn sparse_envmap_scene() -> Scene {
+    let (w, h) = (8u32, 5u32);
+    let mut pixels = vec![[0.0f32; 3]; (w * h) as usize];
+    pixels[(2 * w + 3) as usize] = [1.0, 2.0, 3.0];
+    pixels[6] = [4.0; 3];
+    let mut scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0"><emitter type="constant"/></scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    scene.emitters[0] = Emitter::Envmap {
+        image: std::sync::Arc::new(Image {
+            width: w,
+            height: h,
+            pixels,
+        }),
+        scale: 1.5,
+        to_world: Mat4::from_rotation_x(0.3),
+    };
+    scene
+}
+
+#[test]
+fn envmap_light_samples_have_pdf_env_and_cover_every_lit_direction() {
+    // The envmap's sampling grid follows `envmap_lookup`'s rows (v = j/(H-1))
+    // and bilinear footprint: (1) each sample's density is `pdf_env` of its
+    // direction (the same cell: relative 1e-3 for the f32 round trip
+    // direction -> uv; a sample within ~1e-6 of a cell edge may land in the
+    // neighbour, so up to 0.1% of samples may differ); (2) light samples
+    // alone estimate int L dw (luminance) within 5 SE of a 2000^2 midpoint
+    // quadrature over uv (dw = 2 pi^2 sin(pi v) du dv; the integrand is
+    // piecewise bilinear times sin, its quadrature error ~1e-6 relative, far
+    // below the 5 SE). With the grid's rows at (j + 0.5)/H (the lookup's old
+    // placement) the light between rows was never sampled, and (2) failed;
+    // (3) no direction whose radiance is positive has pdf_env 0.
+    let scene = sparse_envmap_scene();
+    let lights = Lights::new(&scene);
+    let Emitter::Envmap {
+        image,
+        scale,
+        to_world,
+    } = &scene.emitters[0]
+    else {
+        unreachable!()
+    };
+    let it = receiver_at_origin();
+    let count = 400_000u64;
+    let (mut sum, mut sum2, mut differ) = (0.0f64, 0.0f64, 0u64);
+    for i in 0..count {
+        let mut s = Sampler::new(43, i, 0);
+        let v = match lights.sample_reuse(&scene, &it, s.next_2d()) {
+            Ok(ls) => {
+                let p = lights.pdf_env(&scene, ls.wi);
+                if (p / ls.pdf - 1.0).abs() > 1e-3 {
+                    differ += 1;
+                }
+                luminance(ls.weight) as f64
+            }
+            Err(NoSample::Guarded) => 0.0,
+            Err(NoSample::Dark) => panic!("the envmap has power"),
+        };
+        sum += v;
+        sum2 += v * v;
+    }
+    assert!(
+        differ * 1000 <= count,
+        "{differ} of {count} samples: pdf != pdf_env"
+    );
+    let n = count as f64;
+    let mean = sum / n;
+    let se = ((sum2 / n - mean * mean) / n).sqrt();
+    let k = 2000;
+    let mut quad = 0.0f64;
+    for a in 0..k {
+        for b in 0..k {
+            let uv = Vec2::new((a as f32 + 0.5) / k as f32, (b as f32 + 0.5) / k as f32);
+            let l = luminance(envmap_lookup(image, uv) * *scale) as f64;
+            quad += l * (std::f64::consts::PI * uv.y as f64).sin();
+        }
+    }
+    quad *= 2.0 * std::f64::consts::PI.powi(2) / (k * k) as f64;
+    assert!(
+        (mean - quad).abs() < 5.0 * se,
+        "light samples {mean} (SE {se}), quadrature {quad}"
+    );
+    for i in 0..20_000u64 {
+        let mut s = Sampler::new(44, i, 0);
+        let local = warp::square_to_uniform_sphere(s.next_2d());
+        let wi = to_world.transform_vector3(local);
+        if luminance(envmap_lookup(image, envmap_uv(local))) > 0.0 {
+            assert!(
+                lights.pdf_env(&scene, wi) > 0.0,
+                "lit direction {wi} has pdf 0"
+            );
+        }
+    }
+}
