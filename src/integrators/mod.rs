@@ -394,17 +394,23 @@ pub(crate) fn light_sample_with(
     }
 }
 
-/// Reject parameters that an integrator does not know.
+/// Reject parameters that an integrator does not know. Every integrator
+/// also takes `emitter_choice` (the light samples' emitter choice, read by
+/// `Lights::new`: [`crate::scene::light::choice`]), whose value is checked here.
 pub(crate) fn check_params(
     kind: &str,
     props: &crate::scene::Properties,
     known: &[&str],
 ) -> Result<(), String> {
+    use crate::scene::light::choice;
     for k in props.values.keys() {
-        if !known.contains(&k.as_str()) {
+        if k == choice::PARAM {
+            choice::EmitterChoice::parse(&props.values[k])?;
+        } else if !known.contains(&k.as_str()) {
             return Err(format!(
-                "integrator '{kind}' has no parameter '{k}'; it takes: {}",
-                known.join(", ")
+                "integrator '{kind}' has no parameter '{k}'; it takes: {}, {}",
+                known.join(", "),
+                choice::PARAM
             ));
         }
     }

@@ -1,6 +1,7 @@
 //! Light sampling for next-event estimation and the densities that multiple
-//! importance sampling needs: choose an emitter in proportion to its power,
-//! then a point or direction on it.
+//! importance sampling needs: choose an emitter (by the integrator's
+//! `emitter_choice`, [`choice`]: by default 3/8 by power, 5/8 uniform),
+//! then a point or direction on it. Photon emission chooses by power.
 //!
 //! # `<emitter type="area">` (nested in the `<shape>` that emits)
 //!
@@ -71,7 +72,9 @@ use crate::film::Image;
 use crate::geometry::{Frame, Hit, Ray, SurfacePoint};
 use crate::sampling::{warp, Distribution1D};
 
+pub mod choice;
 mod emission;
+pub use choice::EmitterChoice;
 pub use emission::EmissionSample;
 pub mod solid_angle;
 use solid_angle::{LightSampling, SolidAngleMesh};
@@ -295,8 +298,12 @@ pub struct Lights {
     samplers: Vec<EmitterSampler>,
     /// Per emitter, its solid-angle sampler (small meshes only, [`solid_angle`]).
     solid: Vec<Option<SolidAngleMesh>>,
-    /// Emitter choice in proportion to power; `None` with no emitting power.
+    /// Emitter choice in proportion to power, for photon emission; `None`
+    /// with no emitting power.
     choice: Option<Distribution1D>,
+    /// Emitter choice of next-event estimation ([`EmitterChoice`]); `None`
+    /// with no emitting power.
+    nee: Option<Distribution1D>,
     /// Indices of the environment emitters (constant, envmap).
     env: Vec<usize>,
     /// Radius of the scene's bounding sphere (for the power of distant lights).
@@ -304,14 +311,22 @@ pub struct Lights {
 }
 
 impl Lights {
-    /// The scene's emitters with their samplers and the power-proportional
-    /// emitter choice, sampled as [`LightSampling::from_env`] says.
+    /// The scene's emitters with their samplers, the power-proportional
+    /// emitter choice of photon emission and the next-event choice its
+    /// integrator's `emitter_choice` sets ([`EmitterChoice::of_scene`]),
+    /// sampled as [`LightSampling::from_env`] says.
     pub fn new(scene: &Scene) -> Lights {
         Lights::with_sampling(scene, LightSampling::from_env())
     }
 
     /// [`Lights::new`] with the area emitters' sampling given.
     pub fn with_sampling(scene: &Scene, sampling: LightSampling) -> Lights {
+        Lights::with_choice(scene, sampling, EmitterChoice::of_scene(scene))
+    }
+
+    /// [`Lights::new`] with the area emitters' sampling and the next-event
+    /// emitter choice given.
+    pub fn with_choice(scene: &Scene, sampling: LightSampling, nee: EmitterChoice) -> Lights {
         let b = scene.bounds();
         let scene_radius = if b.is_empty() {
             1.0
@@ -374,6 +389,7 @@ impl Lights {
             })
             .collect();
         Lights {
+            nee: nee.distribution(&powers),
             choice: Distribution1D::new(powers),
             samplers,
             solid,
@@ -485,9 +501,22 @@ impl Lights {
         self.choice.is_none()
     }
 
-    /// Probability of choosing emitter `i`.
+    /// Probability that photon emission ([`Self::sample_emission`],
+    /// [`Self::choose_emitter`]) chooses emitter `i` (by power).
     pub fn choice_pmf(&self, i: usize) -> f32 {
         self.choice.as_ref().map_or(0.0, |c| c.pmf(i) as f32)
+    }
+
+    /// Probability that a light sample ([`Self::sample`],
+    /// [`Self::sample_reuse`]) is drawn from emitter `i` ([`EmitterChoice`]).
+    pub fn nee_pmf(&self, i: usize) -> f32 {
+        self.nee.as_ref().map_or(0.0, |c| c.pmf(i) as f32)
+    }
+
+    /// The next-event emitter choice ([`EmitterChoice`]), for the
+    /// wavefront's tables; `None` with no emitting power.
+    pub fn nee_choice(&self) -> Option<&Distribution1D> {
+        self.nee.as_ref()
     }
 
     /// Sample incident light at `it`; an `Err` says why the sample carries
@@ -500,7 +529,7 @@ impl Lights {
         u: Vec2,
         u_extra: f32,
     ) -> Result<LightSample, NoSample> {
-        let choice = self.choice.as_ref().ok_or(NoSample::Dark)?;
+        let choice = self.nee.as_ref().ok_or(NoSample::Dark)?;
         let (idx, p_choice, _) = choice.sample(u_choice);
         self.sample_chosen(scene, it, idx, p_choice as f32, u, Some(u_extra))
     }
@@ -519,7 +548,7 @@ impl Lights {
         it: &Interaction,
         u: Vec2,
     ) -> Result<LightSample, NoSample> {
-        let choice = self.choice.as_ref().ok_or(NoSample::Dark)?;
+        let choice = self.nee.as_ref().ok_or(NoSample::Dark)?;
         let (idx, p_choice, ux) = choice.sample(u.x);
         self.sample_chosen(scene, it, idx, p_choice as f32, Vec2::new(ux, u.y), None)
     }
@@ -727,7 +756,7 @@ impl Lights {
         let EmitterSampler::Area(Some(sampler)) = &self.samplers[emitter] else {
             return 0.0;
         };
-        let p_choice = self.choice_pmf(emitter);
+        let p_choice = self.nee_pmf(emitter);
         if let Geometry::Sphere { center, radius } = &scene.shapes[*shape].geometry {
             let dc2 = (from.p - *center).length_squared();
             if dc2 > radius * radius * 1.0001 {
@@ -771,7 +800,7 @@ impl Lights {
     pub fn pdf_env(&self, scene: &Scene, wi: Vec3) -> f32 {
         let mut pdf = 0.0;
         for &i in &self.env {
-            let pc = self.choice_pmf(i);
+            let pc = self.nee_pmf(i);
             match (&scene.emitters[i], &self.samplers[i]) {
                 (Emitter::Constant { .. }, _) => pdf += pc * warp::UNIFORM_SPHERE_PDF,
                 (

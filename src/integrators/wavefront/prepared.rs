@@ -23,8 +23,8 @@ use glam::Vec3;
 use super::simd::F;
 use super::specular::SmoothSphere;
 use crate::sampling::Distribution1D;
-use crate::scene::light::luminance;
 use crate::scene::light::solid_angle::{LightSampling, SolidAngleMesh};
+use crate::scene::light::{luminance, EmitterChoice};
 use crate::scene::texture::Texture;
 use crate::scene::{Bsdf, Emitter, Geometry, Scene};
 
@@ -231,8 +231,8 @@ pub struct Prepared {
     pub light_tris: Vec<LightTri>,
     /// Per emitter (index into [`crate::scene::Scene::emitters`]), its triangles.
     pub lights: Vec<LightMesh>,
-    /// Emitter choice by power (`Lights::new`'s weights); `None` when no
-    /// emitter has power.
+    /// The next-event emitter choice (`Lights::new`'s, [`EmitterChoice`]);
+    /// `None` when no emitter has power.
     pub choice: Option<Distribution1D>,
     /// Some emitter has a [`LightMesh::solid`] sampler (else the kernel
     /// skips its per-lane solid-angle pass).
@@ -327,7 +327,7 @@ impl Prepared {
                 ));
             }
         }
-        // Emitter meshes, their areas and the choice by power, as
+        // Emitter meshes, their areas and their powers, as
         // `Lights::new` and `ShapeSampler::new` compute them.
         let mut lights = Vec::new();
         let mut light_tris = Vec::new();
@@ -392,7 +392,8 @@ impl Prepared {
                 p_choice: 0.0,
             }));
         }
-        let choice = Distribution1D::new(powers);
+        // The next-event choice `Lights::new` makes from the same powers.
+        let choice = EmitterChoice::of_scene(scene).distribution(&powers);
         for (ei, l) in lights.iter_mut().enumerate() {
             if let Some(l) = l {
                 l.p_choice = choice.as_ref().map_or(0.0, |c| c.pmf(ei) as f32);

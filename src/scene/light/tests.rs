@@ -461,6 +461,183 @@ fn receiver_at_origin() -> Interaction {
     }
 }
 
+#[test]
+fn light_samples_alone_give_the_analytic_irradiance_for_every_emitter_choice() {
+    // Two sphere lights above the receiver's horizon: sphere 1 at (0, 0, 3),
+    // r = 1, L = 2; sphere 2 at (2, 0, 2), r = 0.5, L = 40. A uniform sphere
+    // wholly above the horizon gives E = pi L sin^2(alpha) cos(theta)
+    // exactly (alpha its angular radius, theta the angle of its centre from
+    // the normal). Powers pi 4 pi r^2 L are 8 pi^2 and 40 pi^2 (1 : 5), so
+    // the choice's pmf is (1 - m) (1/6, 5/6) + m (1/2, 1/2). For each choice
+    // the light-sample-only estimator (no shadow rays: nothing occludes)
+    // must match E within 5 standard errors (a false alarm once in 1.7
+    // million per estimate; the sample streams are fixed, so the test is
+    // deterministic), the emitters must be drawn with the pmf the MIS
+    // weights use (`nee_pmf`, within 5 binomial SE), and each sample's
+    // density must be `pdf_area`'s (the same f32 operations: 1e-6).
+    let scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0">
+        <shape type="sphere">
+            <point name="center" x="0" y="0" z="3"/><float name="radius" value="1"/>
+            <emitter type="area"><rgb name="radiance" value="2"/></emitter>
+        </shape>
+        <shape type="sphere">
+            <point name="center" x="2" y="0" z="2"/><float name="radius" value="0.5"/>
+            <emitter type="area"><rgb name="radiance" value="40"/></emitter>
+        </shape>
+        </scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let e1 = (PI * 2.0 / 9.0) as f64;
+    let e2 = (PI * 40.0 * (0.25 / 8.0) * std::f32::consts::FRAC_1_SQRT_2) as f64;
+    let it = receiver_at_origin();
+    for m in [0.0, 0.25, 0.5, 1.0] {
+        let lights = Lights::with_choice(
+            &scene,
+            LightSampling::Area,
+            EmitterChoice { uniform_share: m },
+        );
+        let want = [(1.0 - m) / 6.0 + m / 2.0, (1.0 - m) * 5.0 / 6.0 + m / 2.0];
+        for (i, w) in want.iter().enumerate() {
+            assert!(
+                (lights.nee_pmf(i) as f64 - w).abs() < 1e-6,
+                "m {m}: pmf({i}) {} want {w}",
+                lights.nee_pmf(i)
+            );
+        }
+        // Photon emission keeps the choice by power.
+        assert!((lights.choice_pmf(1) as f64 - 5.0 / 6.0).abs() < 1e-6);
+        for reuse in [false, true] {
+            let count = 200_000u64;
+            let (mut sum, mut sum2, mut chosen) = (0.0f64, 0.0f64, [0u64; 2]);
+            for i in 0..count {
+                let mut s = Sampler::new(41, i, 0);
+                let ls = if reuse {
+                    lights.sample_reuse(&scene, &it, s.next_2d())
+                } else {
+                    let (c, u, e) = (s.next_1d(), s.next_2d(), s.next_1d());
+                    lights.sample(&scene, &it, c, u, e)
+                };
+                let ls = ls.expect("both spheres face the receiver");
+                chosen[ls.emitter] += 1;
+                let on = SurfacePoint {
+                    p: ls.shadow.o + ls.shadow.d,
+                    p_error: Vec3::ZERO,
+                    n: -ls.wi,
+                };
+                let pdf = lights.pdf_area(&scene, ls.emitter, &it.point, &on);
+                assert!((pdf / ls.pdf - 1.0).abs() <= 1e-6, "{pdf} vs {}", ls.pdf);
+                let v = (ls.weight.x * ls.wi.z.max(0.0)) as f64;
+                sum += v;
+                sum2 += v * v;
+            }
+            let n = count as f64;
+            let mean = sum / n;
+            let se = ((sum2 / n - mean * mean) / n).sqrt();
+            assert!(
+                (mean - (e1 + e2)).abs() < 5.0 * se,
+                "m {m} reuse {reuse}: {mean} vs {} (SE {se})",
+                e1 + e2
+            );
+            for (i, w) in want.iter().enumerate() {
+                let f = chosen[i] as f64 / n;
+                let se = (w * (1.0 - w) / n).sqrt();
+                assert!(
+                    (f - w).abs() < 5.0 * se,
+                    "m {m}: emitter {i} drawn {f}, pmf {w}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn env_and_area_light_samples_have_the_mis_density_for_every_emitter_choice() {
+    // A constant sky (L = 1) and a sphere light (centre (0, 0, 3), r = 1,
+    // L = 2; its power 8 pi^2 against the sky's pi^2 R^2 L, R the scene's
+    // bounding radius: the choices differ). MIS weighs a light sample by
+    // `pdf_env` (sky) or `pdf_area` (sphere); each must equal the density
+    // the sample was drawn with, `ls.pdf` (relative 1e-6, the same f32
+    // operations), whatever the choice: with `choice_pmf` (power) in place
+    // of the sampled pmf it fails for m > 0 by the ratio of the two pmfs
+    // (> 1.2 here). Light samples alone (nothing occludes: sums of the two
+    // integrals) must give E = pi (sky over the upper hemisphere) + pi 2/9
+    // (the sphere) within 5 SE.
+    let scene = crate::scene::load_scene_str(
+        r#"<scene version="3.0.0">
+        <emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+        <shape type="sphere">
+            <point name="center" x="0" y="0" z="3"/><float name="radius" value="1"/>
+            <emitter type="area"><rgb name="radiance" value="2"/></emitter>
+        </shape>
+        </scene>"#,
+        std::path::Path::new("."),
+        &[],
+    )
+    .unwrap();
+    let want = (PI * (1.0 + 2.0 / 9.0)) as f64;
+    let it = receiver_at_origin();
+    let sky = (0..scene.emitters.len())
+        .find(|&i| matches!(scene.emitters[i], Emitter::Constant { .. }))
+        .unwrap();
+    for m in [0.0, 0.625, 1.0] {
+        let lights = Lights::with_choice(
+            &scene,
+            LightSampling::Area,
+            EmitterChoice { uniform_share: m },
+        );
+        let pmf_gap = (lights.nee_pmf(sky) / lights.choice_pmf(sky) - 1.0).abs();
+        assert!(
+            m == 0.0 || pmf_gap > 0.2,
+            "m {m}: the choices barely differ"
+        );
+        let count = 200_000u64;
+        let (mut sum, mut sum2, mut from_sky) = (0.0f64, 0.0f64, 0u64);
+        for i in 0..count {
+            let mut s = Sampler::new(45, i, 0);
+            let ls = match lights.sample_reuse(&scene, &it, s.next_2d()) {
+                Ok(ls) => ls,
+                Err(NoSample::Guarded) => continue,
+                Err(NoSample::Dark) => panic!("both emitters have power"),
+            };
+            let pdf = if ls.emitter == sky {
+                from_sky += 1;
+                lights.pdf_env(&scene, ls.wi)
+            } else {
+                let on = SurfacePoint {
+                    p: ls.shadow.o + ls.shadow.d,
+                    p_error: Vec3::ZERO,
+                    n: -ls.wi,
+                };
+                lights.pdf_area(&scene, ls.emitter, &it.point, &on)
+            };
+            assert!(
+                (pdf / ls.pdf - 1.0).abs() <= 1e-6,
+                "m {m}, emitter {}: MIS pdf {pdf}, sampled {}",
+                ls.emitter,
+                ls.pdf
+            );
+            let v = (ls.weight.x * ls.wi.z.max(0.0)) as f64;
+            sum += v;
+            sum2 += v * v;
+        }
+        let n = count as f64;
+        let (mean, w) = (sum / n, lights.nee_pmf(sky) as f64);
+        let se = ((sum2 / n - mean * mean) / n).sqrt();
+        assert!(
+            (mean - want).abs() < 5.0 * se,
+            "m {m}: {mean} vs {want} (SE {se})"
+        );
+        let f = from_sky as f64 / n;
+        assert!(
+            (f - w).abs() < 5.0 * (w * (1.0 - w) / n).sqrt(),
+            "m {m}: the sky drawn {f}, pmf {w}"
+        );
+    }
+}
+
 /// An 8 x 5 lat-long image, black but for pixel (3, 2) = (1, 2, 3) and
 /// pixel (6, 0) = 4 (on the pole row), as a scene's only emitter.
 fn sparse_envmap_scene() -> Scene {
