@@ -22,8 +22,10 @@
 //! sampling the mixture. The default `m = 5/8` leans to uniform: on the
 //! study set (BENCHMARKS.md, "The emitter choice of next-event estimation")
 //! its worst variance ratio to the better of power and uniform is 2.0
-//! (1/2: 2.6, power alone: 40, uniform alone: 5), and against Mitsuba's
-//! uniform choice its second moment is at most 8/5 of Mitsuba's.
+//! (1/2: 2.6, 3/4: 2.1, power alone: 42, uniform alone: 5.1); against power
+//! it loses at most 1.8x (an area light beside a dim sky) and wins up to
+//! 21x; against Mitsuba's uniform choice its second moment is at most 8/5
+//! of Mitsuba's.
 //!
 //! The density used in every MIS weight ([`super::Lights::pdf_area`],
 //! [`super::Lights::pdf_env`]) is the one sampled. Photon emission keeps the
