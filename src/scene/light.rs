@@ -1,6 +1,7 @@
 //! Light sampling for next-event estimation and the densities that multiple
-//! importance sampling needs: choose an emitter in proportion to its power,
-//! then a point or direction on it.
+//! importance sampling needs: choose an emitter (by the integrator's
+//! `emitter_choice`, [`choice`]: by default 3/8 by power, 5/8 uniform),
+//! then a point or direction on it. Photon emission chooses by power.
 //!
 //! # `<emitter type="area">` (nested in the `<shape>` that emits)
 //!
@@ -55,7 +56,9 @@
 //!   points drawn in proportion to its texture ([`super::projector::Projector::sampling_weights`]);
 //! - `constant`: uniform over the sphere of directions;
 //! - `envmap`: a 2D piecewise-constant distribution over the image in
-//!   proportion to luminance x sin(theta) (pbrt-v4 §12.5.2).
+//!   proportion to luminance x sin(theta) (pbrt-v4 §12.5.2), its cells
+//!   between the rows where [`envmap_lookup`] places them (Mitsuba's
+//!   `v = j / (height - 1)`), each weighted by the lookup's mean over it.
 
 use std::f32::consts::PI;
 use std::path::Path;
@@ -69,7 +72,9 @@ use crate::film::Image;
 use crate::geometry::{Frame, Hit, Ray, SurfacePoint};
 use crate::sampling::{warp, Distribution1D};
 
+pub mod choice;
 mod emission;
+pub use choice::EmitterChoice;
 pub use emission::EmissionSample;
 pub mod solid_angle;
 use solid_angle::{LightSampling, SolidAngleMesh};
@@ -217,6 +222,32 @@ pub fn envmap_lookup(img: &Image, uv: Vec2) -> Spectrum {
         + px(x0 + 1, y0 + 1) * fx * fy
 }
 
+/// Rows of an envmap's sampling grid: the `height - 1` bands between the
+/// image's rows, which [`envmap_lookup`] places at `v = j / (height - 1)`
+/// (one band for a one-row image, constant in `v`). Its columns are the
+/// image's, `u` in `[x / width, (x + 1) / width]` centred on column `x`.
+fn envmap_bands(img: &Image) -> usize {
+    (img.height as usize).saturating_sub(1).max(1)
+}
+
+/// Sampling weight of the envmap grid's cell `(x, j)` ([`envmap_bands`]):
+/// the mean luminance of [`envmap_lookup`] over the cell, exactly (the
+/// bilinear hat integrated: columns `x - 1, x, x + 1` weigh `1/8, 3/4, 1/8`,
+/// rows `j, j + 1` a half each), times `sin(theta)` at the band's centre
+/// (pbrt-v4 §12.5.2's `L sin(theta)`). Positive wherever the lookup is
+/// positive somewhere in the cell, so light sampling alone misses no light.
+fn envmap_cell_weight(img: &Image, x: usize, j: usize) -> f64 {
+    let (w, h) = (img.width as usize, img.height as usize);
+    let lum =
+        |xi: usize, yi: usize| luminance(Vec3::from(img.pixels[yi.min(h - 1) * w + xi])) as f64;
+    let row = |yi: usize| {
+        0.125 * lum((x + w - 1) % w, yi) + 0.75 * lum(x, yi) + 0.125 * lum((x + 1) % w, yi)
+    };
+    let bands = envmap_bands(img);
+    let st = (std::f64::consts::PI * (j as f64 + 0.5) / bands as f64).sin();
+    0.5 * (row(j) + row(j + 1)) * st
+}
+
 /// Read a lat-long environment image: OpenEXR, Radiance HDR or PFM (linear), or
 /// an 8-bit image (sRGB, decoded to linear). Refuses empty, huge or
 /// non-finite images with a message naming the file.
@@ -267,8 +298,12 @@ pub struct Lights {
     samplers: Vec<EmitterSampler>,
     /// Per emitter, its solid-angle sampler (small meshes only, [`solid_angle`]).
     solid: Vec<Option<SolidAngleMesh>>,
-    /// Emitter choice in proportion to power; `None` with no emitting power.
+    /// Emitter choice in proportion to power, for photon emission; `None`
+    /// with no emitting power.
     choice: Option<Distribution1D>,
+    /// Emitter choice of next-event estimation ([`EmitterChoice`]); `None`
+    /// with no emitting power.
+    nee: Option<Distribution1D>,
     /// Indices of the environment emitters (constant, envmap).
     env: Vec<usize>,
     /// Radius of the scene's bounding sphere (for the power of distant lights).
@@ -276,14 +311,22 @@ pub struct Lights {
 }
 
 impl Lights {
-    /// The scene's emitters with their samplers and the power-proportional
-    /// emitter choice, sampled as [`LightSampling::from_env`] says.
+    /// The scene's emitters with their samplers, the power-proportional
+    /// emitter choice of photon emission and the next-event choice its
+    /// integrator's `emitter_choice` sets ([`EmitterChoice::of_scene`]),
+    /// sampled as [`LightSampling::from_env`] says.
     pub fn new(scene: &Scene) -> Lights {
         Lights::with_sampling(scene, LightSampling::from_env())
     }
 
     /// [`Lights::new`] with the area emitters' sampling given.
     pub fn with_sampling(scene: &Scene, sampling: LightSampling) -> Lights {
+        Lights::with_choice(scene, sampling, EmitterChoice::of_scene(scene))
+    }
+
+    /// [`Lights::new`] with the area emitters' sampling and the next-event
+    /// emitter choice given.
+    pub fn with_choice(scene: &Scene, sampling: LightSampling, nee: EmitterChoice) -> Lights {
         let b = scene.bounds();
         let scene_radius = if b.is_empty() {
             1.0
@@ -300,11 +343,10 @@ impl Lights {
                 Emitter::Envmap {
                     image, to_world, ..
                 } => {
-                    let (w, h) = (image.width as usize, image.height as usize);
-                    let dist = Distribution2D::new(w, h, |x, y| {
-                        let st = (PI * (y as f32 + 0.5) / h as f32).sin();
-                        (luminance(Vec3::from(image.pixels[y * w + x])) * st) as f64
-                    });
+                    let dist =
+                        Distribution2D::new(image.width as usize, envmap_bands(image), |x, j| {
+                            envmap_cell_weight(image, x, j)
+                        });
                     EmitterSampler::Envmap {
                         dist,
                         to_local: to_world.inverse(),
@@ -347,6 +389,7 @@ impl Lights {
             })
             .collect();
         Lights {
+            nee: nee.distribution(&powers),
             choice: Distribution1D::new(powers),
             samplers,
             solid,
@@ -401,14 +444,14 @@ impl Lights {
             (Emitter::Directional { irradiance, .. }, _) => PI * r * r * lum(*irradiance),
             (Emitter::Constant { radiance }, _) => PI * PI * r * r * lum(*radiance),
             (Emitter::Envmap { image, scale, .. }, _) => {
-                let h = image.height as usize;
-                let w = image.width as usize;
+                // The sin-weighted mean of the sampling grid's cells, each
+                // the mean of the lookup over it ([`envmap_cell_weight`]).
+                let bands = envmap_bands(image);
                 let (mut num, mut den) = (0.0f64, 0.0f64);
-                for y in 0..h {
-                    let st = (PI * (y as f64 + 0.5) / h as f64).sin();
-                    for x in 0..w {
-                        num += lum(Vec3::from(image.pixels[y * w + x])) * st;
-                        den += st;
+                for j in 0..bands {
+                    den += (PI * (j as f64 + 0.5) / bands as f64).sin() * image.width as f64;
+                    for x in 0..image.width as usize {
+                        num += envmap_cell_weight(image, x, j);
                     }
                 }
                 let avg = if den > 0.0 { num / den } else { 0.0 };
@@ -458,9 +501,22 @@ impl Lights {
         self.choice.is_none()
     }
 
-    /// Probability of choosing emitter `i`.
+    /// Probability that photon emission ([`Self::sample_emission`],
+    /// [`Self::choose_emitter`]) chooses emitter `i` (by power).
     pub fn choice_pmf(&self, i: usize) -> f32 {
         self.choice.as_ref().map_or(0.0, |c| c.pmf(i) as f32)
+    }
+
+    /// Probability that a light sample ([`Self::sample`],
+    /// [`Self::sample_reuse`]) is drawn from emitter `i` ([`EmitterChoice`]).
+    pub fn nee_pmf(&self, i: usize) -> f32 {
+        self.nee.as_ref().map_or(0.0, |c| c.pmf(i) as f32)
+    }
+
+    /// The next-event emitter choice ([`EmitterChoice`]), for the
+    /// wavefront's tables; `None` with no emitting power.
+    pub fn nee_choice(&self) -> Option<&Distribution1D> {
+        self.nee.as_ref()
     }
 
     /// Sample incident light at `it`; an `Err` says why the sample carries
@@ -473,7 +529,7 @@ impl Lights {
         u: Vec2,
         u_extra: f32,
     ) -> Result<LightSample, NoSample> {
-        let choice = self.choice.as_ref().ok_or(NoSample::Dark)?;
+        let choice = self.nee.as_ref().ok_or(NoSample::Dark)?;
         let (idx, p_choice, _) = choice.sample(u_choice);
         self.sample_chosen(scene, it, idx, p_choice as f32, u, Some(u_extra))
     }
@@ -492,7 +548,7 @@ impl Lights {
         it: &Interaction,
         u: Vec2,
     ) -> Result<LightSample, NoSample> {
-        let choice = self.choice.as_ref().ok_or(NoSample::Dark)?;
+        let choice = self.nee.as_ref().ok_or(NoSample::Dark)?;
         let (idx, p_choice, ux) = choice.sample(u.x);
         self.sample_chosen(scene, it, idx, p_choice as f32, Vec2::new(ux, u.y), None)
     }
@@ -700,7 +756,7 @@ impl Lights {
         let EmitterSampler::Area(Some(sampler)) = &self.samplers[emitter] else {
             return 0.0;
         };
-        let p_choice = self.choice_pmf(emitter);
+        let p_choice = self.nee_pmf(emitter);
         if let Geometry::Sphere { center, radius } = &scene.shapes[*shape].geometry {
             let dc2 = (from.p - *center).length_squared();
             if dc2 > radius * radius * 1.0001 {
@@ -744,7 +800,7 @@ impl Lights {
     pub fn pdf_env(&self, scene: &Scene, wi: Vec3) -> f32 {
         let mut pdf = 0.0;
         for &i in &self.env {
-            let pc = self.choice_pmf(i);
+            let pc = self.nee_pmf(i);
             match (&scene.emitters[i], &self.samplers[i]) {
                 (Emitter::Constant { .. }, _) => pdf += pc * warp::UNIFORM_SPHERE_PDF,
                 (
@@ -756,7 +812,10 @@ impl Lights {
                 ) => {
                     let local = to_local.transform_vector3(wi).normalize_or_zero();
                     let uv = envmap_uv(local);
-                    let st = (1.0 - local.y * local.y).max(0.0).sqrt();
+                    // sin(theta) from x and z: `1 - y^2` cancels near
+                    // the poles (relative error ~1e-7 / theta^2, 1e-3 at
+                    // theta = 0.01, against `sample`'s sin(pi v)).
+                    let st = (local.x * local.x + local.z * local.z).sqrt();
                     if st > 0.0 {
                         pdf += pc * d.pdf(uv) / (2.0 * PI * PI * st);
                     }
