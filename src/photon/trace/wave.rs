@@ -42,6 +42,10 @@ pub(super) struct Lanes {
     tags: Vec<u32>,
     /// Stores per photon of the chunk, then where the next one goes.
     count: Vec<u32>,
+    /// Per store of the chunk in photon index order, its place in
+    /// `staged` (the reordering gathers through it: one copy of each store
+    /// rather than a copy and a scattered second one).
+    order: Vec<u32>,
 }
 
 /// Trace the `n` photons `first..first + n` with `W` of them in flight
@@ -182,12 +186,16 @@ pub(super) fn trace_chunk<const W: usize>(
     if in_order {
         std::mem::swap(&mut out.photons, &mut l.staged);
     } else {
-        out.photons.extend_from_slice(&l.staged);
-        for (r, &k) in l.staged.iter().zip(&l.tags) {
+        l.order.clear();
+        l.order.resize(l.staged.len(), 0);
+        for (i, &k) in l.tags.iter().enumerate() {
             let at = &mut l.count[k as usize];
-            out.photons[*at as usize] = *r;
+            l.order[*at as usize] = i as u32;
             *at += 1;
         }
+        let staged = &l.staged;
+        out.photons
+            .extend(l.order.iter().map(|&i| staged[i as usize]));
     }
     true
 }
