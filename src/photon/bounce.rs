@@ -34,6 +34,12 @@ use crate::scene::{Bsdf, Geometry, Scene, Spectrum, TriangleMesh};
 pub(super) struct TriangleGeometry {
     ng: Vec3,
     err: Vec3,
+    /// The first two vectors of `Frame::from_normal` of the shading
+    /// normal where the mesh has no vertex normals (the geometric one,
+    /// after `flip_normals`: the frame the bounce samples in, the same
+    /// bits); zero where it has them (the bounce builds its frame per hit).
+    s: Vec3,
+    t: Vec3,
 }
 
 /// What the specialised bounce reads from tables, per shape (an empty row:
@@ -46,8 +52,8 @@ pub(super) struct PhotonTables {
     lobes: Vec<Option<SmoothLobe>>,
 }
 
-/// Triangles tabulated per pass at most (24 bytes each, 24 MB); meshes past
-/// the budget compute their normals per hit.
+/// Triangles tabulated per pass at most (48 bytes each, 48 MB); meshes past
+/// the budget compute their normals and frames per hit.
 const MAX_TABLED_TRIANGLES: usize = 1 << 20;
 
 impl PhotonTables {
@@ -68,9 +74,18 @@ impl PhotonTables {
                                 m.positions[b as usize],
                                 m.positions[c as usize],
                             );
+                            let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+                            let (st, tt) = if m.normals.is_none() {
+                                let f = Frame::from_normal(if s.flip_normals { -ng } else { ng });
+                                (f.s, f.t)
+                            } else {
+                                (Vec3::ZERO, Vec3::ZERO)
+                            };
                             TriangleGeometry {
-                                ng: (p1 - p0).cross(p2 - p0).normalize_or_zero(),
+                                ng,
                                 err: intersector_error(p0, p1, p2),
+                                s: st,
+                                t: tt,
                             }
                         })
                         .collect()
@@ -134,7 +149,8 @@ pub(super) fn scatter_diffuse_mesh<F: FnMut(RawPhoton)>(
     let (b1, b2) = (hit.u, hit.v);
     let b0 = 1.0 - b1 - b2;
     let pos = b0 * p0 + b1 * p1 + b2 * p2;
-    let (ng, err) = match tables.triangle(si, hit.prim_id) {
+    let tri = tables.triangle(si, hit.prim_id);
+    let (ng, err) = match tri {
         Some(t) => (t.ng, t.err),
         None => (
             (p1 - p0).cross(p2 - p0).normalize_or_zero(),
@@ -198,9 +214,13 @@ pub(super) fn scatter_diffuse_mesh<F: FnMut(RawPhoton)>(
         Texture::Constant(c) => *c,
         t => t.eval(tex_point(m, si, hit, b0, b1, b2)),
     };
-    let wi = Frame::from_normal(ns)
-        .to_world(wi_local)
-        .normalize_or_zero();
+    // The frame from the table where the mesh has no vertex normals
+    // (`ns` is then the flipped `ng` the table's frame was built from).
+    let frame = match tri {
+        Some(t) if m.normals.is_none() => Frame { s: t.s, t: t.t, n: ns },
+        _ => Frame::from_normal(ns),
+    };
+    let wi = frame.to_world(wi_local).normalize_or_zero();
     if wi == Vec3::ZERO || !(go * wi.dot(ng) > 0.0) {
         return false;
     }
