@@ -51,6 +51,28 @@ impl Distribution1D {
         (self.cdf[i + 1] - self.cdf[i]) / self.total
     }
 
+    /// The item [`Distribution1D::sample`] picks for `u`, alone: the same
+    /// search, without the probability and the rescaled `u` (two f64
+    /// divisions) where the caller reads neither (tested:
+    /// `sample_index_is_samples_item`).
+    #[inline]
+    pub fn sample_index(&self, u: f32) -> usize {
+        let n = self.len();
+        if n == 1 {
+            return 0;
+        }
+        let target = u as f64 * self.total;
+        let i = self.cdf[1..].partition_point(|&c| c <= target);
+        if i < n {
+            return i;
+        }
+        let mut i = n - 1;
+        while i > 0 && self.cdf[i + 1] == self.cdf[i] {
+            i -= 1;
+        }
+        i
+    }
+
     /// Pick an item for `u` in `[0,1)`: returns the item, its probability, and
     /// `u` rescaled to `[0,1)` within the item (for reuse as a fresh sample).
     #[inline]
@@ -129,6 +151,37 @@ mod tests {
                 let (i, p, r) = d.sample(u);
                 assert_eq!((i, p), (0, 1.0));
                 assert_eq!(r.to_bits(), general.to_bits(), "u {u} total {t}");
+            }
+        }
+    }
+
+    /// `sample_index` is `sample`'s item for every `u` of a fine grid over
+    /// [0, 1], the f32 values next to each item's boundary, 1 itself, past
+    /// it and below 0, on weights with zeros at the ends and inside and
+    /// one-item distributions: exact equality (the same search).
+    #[test]
+    fn sample_index_is_samples_item() {
+        let sets: [&[f64]; 6] = [
+            &[2.5],
+            &[1.0, 1.0],
+            &[0.3, 0.7],
+            &[0.0, 0.0, 1.0, 3.0, 0.0, 0.0],
+            &[1.0, 0.0, 0.0, 4.0, 0.5, 0.0],
+            &[1e-30, 1.0, 1e30],
+        ];
+        for w in sets {
+            let d = Distribution1D::new(w.iter().copied()).unwrap();
+            let mut us: Vec<f32> = (0..=65_536).map(|k| k as f32 / 65_536.0).collect();
+            us.extend([1.0 - f32::EPSILON * 0.5, 1.5, -0.25, f32::MIN_POSITIVE]);
+            for i in 1..w.len() {
+                let b = (d.cdf[i] / d.total) as f32;
+                for k in 0..8u32 {
+                    us.push(f32::from_bits(b.to_bits().saturating_add(k)));
+                    us.push(f32::from_bits(b.to_bits().saturating_sub(k)));
+                }
+            }
+            for &u in &us {
+                assert_eq!(d.sample_index(u), d.sample(u).0, "weights {w:?} u {u}");
             }
         }
     }

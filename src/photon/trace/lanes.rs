@@ -284,7 +284,7 @@ pub(super) fn emit_lanes<const W: usize>(
             any_sphere = true;
             (l.radiance, l.area)
         } else if let Some(Some(ml)) = meshes.get(idx) {
-            let (i, _, _) = ml.choice.sample(u_extra);
+            let i = ml.choice.sample_index(u_extra);
             tri[j] = ml.triangles[i];
             flip[j] = ml.flip;
             on_mesh[j] = true;
