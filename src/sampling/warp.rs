@@ -28,6 +28,65 @@ pub fn sin_cos_quarter(a: f32) -> (f32, f32) {
     (s, c)
 }
 
+/// `(sin 2 pi u, cos 2 pi u)` without a libm call: the turn `u` reduced
+/// exactly (`x = u - n` with `n` the integer nearest `u`, `y = 4 x`, `q`
+/// the integer nearest `y`, `r = y - q` in `[-1/2, 1/2]`; the nearest
+/// integers by adding and subtracting `1.5 * 2^23`, and each difference
+/// exact by Sterbenz's lemma, for `|u| < 2^22`), [`sin_cos_quarter`] of
+/// `(pi/2) r`, and the quadrant `q mod 4` (the low bits of `y + 1.5 *
+/// 2^23`) by swaps and signs. Float adds, multiplies and bit selects only
+/// (no branch, no float-to-int cast), so a loop over lanes runs it in
+/// vector registers. Error against the exact `sin(2 pi u)`: the product
+/// `(pi/2) r` rounded (at most `0.79 x 8.8e-8 = 6.9e-8` in the angle, with
+/// `pi/2`'s own f32 rounding) plus [`sin_cos_quarter`]'s one ulp of 1
+/// (1.2e-7): under 1.9e-7 absolute, asserted by
+/// `warp::tests::sin_cos_2pi_error_bound`. libm's `(2 pi u).sin_cos()`
+/// rounds the angle `2 pi u` first, up to 2.4e-7 off for `u` near 1, so
+/// this is the closer to the exact map. NaN for a NaN or infinite `u`.
+#[inline(always)]
+pub fn sin_cos_2pi(u: f32) -> (f32, f32) {
+    // 1.5 * 2^23: adding it rounds a float of magnitude below 2^22 to an
+    // integer (to nearest, ties to even), held in its low mantissa bits.
+    const ROUND: f32 = 12_582_912.0;
+    let x = u - ((u + ROUND) - ROUND);
+    let y = 4.0 * x;
+    let yq = y + ROUND;
+    let r = y - (yq - ROUND);
+    let q = yq.to_bits();
+    let (s, c) = sin_cos_quarter(std::f32::consts::FRAC_PI_2 * r);
+    let (s, c) = if q & 1 != 0 { (c, -s) } else { (s, c) };
+    if q & 2 != 0 {
+        (-s, -c)
+    } else {
+        (s, c)
+    }
+}
+
+/// [`sin_cos_2pi`] of the first `mv` (at most `W`) of `u` into `sin` and
+/// `cos`, four lanes at a time (a fixed-width inner loop the compiler runs
+/// in vector registers; a remainder of `mv` past a multiple of 4 one at a
+/// time).
+#[inline(always)]
+pub fn sin_cos_2pi_lanes<const W: usize>(
+    u: &[f32; W],
+    mv: usize,
+    sin: &mut [f32; W],
+    cos: &mut [f32; W],
+) {
+    let lanes = u[..mv]
+        .chunks_exact(4)
+        .zip(sin[..mv].chunks_exact_mut(4))
+        .zip(cos[..mv].chunks_exact_mut(4));
+    for ((u, s), c) in lanes {
+        for k in 0..4 {
+            (s[k], c[k]) = sin_cos_2pi(u[k]);
+        }
+    }
+    for j in mv - mv % 4..mv {
+        (sin[j], cos[j]) = sin_cos_2pi(u[j]);
+    }
+}
+
 /// Concentric map of the unit square to the unit disk (Shirley and Chiu 1997).
 /// The angle is `(pi/4) t` with `|t| <= 1` in either octant pair, so its sine
 /// and cosine come from [`sin_cos_quarter`]; the second case's `pi/2 - a`
@@ -62,13 +121,14 @@ pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
     cos_theta.max(0.0) * FRAC_1_PI
 }
 
-/// Uniform direction on the unit sphere; density `1 / (4 pi)`.
+/// Uniform direction on the unit sphere; density `1 / (4 pi)` (the azimuth's
+/// sine and cosine by [`sin_cos_2pi`]).
 #[inline]
 pub fn square_to_uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    let (sin_phi, cos_phi) = sin_cos_2pi(u.y);
+    Vec3::new(r * cos_phi, r * sin_phi, z)
 }
 
 /// Density of [`square_to_uniform_sphere`].
@@ -315,6 +375,91 @@ mod tests {
             assert!((square_to_disk_concentric(u) - libm(u)).abs().max_element() <= 4e-7);
         }
         assert!(worst <= 4e-7, "{worst:e}");
+    }
+
+    /// `sin_cos_2pi` against f64 `sin_cos(2 pi u)` of the same f32 `u`: a
+    /// grid of 2^22 + 1 turns over [0, 1], every f32 within 64 ulps of
+    /// the quadrant points 0, 1/4, 1/2, 3/4 and 1 (where the reduction
+    /// switches quadrant), and turns outside [0, 1) (negative, past 1, up
+    /// to 2^21). The bound 1.9e-7 is the sum of the angle's rounding
+    /// (`(pi/2) r`, at most 6.9e-8 with `pi/2`'s own f32 error) and
+    /// `sin_cos_quarter`'s asserted one ulp of 1 (1.2e-7); the radius
+    /// `|(s, c)| - 1` is `sin_cos_quarter`'s alone (the swaps and signs
+    /// are exact), 1.2e-7. A wrong quadrant or sign is off by ~1.
+    #[test]
+    fn sin_cos_2pi_error_bound() {
+        let n = 1u32 << 22;
+        let mut us: Vec<f32> = (0..=n).map(|k| k as f32 / n as f32).collect();
+        for q in [0.0f32, 0.25, 0.5, 0.75, 1.0] {
+            for k in 1..=64u32 {
+                us.push(f32::from_bits(q.to_bits() + k));
+                if q > 0.0 {
+                    us.push(f32::from_bits(q.to_bits() - k));
+                }
+            }
+        }
+        let mut rng = Sampler::new(17, 0, 0);
+        for _ in 0..100_000 {
+            let u = rng.next_1d();
+            us.extend([-u, u + 1.0, u - 3.0, u * 2_097_152.0]);
+        }
+        let (mut es, mut ec, mut er) = (0.0f64, 0.0f64, 0.0f64);
+        for &u in &us {
+            let (s, c) = sin_cos_2pi(u);
+            // `u` minus its integer part first: f64 keeps every digit of
+            // an f32 below 2^24, so this is the exact turn.
+            let frac = u as f64 - (u as f64).trunc();
+            let (s64, c64) = (2.0 * std::f64::consts::PI * frac).sin_cos();
+            es = es.max((s as f64 - s64).abs());
+            ec = ec.max((c as f64 - c64).abs());
+            er = er.max(((s as f64).hypot(c as f64) - 1.0).abs());
+        }
+        assert!(
+            es <= 1.9e-7 && ec <= 1.9e-7 && er <= 1.2e-7,
+            "{es:e} {ec:e} {er:e}"
+        );
+        assert!(sin_cos_2pi(f32::NAN).0.is_nan() && sin_cos_2pi(f32::INFINITY).1.is_nan());
+    }
+
+    /// `square_to_uniform_sphere` with `sin_cos_2pi` is the libm map to
+    /// 7.5e-7 per coordinate (this one's 1.9e-7 plus libm's: the f32 angle
+    /// `2 pi u` rounded, half an ulp of 4 = 2.4e-7, `2 pi`'s own f32
+    /// error times `u <= 1`, 1.7e-7, and libm's ulp, 1.2e-7, each times
+    /// the radius <= 1): the directions move by under 1e-6 rad, the same
+    /// estimator. And its density is uniform: a chi-square of 2^20
+    /// directions over 8 bands of equal `z` by 16 sectors of equal
+    /// azimuth (128 cells of equal solid angle, 8,192 expected each)
+    /// stays under 217.8, the 1e-6 upper quantile of chi-square with 127
+    /// degrees of freedom (Wilson-Hilferty); a sector swapped or a sign
+    /// lost would empty some cells and give ~10^5.
+    #[test]
+    fn uniform_sphere_is_the_libm_map_and_uniform() {
+        let libm = |u: Vec2| {
+            let z = 1.0 - 2.0 * u.x;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = 2.0 * PI * u.y;
+            Vec3::new(r * phi.cos(), r * phi.sin(), z)
+        };
+        let n = 1u64 << 20;
+        let mut cells = [0u64; 128];
+        let mut worst = 0.0f32;
+        for i in 0..n {
+            let mut sm = Sampler::new(29, i, 0);
+            let u = sm.next_2d();
+            let d = square_to_uniform_sphere(u);
+            worst = worst.max((d - libm(u)).abs().max_element());
+            let band = (((1.0 - d.z as f64) * 4.0) as usize).min(7);
+            let phi = (d.y as f64).atan2(d.x as f64).rem_euclid(2.0 * std::f64::consts::PI);
+            let sector = ((phi / (2.0 * std::f64::consts::PI) * 16.0) as usize).min(15);
+            cells[band * 16 + sector] += 1;
+        }
+        assert!(worst <= 7.5e-7, "{worst:e}");
+        let expect = n as f64 / 128.0;
+        let chi2: f64 = cells
+            .iter()
+            .map(|&c| (c as f64 - expect).powi(2) / expect)
+            .sum();
+        assert!(chi2 < 217.8, "chi-square {chi2} over {cells:?}");
     }
 
     #[test]

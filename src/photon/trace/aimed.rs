@@ -11,8 +11,11 @@
 //! `aim_in_cone`: one cone, mixture density `1 / omega`). Each stage runs
 //! the one-photon code's IEEE operations in its order, so every photon
 //! keeps its bits (`aimed_lane_emission_is_emit`, and the maps:
-//! `wavefront_maps_are_the_one_ray_maps`); the two libm calls (the sphere
-//! point's and the cone direction's `sincosf`) run in loops of their own.
+//! `wavefront_maps_are_the_one_ray_maps`); the sphere point's azimuth is
+//! `warp::sin_cos_2pi`'s polynomial (in [`uniform_sphere_lanes`]), the
+//! cone direction's libm `sincosf`, in a loop of its own (the polynomial
+//! there made the stages around it dearer: BENCHMARKS.md, photonrate11's
+//! section).
 //! A lane whose photon is not this case (another emitter, the direction
 //! sample's radius past 0.999, where `aimed_area_origin` declines) is left
 //! to [`super::emit`].
@@ -99,7 +102,7 @@ pub(super) fn emit_lanes_aimed<const W: usize>(
         r,
         mut cos,
         mut sin,
-    } = uniform_sphere_lanes(&u_pos, m, mv);
+    } = uniform_sphere_lanes(&u_pos, mv);
     // (`cos` and `sin` are reused for the direction's azimuth in stage 5.)
     // Stage 4: the point and its normal (`area_point`), the origin
     // (`spawn_ray(n)`), the cone toward the target (`aim::cone`), the

@@ -15,8 +15,9 @@
 //! the sphere's point, each lane taking its own by a select. The arithmetic
 //! stages have no calls and no branches (the concentric map's two octant
 //! pairs and its centre are selects), so the compiler runs them over
-//! several lanes at once, and the one libm call, the sphere point's
-//! `sincosf`, runs in a loop of its own. A lane whose emitter is not this
+//! several lanes at once (the sphere point's azimuth included:
+//! `warp::sin_cos_2pi`, a polynomial, where libm's `sincosf` ran one lane
+//! at a time). A lane whose emitter is not this
 //! case is left to [`super::emit`].
 
 use glam::{Vec2, Vec3};
@@ -24,7 +25,7 @@ use glam::{Vec2, Vec3};
 use super::{MapKind, PassOptions};
 use crate::context::Context;
 use crate::geometry::{gamma, offset_ray_origin, Frame};
-use crate::sampling::warp::{sin_cos_quarter, square_to_triangle};
+use crate::sampling::warp::{sin_cos_2pi_lanes, sin_cos_quarter, square_to_triangle};
 use crate::sampling::{Distribution1D, Sampler};
 use crate::scene::shape::{intersector_error, triangle, ShapeSampler};
 use crate::scene::{Emitter, Geometry, Spectrum};
@@ -305,10 +306,10 @@ pub(super) fn emit_lanes<const W: usize>(
     // multiple of 4 (the vector width; the lanes past `m` compute on
     // zeros and are never read).
     let mv = m.next_multiple_of(4).min(W);
-    // Stages 2 and 3: `square_to_uniform_sphere` across the lanes (its
-    // `sincosf` skipped where no lane is on a sphere).
+    // Stages 2 and 3: `square_to_uniform_sphere` across the lanes (skipped
+    // where no lane is on a sphere).
     let UniformSphereLanes { z, r, cos, sin } = if any_sphere {
-        uniform_sphere_lanes(&u_pos, m, mv)
+        uniform_sphere_lanes(&u_pos, mv)
     } else {
         UniformSphereLanes {
             z: [0.0; W],
@@ -419,12 +420,12 @@ fn cosine_hemisphere_selects(u: Vec2) -> Vec3 {
     Vec3::new(d.x, d.y, z)
 }
 
-/// `square_to_uniform_sphere` of `u_pos` in the first `m` lanes, with the
+/// `square_to_uniform_sphere` of `u_pos` in the first `mv` lanes, with the
 /// one-photon code's IEEE operations in its order: `z = 1 - 2 u.x`,
-/// `r = sqrt(max(1 - z^2, 0))` and the cosine and sine of `phi = 2 pi u.y`.
-/// The arithmetic runs over the first `mv` lanes (`m` rounded up to the
-/// vector width; lanes past `m` compute on zeros and are never read), the
-/// libm `cos`/`sin` over the `m` lanes only.
+/// `r = sqrt(max(1 - z^2, 0))` and the sine and cosine of the turn `u.y`
+/// (`warp::sin_cos_2pi`, no libm call, four lanes at a time in vector
+/// registers). `mv` is the lanes in use rounded up to the vector width;
+/// lanes past those compute on zeros and are never read.
 pub(super) struct UniformSphereLanes<const W: usize> {
     /// `1 - 2 u.x`: the point's height.
     pub z: [f32; W],
@@ -440,23 +441,19 @@ pub(super) struct UniformSphereLanes<const W: usize> {
 #[inline(always)]
 pub(super) fn uniform_sphere_lanes<const W: usize>(
     u_pos: &[Vec2; W],
-    m: usize,
     mv: usize,
 ) -> UniformSphereLanes<W> {
     let mut z = [0.0f32; W];
     let mut r = [0.0f32; W];
-    let mut phi = [0.0f32; W];
+    let mut turn = [0.0f32; W];
     for j in 0..mv {
         z[j] = 1.0 - 2.0 * u_pos[j].x;
         r[j] = (1.0 - z[j] * z[j]).max(0.0).sqrt();
-        phi[j] = 2.0 * std::f32::consts::PI * u_pos[j].y;
+        turn[j] = u_pos[j].y;
     }
     let mut cos = [0.0f32; W];
     let mut sin = [0.0f32; W];
-    for j in 0..m {
-        cos[j] = phi[j].cos();
-        sin[j] = phi[j].sin();
-    }
+    sin_cos_2pi_lanes(&turn, mv, &mut sin, &mut cos);
     UniformSphereLanes { z, r, cos, sin }
 }
 
