@@ -624,10 +624,12 @@ impl ShapeSampler {
 
     /// [`Self::sample_geometry`] on a mesh (inline at [`Self::sample`], the
     /// area lights' common case): a triangle by area, then a uniform point
-    /// on it.
+    /// on it. The triangle is [`Distribution1D::sample_index`]'s (the item
+    /// of `sample` without its probability and rescaled `u`, two f64
+    /// divisions nobody here reads; the same triangle, tested).
     #[inline(always)]
     fn sample_triangle(&self, d: &Distribution1D, u_choice: f32, u: Vec2) -> Sampled {
-        let (i, _, _) = d.sample(u_choice);
+        let i = d.sample_index(u_choice);
         self.triangle_point(i, u)
     }
 
