@@ -217,7 +217,11 @@ pub(super) fn scatter_diffuse_mesh<F: FnMut(RawPhoton)>(
     // The frame from the table where the mesh has no vertex normals
     // (`ns` is then the flipped `ng` the table's frame was built from).
     let frame = match tri {
-        Some(t) if m.normals.is_none() => Frame { s: t.s, t: t.t, n: ns },
+        Some(t) if m.normals.is_none() => Frame {
+            s: t.s,
+            t: t.t,
+            n: ns,
+        },
         _ => Frame::from_normal(ns),
     };
     let wi = frame.to_world(wi_local).normalize_or_zero();

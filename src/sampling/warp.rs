@@ -449,7 +449,9 @@ mod tests {
             let d = square_to_uniform_sphere(u);
             worst = worst.max((d - libm(u)).abs().max_element());
             let band = (((1.0 - d.z as f64) * 4.0) as usize).min(7);
-            let phi = (d.y as f64).atan2(d.x as f64).rem_euclid(2.0 * std::f64::consts::PI);
+            let phi = (d.y as f64)
+                .atan2(d.x as f64)
+                .rem_euclid(2.0 * std::f64::consts::PI);
             let sector = ((phi / (2.0 * std::f64::consts::PI) * 16.0) as usize).min(15);
             cells[band * 16 + sector] += 1;
         }
