@@ -27,7 +27,9 @@ pub mod octree;
 use glam::Vec3;
 
 use grid::Grid;
-pub use hemisphere::{sample_hemisphere, strata_for, HemisphereSample};
+pub use hemisphere::{
+    sample_hemisphere, sample_hemisphere_refined, strata_for, HemisphereSample, Refine, Refined,
+};
 use octree::Octree;
 
 /// One irradiance record.

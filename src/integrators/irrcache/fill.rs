@@ -7,7 +7,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::{DiffusePoint, FillReport, First, Inner, IrrCache};
-use crate::cache::{sample_hemisphere, IrradianceCache, Record};
+use crate::cache::{sample_hemisphere_refined, IrradianceCache, Record, Refined};
 use crate::geometry::Frame;
 use crate::integrators::{Context, Stats};
 use crate::sampling::{mix64, u64_to_unit_f32, Sampler};
@@ -19,6 +19,9 @@ pub(super) const FILL_BATCH: usize = 64;
 const TAG_FILL: u64 = 0x1ca5_f111;
 const TAG_RECORD: u64 = 0x1ca5_3ec0;
 const TAG_JITTER: u64 = 0x1ca5_d1e7;
+/// Rays a refined stratum gets in the second round: 4 cut its variance 4x
+/// (its first ray, which chose it, is not reused: `sample_hemisphere_refined`).
+const REFINE_PER_STRATUM: u32 = 4;
 
 /// Where in its pixel fill position `q` looks (0 the centre, 1-4 the
 /// centres of the pixel's quarters), jittered by up to an eighth of a pixel
@@ -115,14 +118,16 @@ impl IrrCache {
         (lo / self.accuracy, hi.max(lo) / self.accuracy)
     }
 
-    /// Sample a new record at `dp`; `key` picks its random numbers.
+    /// Sample a new record at `dp`; `key` picks its random numbers. With
+    /// `record_error` set, the hemisphere gets a second round of rays on
+    /// its noisiest strata ([`crate::cache::Refine`]).
     pub(super) fn compute_record(
         &self,
         ctx: &Context,
         dp: &DiffusePoint,
         key: u64,
         stats: &mut Stats,
-    ) -> Record {
+    ) -> (Record, Refined) {
         let frame = Frame::from_normal(dp.n);
         let seed = mix64(self.seed ^ TAG_RECORD);
         let (t, p) = self.strata;
@@ -132,14 +137,17 @@ impl IrrCache {
             (u.x, u.y)
         };
         let it = &dp.it;
-        let s = match &self.inner {
-            Inner::Path(path) => sample_hemisphere(&frame, t, p, jitter, |i, dir| {
-                let mut s = Sampler::new(seed ^ 1, key, i as u64);
-                let ray = it.point.spawn_ray(dir);
-                path.radiance_excluding_emission(ctx, &ray, &mut s, stats, 1)
-            }),
+        let refine = self.refine();
+        let (s, refined) = match &self.inner {
+            Inner::Path(path) => {
+                sample_hemisphere_refined(&frame, t, p, refine, jitter, |i, dir| {
+                    let mut s = Sampler::new(seed ^ 1, key, i as u64);
+                    let ray = it.point.spawn_ray(dir);
+                    path.radiance_excluding_emission(ctx, &ray, &mut s, stats, 1)
+                })
+            }
             Inner::PhotonMapper(pm) => pm.with_nearest(|buf| {
-                sample_hemisphere(&frame, t, p, jitter, |i, dir| {
+                sample_hemisphere_refined(&frame, t, p, refine, jitter, |i, dir| {
                     let mut s = Sampler::new(seed ^ 1, key, i as u64);
                     let ray = it.point.spawn_ray(dir);
                     pm.gather_radiance(ctx, ray, &mut s, stats, buf)
@@ -147,7 +155,17 @@ impl IrrCache {
             }),
         };
         let (lo, hi) = self.r_bounds(dp.travelled);
-        Record::new(it.point.p, dp.n, &s, lo, hi)
+        (Record::new(it.point.p, dp.n, &s, lo, hi), refined)
+    }
+
+    /// The second round's settings (`record_error`, `record_extra`), or
+    /// `None` where `record_error` is 0.
+    fn refine(&self) -> Option<crate::cache::Refine> {
+        (self.record_error > 0.0).then(|| crate::cache::Refine {
+            target: self.record_error,
+            max_extra: (self.record_extra * (self.strata.0 * self.strata.1) as f32) as u32,
+            per_stratum: REFINE_PER_STRATUM,
+        })
     }
 
     /// The fill pass (module notes).
@@ -198,7 +216,7 @@ impl IrrCache {
             }
             report.visited += batch.len() as u64;
             let cache_ref = &cache;
-            let made: Vec<(Option<Record>, Stats)> = batch
+            let made: Vec<(Option<(Record, Refined)>, Stats)> = batch
                 .par_iter()
                 .map(|&(p, q)| {
                     let (p, q) = (p as usize, q as usize);
@@ -227,8 +245,12 @@ impl IrrCache {
                 .collect();
             for (rec, st) in made {
                 report.stats.merge(&st);
-                if let Some(r) = rec {
+                if let Some((r, refined)) = rec {
                     report.computed += 1;
+                    report.extra_rays += refined.extra_rays as u64;
+                    report.refined += (refined.extra_rays > 0) as u64;
+                    report.rel_se.push(refined.rel_se);
+                    report.rel_se_after.push(refined.rel_se_after);
                     if cache.covers(r.p, r.n) {
                         report.dropped += 1;
                     } else {

@@ -98,6 +98,17 @@
 //!   record nearly all the weight around it; the few rays a budget affords
 //!   leave that noise most of the cache's error. 0 keeps the records as
 //!   sampled.
+//! - `record_error` [0]: a record whose irradiance has an estimated
+//!   relative standard error above this (luminance; from its first
+//!   round's strata, each stratum's variance half the mean squared
+//!   difference to its neighbours) gets a second round: 4 new rays in each
+//!   of its noisiest strata, largest variance first, until the predicted
+//!   error is below the target or `record_extra` is spent (Ward and
+//!   Heckbert 1992's adaptive subdivision of the hemisphere). A refined
+//!   stratum's value is the mean of its new rays only, so the record stays
+//!   unbiased. 0 keeps one round (the image is then the same bit for bit).
+//! - `record_extra` [1]: the most second-round rays a record gets, as a
+//!   share of `sample_rays`.
 //! - `max_depth` [16]: the longest chain of mirror and glass bounces a
 //!   camera ray follows to its first non-specular surface (as
 //!   `photonmapper`'s `max_depth`, and handed to the default inner photon
@@ -211,6 +222,14 @@ struct FillReport {
     reason: String,
     /// The fill stopped at its share of a time budget.
     stopped_at_deadline: bool,
+    /// Second-round rays added to the records (`record_error`), and the
+    /// records that got any.
+    extra_rays: u64,
+    refined: u64,
+    /// Each computed record's estimated relative standard error before and
+    /// after its second round (`Refined`), for the report's quartiles.
+    rel_se: Vec<f32>,
+    rel_se_after: Vec<f32>,
 }
 
 /// Irradiance caching around `path` or `photonmapper`.
@@ -243,6 +262,13 @@ pub struct IrrCache {
     /// `caustic_precomputed_fraction` and the precomputed caustic
     /// irradiance (`caustic.rs`).
     caustic: caustic::CausticRead,
+    /// `record_error`: the relative standard error of a record's
+    /// irradiance (estimated from its strata) above which it gets a second
+    /// round of rays (0: none; [`crate::cache::Refine`]).
+    pub record_error: f32,
+    /// `record_extra`: the most second-round rays a record gets, as a
+    /// share of `sample_rays`.
+    pub record_extra: f32,
     /// Relative reach of the records' smoothing after the fill (0: none;
     /// [`IrradianceCache::smooth`]).
     pub smoothing: f32,
@@ -498,7 +524,7 @@ impl IrrCache {
         let key = (1u64 << 63)
             | (sampler.next_1d().to_bits() as u64) << 31
             | sampler.next_1d().to_bits() as u64;
-        self.compute_record(ctx, dp, key, stats).e
+        self.compute_record(ctx, dp, key, stats).0.e
     }
 
     /// Direct light at a camera ray's first diffuse vertex: the mean of
@@ -846,6 +872,25 @@ impl Integrator for IrrCache {
             if self.gradients { "on" } else { "off" },
             if self.neighbour_clamp { "on" } else { "off" },
         ));
+        if self.record_error > 0.0 {
+            let q = |v: &[f32]| {
+                quartiles(v.iter().copied())
+                    .iter()
+                    .map(|x| format!("{x:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            };
+            log.push(format!(
+                "irradiance cache: second round (record_error {}, at most {} x sample_rays): {} of {} records refined, {} rays added; estimated relative standard error (quartiles) {} before, {} after",
+                self.record_error,
+                self.record_extra,
+                self.fill.refined,
+                self.fill.computed,
+                self.fill.extra_rays,
+                q(&self.fill.rel_se),
+                q(&self.fill.rel_se_after),
+            ));
+        }
         if self.fill.stopped_at_deadline {
             log.push(format!(
                 "irradiance cache: the fill stopped at its share of the time budget after {} of {} film positions",
@@ -1020,6 +1065,12 @@ impl Integrator for IrrCache {
                 "light_samples": self.light_samples,
                 "caustic_lookups": self.caustic_lookups,
                 "smoothing": self.smoothing,
+                "record_error": self.record_error,
+                "record_extra": self.record_extra,
+                "second_round_rays": self.fill.extra_rays,
+                "refined_records": self.fill.refined,
+                "record_rel_se_quartiles": quartiles(self.fill.rel_se.iter().copied()),
+                "record_rel_se_after_quartiles": quartiles(self.fill.rel_se_after.iter().copied()),
                 "min_pixel_spacing": self.min_pixel_spacing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),

@@ -160,6 +160,8 @@ impl IrrCache {
                 "batch",
                 "smoothing",
                 "max_depth",
+                "record_error",
+                "record_extra",
             ],
         )?;
         let positive = |name: &str, d: f64| -> Result<f32, String> {
@@ -219,6 +221,18 @@ impl IrrCache {
         if !(0.0..=2.0).contains(&smoothing) {
             return Err(format!(
                 "integrator 'irrcache': smoothing must be in [0, 2], got {smoothing}"
+            ));
+        }
+        let record_error = p.float("record_error", 0.0)? as f32;
+        if !(0.0..=1.0).contains(&record_error) {
+            return Err(format!(
+                "integrator 'irrcache': record_error must be in [0, 1], got {record_error}"
+            ));
+        }
+        let record_extra = p.float("record_extra", 1.0)? as f32;
+        if !(0.0..=16.0).contains(&record_extra) {
+            return Err(format!(
+                "integrator 'irrcache': record_extra must be in [0, 16], got {record_extra}"
             ));
         }
         let component = match p.get("component") {
@@ -281,6 +295,8 @@ impl IrrCache {
             caustic_lookups,
             caustic: super::caustic::CausticRead::from_props(p)?,
             smoothing,
+            record_error,
+            record_extra,
             batch: p.boolean("batch", true)?,
             component,
             inner,
