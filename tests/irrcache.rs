@@ -680,6 +680,33 @@ fn budget_smooths_the_records_unless_given() {
     assert!(integrators::irrcache::IrrCache::from_spec(&sc.integrator).is_err());
 }
 
+/// Under a time budget `record_error` is 0.05 unless the scene gives it
+/// (0 keeps one round of record rays); without a budget it stays 0, so
+/// images rendered without `--time` do not change.
+#[test]
+fn budget_refines_the_records_unless_given() {
+    let chosen = |given: Option<f64>, budget: bool| {
+        let mut params = vec![("sample_rays", Value::Integer(16))];
+        if let Some(e) = given {
+            params.push(("record_error", Value::Float(e)));
+        }
+        preprocess_report(&params, budget)["cache"]["record_error"]
+            .as_f64()
+            .unwrap() as f32
+    };
+    assert_eq!(chosen(None, false), 0.0);
+    assert_eq!(chosen(None, true), 0.05);
+    assert_eq!(chosen(Some(0.0), true), 0.0);
+    assert_eq!(chosen(Some(0.1), true), 0.1);
+    let sc = cornell(
+        8,
+        "photonmapper",
+        &[("record_error", Value::Float(1.5))],
+        &[],
+    );
+    assert!(integrators::irrcache::IrrCache::from_spec(&sc.integrator).is_err());
+}
+
 /// Under a time budget `min_pixel_spacing` follows the accuracy the budget
 /// chose, `(a / 0.1)^1.65` within [1, 4], unless the scene gives it; without
 /// a budget it stays at its default 1, so images rendered without `--time`
@@ -822,6 +849,11 @@ fn budget_gives_the_caustic_pass_four_times_the_share() {
 const FURNACE_RHO: f32 = 0.5;
 
 fn furnace_room(res: u32, rays: i64) -> Scene {
+    furnace_room_with(res, rays, "")
+}
+
+/// [`furnace_room`] with `extra` (XML) added to the `irrcache` block.
+fn furnace_room_with(res: u32, rays: i64, extra: &str) -> Scene {
     let wall = |rot: &str, tr: &str| {
         format!(
             r#"<shape type="rectangle"><transform name="to_world">{rot}<translate {tr}/></transform>
@@ -840,7 +872,7 @@ fn furnace_room(res: u32, rays: i64) -> Scene {
     .join("\n");
     let xml = format!(
         r#"<scene version="3.0.0">
-        <integrator type="irrcache"><integer name="sample_rays" value="{rays}"/>
+        <integrator type="irrcache"><integer name="sample_rays" value="{rays}"/>{extra}
             <integrator type="path"><integer name="max_depth" value="-1"/></integrator></integrator>
         <sensor type="perspective"><float name="fov" value="90"/>
             <transform name="to_world"><lookat origin="0, 0, 0.9" target="0, 0, 0" up="0, 1, 0"/></transform>
@@ -1184,4 +1216,101 @@ fn caustic_roulette_keeps_the_caustic_term() {
     let differs = relmse(&render(0.25, 64, 3), &render(1.0, 64, 3));
     eprintln!("q = 0.25 against q = 1 at the same 64 samples: relMSE {differs:.3e}");
     assert!(differs > 1e-4, "{differs}");
+}
+
+/// The second round of record rays (`record_error`) in a real fill: the
+/// closed furnace room, whose indirect irradiance is exactly `pi` at every
+/// record (`edges_of_a_furnace_room_are_not_dark`), with 128 path-traced
+/// rays a record (noisy: Russian roulette and the path's own light
+/// samples). With `record_error` 0.02 (and up to 2x the rays) most records
+/// get a second round. The first round's rays, and so the records'
+/// places, are the same with and without it, so the per-record difference
+/// of `E/pi` isolates what the second round adds: its mean is within 4 of
+/// its standard errors of 0 (no bias: a stratum's refinement never looks
+/// at its own half of the strata; 4 sigma, a false alarm once in ~16,000
+/// runs), and the refined records' mean is within 4 standard errors of
+/// the exact 1. Measured (printout): one round sd 0.0486, refined 0.0445
+/// with 2.2x the rays, 384 rays in one round 0.0293. Under a furnace's
+/// even noise the strata's variance estimates (one ray a neighbour) only
+/// scatter the extra rays, so they buy less than as many rays spread
+/// evenly; the second round pays where the noise is concentrated
+/// (`cache::hemisphere`'s tests) and across records (the noisier records
+/// get the rays). The sd is printed, not asserted.
+#[test]
+fn second_round_keeps_a_furnace_rooms_records_unbiased() {
+    let stats = |rays: i64, extra: &str| {
+        let sc = furnace_room_with(16, rays, extra);
+        let acc = common::build(&sc, caustica::accel::Backend::default_available());
+        let lights = Lights::new(&sc);
+        let ctx = Context {
+            scene: &sc,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        let rep = ic.report();
+        eprintln!(
+            "{rays} rays {extra}: {} second-round rays in {} records; estimated relative standard error {} before, {} after",
+            rep["cache"]["second_round_rays"],
+            rep["cache"]["refined_records"],
+            rep["cache"]["record_rel_se_quartiles"],
+            rep["cache"]["record_rel_se_after_quartiles"]
+        );
+        let pi = std::f32::consts::PI;
+        let recs: Vec<(Vec3, f64)> = ic
+            .cache()
+            .expect("a cache is built")
+            .records()
+            .iter()
+            .map(|r| (r.p, (r.e.x / pi) as f64))
+            .collect();
+        let refined = rep["cache"]["refined_records"].as_u64().unwrap();
+        (recs, refined)
+    };
+    let mean_sd = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
+        (m, var.sqrt(), var.sqrt() / n.sqrt())
+    };
+    let (one, r0) = stats(128, "");
+    let (two, r1) = stats(
+        128,
+        r#"<float name="record_error" value="0.02"/><float name="record_extra" value="2"/>"#,
+    );
+    let (more, _) = stats(384, "");
+    assert_eq!(r0, 0);
+    assert!(
+        r1 as f64 > 0.5 * two.len() as f64,
+        "{r1} of {} refined",
+        two.len()
+    );
+    assert_eq!(one.len(), two.len(), "the records' places changed");
+    let e0: Vec<f64> = one.iter().map(|r| r.1).collect();
+    let e1: Vec<f64> = two.iter().map(|r| r.1).collect();
+    let e3: Vec<f64> = more.iter().map(|r| r.1).collect();
+    let d: Vec<f64> = one
+        .iter()
+        .zip(&two)
+        .map(|(a, b)| {
+            assert_eq!(a.0, b.0, "the records' places changed");
+            b.1 - a.1
+        })
+        .collect();
+    let ((m0, sd0, _), (m1, sd1, se1), (m3, sd3, _)) = (mean_sd(&e0), mean_sd(&e1), mean_sd(&e3));
+    let (md, sdd, sed) = mean_sd(&d);
+    eprintln!(
+        "{} records; E/pi one round mean {m0:.4} sd {sd0:.4}; second round mean {m1:.4} sd {sd1:.4}; \
+         384 rays mean {m3:.4} sd {sd3:.4}; difference mean {md:.5} sd {sdd:.4}",
+        d.len()
+    );
+    assert!(
+        md.abs() < 4.0 * sed,
+        "the second round moved E/pi by {md} (se {sed})"
+    );
+    assert!(
+        (m1 - 1.0).abs() < 4.0 * se1,
+        "refined E/pi mean {m1} (se {se1})"
+    );
 }

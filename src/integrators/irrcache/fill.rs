@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{DiffusePoint, FillReport, First, Inner, IrrCache};
+use super::{quartiles, DiffusePoint, FillReport, First, Inner, IrrCache};
 use crate::cache::{sample_hemisphere_refined, IrradianceCache, Record, Refined};
 use crate::geometry::Frame;
 use crate::integrators::{Context, Stats};
@@ -19,8 +19,8 @@ pub(super) const FILL_BATCH: usize = 64;
 const TAG_FILL: u64 = 0x1ca5_f111;
 const TAG_RECORD: u64 = 0x1ca5_3ec0;
 const TAG_JITTER: u64 = 0x1ca5_d1e7;
-/// Rays a refined stratum gets in the second round: 4 cut its variance 4x
-/// (its first ray, which chose it, is not reused: `sample_hemisphere_refined`).
+/// Rays a refined stratum gets each time the second round picks it (its
+/// first ray stays in its mean: `sample_hemisphere_refined`).
 const REFINE_PER_STRATUM: u32 = 4;
 
 /// Where in its pixel fill position `q` looks (0 the centre, 1-4 the
@@ -320,5 +320,28 @@ mod tests {
             }
             assert!(seen.iter().all(|&c| c == 1), "{w}x{h}");
         }
+    }
+}
+
+impl FillReport {
+    /// The log's line on the second round (`record_error`,
+    /// [`crate::cache::Refine`]): records refined, rays added and the
+    /// quartiles of the records' estimated relative standard error.
+    pub(super) fn second_round_line(&self, record_error: f32, record_extra: f32) -> String {
+        let q = |v: &[f32]| {
+            quartiles(v.iter().copied())
+                .iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        };
+        format!(
+            "irradiance cache: second round (record_error {record_error}, at most {record_extra} x sample_rays): {} of {} records refined, {} rays added; estimated relative standard error (quartiles) {} before, {} after",
+            self.refined,
+            self.computed,
+            self.extra_rays,
+            q(&self.rel_se),
+            q(&self.rel_se_after),
+        )
     }
 }

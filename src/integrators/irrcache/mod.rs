@@ -98,15 +98,16 @@
 //!   record nearly all the weight around it; the few rays a budget affords
 //!   leave that noise most of the cache's error. 0 keeps the records as
 //!   sampled.
-//! - `record_error` [0]: a record whose irradiance has an estimated
+//! - `record_error` [0; 0.05 under a budget]: a record whose irradiance has an estimated
 //!   relative standard error above this (luminance; from its first
-//!   round's strata, each stratum's variance half the mean squared
-//!   difference to its neighbours) gets a second round: 4 new rays in each
-//!   of its noisiest strata, largest variance first, until the predicted
-//!   error is below the target or `record_extra` is spent (Ward and
-//!   Heckbert 1992's adaptive subdivision of the hemisphere). A refined
-//!   stratum's value is the mean of its new rays only, so the record stays
-//!   unbiased. 0 keeps one round (the image is then the same bit for bit).
+//!   round's strata, each stratum's variance that of its neighbours in
+//!   the other half of a checkerboard) gets a second round: 4 new rays at
+//!   a time in its noisiest strata, largest variance first, until the
+//!   predicted error is below the target or `record_extra` is spent (Ward
+//!   and Heckbert 1992's adaptive subdivision of the hemisphere). A
+//!   stratum's refinement depends on the other half's rays only, so the
+//!   record stays unbiased. 0 keeps one round (the image is then the same
+//!   bit for bit).
 //! - `record_extra` [1]: the most second-round rays a record gets, as a
 //!   share of `sample_rays`.
 //! - `max_depth` [16]: the longest chain of mirror and glass bounces a
@@ -151,7 +152,7 @@ use crate::scene::shape::{surface_interaction_lean, Interaction};
 use crate::scene::{Bsdf, Emitter};
 use params::{
     BUDGET_CAUSTIC_LOOKUPS, BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES,
-    BUDGET_SMOOTHING,
+    BUDGET_RECORD_ERROR, BUDGET_SMOOTHING,
 };
 
 /// Which term(s) of the split to render.
@@ -301,6 +302,7 @@ pub struct IrrCache {
     given_light_samples: bool,
     given_caustic_lookups: bool,
     given_smoothing: bool,
+    given_record_error: bool,
     given_min_pixel_spacing: bool,
     choices: Vec<String>,
 }
@@ -804,6 +806,10 @@ impl Integrator for IrrCache {
             ));
         }
         self.budget_render_choices();
+        if self.deadline.is_some() && !self.given_record_error {
+            self.record_error = BUDGET_RECORD_ERROR;
+            self.choices.push(format!("record_error {BUDGET_RECORD_ERROR} (a second round of record rays on the strata the other half of the strata says are noisy, up to {}x sample_rays)", self.record_extra));
+        }
         let fill_deadline = self.deadline.map(|d| {
             let left = d.saturating_duration_since(t0);
             t0 + left.mul_f64(self.fill_share)
@@ -873,23 +879,10 @@ impl Integrator for IrrCache {
             if self.neighbour_clamp { "on" } else { "off" },
         ));
         if self.record_error > 0.0 {
-            let q = |v: &[f32]| {
-                quartiles(v.iter().copied())
-                    .iter()
-                    .map(|x| format!("{x:.3}"))
-                    .collect::<Vec<_>>()
-                    .join(" / ")
-            };
-            log.push(format!(
-                "irradiance cache: second round (record_error {}, at most {} x sample_rays): {} of {} records refined, {} rays added; estimated relative standard error (quartiles) {} before, {} after",
-                self.record_error,
-                self.record_extra,
-                self.fill.refined,
-                self.fill.computed,
-                self.fill.extra_rays,
-                q(&self.fill.rel_se),
-                q(&self.fill.rel_se_after),
-            ));
+            log.push(
+                self.fill
+                    .second_round_line(self.record_error, self.record_extra),
+            );
         }
         if self.fill.stopped_at_deadline {
             log.push(format!(

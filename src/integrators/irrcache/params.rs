@@ -60,6 +60,15 @@ pub(super) const BUDGET_CAUSTIC_LOOKUPS: f32 = 0.5;
 /// gave 6.3e-5 and three 8.0e-5 (the blur's bias), so one pass at the
 /// largest reach the lookup grid holds (BENCHMARKS.md, branch `irrfill`).
 pub(super) const BUDGET_SMOOTHING: f32 = 2.0;
+/// `record_error` under a budget unless given: the second round of record
+/// rays ([`crate::cache::Refine`]). At Mitsuba's 256-spp time on the 128²
+/// plain Cornell box it lowered irrcache's relMSE from 0.114-0.121x
+/// Mitsuba's to 0.080-0.081x, and at a given `accuracy` 0.15625 from
+/// 0.104-0.118x to 0.073-0.077x; the mirror-and-glass box stayed within
+/// its spread (0.021-0.023x before, 0.021-0.025x after). The pilot's
+/// records are refined too, so its cost per ray counts the second round's
+/// share (BENCHMARKS.md, branch `irrvar`).
+pub(super) const BUDGET_RECORD_ERROR: f32 = 0.05;
 /// `min_pixel_spacing` under a budget unless given, at the budget's
 /// `accuracy` `a`: `(a / 0.1)^1.65` pixels, within [1, 4] (3 at a = 0.195)
 /// ([`budget_min_pixel_spacing`]). The minimum reach is what stops records
@@ -316,6 +325,7 @@ impl IrrCache {
             given_light_samples: p.get("light_samples").is_some(),
             given_caustic_lookups: p.get("caustic_lookups").is_some(),
             given_smoothing: p.get("smoothing").is_some(),
+            given_record_error: p.get("record_error").is_some(),
             given_min_pixel_spacing: p.get("min_pixel_spacing").is_some(),
             given_corner_guard: spec
                 .nested
