@@ -265,6 +265,29 @@ impl IrrCache {
     }
 }
 
+impl FillReport {
+    /// The log's line on the second round (`record_error`,
+    /// [`crate::cache::Refine`]): records refined, rays added and the
+    /// quartiles of the records' estimated relative standard error.
+    pub(super) fn second_round_line(&self, record_error: f32, record_extra: f32) -> String {
+        let q = |v: &[f32]| {
+            quartiles(v.iter().copied())
+                .iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        };
+        format!(
+            "irradiance cache: second round (record_error {record_error}, at most {record_extra} x sample_rays): {} of {} records refined, {} rays added; estimated relative standard error (quartiles) {} before, {} after",
+            self.refined,
+            self.computed,
+            self.extra_rays,
+            q(&self.rel_se),
+            q(&self.rel_se_after),
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -320,28 +343,5 @@ mod tests {
             }
             assert!(seen.iter().all(|&c| c == 1), "{w}x{h}");
         }
-    }
-}
-
-impl FillReport {
-    /// The log's line on the second round (`record_error`,
-    /// [`crate::cache::Refine`]): records refined, rays added and the
-    /// quartiles of the records' estimated relative standard error.
-    pub(super) fn second_round_line(&self, record_error: f32, record_extra: f32) -> String {
-        let q = |v: &[f32]| {
-            quartiles(v.iter().copied())
-                .iter()
-                .map(|x| format!("{x:.3}"))
-                .collect::<Vec<_>>()
-                .join(" / ")
-        };
-        format!(
-            "irradiance cache: second round (record_error {record_error}, at most {record_extra} x sample_rays): {} of {} records refined, {} rays added; estimated relative standard error (quartiles) {} before, {} after",
-            self.refined,
-            self.computed,
-            self.extra_rays,
-            q(&self.rel_se),
-            q(&self.rel_se_after),
-        )
     }
 }
