@@ -98,6 +98,18 @@
 //!   record nearly all the weight around it; the few rays a budget affords
 //!   leave that noise most of the cache's error. 0 keeps the records as
 //!   sampled.
+//! - `record_error` [0; 0.05 under a budget]: a record whose irradiance has an estimated
+//!   relative standard error above this (luminance; from its first
+//!   round's strata, each stratum's variance that of its neighbours in
+//!   the other half of a checkerboard) gets a second round: 4 new rays at
+//!   a time in its noisiest strata, largest variance first, until the
+//!   predicted error is below the target or `record_extra` is spent (Ward
+//!   and Heckbert 1992's adaptive subdivision of the hemisphere). A
+//!   stratum's refinement depends on the other half's rays only, so the
+//!   record stays unbiased. 0 keeps one round (the image is then the same
+//!   bit for bit).
+//! - `record_extra` [1]: the most second-round rays a record gets, as a
+//!   share of `sample_rays`.
 //! - `max_depth` [16]: the longest chain of mirror and glass bounces a
 //!   camera ray follows to its first non-specular surface (as
 //!   `photonmapper`'s `max_depth`, and handed to the default inner photon
@@ -140,7 +152,7 @@ use crate::scene::shape::{surface_interaction_lean, Interaction};
 use crate::scene::{Bsdf, Emitter};
 use params::{
     BUDGET_CAUSTIC_LOOKUPS, BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES,
-    BUDGET_SMOOTHING,
+    BUDGET_RECORD_ERROR, BUDGET_SMOOTHING,
 };
 
 /// Which term(s) of the split to render.
@@ -211,6 +223,14 @@ struct FillReport {
     reason: String,
     /// The fill stopped at its share of a time budget.
     stopped_at_deadline: bool,
+    /// Second-round rays added to the records (`record_error`), and the
+    /// records that got any.
+    extra_rays: u64,
+    refined: u64,
+    /// Each computed record's estimated relative standard error before and
+    /// after its second round (`Refined`), for the report's quartiles.
+    rel_se: Vec<f32>,
+    rel_se_after: Vec<f32>,
 }
 
 /// Irradiance caching around `path` or `photonmapper`.
@@ -243,6 +263,13 @@ pub struct IrrCache {
     /// `caustic_precomputed_fraction` and the precomputed caustic
     /// irradiance (`caustic.rs`).
     caustic: caustic::CausticRead,
+    /// `record_error`: the relative standard error of a record's
+    /// irradiance (estimated from its strata) above which it gets a second
+    /// round of rays (0: none; [`crate::cache::Refine`]).
+    pub record_error: f32,
+    /// `record_extra`: the most second-round rays a record gets, as a
+    /// share of `sample_rays`.
+    pub record_extra: f32,
     /// Relative reach of the records' smoothing after the fill (0: none;
     /// [`IrradianceCache::smooth`]).
     pub smoothing: f32,
@@ -275,6 +302,7 @@ pub struct IrrCache {
     given_light_samples: bool,
     given_caustic_lookups: bool,
     given_smoothing: bool,
+    given_record_error: bool,
     given_min_pixel_spacing: bool,
     choices: Vec<String>,
 }
@@ -498,7 +526,7 @@ impl IrrCache {
         let key = (1u64 << 63)
             | (sampler.next_1d().to_bits() as u64) << 31
             | sampler.next_1d().to_bits() as u64;
-        self.compute_record(ctx, dp, key, stats).e
+        self.compute_record(ctx, dp, key, stats).0.e
     }
 
     /// Direct light at a camera ray's first diffuse vertex: the mean of
@@ -778,6 +806,10 @@ impl Integrator for IrrCache {
             ));
         }
         self.budget_render_choices();
+        if self.deadline.is_some() && !self.given_record_error {
+            self.record_error = BUDGET_RECORD_ERROR;
+            self.choices.push(format!("record_error {BUDGET_RECORD_ERROR} (a second round of record rays on the strata the other half of the strata says are noisy, up to {}x sample_rays)", self.record_extra));
+        }
         let fill_deadline = self.deadline.map(|d| {
             let left = d.saturating_duration_since(t0);
             t0 + left.mul_f64(self.fill_share)
@@ -846,6 +878,12 @@ impl Integrator for IrrCache {
             if self.gradients { "on" } else { "off" },
             if self.neighbour_clamp { "on" } else { "off" },
         ));
+        if self.record_error > 0.0 {
+            log.push(
+                self.fill
+                    .second_round_line(self.record_error, self.record_extra),
+            );
+        }
         if self.fill.stopped_at_deadline {
             log.push(format!(
                 "irradiance cache: the fill stopped at its share of the time budget after {} of {} film positions",
@@ -1020,6 +1058,12 @@ impl Integrator for IrrCache {
                 "light_samples": self.light_samples,
                 "caustic_lookups": self.caustic_lookups,
                 "smoothing": self.smoothing,
+                "record_error": self.record_error,
+                "record_extra": self.record_extra,
+                "second_round_rays": self.fill.extra_rays,
+                "refined_records": self.fill.refined,
+                "record_rel_se_quartiles": quartiles(self.fill.rel_se.iter().copied()),
+                "record_rel_se_after_quartiles": quartiles(self.fill.rel_se_after.iter().copied()),
                 "min_pixel_spacing": self.min_pixel_spacing,
                 "r_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r))),
                 "r_raw_quartiles": c.map_or(vec![], |c| quartiles(c.records().iter().map(|r| r.r_raw))),
