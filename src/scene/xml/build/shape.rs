@@ -40,61 +40,80 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
         let mut members = Vec::new();
         for child in &obj.children {
             let t = p.target(child)?;
-            let tobj = &p.objects[t];
-            if tobj.tag != Tag::Shape {
-                return Err(self.err(
-                    child.node,
-                    format!(
-                        "a shapegroup holds only <shape>s, found <{}>",
-                        tobj.tag.name()
-                    ),
-                ));
-            }
-            if matches!(tobj.kind.as_str(), "linearcurve" | "bsplinecurve") {
-                return Err(self.err(
-                    child.node,
-                    format!("a shapegroup cannot contain a '{}' in caustica (instanced curves are not supported)", tobj.kind),
-                ));
-            }
-            if matches!(tobj.kind.as_str(), "shapegroup" | "instance") {
-                return Err(self.err(
-                    child.node,
-                    format!(
-                        "a shapegroup cannot contain a '{}' (nested instancing is not supported, as in Mitsuba)",
-                        tobj.kind
-                    ),
-                ));
-            }
+            self.check_group_member(child.node, t)?;
             let before = self.emitters.len();
             let shapes_before = self.shapes.len();
             self.build_shape(t)?;
-            if self.shapes.len() == shapes_before {
-                // A mesh of zero-area triangles: nothing to instance.
-                continue;
+            // One shape per child, none for a mesh of zero-area triangles
+            // (nothing to instance), several for a `merge` (its children,
+            // all instanced, as Mitsuba expands a merge inside a group).
+            let built = self.shapes.split_off(shapes_before);
+            for (k, s) in built.into_iter().enumerate() {
+                if self.shape_media.remove(&(shapes_before + k)).is_some() {
+                    return Err(self.err(
+                        child.node,
+                        "a shape inside a shapegroup cannot bound a medium (interior/exterior media of instanced shapes are not supported)",
+                    ));
+                }
+                if s.emitter.is_some() || self.emitters.len() != before {
+                    return Err(self.err(
+                        child.node,
+                        "a shape inside a shapegroup cannot carry an emitter (instancing of emitters is not supported, as in Mitsuba)",
+                    ));
+                }
+                members.push(GroupMember {
+                    geometry: Arc::new(s.geometry),
+                    bsdf: s.bsdf,
+                    flip_normals: s.flip_normals,
+                    name: s.name,
+                });
             }
-            let s = self.shapes.pop().expect("build_shape pushed a shape");
-            if self.shape_media.remove(&self.shapes.len()).is_some() {
-                return Err(self.err(
-                    child.node,
-                    "a shape inside a shapegroup cannot bound a medium (interior/exterior media of instanced shapes are not supported)",
-                ));
-            }
-            if s.emitter.is_some() || self.emitters.len() != before {
-                return Err(self.err(
-                    child.node,
-                    "a shape inside a shapegroup cannot carry an emitter (instancing of emitters is not supported, as in Mitsuba)",
-                ));
-            }
-            members.push(GroupMember {
-                geometry: Arc::new(s.geometry),
-                bsdf: s.bsdf,
-                flip_normals: s.flip_normals,
-                name: s.name,
-            });
         }
         let g = Arc::new(members);
         self.groups.insert(o, g.clone());
         Ok(g)
+    }
+
+    /// Object `t`, a child (at `node`) of a shapegroup, is a shape that can
+    /// be instanced: not a curve, a shapegroup or an instance, and for a
+    /// `merge` each of its child shapes likewise (its other children are
+    /// refused by [`Self::build_merge`]).
+    fn check_group_member(&self, node: roxmltree::Node, t: usize) -> Result<(), SceneError> {
+        let p = self.p;
+        let tobj = &p.objects[t];
+        if tobj.tag != Tag::Shape {
+            return Err(self.err(
+                node,
+                format!(
+                    "a shapegroup holds only <shape>s, found <{}>",
+                    tobj.tag.name()
+                ),
+            ));
+        }
+        if matches!(tobj.kind.as_str(), "linearcurve" | "bsplinecurve") {
+            return Err(self.err(
+                node,
+                format!("a shapegroup cannot contain a '{}' in caustica (instanced curves are not supported)", tobj.kind),
+            ));
+        }
+        if matches!(tobj.kind.as_str(), "shapegroup" | "instance") {
+            return Err(self.err(
+                node,
+                format!(
+                    "a shapegroup cannot contain a '{}' (nested instancing is not supported, as in Mitsuba)",
+                    tobj.kind
+                ),
+            ));
+        }
+        if tobj.kind == "merge" {
+            for c in &tobj.children {
+                let u = p.target(c)?;
+                if p.objects[u].tag == Tag::Shape {
+                    self.check_group_member(c.node, u)?;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `<shape type="instance">`: one scene shape per shape of the group.
