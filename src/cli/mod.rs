@@ -146,11 +146,7 @@ fn parent_dir(path: &Path) -> PathBuf {
 /// Each path's folder must exist ([`check_writable`] first); the folders are
 /// compared canonically, so `./a.exr` and `a.exr` are the same file.
 pub fn check_distinct(outputs: &[(&str, &Path)]) -> Result<(), String> {
-    let key = |p: &Path| {
-        let dir = parent_dir(p);
-        let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
-        p.file_name().map(|n| dir.join(n))
-    };
+    let key = output_key;
     for (i, (what_a, a)) in outputs.iter().enumerate() {
         for (what_b, b) in &outputs[i + 1..] {
             if key(a).is_some() && key(a) == key(b) {
@@ -160,6 +156,35 @@ pub fn check_distinct(outputs: &[(&str, &Path)]) -> Result<(), String> {
                     b.display()
                 ));
             }
+        }
+    }
+    Ok(())
+}
+
+/// The file an output path names: its folder canonical, its own name as
+/// given (an output replaces a symlink, never writes through it: every
+/// write is a temporary file renamed into place).
+fn output_key(p: &Path) -> Option<PathBuf> {
+    let dir = parent_dir(p);
+    let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
+    p.file_name().map(|n| dir.join(n))
+}
+
+/// Refuse an output that names the scene file being rendered (`--report
+/// scene.xml` or `--save-preprocess scene.xml` replaced the scene with the
+/// JSON report or the preprocess). Compared as [`check_distinct`] compares,
+/// and against the file behind the scene's symlinks, which a write there
+/// would replace.
+pub fn check_not_scene(outputs: &[(&str, &Path)], scene: &Path) -> Result<(), String> {
+    let names = [output_key(scene), std::fs::canonicalize(scene).ok()];
+    for (what, p) in outputs {
+        let k = output_key(p);
+        if k.is_some() && names.contains(&k) {
+            return Err(format!(
+                "{what} {} names the scene file {}: the write would replace the scene; give the output its own name",
+                p.display(),
+                scene.display()
+            ));
         }
     }
     Ok(())

@@ -101,12 +101,9 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         super::check_writable(f, "--save-preprocess")?;
         outputs.push(("--save-preprocess", f.clone()));
     }
-    super::check_distinct(
-        &outputs
-            .iter()
-            .map(|(w, p)| (*w, p.as_path()))
-            .collect::<Vec<_>>(),
-    )?;
+    let named: Vec<(&str, &Path)> = outputs.iter().map(|(w, p)| (*w, p.as_path())).collect();
+    super::check_distinct(&named)?;
+    super::check_not_scene(&named, &args.scene)?;
     let filter = a.filter.as_deref().map(filter::Method::parse).transpose()?;
     let part = a.parts.part.as_deref().map(parts::parse_part).transpose()?;
     let stateful = part.is_some() || a.parts.resume.is_some();
