@@ -50,12 +50,13 @@ FILM_INT = re.compile(r'(<integer\s+name="(width|height)"\s+value=")(\d+)(")')
 DEFAULT = re.compile(r'<default\s+name="([^"]+)"\s+value="([^"]*)"')
 
 
-def extract(src, dst):
-    """A copy of `src` (work tree or bare git dir) in `dst`; the paths of
-    blobs that could not be read."""
+def extract(src, dst, prefixes=()):
+    """A copy of `src` (work tree or bare git dir) in `dst`, or of its
+    `prefixes` only (folders, e.g. "tests/"); the paths of blobs that could
+    not be read."""
     if os.path.isdir(os.path.join(src, "objects")) or src.endswith(".git"):
         missing = []
-        tree = subprocess.run(["git", "--git-dir", src, "ls-tree", "-r", "-z", "HEAD"],
+        tree = subprocess.run(["git", "--git-dir", src, "ls-tree", "-r", "-z", "HEAD", *prefixes],
                               check=True, capture_output=True).stdout
         for entry in tree.split(b"\0"):
             if not entry:
@@ -74,7 +75,11 @@ def extract(src, dst):
             os.makedirs(os.path.dirname(out), exist_ok=True)
             open(out, "wb").write(r.stdout)
         return missing
-    shutil.copytree(src, dst)
+    if prefixes:
+        for p in prefixes:
+            shutil.copytree(os.path.join(src, p), os.path.join(dst, p))
+    else:
+        shutil.copytree(src, dst)
     return []
 
 

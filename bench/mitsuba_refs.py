@@ -57,6 +57,8 @@ import tempfile
 import numpy as np
 import mitsuba as mi
 
+import mitsuba_coverage
+
 BIN = "target/release/caustica"
 SIGNIFICANCE = 0.01
 BUDGET = int(2e6)
@@ -64,31 +66,8 @@ BUDGET = int(2e6)
 
 def extract(src, dst, prefixes=("tests/", "common/")):
     """`prefixes` of `src` (work tree or bare git dir) copied to `dst`; the
-    paths of blobs that could not be read."""
-    if not (os.path.isdir(os.path.join(src, "objects")) or src.endswith(".git")):
-        for p in prefixes:
-            shutil.copytree(os.path.join(src, p), os.path.join(dst, p))
-        return []
-    missing = []
-    tree = subprocess.run(["git", "--git-dir", src, "ls-tree", "-r", "-z", "HEAD", *prefixes],
-                          check=True, capture_output=True).stdout
-    for entry in tree.split(b"\0"):
-        if not entry:
-            continue
-        meta, path = entry.split(b"\t", 1)
-        _, kind, sha = meta.split()
-        if kind != b"blob":
-            continue
-        path = path.decode()
-        r = subprocess.run(["git", "--git-dir", src, "cat-file", "blob", sha.decode()],
-                           capture_output=True)
-        if r.returncode != 0:
-            missing.append(path)
-            continue
-        out = os.path.join(dst, path)
-        os.makedirs(os.path.dirname(out), exist_ok=True)
-        open(out, "wb").write(r.stdout)
-    return missing
+    paths of blobs that could not be read (`mitsuba_coverage.extract`)."""
+    return mitsuba_coverage.extract(src, dst, prefixes)
 
 
 def to_xyz(rgb):
