@@ -11,6 +11,32 @@ use super::super::params::Params;
 use super::super::parse::{PValue, Tag};
 use super::Builder;
 
+/// The most BSDFs one material may hold, itself and its nested ones, each
+/// use of a referenced id counted (a `blendbsdf` of the same id twice, 24
+/// deep, was a 16-million-node tree: the build cloned it until the memory
+/// ran out, from a 2 KB file).
+const MAX_BSDF_NODES: u32 = 1024;
+
+/// The number of BSDFs in `b`'s tree (itself and every nested one) and its
+/// depth (1 for a BSDF without nested ones).
+fn bsdf_tree(b: &Bsdf) -> (u32, u32) {
+    let kids: [Option<&Bsdf>; 2] = match b {
+        Bsdf::TwoSided(t) => [Some(&t.front), t.back.as_deref()],
+        Bsdf::Blend(x) => [Some(&x.a), Some(&x.b)],
+        Bsdf::Mask(m) => [Some(&m.nested), None],
+        Bsdf::NormalMap(n) => [Some(&n.nested), None],
+        Bsdf::BumpMap(n) => [Some(&n.nested), None],
+        _ => [None, None],
+    };
+    let (mut nodes, mut depth) = (1u32, 0u32);
+    for k in kids.into_iter().flatten() {
+        let (n, d) = bsdf_tree(k);
+        nodes = nodes.saturating_add(n);
+        depth = depth.max(d);
+    }
+    (nodes, depth + 1)
+}
+
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     pub(super) fn bsdf_index(&mut self, o: usize) -> Result<usize, SceneError> {
         if let Some(&i) = self.bsdf_cache.get(&o) {
@@ -415,6 +441,19 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 format!(
                     "bsdf type '{}' does not take the nested {what}{hint}",
                     obj.kind
+                ),
+            ));
+        }
+        // Each nested BSDF was checked when it was made, so this walk visits
+        // at most 2 * MAX_BSDF_NODES + 1 BSDFs.
+        let (nodes, depth) = bsdf_tree(&bsdf);
+        if nodes > MAX_BSDF_NODES || depth as usize > super::super::MAX_DEPTH {
+            return Err(self.err(
+                obj.node,
+                format!(
+                    "bsdf type '{}' holds {nodes} BSDFs {depth} deep (itself and its nested ones, each use of a referenced id counted); caustica takes at most {MAX_BSDF_NODES} BSDFs {} deep in one material",
+                    obj.kind,
+                    super::super::MAX_DEPTH
                 ),
             ));
         }

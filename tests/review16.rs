@@ -1,0 +1,80 @@
+//! The second read of the fifteenth session's review and of the loader on
+//! hostile scene files: materials whose nested BSDFs, through referenced
+//! ids, grow without bound.
+
+mod common;
+
+use std::path::Path;
+use std::time::Instant;
+
+use caustica::scene::load_scene_str;
+use common::*;
+
+/// A scene whose BSDF `b{i}` (line `i + 2`) is `kind` around `uses` uses
+/// of `b{i-1}` (`b0` a diffuse), `n` of them, on a sphere.
+fn chain(kind: &str, uses: usize, n: usize) -> String {
+    let mut s = String::from("<scene version=\"3.0.0\">\n<bsdf type=\"diffuse\" id=\"b0\"/>\n");
+    for i in 1..n {
+        let weight = if kind == "blendbsdf" {
+            r#"<float name="weight" value="0.5"/>"#
+        } else {
+            ""
+        };
+        let refs = format!(r#"<ref id="b{}"/>"#, i - 1).repeat(uses);
+        s += &format!("<bsdf type=\"{kind}\" id=\"b{i}\">{weight}{refs}</bsdf>\n");
+    }
+    s += &format!(
+        "<emitter type=\"constant\"/>\n<shape type=\"sphere\"><point name=\"center\" x=\"0\" y=\"0\" z=\"4\"/><ref id=\"b{}\"/></shape>\n\
+         <sensor type=\"perspective\"><film type=\"hdrfilm\"><integer name=\"width\" value=\"6\"/><integer name=\"height\" value=\"6\"/></film></sensor></scene>",
+        n - 1
+    );
+    s
+}
+
+/// Each level using the previous id twice doubles the material: 26 levels
+/// of 2 KB were 2^26 BSDFs, cloned by the build until the memory ran out
+/// (24 levels: 7 GB; 20: 436 MB in 1.9 s, measured on the base). Now the
+/// first material over 1024 BSDFs is refused at its own line: `b9` holds
+/// 2^10 - 1 = 1023, `b10` 2047 (line 12), for `blendbsdf` and `twosided`
+/// (front and back) alike, quickly (the bound: under 10 s on a loaded
+/// machine, where the unbounded build did not end).
+#[test]
+fn a_material_doubling_through_references_is_refused_at_its_line() {
+    for kind in ["blendbsdf", "twosided"] {
+        let t = Instant::now();
+        let e = load_scene_str(&chain(kind, 2, 30), Path::new("."), &[]).unwrap_err();
+        assert_eq!(e.line, Some(12), "{kind}: {e}");
+        assert_says(&e.to_string(), &["2047 BSDFs", "at most 1024"]);
+        assert!(t.elapsed().as_secs() < 10, "{kind}: {:?}", t.elapsed());
+        // Ten levels (1023 BSDFs) are taken.
+        load_xml(&chain(kind, 2, 10), Path::new("."));
+    }
+}
+
+/// A chain of single nested BSDFs is refused past 64 deep (the XML nesting
+/// limit; a chain of 20000 `twosided`s by id took 420 MB at 2000 and did not
+/// load in 60 s at 20000: each level cloned the one below). 64 deep still
+/// loads and renders what one `twosided` around the diffuse renders (a
+/// `twosided` of a `twosided` is the same material): the same pixels within
+/// 1e-5 relative (the same random numbers; only the frames' flips repeat).
+#[test]
+fn a_chain_of_nested_bsdfs_past_64_deep_is_refused() {
+    let e = load_scene_str(&chain("twosided", 1, 66), Path::new("."), &[]).unwrap_err();
+    assert_eq!(e.line, Some(66), "{e}");
+    assert_says(&e.to_string(), &["65 deep", "at most 1024 BSDFs 64 deep"]);
+    let deep = load_xml(&chain("twosided", 1, 64), Path::new("."));
+    let one = load_xml(&chain("twosided", 1, 2), Path::new("."));
+    for backend in backends() {
+        let (a, _) = render_image(&deep, backend, 4, 3);
+        let (b, _) = render_image(&one, backend, 4, 3);
+        let mut lit = 0;
+        for (p, q) in a.pixels.iter().zip(&b.pixels) {
+            for c in 0..3 {
+                assert!(p[c].is_finite());
+                assert!((p[c] - q[c]).abs() <= 1e-5 * q[c].abs(), "{p:?} {q:?}");
+                lit += (q[c] > 0.0) as usize;
+            }
+        }
+        assert!(lit > 0, "the sphere is not in the image");
+    }
+}
