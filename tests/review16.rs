@@ -78,3 +78,44 @@ fn a_chain_of_nested_bsdfs_past_64_deep_is_refused() {
         assert!(lit > 0, "the sphere is not in the image");
     }
 }
+
+/// Mitsuba's `bsdf_blendbsdf.xml` (a roughplastic and a smooth gold
+/// conductor, blended by a bitmap) rendered 4-5% brighter than Mitsuba 3.9.1
+/// at 48 px, z 6-7. Traced to Mitsuba: with one bounce (`max_depth` 2)
+/// under a constant environment the blend's image is exactly the mean of
+/// its two components' images (f is linear in each), and caustica's is
+/// (0.7804 0.7204 0.6565 against 0.7809 0.7208 0.6567, 64 spp), where
+/// Mitsuba 3.9.1 `scalar_rgb` gives 0.6629 0.6367 0.6087 for the blend
+/// while matching caustica on each component within 0.1%. Checked here:
+/// the blend's image mean is the components' mean within 1% (about ten
+/// standard errors of the 32 x 32 x 64-sample mean, ~0.1%; Mitsuba's -15%
+/// fails it).
+#[test]
+fn a_blend_with_a_delta_component_is_the_mean_of_its_components() {
+    let rp = r#"<bsdf type="roughplastic"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><rgb name="diffuse_reflectance" value="0"/></bsdf>"#;
+    let gold = r#"<bsdf type="conductor"><spectrum name="eta" value="300:1.8, 400:1.65, 500:0.9, 600:0.2, 700:0.16, 800:0.18"/><spectrum name="k" value="300:1.92, 400:1.95, 500:1.95, 600:2.97, 700:3.8, 800:5.12"/></bsdf>"#;
+    let blend =
+        format!(r#"<bsdf type="blendbsdf"><float name="weight" value="0.5"/>{rp}{gold}</bsdf>"#);
+    let mean = |bsdf: &str| {
+        let s = load_xml(
+            &format!(
+                r#"<scene version="3.0.0"><integrator type="path"><integer name="max_depth" value="2"/></integrator>
+                <emitter type="constant"/><shape type="sphere">{bsdf}</shape>
+                <sensor type="perspective"><float name="fov" value="30"/><transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+                <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film></sensor></scene>"#
+            ),
+            Path::new("."),
+        );
+        image_mean(&render_image(&s, backends()[0], 64, 5).0)
+    };
+    let (a, b, m) = (mean(rp), mean(gold), mean(&blend));
+    for c in 0..3 {
+        let e = 0.5 * (a[c] + b[c]);
+        assert!(
+            (m[c] - e).abs() < 0.01 * e,
+            "channel {c}: blend {m:?}, components {a:?} {b:?}"
+        );
+    }
+    // The components differ (the check is not of two equal images).
+    assert!(b[0] > 1.5 * a[0], "{a:?} {b:?}");
+}
