@@ -119,3 +119,39 @@ fn a_blend_with_a_delta_component_is_the_mean_of_its_components() {
     // The components differ (the check is not of two equal images).
     assert!(b[0] > 1.5 * a[0], "{a:?} {b:?}");
 }
+
+/// `n` merges, `m0` holding one sphere (line 2), each next one using the
+/// previous id twice.
+fn merge_chain(n: usize) -> String {
+    let mut s = String::from(
+        "<scene version=\"3.0.0\">\n<shape type=\"merge\" id=\"m0\"><shape type=\"sphere\"/></shape>\n",
+    );
+    for i in 1..n {
+        s += &format!(
+            "<shape type=\"merge\" id=\"m{i}\"><ref id=\"m{}\"/><ref id=\"m{}\"/></shape>\n",
+            i - 1,
+            i - 1
+        );
+    }
+    s + "</scene>"
+}
+
+/// Merges repeat a referenced merge's shapes at each use, as Mitsuba 3.9.1
+/// does (8 levels: 255 shapes in both, `len(scene.shapes())`); 30 levels
+/// in 2 KB were 2^30 spheres, built until the memory ran out. Now more
+/// than 2^20 shapes built inside merges are refused, at the line of the
+/// shape that passed the bound (the sphere, line 2), within 30 s on a
+/// loaded machine (the 2^20 spheres take ~3 s and ~330 MB).
+#[test]
+fn merges_repeating_references_are_bounded() {
+    let s = load_xml(&merge_chain(8), Path::new("."));
+    assert_eq!(s.shapes.len(), 255);
+    let t = Instant::now();
+    let e = load_scene_str(&merge_chain(30), Path::new("."), &[]).unwrap_err();
+    assert_eq!(e.line, Some(2), "{e}");
+    assert_says(
+        &e.to_string(),
+        &["more than 1048576 shapes built inside merges"],
+    );
+    assert!(t.elapsed().as_secs() < 30, "{:?}", t.elapsed());
+}

@@ -244,6 +244,7 @@ fn load(
         media: Vec::new(),
         medium_cache: HashMap::new(),
         shape_media: HashMap::new(),
+        merged_shapes: 0,
         camera_medium: None,
         attrs: Default::default(),
     };

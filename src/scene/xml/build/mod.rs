@@ -60,6 +60,9 @@ pub(super) struct Builder<'p, 'a, 'i> {
     pub(super) shape_media: HashMap<usize, crate::media::Boundary>,
     /// The medium the sensor sits in.
     pub(super) camera_medium: Option<usize>,
+    /// Shapes built so far as children of `merge`s, each use of a
+    /// referenced merge counted again (bounded by [`shape::MAX_MERGED_SHAPES`]).
+    pub(super) merged_shapes: usize,
     /// Which BSDFs and textures use `mesh_attribute` textures, and the
     /// shapes' attribute data bound to them.
     pub(super) attrs: attributes::AttrUses<'a, 'i>,

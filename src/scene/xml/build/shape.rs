@@ -27,6 +27,12 @@ pub(in super::super) struct GroupMember {
     name: String,
 }
 
+/// The most shapes all `merge`s of a scene may build, each use of a
+/// referenced merge counted (a merge using the previous one twice, 26 deep
+/// in 2 KB, was 2^26 spheres: out of memory; Mitsuba 3.9.1 expands such a
+/// file alike).
+pub(super) const MAX_MERGED_SHAPES: usize = 1 << 20;
+
 impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
     /// A `shapegroup`'s shapes, built once (in the group's space).
     fn group(&mut self, o: usize) -> Result<Arc<Vec<GroupMember>>, SceneError> {
@@ -196,7 +202,17 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     ),
                 ));
             }
+            let before = self.shapes.len();
             self.build_shape(t)?;
+            if tobj.kind != "merge" {
+                self.merged_shapes += self.shapes.len() - before;
+                if self.merged_shapes > MAX_MERGED_SHAPES {
+                    return Err(self.err(
+                        child.node,
+                        format!("more than {MAX_MERGED_SHAPES} shapes built inside merges (each use of a referenced merge repeats its shapes); caustica takes at most that many"),
+                    ));
+                }
+            }
         }
         Ok(())
     }
