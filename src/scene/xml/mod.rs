@@ -184,12 +184,12 @@ fn load(
     let texts: Arena<String> = Arena::new();
     let docs: Arena<Document> = Arena::new();
     let doc = Document::parse(&text).map_err(|e| {
-        let pos = e.pos();
+        let (line, column, message) = parse::malformed(&text, &e);
         SceneError {
             file: file.map(Path::to_path_buf),
-            line: Some(pos.row),
-            column: Some(pos.col),
-            message: format!("malformed XML: {e}"),
+            line: Some(line),
+            column: Some(column),
+            message,
         }
     })?;
     let doc: &Document = docs.alloc(doc);

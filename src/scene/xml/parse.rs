@@ -18,7 +18,7 @@ mod prolog;
 mod upgrade;
 mod values;
 
-pub(super) use prolog::pugixml_prolog;
+pub(super) use prolog::{malformed, pugixml_prolog};
 
 /// The object tags of the subset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -568,12 +568,12 @@ impl<'a, 'i> Parser<'a, 'i> {
         let text = blanked.unwrap_or(text);
         let text: &'i String = self.texts.alloc(text);
         let doc = Document::parse(text).map_err(|e| {
-            let p = e.pos();
+            let (line, column, message) = prolog::malformed(text, &e);
             SceneError {
                 file: Some(path.clone()),
-                line: Some(p.row),
-                column: Some(p.col),
-                message: format!("malformed XML: {e}{included_from}"),
+                line: Some(line),
+                column: Some(column),
+                message: format!("{message}{included_from}"),
             }
         })?;
         let doc: &'a Document<'i> = self.docs.alloc(doc);
