@@ -5,16 +5,12 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-
 use common::*;
 use glam::Vec3;
 
 use caustica::film::{Image, RFilter};
-use caustica::integrators::{self, Context};
-use caustica::render::{render_with, Allocation, RenderResult, RenderSettings};
+use caustica::render::{Allocation, RenderSettings};
 use caustica::sampling::SamplerConfig;
-use caustica::scene::light::Lights;
 use caustica::scene::{Bsdf, Emitter, Scene};
 
 /// Looking down at a diffuse floor lit by an area light outside the view
@@ -54,18 +50,6 @@ fn test_scene() -> Scene {
     sc
 }
 
-fn run(sc: &Scene, s: &RenderSettings) -> RenderResult {
-    let acc = build(sc, caustica::accel::Backend::Bvh);
-    let lights = Lights::new(sc);
-    let ctx = Context {
-        scene: sc,
-        accel: acc.as_ref(),
-        lights: &lights,
-    };
-    let integ = integrators::create(&sc.integrator).unwrap();
-    render_with(&ctx, integ.as_ref(), s, &AtomicBool::new(false))
-}
-
 fn settings(seed: u64, spp: u32, allocation: Allocation) -> RenderSettings {
     RenderSettings {
         allocation,
@@ -97,7 +81,7 @@ fn relmse(i: &Image, r: &Image) -> f64 {
 #[test]
 fn counts_follow_the_noise_and_constant_pixels_stay_exact() {
     let sc = test_scene();
-    let r = run(&sc, &settings(3, 64, Allocation::Variance));
+    let r = render_settings(&sc, &settings(3, 64, Allocation::Variance));
     let rep = r.allocation.clone().expect("asked for");
     assert!(rep.used, "{}", rep.line());
     let counts = r.film.counts();
@@ -112,7 +96,9 @@ fn counts_follow_the_noise_and_constant_pixels_stay_exact() {
     );
     let img = r.film.image();
     let (mut exact, mut noisy, mut noisy_counts, mut exact_counts) = (0, 0, 0u64, 0u64);
-    let u = run(&sc, &settings(3, 64, Allocation::Uniform)).film.image();
+    let u = render_settings(&sc, &settings(3, 64, Allocation::Uniform))
+        .film
+        .image();
     for (k, (p, q)) in img.pixels.iter().zip(&u.pixels).enumerate() {
         if q.iter().all(|&v| v == 3.0) {
             // Every sample of this pixel saw the square: the mean of any
@@ -143,8 +129,8 @@ fn counts_follow_the_noise_and_constant_pixels_stay_exact() {
 fn same_bits_for_one_and_two_threads() {
     let sc = test_scene();
     let s = settings(5, 48, Allocation::Variance);
-    let a = with_threads(1, || run(&sc, &s));
-    let b = with_threads(2, || run(&sc, &s));
+    let a = with_threads(1, || render_settings(&sc, &s));
+    let b = with_threads(2, || render_settings(&sc, &s));
     assert!(a.allocation.as_ref().unwrap().used);
     assert_eq!(bits(&a.film.image()), bits(&b.film.image()));
     assert_eq!(a.film.counts(), b.film.counts());
@@ -157,16 +143,16 @@ fn uniform_phase_and_other_filters_are_the_uniform_render() {
     let sc = test_scene();
     // Up to the uniform phase's 16 spp the passes are the usual ones
     // (1, 1, 2, 4, 8): the same bits as a uniform render.
-    let a = run(&sc, &settings(7, 16, Allocation::Variance));
-    let b = run(&sc, &settings(7, 16, Allocation::Uniform));
+    let a = render_settings(&sc, &settings(7, 16, Allocation::Variance));
+    let b = render_settings(&sc, &settings(7, 16, Allocation::Uniform));
     assert!(!a.allocation.as_ref().unwrap().used);
     assert!(b.allocation.is_none());
     assert_eq!(bits(&a.film.image()), bits(&b.film.image()));
     // A filter wider than the box stays uniform (and says why).
     let mut g = test_scene();
     g.film.rfilter = RFilter::Gaussian { stddev: 0.5 };
-    let a = run(&g, &settings(7, 40, Allocation::Variance));
-    let b = run(&g, &settings(7, 40, Allocation::Uniform));
+    let a = render_settings(&g, &settings(7, 40, Allocation::Variance));
+    let b = render_settings(&g, &settings(7, 40, Allocation::Uniform));
     let rep = a.allocation.as_ref().unwrap();
     assert!(!rep.used && rep.note.contains("gaussian"), "{}", rep.line());
     assert_eq!(bits(&a.film.image()), bits(&b.film.image()));
@@ -186,15 +172,15 @@ fn uniform_phase_and_other_filters_are_the_uniform_render() {
 #[test]
 fn unbiased_against_a_converged_image() {
     let sc = test_scene();
-    let reference = run(&sc, &settings(1000, 2048, Allocation::Uniform))
+    let reference = render_settings(&sc, &settings(1000, 2048, Allocation::Uniform))
         .film
         .image();
     let (mut ma, mut mu, mut ea, mut eu) = (Vec::new(), Vec::new(), 0.0, 0.0);
     for seed in 0..8 {
-        let a = run(&sc, &settings(seed, 64, Allocation::Variance))
+        let a = render_settings(&sc, &settings(seed, 64, Allocation::Variance))
             .film
             .image();
-        let u = run(&sc, &settings(seed, 64, Allocation::Uniform))
+        let u = render_settings(&sc, &settings(seed, 64, Allocation::Uniform))
             .film
             .image();
         ma.push(mean_red(&a));

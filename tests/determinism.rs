@@ -3,16 +3,13 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-
 use common::*;
 use glam::Vec3;
 
 use caustica::film::{Aov, Image};
-use caustica::integrators::{self, Context, Stats};
-use caustica::render::{render_with, Adaptive, RenderResult, RenderSettings};
+use caustica::integrators::Stats;
+use caustica::render::{Adaptive, RenderResult, RenderSettings};
 use caustica::sampling::{SamplerConfig, SamplerKind};
-use caustica::scene::light::Lights;
 use caustica::scene::{Bsdf, Emitter, Scene};
 
 fn test_scene() -> Scene {
@@ -71,18 +68,6 @@ fn same_image_for_one_and_two_threads() {
             "a different seed must give a different image"
         );
     }
-}
-
-fn render_settings(sc: &Scene, s: &RenderSettings) -> RenderResult {
-    let acc = build(sc, caustica::accel::Backend::Bvh);
-    let lights = Lights::new(sc);
-    let ctx = Context {
-        scene: sc,
-        accel: acc.as_ref(),
-        lights: &lights,
-    };
-    let integ = integrators::create(&sc.integrator).unwrap();
-    render_with(&ctx, integ.as_ref(), s, &AtomicBool::new(false))
 }
 
 /// Image, statistics, per-pixel counts and AOVs of a render, as bits.

@@ -11,9 +11,8 @@ use glam::Vec3;
 
 use caustica::geometry::Ray;
 use caustica::integrators::{Context, Integrator, Stats};
-use caustica::render::{render_with, Allocation, RenderResult, RenderSettings};
+use caustica::render::{Allocation, RenderSettings};
 use caustica::sampling::{Sampler, SamplerConfig};
-use caustica::scene::light::Lights;
 use caustica::scene::{Bsdf, Scene};
 
 /// A `w` x `h` view of nothing in particular: the test integrators below
@@ -60,22 +59,6 @@ impl Integrator for RarePaths {
     }
 }
 
-fn render(
-    sc: &Scene,
-    integ: &dyn Integrator,
-    s: &RenderSettings,
-    cancel: &AtomicBool,
-) -> RenderResult {
-    let acc = build(sc, caustica::accel::Backend::Bvh);
-    let lights = Lights::new(sc);
-    let ctx = Context {
-        scene: sc,
-        accel: acc.as_ref(),
-        lights: &lights,
-    };
-    render_with(&ctx, integ, s, cancel)
-}
-
 fn settings(seed: u64, spp: u32, allocation: Allocation) -> RenderSettings {
     RenderSettings {
         allocation,
@@ -110,7 +93,7 @@ fn allocation_is_unbiased_on_a_heavy_tailed_integrand() {
     let (mut sum, mut var, mut npix) = (0.0f64, 0.0f64, 0u64);
     let seeds = 8;
     for seed in 0..seeds {
-        let r = render(
+        let r = render_settings_with(
             &sc,
             &RarePaths,
             &settings(seed, 64, Allocation::Variance),
@@ -191,7 +174,7 @@ fn a_dropped_pass_is_not_in_the_allocation_report() {
         after: 16 * npix + 100,
         cancel: &STOP1,
     };
-    let r = render(&sc, &integ, &s, &STOP1);
+    let r = render_settings_with(&sc, &integ, &s, &STOP1);
     assert!(r.cancelled);
     let rep = r.allocation.as_ref().unwrap();
     assert_eq!(r.samples, 16 * npix, "{}", rep.line());
@@ -204,8 +187,8 @@ fn a_dropped_pass_is_not_in_the_allocation_report() {
         after: 32 * npix + npix / 2 + 100,
         cancel: &STOP2,
     };
-    let r = render(&sc, &integ, &s, &STOP2);
-    let whole = render(
+    let r = render_settings_with(&sc, &integ, &s, &STOP2);
+    let whole = render_settings_with(
         &sc,
         &RarePaths,
         &settings(3, 32, Allocation::Variance),

@@ -6,7 +6,7 @@ use glam::{Mat4, Vec3};
 use caustica::accel::{self, Accel, Backend};
 use caustica::film::Image;
 use caustica::integrators::{self, Context};
-use caustica::render::{render, RenderOptions};
+use caustica::render::{render, render_with, RenderOptions, RenderResult, RenderSettings};
 use caustica::scene::camera::FovAxis;
 use caustica::scene::light::Lights;
 use caustica::scene::*;
@@ -536,4 +536,29 @@ pub fn files_in(d: &std::path::Path) -> Vec<String> {
         .collect();
     v.sort();
     v
+}
+
+/// Render `scene` with `integrator` under `settings` through the driver
+/// (`render_with`, as the CLI runs it) on the Rust BVH; `cancel` stops it.
+pub fn render_settings_with(
+    scene: &Scene,
+    integrator: &dyn integrators::Integrator,
+    settings: &RenderSettings,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> RenderResult {
+    let acc = build(scene, Backend::Bvh);
+    let lights = Lights::new(scene);
+    let ctx = Context {
+        scene,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    render_with(&ctx, integrator, settings, cancel)
+}
+
+/// [`render_settings_with`] with the scene's own integrator, never cancelled.
+pub fn render_settings(scene: &Scene, settings: &RenderSettings) -> RenderResult {
+    let integ = integrators::create(&scene.integrator).unwrap();
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    render_settings_with(scene, integ.as_ref(), settings, &cancel)
 }
