@@ -131,17 +131,20 @@ pub fn ring_scores(ch: &[[Welford; 3]], w: u32, h: u32) -> Vec<f64> {
     let mut out = Vec::with_capacity(e.len());
     for y in 0..h {
         for x in 0..w {
-            let (mut sum, mut n) = (0.0f64, 0u32);
-            for dy in -1..=1i64 {
-                for dx in -1..=1i64 {
-                    let (qx, qy) = (x + dx, y + dy);
-                    if (dx, dy) != (0, 0) && (0..w).contains(&qx) && (0..h).contains(&qy) {
-                        sum += e[(qy * w + qx) as usize];
-                        n += 1;
-                    }
-                }
+            let ring = (-1..=1i64)
+                .flat_map(|dy| (-1..=1i64).map(move |dx| (x + dx, y + dy)))
+                .filter(|&(qx, qy)| {
+                    (qx, qy) != (x, y) && (0..w).contains(&qx) && (0..h).contains(&qy)
+                })
+                .map(|(qx, qy)| e[(qy * w + qx) as usize]);
+            let n = ring.clone().count() as f64;
+            // Each term is finite (`score`); where their sum overflows,
+            // the mean of the parts cannot.
+            let mut mean = ring.clone().sum::<f64>() / n.max(1.0);
+            if !mean.is_finite() {
+                mean = ring.map(|a| a / n).sum();
             }
-            out.push(if n > 0 { (sum / n as f64).sqrt() } else { 0.0 });
+            out.push(mean.sqrt());
         }
     }
     out
@@ -150,7 +153,12 @@ pub fn ring_scores(ch: &[[Welford; 3]], w: u32, h: u32) -> Vec<f64> {
 /// The scores with the floor applied: `max(a_i, SCORE_FLOOR * mean(a))`
 /// (all equal if every score is 0), and how many pixels were raised to it.
 pub fn floored(scores: &[f64]) -> (Vec<f64>, u64) {
-    let mean = scores.iter().sum::<f64>() / scores.len().max(1) as f64;
+    let k = scores.len().max(1) as f64;
+    let mut mean = scores.iter().sum::<f64>() / k;
+    if !mean.is_finite() {
+        // The sum overflowed: the mean of the parts cannot.
+        mean = scores.iter().map(|&a| a / k).sum::<f64>();
+    }
     let floor = if mean > 0.0 { SCORE_FLOOR * mean } else { 1.0 };
     let raised = scores.iter().filter(|&&a| a < floor).count() as u64;
     (scores.iter().map(|&a| a.max(floor)).collect(), raised)
@@ -160,28 +168,57 @@ pub fn floored(scores: &[f64]) -> (Vec<f64>, u64) {
 /// min(λ a_i, cap))` with `λ` found by bisection so that `sum (N_i -
 /// done_i)` is `pass_samples`, rounded to the nearest integer per pixel
 /// (so the pass's total is within half a sample per pixel of the request).
-/// `scores` are floored (positive); `cap = cap_mult * (sum done +
+/// `scores` are floored (positive, finite: [`floored`] makes them so; a
+/// score that is not is given no samples); `cap = cap_mult * (sum done +
 /// pass_samples) / npix`. Returns the counts and how many pixels reached the cap.
+///
+/// Only the scores' ratios matter, and they may span all of f64 (2^2098
+/// from the least subnormal to `f64::MAX`), more than one f64 holds: so
+/// `λ a_i` is formed from `log2 λ` and each score's exponent and mantissa
+/// ([`Split`]), never as a product that could overflow or underflow, and
+/// `log2 λ` is bisected between `log2(pass / sum a)` (the pass gives at most
+/// `λ sum a`) and `log2(cap / min a)` (every pixel at the cap, the most a
+/// pass can give), to [`LOG2_LAMBDA_TOLERANCE`].
 pub fn allocate(scores: &[f64], done: &[u32], pass_samples: u64, cap_mult: f64) -> (Vec<u32>, u64) {
     let npix = scores.len().max(1) as f64;
     let total: f64 = done.iter().map(|&d| d as f64).sum::<f64>() + pass_samples as f64;
-    let cap = (cap_mult * total / npix).max(1.0);
+    // Above 2^80 the cap cannot bind a u32 count.
+    let cap = (cap_mult * total / npix).clamp(1.0, CAP_MAX);
     let target = pass_samples as f64;
-    let given = |lambda: f64| -> f64 {
-        scores
+    let split: Vec<Option<Split>> = scores.iter().map(|&a| Split::of(a)).collect();
+    if pass_samples == 0 {
+        return (vec![0; scores.len()], 0);
+    }
+    let Some(top) = split.iter().flatten().map(|s| s.exp).max() else {
+        // No usable score: nothing to spend the pass on.
+        return (vec![0; scores.len()], 0);
+    };
+    // log2 of the sum and of the least score, relative to 2^top (no overflow).
+    let rel_sum: f64 = split.iter().flatten().map(|s| s.at(-top)).sum();
+    let least = split
+        .iter()
+        .flatten()
+        .map(|s| s.log2())
+        .fold(f64::INFINITY, f64::min);
+    let cap_log = cap.log2();
+    let mut lo = target.max(1.0).log2() - (top as f64 + rel_sum.log2());
+    // One more octave: every pixel is at the cap whatever the rounding.
+    let mut hi = (cap_log - least + 1.0).max(lo);
+    let given = |t: f64| -> f64 {
+        let l = Lambda::new(t);
+        split
             .iter()
             .zip(done)
-            .map(|(&a, &d)| ((lambda * a).min(cap) - d as f64).max(0.0))
+            .map(|(s, &d)| s.map_or(0.0, |s| (l.times(&s, cap_log).min(cap) - d as f64).max(0.0)))
             .sum()
     };
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    let mut grow = 0;
-    while given(hi) < target && grow < 200 {
-        hi *= 2.0;
-        grow += 1;
-    }
-    for _ in 0..64 {
+    // To 2^-40 in log2 λ: λ within 6e-13 of its own, no count below
+    // 2^32 moved by 0.003 of a sample.
+    for _ in 0..128 {
         let mid = 0.5 * (lo + hi);
+        if hi - lo <= LOG2_LAMBDA_TOLERANCE || mid <= lo || mid >= hi {
+            break;
+        }
         if given(mid) < target {
             lo = mid;
         } else {
@@ -189,11 +226,13 @@ pub fn allocate(scores: &[f64], done: &[u32], pass_samples: u64, cap_mult: f64) 
         }
     }
     let mut at_cap = 0u64;
-    let counts = scores
+    let l = Lambda::new(hi);
+    let counts = split
         .iter()
         .zip(done)
-        .map(|(&a, &d)| {
-            let n = (hi * a).min(cap);
+        .map(|(s, &d)| {
+            let Some(s) = s else { return 0 };
+            let n = l.times(s, cap_log).min(cap);
             if n >= cap {
                 at_cap += 1;
             }
@@ -201,6 +240,91 @@ pub fn allocate(scores: &[f64], done: &[u32], pass_samples: u64, cap_mult: f64) 
         })
         .collect();
     (counts, at_cap)
+}
+
+/// Where [`allocate`]'s bisection of `log2 λ` stops.
+const LOG2_LAMBDA_TOLERANCE: f64 = 1.0 / (1u64 << 40) as f64;
+
+/// The largest cap [`allocate`] applies: a count above it does not fit a u32.
+const CAP_MAX: f64 = (1u128 << 80) as f64;
+
+/// A positive finite score as `mant * 2^exp`, `mant` in `[1, 2)` (subnormals
+/// included), so `λ a` can be formed for any `λ` and `a` in f64's range.
+#[derive(Clone, Copy, Debug)]
+struct Split {
+    mant: f64,
+    exp: i32,
+}
+
+impl Split {
+    /// `a`'s mantissa and exponent; `None` unless `a` is finite and positive.
+    fn of(a: f64) -> Option<Split> {
+        if !(a.is_finite() && a > 0.0) {
+            return None;
+        }
+        // Subnormals: scaled by 2^64 into the normal range first.
+        let (b, shift) = if a < f64::MIN_POSITIVE {
+            (a * pow2(64), 64)
+        } else {
+            (a, 0)
+        };
+        let bits = b.to_bits();
+        let exp = ((bits >> 52) & 0x7ff) as i32 - 1023 - shift;
+        let mant = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+        Some(Split { mant, exp })
+    }
+
+    /// `log2 a`.
+    fn log2(&self) -> f64 {
+        self.exp as f64 + self.mant.log2()
+    }
+
+    /// `a * 2^k`, 0 where it underflows (below 2^-1000).
+    fn at(&self, k: i32) -> f64 {
+        let e = self.exp.saturating_add(k);
+        if e < -1000 {
+            0.0
+        } else {
+            self.mant * pow2(e.min(1023))
+        }
+    }
+}
+
+/// `λ = m * 2^k`, `m` in `[1, 2)`, from `t = log2 λ`.
+#[derive(Clone, Copy, Debug)]
+struct Lambda {
+    m: f64,
+    k: i32,
+}
+
+impl Lambda {
+    fn new(t: f64) -> Lambda {
+        let k = t.floor();
+        Lambda {
+            m: (t - k).exp2(),
+            k: k.clamp(-1e5, 1e5) as i32,
+        }
+    }
+
+    /// `λ a`, or a value above `2^cap_log` where it is at least that (where
+    /// the cap binds, so it need not be exact), 0 below 2^-998.
+    fn times(&self, a: &Split, cap_log: f64) -> f64 {
+        let e = self.k + a.exp;
+        if e as f64 > cap_log + 1.0 {
+            f64::MAX
+        } else if e < -1000 {
+            0.0
+        } else {
+            // m * mant is in [1, 4): the product is within 2^(e+2).
+            self.m * a.mant * pow2(e)
+        }
+    }
+}
+
+/// `2^e` for `e` in `-1022..=1023`, exactly.
+fn pow2(e: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&e));
+    f64::from_bits(((e + 1023) as u64) << 52)
 }
 
 /// What the allocation did, for the log and the report.
@@ -392,5 +516,138 @@ mod tests {
         assert!((score(&ch) - want).abs() < 1e-12);
         assert_eq!(Allocation::parse("uniform"), Ok(Allocation::Uniform));
         assert!(Allocation::parse("x").is_err());
+    }
+
+    /// Sum of a pass's counts.
+    fn spent(c: &[u32]) -> u64 {
+        c.iter().map(|&n| n as u64).sum()
+    }
+
+    /// The bracket follows the scores: at any scale (main's stopped at
+    /// `λ = 2^200` and bisected `[0, 2^k]` linearly: scores of 1e-70 got no
+    /// samples, scores of 1e300 all reached the cap, a spread of 1e-300..1e300
+    /// spent 15x the pass) the pass spends its samples to the rounding (half a
+    /// sample per pixel), equal scores share them equally, and a score far
+    /// above the others takes the cap while those share the rest. Exact
+    /// expectations: the water-filling of each case by hand.
+    #[test]
+    fn extreme_scores_spend_the_pass() {
+        let npix = 100usize;
+        let pass = 64 * npix as u64;
+        let done = vec![0u32; npix];
+        let least_subnormal = f64::from_bits(1);
+        for scale in [
+            least_subnormal,
+            1e-320,
+            f64::MIN_POSITIVE,
+            1e-300,
+            1e-70,
+            1.0,
+            1e70,
+            1e300,
+            f64::MAX,
+        ] {
+            let (c, at_cap) = allocate(&vec![scale; npix], &done, pass, COUNT_CAP);
+            assert!(c.iter().all(|&n| n == 64), "scale {scale:e}: {c:?}");
+            assert_eq!(at_cap, 0, "scale {scale:e}");
+        }
+        for (low, high) in [
+            (1e-30, 1e30),
+            (1e-150, 1e150),
+            (f64::MIN_POSITIVE, f64::MAX),
+            (least_subnormal, f64::MAX),
+        ] {
+            let mut scores = vec![low; npix];
+            scores[7] = high;
+            let (c, at_cap) = allocate(&scores, &done, pass, COUNT_CAP);
+            // The cap: 32 x the mean count after the pass (64).
+            assert_eq!((c[7], at_cap), (32 * 64, 1), "{low:e} beside {high:e}");
+            // The other 99 share 6400 - 2048 = 4352: 43.96 each, rounded.
+            assert!(
+                c.iter().enumerate().all(|(i, &n)| i == 7 || n == 44),
+                "{c:?}"
+            );
+            assert!(spent(&c).abs_diff(pass) <= npix as u64 / 2, "{}", spent(&c));
+        }
+        // 101 scores 1e-300, 1e-294, ..., 1e300 (a factor 1e6 apart): the
+        // pass of 64 x 101 = 6464 puts the top three at the cap (2048 each,
+        // 6144) and the 320 left on the fourth (1e282); the next (1e276) would
+        // take 320e-6 of a sample, so none.
+        let scores: Vec<f64> = (0..=100).map(|i| 10f64.powi(6 * i - 300)).collect();
+        let (c, at_cap) = allocate(&scores, &[0; 101], 6464, COUNT_CAP);
+        assert_eq!(at_cap, 3);
+        assert_eq!(&c[96..], &[0, 320, 2048, 2048, 2048], "{c:?}");
+        assert_eq!(spent(&c), 6464, "{c:?}");
+        // The same reversed, over samples already taken (16 each: the cap is
+        // 32 x (1616 + 6464) / 101 = 2560): the first two reach it (2544
+        // each), the third (1e288) takes the 1376 left, the fourth 0.
+        let rev: Vec<f64> = scores.iter().rev().copied().collect();
+        let (c, at_cap) = allocate(&rev, &[16; 101], 6464, COUNT_CAP);
+        assert_eq!(at_cap, 2);
+        assert_eq!(&c[..4], &[2544, 2544, 1376, 0], "{c:?}");
+        assert_eq!(spent(&c), 6464, "{c:?}");
+    }
+
+    /// One pixel takes the whole pass whatever its score; all-equal scores
+    /// over unequal samples already taken fill the least-sampled first
+    /// (water-filling: every pixel ends at the same count where it can).
+    #[test]
+    fn a_single_pixel_and_equal_scores() {
+        for a in [f64::from_bits(1), 1e-300, 1.0, 1e300, f64::MAX] {
+            assert_eq!(
+                allocate(&[a], &[16], 1000, COUNT_CAP),
+                (vec![1000], 0),
+                "{a:e}"
+            );
+        }
+        let done = [16u32, 16, 48, 80];
+        let (c, _) = allocate(&[2.0; 4], &done, 96, COUNT_CAP);
+        // The last keeps its 80; the others fill to L with 3 L - 80 = 96:
+        // L = 58.67, so 42.67, 42.67, 10.67 rounded (97 of 96, within 2).
+        assert_eq!(c, vec![43, 43, 11, 0]);
+        // No pass, no samples (main gave a sample here and there).
+        assert_eq!(
+            allocate(&[1.0, 1e-300], &[0, 0], 0, COUNT_CAP),
+            (vec![0, 0], 0)
+        );
+    }
+
+    /// NaN and overflow stop at the source: a pixel's score of NaN or
+    /// infinite moments is 0; ring scores and floored scores whose sums
+    /// overflow stay finite and keep their ratios (main's were +inf: every
+    /// pixel then reached the cap, the pass spent 32x over); a score that
+    /// is not finite anyway (an outside caller) gets no samples while the
+    /// others spend the pass.
+    #[test]
+    fn nan_and_overflow_are_refused_at_the_source() {
+        let w = |mean: f64, m2: f64| Welford { n: 16, mean, m2 };
+        assert_eq!(score(&[w(f64::NAN, 1.0), w(0.0, 1.0), w(0.0, 1.0)]), 0.0);
+        assert_eq!(
+            score(&[w(1.0, f64::INFINITY), w(0.0, 1.0), w(0.0, 1.0)]),
+            0.0
+        );
+        // Per pixel sum_ch w v = 3 x (7.5e306 / 15) / 0.01 = 1.5e308 (finite);
+        // eight of them overflow the ring's sum. Its mean is the same 1.5e308.
+        let big = [w(0.0, 7.5e306), w(0.0, 7.5e306), w(0.0, 7.5e306)];
+        let e = score(&big).powi(2);
+        assert!(e.is_finite() && (e / 1.5e308 - 1.0).abs() < 1e-12, "{e:e}");
+        let ring = ring_scores(&vec![big; 9], 3, 3);
+        // Corners 3, edges 5, the centre 8 neighbours: all the same mean.
+        assert!(
+            ring.iter().all(|a| (a / e.sqrt() - 1.0).abs() < 1e-12),
+            "{ring:?}"
+        );
+        // The mean of [MAX, MAX, 1] is 2 MAX / 3: the floor is 1/16 of that.
+        let (f, raised) = floored(&[f64::MAX, f64::MAX, 1.0]);
+        assert_eq!(raised, 1);
+        assert!((f[2] / (f64::MAX / 24.0) - 1.0).abs() < 1e-12, "{f:?}");
+        // 1 : 1 : 1/24 of 245 samples: 120, 120, 5 (the cap, 2613, not reached).
+        let (c, at_cap) = allocate(&f, &[0; 3], 245, COUNT_CAP);
+        assert_eq!((c, at_cap), (vec![120, 120, 5], 0));
+        let bad = [f64::NAN, 1.0, 1.0, f64::INFINITY, -1.0];
+        let (c, at_cap) = allocate(&bad, &[0; 5], 100, COUNT_CAP);
+        assert_eq!((c, at_cap), (vec![0, 50, 50, 0, 0], 0));
+        let (c, _) = allocate(&[f64::NAN, f64::INFINITY, 0.0], &[0; 3], 100, COUNT_CAP);
+        assert_eq!(c, vec![0, 0, 0]);
     }
 }
