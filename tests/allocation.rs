@@ -158,6 +158,32 @@ fn uniform_phase_and_other_filters_are_the_uniform_render() {
     assert_eq!(bits(&a.film.image()), bits(&b.film.image()));
 }
 
+/// A self-driven integrator (`sppm`: one sample of every pixel per photon
+/// pass) cannot allocate: asked to, it reports that it stayed uniform and
+/// why, with its counts (main returned no report, as if not asked), and
+/// renders the uniform image.
+#[test]
+fn self_driven_integrators_say_they_stay_uniform() {
+    let mut sc = test_scene();
+    sc.integrator.kind = "sppm".into();
+    let a = render_settings(&sc, &settings(7, 4, Allocation::Variance));
+    let b = render_settings(&sc, &settings(7, 4, Allocation::Uniform));
+    let rep = a.allocation.as_ref().expect("asked for, so reported");
+    assert!(
+        !rep.used && rep.note.contains("own passes"),
+        "{}",
+        rep.line()
+    );
+    assert!(
+        rep.line().starts_with("allocation: uniform"),
+        "{}",
+        rep.line()
+    );
+    assert_eq!((rep.min, rep.max, rep.mean), (4, 4, 4.0), "{}", rep.line());
+    assert!(b.allocation.is_none());
+    assert_eq!(bits(&a.film.image()), bits(&b.film.image()));
+}
+
 /// Against a converged uniform image (2048 spp): eight seeds of 64 spp,
 /// allocated and uniform. The image mean of the allocated renders must
 /// agree with the reference's within 5 standard errors, the standard error

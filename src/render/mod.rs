@@ -1100,8 +1100,9 @@ pub fn render_range(
 /// Integrators that render whole passes themselves
 /// ([`Integrator::render_passes`], e.g. `sppm`): one pass is one sample per
 /// pixel, `spp` bounds the passes, the time budget and cancellation drop the
-/// pass in flight as above. Adaptive sampling does not apply (every pixel
-/// takes part in every photon pass).
+/// pass in flight as above. Adaptive sampling and the allocation do not
+/// apply (every pixel takes part in every photon pass): the allocation's
+/// report says so.
 fn render_self_driven(
     ctx: &Context,
     integrator: &dyn Integrator,
@@ -1130,6 +1131,16 @@ fn render_self_driven(
         })
         .collect();
     let samples = out.film.counts().iter().map(|&c| c as u64).sum();
+    // `--allocation variance` does not apply (a pass is one sample of every
+    // pixel), and says so as the driver's other uniform cases do.
+    let allocation = (s.allocation == Allocation::Variance).then(|| {
+        let mut r = AllocationReport {
+            note: "the integrator renders its own passes, one sample of every pixel each".into(),
+            ..AllocationReport::default()
+        };
+        r.set_counts(out.film.counts());
+        r
+    });
     Some(RenderResult {
         film: out.film,
         stats: out.stats,
@@ -1142,7 +1153,7 @@ fn render_self_driven(
         timed_out: out.timed_out,
         aovs,
         error_estimate: None,
-        allocation: None,
+        allocation,
     })
 }
 
