@@ -352,7 +352,7 @@ mod tests {
             format!("{root}\n a > b > c"),
             format!("<!-- a -- b -->{root}<!-- c --->"),
             format!("<!DOCTYPE scene [ <!ENTITY e \"a>b\"> <!-- > --> <?p > ?> <![ x [ > ]]> ]>\n{root}"),
-            format!("<scene version=\"3.0.0\"><?xml version=\"1.0\"?><!--a--b--><shape type=\"sphere\"/></scene>"),
+            "<scene version=\"3.0.0\"><?xml version=\"1.0\"?><!--a--b--><shape type=\"sphere\"/></scene>".to_string(),
         ] {
             assert!(roxmltree::Document::parse(&text).is_err(), "{text:?}");
             let fixed = pugixml_prolog(&text);
