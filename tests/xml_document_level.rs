@@ -45,7 +45,7 @@ fn what_mitsuba_skips_outside_the_root_loads() {
         ("a BOM then stray bytes", format!("\u{feff}512{DECL}\n{ROOT}\n")),
         ("'<' inside a comment", format!("<!-- a < b <scene> -->\n{ROOT}\n")),
         ("'--' inside a comment", format!("<!-- a -- b -->\n{ROOT}\n")),
-        ("'--' inside a comment inside the root", format!("<scene version=\"3.0.0\">\n<!-- a -- b -->\n<integrator type=\"path\"/>\n</scene>")),
+        ("'--' inside a comment inside the root", "<scene version=\"3.0.0\">\n<!-- a -- b -->\n<integrator type=\"path\"/>\n</scene>".to_string()),
         ("a comment ending '--->'", format!("<!-- a --->\n{ROOT}\n")),
         ("a DOCTYPE", format!("{DECL}\n<!DOCTYPE scene>\n{ROOT}\n")),
         (
@@ -64,11 +64,15 @@ fn what_mitsuba_skips_outside_the_root_loads() {
     }
 }
 
+/// A case refused: its name, the text, where (line, column), what the
+/// message says.
+type Refused = (&'static str, String, (u32, u32), &'static [&'static str]);
+
 /// Files Mitsuba 3.9.1 refuses (its message quoted), refused here at the
 /// same token with what was expected.
 #[test]
 fn what_mitsuba_refuses_outside_the_root_is_refused_in_place() {
-    let cases: [(&str, String, (u32, u32), &[&str]); 11] = [
+    let cases: [Refused; 11] = [
         // "No document element found (line 3, col 1)"
         (
             "only whitespace",
