@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::{quartiles, DiffusePoint, FillReport, First, Inner, IrrCache};
+use super::{quartiles, DiffusePoint, First, Inner, IrrCache};
 use crate::cache::{sample_hemisphere_refined, IrradianceCache, Record, Refined};
 use crate::geometry::Frame;
 use crate::integrators::{Context, Stats};
@@ -263,6 +263,34 @@ impl IrrCache {
         self.fill = report;
         cache
     }
+}
+
+/// What the fill pass did.
+#[derive(Clone, Debug, Default)]
+pub(super) struct FillReport {
+    /// Pixel centres looked at.
+    pub(super) points: u64,
+    /// Film positions visited before the fill ended.
+    pub(super) visited: u64,
+    /// Records computed (kept or dropped).
+    pub(super) computed: u64,
+    /// Computed records dropped because one inserted earlier in the same
+    /// batch already covered them.
+    pub(super) dropped: u64,
+    pub(super) millis: f64,
+    pub(super) stats: Stats,
+    pub(super) built: bool,
+    pub(super) reason: String,
+    /// The fill stopped at its share of a time budget.
+    pub(super) stopped_at_deadline: bool,
+    /// Second-round rays added to the records (`record_error`), and the
+    /// records that got any.
+    pub(super) extra_rays: u64,
+    pub(super) refined: u64,
+    /// Each computed record's estimated relative standard error before and
+    /// after its second round (`Refined`), for the report's quartiles.
+    pub(super) rel_se: Vec<f32>,
+    pub(super) rel_se_after: Vec<f32>,
 }
 
 impl FillReport {

@@ -150,6 +150,7 @@ use crate::scene::bsdf;
 use crate::scene::light::area_emission_at;
 use crate::scene::shape::{surface_interaction_lean, Interaction};
 use crate::scene::{Bsdf, Emitter};
+use fill::FillReport;
 use params::{
     BUDGET_CAUSTIC_LOOKUPS, BUDGET_CAUSTIC_SHARE_SCALE, BUDGET_CORNER_GUARD, BUDGET_LIGHT_SAMPLES,
     BUDGET_RECORD_ERROR, BUDGET_SMOOTHING,
@@ -203,34 +204,6 @@ impl Inner {
             Inner::PhotonMapper(p) => p.as_ref(),
         }
     }
-}
-
-/// What the fill pass did.
-#[derive(Clone, Debug, Default)]
-struct FillReport {
-    /// Pixel centres looked at.
-    points: u64,
-    /// Film positions visited before the fill ended.
-    visited: u64,
-    /// Records computed (kept or dropped).
-    computed: u64,
-    /// Computed records dropped because one inserted earlier in the same
-    /// batch already covered them.
-    dropped: u64,
-    millis: f64,
-    stats: Stats,
-    built: bool,
-    reason: String,
-    /// The fill stopped at its share of a time budget.
-    stopped_at_deadline: bool,
-    /// Second-round rays added to the records (`record_error`), and the
-    /// records that got any.
-    extra_rays: u64,
-    refined: u64,
-    /// Each computed record's estimated relative standard error before and
-    /// after its second round (`Refined`), for the report's quartiles.
-    rel_se: Vec<f32>,
-    rel_se_after: Vec<f32>,
 }
 
 /// Irradiance caching around `path` or `photonmapper`.

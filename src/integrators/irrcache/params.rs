@@ -7,8 +7,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::fill::FillReport;
 use super::fill::FILL_BATCH;
-use super::{Component, FillReport, First, Inner, IrrCache, MAX_SPECULAR_CHAIN};
+use super::{Component, First, Inner, IrrCache, MAX_SPECULAR_CHAIN};
 use crate::cache::strata_for;
 use crate::integrators::path::Path;
 use crate::integrators::photonmapper::PhotonMapper;
