@@ -261,9 +261,13 @@ fn packets16_keep_each_lanes_interval() {
         |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.u.to_bits(), h.v.to_bits(), h.prim_id));
     let one: Vec<_> = lanes.iter().map(|r| bits(&s.intersect(r))).collect();
     let occ_one: Vec<bool> = lanes.iter().map(|r| s.occluded(r)).collect();
-    // The cases mean something: hits, misses by the interval, a hit at
-    // tmin = tmax = t.
-    assert!(one[0].is_some() && one[1].is_none() && one[4].is_none() && one[3].is_some());
+    // The cases mean something: a hit, misses by the interval (empty, and
+    // cut one ulp before the hit). A ray cut exactly at the hit's t (lanes
+    // 2 and 3) is Embree's choice, and it differs by ISA: the AVX-512
+    // kernels reported the hit, the AVX2 ones miss it (t = 0.99999994,
+    // this test on the two hosts the project has run on). The lanes must
+    // still agree with the one-ray kernel below, whichever it is.
+    assert!(one[0].is_some() && one[1].is_none() && one[4].is_none());
     let mut hits = vec![None; 16];
     s.intersect_packets16(&lanes, &mut hits);
     let got: Vec<_> = hits.iter().map(bits).collect();
