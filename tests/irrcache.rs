@@ -581,21 +581,8 @@ fn finer_accuracy_refines_below_the_pixel_spacing() {
 /// with `params`, under a 5 s budget when `budget`; the report after it.
 fn preprocess_report(params: &[(&str, Value)], budget: bool) -> serde_json::Value {
     let sc = cornell(8, "photonmapper", params, &pm_params());
-    let acc = common::build(&sc, caustica::accel::Backend::default_available());
-    let lights = Lights::new(&sc);
-    let ctx = Context {
-        scene: &sc,
-        accel: acc.as_ref(),
-        lights: &lights,
-    };
-    let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
-    if budget {
-        ic.set_deadline(Some(
-            std::time::Instant::now() + std::time::Duration::from_secs(5),
-        ));
-    }
-    ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
-    ic.report()
+    let budget = budget.then_some(std::time::Duration::from_secs(5));
+    common::irrcache_preprocessed(&sc, budget).report()
 }
 
 /// Under a time budget `light_samples` is 2 unless the scene gives it;
@@ -634,21 +621,10 @@ fn budget_halves_the_caustic_reads_unless_given() {
             params.push(("caustic_lookups", Value::Float(q)));
         }
         let sc = irrcache_scene(file, 8, &params, true);
-        let acc = common::build(&sc, caustica::accel::Backend::default_available());
-        let lights = Lights::new(&sc);
-        let ctx = Context {
-            scene: &sc,
-            accel: acc.as_ref(),
-            lights: &lights,
-        };
-        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
-        if budget {
-            ic.set_deadline(Some(
-                std::time::Instant::now() + std::time::Duration::from_secs(5),
-            ));
-        }
-        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
-        ic.report()["cache"]["caustic_lookups"].as_f64().unwrap()
+        let budget = budget.then_some(std::time::Duration::from_secs(5));
+        common::irrcache_preprocessed(&sc, budget).report()["cache"]["caustic_lookups"]
+            .as_f64()
+            .unwrap()
     };
     let glass = "scenes/cornell-both-maps.xml";
     assert_eq!(chosen(glass, None, false), 1.0);

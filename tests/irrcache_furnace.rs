@@ -203,15 +203,7 @@ fn edges_of_a_furnace_room_are_not_dark() {
 fn second_round_keeps_a_furnace_rooms_records_unbiased() {
     let stats = |rays: i64, extra: &str| {
         let sc = furnace_room_with(16, rays, extra);
-        let acc = common::build(&sc, caustica::accel::Backend::default_available());
-        let lights = Lights::new(&sc);
-        let ctx = Context {
-            scene: &sc,
-            accel: acc.as_ref(),
-            lights: &lights,
-        };
-        let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
-        ic.preprocess(&ctx, 1, &mut Vec::new()).unwrap();
+        let ic = common::irrcache_preprocessed(&sc, None);
         let rep = ic.report();
         eprintln!(
             "{rays} rays {extra}: {} second-round rays in {} records; estimated relative standard error {} before, {} after",

@@ -562,3 +562,25 @@ pub fn render_settings(scene: &Scene, settings: &RenderSettings) -> RenderResult
     let cancel = std::sync::atomic::AtomicBool::new(false);
     render_settings_with(scene, integ.as_ref(), settings, &cancel)
 }
+
+/// `irrcache` from `sc`'s integrator block, preprocessed (its photon passes
+/// and cache fill, seed 1) on the default backend, under a deadline `budget`
+/// from now when given: the integrator whose report and cache a test reads.
+pub fn irrcache_preprocessed(
+    sc: &Scene,
+    budget: Option<std::time::Duration>,
+) -> integrators::irrcache::IrrCache {
+    let acc = build(sc, Backend::default_available());
+    let lights = Lights::new(sc);
+    let ctx = Context {
+        scene: sc,
+        accel: acc.as_ref(),
+        lights: &lights,
+    };
+    let mut ic = integrators::irrcache::IrrCache::from_spec(&sc.integrator).unwrap();
+    if let Some(b) = budget {
+        integrators::Integrator::set_deadline(&mut ic, Some(std::time::Instant::now() + b));
+    }
+    integrators::Integrator::preprocess(&mut ic, &ctx, 1, &mut Vec::new()).unwrap();
+    ic
+}
