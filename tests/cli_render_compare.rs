@@ -192,3 +192,32 @@ fn compare_images() {
     fails(&["compare", s(&a), s(&d.join("none.exr"))], "none.exr");
     fails(&["compare", s(&a), s(&b), "-o", "e.jpg"], ".exr or .png");
 }
+
+/// A reader that closes the pipe before `compare` prints (`caustica compare A
+/// B | head -0`) ends it quietly with success; `println!` panicked there
+/// ("failed printing to stdout: Broken pipe", exit 101). The read end is
+/// closed right after the spawn, long before the child has read two images.
+#[test]
+fn compare_into_a_closed_pipe_is_quiet() {
+    use std::process::Stdio;
+    let d = tmp("pipe");
+    let a = d.join("a.exr");
+    caustica::film::write_image(&caustica::film::Image::new(4, 4), &a, 0.0).unwrap();
+    for json in [false, true] {
+        let mut args = vec!["compare", s(&a), s(&a)];
+        if json {
+            args.push("--json");
+        }
+        let mut child = bin()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(o.status.success(), "{args:?}: {:?} {err}", o.status);
+    }
+}

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::cli::outln;
 use caustica::film::read_image;
 use caustica::report;
 
@@ -42,13 +43,13 @@ pub fn run(
         report::write_error_image(o, &img, &reference_img)?;
     }
     if json {
-        println!("{}", m.to_json());
+        outln!("{}", m.to_json());
     } else {
-        println!("image       {}", image.display());
-        println!("reference   {}", reference.display());
-        println!("{}", m.to_text());
+        outln!("image       {}", image.display());
+        outln!("reference   {}", reference.display());
+        outln!("{}", m.to_text());
         if let Some(o) = &output {
-            println!("error image {}", o.display());
+            outln!("error image {}", o.display());
         }
     }
     Ok(())

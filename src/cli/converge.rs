@@ -4,6 +4,7 @@
 use caustica::accel::Backend;
 use caustica::{cancel, report};
 
+use crate::cli::{out, outln};
 use crate::ConvergeArgs;
 
 /// `caustica converge`.
@@ -43,9 +44,9 @@ pub fn run(a: ConvergeArgs) -> Result<(), String> {
                 e
             }
         })?;
-    println!("{}\n", study.reference_text());
-    print!("{}\n{}", study.table(), study.slopes_text());
-    println!(
+    outln!("{}\n", study.reference_text());
+    out!("{}\n{}", study.table(), study.slopes_text());
+    outln!(
         "study took {:.1} s; wrote converge.csv, converge.md, converge.png in {}",
         study.total_seconds,
         a.output.display()

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use caustica::accel::{self, crosscheck, Backend};
 
+use crate::cli::outln;
 use crate::SceneArgs;
 
 /// `caustica crosscheck`.
@@ -55,52 +56,52 @@ pub fn run(args: &SceneArgs, rays: usize, seed: u64, json: bool) -> Result<(), S
                 "embree_build_ms": ta.as_secs_f64() * 1e3,
                 "bvh_build_ms": tb.as_secs_f64() * 1e3,
             });
-            println!("{v}");
+            outln!("{v}");
         } else {
-            println!("rays                     {}", rep.rays);
-            println!("hit/miss disagreements   {}", rep.hit_mismatches);
-            println!(
+            outln!("rays                     {}", rep.rays);
+            outln!("hit/miss disagreements   {}", rep.hit_mismatches);
+            outln!(
                 "id disagreements         {} (plus {} ties within {:e} relative)",
                 rep.id_mismatches,
                 rep.ties,
                 crosscheck::TIE_TOLERANCE
             );
-            println!(
+            outln!(
                 "boundary grazes          {} (hit or miss decided by rounding, see --help)",
                 rep.boundary
             );
-            println!(
+            outln!(
                 "max rel. distance diff   {:e} (across the surface: {:e})",
                 rep.max_rel_distance_diff, rep.max_rel_normal_diff
             );
-            println!("self-hit disagreements   {}", rep.self_hit_disagreements);
-            println!(
+            outln!("self-hit disagreements   {}", rep.self_hit_disagreements);
+            outln!(
                 "batch vs one-ray diffs   {} / {} (embree / bvh; occlusion vs hit: {} / {})",
                 rep.batch_mismatches_a,
                 rep.batch_mismatches_b,
                 rep.occluded_mismatches_a,
                 rep.occluded_mismatches_b
             );
-            println!(
+            outln!(
                 "invalid-ray answers      {} / {} (embree / bvh; spoiled rays not a miss, or not counted)",
                 rep.invalid_answers_a, rep.invalid_answers_b
             );
-            println!(
+            outln!(
                 "self-hits embree / bvh   {} / {}",
                 rep.self_hits_a, rep.self_hits_b
             );
-            println!(
+            outln!(
                 "embree                   {:.2} Mrays/s (build {:.1} ms)",
                 rep.mrays_a,
                 ta.as_secs_f64() * 1e3
             );
-            println!(
+            outln!(
                 "bvh                      {:.2} Mrays/s (build {:.1} ms)",
                 rep.mrays_b,
                 tb.as_secs_f64() * 1e3
             );
             for e in &rep.examples {
-                println!("  {e}");
+                outln!("  {e}");
             }
         }
         Ok(())

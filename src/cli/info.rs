@@ -13,6 +13,7 @@ use caustica::memory::human;
 use caustica::scene::texture::Texture;
 use caustica::scene::{Emitter, Geometry, IntegratorSpec, Scene, Value};
 
+use crate::cli::{out, outln};
 use crate::SceneArgs;
 
 /// `caustica info`.
@@ -29,8 +30,8 @@ pub fn run(args: &SceneArgs) -> Result<(), String> {
     // And the sampler, for the same reason (seed and spp do not matter here).
     caustica::sampling::setup_from_spec(&scene.sampler, 0, scene.sampler.sample_count)?;
     let load_time = load_start.elapsed().as_secs_f64();
-    print!("{}", summary(&args.scene, &scene, &textures));
-    println!("load       {load_time:.2} s (XML, meshes, images, BSDF tables)");
+    out!("{}", summary(&args.scene, &scene, &textures));
+    outln!("load       {load_time:.2} s (XML, meshes, images, BSDF tables)");
     Ok(())
 }
 

@@ -19,6 +19,38 @@ use caustica::scene::{load_scene, IntegratorSpec, Scene, Value};
 
 use crate::SceneArgs;
 
+/// `println!` for the subcommands' results: a reader that closed the pipe
+/// (`caustica compare A B | head -1`) ends the program quietly with success,
+/// as the tools it is piped into expect, instead of `println!`'s panic; any
+/// other write failure (a full disk behind a redirect) is an error and exit 1.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+pub(crate) use outln;
+
+/// `print!` with [`outln!`]'s handling of a closed or failing standard output.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*))
+    };
+}
+pub(crate) use out;
+
+/// Write `args` to standard output and flush; see [`outln!`].
+pub fn write_stdout(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_fmt(args).and_then(|()| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
 /// Most worker threads accepted (`--threads`): far beyond any useful count,
 /// and small enough that starting them is instant.
 pub const MAX_THREADS: usize = 1024;
