@@ -16,8 +16,6 @@
 //! and differ only in rounding (the SIMD sine and cosine, the order of a few
 //! products).
 
-use std::f32::consts::PI;
-
 use glam::Vec3;
 
 use super::simd::F;
@@ -377,7 +375,11 @@ impl Prepared {
                     *radiance,
                 ));
             }
-            powers.push((PI * area * luminance(*radiance)) as f64);
+            // `Lights::power`'s `pi A L` in f64, the same operations (an
+            // f32 product rounded differently, so the two choices differed
+            // in their last bits, and past f32::MAX was infinite: a zero
+            // weight in the lanes where `Lights` chose the emitter).
+            powers.push(std::f64::consts::PI * area as f64 * luminance(*radiance) as f64);
             light_of_shape[*shape] = Some(ei);
             lights.push(Some(LightMesh {
                 triangles: d,
