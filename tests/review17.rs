@@ -65,3 +65,40 @@ fn wavefront_choice_is_the_scalar_choice_bit_for_bit() {
         }
     }
 }
+
+/// An unknown parameter of an integrator that has none of its own but
+/// `emitter_choice` (depth, moment) is refused with the list it takes, not
+/// "it takes: , emitter_choice" (the empty list joined before the comma);
+/// one with parameters lists them, then `emitter_choice`.
+#[test]
+fn unknown_parameter_lists_what_the_integrator_takes() {
+    let err = |kind: &str| {
+        let xml = format!(
+            r#"<scene version="3.0.0"><integrator type="{kind}"><integer name="foo" value="1"/>{}</integrator></scene>"#,
+            if kind == "moment" {
+                r#"<integrator type="path"/>"#
+            } else {
+                ""
+            }
+        );
+        let scene = load_xml(&xml, Path::new("."));
+        match caustica::integrators::create(&scene.integrator) {
+            Ok(_) => panic!("{kind}: 'foo' accepted"),
+            Err(e) => e,
+        }
+    };
+    for kind in ["depth", "moment"] {
+        let e = err(kind);
+        assert!(
+            e.contains(&format!(
+                "integrator '{kind}' has no parameter 'foo'; it takes: emitter_choice"
+            )),
+            "{e}"
+        );
+    }
+    let e = err("path");
+    assert!(
+        e.contains("it takes: max_depth, rr_depth, hide_emitters, emitter_choice"),
+        "{e}"
+    );
+}

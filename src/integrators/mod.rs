@@ -407,10 +407,10 @@ pub(crate) fn check_params(
         if k == choice::PARAM {
             choice::EmitterChoice::parse(&props.values[k])?;
         } else if !known.contains(&k.as_str()) {
+            let takes: Vec<&str> = known.iter().copied().chain([choice::PARAM]).collect();
             return Err(format!(
-                "integrator '{kind}' has no parameter '{k}'; it takes: {}, {}",
-                known.join(", "),
-                choice::PARAM
+                "integrator '{kind}' has no parameter '{k}'; it takes: {}",
+                takes.join(", ")
             ));
         }
     }
