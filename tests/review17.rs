@@ -5,6 +5,7 @@ mod common;
 
 use std::path::Path;
 
+use caustica::accel::Backend;
 use caustica::integrators::wavefront::prepared::Prepared;
 use caustica::scene::light::Lights;
 use common::*;
@@ -101,4 +102,79 @@ fn unknown_parameter_lists_what_the_integrator_takes() {
         e.contains("it takes: max_depth, rr_depth, hide_emitters, emitter_choice"),
         "{e}"
     );
+}
+
+/// A glossy floor and a diffuse ball under four emitters of unlike powers:
+/// a small bright rectangle, a dim sphere light, a point light and a
+/// constant sky, with the integrator `kind` and `emitter_choice` `choice`.
+fn four_lights(kind: &str, choice: &str) -> String {
+    format!(
+        r#"<scene version="3.0.0">
+  <integrator type="{kind}">{depth}<string name="emitter_choice" value="{choice}"/></integrator>
+  <sensor type="perspective"><float name="fov" value="50"/>
+    <transform name="to_world"><lookat origin="0, 4, 6" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film></sensor>
+  <shape type="rectangle"><transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform>
+    <bsdf type="roughconductor"><float name="alpha" value="0.15"/></bsdf></shape>
+  <shape type="sphere"><point name="center" x="1.5" y="0.6" z="0.5"/><float name="radius" value="0.5"/>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0.7"/></bsdf></shape>
+  <shape type="rectangle"><transform name="to_world"><scale value="0.3"/><rotate x="1" angle="90"/><translate x="-1" y="2" z="-1"/></transform>
+    <emitter type="area"><rgb name="radiance" value="60, 50, 40"/></emitter></shape>
+  <shape type="sphere"><point name="center" x="-2" y="1.2" z="1.5"/><float name="radius" value="0.6"/>
+    <emitter type="area"><rgb name="radiance" value="1, 2, 3"/></emitter></shape>
+  <emitter type="point"><point name="position" x="2" y="3" z="-2"/><rgb name="intensity" value="10"/></emitter>
+  <emitter type="constant"><rgb name="radiance" value="0.2, 0.25, 0.3"/></emitter>
+</scene>"#,
+        depth = if kind == "direct" {
+            ""
+        } else {
+            r#"<integer name="max_depth" value="3"/>"#
+        }
+    )
+}
+
+/// The emitter choice changes the noise, not the mean: with MIS between
+/// light samples and BSDF samples (path, direct; volpath without media runs
+/// path's code), each emitter hit by a BSDF sample (the rectangle, the
+/// sphere light, the sky seen in the glossy floor) must be weighted with
+/// the pmf its light samples were drawn with, or the two weights stop
+/// summing to 1 and the image moves with the choice. For each integrator,
+/// seed by seed, the image mean (luminance) under `uniform` and `0.3` less
+/// `power`'s (the same seed: correlated, so their difference is less noisy
+/// than either) must be 0 within 5 standard errors of the mean difference
+/// over 10 seeds of 32 spp (from the differences' spread). With `pdf_area`
+/// and `pdf_env` reading the power pmf (`choice_pmf`) in place of the
+/// sampled one this fails (checked by hand: uniform +3%).
+#[test]
+fn image_means_agree_over_emitter_choices() {
+    let dir = Path::new(".");
+    let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
+    let seeds = 10u64;
+    for kind in ["path", "direct"] {
+        let means = |choice: &str| -> Vec<f64> {
+            let scene = load_xml(&four_lights(kind, choice), dir);
+            (0..seeds)
+                .map(|s| {
+                    let r = render_run(&scene, Backend::default_available(), 32, 100 + s);
+                    lum(image_mean(&r.img))
+                })
+                .collect()
+        };
+        let power = means("power");
+        for choice in ["uniform", "0.3"] {
+            let d: Vec<f64> = means(choice)
+                .iter()
+                .zip(&power)
+                .map(|(a, b)| a - b)
+                .collect();
+            let n = seeds as f64;
+            let m = d.iter().sum::<f64>() / n;
+            let se = (d.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0) / n).sqrt();
+            eprintln!("{kind} {choice}: mean difference {m:.5}: {:.2} se", m / se);
+            assert!(
+                m.abs() < 5.0 * se,
+                "{kind} {choice}: mean difference from power's {m} (se {se})"
+            );
+        }
+    }
 }
