@@ -144,7 +144,8 @@ fn four_lights(kind: &str, choice: &str) -> String {
 /// than either) must be 0 within 5 standard errors of the mean difference
 /// over 10 seeds of 32 spp (from the differences' spread). With `pdf_area`
 /// and `pdf_env` reading the power pmf (`choice_pmf`) in place of the
-/// sampled one this fails (checked by hand: uniform +3%).
+/// sampled one this fails (checked by hand: path, uniform, +0.0131 =
+/// 14.4 se).
 #[test]
 fn image_means_agree_over_emitter_choices() {
     let dir = Path::new(".");
