@@ -204,11 +204,9 @@ pub fn trace_in_media<S: PhotonSink>(
         let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
             return;
         };
-        let w = if bs.lobe.is_transmission() {
-            bs.weight * (bs.eta * bs.eta)
-        } else {
-            bs.weight
-        };
+        // (`bs.eta` is 1 where no index is crossed: reflections, and a
+        // dielectric's refraction that stays on its geometric side.)
+        let w = bs.weight * (bs.eta * bs.eta);
         if !w.is_finite() {
             return;
         }

@@ -492,11 +492,9 @@ pub(super) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
         return false;
     };
     // Radiance-mode weights of refraction carry 1/eta^2; flux does not.
-    let w = if bs.lobe.is_transmission() {
-        bs.weight * (bs.eta * bs.eta)
-    } else {
-        bs.weight
-    };
+    // (`bs.eta` is 1 where no index is crossed: reflections, and a
+    // dielectric's refraction that stays on its geometric side.)
+    let w = bs.weight * (bs.eta * bs.eta);
     if !w.is_finite() {
         return false;
     }

@@ -34,7 +34,7 @@ use crate::geometry::{gamma, Frame, Hit, SurfacePoint};
 use crate::integrators::path::{PathVertex, Q_MAX, SAFETY_DEPTH};
 use crate::integrators::Stats;
 use crate::sampling::Sampler;
-use crate::scene::bsdf::fresnel;
+use crate::scene::bsdf::{self, fresnel};
 use crate::scene::texture::Texture;
 use crate::scene::{Bsdf, Geometry, Shape, Spectrum};
 
@@ -166,7 +166,11 @@ impl SmoothSphere {
         // has no other).
         let fr = Frame::from_normal(n);
         let wo_l = fr.to_local(wo);
-        let (wi_l, weight, pdf, transmission, eta) = match self.lobe {
+        let iface = match self.lobe {
+            SmoothLobe::Dielectric { eta, .. } => Some(eta),
+            _ => None,
+        };
+        let (wi_l, mut weight, pdf, transmission, mut eta) = match self.lobe {
             SmoothLobe::Dielectric { eta, r, t } => {
                 let (f, cos_t, eta_it, eta_ti) = fresnel::dielectric(wo_l.z, eta);
                 let tr = 1.0 - f;
@@ -195,11 +199,23 @@ impl SmoothSphere {
             }
         };
         let wi = fr.to_world(wi_l).normalize_or_zero();
-        // `geometry_ok`: refraction crosses the geometric surface,
-        // reflection does not.
-        let g = wo.dot(n) * wi.dot(n);
-        if wi == Vec3::ZERO || !(if transmission { g < 0.0 } else { g > 0.0 }) {
+        if wi == Vec3::ZERO {
             return false;
+        }
+        if let Some(eta_int) = iface {
+            // `sample_plain` of a dielectric: no geometric test, the
+            // radiance scaling by the geometric side (`bsdf::geometric_eta`).
+            let (k, eta_g) = bsdf::geometric_eta(eta_int, wo.dot(n), wi.dot(n), eta);
+            if k != 1.0 {
+                weight *= k;
+            }
+            eta = eta_g;
+        } else {
+            // `geometry_ok`: reflection stays on the geometric side.
+            let g = wo.dot(n) * wi.dot(n);
+            if !(if transmission { g < 0.0 } else { g > 0.0 }) {
+                return false;
+            }
         }
         if !(weight.is_finite() && pdf > 0.0 && pdf.is_finite()) {
             return false;

@@ -33,13 +33,29 @@
 //! of the shading frame (`cos theta_o > 0`) **and** on the front of the
 //! geometric normal. `dielectric` is two-sided; `twosided` flips the frame.
 //!
-//! Beyond Mitsuba, every lobe also checks the geometric normal `n_g` on the
-//! outgoing side: a reflection needs `(wo . n_g)(wi . n_g) > 0` and a
-//! transmission `< 0`, so an interpolated shading normal can neither send
-//! light through a surface nor reflect it into the object. This only differs
-//! from Mitsuba where shading and geometric normals disagree about a
-//! direction's side (near silhouettes of smooth-shaded meshes); `eval`, `pdf`
-//! and `sample` apply the same test, so they stay consistent.
+//! Beyond Mitsuba, every lobe of the other BSDFs also checks the geometric
+//! normal `n_g` on the outgoing side: a reflection needs `(wo . n_g)(wi .
+//! n_g) > 0` and a transmission `< 0`, so an interpolated shading normal can
+//! neither send light through a surface nor reflect it into the object. This
+//! only differs from Mitsuba where shading and geometric normals disagree
+//! about a direction's side (near silhouettes of smooth-shaded meshes);
+//! `eval`, `pdf` and `sample` apply the same test, so they stay consistent.
+//!
+//! The dielectric interfaces (`dielectric`, `roughdielectric`,
+//! `thindielectric`) are not tested so: as in Mitsuba 3, their directions and
+//! densities come from the shading frame alone, and a direction that the
+//! geometric surface sees on the other side is kept (the ray then goes where
+//! its direction points, and the medium follows the geometric side, as
+//! Mitsuba's `target_medium`). Dropping those samples lost 0.5% of the light
+//! on mitsuba-data's smooth glass spheres (`test_homo_dielectric_envmap`,
+//! -5.5 standard errors) and 2.9% in a furnace around a coarse smooth-shaded
+//! glass sphere. Beyond Mitsuba, the radiance scaling `1 / eta^2` of such a
+//! sample (and [`BsdfSample::eta`]) follows the geometric surface rather than
+//! the lobe ([`geometric_eta`]): a refraction that stays on its side is not
+//! scaled, a reflection that crosses is, so along any path the factors
+//! telescope to `(n_first / n_last)^2` of the media it really crossed and a
+//! lossless closed dielectric in a uniform environment returns it exactly
+//! (Mitsuba's lobe-based scaling: 0.9999 in that furnace).
 
 pub mod blendbsdf;
 pub mod bumpmap;
@@ -73,6 +89,8 @@ mod tests_maps;
 mod tests_pplastic;
 #[cfg(test)]
 mod tests_principledthin;
+#[cfg(test)]
+mod tests_sides;
 #[cfg(test)]
 mod tests_textured;
 #[cfg(test)]
@@ -249,6 +267,63 @@ fn geometry_ok(b: &Bsdf, it: &Interaction, wi: Vec3, transmission: bool) -> bool
     }
 }
 
+/// The relative index of a dielectric interface (`int_ior / ext_ior`; 1 for
+/// `thindielectric`, whose two sides are the same medium), `None` for the
+/// BSDFs that apply [`geometry_ok`].
+#[inline]
+fn interface_eta(b: &Bsdf) -> Option<f32> {
+    match b {
+        Bsdf::Dielectric(d) => Some(d.eta),
+        Bsdf::RoughDielectric(r) => Some(r.eta),
+        Bsdf::ThinDielectric(_) => Some(1.0),
+        _ => None,
+    }
+}
+
+/// The relative index a dielectric lobe scaled its radiance by, from the
+/// shading-frame sides of `wo` and `wi` (as `roughdielectric` and
+/// `fresnel::dielectric` decide it): `eta` entering, `1 / eta` leaving, 1 for
+/// a reflection.
+#[inline]
+fn shading_eta(eta: f32, cos_o: f32, cos_i: f32) -> f32 {
+    if cos_o * cos_i < 0.0 {
+        if cos_o > 0.0 {
+            eta
+        } else {
+            1.0 / eta
+        }
+    } else {
+        1.0
+    }
+}
+
+/// The radiance scaling of a dielectric sample made to follow the geometric
+/// surface (module documentation, "Sides"): with `go = wo . n_g`, `gi = wi .
+/// n_g` and `eta_s` the relative index the lobe scaled by (`1 / eta_s^2`,
+/// Veach 1997 §5.2, Mitsuba's `TransportMode::Radiance` factor), returns the
+/// factor `(eta_s / eta_g)^2` that turns that scaling into `1 / eta_g^2` and
+/// `eta_g`, the index really crossed: `eta` (`int_ior / ext_ior`) entering
+/// against `n_g`, `1 / eta` leaving, 1 where `wi` stays on the side of `wo`.
+/// The factor is exactly 1 where the shading and geometric sides agree.
+#[inline]
+pub(crate) fn geometric_eta(eta: f32, go: f32, gi: f32, eta_s: f32) -> (f32, f32) {
+    let eta_g = if go * gi < 0.0 {
+        if go > 0.0 {
+            eta
+        } else {
+            1.0 / eta
+        }
+    } else {
+        1.0
+    };
+    if eta_g == eta_s {
+        (1.0, eta_g)
+    } else {
+        let r = eta_s / eta_g;
+        (r * r, eta_g)
+    }
+}
+
 /// `f(wo, wi) |cos theta_i|` of the non-delta components (0 for pure delta
 /// BSDFs).
 pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
@@ -275,6 +350,13 @@ pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
     let fr = b.frame(it);
     let wo_l = fr.to_local(it.wo);
     let wi_l = fr.to_local(wi);
+    if let Some(eta) = interface_eta(b) {
+        let f = eval_local(b, wo_l, wi_l, it.tex());
+        let n = it.point.n;
+        let eta_s = shading_eta(eta, wo_l.z, wi_l.z);
+        let (k, _) = geometric_eta(eta, it.wo.dot(n), wi.dot(n), eta_s);
+        return if k == 1.0 { f } else { f * k };
+    }
     if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return Vec3::ZERO;
     }
@@ -339,7 +421,7 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
     let fr = b.frame(it);
     let wo_l = fr.to_local(it.wo);
     let wi_l = fr.to_local(wi);
-    if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
+    if interface_eta(b).is_none() && !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return 0.0;
     }
     pdf_local(b, wo_l, wi_l, it.tex())
@@ -430,7 +512,8 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
         | Bsdf::BumpMap(_) => None,
     }?;
     let wi = fr.to_world(s.wi).normalize_or_zero();
-    if wi == Vec3::ZERO || !geometry_ok(b, it, wi, s.lobe.is_transmission()) {
+    let eta = interface_eta(b);
+    if wi == Vec3::ZERO || (eta.is_none() && !geometry_ok(b, it, wi, s.lobe.is_transmission())) {
         return None;
     }
     let mut s = BsdfSample { wi, ..s };
@@ -444,6 +527,18 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
         let wi_l = fr.to_local(wi);
         s.pdf = pdf_local(b, wo_l, wi_l, uv);
         s.weight = eval_local(b, wo_l, wi_l, uv) / s.pdf;
+        if let Some(eta) = eta {
+            // The lobe's scaling as `eval` reads it from the sides of wi.
+            s.eta = shading_eta(eta, wo_l.z, wi_l.z);
+        }
+    }
+    if let Some(eta) = eta {
+        let n = it.point.n;
+        let (k, eta_g) = geometric_eta(eta, it.wo.dot(n), wi.dot(n), s.eta);
+        if k != 1.0 {
+            s.weight *= k;
+        }
+        s.eta = eta_g;
     }
     let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
     ok.then_some(s)
