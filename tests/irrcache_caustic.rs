@@ -198,3 +198,61 @@ fn saved_preprocessing_keeps_the_precomputed_caustics() {
             > 0
     );
 }
+
+/// Under a budget the inner photon mapper's caustic-share pilot runs inside
+/// `irrcache` too (`photonmapper/share.rs`; it was off with the per-pixel
+/// gather pilot): on the seed's metal ring (32x24, no hand settings) the
+/// caustic map's blur is most of the predicted error (pilot: bias² 2.7e-2
+/// against camera-sample noise 1e-3), so the share is raised and the map
+/// holds more photons than the pilot pass traced; the fixed 4x share had
+/// 1.7-3.1x the relMSE of a hand-set 3x photon share at 4 s (BENCHMARKS.md,
+/// branch `deliver3`). And the precomputed caustic irradiance is taken from
+/// the merged map's photons, not the pilot pass's: its photons over the
+/// fraction reached are the map's count (the deadline's fraction is
+/// `done / kept photons`), within 1% for the rounding of a stride.
+#[test]
+fn budget_raises_the_caustic_share_inside_irrcache() {
+    let defines = [
+        ("res".to_string(), "32".to_string()),
+        ("height".to_string(), "24".to_string()),
+    ];
+    let mut sc = load_scene(Path::new("scenes/metal-ring.xml"), &defines).unwrap();
+    sc.integrator = IntegratorSpec {
+        kind: "irrcache".into(),
+        nested: Some(Box::new(IntegratorSpec {
+            kind: "photonmapper".into(),
+            ..Default::default()
+        })),
+        ..Default::default()
+    };
+    sc.integrator
+        .props
+        .values
+        .insert("sample_rays".into(), Value::Integer(16));
+    let (_, r) = run(&sc, 0, true, false);
+    let choices: Vec<&str> = r["inner"]["budget_choices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert!(
+        choices
+            .iter()
+            .any(|c| c.starts_with("caustic share raised")),
+        "{choices:?}"
+    );
+    let pilot: f64 = choices
+        .iter()
+        .find_map(|c| c.strip_prefix("caustic photons: "))
+        .and_then(|c| c.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    let map = r["inner"]["maps"]["caustic"]["photons"].as_f64().unwrap();
+    assert!(map > 1.1 * pilot, "map {map}, pilot pass {pilot}");
+    let read = &r["caustic_read"];
+    let n = read["caustic_radiance_photons"].as_f64().unwrap();
+    let f = read["caustic_precomputed_fraction"].as_f64().unwrap();
+    assert!(n > 0.0 && f > 0.0, "{read}");
+    assert!((n / f / map - 1.0).abs() < 0.01, "{n} / {f} vs map {map}");
+}

@@ -203,6 +203,13 @@ pub struct PhotonMapper {
     /// Whether the per-pixel gather's cost decides `gather_rays` (off inside
     /// `irrcache`, which gathers per record).
     pub(crate) pilot_gather: bool,
+    /// Whether the caustic-share pilot ([`share`]) may raise the caustic
+    /// pass's share under a budget. On inside `irrcache` too, whose camera
+    /// samples read the caustic map as this integrator's do: there the
+    /// pilot's samples gather with 1 ray (the cache replaces the gather), and
+    /// on the metal ring the fixed share left `irrcache` at 2.1x the relMSE
+    /// of a hand-set 3x photon share (BENCHMARKS.md, branch `deliver3`).
+    pub(crate) pilot_caustic: bool,
     /// Keep the caustic pass's photons (in tracing order, with their
     /// surface normals) after `preprocess` in `kept_caustic_photons`, for a
     /// caller that precomputes caustic radiance at them (`irrcache`).
@@ -518,15 +525,15 @@ impl Integrator for PhotonMapper {
         ) {
             self.choose_gather_rays(ctx, d);
         }
-        // The caustic pass's share from the pilot's evidence (photonmapper's
-        // own per-pixel render only: irrcache sets its share by
-        // `caustic_share_scale`; scenes with media keep the pilot pass).
+        // The caustic pass's share from the pilot's evidence (inside
+        // irrcache too, from the pass `caustic_share_scale` sized; scenes
+        // with media keep the pilot pass).
         if let (Some(d), true, true) = (
             self.deadline,
-            self.pilot_gather && !self.given.caustic_photons,
+            self.pilot_caustic && !self.given.caustic_photons,
             ctx.scene.media.is_empty() && self.caustic.map.is_some(),
         ) {
-            if self.choose_caustic_share(ctx, seed, d, &raw_caustic) {
+            if self.choose_caustic_share(ctx, seed, d, &mut raw_caustic) {
                 crate::cancel::check()?;
                 let (rc, sc) = choose(self.caustic_radius, &self.caustic.map, self.caustic_lookup);
                 self.caustic_r = rc;

@@ -247,6 +247,7 @@ impl PhotonMapper {
                 volume_lookup: p.get("volume_lookup").is_some(),
             },
             pilot_gather: true,
+            pilot_caustic: true,
             keep_caustic_photons: false,
             kept_caustic_photons: Vec::new(),
             choices: Vec::new(),

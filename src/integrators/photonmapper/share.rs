@@ -34,6 +34,10 @@
 //! `n1 + n2` emitted photons). Where the scene has no caustic map nothing
 //! here runs: the global share stays as it was.
 //!
+//! Inside `irrcache` the pilot runs too (its camera samples read the
+//! caustic map as ours do; the cache replaces the gather, so the pilot's
+//! samples gather with one ray), from the pass `caustic_share_scale` sized.
+//!
 //! Left out of the model: caustics seen through mirrors and glass (the
 //! pilot reads the map at the first surface only), and the few camera
 //! samples the extra pass's kd-tree build costs beyond what the pilot's
@@ -62,6 +66,13 @@ pub(super) const MAX_CAUSTIC_FRACTION: f64 = 0.5;
 /// noise terms `(c, q)` (see [`CausticModel`]).
 type PixelSums = (f64, f64, Vec<(f64, f64)>);
 
+/// Gather rays of the pilot's camera samples inside `irrcache`, whose
+/// render reads the cache instead of gathering: with 1 ray a sample's
+/// variance x time is `(V0 + V1)(c0 + c1)`, the closest of the gather's
+/// settings to the cache lookup's `V0 c0` (from above: the pilot then errs
+/// toward fewer caustic photons); at the inner default of 64 rays it was
+/// 5.6x that on the metal ring (`c0` 5.5 us, `c1` 0.43 us, `V1` ~ 0).
+pub(super) const IRRCACHE_PILOT_RAYS: u32 = 1;
 /// Least predicted relative gain in relMSE for which the extra caustic
 /// pass runs.
 const MIN_GAIN: f64 = 0.05;
@@ -310,18 +321,27 @@ impl PhotonMapper {
     /// Under a budget, with a caustic map: give the caustic pass the share
     /// that minimises the predicted relMSE (see the module's doc comment),
     /// tracing the extra photons now; `pilot` holds the pilot pass's
-    /// photons. Returns whether the map changed (its radius is then to be
-    /// derived again).
+    /// photons, and with `keep_caustic_photons` the merged map's photons
+    /// after a raise (the map's own, for the caller's precomputation).
+    /// Inside `irrcache` (no per-pixel gather: `pilot_gather` off) the
+    /// pilot's samples gather with [`IRRCACHE_PILOT_RAYS`]. Returns whether
+    /// the map changed (its radius is then to be derived again).
     pub(super) fn choose_caustic_share(
         &mut self,
         ctx: &Context,
         seed: u64,
         deadline: Instant,
-        pilot: &[RawPhoton],
+        pilot: &mut Vec<RawPhoton>,
     ) -> bool {
         let pass_secs = self.caustic.millis / 1e3;
         let t = Instant::now();
-        let Some(model) = self.caustic_pilot(ctx, pass_secs) else {
+        let rays = self.gather_rays;
+        if !self.pilot_gather {
+            self.gather_rays = IRRCACHE_PILOT_RAYS;
+        }
+        let model = self.caustic_pilot(ctx, pass_secs);
+        self.gather_rays = rays;
+        let Some(model) = model else {
             return false;
         };
         let pilot_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -375,6 +395,9 @@ impl PhotonMapper {
         let added = pass.photons.len();
         let merged = merge_passes(pilot, e_pilot, pass.photons, pass.emitted);
         let map = PhotonMap::build_from_raw(&merged);
+        if self.keep_caustic_photons {
+            *pilot = merged;
+        }
         let secs = t.elapsed().as_secs_f64();
         self.choices.push(format!(
             "caustic share raised: {evidence}; predicted relMSE {e0:.2e} with the pilot's map, {e1:.2e} with {extra:.2} s more caustic photons (the minimum over [0, {:.0}%] of the time left): {added} more stored from {} emitted in {secs:.2} s, {} in all",
