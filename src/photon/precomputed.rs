@@ -182,12 +182,17 @@ impl RadianceMap {
             return RadianceMap::default();
         };
         let picked: Vec<&RawPhoton> = raw.iter().step_by(stride).collect();
+        // The first chunk runs whatever the clock says, so that a map
+        // asked for under a deadline is never empty: on a loaded pool the
+        // chunks may all start after it (irrcache's test of the budget's
+        // caustic precomputation saw 0 photons with 3 other tests running).
         let photons: Vec<Photon> = picked
             .par_chunks(1024)
+            .enumerate()
             .map_init(
                 || Nearest::new(params.k),
-                |buf, chunk| {
-                    if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                |buf, (i, chunk)| {
+                    if i > 0 && deadline.is_some_and(|d| std::time::Instant::now() >= d) {
                         return Vec::new();
                     }
                     chunk
