@@ -18,6 +18,13 @@
 //! second of the map *made* (trace + build) are given beside those of the
 //! trace. Each speed-up is the median of the per-repetition ratios (1 and
 //! 2 threads back to back) with their range: the run-to-run noise.
+//!
+//! Each thread count has one rayon pool, built before the first pass and
+//! kept (as a render keeps rayon's global pool); `FRESH_POOL=1` builds a
+//! new pool for every pass, as this study did before (its new threads' first
+//! pass pays their start-up and fresh allocator arenas: BENCHMARKS.md,
+//! photon2t). Minor page faults per pass (`/proc/self/stat`) are printed
+//! beside the `ONLY` runs.
 
 use std::time::Instant;
 
@@ -61,14 +68,50 @@ const CASES: [Case; 3] = [
 /// clock without `unsafe`; `perf stat -e task-clock` of an `ONLY` run with
 /// `NO_BUILD=1` gives the CPU time to the microsecond.)
 fn cpu_seconds() -> f64 {
+    let tick = |i: usize| stat_field(i);
+    // utime and stime: the 12th and 13th fields after the command name.
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// Minor page faults of this process so far (`/proc/self/stat`'s minflt).
+fn minor_faults() -> f64 {
+    stat_field(7)
+}
+
+/// Field `i` after the command name of `/proc/self/stat` (0 = state), 0
+/// where it cannot be read.
+fn stat_field(i: usize) -> f64 {
     let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
         return 0.0;
     };
-    // utime and stime: the 12th and 13th fields after the command name.
     let rest = s.rsplit(')').next().unwrap_or("");
     let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (tick(11) + tick(12)) / 100.0
+    f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0)
+}
+
+/// The pool a pass of `threads` threads runs in: one per thread count,
+/// kept for the whole study, or a new one per pass with `FRESH_POOL=1`.
+fn pool(threads: usize) -> std::sync::Arc<rayon::ThreadPool> {
+    use std::sync::{Arc, Mutex, OnceLock};
+    static POOLS: OnceLock<Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>>> = OnceLock::new();
+    let build = || {
+        Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool"),
+        )
+    };
+    if std::env::var_os("FRESH_POOL").is_some() {
+        return build();
+    }
+    let mut pools = POOLS.get_or_init(Default::default).lock().expect("pools");
+    if let Some((_, p)) = pools.iter().find(|(t, _)| *t == threads) {
+        return p.clone();
+    }
+    let p = build();
+    pools.push((threads, p.clone()));
+    p
 }
 
 /// One pass: wall seconds, emitted, stored, CPU seconds, and the wall and
@@ -82,13 +125,12 @@ struct Run {
     cpu: f64,
     build: f64,
     build_cpu: f64,
+    /// Minor page faults during the pass.
+    faults: f64,
 }
 
 fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("thread pool");
+    let pool = pool(threads);
     let opts = PassOptions {
         kind,
         target,
@@ -96,6 +138,7 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
         targeting: true,
         max_depth: 64,
     };
+    let f = minor_faults();
     let c = cpu_seconds();
     let t = Instant::now();
     let tracer = match std::env::var("TRACER") {
@@ -105,6 +148,7 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
     let pass = pool.install(|| trace_photons_with(ctx, &opts, None, tracer));
     let wall = t.elapsed().as_secs_f64();
     let cpu = (cpu_seconds() - c).max(1e-6);
+    let faults = minor_faults() - f;
     if std::env::var_os("NO_BUILD").is_some() {
         return Run {
             wall,
@@ -113,6 +157,7 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
             cpu,
             build: 0.0,
             build_cpu: 0.0,
+            faults,
         };
     }
     let c = cpu_seconds();
@@ -128,6 +173,7 @@ fn run(ctx: &Context, kind: MapKind, target: usize, threads: usize) -> Run {
         cpu,
         build,
         build_cpu,
+        faults,
     }
 }
 
@@ -184,7 +230,7 @@ fn main() {
             for _ in 0..reps {
                 let r = run(&ctx, case.kind, case.target, threads);
                 println!(
-                    "{}: {} stored / {} emitted in {:.3} s ({:.3} CPU-s): {:.3} M/s, {:.3} M per CPU-s; map build {:.1} ms",
+                    "{}: {} stored / {} emitted in {:.3} s ({:.3} CPU-s): {:.3} M/s, {:.3} M per CPU-s; {} minor faults; map build {:.1} ms",
                     case.label,
                     r.stored,
                     r.emitted,
@@ -192,6 +238,7 @@ fn main() {
                     r.cpu,
                     r.emitted as f64 / r.wall / 1e6,
                     r.emitted as f64 / r.cpu / 1e6,
+                    r.faults,
                     r.build * 1e3
                 );
             }
