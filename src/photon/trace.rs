@@ -548,6 +548,109 @@ impl ChunkOut {
     }
 }
 
+/// A chunk done past the in-order prefix, waiting to be appended: its
+/// index, the worker that traced it, and whether anyone may append it
+/// (`released`) or only that worker (until it comes back once more or
+/// leaves), so a chunk is usually copied by the thread whose cache holds it.
+struct Waiting {
+    chunk: usize,
+    worker: usize,
+    released: bool,
+    out: ChunkOut,
+}
+
+/// When a pass ends: the target, the chunks to the cap (`limit`), the
+/// chunks of the first [`MIN_EMITTED`] photons, the emission cap and the
+/// deadline.
+struct Rule {
+    target: usize,
+    limit: usize,
+    min_chunks: usize,
+    cap: u64,
+    deadline: Option<std::time::Instant>,
+}
+
+/// The in-order prefix of the chunks that is done, already appended to the
+/// pass, and the chunks done out of order.
+struct Progress {
+    /// Chunks 0..prefix are in `pass`.
+    prefix: usize,
+    pass: PhotonPass,
+    /// Chunks done past the prefix.
+    pending: Vec<Waiting>,
+    /// Each worker's buffers of appended or abandoned chunks, for its reuse
+    /// (no memory is freshly mapped, and faulted in, per chunk, and a
+    /// buffer is written by the one thread that filled it before).
+    free: Vec<Vec<ChunkOut>>,
+}
+
+impl Progress {
+    /// Let anyone append the chunks of worker `w` still waiting.
+    fn release(&mut self, w: usize) {
+        for q in self.pending.iter_mut().filter(|q| q.worker == w) {
+            q.released = true;
+        }
+    }
+
+    /// Append, in index order, the waiting chunks that extend the prefix
+    /// and that worker `w` may append (its own, or released ones), until
+    /// the pass ends (then `end` holds its number of chunks).
+    fn append_ready(&mut self, w: usize, rule: &Rule, end: &std::sync::atomic::AtomicUsize) {
+        use std::sync::atomic::Ordering;
+        while end.load(Ordering::Relaxed) == usize::MAX {
+            let Some(j) = self.pending.iter().position(|q| q.chunk == self.prefix) else {
+                break;
+            };
+            if self.pending[j].worker != w && !self.pending[j].released {
+                break;
+            }
+            let Waiting {
+                worker, out: buf, ..
+            } = self.pending.swap_remove(j);
+            let before = self.pass.photons.len();
+            let first = self.prefix as u64 * CHUNK;
+            // The first photon of the chunk whose stores reach the target,
+            // if one does: the pass ends with its path.
+            let need = rule.target.saturating_sub(before);
+            let cut = if buf.photons.len() >= need {
+                Some(buf.ends.partition_point(|&e| (e as usize) < need))
+            } else {
+                None
+            };
+            let taken = cut.map_or(buf.ends.len(), |k| k + 1);
+            let stores = buf.ends[..taken].last().map_or(0, |&e| e as usize);
+            self.pass.photons.extend_from_slice(&buf.photons[..stores]);
+            self.pass.guarded += buf.dead.iter().filter(|&&d| (d as usize) < taken).count() as u64;
+            self.pass.emitted = first + taken as u64;
+            self.free[worker].push(buf);
+            self.prefix += 1;
+            if self.prefix == rule.min_chunks && cut.is_none() {
+                // Room for the target (and the last path's stores) or, for
+                // a target the cap or deadline may cut, what the rate so
+                // far predicts to the cap.
+                let stored = self.pass.photons.len();
+                let predicted = (stored as u64)
+                    .saturating_mul(rule.cap / self.pass.emitted.max(1))
+                    .min(usize::MAX as u64) as usize;
+                let room = predicted.min(rule.target.saturating_add(CHUNK as usize));
+                self.pass.photons.reserve(room.saturating_sub(stored));
+            }
+            if cut.is_some() {
+                end.store(self.prefix, Ordering::Relaxed);
+            } else if self.prefix >= rule.limit {
+                self.pass.capped = true;
+                end.store(self.prefix, Ordering::Relaxed);
+            } else if self.prefix >= rule.min_chunks
+                && rule
+                    .deadline
+                    .is_some_and(|d| std::time::Instant::now() >= d)
+            {
+                end.store(self.prefix, Ordering::Relaxed);
+            }
+        }
+    }
+}
+
 /// [`trace_photons`] that also stops at the first chunk boundary past
 /// `deadline`, once at least [`MIN_EMITTED`] photons are emitted (so a map
 /// exists and a budget's pilot measures something); the powers are divided
@@ -574,9 +677,14 @@ impl ChunkOut {
 ///
 /// The chunks are a bookkeeping unit, not a barrier: every thread takes the
 /// next chunk of [`CHUNK`] photon indices from one counter and traces it,
-/// and whichever thread completes the in-order prefix of chunks appends it
-/// to the pass (a copy far faster than the tracing, which goes on
-/// meanwhile). The pass ends inside the first chunk where the prefix reaches
+/// and the chunks that extend the in-order prefix are appended to the pass
+/// (a copy far faster than the tracing, which goes on meanwhile), each by
+/// the thread that traced it where it can, from its own cache: a chunk done
+/// out of order waits for its thread to come back with its next chunk, and
+/// only then (or once it has left) may another thread append it (the
+/// copies of chunks another core had just written cost the 2-thread pass,
+/// BENCHMARKS.md, photon2t). Each thread reuses its own chunk buffers. The
+/// pass ends inside the first chunk where the prefix reaches
 /// the target (or at the cap, the deadline or a cancel); chunks a thread
 /// started past it are abandoned.
 pub fn trace_photons_until(
@@ -633,37 +741,38 @@ pub fn trace_photons_with(
     // Chunks of the first MIN_EMITTED photons (the deadline waits for them).
     let min_chunks = (MIN_EMITTED / CHUNK) as usize;
 
-    /// The in-order prefix of the chunks that is done, already appended to
-    /// the pass, and the chunks done out of order.
-    struct Progress {
-        /// Chunks 0..prefix are in `pass`.
-        prefix: usize,
-        pass: PhotonPass,
-        /// Chunks done past the prefix, by index.
-        pending: Vec<(usize, ChunkOut)>,
-        /// Buffers of appended or abandoned chunks, for reuse (no memory is
-        /// freshly mapped, and faulted in, per chunk).
-        free: Vec<ChunkOut>,
-    }
+    let threads = rayon::current_num_threads().max(1);
     let progress = Mutex::new(Progress {
         prefix: 0,
         pass: PhotonPass::default(),
         pending: Vec::new(),
-        free: Vec::new(),
+        free: (0..threads).map(|_| Vec::new()).collect(),
     });
-    // Chunks handed out, and the number of chunks of the pass once known.
+    let rule = Rule {
+        target: opts.target,
+        limit,
+        min_chunks,
+        cap,
+        deadline,
+    };
+    // Chunks handed out, the number of chunks of the pass once known, and
+    // the workers' indices.
     let next = AtomicUsize::new(0);
     let end = AtomicUsize::new(usize::MAX);
+    let ids = AtomicUsize::new(0);
 
     let worker = || {
+        let w = ids.fetch_add(1, Ordering::Relaxed) % threads;
         let mut out = ChunkOut::default();
         let mut lanes = wave::Lanes::default();
         loop {
-            if crate::cancel::cancelled() {
-                return;
-            }
             let c = next.fetch_add(1, Ordering::Relaxed);
-            if c >= limit || c >= end.load(Ordering::Relaxed) {
+            if crate::cancel::cancelled() || c >= limit || c >= end.load(Ordering::Relaxed) {
+                // Leaving: this worker's chunks still waiting may be
+                // appended by anyone now (the last worker out appends all).
+                let mut p = progress.lock().expect("photon pass lock");
+                p.release(w);
+                p.append_ready(w, &rule, &end);
                 return;
             }
             out.clear();
@@ -689,58 +798,20 @@ pub fn trace_photons_with(
             if !done {
                 continue;
             }
-            let mut guard = progress.lock().expect("photon pass lock");
-            let p = &mut *guard;
-            let spare = p.free.pop().unwrap_or_default();
-            p.pending.push((c, std::mem::replace(&mut out, spare)));
-            // Append the chunks that extend the prefix, in index order.
-            while end.load(Ordering::Relaxed) == usize::MAX {
-                let Some(j) = p.pending.iter().position(|q| q.0 == p.prefix) else {
-                    break;
-                };
-                let (_, buf) = p.pending.swap_remove(j);
-                let before = p.pass.photons.len();
-                let first = p.prefix as u64 * CHUNK;
-                // The first photon of the chunk whose stores reach the
-                // target, if one does: the pass ends with its path.
-                let need = opts.target.saturating_sub(before);
-                let cut = if buf.photons.len() >= need {
-                    Some(buf.ends.partition_point(|&e| (e as usize) < need))
-                } else {
-                    None
-                };
-                let taken = cut.map_or(buf.ends.len(), |k| k + 1);
-                let stores = buf.ends[..taken].last().map_or(0, |&e| e as usize);
-                p.pass.photons.extend_from_slice(&buf.photons[..stores]);
-                p.pass.guarded += buf.dead.iter().filter(|&&d| (d as usize) < taken).count() as u64;
-                p.pass.emitted = first + taken as u64;
-                p.free.push(buf);
-                p.prefix += 1;
-                if p.prefix == min_chunks && cut.is_none() {
-                    // Room for the target (and the last path's stores) or,
-                    // for a target the cap or deadline may cut, what the
-                    // rate so far predicts to the cap.
-                    let stored = p.pass.photons.len();
-                    let predicted = (stored as u64)
-                        .saturating_mul(cap / p.pass.emitted.max(1))
-                        .min(usize::MAX as u64) as usize;
-                    let room = predicted.min(opts.target.saturating_add(CHUNK as usize));
-                    p.pass.photons.reserve(room.saturating_sub(stored));
-                }
-                if cut.is_some() {
-                    end.store(p.prefix, Ordering::Relaxed);
-                } else if p.prefix >= limit {
-                    p.pass.capped = true;
-                    end.store(p.prefix, Ordering::Relaxed);
-                } else if p.prefix >= min_chunks
-                    && deadline.is_some_and(|d| std::time::Instant::now() >= d)
-                {
-                    end.store(p.prefix, Ordering::Relaxed);
-                }
-            }
+            let mut p = progress.lock().expect("photon pass lock");
+            // Older chunks of this worker still waiting have had their
+            // producer back once: anyone may append them from now on.
+            p.release(w);
+            let spare = p.free[w].pop().unwrap_or_default();
+            p.pending.push(Waiting {
+                chunk: c,
+                worker: w,
+                released: false,
+                out: std::mem::replace(&mut out, spare),
+            });
+            p.append_ready(w, &rule, &end);
         }
     };
-    let threads = rayon::current_num_threads().max(1);
     rayon::scope(|s| {
         for _ in 0..threads {
             s.spawn(|_| worker());

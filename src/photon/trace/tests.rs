@@ -157,6 +157,77 @@ fn pass_keeps_the_paths_up_to_the_one_reaching_the_target() {
     }
 }
 
+/// The chunks' appends (each chunk by the thread that traced it, others'
+/// only once released, and the last thread out appending what is left,
+/// [`Progress::append_ready`]) keep the photons of the serial pass bit for
+/// bit on more threads than cores too (3, 5 and 8, where chunks finish
+/// far out of order and threads leave with chunks still waiting), for
+/// targets cut inside a chunk, a pass that ends at the emission cap with
+/// almost nothing stored, and a deadline already past (which ends the pass
+/// at the first chunk boundary past the [`MIN_EMITTED`] photons it waits
+/// for: exactly those photons, for any thread count).
+#[test]
+fn any_thread_count_appends_the_serial_photons() {
+    let run = |threads: usize, ctx: &Context, o: &PassOptions, d: Option<std::time::Instant>| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| trace_photons_with(ctx, o, d, PhotonTracer::OneRay))
+    };
+    let check = |what: &str, got: &PhotonPass, want: &PhotonPass| {
+        assert_eq!(
+            (got.emitted, got.guarded, got.capped, got.photons.len()),
+            (want.emitted, want.guarded, want.capped, want.photons.len()),
+            "{what}"
+        );
+        assert!(
+            photon_bits(&got.photons) == photon_bits(&want.photons),
+            "{what}: photons differ"
+        );
+    };
+    for (file, kind, target) in [
+        ("scenes/cornell-box.xml", MapKind::Global, 50_003),
+        ("scenes/glass-sphere-caustic.xml", MapKind::Caustic, 9_001),
+        // Caustic photons in the Cornell box: none stick, the cap ends it.
+        ("scenes/cornell-box.xml", MapKind::Caustic, 90),
+    ] {
+        with_scene(file, |ctx| {
+            let o = PassOptions {
+                kind,
+                target,
+                seed: 5,
+                targeting: true,
+                max_depth: 64,
+            };
+            let (want, _) = serial_pass(ctx, &o);
+            assert_eq!(want.capped, target == 90, "{file}");
+            for threads in [2, 3, 5, 8] {
+                let got = run(threads, ctx, &o, None);
+                check(&format!("{file} {kind:?} {threads} threads"), &got, &want);
+            }
+        });
+    }
+    // A deadline already past: the pass holds the first MIN_EMITTED
+    // photons' paths, the same on every thread count.
+    with_scene("scenes/cornell-box.xml", |ctx| {
+        let o = PassOptions {
+            kind: MapKind::Global,
+            target: 10_000_000,
+            seed: 3,
+            targeting: true,
+            max_depth: 64,
+        };
+        let past = Some(std::time::Instant::now());
+        let want = run(1, ctx, &o, past);
+        assert_eq!(want.emitted, MIN_EMITTED, "the deadline's pass");
+        for threads in [2, 3, 5] {
+            let got = run(threads, ctx, &o, past);
+            check(&format!("deadline, {threads} threads"), &got, &want);
+        }
+    });
+}
+
 /// A pass where nothing sticks (caustic photons in the Cornell box,
 /// which has no specular object) stops at exactly the emission cap,
 /// `MAX_EMITTED_PER_TARGET` per photon asked (one chunk, several, and
