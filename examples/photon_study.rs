@@ -93,7 +93,9 @@ fn stat_field(i: usize) -> f64 {
 /// kept for the whole study, or a new one per pass with `FRESH_POOL=1`.
 fn pool(threads: usize) -> std::sync::Arc<rayon::ThreadPool> {
     use std::sync::{Arc, Mutex, OnceLock};
-    static POOLS: OnceLock<Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>>> = OnceLock::new();
+    /// The kept pools, by thread count.
+    type Pools = Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>>;
+    static POOLS: OnceLock<Pools> = OnceLock::new();
     let build = || {
         Arc::new(
             rayon::ThreadPoolBuilder::new()
