@@ -35,6 +35,7 @@ fn bvh_batches_are_the_one_ray_calls() {
     let bvh = Bvh::build(&[&t, &b]);
     assert!(bvh.batches_are_one_ray_bits());
     assert!(!bvh.batches_are_wide());
+    assert!(!bvh.batches_are_streams8());
 }
 
 /// Embree says yes for triangles alone and for triangles beside spheres it
@@ -44,7 +45,7 @@ fn bvh_batches_are_the_one_ray_calls() {
 #[test]
 fn embree_says_whether_its_batches_are_the_one_ray_bits() {
     use caustica::accel::embree::{
-        embree_runs_avx512, EmbreeScene, EmbreeTuning, ANALYTIC_SPHERES_MAX,
+        embree_runs_avx2, embree_runs_avx512, EmbreeScene, EmbreeTuning, ANALYTIC_SPHERES_MAX,
     };
     let t = triangle();
     let balls: Vec<Geometry> = (0..=ANALYTIC_SPHERES_MAX).map(|i| ball(i as f32)).collect();
@@ -80,11 +81,28 @@ fn embree_says_whether_its_batches_are_the_one_ray_bits() {
     )
     .unwrap();
     assert!(!avx2.batches_are_wide());
+    // The streams are AVX2's where the device runs AVX2 and not AVX-512.
+    assert_eq!(
+        s.batches_are_streams8(),
+        embree_runs_avx2("") && !embree_runs_avx512("")
+    );
+    assert_eq!(avx2.batches_are_streams8(), embree_runs_avx2(""));
+    let sse = EmbreeScene::build_tuned(
+        &[&t],
+        &EmbreeTuning {
+            device_config: "isa=sse4.2".into(),
+            ..EmbreeTuning::default()
+        },
+    )
+    .unwrap();
+    assert!(!sse.batches_are_wide() && !sse.batches_are_streams8());
+    assert!(!embree_runs_avx2("threads=1,isa=sse4.2") && !embree_runs_avx2("isa=avx"));
 }
 
 /// The photon pass's choice on the glass scene (a sphere among meshes):
-/// the wavefront on default Embree with AVX-512, the one-ray tracer with
-/// the sphere in Embree, on an AVX2-pinned device, and on the BVH.
+/// the wavefront on default Embree with AVX-512 (16 lanes) or AVX2 (32
+/// lanes, also on an AVX2-pinned device), the one-ray tracer with the
+/// sphere in Embree, on an SSE-pinned device, and on the BVH.
 #[test]
 fn for_context_asks_the_accelerator() {
     let scene =
@@ -102,27 +120,42 @@ fn for_context_asks_the_accelerator() {
     assert_eq!(tracer(bvh.as_ref()), PhotonTracer::OneRay);
     #[cfg(feature = "embree")]
     {
-        use caustica::accel::embree::{embree_runs_avx512, EmbreeScene, EmbreeTuning};
+        use caustica::accel::embree::{
+            embree_runs_avx2, embree_runs_avx512, EmbreeScene, EmbreeTuning,
+        };
         let shapes = scene.geometries();
         let default = accel::build_for_scene(Backend::Embree, &scene).unwrap();
         let want = if embree_runs_avx512("") {
             PhotonTracer::Wavefront16
+        } else if embree_runs_avx2("") {
+            PhotonTracer::Wavefront32
         } else {
             PhotonTracer::OneRay
         };
         assert_eq!(tracer(default.as_ref()), want);
-        for tuning in [
-            EmbreeTuning {
-                analytic_spheres_max: 0,
-                ..EmbreeTuning::default()
-            },
-            EmbreeTuning {
-                device_config: "isa=avx2".into(),
-                ..EmbreeTuning::default()
-            },
-        ] {
-            let s = EmbreeScene::build_tuned(&shapes, &tuning).unwrap();
-            assert_eq!(tracer(&s), PhotonTracer::OneRay, "{tuning:?}");
-        }
+        let tuned =
+            |tuning: &EmbreeTuning| tracer(&EmbreeScene::build_tuned(&shapes, tuning).unwrap());
+        // Spheres in Embree: its kernels round them apart, so one ray.
+        let in_embree = EmbreeTuning {
+            analytic_spheres_max: 0,
+            ..EmbreeTuning::default()
+        };
+        assert_eq!(tuned(&in_embree), PhotonTracer::OneRay);
+        // Pinned to AVX2: the streams (where the host has AVX2).
+        let avx2 = EmbreeTuning {
+            device_config: "isa=avx2".into(),
+            ..EmbreeTuning::default()
+        };
+        let want = if embree_runs_avx2("") {
+            PhotonTracer::Wavefront32
+        } else {
+            PhotonTracer::OneRay
+        };
+        assert_eq!(tuned(&avx2), want);
+        let sse = EmbreeTuning {
+            device_config: "isa=sse4.2".into(),
+            ..EmbreeTuning::default()
+        };
+        assert_eq!(tuned(&sse), PhotonTracer::OneRay);
     }
 }

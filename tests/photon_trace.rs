@@ -384,8 +384,8 @@ fn caustic_targeting_is_unbiased_and_cheaper() {
 /// The glass scene with its spheres (the glass ball and the light) made
 /// icospheres (5,120 triangles each, smooth normals), on the default
 /// backend: the pass picks the wavefront exactly where Embree runs its
-/// AVX-512 kernels (on the scene as loaded too: its spheres are tested in
-/// Rust beside Embree's triangles),
+/// AVX-512 kernels (16 lanes) or its AVX2 kernels (32 lanes; on the scene
+/// as loaded too: its spheres are tested in Rust beside Embree's triangles),
 /// and every width, on 1 and 2 threads, stores the one-ray tracer's
 /// photons in its order, bit for bit, with its emitted, guarded and capped
 /// counts, on the global and caustic passes (specular mesh bounces
@@ -408,20 +408,24 @@ fn wavefront_photon_maps_are_the_one_ray_maps() {
         }
     }
     #[cfg(feature = "embree")]
-    let avx512 = caustica::accel::embree::embree_runs_avx512("");
+    let (avx512, avx2) = (
+        caustica::accel::embree::embree_runs_avx512(""),
+        caustica::accel::embree::embree_runs_avx2(""),
+    );
     #[cfg(not(feature = "embree"))]
-    let avx512 = false;
+    let (avx512, avx2) = (false, false);
     let default = Backend::default_available();
+    // 16 lanes on Embree's AVX-512 packets, 32 on its AVX2 streams.
+    let want = match (default == Backend::Embree, avx512, avx2) {
+        (true, true, _) => PhotonTracer::Wavefront16,
+        (true, false, true) => PhotonTracer::Wavefront32,
+        _ => PhotonTracer::OneRay,
+    };
     // The glass scene's sphere is tested in Rust beside Embree's triangles,
-    // so the scene as loaded takes the wavefront too where packets are 16
-    // wide (its photons against the one-ray tracer's: the library test
+    // so the scene as loaded takes the wavefront too (its photons against
+    // the one-ray tracer's: the library test
     // `wavefront_maps_are_the_one_ray_maps`).
     with_ctx(&glass, default, |ctx| {
-        let want = if avx512 && default == Backend::Embree {
-            PhotonTracer::Wavefront16
-        } else {
-            PhotonTracer::OneRay
-        };
         assert_eq!(PhotonTracer::for_context(ctx), want);
     });
     for o in [
@@ -429,13 +433,7 @@ fn wavefront_photon_maps_are_the_one_ray_maps() {
         opts(MapKind::Caustic, 20_003, 9, true, 64),
     ] {
         with_ctx(&meshed, default, |ctx| {
-            let picked = PhotonTracer::for_context(ctx);
-            let want = if avx512 && default == Backend::Embree {
-                PhotonTracer::Wavefront16
-            } else {
-                PhotonTracer::OneRay
-            };
-            assert_eq!(picked, want);
+            assert_eq!(PhotonTracer::for_context(ctx), want);
             let pass = |threads, t| with_threads(threads, || trace_photons_with(ctx, &o, None, t));
             let a = pass_bits(&pass(1, PhotonTracer::OneRay));
             assert!(

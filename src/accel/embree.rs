@@ -47,7 +47,7 @@ use crate::scene::Geometry;
 mod curve;
 mod packet;
 mod stream;
-pub use packet::embree_runs_avx512;
+pub use packet::{embree_runs_avx2, embree_runs_avx512};
 
 /// `RTC_INVALID_GEOMETRY_ID` is a cast macro bindgen does not emit.
 const INVALID_ID: u32 = u32::MAX;
@@ -281,6 +281,9 @@ pub struct EmbreeScene {
     /// Whether the batch entry points take Embree's 16-wide packets (see
     /// [`embree_runs_avx512`]).
     packets16: bool,
+    /// Whether Embree's streams run its AVX2 kernels or wider
+    /// ([`embree_runs_avx2`]): 8-wide packets inside a `1M` stream.
+    streams8: bool,
     /// Whether `occluded_batch` takes `rtcOccluded16`: `packets16` and
     /// every geometry Embree holds a triangle mesh or a curve (`Kind::Mesh`;
     /// curves answer right there, `tests/review10.rs`; spheres tested in
@@ -372,6 +375,7 @@ impl EmbreeScene {
             },
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
+            streams8: embree_runs_avx2(&tuning.device_config),
             occluded16: false,
             triangles_only: false,
             meshes_only: false,
@@ -1048,6 +1052,12 @@ impl Accel for EmbreeScene {
     /// scene's own device configuration).
     fn batches_are_wide(&self) -> bool {
         self.packets16
+    }
+
+    /// Where the batches take the `1M` streams of Embree's AVX2 kernels
+    /// (8-wide packets inside Embree) and not its 16-wide packets.
+    fn batches_are_streams8(&self) -> bool {
+        self.streams8 && !self.packets16
     }
 
     fn invalid_rays(&self) -> u64 {

@@ -113,10 +113,21 @@ pub trait Accel: Send + Sync {
     /// 16-wide packets where it runs AVX-512,
     /// `embree::embree_runs_avx512` on the scene's own device), so that a
     /// caller gains by batching; `false` where a batch is a loop of one-ray
-    /// calls or Embree's `1M` streams of the AVX2 kernels, which measured no
-    /// gain for the photon wavefront (BENCHMARKS.md, "Photon pass: a
-    /// wavefront of photons on AVX-512").
+    /// calls or Embree's `1M` streams of the AVX2 kernels
+    /// ([`Accel::batches_are_streams8`]).
     fn batches_are_wide(&self) -> bool {
+        false
+    }
+
+    /// Whether the batch entry points hand a batch to Embree's `1M` streams
+    /// on its AVX2 kernels, which trace it as 8-wide packets (Embree on an
+    /// AVX2 host without AVX-512, `embree::embree_runs_avx2`): the photon
+    /// wavefront measured 1.1-1.3x one ray at a time there (BENCHMARKS.md,
+    /// photon17's section), where the instruction counts had said +2-10%
+    /// ("Photon pass: a wavefront of photons on AVX-512"). `false` for the
+    /// scalar loops and for Embree's 16-wide packets
+    /// ([`Accel::batches_are_wide`]).
+    fn batches_are_streams8(&self) -> bool {
         false
     }
 

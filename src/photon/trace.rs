@@ -131,18 +131,24 @@ impl PhotonTracer {
     /// ulp apart between packets and `rtcIntersect1`, which would change
     /// the photons) and are wide enough to pay
     /// ([`crate::accel::Accel::batches_are_wide`]: Embree's 16-wide
-    /// packets; on AVX2 kernels, the `1M` streams, and on the Rust BVH, a
-    /// scalar loop, the batches did not pay) and the scene has no medium
-    /// (photons walk media one at a time); else [`PhotonTracer::OneRay`].
-    /// On the glass box's passes with its two spheres in Rust the
-    /// wavefront is 3-8% faster than one ray at a time (BENCHMARKS.md, the
-    /// eleventh session's idle section).
+    /// packets; on the Rust BVH, a scalar loop, the batches did not pay)
+    /// and the scene has no medium (photons walk media one at a time).
+    /// [`PhotonTracer::Wavefront32`] where the batches are Embree's `1M`
+    /// streams on its AVX2 kernels
+    /// ([`crate::accel::Accel::batches_are_streams8`]: 8-wide packets
+    /// inside Embree; 32 lanes measured ahead of 16 and 64 on the glass
+    /// box's global pass, BENCHMARKS.md, photon17's section), under the
+    /// same conditions. Else [`PhotonTracer::OneRay`]. On the glass box's
+    /// passes with its two spheres in Rust the wavefront is 3-8% faster
+    /// than one ray at a time with AVX-512 (BENCHMARKS.md, the eleventh
+    /// session's idle section), 1.1-1.3x on AVX2.
     pub fn for_context(ctx: &Context) -> PhotonTracer {
-        if ctx.accel.batches_are_one_ray_bits()
-            && ctx.accel.batches_are_wide()
-            && ctx.scene.media.is_empty()
-        {
+        if !ctx.accel.batches_are_one_ray_bits() || !ctx.scene.media.is_empty() {
+            PhotonTracer::OneRay
+        } else if ctx.accel.batches_are_wide() {
             PhotonTracer::Wavefront16
+        } else if ctx.accel.batches_are_streams8() {
+            PhotonTracer::Wavefront32
         } else {
             PhotonTracer::OneRay
         }

@@ -34,6 +34,28 @@ pub fn embree_runs_avx512(config: &str) -> bool {
     false
 }
 
+/// Whether Embree runs its AVX2 kernels, or wider, on a device made with
+/// `config`: the CPU has AVX2 and `config` pins no ISA below it
+/// (`sse2`, `sse4.2`, `avx`). There a `1M` stream of more than one ray is
+/// traced as Embree's 8-wide packets (16-wide with AVX-512), which the
+/// photon wavefront measured faster than one ray at a time on an AVX2 host
+/// without AVX-512 (BENCHMARKS.md, photon17's section).
+pub fn embree_runs_avx2(config: &str) -> bool {
+    let pinned = config
+        .split(',')
+        .filter_map(|kv| kv.trim().strip_prefix("isa="))
+        .next_back();
+    if pinned.is_some_and(|isa| !matches!(isa.trim(), "avx2" | "avx512")) {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Lane masks aligned to their packet's width, as `rtcIntersect4/8/16`
 /// require (an aligned vector load inside libembree3; pitfall 2 of the
 /// Embree notes).
