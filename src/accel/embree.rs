@@ -44,6 +44,7 @@ use crate::geometry::{Hit, Ray};
 use crate::scene::cylinder::Cylinder;
 use crate::scene::Geometry;
 
+mod cull;
 mod curve;
 mod packet;
 mod stream;
@@ -240,6 +241,9 @@ pub struct EmbreeTuning {
     /// Top-level spheres are tested analytically ([`SphereSet`]) when
     /// there are at least one and at most this many; 0: always Embree's.
     pub analytic_spheres_max: usize,
+    /// Test a box of the triangles before Embree where it holds triangle
+    /// meshes alone (`cull`'s notes; the same answers either way, tested).
+    pub cull: bool,
 }
 
 impl Default for EmbreeTuning {
@@ -250,6 +254,7 @@ impl Default for EmbreeTuning {
             robust: false,
             compact: false,
             analytic_spheres_max: ANALYTIC_SPHERES_MAX,
+            cull: true,
         }
     }
 }
@@ -281,6 +286,10 @@ pub struct EmbreeScene {
     /// Whether the batch entry points take Embree's 16-wide packets (see
     /// [`embree_runs_avx512`]).
     packets16: bool,
+    /// Where Embree holds triangle meshes alone, the grown box of their
+    /// vertices: a ray that surely misses it is not handed to Embree
+    /// (`cull`'s notes); `None` elsewhere.
+    cull: Option<cull::CullBox>,
     /// Whether Embree's streams run its AVX2 kernels or wider
     /// ([`embree_runs_avx2`]): 8-wide packets inside a `1M` stream.
     streams8: bool,
@@ -376,6 +385,7 @@ impl EmbreeScene {
             quality: tuning.quality as sys::RTCBuildQuality,
             packets16: embree_runs_avx512(&tuning.device_config),
             streams8: embree_runs_avx2(&tuning.device_config),
+            cull: None,
             occluded16: false,
             triangles_only: false,
             meshes_only: false,
@@ -450,6 +460,12 @@ impl EmbreeScene {
         }
         out.occluded16 = out.packets16 && embree_meshes_only;
         out.triangles_only = triangles_only;
+        if triangles_only && tuning.cull {
+            out.cull = cull::CullBox::of_points(shapes.iter().flat_map(|g| match g {
+                Geometry::Mesh(m) => &m.positions[..],
+                _ => &[],
+            }));
+        }
         out.meshes_only = embree_meshes_only;
         // SAFETY: all geometries are committed and attached.
         unsafe { sys::rtcCommitScene(scene) };
@@ -935,13 +951,15 @@ impl Accel for EmbreeScene {
         }
         let mut ctx = self.ctx;
         let sphere = self.spheres.closest(ray);
+        let tfar = sphere.map_or(ray.tmax, |(t, _)| t);
+        if self.cull.is_some_and(|c| c.misses(ray, tfar)) {
+            return sphere.map(|s| self.spheres.hit::<true>(ray, s));
+        }
         let mut rh = sys::RTCRayHit {
             ray: Self::to_rtc_ray(ray),
             hit: Self::empty_hit(),
         };
-        if let Some((t, _)) = sphere {
-            rh.ray.tfar = t;
-        }
+        rh.ray.tfar = tfar;
         // SAFETY: the scene is committed; `ctx` and `rh` are valid, properly
         // aligned (bindgen's align(16)) and exclusively borrowed for the call.
         unsafe { sys::rtcIntersect1(self.scene, &mut ctx, &mut rh) };

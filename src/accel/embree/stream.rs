@@ -10,6 +10,10 @@ use super::*;
 /// on the stack (64 x 80 bytes), so batches allocate nothing.
 const STREAM: usize = 64;
 
+/// `intersect_stream_with`'s place of a ray the box test culled (no place
+/// in Embree's buffer; `STREAM` fits in a byte below it).
+const CULLED: u8 = u8::MAX;
+
 /// The entry points the batch methods of [`Accel`] can use, public so that
 /// `examples/accel_study` can time them against each other.
 impl EmbreeScene {
@@ -40,9 +44,10 @@ impl EmbreeScene {
         hits: &mut [Option<Hit>],
         flags: sys::RTCIntersectContextFlags,
     ) {
-        /// The body, without the spheres' code where there are none.
+        /// The body, without the spheres' code where there are none and
+        /// without the box test (`cull`) where there is no box.
         #[inline(always)]
-        fn with<const UNIT: bool, const SPHERES: bool>(
+        fn with<const UNIT: bool, const SPHERES: bool, const CULL: bool>(
             this: &EmbreeScene,
             rays: &[Ray],
             hits: &mut [Option<Hit>],
@@ -57,11 +62,28 @@ impl EmbreeScene {
             };
             let mut buf = [blank; STREAM];
             let mut spheres = [None; STREAM];
+            // Ray `i`'s place in `buf`: the rays the box test keeps are
+            // packed at its front, in order (Embree's answers do not
+            // depend on which rays share its packets: triangles alone).
+            let mut at = [CULLED; STREAM];
             let mut invalid = 0;
             for (rs, hs) in rays.chunks(STREAM).zip(hits.chunks_mut(STREAM)) {
                 let mut all_valid = true;
-                for ((b, r), s) in buf.iter_mut().zip(rs).zip(&mut spheres) {
+                let mut n = 0;
+                for ((r, s), a) in rs.iter().zip(&mut spheres).zip(&mut at) {
                     all_valid &= ray_is_valid(r);
+                    // The analytic spheres first, as in `intersect`.
+                    *s = if SPHERES {
+                        this.spheres.closest(r)
+                    } else {
+                        None
+                    };
+                    let tfar = s.map_or(r.tmax, |(t, _)| t);
+                    if CULL && this.cull.is_some_and(|c| c.misses(r, tfar)) {
+                        *a = CULLED;
+                        continue;
+                    }
+                    let b = &mut buf[n];
                     b.ray.org_x = r.o.x;
                     b.ray.org_y = r.o.y;
                     b.ray.org_z = r.o.z;
@@ -69,46 +91,41 @@ impl EmbreeScene {
                     b.ray.dir_x = r.d.x;
                     b.ray.dir_y = r.d.y;
                     b.ray.dir_z = r.d.z;
-                    // The analytic spheres first, as in `intersect`.
-                    *s = if SPHERES {
-                        this.spheres.closest(r)
-                    } else {
-                        None
-                    };
-                    b.ray.tfar = s.map_or(r.tmax, |(t, _)| t);
+                    b.ray.tfar = tfar;
                     b.hit.geomID = INVALID_ID;
                     b.hit.instID[0] = INVALID_ID;
+                    *a = n as u8;
+                    n += 1;
                 }
                 if !all_valid {
                     invalid += patch_invalid(rs, &mut spheres, |i| {
-                        let b = &mut buf[i].ray;
-                        set_rtc_ray(b, &EMPTY_RAY);
+                        if at[i] != CULLED {
+                            set_rtc_ray(&mut buf[at[i] as usize].ray, &EMPTY_RAY);
+                        }
                     });
                 }
-                // SAFETY: the scene is committed; `buf` holds `rs.len()` (at most
-                // STREAM) initialised, 16-byte-aligned RTCRayHit structures at a
-                // stride of their size, exclusively borrowed for the call, as is
-                // the context copy.
-                unsafe {
-                    sys::rtcIntersect1M(
-                        this.scene,
-                        &mut ctx,
-                        buf.as_mut_ptr(),
-                        rs.len() as u32,
-                        std::mem::size_of::<sys::RTCRayHit>(),
-                    )
-                };
-                for (((h, b), r), s) in hs.iter_mut().zip(&buf).zip(rs).zip(&spheres) {
-                    // A rejected ray's lane is the empty ray's: no Embree
-                    // hit, and no sphere (none lies on an empty segment).
-                    *h = if b.hit.geomID == INVALID_ID {
-                        if SPHERES {
-                            s.map(|s| this.spheres.hit::<UNIT>(r, s))
-                        } else {
-                            None
-                        }
-                    } else {
-                        Some(this.to_hit::<UNIT>(
+                if n > 0 {
+                    // SAFETY: the scene is committed; `buf` holds `n` (at
+                    // most STREAM) initialised, 16-byte-aligned RTCRayHit
+                    // structures at a stride of their size, exclusively
+                    // borrowed for the call, as is the context copy.
+                    unsafe {
+                        sys::rtcIntersect1M(
+                            this.scene,
+                            &mut ctx,
+                            buf.as_mut_ptr(),
+                            n as u32,
+                            std::mem::size_of::<sys::RTCRayHit>(),
+                        )
+                    };
+                }
+                for (((h, &a), r), s) in hs.iter_mut().zip(&at).zip(rs).zip(&spheres) {
+                    // A culled ray misses Embree's triangles; a rejected
+                    // ray's lane is the empty ray's: no Embree hit, and no
+                    // sphere (none lies on an empty segment).
+                    let b = (a != CULLED).then(|| &buf[a as usize]);
+                    *h = match b {
+                        Some(b) if b.hit.geomID != INVALID_ID => Some(this.to_hit::<UNIT>(
                             b.ray.tfar,
                             Vec3::new(b.hit.Ng_x, b.hit.Ng_y, b.hit.Ng_z),
                             b.hit.u,
@@ -116,16 +133,24 @@ impl EmbreeScene {
                             b.hit.geomID,
                             b.hit.primID,
                             b.hit.instID[0],
-                        ))
+                        )),
+                        _ => {
+                            if SPHERES {
+                                s.map(|s| this.spheres.hit::<UNIT>(r, s))
+                            } else {
+                                None
+                            }
+                        }
                     };
                 }
             }
             this.count_invalid(invalid);
         }
-        if self.spheres.is_empty() {
-            with::<UNIT, false>(self, rays, hits, flags)
-        } else {
-            with::<UNIT, true>(self, rays, hits, flags)
+        match (self.spheres.is_empty(), self.cull.is_some()) {
+            (true, false) => with::<UNIT, false, false>(self, rays, hits, flags),
+            (true, true) => with::<UNIT, false, true>(self, rays, hits, flags),
+            (false, false) => with::<UNIT, true, false>(self, rays, hits, flags),
+            (false, true) => with::<UNIT, true, true>(self, rays, hits, flags),
         }
     }
 

@@ -582,3 +582,125 @@ fn analytic_spheres_are_the_bvh_s_on_every_route() {
         }
     }
 }
+
+/// The box test in front of Embree (`cull`) changes no answer: a floor of
+/// two triangles, a tilted triangle and an analytic sphere, with and
+/// without the box, give the same bits on `intersect` and on the batches
+/// for random rays, rays aimed at the triangles' vertices and edges (whose
+/// hits are the box's corners and faces), rays in the floor's plane and
+/// rays cut short by `tmax`; and the box does cull most rays that pass
+/// the scene by (the test is not vacuous).
+#[test]
+fn the_box_test_gives_embrees_answers() {
+    use crate::sampling::{warp, Sampler};
+    let floor = Geometry::Mesh(TriangleMesh {
+        positions: vec![
+            Vec3::new(-4.0, 0.0, -4.0),
+            Vec3::new(4.0, 0.0, -4.0),
+            Vec3::new(4.0, 0.0, 4.0),
+            Vec3::new(-4.0, 0.0, 4.0),
+        ],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    });
+    let tilted = Geometry::Mesh(TriangleMesh {
+        positions: vec![
+            Vec3::new(1.0, 0.5, 1.0),
+            Vec3::new(2.0, 1.5, 1.0),
+            Vec3::new(1.5, 1.0, 2.5),
+        ],
+        indices: vec![[0, 1, 2]],
+        ..Default::default()
+    });
+    let ball = Geometry::Sphere {
+        center: Vec3::new(0.0, 0.8, 0.0),
+        radius: 0.8,
+    };
+    let shapes = [&floor, &tilted, &ball];
+    let culled = EmbreeScene::build(&shapes).unwrap();
+    let plain = EmbreeScene::build_tuned(
+        &shapes,
+        &EmbreeTuning {
+            cull: false,
+            ..EmbreeTuning::default()
+        },
+    )
+    .unwrap();
+    assert!(culled.cull.is_some() && plain.cull.is_none());
+    let corners = [
+        Vec3::new(-4.0, 0.0, -4.0),
+        Vec3::new(4.0, 0.0, -4.0),
+        Vec3::new(4.0, 0.0, 4.0),
+        Vec3::new(-4.0, 0.0, 4.0),
+        Vec3::new(1.0, 0.5, 1.0),
+        Vec3::new(2.0, 1.5, 1.0),
+        Vec3::new(1.5, 1.0, 2.5),
+    ];
+    let rays: Vec<Ray> = (0..40_000u64)
+        .map(|i| {
+            let mut sm = Sampler::new(11, i, 0);
+            let o = (Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 2.0 - Vec3::ONE) * 8.0;
+            let mut r = match i % 4 {
+                // Random directions.
+                0 => Ray::new(o, warp::square_to_uniform_sphere(sm.next_2d())),
+                // At a vertex, or a point of an edge (grazing the box).
+                1 | 2 => {
+                    let a = corners[(sm.next_1d() * 7.0) as usize % 7];
+                    let b = corners[(sm.next_1d() * 7.0) as usize % 7];
+                    let t = if i % 4 == 1 { 0.0 } else { sm.next_1d() };
+                    Ray::new(o, a.lerp(b, t) - o)
+                }
+                // In the floor's plane, from the floor's edges outward too.
+                _ => {
+                    let o = Vec3::new(o.x, 0.0, o.z);
+                    let d = warp::square_to_uniform_sphere(sm.next_2d());
+                    Ray::new(o, Vec3::new(d.x, 0.0, d.z))
+                }
+            };
+            if i % 7 == 3 {
+                r.tmax = sm.next_1d() * 10.0;
+            }
+            r
+        })
+        .collect();
+    let one: Vec<_> = rays.iter().map(|r| bits(&culled.intersect(r))).collect();
+    let want: Vec<_> = rays.iter().map(|r| bits(&plain.intersect(r))).collect();
+    let differ = one.iter().zip(&want).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "intersect: {differ} of {} differ", rays.len());
+    let hits = want.iter().filter(|h| h.is_some_and(|h| h.4 < 2)).count();
+    assert!(hits > 10_000, "{hits} triangle hits");
+    let mut batch = vec![None; rays.len()];
+    for raw in [false, true] {
+        if raw {
+            culled.intersect_batch_raw_ng(&rays, &mut batch, false);
+        } else {
+            culled.intersect_batch(&rays, &mut batch);
+        }
+        let mut plain_batch = vec![None; rays.len()];
+        if raw {
+            plain.intersect_batch_raw_ng(&rays, &mut plain_batch, false);
+        } else {
+            plain.intersect_batch(&rays, &mut plain_batch);
+        }
+        let differ = batch
+            .iter()
+            .zip(&plain_batch)
+            .filter(|(a, b)| bits(a) != bits(b))
+            .count();
+        assert_eq!(differ, 0, "batch (raw ng {raw}): {differ} differ");
+    }
+    // The streams give the one-ray bits on triangles (culled or not).
+    culled.intersect_stream(&rays, &mut batch);
+    assert!(batch.iter().map(bits).eq(want.iter().cloned()));
+    let c = culled.cull.unwrap();
+    let passed = rays
+        .iter()
+        .zip(&want)
+        .filter(|(_, h)| h.is_none_or(|h| h.4 == 2))
+        .count();
+    let cut = rays.iter().filter(|r| c.misses(r, r.tmax)).count();
+    assert!(
+        cut * 2 > passed,
+        "{cut} culled of {passed} that miss the triangles"
+    );
+}
