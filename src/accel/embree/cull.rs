@@ -66,6 +66,11 @@ impl CullBox {
     #[inline(always)]
     pub(super) fn misses(&self, ray: &Ray, tmax: f32) -> bool {
         let o = Vec3A::from(ray.o);
+        // An origin in the box (every ray of a closed room): kept, without
+        // the division.
+        if (o.cmpge(self.lo) & o.cmple(self.hi)).all() {
+            return false;
+        }
         let inv = Vec3A::ONE / Vec3A::from(ray.d);
         let t1 = (self.lo - o) * inv;
         let t2 = (self.hi - o) * inv;
