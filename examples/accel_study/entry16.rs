@@ -112,6 +112,8 @@ pub(super) fn entry16() {
                 robust,
                 compact,
                 analytic_spheres_max: 0,
+                // Embree's entry points timed alone, without the box test.
+                cull: false,
             },
         )
         .expect("embree")
