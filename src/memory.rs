@@ -151,6 +151,32 @@ fn check_against(
     ))
 }
 
+/// Read a file that a scene names (a mesh, a curve file, an image) whole:
+/// refused, as an [`std::io::Error`] whose message says why, when it is not
+/// a regular file (a device such as `/dev/zero`, a FIFO or a directory,
+/// whose reading would never end or would block) or when its length, as
+/// the file system reports it, exceeds the memory available; otherwise at
+/// most that many bytes are read, so a file that grows while it is read
+/// cannot outgrow the check.
+pub fn read_regular_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    // The type before the open: opening a FIFO blocks until a writer comes.
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::other(
+            "not a regular file (a device, a pipe or a directory), so it is not read",
+        ));
+    }
+    let f = std::fs::File::open(path)?;
+    let len = f.metadata()?.len();
+    Need::new()
+        .add("the file's bytes", len, 1)
+        .check("reading the file", "use a smaller file")
+        .map_err(std::io::Error::other)?;
+    let mut bytes = Vec::with_capacity(usize::try_from(len).map_err(std::io::Error::other)?);
+    f.take(len).read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,5 +214,19 @@ mod tests {
             let (b, _) = available().expect("linux has /proc/meminfo");
             assert!(b > 0);
         }
+    }
+
+    #[test]
+    fn a_device_or_a_directory_is_refused_and_a_file_is_read() {
+        for p in ["/dev/zero", "/dev/null", "/"] {
+            let p = std::path::Path::new(p);
+            if p.exists() {
+                let e = read_regular_file(p).unwrap_err().to_string();
+                assert!(e.contains("not a regular file"), "{}: {e}", p.display());
+            }
+        }
+        let me = std::path::Path::new(file!());
+        let me = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(me);
+        assert_eq!(read_regular_file(&me).unwrap(), std::fs::read(&me).unwrap());
     }
 }

@@ -411,3 +411,75 @@ fn a_write_past_the_file_size_limit_is_an_error_and_leaves_no_half_file() {
     assert_eq!(std::fs::read(&out).unwrap(), b"the previous render");
     assert_eq!(files_in(&d), ["img.exr"]);
 }
+
+/// A scene that names a device or a FIFO where a file belongs: `/dev/zero`
+/// never ends (a reader that read to the end would take all the memory;
+/// under `ulimit -v` it failed with "out of memory"), and opening a FIFO
+/// blocks until something writes to it (a hang). Each reader refuses it as
+/// not a regular file, with the scene's place and the file's name, and
+/// without opening it; the scene runs under 2 GiB of address space and
+/// `timeout` (a hang would be exit status 124).
+#[test]
+fn a_device_or_a_fifo_named_as_a_scene_file_is_refused_not_read() {
+    let d = tmpdir("devices");
+    let fifo = d.join("pipe.ply");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("no mkfifo: the FIFO cases are skipped");
+    }
+    // Named as an image by its extension, so that the envmap reader,
+    // which picks the decoder by extension, opens it.
+    std::os::unix::fs::symlink("/dev/zero", d.join("zero.exr")).unwrap();
+    let shape = |t: &str, f: &str| {
+        format!(r#"<shape type="{t}"><string name="filename" value="{f}"/></shape>"#)
+    };
+    let bitmap = |f: &str| {
+        format!(
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="{f}"/></texture></bsdf></shape>"#
+        )
+    };
+    let grid = |f: &str| {
+        format!(
+            r#"<shape type="cube"><bsdf type="null"/><medium type="heterogeneous" name="interior"><volume type="gridvolume" name="sigma_t"><string name="filename" value="{f}"/></volume></medium></shape>"#
+        )
+    };
+    let envmap = |f: &str| {
+        format!(r#"<emitter type="envmap"><string name="filename" value="{f}"/></emitter>"#)
+    };
+    let fifo = fifo.to_str().unwrap();
+    let zero_exr = d.join("zero.exr");
+    let zero_exr = zero_exr.to_str().unwrap();
+    let mut cases = vec![
+        (shape("ply", "/dev/zero"), "/dev/zero"),
+        (shape("obj", "/dev/zero"), "/dev/zero"),
+        (shape("serialized", "/dev/zero"), "/dev/zero"),
+        (shape("linearcurve", "/dev/zero"), "/dev/zero"),
+        (bitmap("/dev/zero"), "/dev/zero"),
+        (grid("/dev/zero"), "/dev/zero"),
+        (envmap(zero_exr), "zero.exr"),
+    ];
+    if Path::new(fifo).exists() {
+        cases.extend([
+            (shape("ply", fifo), "pipe.ply"),
+            (shape("linearcurve", fifo), "pipe.ply"),
+            (bitmap(fifo), "pipe.ply"),
+            (grid(fifo), "pipe.ply"),
+        ]);
+    }
+    for (k, (body, name)) in cases.iter().enumerate() {
+        let scene = write(
+            &d,
+            &format!("s{k}.xml"),
+            &format!(r#"<scene version="3.0.0">{body}</scene>"#),
+        );
+        // `timeout` runs caustica in the shell's place (exit status 124 if
+        // it is still running after 60 s); the `exec` that `run_limited`
+        // appends is never reached.
+        let (code, err) = run_limited(
+            "ulimit -v 2097152; exec timeout 60 \"$0\" \"$@\"",
+            &["info", scene.to_str().unwrap()],
+        );
+        assert_eq!(code, 1, "{body}: {err}");
+        assert_says(&err, &[&format!("s{k}.xml:1:"), name, "not a regular file"]);
+    }
+}

@@ -68,7 +68,7 @@ impl InputFormat {
 /// Read an image file; the format follows the extension.
 pub fn read_image(path: &Path) -> Result<Image, String> {
     let format = InputFormat::from_path(path)?;
-    let bytes = std::fs::read(path)
+    let bytes = crate::memory::read_regular_file(path)
         .map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
     decode_image(&bytes, format).map_err(|e| format!("{}: {e}", path.display()))
 }

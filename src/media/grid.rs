@@ -181,6 +181,15 @@ impl Grid {
     /// its header before the rest is read.
     pub fn load(path: &std::path::Path) -> Result<Grid, String> {
         use std::io::Read;
+        // The type before the open: opening a FIFO blocks until a writer comes.
+        let meta = std::fs::metadata(path).map_err(|e| format!("cannot open: {e}"))?;
+        if !meta.is_file() {
+            // A device or a FIFO: its length says nothing and its reading
+            // may never end (`crate::memory::read_regular_file`).
+            return Err(
+                "not a regular file (a device, a pipe or a directory), so it is not read".into(),
+            );
+        }
         let mut f = std::fs::File::open(path).map_err(|e| format!("cannot open: {e}"))?;
         let actual = f.metadata().map_err(|e| e.to_string())?.len();
         let mut header = vec![0u8; VOL_HEADER_BYTES.min(actual as usize)];

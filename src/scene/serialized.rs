@@ -71,7 +71,8 @@ fn u64_at(b: &[u8], at: usize) -> Option<u64> {
 
 /// Read `.serialized` file `path`, mesh `shape_index`.
 pub fn load_serialized(path: &Path, shape_index: i64) -> Result<TriangleMesh, SceneError> {
-    let bytes = std::fs::read(path).map_err(|e| err(path, format!("cannot read file: {e}")))?;
+    let bytes = crate::memory::read_regular_file(path)
+        .map_err(|e| err(path, format!("cannot read file: {e}")))?;
     parse_serialized(&bytes, path, shape_index)
 }
 

@@ -351,6 +351,13 @@ impl Bitmap {
         wrap: WrapMode,
     ) -> Result<Bitmap, String> {
         use image::ImageFormat;
+        // A device or a FIFO would be read without end, or block, by the
+        // decoders below (`crate::memory::read_regular_file`).
+        if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) && path.exists() {
+            return Err(
+                "not a regular file (a device, a pipe or a directory), so it is not read".into(),
+            );
+        }
         let is_pfm = path
             .extension()
             .and_then(|e| e.to_str())

@@ -13,7 +13,7 @@ use crate::scene::{SceneError, TriangleMesh};
 /// triangulated as fans). `flip_tex_coords` is Mitsuba's parameter of that
 /// name (default true there): `v -> 1 - v`.
 pub fn load_obj(path: &Path, flip_tex_coords: bool) -> Result<TriangleMesh, SceneError> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::memory::read_regular_file(path)
         .map_err(|e| mesh_err(path, None, format!("cannot read OBJ file: {e}")))?;
     parse_obj(&bytes, path, flip_tex_coords)
 }

@@ -279,7 +279,7 @@ enum Role {
 
 /// Read a PLY file.
 pub fn load_ply(path: &Path) -> Result<TriangleMesh, SceneError> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::memory::read_regular_file(path)
         .map_err(|e| mesh_err(path, None, format!("cannot read PLY file: {e}")))?;
     parse_ply(&bytes, path)
 }

@@ -64,7 +64,7 @@ pub(in crate::scene::xml) fn decode_meshes(p: &Parsed) -> Meshes {
     let keys: Vec<((PathBuf, MeshRead), usize)> = wanted.into_iter().collect();
     keys.into_par_iter()
         .filter_map(|((path, how), n)| {
-            let bytes = std::fs::read(&path).ok()?;
+            let bytes = crate::memory::read_regular_file(&path).ok()?;
             let parsed = parse_mesh(&bytes, &path, how);
             Some(((path, how), (parsed, n)))
         })

@@ -491,16 +491,18 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                         format!("shape '{name}': a {} cannot carry an area emitter in caustica (it cannot be sampled by area)", basis.name()),
                     ));
                 }
-                let text = std::fs::read_to_string(&path).map_err(|e| {
-                    self.err(
-                        filename_node,
-                        format!(
-                            "{} '{name}': cannot read the curve file '{}': {e}",
-                            basis.name(),
-                            path.display()
-                        ),
-                    )
-                })?;
+                let text = crate::memory::read_regular_file(&path)
+                    .and_then(|b| String::from_utf8(b).map_err(std::io::Error::other))
+                    .map_err(|e| {
+                        self.err(
+                            filename_node,
+                            format!(
+                                "{} '{name}': cannot read the curve file '{}': {e}",
+                                basis.name(),
+                                path.display()
+                            ),
+                        )
+                    })?;
                 let c =
                     crate::scene::curve::Curves::parse(&text, basis, &to_world).map_err(|e| {
                         self.err(
@@ -649,7 +651,7 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     }
                     Some((m, _)) => m,
                     None => {
-                        let bytes = std::fs::read(&path).map_err(|e| {
+                        let bytes = crate::memory::read_regular_file(&path).map_err(|e| {
                             self.err(
                                 filename_node,
                                 format!(
