@@ -255,7 +255,7 @@ impl RadianceMap {
     /// came before the first chunk of estimates, or no photons at all).
     pub fn share_text(&self) -> String {
         if self.is_empty() {
-            "none: the precomputation's deadline came before its first estimate".into()
+            "none: no stored photon to precompute from".into()
         } else {
             format!("1 in {}", (1.0 / self.fraction).round())
         }
@@ -390,15 +390,35 @@ mod tests {
         let rm = RadianceMap::build(&map, &raw, 0.25, &params);
         assert_eq!(rm.len(), 5_100);
         assert_eq!(rm.share_text(), "1 in 4");
-        // A deadline already past: no chunk starts, no radiance photon, and
-        // the log says so (not "1 in 8.5e37" from the fraction's floor).
-        let none =
+        // A deadline already past: the first chunk of 1024 estimates still
+        // runs (a map asked for is never empty, however loaded the pool),
+        // no other, and the fraction is what was done (1024 of 20,400
+        // photons: "1 in 20", not the asked-for 1 in 4); its estimates are
+        // those of a build over the first 4096 photons (whose stride-4 picks
+        // are the first chunk's), bit for bit.
+        let first =
             RadianceMap::build_until(&map, &raw, 0.25, &params, Some(std::time::Instant::now()));
-        assert!(none.is_empty());
+        assert_eq!(first.len(), 1024);
+        assert_eq!(first.share_text(), "1 in 20");
+        let mut a: Vec<_> = first
+            .photons()
+            .map(|(p, e, n)| (p.to_array(), e.to_array(), n.to_array()))
+            .collect();
+        let mut b: Vec<_> = RadianceMap::build(&map, &raw[..4096], 0.25, &params)
+            .photons()
+            .map(|(p, e, n)| (p.to_array(), e.to_array(), n.to_array()))
+            .collect();
+        a.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        b.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        assert_eq!(a, b);
+        // No photon at all: an empty map, and the log says why.
+        let empty =
+            RadianceMap::build_until(&map, &[], 0.25, &params, Some(std::time::Instant::now()));
+        assert!(empty.is_empty());
         assert!(
-            none.share_text().starts_with("none"),
+            empty.share_text().starts_with("none"),
             "{}",
-            none.share_text()
+            empty.share_text()
         );
         let step = params.max_dist2.sqrt() / RADIUS_STEPS;
         let mut buf = Nearest::new(64);
