@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use super::trace::{MapKind, PassOptions, PhotonPath, RawPhoton};
 use crate::geometry::{gamma, Frame, Hit, SurfacePoint};
 use crate::sampling::warp;
-use crate::scene::bsdf::{fresnel, Diffuse};
+use crate::scene::bsdf::{self, fresnel, Diffuse};
 use crate::scene::shape::intersector_error;
 use crate::scene::texture::{TexPoint, Texture};
 use crate::scene::{Bsdf, Geometry, Scene, Spectrum, TriangleMesh};
@@ -329,7 +329,7 @@ impl SmoothLobe {
 /// the same decisions, draws and bits as `trace::scatter` on the general
 /// path (`local_geometry`'s sphere arm, `Frame::from_normal` of the
 /// normal, `sample_plain` with `Dielectric::sample` or `Conductor::sample`,
-/// `geometry_ok`).
+/// `geometry_ok` for the conductor, `geometric_eta` for the dielectric).
 #[inline]
 pub(super) fn scatter_smooth_sphere(
     opts: &PassOptions,
@@ -357,15 +357,15 @@ pub(super) fn scatter_smooth_sphere(
     // normal's, a sphere has no other).
     let fr = Frame::from_normal(n);
     let wo_l = fr.to_local(wo);
-    let (wi_l, weight, pdf, transmission, eta) = match *lobe {
+    let (wi_l, weight, pdf, eta) = match *lobe {
         SmoothLobe::Dielectric { eta, inv_eta, r, t } => {
             let (f, cos_t, eta_it, eta_ti) = fresnel::dielectric_inv(wo_l.z, eta, inv_eta);
             let tr = 1.0 - f;
             if u_lobe < f {
-                (fresnel::reflect(wo_l), r, f, false, 1.0)
+                (fresnel::reflect(wo_l), r, f, 1.0)
             } else if tr > 0.0 {
                 let wi = fresnel::refract(wo_l, cos_t, eta_ti);
-                (wi, t * (eta_ti * eta_ti), tr, true, eta_it)
+                (wi, t * (eta_ti * eta_ti), tr, eta_it)
             } else {
                 return false;
             }
@@ -376,25 +376,32 @@ pub(super) fn scatter_smooth_sphere(
                 return false;
             }
             let w = r * fresnel::conductor_rgb(wo_l.z, eta, k);
-            (fresnel::reflect(wo_l), w, 1.0, false, 1.0)
+            (fresnel::reflect(wo_l), w, 1.0, 1.0)
         }
     };
     let wi = fr.to_world(wi_l).normalize_or_zero();
-    // `geometry_ok`: refraction crosses the geometric surface, reflection
-    // does not.
-    let g = wo.dot(n) * wi.dot(n);
-    if wi == Vec3::ZERO || !(if transmission { g < 0.0 } else { g > 0.0 }) {
+    if wi == Vec3::ZERO {
         return false;
     }
+    let (weight, eta) = if let SmoothLobe::Dielectric { eta: ior, .. } = *lobe {
+        // A dielectric is exempt from `geometry_ok`: a direction the
+        // rounding of the frame puts on the other side (grazing) is kept,
+        // scaled by the geometric crossing (`bsdf::geometric_eta`).
+        let (k, eta_g) = bsdf::geometric_eta(ior, wo.dot(n), wi.dot(n), eta);
+        (if k != 1.0 { weight * k } else { weight }, eta_g)
+    } else {
+        // `geometry_ok`: reflection does not cross the geometric surface.
+        if !(wo.dot(n) * wi.dot(n) > 0.0) {
+            return false;
+        }
+        (weight, eta)
+    };
     if !(weight.is_finite() && pdf > 0.0 && pdf.is_finite()) {
         return false;
     }
-    // Radiance-mode weights of refraction carry 1/eta^2; flux does not.
-    let w = if transmission {
-        weight * (eta * eta)
-    } else {
-        weight
-    };
+    // Radiance-mode weights carry 1/eta^2 of the index crossed (1 where
+    // none is); flux does not.
+    let w = weight * (eta * eta);
     if !w.is_finite() {
         return false;
     }
@@ -578,5 +585,83 @@ mod tests {
             went_on > 10_000 && reflected > 2_000 && refracted > 2_000,
             "{went_on} went on, {reflected} reflected, {refracted} refracted"
         );
+    }
+
+    /// The same at grazing incidence on the glass ball, where the rounding
+    /// of the frame can put the sampled direction on the other geometric
+    /// side than its lobe says (`|wo . n|` of 1e-9 to 1e-5, from outside and
+    /// inside): the general path keeps such a dielectric sample (parity17,
+    /// 9b23015: the interfaces are exempt from `geometry_ok`, scaled by the
+    /// geometric crossing), so the specialised bounce must too.
+    #[test]
+    fn smooth_sphere_bounce_is_the_general_path_at_grazing_incidence() {
+        let path = std::path::Path::new("scenes/glass-sphere-caustic.xml");
+        let scene = crate::scene::load_scene(path, &[]).unwrap();
+        let ball = scene
+            .shapes
+            .iter()
+            .position(|s| s.name == "glass")
+            .expect("the scene's glass ball");
+        let Geometry::Sphere { center, radius } = scene.shapes[ball].geometry else {
+            panic!("the glass ball is a sphere")
+        };
+        assert!(SmoothLobe::of(&scene.bsdfs[scene.shapes[ball].bsdf]).is_some());
+        let acc = accel::build_for_scene(Backend::default_available(), &scene).unwrap();
+        let lights = Lights::new(&scene);
+        let ctx = Context {
+            scene: &scene,
+            accel: acc.as_ref(),
+            lights: &lights,
+        };
+        let opts = PassOptions {
+            kind: MapKind::Global,
+            target: 1,
+            seed: 3,
+            targeting: true,
+            max_depth: 3,
+        };
+        let mut rng = Sampler::new(5, 0, 0);
+        let (mut differ, mut went_on) = (0, 0);
+        for i in 0..4000u64 {
+            let n = crate::sampling::warp::square_to_uniform_sphere(rng.next_2d());
+            let q = center + n * radius;
+            let f = Frame::from_normal(n);
+            let phi = std::f32::consts::TAU * rng.next_1d();
+            let tangent = f.to_world(Vec3::new(phi.cos(), phi.sin(), 0.0));
+            let eps = 10f32.powf(-9.0 + 4.0 * rng.next_1d());
+            // Into the ball from outside, or out of it from inside.
+            let d = if i % 2 == 0 {
+                tangent - n * eps
+            } else {
+                tangent + n * eps
+            };
+            let o = q - d * radius;
+            let ray = Ray::new(o, d);
+            let hit = Hit {
+                t: radius,
+                geom_id: ball as u32,
+                prim_id: 0,
+                u: 0.0,
+                v: 0.0,
+                ng: Vec3::Z,
+            };
+            let p0 = PhotonPath {
+                s: Sampler::new(9, i, 0),
+                power: Vec3::new(1.0, 0.5, 0.25),
+                ray,
+                bounce: 1,
+                specular_only: true,
+            };
+            let (mut a, mut b) = (p0.clone(), p0);
+            let none = PhotonTables::default();
+            let ka = scatter::<_, true>(&ctx, &opts, &none, &mut a, Some(&hit), |_| {});
+            let kb = scatter::<_, false>(&ctx, &opts, &none, &mut b, Some(&hit), |_| {});
+            went_on += kb as usize;
+            if ka != kb || (ka && state(&a) != state(&b)) {
+                differ += 1;
+            }
+        }
+        assert!(went_on > 1000, "{went_on} went on");
+        assert_eq!(differ, 0, "{differ} of 4000 grazing bounces differ");
     }
 }
