@@ -704,3 +704,124 @@ fn the_box_test_gives_embrees_answers() {
         "{cut} culled of {passed} that miss the triangles"
     );
 }
+
+/// The box test at other scales and segments: the floor-and-tilted-triangle
+/// scene of [`the_box_test_gives_embrees_answers`] scaled by 1e-4 to 1e5 and
+/// moved off the origin (by 0 or 3e3 of its size), hit by rays from up to
+/// 100 scene sizes away, rays nearly in the tilted triangle's plane (where
+/// Embree's `t` is least accurate), and segments starting past `tmin > 0`
+/// or cut by `tmax`: the same bits with and without the box.
+#[test]
+fn the_box_test_gives_embrees_answers_at_any_scale_and_segment() {
+    use crate::sampling::{warp, Sampler};
+    let tri = [
+        Vec3::new(1.0, 0.5, 1.0),
+        Vec3::new(2.0, 1.5, 1.0),
+        Vec3::new(1.5, 1.0, 2.5),
+    ];
+    let tilted_n = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize();
+    let mut differ_total = 0;
+    let mut culled_total = 0;
+    let mut hits_total = 0;
+    for scale in [1e-4f32, 1e-2, 1.0, 1e3, 1e5] {
+        for offset in [Vec3::ZERO, Vec3::new(3e3, -2e3, 1e3)] {
+            let place = |p: Vec3| (p + offset) * scale;
+            let floor = Geometry::Mesh(TriangleMesh {
+                positions: [
+                    Vec3::new(-4.0, 0.0, -4.0),
+                    Vec3::new(4.0, 0.0, -4.0),
+                    Vec3::new(4.0, 0.0, 4.0),
+                    Vec3::new(-4.0, 0.0, 4.0),
+                ]
+                .map(place)
+                .to_vec(),
+                indices: vec![[0, 1, 2], [0, 2, 3]],
+                ..Default::default()
+            });
+            let tilted = Geometry::Mesh(TriangleMesh {
+                positions: tri.map(place).to_vec(),
+                indices: vec![[0, 1, 2]],
+                ..Default::default()
+            });
+            let shapes = [&floor, &tilted];
+            let culled = EmbreeScene::build(&shapes).unwrap();
+            let plain = EmbreeScene::build_tuned(
+                &shapes,
+                &EmbreeTuning {
+                    cull: false,
+                    ..EmbreeTuning::default()
+                },
+            )
+            .unwrap();
+            assert!(culled.cull.is_some());
+            let rays: Vec<Ray> = (0..20_000u64)
+                .map(|i| {
+                    let mut sm = Sampler::new(13, i, 0);
+                    let far = [1.0, 10.0, 100.0][(i % 3) as usize];
+                    let o = (Vec3::new(sm.next_1d(), sm.next_1d(), sm.next_1d()) * 2.0 - Vec3::ONE)
+                        * (8.0 * far);
+                    let target = tri[0].lerp(tri[1], sm.next_1d()).lerp(tri[2], sm.next_1d());
+                    let d = match i % 4 {
+                        0 => warp::square_to_uniform_sphere(sm.next_2d()),
+                        1 => target - o,
+                        // Nearly in the tilted triangle's plane, through it.
+                        2 => {
+                            let d = target - o;
+                            let d = d - tilted_n * d.dot(tilted_n);
+                            d + tilted_n * (d.length() * 10f32.powf(-7.0 + 4.0 * sm.next_1d()))
+                        }
+                        _ => {
+                            let o2 = Vec3::new(o.x, 0.0, o.z);
+                            target - o2
+                        }
+                    };
+                    let o = if i % 4 == 3 {
+                        Vec3::new(o.x, 0.0, o.z)
+                    } else if i % 4 == 2 {
+                        // On the triangle's plane, far off.
+                        o - tilted_n * (o - tri[0]).dot(tilted_n)
+                    } else {
+                        o
+                    };
+                    let mut r = Ray::new(place(o), d);
+                    let len = (place(target) - r.o).length() / d.length();
+                    match i % 5 {
+                        // Starting past or before the triangles.
+                        1 => r.tmin = len * (0.5 + sm.next_1d()),
+                        // Ending before or past them.
+                        2 => r.tmax = len * (0.5 + sm.next_1d()),
+                        // Both, around them.
+                        3 => {
+                            r.tmin = len * (0.9 + 0.1 * sm.next_1d());
+                            r.tmax = len * (1.0 + 0.1 * sm.next_1d());
+                        }
+                        _ => {}
+                    }
+                    r
+                })
+                .collect();
+            let one: Vec<_> = rays.iter().map(|r| bits(&culled.intersect(r))).collect();
+            let want: Vec<_> = rays.iter().map(|r| bits(&plain.intersect(r))).collect();
+            let mut batch = vec![None; rays.len()];
+            culled.intersect_stream(&rays, &mut batch);
+            let differ = (0..rays.len())
+                .filter(|&i| one[i] != want[i] || bits(&batch[i]) != want[i])
+                .inspect(|&i| {
+                    eprintln!(
+                        "scale {scale} offset {offset} ray {i} {:?}: {:?} vs {:?}",
+                        rays[i], one[i], want[i]
+                    )
+                })
+                .count();
+            differ_total += differ;
+            hits_total += want.iter().filter(|h| h.is_some()).count();
+            let c = culled.cull.unwrap();
+            culled_total += rays.iter().filter(|r| c.misses(r, r.tmax)).count();
+        }
+    }
+    assert!(
+        culled_total > 10_000 && hits_total > 10_000,
+        "{culled_total} culled, {hits_total} hits"
+    );
+    assert_eq!(differ_total, 0, "{differ_total} differ");
+}
