@@ -228,5 +228,22 @@ mod tests {
         let me = std::path::Path::new(file!());
         let me = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(me);
         assert_eq!(read_regular_file(&me).unwrap(), std::fs::read(&me).unwrap());
+        // A symbolic link to a regular file is read (as scenes link their
+        // meshes); one to a device is refused like the device.
+        #[cfg(unix)]
+        {
+            let dir = std::env::temp_dir().join(format!("caustica-rrf-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let (to_file, to_dev) = (dir.join("mesh.ply"), dir.join("zero.ply"));
+            let _ = std::fs::remove_file(&to_file);
+            let _ = std::fs::remove_file(&to_dev);
+            std::os::unix::fs::symlink(&me, &to_file).unwrap();
+            std::os::unix::fs::symlink("/dev/zero", &to_dev).unwrap();
+            let got = read_regular_file(&to_file);
+            let dev = read_regular_file(&to_dev);
+            std::fs::remove_dir_all(&dir).unwrap();
+            assert_eq!(got.unwrap(), std::fs::read(&me).unwrap());
+            assert!(dev.unwrap_err().to_string().contains("not a regular file"));
+        }
     }
 }
