@@ -168,12 +168,19 @@ fn pass_keeps_the_paths_up_to_the_one_reaching_the_target() {
 /// for: exactly those photons, for any thread count).
 #[test]
 fn any_thread_count_appends_the_serial_photons() {
-    let run = |threads: usize, ctx: &Context, o: &PassOptions, d: Option<std::time::Instant>| {
+    let run_with = |threads: usize,
+                    ctx: &Context,
+                    o: &PassOptions,
+                    d: Option<std::time::Instant>,
+                    t: PhotonTracer| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| trace_photons_with(ctx, o, d, PhotonTracer::OneRay))
+            .install(|| trace_photons_with(ctx, o, d, t))
+    };
+    let run = |threads: usize, ctx: &Context, o: &PassOptions, d: Option<std::time::Instant>| {
+        run_with(threads, ctx, o, d, PhotonTracer::OneRay)
     };
     let check = |what: &str, got: &PhotonPass, want: &PhotonPass| {
         assert_eq!(
@@ -205,6 +212,19 @@ fn any_thread_count_appends_the_serial_photons() {
             for threads in [2, 3, 5, 8] {
                 let got = run(threads, ctx, &o, None);
                 check(&format!("{file} {kind:?} {threads} threads"), &got, &want);
+            }
+            // The tracer the pass picks here (the wavefront on Embree's
+            // packets or AVX2 streams), its lanes' chunks out of order too.
+            let picked = PhotonTracer::for_context(ctx);
+            if picked != PhotonTracer::OneRay {
+                for threads in [3, 5] {
+                    let got = run_with(threads, ctx, &o, None, picked);
+                    check(
+                        &format!("{file} {kind:?} {picked:?} {threads} threads"),
+                        &got,
+                        &want,
+                    );
+                }
             }
         });
     }
