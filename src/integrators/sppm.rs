@@ -557,9 +557,10 @@ impl PhotonSink for Deposits<'_> {
             let wi = -p.direction;
             let cos = v.it.shading.n.dot(wi).abs();
             let phi = if cos > 1e-6 {
-                // bsdf::eval gives f cos(theta_i); the estimate wants f.
+                // f cos(theta_i) over cos: f, with the photon passes'
+                // geometric test (`bsdf::eval_geometric`).
                 let b = &self.ctx.scene.bsdfs[v.bsdf];
-                v.beta * bsdf::eval(b, &v.it, wi) / cos * p.power
+                v.beta * bsdf::eval_geometric(b, &v.it, wi) / cos * p.power
             } else {
                 Vec3::ZERO
             };

@@ -158,8 +158,10 @@ pub fn radiance_estimate(
         if !(cos > 1e-6) {
             continue;
         }
-        // bsdf::eval returns f cos(theta_i); the estimate wants f alone.
-        let f = bsdf::eval(b, it, wi) / cos;
+        // f cos(theta_i) over cos: f alone, with the photon passes'
+        // geometric test (`bsdf::eval_geometric`: photons arrive on the
+        // geometric side they were stored on).
+        let f = bsdf::eval_geometric(b, it, wi) / cos;
         sum += f * ph.power() * filter_weight(params.filter, d2, r2);
     }
     sum / (std::f32::consts::PI * r2)
@@ -169,7 +171,7 @@ pub fn radiance_estimate(
 /// seen from the side `(n_s, n_g)` (the shading and geometric normals as
 /// the BSDF evaluates them: negated where `twosided` shows its back): the
 /// same photons count (travelling into the surface, `wi . n_s > 0` and
-/// `wi . n_g > 0`, as `bsdf::eval` of `diffuse` requires), each with the
+/// `wi . n_g > 0`, as `bsdf::eval_geometric` of `diffuse` requires), each with the
 /// constant `f = rho / pi`, so the sum of their filtered powers is
 /// multiplied by `f` once instead of evaluating the BSDF (its frame, its
 /// texture) per photon. The result is [`radiance_estimate`]'s to rounding

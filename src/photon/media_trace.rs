@@ -201,7 +201,7 @@ pub fn trace_in_media<S: PhotonSink>(
         let u_lobe = s.next_1d();
         let u = s.next_2d();
         let u_rr = s.next_1d();
-        let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
+        let Some(bs) = bsdf::sample_geometric(b, &it, u_lobe, u) else {
             return;
         };
         // (`bs.eta` is 1 where no index is crossed: reflections, and a

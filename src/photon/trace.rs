@@ -494,7 +494,9 @@ pub(super) fn scatter<F: FnMut(RawPhoton), const LEAN: bool>(
     let u_lobe = s.next_1d();
     let u = s.next_2d();
     let u_rr = s.next_1d();
-    let Some(bs) = bsdf::sample(b, &it, u_lobe, u) else {
+    // With the geometric-normal test of the particle tracers (no light
+    // leaks through smooth-shaded surfaces, `bsdf` module "Sides").
+    let Some(bs) = bsdf::sample_geometric(b, &it, u_lobe, u) else {
         return false;
     };
     // Radiance-mode weights of refraction carry 1/eta^2; flux does not.

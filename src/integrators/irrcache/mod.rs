@@ -1066,15 +1066,14 @@ fn lambertian_side(b: &Bsdf, it: &Interaction) -> Option<(Vec3, Vec3)> {
 }
 
 /// `bsdf::eval` of a `diffuse` BSDF of reflectance `rho` seen from the side
-/// `(n_s, n_g)`: its one-sided geometric test (`wo . n_g > 0` and `wi` on
-/// the same side of `n_g`), the local cosines' signs, then `rho (1/pi
-/// wi.n_s)` (as `Diffuse::eval` computes it).
+/// `(n_s, n_g)`: the local cosines' signs (the shading frame's sides alone,
+/// as Mitsuba 3's: `bsdf` module "Sides"), then `rho (1/pi wi.n_s)` (as
+/// `Diffuse::eval` computes it).
 #[inline]
-fn lambertian_f(wo: Vec3, (n_s, n_g): (Vec3, Vec3), rho: Vec3, wi: Vec3) -> Vec3 {
-    let go = wo.dot(n_g);
+fn lambertian_f(wo: Vec3, (n_s, _): (Vec3, Vec3), rho: Vec3, wi: Vec3) -> Vec3 {
     let wo_z = wo.dot(n_s);
     let wi_z = wi.dot(n_s);
-    if go > 0.0 && go * wi.dot(n_g) > 0.0 && wo_z > 0.0 && wi_z > 0.0 {
+    if wo_z > 0.0 && wi_z > 0.0 {
         rho * (std::f32::consts::FRAC_1_PI * wi_z)
     } else {
         Vec3::ZERO

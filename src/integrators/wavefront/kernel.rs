@@ -484,11 +484,11 @@ fn shade_group<const FULL: bool, const TWO: bool>(
     let wo_z = wo.dot(ns);
     let albedo = v3l(alb_x, alb_y, alb_z);
     // `twosided` (`TwoSided::resolve`): seen from the back of the shading
-    // frame, the diffuse BSDF is evaluated and sampled with `ns` and `ng`
-    // negated (`twosided::flipped`; the tangents kept, so `simd::frame(ns)`
-    // below is the scalar frame's `s`, `t`). Negation is exact, so `go`
-    // and `wo_z` negated are the scalar code's dot products with the
-    // negated normals bit for bit. Emission and the ray offsets keep the
+    // frame, the diffuse BSDF is evaluated and sampled with `ns` negated
+    // (`twosided::flipped`; the tangents kept, so `simd::frame(ns)` below
+    // is the scalar frame's `s`, `t`). Negation is exact, so `wo_z`
+    // negated is the scalar code's dot product with the negated normal
+    // bit for bit. Emission and the ray offsets keep the
     // unflipped `ng`, as the scalar code's `it.point` does. `two`: the
     // lanes on `twosided` shapes, `two_back` those with a back reflectance
     // of their own (only in groups with such a lane: `TWO`).
@@ -500,8 +500,8 @@ fn shade_group<const FULL: bool, const TWO: bool>(
             two_back |= ((sides == Sides::BothBack) as u32) << k;
         }
     }
-    let (ns_b, ng_b, go_b, wo_z_b, albedo) = if !TWO {
-        (ns, ng, go, wo_z, albedo)
+    let (ns_b, wo_z_b, albedo) = if !TWO {
+        (ns, wo_z, albedo)
     } else {
         let back_bits = two & bits(wo_z.simd_lt(F::ZERO));
         let back = mask(back_bits);
@@ -514,41 +514,33 @@ fn shade_group<const FULL: bool, const TWO: bool>(
             }
             V3::select(mask(back_bits & two_back), v3(&ba), albedo)
         };
-        (
-            V3::select(back, -ns, ns),
-            V3::select(back, -ng, ng),
-            back.select(-go, go),
-            back.select(-wo_z, wo_z),
-            albedo,
-        )
+        (V3::select(back, -ns, ns), back.select(-wo_z, wo_z), albedo)
     };
-    // Diffuse `eval_pdf`: local z of wo and wi, the one-sided and
-    // geometric tests (in the frame of the side `wo` is on).
+    // Diffuse `eval_pdf`: local z of wo and wi, the one-sided test in the
+    // shading frame alone (in the frame of the side `wo` is on; no
+    // geometric test, as `bsdf::eval`).
     let wi_z = wi.dot(ns_b);
-    let geo_ok = go_b.simd_gt(F::ZERO) & (go_b * wi.dot(ng_b)).simd_gt(F::ZERO);
     let lobe_ok = wo_z_b.simd_gt(F::ZERO) & wi_z.simd_gt(F::ZERO);
     let f = albedo * (F::splat(FRAC_1_PI) * wi_z);
     let bsdf_pdf = simd::cosine_hemisphere_pdf(wi_z);
     let f_nonzero = !(f.x.simd_eq(F::ZERO) & f.y.simd_eq(F::ZERO) & f.z.simd_eq(F::ZERO));
-    let nee = cont & has_light & bits(dist_ok & front & pdf_ok & geo_ok & lobe_ok & f_nonzero);
+    let nee = cont & has_light & bits(dist_ok & front & pdf_ok & lobe_ok & f_nonzero);
     let contrib = beta.mul_v(f).mul_v(lweight) * simd::power_heuristic(pdf, bsdf_pdf);
     // The shadow ray (`SurfacePoint::spawn_ray_to_surface`).
     let so = simd::offset_ray_origin(p, p_error, ng, lpos - p);
     let st = simd::offset_ray_origin(lpos, lerr, ln, so - lpos);
     let sd = st - so;
 
-    // BSDF sampling (`bsdf::sample_diffuse`).
+    // BSDF sampling (`bsdf::sample_diffuse`, without the geometric test).
     let (fs, ft) = simd::frame(ns);
     let wl = simd::square_to_cosine_hemisphere(F::from_array(ubx), F::from_array(uby));
     let spdf = simd::cosine_hemisphere_pdf(wl.z);
     let wi_s = (fs * wl.x + ft * wl.y + ns_b * wl.z).normalize_or_zero();
     let wi_zero = wi_s.x.simd_eq(F::ZERO) & wi_s.y.simd_eq(F::ZERO) & wi_s.z.simd_eq(F::ZERO);
-    let s_ok = go_b.simd_gt(F::ZERO)
-        & wo_z_b.simd_gt(F::ZERO)
+    let s_ok = wo_z_b.simd_gt(F::ZERO)
         & spdf.simd_gt(F::ZERO)
         & spdf.is_finite()
         & !wi_zero
-        & (go_b * wi_s.dot(ng_b)).simd_gt(F::ZERO)
         & albedo.is_finite();
     let beta2 = beta.mul_v(albedo);
     let ro = simd::offset_ray_origin(p, p_error, ng, wi_s);

@@ -170,7 +170,7 @@ impl SmoothSphere {
             SmoothLobe::Dielectric { eta, .. } => Some(eta),
             _ => None,
         };
-        let (wi_l, mut weight, pdf, transmission, mut eta) = match self.lobe {
+        let (wi_l, mut weight, pdf, _transmission, mut eta) = match self.lobe {
             SmoothLobe::Dielectric { eta, r, t } => {
                 let (f, cos_t, eta_it, eta_ti) = fresnel::dielectric(wo_l.z, eta);
                 let tr = 1.0 - f;
@@ -184,14 +184,14 @@ impl SmoothSphere {
                 }
             }
             SmoothLobe::Mirror { r } => {
-                // One-sided: seen from the front only.
-                if !(wo.dot(n) > 0.0) || wo_l.z <= 0.0 {
+                // One-sided: seen from the front (of the shading frame) only.
+                if wo_l.z <= 0.0 {
                     return false;
                 }
                 (fresnel::reflect(wo_l), r, 1.0, false, 1.0)
             }
             SmoothLobe::Conductor { eta, k, r } => {
-                if !(wo.dot(n) > 0.0) || wo_l.z <= 0.0 {
+                if wo_l.z <= 0.0 {
                     return false;
                 }
                 let w = r * fresnel::conductor_rgb(wo_l.z, eta, k);
@@ -210,12 +210,6 @@ impl SmoothSphere {
                 weight *= k;
             }
             eta = eta_g;
-        } else {
-            // `geometry_ok`: reflection stays on the geometric side.
-            let g = wo.dot(n) * wi.dot(n);
-            if !(if transmission { g < 0.0 } else { g > 0.0 }) {
-                return false;
-            }
         }
         if !(weight.is_finite() && pdf > 0.0 && pdf.is_finite()) {
             return false;

@@ -28,28 +28,39 @@
 //!
 //! # Sides
 //!
-//! `diffuse`, `conductor`, `roughconductor` and `plastic` are one-sided, as
-//! in Mitsuba: zero (and `sample` gives `None`) unless `wo` is on the front
-//! of the shading frame (`cos theta_o > 0`) **and** on the front of the
-//! geometric normal. `dielectric` is two-sided; `twosided` flips the frame.
+//! `diffuse`, `conductor`, `roughconductor`, `plastic`, `roughplastic`
+//! (and `principled` without transmission) are one-sided, as in Mitsuba:
+//! zero (and `sample` gives `None`) unless `wo` is on the front of the
+//! shading frame (`cos theta_o > 0`). `dielectric` is two-sided; `twosided`
+//! flips the frame by the shading side of `wo`.
 //!
-//! Beyond Mitsuba, every lobe of the other BSDFs also checks the geometric
-//! normal `n_g` on the outgoing side: a reflection needs `(wo . n_g)(wi .
-//! n_g) > 0` and a transmission `< 0`, so an interpolated shading normal can
-//! neither send light through a surface nor reflect it into the object. This
-//! only differs from Mitsuba where shading and geometric normals disagree
-//! about a direction's side (near silhouettes of smooth-shaded meshes);
-//! `eval`, `pdf` and `sample` apply the same test, so they stay consistent.
+//! As in Mitsuba 3 (its BSDFs and its `path`, `volpath` integrators), the
+//! sides are those of the shading frame alone: [`eval`], [`pdf`] and
+//! [`sample`] never look at the geometric normal `n_g`. Where shading and
+//! geometric normals disagree about a direction's side (near silhouettes
+//! of smooth-shaded meshes) the sample is kept and the ray goes where its
+//! direction points: a reflection below the geometric surface enters the
+//! object (on a closed one-sided object it then finds its inside, black), a
+//! camera ray that meets a triangle's geometric back on its shading front
+//! is shaded. Dropping such samples (caustica until parity18) lost light
+//! where Mitsuba keeps it: 3% in a furnace around a coarse smooth-shaded
+//! mirror sphere, the light that `twosided` lets through the surface, and
+//! 0.5% on mitsuba-data's smooth glass spheres (`test_homo_dielectric_envmap`,
+//! -5.5 standard errors; parity17).
 //!
-//! The dielectric interfaces (`dielectric`, `roughdielectric`,
-//! `thindielectric`) are not tested so: as in Mitsuba 3, their directions and
-//! densities come from the shading frame alone, and a direction that the
-//! geometric surface sees on the other side is kept (the ray then goes where
-//! its direction points, and the medium follows the geometric side, as
-//! Mitsuba's `target_medium`). Dropping those samples lost 0.5% of the light
-//! on mitsuba-data's smooth glass spheres (`test_homo_dielectric_envmap`,
-//! -5.5 standard errors) and 2.9% in a furnace around a coarse smooth-shaded
-//! glass sphere. Beyond Mitsuba, the radiance scaling `1 / eta^2` of such a
+//! The particle tracers (photon passes) keep that geometric test, as
+//! Mitsuba 3's `ptracer` keeps its "light leak" test: [`sample_geometric`]
+//! and [`eval_geometric`] drop, for every BSDF but the dielectric
+//! interfaces, a direction whose side the geometric normal disagrees with
+//! (a reflection needs `(wo . n_g)(wi . n_g) > 0`, a transmission `< 0`,
+//! and a one-sided BSDF `wo . n_g > 0`), so photon maps and their density
+//! estimates are those of the earlier sessions bit for bit.
+//!
+//! For the dielectric interfaces (`dielectric`, `roughdielectric`,
+//! `thindielectric`) both entry points keep the samples the geometric
+//! surface sees on the other side (the medium follows the geometric side,
+//! as Mitsuba's `target_medium`); dropping them lost 2.9% in a furnace
+//! around a coarse smooth-shaded glass sphere. Beyond Mitsuba, the radiance scaling `1 / eta^2` of such a
 //! sample (and [`BsdfSample::eta`]) follows the geometric surface rather than
 //! the lobe ([`geometric_eta`]): a refraction that stays on its side is not
 //! scaled, a reflection that crosses is, so along any path the factors
@@ -251,10 +262,15 @@ impl Bsdf {
     }
 }
 
-/// The geometric-normal test of the module documentation, plus the
-/// one-sided test of `wo` against the geometric normal.
+/// The geometric-normal test of the module documentation ("Sides"), plus
+/// the one-sided test of `wo` against the geometric normal: applied only by
+/// the particle tracers' entry points (`GEO`), always true for [`eval`],
+/// [`pdf`] and [`sample`] (Mitsuba 3's convention).
 #[inline]
-fn geometry_ok(b: &Bsdf, it: &Interaction, wi: Vec3, transmission: bool) -> bool {
+fn geometry_ok<const GEO: bool>(b: &Bsdf, it: &Interaction, wi: Vec3, transmission: bool) -> bool {
+    if !GEO {
+        return true;
+    }
     let go = it.wo.dot(it.point.n);
     if b.one_sided() && !(go > 0.0) {
         return false;
@@ -269,7 +285,7 @@ fn geometry_ok(b: &Bsdf, it: &Interaction, wi: Vec3, transmission: bool) -> bool
 
 /// The relative index of a dielectric interface (`int_ior / ext_ior`; 1 for
 /// `thindielectric`, whose two sides are the same medium), `None` for the
-/// BSDFs that apply [`geometry_ok`].
+/// BSDFs to which [`geometry_ok`] applies.
 #[inline]
 fn interface_eta(b: &Bsdf) -> Option<f32> {
     match b {
@@ -325,23 +341,35 @@ pub(crate) fn geometric_eta(eta: f32, go: f32, gi: f32, eta_s: f32) -> (f32, f32
 }
 
 /// `f(wo, wi) |cos theta_i|` of the non-delta components (0 for pure delta
-/// BSDFs).
+/// BSDFs), the sides from the shading frame alone (module documentation,
+/// "Sides").
 pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
+    eval_g::<false>(b, it, wi)
+}
+
+/// [`eval`] with the geometric-normal test of the particle tracers (module
+/// documentation, "Sides"): what the photon density estimates evaluate.
+pub fn eval_geometric(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
+    eval_g::<true>(b, it, wi)
+}
+
+/// [`eval`] (`GEO` false) or [`eval_geometric`] (`GEO` true).
+fn eval_g<const GEO: bool>(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
     match b {
         Bsdf::TwoSided(t) => {
             return match t.resolve(it) {
-                Some((inner, it2)) => eval(inner, &it2, wi),
+                Some((inner, it2)) => eval_g::<GEO>(inner, &it2, wi),
                 None => Vec3::ZERO,
             };
         }
-        Bsdf::Mask(m) => return eval(&m.nested, it, wi),
+        Bsdf::Mask(m) => return eval_g::<GEO>(&m.nested, it, wi),
         Bsdf::Blend(bl) => {
             let w = bl.weight_at(it.tex());
-            return eval(&bl.a, it, wi) * (1.0 - w) + eval(&bl.b, it, wi) * w;
+            return eval_g::<GEO>(&bl.a, it, wi) * (1.0 - w) + eval_g::<GEO>(&bl.b, it, wi) * w;
         }
         Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
             return match b.perturbed(it) {
-                Some((inner, p)) if p.side_ok(wi) => eval(inner, &p.it, wi) * p.term(wi),
+                Some((inner, p)) if p.side_ok(wi) => eval_g::<GEO>(inner, &p.it, wi) * p.term(wi),
                 _ => Vec3::ZERO,
             };
         }
@@ -357,7 +385,7 @@ pub fn eval(b: &Bsdf, it: &Interaction, wi: Vec3) -> Spectrum {
         let (k, _) = geometric_eta(eta, it.wo.dot(n), wi.dot(n), eta_s);
         return if k == 1.0 { f } else { f * k };
     }
-    if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
+    if !geometry_ok::<GEO>(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return Vec3::ZERO;
     }
     eval_local(b, wo_l, wi_l, it.tex())
@@ -398,21 +426,26 @@ fn pdf_local(b: &Bsdf, wo_l: Vec3, wi_l: Vec3, uv: TexPoint) -> f32 {
 /// Solid-angle density with which [`sample`] returns `wi` through its
 /// non-delta components.
 pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
+    pdf_g::<false>(b, it, wi)
+}
+
+/// [`pdf`] (`GEO` false) or the density of [`sample_geometric`] (`GEO` true).
+fn pdf_g<const GEO: bool>(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
     match b {
         Bsdf::TwoSided(t) => {
             return match t.resolve(it) {
-                Some((inner, it2)) => pdf(inner, &it2, wi),
+                Some((inner, it2)) => pdf_g::<GEO>(inner, &it2, wi),
                 None => 0.0,
             };
         }
-        Bsdf::Mask(m) => return pdf(&m.nested, it, wi),
+        Bsdf::Mask(m) => return pdf_g::<GEO>(&m.nested, it, wi),
         Bsdf::Blend(bl) => {
             let w = bl.weight_at(it.tex());
-            return pdf(&bl.a, it, wi) * (1.0 - w) + pdf(&bl.b, it, wi) * w;
+            return pdf_g::<GEO>(&bl.a, it, wi) * (1.0 - w) + pdf_g::<GEO>(&bl.b, it, wi) * w;
         }
         Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
             return match b.perturbed(it) {
-                Some((inner, p)) if p.side_ok(wi) => pdf(inner, &p.it, wi),
+                Some((inner, p)) if p.side_ok(wi) => pdf_g::<GEO>(inner, &p.it, wi),
                 _ => 0.0,
             };
         }
@@ -421,7 +454,7 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
     let fr = b.frame(it);
     let wo_l = fr.to_local(it.wo);
     let wi_l = fr.to_local(wi);
-    if interface_eta(b).is_none() && !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
+    if interface_eta(b).is_none() && !geometry_ok::<GEO>(b, it, wi, wo_l.z * wi_l.z < 0.0) {
         return 0.0;
     }
     pdf_local(b, wo_l, wi_l, it.tex())
@@ -429,8 +462,8 @@ pub fn pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> f32 {
 
 /// [`eval`] and [`pdf`] of the same direction at once (what next-event
 /// estimation needs for its MIS weight): the same values, bit for bit. For
-/// `diffuse`, the commonest case, the shading-frame transforms and the
-/// geometric test are done once; every other BSDF calls the two.
+/// `diffuse`, the commonest case, the shading-frame transforms are done
+/// once; every other BSDF calls the two.
 #[inline]
 pub fn eval_pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> (Spectrum, f32) {
     let Bsdf::Diffuse(d) = b else {
@@ -438,39 +471,61 @@ pub fn eval_pdf(b: &Bsdf, it: &Interaction, wi: Vec3) -> (Spectrum, f32) {
     };
     let wo_l = it.shading.to_local(it.wo);
     let wi_l = it.shading.to_local(wi);
-    if !geometry_ok(b, it, wi, wo_l.z * wi_l.z < 0.0) {
-        return (Vec3::ZERO, 0.0);
-    }
     (d.eval(wo_l, wi_l, it.tex()), d.pdf(wo_l, wi_l))
 }
 
 /// Sample an incident direction. `u_lobe` chooses among components, `u`
 /// drives the direction. `None` where nothing can be sampled (the back of a
-/// one-sided BSDF, a direction that fails the geometric test, a degenerate
-/// density).
+/// one-sided BSDF in the shading frame, a degenerate density).
 ///
 /// `diffuse` is sampled inline at the caller ([`sample_diffuse`]); every
 /// other BSDF goes through the general, recursive [`sample_any`].
 #[inline]
 pub fn sample(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    sample_g::<false>(b, it, u_lobe, u)
+}
+
+/// [`sample`] with the particle tracers' geometric-normal test (module
+/// documentation, "Sides"; Mitsuba 3's `ptracer` drops such samples too):
+/// `None` also where a non-dielectric lobe's direction, or `wo` of a
+/// one-sided BSDF, is on the wrong side of the geometric normal. The same
+/// random numbers and, where both give a sample, the same sample.
+#[inline]
+pub fn sample_geometric(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    sample_g::<true>(b, it, u_lobe, u)
+}
+
+/// [`sample`] (`GEO` false) or [`sample_geometric`] (`GEO` true).
+#[inline]
+fn sample_g<const GEO: bool>(
+    b: &Bsdf,
+    it: &Interaction,
+    u_lobe: f32,
+    u: Vec2,
+) -> Option<BsdfSample> {
     match b {
-        Bsdf::Diffuse(d) => sample_diffuse(d, it, u),
-        _ => sample_any(b, it, u_lobe, u),
+        Bsdf::Diffuse(d) => sample_diffuse::<GEO>(d, it, u),
+        _ => sample_any::<GEO>(b, it, u_lobe, u),
     }
 }
 
-/// [`sample`] of any BSDF (wrappers recurse through [`sample`]).
-fn sample_any(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+/// [`sample_g`] of any BSDF (wrappers recurse through [`sample_g`]).
+fn sample_any<const GEO: bool>(
+    b: &Bsdf,
+    it: &Interaction,
+    u_lobe: f32,
+    u: Vec2,
+) -> Option<BsdfSample> {
     match b {
         Bsdf::TwoSided(t) => {
             let (inner, it2) = t.resolve(it)?;
-            return sample(inner, &it2, u_lobe, u);
+            return sample_g::<GEO>(inner, &it2, u_lobe, u);
         }
-        Bsdf::Mask(m) => return sample(&m.nested, it, u_lobe, u),
-        Bsdf::Blend(bl) => return sample_blend(b, bl, it, u_lobe, u),
+        Bsdf::Mask(m) => return sample_g::<GEO>(&m.nested, it, u_lobe, u),
+        Bsdf::Blend(bl) => return sample_blend::<GEO>(b, bl, it, u_lobe, u),
         Bsdf::NormalMap(_) | Bsdf::BumpMap(_) => {
             let (inner, p) = b.perturbed(it)?;
-            let mut s = sample(inner, &p.it, u_lobe, u)?;
+            let mut s = sample_g::<GEO>(inner, &p.it, u_lobe, u)?;
             if !p.side_ok(s.wi) {
                 return None;
             }
@@ -480,15 +535,20 @@ fn sample_any(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSa
         }
         _ => {}
     }
-    sample_plain(b, it, u_lobe, u)
+    sample_plain::<GEO>(b, it, u_lobe, u)
 }
 
-/// [`sample`] of a plain (non-wrapper) BSDF through the general dispatch
+/// [`sample_g`] of a plain (non-wrapper) BSDF through the general dispatch
 /// (`diffuse` takes [`sample_diffuse`], which is tested against this).
-fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+fn sample_plain<const GEO: bool>(
+    b: &Bsdf,
+    it: &Interaction,
+    u_lobe: f32,
+    u: Vec2,
+) -> Option<BsdfSample> {
     let fr = b.frame(it);
     let wo_l = fr.to_local(it.wo);
-    if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
+    if GEO && b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
         return None;
     }
     let uv = it.tex();
@@ -513,7 +573,9 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
     }?;
     let wi = fr.to_world(s.wi).normalize_or_zero();
     let eta = interface_eta(b);
-    if wi == Vec3::ZERO || (eta.is_none() && !geometry_ok(b, it, wi, s.lobe.is_transmission())) {
+    if wi == Vec3::ZERO
+        || (eta.is_none() && !geometry_ok::<GEO>(b, it, wi, s.lobe.is_transmission()))
+    {
         return None;
     }
     let mut s = BsdfSample { wi, ..s };
@@ -544,19 +606,19 @@ fn sample_plain(b: &Bsdf, it: &Interaction, u_lobe: f32, u: Vec2) -> Option<Bsdf
     ok.then_some(s)
 }
 
-/// [`sample`] of a plain `diffuse`, the commonest case, without the general
-/// dispatch (the frame choice, the lobe match, the one-sided test done
-/// twice): the same tests on the same values, so the same sample bit for
-/// bit (tested against [`sample_plain`]).
+/// [`sample_g`] of a plain `diffuse`, the commonest case, without the
+/// general dispatch (the frame choice, the lobe match, the one-sided test
+/// done twice): the same tests on the same values, so the same sample bit
+/// for bit (tested against [`sample_plain`]).
 #[inline]
-fn sample_diffuse(d: &Diffuse, it: &Interaction, u: Vec2) -> Option<BsdfSample> {
+fn sample_diffuse<const GEO: bool>(d: &Diffuse, it: &Interaction, u: Vec2) -> Option<BsdfSample> {
     let go = it.wo.dot(it.point.n);
-    if !(go > 0.0) {
+    if GEO && !(go > 0.0) {
         return None;
     }
     let s = d.sample(it.shading.to_local(it.wo), it.tex(), u)?;
     let wi = it.shading.to_world(s.wi).normalize_or_zero();
-    if wi == Vec3::ZERO || !(go * wi.dot(it.point.n) > 0.0) {
+    if wi == Vec3::ZERO || (GEO && !(go * wi.dot(it.point.n) > 0.0)) {
         return None;
     }
     let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
@@ -564,7 +626,7 @@ fn sample_diffuse(d: &Diffuse, it: &Interaction, u: Vec2) -> Option<BsdfSample> 
 }
 
 /// [`sample`] of a `blendbsdf` (see [`blendbsdf`] for the weights).
-fn sample_blend(
+fn sample_blend<const GEO: bool>(
     b: &Bsdf,
     bl: &BlendBsdf,
     it: &Interaction,
@@ -578,12 +640,12 @@ fn sample_blend(
     } else {
         (&bl.a, 1.0 - w, (u_lobe - w) / (1.0 - w))
     };
-    let mut s = sample(inner, it, u2.min(1.0 - f32::EPSILON / 2.0), u)?;
+    let mut s = sample_g::<GEO>(inner, it, u2.min(1.0 - f32::EPSILON / 2.0), u)?;
     if s.delta {
         s.pdf *= p;
     } else {
-        s.pdf = pdf(b, it, s.wi);
-        s.weight = eval(b, it, s.wi) / s.pdf;
+        s.pdf = pdf_g::<GEO>(b, it, s.wi);
+        s.weight = eval_g::<GEO>(b, it, s.wi) / s.pdf;
     }
     let ok = s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite();
     ok.then_some(s)
@@ -671,7 +733,8 @@ fn has_smooth_nested(b: &Bsdf) -> bool {
 /// bound: it leaves out the single-scattering energy loss); `dielectric`
 /// `F R_s + (1 - F) T_s` (without the radiance scaling); `plastic` the exact
 /// integral `R_s F_o + rho' (1 - F_o)(1 - F_dr(eta)) / eta^2`. Zero where
-/// `wo` is on the back of a one-sided BSDF.
+/// `wo` is on the back (of the shading frame, as [`eval`]) of a one-sided
+/// BSDF.
 pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
     match b {
         Bsdf::TwoSided(t) => {
@@ -692,9 +755,6 @@ pub fn albedo(b: &Bsdf, it: &Interaction) -> Spectrum {
             };
         }
         _ => {}
-    }
-    if b.one_sided() && !(it.wo.dot(it.point.n) > 0.0) {
-        return Vec3::ZERO;
     }
     let wo_l = b.frame(it).to_local(it.wo);
     let uv = it.tex();
@@ -778,7 +838,7 @@ mod eval_pdf_tests {
             Bsdf::diffuse(Vec3::new(0.7, 0.5, 0.2)),
             Bsdf::diffuse(Vec3::ZERO),
         ];
-        let mut some = 0;
+        let (mut some, mut some_g) = (0, 0);
         for i in 0..20000u64 {
             let mut s = Sampler::new(11, i, 0);
             let ns = warp::square_to_uniform_sphere(s.next_2d());
@@ -791,7 +851,11 @@ mod eval_pdf_tests {
             let u = s.next_2d();
             for b in &bsdfs {
                 let fast = sample(b, &it, 0.5, u);
-                let general = sample_plain(b, &it, 0.5, u);
+                let general = sample_plain::<false>(b, &it, 0.5, u);
+                let (fast_g, general_g) = (
+                    sample_geometric(b, &it, 0.5, u),
+                    sample_plain::<true>(b, &it, 0.5, u),
+                );
                 some += fast.is_some() as u32;
                 let key = |x: Option<BsdfSample>| {
                     x.map(|x| {
@@ -806,10 +870,14 @@ mod eval_pdf_tests {
                     })
                 };
                 assert_eq!(key(fast), key(general));
+                assert_eq!(key(fast_g), key(general_g));
+                some_g += fast_g.is_some() as u32;
             }
         }
-        // Both outcomes occur (wo on either side of the tilted normals).
+        // Both outcomes occur (wo on either side of the normals), and the
+        // geometric test drops some samples the shading frame keeps.
         assert!(some > 5000 && some < 35000, "{some}");
+        assert!(some_g > 5000 && some_g < some, "{some_g} {some}");
     }
 
     /// `eval_pdf` returns what `eval` and `pdf` return, bit for bit, for

@@ -380,22 +380,41 @@ fn one_sided_from_the_back() {
             }
             assert_eq!(albedo(b, &it), Vec3::ZERO);
         }
-        // Shading front but geometric back (a bent interpolated normal):
-        // black as well.
+        // Shading front but geometric back (a bent interpolated normal).
+        // Until parity18 this was black too; now, as in Mitsuba 3, the
+        // sides are the shading frame's alone (module documentation,
+        // "Sides"): the values are those with the geometric normal along
+        // the shading one, exactly. The particle tracers' entry points
+        // keep the old geometric test: black.
         let mut it = interaction(dir(30.0, 0.0));
         it.point.n = (it.shading.n - 2.0 * it.wo).normalize();
         assert!(it.wo.dot(it.point.n) < 0.0 && it.wo.dot(it.shading.n) > 0.0);
+        let mut flat = it;
+        flat.point.n = flat.shading.n;
         let wi = it.shading.to_world(dir(10.0, 2.0));
-        assert_eq!(eval(b, &it, wi), Vec3::ZERO);
-        assert!(sample(b, &it, 0.3, Vec2::new(0.4, 0.6)).is_none());
-        // And a sample that would leave below the geometric surface is
-        // refused: wi on the shading front but the geometric back.
+        let u = Vec2::new(0.4, 0.6);
+        assert_eq!(eval(b, &it, wi), eval(b, &flat, wi));
+        assert_eq!(pdf(b, &it, wi), pdf(b, &flat, wi));
+        assert!(!has_smooth(b) || eval(b, &it, wi).max_element() > 0.0);
+        assert_eq!(sample(b, &it, 0.3, u), sample(b, &flat, 0.3, u));
+        assert!(sample(b, &it, 0.3, u).is_some());
+        assert_eq!(eval_geometric(b, &it, wi), Vec3::ZERO);
+        assert!(sample_geometric(b, &it, 0.3, u).is_none());
+        assert_eq!(sample_geometric(b, &flat, 0.3, u), sample(b, &flat, 0.3, u));
+        // And a direction below the geometric surface (wi on the shading
+        // front but the geometric back): kept (the ray then enters the
+        // object, as Mitsuba's does), refused by the geometric entry points.
         let mut it = interaction(dir(0.0, 0.0));
         it.point.n = (it.shading.n + 0.9 * it.shading.s).normalize();
+        let mut flat = it;
+        flat.point.n = flat.shading.n;
         let wi = it.shading.to_world(dir(80.0, std::f32::consts::PI));
         assert!(wi.dot(it.point.n) < 0.0 && it.wo.dot(it.point.n) > 0.0);
-        assert_eq!(eval(b, &it, wi), Vec3::ZERO);
-        assert_eq!(pdf(b, &it, wi), 0.0);
+        assert_eq!(eval(b, &it, wi), eval(b, &flat, wi));
+        assert_eq!(pdf(b, &it, wi), pdf(b, &flat, wi));
+        assert!(!has_smooth(b) || pdf(b, &it, wi) > 0.0);
+        assert_eq!(eval_geometric(b, &it, wi), Vec3::ZERO);
+        assert_eq!(pdf_g::<true>(b, &it, wi), 0.0);
     }
 }
 
