@@ -200,36 +200,7 @@ fn wavefront_image_is_the_scalar_image() {
 fn smooth_normals_wavefront_is_the_scalar_image() {
     let make = |wf: bool| {
         let mut s = cornell(32, wf);
-        let mut bent = 0;
-        for sh in s.shapes.iter_mut() {
-            if sh.emitter.is_some() || !sh.name.contains("box") {
-                continue;
-            }
-            let Geometry::Mesh(m) = &mut sh.geometry else {
-                continue;
-            };
-            let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len() as f32;
-            let mut n = vec![Vec3::ZERO; m.positions.len()];
-            for &[a, b, cc] in &m.indices {
-                let (p0, p1, p2) = (
-                    m.positions[a as usize],
-                    m.positions[b as usize],
-                    m.positions[cc as usize],
-                );
-                let f = (p1 - p0).cross(p2 - p0).normalize();
-                for i in [a, b, cc] {
-                    n[i as usize] = f;
-                }
-            }
-            // Each vertex's normal: its face's, pulled towards the
-            // outward direction from the block's centre.
-            for (ni, p) in n.iter_mut().zip(&m.positions) {
-                *ni = (*ni + 0.5 * (*p - c).normalize()).normalize();
-            }
-            m.normals = Some(n);
-            bent += 1;
-        }
-        assert_eq!(bent, 2, "the Cornell box has two blocks");
+        bend_block_normals(&mut s);
         s
     };
     let (wf, sc) = both_ways(make, Backend::default_available(), 16, 4);
@@ -239,6 +210,63 @@ fn smooth_normals_wavefront_is_the_scalar_image() {
     let (flat, _) = both_ways(|w| cornell(32, w), Backend::default_available(), 16, 4);
     let e = relmse(&wf.img, &flat.img);
     assert!(e > 1e-4, "the bent normals change the image: {e:e}");
+}
+
+/// The two blocks of `s` given per-vertex normals that lean by up to ~25
+/// degrees from their faces (each face's normal pulled towards the outward
+/// direction from the block's centre), so shading and geometric normals
+/// disagree about many directions' sides.
+fn bend_block_normals(s: &mut Scene) {
+    let mut bent = 0;
+    for sh in s.shapes.iter_mut() {
+        if sh.emitter.is_some() || !sh.name.contains("box") {
+            continue;
+        }
+        let Geometry::Mesh(m) = &mut sh.geometry else {
+            continue;
+        };
+        let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len() as f32;
+        let mut n = vec![Vec3::ZERO; m.positions.len()];
+        for &[a, b, cc] in &m.indices {
+            let (p0, p1, p2) = (
+                m.positions[a as usize],
+                m.positions[b as usize],
+                m.positions[cc as usize],
+            );
+            let f = (p1 - p0).cross(p2 - p0).normalize();
+            for i in [a, b, cc] {
+                n[i as usize] = f;
+            }
+        }
+        // Each vertex's normal: its face's, pulled towards the
+        // outward direction from the block's centre.
+        for (ni, p) in n.iter_mut().zip(&m.positions) {
+            *ni = (*ni + 0.5 * (*p - c).normalize()).normalize();
+        }
+        m.normals = Some(n);
+        bent += 1;
+    }
+    assert_eq!(bent, 2, "the Cornell box has two blocks");
+}
+
+/// [`twosided_box`] with the blocks' normals bent ([`bend_block_normals`]):
+/// the SIMD kernel's back-side lanes with shading normals that disagree
+/// with the geometric ones, which (since parity18, as Mitsuba 3 and the
+/// scalar `bsdf`) decide sides by the shading frame alone. The same
+/// tolerances as [`wavefront_image_is_the_scalar_image`].
+#[test]
+fn smooth_twosided_wavefront_is_the_scalar_image() {
+    let make = |wf: bool| {
+        let mut s = twosided_box(32, wf, true);
+        bend_block_normals(&mut s);
+        s
+    };
+    let (wf, sc) = both_ways(make, Backend::default_available(), 16, 6);
+    assert_log(
+        &wf,
+        "path: wavefront (all 9 shapes meshes, all BSDFs diffuse (9 twosided)",
+    );
+    assert_same_as_scalar(&wf, &sc, "smooth two-sided box");
 }
 
 /// The box of two-sided diffuse surfaces seen from both sides
