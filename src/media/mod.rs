@@ -51,7 +51,13 @@
 //! channel's, so that an estimator can either weight by the sampling
 //! channel alone (Mitsuba 3's `volpath` in RGB) or combine the three
 //! channels' strategies by the balance heuristic, `f / mean_c(p_c)`
-//! (Mitsuba 3's `volpathmis`; pbrt-v4's `r_u`).
+//! (Mitsuba 3's `volpathmis`; pbrt-v4's `r_u`). A single channel's weight
+//! is biased in a homogeneous medium whose extinction is 0 in one channel
+//! and not in another ([`has_lone_zero`]: the zero channel never collides):
+//! a caller that passes no ratio ([`Medium::sample_free_flight`], the
+//! photon passes) then gets a distance drawn from the channels' mixture,
+//! weight `f / mean_c(p_c)` (`mixture_free_flight`), and `volpath` passes
+//! its ratio there and weights those decisions by the balance heuristic.
 //!
 //! **Emission** (a caustica extension: Mitsuba 3 has no emitting media; the
 //! convention is pbrt-v4's `Le`/`Lescale`, §11.1.4, in RGB without pbrt's
@@ -228,6 +234,13 @@ impl Medium {
         self.emission != Vec3::ZERO
     }
 
+    /// Whether this is a homogeneous medium whose extinction is zero in one
+    /// channel and positive in another ([`has_lone_zero`]).
+    #[inline]
+    pub fn has_lone_zero_extinction(&self) -> bool {
+        matches!(self.density, Density::Homogeneous { sigma_t, .. } if has_lone_zero(sigma_t))
+    }
+
     /// Whether the coefficients are the same everywhere.
     pub fn is_homogeneous(&self) -> bool {
         matches!(self.density, Density::Homogeneous { .. })
@@ -284,7 +297,12 @@ impl Medium {
     /// Sample a free-flight distance along `o + t d` (`d` unit), `t` in
     /// `[0, tmax]` (`tmax` may be infinite), with the densities of colour
     /// channel `channel` (0, 1 or 2); `rng` gives uniform numbers in
-    /// [0, 1). See [`FreeFlight`] for what is returned.
+    /// [0, 1). See [`FreeFlight`] for what is returned. For an estimator
+    /// that weights by [`FreeFlight::weight`] alone: in a homogeneous medium
+    /// whose extinction is zero in one channel and not in another
+    /// ([`has_lone_zero`]) `channel` is not used and the distance comes from
+    /// the three channels' mixture (`mixture_free_flight`), so that such a
+    /// weight is unbiased there.
     pub fn sample_free_flight(
         &self,
         o: Vec3,
@@ -303,7 +321,11 @@ impl Medium {
     /// emission at a tentative collision reached with ratio `r'` (the
     /// null-collision decisions so far) is then scaled by `mean(r) /
     /// mean(r r')`, so that the caller's `beta E / mean(r)` weights it by
-    /// `1 / mean(r r')`, its own balance weight (pbrt-v4's `r_e`).
+    /// `1 / mean(r r')`, its own balance weight (pbrt-v4's `r_e`). Such an
+    /// estimator (`volpathmis`) passes `Some` in every medium, emissive or
+    /// not: it then always gets `channel`'s sampling and the ratios its
+    /// balance heuristic needs, zero channels included; `None` is
+    /// [`Medium::sample_free_flight`]'s weight-alone contract.
     pub fn sample_free_flight_emissive(
         &self,
         o: Vec3,
@@ -324,6 +346,12 @@ impl Medium {
                 } else {
                     Vec3::ZERO
                 };
+                if mis_ratio.is_none() && has_lone_zero(s) {
+                    // The sampling channel's density would be zero where
+                    // another channel's throughput is not (see
+                    // `mixture_free_flight`).
+                    return mixture_free_flight(s, *albedo, tmax, u, emission);
+                }
                 let t = if sc > 0.0 {
                     exp_step(sc, u)
                 } else {
@@ -470,6 +498,82 @@ impl Medium {
                 }
                 Vec3::ZERO
             }
+        }
+    }
+}
+
+/// Whether extinction `s` is zero in one channel and positive in another
+/// (e.g. `sigma_t = (1, 0, 0.5)`): there a single channel's free-flight
+/// density cannot weight the others (see `mixture_free_flight`).
+#[inline]
+pub fn has_lone_zero(s: Vec3) -> bool {
+    s.cmpeq(Vec3::ZERO).any() && s.cmpgt(Vec3::ZERO).any()
+}
+
+/// A homogeneous free flight drawn from the mixture of the three channels'
+/// densities, `q = mean_k p_k` (one-sample MIS by the balance heuristic,
+/// Veach 1997, §9.2.4; per segment, the form of Miller et al. 2019's
+/// spectral MIS that needs no path history), for the estimators that
+/// weight by [`FreeFlight::weight`] alone (`volpath`, the photon passes)
+/// in a medium with [`has_lone_zero`] extinction. Per channel the weight
+/// is `f_c / q`: at a collision at `t`, `albedo_c s_c exp(-s_c t) / mean_k
+/// s_k exp(-s_k t)`; at the end `d` of the segment, `T_c(d) / mean_k
+/// T_k(d)`, with `T_k(inf) = 1` exactly where `s_k = 0` (a channel of zero
+/// extinction passes to infinity: the ray leaves an unbounded medium only
+/// by it). `q > 0` wherever any channel's `f_c > 0`, so every channel is
+/// unbiased, and `f_c / q <= 3 f_c / p_c` bounds the weights. With the
+/// path's channel instead (Mitsuba 3's `volpath`, which gives NaN here), a
+/// channel of zero extinction never collides, so the paths that channel
+/// drew lost every other channel's scattered light, and in an unbounded
+/// medium the others' paths never escaped with the zero channel's light.
+/// The mixture's channel is `floor(3u)` and the distance is drawn from the
+/// rest, `3u - floor(3u)` (uniform given the channel), so one number is
+/// used as before. The ratio is one: `q` does not depend on the path's
+/// channel.
+fn mixture_free_flight(s: Vec3, albedo: Vec3, tmax: f32, u: f32, emission: Vec3) -> FreeFlight {
+    let x = u * 3.0;
+    let k = (x as usize).min(2);
+    let v = (x - k as f32).clamp(0.0, 1.0 - f32::EPSILON);
+    let sk = s[k];
+    let t = if sk > 0.0 {
+        exp_step(sk, v)
+    } else {
+        f32::INFINITY
+    };
+    // Per channel the log of its density (collision) or probability
+    // (escape), -inf where it is zero; divided by the largest term so
+    // nothing overflows or underflows to 0 / 0 (the largest is 1, so the
+    // mean is at least 1/3).
+    let ratio_to_mean = |l: Vec3| {
+        let m = l.max_element();
+        let e = |x: f32| (x - m).exp();
+        let p = Vec3::new(e(l.x), e(l.y), e(l.z));
+        p / ((p.x + p.y + p.z) / 3.0)
+    };
+    if t < tmax {
+        let l = |s: f32| {
+            if s > 0.0 {
+                s.ln() - s * t
+            } else {
+                f32::NEG_INFINITY
+            }
+        };
+        FreeFlight {
+            t: Some(t),
+            weight: albedo * ratio_to_mean(Vec3::new(l(s.x), l(s.y), l(s.z))),
+            ratio: Vec3::ONE,
+            truncated: false,
+            emission,
+        }
+    } else {
+        // A zero channel's escape probability is 1, the largest term.
+        let l = |s: f32| if s > 0.0 { -s * tmax } else { 0.0 };
+        FreeFlight {
+            t: None,
+            weight: ratio_to_mean(Vec3::new(l(s.x), l(s.y), l(s.z))),
+            ratio: Vec3::ONE,
+            truncated: false,
+            emission,
         }
     }
 }
@@ -659,6 +763,96 @@ mod tests {
         let mean = sum / n as f32;
         let want = tr(s, 1.0);
         assert!((mean - want).abs().max_element() < 0.02, "{mean} vs {want}");
+    }
+
+    /// Mean and standard error of `n` free flights' weight on escapes,
+    /// weight on collisions, and weight times distance on collisions.
+    fn flight_moments(
+        m: &Medium,
+        tmax: f32,
+        channel: usize,
+        n: usize,
+        seed: u64,
+    ) -> [(Vec3, Vec3); 3] {
+        let mut rng = lcg(seed);
+        let mut sum = [glam::DVec3::ZERO; 3];
+        let mut sq = [glam::DVec3::ZERO; 3];
+        for _ in 0..n {
+            let f = m.sample_free_flight(Vec3::ZERO, Vec3::X, tmax, channel, &mut rng);
+            assert!(f.weight.is_finite(), "{f:?}");
+            let w = f.weight.as_dvec3();
+            let x = match f.t {
+                None => [w, glam::DVec3::ZERO, glam::DVec3::ZERO],
+                Some(t) => [glam::DVec3::ZERO, w, w * t as f64],
+            };
+            for i in 0..3 {
+                sum[i] += x[i];
+                sq[i] += x[i] * x[i];
+            }
+        }
+        let n = n as f64;
+        [0, 1, 2].map(|i| {
+            let mean = sum[i] / n;
+            let var = (sq[i] / n - mean * mean).max(glam::DVec3::ZERO);
+            (mean.as_vec3(), (var / n).as_vec3().powf(0.5))
+        })
+    }
+
+    #[test]
+    fn a_zero_extinction_channel_is_unbiased_whichever_channel_samples() {
+        // sigma_t = (1, 0, 0.5), albedo (0.8, 0.5, 0.6), over d = 1.5 and
+        // an unbounded segment. Exact per channel: E[w; escape] = T_c(d) =
+        // exp(-s_c d) (T_c(inf) = [s_c = 0]), E[w; collision] = a_c (1 -
+        // T_c(d)), E[w t; collision] = a_c (1 - T_c(d) (1 + s_c d)) / s_c
+        // (0 where s_c = 0). For `volpath`'s weight alone the answer must
+        // not depend on the path's channel: with that channel's density
+        // (the old code, Mitsuba 3's volpath) channel 1 never collides and
+        // gave red and blue 0 on collisions. `volpathmis`'s contract
+        // (`Some` ratio) keeps the channel's own density and weights each
+        // channel's E[w / mean r] over the channels (checked in
+        // tests/media.rs). 200000 flights, weights bounded by 3 (the
+        // mixture): tolerance 5 of the measured standard errors plus 1e-4.
+        let s = Vec3::new(1.0, 0.0, 0.5);
+        let a = Vec3::new(0.8, 0.5, 0.6);
+        let m = Medium::homogeneous("m", s, a, Phase::Isotropic);
+        for d in [1.5f32, f32::INFINITY] {
+            let t = tr(s, d);
+            let tt = |c: usize| {
+                if s[c] > 0.0 {
+                    let sd = if d.is_finite() { s[c] * d } else { 0.0 };
+                    let td = if d.is_finite() {
+                        t[c] * (1.0 + sd)
+                    } else {
+                        0.0
+                    };
+                    a[c] * (1.0 - td) / s[c]
+                } else {
+                    0.0
+                }
+            };
+            let coll = Vec3::select(s.cmpgt(Vec3::ZERO), a * (Vec3::ONE - t), Vec3::ZERO);
+            let want = [t, coll, Vec3::new(tt(0), tt(1), tt(2))];
+            for channel in 0..3 {
+                let got = flight_moments(&m, d, channel, 200_000, 3 + channel as u64);
+                for (i, ((mean, se), w)) in got.iter().zip(want).enumerate() {
+                    let tol = *se * 5.0 + Vec3::splat(1e-4);
+                    assert!(
+                        (*mean - w).abs().cmple(tol).all(),
+                        "d {d} channel {channel} moment {i}: {mean} vs {w} (tol {tol})"
+                    );
+                }
+            }
+        }
+        // Grey or all-positive extinction keeps the channel's own density
+        // (bit for bit the old sampling): channel 2 draws from s = 0.5.
+        let m = Medium::homogeneous("m", Vec3::new(1.0, 2.0, 0.5), a, Phase::Isotropic);
+        let mut rng = lcg(9);
+        let f = m.sample_free_flight(Vec3::ZERO, Vec3::X, 1e9, 2, &mut rng);
+        let mut rng = lcg(9);
+        let u = rng();
+        assert_eq!(f.t, Some(exp_step(0.5, u)));
+        assert!(has_lone_zero(Vec3::new(0.0, 1.0, 1.0)));
+        assert!(!has_lone_zero(Vec3::ZERO) && !has_lone_zero(Vec3::ONE));
     }
 
     #[test]

@@ -32,8 +32,22 @@
 //! combines the three channels' sampling strategies by the balance
 //! heuristic, `f / mean_c p_c` (Mitsuba 3's `volpathmis`, which does this
 //! "spectral MIS" over the RGB channels; in a grey medium both are the same
-//! estimator). `volpath` is unbiased where every channel's coefficients are
-//! nonzero wherever another's are; `volpathmis` is unbiased always.
+//! estimator). Mitsuba 3's `volpath` is biased (it gives NaN) in a
+//! homogeneous medium whose `sigma_t` is exactly 0 in a channel and not in
+//! another, e.g. `(1, 0, 0.5)`: the zero channel's density never collides,
+//! so the third of the paths it draws lose the other channels' scattered
+//! light (2/3 of the single scattering), and in an unbounded medium the
+//! others' paths never escape with the zero channel's light (1/3 of it).
+//! caustica's `volpath` weights the decisions made in such a medium, and
+//! those alone, by the balance heuristic over the channels, `f / mean_c
+//! p_c` (Miller et al. 2019, *A null-scattering path integral formulation
+//! of light transport*, its spectral MIS; valid MIS weights because they
+//! sum to one over the channels and a channel's weight is nonzero only
+//! where its density is), so it is unbiased whatever channel is 0 and is
+//! unchanged, random numbers included, in every other medium
+//! (`tests/media_zero_channel.rs`). Heterogeneous media decide collisions
+//! with the channels' mean (see [`crate::media`]) and need none of this.
+//! `volpathmis` is unbiased always.
 //!
 //! `prb` is Mitsuba's differentiable surface path tracer; its primal image
 //! is the path tracer's, and it ignores media as Mitsuba's does.

@@ -11,8 +11,12 @@
 //! `null` boundary (crossed: the medium changes, the depth does not) or an
 //! ordinary surface (emission with MIS, light sampling with the shadow
 //! ray's transmittance, BSDF sampling). Throughput is kept as `beta = f /
-//! p_ch` and, for `volpathmis`, `r = p_c / p_ch` per channel, a
-//! contribution being `beta L / mean(r)` (pbrt-v4's `r_u`). An emitting
+//! p_ch` and `r = p_c / p_ch` per channel, a contribution being `beta L /
+//! mean(r)` (pbrt-v4's `r_u`): `r` takes every medium's decisions for
+//! `volpathmis`, and for `volpath` only those in a homogeneous medium with
+//! a zero channel ([`crate::media::has_lone_zero`]), so it stays one, and
+//! the contribution `beta L`, wherever `volpath` crosses no such medium
+//! (the estimator and the random numbers as before). An emitting
 //! medium (`Le`, a caustica extension) adds each segment's emission
 //! estimate ([`crate::media::FreeFlight::emission`]: exact in a homogeneous
 //! medium, collected at every real and null collision of delta tracking in
@@ -55,18 +59,20 @@ pub(crate) fn medium_point(p: Vec3, wo: Vec3) -> Interaction {
     }
 }
 
-/// `beta / mean(r)` for `volpathmis`, `beta` for `volpath`.
+/// `beta / mean(r)`: the balance heuristic over the channels of the
+/// decisions `r` records (all of them for `volpathmis`; for `volpath` those
+/// in media with a zero channel, so `r` is one and this is `beta` wherever
+/// no such medium was crossed).
 #[inline]
-fn weighted(beta: Vec3, r: Vec3, mis: bool) -> Vec3 {
-    if mis {
-        let m = (r.x + r.y + r.z) / 3.0;
-        if m > 0.0 {
-            beta / m
-        } else {
-            Vec3::ZERO
-        }
+fn weighted(beta: Vec3, r: Vec3) -> Vec3 {
+    if r == Vec3::ONE {
+        return beta;
+    }
+    let m = (r.x + r.y + r.z) / 3.0;
+    if m > 0.0 {
+        beta / m
     } else {
-        beta
+        Vec3::ZERO
     }
 }
 
@@ -175,19 +181,24 @@ pub(crate) fn li(
             let med = &media.media[m];
             let t_end = hit.map_or(f32::INFINITY, |h| h.t);
             let mut rng = || sampler.next_1d();
-            let ff = if med.is_emissive() {
-                let mis_ratio = if mis { Some(r) } else { None };
-                med.sample_free_flight_emissive(ray.o, ray.d, t_end, channel, mis_ratio, &mut rng)
-            } else {
-                med.sample_free_flight(ray.o, ray.d, t_end, channel, &mut rng)
-            };
+            // The path's channel draws the distance. `volpathmis` weights
+            // every medium's decisions by the balance heuristic over the
+            // channels (`r`); `volpath` by that channel's density alone
+            // (Mitsuba 3's volpath) except in a homogeneous medium whose
+            // extinction is 0 in a channel and not in another, where that
+            // density vanishes for the other channels' collisions: its
+            // decisions join `r` (see the parent module).
+            let balanced = mis || med.has_lone_zero_extinction();
+            let mis_ratio = if balanced { Some(r) } else { None };
+            let ff =
+                med.sample_free_flight_emissive(ray.o, ray.d, t_end, channel, mis_ratio, &mut rng);
             if ff.truncated {
                 stats.truncated += 1;
             }
             if ff.emission != Vec3::ZERO {
                 // The segment's emission with the throughput before it (no
                 // light sampling competes: media are not in the light list).
-                let e = weighted(beta, r, mis) * ff.emission;
+                let e = weighted(beta, r) * ff.emission;
                 if e.is_finite() {
                     l += e;
                 } else {
@@ -195,7 +206,9 @@ pub(crate) fn li(
                 }
             }
             beta *= ff.weight;
-            r *= ff.ratio;
+            if balanced {
+                r *= ff.ratio;
+            }
             if !beta.is_finite() {
                 stats.guarded += 1;
                 break;
@@ -232,7 +245,7 @@ pub(crate) fn li(
                                     } else {
                                         power_heuristic(ls.pdf, med.phase.pdf(wo, ls.wi))
                                     };
-                                    l += weighted(beta, r, mis) * tr * ls.weight * (ph * w);
+                                    l += weighted(beta, r) * tr * ls.weight * (ph * w);
                                 }
                             }
                         }
@@ -259,7 +272,7 @@ pub(crate) fn li(
                 });
                 ray = Ray::new(p, ps.wi);
                 depth += 1;
-                if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+                if !roulette(params, &mut beta, r, eta_scale, depth, sampler) {
                     break;
                 }
                 continue;
@@ -269,7 +282,7 @@ pub(crate) fn li(
             if ctx.lights.has_environment() && !(depth == 0 && params.hide_emitters) {
                 let le = ctx.lights.env_radiance(scene, ray.d);
                 let w = emission_weight(prev.as_ref(), |_| ctx.lights.pdf_env(scene, ray.d));
-                l += weighted(beta, r, mis) * le * w;
+                l += weighted(beta, r) * le * w;
             }
             break;
         };
@@ -294,7 +307,7 @@ pub(crate) fn li(
                         let w = emission_weight(prev.as_ref(), |p| {
                             ctx.lights.pdf_area(scene, e, &p.point, &it.point)
                         });
-                        l += weighted(beta, r, mis) * le * w;
+                        l += weighted(beta, r) * le * w;
                     }
                 }
             }
@@ -327,7 +340,7 @@ pub(crate) fn li(
                             } else {
                                 power_heuristic(ls.pdf, bsdf::pdf(b, &it, ls.wi))
                             };
-                            l += weighted(beta, r, mis) * f * ls.weight * tr * w;
+                            l += weighted(beta, r) * f * ls.weight * tr * w;
                         }
                     }
                 }
@@ -353,7 +366,7 @@ pub(crate) fn li(
             }
             medium = media.after_crossing(si, it.point.n, bs.wi, medium);
             ray = it.point.spawn_ray(bs.wi.normalize());
-            if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+            if !roulette(params, &mut beta, r, eta_scale, depth, sampler) {
                 break;
             }
             continue;
@@ -387,7 +400,7 @@ pub(crate) fn li(
         }
         ray = it.point.spawn_ray(bs.wi.normalize());
         depth += 1;
-        if !roulette(params, &mut beta, r, mis, eta_scale, depth, sampler) {
+        if !roulette(params, &mut beta, r, eta_scale, depth, sampler) {
             break;
         }
     }
@@ -401,13 +414,12 @@ fn roulette(
     params: &Path,
     beta: &mut Vec3,
     r: Vec3,
-    mis: bool,
     eta_scale: f32,
     depth: u32,
     sampler: &mut Sampler,
 ) -> bool {
     let u_rr = sampler.next_1d();
-    let m = weighted(*beta, r, mis).max_element();
+    let m = weighted(*beta, r).max_element();
     if !(m > 0.0) {
         return false;
     }
