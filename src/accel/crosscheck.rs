@@ -168,7 +168,10 @@ pub fn generate_rays(scene: &Scene, n: usize, seed: u64) -> Vec<TestRay> {
                 .flat_map(|k| [c.centre(k, 1.0 / 3.0).0, c.centre(k, 2.0 / 3.0).0])
                 .map(|p| p.as_vec3())
                 .collect(),
-            Geometry::Sphere { .. } | Geometry::Cylinder(_) | Geometry::Instance(_) => vec![],
+            Geometry::Sphere { .. }
+            | Geometry::Cylinder(_)
+            | Geometry::Instance(_)
+            | Geometry::SdfGrid(_) => vec![],
         })
         .collect();
     (0..n)
@@ -570,6 +573,7 @@ fn grazes_simple(g: &Geometry, o: glam::DVec3, d: glam::DVec3, prim: u32) -> boo
             (perp - *radius as f64).abs() <= BOUNDARY_TOLERANCE * scale
         }
         Geometry::Curves(c) => curve_grazes(c, o, d, prim),
+        Geometry::SdfGrid(g) => sdf_grazes(g, o, d, prim),
         Geometry::Cylinder(_) | Geometry::Instance(_) => false,
     }
 }
@@ -702,4 +706,29 @@ pub fn crosscheck(
         }
     }
     rep
+}
+
+/// Whether a hit or miss of voxel `prim` of an SDF grid by the line is
+/// decided by rounding: moving the origin by [`BOUNDARY_TOLERANCE`] of the
+/// coordinates' magnitude along any axis changes the answer of
+/// [`crate::scene::shapes::sdfgrid::SdfGrid::intersect`] (a ray along a
+/// voxel's face or edge, or tangent to the surface). Both backends call
+/// that function; they differ only in how an instance's ray is transformed.
+fn sdf_grazes(
+    g: &crate::scene::shapes::sdfgrid::SdfGrid,
+    o: glam::DVec3,
+    d: glam::DVec3,
+    prim: u32,
+) -> bool {
+    let (of, df) = (o.as_vec3(), d.as_vec3());
+    let hit = |p: Vec3| g.intersect(prim, p, df, 0.0, f32::INFINITY).is_some();
+    let base = hit(of);
+    let b = g.bounds();
+    let scale = o.abs().max_element() + b.min.abs().max(b.max.abs()).max_element() as f64;
+    let eps = (BOUNDARY_TOLERANCE * scale) as f32;
+    (0..6).any(|k| {
+        let mut p = of;
+        p[k / 2] += if k % 2 == 0 { eps } else { -eps };
+        hit(p) != base
+    })
 }

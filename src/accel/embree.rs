@@ -47,6 +47,7 @@ use crate::scene::Geometry;
 mod cull;
 mod curve;
 mod packet;
+mod sdfgrid;
 mod stream;
 pub use packet::{embree_runs_avx2, embree_runs_avx512};
 
@@ -272,6 +273,8 @@ pub struct EmbreeScene {
     /// Boxed so that their addresses stay put while the vector grows.
     #[allow(clippy::vec_box)]
     cylinders: Vec<Box<Cylinder>>,
+    /// The SDF grids user geometries point to (as `cylinders`).
+    sdfgrids: Vec<Arc<crate::scene::shapes::sdfgrid::SdfGrid>>,
     /// An initialised intersect context (`rtcInitIntersectContext` through
     /// the shim, once, at build), copied onto the stack by every query:
     /// Embree writes the instance stack of its copy during traversal, so
@@ -372,6 +375,7 @@ impl EmbreeScene {
             kinds: Vec::with_capacity(shapes.len()),
             child_scenes: Vec::new(),
             cylinders: Vec::new(),
+            sdfgrids: Vec::new(),
             ctx: Self::context(),
             flags: if tuning.robust {
                 sys::RTC_SCENE_FLAG_ROBUST
@@ -423,7 +427,9 @@ impl EmbreeScene {
                     };
                     out.kinds.push(Kind::Instance {
                         normal_matrix: inst.to_object.matrix3.transpose(),
-                        mesh: matches!(*inst.child, Geometry::Mesh(_)),
+                        // An SDF grid's hit keeps its voxel as a mesh's
+                        // keeps its triangle.
+                        mesh: matches!(*inst.child, Geometry::Mesh(_) | Geometry::SdfGrid(_)),
                     });
                     out.new_instance(child, &inst.to_world)?
                 }
@@ -437,7 +443,10 @@ impl EmbreeScene {
                     // A curve hit keeps its segment and parameter as a
                     // mesh hit keeps its triangle and barycentrics.
                     out.kinds.push(
-                        if matches!(other, Geometry::Mesh(_) | Geometry::Curves(_)) {
+                        if matches!(
+                            other,
+                            Geometry::Mesh(_) | Geometry::Curves(_) | Geometry::SdfGrid(_)
+                        ) {
                             Kind::Mesh
                         } else {
                             Kind::Analytic
@@ -446,7 +455,10 @@ impl EmbreeScene {
                     out.new_leaf_geometry(other)?
                 }
             };
-            embree_meshes_only &= matches!(out.kinds.last(), Some(Kind::Mesh));
+            // An SDF grid keeps its voxel as `Kind::Mesh` does, but it is
+            // user geometry: not a mesh for the packet entry points.
+            embree_meshes_only &=
+                matches!(out.kinds.last(), Some(Kind::Mesh)) && !matches!(g, Geometry::SdfGrid(_));
             triangles_only &= matches!(g, Geometry::Mesh(_));
 
             // SAFETY: `geom` is a live, committed geometry of this device;
@@ -480,6 +492,7 @@ impl EmbreeScene {
             Geometry::Sphere { center, radius } => self.new_sphere(*center, *radius),
             Geometry::Cylinder(c) => self.new_cylinder(c),
             Geometry::Curves(c) => self.new_curves(c),
+            Geometry::SdfGrid(g) => self.new_sdfgrid(g),
             Geometry::Instance(_) => Err(EmbreeError(
                 "nested instances are not supported".to_string(),
             )),

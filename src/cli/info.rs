@@ -222,6 +222,7 @@ pub fn summary(path: &Path, scene: &Scene, textures: &[Texture]) -> String {
             Geometry::Sphere { .. } => "sphere",
             Geometry::Cylinder(_) => "cylinder",
             Geometry::Curves(_) => "curves",
+            Geometry::SdfGrid(_) => "sdfgrid",
             Geometry::Instance(inst) => {
                 let p: *const Geometry = &*inst.child;
                 if !shared.contains(&p) {

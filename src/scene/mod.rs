@@ -15,6 +15,7 @@ pub mod mesh_io;
 pub mod projector;
 pub mod serialized;
 pub mod shape;
+pub mod shapes;
 pub mod spectrum;
 pub mod texture;
 pub mod transform;
@@ -85,6 +86,8 @@ pub enum Geometry {
     Instance(instance::Instance),
     /// Mitsuba's `linearcurve` or `bsplinecurve`: one primitive per segment.
     Curves(std::sync::Arc<curve::Curves>),
+    /// Mitsuba's `sdfgrid`: one primitive per voxel the surface passes.
+    SdfGrid(std::sync::Arc<shapes::sdfgrid::SdfGrid>),
 }
 
 impl Geometry {
@@ -105,6 +108,7 @@ impl Geometry {
             Geometry::Cylinder(c) => c.bounds(),
             Geometry::Instance(i) => i.bounds(),
             Geometry::Curves(c) => c.bounds(),
+            Geometry::SdfGrid(g) => g.bounds(),
         }
     }
 
@@ -147,6 +151,7 @@ impl Geometry {
             Geometry::Sphere { .. } | Geometry::Cylinder(_) => 1,
             Geometry::Instance(i) => i.child.primitive_count(),
             Geometry::Curves(c) => c.segments.len(),
+            Geometry::SdfGrid(g) => g.voxel_count(),
         }
     }
 }
@@ -543,7 +548,10 @@ impl Scene {
             .iter()
             .map(|s| match &s.geometry {
                 Geometry::Mesh(m) => m.indices.len(),
-                Geometry::Sphere { .. } | Geometry::Cylinder(_) | Geometry::Curves(_) => 0,
+                Geometry::Sphere { .. }
+                | Geometry::Cylinder(_)
+                | Geometry::Curves(_)
+                | Geometry::SdfGrid(_) => 0,
                 Geometry::Instance(i) => match &*i.child {
                     Geometry::Mesh(m) => m.indices.len(),
                     _ => 0,

@@ -364,6 +364,8 @@ fn tangents(geometry: &Geometry, hit: &Hit, p: Vec3) -> (Vec3, Vec3) {
             (dp_du, dp_dv)
         }
         Geometry::Cylinder(c) => c.tangents_at(p),
+        // No uv parametrisation: zero, as Mitsuba's `sdfgrid` sets them.
+        Geometry::SdfGrid(_) => (Vec3::ZERO, Vec3::ZERO),
         Geometry::Curves(c) => {
             let (_, _, dp_du, dp_dv) = c.surface_at(hit.prim_id as usize, hit.u, p);
             (dp_du, dp_dv)
@@ -438,6 +440,13 @@ fn local_geometry(geometry: &Geometry, ray: &Ray, hit: &Hit) -> (Vec3, Vec3, Vec
             let r = c.centre(s, hit.u as f64).3 as f32;
             let err = (p.abs() + Vec3::splat(r)) * (16.0 * f32::EPSILON) + Vec3::splat(1e-5 * r);
             (p, err, n, n, uv)
+        }
+        Geometry::SdfGrid(g) => {
+            // The point on the ray, as Mitsuba 3.9.1 takes it (`ray(t)`);
+            // no uv (Mitsuba's are zero).
+            let p = ray.at(hit.t);
+            let (ng, ns, err) = g.surface_at(hit.prim_id, p);
+            (p, err, ng, ns, Vec2::ZERO)
         }
         Geometry::Instance(inst) => {
             // The ray in group space, exactly as the backends transform it
@@ -539,8 +548,8 @@ impl ShapeSampler {
                     child: None,
                 })
             }
-            // Curves carry no emitter (the loader refuses one).
-            Geometry::Curves(_) => None,
+            // Curves and SDF grids carry no emitter (the loader refuses one).
+            Geometry::Curves(_) | Geometry::SdfGrid(_) => None,
             Geometry::Cylinder(c) => {
                 let area = c.area();
                 (area > 0.0 && area.is_finite()).then_some(ShapeSampler {
@@ -675,7 +684,9 @@ impl ShapeSampler {
                 (p, err, inst.normal_to_world(cs.2), cs.3, cs.4)
             }
             (Geometry::Mesh(_), None) => unreachable!("mesh samplers always hold a distribution"),
-            (Geometry::Curves(_), _) => unreachable!("curves have no sampler"),
+            (Geometry::Curves(_) | Geometry::SdfGrid(_), _) => {
+                unreachable!("curves and SDF grids have no sampler")
+            }
         }
     }
 }

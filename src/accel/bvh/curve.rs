@@ -9,6 +9,7 @@ use glam::Vec3;
 
 use crate::scene::curve::Curves;
 use crate::scene::cylinder::Cylinder;
+use crate::scene::shapes::sdfgrid::SdfGrid;
 
 /// One entry of the table.
 #[derive(Clone, Debug)]
@@ -17,6 +18,8 @@ pub(super) enum UserPrim {
     Cylinder(Cylinder),
     /// Segment `.1` of a curve shape.
     Curve(Arc<Curves>, u32),
+    /// Voxel `.1` of an SDF grid.
+    Sdf(Arc<SdfGrid>, u32),
 }
 
 impl UserPrim {
@@ -27,6 +30,7 @@ impl UserPrim {
         match self {
             UserPrim::Cylinder(c) => c.intersect(o, d, tmin, tmax).map(|t| (t, 0.0)),
             UserPrim::Curve(c, s) => c.intersect(*s as usize, o, d, tmin, tmax),
+            UserPrim::Sdf(g, v) => g.intersect(*v, o, d, tmin, tmax).map(|t| (t, 0.0)),
         }
     }
 
@@ -35,6 +39,7 @@ impl UserPrim {
         match self {
             UserPrim::Cylinder(c) => (0, c.surface_at(p).2),
             UserPrim::Curve(c, s) => (*s, c.surface_at(*s as usize, u, p).0),
+            UserPrim::Sdf(g, v) => (*v, g.geometric_normal(*v, p)),
         }
     }
 }

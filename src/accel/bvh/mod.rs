@@ -318,6 +318,14 @@ impl Bvh {
                         }
                     }
                 }
+                Geometry::SdfGrid(sg) => {
+                    for v in 0..sg.voxel_count() {
+                        let b = sg.voxel_bounds(v);
+                        let i = cylinders.len() as u32;
+                        cylinders.push(curve::UserPrim::Sdf(sg.clone(), v as u32));
+                        push_prim(&mut refs, &mut bprims, g as u32 | CYLINDER_BIT, i, b);
+                    }
+                }
                 Geometry::Instance(inst) => {
                     let child = children
                         .entry(Arc::as_ptr(&inst.child))

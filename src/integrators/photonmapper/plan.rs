@@ -51,7 +51,10 @@ pub fn plan_maps(scene: &Scene, global: usize, caustic: usize) -> (MapPlan, MapP
             Geometry::Sphere { .. } => !scene.shapes[0].flip_normals,
             Geometry::Mesh(m) => is_planar(m),
             // An open tube sees its own inside; instances: not analysed.
-            Geometry::Cylinder(_) | Geometry::Instance(_) | Geometry::Curves(_) => false,
+            Geometry::Cylinder(_)
+            | Geometry::Instance(_)
+            | Geometry::Curves(_)
+            | Geometry::SdfGrid(_) => false,
         };
     let global_plan = if global == 0 {
         no("global_photons = 0")

@@ -288,7 +288,10 @@ fn t_range_is_inclusive_at_both_ends() {
         match g {
             Geometry::Mesh(_) => assert_eq!(beyond, None),
             Geometry::Sphere { .. } => assert!(beyond.unwrap() > t + 1.0),
-            Geometry::Cylinder(_) | Geometry::Instance(_) | Geometry::Curves(_) => {}
+            Geometry::Cylinder(_)
+            | Geometry::Instance(_)
+            | Geometry::Curves(_)
+            | Geometry::SdfGrid(_) => {}
         }
         // An empty range never hits.
         assert!(bvh.intersect(&at(next_up(t), t)).is_none());

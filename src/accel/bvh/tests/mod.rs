@@ -136,7 +136,10 @@ fn prim_hit(shapes: &[&Geometry], g: usize, i: usize, ray: &Ray, tmax: f32) -> O
             })
         }
         // Tested in tests/shapes.rs and tests/coverage_loader6.rs.
-        Geometry::Cylinder(_) | Geometry::Instance(_) | Geometry::Curves(_) => None,
+        Geometry::Cylinder(_)
+        | Geometry::Instance(_)
+        | Geometry::Curves(_)
+        | Geometry::SdfGrid(_) => None,
     }
 }
 

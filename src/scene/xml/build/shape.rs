@@ -8,6 +8,7 @@ use glam::{DAffine3, Mat4, Vec3};
 
 use super::super::super::cylinder::Cylinder;
 use super::super::super::instance::Instance;
+use super::super::super::shapes::sdfgrid::{SdfGrid, SdfNormals};
 use super::super::super::texture::Texture;
 use super::super::super::{
     builtin, mesh_io, transform, Emitter, Geometry, SceneError, Shape, TriangleMesh,
@@ -276,6 +277,10 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                 path: PathBuf,
                 basis: crate::scene::curve::CurveBasis,
             },
+            SdfGrid {
+                path: PathBuf,
+                normals: SdfNormals,
+            },
         }
         let mut face_normals = false;
         let src = match obj.kind.as_str() {
@@ -350,10 +355,32 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
                     },
                 }
             }
+            "sdfgrid" => {
+                let filename = pr.string("filename")?.ok_or_else(|| {
+                    self.err(
+                        obj.node,
+                        "shape type 'sdfgrid' needs <string name=\"filename\" value=\"...\"/> (a one-channel .vol grid)",
+                    )
+                })?;
+                let normals = match pr.string("normals")?.as_deref() {
+                    None | Some("smooth") => SdfNormals::Smooth,
+                    Some("analytic") => SdfNormals::Analytic,
+                    Some(s) => {
+                        return Err(self.err(
+                            pr.node("normals"),
+                            format!("shape type 'sdfgrid': normals must be 'analytic' or 'smooth', got '{s}'"),
+                        ))
+                    }
+                };
+                Src::SdfGrid {
+                    path: p.resolve(&filename),
+                    normals,
+                }
+            }
             other => {
                 return Err(self.err(
                     obj.node,
-                    format!("unsupported shape type '{other}'{}; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, linearcurve, bsplinecurve, shapegroup, instance", case_hint(other, SHAPE_TYPES)),
+                    format!("unsupported shape type '{other}'{}; supported: obj, ply, serialized, rectangle, cube, disk, sphere, cylinder, linearcurve, bsplinecurve, sdfgrid, shapegroup, instance", case_hint(other, SHAPE_TYPES)),
                 ))
             }
         };
@@ -483,7 +510,34 @@ impl<'p, 'a, 'i> Builder<'p, 'a, 'i> {
             .as_ref()
             .and_then(|r| r.1.as_ref().map(|_| p.objects[r.2].node));
 
+        // Mitsuba's `sdfgrid` reads `flip_normals` (every shape does) and
+        // never applies it.
+        let flip_normals = flip_normals && !matches!(src, Src::SdfGrid { .. });
         let geometry = match src {
+            Src::SdfGrid { path, normals } => {
+                if radiance.is_some() {
+                    return Err(self.err(
+                        obj.node,
+                        format!("shape '{name}': an sdfgrid cannot carry an area emitter (as in Mitsuba 3: it has no area to sample)"),
+                    ));
+                }
+                let what = |e: String| {
+                    self.err(
+                        filename_node,
+                        format!("sdfgrid '{name}': grid file '{}': {e}", path.display()),
+                    )
+                };
+                let grid = crate::media::grid::Grid::load(&path).map_err(what)?;
+                if grid.channels != 1 {
+                    return Err(what(format!(
+                        "{} channels, an sdfgrid reads 1 (the signed distance)",
+                        grid.channels
+                    )));
+                }
+                let m = DAffine3::from_mat4(to_world.as_dmat4());
+                let g = SdfGrid::new(grid.res, grid.data, m, normals).map_err(what)?;
+                Geometry::SdfGrid(Arc::new(g))
+            }
             Src::Curves { path, basis } => {
                 if radiance.is_some() {
                     return Err(self.err(
@@ -742,6 +796,7 @@ const SHAPE_TYPES: &[&str] = &[
     "cylinder",
     "linearcurve",
     "bsplinecurve",
+    "sdfgrid",
     "shapegroup",
     "instance",
     "merge",
