@@ -11,14 +11,16 @@ one renderer: the mean image, the per-pixel standard error of that mean
     standard error from the seeds' image means (delta method, both
     renderers' seeds independent);
   - per pixel: z = |c - m| / sqrt(se_c^2 + se_m^2) per pixel and channel
-    (luminance-weighted channels kept separate), the share of |z| > 3
-    (0.27% expected where the two agree in expectation, more where the
-    seeds are few: the se is itself estimated from SEEDS images), and
+    (channels kept separate), the share of |z| > 3 (where the two agree
+    in expectation, z is about Student-t with 2 (SEEDS - 1) degrees of
+    freedom, the se being estimated from the seeds: 2.4% for 4 seeds,
+    0.27% for many), and
     relMSE = mean (c - m)^2 / (m^2 + 1e-2) beside Mitsuba's own relMSE of
     one half of its seeds against the other (the noise floor).
 
     python3 bench/sdfgrid_parity.py SCENE.xml [SCENE.xml ...] \\
-        [--spp 64] [--seeds 4] [--binary target/release/caustica]
+        [--spp 64] [--seeds 4] [--binary target/release/caustica] \\
+        [--region NAME:x0,y0,x1,y1] [--out DIR]
 
 Run from the repository root after `cargo build --release`. Not used by CI.
 """
@@ -77,6 +79,8 @@ def main():
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--binary", default="target/release/caustica")
     ap.add_argument("--out", default=None, help="directory for the mean images")
+    ap.add_argument("--region", action="append", default=[],
+                    help="NAME:x0,y0,x1,y1: the statistics also over this pixel window")
     a = ap.parse_args()
     binary = os.path.abspath(a.binary)
     with tempfile.TemporaryDirectory() as tmp:
@@ -87,6 +91,11 @@ def main():
                 out = os.path.join(tmp, "c.exr")
                 imgs_c = [caustica(binary, path, a.spp, s, accel, out) for s in range(a.seeds)]
                 c, m, z = summary(f"{stem} [{accel}]", imgs_c, imgs_m)
+                for r in a.region:
+                    name, box = r.split(":")
+                    x0, y0, x1, y1 = map(int, box.split(","))
+                    summary(f"{stem} [{accel}] {name} ({x0},{y0})-({x1},{y1})",
+                            [x[y0:y1, x0:x1] for x in imgs_c], [x[y0:y1, x0:x1] for x in imgs_m])
                 if a.out:
                     os.makedirs(a.out, exist_ok=True)
                     mi.Bitmap(c.astype(np.float32)).write(os.path.join(a.out, f"{stem}_{accel}.exr"))

@@ -5,8 +5,6 @@
 
 mod common;
 
-use caustica::accel::crosscheck::{crosscheck, generate_rays};
-use caustica::accel::Backend;
 use caustica::geometry::Ray;
 use caustica::media::grid::vol_bytes;
 use caustica::scene::shape::surface_interaction;
@@ -151,6 +149,8 @@ fn both_backends_hit_the_grid_spheres() {
 #[cfg(feature = "embree")]
 #[test]
 fn crosscheck_agrees_on_the_grid() {
+    use caustica::accel::crosscheck::{crosscheck, generate_rays};
+    use caustica::accel::Backend;
     let dir = dir_with_grids("crosscheck");
     let scene = load(&dir);
     let a = common::build(&scene, Backend::Embree);
