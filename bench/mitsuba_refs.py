@@ -41,7 +41,7 @@ of this script and of which variant a reference matches.
         --data /work/.mirror/mitsuba-renderer+mitsuba-data/repo \\
         [--seeds 1] [--factor 1] [--only REGEX] [--mitsuba] [--out /tmp/mitsuba_refs]
 
---data takes a work tree or a bare git directory (only `tests/` and `common/`
+--data takes a work tree or a bare git directory (only `tests/`, `common/` and `docs/scenes/sdfgrid/`
 are extracted; a blob missing from a partial clone is skipped and named).
 Run from the repository root after `cargo build --release`. Not used by CI.
 """
@@ -64,9 +64,10 @@ SIGNIFICANCE = 0.01
 BUDGET = int(2e6)
 
 
-def extract(src, dst, prefixes=("tests/", "common/")):
+def extract(src, dst, prefixes=("tests/", "common/", "docs/scenes/sdfgrid/")):
     """`prefixes` of `src` (work tree or bare git dir) copied to `dst`; the
-    paths of blobs that could not be read (`mitsuba_coverage.extract`)."""
+    paths of blobs that could not be read (`mitsuba_coverage.extract`).
+    `docs/scenes/sdfgrid/` holds the grid `various_shapes` reads."""
     return mitsuba_coverage.extract(src, dst, prefixes)
 
 
