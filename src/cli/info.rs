@@ -80,7 +80,8 @@ fn rgb(v: glam::Vec3) -> String {
     format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z)
 }
 
-/// Bytes the loaded geometry holds (positions, normals, uvs, indices).
+/// Bytes the loaded geometry holds (positions, normals, uvs, indices; an
+/// SDF grid's samples and voxel records).
 fn geometry_bytes(g: &Geometry) -> u64 {
     match g {
         Geometry::Mesh(m) => {
@@ -89,6 +90,7 @@ fn geometry_bytes(g: &Geometry) -> u64 {
                 + m.uvs.as_ref().map_or(0, |u| u.len() * 8)
                 + m.indices.len() * 12) as u64
         }
+        Geometry::SdfGrid(sg) => sg.bytes() as u64,
         // An instance shares its mesh (counted once, below).
         _ => std::mem::size_of::<Geometry>() as u64,
     }

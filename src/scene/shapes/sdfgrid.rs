@@ -389,6 +389,11 @@ impl SdfGrid {
         Ok(g)
     }
 
+    /// Bytes of the samples and of the voxels' records (corner index, box).
+    pub fn bytes(&self) -> usize {
+        self.data.len() * 4 + self.voxels.len() * (4 + std::mem::size_of::<Aabb>())
+    }
+
     /// Samples along x, y, z.
     pub fn res(&self) -> [u32; 3] {
         self.res
