@@ -90,6 +90,115 @@ pub fn check_size(w: u64, h: u64) -> Result<(), String> {
         .check("reading the image", "use a smaller image")
 }
 
+/// Most bytes of output per byte of a deflate stream: a 258-byte match in
+/// two bits (RFC 1951 with one-bit length and distance codes), zlib's
+/// figure of 1032:1.
+pub const DEFLATE_MAX_RATIO: u64 = 1032;
+
+/// Refuse a PNG, JPEG or BMP file (its first bytes `head`, its length
+/// `len`) too short to hold the `w` x `h` pixels its header claims at the
+/// format's densest coding, before a decoder allocates them: the JPEG and
+/// run-length BMP decoders fill what a file lacks with zeros and succeed, so
+/// a 600-byte file claiming 16384 x 16384 pixels would otherwise take
+/// gigabytes (and PNG's message names neither size). The floors: PNG, the
+/// pixels' bits (IHDR's depth and colour type) over [`DEFLATE_MAX_RATIO`];
+/// JPEG (Huffman-coded, the only kind the decoder reads; ITU T.81 F.1.2),
+/// one bit a block of 8 x 8 of the full-resolution component, whose DC
+/// difference every scan sequence codes with a code of at least one bit;
+/// BMP, uncompressed, the data offset plus every row padded to 4 bytes;
+/// RLE8/RLE4, two bytes a run of at most 255 pixels, runs ending at each
+/// row (a file that skips pixels with an end-of-bitmap or delta code, leaving
+/// them undefined, is refused if it is shorter than that). Other formats pass.
+pub fn check_coded_size(
+    head: &[u8],
+    len: u64,
+    format: image::ImageFormat,
+    w: u32,
+    h: u32,
+) -> Result<(), String> {
+    use image::ImageFormat;
+    let (w, h) = (w as u64, h as u64);
+    let short = |what: String, need: u64| -> Result<(), String> {
+        if len >= need {
+            return Ok(());
+        }
+        Err(format!(
+            "the header claims {w} x {h} pixels; {what}, so the file needs at least {need} bytes, but it has {len} (truncated, or not the image its header says)"
+        ))
+    };
+    let u16_at = |o: usize| head.get(o..o + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+    let u32_at = |o: usize| {
+        head.get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
+    match format {
+        ImageFormat::Png => {
+            // IHDR is the first chunk: depth at byte 24, colour type at 25.
+            let (Some(&depth), Some(&colour)) = (head.get(24), head.get(25)) else {
+                return Ok(()); // the decoder names a header this short
+            };
+            let channels = match colour {
+                0 | 3 => 1,
+                2 => 3,
+                4 => 2,
+                6 => 4,
+                _ => return Ok(()),
+            };
+            let bytes = (w * h).saturating_mul(depth as u64 * channels).div_ceil(8);
+            short(
+                format!(
+                    "as PNG its {bytes} bytes of pixels ({depth}-bit, {channels} channel(s)) compress at most {DEFLATE_MAX_RATIO}:1"
+                ),
+                bytes.div_ceil(DEFLATE_MAX_RATIO),
+            )
+        }
+        ImageFormat::Jpeg => {
+            let blocks = w.div_ceil(8) * h.div_ceil(8);
+            short(
+                format!(
+                    "as JPEG its {blocks} blocks of 8 x 8 need at least one bit of coded data each"
+                ),
+                blocks.div_ceil(8),
+            )
+        }
+        ImageFormat::Bmp => {
+            let (Some(offset), Some(info)) = (u32_at(10), u32_at(14)) else {
+                return Ok(());
+            };
+            // BITMAPCOREHEADER (12 bytes): bit count at 24, no compression.
+            let (bits, compression) = if info == 12 {
+                (u16_at(24), Some(0))
+            } else {
+                (u16_at(28), u32_at(30))
+            };
+            let (Some(bits), Some(compression)) = (bits, compression) else {
+                return Ok(());
+            };
+            let offset = offset as u64;
+            match compression {
+                // BI_RGB, BI_BITFIELDS, BI_ALPHABITFIELDS: rows padded to 4 bytes.
+                0 | 3 | 6 => {
+                    let row = (w * bits as u64).div_ceil(32) * 4;
+                    short(
+                        format!("as an uncompressed BMP its rows of {row} bytes ({bits} bits a pixel) start at byte {offset}"),
+                        offset.saturating_add(row.saturating_mul(h)),
+                    )
+                }
+                1 | 2 => short(
+                    format!(
+                        "as a run-length BMP (RLE{}) each row needs at least {} two-byte runs of at most 255 pixels, from byte {offset}",
+                        if compression == 1 { 8 } else { 4 },
+                        w.div_ceil(255)
+                    ),
+                    offset.saturating_add(2 * w.div_ceil(255) * h),
+                ),
+                _ => Ok(()),
+            }
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Decode an image held in memory (messages without the path).
 pub fn decode_image(bytes: &[u8], format: InputFormat) -> Result<Image, String> {
     match format {
@@ -264,6 +373,7 @@ fn decode_with_image_crate(bytes: &[u8], format: InputFormat) -> Result<Image, S
         .into_dimensions()
         .map_err(bad)?;
     check_size(w as u64, h as u64)?;
+    check_coded_size(bytes, bytes.len() as u64, f, w, h)?;
     // The size is checked above, against the memory; the image crate's own
     // default cap (512 MiB) would refuse large valid files.
     let mut reader = image::ImageReader::with_format(Cursor::new(bytes), f);
@@ -330,6 +440,107 @@ mod tests {
     fn exr_patch_keeps_a_valid_file() {
         let img = decode_image(&exr_claiming(1, 1), InputFormat::Exr).unwrap();
         assert_eq!((img.width, img.height), (1, 1));
+    }
+
+    fn jpeg(w: u32, h: u32, channels: usize) -> Vec<u8> {
+        let mut out = Vec::new();
+        let data = vec![77u8; w as usize * h as usize * channels];
+        let ty = if channels == 1 {
+            image::ExtendedColorType::L8
+        } else {
+            image::ExtendedColorType::Rgb8
+        };
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 10)
+            .encode(&data, w, h, ty)
+            .unwrap();
+        out
+    }
+
+    fn png_zeros(w: u32, h: u32) -> Vec<u8> {
+        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+        use image::ImageEncoder;
+        let mut out = Vec::new();
+        let data = vec![0u8; w as usize * h as usize * 3];
+        PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::NoFilter)
+            .write_image(&data, w, h, image::ExtendedColorType::Rgb8)
+            .unwrap();
+        out
+    }
+
+    /// The floors are lower bounds: the most compressible files the
+    /// encoders make (a uniform JPEG at quality 10, grey and RGB; a PNG of
+    /// zeros at the best compression) pass, and the same file cut one byte
+    /// below its floor is refused with both sizes. Exact (integer bounds).
+    #[test]
+    fn coded_size_floors_pass_the_most_compressible_files() {
+        use image::ImageFormat;
+        let files = [
+            (jpeg(1024, 1024, 1), ImageFormat::Jpeg, 1024),
+            (jpeg(1024, 768, 3), ImageFormat::Jpeg, 768),
+            (png_zeros(2048, 2048), ImageFormat::Png, 2048),
+        ];
+        for (bytes, f, h) in files {
+            let w = if h == 768 { 1024 } else { h };
+            let len = bytes.len() as u64;
+            check_coded_size(&bytes, len, f, w, h).unwrap();
+            // The smallest length the check accepts, found by bisection.
+            let (mut lo, mut hi) = (0u64, len);
+            while lo < hi {
+                let mid = (lo + hi) / 2;
+                if check_coded_size(&bytes, mid, f, w, h).is_ok() {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            assert!(lo > 0, "{f:?}: a floor of 0 checks nothing");
+            let e = check_coded_size(&bytes, lo - 1, f, w, h).unwrap_err();
+            assert!(
+                e.contains(&format!("needs at least {lo} bytes, but it has {}", lo - 1)),
+                "{e}"
+            );
+            eprintln!("{f:?} {w} x {h}: {len} bytes, floor {lo}");
+        }
+    }
+
+    /// Headers patched to claim 4096 x 4096 pixels in the small files:
+    /// each is refused by the floor, naming the claim and the length.
+    #[test]
+    fn small_files_claiming_large_images_are_refused() {
+        use image::ImageFormat;
+        let mut j = jpeg(8, 8, 3);
+        let sof = j.windows(2).position(|m| m == [0xff, 0xc0]).unwrap();
+        j[sof + 5..sof + 9].copy_from_slice(&[16, 0, 16, 0]);
+        let e = check_coded_size(&j, j.len() as u64, ImageFormat::Jpeg, 4096, 4096).unwrap_err();
+        assert!(
+            e.contains("4096 x 4096") && e.contains("needs at least 32768 bytes"),
+            "{e}"
+        );
+        let mut p = png_zeros(8, 8);
+        p[16..24].copy_from_slice(&[0, 0, 16, 0, 0, 0, 16, 0]);
+        let crc = {
+            // CRC-32 of the IHDR type and data (ISO 3309), so that only
+            // the floor can refuse the file.
+            let mut c = !0u32;
+            for &b in &p[12..29] {
+                c ^= b as u32;
+                for _ in 0..8 {
+                    c = if c & 1 != 0 {
+                        0xedb8_8320 ^ (c >> 1)
+                    } else {
+                        c >> 1
+                    };
+                }
+            }
+            !c
+        };
+        p[29..33].copy_from_slice(&crc.to_be_bytes());
+        let e = decode_image(&p, InputFormat::Png).unwrap_err();
+        let need = (4096u64 * 4096 * 3).div_ceil(DEFLATE_MAX_RATIO);
+        assert!(
+            e.contains("4096 x 4096") && e.contains(&format!("needs at least {need} bytes")),
+            "{e}"
+        );
     }
 
     #[test]

@@ -421,6 +421,18 @@ impl Bitmap {
         // The decoded image (up to 16 B a texel), its f32 copy and the
         // texels (12 B each) are checked against the memory here; the image
         // crate's own cap (512 MiB) would refuse valid large textures.
+        // The file must be able to hold the pixels its header claims
+        // (the JPEG and RLE BMP decoders would fill the rest with zeros).
+        let mut head = Vec::with_capacity(64);
+        let len = std::fs::File::open(path)
+            .and_then(|f| {
+                use std::io::Read;
+                let len = f.metadata()?.len();
+                f.take(64).read_to_end(&mut head)?;
+                Ok(len)
+            })
+            .map_err(|e| format!("cannot read image: {e}"))?;
+        crate::film::input::check_coded_size(&head, len, format, w, h)?;
         crate::memory::Need::new()
             .add(
                 format!("{w} x {h} texels"),
