@@ -188,3 +188,72 @@ fn a_png_envmap_claiming_4096_squared_pixels_is_refused_with_both_sizes() {
     );
     assert!(!out.exists());
 }
+
+/// A 1 x 1 EXR written by caustica with its windows patched to 4096 x 4096
+/// (under the 2^28-pixel cap and the 2 GiB limit, so the decoder is
+/// reached), and a v4 `.serialized` mesh declaring 2^31 vertices and 2^31
+/// triangles in a 30-byte zlib stream: errors naming the file, no signal.
+#[test]
+fn an_exr_and_a_serialized_mesh_claiming_more_than_they_hold_are_refused() {
+    let d = tmpdir("exr-serialized");
+    let one = d.0.join("one.exr");
+    caustica::film::write_image(&caustica::film::Image::new(1, 1), &one, 0.0).unwrap();
+    let mut b = std::fs::read(&one).unwrap();
+    for key in [&b"dataWindow\0box2i\0"[..], &b"displayWindow\0box2i\0"[..]] {
+        let at = b.windows(key.len()).position(|x| x == key).unwrap() + key.len() + 4;
+        b[at + 8..at + 12].copy_from_slice(&4095i32.to_le_bytes());
+        b[at + 12..at + 16].copy_from_slice(&4095i32.to_le_bytes());
+    }
+    std::fs::write(d.0.join("big.exr"), &b).unwrap();
+    let mut body = 0u32.to_le_bytes().to_vec();
+    body.extend(b"m\0");
+    body.extend((1u64 << 31).to_le_bytes());
+    body.extend((1u64 << 31).to_le_bytes());
+    body.extend([0u8; 64]);
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+    std::io::Write::write_all(&mut z, &body).unwrap();
+    let z = z.finish().unwrap();
+    let mut s = 0x041Cu16.to_le_bytes().to_vec();
+    s.extend(4u16.to_le_bytes());
+    s.extend(&z);
+    s.extend(0u64.to_le_bytes());
+    s.extend(1u32.to_le_bytes());
+    std::fs::write(d.0.join("big.serialized"), &s).unwrap();
+    let film = r#"<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>"#;
+    let held = format!("more than its {} compressed bytes can hold", z.len() + 12);
+    // (the reader counts from the header to the end: the stream and the 12-byte dictionary)
+    let cases = [
+        (
+            format!(
+                "<scene version=\"3.0.0\">\n<emitter type=\"envmap\"><string name=\"filename\" value=\"big.exr\"/></emitter>{film}</scene>"
+            ),
+            vec!["big.exr", "not a valid OpenEXR file"],
+        ),
+        (
+            format!(
+                "<scene version=\"3.0.0\">\n<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"big.exr\"/></texture></bsdf></shape>{film}</scene>"
+            ),
+            vec!["big.exr", "cannot decode image"],
+        ),
+        (
+            format!(
+                "<scene version=\"3.0.0\">\n<shape type=\"serialized\"><string name=\"filename\" value=\"big.serialized\"/></shape>{film}</scene>"
+            ),
+            vec![
+                "big.serialized",
+                "2147483648 vertices and 2147483648 triangles",
+                &held,
+            ],
+        ),
+    ];
+    let out = d.0.join("o.exr");
+    for (k, (xml, words)) in cases.iter().enumerate() {
+        let scene = d.0.join(format!("s{k}.xml"));
+        std::fs::write(&scene, xml).unwrap();
+        let (code, err) = render_limited(&scene, &out);
+        assert_eq!(code, 1, "{err}");
+        assert_says(&err, words);
+        assert_says(&err, &[&format!("s{k}.xml:")]);
+        assert!(!out.exists());
+    }
+}
