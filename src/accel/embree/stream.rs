@@ -4,6 +4,8 @@
 //! follows): [`STREAM`] rays per call from a stack buffer, the analytic
 //! spheres tested beside each chunk, rejected rays passed as [`EMPTY_RAY`].
 
+use std::mem::MaybeUninit;
+
 use super::*;
 
 /// Rays per `rtcIntersect1M` / `rtcOccluded1M` call: the stream buffer lives
@@ -31,12 +33,11 @@ impl EmbreeScene {
         self.intersect_stream_with::<true>(rays, hits, sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT)
     }
 
-    /// `rtcIntersect1M` with context `flags`. Per ray only what Embree reads
-    /// or answers in is written: origin, direction, `tnear`, `tfar`, and the
-    /// hit's `geomID` / `instID[0]` reset to invalid (`mask`, `time`, `id`
-    /// and `flags`, which Embree does not write, keep the values of the
-    /// buffer's initialisation); misses convert to `None` without reading
-    /// the rest of the hit. `UNIT`: normalise `ng` (else Embree's raw
+    /// `rtcIntersect1M` with context `flags`. Each ray Embree is given is
+    /// written whole into the stack buffer (which is not initialised per
+    /// call: only the rays the box test keeps are written, packed at its
+    /// front, and only those are passed or read back); misses convert to
+    /// `None` without reading the rest of the hit. `UNIT`: normalise `ng` (else Embree's raw
     /// normal, for [`Accel::intersect_batch_raw_ng`]).
     pub(super) fn intersect_stream_with<const UNIT: bool>(
         &self,
@@ -56,11 +57,11 @@ impl EmbreeScene {
             assert_eq!(rays.len(), hits.len());
             let mut ctx = this.ctx;
             ctx.flags = flags;
-            let blank = sys::RTCRayHit {
-                ray: EmbreeScene::to_rtc_ray(&Ray::new(Vec3::ZERO, Vec3::Z)),
-                hit: EmbreeScene::empty_hit(),
-            };
-            let mut buf = [blank; STREAM];
+            // Not initialised as a whole per call (64 x 80 bytes, ~55
+            // instructions a photon on the Cornell box's 20-ray calls):
+            // each ray written is a whole `RTCRayHit`, and only the first
+            // `n` written are passed to Embree or read back.
+            let mut buf = [const { MaybeUninit::<sys::RTCRayHit>::uninit() }; STREAM];
             let mut spheres = [None; STREAM];
             // Ray `i`'s place in `buf`: the rays the box test keeps are
             // packed at its front, in order (Embree's answers do not
@@ -83,37 +84,38 @@ impl EmbreeScene {
                         *a = CULLED;
                         continue;
                     }
-                    let b = &mut buf[n];
-                    b.ray.org_x = r.o.x;
-                    b.ray.org_y = r.o.y;
-                    b.ray.org_z = r.o.z;
-                    b.ray.tnear = r.tmin;
-                    b.ray.dir_x = r.d.x;
-                    b.ray.dir_y = r.d.y;
-                    b.ray.dir_z = r.d.z;
-                    b.ray.tfar = tfar;
-                    b.hit.geomID = INVALID_ID;
-                    b.hit.instID[0] = INVALID_ID;
+                    buf[n].write(sys::RTCRayHit {
+                        ray: sys::RTCRay {
+                            tfar,
+                            ..EmbreeScene::to_rtc_ray(r)
+                        },
+                        hit: EmbreeScene::empty_hit(),
+                    });
                     *a = n as u8;
                     n += 1;
                 }
                 if !all_valid {
                     invalid += patch_invalid(rs, &mut spheres, |i| {
                         if at[i] != CULLED {
-                            set_rtc_ray(&mut buf[at[i] as usize].ray, &EMPTY_RAY);
+                            // SAFETY: a place `at` holds (not CULLED) is
+                            // below `n`: written in the loop above.
+                            let b = unsafe { buf[at[i] as usize].assume_init_mut() };
+                            set_rtc_ray(&mut b.ray, &EMPTY_RAY);
                         }
                     });
                 }
                 if n > 0 {
                     // SAFETY: the scene is committed; `buf` holds `n` (at
-                    // most STREAM) initialised, 16-byte-aligned RTCRayHit
-                    // structures at a stride of their size, exclusively
-                    // borrowed for the call, as is the context copy.
+                    // most STREAM) initialised (its first `n`, written
+                    // above), 16-byte-aligned RTCRayHit structures at a
+                    // stride of their size (MaybeUninit has its type's
+                    // layout), exclusively borrowed for the call, as is the
+                    // context copy.
                     unsafe {
                         sys::rtcIntersect1M(
                             this.scene,
                             &mut ctx,
-                            buf.as_mut_ptr(),
+                            buf.as_mut_ptr().cast::<sys::RTCRayHit>(),
                             n as u32,
                             std::mem::size_of::<sys::RTCRayHit>(),
                         )
@@ -123,7 +125,9 @@ impl EmbreeScene {
                     // A culled ray misses Embree's triangles; a rejected
                     // ray's lane is the empty ray's: no Embree hit, and no
                     // sphere (none lies on an empty segment).
-                    let b = (a != CULLED).then(|| &buf[a as usize]);
+                    // SAFETY: a place that is not CULLED is below `n`,
+                    // written above (and answered in by Embree).
+                    let b = (a != CULLED).then(|| unsafe { buf[a as usize].assume_init_ref() });
                     *h = match b {
                         Some(b) if b.hit.geomID != INVALID_ID => Some(this.to_hit::<UNIT>(
                             b.ray.tfar,
