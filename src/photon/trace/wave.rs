@@ -168,7 +168,13 @@ pub(super) fn trace_chunk<const W: usize>(
                 j += 1;
             } else {
                 m -= 1;
-                l.paths.swap(j, m);
+                if j < m {
+                    // The ended photon's slot takes the last lane's (a
+                    // copy, not a swap: the slot left at `m` is written
+                    // whole by the refill before it is read).
+                    let (lo, hi) = l.paths.split_at_mut(m);
+                    lo[j].clone_from(&hi[0]);
+                }
                 l.ids[j] = l.ids[m];
                 l.hits[j] = l.hits[m];
             }
