@@ -9,7 +9,9 @@
 //! (e.g. `ONLY=cornell:global:1`) runs one configuration alone, for
 //! `perf stat` / `perf record`; `ACCEL=bvh` picks the Rust BVH;
 //! `TRACER=one-ray|wave16|wave32|wave64` picks the photon tracer (default:
-//! the pass's own choice, `PhotonTracer::for_context`). Rates are
+//! the pass's own choice, `PhotonTracer::for_context`);
+//! `EMBREE_QUALITY=low|medium|high` builds Embree's scene at that quality
+//! (default: `embree::default_quality`). Rates are
 //! given per wall-clock second and per CPU second (`/proc/self/stat`, all
 //! threads summed), the steadier figure on a loaded machine. The map build
 //! that follows a pass (packing and kd-tree balance,
@@ -216,7 +218,26 @@ fn main() {
         }
         let scene = caustica::scene::load_scene(std::path::Path::new(case.file), &[])
             .unwrap_or_else(|e| panic!("{}: {e}", case.file));
-        let acc = accel::build_for_scene(backend, &scene).expect("accel");
+        let acc = match (backend, std::env::var("EMBREE_QUALITY").as_deref()) {
+            #[cfg(feature = "embree")]
+            (Backend::Embree, Ok(q)) => {
+                use caustica::accel::embree::{BuildQuality, EmbreeScene, EmbreeTuning};
+                let quality = match q {
+                    "low" => BuildQuality::Low,
+                    "medium" => BuildQuality::Medium,
+                    "high" => BuildQuality::High,
+                    _ => panic!("EMBREE_QUALITY={q}: expected low, medium or high"),
+                };
+                let tuning = EmbreeTuning {
+                    quality,
+                    robust: scene.embree_use_robust_intersections,
+                    ..EmbreeTuning::default()
+                };
+                let inner = EmbreeScene::build_tuned(&scene.geometries(), &tuning).expect("accel");
+                accel::passthrough::wrap(Box::new(inner), &scene)
+            }
+            _ => accel::build_for_scene(backend, &scene).expect("accel"),
+        };
         let lights = Lights::new(&scene);
         let ctx = Context {
             scene: &scene,
