@@ -32,14 +32,31 @@ use crate::scene::{Bsdf, Geometry, Scene, Spectrum, TriangleMesh};
 /// hit (so the same bits).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct TriangleGeometry {
-    ng: Vec3,
-    err: Vec3,
+    pub(super) ng: Vec3,
+    pub(super) err: Vec3,
     /// The first two vectors of `Frame::from_normal` of the shading
     /// normal where the mesh has no vertex normals (the geometric one,
     /// after `flip_normals`: the frame the bounce samples in, the same
     /// bits); zero where it has them (the bounce builds its frame per hit).
-    s: Vec3,
-    t: Vec3,
+    pub(super) s: Vec3,
+    pub(super) t: Vec3,
+}
+
+/// What the wavefront's lane-wise diffuse bounce (`trace::bounce_lanes`)
+/// reads of a shape it takes: a tabulated triangle mesh without vertex
+/// normals whose BSDF is `diffuse` of a constant reflectance `w` (so the
+/// Russian roulette's factors are the shape's, computed once with
+/// [`scatter_diffuse_mesh`]'s expressions: the same bits).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct LaneDiffuse {
+    /// The shape's `flip_normals`.
+    pub(super) flip: bool,
+    /// `w / q`: a surviving photon's power factor.
+    pub(super) scale: Spectrum,
+    /// `q = min(max(w), 1)`: the survival probability.
+    pub(super) q: f32,
+    /// `w` finite and `q > 0` (else no photon survives the bounce).
+    pub(super) live: bool,
 }
 
 /// What the specialised bounce reads from tables, per shape (an empty row:
@@ -50,6 +67,8 @@ pub(super) struct PhotonTables {
     triangles: Vec<Vec<TriangleGeometry>>,
     /// Per shape, [`SmoothLobe::of`] its BSDF (empty: computed per hit).
     lobes: Vec<Option<SmoothLobe>>,
+    /// Per shape, its [`LaneDiffuse`] where it is one (empty: none).
+    diffuse: Vec<Option<LaneDiffuse>>,
 }
 
 /// Triangles tabulated per pass at most (48 bytes each, 48 MB); meshes past
@@ -98,7 +117,42 @@ impl PhotonTables {
             .iter()
             .map(|s| SmoothLobe::of(&scene.bsdfs[s.bsdf]))
             .collect();
-        PhotonTables { triangles, lobes }
+        let diffuse = scene
+            .shapes
+            .iter()
+            .zip(&triangles)
+            .map(|(s, rows): (_, &Vec<TriangleGeometry>)| {
+                match (&s.geometry, &scene.bsdfs[s.bsdf]) {
+                    (Geometry::Mesh(m), Bsdf::Diffuse(df)) if m.normals.is_none() => {
+                        let Texture::Constant(w) = df.reflectance else {
+                            return None;
+                        };
+                        if rows.len() != m.indices.len() {
+                            return None;
+                        }
+                        let q = w.max_element().min(1.0);
+                        Some(LaneDiffuse {
+                            flip: s.flip_normals,
+                            scale: w / q,
+                            q,
+                            live: w.is_finite() && q > 0.0,
+                        })
+                    }
+                    _ => None,
+                }
+            })
+            .collect();
+        PhotonTables {
+            triangles,
+            lobes,
+            diffuse,
+        }
+    }
+
+    /// The [`LaneDiffuse`] of shape `shape`, if it is one.
+    #[inline]
+    pub(super) fn lane_diffuse(&self, shape: usize) -> Option<&LaneDiffuse> {
+        self.diffuse.get(shape)?.as_ref()
     }
 
     /// [`SmoothLobe::of`] the BSDF `b` of shape `shape`: from the table
@@ -114,7 +168,7 @@ impl PhotonTables {
 
     /// The tabulated triangle `prim` of shape `shape`, if any.
     #[inline]
-    fn triangle(&self, shape: usize, prim: u32) -> Option<&TriangleGeometry> {
+    pub(super) fn triangle(&self, shape: usize, prim: u32) -> Option<&TriangleGeometry> {
         self.triangles.get(shape)?.get(prim as usize)
     }
 }

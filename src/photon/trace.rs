@@ -875,6 +875,7 @@ pub fn power_by_bounce(photons: &[RawPhoton]) -> Vec<[f64; 3]> {
 }
 
 mod aimed;
+mod bounce_lanes;
 mod lanes;
 #[cfg(test)]
 mod tests;

@@ -20,6 +20,7 @@
 
 use glam::Vec3;
 
+use super::bounce_lanes::DiffuseLanes;
 use super::lanes::{Emissions, LaneEmit, LaneEmitter};
 use super::{emit, scatter, ChunkOut, Emitted, PassOptions, PhotonPath, PhotonSink, RawPhoton};
 use crate::context::Context;
@@ -83,6 +84,8 @@ pub(super) fn trace_chunk<const W: usize>(
     let mut last_tag = 0u32;
     // The lanes' emission scratch, where the refill takes it.
     let mut em = lights.map(|_| Emissions::<W>::default());
+    // The lane-wise diffuse bounce's arrays.
+    let mut dl = DiffuseLanes::<W>::default();
     loop {
         // Refill: the chunk's next photons, in index order (where the pass
         // allows, their emission samples computed across the free lanes
@@ -149,22 +152,34 @@ pub(super) fn trace_chunk<const W: usize>(
         // The bounce reads no `Hit::ng`, so its normalisation is skipped.
         ctx.accel
             .intersect_batch_raw_ng(&l.rays, &mut l.hits[..m], false);
-        // Scatter each lane; a photon that ends leaves its lane to the
-        // last one (its hit moved with it).
-        let mut j = 0;
-        let mut m = m;
-        while j < m {
+        // Scatter each lane: the diffuse bounces across the lanes
+        // (`bounce_lanes`), the others one by one.
+        dl.bounce(ctx, opts, tables, &mut l.paths[..m], &l.hits[..m], m);
+        let mut alive = [false; W];
+        for (j, alive) in alive[..m].iter_mut().enumerate() {
             let k = l.ids[j];
             let p = &mut l.paths[j];
             let (staged, tags, count) = (&mut l.staged, &mut l.tags, &mut l.count);
-            let goes_on = scatter::<_, true>(ctx, opts, tables, p, l.hits[j].as_ref(), |r| {
+            let mut store = |r| {
                 staged.push(r);
                 tags.push(k);
                 count[k as usize] += 1;
                 in_order &= k >= last_tag;
                 last_tag = k;
-            });
-            if goes_on {
+            };
+            *alive = if dl.fast[j] {
+                let (r, goes_on) = dl.finish(opts, j, p);
+                store(r);
+                goes_on
+            } else {
+                scatter::<_, true>(ctx, opts, tables, p, l.hits[j].as_ref(), store)
+            };
+        }
+        // A photon that ended leaves its lane to the last one.
+        let mut j = 0;
+        let mut m = m;
+        while j < m {
+            if alive[j] {
                 j += 1;
             } else {
                 m -= 1;
@@ -174,9 +189,9 @@ pub(super) fn trace_chunk<const W: usize>(
                     // whole by the refill before it is read).
                     let (lo, hi) = l.paths.split_at_mut(m);
                     lo[j].clone_from(&hi[0]);
+                    l.ids[j] = l.ids[m];
+                    alive[j] = alive[m];
                 }
-                l.ids[j] = l.ids[m];
-                l.hits[j] = l.hits[m];
             }
         }
         active = m;
