@@ -30,8 +30,11 @@ type Lanes3<const W: usize> = [[f32; W]; 3];
 /// The lane-wise bounce's arrays, by lane: what is gathered, and what the
 /// arithmetic stage leaves for the last one.
 pub(super) struct DiffuseLanes<const W: usize> {
-    /// Whether the lane takes this bounce (else [`super::scatter`]).
+    /// Whether the lane takes this bounce (else [`super::scatter`]), and
+    /// its place in the arrays below (the lanes taking it packed at their
+    /// front, so the arithmetic runs over those alone).
     pub(super) fast: [bool; W],
+    slot: [u8; W],
     /// The shape's [`LaneDiffuse`] factors.
     scale: [Vec3; W],
     q: [f32; W],
@@ -69,6 +72,7 @@ impl<const W: usize> Default for DiffuseLanes<W> {
         let z3 = [[0.0; W]; 3];
         DiffuseLanes {
             fast: [false; W],
+            slot: [0; W],
             scale: [Vec3::ZERO; W],
             q: [0.0; W],
             live: [false; W],
@@ -231,7 +235,7 @@ impl<const W: usize> DiffuseLanes<W> {
         if opts.kind != MapKind::Global {
             return false;
         }
-        let mut any = false;
+        let mut nf = 0;
         for (j, (p, hit)) in paths[..m].iter_mut().zip(&hits[..m]).enumerate() {
             let Some(hit) = hit else {
                 continue;
@@ -253,35 +257,37 @@ impl<const W: usize> DiffuseLanes<W> {
                 continue;
             };
             let [ia, ib, ic] = mesh.indices[hit.prim_id as usize];
+            let f = nf;
             let put = |a: &mut Lanes3<W>, v: Vec3| {
-                a[0][j] = v.x;
-                a[1][j] = v.y;
-                a[2][j] = v.z;
+                a[0][f] = v.x;
+                a[1][f] = v.y;
+                a[2][f] = v.z;
             };
             put(&mut self.p0, mesh.positions[ia as usize]);
             put(&mut self.p1, mesh.positions[ib as usize]);
             put(&mut self.p2, mesh.positions[ic as usize]);
-            (self.b1[j], self.b2[j]) = (hit.u, hit.v);
+            (self.b1[f], self.b2[f]) = (hit.u, hit.v);
             put(&mut self.ng, if flip { -t.ng } else { t.ng });
             put(&mut self.err, t.err);
             put(&mut self.fs, t.s);
             put(&mut self.ft, t.t);
-            self.scale[j] = scale;
-            self.q[j] = q;
-            self.live[j] = live;
+            self.scale[f] = scale;
+            self.q[f] = q;
+            self.live[f] = live;
             put(&mut self.dir, p.ray.d);
             let s = &mut p.s;
             let _u_lobe = s.next_1d();
             let u = s.next_2d();
-            (self.ux[j], self.uy[j]) = (u.x, u.y);
-            self.u_rr[j] = s.next_1d();
+            (self.ux[f], self.uy[f]) = (u.x, u.y);
+            self.u_rr[f] = s.next_1d();
             self.fast[j] = true;
-            any = true;
+            self.slot[j] = f as u8;
+            nf += 1;
         }
-        if any {
-            self.arithmetic(m.next_multiple_of(4).min(W));
+        if nf > 0 {
+            self.arithmetic(nf.next_multiple_of(4).min(W));
         }
-        any
+        nf > 0
     }
 
     /// `scatter_diffuse_mesh`'s arithmetic for the first `mv` lanes (a
@@ -378,6 +384,7 @@ impl<const W: usize> DiffuseLanes<W> {
         j: usize,
         p: &mut PhotonPath,
     ) -> (RawPhoton, bool) {
+        let j = self.slot[j] as usize;
         let get = |a: &Lanes3<W>| Vec3::new(a[0][j], a[1][j], a[2][j]);
         let stored = RawPhoton {
             position: get(&self.pos),
