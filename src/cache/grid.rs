@@ -255,8 +255,9 @@ impl Lists {
     }
 }
 
+/// Cells in the span `a..=b` (0 for a span that ends before it starts).
 fn volume(a: IVec3, b: IVec3) -> usize {
-    let d = b - a + IVec3::ONE;
+    let d = (b - a + IVec3::ONE).max(IVec3::ZERO);
     d.x as usize * d.y as usize * d.z as usize
 }
 

@@ -236,6 +236,18 @@ impl IrradianceCache {
             for v in g.iter_mut() {
                 *v = rd.vec3()?;
             }
+            // A record's sphere of influence indexes the lookup grid: a
+            // negative or NaN radius, or a non-finite position, would give a
+            // cell span that ends before it starts. (An infinite radius is
+            // legal: `r_hi` is unbounded by default.)
+            let finite = p.is_finite() && nn.is_finite() && e.is_finite();
+            let radii_ok = [r_raw, r, r_lo, r_hi].iter().all(|v| *v >= 0.0);
+            if !(finite && radii_ok && g.iter().all(|v| v.is_finite())) {
+                return Err(format!(
+                    "irradiance cache: damaged: record {} of {n} has a non-finite value or a negative or NaN radius",
+                    records.len()
+                ));
+            }
             records.push(Record {
                 p,
                 n: nn,
@@ -502,6 +514,35 @@ impl IrradianceCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A saved cache whose record has a negative radius (the `preprocess`
+    /// fuzzer's overflow in the lookup grid's cell count) or a NaN
+    /// irradiance is refused as damaged; the same cache with sane values
+    /// reads back (the bytes differ only in that field).
+    #[test]
+    fn read_refuses_negative_radii_and_non_finite_records() {
+        let bytes = |r: f32, e: f32| {
+            let mut c = IrradianceCache::new(Vec3::splat(-1.0), Vec3::ONE, 0.2, false);
+            c.insert(rec(Vec3::ZERO, Vec3::Z, 1.0, 0.5));
+            c.insert(rec(Vec3::new(0.3, 0.0, 0.0), Vec3::Z, 2.0, 0.4));
+            c.records[1].r = r;
+            c.records[1].e = Vec3::splat(e);
+            let mut w = crate::codec::Writer::default();
+            c.write(&mut w);
+            w.bytes
+        };
+        let read = |b: &[u8]| IrradianceCache::read(&mut crate::codec::Reader::new(b, "test"));
+        assert!(read(&bytes(0.4, 2.0)).is_ok());
+        for (r, e) in [
+            (-0.4, 2.0),
+            (f32::NAN, 2.0),
+            (0.4, f32::NAN),
+            (0.4, f32::INFINITY),
+        ] {
+            let err = read(&bytes(r, e)).err().expect("refused");
+            assert!(err.contains("record 1 of 2"), "{err}");
+        }
+    }
 
     fn rec(p: Vec3, n: Vec3, e: f32, r: f32) -> Record {
         let s = HemisphereSample {
