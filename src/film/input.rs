@@ -363,12 +363,28 @@ fn decode_exr(bytes: &[u8]) -> Result<Image, String> {
     Ok(image.layer_data.channel_data.pixels)
 }
 
+/// The Radiance signature Mitsuba 3 writes.
+pub const RGBE_SIGNATURE: &[u8] = b"#?RGBE";
+/// The Radiance signature the image crate reads.
+const RADIANCE_SIGNATURE: &[u8] = b"#?RADIANCE";
+
 fn decode_with_image_crate(bytes: &[u8], format: InputFormat) -> Result<Image, String> {
     let f = match format {
         InputFormat::Png => image::ImageFormat::Png,
         _ => image::ImageFormat::Hdr,
     };
     let bad = |e: image::ImageError| format!("not a valid {} file ({e})", format.name());
+    // Mitsuba 3 (`Bitmap::write_rgbe`) and other writers start a Radiance
+    // file with `#?RGBE`; the image crate knows only `#?RADIANCE`. The two
+    // mean the same format, so the signature is swapped before decoding.
+    let patched;
+    let bytes = match bytes.strip_prefix(RGBE_SIGNATURE) {
+        Some(rest) if f == image::ImageFormat::Hdr => {
+            patched = [RADIANCE_SIGNATURE, rest].concat();
+            &patched[..]
+        }
+        _ => bytes,
+    };
     let (w, h) = image::ImageReader::with_format(Cursor::new(bytes), f)
         .into_dimensions()
         .map_err(bad)?;

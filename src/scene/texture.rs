@@ -362,7 +362,18 @@ impl Bitmap {
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("pfm"));
-        if is_pfm {
+        // A Radiance file with Mitsuba's `#?RGBE` signature, which the
+        // image crate's format guess does not know, is read as the envmap
+        // reader reads it (linear, as every Radiance file here).
+        let is_rgbe = {
+            use std::io::Read;
+            let mut head = [0u8; 6];
+            std::fs::File::open(path)
+                .and_then(|mut f| f.read_exact(&mut head))
+                .is_ok()
+                && head == *crate::film::input::RGBE_SIGNATURE
+        };
+        if is_pfm || is_rgbe {
             // Linear f32 (Mitsuba 3 reads a PFM as linear whatever `raw`
             // says); the decoder checks the size against the memory.
             let img = crate::film::read_image(path).map_err(|e| {
@@ -964,6 +975,36 @@ mod tests {
         let txt = dir.join("x.png");
         std::fs::write(&txt, b"hello").unwrap();
         assert!(Bitmap::load(&txt, false, FilterType::Bilinear, WrapMode::Repeat).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A Radiance file with Mitsuba 3's `#?RGBE` signature reads as the
+    /// same file with `#?RADIANCE`, as a texture and through the envmap
+    /// reader (`film::read_image`): the same texels, bit for bit.
+    #[test]
+    fn rgbe_signature_reads_as_radiance() {
+        let dir = std::env::temp_dir().join(format!("caustica-texrgbe-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let std_path = dir.join("radiance.hdr");
+        let img =
+            image::Rgb32FImage::from_raw(3, 2, (0..18).map(|i| 0.25 * i as f32).collect()).unwrap();
+        img.save(&std_path).unwrap();
+        let bytes = std::fs::read(&std_path).unwrap();
+        let rest = bytes
+            .strip_prefix(b"#?RADIANCE".as_slice())
+            .expect("signature");
+        let rgbe_path = dir.join("rgbe.hdr");
+        std::fs::write(&rgbe_path, [b"#?RGBE".as_slice(), rest].concat()).unwrap();
+        let load = |p: &Path| Bitmap::load(p, false, FilterType::Nearest, WrapMode::Repeat);
+        let (a, b) = (load(&std_path).unwrap(), load(&rgbe_path).unwrap());
+        assert_eq!((b.width, b.height), (3, 2));
+        assert_eq!(a.texels, b.texels);
+        assert!(b.texels[5].abs_diff_eq(Vec3::new(3.75, 4.0, 4.25), 0.05));
+        let (ea, eb) = (
+            crate::film::read_image(&std_path).unwrap(),
+            crate::film::read_image(&rgbe_path).unwrap(),
+        );
+        assert_eq!(ea.pixels, eb.pixels);
         let _ = std::fs::remove_dir_all(&dir);
     }
 
