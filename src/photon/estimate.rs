@@ -151,7 +151,7 @@ pub fn radiance_estimate(
         return Vec3::ZERO;
     };
     let mut sum = Vec3::ZERO;
-    for (i, d2) in buf.iter() {
+    for (i, d2) in buf.iter_inside() {
         let ph = map.photon(i);
         let wi = -ph.direction();
         let cos = it.shading.n.dot(wi).abs();
@@ -200,7 +200,7 @@ pub fn lambertian_radiance_estimate(
         return Vec3::ZERO;
     };
     let mut sum = Vec3::ZERO;
-    for (i, d2) in buf.iter() {
+    for (i, d2) in buf.iter_inside() {
         let ph = map.photon(i);
         let wi = -ph.direction();
         // `radiance_estimate`'s grazing cut, then `diffuse`'s sides.
@@ -240,7 +240,7 @@ pub fn density_radius(map: &PhotonMap, k: usize) -> Option<(f32, f32)> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -348,5 +348,133 @@ mod tests {
         }
         // Most queries see photons (the back of one-sided `diffuse` not).
         assert!(checked > 150, "only {checked} non-zero estimates");
+    }
+
+    /// Means and standard errors of the `m` ratios `est(map, x)` (each an
+    /// estimate over its exact value, written into the slice) over `seeds`
+    /// maps of `n` photons of power 1, uniform in the unit square at z = 0
+    /// (`dim = 2`, travelling down) or the unit cube (`dim = 3`), each read
+    /// at `queries` points uniform in the central half (the estimates' radii
+    /// stay well inside). The errors are those of the per-map means
+    /// (estimates of one map overlap and correlate; maps are independent).
+    pub(crate) fn uniform_density_ratio(
+        dim: usize,
+        n: usize,
+        (seeds, queries): (u64, usize),
+        m: usize,
+        mut est: impl FnMut(&PhotonMap, Vec3, &mut [f64]),
+    ) -> Vec<(f64, f64)> {
+        use crate::photon::photon::Photon;
+        let mut means = vec![Vec::new(); m];
+        let mut one = vec![0.0f64; m];
+        for seed in 0..seeds {
+            let mut st = 0x6b62_6961_u64 ^ (seed << 32);
+            let mut rnd = || {
+                st = crate::sampling::mix64(st);
+                crate::sampling::u64_to_unit_f32(st)
+            };
+            let photons: Vec<Photon> = (0..n)
+                .map(|_| {
+                    let z = if dim == 3 { rnd() } else { 0.0 };
+                    let p = Vec3::new(rnd(), rnd(), z);
+                    Photon::new(p, Vec3::ONE, -Vec3::Z)
+                })
+                .collect();
+            let map = PhotonMap::build(photons);
+            let mut sum = vec![0.0f64; m];
+            for _ in 0..queries {
+                let z = if dim == 3 { 0.25 + 0.5 * rnd() } else { 0.0 };
+                let x = Vec3::new(0.25 + 0.5 * rnd(), 0.25 + 0.5 * rnd(), z);
+                est(&map, x, &mut one);
+                for (s, o) in sum.iter_mut().zip(&one) {
+                    *s += o;
+                }
+            }
+            for (c, s) in means.iter_mut().zip(&sum) {
+                c.push(s / queries as f64);
+            }
+        }
+        means
+            .iter()
+            .map(|c| {
+                let mean = c.iter().sum::<f64>() / c.len() as f64;
+                let var = c.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (c.len() - 1) as f64;
+                (mean, (var / c.len() as f64).sqrt())
+            })
+            .collect()
+    }
+
+    /// The k-nearest estimates against a uniform density, exactly: `n`
+    /// photons of power 1 uniform in the unit square have density `n`, so
+    /// the irradiance is `n` and the radiance of a white Lambertian surface
+    /// `n / pi`. For a Poisson (or, here, binomial) density, `pi r_k^2 n ~
+    /// Gamma(k)` (`Beta(k, n - k + 1)` of the unit area), so dividing the sum
+    /// of all `k` photons by `pi r_k^2` is high by `k / (k - 1)` (1.143 at
+    /// k = 8, 1.020 at k = 50) and with a filter by `1 + w(r_k) / (k - 1)`;
+    /// the `k - 1` photons strictly inside give `n` exactly
+    /// ([`Nearest::iter_inside`]). Over 160 maps x 100 queries: tolerance 4
+    /// standard errors of the per-map means (printed; 0.0013-0.0040
+    /// measured); that the box filter's old bias `1 / (k - 1)` exceeds 8 se
+    /// is asserted too, so the test can fail on it (and did, before the fix).
+    #[test]
+    fn k_nearest_estimates_are_unbiased_for_a_uniform_density() {
+        use crate::geometry::{Frame, SurfacePoint};
+        use crate::photon::precomputed::irradiance_estimate;
+        use crate::scene::bsdf::Diffuse;
+        let n = 20_000;
+        let lambda = n as f64;
+        let pi = std::f64::consts::PI;
+        let white = Bsdf::Diffuse(Diffuse::new(Vec3::ONE));
+        let it = |x: Vec3| Interaction {
+            point: SurfacePoint {
+                p: x,
+                p_error: Vec3::ZERO,
+                n: Vec3::Z,
+            },
+            shading: Frame::from_normal(Vec3::Z),
+            uv: glam::Vec2::ZERO,
+            dp_du: Vec3::X,
+            dp_dv: Vec3::Y,
+            wo: Vec3::Z,
+            shape: 0,
+            prim: 0,
+            bary: glam::Vec2::ZERO,
+        };
+        let mut params = Vec::new();
+        for k in [8usize, 50] {
+            for filter in [Filter::Box, Filter::Cone(1.1), Filter::Gaussian] {
+                params.push(EstimateParams {
+                    k,
+                    max_dist2: 0.04,
+                    filter,
+                    disc: 0.1,
+                });
+            }
+        }
+        let mut buf = Nearest::new(64);
+        let got = uniform_density_ratio(2, n, (160, 100), 3 * params.len(), |map, x, out| {
+            let it = it(x);
+            for (j, p) in params.iter().enumerate() {
+                let l = radiance_estimate(map, &it, &white, p, &mut buf);
+                let sides = (Vec3::Z, Vec3::Z);
+                let fast = lambertian_radiance_estimate(map, &it, sides, Vec3::ONE, p, &mut buf);
+                let e = irradiance_estimate(map, x, Vec3::Z, p, &mut buf);
+                out[3 * j] = l.x as f64 * pi / lambda;
+                out[3 * j + 1] = fast.x as f64 * pi / lambda;
+                out[3 * j + 2] = e.x as f64 / lambda;
+            }
+        });
+        let mut bad = Vec::new();
+        for (c, &(m, se)) in got.iter().enumerate() {
+            let p = &params[c / 3];
+            let name = ["radiance", "lambertian", "irradiance"][c % 3];
+            let (k, filter) = (p.k, p.filter);
+            println!("k {k} {filter:?} {name}: {m:.5} +- {se:.5}");
+            let old = 1.0 / (k - 1) as f64;
+            if !((m - 1.0).abs() < 4.0 * se && old > 8.0 * se) {
+                bad.push(format!("k {k} {filter:?} {name}: ratio {m} +- {se}"));
+            }
+        }
+        assert!(bad.is_empty(), "{bad:#?}");
     }
 }

@@ -920,6 +920,9 @@ pub struct Nearest {
     len: usize,
     /// Squared radius of the estimate (see [`Nearest::max_dist2`]).
     radius2: f32,
+    /// The query found its `k` photons: the heap is complete and its root,
+    /// `buf[0]`, is the farthest (the one on the estimate's boundary).
+    k_found: bool,
 }
 
 impl Nearest {
@@ -930,6 +933,7 @@ impl Nearest {
             buf: Vec::with_capacity(k_capacity.saturating_add(3)),
             len: 0,
             radius2: 0.0,
+            k_found: false,
         }
     }
 
@@ -963,12 +967,32 @@ impl Nearest {
         self.buf[..self.len].iter().map(|&(d, i)| (i as usize, d))
     }
 
+    /// As [`Nearest::iter`], but without the photon on the estimate's
+    /// boundary when the query found its `k >= 2` photons: the `k`-th
+    /// nearest sets the radius `r_k` and is left out, so that the sum over
+    /// the `k - 1` photons strictly inside, divided by the disc's area
+    /// `pi r_k^2` (or the ball's volume), is unbiased for a uniform density
+    /// `lambda`: `lambda pi r_k^2 ~ Gamma(k)` and `E[(k - 1) / (pi r_k^2)] =
+    /// lambda`, where summing all `k` gives `lambda k / (k - 1)`. Given
+    /// `r_k` the `k - 1` inner photons are uniform in the disc, so a filter
+    /// normalised by its mean over the disc stays exact. With fewer than `k`
+    /// found the radius is the search limit (a fixed-radius estimate,
+    /// already unbiased) and every photon is kept; so is the single photon
+    /// of `k = 1` (whose `1 / (pi r_1^2)` has no finite mean either way).
+    pub fn iter_inside(&self) -> impl Iterator<Item = (usize, f32)> + '_ {
+        let skip = (self.k_found && self.len >= 2) as usize;
+        self.buf[skip..self.len]
+            .iter()
+            .map(|&(d, i)| (i as usize, d))
+    }
+
     /// Empties the buffer for a query of `k`: room for `k` and the three
     /// `-inf` sentinels of the 4-ary heap after them.
     fn clear(&mut self, k: usize, max_dist2: f32) {
         const SENTINEL: (f32, u32) = (f32::NEG_INFINITY, 0);
         self.len = 0;
         self.radius2 = max_dist2;
+        self.k_found = false;
         self.buf.resize(k.saturating_add(3), SENTINEL);
         self.buf[k..].fill(SENTINEL);
     }
@@ -1027,8 +1051,9 @@ impl<'a> Heap<'a> {
 
     fn finish(self) {
         self.out.len = self.len;
-        if self.len == self.k_asked {
+        if self.len == self.k_asked && self.len > 0 {
             self.out.radius2 = self.out.buf[0].0;
+            self.out.k_found = true;
         }
     }
 }

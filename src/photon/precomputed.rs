@@ -88,7 +88,7 @@ fn irradiance_and_radius(
         return (Vec3::ZERO, 0.0);
     };
     let mut sum = glam::DVec3::ZERO;
-    for (i, d2) in buf.iter() {
+    for (i, d2) in buf.iter_inside() {
         let ph = map.photon(i);
         sum += (ph.power() * filter_weight(params.filter, d2, r2)).as_dvec3();
     }

@@ -131,7 +131,7 @@ pub fn volume_estimate(
     // f64 for the sum: k can be hundreds and the powers differ by orders of
     // magnitude between single photons of a caustic and of diffuse light.
     let mut sum = [0.0f64; 3];
-    for (i, _) in buf.iter() {
+    for (i, _) in buf.iter_inside() {
         let ph = map.photon(i);
         let f = phase.eval(wo, -ph.direction());
         if !(f > 0.0) {
@@ -434,5 +434,35 @@ mod tests {
             ),
             Vec3::ZERO
         );
+    }
+
+    /// The volume estimate against a uniform density, exactly: `n` photons
+    /// of power 1 uniform in the unit cube with the isotropic phase function
+    /// give `n / (4 pi)`. `(4/3) pi r_k^3 n ~ Gamma(k)` as on a surface, so
+    /// summing all `k` photons is high by `k / (k - 1)`; the `k - 1` inside
+    /// are exact. Over 160 maps x 100 queries, tolerance 4 standard errors
+    /// of the per-map means (printed); the old bias must exceed 8 se.
+    #[test]
+    fn volume_estimate_is_unbiased_for_a_uniform_density() {
+        use crate::photon::estimate::tests::uniform_density_ratio;
+        let n = 20_000;
+        let ks = [8usize, 50];
+        let mut buf = Nearest::new(64);
+        let got = uniform_density_ratio(3, n, (160, 100), ks.len(), |map, x, out| {
+            for (o, &k) in out.iter_mut().zip(&ks) {
+                let params = VolumeParams { k, max_dist2: 0.04 };
+                let e = volume_estimate(map, x, Vec3::Z, &ISO, Scattering::All, &params, &mut buf);
+                *o = e.x as f64 * 4.0 * std::f64::consts::PI / n as f64;
+            }
+        });
+        for (&k, &(m, se)) in ks.iter().zip(&got) {
+            println!("k {k} volume: {m:.5} +- {se:.5}");
+            assert!((m - 1.0).abs() < 4.0 * se, "k {k}: ratio {m} +- {se}");
+            let old = 1.0 / (k - 1) as f64;
+            assert!(
+                old > 8.0 * se,
+                "k {k}: se {se} cannot see the old bias {old}"
+            );
+        }
     }
 }
