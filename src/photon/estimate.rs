@@ -1,6 +1,9 @@
 //! Pass 2 reads the maps back: the radiance estimate (the seed, slides
 //! 54-58) `L(x, w) ~ sum_p f_r(x, w_p, w) dPhi_p / (pi r^2)` over the k
-//! photons nearest to x, r the distance to the farthest of them.
+//! photons nearest to x, r the distance to the farthest of them; the sum
+//! leaves that farthest one out (it sits on the boundary: the `k - 1`
+//! inside make the estimate unbiased for a uniform density, where all `k`
+//! are high by `k / (k - 1)`; [`Nearest::iter_inside`]).
 //!
 //! Photons count only if they arrived from the front of the surface (their
 //! travel direction points into it) and lie near its tangent plane: the
@@ -351,8 +354,9 @@ pub(crate) mod tests {
     }
 
     /// Means and standard errors of the `m` ratios `est(map, x)` (each an
-    /// estimate over its exact value, written into the slice) over `seeds`
-    /// maps of `n` photons of power 1, uniform in the unit square at z = 0
+    /// estimate over its exact value for photons of power 1, written into
+    /// the slice; divided here by the stored photons' decoded power) over
+    /// `seeds` maps of `n` photons of power 1, uniform in the unit square at z = 0
     /// (`dim = 2`, travelling down) or the unit cube (`dim = 3`), each read
     /// at `queries` points uniform in the central half (the estimates' radii
     /// stay well inside). The errors are those of the per-map means
@@ -390,8 +394,10 @@ pub(crate) mod tests {
                     *s += o;
                 }
             }
+            // The power the map holds: RGBE decodes 1 as 1 + 1/256.
+            let p = map.photon(0).power().x as f64;
             for (c, s) in means.iter_mut().zip(&sum) {
-                c.push(s / queries as f64);
+                c.push(s / (queries as f64 * p));
             }
         }
         means

@@ -97,8 +97,9 @@ pub fn build_map(raw: &[super::trace::RawPhoton]) -> PhotonMap {
 /// `sigma_s L_i(x, wo)` (see the module docs), with `f = phase.eval(wo,
 /// wi)` for the photon's arrival direction `wi` (toward where it came from;
 /// the media module's convention). `r` is the distance to the farthest of
-/// the `k` photons counted, or the search radius if fewer were found. Zero
-/// without photons.
+/// the `k` photons counted, or the search radius if fewer were found; the
+/// farthest photon sets `r` and is left out of the sum (unbiased for a
+/// uniform density, [`Nearest::iter_inside`]). Zero without photons.
 pub fn volume_estimate(
     map: &PhotonMap,
     x: Vec3,
