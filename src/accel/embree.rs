@@ -873,6 +873,20 @@ unsafe fn read_ray(base: *mut u32, n: usize, i: usize) -> (Vec3, Vec3, f32, f32)
     }
 }
 
+/// A user geometry's box as Embree's bounds callback returns it.
+fn rtc_bounds(b: &crate::geometry::Aabb) -> sys::RTCBounds {
+    sys::RTCBounds {
+        lower_x: b.min.x,
+        lower_y: b.min.y,
+        lower_z: b.min.z,
+        align0: 0.0,
+        upper_x: b.max.x,
+        upper_y: b.max.y,
+        upper_z: b.max.z,
+        align1: 0.0,
+    }
+}
+
 unsafe extern "C" fn cylinder_bounds(args: *const sys::RTCBoundsFunctionArguments) {
     // SAFETY: Embree passes valid arguments whose user pointer is the boxed
     // Cylinder set in `new_cylinder` and whose `bounds_o` is writable.
@@ -880,16 +894,7 @@ unsafe extern "C" fn cylinder_bounds(args: *const sys::RTCBoundsFunctionArgument
         let a = &*args;
         let c = &*(a.geometryUserPtr as *const Cylinder);
         let b = c.bounds();
-        *a.bounds_o = sys::RTCBounds {
-            lower_x: b.min.x,
-            lower_y: b.min.y,
-            lower_z: b.min.z,
-            align0: 0.0,
-            upper_x: b.max.x,
-            upper_y: b.max.y,
-            upper_z: b.max.z,
-            align1: 0.0,
-        };
+        *a.bounds_o = rtc_bounds(&b);
     }
 }
 

@@ -6,7 +6,7 @@
 use std::os::raw::c_void;
 use std::sync::Arc;
 
-use super::{lane, read_ray, sys, EmbreeError, EmbreeScene};
+use super::{lane, read_ray, rtc_bounds, sys, EmbreeError, EmbreeScene};
 use super::{W_GEOM, W_INST, W_NG, W_PRIM, W_TFAR, W_U, W_V};
 use crate::scene::shapes::sdfgrid::SdfGrid;
 
@@ -51,16 +51,7 @@ unsafe extern "C" fn sdf_bounds(args: *const sys::RTCBoundsFunctionArguments) {
         let a = &*args;
         let g = &*(a.geometryUserPtr as *const SdfGrid);
         let b = g.voxel_bounds(a.primID as usize);
-        *a.bounds_o = sys::RTCBounds {
-            lower_x: b.min.x,
-            lower_y: b.min.y,
-            lower_z: b.min.z,
-            align0: 0.0,
-            upper_x: b.max.x,
-            upper_y: b.max.y,
-            upper_z: b.max.z,
-            align1: 0.0,
-        };
+        *a.bounds_o = rtc_bounds(&b);
     }
 }
 
