@@ -873,6 +873,26 @@ unsafe fn read_ray(base: *mut u32, n: usize, i: usize) -> (Vec3, Vec3, f32, f32)
     }
 }
 
+/// Record a user geometry's hit in lane `i`: distance `t`, geometric
+/// normal `ng`, `u = v = 0`, and the primitive, geometry and instance ids.
+///
+/// # Safety
+///
+/// As [`lane`].
+unsafe fn write_hit(base: *mut u32, n: usize, i: usize, t: f32, ng: Vec3, ids: (u32, u32, u32)) {
+    unsafe {
+        *lane(base, n, W_TFAR, i) = t.to_bits();
+        *lane(base, n, W_NG, i) = ng.x.to_bits();
+        *lane(base, n, W_NG + 1, i) = ng.y.to_bits();
+        *lane(base, n, W_NG + 2, i) = ng.z.to_bits();
+        *lane(base, n, W_U, i) = 0f32.to_bits();
+        *lane(base, n, W_V, i) = 0f32.to_bits();
+        *lane(base, n, W_PRIM, i) = ids.0;
+        *lane(base, n, W_GEOM, i) = ids.1;
+        *lane(base, n, W_INST, i) = ids.2;
+    }
+}
+
 /// A user geometry's box as Embree's bounds callback returns it.
 fn rtc_bounds(b: &crate::geometry::Aabb) -> sys::RTCBounds {
     sys::RTCBounds {
@@ -914,15 +934,7 @@ unsafe extern "C" fn cylinder_intersect(args: *const sys::RTCIntersectFunctionNA
             let (o, d, tnear, tfar) = read_ray(base, n, i);
             if let Some(t) = c.intersect(o, d, tnear, tfar) {
                 let (_, _, ng, _) = c.surface_at(o + d * t);
-                *lane(base, n, W_TFAR, i) = t.to_bits();
-                *lane(base, n, W_NG, i) = ng.x.to_bits();
-                *lane(base, n, W_NG + 1, i) = ng.y.to_bits();
-                *lane(base, n, W_NG + 2, i) = ng.z.to_bits();
-                *lane(base, n, W_U, i) = 0f32.to_bits();
-                *lane(base, n, W_V, i) = 0f32.to_bits();
-                *lane(base, n, W_PRIM, i) = a.primID;
-                *lane(base, n, W_GEOM, i) = a.geomID;
-                *lane(base, n, W_INST, i) = inst;
+                write_hit(base, n, i, t, ng, (a.primID, a.geomID, inst));
             }
         }
     }

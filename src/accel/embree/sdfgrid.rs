@@ -6,8 +6,8 @@
 use std::os::raw::c_void;
 use std::sync::Arc;
 
-use super::{lane, read_ray, rtc_bounds, sys, EmbreeError, EmbreeScene};
-use super::{W_GEOM, W_INST, W_NG, W_PRIM, W_TFAR, W_U, W_V};
+use super::W_TFAR;
+use super::{lane, read_ray, rtc_bounds, sys, write_hit, EmbreeError, EmbreeScene};
 use crate::scene::shapes::sdfgrid::SdfGrid;
 
 impl EmbreeScene {
@@ -71,15 +71,7 @@ unsafe extern "C" fn sdf_intersect(args: *const sys::RTCIntersectFunctionNArgume
             let (o, d, tnear, tfar) = read_ray(base, n, i);
             if let Some(t) = g.intersect(a.primID, o, d, tnear, tfar) {
                 let ng = g.geometric_normal(a.primID, o + d * t);
-                *lane(base, n, W_TFAR, i) = t.to_bits();
-                *lane(base, n, W_NG, i) = ng.x.to_bits();
-                *lane(base, n, W_NG + 1, i) = ng.y.to_bits();
-                *lane(base, n, W_NG + 2, i) = ng.z.to_bits();
-                *lane(base, n, W_U, i) = 0f32.to_bits();
-                *lane(base, n, W_V, i) = 0f32.to_bits();
-                *lane(base, n, W_PRIM, i) = a.primID;
-                *lane(base, n, W_GEOM, i) = a.geomID;
-                *lane(base, n, W_INST, i) = inst;
+                write_hit(base, n, i, t, ng, (a.primID, a.geomID, inst));
             }
         }
     }
